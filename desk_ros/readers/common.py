@@ -1,0 +1,106 @@
+"""Line-level parsing shared by every DESK reader."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Callable, Iterator, Optional
+
+import numpy as np
+
+from desk_ros.trial import ArmSeries, DeskFormatError, LoadReport
+
+_WHITESPACE = re.compile(r'\s+')
+
+
+def numbered_lines(path: Path, report: LoadReport) -> Iterator[tuple[int, str]]:
+    """Yield (1-based line number, stripped text) of each non-blank line.
+
+    Blank lines are skipped and counted; so are lines with trailing spaces.
+    """
+    try:
+        text = Path(path).read_text(encoding='utf-8')
+    except UnicodeDecodeError as exc:
+        raise DeskFormatError(path, None, f'not UTF-8 text ({exc})') from exc
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            report.count('blank_lines')
+            continue
+        if raw != raw.rstrip():
+            report.count('trailing_whitespace')
+        yield number, line
+
+
+def split_fields(line: str, separator: Optional[str]) -> list[str]:
+    """Split on ``separator`` (None: any run of white space), trimming each field."""
+    if separator is None:
+        return _WHITESPACE.split(line)
+    return [field.strip() for field in line.split(separator)]
+
+
+def to_floats(fields: list[str], path: Path, number: int) -> list[float]:
+    """Convert fields to floats or raise naming the file, line and field."""
+    values = []
+    for index, field in enumerate(fields, start=1):
+        try:
+            values.append(float(field))
+        except ValueError:
+            raise DeskFormatError(path, number, f'field {index} is not a number: {field!r}') from None
+    return values
+
+
+def read_table(path: Path, separator: Optional[str], width: int, report: LoadReport,
+               fix: Optional[Callable[[list[str], Path, int], list[str]]] = None,
+               text_last: bool = False) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Read a table of ``width`` columns, all numeric unless ``text_last``.
+
+    ``fix`` may repair a row's fields before the width is checked. Returns
+    the numeric columns, the last column as text (empty unless
+    ``text_last``) and the line numbers.
+    """
+    rows, last, numbers = [], [], []
+    numeric = width - 1 if text_last else width
+    for number, line in numbered_lines(path, report):
+        fields = split_fields(line, separator)
+        if fix is not None:
+            fields = fix(fields, path, number)
+        if len(fields) != width:
+            raise DeskFormatError(path, number, f'expected {width} fields, found {len(fields)}')
+        rows.append(to_floats(fields[:numeric], path, number))
+        if text_last:
+            last.append(fields[-1])
+        numbers.append(number)
+    if not rows:
+        raise DeskFormatError(path, None, 'no samples')
+    values = np.asarray(rows, dtype=float)
+    bad = ~np.all(np.isfinite(values), axis=1)
+    if bad.any():
+        raise DeskFormatError(path, int(numbers[np.argmax(bad)]), 'non-finite value')
+    return values, last, np.asarray(numbers)
+
+
+def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarray:
+    """Indices of the rows to keep so that time strictly increases.
+
+    A row whose stamp equals the last kept one (the idle repeats at the
+    start of a YuMi log) or lies before it is dropped and counted.
+    """
+    keep = np.empty(len(time), dtype=bool)
+    latest = -np.inf
+    for i, stamp in enumerate(time):
+        keep[i] = stamp > latest
+        if keep[i]:
+            latest = stamp
+    repeated = np.count_nonzero(~keep & np.isin(time, time[keep]))
+    report.count('repeated_timestamp_rows_dropped', int(repeated))
+    report.count('backward_timestamp_rows_dropped', int(np.count_nonzero(~keep) - repeated),
+                 note=f'{path}: time stamps went back' if np.count_nonzero(~keep) > repeated else None)
+    return np.flatnonzero(keep)
+
+
+def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray],
+               path: Path, report: LoadReport) -> ArmSeries:
+    """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase."""
+    keep = monotonic_rows(time, path, report)
+    return ArmSeries(time=time[keep], frame=frame[keep],
+                     joints=None if joints is None else joints[keep])

@@ -1,0 +1,35 @@
+"""da Vinci Research Kit logs: ``time, j1..j6, qx qy qz qw, x y z, jaw`` (m, rad)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from desk_ros.frames import common_frame, matrix_from_quaternion, normalise_opening
+from desk_ros.readers.common import arm_series, read_table
+from desk_ros.readers.format import RobotFormat
+from desk_ros.trial import ArmSeries, DeskFormatError, LoadReport
+
+WIDTH = 15
+JAW_CLOSED, JAW_OPEN = 0.0, 1.0  # radians; the PSM jaw opens to about 1 rad in peg transfer
+
+
+def read_arm(path: Path, report: LoadReport) -> ArmSeries:
+    """One PSM log in the common frame; the jaw angle is mapped from [0, 1] rad."""
+    values, _, numbers = read_table(path, ',', WIDTH, report)
+    norms = np.linalg.norm(values[:, 7:11], axis=1)
+    if (norms < 1e-6).any():
+        raise DeskFormatError(path, int(numbers[(norms < 1e-6).argmax()]), 'zero quaternion')
+    opening, outside = normalise_opening(values[:, 14], JAW_CLOSED, JAW_OPEN)
+    report.count('gripper_readings_clipped', outside)
+    frame = common_frame(values[:, 11:14], matrix_from_quaternion(values[:, 7:11]), opening)
+    return arm_series(values[:, 0], frame, values[:, 1:7], path, report)
+
+
+FORMAT = RobotFormat(
+    robot='dvrk',
+    arm_files={'left': '{subject}_{trial}_PSM2.txt', 'right': '{subject}_{trial}_PSM1.txt'},
+    read_arm=read_arm,
+    nominal_rate_hz=100.0,
+    description='dVRK: metres, quaternion x y z w, joints in radians, jaw in radians; PSM2 left, PSM1 right',
+)
