@@ -1,0 +1,34 @@
+"""The classifiers the study compares, with the settings this project uses."""
+from __future__ import annotations
+
+from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
+from sklearn.neural_network import MLPClassifier
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')
+# SVM training grows with the square of the rows: frame-level data sets are
+# subsampled to this many rows for it (said in the report).
+MAX_TRAIN_ROWS = {'svm': 6000}
+
+
+def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
+    """A fresh, unfitted classifier; trees use ``n_jobs`` to train."""
+    if name == 'rf':
+        return RandomForestClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
+    if name == 'extra_trees':
+        return ExtraTreesClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
+    if name == 'svm':
+        return make_pipeline(StandardScaler(), SVC(C=10.0, probability=True, random_state=seed))
+    if name == 'mlp':
+        return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(256,), max_iter=500,
+                                                             early_stopping=True, random_state=seed))
+    raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
+
+
+def single_threaded(model):
+    """The model set to predict on one thread (per-row calls are slower with more)."""
+    if hasattr(model, 'n_jobs'):
+        model.set_params(n_jobs=1)
+    return model

@@ -1,0 +1,109 @@
+"""The study's evaluation protocols over a :class:`~desk_ros.dataset.Dataset`."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+from sklearn.model_selection import train_test_split
+
+from desk_ros.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.dataset import Dataset
+
+
+@dataclass
+class FoldResult:
+    """The outcome of one train/test split."""
+
+    protocol: str
+    classifier: str
+    scheme: str          # 'random', 'loso' or 'transfer'
+    fold: str            # seed, held-out subject or real:sim ratio
+    accuracy: float
+    n_train: int
+    n_test: int
+    y_true: np.ndarray
+    y_pred: np.ndarray
+
+
+def fit(classifier: str, train: Dataset, seed: int):
+    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says."""
+    rows = np.arange(len(train))
+    cap = MAX_TRAIN_ROWS.get(classifier)
+    if cap is not None and len(rows) > cap:
+        rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
+    return make_classifier(classifier, seed).fit(train.features[rows], train.labels[rows]), len(rows)
+
+
+def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
+    model, n_train = fit(classifier, train, seed)
+    predicted = model.predict(test.features)
+    return FoldResult(protocol, classifier, scheme, str(fold), float(np.mean(predicted == test.labels)),
+                      n_train, len(test), test.labels, predicted)
+
+
+def random_splits(data: Dataset, protocol: str, classifier: str, repeats: int = 5,
+                  test_size: float = 0.2, tick: Optional[Callable] = None) -> list:
+    """The study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
+    results = []
+    for seed in range(repeats):
+        train_rows, test_rows = train_test_split(np.arange(len(data)), test_size=test_size,
+                                                 random_state=seed, stratify=data.labels)
+        results.append(_score(protocol, classifier, 'random', seed, data.subset(train_rows),
+                              data.subset(test_rows), seed))
+        if tick:
+            tick()
+    return results
+
+
+def leave_one_subject_out(data: Dataset, protocol: str, classifier: str,
+                          tick: Optional[Callable] = None) -> list:
+    """Train on all subjects but one, test on that one, for each subject."""
+    results = []
+    for subject in np.unique(data.subjects):
+        held = data.subjects == subject
+        results.append(_score(protocol, classifier, 'loso', subject, data.subset(~held), data.subset(held), 0))
+        if tick:
+            tick()
+    return results
+
+
+def transfer_sweep(simulated: Dataset, real: Dataset, protocol: str, classifier: str,
+                   ratios: tuple, test_share: float = 0.3, seed: int = 0,
+                   tick: Optional[Callable] = None) -> list:
+    """Sim-to-real: train on all simulated rows plus a growing share of real ones.
+
+    The real trials are split once, by trial, into a training pool and a
+    held-out test set; ``ratio`` is the share of the pool added to the
+    simulated rows (0: simulated only, 1: all of the pool).
+    """
+    names = np.unique(real.trials)
+    rng = np.random.default_rng(seed)
+    test_names = rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False)
+    held = np.isin(real.trials, test_names)
+    pool, test = real.subset(~held), real.subset(held)
+    pool_names = rng.permutation(np.unique(pool.trials))
+    results = []
+    for ratio in ratios:
+        chosen = pool_names[:int(round(ratio * len(pool_names)))]
+        train = Dataset.concat([simulated, pool.subset(np.isin(pool.trials, chosen))])
+        results.append(_score(protocol, classifier, 'transfer', f'{ratio:g}', train, test, seed))
+        if tick:
+            tick()
+    return results
+
+
+def summarise(results: list) -> dict:
+    """Mean and standard deviation of accuracy per (protocol, classifier, scheme).
+
+    LOSO accuracy is pooled over all held-out rows (each subject weighted by
+    its rows); random splits report the mean and std over the repeats.
+    """
+    table = {}
+    for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
+        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
+        accs = np.array([r.accuracy for r in group])
+        pooled = float(np.mean(np.concatenate([r.y_true == r.y_pred for r in group])))
+        table[key] = {'mean': float(accs.mean()), 'std': float(accs.std()), 'pooled': pooled,
+                      'folds': len(group)}
+    return table

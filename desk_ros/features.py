@@ -1,0 +1,155 @@
+"""Windows of the common frame and their mapping to classifier features.
+
+Every front (training, offline replay, the live node) calls these same
+functions: a window is a time grid, each arm is linearly interpolated in
+time onto it, and :func:`window_features` maps the result through the
+feature variant a model bundle names.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.frames import ANGLE_COLUMNS, FEATURE_CHANNELS
+from desk_ros.trial import ARMS, Trial
+
+VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
+ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """How a window becomes a feature vector; stored in every model bundle.
+
+    ``variant``:
+      - ``rfft_phase``: real and imaginary parts of the real FFT of each
+        channel (the imaginary parts of DC and Nyquist, always zero, left
+        out); with all coefficients kept this is an invertible map of the
+        window, so phase (the direction of motion) survives.
+      - ``rfft_magnitude``: the study's |FFT| without DC; loses phase.
+      - ``raw``: the resampled window itself.
+    ``coefficients`` keeps only the lowest FFT coefficients (None: all).
+    ``window_seconds`` is the causal window of online models (None for
+    models of whole segments). ``angle_centres`` are the six orientation
+    channels' centres: each angle is wrapped into centre +- pi, so an angle
+    that hovers around +-pi stays continuous and two trials unwrapped from
+    different starts agree.
+    """
+
+    variant: str = 'rfft_phase'
+    frames: int = 40
+    coefficients: Optional[int] = None
+    window_seconds: Optional[float] = None
+    include_duration: bool = False
+    angle_centres: tuple = field(default=(0.0,) * 6)
+
+    def __post_init__(self):
+        if self.variant not in VARIANTS:
+            raise ValueError(f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}')
+        if self.frames < 2:
+            raise ValueError('a window needs at least 2 frames')
+        if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
+            raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
+
+    def to_dict(self) -> dict:
+        """Plain values, for model cards and comparisons."""
+        return asdict(self)
+
+    @property
+    def channels(self) -> tuple:
+        """Names of the per-frame channels a window holds, in order."""
+        return FEATURE_CHANNELS
+
+    @property
+    def size(self) -> int:
+        """Length of the feature vector of one window."""
+        return int(window_features(np.zeros((1, self.frames, len(self.channels))), self, np.ones(1)).shape[1])
+
+
+def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
+                horizon: Optional[np.ndarray] = None) -> np.ndarray:
+    """Linear interpolation in time of ``values`` (n, c) at ``grid`` (..., m).
+
+    Outside the samples the nearest one is held. With ``horizon`` (one end
+    time per row of ``grid``) a sample later than its row's horizon is
+    treated as not yet received: the last sample before it is held, exactly
+    what a causal receiver holding only the past would compute.
+    """
+    grid = np.asarray(grid, dtype=float)
+    n = len(time)
+    if n == 1:
+        return np.broadcast_to(values[0], grid.shape + values.shape[1:]).copy()
+    upper = np.clip(np.searchsorted(time, grid, side='right'), 1, n - 1)
+    t0, t1 = time[upper - 1], time[upper]
+    weight = np.clip((grid - t0) / (t1 - t0), 0.0, 1.0)
+    if horizon is not None:
+        weight = np.where(t1 > np.asarray(horizon, dtype=float)[..., None], 0.0, weight)
+    v0, v1 = values[upper - 1], values[upper]
+    return v0 + weight[..., None] * (v1 - v0)
+
+
+def sample_arms(arms: dict, grid: np.ndarray, horizon: Optional[np.ndarray] = None) -> np.ndarray:
+    """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
+    return np.concatenate([interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1)
+
+
+def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
+    """Feature vectors (n, d) of resampled windows (n, frames, channels)."""
+    windows = np.array(windows, dtype=float, copy=True)
+    centres = np.asarray(spec.angle_centres)
+    cols = list(ANGLE_FEATURE_COLUMNS)
+    windows[..., cols] = centres + np.remainder(windows[..., cols] - centres + np.pi, 2 * np.pi) - np.pi
+    if spec.variant == 'raw':
+        features = windows.reshape(len(windows), -1)
+    else:
+        spectrum = np.fft.rfft(windows, axis=1)
+        if spec.coefficients is not None:
+            spectrum = spectrum[:, :spec.coefficients]
+        if spec.variant == 'rfft_magnitude':
+            features = np.abs(spectrum[:, 1:]).reshape(len(windows), -1)
+        else:
+            imag = spectrum.imag[:, 1:]
+            if spec.coefficients is None and spec.frames % 2 == 0:
+                imag = imag[:, :-1]
+            features = np.concatenate([spectrum.real.reshape(len(windows), -1),
+                                       imag.reshape(len(windows), -1)], axis=1)
+    if spec.include_duration:
+        features = np.column_stack([features, durations])
+    return features
+
+
+def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
+    """Evenly spaced times (n, frames) from each start to each end, both included."""
+    return np.asarray(start)[:, None] + np.linspace(0.0, 1.0, frames) * (np.asarray(end) - np.asarray(start))[:, None]
+
+
+def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Sequence-wise features: one row per annotated segment, and its surgeme index."""
+    starts = np.array([s.start for s in trial.segments])
+    ends = np.array([s.end for s in trial.segments])
+    windows = sample_arms(trial.arms, segment_grid(starts, ends, spec.frames))
+    labels = np.array([s.label for s in trial.segments])
+    return window_features(windows, spec, ends - starts), labels
+
+
+def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Online features: for each end time, the window of the past ``window_seconds``.
+
+    Only samples stamped at or before the end time are used; this is the
+    computation the :class:`~desk_ros.recognizer.OnlineRecognizer` runs.
+    """
+    ends = np.asarray(ends, dtype=float)
+    grid = segment_grid(ends - spec.window_seconds, ends, spec.frames)
+    windows = sample_arms(arms, grid, horizon=ends)
+    return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
+
+
+def circular_centres(trials: list) -> tuple:
+    """The circular mean of each orientation channel over the trials' samples."""
+    centres = []
+    for arm in ARMS:
+        angles = np.concatenate([t.arms[arm].frame[:, 3:6] for t in trials])
+        centres.extend(np.arctan2(np.sin(angles).mean(0), np.cos(angles).mean(0)).tolist())
+    return tuple(float(c) for c in centres)
