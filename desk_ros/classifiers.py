@@ -1,6 +1,7 @@
 """The classifiers the study compares, with the settings this project uses."""
 from __future__ import annotations
 
+from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import make_pipeline
@@ -20,7 +21,9 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     if name == 'extra_trees':
         return ExtraTreesClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
     if name == 'svm':
-        return make_pipeline(StandardScaler(), SVC(C=10.0, probability=True, random_state=seed))
+        # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn 1.9)
+        return make_pipeline(StandardScaler(), CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3,
+                                                                      ensemble=False))
     if name == 'mlp':
         return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(256,), max_iter=500,
                                                              early_stopping=True, random_state=seed))

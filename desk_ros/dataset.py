@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from desk_ros.features import FeatureSpec, causal_features, sample_arms, segment_features
+from desk_ros.features import FeatureSpec, causal_features, sample_arms, segment_features, window_features
 from desk_ros.trial import ARMS, Trial, label_at
 
 PROTOCOLS = ('sequence', 'frame', 'online')
@@ -60,7 +60,7 @@ def trial_rows(trial: Trial, protocol: str, spec: FeatureSpec, stride: int = 1) 
         labels = label_at(trial.segments, times)
         times, labels = times[labels >= 0], labels[labels >= 0]
         if protocol == 'frame':
-            features = sample_arms(trial.arms, times[:, None])[:, 0, :]
+            features = window_features(sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times)))
         elif protocol == 'online':
             features = causal_features(trial.arms, times, spec)
         else:

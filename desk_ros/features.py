@@ -48,8 +48,8 @@ class FeatureSpec:
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise ValueError(f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}')
-        if self.frames < 2:
-            raise ValueError('a window needs at least 2 frames')
+        if self.frames < (1 if self.variant == 'raw' else 2):
+            raise ValueError(f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames')
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
             raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
 

@@ -25,6 +25,7 @@ from desk_ros.trial import ARMS, SURGEMES
 BASE_SECONDS = {'S1': 3.0, 'S2': 2.5, 'S3': 1.5, 'S4': 4.0, 'S5': 2.5, 'S6': 3.0, 'S7': 3.0}
 FAILURE_RETRY = {'S2': ('S2',), 'S3': ('S2', 'S3'), 'S5': ('S5',), 'S7': ('S7',)}
 VIDEO_FPS = 15.0
+SYNTHETIC_MARK = 'SYNTHETIC.md'
 
 
 @dataclass(frozen=True)
@@ -261,4 +262,13 @@ def generate(folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed:
         for k in range(trials):
             paths += write_trial(folder, robot, subject, f'T{k + 1}', rng, clock)
             clock += 600.0
-    return paths
+    mark = Path(folder) / SYNTHETIC_MARK
+    mark.write_text(f'Synthetic DESK recordings written by desk_ros.synthetic: robot {robot}, '
+                    f'{subjects} subjects x {trials} trials, seed {seed}. Not real data.\n', encoding='utf-8')
+    return paths + [mark]
+
+
+def is_synthetic(folder: Path) -> bool:
+    """Whether ``folder`` (or a parent) was written by this generator."""
+    folder = Path(folder).resolve()
+    return any((p / SYNTHETIC_MARK).exists() for p in [folder, *folder.parents])

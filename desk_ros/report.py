@@ -1,0 +1,136 @@
+"""The training report: markdown, CSV and PNG figures in one folder."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from sklearn.metrics import confusion_matrix  # noqa: E402
+
+from desk_ros.experiments import summarise  # noqa: E402
+from desk_ros.trial import SURGEMES  # noqa: E402
+
+SCHEME_TITLES = {'random': 'random 80/20 (mean ± std over splits)',
+                 'loso': 'leave-one-subject-out (pooled over held-out rows)'}
+
+
+def write_csv(results: list, path: Path) -> None:
+    """One row per fold."""
+    with open(path, 'w', newline='', encoding='utf-8') as out:
+        writer = csv.writer(out)
+        writer.writerow(['protocol', 'classifier', 'scheme', 'fold', 'accuracy', 'n_train', 'n_test'])
+        for r in results:
+            writer.writerow([r.protocol, r.classifier, r.scheme, r.fold, f'{r.accuracy:.4f}', r.n_train, r.n_test])
+
+
+def accuracy_table(results: list) -> list:
+    """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1 layout)."""
+    table = summarise(results)
+    columns = sorted({(p, s) for p, _, s in table if s != 'transfer'})
+    classifiers = sorted({c for _, c, _ in table})
+    lines = ['| classifier | ' + ' | '.join(f'{p}, {s}' for p, s in columns) + ' |',
+             '|---|' + '---|' * len(columns)]
+    for clf in classifiers:
+        cells = []
+        for protocol, scheme in columns:
+            entry = table.get((protocol, clf, scheme))
+            if entry is None:
+                cells.append('–')
+            elif scheme == 'random':
+                cells.append(f'{100 * entry["mean"]:.1f} ± {100 * entry["std"]:.1f}')
+            else:
+                cells.append(f'{100 * entry["pooled"]:.1f} (per subject {100 * entry["mean"]:.1f} ± '
+                             f'{100 * entry["std"]:.1f})')
+        lines.append(f'| {clf} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def plot_confusion(result_group: list, title: str, path: Path) -> None:
+    """Row-normalised confusion matrix pooled over folds."""
+    y_true = np.concatenate([r.y_true for r in result_group])
+    y_pred = np.concatenate([r.y_pred for r in result_group])
+    matrix = confusion_matrix(y_true, y_pred, labels=range(len(SURGEMES))).astype(float)
+    matrix /= np.maximum(matrix.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(5, 4.4))
+    ax.imshow(matrix, cmap='Blues', vmin=0, vmax=1)
+    for i in range(len(SURGEMES)):
+        for j in range(len(SURGEMES)):
+            ax.text(j, i, f'{matrix[i, j]:.2f}', ha='center', va='center', fontsize=7,
+                    color='white' if matrix[i, j] > 0.5 else 'black')
+    ax.set_xticks(range(len(SURGEMES)), SURGEMES)
+    ax.set_yticks(range(len(SURGEMES)), SURGEMES)
+    ax.set_xlabel('predicted')
+    ax.set_ylabel('annotated')
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_transfer(results: list, title: str, path: Path) -> None:
+    """Held-out real accuracy against the share of real training data added."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for clf in sorted({r.classifier for r in results}):
+        rows = sorted((float(r.fold), r.accuracy) for r in results if r.classifier == clf)
+        ax.plot([x for x, _ in rows], [100 * y for _, y in rows], marker='o', label=clf)
+    ax.set_xlabel('share of the real training trials added to the simulated ones')
+    ax.set_ylabel('accuracy on held-out real trials (%)')
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(folder: Path, results: list, context: dict) -> Path:
+    """Write ``report.md``, ``results.csv`` and figures; returns the markdown path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_csv(results, folder / 'results.csv')
+    label = context['label']
+    lines = [f'# desk_ros training report — {label}', '',
+             f'- data: `{context["data"]}` ({context["robot"]}, {context["trials"]} trials, '
+             f'{context["segments"]} segments, fingerprint `{context["fingerprint"]}`)',
+             f'- command: `{context["command"]}`',
+             f'- run time: {context["seconds"]:.0f} s on {context["machine"]}', '',
+             '## Reader report', '', '```', context['load_report'], '```', '',
+             '## Accuracy (%)', '',
+             'Protocols: `sequence` = one row per annotated segment resampled to 40 frames; '
+             '`frame` = the study\'s frame-wise rows (14 instantaneous values); `online` = the causal '
+             'window ending at each frame, built by the code the live recognizer runs. '
+             'Random splits split rows (the study\'s protocol; neighbouring frames of one trial land on '
+             'both sides, so frame-level random figures are optimistic); leave-one-subject-out is the '
+             'honest figure for a new operator. ' + context['notes'], '']
+    lines += accuracy_table(results)
+    lines += ['', '## Features', '']
+    lines += [f'- {protocol}: `{spec}`' for protocol, spec in context['specs'].items()]
+    for protocol in sorted({r.protocol for r in results if r.scheme == 'loso'}):
+        table = summarise([r for r in results if r.protocol == protocol and r.scheme == 'loso'])
+        best = max(table, key=lambda k: table[k]['pooled'])
+        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == best]
+        name = f'confusion_{protocol}_{best[1]}_loso.png'
+        plot_confusion(group, f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name)
+        lines += ['', f'![{protocol} confusion]({name})']
+        per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
+        lines += ['', f'{protocol}, {best[1]} per held-out subject: {per_subject}']
+    transfer = [r for r in results if r.scheme == 'transfer']
+    if transfer:
+        plot_transfer(transfer, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
+        lines += ['', '## Domain transfer', '', context['transfer_note'], '',
+                  '| classifier | ' + ' | '.join(sorted({r.fold for r in transfer}, key=float)) + ' |',
+                  '|---|' + '---|' * len({r.fold for r in transfer})]
+        for clf in sorted({r.classifier for r in transfer}):
+            rows = sorted((float(r.fold), r.accuracy) for r in transfer if r.classifier == clf)
+            lines.append(f'| {clf} | ' + ' | '.join(f'{100 * a:.1f}' for _, a in rows) + ' |')
+        lines += ['', '![transfer sweep](transfer_sweep.png)']
+    if context.get('model'):
+        lines += ['', '## Model written', '', context['model']]
+    path = folder / 'report.md'
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path

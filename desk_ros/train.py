@@ -1,0 +1,165 @@
+"""``ros2 run desk_ros train``: the study's experiments, a report, and the online model.
+
+With no ``--data`` it runs on synthetic YuMi-like recordings it writes
+itself (the embedded default); point ``--data`` at ``../shared/desk/yumi``
+for the real files.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from desk_ros import synthetic
+from desk_ros.synthetic import is_synthetic
+from desk_ros.bundle import ModelBundle
+from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, single_threaded
+from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
+from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
+from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.progress import Progress
+from desk_ros.readers import load_folder
+from desk_ros.report import write_report
+
+TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
+DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=1.5)
+DEFAULT_SEQUENCE = dict(variant='raw')
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
+    parser.add_argument('--data', type=Path, help='DESK folder of one robot (default: write synthetic YuMi data)')
+    parser.add_argument('--robot', help='robot of --data (default: detected from the file names)')
+    parser.add_argument('--sim', type=Path, help='simulated-domain folder for the transfer sweep '
+                                                 '(default: synthetic recordings of the same robot)')
+    parser.add_argument('--out', type=Path, default=Path('reports/train'), help='report folder')
+    parser.add_argument('--model', type=Path, help='where to write the online model bundle (.joblib)')
+    parser.add_argument('--model-classifier', default='extra_trees', choices=CLASSIFIERS)
+    parser.add_argument('--classifiers', nargs='+', default=list(CLASSIFIERS), choices=CLASSIFIERS)
+    parser.add_argument('--protocols', nargs='+', default=['sequence', 'frame', 'online', 'transfer'],
+                        choices=['sequence', 'frame', 'online', 'transfer'])
+    parser.add_argument('--repeats', type=int, default=5, help='random 80/20 splits per classifier')
+    parser.add_argument('--stride', type=int, default=3, help='use every n-th frame for frame-level rows')
+    parser.add_argument('--window', type=float, default=DEFAULT_ONLINE['window_seconds'],
+                        help='online window length in seconds')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--synthetic-subjects', type=int, default=4)
+    parser.add_argument('--synthetic-trials', type=int, default=3)
+    return parser.parse_args(argv)
+
+
+def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed: int) -> Path:
+    """A seeded synthetic recording set, written unless already there."""
+    if not is_synthetic(folder):
+        synthetic.generate(folder, robot, subjects, trials, seed)
+    return folder
+
+
+def run(args: argparse.Namespace) -> Path:
+    """Run the experiments of ``args``; returns the report's path."""
+    started = time.monotonic()
+    out = args.out
+    if args.data is None:
+        args.data = synthetic_folder(out / 'data' / 'yumi', 'yumi', args.synthetic_subjects,
+                                     args.synthetic_trials, args.seed)
+    loaded = load_folder(args.data, args.robot, progress=_reading(args.data))
+    trials = [t for t in loaded.trials if t.segments]
+    if not trials:
+        raise SystemExit(f'{args.data}: no annotated trials')
+    label = 'SYNTHETIC data' if is_synthetic(args.data) else 'real data'
+    centres = circular_centres(trials)
+    specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres),
+             'frame': FeatureSpec('raw', frames=1, angle_centres=centres),
+             'online': FeatureSpec(DEFAULT_ONLINE['variant'], coefficients=DEFAULT_ONLINE['coefficients'],
+                                   window_seconds=args.window, angle_centres=centres)}
+    data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online')
+            if p in args.protocols or (p == 'sequence' and 'transfer' in args.protocols)}
+    n_subjects = len({t.subject for t in trials})
+    steps = 0
+    for p in ('sequence', 'frame', 'online'):
+        if p in args.protocols:
+            steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + n_subjects)
+    if 'transfer' in args.protocols:
+        steps += len(args.classifiers) * len(TRANSFER_RATIOS)
+    progress = Progress(steps, 'experiments')
+    results = []
+    for protocol in ('sequence', 'frame', 'online'):
+        if protocol not in args.protocols:
+            continue
+        for clf in args.classifiers:
+            tick = lambda: progress.step(f'{protocol} {clf}')  # noqa: E731
+            if protocol != 'online':
+                results += random_splits(data[protocol], protocol, clf, args.repeats, tick=tick)
+            results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick)
+    transfer_note = ''
+    if 'transfer' in args.protocols:
+        sim_folder = args.sim or synthetic_folder(out / 'data' / f'{loaded.robot}_simulated', loaded.robot,
+                                                  args.synthetic_subjects, args.synthetic_trials, args.seed + 1)
+        simulated = build([t for t in load_folder(sim_folder, loaded.robot).trials if t.segments],
+                          'sequence', specs['sequence'])
+        simulated.subjects = np.char.add('sim-', simulated.subjects.astype(str))
+        for clf in args.classifiers:
+            results += transfer_sweep(simulated, data['sequence'], 'sequence', clf, TRANSFER_RATIOS,
+                                      seed=args.seed, tick=lambda: progress.step(f'transfer {clf}'))
+        transfer_note = (f'Sequence-wise. Simulated domain: `{sim_folder}` '
+                         f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(simulated)} segments). '
+                         f'Real domain: `{args.data}` ({label}); 30 % of its trials are held out once, by trial, '
+                         f'and the column is the share of the remaining real trials added to the simulated ones.')
+    model_text = ''
+    if args.model is not None:
+        model_text = _write_model(args, trials, loaded, data.get('online'), specs['online'], results, label)
+    context = dict(label=label, data=str(args.data), robot=loaded.robot, trials=len(trials),
+                   segments=sum(len(t.segments) for t in trials), fingerprint=fingerprint(trials),
+                   command=_command(), seconds=time.monotonic() - started,
+                   machine=f'{platform.machine()}, {platform.python_version()}, 2 cores',
+                   load_report=loaded.report.summary(), specs={k: v.to_dict() for k, v in specs.items()},
+                   notes=f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) sample; '
+                         f'SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
+                   transfer_title=f'sim-to-real, {label}', transfer_note=transfer_note, model=model_text)
+    return write_report(out, results, context)
+
+
+def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, results, label) -> str:
+    if online is None:
+        online = build(trials, 'online', spec, args.stride)
+    model = single_threaded(make_classifier(args.model_classifier, args.seed).fit(online.features, online.labels))
+    table = summarise([r for r in results if r.protocol == 'online' and r.classifier == args.model_classifier])
+    metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
+               for (_, _, scheme), v in table.items()}
+    bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM,
+                         data_source=f'{args.data} ({label}; {len(trials)} trials)',
+                         data_fingerprint=fingerprint(trials), metrics=metrics, command=_command())
+    card = bundle.save(args.model)
+    size = args.model.stat().st_size / 1e6
+    return f'`{args.model}` ({size:.1f} MB, trained on all {len(online)} online rows), card `{card}`'
+
+
+def _reading(folder: Path) -> Progress:
+    progress = None
+
+    def tick(done, total, name):
+        nonlocal progress
+        progress = progress or Progress(total, f'reading {folder}')
+        progress.step(name)
+    return tick
+
+
+def _command() -> str:
+    return 'train ' + shlex.join(sys.argv[1:])
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``train`` executable."""
+    report = run(parse_args(argv))
+    print(f'report: {report}')
+    print(report.read_text(encoding='utf-8'))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

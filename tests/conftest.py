@@ -1,0 +1,25 @@
+"""Shared fixtures: the real DESK files beside the project, loaded once."""
+from pathlib import Path
+
+import pytest
+
+from desk_ros.readers import load_folder
+
+SHARED_DESK = Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'
+
+
+@pytest.fixture(scope='session')
+def desk_root() -> Path:
+    if not SHARED_DESK.is_dir():
+        pytest.fail(f'the real DESK files are expected at {SHARED_DESK}')
+    return SHARED_DESK
+
+
+@pytest.fixture(scope='session')
+def yumi(desk_root):
+    return load_folder(desk_root / 'yumi')
+
+
+@pytest.fixture(scope='session')
+def taurus(desk_root):
+    return load_folder(desk_root / 'taurus')
