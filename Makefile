@@ -36,7 +36,7 @@ demo: build
 	$(RUN) $(INSTALL)/lib/desk_ros/train --out $(OUT) $(if $(DATA),--data $(DATA)) --model $(OUT)/online_model.joblib
 
 test: build
-	$(RUN) $(BIN)/python -m pytest -q tests
+	$(RUN) $(BIN)/pytest -q tests
 
 clean:
 	rm -rf $(WORK) reports

@@ -11,7 +11,7 @@ from sklearn.svm import SVC
 CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
-MAX_TRAIN_ROWS = {'svm': 6000}
+MAX_TRAIN_ROWS = {'svm': 4000}
 
 
 def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):

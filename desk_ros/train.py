@@ -44,10 +44,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--protocols', nargs='+', default=['sequence', 'frame', 'online', 'transfer'],
                         choices=['sequence', 'frame', 'online', 'transfer'])
     parser.add_argument('--repeats', type=int, default=5, help='random 80/20 splits per classifier')
-    parser.add_argument('--stride', type=int, default=3, help='use every n-th frame for frame-level rows')
+    parser.add_argument('--stride', type=int, default=4, help='use every n-th frame for frame-level rows')
     parser.add_argument('--window', type=float, default=DEFAULT_ONLINE['window_seconds'],
                         help='online window length in seconds')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--data-note', default='', help='provenance of --data, written into the model card')
     parser.add_argument('--synthetic-subjects', type=int, default=4)
     parser.add_argument('--synthetic-trials', type=int, default=3)
     return parser.parse_args(argv)
@@ -132,7 +133,7 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
     bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM,
-                         data_source=f'{args.data} ({label}; {len(trials)} trials)',
+                         data_source=f'{args.data} ({label}; {len(trials)} trials) {args.data_note}'.strip(),
                          data_fingerprint=fingerprint(trials), metrics=metrics, command=_command())
     card = bundle.save(args.model)
     size = args.model.stat().st_size / 1e6

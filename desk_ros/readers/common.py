@@ -101,6 +101,7 @@ def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarr
 def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray],
                path: Path, report: LoadReport) -> ArmSeries:
     """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase."""
+    report.count('rows_read', len(time))
     keep = monotonic_rows(time, path, report)
     return ArmSeries(time=time[keep], frame=frame[keep],
                      joints=None if joints is None else joints[keep])
