@@ -38,6 +38,9 @@ setup(
         'console_scripts': [
             'train = desk_ros.train:main',
             'generate = desk_ros.generate:main',
+            'convert = desk_ros.convert:main',
+            'recognizer = desk_ros.node:main',
+            'evaluate = desk_ros.evaluate:main',
         ],
     },
 )

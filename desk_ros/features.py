@@ -140,9 +140,14 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
     Only samples stamped at or before the end time are used; this is the
     computation the :class:`~desk_ros.recognizer.OnlineRecognizer` runs.
     """
+    return causal_series_features([(arms[a].time, arms[a].frame) for a in ARMS], ends, spec)
+
+
+def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """:func:`causal_features` over (time, frame) pairs, left then right."""
     ends = np.asarray(ends, dtype=float)
     grid = segment_grid(ends - spec.window_seconds, ends, spec.frames)
-    windows = sample_arms(arms, grid, horizon=ends)
+    windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
     return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
 
 

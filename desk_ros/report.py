@@ -51,8 +51,12 @@ def accuracy_table(results: list) -> list:
 
 def plot_confusion(result_group: list, title: str, path: Path) -> None:
     """Row-normalised confusion matrix pooled over folds."""
-    y_true = np.concatenate([r.y_true for r in result_group])
-    y_pred = np.concatenate([r.y_pred for r in result_group])
+    plot_confusion_matrix(np.concatenate([r.y_true for r in result_group]),
+                          np.concatenate([r.y_pred for r in result_group]), title, path)
+
+
+def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, path: Path) -> None:
+    """Row-normalised confusion matrix of surgeme indices, as a PNG."""
     matrix = confusion_matrix(y_true, y_pred, labels=range(len(SURGEMES))).astype(float)
     matrix /= np.maximum(matrix.sum(axis=1, keepdims=True), 1)
     fig, ax = plt.subplots(figsize=(5, 4.4))

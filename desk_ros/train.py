@@ -7,6 +7,7 @@ for the real files.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import platform
 import shlex
 import sys
@@ -40,6 +41,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--out', type=Path, default=Path('reports/train'), help='report folder')
     parser.add_argument('--model', type=Path, help='where to write the online model bundle (.joblib)')
     parser.add_argument('--model-classifier', default='extra_trees', choices=CLASSIFIERS)
+    parser.add_argument('--model-holdout', nargs='+', default=[], metavar='SUBJECT',
+                        help='subjects left out of the written model (to replay them as unseen operators)')
     parser.add_argument('--classifiers', nargs='+', default=list(CLASSIFIERS), choices=CLASSIFIERS)
     parser.add_argument('--protocols', nargs='+', default=['sequence', 'frame', 'online', 'transfer'],
                         choices=['sequence', 'frame', 'online', 'transfer'])
@@ -126,6 +129,14 @@ def run(args: argparse.Namespace) -> Path:
 
 
 def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, results, label) -> str:
+    holdout = set(args.model_holdout)
+    unknown = holdout - {t.subject for t in trials}
+    if unknown:
+        raise SystemExit(f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}')
+    if holdout:
+        trials = [t for t in trials if t.subject not in holdout]
+        spec = replace(spec, angle_centres=circular_centres(trials))
+        online = None
     if online is None:
         online = build(trials, 'online', spec, args.stride)
     model = single_threaded(make_classifier(args.model_classifier, args.seed).fit(online.features, online.labels))
@@ -133,7 +144,9 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
     bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM,
-                         data_source=f'{args.data} ({label}; {len(trials)} trials) {args.data_note}'.strip(),
+                         data_source=(f'{args.data} ({label}; {len(trials)} trials'
+                                      + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
+                                      + f') {args.data_note}').strip(),
                          data_fingerprint=fingerprint(trials), metrics=metrics, command=_command())
     card = bundle.save(args.model)
     size = args.model.stat().st_size / 1e6

@@ -1,0 +1,17 @@
+# Parameters of `ros2 run desk_ros recognizer --ros-args --params-file config/recognizer.yaml`.
+# Every value shown is the default; `model` defaults to the shipped YuMi model.
+recognizer:
+  ros__parameters:
+    # model: /path/to/online_model.joblib
+    window_seconds: 0.0          # 0: the bundle's window; any other value must equal it
+    trigger: reference           # 'reference': classify at every left-arm pose; 'rate': at rate_hz
+    rate_hz: 30.0
+    staleness_limit: 0.5         # s; an arm whose newest sample is older says nothing
+    max_rate_hz: 1000.0          # highest input rate the ring buffers are sized for
+    diagnostics_period: 1.0
+    gripper_closed: 0.0          # position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
+    gripper_open: 1.0            # position[0] of an open gripper (dVRK jaw: about 1.0 rad)
+    left_pose_topic: /desk/left/pose
+    right_pose_topic: /desk/right/pose
+    left_gripper_topic: /desk/left/gripper
+    right_gripper_topic: /desk/right/gripper

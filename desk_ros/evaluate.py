@@ -1,0 +1,194 @@
+"""``ros2 run desk_ros evaluate``: replay bags through the recognizer and score it.
+
+``--mode offline`` pushes each bag's messages through the OnlineRecognizer
+in this process as fast as it goes; ``--mode live`` starts the installed
+recognizer node and publishes the bag to it over DDS at ``--speed``;
+``--mode both`` does both and reports how far they agree. Scores are
+frame accuracy, macro and per-class F1, segmental edit score and confusion
+(PNG); the live run adds label latency and input dropped.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.bag import read_bag
+from desk_ros.bundle import load_bundle
+from desk_ros.live import LiveResult, live_replay
+from desk_ros.node import default_model_path
+from desk_ros.recognizer import OnlineRecognizer, stamp_key
+from desk_ros.replay import replay
+from desk_ros.report import plot_confusion_matrix
+from desk_ros.scoring import score
+from desk_ros.trial import SURGEMES, label_at
+
+ANOMALY_PREFIXES = ('late_', 'rejected_out_of_order_')
+
+
+@dataclass
+class Agreement:
+    """Offline and live labels compared on the frames the live run scored."""
+
+    compared: int
+    agreeing: int
+    live_only: int                 # live labels with no offline label at the same stamp
+    input_anomalies: dict = field(default_factory=dict)   # late / out-of-order / dropped input, counted
+
+    @property
+    def share(self) -> float:
+        return self.agreeing / self.compared if self.compared else float('nan')
+
+    @property
+    def explained(self) -> bool:
+        """True when every disagreement has counted late, out-of-order or dropped input behind it."""
+        return self.agreeing == self.compared or sum(self.input_anomalies.values()) > 0
+
+
+@dataclass
+class BagEvaluation:
+    """One bag's scores, offline and (when run) live."""
+
+    bag: Path
+    duration_s: float
+    offline: dict
+    offline_seconds: float
+    offline_frames: tuple          # (stamps, labels)
+    live: Optional[dict] = None
+    live_result: Optional[LiveResult] = None
+    agreement: Optional[Agreement] = None
+
+
+def compare(offline_stamps, offline_labels, live: LiveResult) -> Agreement:
+    """How often the live node said what the offline replay says at the same stamp."""
+    offline = {stamp_key(s): int(l) for s, l in zip(offline_stamps, offline_labels)}
+    matched = [(offline[stamp_key(s)], int(l)) for s, l in zip(live.stamps, live.labels) if stamp_key(s) in offline]
+    anomalies = {k: int(v) for k, v in live.node_counts.items()
+                 if k.startswith(ANOMALY_PREFIXES) and int(v) > 0}
+    anomalies.update({f'dropped_{k}': v for k, v in live.dropped().items() if v > 0})
+    return Agreement(len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies)
+
+
+def latency_ms(latencies_s: np.ndarray) -> dict:
+    """p50, p95 and p99 of latencies, in milliseconds."""
+    if len(latencies_s) == 0:
+        return {'p50': float('nan'), 'p95': float('nan'), 'p99': float('nan')}
+    return {f'p{q}': float(1e3 * np.percentile(latencies_s, q)) for q in (50, 95, 99)}
+
+
+def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
+                 domain_id: Optional[int] = None) -> BagEvaluation:
+    """Score one bag in ``mode`` ('offline', 'live' or 'both')."""
+    contents = read_bag(path)
+    if not contents.segments:
+        raise SystemExit(f'{path}: the bag has no /desk/annotations messages to score against')
+    stamps = [m.stamp for m in contents.messages]
+    duration = (max(stamps) - min(stamps)) if stamps else 0.0
+    started = time.perf_counter()
+    recognizer = OnlineRecognizer(load_bundle(model, protocol='online'))
+    offline_stamps, offline_labels = replay(contents, recognizer)
+    seconds = time.perf_counter() - started
+    result = BagEvaluation(Path(path), duration, score(offline_stamps, offline_labels, contents.segments),
+                           seconds, (offline_stamps, offline_labels))
+    result.offline['skipped'] = {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))}
+    if mode in ('live', 'both'):
+        live = live_replay(contents, model, speed=speed, domain_id=domain_id)
+        result.live_result = live
+        result.live = score(live.stamps, live.labels, contents.segments)
+        result.live.update(latency_ms=latency_ms(live.latencies_s), dropped=live.dropped(),
+                           labels=len(live.stamps), returncode=live.returncode)
+        result.agreement = compare(offline_stamps, offline_labels, live)
+    return result
+
+
+def _row(name: str, scores: dict) -> str:
+    return (f'| {name} | {scores["frames_scored"]} | {100 * scores["frame_accuracy"]:.1f} | '
+            f'{100 * scores["macro_f1"]:.1f} | {scores["edit_score"]:.1f} |')
+
+
+def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Path:
+    """evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f'# desk_ros replay evaluation', '', f'- model: `{model}`', f'- live speed: {speed:g}x real time', '',
+             '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score |', '|---|---|---|---|---|']
+    record = []
+    for r in results:
+        lines.append(_row(f'{r.bag.name} offline', r.offline))
+        entry = {'bag': str(r.bag), 'duration_s': r.duration_s,
+                 'offline': _plain(r.offline), 'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9)}
+        if r.live is not None:
+            lines.append(_row(f'{r.bag.name} live', r.live))
+            entry['live'] = _plain(r.live)
+            entry['agreement'] = {'compared': r.agreement.compared, 'agreeing': r.agreement.agreeing,
+                                  'share': r.agreement.share, 'live_only': r.agreement.live_only,
+                                  'input_anomalies': r.agreement.input_anomalies}
+        record.append(entry)
+    lines += ['']
+    for r in results:
+        lines.append(f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording, offline replay '
+                     f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected offline: '
+                     f'{r.offline["skipped"] or "none"}')
+        if r.live is not None:
+            a = r.agreement
+            lat = r.live['latency_ms']
+            lines.append(f'  - live: {r.live["labels"]} labels; latency p50 {lat["p50"]:.2f} ms, p95 '
+                         f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped {r.live["dropped"]}; '
+                         f'node exit code {r.live["returncode"]}')
+            lines.append(f'  - offline and live agree on {a.agreeing}/{a.compared} frames ({100 * a.share:.2f} %); '
+                         f'late, out-of-order or dropped input: {a.input_anomalies or "none"}')
+    for mode in ('offline', 'live'):
+        pairs = [_truth_and_prediction(r, mode) for r in results if getattr(r, mode) is not None]
+        if pairs:
+            truth = np.concatenate([t for t, _ in pairs])
+            predicted = np.concatenate([p for _, p in pairs])
+            plot_confusion_matrix(truth, predicted, f'replay ({mode}), {len(pairs)} bags', out / f'confusion_{mode}.png')
+            lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
+    (out / 'evaluation.json').write_text(json.dumps(record, indent=2), encoding='utf-8')
+    path = out / 'evaluation.md'
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path
+
+
+def _truth_and_prediction(result: BagEvaluation, mode: str):
+    if mode == 'offline':
+        stamps, labels = result.offline_frames
+    else:
+        stamps, labels = result.live_result.stamps, result.live_result.labels
+    segments = read_bag(result.bag).segments
+    truth = label_at(segments, np.asarray(stamps, dtype=float))
+    keep = truth >= 0
+    return truth[keep], np.asarray(labels)[keep]
+
+
+def _plain(scores: dict) -> dict:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in scores.items()}
+
+
+def main(argv=None) -> int:
+    """Evaluate every bag given and write the evaluation report."""
+    parser = argparse.ArgumentParser(prog='evaluate', description=__doc__.splitlines()[0])
+    parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders written by `convert`')
+    parser.add_argument('--model', type=Path, default=None, help='online model bundle (default: the shipped one)')
+    parser.add_argument('--mode', choices=('offline', 'live', 'both'), default='both')
+    parser.add_argument('--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time')
+    parser.add_argument('--domain-id', type=int, default=None, help='ROS domain for the live run')
+    parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
+    args = parser.parse_args(argv)
+    model = args.model or Path(default_model_path())
+    results = []
+    for i, bag in enumerate(args.bags, start=1):
+        print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)
+        results.append(evaluate_bag(bag, model, args.mode, args.speed, args.domain_id))
+    path = write_evaluation(results, args.out, model, args.speed)
+    print(path.read_text())
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

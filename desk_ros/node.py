@@ -1,0 +1,187 @@
+"""``ros2 run desk_ros recognizer``: the live node, a thin shell around OnlineRecognizer."""
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter, deque
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
+
+from desk_ros.bundle import BundleMismatch, load_bundle
+from desk_ros.frames import normalise_opening
+from desk_ros.recognizer import OnlineRecognizer, Recognition, stamp_key, stamp_seconds
+from desk_ros.trial import ARMS
+
+DEFAULT_MODEL = 'yumi_online.joblib'
+
+
+def default_model_path() -> str:
+    """The shipped YuMi model: share/desk_ros/models of the install, else the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory('desk_ros')) / 'models' / DEFAULT_MODEL
+        if path.is_file():
+            return str(path)
+    except Exception:  # no ament index: running from a source checkout
+        pass
+    return str(Path(__file__).resolve().parents[1] / 'models' / DEFAULT_MODEL)
+
+
+class RecognizerNode(Node):
+    """Subscribes to both arms' pose and gripper, publishes surgeme labels and diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recognizer', **kwargs)
+        self._declare()
+        get = lambda name: self.get_parameter(name).value  # noqa: E731
+        bundle = load_bundle(get('model'), protocol='online')
+        window = get('window_seconds')
+        if window and abs(window - bundle.spec.window_seconds) > 1e-9:
+            raise BundleMismatch(f'{get("model")}: the bundle was trained on {bundle.spec.window_seconds:g} s '
+                                 f'windows, window_seconds asks for {window:g} s')
+        self.core = OnlineRecognizer(bundle, get('staleness_limit'), get('trigger'), get('max_rate_hz'))
+        self.gripper_range = (get('gripper_closed'), get('gripper_open'))
+        self.declare_parameter('classes', list(bundle.classes), ParameterDescriptor(
+            description='class order of ~/surgeme_probabilities', read_only=True))
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
+        self.proba_pub = self.create_publisher(Float32MultiArray, '~/surgeme_probabilities', reliable)
+        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        # Gripper subscriptions first: when a pose and its gripper reading are
+        # both waiting, the executor serves them in creation order.
+        for arm in ARMS:
+            self.create_subscription(JointState, get(f'{arm}_gripper_topic'),
+                                     lambda msg, arm=arm: self._on_gripper(arm, msg), qos_profile_sensor_data)
+        for arm in ARMS:
+            self.create_subscription(PoseStamped, get(f'{arm}_pose_topic'),
+                                     lambda msg, arm=arm: self._on_pose(arm, msg), qos_profile_sensor_data)
+        if get('trigger') == 'rate':
+            self.create_timer(1.0 / get('rate_hz'), self._on_timer)
+        self.create_timer(get('diagnostics_period'), self._publish_diagnostics)
+        self.latencies = deque(maxlen=2000)
+        self.published = 0
+        self._rate_base = (time.monotonic(), Counter())
+        self.get_logger().info(f'loaded {get("model")}: {bundle.classifier_name}, {bundle.spec.variant}, '
+                               f'{bundle.spec.window_seconds:g} s window, trigger {get("trigger")}')
+
+    def _declare(self) -> None:
+        def number(name, value, low, high, text):
+            self.declare_parameter(name, value, ParameterDescriptor(
+                type=ParameterType.PARAMETER_DOUBLE, description=text,
+                floating_point_range=[FloatingPointRange(from_value=low, to_value=high)]))
+        self.declare_parameter('model', default_model_path(), ParameterDescriptor(
+            description='model bundle (.joblib) of an online model', read_only=True))
+        number('window_seconds', 0.0, 0.0, 30.0, 'window length; 0 takes the bundle\'s, another value must equal it')
+        self.declare_parameter('trigger', 'reference', ParameterDescriptor(
+            description="'reference': classify at every reference-arm pose; 'rate': at rate_hz", read_only=True))
+        number('rate_hz', 30.0, 0.1, 1000.0, 'classification rate when trigger is rate')
+        number('staleness_limit', 0.5, 0.01, 10.0, 'an arm whose newest sample is older than this (s) is stale')
+        number('max_rate_hz', 1000.0, 1.0, 10000.0, 'highest input rate the window buffers are sized for')
+        number('diagnostics_period', 1.0, 0.1, 60.0, 'seconds between /diagnostics messages')
+        number('gripper_closed', 0.0, -1000.0, 1000.0, 'position[0] of a closed gripper')
+        number('gripper_open', 1.0, -1000.0, 1000.0, 'position[0] of an open gripper')
+        for arm in ARMS:
+            self.declare_parameter(f'{arm}_pose_topic', f'/desk/{arm}/pose')
+            self.declare_parameter(f'{arm}_gripper_topic', f'/desk/{arm}/gripper')
+        if self.get_parameter('trigger').value not in ('reference', 'rate'):
+            raise ValueError(f"trigger must be 'reference' or 'rate', not {self.get_parameter('trigger').value!r}")
+        if self.get_parameter('gripper_closed').value == self.get_parameter('gripper_open').value:
+            raise ValueError('gripper_closed and gripper_open must differ')
+
+    def _on_gripper(self, arm: str, msg: JointState) -> None:
+        if len(msg.position) == 0:
+            self.core.counts[f'rejected_empty_{arm}_gripper'] += 1
+            return
+        opening, _ = normalise_opening([msg.position[0]], *self.gripper_range)
+        self.core.push_gripper(arm, stamp_seconds(msg.header.stamp), float(opening[0]))
+
+    def _on_pose(self, arm: str, msg: PoseStamped) -> None:
+        arrived = time.perf_counter()
+        p, q = msg.pose.position, msg.pose.orientation
+        result = self.core.push_pose(arm, stamp_seconds(msg.header.stamp), (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+        if result is not None:
+            self._publish(result, arrived)
+
+    def _on_timer(self) -> None:
+        result = self.core.classify()
+        if result is not None:
+            self._publish(result, time.perf_counter())
+
+    def _publish(self, result: Recognition, arrived: float) -> None:
+        self.label_pub.publish(String(data=result.label))
+        stamped = Header(frame_id=result.label)
+        stamped.stamp.sec, stamped.stamp.nanosec = divmod(stamp_key(result.stamp), 1_000_000_000)
+        self.stamped_pub.publish(stamped)
+        proba = Float32MultiArray(data=[float(v) for v in result.probabilities])
+        proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.bundle.classes),
+                                                size=len(result.probabilities), stride=1)]
+        self.proba_pub.publish(proba)
+        self.published += 1
+        self.latencies.append(time.perf_counter() - arrived)
+
+    def _publish_diagnostics(self) -> None:
+        counts = self.core.counts
+        now_mono = time.monotonic()
+        base_time, base_counts = self._rate_base
+        elapsed = max(now_mono - base_time, 1e-9)
+        values = {k: str(v) for k, v in sorted(counts.items())}
+        for arm in ARMS:
+            for kind in ('pose', 'gripper'):
+                key = f'received_{arm}_{kind}'
+                values[f'{arm}_{kind}_rate_hz'] = f'{(counts[key] - base_counts[key]) / elapsed:.1f}'
+        self._rate_base = (now_mono, Counter(counts))
+        values['labels_published'] = str(self.published)
+        if self.latencies:
+            latencies = np.sort(np.asarray(self.latencies))
+            for q in (50, 99):
+                values[f'processing_latency_p{q}_ms'] = f'{1e3 * np.percentile(latencies, q):.3f}'
+        for arm in ARMS:
+            last = self.core.buffers[arm].last
+            known = np.isfinite(last)
+            values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
+            values[f'{arm}_window_gap_s'] = (f'{self.core.buffers[self.core.reference_arm].last - last:.3f}'
+                                             if known else 'none')
+        reason = '' if self.core.last_reason == 'classifying' else self.core.last_reason
+        rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
+        level = DiagnosticStatus.OK if not reason and not rejected else DiagnosticStatus.WARN
+        message = reason or 'classifying'
+        if rejected:
+            message += f'; {rejected} input messages rejected'
+        status = DiagnosticStatus(level=level, name='desk_ros: recognizer', hardware_id='desk_ros',
+                                  message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(array)
+
+
+def main(args=None) -> int:
+    """Set up, spin until Ctrl-C, shut down cleanly."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecognizerNode()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except (BundleMismatch, ValueError) as exc:
+        print(f'recognizer: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""``ros2 run desk_ros pipeline``: the main job, end to end.
+
+recordings (synthetic by default, or a DESK folder) -> rosbag2 bags ->
+training report and an online model that has not seen the held-out
+subject -> live replay of that subject's bags through the recognizer node
+-> one summary. Every figure on synthetic recordings is labelled so.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+from desk_ros import synthetic
+from desk_ros.convert import bag_name, convert_folder
+from desk_ros.evaluate import evaluate_bag, write_evaluation
+from desk_ros.readers import load_folder
+from desk_ros.train import parse_args as train_args
+from desk_ros.train import run as train
+from desk_ros.train import synthetic_folder
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='pipeline', description=__doc__.splitlines()[0])
+    parser.add_argument('--data', type=Path, help='DESK folder of one robot (default: synthetic YuMi recordings)')
+    parser.add_argument('--out', type=Path, default=Path('reports/pipeline'))
+    parser.add_argument('--holdout', help='subject replayed live and left out of the model (default: the last)')
+    parser.add_argument('--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time')
+    parser.add_argument('--replay-trials', type=int, default=0,
+                        help="replay at most this many of the held-out subject's trials (0: all)")
+    parser.add_argument('--domain-id', type=int, default=None)
+    parser.add_argument('--train-args', default='', help='extra arguments for the training step, one string')
+    return parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> Path:
+    """Run every step; returns the summary's path."""
+    out = args.out
+    data = args.data
+    if data is None:
+        data = synthetic_folder(out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0)
+    label = 'SYNTHETIC data' if synthetic.is_synthetic(data) else 'real data'
+    subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
+    holdout = args.holdout or subjects[-1]
+    if holdout not in subjects:
+        raise SystemExit(f'--holdout {holdout}: no annotated trials of that subject in {data}')
+
+    bags = out / 'bags'
+    if bags.exists():
+        shutil.rmtree(bags)
+    loaded, summaries = convert_folder(data, bags)
+    model = out / 'training' / 'online_model.joblib'
+    report = train(train_args(['--data', str(data), '--out', str(out / 'training'), '--model', str(model),
+                               '--model-holdout', holdout] + args.train_args.split()))
+
+    replayed = [bags / bag_name(t) for t in loaded.trials if t.subject == holdout and t.segments]
+    if args.replay_trials:
+        replayed = replayed[:args.replay_trials]
+    results = []
+    for i, bag in enumerate(replayed, start=1):
+        print(f'live replay [{i}/{len(replayed)}] {bag.name} at {args.speed:g}x', file=sys.stderr, flush=True)
+        results.append(evaluate_bag(bag, model, 'both', args.speed, args.domain_id))
+    evaluation = write_evaluation(results, out / 'evaluation', model, args.speed)
+
+    lines = [f'# desk_ros pipeline — {label}', '',
+             f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
+             f'- bags: `{bags}` ({len(summaries)} written; '
+             f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the reader report)',
+             f'- training report: `{report}`',
+             f'- model: `{model}` (subject {holdout} held out)',
+             f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`', '']
+    lines += evaluation.read_text(encoding='utf-8').splitlines()[4:]
+    summary = out / 'SUMMARY.md'
+    summary.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return summary
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``pipeline`` executable."""
+    summary = run(parse_args(argv))
+    print(summary.read_text(encoding='utf-8'))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""The ROS-free OnlineRecognizer: what it says, when it stays quiet, and why."""
+import numpy as np
+import pytest
+
+from desk_ros.bag import read_bag, write_bag
+from desk_ros.bundle import ModelBundle
+from desk_ros.classifiers import make_classifier
+from desk_ros.dataset import trigger_times
+from desk_ros.features import FeatureSpec, causal_features, circular_centres
+from desk_ros.recognizer import ArmBuffer, OnlineRecognizer
+from desk_ros.replay import replay
+
+IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+@pytest.fixture(scope='module')
+def real_trial(yumi):
+    return next(t for t in yumi.trials if t.segments)
+
+
+@pytest.fixture(scope='module')
+def bundle(yumi):
+    """An untrained-looking but real forest over the real spec (labels do not matter here)."""
+    spec = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
+                       angle_centres=circular_centres(yumi.trials[:3]))
+    rng = np.random.default_rng(0)
+    model = make_classifier('extra_trees').fit(rng.normal(size=(70, spec.size)), np.arange(70) % 7)
+    return ModelBundle(model, 'extra_trees', 'online', spec)
+
+
+def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1)):
+    """Poses (and a gripper reading before each) of still arms at ``stamps``; returns the recognitions."""
+    out = []
+    for stamp in stamps:
+        for arm in arms:
+            recognizer.push_gripper(arm, stamp, 0.5)
+            result = recognizer.push_pose(arm, stamp, position, IDENTITY)
+            if result is not None:
+                out.append(result)
+    return out
+
+
+def test_ring_buffer_keeps_the_newest_samples_in_order():
+    buffer = ArmBuffer(4)
+    for i in range(10):
+        buffer.push(float(i), np.full(7, i))
+    time, frame = buffer.view()
+    assert time.tolist() == [6.0, 7.0, 8.0, 9.0]
+    assert frame[:, 0].tolist() == [6, 7, 8, 9]
+    assert buffer.first == 6.0 and buffer.last == 9.0
+
+
+def test_says_nothing_until_the_window_is_full_then_labels_every_reference_pose(bundle):
+    recognizer = OnlineRecognizer(bundle)
+    results = feed(recognizer, np.arange(0, 3.0, 0.1))
+    assert results and results[0].stamp >= 1.5 - 1e-9
+    assert 'window not full' in OnlineRecognizer(bundle).ready(0.0)
+    assert recognizer.counts['skipped_window_not_full'] == 15
+    assert [r.stamp for r in results] == pytest.approx(np.arange(1.5, 3.0, 0.1))
+    assert results[0].probabilities.sum() == pytest.approx(1.0)
+
+
+def test_a_stale_arm_silences_the_recognizer_and_says_which(bundle):
+    recognizer = OnlineRecognizer(bundle, staleness_limit_s=0.5)
+    feed(recognizer, np.arange(0, 2.0, 0.1))
+    assert feed(recognizer, np.arange(2.0, 3.0, 0.1), arms=('left',)) != []  # right still fresh until 2.4
+    assert recognizer.classify(3.0) is None
+    assert 'right arm is stale' in recognizer.last_reason
+    assert recognizer.counts['skipped_stale'] > 0
+
+
+def test_time_jumping_back_resets_the_window(bundle):
+    recognizer = OnlineRecognizer(bundle)
+    assert feed(recognizer, np.arange(100.0, 102.0, 0.1))
+    assert feed(recognizer, np.arange(10.0, 11.0, 0.1)) == []   # the window refills first
+    assert recognizer.counts['resets'] == 1
+    assert feed(recognizer, np.arange(11.0, 12.0, 0.1))
+
+
+def test_malformed_and_out_of_order_samples_are_rejected_and_counted(bundle):
+    recognizer = OnlineRecognizer(bundle)
+    feed(recognizer, np.arange(0, 2.0, 0.1))
+    before = recognizer.counts['classified']
+    assert recognizer.push_pose('left', 2.1, (np.nan, 0, 0), IDENTITY) is None
+    assert recognizer.push_pose('left', 2.1, (0, 0, 0), (0, 0, 0, 0)) is None
+    assert recognizer.push_pose('left', float('inf'), (0, 0, 0), IDENTITY) is None
+    assert recognizer.push_gripper('left', 2.1, float('nan')) is False
+    assert recognizer.push_pose('left', 1.85, (0, 0, 0), IDENTITY) is None  # 0.05 s back: out of order
+    assert recognizer.counts['rejected_nonfinite_left_pose'] == 2
+    assert recognizer.counts['rejected_zero_quaternion_left_pose'] == 1
+    assert recognizer.counts['rejected_nonfinite_left_gripper'] == 1
+    assert recognizer.counts['rejected_out_of_order_left_pose'] == 1
+    assert recognizer.counts['resets'] == 0 and recognizer.counts['classified'] == before
+    assert feed(recognizer, [2.2])  # and it carries on
+
+
+def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, bundle, tmp_path):
+    """Training and inference share one feature path: replaying a real trial reproduces its rows."""
+    write_bag(real_trial, tmp_path / 'bag')
+    contents = read_bag(tmp_path / 'bag')
+    captured = {}
+    recognizer = OnlineRecognizer(bundle)
+    predict = bundle.predict_proba
+    bundle_proxy = recognizer.bundle
+
+    class Capture:
+        def __getattr__(self, name):
+            return getattr(bundle_proxy, name)
+
+        def predict_proba(self, features):
+            captured[recognizer.buffers['left'].last] = features[0]
+            return predict(features)
+
+    recognizer.bundle = Capture()
+    stamps, _ = replay(contents, recognizer)
+    # bag stamps are whole nanoseconds; at epoch scale a float second is only good to 0.24 us
+    times = trigger_times(real_trial, bundle.spec)
+    nearest = times[np.abs(times[None, :] - stamps[:, None]).argmin(axis=1)]
+    assert np.abs(nearest - stamps).max() < 1e-6
+    assert len(stamps) > 0.95 * len(times)
+    expected = causal_features(real_trial.arms, nearest, bundle.spec)
+    got = np.array([captured[s] for s in stamps])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
