@@ -23,3 +23,14 @@ def yumi(desk_root):
 @pytest.fixture(scope='session')
 def taurus(desk_root):
     return load_folder(desk_root / 'taurus')
+
+
+@pytest.fixture(scope='session')
+def synthetic_model(tmp_path_factory) -> Path:
+    """An online model trained on the default synthetic YuMi recordings (seed 0), none of the sample bag's."""
+    from desk_ros.train import main as train_main
+    out = tmp_path_factory.mktemp('synthetic_model')
+    model = out / 'online.joblib'
+    assert train_main(['--out', str(out / 'report'), '--protocols', 'online', '--classifiers', 'extra_trees',
+                       '--model', str(model)]) == 0
+    return model

@@ -1,0 +1,98 @@
+"""A real DDS graph for tests: an isolated domain on localhost, a probe node and helpers."""
+from __future__ import annotations
+
+import itertools
+import os
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, Header, String
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+_DOMAINS = itertools.count(100 + os.getpid() % 50 * 2)
+
+
+def next_domain_id() -> int:
+    """A ROS domain id no other test of this run uses."""
+    return next(_DOMAINS) % 230
+
+
+class Graph:
+    """One rclpy context on its own domain, with a probe that talks to the node under test."""
+
+    def __init__(self, topics: dict | None = None, node_name: str = 'recognizer'):
+        self.domain_id = next_domain_id()
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.probe = Node('probe', context=self.context)
+        self.executor.add_node(self.probe)
+        topics = topics or {}
+        self.pose_pub = {arm: self.probe.create_publisher(
+            PoseStamped, topics.get(f'{arm}_pose', f'/desk/{arm}/pose'), qos_profile_sensor_data)
+            for arm in ('left', 'right')}
+        self.gripper_pub = {arm: self.probe.create_publisher(
+            JointState, topics.get(f'{arm}_gripper', f'/desk/{arm}/gripper'), qos_profile_sensor_data)
+            for arm in ('left', 'right')}
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.labels, self.probabilities, self.stamped, self.diagnostics = [], [], [], []
+        self.probe.create_subscription(String, f'/{node_name}/surgeme', self.labels.append, reliable)
+        self.probe.create_subscription(Float32MultiArray, f'/{node_name}/surgeme_probabilities',
+                                       self.probabilities.append, reliable)
+        self.probe.create_subscription(Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable)
+        self.probe.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable)
+        self.nodes = []
+
+    def add(self, node: Node) -> Node:
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, condition, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return condition()
+
+    def wait_connected(self, timeout: float = 20.0) -> None:
+        ok = self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in
+                                         list(self.pose_pub.values()) + list(self.gripper_pub.values())),
+                             timeout)
+        assert ok, 'the node under test never subscribed to the input topics'
+        self.spin_until(lambda: False, 0.3)
+
+    def send(self, arm: str, stamp: float, position=(0.3, 0.0, 0.1), quaternion=(0.0, 0.0, 0.0, 1.0),
+             gripper=(0.5,), core=None) -> None:
+        """Publish a gripper reading then a pose; with ``core``, wait until the node has both."""
+        sec, nsec = divmod(int(round(stamp * 1e9)), 1_000_000_000)
+        joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
+        joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec
+        self._deliver(self.gripper_pub[arm], joint, core, f'received_{arm}_gripper')
+        pose = PoseStamped()
+        pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nsec
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, position)
+        o = pose.pose.orientation
+        o.x, o.y, o.z, o.w = map(float, quaternion)
+        self._deliver(self.pose_pub[arm], pose, core, f'received_{arm}_pose')
+
+    def _deliver(self, publisher, msg, core, counter: str) -> None:
+        before = core.counts[counter] if core is not None else 0
+        publisher.publish(msg)
+        if core is not None:
+            assert self.spin_until(lambda: core.counts[counter] > before, 5.0), \
+                f'the node never received a message on {publisher.topic_name}'
+
+    def close(self) -> None:
+        for node in self.nodes:
+            node.destroy_node()
+        self.probe.destroy_node()
+        rclpy.try_shutdown(context=self.context)

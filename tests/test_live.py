@@ -1,0 +1,66 @@
+"""Replay evaluation: the sample bag through the core offline and through the node live."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from desk_ros.bag import read_bag
+from desk_ros.evaluate import evaluate_bag, main as evaluate_main
+from desk_ros.scoring import edit_score, score
+from desk_ros.trial import Segment
+
+SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
+
+
+def test_edit_score_counts_segment_edits_not_frames():
+    assert edit_score(np.array([0, 0, 1, 1, 2]), np.array([0, 1, 1, 1, 2])) == 100.0
+    assert edit_score(np.array([0, 1, 2]), np.array([0, 2])) == pytest.approx(100 * (1 - 1 / 3))
+    assert edit_score(np.array([0, 0, 0]), np.array([0, 1, 0])) == pytest.approx(100 * (1 - 2 / 3))
+
+
+def test_frames_outside_every_segment_are_not_scored():
+    segments = [Segment('S1', 0.0, 1.0, True, 1), Segment('S2', 2.0, 3.0, True, 2)]
+    result = score(np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments)
+    assert result['frames_scored'] == 2 and result['frames_unlabelled'] == 1
+    assert result['frame_accuracy'] == 1.0
+
+
+@pytest.fixture(scope='module')
+def live_evaluation(synthetic_model):
+    return evaluate_bag(SAMPLE, synthetic_model, 'both', speed=2.0)
+
+
+def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluation):
+    live = live_evaluation.live
+    assert live['returncode'] == 0                      # the node shut down cleanly on Ctrl-C
+    assert live['frames_scored'] > 500
+    assert live['frame_accuracy'] >= 0.85               # SYNTHETIC data; measured 0.930
+    assert all(v == 0 for v in live['dropped'].values())
+    assert live_evaluation.live_result.unmatched_labels == 0
+    assert live['latency_ms']['p99'] < 100
+
+
+def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(live_evaluation):
+    agreement = live_evaluation.agreement
+    assert agreement.compared >= 0.99 * len(live_evaluation.live_result.stamps)
+    assert agreement.share >= 0.99
+    assert agreement.explained, f'{agreement.compared - agreement.agreeing} disagreements with no late input'
+    offline = live_evaluation.offline
+    assert abs(offline['frame_accuracy'] - live_evaluation.live['frame_accuracy']) <= 0.01
+
+
+def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp_path, capsys):
+    assert evaluate_main([str(SAMPLE), '--model', str(synthetic_model), '--mode', 'offline',
+                          '--out', str(tmp_path)]) == 0
+    text = (tmp_path / 'evaluation.md').read_text()
+    assert 'synthetic_yumi_S1_T1 offline' in text and 'real time' in text
+    assert (tmp_path / 'confusion_offline.png').stat().st_size > 1000
+    assert (tmp_path / 'evaluation.json').is_file()
+
+
+def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_model):
+    from desk_ros.bag import write_bag
+    write_bag(taurus.trials[0], tmp_path / 'taurus')
+    assert read_bag(tmp_path / 'taurus').segments == []
+    with pytest.raises(SystemExit, match='no /desk/annotations'):
+        evaluate_bag(tmp_path / 'taurus', synthetic_model, 'offline')

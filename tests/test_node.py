@@ -1,0 +1,153 @@
+"""The recognizer node on a real DDS graph (isolated domain on localhost)."""
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from desk_ros.bundle import BundleMismatch, ModelBundle
+from desk_ros.features import FeatureSpec
+from desk_ros.live import recognizer_executable
+from desk_ros.node import RecognizerNode
+from desk_ros.trial import SURGEMES
+from rosgraph import Graph
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'recognizer.yaml'
+RATE = 20.0   # Hz of the test's stamps
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def start(graph, **parameters):
+    overrides = [Parameter(k, value=v) for k, v in parameters.items()]
+    node = graph.add(RecognizerNode(context=graph.context, parameter_overrides=overrides))
+    graph.wait_connected()
+    return node
+
+
+def fill(graph, node, start_s, seconds, arms=('left', 'right'), **pose):
+    for i in range(int(round(seconds * RATE))):
+        for arm in arms:
+            graph.send(arm, start_s + i / RATE, core=node.core, **pose)
+
+
+def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_window_is_full(graph):
+    node = start(graph)
+    window = node.core.spec.window_seconds
+    fill(graph, node, 1000.0, window + 1.0)
+    expected = int(round(1.0 * RATE))
+    assert graph.spin_until(lambda: len(graph.stamped) >= expected)
+    assert abs(len(graph.stamped) - expected) <= 1
+    assert all(msg.data in SURGEMES for msg in graph.labels)
+    proba = graph.probabilities[-1]
+    assert len(proba.data) == 7 and math.isclose(sum(proba.data), 1.0, rel_tol=1e-5)
+    assert proba.layout.dim[0].label == ','.join(SURGEMES)
+    last = graph.stamped[-1]
+    assert last.stamp.sec + last.stamp.nanosec * 1e-9 == pytest.approx(1000.0 + (window + 1.0) - 1 / RATE)
+    assert node.get_parameter('classes').value == list(SURGEMES)
+
+
+def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
+    node = start(graph, diagnostics_period=0.2, staleness_limit=0.3)
+    fill(graph, node, 50.0, 2.0)
+    assert graph.spin_until(lambda: graph.stamped)
+    fill(graph, node, 52.0, 1.0, arms=('left',))
+    graph.spin_until(lambda: False, 0.5)
+    newest = max(m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped)
+    assert newest < 52.0 + 0.3 + 1e-6
+    status = graph.diagnostics[-1].status[0]
+    assert 'right arm is stale' in status.message and status.level == b'\x01'
+    values = {kv.key: kv.value for kv in status.values}
+    assert int(values['skipped_stale']) >= 10
+
+
+def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(graph):
+    node = start(graph, diagnostics_period=0.2)
+    fill(graph, node, 100.0, 2.0)
+    labelled = len(graph.stamped)
+    fill(graph, node, 10.0, 1.0)          # a looping bag starts over
+    graph.spin_until(lambda: False, 0.3)
+    assert len(graph.stamped) == labelled
+    assert node.core.counts['resets'] == 1
+    fill(graph, node, 11.0, 1.0)
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
+    assert graph.spin_until(lambda: any(kv.key == 'resets' and kv.value == '1'
+                                        for d in graph.diagnostics for kv in d.status[0].values))
+
+
+def test_malformed_input_is_rejected_counted_and_survived(graph):
+    node = start(graph, diagnostics_period=0.2)
+    fill(graph, node, 200.0, 2.0)
+    graph.send('left', 202.0, position=(float('nan'), 0.0, 0.0), core=node.core)
+    graph.send('left', 202.05, quaternion=(0.0, 0.0, 0.0, 0.0), core=node.core)
+    before = node.core.counts['received_right_gripper']
+    graph.gripper_pub['right'].publish(JointState())  # no position at all
+    assert graph.spin_until(lambda: node.core.counts['rejected_empty_right_gripper'] == 1)
+    assert node.core.counts['received_right_gripper'] == before
+    labelled = len(graph.stamped)
+    fill(graph, node, 202.1, 0.5)
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
+    assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
+    values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
+    assert values['rejected_nonfinite_left_pose'] == '1' and values['rejected_zero_quaternion_left_pose'] == '1'
+
+
+def test_a_dvrk_graph_works_by_remapping_alone():
+    topics = {'left_pose': '/PSM1/measured_cp', 'left_gripper': '/PSM1/jaw/measured_js',
+              'right_pose': '/PSM2/measured_cp', 'right_gripper': '/PSM2/jaw/measured_js'}
+    graph = Graph(topics)
+    try:
+        remaps = ['--ros-args'] + [a for arm in ('left', 'right') for kind in ('pose', 'gripper')
+                                   for a in ('-r', f'/desk/{arm}/{kind}:={topics[f"{arm}_{kind}"]}')]
+        node = graph.add(RecognizerNode(context=graph.context, cli_args=remaps, parameter_overrides=[
+            Parameter('gripper_closed', value=-0.3), Parameter('gripper_open', value=1.2)]))
+        graph.wait_connected()
+        fill(graph, node, 10.0, 2.0, gripper=(1.2,))
+        assert graph.spin_until(lambda: len(graph.stamped) > 5)
+        assert node.core.opening['left'] == 1.0
+    finally:
+        graph.close()
+
+
+def test_rate_trigger_labels_on_a_timer(graph):
+    node = start(graph, trigger='rate', rate_hz=50.0)
+    fill(graph, node, 300.0, 2.0)
+    count = len(graph.stamped)
+    graph.spin_until(lambda: False, 0.5)
+    assert len(graph.stamped) >= count + 10   # the timer keeps classifying the newest window
+
+
+def test_the_shipped_params_file_starts_the_node(graph):
+    node = graph.add(RecognizerNode(context=graph.context, cli_args=['--ros-args', '--params-file', str(CONFIG)]))
+    assert node.get_parameter('staleness_limit').value == 0.5
+    assert node.get_parameter('left_pose_topic').value == '/desk/left/pose'
+
+
+@pytest.mark.parametrize('parameters, error, text', [
+    ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
+    ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
+    ({'gripper_open': 0.0}, ValueError, 'must differ'),
+    ({'window_seconds': 2.5}, BundleMismatch, 'trained on 1.5 s windows'),
+    ({'model': '/nonexistent/model.joblib'}, BundleMismatch, 'no such model bundle'),
+])
+def test_invalid_parameters_are_refused_at_start_with_the_reason(graph, parameters, error, text):
+    overrides = [Parameter(k, value=v) for k, v in parameters.items()]
+    with pytest.raises(error, match=text):
+        RecognizerNode(context=graph.context, parameter_overrides=overrides)
+
+
+def test_the_installed_executable_refuses_a_mismatched_bundle_and_says_why(tmp_path):
+    sequence_model = tmp_path / 'sequence.joblib'
+    ModelBundle(None, 'extra_trees', 'sequence', FeatureSpec('raw')).save(sequence_model)
+    done = subprocess.run([str(recognizer_executable()), '--ros-args', '-p', f'model:={sequence_model}'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "protocol 'sequence', caller needs 'online'" in done.stderr
