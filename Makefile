@@ -1,5 +1,7 @@
 # Two commands set everything up on a fresh machine with Python 3.11:
-#   make demo   - the main job on the embedded default (synthetic recordings)
+#   make demo   - the main job on the embedded default (synthetic recordings):
+#                 recordings -> bags -> training -> live replay through the node -> report
+#                 (DATA=../shared/desk/yumi for the real files, SPEED=1 real time, REPLAY=0 all held-out trials)
 #   make test   - the test suite
 # Both create or reuse .work/venv and build the package with colcon into .work/ws.
 PYTHON ?= python3.11
@@ -14,6 +16,8 @@ RUN := env PATH="$(abspath $(BIN)):$$PATH" PYTHONPATH="$(abspath $(INSTALL))/lib
 	AMENT_PREFIX_PATH="$(abspath $(INSTALL))" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 DATA ?=
 OUT ?= reports/demo
+SPEED ?= 1
+REPLAY ?= 1
 
 .PHONY: demo test build clean
 
@@ -33,7 +37,8 @@ $(INSTALL)/.built: $(STAMP) $(SOURCES)
 build: $(INSTALL)/.built
 
 demo: build
-	$(RUN) $(INSTALL)/lib/desk_ros/train --out $(OUT) $(if $(DATA),--data $(DATA)) --model $(OUT)/online_model.joblib
+	$(RUN) $(INSTALL)/lib/desk_ros/pipeline --out $(OUT) $(if $(DATA),--data $(DATA)) --speed $(SPEED) \
+		--replay-trials $(REPLAY)
 
 test: build
 	$(RUN) $(BIN)/pytest -q tests

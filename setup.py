@@ -41,6 +41,7 @@ setup(
             'convert = desk_ros.convert:main',
             'recognizer = desk_ros.node:main',
             'evaluate = desk_ros.evaluate:main',
+            'pipeline = desk_ros.pipeline:main',
         ],
     },
 )

@@ -70,7 +70,8 @@ def run(args: argparse.Namespace) -> Path:
              f'- training report: `{report}`',
              f'- model: `{model}` (subject {holdout} held out)',
              f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`', '']
-    lines += evaluation.read_text(encoding='utf-8').splitlines()[4:]
+    for line in evaluation.read_text(encoding='utf-8').splitlines()[5:]:
+        lines.append(line.replace('](', '](evaluation/') if line.startswith('![') else line)
     summary = out / 'SUMMARY.md'
     summary.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return summary
