@@ -19,7 +19,7 @@ OUT ?= reports/demo
 SPEED ?= 1
 REPLAY ?= 1
 
-.PHONY: demo test build clean
+.PHONY: demo test bench build clean
 
 $(STAMP): requirements.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -39,6 +39,9 @@ build: $(INSTALL)/.built
 demo: build
 	$(RUN) $(INSTALL)/lib/desk_ros/pipeline --out $(OUT) $(if $(DATA),--data $(DATA)) --speed $(SPEED) \
 		--replay-trials $(REPLAY)
+
+bench: build
+	$(RUN) $(BIN)/python bench/benchmark.py $(BENCH_ARGS)
 
 test: build
 	$(RUN) $(BIN)/pytest -q tests

@@ -17,6 +17,8 @@
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-joblib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

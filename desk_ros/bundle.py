@@ -17,7 +17,9 @@ import numpy as np
 import scipy
 import sklearn
 
+from desk_ros.decoder import TaskModel
 from desk_ros.features import FeatureSpec
+from desk_ros.onnx_model import OnnxClassifier, export, onnx_path
 from desk_ros.trial import SURGEME_NAMES, SURGEMES
 
 FORMAT_VERSION = 1
@@ -53,24 +55,59 @@ class ModelBundle:
                          .isoformat(timespec='seconds'))
     command: str = ''
     format_version: int = FORMAT_VERSION
+    task_model: Optional[TaskModel] = None   # surgeme order and durations, for causal decoding
+    onnx_sha256: str = ''          # of the ONNX export beside the joblib file; '' when there is none
+    onnx_note: str = ''            # why there is no export, when there is none
 
     def __post_init__(self):
         if not self.channels:
             self.channels = self.spec.channels
+        self._onnx = None
+        self.warnings = []
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop('_onnx', None)
+        state.pop('warnings', None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._onnx = None
+        self.warnings = []
+
+    @property
+    def backend(self) -> str:
+        """'onnxruntime' when the ONNX export runs the model, else 'scikit-learn'."""
+        return 'onnxruntime' if self._onnx is not None else 'scikit-learn'
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
         """Class probabilities (n, len(classes)) in :attr:`classes` order."""
-        proba = self.classifier.predict_proba(features)
+        model = self._onnx if self._onnx is not None else self.classifier
+        proba = model.predict_proba(features)
         if proba.shape[1] == len(self.classes):
             return proba
         full = np.zeros((len(features), len(self.classes)))
         full[:, np.asarray(self.classifier.classes_, dtype=int)] = proba
         return full
 
-    def save(self, path: Path) -> Path:
-        """Write the joblib file and its model card beside it; returns the card's path."""
+    def save(self, path: Path, with_onnx: bool = True) -> Path:
+        """Write the joblib file, its ONNX export and model card beside it; returns the card's path.
+
+        When the classifier cannot be exported the reason goes into the card
+        and the bundle runs through scikit-learn.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        self.onnx_sha256, self.onnx_note = '', '' if with_onnx else 'export not requested'
+        stale = onnx_path(path)
+        if stale.exists():
+            stale.unlink()
+        if with_onnx:
+            try:
+                self.onnx_sha256 = export(self.classifier, self.spec.size, stale)
+            except Exception as exc:  # skl2onnx raises many types for unsupported models
+                self.onnx_note = f'ONNX export failed: {type(exc).__name__}: {exc}'
         joblib.dump(self, path, compress=3)
         card = path.with_suffix('.md')
         card.write_text(model_card(self, path.name), encoding='utf-8')
@@ -88,10 +125,15 @@ def model_card(bundle: ModelBundle, file_name: str) -> str:
              f'- created: {bundle.created}',
              f'- reproduce with: `{bundle.command}`' if bundle.command else '- reproduce with: (not recorded)',
              f'- reference arm (classification trigger): {bundle.reference_arm}',
+             (f'- fast path: `{onnx_path(Path(file_name)).name}` (ONNX, sha256 `{bundle.onnx_sha256[:16]}`), '
+              'run by onnxruntime on one thread' if bundle.onnx_sha256
+              else f'- fast path: none ({bundle.onnx_note}); predictions run through scikit-learn'),
              '', '## Features', '']
     lines += [f'- {key}: `{value}`' for key, value in spec.items()]
     lines += [f'- channels: {", ".join(bundle.channels)}', '', '## Classes', '']
     lines += [f'{i}. {c} ({SURGEME_NAMES.get(c, c)})' for i, c in enumerate(bundle.classes)]
+    lines += ['', '## Task model (causal decoding)', '']
+    lines += bundle.task_model.describe(bundle.classes) if bundle.task_model is not None else ['- none']
     lines += ['', '## Metrics (held-out data, see the report for protocol)', '']
     lines += [f'- {key}: {value}' for key, value in bundle.metrics.items()] or ['- none recorded']
     lines += ['', '## Library versions', '']
@@ -104,13 +146,18 @@ def _minor(version: str) -> str:
 
 
 def load_bundle(path: Path, variant: Optional[str] = None, channels: Optional[tuple] = None,
-                protocol: Optional[str] = None) -> ModelBundle:
+                protocol: Optional[str] = None, backend: str = 'auto') -> ModelBundle:
     """Load a bundle and refuse it, saying why, if it does not fit the caller.
 
     ``variant``, ``channels`` and ``protocol``, when given, must equal the
     bundle's; scikit-learn, numpy and Python must match to the minor version
     the bundle was saved with (pickled models are not portable across them).
+    ``backend``: 'auto' runs the ONNX export when there is one and falls back
+    to scikit-learn with a message in ``bundle.warnings``; 'onnx' requires
+    it; 'sklearn' ignores it.
     """
+    if backend not in ('auto', 'onnx', 'sklearn'):
+        raise ValueError(f"backend must be 'auto', 'onnx' or 'sklearn', not {backend!r}")
     path = Path(path)
     if not path.is_file():
         raise BundleMismatch(f'{path}: no such model bundle')
@@ -136,4 +183,27 @@ def load_bundle(path: Path, variant: Optional[str] = None, channels: Optional[tu
         problems.append(f'protocol {bundle.protocol!r}, caller needs {protocol!r}')
     if problems:
         raise BundleMismatch(f'{path}: cannot use this bundle: ' + '; '.join(problems))
+    if backend != 'sklearn':
+        _attach_onnx(bundle, path, required=backend == 'onnx')
     return bundle
+
+
+def _attach_onnx(bundle: ModelBundle, path: Path, required: bool) -> None:
+    exported = onnx_path(path)
+    if not bundle.onnx_sha256:
+        reason = f'{path.name} has no ONNX export ({bundle.onnx_note or "saved before exports existed"})'
+    elif not exported.is_file():
+        reason = f'{exported} is missing'
+    else:
+        try:
+            bundle._onnx = OnnxClassifier(exported, bundle.onnx_sha256)
+            return
+        except ImportError as exc:
+            reason = f'onnxruntime is not installed ({exc})'
+        except ValueError as exc:
+            if required:
+                raise BundleMismatch(str(exc)) from exc
+            reason = str(exc)
+    if required:
+        raise BundleMismatch(f'{path}: no ONNX fast path: {reason}')
+    bundle.warnings.append(f'running through scikit-learn (slow per frame): {reason}')

@@ -24,7 +24,7 @@ from desk_ros.bundle import load_bundle
 from desk_ros.live import LiveResult, live_replay
 from desk_ros.node import default_model_path
 from desk_ros.recognizer import OnlineRecognizer, stamp_key
-from desk_ros.replay import replay
+from desk_ros.replay import ReplayResult, replay
 from desk_ros.report import plot_confusion_matrix
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES, label_at
@@ -59,15 +59,16 @@ class BagEvaluation:
     duration_s: float
     offline: dict
     offline_seconds: float
-    offline_frames: tuple          # (stamps, labels)
+    offline_frames: ReplayResult
+    offline_raw: Optional[dict] = None   # the classifier's own labels, when the published ones are decoded
     live: Optional[dict] = None
     live_result: Optional[LiveResult] = None
     agreement: Optional[Agreement] = None
 
 
-def compare(offline_stamps, offline_labels, live: LiveResult) -> Agreement:
+def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     """How often the live node said what the offline replay says at the same stamp."""
-    offline = {stamp_key(s): int(l) for s, l in zip(offline_stamps, offline_labels)}
+    offline = {stamp_key(s): int(l) for s, l in zip(offline.stamps, offline.labels)}
     matched = [(offline[stamp_key(s)], int(l)) for s, l in zip(live.stamps, live.labels) if stamp_key(s) in offline]
     anomalies = {k: int(v) for k, v in live.node_counts.items()
                  if k.startswith(ANOMALY_PREFIXES) and int(v) > 0}
@@ -92,10 +93,12 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     duration = (max(stamps) - min(stamps)) if stamps else 0.0
     started = time.perf_counter()
     recognizer = OnlineRecognizer(load_bundle(model, protocol='online'))
-    offline_stamps, offline_labels = replay(contents, recognizer)
+    frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
-    result = BagEvaluation(Path(path), duration, score(offline_stamps, offline_labels, contents.segments),
-                           seconds, (offline_stamps, offline_labels))
+    result = BagEvaluation(Path(path), duration, score(frames.stamps, frames.labels, contents.segments),
+                           seconds, frames)
+    if recognizer.decoder is not None:
+        result.offline_raw = score(frames.stamps, frames.raw_labels, contents.segments)
     result.offline['skipped'] = {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))}
     if mode in ('live', 'both'):
         live = live_replay(contents, model, speed=speed, domain_id=domain_id)
@@ -103,25 +106,30 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
         result.live = score(live.stamps, live.labels, contents.segments)
         result.live.update(latency_ms=latency_ms(live.latencies_s), dropped=live.dropped(),
                            labels=len(live.stamps), returncode=live.returncode)
-        result.agreement = compare(offline_stamps, offline_labels, live)
+        result.agreement = compare(frames, live)
     return result
 
 
 def _row(name: str, scores: dict) -> str:
     return (f'| {name} | {scores["frames_scored"]} | {100 * scores["frame_accuracy"]:.1f} | '
-            f'{100 * scores["macro_f1"]:.1f} | {scores["edit_score"]:.1f} |')
+            f'{100 * scores["macro_f1"]:.1f} | {scores["edit_score"]:.1f} | {scores["f1@10"]:.1f} | '
+            f'{scores["f1@25"]:.1f} | {scores["f1@50"]:.1f} |')
 
 
 def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Path:
     """evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     lines = [f'# desk_ros replay evaluation', '', f'- model: `{model}`', f'- live speed: {speed:g}x real time', '',
-             '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score |', '|---|---|---|---|---|']
+             '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | F1@25 | F1@50 |',
+             '|---|---|---|---|---|---|---|---|']
     record = []
     for r in results:
-        lines.append(_row(f'{r.bag.name} offline', r.offline))
+        if r.offline_raw is not None:
+            lines.append(_row(f'{r.bag.name} offline, raw classifier', r.offline_raw))
+        lines.append(_row(f'{r.bag.name} offline' + (', decoded' if r.offline_raw is not None else ''), r.offline))
         entry = {'bag': str(r.bag), 'duration_s': r.duration_s,
-                 'offline': _plain(r.offline), 'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9)}
+                 'offline': _plain(r.offline), 'offline_raw': _plain(r.offline_raw or {}),
+                 'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9)}
         if r.live is not None:
             lines.append(_row(f'{r.bag.name} live', r.live))
             entry['live'] = _plain(r.live)
@@ -157,7 +165,7 @@ def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Pat
 
 def _truth_and_prediction(result: BagEvaluation, mode: str):
     if mode == 'offline':
-        stamps, labels = result.offline_frames
+        stamps, labels = result.offline_frames.stamps, result.offline_frames.labels
     else:
         stamps, labels = result.live_result.stamps, result.live_result.labels
     segments = read_bag(result.bag).segments

@@ -11,6 +11,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -48,7 +49,9 @@ class RecognizerNode(Node):
         if window and abs(window - bundle.spec.window_seconds) > 1e-9:
             raise BundleMismatch(f'{get("model")}: the bundle was trained on {bundle.spec.window_seconds:g} s '
                                  f'windows, window_seconds asks for {window:g} s')
-        self.core = OnlineRecognizer(bundle, get('staleness_limit'), get('trigger'), get('max_rate_hz'))
+        decode = get('decode') and bundle.task_model is not None
+        self.core = OnlineRecognizer(bundle, get('staleness_limit'), get('trigger'), get('max_rate_hz'),
+                                     decode=decode)
         self.gripper_range = (get('gripper_closed'), get('gripper_open'))
         self.declare_parameter('classes', list(bundle.classes), ParameterDescriptor(
             description='class order of ~/surgeme_probabilities', read_only=True))
@@ -56,13 +59,14 @@ class RecognizerNode(Node):
         self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
         self.proba_pub = self.create_publisher(Float32MultiArray, '~/surgeme_probabilities', reliable)
         self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
+        self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        # Gripper subscriptions first: when a pose and its gripper reading are
-        # both waiting, the executor serves them in creation order.
+        # When several inputs wait at once, an executor may serve them in creation order: grippers
+        # first, the reference arm's pose (which triggers a label) last, as the training rows assume.
         for arm in ARMS:
             self.create_subscription(JointState, get(f'{arm}_gripper_topic'),
                                      lambda msg, arm=arm: self._on_gripper(arm, msg), qos_profile_sensor_data)
-        for arm in ARMS:
+        for arm in sorted(ARMS, key=lambda a: a == bundle.reference_arm):
             self.create_subscription(PoseStamped, get(f'{arm}_pose_topic'),
                                      lambda msg, arm=arm: self._on_pose(arm, msg), qos_profile_sensor_data)
         if get('trigger') == 'rate':
@@ -71,8 +75,11 @@ class RecognizerNode(Node):
         self.latencies = deque(maxlen=2000)
         self.published = 0
         self._rate_base = (time.monotonic(), Counter())
-        self.get_logger().info(f'loaded {get("model")}: {bundle.classifier_name}, {bundle.spec.variant}, '
-                               f'{bundle.spec.window_seconds:g} s window, trigger {get("trigger")}')
+        self.get_logger().info(f'loaded {get("model")}: {bundle.classifier_name} through {bundle.backend}, '
+                               f'{bundle.spec.variant}, {bundle.spec.window_seconds:g} s window, '
+                               f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}')
+        for warning in bundle.warnings:
+            self.get_logger().warning(warning)
 
     def _declare(self) -> None:
         def number(name, value, low, high, text):
@@ -82,6 +89,12 @@ class RecognizerNode(Node):
         self.declare_parameter('model', default_model_path(), ParameterDescriptor(
             description='model bundle (.joblib) of an online model', read_only=True))
         number('window_seconds', 0.0, 0.0, 30.0, 'window length; 0 takes the bundle\'s, another value must equal it')
+        self.declare_parameter('executor', 'single_threaded', ParameterDescriptor(
+            description="'single_threaded' (rclpy's default) or 'events' (rclpy.experimental.EventsExecutor, "
+                        "more messages per second)", read_only=True))
+        self.declare_parameter('decode', True, ParameterDescriptor(
+            description='publish task-decoded labels on ~/surgeme when the bundle has a task model '
+                        '(the classifier\'s own label is always on ~/surgeme_raw)', read_only=True))
         self.declare_parameter('trigger', 'reference', ParameterDescriptor(
             description="'reference': classify at every reference-arm pose; 'rate': at rate_hz", read_only=True))
         number('rate_hz', 30.0, 0.1, 1000.0, 'classification rate when trigger is rate')
@@ -93,6 +106,9 @@ class RecognizerNode(Node):
         for arm in ARMS:
             self.declare_parameter(f'{arm}_pose_topic', f'/desk/{arm}/pose')
             self.declare_parameter(f'{arm}_gripper_topic', f'/desk/{arm}/gripper')
+        if self.get_parameter('executor').value not in ('single_threaded', 'events'):
+            raise ValueError(f"executor must be 'single_threaded' or 'events', "
+                             f"not {self.get_parameter('executor').value!r}")
         if self.get_parameter('trigger').value not in ('reference', 'rate'):
             raise ValueError(f"trigger must be 'reference' or 'rate', not {self.get_parameter('trigger').value!r}")
         if self.get_parameter('gripper_closed').value == self.get_parameter('gripper_open').value:
@@ -126,6 +142,7 @@ class RecognizerNode(Node):
         proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.bundle.classes),
                                                 size=len(result.probabilities), stride=1)]
         self.proba_pub.publish(proba)
+        self.raw_pub.publish(String(data=self.core.bundle.classes[result.raw_index]))
         self.published += 1
         self.latencies.append(time.perf_counter() - arrived)
 
@@ -141,6 +158,8 @@ class RecognizerNode(Node):
                 values[f'{arm}_{kind}_rate_hz'] = f'{(counts[key] - base_counts[key]) / elapsed:.1f}'
         self._rate_base = (now_mono, Counter(counts))
         values['labels_published'] = str(self.published)
+        values['model_backend'] = self.core.bundle.backend
+        values['task_decoding'] = 'on' if self.core.decoder is not None else 'off'
         if self.latencies:
             latencies = np.sort(np.asarray(self.latencies))
             for q in (50, 99):
@@ -153,15 +172,30 @@ class RecognizerNode(Node):
                                              if known else 'none')
         reason = '' if self.core.last_reason == 'classifying' else self.core.last_reason
         rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
-        level = DiagnosticStatus.OK if not reason and not rejected else DiagnosticStatus.WARN
-        message = reason or 'classifying'
-        if rejected:
-            message += f'; {rejected} input messages rejected'
+        warnings = self.core.bundle.warnings
+        level = DiagnosticStatus.OK if not (reason or rejected or warnings) else DiagnosticStatus.WARN
+        message = '; '.join([reason or 'classifying'] + ([f'{rejected} input messages rejected'] if rejected else [])
+                            + warnings)
         status = DiagnosticStatus(level=level, name='desk_ros: recognizer', hardware_id='desk_ros',
                                   message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)
+
+
+def spin(node: Node) -> None:
+    """Serve the node with the executor its ``executor`` parameter names, until shutdown."""
+    if node.get_parameter('executor').value == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=node.context)
+        executor.add_node(node)
+        # EventsExecutor.spin() of rclpy 7.1.6 starved this node's timers here; spin_once does not.
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        executor.spin()
 
 
 def main(args=None) -> int:
@@ -170,8 +204,8 @@ def main(args=None) -> int:
     node = None
     try:
         node = RecognizerNode()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BundleMismatch, ValueError) as exc:
         print(f'recognizer: {exc}', file=sys.stderr)

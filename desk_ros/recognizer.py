@@ -13,6 +13,7 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.bundle import ModelBundle
+from desk_ros.decoder import TaskDecoder
 from desk_ros.features import causal_series_features
 from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix
 from desk_ros.trial import ARMS
@@ -77,12 +78,14 @@ def stamp_key(seconds: float) -> int:
 
 @dataclass(frozen=True)
 class Recognition:
-    """One classified frame."""
+    """One classified frame: the published surgeme (decoded when decoding is on) and the classifier's own."""
 
     stamp: float
     label: str
     index: int
     probabilities: np.ndarray
+    raw_index: int
+    raw_probabilities: np.ndarray
 
 
 def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
@@ -102,7 +105,12 @@ class OnlineRecognizer:
     """
 
     def __init__(self, bundle: ModelBundle, staleness_limit_s: float = 0.5, trigger: str = 'reference',
-                 max_rate_hz: float = 1000.0, jump_back_s: float = 0.5):
+                 max_rate_hz: float = 1000.0, jump_back_s: float = 0.5, decode: Optional[bool] = None):
+        if decode is None:
+            decode = bundle.task_model is not None
+        if decode and bundle.task_model is None:
+            raise ValueError('decoding asked for, but the bundle carries no task model (retrain it)')
+        self.decoder = TaskDecoder(bundle.task_model) if decode else None
         if bundle.spec.window_seconds is None:
             raise ValueError('the bundle is not an online model (it has no window length)')
         if trigger not in ('reference', 'rate'):
@@ -124,6 +132,8 @@ class OnlineRecognizer:
         """Forget all pose samples; the newest gripper readings stay the arms' state."""
         for arm in ARMS:
             self.buffers[arm].clear()
+        if self.decoder is not None:
+            self.decoder.reset()
         self.last_classified = -np.inf
         self.counts['resets'] += 1
 
@@ -192,9 +202,10 @@ class OnlineRecognizer:
             self.last_reason = reason
             return None
         features = causal_series_features([self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec)
-        probabilities = self.bundle.predict_proba(features)[0]
-        index = int(np.argmax(probabilities))
+        raw = self.bundle.predict_proba(features)[0]
+        published = raw if self.decoder is None else self.decoder.step(stamp, raw)
+        index = int(np.argmax(published))
         self.counts['classified'] += 1
         self.last_classified = stamp
         self.last_reason = 'classifying'
-        return Recognition(stamp, self.bundle.classes[index], index, probabilities)
+        return Recognition(stamp, self.bundle.classes[index], index, published, int(np.argmax(raw)), raw)

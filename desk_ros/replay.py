@@ -1,15 +1,26 @@
 """Offline replay: a bag's messages pushed through the OnlineRecognizer as fast as it goes."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from desk_ros.bag import BagContents
 from desk_ros.recognizer import OnlineRecognizer
 
 
-def replay(contents: BagContents, recognizer: OnlineRecognizer) -> tuple[np.ndarray, np.ndarray]:
-    """Stamps and predicted class indices of every recognition, in log order."""
-    stamps, labels = [], []
+@dataclass
+class ReplayResult:
+    """Every recognition of a replay, in log order."""
+
+    stamps: np.ndarray
+    labels: np.ndarray       # published class index (decoded when decoding is on)
+    raw_labels: np.ndarray   # the classifier's own class index
+
+
+def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
+    """Push every input message of ``contents`` through ``recognizer``."""
+    stamps, labels, raw = [], [], []
     for msg in contents.messages:
         if msg.kind == 'gripper':
             recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
@@ -18,4 +29,5 @@ def replay(contents: BagContents, recognizer: OnlineRecognizer) -> tuple[np.ndar
         if result is not None:
             stamps.append(result.stamp)
             labels.append(result.index)
-    return np.asarray(stamps), np.asarray(labels, dtype=np.int64)
+            raw.append(result.raw_index)
+    return ReplayResult(np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(raw, dtype=np.int64))

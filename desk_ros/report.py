@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from sklearn.metrics import confusion_matrix  # noqa: E402
 
 from desk_ros.experiments import summarise  # noqa: E402
+from desk_ros.online_study import study_table  # noqa: E402
 from desk_ros.trial import SURGEMES  # noqa: E402
 
 SCHEME_TITLES = {'random': 'random 80/20 (mean ± std over splits)',
@@ -78,9 +79,10 @@ def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, pa
 def plot_transfer(results: list, title: str, path: Path) -> None:
     """Held-out real accuracy against the share of real training data added."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for clf in sorted({r.classifier for r in results}):
-        rows = sorted((float(r.fold), r.accuracy) for r in results if r.classifier == clf)
-        ax.plot([x for x, _ in rows], [100 * y for _, y in rows], marker='o', label=clf)
+    for protocol, clf in sorted({(r.protocol, r.classifier) for r in results}):
+        rows = sorted((float(r.fold), r.accuracy) for r in results if (r.protocol, r.classifier) == (protocol, clf))
+        ax.plot([x for x, _ in rows], [100 * y for _, y in rows], marker='o' if protocol == 'sequence' else 's',
+                linestyle='-' if protocol == 'sequence' else '--', label=f'{protocol}, {clf}')
     ax.set_xlabel('share of the real training trials added to the simulated ones')
     ax.set_ylabel('accuracy on held-out real trials (%)')
     ax.set_ylim(0, 100)
@@ -123,15 +125,31 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
         lines += ['', f'{protocol}, {best[1]} per held-out subject: {per_subject}']
+    if context.get('decoding'):
+        lines += ['', '## Online recognition on unseen operators: features and task decoding', '',
+                  'Leave-one-subject-out: for each held-out subject the classifier and the task model '
+                  '(surgeme order, retries, durations) are learned from the other subjects only; every '
+                  'reference-arm frame of the held-out trials is then classified in order with causal '
+                  'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled over '
+                  'frames; edit score and F1@k are averaged over trials. The shipped model decodes with '
+                  f'likelihood weight {context["decoder_weight"]:g}, fixed before these figures were seen; '
+                  'other weights are shown for information only (choosing among them here would select on '
+                  'the test subjects).', '']
+        lines += study_table(context['decoding'])
+        lines += ['', 'Per held-out subject (frame accuracy %):', '']
+        for r in context['decoding']:
+            per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
+            lines.append(f'- {r.choice}, {r.decoding}: {per}')
     transfer = [r for r in results if r.scheme == 'transfer']
     if transfer:
         plot_transfer(transfer, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
         lines += ['', '## Domain transfer', '', context['transfer_note'], '',
-                  '| classifier | ' + ' | '.join(sorted({r.fold for r in transfer}, key=float)) + ' |',
+                  '| protocol, classifier | ' + ' | '.join(sorted({r.fold for r in transfer}, key=float)) + ' |',
                   '|---|' + '---|' * len({r.fold for r in transfer})]
-        for clf in sorted({r.classifier for r in transfer}):
-            rows = sorted((float(r.fold), r.accuracy) for r in transfer if r.classifier == clf)
-            lines.append(f'| {clf} | ' + ' | '.join(f'{100 * a:.1f}' for _, a in rows) + ' |')
+        for protocol, clf in sorted({(r.protocol, r.classifier) for r in transfer}):
+            rows = sorted((float(r.fold), r.accuracy) for r in transfer
+                          if (r.protocol, r.classifier) == (protocol, clf))
+            lines.append(f'| {protocol}, {clf} | ' + ' | '.join(f'{100 * a:.1f}' for _, a in rows) + ' |')
         lines += ['', '![transfer sweep](transfer_sweep.png)']
     if context.get('model'):
         lines += ['', '## Model written', '', context['model']]

@@ -7,18 +7,9 @@ from sklearn.metrics import confusion_matrix, f1_score
 from desk_ros.trial import SURGEMES, label_at
 
 
-def segments_of(labels: np.ndarray) -> list:
-    """The run-length sequence of labels: [a, a, b, a] -> [a, b, a]."""
-    labels = np.asarray(labels)
-    if len(labels) == 0:
-        return []
-    keep = np.concatenate([[True], labels[1:] != labels[:-1]])
-    return labels[keep].tolist()
-
-
 def edit_score(truth: np.ndarray, predicted: np.ndarray) -> float:
     """Segmental edit score (0-100): 100 (1 - Levenshtein / longer length) of the run sequences."""
-    a, b = segments_of(truth), segments_of(predicted)
+    a, b = [r[0] for r in runs(truth)], [r[0] for r in runs(predicted)]
     if not a and not b:
         return 100.0
     dist = np.arange(len(b) + 1, dtype=float)
@@ -41,4 +32,38 @@ def score(stamps: np.ndarray, predicted: np.ndarray, segments: list) -> dict:
             'macro_f1': float(np.mean(per_class)),
             'per_class_f1': {SURGEMES[i]: float(v) for i, v in enumerate(per_class)},
             'edit_score': edit_score(t, p),
+            **{f'f1@{k}': f1_at(t, p, k / 100) for k in (10, 25, 50)},
             'confusion': confusion_matrix(t, p, labels=labels)}
+
+
+def runs(labels: np.ndarray) -> list:
+    """(label, first index, last index + 1) of each run of equal labels."""
+    labels = np.asarray(labels)
+    if len(labels) == 0:
+        return []
+    edges = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [len(labels)]])
+    return [(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends)]
+
+
+def f1_at(truth: np.ndarray, predicted: np.ndarray, overlap: float) -> float:
+    """Segmental F1@overlap (0-100, Lea et al. 2017): a predicted run is a hit when its IoU
+    with an unmatched annotated run of the same label reaches ``overlap``."""
+    true_runs, pred_runs = runs(truth), runs(predicted)
+    used = np.zeros(len(true_runs), dtype=bool)
+    hits = 0
+    for label, start, end in pred_runs:
+        best, best_iou = -1, 0.0
+        for j, (t_label, t_start, t_end) in enumerate(true_runs):
+            if t_label != label or t_end <= start or t_start >= end:
+                continue
+            iou = (min(end, t_end) - max(start, t_start)) / (max(end, t_end) - min(start, t_start))
+            if iou > best_iou:
+                best, best_iou = j, iou
+        if best >= 0 and best_iou >= overlap and not used[best]:
+            used[best] = True
+            hits += 1
+    precision = hits / len(pred_runs) if pred_runs else 0.0
+    recall = hits / len(true_runs) if true_runs else 0.0
+    return float(100 * 2 * precision * recall / (precision + recall)) if hits else 0.0

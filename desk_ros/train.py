@@ -22,12 +22,19 @@ from desk_ros.bundle import ModelBundle
 from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, single_threaded
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
+from desk_ros.decoder import learn_task_model
 from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.online_study import class_prior, default_choices, run_study
+from desk_ros.trial import SURGEMES
+from desk_ros.onnx_model import onnx_path
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
 from desk_ros.report import write_report
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
+PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
+DECODER_WEIGHT = 1.0          # fixed a priori (posterior / prior is the scaled likelihood); not tuned on test subjects
+STUDY_WEIGHTS = (0.5, DECODER_WEIGHT)
 DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=1.5)
 DEFAULT_SEQUENCE = dict(variant='raw')
 
@@ -44,8 +51,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--model-holdout', nargs='+', default=[], metavar='SUBJECT',
                         help='subjects left out of the written model (to replay them as unseen operators)')
     parser.add_argument('--classifiers', nargs='+', default=list(CLASSIFIERS), choices=CLASSIFIERS)
-    parser.add_argument('--protocols', nargs='+', default=['sequence', 'frame', 'online', 'transfer'],
-                        choices=['sequence', 'frame', 'online', 'transfer'])
+    parser.add_argument('--protocols', nargs='+', default=list(PROTOCOL_CHOICES), choices=PROTOCOL_CHOICES,
+                        help='decoding = the online feature / task-decoding study (leave-one-subject-out)')
     parser.add_argument('--repeats', type=int, default=5, help='random 80/20 splits per classifier')
     parser.add_argument('--stride', type=int, default=4, help='use every n-th frame for frame-level rows')
     parser.add_argument('--window', type=float, default=DEFAULT_ONLINE['window_seconds'],
@@ -89,7 +96,9 @@ def run(args: argparse.Namespace) -> Path:
         if p in args.protocols:
             steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + n_subjects)
     if 'transfer' in args.protocols:
-        steps += len(args.classifiers) * len(TRANSFER_RATIOS)
+        steps += len(args.classifiers) * len(TRANSFER_RATIOS) + ('online' in args.protocols) * len(TRANSFER_RATIOS)
+    if 'decoding' in args.protocols:
+        steps += len(default_choices(specs['online'])) * n_subjects
     progress = Progress(steps, 'experiments')
     results = []
     for protocol in ('sequence', 'frame', 'online'):
@@ -100,17 +109,28 @@ def run(args: argparse.Namespace) -> Path:
             if protocol != 'online':
                 results += random_splits(data[protocol], protocol, clf, args.repeats, tick=tick)
             results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick)
+    decoding = []
+    if 'decoding' in args.protocols:
+        decoding = run_study(trials, default_choices(specs['online']), args.model_classifier, args.stride,
+                             STUDY_WEIGHTS, args.seed, tick=lambda what: progress.step(f'decoding {what}'))
     transfer_note = ''
     if 'transfer' in args.protocols:
         sim_folder = args.sim or synthetic_folder(out / 'data' / f'{loaded.robot}_simulated', loaded.robot,
                                                   args.synthetic_subjects, args.synthetic_trials, args.seed + 1)
-        simulated = build([t for t in load_folder(sim_folder, loaded.robot).trials if t.segments],
-                          'sequence', specs['sequence'])
+        sim_trials = [t for t in load_folder(sim_folder, loaded.robot).trials if t.segments]
+        simulated = build(sim_trials, 'sequence', specs['sequence'])
         simulated.subjects = np.char.add('sim-', simulated.subjects.astype(str))
         for clf in args.classifiers:
             results += transfer_sweep(simulated, data['sequence'], 'sequence', clf, TRANSFER_RATIOS,
                                       seed=args.seed, tick=lambda: progress.step(f'transfer {clf}'))
-        transfer_note = (f'Sequence-wise. Simulated domain: `{sim_folder}` '
+        if 'online' in args.protocols:
+            sim_online = build(sim_trials, 'online', specs['online'], args.stride)
+            sim_online.subjects = np.char.add('sim-', sim_online.subjects.astype(str))
+            results += transfer_sweep(sim_online, data['online'], 'online', args.model_classifier, TRANSFER_RATIOS,
+                                      seed=args.seed, tick=lambda: progress.step('transfer online'))
+        transfer_note = (f'Sequence-wise for every classifier'
+                         + (f', online frame-wise for {args.model_classifier}' if 'online' in args.protocols else '')
+                         + f'. Simulated domain: `{sim_folder}` '
                          f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(simulated)} segments). '
                          f'Real domain: `{args.data}` ({label}); 30 % of its trials are held out once, by trial, '
                          f'and the column is the share of the remaining real trials added to the simulated ones.')
@@ -124,7 +144,8 @@ def run(args: argparse.Namespace) -> Path:
                    load_report=loaded.report.summary(), specs={k: v.to_dict() for k, v in specs.items()},
                    notes=f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) sample; '
                          f'SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
-                   transfer_title=f'sim-to-real, {label}', transfer_note=transfer_note, model=model_text)
+                   transfer_title=f'sim-to-real, {label}', transfer_note=transfer_note, model=model_text,
+                   decoding=decoding, decoder_weight=DECODER_WEIGHT)
     return write_report(out, results, context)
 
 
@@ -143,14 +164,17 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     table = summarise([r for r in results if r.protocol == 'online' and r.classifier == args.model_classifier])
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
-    bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM,
+    task = learn_task_model(trials, len(SURGEMES), class_prior(online.labels), DECODER_WEIGHT)
+    bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM, task_model=task,
                          data_source=(f'{args.data} ({label}; {len(trials)} trials'
                                       + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
                                       + f') {args.data_note}').strip(),
                          data_fingerprint=fingerprint(trials), metrics=metrics, command=_command())
     card = bundle.save(args.model)
     size = args.model.stat().st_size / 1e6
-    return f'`{args.model}` ({size:.1f} MB, trained on all {len(online)} online rows), card `{card}`'
+    fast = (f'ONNX export `{onnx_path(args.model).name}` ({onnx_path(args.model).stat().st_size / 1e6:.1f} MB)'
+            if bundle.onnx_sha256 else f'no ONNX export ({bundle.onnx_note})')
+    return f'`{args.model}` ({size:.1f} MB, trained on all {len(online)} online rows; {fast}), card `{card}`'
 
 
 def _reading(folder: Path) -> Progress:

@@ -7,11 +7,12 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+# DESK's dVRK convention: PSM1 is the right arm, PSM2 the left.
 DVRK_REMAPPINGS = [
-    ('/desk/left/pose', '/PSM1/measured_cp'),
-    ('/desk/left/gripper', '/PSM1/jaw/measured_js'),
-    ('/desk/right/pose', '/PSM2/measured_cp'),
-    ('/desk/right/gripper', '/PSM2/jaw/measured_js'),
+    ('/desk/left/pose', '/PSM2/measured_cp'),
+    ('/desk/left/gripper', '/PSM2/jaw/measured_js'),
+    ('/desk/right/pose', '/PSM1/measured_cp'),
+    ('/desk/right/gripper', '/PSM1/jaw/measured_js'),
 ]
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from desk_ros.bag import read_bag
 from desk_ros.evaluate import evaluate_bag, main as evaluate_main
-from desk_ros.scoring import edit_score, score
+from desk_ros.scoring import edit_score, f1_at, score
 from desk_ros.trial import Segment
 
 SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
@@ -23,6 +23,15 @@ def test_frames_outside_every_segment_are_not_scored():
     result = score(np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments)
     assert result['frames_scored'] == 2 and result['frames_unlabelled'] == 1
     assert result['frame_accuracy'] == 1.0
+    assert result['f1@50'] == 100.0
+
+
+def test_segmental_f1_needs_the_overlap_it_names():
+    truth = np.array([0] * 10 + [1] * 10)
+    shifted = np.array([0] * 14 + [1] * 6)    # run IoUs 10/14 and 6/10
+    assert f1_at(truth, shifted, 0.5) == 100.0
+    assert f1_at(truth, shifted, 0.65) == 50.0
+    assert f1_at(truth, np.array([0, 1] * 10), 0.1) < 20
 
 
 @pytest.fixture(scope='module')

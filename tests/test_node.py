@@ -101,8 +101,9 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
 
 
 def test_a_dvrk_graph_works_by_remapping_alone():
-    topics = {'left_pose': '/PSM1/measured_cp', 'left_gripper': '/PSM1/jaw/measured_js',
-              'right_pose': '/PSM2/measured_cp', 'right_gripper': '/PSM2/jaw/measured_js'}
+    # DESK's dVRK convention: PSM1 is the right arm, PSM2 the left
+    topics = {'left_pose': '/PSM2/measured_cp', 'left_gripper': '/PSM2/jaw/measured_js',
+              'right_pose': '/PSM1/measured_cp', 'right_gripper': '/PSM1/jaw/measured_js'}
     graph = Graph(topics)
     try:
         remaps = ['--ros-args'] + [a for arm in ('left', 'right') for kind in ('pose', 'gripper')

@@ -112,7 +112,7 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, bun
             return predict(features)
 
     recognizer.bundle = Capture()
-    stamps, _ = replay(contents, recognizer)
+    stamps = replay(contents, recognizer).stamps
     # bag stamps are whole nanoseconds; at epoch scale a float second is only good to 0.24 us
     times = trigger_times(real_trial, bundle.spec)
     nearest = times[np.abs(times[None, :] - stamps[:, None]).argmin(axis=1)]

@@ -11,6 +11,7 @@ from desk_ros.bundle import load_bundle
 from desk_ros.dataset import build
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise
 from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.onnx_model import onnx_path
 from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, main
 
 MODELS = Path(__file__).resolve().parents[1] / 'models'
@@ -63,8 +64,9 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
 
 def test_the_shipped_default_model_loads_and_names_its_source():
     path = MODELS / 'yumi_online.joblib'
-    assert path.stat().st_size < 20e6
-    bundle = load_bundle(path, protocol='online', variant=DEFAULT_ONLINE['variant'])
+    assert path.stat().st_size + onnx_path(path).stat().st_size < 20e6
+    bundle = load_bundle(path, protocol='online', variant=DEFAULT_ONLINE['variant'], backend='onnx')
+    assert bundle.task_model is not None and bundle.task_model.segments > 500
     assert 'real data' in bundle.data_source and 'shared/desk/yumi' in bundle.data_source
     card = path.with_suffix('.md').read_text()
     assert 'reproduce with' in card and 'glebysg' in card
@@ -75,7 +77,7 @@ def test_the_shipped_default_model_loads_and_names_its_source():
 def test_installed_executables_are_where_ros2_run_looks():
     prefix = Path(get_package_prefix('desk_ros'))
     assert Path(sys.modules['desk_ros'].__file__).resolve().is_relative_to(prefix.resolve())
-    for exe in ('train', 'generate'):
+    for exe in ('train', 'generate', 'convert', 'recognizer', 'evaluate', 'pipeline'):
         assert (prefix / 'lib/desk_ros' / exe).is_file()
     help_text = subprocess.run([str(prefix / 'lib/desk_ros/train'), '--help'], capture_output=True, text=True)
     assert help_text.returncode == 0 and '--data' in help_text.stdout

@@ -1,0 +1,202 @@
+"""desk_ros benchmark: per-frame inference, end to end over DDS, offline replay.
+
+Every comparison runs side by side in this one run and is printed as one
+table (also written as CSV). Real data: the YuMi files in ../shared/desk.
+The DDS load is synthetic motion published by a separate driver process.
+
+    make bench                      # or: python bench/benchmark.py --help
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+from desk_ros.bag import read_bag, write_bag
+from desk_ros.bundle import load_bundle
+from desk_ros.decoder import TaskDecoder
+from desk_ros.live import recognizer_executable
+from desk_ros.node import default_model_path
+from desk_ros.readers import load_folder
+from desk_ros.recognizer import OnlineRecognizer
+from desk_ros.replay import replay
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
+
+
+def timed_replay(contents, bundle) -> tuple[np.ndarray, int]:
+    """Seconds of each push_pose that produced a label (features + model), and the label count."""
+    recognizer = OnlineRecognizer(bundle)
+    times = []
+    clock = time.perf_counter
+    for msg in contents.messages:
+        if msg.kind == 'gripper':
+            recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
+            continue
+        started = clock()
+        result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+        if result is not None:
+            times.append(clock() - started)
+    return np.asarray(times), len(times)
+
+
+def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
+    """Features + model per labelled frame, scikit-learn vs onnxruntime, over the same frames."""
+    for backend in ('sklearn', 'onnx'):
+        bundle = load_bundle(model, protocol='online', backend=backend)
+        samples = []
+        for contents in bags:
+            samples.append(timed_replay(contents, bundle)[0])
+            if sum(map(len, samples)) >= min_frames:
+                break
+        t = np.concatenate(samples) * 1e3
+        rows.append(dict(benchmark='per frame (features + model), real YuMi', variant=bundle.backend,
+                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+    slow, fast = rows[-2], rows[-1]
+    fast['speedup_p50'] = slow['p50_ms'] / fast['p50_ms']
+    fast['speedup_p99'] = slow['p99_ms'] / fast['p99_ms']
+    if bundle.task_model is not None:
+        decoder, rng = TaskDecoder(bundle.task_model), np.random.default_rng(0)
+        proba = rng.dirichlet(np.ones(len(bundle.classes)), size=fast['frames'])
+        t = []
+        for i, p in enumerate(proba):
+            started = time.perf_counter()
+            decoder.step(0.1 * i, p)
+            t.append(time.perf_counter() - started)
+        t = np.asarray(t) * 1e3
+        rows.append(dict(benchmark='task decoding per frame (included above)', variant='numpy forward filter',
+                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+
+
+def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
+    """One real trial replayed through the core as fast as it goes, as a multiple of real time."""
+    stamps = [m.stamp for m in contents.messages]
+    duration = max(stamps) - min(stamps)
+    for backend in ('sklearn', 'onnx'):
+        bundle = load_bundle(model, protocol='online', backend=backend)
+        runs = []
+        for _ in range(3 if backend == 'onnx' else 1):
+            started = time.perf_counter()
+            replay(contents, OnlineRecognizer(bundle))
+            runs.append(time.perf_counter() - started)
+        rows.append(dict(benchmark=f'offline replay of {path.name} ({duration:.0f} s)', variant=bundle.backend,
+                         seconds=float(np.median(runs)), x_real_time=duration / float(np.median(runs))))
+    started = time.perf_counter()
+    read_bag(path)
+    rows.append(dict(benchmark=f'reading {path.name} from rosbag2 (decode only)', variant='rosbags',
+                     seconds=time.perf_counter() - started))
+
+
+def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list) -> None:
+    """The installed node driven over DDS by a separate publisher process."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    command = [str(recognizer_executable()), '--ros-args', '-p', f'model:={model}']
+    for key, value in parameters.items():
+        command += ['-p', f'{key}:={value}']
+    node = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    driver = subprocess.Popen([sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        process = psutil.Process(node.pid)
+        driver.stderr.readline()                         # READY: discovery done, driving starts
+        time.sleep(3.0)                                  # the driver's warm-up
+        cpu0, rss0, t0 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
+        out, err = driver.communicate(timeout=seconds + 120)
+        cpu1, rss1, t1 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
+    finally:
+        node.send_signal(2)
+        node.wait(timeout=20)
+    lines = [l for l in out.splitlines() if l.startswith('{')]
+    if not lines:
+        raise SystemExit(f'the driver printed no result:\n{out}\n{err}\n{node.stderr.read()}')
+    result = json.loads(lines[-1])
+    trigger = parameters.get('trigger', 'reference')
+    rows.append(dict(
+        benchmark=f'DDS end to end, {rate:g} Hz per topic', variant=f'trigger {trigger}'
+        + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '') + f', {result["node_backend"]}',
+        seconds=result['seconds'], p50_ms=result['latency_ms'].get('p50'), p99_ms=result['latency_ms'].get('p99'),
+        latency_p50_first_half_ms=result['latency_p50_ms_first_half'],
+        latency_p50_second_half_ms=result['latency_p50_ms_second_half'],
+        labels_per_s=result['labels_per_s'], input_sent=4 * result['sent_per_topic'],
+        input_dropped=sum(result['dropped'].values()), node_cpu_cores=(cpu1 - cpu0) / (t1 - t0),
+        node_rss_start_mb=rss0 / 1e6, node_rss_end_mb=rss1 / 1e6, rss_growth_pct=100 * (rss1 - rss0) / rss0,
+        node_exit_code=node.returncode))
+
+
+COLUMNS = ['benchmark', 'variant', 'frames', 'p50_ms', 'p99_ms', 'speedup_p50', 'speedup_p99', 'seconds',
+           'x_real_time', 'labels_per_s', 'input_sent', 'input_dropped', 'latency_p50_first_half_ms',
+           'latency_p50_second_half_ms', 'node_cpu_cores', 'node_rss_start_mb', 'node_rss_end_mb',
+           'rss_growth_pct', 'node_exit_code']
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return ''
+    if isinstance(value, float):
+        return f'{value:.4g}' if abs(value) < 1000 else f'{value:.0f}'
+    return str(value)
+
+
+def print_table(rows: list) -> None:
+    for row in rows:
+        head = f'{row["benchmark"]} [{row["variant"]}]'
+        cells = ', '.join(f'{k}={_fmt(row[k])}' for k in COLUMNS[2:] if row.get(k) is not None)
+        print(f'- {head}: {cells}')
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--desk', type=Path, default=DEFAULT_DESK, help='real YuMi folder')
+    parser.add_argument('--model', type=Path, default=None, help='default: the shipped model')
+    parser.add_argument('--frames', type=int, default=10000, help='labelled frames per backend, at least')
+    parser.add_argument('--seconds', type=float, default=60.0, help='measured seconds per DDS run')
+    parser.add_argument('--domain-id', type=int, default=77)
+    parser.add_argument('--skip-dds', action='store_true')
+    parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
+    args = parser.parse_args(argv)
+    model = args.model or Path(default_model_path())
+    print(f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
+          f'model {model}', flush=True)
+
+    trials = [t for t in load_folder(args.desk).trials if t.segments]
+    work = Path(tempfile.mkdtemp(prefix='desk_bench_'))
+    rows = []
+    try:
+        bags, paths = [], []
+        for trial in trials:
+            paths.append(work / trial.name.replace('/', '_'))
+            write_bag(trial, paths[-1])
+            bags.append(read_bag(paths[-1]))
+        print(f'{len(bags)} real trials as bags in {work}', flush=True)
+        per_frame(bags, model, args.frames, rows)
+        offline_replay(bags[0], paths[0], model, rows)
+        if not args.skip_dds:
+            end_to_end(model, 100.0, args.seconds, {}, args.domain_id, rows)
+            end_to_end(model, 1000.0, args.seconds, {'trigger': 'rate', 'rate_hz': 100.0}, args.domain_id, rows)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    print_table(rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, 'w', newline='', encoding='utf-8') as handle:
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _fmt(row.get(k)) for k in COLUMNS})
+    print(f'written: {args.out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

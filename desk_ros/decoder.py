@@ -1,0 +1,116 @@
+"""Causal task-aware decoding: a forward filter over surgeme states.
+
+A peg transfer runs its surgemes in a known order, with failed attempts
+retried, and each surgeme lasts a typical time. :class:`TaskModel` learns
+both from training annotations: segment-to-segment transition
+probabilities (a retry is a transition back into the same surgeme) and
+durations, each surgeme modelled as a chain of ``stages`` sub-states so its
+duration follows an Erlang law with the observed mean and spread.
+:class:`TaskDecoder` combines that with the classifier's per-frame
+probabilities by forward filtering: it uses the past only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+MAX_STAGES = 8
+PROBABILITY_FLOOR = 1e-3   # a forest's 0 is "no tree voted for it", not "impossible"
+RESTART_GAP_S = 10.0   # a pause longer than this starts the belief over
+
+
+@dataclass(frozen=True)
+class TaskModel:
+    """Surgeme order and durations learned from annotated trials."""
+
+    transitions: np.ndarray     # (k, k): P(next segment is j | segment i ends)
+    mean_duration: np.ndarray   # (k,) seconds
+    stages: np.ndarray          # (k,) sub-states per surgeme
+    occupancy: np.ndarray       # (k,) share of annotated time: the belief of a decoder that knows nothing yet
+    class_prior: np.ndarray     # (k,) share of training frames: divides posteriors into scaled likelihoods
+    weight: float = 1.0         # exponent on the scaled likelihoods
+    segments: int = 0
+
+    def describe(self, classes: tuple) -> list:
+        """Lines for a model card."""
+        lines = [f'- learned from {self.segments} annotated segments; likelihood weight {self.weight:g}']
+        for i, c in enumerate(classes):
+            nxt = ', '.join(f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05)
+            lines.append(f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: {nxt}')
+        return lines
+
+
+def learn_task_model(trials: list, n_classes: int, class_prior: np.ndarray, weight: float = 1.0,
+                     smoothing: float = 0.1) -> TaskModel:
+    """Transitions, durations and occupancy from the annotated segments of ``trials``."""
+    counts = np.full((n_classes, n_classes), smoothing)
+    durations = [[] for _ in range(n_classes)]
+    for trial in trials:
+        ordered = sorted(trial.segments, key=lambda s: (s.start, s.end))
+        for seg in ordered:
+            durations[seg.label].append(seg.end - seg.start)
+        for a, b in zip(ordered, ordered[1:]):
+            counts[a.label, b.label] += 1
+    if not any(durations):
+        raise ValueError('no annotated segments to learn a task model from')
+    overall = np.concatenate([d for d in durations if d])
+    mean = np.array([np.mean(d) if d else overall.mean() for d in durations])
+    var = np.array([np.var(d) if len(d) > 1 else mean[i] ** 2 for i, d in enumerate(durations)])
+    stages = np.clip(np.round(mean ** 2 / np.maximum(var, 1e-6)), 1, MAX_STAGES).astype(int)
+    total = np.array([np.sum(d) for d in durations]) + 1e-9
+    prior = np.asarray(class_prior, dtype=float)
+    return TaskModel(counts / counts.sum(axis=1, keepdims=True), mean, stages, total / total.sum(),
+                     np.maximum(prior / prior.sum(), 1e-3), float(weight), int(sum(map(len, durations))))
+
+
+class TaskDecoder:
+    """Forward filter: push each frame's class probabilities, get the decoded surgeme probabilities."""
+
+    def __init__(self, model: TaskModel):
+        self.model = model
+        stages = model.stages
+        self.owner = np.repeat(np.arange(len(stages)), stages)
+        self.first = np.concatenate([[0], np.cumsum(stages)[:-1]])
+        self.last = self.first + stages - 1
+        self.rate = (stages / model.mean_duration)[self.owner]
+        self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)   # stages followed by a stage
+        start = model.occupancy[self.owner] / stages[self.owner]
+        self.start = start / start.sum()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the past: the next frame starts from the occupancy prior."""
+        self.belief: Optional[np.ndarray] = None
+        self.stamp = -np.inf
+
+    def predict(self, dt: float) -> np.ndarray:
+        """The belief ``dt`` seconds later, before seeing a frame."""
+        leave = -np.expm1(-self.rate * dt) * self.belief
+        moved = self.belief - leave
+        moved[self.inner + 1] += leave[self.inner]
+        moved[self.first] += leave[self.last] @ self.model.transitions
+        return moved
+
+    def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
+        """Decoded surgeme probabilities after a frame stamped ``stamp``."""
+        dt = stamp - self.stamp
+        if self.belief is None or dt > RESTART_GAP_S or dt < 0:
+            prior = self.start
+        else:
+            prior = self.predict(dt)
+        probabilities = np.asarray(probabilities, dtype=float)
+        if not (np.all(np.isfinite(probabilities)) and probabilities.sum() > 0):
+            probabilities = np.ones(len(self.model.stages))       # an uninformative frame
+        likelihood = ((probabilities + PROBABILITY_FLOOR) / self.model.class_prior) ** self.model.weight
+        belief = prior * likelihood[self.owner]
+        self.belief = belief / belief.sum()
+        self.stamp = stamp
+        return np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
+
+
+def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
+    """Decoded class indices of one trial's frames, in order (what the recognizer would publish)."""
+    decoder = TaskDecoder(model)
+    return np.array([int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64)

@@ -1,0 +1,110 @@
+"""Online recognition on unseen operators: feature choices and task decoding, leave-one-subject-out.
+
+For each held-out subject a classifier is trained on the other subjects'
+online rows and a :class:`~desk_ros.decoder.TaskModel` on their
+annotations; every reference-arm frame of the held-out trials is then
+classified in order, exactly as the recognizer would (causal windows,
+causal decoding), and scored per trial: frame accuracy, segmental edit
+score and F1@{10,25,50}, raw and decoded.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from desk_ros.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.dataset import build, trigger_times
+from desk_ros.decoder import decode, learn_task_model
+from desk_ros.features import FeatureSpec, causal_features
+from desk_ros.scoring import score
+from desk_ros.trial import SURGEMES
+
+METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
+
+
+@dataclass
+class StudyResult:
+    """Pooled figures of one (features, classifier, decoding) choice over every held-out subject."""
+
+    choice: str
+    decoding: str
+    per_subject: dict = field(default_factory=dict)    # subject -> {metric: value}
+    totals: dict = field(default_factory=dict)         # metric -> value over all held-out trials
+
+    def row(self) -> list:
+        return [self.choice, self.decoding] + [self.totals[m] for m in METRICS]
+
+
+def class_prior(labels: np.ndarray) -> np.ndarray:
+    """Share of each surgeme among training rows."""
+    return np.bincount(labels, minlength=len(SURGEMES)) / max(len(labels), 1)
+
+
+def _probabilities(model, features: np.ndarray) -> np.ndarray:
+    proba = model.predict_proba(features)
+    full = np.zeros((len(features), len(SURGEMES)))
+    full[:, np.asarray(model.classes_, dtype=int)] = proba
+    return full
+
+
+def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stride: int = 4,
+              weights: tuple = (1.0,), seed: int = 0, tick: Optional[Callable] = None) -> list:
+    """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
+    subjects = sorted({t.subject for t in trials if t.segments})
+    results = []
+    for name, spec in choices.items():
+        scored = {'raw': []}
+        scored.update({f'decoded (w={w:g})': [] for w in weights})
+        for subject in subjects:
+            train = [t for t in trials if t.subject != subject and t.segments]
+            test = [t for t in trials if t.subject == subject and t.segments]
+            rows = build(train, 'online', spec, stride)
+            keep = np.arange(len(rows))
+            cap = MAX_TRAIN_ROWS.get(classifier)
+            if cap and len(keep) > cap:
+                keep = np.random.default_rng(seed).choice(keep, cap, replace=False)
+            model = make_classifier(classifier, seed).fit(rows.features[keep], rows.labels[keep])
+            tasks = {w: learn_task_model(train, len(SURGEMES), class_prior(rows.labels), w) for w in weights}
+            for trial in test:
+                times = trigger_times(trial, spec)
+                proba = _probabilities(model, causal_features(trial.arms, times, spec))
+                scored['raw'].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
+                for w, task in tasks.items():
+                    scored[f'decoded (w={w:g})'].append((subject, score(times, decode(task, times, proba),
+                                                                        trial.segments)))
+            if tick:
+                tick(f'{name} held out {subject}')
+        for decoding, per_trial in scored.items():
+            results.append(_pool(name, decoding, per_trial))
+    return results
+
+
+def _pool(choice: str, decoding: str, per_trial: list) -> StudyResult:
+    """Frame accuracy pooled over frames; segmental scores averaged over trials."""
+    def totals(items):
+        frames = np.array([s['frames_scored'] for s in items])
+        out = {'frame_accuracy': 100 * float(np.sum([s['frame_accuracy'] * n for s, n in zip(items, frames)])
+                                             / max(frames.sum(), 1))}
+        out.update({m: float(np.mean([s[m] for s in items])) for m in METRICS[1:]})
+        return out
+    result = StudyResult(choice, decoding, totals=totals([s for _, s in per_trial]))
+    for subject in sorted({sub for sub, _ in per_trial}):
+        result.per_subject[subject] = totals([s for sub, s in per_trial if sub == subject])
+    return result
+
+
+def study_table(results: list) -> list:
+    """Markdown lines: one row per choice and decoding."""
+    lines = ['| features | labels | frame accuracy % | edit score | F1@10 | F1@25 | F1@50 |',
+             '|---|---|---|---|---|---|---|']
+    for r in results:
+        lines.append('| ' + ' | '.join([r.choice, r.decoding] + [f'{r.totals[m]:.1f}' for m in METRICS]) + ' |')
+    return lines
+
+
+def default_choices(base: FeatureSpec) -> dict:
+    """The online feature choices the report compares, each a FeatureSpec."""
+    from dataclasses import replace
+    return {f'rfft_phase, 8 coef, {w:g} s window': replace(base, window_seconds=w) for w in (1.0, 1.5, 3.0)}

@@ -1,0 +1,66 @@
+"""Task-aware decoding: learned from annotations, causal, and steadier than the raw classifier."""
+import numpy as np
+import pytest
+
+from desk_ros.decoder import TaskDecoder, decode, learn_task_model
+from desk_ros.scoring import edit_score
+from desk_ros.trial import SURGEMES, label_at
+
+S = {name: i for i, name in enumerate(SURGEMES)}
+
+
+@pytest.fixture(scope='module')
+def task(yumi):
+    trials = [t for t in yumi.trials if t.segments]
+    return learn_task_model(trials, len(SURGEMES), np.full(7, 1 / 7)), trials
+
+
+def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotations(task):
+    model, _ = task
+    t = model.transitions
+    assert np.allclose(t.sum(axis=1), 1.0)
+    for a, b in [('S1', 'S2'), ('S2', 'S3'), ('S3', 'S4'), ('S4', 'S5'), ('S5', 'S6'), ('S6', 'S7')]:
+        assert t[S[a]].argmax() == S[b], f'{a} is mostly followed by {b}'
+    assert t[S['S2'], S['S2']] > 0.01          # a failed grasp is retried
+    assert model.segments == 652
+    assert np.all((model.stages >= 1) & (model.stages <= 8)) and np.all(model.mean_duration > 0.3)
+
+
+def noisy_probabilities(truth: np.ndarray, rng, boost: float = 0.25) -> np.ndarray:
+    """Classifier-like output: Dirichlet noise with ``boost`` added to the true class (raw argmax right about half the time)."""
+    proba = rng.dirichlet(np.full(7, 0.7), size=len(truth))
+    proba[np.arange(len(truth)), truth] += boost
+    return proba / proba.sum(axis=1, keepdims=True)
+
+
+def test_decoding_a_noisy_classifier_is_more_accurate_and_far_less_fragmented(task):
+    model, trials = task
+    trial = trials[0]
+    times = np.arange(trial.segments[0].start, trial.segments[-1].end, 0.1)
+    truth = label_at(trial.segments, times)
+    times, truth = times[truth >= 0], truth[truth >= 0]
+    rng = np.random.default_rng(0)
+    proba = noisy_probabilities(truth, rng)
+    raw, decoded = proba.argmax(axis=1), decode(model, times, proba)
+    assert 0.3 < np.mean(raw == truth) < 0.7
+    assert np.mean(decoded == truth) > np.mean(raw == truth) + 0.15
+    assert edit_score(truth, decoded) > edit_score(truth, raw) + 20
+
+
+def test_the_decoder_never_looks_ahead(task):
+    model, _ = task
+    rng = np.random.default_rng(1)
+    times = np.arange(0, 60, 0.1)
+    proba = rng.dirichlet(np.ones(7), size=len(times))
+    short, full = decode(model, times[:300], proba[:300]), decode(model, times, proba)
+    np.testing.assert_array_equal(short, full[:300])
+
+
+def test_a_long_pause_or_time_going_back_restarts_the_belief(task):
+    model, _ = task
+    decoder = TaskDecoder(model)
+    first = decoder.step(0.0, np.eye(7)[3])
+    decoder.step(0.1, np.eye(7)[3])
+    np.testing.assert_allclose(decoder.step(100.0, np.eye(7)[3]), first)
+    np.testing.assert_allclose(decoder.step(50.0, np.eye(7)[3]), first)
+    assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(1.0)   # an impossible frame is survived
