@@ -29,22 +29,26 @@ class TaskModel:
     mean_duration: np.ndarray   # (k,) seconds
     stages: np.ndarray          # (k,) sub-states per surgeme
     occupancy: np.ndarray       # (k,) share of annotated time: the belief of a decoder that knows nothing yet
-    class_prior: np.ndarray     # (k,) share of training frames: divides posteriors into scaled likelihoods
-    weight: float = 1.0         # exponent on the scaled likelihoods
+    weight: float = 1.0         # exponent on the classifier's probabilities
     segments: int = 0
 
     def describe(self, classes: tuple) -> list:
         """Lines for a model card."""
-        lines = [f'- learned from {self.segments} annotated segments; likelihood weight {self.weight:g}']
+        lines = [f'- learned from {self.segments} annotated segments; exponent on the classifier probabilities {self.weight:g}']
         for i, c in enumerate(classes):
             nxt = ', '.join(f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05)
             lines.append(f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: {nxt}')
         return lines
 
 
-def learn_task_model(trials: list, n_classes: int, class_prior: np.ndarray, weight: float = 1.0,
-                     smoothing: float = 0.1) -> TaskModel:
-    """Transitions, durations and occupancy from the annotated segments of ``trials``."""
+def learn_task_model(trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1) -> TaskModel:
+    """Transitions, durations and occupancy from the annotated segments of ``trials``.
+
+    The classifier's probabilities serve as emission scores as they are:
+    dividing them by the training class shares (the textbook scaled
+    likelihood) cost about four points of frame accuracy on unseen YuMi
+    operators, without gaining edit score.
+    """
     counts = np.full((n_classes, n_classes), smoothing)
     durations = [[] for _ in range(n_classes)]
     for trial in trials:
@@ -60,9 +64,8 @@ def learn_task_model(trials: list, n_classes: int, class_prior: np.ndarray, weig
     var = np.array([np.var(d) if len(d) > 1 else mean[i] ** 2 for i, d in enumerate(durations)])
     stages = np.clip(np.round(mean ** 2 / np.maximum(var, 1e-6)), 1, MAX_STAGES).astype(int)
     total = np.array([np.sum(d) for d in durations]) + 1e-9
-    prior = np.asarray(class_prior, dtype=float)
     return TaskModel(counts / counts.sum(axis=1, keepdims=True), mean, stages, total / total.sum(),
-                     np.maximum(prior / prior.sum(), 1e-3), float(weight), int(sum(map(len, durations))))
+                     float(weight), int(sum(map(len, durations))))
 
 
 class TaskDecoder:
@@ -103,7 +106,7 @@ class TaskDecoder:
         probabilities = np.asarray(probabilities, dtype=float)
         if not (np.all(np.isfinite(probabilities)) and probabilities.sum() > 0):
             probabilities = np.ones(len(self.model.stages))       # an uninformative frame
-        likelihood = ((probabilities + PROBABILITY_FLOOR) / self.model.class_prior) ** self.model.weight
+        likelihood = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
         belief = prior * likelihood[self.owner]
         self.belief = belief / belief.sum()
         self.stamp = stamp

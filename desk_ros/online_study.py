@@ -21,6 +21,7 @@ from desk_ros.features import FeatureSpec, causal_features
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
 
+STUDY_WINDOWS = (1.5, 3.0)   # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
 METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
 
 
@@ -35,11 +36,6 @@ class StudyResult:
 
     def row(self) -> list:
         return [self.choice, self.decoding] + [self.totals[m] for m in METRICS]
-
-
-def class_prior(labels: np.ndarray) -> np.ndarray:
-    """Share of each surgeme among training rows."""
-    return np.bincount(labels, minlength=len(SURGEMES)) / max(len(labels), 1)
 
 
 def _probabilities(model, features: np.ndarray) -> np.ndarray:
@@ -66,7 +62,7 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
             if cap and len(keep) > cap:
                 keep = np.random.default_rng(seed).choice(keep, cap, replace=False)
             model = make_classifier(classifier, seed).fit(rows.features[keep], rows.labels[keep])
-            tasks = {w: learn_task_model(train, len(SURGEMES), class_prior(rows.labels), w) for w in weights}
+            tasks = {w: learn_task_model(train, len(SURGEMES), w) for w in weights}
             for trial in test:
                 times = trigger_times(trial, spec)
                 proba = _probabilities(model, causal_features(trial.arms, times, spec))
@@ -107,4 +103,5 @@ def study_table(results: list) -> list:
 def default_choices(base: FeatureSpec) -> dict:
     """The online feature choices the report compares, each a FeatureSpec."""
     from dataclasses import replace
-    return {f'rfft_phase, 8 coef, {w:g} s window': replace(base, window_seconds=w) for w in (1.0, 1.5, 3.0)}
+    return {f'{base.variant}, {base.coefficients} coef, {w:g} s window': replace(base, window_seconds=w)
+            for w in STUDY_WINDOWS}

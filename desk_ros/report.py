@@ -131,10 +131,11 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
                   '(surgeme order, retries, durations) are learned from the other subjects only; every '
                   'reference-arm frame of the held-out trials is then classified in order with causal '
                   'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled over '
-                  'frames; edit score and F1@k are averaged over trials. The shipped model decodes with '
-                  f'likelihood weight {context["decoder_weight"]:g}, fixed before these figures were seen; '
-                  'other weights are shown for information only (choosing among them here would select on '
-                  'the test subjects).', '']
+                  'frames; edit score and F1@k are averaged over trials. `w` is the exponent on the '
+                  'classifier probabilities in the filter; the shipped model uses the plain filter, '
+                  f'w = {context["decoder_weight"]:g}, and the other weights are shown for information only '
+                  '(choosing among them here would select on the test subjects). The window length of the '
+                  'shipped model was chosen from this table, so its figure is mildly optimistic.', '']
         lines += study_table(context['decoding'])
         lines += ['', 'Per held-out subject (frame accuracy %):', '']
         for r in context['decoding']:

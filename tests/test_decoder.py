@@ -12,7 +12,7 @@ S = {name: i for i, name in enumerate(SURGEMES)}
 @pytest.fixture(scope='module')
 def task(yumi):
     trials = [t for t in yumi.trials if t.segments]
-    return learn_task_model(trials, len(SURGEMES), np.full(7, 1 / 7)), trials
+    return learn_task_model(trials, len(SURGEMES)), trials
 
 
 def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotations(task):

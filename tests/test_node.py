@@ -57,12 +57,13 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
 
 def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
     node = start(graph, diagnostics_period=0.2, staleness_limit=0.3)
-    fill(graph, node, 50.0, 2.0)
+    both_until = 50.0 + node.core.spec.window_seconds + 0.5
+    fill(graph, node, 50.0, both_until - 50.0)
     assert graph.spin_until(lambda: graph.stamped)
-    fill(graph, node, 52.0, 1.0, arms=('left',))
+    fill(graph, node, both_until, 1.0, arms=('left',))
     graph.spin_until(lambda: False, 0.5)
     newest = max(m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped)
-    assert newest < 52.0 + 0.3 + 1e-6
+    assert newest < both_until + 0.3 + 1e-6
     status = graph.diagnostics[-1].status[0]
     assert 'right arm is stale' in status.message and status.level == b'\x01'
     values = {kv.key: kv.value for kv in status.values}
@@ -71,13 +72,15 @@ def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
 
 def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(graph):
     node = start(graph, diagnostics_period=0.2)
-    fill(graph, node, 100.0, 2.0)
+    window = node.core.spec.window_seconds
+    fill(graph, node, 100.0, window + 0.5)
     labelled = len(graph.stamped)
-    fill(graph, node, 10.0, 1.0)          # a looping bag starts over
+    assert labelled > 0
+    fill(graph, node, 10.0, window - 0.5)   # a looping bag starts over: the window refills first
     graph.spin_until(lambda: False, 0.3)
     assert len(graph.stamped) == labelled
     assert node.core.counts['resets'] == 1
-    fill(graph, node, 11.0, 1.0)
+    fill(graph, node, 10.0 + window - 0.5, 1.0)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: any(kv.key == 'resets' and kv.value == '1'
                                         for d in graph.diagnostics for kv in d.status[0].values))
@@ -85,15 +88,16 @@ def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(gra
 
 def test_malformed_input_is_rejected_counted_and_survived(graph):
     node = start(graph, diagnostics_period=0.2)
-    fill(graph, node, 200.0, 2.0)
-    graph.send('left', 202.0, position=(float('nan'), 0.0, 0.0), core=node.core)
-    graph.send('left', 202.05, quaternion=(0.0, 0.0, 0.0, 0.0), core=node.core)
+    t = 200.0 + node.core.spec.window_seconds + 0.5
+    fill(graph, node, 200.0, t - 200.0)
+    graph.send('left', t, position=(float('nan'), 0.0, 0.0), core=node.core)
+    graph.send('left', t + 0.05, quaternion=(0.0, 0.0, 0.0, 0.0), core=node.core)
     before = node.core.counts['received_right_gripper']
     graph.gripper_pub['right'].publish(JointState())  # no position at all
     assert graph.spin_until(lambda: node.core.counts['rejected_empty_right_gripper'] == 1)
     assert node.core.counts['received_right_gripper'] == before
     labelled = len(graph.stamped)
-    fill(graph, node, 202.1, 0.5)
+    fill(graph, node, t + 0.1, 0.5)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
@@ -111,7 +115,7 @@ def test_a_dvrk_graph_works_by_remapping_alone():
         node = graph.add(RecognizerNode(context=graph.context, cli_args=remaps, parameter_overrides=[
             Parameter('gripper_closed', value=-0.3), Parameter('gripper_open', value=1.2)]))
         graph.wait_connected()
-        fill(graph, node, 10.0, 2.0, gripper=(1.2,))
+        fill(graph, node, 10.0, node.core.spec.window_seconds + 0.5, gripper=(1.2,))
         assert graph.spin_until(lambda: len(graph.stamped) > 5)
         assert node.core.opening['left'] == 1.0
     finally:
@@ -120,7 +124,7 @@ def test_a_dvrk_graph_works_by_remapping_alone():
 
 def test_rate_trigger_labels_on_a_timer(graph):
     node = start(graph, trigger='rate', rate_hz=50.0)
-    fill(graph, node, 300.0, 2.0)
+    fill(graph, node, 300.0, node.core.spec.window_seconds + 0.5)
     count = len(graph.stamped)
     graph.spin_until(lambda: False, 0.5)
     assert len(graph.stamped) >= count + 10   # the timer keeps classifying the newest window
@@ -136,7 +140,7 @@ def test_the_shipped_params_file_starts_the_node(graph):
     ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
     ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
     ({'gripper_open': 0.0}, ValueError, 'must differ'),
-    ({'window_seconds': 2.5}, BundleMismatch, 'trained on 1.5 s windows'),
+    ({'window_seconds': 2.5}, BundleMismatch, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),
     ({'model': '/nonexistent/model.joblib'}, BundleMismatch, 'no such model bundle'),
 ])
 def test_invalid_parameters_are_refused_at_start_with_the_reason(graph, parameters, error, text):
@@ -152,3 +156,24 @@ def test_the_installed_executable_refuses_a_mismatched_bundle_and_says_why(tmp_p
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert "protocol 'sequence', caller needs 'online'" in done.stderr
+
+
+def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
+    raw = []
+    from std_msgs.msg import String
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    graph.probe.create_subscription(String, '/recognizer/surgeme_raw', raw.append,
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    node = start(graph, diagnostics_period=0.2)
+    assert node.core.decoder is not None
+    fill(graph, node, 400.0, node.core.spec.window_seconds + 1.0)
+    assert graph.spin_until(lambda: len(raw) == len(graph.labels) > 0)
+    assert graph.spin_until(lambda: any(kv.key == 'task_decoding' and kv.value == 'on'
+                                        for d in graph.diagnostics for kv in d.status[0].values))
+    assert any(kv.key == 'model_backend' and kv.value == 'onnxruntime'
+               for d in graph.diagnostics for kv in d.status[0].values)
+
+
+def test_decoding_can_be_switched_off(graph):
+    node = start(graph, decode=False)
+    assert node.core.decoder is None

@@ -121,3 +121,17 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, bun
     expected = causal_features(real_trial.arms, nearest, bundle.spec)
     got = np.array([captured[s] for s in stamps])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
+
+
+def test_task_decoding_is_on_when_the_bundle_carries_a_task_model_and_keeps_the_raw_label(bundle, yumi):
+    from dataclasses import replace as with_field
+    from desk_ros.decoder import learn_task_model
+    with pytest.raises(ValueError, match='no task model'):
+        OnlineRecognizer(bundle, decode=True)
+    decoded = OnlineRecognizer(with_field(bundle, task_model=learn_task_model(yumi.trials, 7)))
+    plain = OnlineRecognizer(bundle)
+    assert decoded.decoder is not None and plain.decoder is None
+    a, b = feed(decoded, np.arange(0, 4.0, 0.1)), feed(plain, np.arange(0, 4.0, 0.1))
+    assert [r.raw_index for r in a] == [r.index for r in b]           # the classifier's own label survives
+    assert all(r.probabilities.sum() == pytest.approx(1.0) for r in a)
+    assert all(r.raw_index == r.index for r in b)

@@ -42,7 +42,7 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
                        window_seconds=DEFAULT_ONLINE['window_seconds'], angle_centres=centres)
     data = build(trials, 'online', spec, stride=4)
     results = leave_one_subject_out(data, 'online', 'extra_trees')
-    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.74
+    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.77   # measured 0.80 (3 s window)
 
 
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
