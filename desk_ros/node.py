@@ -1,6 +1,7 @@
 """``ros2 run desk_ros recognizer``: the live node, a thin shell around OnlineRecognizer."""
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections import Counter, deque
@@ -204,6 +205,10 @@ def main(args=None) -> int:
     node = None
     try:
         node = RecognizerNode()
+        # the model and libraries are loaded: move them out of the cyclic collector's way so that
+        # its full passes do not land inside a frame
+        gc.collect()
+        gc.freeze()
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
