@@ -127,7 +127,7 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
     rows.append(dict(
         benchmark=f'DDS end to end, {rate:g} Hz per topic', variant=f'trigger {trigger}'
         + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '')
-        + f', {parameters.get("executor", "single_threaded")} executor, {result["node_backend"]}',
+        + f', {result["node_backend"]}',
         seconds=result['seconds'], p50_ms=result['latency_ms'].get('p50'), p99_ms=result['latency_ms'].get('p99'),
         latency_p50_first_half_ms=result['latency_p50_ms_first_half'],
         latency_p50_second_half_ms=result['latency_p50_ms_second_half'],
@@ -166,8 +166,6 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=60.0, help='measured seconds per DDS run')
     parser.add_argument('--domain-id', type=int, default=77)
     parser.add_argument('--skip-dds', action='store_true')
-    parser.add_argument('--executors', nargs='+', default=['single_threaded', 'events'],
-                        choices=['single_threaded', 'events'], help="the node's executor parameter, one run each")
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
     model = args.model or Path(default_model_path())
@@ -191,10 +189,8 @@ def main(argv=None) -> int:
         per_frame(bags, model, args.frames, rows)
         offline_replay(bags[0], paths[0], model, rows)
         if not args.skip_dds:
-            for executor in args.executors:
-                end_to_end(model, 100.0, args.seconds, {'executor': executor}, args.domain_id, rows)
-                end_to_end(model, 1000.0, args.seconds, {'executor': executor, 'trigger': 'rate', 'rate_hz': 100.0},
-                           args.domain_id, rows)
+            end_to_end(model, 100.0, args.seconds, {}, args.domain_id, rows)
+            end_to_end(model, 1000.0, args.seconds, {'trigger': 'rate', 'rate_hz': 100.0}, args.domain_id, rows)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print_table(rows)

@@ -96,7 +96,7 @@ def main() -> int:
     latencies, labels_measured = [], 0
     for arrived, sec, nsec in arrivals:
         key = sec * 1_000_000_000 + nsec
-        if arrived >= measure_from:
+        if measure_from <= arrived <= end:
             labels_measured += 1
         if key in published_at:
             latencies.append(arrived - published_at[key])

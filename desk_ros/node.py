@@ -12,7 +12,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -90,9 +90,6 @@ class RecognizerNode(Node):
         self.declare_parameter('model', default_model_path(), ParameterDescriptor(
             description='model bundle (.joblib) of an online model', read_only=True))
         number('window_seconds', 0.0, 0.0, 30.0, 'window length; 0 takes the bundle\'s, another value must equal it')
-        self.declare_parameter('executor', 'single_threaded', ParameterDescriptor(
-            description="'single_threaded' (rclpy's default) or 'events' (rclpy.experimental.EventsExecutor, "
-                        "more messages per second)", read_only=True))
         self.declare_parameter('decode', True, ParameterDescriptor(
             description='publish task-decoded labels on ~/surgeme when the bundle has a task model '
                         '(the classifier\'s own label is always on ~/surgeme_raw)', read_only=True))
@@ -107,9 +104,6 @@ class RecognizerNode(Node):
         for arm in ARMS:
             self.declare_parameter(f'{arm}_pose_topic', f'/desk/{arm}/pose')
             self.declare_parameter(f'{arm}_gripper_topic', f'/desk/{arm}/gripper')
-        if self.get_parameter('executor').value not in ('single_threaded', 'events'):
-            raise ValueError(f"executor must be 'single_threaded' or 'events', "
-                             f"not {self.get_parameter('executor').value!r}")
         if self.get_parameter('trigger').value not in ('reference', 'rate'):
             raise ValueError(f"trigger must be 'reference' or 'rate', not {self.get_parameter('trigger').value!r}")
         if self.get_parameter('gripper_closed').value == self.get_parameter('gripper_open').value:
@@ -184,21 +178,6 @@ class RecognizerNode(Node):
         self.diag_pub.publish(array)
 
 
-def spin(node: Node) -> None:
-    """Serve the node with the executor its ``executor`` parameter names, until shutdown."""
-    if node.get_parameter('executor').value == 'events':
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor(context=node.context)
-        executor.add_node(node)
-        # EventsExecutor.spin() of rclpy 7.1.6 starved this node's timers here; spin_once does not.
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.1)
-    else:
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        executor.spin()
-
-
 def main(args=None) -> int:
     """Set up, spin until Ctrl-C, shut down cleanly."""
     rclpy.init(args=args)
@@ -209,7 +188,7 @@ def main(args=None) -> int:
         # its full passes do not land inside a frame
         gc.collect()
         gc.freeze()
-        spin(node)
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BundleMismatch, ValueError) as exc:
