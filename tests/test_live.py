@@ -43,7 +43,8 @@ def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluatio
     live = live_evaluation.live
     assert live['returncode'] == 0                      # the node shut down cleanly on Ctrl-C
     assert live['frames_scored'] > 500
-    assert live['frame_accuracy'] >= 0.85               # SYNTHETIC data; measured 0.930
+    assert live['frame_accuracy'] >= 0.85               # SYNTHETIC data; measured 0.933 decoded (0.921 raw)
+    assert live['edit_score'] >= 80                      # measured 100 decoded
     assert all(v == 0 for v in live['dropped'].values())
     assert live_evaluation.live_result.unmatched_labels == 0
     assert live['latency_ms']['p99'] < 100
