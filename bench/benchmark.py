@@ -27,7 +27,7 @@ import psutil
 from desk_ros.bag import read_bag, write_bag
 from desk_ros.bundle import load_bundle
 from desk_ros.decoder import TaskDecoder
-from desk_ros.live import recognizer_executable
+from desk_ros.live import recognizer_command, stop_node
 from desk_ros.node import default_model_path
 from desk_ros.readers import load_folder
 from desk_ros.recognizer import OnlineRecognizer
@@ -103,10 +103,7 @@ def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
 def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list) -> None:
     """The installed node driven over DDS by a separate publisher process."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    command = [str(recognizer_executable()), '--ros-args', '-p', f'model:={model}']
-    for key, value in parameters.items():
-        command += ['-p', f'{key}:={value}']
-    node = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    node = subprocess.Popen(recognizer_command(model, parameters), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     driver = subprocess.Popen([sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -117,8 +114,7 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
         out, err = driver.communicate(timeout=seconds + 120)
         cpu1, rss1, t1 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
     finally:
-        node.send_signal(2)
-        node.wait(timeout=20)
+        stop_node(node)
     lines = [l for l in out.splitlines() if l.startswith('{')]
     if not lines:
         raise SystemExit(f'the driver printed no result:\n{out}\n{err}\n{node.stderr.read()}')

@@ -17,6 +17,7 @@ import numpy as np
 import scipy
 import sklearn
 
+from desk_ros.classifiers import class_probabilities
 from desk_ros.decoder import TaskModel
 from desk_ros.features import FeatureSpec
 from desk_ros.onnx_model import OnnxClassifier, export, onnx_path
@@ -84,12 +85,7 @@ class ModelBundle:
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
         """Class probabilities (n, len(classes)) in :attr:`classes` order."""
         model = self._onnx if self._onnx is not None else self.classifier
-        proba = model.predict_proba(features)
-        if proba.shape[1] == len(self.classes):
-            return proba
-        full = np.zeros((len(features), len(self.classes)))
-        full[:, np.asarray(self.classifier.classes_, dtype=int)] = proba
-        return full
+        return class_probabilities(model.predict_proba(features), self.classifier.classes_, len(self.classes))
 
     def save(self, path: Path, with_onnx: bool = True) -> Path:
         """Write the joblib file, its ONNX export and model card beside it; returns the card's path.

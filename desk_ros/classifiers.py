@@ -1,6 +1,7 @@
 """The classifiers the study compares, with the settings this project uses."""
 from __future__ import annotations
 
+import numpy as np
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 from sklearn.neural_network import MLPClassifier
@@ -28,6 +29,15 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
         return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(256,), max_iter=500,
                                                              early_stopping=True, random_state=seed))
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
+
+
+def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np.ndarray:
+    """Probabilities (n, n_classes) from a model that saw only ``fitted_classes`` in training."""
+    if proba.shape[1] == n_classes:
+        return proba
+    full = np.zeros((len(proba), n_classes))
+    full[:, np.asarray(fitted_classes, dtype=int)] = proba
+    return full
 
 
 def single_threaded(model):

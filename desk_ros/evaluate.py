@@ -27,7 +27,7 @@ from desk_ros.recognizer import OnlineRecognizer, stamp_key
 from desk_ros.replay import ReplayResult, replay
 from desk_ros.report import plot_confusion_matrix
 from desk_ros.scoring import score
-from desk_ros.trial import SURGEMES, label_at
+from desk_ros.trial import label_at
 
 ANOMALY_PREFIXES = ('late_', 'rejected_out_of_order_')
 
@@ -56,6 +56,7 @@ class BagEvaluation:
     """One bag's scores, offline and (when run) live."""
 
     bag: Path
+    segments: list
     duration_s: float
     offline: dict
     offline_seconds: float
@@ -95,7 +96,8 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     recognizer = OnlineRecognizer(load_bundle(model, protocol='online'))
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
-    result = BagEvaluation(Path(path), duration, score(frames.stamps, frames.labels, contents.segments),
+    result = BagEvaluation(Path(path), contents.segments, duration,
+                           score(frames.stamps, frames.labels, contents.segments),
                            seconds, frames)
     if recognizer.decoder is not None:
         result.offline_raw = score(frames.stamps, frames.raw_labels, contents.segments)
@@ -168,8 +170,7 @@ def _truth_and_prediction(result: BagEvaluation, mode: str):
         stamps, labels = result.offline_frames.stamps, result.offline_frames.labels
     else:
         stamps, labels = result.live_result.stamps, result.live_result.labels
-    segments = read_bag(result.bag).segments
-    truth = label_at(segments, np.asarray(stamps, dtype=float))
+    truth = label_at(result.segments, np.asarray(stamps, dtype=float))
     keep = truth >= 0
     return truth[keep], np.asarray(labels)[keep]
 

@@ -12,7 +12,7 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.frames import ANGLE_COLUMNS, FEATURE_CHANNELS
+from desk_ros.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, wrap_near
 from desk_ros.trial import ARMS, Trial
 
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
@@ -100,7 +100,7 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
     windows = np.array(windows, dtype=float, copy=True)
     centres = np.asarray(spec.angle_centres)
     cols = list(ANGLE_FEATURE_COLUMNS)
-    windows[..., cols] = centres + np.remainder(windows[..., cols] - centres + np.pi, 2 * np.pi) - np.pi
+    windows[..., cols] = wrap_near(windows[..., cols], centres)
     if spec.variant == 'raw':
         features = windows.reshape(len(windows), -1)
     else:

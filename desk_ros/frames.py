@@ -81,6 +81,11 @@ def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
     return q * np.where(q[:, 3:4] < 0, -1.0, 1.0)
 
 
+def wrap_near(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``angles`` shifted by whole turns into ``reference`` +- pi."""
+    return reference + np.remainder(angles - reference + np.pi, 2 * np.pi) - np.pi
+
+
 def unwrap_angles(rpy: np.ndarray) -> np.ndarray:
     """Angles (n, 3) made continuous over time (steps of more than pi removed)."""
     return np.unwrap(rpy, axis=0)

@@ -14,7 +14,7 @@ import signal
 import subprocess
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -52,11 +52,9 @@ class LiveResult:
     latencies_s: np.ndarray      # publish of the triggering pose -> arrival of its label
     sent: dict                   # messages published per topic
     node_counts: dict            # the node's counters, from its last /diagnostics message
-    wall_seconds: float
-    returncode: Optional[int]
-    node_output: str = ''
     unmatched_labels: int = 0    # labels whose stamp was never sent (should be 0)
-    diagnostics: list = field(default_factory=list)
+    returncode: Optional[int] = None
+    node_output: str = ''        # what the node printed
 
     def dropped(self) -> dict:
         """Per topic: messages sent that the node never counted as received."""
@@ -69,7 +67,8 @@ def _received_key(topic_key: str) -> str:
     return f'received_{arm}_{kind}'
 
 
-def _node_command(model: Optional[Path], parameters: dict) -> list:
+def recognizer_command(model: Optional[Path], parameters: dict) -> list:
+    """The command line starting the installed recognizer with ``parameters``."""
     command = [str(recognizer_executable()), '--ros-args', '-r', f'__node:={NODE_NAME}']
     if model is not None:
         command += ['-p', f'model:={model}']
@@ -88,7 +87,7 @@ def live_replay(contents: BagContents, model: Optional[Path] = None, speed: floa
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    process = subprocess.Popen(_node_command(model, parameters or {}), env=env, stdout=subprocess.PIPE,
+    process = subprocess.Popen(recognizer_command(model, parameters or {}), env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
     output: list = []
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
@@ -98,7 +97,7 @@ def live_replay(contents: BagContents, model: Optional[Path] = None, speed: floa
     try:
         result = _drive(contents, process, output, context, speed, startup_timeout, settle_seconds)
     finally:
-        returncode = _stop(process)
+        returncode = stop_node(process)
         reader.join(timeout=5)
         rclpy.try_shutdown(context=context)
     result.returncode = returncode
@@ -106,7 +105,7 @@ def live_replay(contents: BagContents, model: Optional[Path] = None, speed: floa
     return result
 
 
-def _stop(process: subprocess.Popen) -> int:
+def stop_node(process: subprocess.Popen) -> int:
     """Ctrl-C the node as a user would; kill it if it does not exit within 10 s."""
     if process.poll() is None:
         process.send_signal(signal.SIGINT)
@@ -162,12 +161,10 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
             sent[key] += 1
         done.set()
 
-    started = time.perf_counter()
     publisher = threading.Thread(target=publish_all, daemon=True)
     publisher.start()
     while not done.is_set():
         executor.spin_once(timeout_sec=0.01)
-    ended = time.perf_counter()
     seen = len(diagnostics)
     quiet_until = time.monotonic() + settle_seconds
     # Let the last labels and one diagnostics message issued after the last input arrive.
@@ -175,7 +172,6 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
         executor.spin_once(timeout_sec=0.05)
         if time.monotonic() > quiet_until + 10:
             break
-    wall = ended - started
     node.destroy_node()
 
     stamps, labels, latencies, unmatched = [], [], [], 0
@@ -192,4 +188,4 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
     if diagnostics:
         counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
     return LiveResult(np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(latencies), sent,
-                      counts, wall, None, '', unmatched, diagnostics)
+                      counts, unmatched)

@@ -156,9 +156,8 @@ class RecognizerNode(Node):
         values['model_backend'] = self.core.bundle.backend
         values['task_decoding'] = 'on' if self.core.decoder is not None else 'off'
         if self.latencies:
-            latencies = np.sort(np.asarray(self.latencies))
             for q in (50, 99):
-                values[f'processing_latency_p{q}_ms'] = f'{1e3 * np.percentile(latencies, q):.3f}'
+                values[f'processing_latency_p{q}_ms'] = f'{1e3 * np.percentile(self.latencies, q):.3f}'
         for arm in ARMS:
             last = self.core.buffers[arm].last
             known = np.isfinite(last)

@@ -9,14 +9,15 @@ score and F1@{10,25,50}, raw and decoded.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 import numpy as np
 
-from desk_ros.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.classifiers import class_probabilities
 from desk_ros.dataset import build, trigger_times
 from desk_ros.decoder import decode, learn_task_model
+from desk_ros.experiments import fit
 from desk_ros.features import FeatureSpec, causal_features
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
@@ -34,15 +35,6 @@ class StudyResult:
     per_subject: dict = field(default_factory=dict)    # subject -> {metric: value}
     totals: dict = field(default_factory=dict)         # metric -> value over all held-out trials
 
-    def row(self) -> list:
-        return [self.choice, self.decoding] + [self.totals[m] for m in METRICS]
-
-
-def _probabilities(model, features: np.ndarray) -> np.ndarray:
-    proba = model.predict_proba(features)
-    full = np.zeros((len(features), len(SURGEMES)))
-    full[:, np.asarray(model.classes_, dtype=int)] = proba
-    return full
 
 
 def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stride: int = 4,
@@ -56,16 +48,12 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
         for subject in subjects:
             train = [t for t in trials if t.subject != subject and t.segments]
             test = [t for t in trials if t.subject == subject and t.segments]
-            rows = build(train, 'online', spec, stride)
-            keep = np.arange(len(rows))
-            cap = MAX_TRAIN_ROWS.get(classifier)
-            if cap and len(keep) > cap:
-                keep = np.random.default_rng(seed).choice(keep, cap, replace=False)
-            model = make_classifier(classifier, seed).fit(rows.features[keep], rows.labels[keep])
+            model, _ = fit(classifier, build(train, 'online', spec, stride), seed)
             tasks = {w: learn_task_model(train, len(SURGEMES), w) for w in weights}
             for trial in test:
                 times = trigger_times(trial, spec)
-                proba = _probabilities(model, causal_features(trial.arms, times, spec))
+                proba = class_probabilities(model.predict_proba(causal_features(trial.arms, times, spec)),
+                                            model.classes_, len(SURGEMES))
                 scored['raw'].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
                 for w, task in tasks.items():
                     scored[f'decoded (w={w:g})'].append((subject, score(times, decode(task, times, proba),
@@ -102,6 +90,5 @@ def study_table(results: list) -> list:
 
 def default_choices(base: FeatureSpec) -> dict:
     """The online feature choices the report compares, each a FeatureSpec."""
-    from dataclasses import replace
     return {f'{base.variant}, {base.coefficients} coef, {w:g} s window': replace(base, window_seconds=w)
             for w in STUDY_WINDOWS}

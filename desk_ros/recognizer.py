@@ -15,7 +15,7 @@ import numpy as np
 from desk_ros.bundle import ModelBundle
 from desk_ros.decoder import TaskDecoder
 from desk_ros.features import causal_series_features
-from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix
+from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix, wrap_near
 from desk_ros.trial import ARMS
 
 
@@ -176,8 +176,7 @@ class OnlineRecognizer:
         frame = pose_frame(values[:3], values[3:], self.opening[arm])
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
-            previous = buffer.newest_frame[3:6]
-            frame[3:6] = previous + np.remainder(frame[3:6] - previous + np.pi, 2 * np.pi) - np.pi
+            frame[3:6] = wrap_near(frame[3:6], buffer.newest_frame[3:6])
         buffer.push(stamp, frame)
         if self.trigger == 'reference' and arm == self.reference_arm:
             return self.classify(stamp)

@@ -15,6 +15,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, String
 
+from desk_ros.recognizer import stamp_key
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 _DOMAINS = itertools.count(100 + os.getpid() % 50 * 2)
 
@@ -73,7 +75,7 @@ class Graph:
     def send(self, arm: str, stamp: float, position=(0.3, 0.0, 0.1), quaternion=(0.0, 0.0, 0.0, 1.0),
              gripper=(0.5,), core=None) -> None:
         """Publish a gripper reading then a pose; with ``core``, wait until the node has both."""
-        sec, nsec = divmod(int(round(stamp * 1e9)), 1_000_000_000)
+        sec, nsec = divmod(stamp_key(stamp), 1_000_000_000)
         joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
         joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec
         self._deliver(self.gripper_pub[arm], joint, core, f'received_{arm}_gripper')

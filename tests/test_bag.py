@@ -1,6 +1,5 @@
 """Converting DESK trials to rosbag2 and reading them back."""
 import json
-import sqlite3
 from pathlib import Path
 
 import numpy as np
