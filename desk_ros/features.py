@@ -7,7 +7,7 @@ feature variant a model bundle names.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Optional
 
 import numpy as np
@@ -32,7 +32,12 @@ class FeatureSpec:
       - ``raw``: the resampled window itself.
     ``coefficients`` keeps only the lowest FFT coefficients (None: all).
     ``window_seconds`` is the causal window of online models (None for
-    models of whole segments). ``angle_centres`` are the six orientation
+    models of whole segments). ``context_seconds``, when set, adds a second,
+    longer causal window ending at the same time, mapped the same way but
+    keeping only its ``context_coefficients`` lowest coefficients: where in
+    the task the arms are, beside what they are doing now. Until that much
+    history exists, its early part holds the first sample (a trial's start
+    and a recognizer's start or reset look the same). ``angle_centres`` are the six orientation
     channels' centres: each angle is wrapped into centre +- pi, so an angle
     that hovers around +-pi stays continuous and two trials unwrapped from
     different starts agree.
@@ -44,6 +49,8 @@ class FeatureSpec:
     window_seconds: Optional[float] = None
     include_duration: bool = False
     angle_centres: tuple = field(default=(0.0,) * 6)
+    context_seconds: Optional[float] = None
+    context_coefficients: int = 4
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -52,6 +59,13 @@ class FeatureSpec:
             raise ValueError(f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames')
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
             raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
+        if self.context_seconds is not None:
+            if self.window_seconds is None or self.context_seconds <= self.window_seconds:
+                raise ValueError(f'a context window ({self.context_seconds:g} s) needs a shorter online window '
+                                 f'beside it (window_seconds is {self.window_seconds})')
+            if self.variant == 'raw' or self.context_coefficients < 1:
+                raise ValueError('a context window keeps FFT coefficients: it needs an rfft variant '
+                                 'and context_coefficients >= 1')
 
     def to_dict(self) -> dict:
         """Plain values, for model cards and comparisons."""
@@ -63,9 +77,23 @@ class FeatureSpec:
         return FEATURE_CHANNELS
 
     @property
+    def history_seconds(self) -> float:
+        """How far back an online feature vector looks: the longer of the two windows."""
+        return max(self.window_seconds or 0.0, self.context_seconds or 0.0)
+
+    @property
+    def context(self) -> Optional['FeatureSpec']:
+        """The spec of the context window alone (None without one)."""
+        if self.context_seconds is None:
+            return None
+        return replace(self, window_seconds=self.context_seconds, coefficients=self.context_coefficients,
+                       include_duration=False, context_seconds=None)
+
+    @property
     def size(self) -> int:
-        """Length of the feature vector of one window."""
-        return int(window_features(np.zeros((1, self.frames, len(self.channels))), self, np.ones(1)).shape[1])
+        """Length of the feature vector of one window (with its context window, when there is one)."""
+        size = window_features(np.zeros((1, self.frames, len(self.channels))), self, np.ones(1)).shape[1]
+        return int(size + (self.context.size if self.context else 0))
 
 
 def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
@@ -144,11 +172,14 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
 
 
 def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """:func:`causal_features` over (time, frame) pairs, left then right."""
+    """:func:`causal_features` over (time, frame) pairs, left then right; the context window's after the window's."""
     ends = np.asarray(ends, dtype=float)
     grid = segment_grid(ends - spec.window_seconds, ends, spec.frames)
     windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
-    return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
+    features = window_features(windows, spec, np.full(len(ends), spec.window_seconds))
+    if spec.context is None:
+        return features
+    return np.concatenate([features, causal_series_features(series, ends, spec.context)], axis=1)
 
 
 def circular_centres(trials: list) -> tuple:

@@ -121,7 +121,7 @@ class OnlineRecognizer:
         self.staleness_limit_s = staleness_limit_s
         self.trigger = trigger
         self.jump_back_s = jump_back_s
-        capacity = int(np.ceil((self.spec.window_seconds + staleness_limit_s) * max_rate_hz)) + 16
+        capacity = int(np.ceil((self.spec.history_seconds + staleness_limit_s) * max_rate_hz)) + 16
         self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
         self.opening = {arm: None for arm in ARMS}
         self.counts = Counter()

@@ -24,7 +24,7 @@ from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
 from desk_ros.decoder import learn_task_model
 from desk_ros.features import FeatureSpec, circular_centres
-from desk_ros.online_study import default_choices, run_study
+from desk_ros.online_study import choice_name, default_choices, run_study
 from desk_ros.trial import SURGEMES
 from desk_ros.onnx_model import onnx_path
 from desk_ros.progress import Progress
@@ -35,8 +35,10 @@ TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
 DECODER_WEIGHT = 1.0          # the plain forward filter; other weights are reported, not chosen on test subjects
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
-# 3 s measured best of 1, 1.5 and 3 s on unseen YuMi operators (the training report's decoding study)
-DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=3.0)
+# Measured on unseen YuMi operators (the training report's decoding study): 3 s best of 1, 1.5 and 3 s;
+# an 8 s context window of 4 coefficients beside it best of the contexts tried
+DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=3.0, context_seconds=8.0,
+                      context_coefficients=4)
 DEFAULT_SEQUENCE = dict(variant='raw')
 
 
@@ -58,6 +60,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--stride', type=int, default=4, help='use every n-th frame for frame-level rows')
     parser.add_argument('--window', type=float, default=DEFAULT_ONLINE['window_seconds'],
                         help='online window length in seconds')
+    parser.add_argument('--context', type=float, default=DEFAULT_ONLINE['context_seconds'],
+                        help='online context window length in seconds (0: none)')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--data-note', default='', help='provenance of --data, written into the model card')
     parser.add_argument('--synthetic-subjects', type=int, default=4)
@@ -87,8 +91,8 @@ def run(args: argparse.Namespace) -> Path:
     centres = circular_centres(trials)
     specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres),
              'frame': FeatureSpec('raw', frames=1, angle_centres=centres),
-             'online': FeatureSpec(DEFAULT_ONLINE['variant'], coefficients=DEFAULT_ONLINE['coefficients'],
-                                   window_seconds=args.window, angle_centres=centres)}
+             'online': FeatureSpec(**{**DEFAULT_ONLINE, 'window_seconds': args.window,
+                                      'context_seconds': args.context or None}, angle_centres=centres)}
     data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online')
             if p in args.protocols or (p == 'sequence' and 'transfer' in args.protocols)}
     n_subjects = len({t.subject for t in trials})
@@ -167,7 +171,7 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
     for study in decoding:
-        if study.choice.endswith(f' {spec.window_seconds:g} s window') and study.decoding in (
+        if study.choice == choice_name(spec) and study.decoding in (
                 'raw', f'decoded (w={DECODER_WEIGHT:g})'):
             t = study.totals
             metrics[f'online loso, every frame, {study.decoding}'] = (

@@ -81,3 +81,27 @@ def test_causal_features_ignore_the_future():
     changed = {a: ArmSeries(s.time, np.where(s.time[:, None] > 5.0, 99.0, s.frame)) for a, s in arms.items()}
     assert np.allclose(causal_features(changed, np.array([5.0]), spec), before)
     assert sample_arms(arms, np.array([[5.0]])).shape == (1, 1, 14)
+
+
+def test_a_context_window_adds_its_low_coefficients_after_the_window():
+    arms = {'left': _arm(np.arange(0, 20, 0.1), np.sin), 'right': _arm(np.arange(0.05, 20, 0.13), np.cos)}
+    short = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5)
+    both = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5, context_seconds=6.0, context_coefficients=3)
+    ends = np.array([8.0, 12.5])
+    features = causal_features(arms, ends, both)
+    assert features.shape == (2, both.size)
+    assert both.size == short.size + FeatureSpec('rfft_phase', coefficients=3, window_seconds=6.0).size
+    np.testing.assert_allclose(features[:, :short.size], causal_features(arms, ends, short))
+    assert both.history_seconds == 6.0 and short.history_seconds == 1.5
+    changed = {a: ArmSeries(s.time, np.where(s.time[:, None] > 8.0, 99.0, s.frame)) for a, s in arms.items()}
+    np.testing.assert_allclose(causal_features(changed, ends[:1], both), features[:1])
+
+
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(window_seconds=3.0, context_seconds=2.0), 'needs a shorter online window'),
+    (dict(context_seconds=8.0), 'needs a shorter online window'),
+    (dict(variant='raw', window_seconds=3.0, context_seconds=8.0), 'needs an rfft variant'),
+])
+def test_an_impossible_context_window_is_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        FeatureSpec(**kwargs)

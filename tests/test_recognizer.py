@@ -18,14 +18,23 @@ def real_trial(yumi):
     return next(t for t in yumi.trials if t.segments)
 
 
-@pytest.fixture(scope='module')
-def bundle(yumi):
-    """An untrained-looking but real forest over the real spec (labels do not matter here)."""
-    spec = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
-                       angle_centres=circular_centres(yumi.trials[:3]))
+def _forest_bundle(spec):
+    """An untrained-looking but real forest over ``spec`` (labels do not matter here)."""
     rng = np.random.default_rng(0)
     model = make_classifier('extra_trees').fit(rng.normal(size=(70, spec.size)), np.arange(70) % 7)
     return ModelBundle(model, 'extra_trees', 'online', spec)
+
+
+@pytest.fixture(scope='module')
+def bundle(yumi):
+    return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
+                                      angle_centres=circular_centres(yumi.trials[:3])))
+
+
+@pytest.fixture(scope='module')
+def context_bundle(yumi):
+    return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5, context_seconds=6.0,
+                                      angle_centres=circular_centres(yumi.trials[:3])))
 
 
 def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1)):
@@ -94,8 +103,10 @@ def test_malformed_and_out_of_order_samples_are_rejected_and_counted(bundle):
     assert feed(recognizer, [2.2])  # and it carries on
 
 
-def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, bundle, tmp_path):
+@pytest.mark.parametrize('which', ['bundle', 'context_bundle'])
+def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, which, request, tmp_path):
     """Training and inference share one feature path: replaying a real trial reproduces its rows."""
+    bundle = request.getfixturevalue(which)
     write_bag(real_trial, tmp_path / 'bag')
     contents = read_bag(tmp_path / 'bag')
     captured = {}
@@ -121,6 +132,13 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, bun
     expected = causal_features(real_trial.arms, nearest, bundle.spec)
     got = np.array([captured[s] for s in stamps])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
+
+
+def test_a_context_window_waits_only_for_the_short_window_and_holds_the_first_sample(context_bundle):
+    recognizer = OnlineRecognizer(context_bundle)
+    results = feed(recognizer, np.arange(0, 3.0, 0.1))
+    assert results[0].stamp == pytest.approx(1.5)      # the 6 s context does not delay the first label
+    assert recognizer.buffers['left'].capacity >= 6.5 * 1000
 
 
 def test_task_decoding_is_on_when_the_bundle_carries_a_task_model_and_keeps_the_raw_label(bundle, yumi):
