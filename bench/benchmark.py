@@ -19,13 +19,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import psutil
 
 from desk_ros.bag import read_bag, write_bag
-from desk_ros.bundle import load_bundle
+from desk_ros.bundle import ModelBundle, load_bundle
+from desk_ros.classifiers import make_classifier, single_threaded
+from desk_ros.dataset import build
 from desk_ros.decoder import TaskDecoder
 from desk_ros.live import recognizer_command, stop_node
 from desk_ros.node import default_model_path
@@ -79,6 +82,36 @@ def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
         t = np.asarray(t) * 1e3
         rows.append(dict(benchmark='task decoding per frame (included above)', variant='numpy forward filter',
                          frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+
+
+def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int, rows: list) -> None:
+    """Per frame on onnxruntime, the shipped features against the same model without its context window.
+
+    The baseline is trained here on the same trials with the context window
+    left out, so the two differ only in the features; their frames are timed
+    in turn, bag by bag.
+    """
+    shipped = load_bundle(model, protocol='online', backend='onnx')
+    if shipped.spec.context is None:
+        return
+    spec = replace(shipped.spec, context_seconds=None)
+    data = build(trials, 'online', spec, 4)
+    baseline_model = single_threaded(make_classifier(shipped.classifier_name).fit(data.features, data.labels))
+    ModelBundle(baseline_model, shipped.classifier_name, 'online', spec, task_model=shipped.task_model,
+                reference_arm=shipped.reference_arm).save(work / 'baseline.joblib')
+    baseline = load_bundle(work / 'baseline.joblib', protocol='online', backend='onnx')
+    samples = {'baseline': [], 'shipped': []}
+    for contents in bags:
+        for name, bundle in (('baseline', baseline), ('shipped', shipped)):
+            samples[name].append(timed_replay(contents, bundle)[0])
+        if sum(map(len, samples['shipped'])) >= min_frames:
+            break
+    for name, label in (('baseline', f'{spec.window_seconds:g} s window only (baseline, trained here)'),
+                        ('shipped', f'shipped: {spec.window_seconds:g} s window + '
+                                    f'{shipped.spec.context_seconds:g} s context')):
+        t = np.concatenate(samples[name]) * 1e3
+        rows.append(dict(benchmark='per frame, context window cost, onnxruntime', variant=label, frames=len(t),
+                         p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
 
 
 def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
@@ -183,6 +216,7 @@ def main(argv=None) -> int:
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
         per_frame(bags, model, args.frames, rows)
+        context_cost(trials, bags, model, work, args.frames, rows)
         offline_replay(bags[0], paths[0], model, rows)
         if not args.skip_dds:
             end_to_end(model, 100.0, args.seconds, {}, args.domain_id, rows)

@@ -117,3 +117,20 @@ def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> n
     """Decoded class indices of one trial's frames, in order (what the recognizer would publish)."""
     decoder = TaskDecoder(model)
     return np.array([int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64)
+
+
+def decode_segments(model: TaskModel, probabilities: np.ndarray) -> np.ndarray:
+    """Labels of one trial's segments, in time order, each from its own probabilities and the segments before it.
+
+    The sequence-wise counterpart of :class:`TaskDecoder`: segment boundaries
+    are given, so only the segment-to-segment transitions matter (a causal
+    forward filter over segments, no durations).
+    """
+    labels = np.empty(len(probabilities), dtype=np.int64)
+    belief = None
+    for i, p in enumerate(np.asarray(probabilities, dtype=float)):
+        prior = model.occupancy if belief is None else belief @ model.transitions
+        belief = prior * (p + PROBABILITY_FLOOR) ** model.weight
+        belief /= belief.sum()
+        labels[i] = int(np.argmax(belief))
+    return labels

@@ -7,8 +7,10 @@ from typing import Callable, Optional
 import numpy as np
 from sklearn.model_selection import train_test_split
 
-from desk_ros.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.classifiers import MAX_TRAIN_ROWS, class_probabilities, make_classifier
 from desk_ros.dataset import Dataset
+from desk_ros.decoder import decode_segments
+from desk_ros.trial import SURGEMES
 
 
 @dataclass
@@ -35,11 +37,14 @@ def fit(classifier: str, train: Dataset, seed: int):
     return make_classifier(classifier, seed).fit(train.features[rows], train.labels[rows]), len(rows)
 
 
-def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
-    model, n_train = fit(classifier, train, seed)
-    predicted = model.predict(test.features)
+def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicted) -> FoldResult:
     return FoldResult(protocol, classifier, scheme, str(fold), float(np.mean(predicted == test.labels)),
                       n_train, len(test), test.labels, predicted)
+
+
+def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
+    model, n_train = fit(classifier, train, seed)
+    return _result(protocol, classifier, scheme, fold, n_train, test, model.predict(test.features))
 
 
 def random_splits(data: Dataset, protocol: str, classifier: str, repeats: int = 5,
@@ -56,13 +61,28 @@ def random_splits(data: Dataset, protocol: str, classifier: str, repeats: int = 
     return results
 
 
-def leave_one_subject_out(data: Dataset, protocol: str, classifier: str,
-                          tick: Optional[Callable] = None) -> list:
-    """Train on all subjects but one, test on that one, for each subject."""
+def leave_one_subject_out(data: Dataset, protocol: str, classifier: str, tick: Optional[Callable] = None,
+                          task_models: Optional[dict] = None) -> list:
+    """Train on all subjects but one, test on that one, for each subject.
+
+    With ``task_models`` (held-out subject -> :class:`~desk_ros.decoder.TaskModel`
+    learned without that subject) and sequence rows, each fold is scored a
+    second time with the segments of each held-out trial decoded in order
+    (scheme ``loso, order-decoded``), from the same fitted classifier.
+    """
     results = []
     for subject in np.unique(data.subjects):
         held = data.subjects == subject
-        results.append(_score(protocol, classifier, 'loso', subject, data.subset(~held), data.subset(held), 0))
+        train, test = data.subset(~held), data.subset(held)
+        model, n_train = fit(classifier, train, 0)
+        proba = class_probabilities(model.predict_proba(test.features), model.classes_, len(SURGEMES))
+        results.append(_result(protocol, classifier, 'loso', subject, n_train, test, proba.argmax(axis=1)))
+        if task_models is not None:
+            decoded = np.empty(len(test), dtype=np.int64)
+            for name in np.unique(test.trials):
+                rows = np.flatnonzero(test.trials == name)     # a trial's segments, in time order
+                decoded[rows] = decode_segments(task_models[subject], proba[rows])
+            results.append(_result(protocol, classifier, 'loso, order-decoded', subject, n_train, test, decoded))
         if tick:
             tick()
     return results

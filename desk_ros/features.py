@@ -8,6 +8,7 @@ feature variant a model bundle names.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Optional
 
 import numpy as np
@@ -81,7 +82,7 @@ class FeatureSpec:
         """How far back an online feature vector looks: the longer of the two windows."""
         return max(self.window_seconds or 0.0, self.context_seconds or 0.0)
 
-    @property
+    @cached_property
     def context(self) -> Optional['FeatureSpec']:
         """The spec of the context window alone (None without one)."""
         if self.context_seconds is None:
@@ -154,11 +155,12 @@ def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
 
 
 def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Sequence-wise features: one row per annotated segment, and its surgeme index."""
-    starts = np.array([s.start for s in trial.segments])
-    ends = np.array([s.end for s in trial.segments])
+    """Sequence-wise features: one row per annotated segment in time order, and its surgeme index."""
+    segments = sorted(trial.segments, key=lambda s: (s.start, s.end))
+    starts = np.array([s.start for s in segments])
+    ends = np.array([s.end for s in segments])
     windows = sample_arms(trial.arms, segment_grid(starts, ends, spec.frames))
-    labels = np.array([s.label for s in trial.segments])
+    labels = np.array([s.label for s in segments])
     return window_features(windows, spec, ends - starts), labels
 
 
@@ -174,12 +176,15 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
 def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """:func:`causal_features` over (time, frame) pairs, left then right; the context window's after the window's."""
     ends = np.asarray(ends, dtype=float)
-    grid = segment_grid(ends - spec.window_seconds, ends, spec.frames)
+    parts = (spec,) if spec.context is None else (spec, spec.context)
+    # one interpolation per arm over both windows' grids, then each window mapped on its own
+    grid = np.concatenate([segment_grid(ends - s.window_seconds, ends, s.frames) for s in parts], axis=1)
     windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
-    features = window_features(windows, spec, np.full(len(ends), spec.window_seconds))
-    if spec.context is None:
-        return features
-    return np.concatenate([features, causal_series_features(series, ends, spec.context)], axis=1)
+    features, first = [], 0
+    for s in parts:
+        features.append(window_features(windows[:, first:first + s.frames], s, np.full(len(ends), s.window_seconds)))
+        first += s.frames
+    return features[0] if len(features) == 1 else np.concatenate(features, axis=1)
 
 
 def circular_centres(trials: list) -> tuple:

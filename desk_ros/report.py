@@ -112,7 +112,10 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
              'window ending at each frame, built by the code the live recognizer runs. '
              'Random splits split rows (the study\'s protocol; neighbouring frames of one trial land on '
              'both sides, so frame-level random figures are optimistic); leave-one-subject-out is the '
-             'honest figure for a new operator. ' + context['notes'], '']
+             'honest figure for a new operator. `loso, order-decoded`: the same sequence-wise folds, each '
+             'held-out trial\'s segments then decoded in time order with the segment-to-segment '
+             'transitions learned from the training subjects (each label from its segment and the '
+             'ones before it, never later ones). ' + context['notes'], '']
     lines += accuracy_table(results)
     lines += ['', '## Features', '']
     lines += [f'- {protocol}: `{spec}`' for protocol, spec in context['specs'].items()]

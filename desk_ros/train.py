@@ -95,16 +95,18 @@ def run(args: argparse.Namespace) -> Path:
                                       'context_seconds': args.context or None}, angle_centres=centres)}
     data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online')
             if p in args.protocols or (p == 'sequence' and 'transfer' in args.protocols)}
-    n_subjects = len({t.subject for t in trials})
+    subjects = sorted({t.subject for t in trials})
     steps = 0
     for p in ('sequence', 'frame', 'online'):
         if p in args.protocols:
-            steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + n_subjects)
+            steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + len(subjects))
     if 'transfer' in args.protocols:
         steps += len(args.classifiers) * len(TRANSFER_RATIOS) + ('online' in args.protocols) * len(TRANSFER_RATIOS)
     if 'decoding' in args.protocols:
-        steps += len(default_choices(specs['online'])) * n_subjects
+        steps += len(default_choices(specs['online'])) * len(subjects)
     progress = Progress(steps, 'experiments')
+    task_models = {s: learn_task_model([t for t in trials if t.subject != s], len(SURGEMES), DECODER_WEIGHT)
+                   for s in subjects} if 'sequence' in args.protocols else None
     results = []
     for protocol in ('sequence', 'frame', 'online'):
         if protocol not in args.protocols:
@@ -113,7 +115,8 @@ def run(args: argparse.Namespace) -> Path:
             tick = lambda: progress.step(f'{protocol} {clf}')  # noqa: E731
             if protocol != 'online':
                 results += random_splits(data[protocol], protocol, clf, args.repeats, tick=tick)
-            results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick)
+            results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick,
+                                             task_models=task_models if protocol == 'sequence' else None)
     decoding = []
     if 'decoding' in args.protocols:
         decoding = run_study(trials, default_choices(specs['online']), args.model_classifier, args.stride,

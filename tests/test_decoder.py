@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from desk_ros.decoder import TaskDecoder, decode, learn_task_model
+from desk_ros.decoder import TaskDecoder, decode, decode_segments, learn_task_model
 from desk_ros.scoring import edit_score
 from desk_ros.trial import SURGEMES, label_at
 
@@ -64,3 +64,18 @@ def test_a_long_pause_or_time_going_back_restarts_the_belief(task):
     np.testing.assert_allclose(decoder.step(100.0, np.eye(7)[3]), first)
     np.testing.assert_allclose(decoder.step(50.0, np.eye(7)[3]), first)
     assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(1.0)   # an impossible frame is survived
+
+
+def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never_looks_ahead(task):
+    model, _ = task
+    order = [S[s] for s in ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')] * 2
+    proba = np.full((len(order), 7), 0.02)
+    proba[np.arange(len(order)), order] = 0.88
+    proba[9] = 0.02
+    proba[9, S['S4']], proba[9, S['S3']] = 0.5, 0.38    # the classifier prefers S4 right after S2
+    assert proba.argmax(axis=1)[9] == S['S4']
+    decoded = decode_segments(model, proba / proba.sum(axis=1, keepdims=True))
+    assert decoded.tolist() == order
+    later = proba.copy()
+    later[10:] = np.roll(later[10:], 3, axis=1)          # changing later segments changes nothing before them
+    assert decode_segments(model, later)[:10].tolist() == decoded[:10].tolist()

@@ -17,8 +17,7 @@ def held_out(yumi, tmp_path_factory):
     """A forest trained on S2-S5 of the real YuMi files, saved with its export, and S6's windows."""
     train = [t for t in yumi.trials if t.subject != 'S6']
     test = [t for t in yumi.trials if t.subject == 'S6']
-    spec = FeatureSpec(DEFAULT_ONLINE['variant'], coefficients=DEFAULT_ONLINE['coefficients'],
-                       window_seconds=DEFAULT_ONLINE['window_seconds'], angle_centres=circular_centres(train))
+    spec = FeatureSpec(**DEFAULT_ONLINE, angle_centres=circular_centres(train))
     rows = build(train, 'online', spec, stride=4)
     model = single_threaded(make_classifier('extra_trees').fit(rows.features, rows.labels))
     path = tmp_path_factory.mktemp('onnx') / 'model.joblib'

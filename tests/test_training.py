@@ -8,11 +8,13 @@ import pytest
 from ament_index_python.packages import get_package_prefix
 
 from desk_ros.bundle import load_bundle
+from desk_ros.decoder import learn_task_model
 from desk_ros.dataset import build
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise
 from desk_ros.features import FeatureSpec, circular_centres
 from desk_ros.onnx_model import onnx_path
 from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, main
+from desk_ros.trial import SURGEMES
 
 MODELS = Path(__file__).resolve().parents[1] / 'models'
 
@@ -28,21 +30,23 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres))
     assert len(data) == 652
     results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
-    results += leave_one_subject_out(data, 'sequence', 'extra_trees')
+    subjects = sorted({t.subject for t in trials})
+    task_models = {s: learn_task_model([t for t in trials if t.subject != s], len(SURGEMES)) for s in subjects}
+    results += leave_one_subject_out(data, 'sequence', 'extra_trees', task_models=task_models)
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
-    assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93
+    assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93               # measured 0.951
+    assert table[('sequence', 'extra_trees', 'loso, order-decoded')]['pooled'] >= 0.96  # measured 0.982
     # the held-out subject's rows never appear in training
-    assert all(r.n_train + r.n_test == 652 for r in results if r.scheme == 'loso')
+    assert all(r.n_train + r.n_test == 652 for r in results if r.scheme.startswith('loso'))
 
 
 def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     trials, centres = real
-    spec = FeatureSpec(DEFAULT_ONLINE['variant'], coefficients=DEFAULT_ONLINE['coefficients'],
-                       window_seconds=DEFAULT_ONLINE['window_seconds'], angle_centres=centres)
+    spec = FeatureSpec(**DEFAULT_ONLINE, angle_centres=centres)
     data = build(trials, 'online', spec, stride=4)
     results = leave_one_subject_out(data, 'online', 'extra_trees')
-    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.77   # measured 0.80 (3 s window)
+    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.79   # measured 0.818 (3 s + 8 s context)
 
 
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
