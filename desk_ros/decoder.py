@@ -52,7 +52,7 @@ def learn_task_model(trials: list, n_classes: int, weight: float = 1.0, smoothin
     counts = np.full((n_classes, n_classes), smoothing)
     durations = [[] for _ in range(n_classes)]
     for trial in trials:
-        ordered = sorted(trial.segments, key=lambda s: (s.start, s.end))
+        ordered = trial.segments_in_order
         for seg in ordered:
             durations[seg.label].append(seg.end - seg.start)
         for a, b in zip(ordered, ordered[1:]):
@@ -66,6 +66,12 @@ def learn_task_model(trials: list, n_classes: int, weight: float = 1.0, smoothin
     total = np.array([np.sum(d) for d in durations]) + 1e-9
     return TaskModel(counts / counts.sum(axis=1, keepdims=True), mean, stages, total / total.sum(),
                      float(weight), int(sum(map(len, durations))))
+
+
+def held_out_task_models(trials: list, n_classes: int, weight: float = 1.0) -> dict:
+    """Subject -> the task model learned from every other subject's trials (for leave-one-subject-out)."""
+    subjects = sorted({t.subject for t in trials if t.segments})
+    return {s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight) for s in subjects}
 
 
 class TaskDecoder:

@@ -156,7 +156,7 @@ def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
 
 def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
     """Sequence-wise features: one row per annotated segment in time order, and its surgeme index."""
-    segments = sorted(trial.segments, key=lambda s: (s.start, s.end))
+    segments = trial.segments_in_order
     starts = np.array([s.start for s in segments])
     ends = np.array([s.end for s in segments])
     windows = sample_arms(trial.arms, segment_grid(starts, ends, spec.frames))

@@ -16,7 +16,7 @@ import numpy as np
 
 from desk_ros.classifiers import class_probabilities
 from desk_ros.dataset import build, trigger_times
-from desk_ros.decoder import decode, learn_task_model
+from desk_ros.decoder import decode, held_out_task_models
 from desk_ros.experiments import fit
 from desk_ros.features import FeatureSpec, causal_features
 from desk_ros.scoring import score
@@ -42,6 +42,7 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
               weights: tuple = (1.0,), seed: int = 0, tick: Optional[Callable] = None) -> list:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
     subjects = sorted({t.subject for t in trials if t.segments})
+    tasks = {w: held_out_task_models(trials, len(SURGEMES), w) for w in weights}
     results = []
     for name, spec in choices.items():
         scored = {'raw': []}
@@ -50,15 +51,14 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
             train = [t for t in trials if t.subject != subject and t.segments]
             test = [t for t in trials if t.subject == subject and t.segments]
             model, _ = fit(classifier, build(train, 'online', spec, stride), seed)
-            tasks = {w: learn_task_model(train, len(SURGEMES), w) for w in weights}
             for trial in test:
                 times = trigger_times(trial, spec)
                 proba = class_probabilities(model.predict_proba(causal_features(trial.arms, times, spec)),
                                             model.classes_, len(SURGEMES))
                 scored['raw'].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
-                for w, task in tasks.items():
-                    scored[f'decoded (w={w:g})'].append((subject, score(times, decode(task, times, proba),
-                                                                        trial.segments)))
+                for w, by_subject in tasks.items():
+                    decoded = decode(by_subject[subject], times, proba)
+                    scored[f'decoded (w={w:g})'].append((subject, score(times, decoded, trial.segments)))
             if tick:
                 tick(f'{name} held out {subject}')
         for decoding, per_trial in scored.items():

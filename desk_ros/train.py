@@ -21,15 +21,15 @@ from desk_ros.synthetic import is_synthetic
 from desk_ros.bundle import ModelBundle
 from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, single_threaded
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
+from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
-from desk_ros.decoder import learn_task_model
 from desk_ros.features import FeatureSpec, circular_centres
 from desk_ros.online_study import choice_name, default_choices, run_study
-from desk_ros.trial import SURGEMES
 from desk_ros.onnx_model import onnx_path
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
 from desk_ros.report import write_report
+from desk_ros.trial import SURGEMES
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
@@ -105,8 +105,8 @@ def run(args: argparse.Namespace) -> Path:
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
     progress = Progress(steps, 'experiments')
-    task_models = {s: learn_task_model([t for t in trials if t.subject != s], len(SURGEMES), DECODER_WEIGHT)
-                   for s in subjects} if 'sequence' in args.protocols else None
+    task_models = (held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT) if 'sequence' in args.protocols
+                   else None)
     results = []
     for protocol in ('sequence', 'frame', 'online'):
         if protocol not in args.protocols:

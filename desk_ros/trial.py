@@ -118,6 +118,11 @@ class Trial:
         return f'{self.robot}/{self.subject}_{self.trial}'
 
     @property
+    def segments_in_order(self) -> list:
+        """The annotated segments by start time (then end): the order the task ran in."""
+        return sorted(self.segments, key=lambda s: (s.start, s.end))
+
+    @property
     def start(self) -> float:
         """The latest first sample over the arms: both arms are known from here."""
         return max(float(self.arms[a].time[0]) for a in ARMS)

@@ -8,7 +8,7 @@ import pytest
 from ament_index_python.packages import get_package_prefix
 
 from desk_ros.bundle import load_bundle
-from desk_ros.decoder import learn_task_model
+from desk_ros.decoder import held_out_task_models
 from desk_ros.dataset import build
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise
 from desk_ros.features import FeatureSpec, circular_centres
@@ -30,9 +30,8 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres))
     assert len(data) == 652
     results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
-    subjects = sorted({t.subject for t in trials})
-    task_models = {s: learn_task_model([t for t in trials if t.subject != s], len(SURGEMES)) for s in subjects}
-    results += leave_one_subject_out(data, 'sequence', 'extra_trees', task_models=task_models)
+    results += leave_one_subject_out(data, 'sequence', 'extra_trees',
+                                     task_models=held_out_task_models(trials, len(SURGEMES)))
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
     assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93               # measured 0.951
