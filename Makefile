@@ -19,7 +19,7 @@ OUT ?= reports/demo
 SPEED ?= 1
 REPLAY ?= 1
 
-.PHONY: demo test bench build clean
+.PHONY: demo test bench extras build clean
 
 $(STAMP): requirements.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -42,6 +42,9 @@ demo: build
 
 bench: build
 	$(RUN) $(BIN)/python bench/benchmark.py $(BENCH_ARGS)
+
+extras: build
+	$(RUN) $(BIN)/python bench/online_study_extras.py
 
 test: build
 	$(RUN) $(BIN)/pytest -q tests
