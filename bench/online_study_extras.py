@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.online_study import choice_name, run_study
 from desk_ros.readers import load_folder
 from desk_ros.train import DEFAULT_ONLINE
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     parser.add_argument('--desk', type=Path, default=DEFAULT_DESK, help='real YuMi folder')
     args = parser.parse_args(argv)
     trials = [t for t in load_folder(args.desk).trials if t.segments]
-    base = FeatureSpec(**DEFAULT_ONLINE, angle_centres=circular_centres(trials))
+    base = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(trials))
     plain = replace(base, context_seconds=None)
     print(f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), frame accuracy %',
           flush=True)

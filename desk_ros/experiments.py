@@ -1,15 +1,16 @@
 """The study's evaluation protocols over a :class:`~desk_ros.dataset.Dataset`."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Optional
 
 import numpy as np
 from sklearn.model_selection import train_test_split
 
 from desk_ros.classifiers import MAX_TRAIN_ROWS, class_probabilities, make_classifier
-from desk_ros.dataset import Dataset
+from desk_ros.dataset import Dataset, build
 from desk_ros.decoder import decode_segments
+from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.trial import SURGEMES
 
 
@@ -19,13 +20,17 @@ class FoldResult:
 
     protocol: str
     classifier: str
-    scheme: str          # 'random', 'loso' or 'transfer'
+    scheme: str          # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
     fold: str            # seed, held-out subject or real:sim ratio
     accuracy: float
     n_train: int
     n_test: int
     y_true: np.ndarray
     y_pred: np.ndarray
+    split: int = 0       # which real-trial split of a transfer sweep
+
+
+CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}   # -> scheme
 
 
 def fit(classifier: str, train: Dataset, seed: int):
@@ -88,28 +93,43 @@ def leave_one_subject_out(data: Dataset, protocol: str, classifier: str, tick: O
     return results
 
 
-def transfer_sweep(simulated: Dataset, real: Dataset, protocol: str, classifier: str,
-                   ratios: tuple, test_share: float = 0.3, seed: int = 0,
-                   tick: Optional[Callable] = None) -> list:
-    """Sim-to-real: train on all simulated rows plus a growing share of real ones.
+def transfer_sweep(simulated: list, real: list, protocol: str, classifier: str, spec: FeatureSpec,
+                   ratios: tuple, splits: tuple = (0,), calibration: str = 'per-domain', stride: int = 1,
+                   test_share: float = 0.3, tick: Optional[Callable] = None) -> list:
+    """Sim-to-real: train on every simulated trial plus a growing share of real ones.
 
-    The real trials are split once, by trial, into a training pool and a
-    held-out test set; ``ratio`` is the share of the pool added to the
-    simulated rows (0: simulated only, 1: all of the pool).
+    For each seed in ``splits`` the real trials are split once, by trial,
+    into a training pool and a held-out test set; ``ratio`` is the share of
+    the pool added to the simulated trials (0: simulated only, 1: all of the
+    pool). ``calibration`` says whose :func:`~desk_ros.features.domain_calibration`
+    each domain's features use: ``per-domain`` (scheme ``transfer``), the
+    simulated trials their own and the real ones the pool's; ``shared``
+    (scheme ``transfer, shared calibration``), both the pool's. The test
+    trials never enter a calibration, and no calibration reads annotations.
     """
-    names = np.unique(real.trials)
-    rng = np.random.default_rng(seed)
-    test_names = rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False)
-    held = np.isin(real.trials, test_names)
-    pool, test = real.subset(~held), real.subset(held)
-    pool_names = rng.permutation(np.unique(pool.trials))
+    if calibration not in CALIBRATIONS:
+        raise ValueError(f'unknown calibration {calibration!r}; known: {", ".join(CALIBRATIONS)}')
+    scheme = CALIBRATIONS[calibration]
+    names = sorted(t.name for t in real)
     results = []
-    for ratio in ratios:
-        chosen = pool_names[:int(round(ratio * len(pool_names)))]
-        train = Dataset.concat([simulated, pool.subset(np.isin(pool.trials, chosen))])
-        results.append(_score(protocol, classifier, 'transfer', f'{ratio:g}', train, test, seed))
-        if tick:
-            tick()
+    for split in splits:
+        rng = np.random.default_rng(split)
+        test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
+        pool = [t for t in real if t.name not in test_names]
+        real_spec = replace(spec, **domain_calibration(pool))
+        sim_spec = replace(spec, **domain_calibration(simulated)) if calibration == 'per-domain' else real_spec
+        sim_rows = build(simulated, protocol, sim_spec, stride)
+        pool_rows = build(pool, protocol, real_spec, stride)
+        test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
+        pool_names = rng.permutation(sorted(t.name for t in pool))
+        for ratio in ratios:
+            chosen = pool_names[:int(round(ratio * len(pool_names)))]
+            train = Dataset.concat([sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))])
+            result = _score(protocol, classifier, scheme, f'{ratio:g}', train, test, split)
+            result.split = int(split)
+            results.append(result)
+            if tick:
+                tick()
     return results
 
 

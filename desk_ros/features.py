@@ -13,11 +13,12 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, wrap_near
+from desk_ros.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
 from desk_ros.trial import ARMS, Trial
 
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
 ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
+POSITION_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in POSITION_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,12 @@ class FeatureSpec:
     and a recognizer's start or reset look the same). ``angle_centres`` are the six orientation
     channels' centres: each angle is wrapped into centre +- pi, so an angle
     that hovers around +-pi stays continuous and two trials unwrapped from
-    different starts agree.
+    different starts agree. ``position_centres`` and ``position_scales``
+    standardise the six position channels (x, y, z of each arm): the
+    calibration of one robot's workspace, so that robots of different scale
+    (or a simulator and its robot) give comparable features. The angle
+    centres and the position calibration are unsupervised statistics of one
+    domain's recordings (:func:`domain_calibration`).
     """
 
     variant: str = 'rfft_phase'
@@ -52,6 +58,8 @@ class FeatureSpec:
     angle_centres: tuple = field(default=(0.0,) * 6)
     context_seconds: Optional[float] = None
     context_coefficients: int = 4
+    position_centres: tuple = field(default=(0.0,) * 6)
+    position_scales: tuple = field(default=(1.0,) * 6)
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -60,6 +68,11 @@ class FeatureSpec:
             raise ValueError(f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames')
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
             raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
+        if len(self.position_centres) != len(POSITION_FEATURE_COLUMNS) or len(self.position_scales) != len(
+                POSITION_FEATURE_COLUMNS):
+            raise ValueError(f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} values each')
+        if not all(s > 0 for s in self.position_scales):
+            raise ValueError(f'position_scales must be positive, got {self.position_scales}')
         if self.context_seconds is not None:
             if self.window_seconds is None or self.context_seconds <= self.window_seconds:
                 raise ValueError(f'a context window ({self.context_seconds:g} s) needs a shorter online window '
@@ -130,6 +143,8 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
     centres = np.asarray(spec.angle_centres)
     cols = list(ANGLE_FEATURE_COLUMNS)
     windows[..., cols] = wrap_near(windows[..., cols], centres)
+    cols = list(POSITION_FEATURE_COLUMNS)
+    windows[..., cols] = (windows[..., cols] - np.asarray(spec.position_centres)) / np.asarray(spec.position_scales)
     if spec.variant == 'raw':
         features = windows.reshape(len(windows), -1)
     else:
@@ -187,7 +202,20 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     return features[0] if len(features) == 1 else np.concatenate(features, axis=1)
 
 
-def circular_centres(trials: list) -> tuple:
+def domain_calibration(trials: list) -> dict:
+    """A domain's FeatureSpec calibration from its recordings: angle centres, position centres and scales.
+
+    Unsupervised (no annotations are read): the circular mean of each
+    orientation channel, and the mean and standard deviation of each
+    position channel over every sample of ``trials``.
+    """
+    positions = {arm: np.concatenate([t.arms[arm].frame[:, list(POSITION_COLUMNS)] for t in trials]) for arm in ARMS}
+    return {'angle_centres': _circular_centres(trials),
+            'position_centres': tuple(float(v) for arm in ARMS for v in positions[arm].mean(axis=0)),
+            'position_scales': tuple(float(max(v, 1e-6)) for arm in ARMS for v in positions[arm].std(axis=0))}
+
+
+def _circular_centres(trials: list) -> tuple:
     """The circular mean of each orientation channel over the trials' samples."""
     centres = []
     for arm in ARMS:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 FRAME_CHANNELS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'gripper')
+POSITION_COLUMNS = (0, 1, 2)
 ANGLE_COLUMNS = (3, 4, 5)
 FEATURE_CHANNELS = tuple(f'{arm}_{c}' for arm in ('left', 'right') for c in FRAME_CHANNELS)
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from sklearn.metrics import confusion_matrix  # noqa: E402
 
-from desk_ros.experiments import summarise  # noqa: E402
+from desk_ros.experiments import CALIBRATIONS, summarise  # noqa: E402
 from desk_ros.online_study import study_table  # noqa: E402
 from desk_ros.trial import SURGEMES  # noqa: E402
 
@@ -23,15 +23,16 @@ def write_csv(results: list, path: Path) -> None:
     """One row per fold."""
     with open(path, 'w', newline='', encoding='utf-8') as out:
         writer = csv.writer(out)
-        writer.writerow(['protocol', 'classifier', 'scheme', 'fold', 'accuracy', 'n_train', 'n_test'])
+        writer.writerow(['protocol', 'classifier', 'scheme', 'fold', 'split', 'accuracy', 'n_train', 'n_test'])
         for r in results:
-            writer.writerow([r.protocol, r.classifier, r.scheme, r.fold, f'{r.accuracy:.4f}', r.n_train, r.n_test])
+            writer.writerow([r.protocol, r.classifier, r.scheme, r.fold, r.split, f'{r.accuracy:.4f}', r.n_train,
+                             r.n_test])
 
 
 def accuracy_table(results: list) -> list:
     """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1 layout)."""
     table = summarise(results)
-    columns = sorted({(p, s) for p, _, s in table if s != 'transfer'})
+    columns = sorted({(p, s) for p, _, s in table if not is_transfer(s)})
     classifiers = sorted({c for _, c, _ in table})
     lines = ['| classifier | ' + ' | '.join(f'{p}, {s}' for p, s in columns) + ' |',
              '|---|' + '---|' * len(columns)]
@@ -76,18 +77,35 @@ def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, pa
     plt.close(fig)
 
 
-def plot_transfer(results: list, title: str, path: Path) -> None:
-    """Held-out real accuracy against the share of real training data added."""
+def is_transfer(scheme: str) -> bool:
+    """Whether ``scheme`` is one of the sim-to-real sweep's."""
+    return scheme in CALIBRATIONS.values()
+
+
+def transfer_curves(results: list) -> dict:
+    """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)], ratios ascending."""
+    curves = {}
+    for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
+        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
+        ratios = sorted({float(r.fold) for r in group})
+        accs = [np.array([r.accuracy for r in group if float(r.fold) == x]) for x in ratios]
+        curves[key] = [(x, float(a.mean()), float(a.std())) for x, a in zip(ratios, accs)]
+    return curves
+
+
+def plot_transfer(curves: dict, title: str, path: Path) -> None:
+    """Held-out real accuracy against the share of real training data added (mean over splits)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for protocol, clf in sorted({(r.protocol, r.classifier) for r in results}):
-        rows = sorted((float(r.fold), r.accuracy) for r in results if (r.protocol, r.classifier) == (protocol, clf))
-        ax.plot([x for x, _ in rows], [100 * y for _, y in rows], marker='o' if protocol == 'sequence' else 's',
-                linestyle='-' if protocol == 'sequence' else '--', label=f'{protocol}, {clf}')
+    for (protocol, clf, scheme), rows in curves.items():
+        ax.errorbar([x for x, _, _ in rows], [100 * m for _, m, _ in rows], [100 * s for _, _, s in rows],
+                    marker='o' if protocol == 'sequence' else 's', capsize=2,
+                    linestyle='-' if scheme == CALIBRATIONS['per-domain'] else ':',
+                    label=f'{protocol}, {clf}' + ('' if scheme == CALIBRATIONS['per-domain'] else ', shared calib.'))
     ax.set_xlabel('share of the real training trials added to the simulated ones')
     ax.set_ylabel('accuracy on held-out real trials (%)')
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -144,16 +162,16 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
         for r in context['decoding']:
             per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
             lines.append(f'- {r.choice}, {r.decoding}: {per}')
-    transfer = [r for r in results if r.scheme == 'transfer']
-    if transfer:
-        plot_transfer(transfer, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
+    curves = transfer_curves([r for r in results if is_transfer(r.scheme)])
+    if curves:
+        plot_transfer(curves, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
+        ratios = sorted({x for rows in curves.values() for x, _, _ in rows})
         lines += ['', '## Domain transfer', '', context['transfer_note'], '',
-                  '| protocol, classifier | ' + ' | '.join(sorted({r.fold for r in transfer}, key=float)) + ' |',
-                  '|---|' + '---|' * len({r.fold for r in transfer})]
-        for protocol, clf in sorted({(r.protocol, r.classifier) for r in transfer}):
-            rows = sorted((float(r.fold), r.accuracy) for r in transfer
-                          if (r.protocol, r.classifier) == (protocol, clf))
-            lines.append(f'| {protocol}, {clf} | ' + ' | '.join(f'{100 * a:.1f}' for _, a in rows) + ' |')
+                  '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
+                  '|---|' + '---|' * len(ratios)]
+        for (protocol, clf, scheme), rows in curves.items():
+            lines.append(f'| {protocol}, {clf}, {scheme} | '
+                         + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows) + ' |')
         lines += ['', '![transfer sweep](transfer_sweep.png)']
     if context.get('model'):
         lines += ['', '## Model written', '', context['model']]

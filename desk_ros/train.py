@@ -23,7 +23,7 @@ from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, s
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
-from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.online_study import choice_name, default_choices, run_study
 from desk_ros.onnx_model import onnx_path
 from desk_ros.progress import Progress
@@ -32,6 +32,7 @@ from desk_ros.report import write_report
 from desk_ros.trial import SURGEMES
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
+TRANSFER_SPLITS = (0, 1, 2)     # the sweep moves by several points from one real-trial split to another
 PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
 DECODER_WEIGHT = 1.0          # the plain forward filter; other weights are reported, not chosen on test subjects
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
@@ -88,20 +89,20 @@ def run(args: argparse.Namespace) -> Path:
     if not trials:
         raise SystemExit(f'{args.data}: no annotated trials')
     label = 'SYNTHETIC data' if is_synthetic(args.data) else 'real data'
-    centres = circular_centres(trials)
-    specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres),
-             'frame': FeatureSpec('raw', frames=1, angle_centres=centres),
+    calibration = domain_calibration(trials)
+    specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
+             'frame': FeatureSpec('raw', frames=1, **calibration),
              'online': FeatureSpec(**{**DEFAULT_ONLINE, 'window_seconds': args.window,
-                                      'context_seconds': args.context or None}, angle_centres=centres)}
-    data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online')
-            if p in args.protocols or (p == 'sequence' and 'transfer' in args.protocols)}
+                                      'context_seconds': args.context or None}, **calibration)}
+    data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online') if p in args.protocols}
     subjects = sorted({t.subject for t in trials})
     steps = 0
     for p in ('sequence', 'frame', 'online'):
         if p in args.protocols:
             steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + len(subjects))
     if 'transfer' in args.protocols:
-        steps += len(args.classifiers) * len(TRANSFER_RATIOS) + ('online' in args.protocols) * len(TRANSFER_RATIOS)
+        sweeps = len(args.classifiers) + 1 + ('online' in args.protocols) * 2   # + the shared-calibration rows
+        steps += sweeps * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS)
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
     progress = Progress(steps, 'experiments')
@@ -126,22 +127,26 @@ def run(args: argparse.Namespace) -> Path:
         sim_folder = args.sim or synthetic_folder(out / 'data' / f'{loaded.robot}_simulated', loaded.robot,
                                                   args.synthetic_subjects, args.synthetic_trials, args.seed + 1)
         sim_trials = [t for t in load_folder(sim_folder, loaded.robot).trials if t.segments]
-        simulated = build(sim_trials, 'sequence', specs['sequence'])
-        simulated.subjects = np.char.add('sim-', simulated.subjects.astype(str))
-        for clf in args.classifiers:
-            results += transfer_sweep(simulated, data['sequence'], 'sequence', clf, TRANSFER_RATIOS,
-                                      seed=args.seed, tick=lambda: progress.step(f'transfer {clf}'))
+        sweeps = [('sequence', clf, 'per-domain') for clf in args.classifiers]
+        sweeps.append(('sequence', args.model_classifier, 'shared'))
         if 'online' in args.protocols:
-            sim_online = build(sim_trials, 'online', specs['online'], args.stride)
-            sim_online.subjects = np.char.add('sim-', sim_online.subjects.astype(str))
-            results += transfer_sweep(sim_online, data['online'], 'online', args.model_classifier, TRANSFER_RATIOS,
-                                      seed=args.seed, tick=lambda: progress.step('transfer online'))
+            sweeps += [('online', args.model_classifier, c) for c in ('per-domain', 'shared')]
+        for protocol, clf, calibration in sweeps:
+            results += transfer_sweep(sim_trials, trials, protocol, clf, specs[protocol], TRANSFER_RATIOS,
+                                      TRANSFER_SPLITS, calibration, args.stride if protocol == 'online' else 1,
+                                      tick=lambda: progress.step(f'transfer {protocol} {clf}'))
         transfer_note = (f'Sequence-wise for every classifier'
                          + (f', online frame-wise for {args.model_classifier}' if 'online' in args.protocols else '')
                          + f'. Simulated domain: `{sim_folder}` '
-                         f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(simulated)} segments). '
-                         f'Real domain: `{args.data}` ({label}); 30 % of its trials are held out once, by trial, '
-                         f'and the column is the share of the remaining real trials added to the simulated ones.')
+                         f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} trials, '
+                         f'{sum(len(t.segments) for t in sim_trials)} segments). '
+                         f'Real domain: `{args.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of '
+                         f'the real trials are held out, by trial; the column is the share of the remaining real '
+                         f'trials added to the simulated ones; cells are the mean ± standard deviation over the '
+                         f'splits. `transfer`: each domain\'s features use their own calibration (angle centres, '
+                         f'position centre and scale: unsupervised statistics of that domain\'s kinematics; the '
+                         f'real domain\'s from the training pool, never the test trials); `transfer, shared '
+                         f'calibration`: the simulated trials use the real domain\'s, for comparison.')
     model_text = ''
     if args.model is not None:
         model_text = _write_model(args, trials, loaded, data.get('online'), specs['online'], results, label,
@@ -165,12 +170,13 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
         raise SystemExit(f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}')
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
-        spec = replace(spec, angle_centres=circular_centres(trials))
+        spec = replace(spec, **domain_calibration(trials))
         online = None
     if online is None:
         online = build(trials, 'online', spec, args.stride)
     model = single_threaded(make_classifier(args.model_classifier, args.seed).fit(online.features, online.labels))
-    table = summarise([r for r in results if r.protocol == 'online' and r.classifier == args.model_classifier])
+    table = summarise([r for r in results if r.protocol == 'online' and r.classifier == args.model_classifier
+                       and r.scheme == 'loso'])
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
     for study in decoding:

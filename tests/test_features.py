@@ -1,9 +1,12 @@
 """Windows are resampled in time, causal where asked, and mapped by a named variant."""
+from dataclasses import replace
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from desk_ros.features import (FeatureSpec, causal_features, interpolate, sample_arms, segment_grid,
-                               window_features)
+from desk_ros.features import (FeatureSpec, causal_features, domain_calibration, interpolate, sample_arms,
+                               segment_grid, window_features)
 from desk_ros.trial import ArmSeries
 
 
@@ -67,6 +70,27 @@ def test_angles_are_wrapped_around_their_centre_so_pi_is_continuous():
     features = window_features(windows, spec, np.ones(2))
     assert np.allclose(features[0], features[1])
     assert features[0, 5] == pytest.approx(3.1)
+
+
+def test_a_robot_of_another_scale_calibrated_on_its_own_recordings_gives_the_same_features():
+    arms = {'left': _arm(np.arange(0, 20, 0.1), np.sin), 'right': _arm(np.arange(0.05, 20, 0.13), np.cos)}
+    # twice the workspace, elsewhere: positions scaled and shifted, orientation and gripper as they were
+    scale, shift = np.array([2, 2, 2, 1, 1, 1, 1.0]), np.array([0.5, -0.3, 0.1, 0, 0, 0, 0])
+    bigger = {a: ArmSeries(s.time, s.frame * scale + shift) for a, s in arms.items()}
+    spec = FeatureSpec('rfft_phase', coefficients=8, window_seconds=3.0, context_seconds=8.0)
+    own = replace(spec, **domain_calibration([SimpleNamespace(arms=arms)]))
+    theirs = replace(spec, **domain_calibration([SimpleNamespace(arms=bigger)]))
+    ends = np.array([9.0, 15.0])
+    np.testing.assert_allclose(causal_features(bigger, ends, theirs), causal_features(arms, ends, own), atol=1e-9)
+    assert not np.allclose(causal_features(bigger, ends, own), causal_features(arms, ends, own))
+    assert theirs.position_scales == pytest.approx(2 * np.array(own.position_scales))
+
+
+@pytest.mark.parametrize('kwargs', [dict(position_scales=(1.0,) * 5), dict(position_scales=(1.0,) * 5 + (0.0,)),
+                                    dict(position_centres=(0.0,) * 7)])
+def test_a_malformed_position_calibration_is_refused(kwargs):
+    with pytest.raises(ValueError, match='position_'):
+        FeatureSpec(**kwargs)
 
 
 def test_unknown_variant_is_refused():

@@ -7,7 +7,7 @@ import pytest
 from desk_ros.bundle import BundleMismatch, ModelBundle, load_bundle
 from desk_ros.classifiers import make_classifier, single_threaded
 from desk_ros.dataset import build
-from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.onnx_model import onnx_path
 from desk_ros.train import DEFAULT_ONLINE
 
@@ -17,7 +17,7 @@ def held_out(yumi, tmp_path_factory):
     """A forest trained on S2-S5 of the real YuMi files, saved with its export, and S6's windows."""
     train = [t for t in yumi.trials if t.subject != 'S6']
     test = [t for t in yumi.trials if t.subject == 'S6']
-    spec = FeatureSpec(**DEFAULT_ONLINE, angle_centres=circular_centres(train))
+    spec = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(train))
     rows = build(train, 'online', spec, stride=4)
     model = single_threaded(make_classifier('extra_trees').fit(rows.features, rows.labels))
     path = tmp_path_factory.mktemp('onnx') / 'model.joblib'

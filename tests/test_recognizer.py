@@ -6,7 +6,7 @@ from desk_ros.bag import read_bag, write_bag
 from desk_ros.bundle import ModelBundle
 from desk_ros.classifiers import make_classifier
 from desk_ros.dataset import trigger_times
-from desk_ros.features import FeatureSpec, causal_features, circular_centres
+from desk_ros.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.recognizer import ArmBuffer, OnlineRecognizer
 from desk_ros.replay import replay
 
@@ -28,13 +28,13 @@ def _forest_bundle(spec):
 @pytest.fixture(scope='module')
 def bundle(yumi):
     return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
-                                      angle_centres=circular_centres(yumi.trials[:3])))
+                                      **domain_calibration(yumi.trials[:3])))
 
 
 @pytest.fixture(scope='module')
 def context_bundle(yumi):
     return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5, context_seconds=6.0,
-                                      angle_centres=circular_centres(yumi.trials[:3])))
+                                      **domain_calibration(yumi.trials[:3])))
 
 
 def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1)):

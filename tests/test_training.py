@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 from ament_index_python.packages import get_package_prefix
 
+from desk_ros import synthetic
 from desk_ros.bundle import load_bundle
 from desk_ros.decoder import held_out_task_models
 from desk_ros.dataset import build
-from desk_ros.experiments import leave_one_subject_out, random_splits, summarise
-from desk_ros.features import FeatureSpec, circular_centres
+from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
+from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.onnx_model import onnx_path
+from desk_ros.readers import load_folder
 from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, main
 from desk_ros.trial import SURGEMES
 
@@ -22,12 +24,12 @@ MODELS = Path(__file__).resolve().parents[1] / 'models'
 @pytest.fixture(scope='module')
 def real(yumi):
     trials = yumi.trials
-    return trials, circular_centres(trials)
+    return trials, domain_calibration(trials)
 
 
 def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
-    trials, centres = real
-    data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, angle_centres=centres))
+    trials, calibration = real
+    data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **calibration))
     assert len(data) == 652
     results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
     results += leave_one_subject_out(data, 'sequence', 'extra_trees',
@@ -41,8 +43,8 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
 
 
 def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
-    trials, centres = real
-    spec = FeatureSpec(**DEFAULT_ONLINE, angle_centres=centres)
+    trials, calibration = real
+    spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     data = build(trials, 'online', spec, stride=4)
     results = leave_one_subject_out(data, 'online', 'extra_trees')
     assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.79   # measured 0.818 (3 s + 8 s context)
@@ -59,7 +61,8 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
     assert list(out.glob('confusion_*_loso.png'))
     rows = (out / 'results.csv').read_text().splitlines()
     assert rows[0].startswith('protocol,classifier,scheme')
-    assert any(',transfer,' in row for row in rows)
+    assert any(',transfer,' in row for row in rows) and any(',"transfer, shared calibration",' in row for row in rows)
+    assert '| online, extra_trees, transfer, shared calibration | ' in report
     bundle = load_bundle(out / 'm.joblib', protocol='online')
     assert 'SYNTHETIC' in bundle.data_source
     assert 'experiments [' in capsys.readouterr().err
@@ -84,3 +87,23 @@ def test_installed_executables_are_where_ros2_run_looks():
         assert (prefix / 'lib/desk_ros' / exe).is_file()
     help_text = subprocess.run([str(prefix / 'lib/desk_ros/train'), '--help'], capture_output=True, text=True)
     assert help_text.returncode == 0 and '--data' in help_text.stdout
+
+
+def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, tmp_path):
+    trials, calibration = real
+    synthetic.generate(tmp_path, 'yumi', subjects=2, trials=2, seed=5)
+    simulated = [t for t in load_folder(tmp_path).trials if t.segments]
+    spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
+    per_domain = transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1))
+    shared = transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), 'shared')
+    assert [(r.split, r.fold, r.scheme) for r in per_domain] == [
+        (0, '0', 'transfer'), (0, '1', 'transfer'), (1, '0', 'transfer'), (1, '1', 'transfer')]
+    assert {r.scheme for r in shared} == {'transfer, shared calibration'}
+    # 30 % of the 29 real trials held out, a different set per split; the pool is all of the rest
+    assert not np.array_equal(per_domain[0].y_true, per_domain[2].y_true)
+    segments = sum(len(t.segments) for t in simulated)
+    assert all(r.n_train + r.n_test == segments + 652 for r in per_domain if r.fold == '1')
+    assert all(r.n_train == segments for r in per_domain if r.fold == '0')
+    assert per_domain[1].accuracy >= 0.9     # with all of the real pool: measured 0.96-0.99
+    with pytest.raises(ValueError, match='unknown calibration'):
+        transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibration='none')
