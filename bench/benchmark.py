@@ -1,8 +1,10 @@
 """desk_ros benchmark: per-frame inference, end to end over DDS, offline replay.
 
 Every comparison runs side by side in this one run and is printed as one
-table (also written as CSV). Real data: the YuMi files in ../shared/desk.
-The DDS load is synthetic motion published by a separate driver process.
+table (also written as CSV); the DDS rows run the shipped model and a
+baseline without its context window in turn, ``--dds-rounds`` times each.
+Real data: the YuMi files in ../shared/desk. The DDS load is synthetic
+motion published by a separate driver process.
 
     make bench                      # or: python bench/benchmark.py --help
 """
@@ -21,6 +23,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import psutil
@@ -84,16 +87,17 @@ def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
                          frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
 
 
-def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int, rows: list) -> None:
+def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int, rows: list) -> Optional[Path]:
     """Per frame on onnxruntime, the shipped features against the same model without its context window.
 
     The baseline is trained here on the same trials with the context window
     left out, so the two differ only in the features; their frames are timed
-    in turn, bag by bag.
+    in turn, bag by bag. Returns the baseline bundle's path (None when the
+    shipped model has no context window).
     """
     shipped = load_bundle(model, protocol='online', backend='onnx')
     if shipped.spec.context is None:
-        return
+        return None
     spec = replace(shipped.spec, context_seconds=None)
     data = build(trials, 'online', spec, 4)
     baseline_model = single_threaded(make_classifier(shipped.classifier_name).fit(data.features, data.labels))
@@ -112,6 +116,7 @@ def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: 
         t = np.concatenate(samples[name]) * 1e3
         rows.append(dict(benchmark='per frame, context window cost, onnxruntime', variant=label, frames=len(t),
                          p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+    return work / 'baseline.joblib'
 
 
 def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
@@ -133,8 +138,9 @@ def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
                      seconds=time.perf_counter() - started))
 
 
-def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list) -> None:
-    """The installed node driven over DDS by a separate publisher process."""
+def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list,
+               name: str = 'shipped') -> None:
+    """The installed node driven over DDS by a separate publisher process; ``name`` says which model."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     node = subprocess.Popen(recognizer_command(model, parameters), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     driver = subprocess.Popen([sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
@@ -156,7 +162,7 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
     rows.append(dict(
         benchmark=f'DDS end to end, {rate:g} Hz per topic', variant=f'trigger {trigger}'
         + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '')
-        + f', {result["node_backend"]}',
+        + f', {result["node_backend"]}, {name}',
         seconds=result['seconds'], p50_ms=result['latency_ms'].get('p50'), p99_ms=result['latency_ms'].get('p99'),
         latency_p50_first_half_ms=result['latency_p50_ms_first_half'],
         latency_p50_second_half_ms=result['latency_p50_ms_second_half'],
@@ -194,6 +200,7 @@ def main(argv=None) -> int:
     parser.add_argument('--frames', type=int, default=10000, help='labelled frames per backend, at least')
     parser.add_argument('--seconds', type=float, default=60.0, help='measured seconds per DDS run')
     parser.add_argument('--domain-id', type=int, default=77)
+    parser.add_argument('--dds-rounds', type=int, default=2, help='DDS runs per model and rate, in turn')
     parser.add_argument('--skip-dds', action='store_true')
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
@@ -216,11 +223,14 @@ def main(argv=None) -> int:
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
         per_frame(bags, model, args.frames, rows)
-        context_cost(trials, bags, model, work, args.frames, rows)
+        baseline = context_cost(trials, bags, model, work, args.frames, rows)
         offline_replay(bags[0], paths[0], model, rows)
         if not args.skip_dds:
-            end_to_end(model, 100.0, args.seconds, {}, args.domain_id, rows)
-            end_to_end(model, 1000.0, args.seconds, {'trigger': 'rate', 'rate_hz': 100.0}, args.domain_id, rows)
+            models = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, no context': baseline}
+            for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
+                for _ in range(args.dds_rounds):          # shipped and baseline in turn: the machine drifts
+                    for name, path in models.items():
+                        end_to_end(path, rate, args.seconds, parameters, args.domain_id, rows, name)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print_table(rows)

@@ -5,7 +5,7 @@ recognizer:
     # model: /path/to/online_model.joblib
     window_seconds: 0.0          # 0: the bundle's window; any other value must equal it
     decode: true                 # task-decoded labels on ~/surgeme when the model has a task model
-    trigger: reference           # 'reference': classify at every left-arm pose; 'rate': at rate_hz
+    trigger: reference           # 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
     rate_hz: 30.0
     staleness_limit: 0.5         # s; an arm whose newest sample is older says nothing
     max_rate_hz: 1000.0          # highest input rate the ring buffers are sized for

@@ -6,6 +6,7 @@ import sys
 import time
 from collections import Counter, deque
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import rclpy
@@ -74,6 +75,7 @@ class RecognizerNode(Node):
             self.create_timer(1.0 / get('rate_hz'), self._on_timer)
         self.create_timer(get('diagnostics_period'), self._publish_diagnostics)
         self.latencies = deque(maxlen=2000)
+        self.reference_arrival: Optional[float] = None     # monotonic time of the newest reference pose
         self.published = 0
         self._rate_base = (time.monotonic(), Counter())
         context = f' + {bundle.spec.context_seconds:g} s context' if bundle.spec.context_seconds else ''
@@ -95,7 +97,8 @@ class RecognizerNode(Node):
             description='publish task-decoded labels on ~/surgeme when the bundle has a task model '
                         '(the classifier\'s own label is always on ~/surgeme_raw)', read_only=True))
         self.declare_parameter('trigger', 'reference', ParameterDescriptor(
-            description="'reference': classify at every reference-arm pose; 'rate': at rate_hz", read_only=True))
+            description="'reference': classify at every reference-arm pose; 'rate': the newest window at rate_hz, "
+                        "once per window", read_only=True))
         number('rate_hz', 30.0, 0.1, 1000.0, 'classification rate when trigger is rate')
         number('staleness_limit', 0.5, 0.01, 10.0, 'an arm whose newest sample is older than this (s) is stale')
         number('max_rate_hz', 1000.0, 1.0, 10000.0, 'highest input rate the window buffers are sized for')
@@ -119,6 +122,8 @@ class RecognizerNode(Node):
 
     def _on_pose(self, arm: str, msg: PoseStamped) -> None:
         arrived = time.perf_counter()
+        if arm == self.core.reference_arm:
+            self.reference_arrival = time.monotonic()
         p, q = msg.pose.position, msg.pose.orientation
         result = self.core.push_pose(arm, stamp_seconds(msg.header.stamp), (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
         if result is not None:
@@ -165,7 +170,13 @@ class RecognizerNode(Node):
             values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
             values[f'{arm}_window_gap_s'] = (f'{self.core.buffers[self.core.reference_arm].last - last:.3f}'
                                              if known else 'none')
-        reason = '' if self.core.last_reason == 'classifying' else self.core.last_reason
+        reasons = [] if self.core.last_reason == 'classifying' else [self.core.last_reason]
+        if self.reference_arrival is not None:
+            quiet = now_mono - self.reference_arrival
+            values['reference_pose_age_s'] = f'{quiet:.3f}'
+            if quiet > self.core.staleness_limit_s:
+                reasons.append(f'no {self.core.reference_arm} pose received for {quiet:.1f} s')
+        reason = '; '.join(reasons)
         rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
         warnings = self.core.bundle.warnings
         level = DiagnosticStatus.OK if not (reason or rejected or warnings) else DiagnosticStatus.WARN

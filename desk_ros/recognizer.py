@@ -195,6 +195,11 @@ class OnlineRecognizer:
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
         """Classify the window ending at ``stamp`` (default: the newest reference stamp)."""
         stamp = self.buffers[self.reference_arm].last if stamp is None else stamp
+        if stamp <= self.last_classified:
+            # nothing new since the last label: the same window again would repeat it under an old
+            # stamp and make the decoder count the same evidence twice
+            self.counts['skipped_no_new_input'] += 1
+            return None
         reason = self.ready(stamp)
         if reason is not None:
             self.counts['skipped_stale' if 'stale' in reason else 'skipped_window_not_full'] += 1

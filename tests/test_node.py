@@ -122,12 +122,22 @@ def test_a_dvrk_graph_works_by_remapping_alone():
         graph.close()
 
 
-def test_rate_trigger_labels_on_a_timer(graph):
-    node = start(graph, trigger='rate', rate_hz=50.0)
-    fill(graph, node, 300.0, node.core.spec.window_seconds + 0.5)
+def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_input_stops(graph):
+    node = start(graph, trigger='rate', rate_hz=50.0, staleness_limit=0.3, diagnostics_period=0.1)
+    window = node.core.spec.window_seconds
+    fill(graph, node, 300.0, window)
+    for i in range(10):                              # one pose pair every 0.1 s: several timer ticks each
+        fill(graph, node, 300.0 + window + i / RATE, 1 / RATE)
+        graph.spin_until(lambda: False, 0.1)
+    assert graph.spin_until(lambda: len(graph.stamped) >= 10)
+    stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped]
+    assert len(set(stamps)) == len(stamps)           # each window labelled once, under its own stamp
     count = len(graph.stamped)
-    graph.spin_until(lambda: False, 0.5)
-    assert len(graph.stamped) >= count + 10   # the timer keeps classifying the newest window
+    graph.spin_until(lambda: False, 0.6)
+    assert len(graph.stamped) == count               # no new pose, no new label
+    assert node.core.counts['skipped_no_new_input'] >= 20
+    status = graph.diagnostics[-1].status[0]
+    assert 'no left pose received for' in status.message and status.level == b'\x01'
 
 
 def test_the_shipped_params_file_starts_the_node(graph):

@@ -69,6 +69,18 @@ def test_says_nothing_until_the_window_is_full_then_labels_every_reference_pose(
     assert results[0].probabilities.sum() == pytest.approx(1.0)
 
 
+def test_a_window_already_labelled_is_not_labelled_again(bundle):
+    recognizer = OnlineRecognizer(bundle, trigger='rate')
+    feed(recognizer, np.arange(0, 2.0, 0.1))
+    first = recognizer.classify()
+    assert first is not None and first.stamp == pytest.approx(1.9)
+    assert recognizer.classify() is None and recognizer.classify(1.5) is None   # no newer reference pose
+    assert recognizer.counts['skipped_no_new_input'] == 2
+    assert recognizer.last_reason == 'classifying'
+    feed(recognizer, [2.0])
+    assert recognizer.classify().stamp == pytest.approx(2.0)
+
+
 def test_a_stale_arm_silences_the_recognizer_and_says_which(bundle):
     recognizer = OnlineRecognizer(bundle, staleness_limit_s=0.5)
     feed(recognizer, np.arange(0, 2.0, 0.1))
