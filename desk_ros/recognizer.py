@@ -182,14 +182,15 @@ class OnlineRecognizer:
             return self.classify(stamp)
         return None
 
-    def ready(self, stamp: float) -> Optional[str]:
-        """None when a window ending at ``stamp`` can be classified, else why not."""
+    def ready(self, stamp: float) -> Optional[tuple[str, str]]:
+        """None when a window ending at ``stamp`` can be classified, else (counter name, why not)."""
         for arm in ARMS:
             buffer = self.buffers[arm]
             if len(buffer) == 0 or buffer.first > stamp - self.spec.window_seconds:
-                return f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples'
+                return ('skipped_window_not_full',
+                        f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples')
             if buffer.last < stamp - self.staleness_limit_s:
-                return f'the {arm} arm is stale: newest sample {stamp - buffer.last:.3f} s old'
+                return 'skipped_stale', f'the {arm} arm is stale: newest sample {stamp - buffer.last:.3f} s old'
         return None
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
@@ -200,10 +201,10 @@ class OnlineRecognizer:
             # stamp and make the decoder count the same evidence twice
             self.counts['skipped_no_new_input'] += 1
             return None
-        reason = self.ready(stamp)
-        if reason is not None:
-            self.counts['skipped_stale' if 'stale' in reason else 'skipped_window_not_full'] += 1
-            self.last_reason = reason
+        not_ready = self.ready(stamp)
+        if not_ready is not None:
+            counter, self.last_reason = not_ready
+            self.counts[counter] += 1
             return None
         features = causal_series_features([self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec)
         raw = self.bundle.predict_proba(features)[0]

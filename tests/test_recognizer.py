@@ -63,7 +63,8 @@ def test_says_nothing_until_the_window_is_full_then_labels_every_reference_pose(
     recognizer = OnlineRecognizer(bundle)
     results = feed(recognizer, np.arange(0, 3.0, 0.1))
     assert results and results[0].stamp >= 1.5 - 1e-9
-    assert 'window not full' in OnlineRecognizer(bundle).ready(0.0)
+    counter, reason = OnlineRecognizer(bundle).ready(0.0)
+    assert counter == 'skipped_window_not_full' and 'window not full' in reason
     assert recognizer.counts['skipped_window_not_full'] == 15
     assert [r.stamp for r in results] == pytest.approx(np.arange(1.5, 3.0, 0.1))
     assert results[0].probabilities.sum() == pytest.approx(1.0)
