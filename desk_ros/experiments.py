@@ -94,42 +94,46 @@ def leave_one_subject_out(data: Dataset, protocol: str, classifier: str, tick: O
 
 
 def transfer_sweep(simulated: list, real: list, protocol: str, classifier: str, spec: FeatureSpec,
-                   ratios: tuple, splits: tuple = (0,), calibration: str = 'per-domain', stride: int = 1,
+                   ratios: tuple, splits: tuple = (0,), calibrations: tuple = ('per-domain',), stride: int = 1,
                    test_share: float = 0.3, tick: Optional[Callable] = None) -> list:
     """Sim-to-real: train on every simulated trial plus a growing share of real ones.
 
     For each seed in ``splits`` the real trials are split once, by trial,
     into a training pool and a held-out test set; ``ratio`` is the share of
     the pool added to the simulated trials (0: simulated only, 1: all of the
-    pool). ``calibration`` says whose :func:`~desk_ros.features.domain_calibration`
-    each domain's features use: ``per-domain`` (scheme ``transfer``), the
-    simulated trials their own and the real ones the pool's; ``shared``
-    (scheme ``transfer, shared calibration``), both the pool's. The test
-    trials never enter a calibration, and no calibration reads annotations.
+    pool). Each of ``calibrations`` says whose
+    :func:`~desk_ros.features.domain_calibration` each domain's features use:
+    ``per-domain`` (scheme ``transfer``), the simulated trials their own and
+    the real ones the pool's; ``shared`` (scheme ``transfer, shared
+    calibration``), both the pool's. The test trials never enter a
+    calibration, and no calibration reads annotations.
     """
-    if calibration not in CALIBRATIONS:
-        raise ValueError(f'unknown calibration {calibration!r}; known: {", ".join(CALIBRATIONS)}')
-    scheme = CALIBRATIONS[calibration]
+    unknown = [c for c in calibrations if c not in CALIBRATIONS]
+    if unknown:
+        raise ValueError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     names = sorted(t.name for t in real)
+    # the simulated trials' own calibration does not depend on the split
+    own_sim_rows = (build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
+                    if 'per-domain' in calibrations else None)
     results = []
     for split in splits:
         rng = np.random.default_rng(split)
         test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
         pool = [t for t in real if t.name not in test_names]
         real_spec = replace(spec, **domain_calibration(pool))
-        sim_spec = replace(spec, **domain_calibration(simulated)) if calibration == 'per-domain' else real_spec
-        sim_rows = build(simulated, protocol, sim_spec, stride)
         pool_rows = build(pool, protocol, real_spec, stride)
         test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
         pool_names = rng.permutation(sorted(t.name for t in pool))
-        for ratio in ratios:
-            chosen = pool_names[:int(round(ratio * len(pool_names)))]
-            train = Dataset.concat([sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))])
-            result = _score(protocol, classifier, scheme, f'{ratio:g}', train, test, split)
-            result.split = int(split)
-            results.append(result)
-            if tick:
-                tick()
+        for calibration in calibrations:
+            sim_rows = own_sim_rows if calibration == 'per-domain' else build(simulated, protocol, real_spec, stride)
+            for ratio in ratios:
+                chosen = pool_names[:int(round(ratio * len(pool_names)))]
+                train = Dataset.concat([sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))])
+                result = _score(protocol, classifier, CALIBRATIONS[calibration], f'{ratio:g}', train, test, split)
+                result.split = int(split)
+                results.append(result)
+                if tick:
+                    tick()
     return results
 
 

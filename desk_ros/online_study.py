@@ -37,7 +37,6 @@ class StudyResult:
     totals: dict = field(default_factory=dict)         # metric -> value over all held-out trials
 
 
-
 def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stride: int = 4,
               weights: tuple = (1.0,), seed: int = 0, tick: Optional[Callable] = None) -> list:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""

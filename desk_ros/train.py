@@ -100,9 +100,8 @@ def run(args: argparse.Namespace) -> Path:
     for p in ('sequence', 'frame', 'online'):
         if p in args.protocols:
             steps += len(args.classifiers) * ((args.repeats if p != 'online' else 0) + len(subjects))
-    if 'transfer' in args.protocols:
-        sweeps = len(args.classifiers) + 1 + ('online' in args.protocols) * 2   # + the shared-calibration rows
-        steps += sweeps * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS)
+    sweeps = transfer_sweeps(args) if 'transfer' in args.protocols else []
+    steps += sum(len(calibrations) for _, _, calibrations in sweeps) * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS)
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
     progress = Progress(steps, 'experiments')
@@ -127,13 +126,9 @@ def run(args: argparse.Namespace) -> Path:
         sim_folder = args.sim or synthetic_folder(out / 'data' / f'{loaded.robot}_simulated', loaded.robot,
                                                   args.synthetic_subjects, args.synthetic_trials, args.seed + 1)
         sim_trials = [t for t in load_folder(sim_folder, loaded.robot).trials if t.segments]
-        sweeps = [('sequence', clf, 'per-domain') for clf in args.classifiers]
-        sweeps.append(('sequence', args.model_classifier, 'shared'))
-        if 'online' in args.protocols:
-            sweeps += [('online', args.model_classifier, c) for c in ('per-domain', 'shared')]
-        for protocol, clf, calibration in sweeps:
+        for protocol, clf, calibrations in sweeps:
             results += transfer_sweep(sim_trials, trials, protocol, clf, specs[protocol], TRANSFER_RATIOS,
-                                      TRANSFER_SPLITS, calibration, args.stride if protocol == 'online' else 1,
+                                      TRANSFER_SPLITS, calibrations, args.stride if protocol == 'online' else 1,
                                       tick=lambda: progress.step(f'transfer {protocol} {clf}'))
         transfer_note = (f'Sequence-wise for every classifier'
                          + (f', online frame-wise for {args.model_classifier}' if 'online' in args.protocols else '')
@@ -161,6 +156,18 @@ def run(args: argparse.Namespace) -> Path:
                    transfer_title=f'sim-to-real, {label}', transfer_note=transfer_note, model=model_text,
                    decoding=decoding, decoder_weight=DECODER_WEIGHT)
     return write_report(out, results, context)
+
+
+def transfer_sweeps(args: argparse.Namespace) -> list:
+    """(protocol, classifier, calibrations) of each sim-to-real sweep: every classifier sequence-wise with
+    per-domain calibration; the model's classifier with both calibrations, sequence-wise and online."""
+    both = ('per-domain', 'shared')
+    sweeps = [('sequence', clf, both if clf == args.model_classifier else both[:1]) for clf in args.classifiers]
+    if args.model_classifier not in args.classifiers:
+        sweeps.append(('sequence', args.model_classifier, both))
+    if 'online' in args.protocols:
+        sweeps.append(('online', args.model_classifier, both))
+    return sweeps
 
 
 def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, results, label, decoding) -> str:

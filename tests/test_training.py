@@ -95,7 +95,7 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     simulated = [t for t in load_folder(tmp_path).trials if t.segments]
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
     per_domain = transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1))
-    shared = transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), 'shared')
+    shared = transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), ('shared',))
     assert [(r.split, r.fold, r.scheme) for r in per_domain] == [
         (0, '0', 'transfer'), (0, '1', 'transfer'), (1, '0', 'transfer'), (1, '1', 'transfer')]
     assert {r.scheme for r in shared} == {'transfer, shared calibration'}
@@ -106,4 +106,4 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     assert all(r.n_train == segments for r in per_domain if r.fold == '0')
     assert per_domain[1].accuracy >= 0.9     # with all of the real pool: measured 0.96-0.99
     with pytest.raises(ValueError, match='unknown calibration'):
-        transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibration='none')
+        transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibrations=('none',))
