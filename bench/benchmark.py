@@ -2,7 +2,7 @@
 
 Every comparison runs side by side in this one run and is printed as one
 table (also written as CSV); the DDS rows run the shipped model and a
-baseline without its context window in turn, ``--dds-rounds`` times each.
+baseline with its main window only in turn, ``--dds-rounds`` times each.
 Real data: the YuMi files in ../shared/desk. The DDS load is synthetic
 motion published by a separate driver process.
 
@@ -87,18 +87,19 @@ def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
                          frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
 
 
-def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int, rows: list) -> Optional[Path]:
-    """Per frame on onnxruntime, the shipped features against the same model without its context window.
+def extra_windows_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int,
+                       rows: list) -> Optional[Path]:
+    """Per frame on onnxruntime, the shipped features against the same model with its main window only.
 
-    The baseline is trained here on the same trials with the context window
+    The baseline is trained here on the same trials with the extra windows
     left out, so the two differ only in the features; their frames are timed
     in turn, bag by bag. Returns the baseline bundle's path (None when the
-    shipped model has no context window).
+    shipped model has no extra windows).
     """
     shipped = load_bundle(model, protocol='online', backend='onnx')
-    if shipped.spec.context is None:
+    if not shipped.spec.extra_windows:
         return None
-    spec = replace(shipped.spec, context_seconds=None)
+    spec = replace(shipped.spec, extra_windows=())
     data = build(trials, 'online', spec, 4)
     baseline_model = single_threaded(make_classifier(shipped.classifier_name).fit(data.features, data.labels))
     ModelBundle(baseline_model, shipped.classifier_name, 'online', spec, task_model=shipped.task_model,
@@ -110,11 +111,10 @@ def context_cost(trials: list, bags: list, model: Path, work: Path, min_frames: 
             samples[name].append(timed_replay(contents, bundle)[0])
         if sum(map(len, samples['shipped'])) >= min_frames:
             break
-    for name, label in (('baseline', f'{spec.window_seconds:g} s window only (baseline, trained here)'),
-                        ('shipped', f'shipped: {spec.window_seconds:g} s window + '
-                                    f'{shipped.spec.context_seconds:g} s context')):
+    for name, label in (('baseline', f'{spec.name} (baseline, trained here)'),
+                        ('shipped', f'shipped: {shipped.spec.name}')):
         t = np.concatenate(samples[name]) * 1e3
-        rows.append(dict(benchmark='per frame, context window cost, onnxruntime', variant=label, frames=len(t),
+        rows.append(dict(benchmark='per frame, extra windows cost, onnxruntime', variant=label, frames=len(t),
                          p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
     return work / 'baseline.joblib'
 
@@ -223,10 +223,10 @@ def main(argv=None) -> int:
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
         per_frame(bags, model, args.frames, rows)
-        baseline = context_cost(trials, bags, model, work, args.frames, rows)
+        baseline = extra_windows_cost(trials, bags, model, work, args.frames, rows)
         offline_replay(bags[0], paths[0], model, rows)
         if not args.skip_dds:
-            models = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, no context': baseline}
+            models = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, main window only': baseline}
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
                 for _ in range(args.dds_rounds):          # shipped and baseline in turn: the machine drifts
                     for name, path in models.items():

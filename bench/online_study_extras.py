@@ -1,4 +1,4 @@
-"""Figures behind the README's online-study remarks: seeds, other contexts, subject S6's annotations.
+"""Figures behind the README's online-study remarks: seeds, other extra windows, subject S6's annotations.
 
 Leave-one-subject-out on the real YuMi files, through the training
 report's own study (:func:`desk_ros.online_study.run_study`), decoded with
@@ -16,19 +16,21 @@ from pathlib import Path
 import numpy as np
 
 from desk_ros.features import FeatureSpec, domain_calibration
-from desk_ros.online_study import choice_name, run_study
+from desk_ros.online_study import run_study
 from desk_ros.readers import load_folder
 from desk_ros.train import DEFAULT_ONLINE
 
 DEFAULT_DESK = Path(__file__).resolve().parent.parent.parent / 'shared' / 'desk' / 'yumi'
 SEEDS = (0, 1, 2)
+# each replaces one of the shipped extra windows (8 s, 4 coef context; 0.5 s, 4 coef), the other kept
 OTHER_CONTEXTS = ((5.0, 4), (12.0, 4), (16.0, 4), (8.0, 2), (8.0, 8))
+OTHER_SHORT_WINDOWS = ((0.25, 2), (0.3, 3), (0.5, 2), (0.5, 6), (0.75, 4), (1.0, 6))
 GAP_S = 0.1
 
 
 def decoded_accuracy(trials: list, spec: FeatureSpec, seed: int = 0) -> float:
     """Pooled decoded frame accuracy (%) of ``spec``, leave-one-subject-out."""
-    results = run_study(trials, {choice_name(spec): spec}, seed=seed)
+    results = run_study(trials, {spec.name: spec}, seed=seed)
     return next(r.totals['frame_accuracy'] for r in results if r.decoding == 'decoded (w=1)')
 
 
@@ -66,15 +68,17 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     trials = [t for t in load_folder(args.desk).trials if t.segments]
     base = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(trials))
-    plain = replace(base, context_seconds=None)
+    context, short = base.extra_windows
     print(f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), frame accuracy %',
           flush=True)
-    for spec in (plain, base):
+    for windows in ((), (context,), (context, short)):
+        spec = replace(base, extra_windows=windows)
         figures = ', '.join(f'seed {s}: {decoded_accuracy(trials, spec, s):.1f}' for s in SEEDS)
-        print(f'- {choice_name(spec)}: {figures}', flush=True)
-    for seconds, coefficients in OTHER_CONTEXTS:
-        spec = replace(base, context_seconds=seconds, context_coefficients=coefficients)
-        print(f'- {choice_name(spec)}: {decoded_accuracy(trials, spec):.1f}', flush=True)
+        print(f'- {spec.name}: {figures}', flush=True)
+    others = [(c, short) for c in OTHER_CONTEXTS] + [(context, s) for s in OTHER_SHORT_WINDOWS]
+    for windows in others:
+        spec = replace(base, extra_windows=windows)
+        print(f'- {spec.name}: {decoded_accuracy(trials, spec):.1f}', flush=True)
     print('annotation layout per subject:')
     for subject in sorted({t.subject for t in trials}):
         style = annotation_style(trials, subject)

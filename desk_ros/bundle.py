@@ -23,7 +23,7 @@ from desk_ros.features import FeatureSpec
 from desk_ros.onnx_model import OnnxClassifier, export, onnx_path
 from desk_ros.trial import SURGEME_NAMES, SURGEMES
 
-FORMAT_VERSION = 2   # 2: FeatureSpec gained the context window
+FORMAT_VERSION = 3   # 2: FeatureSpec gained the context window; 3: it became extra_windows
 
 
 class BundleMismatch(ValueError):

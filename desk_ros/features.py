@@ -34,12 +34,14 @@ class FeatureSpec:
       - ``raw``: the resampled window itself.
     ``coefficients`` keeps only the lowest FFT coefficients (None: all).
     ``window_seconds`` is the causal window of online models (None for
-    models of whole segments). ``context_seconds``, when set, adds a second,
-    longer causal window ending at the same time, mapped the same way but
-    keeping only its ``context_coefficients`` lowest coefficients: where in
-    the task the arms are, beside what they are doing now. Until that much
-    history exists, its early part holds the first sample (a trial's start
-    and a recognizer's start or reset look the same). ``angle_centres`` are the six orientation
+    models of whole segments). ``extra_windows`` are further causal windows
+    ending at the same time, each ``(seconds, coefficients)``: mapped the
+    same way but keeping only their lowest coefficients, their features
+    after the main window's. A longer one says where in the task the arms
+    are (a context); a shorter one follows a change of movement at once.
+    Until a window's history exists, its early part holds the first sample
+    (a trial's start and a recognizer's start or reset look the same).
+    ``angle_centres`` are the six orientation
     channels' centres: each angle is wrapped into centre +- pi, so an angle
     that hovers around +-pi stays continuous and two trials unwrapped from
     different starts agree. ``position_centres`` and ``position_scales``
@@ -56,8 +58,7 @@ class FeatureSpec:
     window_seconds: Optional[float] = None
     include_duration: bool = False
     angle_centres: tuple = field(default=(0.0,) * 6)
-    context_seconds: Optional[float] = None
-    context_coefficients: int = 4
+    extra_windows: tuple = ()
     position_centres: tuple = field(default=(0.0,) * 6)
     position_scales: tuple = field(default=(1.0,) * 6)
 
@@ -73,13 +74,14 @@ class FeatureSpec:
             raise ValueError(f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} values each')
         if not all(s > 0 for s in self.position_scales):
             raise ValueError(f'position_scales must be positive, got {self.position_scales}')
-        if self.context_seconds is not None:
-            if self.window_seconds is None or self.context_seconds <= self.window_seconds:
-                raise ValueError(f'a context window ({self.context_seconds:g} s) needs a shorter online window '
+        object.__setattr__(self, 'extra_windows', tuple((float(w), int(c)) for w, c in self.extra_windows))
+        for seconds, coefficients in self.extra_windows:
+            if self.window_seconds is None or not 0 < seconds != self.window_seconds:
+                raise ValueError(f'an extra window ({seconds:g} s) needs a main online window of another length '
                                  f'beside it (window_seconds is {self.window_seconds})')
-            if self.variant == 'raw' or self.context_coefficients < 1:
-                raise ValueError('a context window keeps FFT coefficients: it needs an rfft variant '
-                                 'and context_coefficients >= 1')
+            if self.variant == 'raw' or coefficients < 1:
+                raise ValueError('an extra window keeps FFT coefficients: it needs an rfft variant '
+                                 'and at least one coefficient')
 
     def to_dict(self) -> dict:
         """Plain values, for model cards and comparisons."""
@@ -91,23 +93,28 @@ class FeatureSpec:
         return FEATURE_CHANNELS
 
     @property
+    def name(self) -> str:
+        """How reports and logs name an online feature choice."""
+        name = f'{self.variant}, {self.coefficients} coef, {self.window_seconds:g} s window'
+        return name + ''.join(f' + {seconds:g} s ({coefficients} coef)' for seconds, coefficients in self.extra_windows)
+
+    @property
     def history_seconds(self) -> float:
-        """How far back an online feature vector looks: the longer of the two windows."""
-        return max(self.window_seconds or 0.0, self.context_seconds or 0.0)
+        """How far back an online feature vector looks: the longest of its windows."""
+        return max([self.window_seconds or 0.0] + [seconds for seconds, _ in self.extra_windows])
 
     @cached_property
-    def context(self) -> Optional['FeatureSpec']:
-        """The spec of the context window alone (None without one)."""
-        if self.context_seconds is None:
-            return None
-        return replace(self, window_seconds=self.context_seconds, coefficients=self.context_coefficients,
-                       include_duration=False, context_seconds=None)
+    def windows(self) -> tuple:
+        """The spec of each window alone: the main one, then each extra window."""
+        return (replace(self, extra_windows=()),) + tuple(
+            replace(self, window_seconds=seconds, coefficients=coefficients, include_duration=False, extra_windows=())
+            for seconds, coefficients in self.extra_windows)
 
     @property
     def size(self) -> int:
-        """Length of the feature vector of one window (with its context window, when there is one)."""
-        size = window_features(np.zeros((1, self.frames, len(self.channels))), self, np.ones(1)).shape[1]
-        return int(size + (self.context.size if self.context else 0))
+        """Length of the feature vector of one row, over all of its windows."""
+        return int(sum(window_features(np.zeros((1, w.frames, len(w.channels))), w, np.ones(1)).shape[1]
+                       for w in self.windows))
 
 
 def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
@@ -189,10 +196,10 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
 
 
 def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """:func:`causal_features` over (time, frame) pairs, left then right; the context window's after the window's."""
+    """:func:`causal_features` over (time, frame) pairs, left then right; extra windows' features after the main one's."""
     ends = np.asarray(ends, dtype=float)
-    parts = (spec,) if spec.context is None else (spec, spec.context)
-    # one interpolation per arm over both windows' grids, then each window mapped on its own
+    parts = spec.windows
+    # one interpolation per arm over every window's grid, then each window mapped on its own
     grid = np.concatenate([segment_grid(ends - s.window_seconds, ends, s.frames) for s in parts], axis=1)
     windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
     features, first = [], 0

@@ -78,9 +78,8 @@ class RecognizerNode(Node):
         self.reference_arrival: Optional[float] = None     # monotonic time of the newest reference pose
         self.published = 0
         self._rate_base = (time.monotonic(), Counter())
-        context = f' + {bundle.spec.context_seconds:g} s context' if bundle.spec.context_seconds else ''
         self.get_logger().info(f'loaded {get("model")}: {bundle.classifier_name} through {bundle.backend}, '
-                               f'{bundle.spec.variant}, {bundle.spec.window_seconds:g} s window{context}, '
+                               f'{bundle.spec.name}, '
                                f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}')
         for warning in bundle.warnings:
             self.get_logger().warning(warning)

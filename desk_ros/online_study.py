@@ -23,7 +23,6 @@ from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
 
 STUDY_WINDOWS = (1.5, 3.0)   # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
-STUDY_CONTEXTS = (8.0,)      # beside the 3 s window; 5, 12 and 16 s measured (notes of 2026-12-14)
 METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
 
 
@@ -88,19 +87,14 @@ def study_table(results: list) -> list:
     return lines
 
 
-def choice_name(spec: FeatureSpec) -> str:
-    """How the report names an online feature choice."""
-    name = f'{spec.variant}, {spec.coefficients} coef, {spec.window_seconds:g} s window'
-    if spec.context_seconds is not None:
-        name += f' + {spec.context_seconds:g} s context ({spec.context_coefficients} coef)'
-    return name
-
-
 def default_choices(base: FeatureSpec) -> dict:
-    """The online feature choices the report compares, each a FeatureSpec; ``base`` is always one of them."""
-    plain = replace(base, context_seconds=None)
+    """The online feature choices the report compares, each a FeatureSpec; ``base`` is the last of them.
+
+    Plain windows of :data:`STUDY_WINDOWS`, then ``base``'s main window with
+    its extra windows added one at a time, so each row shows what one more
+    window brings.
+    """
+    plain = replace(base, extra_windows=())
     specs = [replace(plain, window_seconds=w) for w in STUDY_WINDOWS]
-    specs += [replace(base, context_seconds=c) for c in STUDY_CONTEXTS if c > base.window_seconds]
-    if base not in specs:
-        specs.append(base)
-    return {choice_name(spec): spec for spec in specs}
+    specs += [replace(base, extra_windows=base.extra_windows[:k]) for k in range(len(base.extra_windows) + 1)]
+    return {spec.name: spec for spec in specs}

@@ -24,7 +24,7 @@ from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
 from desk_ros.features import FeatureSpec, domain_calibration
-from desk_ros.online_study import choice_name, default_choices, run_study
+from desk_ros.online_study import default_choices, run_study
 from desk_ros.onnx_model import onnx_path
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
@@ -36,10 +36,10 @@ TRANSFER_SPLITS = (0, 1, 2)     # the sweep moves by several points from one rea
 PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
 DECODER_WEIGHT = 1.0          # the plain forward filter; other weights are reported, not chosen on test subjects
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
-# Measured on unseen YuMi operators (the training report's decoding study): 3 s best of 1, 1.5 and 3 s;
-# an 8 s context window of 4 coefficients beside it best of the contexts tried
-DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=3.0, context_seconds=8.0,
-                      context_coefficients=4)
+# Measured on unseen YuMi operators (the training report's decoding study and `make extras`): a 3 s
+# window best of 1, 1.5 and 3 s; beside it an 8 s context of 4 coefficients, best of the contexts tried,
+# and a 0.5 s window of 4 coefficients, best of the short windows tried
+DEFAULT_ONLINE = dict(variant='rfft_phase', coefficients=8, window_seconds=3.0, extra_windows=((8.0, 4), (0.5, 4)))
 DEFAULT_SEQUENCE = dict(variant='raw')
 
 
@@ -61,13 +61,21 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--stride', type=int, default=4, help='use every n-th frame for frame-level rows')
     parser.add_argument('--window', type=float, default=DEFAULT_ONLINE['window_seconds'],
                         help='online window length in seconds')
-    parser.add_argument('--context', type=float, default=DEFAULT_ONLINE['context_seconds'],
-                        help='online context window length in seconds (0: none)')
+    parser.add_argument('--extra-windows', type=extra_windows, default=DEFAULT_ONLINE['extra_windows'],
+                        help='online windows beside the main one, as SECONDS:COEFFICIENTS,... (none: "")')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--data-note', default='', help='provenance of --data, written into the model card')
     parser.add_argument('--synthetic-subjects', type=int, default=4)
     parser.add_argument('--synthetic-trials', type=int, default=3)
     return parser.parse_args(argv)
+
+
+def extra_windows(text: str) -> tuple:
+    """``--extra-windows`` text, e.g. ``8:4,0.5:4``, as ((seconds, coefficients), ...)."""
+    try:
+        return tuple((float(w), int(c)) for w, c in (item.split(':') for item in text.split(',') if item.strip()))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected SECONDS:COEFFICIENTS pairs separated by commas') from None
 
 
 def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed: int) -> Path:
@@ -93,7 +101,7 @@ def run(args: argparse.Namespace) -> Path:
     specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
              'frame': FeatureSpec('raw', frames=1, **calibration),
              'online': FeatureSpec(**{**DEFAULT_ONLINE, 'window_seconds': args.window,
-                                      'context_seconds': args.context or None}, **calibration)}
+                                      'extra_windows': args.extra_windows}, **calibration)}
     data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online') if p in args.protocols}
     subjects = sorted({t.subject for t in trials})
     steps = 0
@@ -187,7 +195,7 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     metrics = {f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
                for (_, _, scheme), v in table.items()}
     for study in decoding:
-        if study.choice == choice_name(spec) and study.decoding in (
+        if study.choice == spec.name and study.decoding in (
                 'raw', f'decoded (w={DECODER_WEIGHT:g})'):
             t = study.totals
             metrics[f'online loso, every frame, {study.decoding}'] = (

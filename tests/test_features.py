@@ -77,7 +77,7 @@ def test_a_robot_of_another_scale_calibrated_on_its_own_recordings_gives_the_sam
     # twice the workspace, elsewhere: positions scaled and shifted, orientation and gripper as they were
     scale, shift = np.array([2, 2, 2, 1, 1, 1, 1.0]), np.array([0.5, -0.3, 0.1, 0, 0, 0, 0])
     bigger = {a: ArmSeries(s.time, s.frame * scale + shift) for a, s in arms.items()}
-    spec = FeatureSpec('rfft_phase', coefficients=8, window_seconds=3.0, context_seconds=8.0)
+    spec = FeatureSpec('rfft_phase', coefficients=8, window_seconds=3.0, extra_windows=((8.0, 4), (0.5, 4)))
     own = replace(spec, **domain_calibration([SimpleNamespace(arms=arms)]))
     theirs = replace(spec, **domain_calibration([SimpleNamespace(arms=bigger)]))
     ends = np.array([9.0, 15.0])
@@ -107,25 +107,29 @@ def test_causal_features_ignore_the_future():
     assert sample_arms(arms, np.array([[5.0]])).shape == (1, 1, 14)
 
 
-def test_a_context_window_adds_its_low_coefficients_after_the_window():
+def test_extra_windows_add_their_low_coefficients_after_the_main_window_in_order():
     arms = {'left': _arm(np.arange(0, 20, 0.1), np.sin), 'right': _arm(np.arange(0.05, 20, 0.13), np.cos)}
-    short = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5)
-    both = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5, context_seconds=6.0, context_coefficients=3)
+    main = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5)
+    every = replace(main, extra_windows=((6.0, 3), (0.5, 2)))
     ends = np.array([8.0, 12.5])
-    features = causal_features(arms, ends, both)
-    assert features.shape == (2, both.size)
-    assert both.size == short.size + FeatureSpec('rfft_phase', coefficients=3, window_seconds=6.0).size
-    np.testing.assert_allclose(features[:, :short.size], causal_features(arms, ends, short))
-    assert both.history_seconds == 6.0 and short.history_seconds == 1.5
+    features = causal_features(arms, ends, every)
+    alone = [causal_features(arms, ends, FeatureSpec('rfft_phase', coefficients=c, window_seconds=w))
+             for w, c in ((1.5, 8), (6.0, 3), (0.5, 2))]
+    assert features.shape == (2, every.size) == (2, sum(a.shape[1] for a in alone))
+    np.testing.assert_allclose(features, np.concatenate(alone, axis=1))
+    assert every.history_seconds == 6.0 and main.history_seconds == 1.5
+    assert every.name == 'rfft_phase, 8 coef, 1.5 s window + 6 s (3 coef) + 0.5 s (2 coef)'
     changed = {a: ArmSeries(s.time, np.where(s.time[:, None] > 8.0, 99.0, s.frame)) for a, s in arms.items()}
-    np.testing.assert_allclose(causal_features(changed, ends[:1], both), features[:1])
+    np.testing.assert_allclose(causal_features(changed, ends[:1], every), features[:1])
 
 
 @pytest.mark.parametrize('kwargs, message', [
-    (dict(window_seconds=3.0, context_seconds=2.0), 'needs a shorter online window'),
-    (dict(context_seconds=8.0), 'needs a shorter online window'),
-    (dict(variant='raw', window_seconds=3.0, context_seconds=8.0), 'needs an rfft variant'),
+    (dict(window_seconds=3.0, extra_windows=((3.0, 4),)), 'needs a main online window of another length'),
+    (dict(window_seconds=3.0, extra_windows=((0.0, 4),)), 'needs a main online window of another length'),
+    (dict(extra_windows=((8.0, 4),)), 'needs a main online window'),
+    (dict(variant='raw', window_seconds=3.0, extra_windows=((8.0, 4),)), 'needs an rfft variant'),
+    (dict(window_seconds=3.0, extra_windows=((8.0, 0),)), 'at least one coefficient'),
 ])
-def test_an_impossible_context_window_is_refused(kwargs, message):
+def test_an_impossible_extra_window_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         FeatureSpec(**kwargs)

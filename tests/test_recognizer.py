@@ -32,8 +32,9 @@ def bundle(yumi):
 
 
 @pytest.fixture(scope='module')
-def context_bundle(yumi):
-    return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5, context_seconds=6.0,
+def extra_windows_bundle(yumi):
+    return _forest_bundle(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
+                                      extra_windows=((6.0, 4), (0.5, 4)),
                                       **domain_calibration(yumi.trials[:3])))
 
 
@@ -116,7 +117,7 @@ def test_malformed_and_out_of_order_samples_are_rejected_and_counted(bundle):
     assert feed(recognizer, [2.2])  # and it carries on
 
 
-@pytest.mark.parametrize('which', ['bundle', 'context_bundle'])
+@pytest.mark.parametrize('which', ['bundle', 'extra_windows_bundle'])
 def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, which, request, tmp_path):
     """Training and inference share one feature path: replaying a real trial reproduces its rows."""
     bundle = request.getfixturevalue(which)
@@ -147,8 +148,8 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, whi
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
 
 
-def test_a_context_window_waits_only_for_the_short_window_and_holds_the_first_sample(context_bundle):
-    recognizer = OnlineRecognizer(context_bundle)
+def test_extra_windows_wait_only_for_the_main_window_and_buffers_hold_the_longest(extra_windows_bundle):
+    recognizer = OnlineRecognizer(extra_windows_bundle)
     results = feed(recognizer, np.arange(0, 3.0, 0.1))
     assert results[0].stamp == pytest.approx(1.5)      # the 6 s context does not delay the first label
     assert recognizer.buffers['left'].capacity >= 6.5 * 1000

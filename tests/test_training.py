@@ -47,7 +47,7 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     data = build(trials, 'online', spec, stride=4)
     results = leave_one_subject_out(data, 'online', 'extra_trees')
-    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.79   # measured 0.818 (3 s + 8 s context)
+    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80   # measured 0.830 (3 s + 8 s + 0.5 s windows)
 
 
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
