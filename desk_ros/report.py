@@ -155,8 +155,8 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
                   'frames; edit score and F1@k are averaged over trials. `w` is the exponent on the '
                   'classifier probabilities in the filter; the shipped model uses the plain filter, '
                   f'w = {context["decoder_weight"]:g}, and the other weights are shown for information only '
-                  '(choosing among them here would select on the test subjects). The window and context '
-                  'lengths of the shipped model were chosen from this table, so its figure is mildly optimistic.', '']
+                  '(choosing among them here would select on the test subjects). The lengths of the shipped '
+                  'model\'s windows were chosen from this table, so its figure is mildly optimistic.', '']
         lines += study_table(context['decoding'])
         lines += ['', 'Per held-out subject (frame accuracy %):', '']
         for r in context['decoding']:
