@@ -41,15 +41,15 @@ class FeatureSpec:
     are (a context); a shorter one follows a change of movement at once.
     Until a window's history exists, its early part holds the first sample
     (a trial's start and a recognizer's start or reset look the same).
-    ``angle_centres`` are the six orientation
-    channels' centres: each angle is wrapped into centre +- pi, so an angle
-    that hovers around +-pi stays continuous and two trials unwrapped from
-    different starts agree. ``position_centres`` and ``position_scales``
-    standardise the six position channels (x, y, z of each arm): the
-    calibration of one robot's workspace, so that robots of different scale
-    (or a simulator and its robot) give comparable features. The angle
-    centres and the position calibration are unsupervised statistics of one
-    domain's recordings (:func:`domain_calibration`).
+    ``angle_centres`` are the six orientation channels' centres: each angle
+    is wrapped into centre +- pi, so an angle that hovers around +-pi stays
+    continuous and two trials unwrapped from different starts agree.
+    ``position_centres`` and ``position_scales`` standardise the six
+    position channels (x, y, z of each arm): the calibration of one robot's
+    workspace, so that robots of different scale (or a simulator and its
+    robot) give comparable features. The angle centres and the position
+    calibration are unsupervised statistics of one domain's recordings
+    (:func:`domain_calibration`).
     """
 
     variant: str = 'rfft_phase'
