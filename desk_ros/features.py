@@ -146,29 +146,37 @@ def sample_arms(arms: dict, grid: np.ndarray, horizon: Optional[np.ndarray] = No
 
 def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
     """Feature vectors (n, d) of resampled windows (n, frames, channels)."""
-    windows = np.array(windows, dtype=float, copy=True)
-    centres = np.asarray(spec.angle_centres)
-    cols = list(ANGLE_FEATURE_COLUMNS)
-    windows[..., cols] = wrap_near(windows[..., cols], centres)
-    cols = list(POSITION_FEATURE_COLUMNS)
-    windows[..., cols] = (windows[..., cols] - np.asarray(spec.position_centres)) / np.asarray(spec.position_scales)
+    windows = _calibrated(windows, spec)
     if spec.variant == 'raw':
         features = windows.reshape(len(windows), -1)
     else:
-        spectrum = np.fft.rfft(windows, axis=1)
-        if spec.coefficients is not None:
-            spectrum = spectrum[:, :spec.coefficients]
-        if spec.variant == 'rfft_magnitude':
-            features = np.abs(spectrum[:, 1:]).reshape(len(windows), -1)
-        else:
-            imag = spectrum.imag[:, 1:]
-            if spec.coefficients is None and spec.frames % 2 == 0:
-                imag = imag[:, :-1]
-            features = np.concatenate([spectrum.real.reshape(len(windows), -1),
-                                       imag.reshape(len(windows), -1)], axis=1)
+        features = _spectral_features(np.fft.rfft(windows, axis=1), spec)
     if spec.include_duration:
         features = np.column_stack([features, durations])
     return features
+
+
+def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """A copy of ``windows`` (..., channels) with angles wrapped near their centres and positions standardised."""
+    windows = np.array(windows, dtype=float, copy=True)
+    cols = list(ANGLE_FEATURE_COLUMNS)
+    windows[..., cols] = wrap_near(windows[..., cols], np.asarray(spec.angle_centres))
+    cols = list(POSITION_FEATURE_COLUMNS)
+    windows[..., cols] = (windows[..., cols] - np.asarray(spec.position_centres)) / np.asarray(spec.position_scales)
+    return windows
+
+
+def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels) under an rfft variant."""
+    n = len(spectrum)
+    if spec.coefficients is not None:
+        spectrum = spectrum[:, :spec.coefficients]
+    if spec.variant == 'rfft_magnitude':
+        return np.abs(spectrum[:, 1:]).reshape(n, -1)
+    imag = spectrum.imag[:, 1:]
+    if spec.coefficients is None and spec.frames % 2 == 0:
+        imag = imag[:, :-1]
+    return np.concatenate([spectrum.real.reshape(n, -1), imag.reshape(n, -1)], axis=1)
 
 
 def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
@@ -199,14 +207,17 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     """:func:`causal_features` over (time, frame) pairs, left then right; extra windows' features after the main one's."""
     ends = np.asarray(ends, dtype=float)
     parts = spec.windows
-    # one interpolation per arm over every window's grid, then each window mapped on its own
+    # one interpolation per arm over every window's grid
     grid = np.concatenate([segment_grid(ends - s.window_seconds, ends, s.frames) for s in parts], axis=1)
     windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
-    features, first = [], 0
-    for s in parts:
-        features.append(window_features(windows[:, first:first + s.frames], s, np.full(len(ends), s.window_seconds)))
-        first += s.frames
-    return features[0] if len(features) == 1 else np.concatenate(features, axis=1)
+    if len(parts) == 1:
+        return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
+    # extra windows need an rfft variant and share the main window's frames and calibration: one FFT for all
+    spectrum = np.fft.rfft(_calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2)
+    features = [_spectral_features(spectrum[:, i], s) for i, s in enumerate(parts)]
+    if spec.include_duration:
+        features.insert(1, np.full((len(ends), 1), spec.window_seconds))
+    return np.concatenate(features, axis=1)
 
 
 def domain_calibration(trials: list) -> dict:

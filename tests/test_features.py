@@ -107,18 +107,20 @@ def test_causal_features_ignore_the_future():
     assert sample_arms(arms, np.array([[5.0]])).shape == (1, 1, 14)
 
 
-def test_extra_windows_add_their_low_coefficients_after_the_main_window_in_order():
+@pytest.mark.parametrize('variant, include_duration', [('rfft_phase', False), ('rfft_magnitude', True)])
+def test_extra_windows_add_their_low_coefficients_after_the_main_window_in_order(variant, include_duration):
     arms = {'left': _arm(np.arange(0, 20, 0.1), np.sin), 'right': _arm(np.arange(0.05, 20, 0.13), np.cos)}
-    main = FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5)
+    main = FeatureSpec(variant, coefficients=8, window_seconds=1.5, include_duration=include_duration)
     every = replace(main, extra_windows=((6.0, 3), (0.5, 2)))
     ends = np.array([8.0, 12.5])
     features = causal_features(arms, ends, every)
-    alone = [causal_features(arms, ends, FeatureSpec('rfft_phase', coefficients=c, window_seconds=w))
+    alone = [causal_features(arms, ends, replace(main, coefficients=c, window_seconds=w,
+                                                 include_duration=include_duration and w == 1.5))
              for w, c in ((1.5, 8), (6.0, 3), (0.5, 2))]
     assert features.shape == (2, every.size) == (2, sum(a.shape[1] for a in alone))
     np.testing.assert_allclose(features, np.concatenate(alone, axis=1))
     assert every.history_seconds == 6.0 and main.history_seconds == 1.5
-    assert every.name == 'rfft_phase, 8 coef, 1.5 s window + 6 s (3 coef) + 0.5 s (2 coef)'
+    assert every.name == f'{variant}, 8 coef, 1.5 s window + 6 s (3 coef) + 0.5 s (2 coef)'
     changed = {a: ArmSeries(s.time, np.where(s.time[:, None] > 8.0, 99.0, s.frame)) for a, s in arms.items()}
     np.testing.assert_allclose(causal_features(changed, ends[:1], every), features[:1])
 
