@@ -1,4 +1,5 @@
 """A smaller run of the study's experiments on the real YuMi files, with floors."""
+import argparse
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +16,7 @@ from desk_ros.experiments import leave_one_subject_out, random_splits, summarise
 from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.onnx_model import onnx_path
 from desk_ros.readers import load_folder
-from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, main
+from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, extra_windows, main
 from desk_ros.trial import SURGEMES
 
 MODELS = Path(__file__).resolve().parents[1] / 'models'
@@ -107,3 +108,10 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     assert per_domain[1].accuracy >= 0.9     # with all of the real pool: measured 0.96-0.99
     with pytest.raises(ValueError, match='unknown calibration'):
         transfer_sweep(simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibrations=('none',))
+
+
+def test_extra_windows_are_given_as_seconds_and_coefficients_pairs():
+    assert extra_windows('8:4, 0.5:2') == ((8.0, 4), (0.5, 2))
+    assert extra_windows('') == ()
+    with pytest.raises(argparse.ArgumentTypeError, match='SECONDS:COEFFICIENTS'):
+        extra_windows('8')
