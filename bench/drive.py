@@ -2,7 +2,10 @@
 
 Run as its own process by ``bench/benchmark.py``. Stamps are the publish
 time; the motion is a smooth synthetic one (not DESK data), enough to keep
-the recognizer classifying. Prints one JSON line of results on stdout.
+the recognizer classifying. Like a timer-driven robot driver, ticks the
+driver missed while its process stalled (more than ``STALL_S``) are
+skipped, not sent late in one burst; stalls and skips are counted. Prints
+one JSON line of results on stdout.
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from std_msgs.msg import Header
 from desk_ros.recognizer import stamp_key
 
 ARMS = ('left', 'right')
+STALL_S = 0.01   # later than this, missed ticks are skipped (shorter lateness is caught up, as before)
 
 
 def main() -> int:
@@ -55,7 +59,7 @@ def main() -> int:
     print('READY', flush=True, file=sys.stderr)
 
     pose, joint = PoseStamped(), JointState(name=['gripper'], position=[0.0])
-    published_at, sent = {}, 0
+    published_at, sent, skipped, stalls = {}, 0, 0, 0
     period = 1.0 / args.rate
     start = time.perf_counter()
     total = args.warmup + args.seconds
@@ -69,6 +73,11 @@ def main() -> int:
             continue
         if now - start > total:
             break
+        behind = int((now - due) / period) if now - due > STALL_S else 0
+        if behind:                       # the process stalled: skip the missed ticks
+            tick += behind
+            skipped += behind
+            stalls += 1
         ns = time.time_ns()
         sec, nsec = divmod(ns, 1_000_000_000)
         phase = 2 * math.pi * 0.2 * tick * period
@@ -106,6 +115,7 @@ def main() -> int:
     half = len(lat) // 2
     print(json.dumps({
         'rate_hz': args.rate, 'seconds': end - measure_from, 'sent_per_topic': sent,
+        'driver_stalls': stalls, 'driver_ticks_skipped': skipped,
         'received': received, 'dropped': {k: sent - v for k, v in received.items()},
         'labels': len(arrivals), 'labels_per_s': labels_measured / max(end - measure_from, 1e-9),
         'latency_ms': {f'p{q}': float(1e3 * np.percentile(lat, q)) for q in (50, 99)} if len(lat) else {},
