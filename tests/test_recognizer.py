@@ -4,7 +4,7 @@ import pytest
 
 from desk_ros.bag import read_bag, write_bag
 from desk_ros.bundle import ModelBundle
-from desk_ros.classifiers import make_classifier
+from desk_ros.classifiers import make_classifier, single_threaded
 from desk_ros.dataset import trigger_times
 from desk_ros.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.recognizer import ArmBuffer, OnlineRecognizer
@@ -19,9 +19,9 @@ def real_trial(yumi):
 
 
 def _forest_bundle(spec):
-    """An untrained-looking but real forest over ``spec`` (labels do not matter here)."""
+    """An untrained-looking but real forest over ``spec`` (labels do not matter here), single-threaded as shipped."""
     rng = np.random.default_rng(0)
-    model = make_classifier('extra_trees').fit(rng.normal(size=(70, spec.size)), np.arange(70) % 7)
+    model = single_threaded(make_classifier('extra_trees').fit(rng.normal(size=(70, spec.size)), np.arange(70) % 7))
     return ModelBundle(model, 'extra_trees', 'online', spec)
 
 
