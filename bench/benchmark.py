@@ -168,13 +168,15 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
         latency_p50_second_half_ms=result['latency_p50_ms_second_half'],
         labels_per_s=result['labels_per_s'], input_sent=4 * result['sent_per_topic'],
         input_dropped=sum(result['dropped'].values()), driver_stalls=result['driver_stalls'],
-        driver_ticks_skipped=result['driver_ticks_skipped'], node_cpu_cores=(cpu1 - cpu0) / (t1 - t0),
+        driver_ticks_skipped=result['driver_ticks_skipped'],
+        node_missing=result['node_missing'], node_cpu_cores=(cpu1 - cpu0) / (t1 - t0),
         node_rss_start_mb=rss0 / 1e6, node_rss_end_mb=rss1 / 1e6, rss_growth_pct=100 * (rss1 - rss0) / rss0,
         node_exit_code=node.returncode))
 
 
 COLUMNS = ['benchmark', 'variant', 'frames', 'p50_ms', 'p99_ms', 'speedup_p50', 'speedup_p99', 'seconds',
            'x_real_time', 'labels_per_s', 'input_sent', 'input_dropped', 'driver_stalls', 'driver_ticks_skipped',
+           'node_missing',
            'latency_p50_first_half_ms', 'latency_p50_second_half_ms', 'node_cpu_cores', 'node_rss_start_mb', 'node_rss_end_mb',
            'rss_growth_pct', 'node_exit_code']
 

@@ -122,6 +122,7 @@ def main() -> int:
         'latency_p50_ms_first_half': float(1e3 * np.median(lat[:half])) if half else None,
         'latency_p50_ms_second_half': float(1e3 * np.median(lat[half:])) if half else None,
         'node_backend': counts.get('model_backend'),
+        'node_missing': sum(int(v) for k, v in counts.items() if k.startswith('missing_')),
     }))
     node.destroy_node()
     rclpy.try_shutdown()

@@ -10,6 +10,7 @@ recognizer:
     staleness_limit: 0.5         # s; an arm whose newest sample is older says nothing
     max_rate_hz: 1000.0          # highest input rate the ring buffers are sized for
     diagnostics_period: 1.0
+    input_depth: 5               # queue depth of the four sensor-data subscriptions (bursts beyond it are lost: missing_* in diagnostics)
     gripper_closed: 0.0          # position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
     gripper_open: 1.0            # position[0] of an open gripper (dVRK jaw: about 1.0 rad)
     left_pose_topic: /desk/left/pose

@@ -1,6 +1,7 @@
 """``ros2 run desk_ros recognizer``: the live node, a thin shell around OnlineRecognizer."""
 from __future__ import annotations
 
+import copy
 import gc
 import sys
 import time
@@ -12,7 +13,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -63,14 +64,16 @@ class RecognizerNode(Node):
         self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
         self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        sensor = copy.copy(qos_profile_sensor_data)
+        sensor.depth = get('input_depth')
         # When several inputs wait at once, an executor may serve them in creation order: grippers
         # first, the reference arm's pose (which triggers a label) last, as the training rows assume.
         for arm in ARMS:
             self.create_subscription(JointState, get(f'{arm}_gripper_topic'),
-                                     lambda msg, arm=arm: self._on_gripper(arm, msg), qos_profile_sensor_data)
+                                     lambda msg, arm=arm: self._on_gripper(arm, msg), sensor)
         for arm in sorted(ARMS, key=lambda a: a == bundle.reference_arm):
             self.create_subscription(PoseStamped, get(f'{arm}_pose_topic'),
-                                     lambda msg, arm=arm: self._on_pose(arm, msg), qos_profile_sensor_data)
+                                     lambda msg, arm=arm: self._on_pose(arm, msg), sensor)
         if get('trigger') == 'rate':
             self.create_timer(1.0 / get('rate_hz'), self._on_timer)
         self.create_timer(get('diagnostics_period'), self._publish_diagnostics)
@@ -102,6 +105,12 @@ class RecognizerNode(Node):
         number('staleness_limit', 0.5, 0.01, 10.0, 'an arm whose newest sample is older than this (s) is stale')
         number('max_rate_hz', 1000.0, 1.0, 10000.0, 'highest input rate the window buffers are sized for')
         number('diagnostics_period', 1.0, 0.1, 60.0, 'seconds between /diagnostics messages')
+        self.declare_parameter('input_depth', 5, ParameterDescriptor(
+            type=ParameterType.PARAMETER_INTEGER, read_only=True,
+            description='queue depth of the four sensor-data subscriptions: a publisher that bursts more samples '
+                        'per topic than this loses them (counted as missing_*), a deeper queue adds latency '
+                        'when the node falls behind',
+            integer_range=[IntegerRange(from_value=1, to_value=1000)]))
         number('gripper_closed', 0.0, -1000.0, 1000.0, 'position[0] of a closed gripper')
         number('gripper_open', 1.0, -1000.0, 1000.0, 'position[0] of an open gripper')
         for arm in ARMS:
@@ -177,10 +186,12 @@ class RecognizerNode(Node):
                 reasons.append(f'no {self.core.reference_arm} pose received for {quiet:.1f} s')
         reason = '; '.join(reasons)
         rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
+        missing = sum(v - base_counts[k] for k, v in counts.items() if k.startswith('missing_'))
+        notes = ([f'{rejected} input messages rejected'] if rejected else []) + (
+            [f'{missing} input samples missing (gaps in their stamps) in the last {elapsed:.1f} s'] if missing else [])
         warnings = self.core.bundle.warnings
-        level = DiagnosticStatus.OK if not (reason or rejected or warnings) else DiagnosticStatus.WARN
-        message = '; '.join([reason or 'classifying'] + ([f'{rejected} input messages rejected'] if rejected else [])
-                            + warnings)
+        level = DiagnosticStatus.OK if not (reason or notes or warnings) else DiagnosticStatus.WARN
+        message = '; '.join([reason or 'classifying'] + notes + warnings)
         status = DiagnosticStatus(level=level, name='desk_ros: recognizer', hardware_id='desk_ros',
                                   message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[status])

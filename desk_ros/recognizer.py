@@ -16,6 +16,7 @@ from desk_ros.bundle import ModelBundle
 from desk_ros.decoder import TaskDecoder
 from desk_ros.features import causal_series_features
 from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix, wrap_near
+from desk_ros.gaps import GapDetector
 from desk_ros.trial import ARMS
 
 
@@ -102,6 +103,9 @@ class OnlineRecognizer:
     ``trigger='reference'``; otherwise call :meth:`classify`. A stamp more
     than ``jump_back_s`` older than an arm's newest one (a looping bag)
     resets every buffer; a smaller step back is rejected as out of order.
+    Gaps in each input's stamps are counted (``gaps_<arm>_<kind>``) with
+    the samples estimated missing in them (``missing_<arm>_<kind>``): input
+    lost on the way or never sent.
     """
 
     def __init__(self, bundle: ModelBundle, staleness_limit_s: float = 0.5, trigger: str = 'reference',
@@ -124,6 +128,7 @@ class OnlineRecognizer:
         capacity = int(np.ceil((self.spec.history_seconds + staleness_limit_s) * max_rate_hz)) + 16
         self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
         self.opening = {arm: None for arm in ARMS}
+        self.gap_detectors = {(arm, kind): GapDetector(jump_back_s) for arm in ARMS for kind in ('pose', 'gripper')}
         self.counts = Counter()
         self.last_reason = 'no input yet'
         self.last_classified = -np.inf
@@ -146,6 +151,7 @@ class OnlineRecognizer:
         if self.buffers[arm].last - self.jump_back_s <= stamp <= self.buffers[arm].last:
             # the pose of this stamp (or a later one) already used the previous opening
             self.counts[f'late_{arm}_gripper'] += 1
+        self._count_gap(arm, 'gripper', stamp)
         self.opening[arm] = float(min(max(opening, 0.0), 1.0))
         return True
 
@@ -173,6 +179,7 @@ class OnlineRecognizer:
         if stamp <= self.last_classified:
             # a window ending at a later stamp was classified without this sample
             self.counts[f'late_{arm}_pose'] += 1
+        self._count_gap(arm, 'pose', stamp)
         frame = pose_frame(values[:3], values[3:], self.opening[arm])
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
@@ -181,6 +188,12 @@ class OnlineRecognizer:
         if self.trigger == 'reference' and arm == self.reference_arm:
             return self.classify(stamp)
         return None
+
+    def _count_gap(self, arm: str, kind: str, stamp: float) -> None:
+        missing = self.gap_detectors[arm, kind].push(stamp)
+        if missing:
+            self.counts[f'gaps_{arm}_{kind}'] += 1
+            self.counts[f'missing_{arm}_{kind}'] += missing
 
     def ready(self, stamp: float) -> Optional[tuple[str, str]]:
         """None when a window ending at ``stamp`` can be classified, else (counter name, why not)."""

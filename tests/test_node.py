@@ -104,6 +104,21 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     assert values['rejected_nonfinite_left_pose'] == '1' and values['rejected_zero_quaternion_left_pose'] == '1'
 
 
+def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
+    node = start(graph, diagnostics_period=0.2, input_depth=20)
+    assert node.get_parameter('input_depth').value == 20
+    t = 400.0 + node.core.spec.window_seconds
+    fill(graph, node, 400.0, t - 400.0)
+    fill(graph, node, t + 5 / RATE, 1.0)                 # the driver lost 5 ticks on all four topics
+    assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
+    status = graph.diagnostics[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.level == b'\x01' and status.message.startswith('classifying; 20 input samples missing')
+    assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
+    # the warning is about the last period: with nothing missing since, it clears
+    assert graph.spin_until(lambda: 'missing' not in graph.diagnostics[-1].status[0].message, 1.0)
+
+
 def test_a_dvrk_graph_works_by_remapping_alone():
     # DESK's dVRK convention: PSM1 is the right arm, PSM2 the left
     topics = {'left_pose': '/PSM2/measured_cp', 'left_gripper': '/PSM2/jaw/measured_js',
@@ -148,6 +163,7 @@ def test_the_shipped_params_file_starts_the_node(graph):
 
 @pytest.mark.parametrize('parameters, error, text', [
     ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
+    ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
     ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
     ({'gripper_open': 0.0}, ValueError, 'must differ'),
     ({'window_seconds': 2.5}, BundleMismatch, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),

@@ -32,6 +32,15 @@ def test_yumi_quirks_are_counted(yumi):
     assert counts['failed_attempts_retried'] > 20
 
 
+def test_gaps_in_the_yumi_kinematics_are_counted_not_filled(yumi):
+    """The 10 Hz YuMi logs lack samples in places (up to 4 s at once); the reader says how many."""
+    counts = yumi.report.counts
+    assert counts['sampling_gaps'] == 1756
+    assert counts['samples_missing_in_gaps'] == 7912        # about 7 % of the 106,835 rows kept
+    kept = sum(len(t.arms[arm].time) for t in yumi.trials for arm in ('left', 'right'))
+    assert kept == counts['rows_read'] - counts['repeated_timestamp_rows_dropped']
+
+
 def test_glued_fields_split_into_position_and_rotation():
     fields = '1.0,a,b,c,d,e,f,g,0.41738003,0.05166,0.09922001-0.976183,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,False'
     split = split_glued(fields.split(','), 'f.txt', 1)

@@ -117,6 +117,19 @@ def test_malformed_and_out_of_order_samples_are_rejected_and_counted(bundle):
     assert feed(recognizer, [2.2])  # and it carries on
 
 
+def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(bundle):
+    recognizer = OnlineRecognizer(bundle)
+    stamps = np.round(np.arange(0, 4.0, 0.05), 3)
+    feed(recognizer, stamps)
+    feed(recognizer, np.round(np.arange(4.0, 6.0, 0.05), 3)[np.r_[0, 4:40]], arms=('right',))  # 3 lost
+    feed(recognizer, np.round(np.arange(4.0, 6.0, 0.05), 3), arms=('left',))
+    counts = recognizer.counts
+    assert (counts['gaps_right_pose'], counts['missing_right_pose']) == (1, 3)
+    assert (counts['gaps_right_gripper'], counts['missing_right_gripper']) == (1, 3)
+    assert counts['gaps_left_pose'] == counts['gaps_left_gripper'] == 0
+    assert counts['classified'] > 0
+
+
 @pytest.mark.parametrize('which', ['bundle', 'extra_windows_bundle'])
 def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, which, request, tmp_path):
     """Training and inference share one feature path: replaying a real trial reproduces its rows."""

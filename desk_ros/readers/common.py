@@ -7,6 +7,7 @@ from typing import Callable, Iterator, Optional
 
 import numpy as np
 
+from desk_ros.gaps import count_gaps
 from desk_ros.trial import ArmSeries, DeskFormatError, LoadReport
 
 _WHITESPACE = re.compile(r'\s+')
@@ -100,8 +101,15 @@ def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarr
 
 def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray],
                path: Path, report: LoadReport) -> ArmSeries:
-    """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase."""
+    """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase.
+
+    Gaps in the kept stamps (samples the recording lacks) are counted, by
+    the rule the recognizer applies to its live input.
+    """
     report.count('rows_read', len(time))
     keep = monotonic_rows(time, path, report)
+    gaps, missing = count_gaps(time[keep])
+    report.count('sampling_gaps', gaps)
+    report.count('samples_missing_in_gaps', missing)
     return ArmSeries(time=time[keep], frame=frame[keep],
                      joints=None if joints is None else joints[keep])

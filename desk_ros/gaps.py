@@ -1,0 +1,74 @@
+"""Gaps in a stream of time stamps: where samples went missing.
+
+A robot driver stamps its samples at a steady rate, so a step between two
+consecutive stamps much longer than the usual one means samples are
+missing: lost in transport (a full input queue), never sent (a stalled
+publisher) or absent from a recording. :class:`GapDetector` learns the
+usual step as the stream goes and counts such gaps; the recognizer runs one
+per input and the readers one per arm file, so both say how much input was
+missing, by the same rule.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+GAP_FACTOR = 1.75    # a step longer than this many usual steps is a gap (one lost sample makes it 2)
+SMOOTHING = 0.05     # weight of each new ordinary step in the usual step
+RATE_CHANGE_RUN = 3  # this many gaps in a row: the rate itself changed, learn the new step
+WARM_UP_STEPS = 8    # the usual step starts as the median of this many steps (gaps among them are not counted)
+
+
+class GapDetector:
+    """Counts gaps in stamps pushed one at a time.
+
+    A stamp not after the previous one is left out, unless it lies more
+    than ``jump_back_s`` before it: then time jumped back (a reset, a
+    looping bag) and the stream starts over, keeping the usual step.
+    """
+
+    def __init__(self, jump_back_s: float = 0.5):
+        self.jump_back_s = jump_back_s
+        self.step: Optional[float] = None     # the usual step between stamps, seconds
+        self.last: Optional[float] = None
+        self.gaps = 0
+        self.missing = 0
+        self._run = 0
+        self._first_steps = []
+
+    def push(self, stamp: float) -> int:
+        """Record the next stamp; returns the samples estimated missing just before it (0: none)."""
+        last = self.last
+        if last is not None and stamp <= last:
+            if stamp < last - self.jump_back_s:
+                self.last = stamp
+            return 0
+        self.last = stamp
+        if last is None:
+            return 0
+        step = stamp - last
+        if self.step is None:
+            self._first_steps.append(step)
+            if len(self._first_steps) == WARM_UP_STEPS:
+                self.step = float(np.median(self._first_steps))
+            return 0
+        if step <= GAP_FACTOR * self.step:
+            self.step += SMOOTHING * (step - self.step)
+            self._run = 0
+            return 0
+        missing = max(1, int(round(step / self.step)) - 1)
+        self._run += 1
+        if self._run >= RATE_CHANGE_RUN:
+            self.step, self._run = step, 0
+        self.gaps += 1
+        self.missing += missing
+        return missing
+
+
+def count_gaps(stamps: np.ndarray) -> tuple[int, int]:
+    """(gaps, samples estimated missing) in a whole series of increasing stamps."""
+    detector = GapDetector()
+    for stamp in np.asarray(stamps, dtype=float):
+        detector.push(float(stamp))
+    return detector.gaps, detector.missing
