@@ -19,6 +19,7 @@ from desk_ros.trial import ARMS, Trial
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
 ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
 POSITION_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in POSITION_COLUMNS)
+_ANGLES, _POSITIONS = np.array(ANGLE_FEATURE_COLUMNS), np.array(POSITION_FEATURE_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,11 @@ class FeatureSpec:
             replace(self, window_seconds=seconds, coefficients=coefficients, include_duration=False, extra_windows=())
             for seconds, coefficients in self.extra_windows)
 
+    @cached_property
+    def window_offsets(self) -> np.ndarray:
+        """Times of every window's frames relative to the end time, main window first."""
+        return np.concatenate([np.linspace(-w.window_seconds, 0.0, w.frames) for w in self.windows])
+
     @property
     def size(self) -> int:
         """Length of the feature vector of one row, over all of its windows."""
@@ -130,9 +136,10 @@ def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
     n = len(time)
     if n == 1:
         return np.broadcast_to(values[0], grid.shape + values.shape[1:]).copy()
-    upper = np.clip(np.searchsorted(time, grid, side='right'), 1, n - 1)
+    # np.minimum / np.maximum rather than np.clip: a fraction of its call overhead, per frame
+    upper = np.minimum(np.maximum(np.searchsorted(time, grid, side='right'), 1), n - 1)
     t0, t1 = time[upper - 1], time[upper]
-    weight = np.clip((grid - t0) / (t1 - t0), 0.0, 1.0)
+    weight = np.minimum(np.maximum((grid - t0) / (t1 - t0), 0.0), 1.0)
     if horizon is not None:
         weight = np.where(t1 > np.asarray(horizon, dtype=float)[..., None], 0.0, weight)
     v0, v1 = values[upper - 1], values[upper]
@@ -159,10 +166,9 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
 def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """A copy of ``windows`` (..., channels) with angles wrapped near their centres and positions standardised."""
     windows = np.array(windows, dtype=float, copy=True)
-    cols = list(ANGLE_FEATURE_COLUMNS)
-    windows[..., cols] = wrap_near(windows[..., cols], np.asarray(spec.angle_centres))
-    cols = list(POSITION_FEATURE_COLUMNS)
-    windows[..., cols] = (windows[..., cols] - np.asarray(spec.position_centres)) / np.asarray(spec.position_scales)
+    windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], np.asarray(spec.angle_centres))
+    windows[..., _POSITIONS] = (windows[..., _POSITIONS] - np.asarray(spec.position_centres)) / np.asarray(
+        spec.position_scales)
     return windows
 
 
@@ -208,7 +214,7 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     ends = np.asarray(ends, dtype=float)
     parts = spec.windows
     # one interpolation per arm over every window's grid
-    grid = np.concatenate([segment_grid(ends - s.window_seconds, ends, s.frames) for s in parts], axis=1)
+    grid = ends[:, None] + spec.window_offsets
     windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
     if len(parts) == 1:
         return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
