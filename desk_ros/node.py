@@ -188,7 +188,8 @@ class RecognizerNode(Node):
         rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
         missing = sum(v - base_counts[k] for k, v in counts.items() if k.startswith('missing_'))
         notes = ([f'{rejected} input messages rejected'] if rejected else []) + (
-            [f'{missing} input samples missing (gaps in their stamps) in the last {elapsed:.1f} s'] if missing else [])
+            [f'about {missing} input samples missing (estimated from gaps in their stamps) in the last '
+             f'{elapsed:.1f} s'] if missing else [])
         warnings = self.core.bundle.warnings
         level = DiagnosticStatus.OK if not (reason or notes or warnings) else DiagnosticStatus.WARN
         message = '; '.join([reason or 'classifying'] + notes + warnings)

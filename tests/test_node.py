@@ -113,7 +113,7 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
     status = graph.diagnostics[-1].status[0]
     values = {kv.key: kv.value for kv in status.values}
-    assert status.level == b'\x01' and status.message.startswith('classifying; 20 input samples missing')
+    assert status.level == b'\x01' and status.message.startswith('classifying; about 20 input samples missing')
     assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
     # the warning is about the last period: with nothing missing since, it clears
     assert graph.spin_until(lambda: 'missing' not in graph.diagnostics[-1].status[0].message, 1.0)
