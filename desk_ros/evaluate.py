@@ -5,7 +5,9 @@ in this process as fast as it goes; ``--mode live`` starts the installed
 recognizer node and publishes the bag to it over DDS at ``--speed``;
 ``--mode both`` does both and reports how far they agree. Scores are
 frame accuracy, macro and per-class F1, segmental edit score and confusion
-(PNG); the live run adds label latency and input dropped.
+(PNG); the live run adds label latency and input dropped. Both say how
+many input samples the recognizer counted as missing: offline, the gaps
+of the recording itself; live, those plus whatever the transport lost.
 """
 from __future__ import annotations
 
@@ -102,14 +104,22 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     if recognizer.decoder is not None:
         result.offline_raw = score(frames.stamps, frames.raw_labels, contents.segments)
     result.offline['skipped'] = {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))}
+    result.offline['missing'] = _missing(recognizer.counts)
     if mode in ('live', 'both'):
         live = live_replay(contents, model, speed=speed, domain_id=domain_id)
         result.live_result = live
         result.live = score(live.stamps, live.labels, contents.segments)
         result.live.update(latency_ms=latency_ms(live.latencies_s), dropped=live.dropped(),
+                           missing=_missing(live.node_counts),
                            labels=len(live.stamps), returncode=live.returncode)
         result.agreement = compare(frames, live)
     return result
+
+
+def _missing(counts: dict) -> dict:
+    """The input samples a recognizer counted as missing (gaps in the stamps), per topic; zeros left out."""
+    return {k[len('missing_'):].replace('_', '/'): int(v) for k, v in sorted(counts.items())
+            if k.startswith('missing_') and int(v)}
 
 
 def _row(name: str, scores: dict) -> str:
@@ -143,12 +153,14 @@ def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Pat
     for r in results:
         lines.append(f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording, offline replay '
                      f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected offline: '
-                     f'{r.offline["skipped"] or "none"}')
+                     f'{r.offline["skipped"] or "none"}; input missing (gaps in the bag\'s stamps): '
+                     f'{r.offline["missing"] or "none"}')
         if r.live is not None:
             a = r.agreement
             lat = r.live['latency_ms']
             lines.append(f'  - live: {r.live["labels"]} labels; latency p50 {lat["p50"]:.2f} ms, p95 '
                          f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped {r.live["dropped"]}; '
+                         f'input missing per the node {r.live["missing"] or "none"}; '
                          f'node exit code {r.live["returncode"]}')
             lines.append(f'  - offline and live agree on {a.agreeing}/{a.compared} frames ({100 * a.share:.2f} %); '
                          f'late, out-of-order or dropped input: {a.input_anomalies or "none"}')

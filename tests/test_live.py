@@ -57,6 +57,19 @@ def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(li
     assert agreement.explained, f'{agreement.compared - agreement.agreeing} disagreements with no late input'
     offline = live_evaluation.offline
     assert abs(offline['frame_accuracy'] - live_evaluation.live['frame_accuracy']) <= 0.01
+    assert live_evaluation.live['missing'] == offline['missing'] == {}   # the sample bag has no gaps
+
+
+def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(yumi, synthetic_model,
+                                                                                      tmp_path):
+    from desk_ros.bag import write_bag
+    from desk_ros.gaps import count_gaps
+    trial = next(t for t in yumi.trials if t.segments)
+    write_bag(trial, tmp_path / 'real')
+    missing = evaluate_bag(tmp_path / 'real', synthetic_model, 'offline').offline['missing']
+    expected = {f'{arm}/{kind}': count_gaps(trial.arms[arm].time)[1] for arm in ('left', 'right')
+                for kind in ('pose', 'gripper')}
+    assert missing == expected and min(expected.values()) > 0
 
 
 def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp_path, capsys):
