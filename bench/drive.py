@@ -24,6 +24,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from desk_ros.live import per_topic
 from desk_ros.recognizer import stamp_key
 
 ARMS = ('left', 'right')
@@ -110,7 +111,7 @@ def main() -> int:
         if key in published_at:
             latencies.append(arrived - published_at[key])
     counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
-    received = {f'{a}/{k}': int(counts.get(f'received_{a}_{k}', 0)) for a in ARMS for k in ('pose', 'gripper')}
+    received = per_topic(counts, 'received')
     lat = np.asarray(latencies)
     half = len(lat) // 2
     print(json.dumps({
@@ -122,7 +123,7 @@ def main() -> int:
         'latency_p50_ms_first_half': float(1e3 * np.median(lat[:half])) if half else None,
         'latency_p50_ms_second_half': float(1e3 * np.median(lat[half:])) if half else None,
         'node_backend': counts.get('model_backend'),
-        'node_missing': sum(int(v) for k, v in counts.items() if k.startswith('missing_')),
+        'node_missing': sum(per_topic(counts, 'missing').values()),
     }))
     node.destroy_node()
     rclpy.try_shutdown()

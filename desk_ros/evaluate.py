@@ -23,7 +23,7 @@ import numpy as np
 
 from desk_ros.bag import read_bag
 from desk_ros.bundle import load_bundle
-from desk_ros.live import LiveResult, live_replay
+from desk_ros.live import LiveResult, live_replay, per_topic
 from desk_ros.node import default_model_path
 from desk_ros.recognizer import OnlineRecognizer, stamp_key
 from desk_ros.replay import ReplayResult, replay
@@ -118,8 +118,7 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
 
 def _missing(counts: dict) -> dict:
     """The input samples a recognizer counted as missing (gaps in the stamps), per topic; zeros left out."""
-    return {k[len('missing_'):].replace('_', '/'): int(v) for k, v in sorted(counts.items())
-            if k.startswith('missing_') and int(v)}
+    return {topic: n for topic, n in sorted(per_topic(counts, 'missing').items()) if n}
 
 
 def _row(name: str, scores: dict) -> str:

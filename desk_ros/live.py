@@ -32,7 +32,7 @@ from std_msgs.msg import Header
 
 from desk_ros.bag import BagContents
 from desk_ros.recognizer import stamp_key
-from desk_ros.trial import SURGEMES
+from desk_ros.trial import ARMS, SURGEMES
 
 NODE_NAME = 'recognizer'
 MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
@@ -58,13 +58,13 @@ class LiveResult:
 
     def dropped(self) -> dict:
         """Per topic: messages sent that the node never counted as received."""
-        return {topic: sent - int(self.node_counts.get(_received_key(topic), 0))
-                for topic, sent in self.sent.items()}
+        received = per_topic(self.node_counts, 'received')
+        return {topic: sent - received[topic] for topic, sent in self.sent.items()}
 
 
-def _received_key(topic_key: str) -> str:
-    arm, kind = topic_key.split('/')
-    return f'received_{arm}_{kind}'
+def per_topic(counts: dict, prefix: str) -> dict:
+    """A recognizer's per-input counters ``<prefix>_<arm>_<kind>`` keyed by topic, ``<arm>/<kind>``."""
+    return {f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0)) for arm in ARMS for kind in MSG_TYPES}
 
 
 def recognizer_command(model: Optional[Path], parameters: dict) -> list:
