@@ -24,8 +24,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from desk_ros.live import per_topic
-from desk_ros.recognizer import stamp_key
+from desk_ros.recognizer import per_topic, stamp_key
 
 ARMS = ('left', 'right')
 STALL_S = 0.01   # later than this, missed ticks are skipped (shorter lateness is caught up, as before)

@@ -23,9 +23,9 @@ import numpy as np
 
 from desk_ros.bag import read_bag
 from desk_ros.bundle import load_bundle
-from desk_ros.live import LiveResult, live_replay, per_topic
+from desk_ros.live import LiveResult, live_replay
 from desk_ros.node import default_model_path
-from desk_ros.recognizer import OnlineRecognizer, stamp_key
+from desk_ros.recognizer import OnlineRecognizer, per_topic, stamp_key
 from desk_ros.replay import ReplayResult, replay
 from desk_ros.report import plot_confusion_matrix
 from desk_ros.scoring import score

@@ -31,8 +31,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from desk_ros.bag import BagContents
-from desk_ros.recognizer import stamp_key
-from desk_ros.trial import ARMS, SURGEMES
+from desk_ros.recognizer import per_topic, stamp_key
+from desk_ros.trial import SURGEMES
 
 NODE_NAME = 'recognizer'
 MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
@@ -60,11 +60,6 @@ class LiveResult:
         """Per topic: messages sent that the node never counted as received."""
         received = per_topic(self.node_counts, 'received')
         return {topic: sent - received[topic] for topic, sent in self.sent.items()}
-
-
-def per_topic(counts: dict, prefix: str) -> dict:
-    """A recognizer's per-input counters ``<prefix>_<arm>_<kind>`` keyed by topic, ``<arm>/<kind>``."""
-    return {f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0)) for arm in ARMS for kind in MSG_TYPES}
 
 
 def recognizer_command(model: Optional[Path], parameters: dict) -> list:

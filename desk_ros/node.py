@@ -22,7 +22,7 @@ from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.bundle import BundleMismatch, load_bundle
 from desk_ros.frames import normalise_opening
-from desk_ros.recognizer import OnlineRecognizer, Recognition, stamp_key, stamp_seconds
+from desk_ros.recognizer import INPUT_KINDS, OnlineRecognizer, Recognition, per_topic, stamp_key, stamp_seconds
 from desk_ros.trial import ARMS
 
 DEFAULT_MODEL = 'yumi_online.joblib'
@@ -162,7 +162,7 @@ class RecognizerNode(Node):
         elapsed = max(now_mono - base_time, 1e-9)
         values = {k: str(v) for k, v in sorted(counts.items())}
         for arm in ARMS:
-            for kind in ('pose', 'gripper'):
+            for kind in INPUT_KINDS:
                 key = f'received_{arm}_{kind}'
                 values[f'{arm}_{kind}_rate_hz'] = f'{(counts[key] - base_counts[key]) / elapsed:.1f}'
         self._rate_base = (now_mono, Counter(counts))
@@ -186,7 +186,7 @@ class RecognizerNode(Node):
                 reasons.append(f'no {self.core.reference_arm} pose received for {quiet:.1f} s')
         reason = '; '.join(reasons)
         rejected = sum(v for k, v in counts.items() if k.startswith('rejected'))
-        missing = sum(v - base_counts[k] for k, v in counts.items() if k.startswith('missing_'))
+        missing = sum(per_topic(counts, 'missing').values()) - sum(per_topic(base_counts, 'missing').values())
         notes = ([f'{rejected} input messages rejected'] if rejected else []) + (
             [f'about {missing} input samples missing (estimated from gaps in their stamps) in the last '
              f'{elapsed:.1f} s'] if missing else [])

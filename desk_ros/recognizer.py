@@ -67,6 +67,14 @@ class ArmBuffer:
         return self._frame[self._head + self.capacity - 1]
 
 
+INPUT_KINDS = ('pose', 'gripper')
+
+
+def per_topic(counts: dict, prefix: str) -> dict:
+    """The per-input counters ``<prefix>_<arm>_<kind>`` of :class:`OnlineRecognizer` keyed by ``<arm>/<kind>``."""
+    return {f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0)) for arm in ARMS for kind in INPUT_KINDS}
+
+
 def stamp_seconds(stamp) -> float:
     """Seconds of a ``builtin_interfaces/Time`` (rclpy or rosbags message)."""
     return stamp.sec + stamp.nanosec * 1e-9
@@ -128,7 +136,7 @@ class OnlineRecognizer:
         capacity = int(np.ceil((self.spec.history_seconds + staleness_limit_s) * max_rate_hz)) + 16
         self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
         self.opening = {arm: None for arm in ARMS}
-        self.gap_detectors = {(arm, kind): GapDetector(jump_back_s) for arm in ARMS for kind in ('pose', 'gripper')}
+        self.gap_detectors = {(arm, kind): GapDetector(jump_back_s) for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
         self.last_reason = 'no input yet'
         self.last_classified = -np.inf
