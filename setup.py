@@ -21,7 +21,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
-        ('share/' + PACKAGE + '/models', glob('models/*.joblib') + glob('models/*.onnx.gz') + glob('models/*.md')),
+        ('share/' + PACKAGE + '/models', glob('models/*.json') + glob('models/*.onnx.gz') + glob('models/*.md')),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
     ] + tree('bags'),

@@ -29,12 +29,12 @@ import numpy as np
 import psutil
 
 from desk_ros.bag import read_bag, write_bag
-from desk_ros.bundle import ModelBundle, load_bundle
-from desk_ros.classifiers import make_classifier, single_threaded
+from desk_ros.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.dataset import build
 from desk_ros.decoder import TaskDecoder
 from desk_ros.live import recognizer_command, stop_node
-from desk_ros.node import default_model_path
+from desk_ros.model import ModelError, RecognitionModel, default_model_path, load_model
+from desk_ros.model_export import input_envelope, write_model
 from desk_ros.readers import load_folder
 from desk_ros.recognizer import OnlineRecognizer
 from desk_ros.replay import replay
@@ -43,10 +43,14 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
 
 
-def timed_replay(contents, bundle) -> tuple[np.ndarray, int]:
-    """Seconds of each push_pose that produced a label (features + model), and the label count."""
-    recognizer = OnlineRecognizer(bundle)
+STRIDE, SEED = 4, 0      # how the shipped model was trained (its manifest's provenance says so)
+
+
+def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
+    """Seconds of each push_pose that produced a label (features + model), and the labels."""
+    recognizer = OnlineRecognizer(model)
     times = []
+    labels = []
     clock = time.perf_counter
     for msg in contents.messages:
         if msg.kind == 'gripper':
@@ -56,27 +60,40 @@ def timed_replay(contents, bundle) -> tuple[np.ndarray, int]:
         result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
         if result is not None:
             times.append(clock() - started)
-    return np.asarray(times), len(times)
+            labels.append(result.raw_index)
+    return np.asarray(times), labels
 
 
-def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
+def sklearn_counterpart(trials: list, model: RecognitionModel) -> RecognitionModel:
+    """The shipped model run by scikit-learn: its recipe retrained here (model files hold no estimator)."""
+    data = build(trials, 'online', model.spec, STRIDE)
+    estimator = single_threaded(make_classifier(model.classifier, SEED).fit(data.features, data.labels))
+    return replace(model, predictor=SklearnPredictor(estimator, len(model.classes)), backend='scikit-learn')
+
+
+def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
     """Features + model per labelled frame, scikit-learn vs onnxruntime, over the same frames."""
-    for backend in ('sklearn', 'onnx'):
-        bundle = load_bundle(model, protocol='online', backend=backend)
-        samples = []
+    labels = {}
+    for model in models:
+        samples, labels[model.backend] = [], []
         for contents in bags:
-            samples.append(timed_replay(contents, bundle)[0])
+            times, frame_labels = timed_replay(contents, model)
+            samples.append(times)
+            labels[model.backend] += frame_labels
             if sum(map(len, samples)) >= min_frames:
                 break
         t = np.concatenate(samples) * 1e3
-        rows.append(dict(benchmark='per frame (features + model), real YuMi', variant=bundle.backend,
+        rows.append(dict(benchmark='per frame (features + model), real YuMi', variant=model.backend,
                          frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
     slow, fast = rows[-2], rows[-1]
     fast['speedup_p50'] = slow['p50_ms'] / fast['p50_ms']
     fast['speedup_p99'] = slow['p99_ms'] / fast['p99_ms']
-    if bundle.task_model is not None:
-        decoder, rng = TaskDecoder(bundle.task_model), np.random.default_rng(0)
-        proba = rng.dirichlet(np.ones(len(bundle.classes)), size=fast['frames'])
+    agree = np.mean(np.array(labels['scikit-learn']) == np.array(labels['onnxruntime']))
+    slow['variant'] += f' (retrained here; same label as the graph on {100 * agree:.2f} % of frames)'
+    model = models[-1]
+    if model.task_model is not None:
+        decoder, rng = TaskDecoder(model.task_model), np.random.default_rng(0)
+        proba = rng.dirichlet(np.ones(len(model.classes)), size=fast['frames'])
         t = []
         for i, p in enumerate(proba):
             started = time.perf_counter()
@@ -87,28 +104,28 @@ def per_frame(bags: list, model: Path, min_frames: int, rows: list) -> None:
                          frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
 
 
-def extra_windows_cost(trials: list, bags: list, model: Path, work: Path, min_frames: int,
+def extra_windows_cost(trials: list, bags: list, shipped: RecognitionModel, work: Path, min_frames: int,
                        rows: list) -> Optional[Path]:
     """Per frame on onnxruntime, the shipped features against the same model with its main window only.
 
     The baseline is trained here on the same trials with the extra windows
     left out, so the two differ only in the features; their frames are timed
-    in turn, bag by bag. Returns the baseline bundle's path (None when the
+    in turn, bag by bag. Returns the baseline model's path (None when the
     shipped model has no extra windows).
     """
-    shipped = load_bundle(model, protocol='online', backend='onnx')
     if not shipped.spec.extra_windows:
         return None
     spec = replace(shipped.spec, extra_windows=())
-    data = build(trials, 'online', spec, 4)
-    baseline_model = single_threaded(make_classifier(shipped.classifier_name).fit(data.features, data.labels))
-    ModelBundle(baseline_model, shipped.classifier_name, 'online', spec, task_model=shipped.task_model,
-                reference_arm=shipped.reference_arm).save(work / 'baseline.joblib')
-    baseline = load_bundle(work / 'baseline.joblib', protocol='online', backend='onnx')
+    data = build(trials, 'online', spec, STRIDE)
+    estimator = single_threaded(make_classifier(shipped.classifier, SEED).fit(data.features, data.labels))
+    path = work / 'baseline.json'
+    baseline = write_model(path, estimator, shipped.classifier, 'online', spec, shipped.reference_arm,
+                           shipped.task_model, input_envelope(trials, spec), {}, {'data_source': 'benchmark baseline'},
+                           data.features)
     samples = {'baseline': [], 'shipped': []}
     for contents in bags:
-        for name, bundle in (('baseline', baseline), ('shipped', shipped)):
-            samples[name].append(timed_replay(contents, bundle)[0])
+        for name, model in (('baseline', baseline), ('shipped', shipped)):
+            samples[name].append(timed_replay(contents, model)[0])
         if sum(map(len, samples['shipped'])) >= min_frames:
             break
     for name, label in (('baseline', f'{spec.name} (baseline, trained here)'),
@@ -116,21 +133,20 @@ def extra_windows_cost(trials: list, bags: list, model: Path, work: Path, min_fr
         t = np.concatenate(samples[name]) * 1e3
         rows.append(dict(benchmark='per frame, extra windows cost, onnxruntime', variant=label, frames=len(t),
                          p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
-    return work / 'baseline.joblib'
+    return path
 
 
-def offline_replay(contents, path: Path, model: Path, rows: list) -> None:
+def offline_replay(contents, path: Path, models: list, rows: list) -> None:
     """One real trial replayed through the core as fast as it goes, as a multiple of real time."""
     stamps = [m.stamp for m in contents.messages]
     duration = max(stamps) - min(stamps)
-    for backend in ('sklearn', 'onnx'):
-        bundle = load_bundle(model, protocol='online', backend=backend)
+    for model in models:
         runs = []
-        for _ in range(3 if backend == 'onnx' else 1):
+        for _ in range(3 if model.backend == 'onnxruntime' else 1):
             started = time.perf_counter()
-            replay(contents, OnlineRecognizer(bundle))
+            replay(contents, OnlineRecognizer(model))
             runs.append(time.perf_counter() - started)
-        rows.append(dict(benchmark=f'offline replay of {path.name} ({duration:.0f} s)', variant=bundle.backend,
+        rows.append(dict(benchmark=f'offline replay of {path.name} ({duration:.0f} s)', variant=model.backend,
                          seconds=float(np.median(runs)), x_real_time=duration / float(np.median(runs))))
     started = time.perf_counter()
     read_bag(path)
@@ -207,7 +223,12 @@ def main(argv=None) -> int:
     parser.add_argument('--skip-dds', action='store_true')
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
-    model = args.model or Path(default_model_path())
+    model = args.model or default_model_path()
+    try:
+        shipped = load_model(model, protocol='online')
+    except ModelError as exc:
+        print(f'benchmark: {exc}', file=sys.stderr)
+        return 2
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
           f'model {model}', flush=True)
 
@@ -225,14 +246,15 @@ def main(argv=None) -> int:
         gc.collect()
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
-        per_frame(bags, model, args.frames, rows)
-        baseline = extra_windows_cost(trials, bags, model, work, args.frames, rows)
-        offline_replay(bags[0], paths[0], model, rows)
+        models = [sklearn_counterpart(trials, shipped), shipped]
+        per_frame(bags, models, args.frames, rows)
+        baseline = extra_windows_cost(trials, bags, shipped, work, args.frames, rows)
+        offline_replay(bags[0], paths[0], models, rows)
         if not args.skip_dds:
-            models = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, main window only': baseline}
+            nodes = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, main window only': baseline}
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
                 for _ in range(args.dds_rounds):          # shipped and baseline in turn: the machine drifts
-                    for name, path in models.items():
+                    for name, path in nodes.items():
                         end_to_end(path, rate, args.seconds, parameters, args.domain_id, rows, name)
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -9,6 +9,8 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+from desk_ros.model import class_probabilities
+
 CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
@@ -31,17 +33,22 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
-def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np.ndarray:
-    """Probabilities (n, n_classes) from a model that saw only ``fitted_classes`` in training."""
-    if proba.shape[1] == n_classes:
-        return proba
-    full = np.zeros((len(proba), n_classes))
-    full[:, np.asarray(fitted_classes, dtype=int)] = proba
-    return full
-
-
 def single_threaded(model):
     """The model set to predict on one thread (per-row calls are slower with more)."""
     if hasattr(model, 'n_jobs'):
         model.set_params(n_jobs=1)
     return model
+
+
+class SklearnPredictor:
+    """A fitted scikit-learn classifier as a :class:`desk_ros.model.Predictor` over ``n_classes`` classes.
+
+    For comparisons with the ONNX graph (benchmark, tests) only: the
+    recognizer loads models from their files, which never hold an estimator.
+    """
+
+    def __init__(self, estimator, n_classes: int):
+        self.estimator, self.n_classes = estimator, n_classes
+
+    def predict_proba(self, features: np.ndarray) -> np.ndarray:
+        return class_probabilities(self.estimator.predict_proba(features), self.estimator.classes_, self.n_classes)

@@ -22,12 +22,11 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.bag import read_bag
-from desk_ros.bundle import load_bundle
 from desk_ros.live import LiveResult, live_replay
-from desk_ros.node import default_model_path
+from desk_ros.model import ModelError, default_model_path, load_model
+from desk_ros.plots import plot_confusion_matrix
 from desk_ros.recognizer import OnlineRecognizer, per_topic, stamp_key
 from desk_ros.replay import ReplayResult, replay
-from desk_ros.report import plot_confusion_matrix
 from desk_ros.scoring import score
 from desk_ros.trial import label_at
 
@@ -95,7 +94,7 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     stamps = [m.stamp for m in contents.messages]
     duration = (max(stamps) - min(stamps)) if stamps else 0.0
     started = time.perf_counter()
-    recognizer = OnlineRecognizer(load_bundle(model, protocol='online'))
+    recognizer = OnlineRecognizer(load_model(model, protocol='online'))
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
     result = BagEvaluation(Path(path), contents.segments, duration,
@@ -168,8 +167,12 @@ def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Pat
         if pairs:
             truth = np.concatenate([t for t, _ in pairs])
             predicted = np.concatenate([p for _, p in pairs])
-            plot_confusion_matrix(truth, predicted, f'replay ({mode}), {len(pairs)} bags', out / f'confusion_{mode}.png')
-            lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
+            try:
+                plot_confusion_matrix(truth, predicted, f'replay ({mode}), {len(pairs)} bags',
+                                      out / f'confusion_{mode}.png')
+                lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
+            except ImportError as exc:   # matplotlib is optional at run time
+                lines.append(f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)')
     (out / 'evaluation.json').write_text(json.dumps(record, indent=2), encoding='utf-8')
     path = out / 'evaluation.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
@@ -194,13 +197,18 @@ def main(argv=None) -> int:
     """Evaluate every bag given and write the evaluation report."""
     parser = argparse.ArgumentParser(prog='evaluate', description=__doc__.splitlines()[0])
     parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders written by `convert`')
-    parser.add_argument('--model', type=Path, default=None, help='online model bundle (default: the shipped one)')
+    parser.add_argument('--model', type=Path, default=None, help='online model manifest, .json (default: the shipped one)')
     parser.add_argument('--mode', choices=('offline', 'live', 'both'), default='both')
     parser.add_argument('--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time')
     parser.add_argument('--domain-id', type=int, default=None, help='ROS domain for the live run')
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
-    model = args.model or Path(default_model_path())
+    model = args.model or default_model_path()
+    try:
+        load_model(model, protocol='online')
+    except ModelError as exc:
+        print(f'evaluate: {exc}', file=sys.stderr)
+        return 2
     results = []
     for i, bag in enumerate(args.bags, start=1):
         print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)

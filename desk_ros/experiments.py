@@ -7,10 +7,11 @@ from typing import Callable, Optional
 import numpy as np
 from sklearn.model_selection import train_test_split
 
-from desk_ros.classifiers import MAX_TRAIN_ROWS, class_probabilities, make_classifier
+from desk_ros.classifiers import MAX_TRAIN_ROWS, make_classifier
 from desk_ros.dataset import Dataset, build
 from desk_ros.decoder import decode_segments
 from desk_ros.features import FeatureSpec, domain_calibration
+from desk_ros.model import class_probabilities
 from desk_ros.trial import SURGEMES
 
 

@@ -6,7 +6,6 @@ import gc
 import sys
 import time
 from collections import Counter, deque
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -20,25 +19,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
-from desk_ros.bundle import BundleMismatch, load_bundle
 from desk_ros.frames import normalise_opening
+from desk_ros.model import ModelError, default_model_path, load_model
 from desk_ros.recognizer import INPUT_KINDS, OnlineRecognizer, Recognition, per_topic, stamp_key, stamp_seconds
 from desk_ros.trial import ARMS
-
-DEFAULT_MODEL = 'yumi_online.joblib'
-
-
-def default_model_path() -> str:
-    """The shipped YuMi model: share/desk_ros/models of the install, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory('desk_ros')) / 'models' / DEFAULT_MODEL
-        if path.is_file():
-            return str(path)
-    except Exception:  # no ament index: running from a source checkout
-        pass
-    return str(Path(__file__).resolve().parents[1] / 'models' / DEFAULT_MODEL)
-
 
 class RecognizerNode(Node):
     """Subscribes to both arms' pose and gripper, publishes surgeme labels and diagnostics."""
@@ -47,16 +31,16 @@ class RecognizerNode(Node):
         super().__init__('recognizer', **kwargs)
         self._declare()
         get = lambda name: self.get_parameter(name).value  # noqa: E731
-        bundle = load_bundle(get('model'), protocol='online')
+        model = load_model(get('model'), protocol='online')
         window = get('window_seconds')
-        if window and abs(window - bundle.spec.window_seconds) > 1e-9:
-            raise BundleMismatch(f'{get("model")}: the bundle was trained on {bundle.spec.window_seconds:g} s '
-                                 f'windows, window_seconds asks for {window:g} s')
-        decode = get('decode') and bundle.task_model is not None
-        self.core = OnlineRecognizer(bundle, get('staleness_limit'), get('trigger'), get('max_rate_hz'),
+        if window and abs(window - model.spec.window_seconds) > 1e-9:
+            raise ModelError(f'{get("model")}: the model was trained on {model.spec.window_seconds:g} s '
+                             f'windows, window_seconds asks for {window:g} s')
+        decode = get('decode') and model.task_model is not None
+        self.core = OnlineRecognizer(model, get('staleness_limit'), get('trigger'), get('max_rate_hz'),
                                      decode=decode)
         self.gripper_range = (get('gripper_closed'), get('gripper_open'))
-        self.declare_parameter('classes', list(bundle.classes), ParameterDescriptor(
+        self.declare_parameter('classes', list(model.classes), ParameterDescriptor(
             description='class order of ~/surgeme_probabilities', read_only=True))
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
@@ -71,7 +55,7 @@ class RecognizerNode(Node):
         for arm in ARMS:
             self.create_subscription(JointState, get(f'{arm}_gripper_topic'),
                                      lambda msg, arm=arm: self._on_gripper(arm, msg), sensor)
-        for arm in sorted(ARMS, key=lambda a: a == bundle.reference_arm):
+        for arm in sorted(ARMS, key=lambda a: a == model.reference_arm):
             self.create_subscription(PoseStamped, get(f'{arm}_pose_topic'),
                                      lambda msg, arm=arm: self._on_pose(arm, msg), sensor)
         if get('trigger') == 'rate':
@@ -81,10 +65,10 @@ class RecognizerNode(Node):
         self.reference_arrival: Optional[float] = None     # monotonic time of the newest reference pose
         self.published = 0
         self._rate_base = (time.monotonic(), Counter())
-        self.get_logger().info(f'loaded {get("model")}: {bundle.classifier_name} through {bundle.backend}, '
-                               f'{bundle.spec.name}, '
+        self.get_logger().info(f'loaded {get("model")}: {model.classifier} through {model.backend}, '
+                               f'{model.spec.name}, '
                                f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}')
-        for warning in bundle.warnings:
+        for warning in model.warnings:
             self.get_logger().warning(warning)
 
     def _declare(self) -> None:
@@ -92,11 +76,11 @@ class RecognizerNode(Node):
             self.declare_parameter(name, value, ParameterDescriptor(
                 type=ParameterType.PARAMETER_DOUBLE, description=text,
                 floating_point_range=[FloatingPointRange(from_value=low, to_value=high)]))
-        self.declare_parameter('model', default_model_path(), ParameterDescriptor(
-            description='model bundle (.joblib) of an online model', read_only=True))
-        number('window_seconds', 0.0, 0.0, 30.0, 'window length; 0 takes the bundle\'s, another value must equal it')
+        self.declare_parameter('model', str(default_model_path()), ParameterDescriptor(
+            description='manifest (.json) of an online model; its ONNX graph lies beside it', read_only=True))
+        number('window_seconds', 0.0, 0.0, 30.0, 'window length; 0 takes the model\'s, another value must equal it')
         self.declare_parameter('decode', True, ParameterDescriptor(
-            description='publish task-decoded labels on ~/surgeme when the bundle has a task model '
+            description='publish task-decoded labels on ~/surgeme when the model has a task model '
                         '(the classifier\'s own label is always on ~/surgeme_raw)', read_only=True))
         self.declare_parameter('trigger', 'reference', ParameterDescriptor(
             description="'reference': classify at every reference-arm pose; 'rate': the newest window at rate_hz, "
@@ -148,10 +132,10 @@ class RecognizerNode(Node):
         stamped.stamp.sec, stamped.stamp.nanosec = divmod(stamp_key(result.stamp), 1_000_000_000)
         self.stamped_pub.publish(stamped)
         proba = Float32MultiArray(data=[float(v) for v in result.probabilities])
-        proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.bundle.classes),
+        proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.model.classes),
                                                 size=len(result.probabilities), stride=1)]
         self.proba_pub.publish(proba)
-        self.raw_pub.publish(String(data=self.core.bundle.classes[result.raw_index]))
+        self.raw_pub.publish(String(data=self.core.model.classes[result.raw_index]))
         self.published += 1
         self.latencies.append(time.perf_counter() - arrived)
 
@@ -167,7 +151,7 @@ class RecognizerNode(Node):
                 values[f'{arm}_{kind}_rate_hz'] = f'{(counts[key] - base_counts[key]) / elapsed:.1f}'
         self._rate_base = (now_mono, Counter(counts))
         values['labels_published'] = str(self.published)
-        values['model_backend'] = self.core.bundle.backend
+        values['model_backend'] = self.core.model.backend
         values['task_decoding'] = 'on' if self.core.decoder is not None else 'off'
         if self.latencies:
             for q in (50, 99):
@@ -190,7 +174,7 @@ class RecognizerNode(Node):
         notes = ([f'{rejected} input messages rejected'] if rejected else []) + (
             [f'about {missing} input samples missing (estimated from gaps in their stamps) in the last '
              f'{elapsed:.1f} s'] if missing else [])
-        warnings = self.core.bundle.warnings
+        warnings = self.core.model.warnings
         level = DiagnosticStatus.OK if not (reason or notes or warnings) else DiagnosticStatus.WARN
         message = '; '.join([reason or 'classifying'] + notes + warnings)
         status = DiagnosticStatus(level=level, name='desk_ros: recognizer', hardware_id='desk_ros',
@@ -213,7 +197,7 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (BundleMismatch, ValueError) as exc:
+    except (ModelError, ValueError) as exc:
         print(f'recognizer: {exc}', file=sys.stderr)
         return 2
     finally:

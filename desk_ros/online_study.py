@@ -14,11 +14,11 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from desk_ros.classifiers import class_probabilities
 from desk_ros.dataset import build, trigger_times
 from desk_ros.decoder import decode, held_out_task_models
 from desk_ros.experiments import fit
 from desk_ros.features import FeatureSpec, causal_features
+from desk_ros.model import class_probabilities
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
 

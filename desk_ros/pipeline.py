@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> Path:
     if bags.exists():
         shutil.rmtree(bags)
     loaded, summaries = convert_folder(data, bags)
-    model = out / 'training' / 'online_model.joblib'
+    model = out / 'training' / 'online_model.json'
     report = train(train_args(['--data', str(data), '--out', str(out / 'training'), '--model', str(model),
                                '--model-holdout', holdout] + args.train_args.split()))
 

@@ -12,11 +12,11 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.bundle import ModelBundle
 from desk_ros.decoder import TaskDecoder
 from desk_ros.features import causal_series_features
 from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix, wrap_near
 from desk_ros.gaps import GapDetector
+from desk_ros.model import RecognitionModel
 from desk_ros.trial import ARMS
 
 
@@ -104,7 +104,7 @@ def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
 
 
 class OnlineRecognizer:
-    """Causal windows over both arms, classified by a model bundle.
+    """Causal windows over both arms, classified by a model (:class:`~desk_ros.model.RecognitionModel`).
 
     ``push_pose`` and ``push_gripper`` take header stamps in seconds. A
     pose of the reference arm triggers classification when
@@ -116,20 +116,20 @@ class OnlineRecognizer:
     lost on the way or never sent.
     """
 
-    def __init__(self, bundle: ModelBundle, staleness_limit_s: float = 0.5, trigger: str = 'reference',
+    def __init__(self, model: RecognitionModel, staleness_limit_s: float = 0.5, trigger: str = 'reference',
                  max_rate_hz: float = 1000.0, jump_back_s: float = 0.5, decode: Optional[bool] = None):
         if decode is None:
-            decode = bundle.task_model is not None
-        if decode and bundle.task_model is None:
-            raise ValueError('decoding asked for, but the bundle carries no task model (retrain it)')
-        self.decoder = TaskDecoder(bundle.task_model) if decode else None
-        if bundle.spec.window_seconds is None:
-            raise ValueError('the bundle is not an online model (it has no window length)')
+            decode = model.task_model is not None
+        if decode and model.task_model is None:
+            raise ValueError('decoding asked for, but the model carries no task model (retrain it)')
+        self.decoder = TaskDecoder(model.task_model) if decode else None
+        if model.spec.window_seconds is None:
+            raise ValueError('the model is not an online model (it has no window length)')
         if trigger not in ('reference', 'rate'):
             raise ValueError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
-        self.bundle = bundle
-        self.spec = bundle.spec
-        self.reference_arm = bundle.reference_arm
+        self.model = model
+        self.spec = model.spec
+        self.reference_arm = model.reference_arm
         self.staleness_limit_s = staleness_limit_s
         self.trigger = trigger
         self.jump_back_s = jump_back_s
@@ -228,10 +228,10 @@ class OnlineRecognizer:
             self.counts[counter] += 1
             return None
         features = causal_series_features([self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec)
-        raw = self.bundle.predict_proba(features)[0]
+        raw = self.model.predict_proba(features)[0]
         published = raw if self.decoder is None else self.decoder.step(stamp, raw)
         index = int(np.argmax(published))
         self.counts['classified'] += 1
         self.last_classified = stamp
         self.last_reason = 'classifying'
-        return Recognition(stamp, self.bundle.classes[index], index, published, int(np.argmax(raw)), raw)
+        return Recognition(stamp, self.model.classes[index], index, published, int(np.argmax(raw)), raw)

@@ -9,10 +9,10 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from sklearn.metrics import confusion_matrix  # noqa: E402
 
 from desk_ros.experiments import CALIBRATIONS, summarise  # noqa: E402
 from desk_ros.online_study import study_table  # noqa: E402
+from desk_ros.plots import plot_confusion_matrix  # noqa: E402
 from desk_ros.trial import SURGEMES  # noqa: E402
 
 SCHEME_TITLES = {'random': 'random 80/20 (mean ± std over splits)',
@@ -55,26 +55,6 @@ def plot_confusion(result_group: list, title: str, path: Path) -> None:
     """Row-normalised confusion matrix pooled over folds."""
     plot_confusion_matrix(np.concatenate([r.y_true for r in result_group]),
                           np.concatenate([r.y_pred for r in result_group]), title, path)
-
-
-def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, path: Path) -> None:
-    """Row-normalised confusion matrix of surgeme indices, as a PNG."""
-    matrix = confusion_matrix(y_true, y_pred, labels=range(len(SURGEMES))).astype(float)
-    matrix /= np.maximum(matrix.sum(axis=1, keepdims=True), 1)
-    fig, ax = plt.subplots(figsize=(5, 4.4))
-    ax.imshow(matrix, cmap='Blues', vmin=0, vmax=1)
-    for i in range(len(SURGEMES)):
-        for j in range(len(SURGEMES)):
-            ax.text(j, i, f'{matrix[i, j]:.2f}', ha='center', va='center', fontsize=7,
-                    color='white' if matrix[i, j] > 0.5 else 'black')
-    ax.set_xticks(range(len(SURGEMES)), SURGEMES)
-    ax.set_yticks(range(len(SURGEMES)), SURGEMES)
-    ax.set_xlabel('predicted')
-    ax.set_ylabel('annotated')
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def is_transfer(scheme: str) -> bool:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-from sklearn.metrics import confusion_matrix, f1_score
 
 from desk_ros.trial import SURGEMES, label_at
 
@@ -25,15 +24,28 @@ def score(stamps: np.ndarray, predicted: np.ndarray, segments: list) -> dict:
     truth = label_at(segments, np.asarray(stamps, dtype=float))
     scored = truth >= 0
     t, p = truth[scored], np.asarray(predicted)[scored]
-    labels = list(range(len(SURGEMES)))
-    per_class = f1_score(t, p, labels=labels, average=None, zero_division=0)
+    confusion = confusion_matrix(t, p, len(SURGEMES))
+    per_class = f1_per_class(confusion)
     return {'frames_scored': int(scored.sum()), 'frames_unlabelled': int((~scored).sum()),
             'frame_accuracy': float(np.mean(t == p)) if len(t) else float('nan'),
             'macro_f1': float(np.mean(per_class)),
             'per_class_f1': {SURGEMES[i]: float(v) for i, v in enumerate(per_class)},
             'edit_score': edit_score(t, p),
             **{f'f1@{k}': f1_at(t, p, k / 100) for k in (10, 25, 50)},
-            'confusion': confusion_matrix(t, p, labels=labels)}
+            'confusion': confusion}
+
+
+def confusion_matrix(truth: np.ndarray, predicted: np.ndarray, n_classes: int) -> np.ndarray:
+    """Counts (n_classes, n_classes): row = annotated class index, column = predicted."""
+    truth, predicted = np.asarray(truth, dtype=int), np.asarray(predicted, dtype=int)
+    return np.bincount(truth * n_classes + predicted, minlength=n_classes ** 2).reshape(n_classes, n_classes)
+
+
+def f1_per_class(confusion: np.ndarray) -> np.ndarray:
+    """F1 of each class from a confusion matrix; 0 for a class neither annotated nor predicted."""
+    hits = np.diag(confusion).astype(float)
+    denominator = confusion.sum(axis=0) + confusion.sum(axis=1)
+    return np.divide(2 * hits, denominator, out=np.zeros_like(hits), where=denominator > 0)
 
 
 def runs(labels: np.ndarray) -> list:

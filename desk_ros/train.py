@@ -7,25 +7,26 @@ for the real files.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
+import datetime
 import platform
 import shlex
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from desk_ros import synthetic
 from desk_ros.synthetic import is_synthetic
-from desk_ros.bundle import ModelBundle
 from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, single_threaded
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
 from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.online_study import default_choices, run_study
-from desk_ros.onnx_model import onnx_path
+from desk_ros.model import ModelError, graph_path
+from desk_ros.model_export import input_envelope, write_model
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
 from desk_ros.report import write_report
@@ -50,7 +51,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--sim', type=Path, help='simulated-domain folder for the transfer sweep '
                                                  '(default: synthetic recordings of the same robot)')
     parser.add_argument('--out', type=Path, default=Path('reports/train'), help='report folder')
-    parser.add_argument('--model', type=Path, help='where to write the online model bundle (.joblib)')
+    parser.add_argument('--model', type=Path, help='where to write the online model: its manifest (.json), with the ONNX graph '
+                        'and the model card beside it')
     parser.add_argument('--model-classifier', default='extra_trees', choices=CLASSIFIERS)
     parser.add_argument('--model-holdout', nargs='+', default=[], metavar='SUBJECT',
                         help='subjects left out of the written model (to replay them as unseen operators)')
@@ -67,7 +69,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--data-note', default='', help='provenance of --data, written into the model card')
     parser.add_argument('--synthetic-subjects', type=int, default=4)
     parser.add_argument('--synthetic-trials', type=int, default=3)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.model is not None and args.model.suffix != '.json':
+        parser.error(f'--model {args.model}: a model is written as its manifest, a .json file')
+    return args
 
 
 def extra_windows(text: str) -> tuple:
@@ -202,16 +207,19 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
                 f'frame accuracy {t["frame_accuracy"]:.1f} %, edit score {t["edit_score"]:.1f}, '
                 f'F1@10/25/50 {t["f1@10"]:.1f}/{t["f1@25"]:.1f}/{t["f1@50"]:.1f} ({label})')
     task = learn_task_model(trials, len(SURGEMES), DECODER_WEIGHT)
-    bundle = ModelBundle(model, args.model_classifier, 'online', spec, reference_arm=REFERENCE_ARM, task_model=task,
-                         data_source=(f'{args.data} ({label}; {len(trials)} trials'
-                                      + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
-                                      + f') {args.data_note}').strip(),
-                         data_fingerprint=fingerprint(trials), metrics=metrics, command=_command())
-    card = bundle.save(args.model)
-    size = args.model.stat().st_size / 1e6
-    fast = (f'ONNX export `{onnx_path(args.model).name}` ({onnx_path(args.model).stat().st_size / 1e6:.1f} MB)'
-            if bundle.onnx_sha256 else f'no ONNX export ({bundle.onnx_note})')
-    return f'`{args.model}` ({size:.1f} MB, trained on all {len(online)} online rows; {fast}), card `{card}`'
+    provenance = {'data_source': (f'{args.data} ({label}; {len(trials)} trials'
+                                  + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
+                                  + f') {args.data_note}').strip(),
+                  'data_fingerprint': fingerprint(trials),
+                  'training_rows': f'{len(online)} online rows (every {args.stride}. reference-arm sample), '
+                                   f'seed {args.seed}',
+                  'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
+                  'command': _command()}
+    write_model(args.model, model, args.model_classifier, 'online', spec, REFERENCE_ARM, task,
+                input_envelope(trials, spec), metrics, provenance, online.features)
+    graph = graph_path(args.model)
+    return (f'`{args.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
+            f'{graph.stat().st_size / 1e6:.1f} MB), card `{args.model.with_suffix(".md")}`')
 
 
 def _reading(folder: Path) -> Progress:
@@ -230,7 +238,11 @@ def _command() -> str:
 
 def main(argv=None) -> int:
     """Entry point of the ``train`` executable."""
-    report = run(parse_args(argv))
+    try:
+        report = run(parse_args(argv))
+    except ModelError as exc:
+        print(f'train: {exc}', file=sys.stderr)
+        return 2
     print(f'report: {report}')
     print(report.read_text(encoding='utf-8'))
     return 0

@@ -30,7 +30,7 @@ def synthetic_model(tmp_path_factory) -> Path:
     """An online model trained on the default synthetic YuMi recordings (seed 0), none of the sample bag's."""
     from desk_ros.train import main as train_main
     out = tmp_path_factory.mktemp('synthetic_model')
-    model = out / 'online.joblib'
+    model = out / 'online.json'
     assert train_main(['--out', str(out / 'report'), '--protocols', 'online', '--classifiers', 'extra_trees',
                        '--model', str(model)]) == 0
     return model

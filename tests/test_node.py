@@ -1,6 +1,5 @@
 """The recognizer node on a real DDS graph (isolated domain on localhost)."""
 import math
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -8,15 +7,14 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from desk_ros.bundle import BundleMismatch, ModelBundle
-from desk_ros.features import FeatureSpec
-from desk_ros.live import recognizer_executable
+from desk_ros.model import ModelError
 from desk_ros.node import RecognizerNode
 from desk_ros.trial import SURGEMES
 from rosgraph import Graph
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'recognizer.yaml'
 RATE = 20.0   # Hz of the test's stamps
+pytestmark = pytest.mark.runtime
 
 
 @pytest.fixture
@@ -166,22 +164,13 @@ def test_the_shipped_params_file_starts_the_node(graph):
     ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
     ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
     ({'gripper_open': 0.0}, ValueError, 'must differ'),
-    ({'window_seconds': 2.5}, BundleMismatch, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),
-    ({'model': '/nonexistent/model.joblib'}, BundleMismatch, 'no such model bundle'),
+    ({'window_seconds': 2.5}, ModelError, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),
+    ({'model': '/nonexistent/model.json'}, ModelError, 'no such model file'),
 ])
 def test_invalid_parameters_are_refused_at_start_with_the_reason(graph, parameters, error, text):
     overrides = [Parameter(k, value=v) for k, v in parameters.items()]
     with pytest.raises(error, match=text):
         RecognizerNode(context=graph.context, parameter_overrides=overrides)
-
-
-def test_the_installed_executable_refuses_a_mismatched_bundle_and_says_why(tmp_path):
-    sequence_model = tmp_path / 'sequence.joblib'
-    ModelBundle(None, 'extra_trees', 'sequence', FeatureSpec('raw')).save(sequence_model)
-    done = subprocess.run([str(recognizer_executable()), '--ros-args', '-p', f'model:={sequence_model}'],
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    assert "protocol 'sequence', caller needs 'online'" in done.stderr
 
 
 def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):

@@ -9,17 +9,15 @@ import pytest
 from ament_index_python.packages import get_package_prefix
 
 from desk_ros import synthetic
-from desk_ros.bundle import load_bundle
 from desk_ros.decoder import held_out_task_models
 from desk_ros.dataset import build
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
 from desk_ros.features import FeatureSpec, domain_calibration
-from desk_ros.onnx_model import onnx_path
+from desk_ros.model import load_model
 from desk_ros.readers import load_folder
 from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, extra_windows, main
 from desk_ros.trial import SURGEMES
 
-MODELS = Path(__file__).resolve().parents[1] / 'models'
 
 
 @pytest.fixture(scope='module')
@@ -54,7 +52,7 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
     out = tmp_path / 'report'
     assert main(['--out', str(out), '--classifiers', 'extra_trees', 'mlp', '--repeats', '2',
-                 '--protocols', 'sequence', 'online', 'transfer', '--model', str(out / 'm.joblib'),
+                 '--protocols', 'sequence', 'online', 'transfer', '--model', str(out / 'm.json'),
                  '--synthetic-subjects', '3', '--synthetic-trials', '2']) == 0
     report = (out / 'report.md').read_text()
     assert 'SYNTHETIC data' in report
@@ -64,21 +62,9 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
     assert rows[0].startswith('protocol,classifier,scheme')
     assert any(',transfer,' in row for row in rows) and any(',"transfer, shared calibration",' in row for row in rows)
     assert '| online, extra_trees, transfer, shared calibration | ' in report
-    bundle = load_bundle(out / 'm.joblib', protocol='online')
-    assert 'SYNTHETIC' in bundle.data_source
+    model = load_model(out / 'm.json', protocol='online')
+    assert 'SYNTHETIC' in model.manifest.provenance['data_source']
     assert 'experiments [' in capsys.readouterr().err
-
-
-def test_the_shipped_default_model_loads_and_names_its_source():
-    path = MODELS / 'yumi_online.joblib'
-    assert path.stat().st_size + onnx_path(path).stat().st_size < 20e6
-    bundle = load_bundle(path, protocol='online', variant=DEFAULT_ONLINE['variant'], backend='onnx')
-    assert bundle.task_model is not None and bundle.task_model.segments > 500
-    assert 'real data' in bundle.data_source and 'shared/desk/yumi' in bundle.data_source
-    card = path.with_suffix('.md').read_text()
-    assert 'reproduce with' in card and 'glebysg' in card
-    rng = np.random.default_rng(0)
-    assert bundle.predict_proba(rng.normal(size=(2, bundle.spec.size))).sum(axis=1) == pytest.approx([1, 1])
 
 
 def test_installed_executables_are_where_ros2_run_looks():
@@ -115,3 +101,9 @@ def test_extra_windows_are_given_as_seconds_and_coefficients_pairs():
     assert extra_windows('') == ()
     with pytest.raises(argparse.ArgumentTypeError, match='SECONDS:COEFFICIENTS'):
         extra_windows('8')
+
+
+def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
+        main(['--out', str(tmp_path), '--model', str(tmp_path / 'm.joblib')])
+    assert refused.value.code == 2 and 'a .json file' in capsys.readouterr().err

@@ -1,0 +1,110 @@
+"""Writing a runtime model (:mod:`desk_ros.model`) from a fitted scikit-learn classifier.
+
+Training side only (needs scikit-learn and skl2onnx): the classifier is
+converted to ONNX with float32 inputs (what scikit-learn's trees compare
+against, so splits are taken identically), stored gzip-compressed beside
+its JSON manifest, and the model card is generated from the manifest.
+The written model is loaded back through :func:`desk_ros.model.load_model`
+and must answer as the estimator does on the rows given, or nothing is
+left behind.
+"""
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+import platform
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.decoder import TaskModel
+from desk_ros.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
+from desk_ros.frames import FEATURE_CHANNELS, wrap_near
+from desk_ros.model import (MANIFEST_SUFFIX, GraphFile, InputEnvelope, Manifest, ModelError, RecognitionModel,
+                            graph_path, load_model, model_card)
+from desk_ros.trial import ARMS, SURGEMES
+
+OPSETS = {'': 17, 'ai.onnx.ml': 3}
+INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
+AGREEMENT_REQUIRED = 0.999      # share of rows on which the ONNX graph must pick the estimator's class
+
+
+def input_envelope(trials: list, spec: FeatureSpec) -> InputEnvelope:
+    """Per-channel statistics of every common frame of ``trials`` (left arm's channels, then right's).
+
+    Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
+    """
+    columns = [np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)]
+    for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
+        columns[column] = wrap_near(columns[column], spec.angle_centres[i])
+    stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
+    return InputEnvelope(FEATURE_CHANNELS, minimum=stat(np.min), maximum=stat(np.max),
+                         low=stat(lambda c: np.percentile(c, 0.1)), high=stat(lambda c: np.percentile(c, 99.9)),
+                         mean=stat(np.mean), std=stat(np.std), samples=int(min(len(c) for c in columns)))
+
+
+def training_versions() -> dict:
+    """Versions of the libraries that trained and exported a model (for its manifest)."""
+    import onnx
+    import skl2onnx
+    import sklearn
+    return {'python': platform.python_version(), 'numpy': np.__version__, 'scikit-learn': sklearn.__version__,
+            'skl2onnx': skl2onnx.__version__, 'onnx': onnx.__version__,
+            'opsets': ', '.join(f'{domain or "ai.onnx"} {v}' for domain, v in OPSETS.items())}
+
+
+def export_onnx(estimator, n_features: int) -> bytes:
+    """The ONNX bytes of a fitted classifier: input ``features`` (float32, n x d), output ``probabilities``."""
+    from skl2onnx import to_onnx
+    from skl2onnx.common.data_types import FloatTensorType
+
+    model = to_onnx(estimator, initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
+                    options={id(estimator): {'zipmap': False}}, target_opset=OPSETS)
+    return model.SerializeToString()
+
+
+def write_model(path: Path, estimator, classifier: str, protocol: str, spec: FeatureSpec, reference_arm: str,
+                task_model: Optional[TaskModel], envelope: InputEnvelope, metrics: dict, provenance: dict,
+                check_rows: np.ndarray) -> RecognitionModel:
+    """Write ``<name>.json``, ``<name>.onnx.gz`` and ``<name>.md`` for a fitted classifier; returns it loaded.
+
+    ``check_rows`` (feature rows, e.g. the training rows) are run through both
+    the estimator and the written graph; a graph that disagrees on more than
+    0.1 % of them is removed again and refused.
+    """
+    path = Path(path)
+    if not path.name.endswith(MANIFEST_SUFFIX):
+        raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        onnx = export_onnx(estimator, spec.size)
+    except Exception as exc:  # skl2onnx raises many types for what it cannot convert
+        raise ModelError(f'{path}: cannot export the {classifier} classifier to ONNX: '
+                         f'{type(exc).__name__}: {exc}') from exc
+    stored = gzip.compress(onnx, compresslevel=9, mtime=0)
+    graph_file = graph_path(path)
+    graph_file.write_bytes(stored)
+    graph = GraphFile(graph_file.name, hashlib.sha256(stored).hexdigest(), len(stored),
+                      hashlib.sha256(onnx).hexdigest(), len(onnx),
+                      tuple(int(c) for c in estimator.classes_), INPUT_NAME, OUTPUT_NAME)
+    manifest = Manifest(protocol, classifier, SURGEMES, FEATURE_CHANNELS, reference_arm, spec, task_model,
+                        envelope, graph, dict(metrics), dict(provenance), training_versions())
+    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
+    card_path(path).write_text(model_card(manifest, path.name), encoding='utf-8')
+    model = load_model(path, protocol=protocol)
+    expected = estimator.predict_proba(check_rows)
+    got = model.predict_proba(check_rows)[:, list(graph.class_indices)]
+    agreement = float(np.mean(expected.argmax(axis=1) == got.argmax(axis=1)))
+    if agreement < AGREEMENT_REQUIRED:
+        for written in (path, graph_file, card_path(path)):
+            written.unlink()
+        raise ModelError(f'{path}: the ONNX graph picks the classifier\'s class on only {100 * agreement:.2f} % of '
+                         f'{len(check_rows)} rows; nothing written')
+    return model
+
+
+def card_path(manifest_path: Path) -> Path:
+    """The model card beside a manifest: ``<name>.md``."""
+    return Path(manifest_path).with_suffix('.md')
