@@ -1,53 +1,71 @@
-# Two commands set everything up on a fresh machine with Python 3.11:
+# Two commands set everything up on a fresh machine with Python 3.11 (and 3.12 for the Ubuntu 24.04 leg):
 #   make demo   - the main job on the embedded default (synthetic recordings):
 #                 recordings -> bags -> training -> live replay through the node -> report
 #                 (DATA=../shared/desk/yumi for the real files, SPEED=1 real time, REPLAY=0 all held-out trials)
-#   make test   - the test suite
-# Both create or reuse .work/venv and build the package with colcon into .work/ws.
+#   make test   - the test suite, on two legs:
+#                 main    the pinned venv (.work/venv, requirements.txt, Python 3.11): every test
+#                 ubuntu  Ubuntu 24.04's Python 3.12 and apt versions of numpy, scipy, scikit-learn, joblib
+#                         (.work/ubuntu24.04, requirements-ubuntu24.04.txt): the runtime tests (-m runtime),
+#                         and its labels compared with the main leg's
+# Each leg is a venv and a colcon workspace built with it; a second run with nothing changed skips both.
 PYTHON ?= python3.11
+UBUNTU_PYTHON ?= env PYENV_VERSION=3.12.1 python3.12
 WORK := .work
-VENV := $(WORK)/venv
-WS := $(WORK)/ws
-INSTALL := $(WS)/install/desk_ros
-BIN := $(VENV)/bin
-STAMP := $(VENV)/.requirements-installed
+UBUNTU := $(WORK)/ubuntu24.04
 SOURCES := $(shell find desk_ros config launch models bags resource -type f 2>/dev/null) setup.py setup.cfg package.xml
-RUN := env PATH="$(abspath $(BIN)):$$PATH" PYTHONPATH="$(abspath $(INSTALL))/lib/python3.11/site-packages" \
-	AMENT_PREFIX_PATH="$(abspath $(INSTALL))" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 DATA ?=
 OUT ?= reports/demo
 SPEED ?= 1
 REPLAY ?= 1
 
-.PHONY: demo test bench extras build clean
+# One leg. $(1): name, $(2): its folder (venv/ and ws/ below it), $(3): interpreter, $(4): pythonX.Y,
+# $(5): requirements file. Defines $(1)_BIN, $(1)_BUILT and $(1)_RUN (an env prefix for commands).
+define LEG
+$(1)_BIN := $(2)/venv/bin
+$(1)_BUILT := $(2)/ws/install/desk_ros/.built
+$(1)_RUN := env PATH="$(abspath $(2)/venv/bin):$$$$PATH" \
+	PYTHONPATH="$(abspath $(2)/ws/install/desk_ros)/lib/$(4)/site-packages" \
+	AMENT_PREFIX_PATH="$(abspath $(2)/ws/install/desk_ros)" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-$(STAMP): requirements.txt
-	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+$(2)/venv/.requirements-installed: $(5)
+	test -x $(2)/venv/bin/python || $(3) -m venv $(2)/venv
 	touch $(WORK)/COLCON_IGNORE
-	$(BIN)/python -m pip install --quiet -r requirements.txt
-	touch $(STAMP)
+	$(2)/venv/bin/python -m pip install --quiet -r $(5)
+	touch $$@
 
-$(INSTALL)/.built: $(STAMP) $(SOURCES)
-	cd $(WS) 2>/dev/null || mkdir -p $(WS)
-	$(BIN)/colcon --log-base $(WS)/log build --base-paths . --build-base $(WS)/build \
-		--install-base $(WS)/install \
-		> $(WS)/colcon.log 2>&1 || (cat $(WS)/colcon.log; exit 1)
-	touch $@
+$(2)/ws/install/desk_ros/.built: $(2)/venv/.requirements-installed $(SOURCES)
+	mkdir -p $(2)/ws
+	$(2)/venv/bin/colcon --log-base $(2)/ws/log build --base-paths . --build-base $(2)/ws/build \
+		--install-base $(2)/ws/install > $(2)/ws/colcon.log 2>&1 || (cat $(2)/ws/colcon.log; exit 1)
+	touch $$@
+endef
 
-build: $(INSTALL)/.built
+$(eval $(call LEG,MAIN,$(WORK),$(PYTHON),python3.11,requirements.txt))
+$(eval $(call LEG,UBUNTU,$(UBUNTU),$(UBUNTU_PYTHON),python3.12,requirements-ubuntu24.04.txt))
+
+.PHONY: demo test test-main test-ubuntu bench extras build clean
+
+build: $(MAIN_BUILT)
 
 demo: build
-	$(RUN) $(INSTALL)/lib/desk_ros/pipeline --out $(OUT) $(if $(DATA),--data $(DATA)) --speed $(SPEED) \
-		--replay-trials $(REPLAY)
+	$(MAIN_RUN) $(WORK)/ws/install/desk_ros/lib/desk_ros/pipeline --out $(OUT) $(if $(DATA),--data $(DATA)) \
+		--speed $(SPEED) --replay-trials $(REPLAY)
 
 bench: build
-	$(RUN) $(BIN)/python bench/benchmark.py $(BENCH_ARGS)
+	$(MAIN_RUN) $(MAIN_BIN)/python bench/benchmark.py $(BENCH_ARGS)
 
 extras: build
-	$(RUN) $(BIN)/python bench/online_study_extras.py
+	$(MAIN_RUN) $(MAIN_BIN)/python bench/online_study_extras.py
 
-test: build
-	$(RUN) $(BIN)/pytest -q tests
+test: test-main test-ubuntu
+
+test-main: $(MAIN_BUILT)
+	mkdir -p $(WORK)/labels
+	$(MAIN_RUN) DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q tests
+
+test-ubuntu: $(UBUNTU_BUILT) test-main
+	$(UBUNTU_RUN) DESK_ROS_LABELS_REFERENCE=$(abspath $(WORK)/labels/main.json) \
+		$(UBUNTU_BIN)/pytest -q -m runtime tests
 
 clean:
 	rm -rf $(WORK) reports

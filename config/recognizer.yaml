@@ -2,8 +2,8 @@
 # Every value shown is the default; `model` defaults to the shipped YuMi model.
 recognizer:
   ros__parameters:
-    # model: /path/to/online_model.joblib
-    window_seconds: 0.0          # 0: the bundle's window; any other value must equal it
+    # model: /path/to/online_model.json   (a manifest; its .onnx.gz lies beside it)
+    window_seconds: 0.0          # 0: the model's window; any other value must equal it
     decode: true                 # task-decoded labels on ~/surgeme when the model has a task model
     trigger: reference           # 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
     rate_hz: 30.0

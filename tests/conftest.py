@@ -6,6 +6,16 @@ import pytest
 from desk_ros.readers import load_folder
 
 SHARED_DESK = Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'
+RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Under ``-m runtime`` (the Ubuntu 24.04 leg), leave out the modules not marked runtime without importing
+    them: they need the training side (scikit-learn, skl2onnx, matplotlib)."""
+    if (config.getoption('markexpr') == 'runtime' and collection_path.suffix == '.py'
+            and collection_path.name.startswith('test_')):
+        return RUNTIME_MARK not in collection_path.read_text(encoding='utf-8')
+    return None
 
 
 @pytest.fixture(scope='session')

@@ -12,6 +12,8 @@ from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix
 from desk_ros.generate import main as generate_main
 from desk_ros.trial import ARMS
 
+pytestmark = pytest.mark.runtime
+
 SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
 
 
@@ -88,7 +90,11 @@ def test_the_sample_bag_is_what_its_readme_command_writes(tmp_path):
                    '--seed', '100'])
     convert_folder(tmp_path / 'rec' / 'yumi', tmp_path / 'bags')
     fresh, shipped = read_bag(tmp_path / 'bags' / 'yumi_S1_T1'), read_bag(SAMPLE)
-    assert [m.raw for m in fresh.messages] == [m.raw for m in shipped.messages]
+    # the same messages; their values to the last few bits (another numpy rounds its sines differently)
+    assert [(m.topic, m.log_ns, m.stamp) for m in fresh.messages] == [(m.topic, m.log_ns, m.stamp)
+                                                                      for m in shipped.messages]
+    np.testing.assert_allclose([v for m in fresh.messages for v in m.values],
+                               [v for m in shipped.messages for v in m.values], rtol=1e-12, atol=1e-15)
     assert fresh.segments == shipped.segments
     assert json.loads(json.dumps(shipped.metadata))['robot'] == 'yumi'
     assert any('SYNTHETIC' in line for line in (SAMPLE.parent / 'README.md').read_text().upper().splitlines())

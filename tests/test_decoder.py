@@ -6,6 +6,8 @@ from desk_ros.decoder import TaskDecoder, decode, decode_segments, learn_task_mo
 from desk_ros.scoring import edit_score
 from desk_ros.trial import SURGEMES, label_at
 
+pytestmark = pytest.mark.runtime
+
 S = {name: i for i, name in enumerate(SURGEMES)}
 
 

@@ -9,6 +9,8 @@ from desk_ros.features import (FeatureSpec, causal_features, domain_calibration,
                                segment_grid, window_features)
 from desk_ros.trial import ArmSeries
 
+pytestmark = pytest.mark.runtime
+
 
 def _arm(times, fn):
     times = np.asarray(times, dtype=float)

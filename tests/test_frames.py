@@ -8,6 +8,8 @@ from desk_ros.readers.common import read_table
 from desk_ros.readers.yumi import WIDTH, split_glued
 from desk_ros.trial import ARMS, LoadReport
 
+pytestmark = pytest.mark.runtime
+
 
 def test_rpy_round_trips_through_matrices_and_quaternions():
     rng = np.random.default_rng(1)

@@ -1,7 +1,10 @@
 """Counting the samples missing from a stream of stamps."""
 import numpy as np
+import pytest
 
 from desk_ros.gaps import GapDetector, count_gaps
+
+pytestmark = pytest.mark.runtime
 
 
 def test_a_steady_stream_with_jitter_has_no_gaps():

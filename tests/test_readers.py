@@ -8,6 +8,8 @@ from desk_ros.readers import load_folder, read_trial, FORMATS
 from desk_ros.readers.yumi import split_glued
 from desk_ros.trial import DeskFormatError, SURGEMES
 
+pytestmark = pytest.mark.runtime
+
 
 def test_yumi_folder_has_29_trials_with_kinematics_and_652_segments(yumi):
     assert yumi.robot == 'yumi'

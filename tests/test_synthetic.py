@@ -5,6 +5,8 @@ import pytest
 from desk_ros.readers import load_folder
 from desk_ros.synthetic import PROFILES, generate, is_synthetic
 
+pytestmark = pytest.mark.runtime
+
 
 @pytest.mark.parametrize('robot', sorted(PROFILES))
 def test_each_robot_round_trips_through_its_reader(robot, tmp_path):

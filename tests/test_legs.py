@@ -1,0 +1,77 @@
+"""The shipped model gives the same labels on every leg: the pinned venv and Ubuntu 24.04's Python and numpy.
+
+``make test`` runs this module on both legs. The main leg writes its
+offline labels to ``$DESK_ROS_LABELS_OUT``; the Ubuntu 24.04 leg compares
+its own with that file (``$DESK_ROS_LABELS_REFERENCE``, required when set).
+Both replay the same bags live through the installed node and compare
+live with offline.
+"""
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from desk_ros.bag import read_bag, write_bag
+from desk_ros.evaluate import evaluate_bag
+from desk_ros.model import default_model_path, load_model
+from desk_ros.recognizer import OnlineRecognizer, stamp_key
+from desk_ros.replay import replay
+
+pytestmark = pytest.mark.runtime
+SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
+AGREEMENT_ACROSS_LEGS = 0.999
+
+
+@pytest.fixture(scope='module')
+def bags(yumi, tmp_path_factory) -> dict:
+    """The sample bag and the first annotated real YuMi trial of every subject, as bags."""
+    folder = tmp_path_factory.mktemp('legs')
+    paths = {'synthetic_yumi_S1_T1': SAMPLE}
+    for subject in sorted({t.subject for t in yumi.trials}):
+        trial = next(t for t in yumi.trials if t.subject == subject and t.segments)
+        name = f'{trial.subject}_{trial.trial}'
+        write_bag(trial, folder / name)
+        paths[name] = folder / name
+    return paths
+
+
+def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
+    model = load_model(default_model_path(), protocol='online')
+    labels = {}
+    for name, path in bags.items():
+        result = replay(read_bag(path), OnlineRecognizer(model))
+        assert len(result.labels) > 500, name
+        labels[name] = {'stamps_ns': [stamp_key(s) for s in result.stamps], 'labels': result.labels.tolist(),
+                        'raw_labels': result.raw_labels.tolist()}
+    record = {'python': platform.python_version(), 'numpy': np.__version__, 'bags': labels}
+    if os.environ.get('DESK_ROS_LABELS_OUT'):
+        Path(os.environ['DESK_ROS_LABELS_OUT']).write_text(json.dumps(record), encoding='utf-8')
+    if not os.environ.get('DESK_ROS_LABELS_REFERENCE'):
+        return
+    reference = json.loads(Path(os.environ['DESK_ROS_LABELS_REFERENCE']).read_text(encoding='utf-8'))
+    assert sorted(reference['bags']) == sorted(labels)
+    frames = agreeing = 0
+    for name, ours in labels.items():
+        theirs = reference['bags'][name]
+        assert ours['stamps_ns'] == theirs['stamps_ns'], f'{name}: labelled at other stamps'
+        for key in ('labels', 'raw_labels'):
+            same = int(np.sum(np.array(ours[key]) == np.array(theirs[key])))
+            frames, agreeing = frames + len(ours[key]), agreeing + same
+    share = agreeing / frames
+    print(f'labels agree with Python {reference["python"]} / numpy {reference["numpy"]} on {agreeing}/{frames} '
+          f'frames ({100 * share:.3f} %)')
+    assert share >= AGREEMENT_ACROSS_LEGS
+
+
+@pytest.mark.parametrize('name, speed', [('synthetic_yumi_S1_T1', 5.0), ('S2_T1', 10.0)])
+def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(bags, name, speed):
+    evaluation = evaluate_bag(bags[name], default_model_path(), 'both', speed=speed)
+    live, agreement = evaluation.live, evaluation.agreement
+    assert live['returncode'] == 0
+    assert all(v == 0 for v in live['dropped'].values())
+    assert agreement.compared >= 0.99 * len(evaluation.live_result.stamps) > 500
+    assert agreement.share >= 0.99
+    assert live['missing'] == evaluation.offline['missing']

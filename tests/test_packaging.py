@@ -1,0 +1,45 @@
+"""package.xml declares what the code imports, so rosdep installs it on a system ROS 2 Jazzy."""
+import ast
+import sys
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.runtime
+ROOT = Path(__file__).resolve().parents[1]
+# import name -> rosdep key, for modules whose key is not their own name
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'onnxruntime': 'python3-onnxruntime-pip', 'rosbags': 'python3-rosbags-pip',
+               'sklearn': 'python3-sklearn', 'matplotlib': 'python3-matplotlib', 'yaml': 'python3-yaml',
+               'pytest': 'python3-pytest'}
+NO_ROSDEP_KEY = {'skl2onnx', 'onnx'}      # the training side's ONNX export: pip, as the README says
+
+
+def third_party_imports(files) -> set:
+    names = set()
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                names |= {alias.name.split('.')[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names.add(node.module.split('.')[0])
+    return {n for n in names if n not in sys.stdlib_module_names and n != 'desk_ros'}
+
+
+def declared(*tags) -> set:
+    root = ElementTree.parse(ROOT / 'package.xml').getroot()
+    return {element.text for tag in tags for element in root.iter(tag)}
+
+
+def test_every_import_of_the_package_and_its_launch_file_is_an_exec_depend():
+    imports = third_party_imports(list((ROOT / 'desk_ros').rglob('*.py')) + list((ROOT / 'launch').glob('*.py')))
+    assert {'rclpy', 'numpy', 'onnxruntime', 'rosbags', 'launch_ros'} <= imports
+    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend')
+    assert not missing
+
+
+def test_every_import_of_the_tests_is_declared():
+    imports = third_party_imports((ROOT / 'tests').glob('*.py')) - {'rosgraph', 'model_files'}
+    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend',
+                                                                                  'test_depend')
+    assert not missing
