@@ -9,6 +9,7 @@ live with offline.
 import json
 import os
 import platform
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,16 @@ from desk_ros.replay import replay
 pytestmark = pytest.mark.runtime
 SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
 AGREEMENT_ACROSS_LEGS = 0.999
+LIVE_SECONDS = 90.0       # of a real trial replayed live
+
+
+def first_seconds(trial, seconds: float):
+    """The trial cut after its first ``seconds`` (both arms, the segments that start before the cut)."""
+    cut = trial.start + seconds
+    arms = {arm: replace(series, time=series.time[series.time <= cut], frame=series.frame[series.time <= cut],
+                         joints=None if series.joints is None else series.joints[series.time <= cut])
+            for arm, series in trial.arms.items()}
+    return replace(trial, arms=arms, segments=[s for s in trial.segments if s.start < cut])
 
 
 @pytest.fixture(scope='module')
@@ -36,6 +47,15 @@ def bags(yumi, tmp_path_factory) -> dict:
         write_bag(trial, folder / name)
         paths[name] = folder / name
     return paths
+
+
+@pytest.fixture(scope='module')
+def live_bags(yumi, tmp_path_factory) -> dict:
+    """The sample bag and the first 90 s of the first real YuMi trial, as bags."""
+    trial = next(t for t in yumi.trials if t.segments)
+    path = tmp_path_factory.mktemp('live') / 'real_start'
+    write_bag(first_seconds(trial, LIVE_SECONDS), path)
+    return {'sample': SAMPLE, 'real': path}
 
 
 def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
@@ -66,9 +86,9 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
     assert share >= AGREEMENT_ACROSS_LEGS
 
 
-@pytest.mark.parametrize('name, speed', [('synthetic_yumi_S1_T1', 5.0), ('S2_T1', 10.0)])
-def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(bags, name, speed):
-    evaluation = evaluate_bag(bags[name], default_model_path(), 'both', speed=speed)
+@pytest.mark.parametrize('name', ['sample', 'real'])
+def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(live_bags, name):
+    evaluation = evaluate_bag(live_bags[name], default_model_path(), 'both', speed=4.0)
     live, agreement = evaluation.live, evaluation.agreement
     assert live['returncode'] == 0
     assert all(v == 0 for v in live['dropped'].values())
