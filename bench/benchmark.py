@@ -64,11 +64,20 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
     return np.asarray(times), labels
 
 
-def sklearn_counterpart(trials: list, model: RecognitionModel) -> RecognitionModel:
-    """The shipped model run by scikit-learn: its recipe retrained here (model files hold no estimator)."""
+def sklearn_counterpart(trials: list, model: RecognitionModel, work: Path) -> tuple[RecognitionModel, Path]:
+    """The shipped model run by scikit-learn: its recipe retrained here (model files hold no estimator).
+
+    Also writes the same forest as skl2onnx exports it, with every zero leaf
+    weight kept (the shipped graph before it was compacted); returns its path.
+    """
     data = build(trials, 'online', model.spec, STRIDE)
     estimator = single_threaded(make_classifier(model.classifier, SEED).fit(data.features, data.labels))
-    return replace(model, predictor=SklearnPredictor(estimator, len(model.classes)), backend='scikit-learn')
+    path = work / 'not_compacted.json'
+    m = model.manifest
+    write_model(path, estimator, m.classifier, 'online', m.spec, m.reference_arm, m.task_model, m.envelope,
+                {}, {'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'}, data.features,
+                compact=False)
+    return replace(model, predictor=SklearnPredictor(estimator, len(model.classes)), backend='scikit-learn'), path
 
 
 def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
@@ -154,11 +163,47 @@ def offline_replay(contents, path: Path, models: list, rows: list) -> None:
                      seconds=time.perf_counter() - started))
 
 
+def footprint(models: dict, rounds: int, rows: list) -> None:
+    """Resident memory of a fresh process at each start-up stage (bench/footprint.py), models in turn."""
+    results = {name: [] for name in models}
+    for _ in range(rounds):
+        for name, path in models.items():
+            done = subprocess.run([sys.executable, str(HERE / 'footprint.py'), str(path)], capture_output=True,
+                                  text=True, timeout=300, check=True)
+            results[name].append(json.loads(done.stdout.splitlines()[-1]))
+    for name, runs in results.items():
+        stages = list(runs[0]['rss_mb'])
+        median = {s: float(np.median([r['rss_mb'][s] for r in runs])) for s in stages}
+        steps = ', '.join(f'{s} {median[s]:.0f}' for s in stages)
+        rows.append(dict(benchmark='footprint of a fresh process, RSS MB after each start-up stage (median)',
+                         variant=f'{name}: {steps}', rss_mb=median[stages[-1]],
+                         seconds=float(np.median([r['import_and_load_s'] for r in runs])),
+                         model_files_mb=sum(p.stat().st_size for p in _model_files(models[name])) / 1e6))
+
+
+def _model_files(manifest: Path) -> list:
+    return [manifest, manifest.with_name(json.loads(manifest.read_text())['graph']['file'])]
+
+
+def wait_until_ready(node: subprocess.Popen, timeout: float = 60.0) -> float:
+    """Seconds from now until the node logs that it loaded its model (subscriptions are up then)."""
+    started = time.monotonic()
+    while time.monotonic() - started < timeout:
+        line = node.stderr.readline()
+        if not line:
+            raise SystemExit(f'the recognizer exited during start-up (code {node.wait()})')
+        if 'loaded ' in line:
+            return time.monotonic() - started
+    raise SystemExit(f'the recognizer did not start within {timeout:g} s')
+
+
 def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list,
                name: str = 'shipped') -> None:
     """The installed node driven over DDS by a separate publisher process; ``name`` says which model."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     node = subprocess.Popen(recognizer_command(model, parameters), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    startup_s = wait_until_ready(node)
+    rss_ready = psutil.Process(node.pid).memory_info().rss
     driver = subprocess.Popen([sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -186,15 +231,16 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
         input_dropped=sum(result['dropped'].values()), driver_stalls=result['driver_stalls'],
         driver_ticks_skipped=result['driver_ticks_skipped'],
         node_missing=result['node_missing'], node_cpu_cores=(cpu1 - cpu0) / (t1 - t0),
-        node_rss_start_mb=rss0 / 1e6, node_rss_end_mb=rss1 / 1e6, rss_growth_pct=100 * (rss1 - rss0) / rss0,
+        node_startup_s=startup_s, node_rss_ready_mb=rss_ready / 1e6, node_rss_start_mb=rss0 / 1e6, node_rss_end_mb=rss1 / 1e6, rss_growth_pct=100 * (rss1 - rss0) / rss0,
         node_exit_code=node.returncode))
 
 
 COLUMNS = ['benchmark', 'variant', 'frames', 'p50_ms', 'p99_ms', 'speedup_p50', 'speedup_p99', 'seconds',
            'x_real_time', 'labels_per_s', 'input_sent', 'input_dropped', 'driver_stalls', 'driver_ticks_skipped',
            'node_missing',
-           'latency_p50_first_half_ms', 'latency_p50_second_half_ms', 'node_cpu_cores', 'node_rss_start_mb', 'node_rss_end_mb',
-           'rss_growth_pct', 'node_exit_code']
+           'latency_p50_first_half_ms', 'latency_p50_second_half_ms', 'node_cpu_cores', 'node_startup_s',
+           'node_rss_ready_mb', 'node_rss_start_mb', 'node_rss_end_mb', 'rss_growth_pct', 'rss_mb', 'model_files_mb',
+           'node_exit_code']
 
 
 def _fmt(value) -> str:
@@ -220,6 +266,7 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=60.0, help='measured seconds per DDS run')
     parser.add_argument('--domain-id', type=int, default=77)
     parser.add_argument('--dds-rounds', type=int, default=2, help='DDS runs per model and rate, in turn')
+    parser.add_argument('--footprint-rounds', type=int, default=3, help='fresh processes per model for the footprint')
     parser.add_argument('--skip-dds', action='store_true')
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
@@ -246,15 +293,21 @@ def main(argv=None) -> int:
         gc.collect()
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
-        models = [sklearn_counterpart(trials, shipped), shipped]
+        slow, not_compacted = sklearn_counterpart(trials, shipped, work)
+        footprint({'shipped': model, 'same forest, graph not compacted': not_compacted}, args.footprint_rounds, rows)
+        models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
         baseline = extra_windows_cost(trials, bags, shipped, work, args.frames, rows)
         offline_replay(bags[0], paths[0], models, rows)
         if not args.skip_dds:
-            nodes = {'shipped': model} if baseline is None else {'shipped': model, 'baseline, main window only': baseline}
+            nodes = {'shipped': model}
+            if baseline is not None:
+                nodes['baseline, main window only'] = baseline
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
-                for _ in range(args.dds_rounds):          # shipped and baseline in turn: the machine drifts
-                    for name, path in nodes.items():
+                # the uncompacted graph only at 100 Hz: it differs in memory, not in what it computes
+                compare = dict(nodes, **({'graph not compacted': not_compacted} if rate == 100.0 else {}))
+                for _ in range(args.dds_rounds):          # the models in turn: the machine drifts
+                    for name, path in compare.items():
                         end_to_end(path, rate, args.seconds, parameters, args.domain_id, rows, name)
     finally:
         shutil.rmtree(work, ignore_errors=True)

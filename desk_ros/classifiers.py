@@ -15,6 +15,7 @@ CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}
+EXTRA_TREES = 60
 
 
 def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
@@ -22,7 +23,9 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     if name == 'rf':
         return RandomForestClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
     if name == 'extra_trees':
-        return ExtraTreesClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
+        # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README, Benchmark);
+        # leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of three seeds)
+        return ExtraTreesClassifier(n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
     if name == 'svm':
         # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn 1.9)
         return make_pipeline(StandardScaler(), CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3,

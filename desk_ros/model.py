@@ -16,6 +16,7 @@ This module needs numpy and onnxruntime only; nothing here unpickles.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import math
@@ -226,6 +227,19 @@ def default_model_path() -> Path:
     except ImportError:  # no ament index: running from a source checkout
         pass
     return Path(__file__).resolve().parents[1] / 'models' / DEFAULT_MODEL
+
+
+def return_freed_heap() -> None:
+    """Give the C heap that start-up freed back to the system (glibc's malloc_trim; elsewhere nothing).
+
+    Building the onnxruntime session for a forest allocates and frees more
+    than the session keeps; without this the freed part stays in the
+    process's resident memory.
+    """
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):   # no C library to ask, or not glibc
+        pass
 
 
 def graph_path(manifest_path: Path) -> Path:

@@ -14,6 +14,8 @@ import gzip
 import hashlib
 import json
 import platform
+import subprocess
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -55,31 +57,64 @@ def training_versions() -> dict:
             'opsets': ', '.join(f'{domain or "ai.onnx"} {v}' for domain, v in OPSETS.items())}
 
 
-def export_onnx(estimator, n_features: int) -> bytes:
-    """The ONNX bytes of a fitted classifier: input ``features`` (float32, n x d), output ``probabilities``."""
+def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
+    """The ONNX bytes of a fitted classifier: input ``features`` (float32, n x d), output ``probabilities``.
+
+    ``compact`` drops the zero leaf weights of tree ensembles (see :func:`drop_zero_leaf_weights`).
+    """
     from skl2onnx import to_onnx
     from skl2onnx.common.data_types import FloatTensorType
 
     model = to_onnx(estimator, initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
                     options={id(estimator): {'zipmap': False}}, target_opset=OPSETS)
+    if compact:
+        drop_zero_leaf_weights(model)
     return model.SerializeToString()
+
+
+def drop_zero_leaf_weights(model) -> int:
+    """Leave out of every tree-ensemble classifier the leaf weights that are 0; returns how many.
+
+    skl2onnx writes one weight per leaf and class, most of them 0 for a
+    forest grown to small leaves (4 of every 5 in the shipped model). A
+    leaf adds only the weights it lists, so the probabilities stay the
+    same, and onnxruntime holds about half the memory for the graph.
+    """
+    dropped = 0
+    for node in model.graph.node:
+        if node.op_type != 'TreeEnsembleClassifier':
+            continue
+        attributes = {a.name: a for a in node.attribute}
+        weights = np.array(attributes['class_weights'].floats)
+        keep = weights != 0
+        dropped += int((~keep).sum())
+        for name in ('class_ids', 'class_nodeids', 'class_treeids'):
+            values = np.array(attributes[name].ints)[keep].tolist()
+            del attributes[name].ints[:]
+            attributes[name].ints.extend(values)
+        del attributes['class_weights'].floats[:]
+        attributes['class_weights'].floats.extend(weights[keep].tolist())
+    return dropped
 
 
 def write_model(path: Path, estimator, classifier: str, protocol: str, spec: FeatureSpec, reference_arm: str,
                 task_model: Optional[TaskModel], envelope: InputEnvelope, metrics: dict, provenance: dict,
-                check_rows: np.ndarray) -> RecognitionModel:
+                check_rows: np.ndarray, compact: bool = True, measure_memory: bool = False) -> RecognitionModel:
     """Write ``<name>.json``, ``<name>.onnx.gz`` and ``<name>.md`` for a fitted classifier; returns it loaded.
 
     ``check_rows`` (feature rows, e.g. the training rows) are run through both
     the estimator and the written graph; a graph that disagrees on more than
-    0.1 % of them is removed again and refused.
+    0.1 % of them is removed again and refused. ``compact=False`` keeps the
+    graph as skl2onnx writes it (the benchmark's baseline). ``measure_memory``
+    adds to the metrics what the loaded model adds to a process's resident
+    memory (a fresh process, a few seconds).
     """
     path = Path(path)
     if not path.name.endswith(MANIFEST_SUFFIX):
         raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        onnx = export_onnx(estimator, spec.size)
+        onnx = export_onnx(estimator, spec.size, compact)
     except Exception as exc:  # skl2onnx raises many types for what it cannot convert
         raise ModelError(f'{path}: cannot export the {classifier} classifier to ONNX: '
                          f'{type(exc).__name__}: {exc}') from exc
@@ -91,8 +126,7 @@ def write_model(path: Path, estimator, classifier: str, protocol: str, spec: Fea
                       tuple(int(c) for c in estimator.classes_), INPUT_NAME, OUTPUT_NAME)
     manifest = Manifest(protocol, classifier, SURGEMES, FEATURE_CHANNELS, reference_arm, spec, task_model,
                         envelope, graph, dict(metrics), dict(provenance), training_versions())
-    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
-    card_path(path).write_text(model_card(manifest, path.name), encoding='utf-8')
+    _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)
     expected = estimator.predict_proba(check_rows)
     got = model.predict_proba(check_rows)[:, list(graph.class_indices)]
@@ -102,7 +136,34 @@ def write_model(path: Path, estimator, classifier: str, protocol: str, spec: Fea
             written.unlink()
         raise ModelError(f'{path}: the ONNX graph picks the classifier\'s class on only {100 * agreement:.2f} % of '
                          f'{len(check_rows)} rows; nothing written')
+    if measure_memory:
+        manifest.metrics['resident memory of the loaded model'] = (
+            f'{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after start-up\'s freed '
+            f'heap is returned as the node does; Python {platform.python_version()})')
+        _write_manifest(path, manifest)
+        model = load_model(path, protocol=protocol)
     return model
+
+
+def _write_manifest(path: Path, manifest: Manifest) -> None:
+    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
+    card_path(path).write_text(model_card(manifest, path.name), encoding='utf-8')
+
+
+def resident_memory_mb(path: Path) -> float:
+    """MB that loading the model at ``path`` adds to a fresh process's resident memory (Linux, /proc)."""
+    code = ('import sys\n'
+            'from desk_ros.model import load_model, return_freed_heap\n'
+            'def rss():\n'
+            '    return int(open("/proc/self/statm").read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")\n'
+            'before = rss()\n'
+            'model = load_model(sys.argv[1])\n'
+            'return_freed_heap()\n'
+            'print((rss() - before) / 1e6)\n')
+    done = subprocess.run([sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=300)
+    if done.returncode != 0:
+        raise ModelError(f'{path}: could not measure its memory in a fresh process: {done.stderr.strip()[-500:]}')
+    return float(done.stdout.split()[-1])
 
 
 def card_path(manifest_path: Path) -> Path:

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.frames import normalise_opening
-from desk_ros.model import ModelError, default_model_path, load_model
+from desk_ros.model import ModelError, default_model_path, load_model, return_freed_heap
 from desk_ros.recognizer import INPUT_KINDS, OnlineRecognizer, Recognition, per_topic, stamp_key, stamp_seconds
 from desk_ros.trial import ARMS
 
@@ -194,6 +194,7 @@ def main(args=None) -> int:
         # its full passes do not land inside a frame
         gc.collect()
         gc.freeze()
+        return_freed_heap()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -216,7 +216,7 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
                   'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
                   'command': _command()}
     write_model(args.model, model, args.model_classifier, 'online', spec, REFERENCE_ARM, task,
-                input_envelope(trials, spec), metrics, provenance, online.features)
+                input_envelope(trials, spec), metrics, provenance, online.features, measure_memory=True)
     graph = graph_path(args.model)
     return (f'`{args.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
             f'{graph.stat().st_size / 1e6:.1f} MB), card `{args.model.with_suffix(".md")}`')

@@ -69,3 +69,11 @@ def test_a_classifier_that_saw_only_some_classes_maps_its_outputs_to_the_right_o
     proba = model.predict_proba(rows[:5])
     assert proba.shape == (5, 7) and np.all(proba[:, [0, 2, 3, 5]] == 0)
     assert list(proba.argmax(1)) == list(estimator.predict(rows[:5]))
+
+
+def test_a_compacted_forest_graph_answers_as_the_full_export_and_is_smaller(held_out, tmp_path):
+    path, model, estimator, windows = held_out
+    full = write_model(tmp_path / 'full.json', estimator, 'extra_trees', 'online', model.spec, 'left', None,
+                       model.manifest.envelope, {}, {}, windows[:100], compact=False)
+    assert full.manifest.graph.onnx_bytes > 1.5 * model.manifest.graph.onnx_bytes
+    np.testing.assert_array_equal(full.predict_proba(windows), model.predict_proba(windows))
