@@ -33,7 +33,7 @@ from desk_ros.classifiers import SklearnPredictor, make_classifier, single_threa
 from desk_ros.dataset import build
 from desk_ros.decoder import TaskDecoder
 from desk_ros.live import recognizer_command, stop_node
-from desk_ros.model import ModelError, RecognitionModel, default_model_path, load_model
+from desk_ros.model import RecognitionModel, default_model_path, load_model
 from desk_ros.model_export import input_envelope, write_model
 from desk_ros.readers import load_folder
 from desk_ros.recognizer import OnlineRecognizer
@@ -131,18 +131,30 @@ def extra_windows_cost(trials: list, bags: list, shipped: RecognitionModel, work
     baseline = write_model(path, estimator, shipped.classifier, 'online', spec, shipped.reference_arm,
                            shipped.task_model, input_envelope(trials, spec), {}, {'data_source': 'benchmark baseline'},
                            data.features)
-    samples = {'baseline': [], 'shipped': []}
-    for contents in bags:
-        for name, model in (('baseline', baseline), ('shipped', shipped)):
-            samples[name].append(timed_replay(contents, model)[0])
-        if sum(map(len, samples['shipped'])) >= min_frames:
-            break
-    for name, label in (('baseline', f'{spec.name} (baseline, trained here)'),
-                        ('shipped', f'shipped: {shipped.spec.name}')):
-        t = np.concatenate(samples[name]) * 1e3
-        rows.append(dict(benchmark='per frame, extra windows cost, onnxruntime', variant=label, frames=len(t),
+    times = timed_in_turn(bags, {f'{spec.name} (baseline, trained here)': baseline,
+                                 f'shipped: {shipped.spec.name}': shipped}, min_frames)
+    for name, t in times.items():
+        rows.append(dict(benchmark='per frame, extra windows cost, onnxruntime', variant=name, frames=len(t),
                          p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
     return path
+
+
+def timed_in_turn(bags: list, models: dict, min_frames: int) -> dict:
+    """Milliseconds per labelled frame of each model, the models timed in turn bag by bag (the machine drifts)."""
+    samples = {name: [] for name in models}
+    for contents in bags:
+        for name, model in models.items():
+            samples[name].append(timed_replay(contents, model)[0])
+        if sum(map(len, next(iter(samples.values())))) >= min_frames:
+            break
+    return {name: np.concatenate(s) * 1e3 for name, s in samples.items()}
+
+
+def compared_per_frame(bags: list, models: dict, min_frames: int, rows: list) -> None:
+    """Per frame on onnxruntime: the shipped model beside the models given with --compare-model."""
+    for name, t in timed_in_turn(bags, models, min_frames).items():
+        rows.append(dict(benchmark='per frame, shipped and compared models, onnxruntime', variant=name,
+                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
 
 
 def offline_replay(contents, path: Path, models: list, rows: list) -> None:
@@ -267,13 +279,18 @@ def main(argv=None) -> int:
     parser.add_argument('--domain-id', type=int, default=77)
     parser.add_argument('--dds-rounds', type=int, default=2, help='DDS runs per model and rate, in turn')
     parser.add_argument('--footprint-rounds', type=int, default=3, help='fresh processes per model for the footprint')
+    parser.add_argument('--compare-model', action='append', default=[], metavar='NAME=MANIFEST',
+                        help='another model run beside the shipped one (footprint, per frame, 100 Hz DDS)')
     parser.add_argument('--skip-dds', action='store_true')
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
     model = args.model or default_model_path()
     try:
         shipped = load_model(model, protocol='online')
-    except ModelError as exc:
+        compare = {name: Path(path) for name, path in (item.split('=', 1) for item in args.compare_model)}
+        for path in compare.values():
+            load_model(path, protocol='online')
+    except ValueError as exc:     # a ModelError, or NAME=MANIFEST without its '='
         print(f'benchmark: {exc}', file=sys.stderr)
         return 2
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
@@ -294,9 +311,13 @@ def main(argv=None) -> int:
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
         slow, not_compacted = sklearn_counterpart(trials, shipped, work)
-        footprint({'shipped': model, 'same forest, graph not compacted': not_compacted}, args.footprint_rounds, rows)
+        footprint({'shipped': model, 'same forest, graph not compacted': not_compacted, **compare},
+                  args.footprint_rounds, rows)
         models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
+        if compare:
+            compared_per_frame(bags, {'shipped': shipped, **{name: load_model(path) for name, path in compare.items()}},
+                               args.frames, rows)
         baseline = extra_windows_cost(trials, bags, shipped, work, args.frames, rows)
         offline_replay(bags[0], paths[0], models, rows)
         if not args.skip_dds:
@@ -304,10 +325,10 @@ def main(argv=None) -> int:
             if baseline is not None:
                 nodes['baseline, main window only'] = baseline
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
-                # the uncompacted graph only at 100 Hz: it differs in memory, not in what it computes
-                compare = dict(nodes, **({'graph not compacted': not_compacted} if rate == 100.0 else {}))
+                # the compared models only at 100 Hz: the footprint and latency rows are what they are for
+                runs = dict(nodes, **(compare if rate == 100.0 else {}))
                 for _ in range(args.dds_rounds):          # the models in turn: the machine drifts
-                    for name, path in compare.items():
+                    for name, path in runs.items():
                         end_to_end(path, rate, args.seconds, parameters, args.domain_id, rows, name)
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -65,6 +65,7 @@ class RecognizerNode(Node):
         self.reference_arrival: Optional[float] = None     # monotonic time of the newest reference pose
         self.published = 0
         self._rate_base = (time.monotonic(), Counter())
+        return_freed_heap()   # what building the session freed; RSS from here on is the node's own
         self.get_logger().info(f'loaded {get("model")}: {model.classifier} through {model.backend}, '
                                f'{model.spec.name}, '
                                f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}')
@@ -194,7 +195,6 @@ def main(args=None) -> int:
         # its full passes do not land inside a frame
         gc.collect()
         gc.freeze()
-        return_freed_heap()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

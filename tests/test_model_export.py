@@ -77,3 +77,22 @@ def test_a_compacted_forest_graph_answers_as_the_full_export_and_is_smaller(held
                        model.manifest.envelope, {}, {}, windows[:100], compact=False)
     assert full.manifest.graph.onnx_bytes > 1.5 * model.manifest.graph.onnx_bytes
     np.testing.assert_array_equal(full.predict_proba(windows), model.predict_proba(windows))
+
+
+def test_the_benchmark_refuses_a_pickle_under_a_model_name_and_runs_none_of_it(tmp_path):
+    import pickle
+    import subprocess
+    import sys
+    from pathlib import Path
+    marker = tmp_path / 'payload-ran'
+
+    class Payload:
+        def __reduce__(self):
+            return Path.touch, (marker,)
+    evil = tmp_path / 'model.json'
+    evil.write_bytes(pickle.dumps(Payload()))
+    bench = Path(__file__).resolve().parents[1] / 'bench' / 'benchmark.py'
+    done = subprocess.run([sys.executable, str(bench), '--model', str(evil), '--skip-dds'], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 2 and 'looks like a pickle' in done.stderr and 'Traceback' not in done.stderr
+    assert not marker.exists()
