@@ -163,6 +163,7 @@ class OnnxPredictor:
         self.input_name, self.output = graph.input_name, graph.output_name
         self.class_indices = np.asarray(graph.class_indices, dtype=int)
         self.n_classes = n_classes
+        self.all_classes_in_order = np.array_equal(self.class_indices, np.arange(n_classes))
         try:
             probe = self.session.run([self.output], {graph.input_name: np.zeros((2, n_features), np.float32)})[0]
         except Exception as exc:  # a graph that parses but cannot run
@@ -176,7 +177,7 @@ class OnnxPredictor:
         """Probabilities (n, classes of the manifest) of feature rows (n, d)."""
         x = np.ascontiguousarray(features, dtype=np.float32)
         proba = self.session.run([self.output], {self.input_name: x})[0]
-        return class_probabilities(proba, self.class_indices, self.n_classes)
+        return proba if self.all_classes_in_order else class_probabilities(proba, self.class_indices, self.n_classes)
 
 
 @dataclass
