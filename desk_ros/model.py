@@ -186,9 +186,7 @@ class RecognitionModel:
 
     manifest: Manifest
     predictor: Predictor
-    source: str = ''
     backend: str = 'onnxruntime'
-    warnings: list = field(default_factory=list)
 
     @property
     def spec(self) -> FeatureSpec:
@@ -272,7 +270,7 @@ def load_model(path, protocol: Optional[str] = None, variant: Optional[str] = No
     onnx = read_graph(path, manifest.graph)
     predictor = OnnxPredictor(onnx, manifest.graph, manifest.spec.size, len(manifest.classes),
                               str(path.parent / manifest.graph.file))
-    return RecognitionModel(manifest, predictor, str(path))
+    return RecognitionModel(manifest, predictor)
 
 
 def read_manifest(path: Path) -> Manifest:

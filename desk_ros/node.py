@@ -69,8 +69,6 @@ class RecognizerNode(Node):
         self.get_logger().info(f'loaded {get("model")}: {model.classifier} through {model.backend}, '
                                f'{model.spec.name}, '
                                f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}')
-        for warning in model.warnings:
-            self.get_logger().warning(warning)
 
     def _declare(self) -> None:
         def number(name, value, low, high, text):
@@ -175,9 +173,8 @@ class RecognizerNode(Node):
         notes = ([f'{rejected} input messages rejected'] if rejected else []) + (
             [f'about {missing} input samples missing (estimated from gaps in their stamps) in the last '
              f'{elapsed:.1f} s'] if missing else [])
-        warnings = self.core.model.warnings
-        level = DiagnosticStatus.OK if not (reason or notes or warnings) else DiagnosticStatus.WARN
-        message = '; '.join([reason or 'classifying'] + notes + warnings)
+        level = DiagnosticStatus.OK if not (reason or notes) else DiagnosticStatus.WARN
+        message = '; '.join([reason or 'classifying'] + notes)
         status = DiagnosticStatus(level=level, name='desk_ros: recognizer', hardware_id='desk_ros',
                                   message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[status])
