@@ -92,12 +92,17 @@ def unwrap_angles(rpy: np.ndarray) -> np.ndarray:
     return np.unwrap(rpy, axis=0)
 
 
+def opening_from_reading(raw, closed: float, open_: float):
+    """A gripper reading mapped linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped)."""
+    return (np.asarray(raw, dtype=float) - closed) / (open_ - closed)
+
+
 def normalise_opening(raw: np.ndarray, closed: float, open_: float) -> tuple[np.ndarray, int]:
     """Map a gripper reading from [closed, open_] to [0, 1].
 
     Returns the clipped opening and how many readings lay outside the range.
     """
-    opening = (np.asarray(raw, dtype=float) - closed) / (open_ - closed)
+    opening = opening_from_reading(raw, closed, open_)
     outside = int(np.count_nonzero((opening < -1e-9) | (opening > 1 + 1e-9)))
     return np.clip(opening, 0.0, 1.0), outside
 

@@ -37,8 +37,18 @@ class GapDetector:
         self._run = 0
         self._first_steps = []
 
-    def push(self, stamp: float) -> int:
-        """Record the next stamp; returns the samples estimated missing just before it (0: none)."""
+    def restart(self) -> None:
+        """Start the stream over (time was re-based): the next stamp opens it, the usual step stays."""
+        self.last = None
+        self._run = 0
+
+    def push(self, stamp: float, lost: int = 0) -> int:
+        """Record the next stamp; returns the samples estimated missing just before it (0: none).
+
+        ``lost`` is how many messages the transport says were lost just
+        before this one (publisher sequence numbers): the estimate is at
+        least that, and such a step is not taken for a change of rate.
+        """
         last = self.last
         if last is not None and stamp <= last:
             if stamp < last - self.jump_back_s:
@@ -53,17 +63,44 @@ class GapDetector:
             if len(self._first_steps) == WARM_UP_STEPS:
                 self.step = float(np.median(self._first_steps))
             return 0
-        if step <= GAP_FACTOR * self.step:
+        if step <= GAP_FACTOR * self.step and not lost:
             self.step += SMOOTHING * (step - self.step)
             self._run = 0
             return 0
-        missing = max(1, int(round(step / self.step)) - 1)
-        self._run += 1
-        if self._run >= RATE_CHANGE_RUN:
-            self.step, self._run = step, 0
+        missing = max(1, int(round(step / self.step)) - 1, lost)
+        if lost:
+            self._run = 0
+        else:
+            self._run += 1
+            if self._run >= RATE_CHANGE_RUN:
+                self.step, self._run = step, 0
         self.gaps += 1
         self.missing += missing
         return missing
+
+
+class SequenceGaps:
+    """Messages lost in transport, from the publisher's sequence numbers.
+
+    Exact when one publisher feeds the topic; a number at or below the
+    previous one means another (or a restarted) publisher, and the count
+    starts over without counting anything.
+    """
+
+    def __init__(self):
+        self.last: Optional[int] = None
+        self.lost = 0
+
+    def push(self, sequence: Optional[int]) -> int:
+        """Record the next message's sequence number (None or 0: unknown); returns how many were lost before it."""
+        if not sequence:
+            return 0
+        last, self.last = self.last, sequence
+        if last is None or sequence <= last:
+            return 0
+        lost = sequence - last - 1
+        self.lost += lost
+        return lost
 
 
 def count_gaps(stamps: np.ndarray) -> tuple[int, int]:

@@ -33,7 +33,7 @@ from desk_ros.frames import FEATURE_CHANNELS
 from desk_ros.trial import ARMS, SURGEME_NAMES
 
 SCHEMA = 'desk_ros.model'
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2   # 2: the input envelope gained the gripper statistics
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20           # a manifest is a few kB
@@ -82,6 +82,9 @@ class InputEnvelope:
     mean: tuple
     std: tuple
     samples: int
+    gripper_both_closed_max: float   # largest share of a training trial with both grippers closed
+    gripper_both_open_min: float     # smallest share of a training trial with both open (what inverted grippers show as closed)
+    gripper_hold_max_s: float        # longest time a gripper reading stayed unchanged in a training trial
 
 
 @dataclass(frozen=True)
@@ -388,7 +391,8 @@ def _task_model(t: '_Fields', k: int) -> TaskModel:
 
 
 def _envelope(e: '_Fields', channels: tuple) -> InputEnvelope:
-    e.only({'channels', 'minimum', 'maximum', 'low', 'high', 'mean', 'std', 'samples'})
+    e.only({'channels', 'minimum', 'maximum', 'low', 'high', 'mean', 'std', 'samples', 'gripper_both_closed_max',
+            'gripper_both_open_min', 'gripper_hold_max_s'})
     if e.strings('channels', len(channels), len(channels)) != channels:
         e.fail('channels', 'are not the manifest\'s channels')
     n = len(channels)
@@ -397,7 +401,9 @@ def _envelope(e: '_Fields', channels: tuple) -> InputEnvelope:
     if not all(a <= b <= c <= d for a, b, c, d in zip(values['minimum'], values['low'], values['high'],
                                                        values['maximum'])):
         e.fail('', 'needs minimum <= low <= high <= maximum on every channel')
-    return InputEnvelope(channels, std=std, samples=e.integer('samples', 1, 10 ** 12), **values)
+    gripper = {key: e.number(key, 0.0, 1.0) for key in ('gripper_both_closed_max', 'gripper_both_open_min')}
+    return InputEnvelope(channels, std=std, samples=e.integer('samples', 1, 10 ** 12),
+                         gripper_hold_max_s=e.number('gripper_hold_max_s', 0.0, 1e6), **values, **gripper)
 
 
 def _graph(g: '_Fields', k: int) -> GraphFile:
@@ -560,6 +566,9 @@ def model_card(manifest: Manifest, name: str) -> str:
     e = m.envelope
     lines += [f'| {c} | {lo:.4g} | {hi:.4g} | {mu:.4g} | {sd:.3g} |'
               for c, lo, hi, mu, sd in zip(e.channels, e.low, e.high, e.mean, e.std)]
+    lines += ['', f'Grippers: both closed on at most {100 * e.gripper_both_closed_max:.1f} % of a trial, both open '
+              f'on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged for at most '
+              f'{e.gripper_hold_max_s:.1f} s.']
     lines += ['', '## Metrics (held-out data, see the report for protocol)', '']
     lines += [f'- {key}: {value}' for key, value in m.metrics.items()] or ['- none recorded']
     lines += ['', '## Library versions at training', '']

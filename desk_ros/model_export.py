@@ -21,7 +21,9 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.dataset import REFERENCE_ARM
 from desk_ros.decoder import TaskModel
+from desk_ros.envelope import gripper_shares, longest_hold
 from desk_ros.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
 from desk_ros.frames import FEATURE_CHANNELS, wrap_near
 from desk_ros.model import (MANIFEST_SUFFIX, GraphFile, InputEnvelope, Manifest, ModelError, RecognitionModel,
@@ -33,10 +35,12 @@ INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
 AGREEMENT_REQUIRED = 0.999      # share of rows on which the ONNX graph must pick the estimator's class
 
 
-def input_envelope(trials: list, spec: FeatureSpec) -> InputEnvelope:
+def input_envelope(trials: list, spec: FeatureSpec, reference_arm: str = REFERENCE_ARM) -> InputEnvelope:
     """Per-channel statistics of every common frame of ``trials`` (left arm's channels, then right's).
 
     Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
+    The gripper statistics pair each reference-arm sample with the other
+    arm's newest reading, as the live recognizer sees them.
     """
     columns = [np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)]
     for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
@@ -44,7 +48,21 @@ def input_envelope(trials: list, spec: FeatureSpec) -> InputEnvelope:
     stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
     return InputEnvelope(FEATURE_CHANNELS, minimum=stat(np.min), maximum=stat(np.max),
                          low=stat(lambda c: np.percentile(c, 0.1)), high=stat(lambda c: np.percentile(c, 99.9)),
-                         mean=stat(np.mean), std=stat(np.std), samples=int(min(len(c) for c in columns)))
+                         mean=stat(np.mean), std=stat(np.std), samples=int(min(len(c) for c in columns)),
+                         **_gripper_statistics(trials, reference_arm))
+
+
+def _gripper_statistics(trials: list, reference_arm: str) -> dict:
+    shares, holds = [], []
+    for trial in trials:
+        reference = trial.arms[reference_arm]
+        (other,) = [trial.arms[a] for a in ARMS if a != reference_arm]
+        newest = np.searchsorted(other.time, reference.time, side='right') - 1
+        paired = newest >= 0
+        shares.append(gripper_shares(reference.frame[paired, 6], other.frame[newest[paired], 6]))
+        holds += [longest_hold(trial.arms[a].time, trial.arms[a].frame[:, 6]) for a in ARMS]
+    return {'gripper_both_closed_max': max(s[0] for s in shares),
+            'gripper_both_open_min': min(s[1] for s in shares), 'gripper_hold_max_s': max(holds)}
 
 
 def training_versions() -> dict:

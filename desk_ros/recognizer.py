@@ -7,17 +7,24 @@ builds the online training rows, so training and inference cannot drift.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from enum import IntEnum
 from typing import Optional
 
 import numpy as np
 
 from desk_ros.decoder import TaskDecoder
+from desk_ros.envelope import EnvelopeMonitor
 from desk_ros.features import causal_series_features
-from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix, wrap_near
+from desk_ros.frames import matrix_from_quaternion, opening_from_reading, rpy_from_matrix, wrap_near
 from desk_ros.gaps import GapDetector
 from desk_ros.model import RecognitionModel
+from desk_ros.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.trial import ARMS
+
+POSITION_LIMIT_M = 10.0      # a tool further than this from the robot's origin on any axis is implausible
+QUATERNION_TOLERANCE = 0.1   # a quaternion whose norm is off 1 by more than this is refused
+GRIPPER_TOLERANCE = 0.1      # a reading this share of the range beyond closed/open is clipped (and counted)
 
 
 class ArmBuffer:
@@ -70,6 +77,32 @@ class ArmBuffer:
 INPUT_KINDS = ('pose', 'gripper')
 
 
+class Health(IntEnum):
+    """How well the recognizer is doing; the values are diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+# why a window was not classified: counter, and how bad that is
+NOT_READY_LEVEL = {'skipped_window_not_full': Health.WARN, 'skipped_stale': Health.ERROR,
+                   'skipped_gripper_silent': Health.ERROR, 'skipped_clock_skew': Health.ERROR,
+                   'waiting_gripper': Health.WARN}
+
+
+@dataclass(frozen=True)
+class RecognizerStatus:
+    """A snapshot of the recognizer for diagnostics: what it does now and what it counted so far."""
+
+    health: Health
+    reason: str
+    counts: dict
+    newest_pose: dict        # arm -> newest accepted pose stamp (-inf: none)
+    newest_gripper: dict     # arm -> newest accepted gripper stamp (-inf: none)
+    unlike_training: list = field(default_factory=list)   # the envelope monitor's findings
+
+
 def per_topic(counts: dict, prefix: str) -> dict:
     """The per-input counters ``<prefix>_<arm>_<kind>`` of :class:`OnlineRecognizer` keyed by ``<arm>/<kind>``."""
     return {f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0)) for arm in ARMS for kind in INPUT_KINDS}
@@ -106,18 +139,32 @@ def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
 class OnlineRecognizer:
     """Causal windows over both arms, classified by a model (:class:`~desk_ros.model.RecognitionModel`).
 
-    ``push_pose`` and ``push_gripper`` take header stamps in seconds. A
-    pose of the reference arm triggers classification when
-    ``trigger='reference'``; otherwise call :meth:`classify`. A stamp more
-    than ``jump_back_s`` older than an arm's newest one (a looping bag)
-    resets every buffer; a smaller step back is rejected as out of order.
-    Gaps in each input's stamps are counted (``gaps_<arm>_<kind>``) with
-    the samples estimated missing in them (``missing_<arm>_<kind>``): input
-    lost on the way or never sent.
+    ``push_pose`` and ``push_gripper`` take header stamps in seconds; the
+    gripper takes its raw reading, mapped through ``gripper_range``
+    (closed, open) to an opening in [0, 1]. A pose of the reference arm
+    triggers classification when ``trigger='reference'``; otherwise call
+    :meth:`classify`. Every sample is checked in this order, and a refused
+    one is counted under ``rejected_<why>_<arm>_<kind>`` and changes nothing:
+
+    1. finite values; a position within :data:`POSITION_LIMIT_M`; a unit
+       quaternion (within :data:`QUATERNION_TOLERANCE`); a gripper reading
+       within its range (readings up to :data:`GRIPPER_TOLERANCE` of the
+       range beyond it are clipped and counted as ``clipped_*``);
+    2. its stamp, by the rule of :mod:`desk_ros.timeline` (unset stamps and
+       outliers refused; a confirmed jump resets the window, ``time_jumps``);
+    3. poses in order per arm (``out_of_order``).
+
+    A window is classified only when every input is alive: each arm's pose
+    and gripper have a sample no older than ``staleness_limit_s`` before the
+    window's end. Otherwise the recognizer stays silent and says why
+    (:meth:`status`). Gaps in each input's stamps are counted (``gaps_*``)
+    with the samples estimated missing in them (``missing_*``); messages
+    the transport reports lost are passed as ``lost`` (``lost_*``).
     """
 
     def __init__(self, model: RecognitionModel, staleness_limit_s: float = 0.5, trigger: str = 'reference',
-                 max_rate_hz: float = 1000.0, jump_back_s: float = 0.5, decode: Optional[bool] = None):
+                 max_rate_hz: float = 1000.0, decode: Optional[bool] = None,
+                 gripper_range: tuple = (0.0, 1.0), jump_limit_s: float = JUMP_LIMIT_S):
         if decode is None:
             decode = model.task_model is not None
         if decode and model.task_model is None:
@@ -130,18 +177,45 @@ class OnlineRecognizer:
         self.model = model
         self.spec = model.spec
         self.reference_arm = model.reference_arm
-        self.staleness_limit_s = staleness_limit_s
         self.trigger = trigger
-        self.jump_back_s = jump_back_s
-        capacity = int(np.ceil((self.spec.history_seconds + staleness_limit_s) * max_rate_hz)) + 16
-        self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        self.max_rate_hz = max_rate_hz
+        self.timeline = Timeline(jump_limit_s)
+        self.monitor = EnvelopeMonitor(model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm)
         self.opening = {arm: None for arm in ARMS}
-        self.gap_detectors = {(arm, kind): GapDetector(jump_back_s) for arm in ARMS for kind in INPUT_KINDS}
+        self.gripper_stamp = {arm: -np.inf for arm in ARMS}
+        self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
-        self.last_reason = 'no input yet'
+        self.condition = (Health.WARN, 'no input yet')
         self.last_classified = -np.inf
+        self.set_gripper_range(*gripper_range)
+        self.buffers = {}
+        self.set_staleness_limit(staleness_limit_s)
 
-    def reset(self) -> None:
+    @property
+    def last_reason(self) -> str:
+        """Why the newest window was or was not classified."""
+        return self.condition[1]
+
+    def set_gripper_range(self, closed: float, open_: float) -> None:
+        """The raw gripper readings of a closed and an open gripper (they must differ)."""
+        if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
+            raise ValueError(f'gripper closed ({closed}) and open ({open_}) readings must be finite and differ')
+        self.gripper_range = (float(closed), float(open_))
+        self.monitor.reset_gripper_statistics()
+
+    def set_staleness_limit(self, seconds: float) -> None:
+        """How old an input's newest sample may be; the buffers are resized (and emptied) when it grows."""
+        if not seconds > 0:
+            raise ValueError(f'staleness limit must be positive, not {seconds}')
+        self.staleness_limit_s = float(seconds)
+        capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
+        if not self.buffers:
+            self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        elif any(b.capacity < capacity for b in self.buffers.values()):
+            self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+            self.reset(f'staleness limit raised to {seconds:g} s: buffers resized, window refilling')
+
+    def reset(self, reason: str) -> None:
         """Forget all pose samples; the newest gripper readings stay the arms' state."""
         for arm in ARMS:
             self.buffers[arm].clear()
@@ -149,56 +223,101 @@ class OnlineRecognizer:
             self.decoder.reset()
         self.last_classified = -np.inf
         self.counts['resets'] += 1
+        self.condition = (Health.WARN, reason)
 
-    def push_gripper(self, arm: str, stamp: float, opening: float) -> bool:
-        """Record an arm's gripper opening in [0, 1]; False if rejected."""
-        self.counts[f'received_{arm}_gripper'] += 1
-        if not np.isfinite(opening) or not np.isfinite(stamp):
-            self.counts[f'rejected_nonfinite_{arm}_gripper'] += 1
+    def status(self) -> RecognizerStatus:
+        """A snapshot for diagnostics; the range checks of the envelope start their next period."""
+        newest = max([b.last for b in self.buffers.values()] + list(self.gripper_stamp.values()))
+        return RecognizerStatus(self.condition[0], self.condition[1], dict(self.counts),
+                                {arm: self.buffers[arm].last for arm in ARMS}, dict(self.gripper_stamp),
+                                self.monitor.warnings(newest if np.isfinite(newest) else None))
+
+    def reject(self, arm: str, kind: str, why: str) -> None:
+        """Count a refused sample of one input (also for checks the caller makes, e.g. an empty message)."""
+        self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
+
+    def push_gripper(self, arm: str, stamp: float, reading: float, lost: int = 0) -> bool:
+        """Record an arm's raw gripper reading; False if rejected."""
+        if not self._received(arm, 'gripper', lost, np.isfinite(reading) and np.isfinite(stamp)):
             return False
-        if self.buffers[arm].last - self.jump_back_s <= stamp <= self.buffers[arm].last:
+        opening = float(opening_from_reading(reading, *self.gripper_range))
+        if not -GRIPPER_TOLERANCE <= opening <= 1 + GRIPPER_TOLERANCE:
+            self.reject(arm, 'gripper', 'out_of_range')
+            return False
+        if not self._accept_time(arm, 'gripper', stamp):
+            return False
+        if not 0.0 <= opening <= 1.0:
+            self.counts[f'clipped_{arm}_gripper'] += 1
+            opening = min(max(opening, 0.0), 1.0)
+        if stamp <= self.buffers[arm].last:
             # the pose of this stamp (or a later one) already used the previous opening
             self.counts[f'late_{arm}_gripper'] += 1
-        self._count_gap(arm, 'gripper', stamp)
-        self.opening[arm] = float(min(max(opening, 0.0), 1.0))
+        self._count_gap(arm, 'gripper', stamp, lost)
+        self.opening[arm] = opening
+        self.gripper_stamp[arm] = max(self.gripper_stamp[arm], stamp)
+        self.monitor.push_gripper(arm, stamp, opening)
         return True
 
-    def push_pose(self, arm: str, stamp: float, position, quaternion_xyzw) -> Optional[Recognition]:
+    def push_pose(self, arm: str, stamp: float, position, quaternion_xyzw, lost: int = 0) -> Optional[Recognition]:
         """Record a pose; returns a recognition when this pose triggers one."""
-        self.counts[f'received_{arm}_pose'] += 1
         values = np.concatenate([np.asarray(position, dtype=float), np.asarray(quaternion_xyzw, dtype=float)])
-        if not (np.all(np.isfinite(values)) and np.isfinite(stamp)):
-            self.counts[f'rejected_nonfinite_{arm}_pose'] += 1
+        if not self._received(arm, 'pose', lost, np.all(np.isfinite(values)) and np.isfinite(stamp)):
             return None
-        if np.linalg.norm(values[3:]) < 1e-6:
-            self.counts[f'rejected_zero_quaternion_{arm}_pose'] += 1
+        if np.max(np.abs(values[:3])) > POSITION_LIMIT_M:
+            self.reject(arm, 'pose', 'implausible_position')
+            return None
+        if abs(np.linalg.norm(values[3:]) - 1.0) > QUATERNION_TOLERANCE:
+            self.reject(arm, 'pose', 'non_unit_quaternion')
+            return None
+        if not self._accept_time(arm, 'pose', stamp):
             return None
         if self.opening[arm] is None:
             self.counts[f'waiting_gripper_{arm}'] += 1
-            self.last_reason = f'no gripper reading yet for the {arm} arm'
+            self.condition = (Health.WARN, f'no gripper reading yet for the {arm} arm')
             return None
         buffer = self.buffers[arm]
         if stamp <= buffer.last:
-            if stamp >= buffer.last - self.jump_back_s:
-                self.counts[f'rejected_out_of_order_{arm}_pose'] += 1
-                return None
-            self.reset()
-            self.last_reason = f'time jumped back on the {arm} arm: window reset'
+            self.reject(arm, 'pose', 'out_of_order')
+            return None
         if stamp <= self.last_classified:
             # a window ending at a later stamp was classified without this sample
             self.counts[f'late_{arm}_pose'] += 1
-        self._count_gap(arm, 'pose', stamp)
+        self._count_gap(arm, 'pose', stamp, lost)
         frame = pose_frame(values[:3], values[3:], self.opening[arm])
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
             frame[3:6] = wrap_near(frame[3:6], buffer.newest_frame[3:6])
         buffer.push(stamp, frame)
+        self.monitor.push_frame(arm, stamp, frame)
         if self.trigger == 'reference' and arm == self.reference_arm:
             return self.classify(stamp)
         return None
 
-    def _count_gap(self, arm: str, kind: str, stamp: float) -> None:
-        missing = self.gap_detectors[arm, kind].push(stamp)
+    def _received(self, arm: str, kind: str, lost: int, finite: bool) -> bool:
+        self.counts[f'received_{arm}_{kind}'] += 1
+        if lost:
+            self.counts[f'lost_{arm}_{kind}'] += lost
+        if not finite:
+            self.reject(arm, kind, 'nonfinite')
+        return bool(finite)
+
+    def _accept_time(self, arm: str, kind: str, stamp: float) -> bool:
+        before = self.timeline.base
+        verdict = self.timeline.check((arm, kind), stamp)
+        if verdict is Verdict.ACCEPT:
+            return True
+        if verdict is Verdict.REBASE:
+            self.counts['time_jumps'] += 1
+            for detector in self.gap_detectors.values():
+                detector.restart()
+            self.gripper_stamp = {a: -np.inf for a in ARMS}     # readings of the old timeline say nothing of the new
+            self.reset(f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset')
+            return True
+        self.reject(arm, kind, verdict.value)
+        return False
+
+    def _count_gap(self, arm: str, kind: str, stamp: float, lost: int) -> None:
+        missing = self.gap_detectors[arm, kind].push(stamp, lost)
         if missing:
             self.counts[f'gaps_{arm}_{kind}'] += 1
             self.counts[f'missing_{arm}_{kind}'] += missing
@@ -211,7 +330,14 @@ class OnlineRecognizer:
                 return ('skipped_window_not_full',
                         f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples')
             if buffer.last < stamp - self.staleness_limit_s:
-                return 'skipped_stale', f'the {arm} arm is stale: newest sample {stamp - buffer.last:.3f} s old'
+                return 'skipped_stale', f'the {arm} arm is stale: newest pose {stamp - buffer.last:.3f} s old'
+            if self.gripper_stamp[arm] < stamp - self.staleness_limit_s:
+                return ('skipped_gripper_silent', f'the {arm} gripper is silent: newest reading '
+                        f'{stamp - self.gripper_stamp[arm]:.3f} s older than the newest pose')
+            ahead = max(buffer.last, self.gripper_stamp[arm]) - stamp
+            if ahead > self.staleness_limit_s:
+                return ('skipped_clock_skew', f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
+                        f'the window\'s end ({self.reference_arm} pose)')
         return None
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
@@ -224,8 +350,9 @@ class OnlineRecognizer:
             return None
         not_ready = self.ready(stamp)
         if not_ready is not None:
-            counter, self.last_reason = not_ready
+            counter, reason = not_ready
             self.counts[counter] += 1
+            self.condition = (NOT_READY_LEVEL[counter], reason)
             return None
         features = causal_series_features([self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec)
         raw = self.model.predict_proba(features)[0]
@@ -233,5 +360,5 @@ class OnlineRecognizer:
         index = int(np.argmax(published))
         self.counts['classified'] += 1
         self.last_classified = stamp
-        self.last_reason = 'classifying'
+        self.condition = (Health.OK, 'classifying')
         return Recognition(stamp, self.model.classes[index], index, published, int(np.argmax(raw)), raw)

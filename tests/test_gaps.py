@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from desk_ros.gaps import GapDetector, count_gaps
+from desk_ros.gaps import GapDetector, SequenceGaps, count_gaps
 
 pytestmark = pytest.mark.runtime
 
@@ -35,3 +35,20 @@ def test_time_jumping_back_starts_the_stream_over_and_a_small_step_back_is_left_
     assert [detector.push(2.0 + i * 0.01) for i in range(1, 50)] == [0] * 49
     assert detector.push(2.52) == 2
     assert (detector.gaps, detector.missing) == (1, 2)
+
+
+def test_samples_the_transport_reports_lost_are_counted_and_never_taken_for_a_slower_rate():
+    detector = GapDetector()
+    for stamp in np.arange(0, 1.0, 0.01):
+        detector.push(float(stamp))
+    # overload: only every 12th message gets through, the transport says 11 were lost before each
+    for stamp in np.arange(1.0, 20.0, 0.12):
+        detector.push(float(stamp), lost=11)
+    assert detector.missing == 11 * len(np.arange(1.0, 20.0, 0.12))
+    assert detector.step == pytest.approx(0.01, rel=0.1)
+
+
+def test_publisher_sequence_numbers_count_lost_messages_and_start_over_for_a_new_publisher():
+    gaps = SequenceGaps()
+    assert [gaps.push(n) for n in (1, 2, 5, 6, 3, 4, 10, None, 0)] == [0, 0, 2, 0, 0, 0, 5, 0, 0]
+    assert gaps.lost == 7

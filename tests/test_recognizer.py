@@ -5,11 +5,12 @@ import pytest
 from desk_ros.bag import read_bag, write_bag
 from desk_ros.dataset import trigger_times
 from desk_ros.features import FeatureSpec, causal_features, domain_calibration
-from desk_ros.recognizer import ArmBuffer, OnlineRecognizer
+from desk_ros.recognizer import ArmBuffer, Health, OnlineRecognizer
 from desk_ros.replay import replay
 from model_files import forest_model
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
+T0 = 10_000.0    # stamps start here: a stamp at 0 is an unset header
 
 
 @pytest.fixture(scope='module')
@@ -31,12 +32,13 @@ def extra_windows_model(yumi, tmp_path_factory):
                         tmp_path_factory.mktemp('model') / 'extra.json', yumi.trials[:3])
 
 
-def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1)):
+def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1), gripper=0.5, grippers=True):
     """Poses (and a gripper reading before each) of still arms at ``stamps``; returns the recognitions."""
     out = []
     for stamp in stamps:
         for arm in arms:
-            recognizer.push_gripper(arm, stamp, 0.5)
+            if grippers:
+                recognizer.push_gripper(arm, stamp, gripper)
             result = recognizer.push_pose(arm, stamp, position, IDENTITY)
             if result is not None:
                 out.append(result)
@@ -55,67 +57,138 @@ def test_ring_buffer_keeps_the_newest_samples_in_order():
 
 def test_says_nothing_until_the_window_is_full_then_labels_every_reference_pose(model):
     recognizer = OnlineRecognizer(model)
-    results = feed(recognizer, np.arange(0, 3.0, 0.1))
-    assert results and results[0].stamp >= 1.5 - 1e-9
-    counter, reason = OnlineRecognizer(model).ready(0.0)
+    results = feed(recognizer, T0 + np.arange(0, 3.0, 0.1))
+    assert results and results[0].stamp >= T0 + 1.5 - 1e-9
+    counter, reason = OnlineRecognizer(model).ready(T0)
     assert counter == 'skipped_window_not_full' and 'window not full' in reason
     assert recognizer.counts['skipped_window_not_full'] == 15
-    assert [r.stamp for r in results] == pytest.approx(np.arange(1.5, 3.0, 0.1))
+    assert [r.stamp for r in results] == pytest.approx(T0 + np.arange(1.5, 3.0, 0.1))
     assert results[0].probabilities.sum() == pytest.approx(1.0)
 
 
 def test_a_window_already_labelled_is_not_labelled_again(model):
     recognizer = OnlineRecognizer(model, trigger='rate')
-    feed(recognizer, np.arange(0, 2.0, 0.1))
+    feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     first = recognizer.classify()
-    assert first is not None and first.stamp == pytest.approx(1.9)
-    assert recognizer.classify() is None and recognizer.classify(1.5) is None   # no newer reference pose
+    assert first is not None and first.stamp == pytest.approx(T0 + 1.9)
+    assert recognizer.classify() is None and recognizer.classify(T0 + 1.5) is None   # no newer reference pose
     assert recognizer.counts['skipped_no_new_input'] == 2
     assert recognizer.last_reason == 'classifying'
-    feed(recognizer, [2.0])
-    assert recognizer.classify().stamp == pytest.approx(2.0)
+    feed(recognizer, [T0 + 2.0])
+    assert recognizer.classify().stamp == pytest.approx(T0 + 2.0)
 
 
 def test_a_stale_arm_silences_the_recognizer_and_says_which(model):
     recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
-    feed(recognizer, np.arange(0, 2.0, 0.1))
-    assert feed(recognizer, np.arange(2.0, 3.0, 0.1), arms=('left',)) != []  # right still fresh until 2.4
-    assert recognizer.classify(3.0) is None
+    feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
+    assert feed(recognizer, T0 + np.arange(2.0, 3.0, 0.1), arms=('left',)) != []  # right still fresh until 2.4
+    assert recognizer.classify(T0 + 3.0) is None
     assert 'right arm is stale' in recognizer.last_reason
     assert recognizer.counts['skipped_stale'] > 0
+    assert recognizer.status().health == Health.ERROR
 
 
-def test_time_jumping_back_resets_the_window(model):
+def test_a_silent_gripper_silences_the_recognizer_while_its_poses_still_arrive(model):
+    recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
+    assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
+    quiet = feed(recognizer, T0 + np.arange(2.0, 5.0, 0.1), grippers=False)
+    assert [r.stamp for r in quiet] == pytest.approx(T0 + np.arange(2.0, 2.45, 0.1))   # until the limit
+    status = recognizer.status()
+    assert status.health == Health.ERROR and 'left gripper is silent' in status.reason
+    assert recognizer.counts['skipped_gripper_silent'] == 25
+    assert feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK   # back at once
+
+
+def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timeline_is_confirmed(model):
     recognizer = OnlineRecognizer(model)
     assert feed(recognizer, np.arange(100.0, 102.0, 0.1))
     assert feed(recognizer, np.arange(10.0, 11.0, 0.1)) == []   # the window refills first
-    assert recognizer.counts['resets'] == 1
+    assert recognizer.counts['resets'] == recognizer.counts['time_jumps'] == 1
+    assert recognizer.counts['rejected_stamp_outlier_left_pose'] == 2   # 10.0 and 10.1, before the 0.2 s proof
     assert feed(recognizer, np.arange(11.0, 12.0, 0.1))
+    assert sum(v for k, v in recognizer.counts.items() if k.startswith('missing')) == 0
+
+
+def labels_of(results):
+    return [(r.stamp, r.index) for r in results]
+
+
+def test_a_single_sample_stamped_zero_or_far_away_is_rejected_and_changes_no_label(model):
+    stamps = T0 + np.arange(0, 4.0, 0.1)
+    clean = labels_of(feed(OnlineRecognizer(model), stamps))
+    recognizer = OnlineRecognizer(model)
+    out = feed(recognizer, stamps[:20])
+    for stamp in (0.0, T0 + 3600.0, T0 - 7200.0):     # unset, an hour ahead, two hours back
+        out += feed(recognizer, [stamp])
+    out += feed(recognizer, stamps[20:])
+    assert labels_of(out) == clean
+    counts = recognizer.counts
+    assert counts['rejected_unset_stamp_left_pose'] == counts['rejected_unset_stamp_right_gripper'] == 1
+    assert counts['rejected_stamp_outlier_left_pose'] == 2 and counts['resets'] == 0
+    assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
+
+
+def test_every_input_jumping_forward_by_hours_is_one_jump_not_a_million_missing_samples(model):
+    recognizer = OnlineRecognizer(model)
+    assert feed(recognizer, T0 + np.arange(0, 2.0, 0.01))
+    assert feed(recognizer, T0 + 3 * 3600 + np.arange(0, 2.0, 0.01))
+    counts = recognizer.counts
+    assert counts['time_jumps'] == 1 and 'time jumped by +10798' not in recognizer.last_reason
+    assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
+
+
+def test_one_input_whose_clock_disagrees_is_rejected_alone_and_cannot_move_the_others(model):
+    recognizer = OnlineRecognizer(model)
+    assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
+    for stamp in T0 + np.arange(2.0, 4.0, 0.1):
+        recognizer.push_gripper('right', stamp + 30.0, 0.5)      # the right gripper's clock runs 30 s ahead
+        recognizer.push_gripper('left', stamp, 0.5)
+        recognizer.push_pose('right', stamp, (0.3, 0.0, 0.1), IDENTITY)
+        recognizer.push_pose('left', stamp, (0.3, 0.0, 0.1), IDENTITY)
+    assert recognizer.counts['rejected_stamp_outlier_right_gripper'] == 20 and recognizer.counts['time_jumps'] == 0
+    assert 'right gripper is silent' in recognizer.last_reason
+
+
+def test_an_input_a_little_ahead_of_the_others_stops_the_labels_as_a_clock_disagreement(model):
+    recognizer = OnlineRecognizer(model)
+    assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
+    recognizer.push_gripper('right', T0 + 4.0, 0.5)                 # 2 s ahead: within the jump limit
+    assert feed(recognizer, [T0 + 2.0]) == []
+    assert recognizer.status().health == Health.ERROR and 'clocks disagree' in recognizer.last_reason
 
 
 def test_malformed_and_out_of_order_samples_are_rejected_and_counted(model):
     recognizer = OnlineRecognizer(model)
-    feed(recognizer, np.arange(0, 2.0, 0.1))
+    feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     before = recognizer.counts['classified']
-    assert recognizer.push_pose('left', 2.1, (np.nan, 0, 0), IDENTITY) is None
-    assert recognizer.push_pose('left', 2.1, (0, 0, 0), (0, 0, 0, 0)) is None
+    t = T0 + 2.1
+    assert recognizer.push_pose('left', t, (np.nan, 0, 0), IDENTITY) is None
+    assert recognizer.push_pose('left', t, (0, 0, 0), (0, 0, 0, 0)) is None
+    assert recognizer.push_pose('left', t, (0, 0, 0), (0, 0, 0, 2.0)) is None
     assert recognizer.push_pose('left', float('inf'), (0, 0, 0), IDENTITY) is None
-    assert recognizer.push_gripper('left', 2.1, float('nan')) is False
-    assert recognizer.push_pose('left', 1.85, (0, 0, 0), IDENTITY) is None  # 0.05 s back: out of order
-    assert recognizer.counts['rejected_nonfinite_left_pose'] == 2
-    assert recognizer.counts['rejected_zero_quaternion_left_pose'] == 1
-    assert recognizer.counts['rejected_nonfinite_left_gripper'] == 1
-    assert recognizer.counts['rejected_out_of_order_left_pose'] == 1
-    assert recognizer.counts['resets'] == 0 and recognizer.counts['classified'] == before
-    assert feed(recognizer, [2.2])  # and it carries on
+    assert recognizer.push_pose('left', t, (1e6, 0, 0), IDENTITY) is None       # a million metres away
+    assert recognizer.push_pose('left', t, (300.0, 0, 0), IDENTITY) is None     # millimetres
+    for reading in (float('nan'), float('inf'), -float('inf'), 1e9, -1e9, 1.5):
+        assert recognizer.push_gripper('left', t, reading) is False
+    assert recognizer.push_gripper('left', t, 1.05) is True                     # within 10 %: clipped, counted
+    assert recognizer.opening['left'] == 1.0
+    assert recognizer.push_pose('left', T0 + 1.85, (0, 0, 0), IDENTITY) is None  # 0.05 s back: out of order
+    counts = recognizer.counts
+    assert counts['rejected_nonfinite_left_pose'] == 2
+    assert counts['rejected_non_unit_quaternion_left_pose'] == 2
+    assert counts['rejected_implausible_position_left_pose'] == 2
+    assert counts['rejected_nonfinite_left_gripper'] == 3 and counts['rejected_out_of_range_left_gripper'] == 3
+    assert counts['clipped_left_gripper'] == 1
+    assert counts['rejected_out_of_order_left_pose'] == 1
+    assert counts['resets'] == 0 and counts['classified'] == before
+    assert feed(recognizer, [T0 + 2.2])  # and it carries on
 
 
 def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(model):
     recognizer = OnlineRecognizer(model)
-    stamps = np.round(np.arange(0, 4.0, 0.05), 3)
-    feed(recognizer, stamps)
-    feed(recognizer, np.round(np.arange(4.0, 6.0, 0.05), 3)[np.r_[0, 4:40]], arms=('right',))  # 3 lost
-    feed(recognizer, np.round(np.arange(4.0, 6.0, 0.05), 3), arms=('left',))
+    feed(recognizer, np.round(T0 + np.arange(0, 4.0, 0.05), 3))
+    for i, stamp in enumerate(np.round(T0 + np.arange(4.0, 6.0, 0.05), 3)):
+        feed(recognizer, [stamp], arms=('left',) if 1 <= i <= 3 else ('left', 'right'))   # 3 right samples lost
     counts = recognizer.counts
     assert (counts['gaps_right_pose'], counts['missing_right_pose']) == (1, 3)
     assert (counts['gaps_right_gripper'], counts['missing_right_gripper']) == (1, 3)
@@ -156,8 +229,8 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, whi
 
 def test_extra_windows_wait_only_for_the_main_window_and_buffers_hold_the_longest(extra_windows_model):
     recognizer = OnlineRecognizer(extra_windows_model)
-    results = feed(recognizer, np.arange(0, 3.0, 0.1))
-    assert results[0].stamp == pytest.approx(1.5)      # the 6 s context does not delay the first label
+    results = feed(recognizer, T0 + np.arange(0, 3.0, 0.1))
+    assert results[0].stamp == pytest.approx(T0 + 1.5)      # the 6 s context does not delay the first label
     assert recognizer.buffers['left'].capacity >= 6.5 * 1000
 
 
@@ -170,7 +243,7 @@ def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_r
                                                                      task_model=learn_task_model(yumi.trials, 7))))
     plain = OnlineRecognizer(model)
     assert decoded.decoder is not None and plain.decoder is None
-    a, b = feed(decoded, np.arange(0, 4.0, 0.1)), feed(plain, np.arange(0, 4.0, 0.1))
+    a, b = feed(decoded, T0 + np.arange(0, 4.0, 0.1)), feed(plain, T0 + np.arange(0, 4.0, 0.1))
     assert [r.raw_index for r in a] == [r.index for r in b]           # the classifier's own label survives
     assert all(r.probabilities.sum() == pytest.approx(1.0) for r in a)
     assert all(r.raw_index == r.index for r in b)
