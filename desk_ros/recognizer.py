@@ -199,7 +199,7 @@ class OnlineRecognizer:
     def set_gripper_range(self, closed: float, open_: float) -> None:
         """The raw gripper readings of a closed and an open gripper (they must differ)."""
         if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
-            raise ValueError(f'gripper closed ({closed}) and open ({open_}) readings must be finite and differ')
+            raise ValueError(f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ')
         self.gripper_range = (float(closed), float(open_))
         self.monitor.reset_gripper_statistics()
 

@@ -63,7 +63,7 @@ def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
     newest = max(m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped)
     assert newest < both_until + 0.3 + 1e-6
     status = graph.diagnostics[-1].status[0]
-    assert 'right arm is stale' in status.message and status.level == b'\x01'
+    assert 'right arm is stale' in status.message and status.level == b'\x02'
     values = {kv.key: kv.value for kv in status.values}
     assert int(values['skipped_stale']) >= 10
 
@@ -99,7 +99,7 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
-    assert values['rejected_nonfinite_left_pose'] == '1' and values['rejected_zero_quaternion_left_pose'] == '1'
+    assert values['rejected_nonfinite_left_pose'] == '1' and values['rejected_non_unit_quaternion_left_pose'] == '1'
 
 
 def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
@@ -150,7 +150,7 @@ def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_inpu
     assert len(graph.stamped) == count               # no new pose, no new label
     assert node.core.counts['skipped_no_new_input'] >= 20
     status = graph.diagnostics[-1].status[0]
-    assert 'no left pose received for' in status.message and status.level == b'\x01'
+    assert 'no left pose received for' in status.message and status.level == b'\x02'
 
 
 def test_the_shipped_params_file_starts_the_node(graph):
@@ -163,7 +163,7 @@ def test_the_shipped_params_file_starts_the_node(graph):
     ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
     ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
     ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
-    ({'gripper_open': 0.0}, ValueError, 'must differ'),
+    ({'gripper_open': 0.0}, ValueError, 'must be finite and differ'),
     ({'window_seconds': 2.5}, ModelError, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),
     ({'model': '/nonexistent/model.json'}, ModelError, 'no such model file'),
 ])
