@@ -74,11 +74,13 @@ class Graph:
 
     def send(self, arm: str, stamp: float, position=(0.3, 0.0, 0.1), quaternion=(0.0, 0.0, 0.0, 1.0),
              gripper=(0.5,), core=None) -> None:
-        """Publish a gripper reading then a pose; with ``core``, wait until the node has both."""
+        """Publish a gripper reading (none when ``gripper`` is None) then a pose; with ``core``, wait until the
+        node has them."""
         sec, nsec = divmod(stamp_key(stamp), 1_000_000_000)
-        joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
-        joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec
-        self._deliver(self.gripper_pub[arm], joint, core, f'received_{arm}_gripper')
+        if gripper is not None:
+            joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
+            joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec
+            self._deliver(self.gripper_pub[arm], joint, core, f'received_{arm}_gripper')
         pose = PoseStamped()
         pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nsec
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, position)
