@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from desk_ros.dataset import REFERENCE_ARM
+from desk_ros.errors import DeskError
 from desk_ros.frames import matrix_from_rpy, quaternion_from_matrix
 from desk_ros.recognizer import stamp_key, stamp_seconds
 from desk_ros.trial import ARMS, Segment, Trial
@@ -157,11 +158,24 @@ class BagContents:
 
 
 def read_bag(path: Path) -> BagContents:
-    """Decode a bag written by :func:`write_bag` (or recorded with the same topics)."""
+    """Decode a bag written by :func:`write_bag` (or recorded with the same topics).
+
+    A bag that cannot be read (missing or broken metadata, truncated storage,
+    malformed annotation or trial messages) raises :class:`DeskError` naming it.
+    """
+    try:
+        return _read_bag(Path(path))
+    except (AnyReaderError, ReaderError, OSError, EOFError, KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, DeskError):
+            raise
+        raise DeskError(f'{path}: cannot read the bag: {type(exc).__name__}: {exc}') from exc
+
+
+def _read_bag(path: Path) -> BagContents:
     messages, segments, metadata = [], [], {}
     kinds = {pose_topic(a): (a, 'pose') for a in ARMS}
     kinds.update({gripper_topic(a): (a, 'gripper') for a in ARMS})
-    with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
+    with AnyReader([path], default_typestore=TYPESTORE) as reader:
         for conn, log_ns, raw in reader.messages():
             if conn.topic == TRIAL_TOPIC:
                 metadata = json.loads(reader.deserialize(raw, conn.msgtype).data)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Optional
 
 from desk_ros.bag import write_bag
+from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.progress import Progress
 from desk_ros.readers import FORMATS, FolderLoad, load_folder
 
@@ -31,7 +32,7 @@ def convert_folder(source: Path, output: Path, robot: Optional[str] = None, stor
     for trial in trials:
         target = output / bag_name(trial)
         if target.exists():
-            raise SystemExit(f'{target}: already exists; remove it or choose another output folder')
+            raise DeskError(f'{target}: already exists; remove it or choose another output folder')
         summaries.append(write_bag(trial, target, storage))
         progress.step(trial.name)
     return loaded, summaries
@@ -46,11 +47,25 @@ def main(argv=None) -> int:
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--trials', nargs='+', help='only these trials, e.g. S2_T1')
     args = parser.parse_args(argv)
-    loaded, summaries = convert_folder(args.input, args.output, args.robot, args.storage, args.trials)
+    try:
+        loaded, summaries = convert_folder(args.input, args.output, args.robot, args.storage, args.trials)
+    except DeskError as exc:
+        print(f'convert: {exc}', file=sys.stderr)
+        return NOT_DONE
     for summary in summaries:
         print(summary.text())
     print(f'{len(summaries)} bags written to {args.output}; reader report:\n{loaded.report.summary()}')
-    return 0
+    for note in loaded.report.notes:
+        print(f'convert: {note}', file=sys.stderr)
+    skipped = loaded.report.counts['trials_missing_kinematics']
+    if not summaries:
+        print(f'convert: no bag written from {args.input}'
+              + (f' ({skipped} trials skipped, see above)' if skipped else ''), file=sys.stderr)
+        return NOT_DONE
+    if skipped:
+        print(f'convert: {skipped} trials skipped (see above)', file=sys.stderr)
+        return PARTLY_DONE
+    return DONE
 
 
 if __name__ == '__main__':

@@ -22,6 +22,7 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.bag import read_bag
+from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.live import LiveResult, live_replay
 from desk_ros.model import ModelError, default_model_path, load_model
 from desk_ros.plots import plot_confusion_matrix
@@ -90,7 +91,7 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     """Score one bag in ``mode`` ('offline', 'live' or 'both')."""
     contents = read_bag(path)
     if not contents.segments:
-        raise SystemExit(f'{path}: the bag has no /desk/annotations messages to score against')
+        raise DeskError(f'{path}: the bag has no /desk/annotations messages to score against')
     stamps = [m.stamp for m in contents.messages]
     duration = (max(stamps) - min(stamps)) if stamps else 0.0
     started = time.perf_counter()
@@ -126,8 +127,12 @@ def _row(name: str, scores: dict) -> str:
             f'{scores["f1@25"]:.1f} | {scores["f1@50"]:.1f} |')
 
 
-def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Path:
-    """evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``."""
+def write_evaluation(results: list, out: Path, model: Path, speed: float, failed: Optional[dict] = None) -> Path:
+    """evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``.
+
+    ``failed`` maps each bag that could not be evaluated to the reason.
+    """
+    failed = failed or {}
     out.mkdir(parents=True, exist_ok=True)
     lines = [f'# desk_ros replay evaluation', '', f'- model: `{model}`', f'- live speed: {speed:g}x real time', '',
              '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | F1@25 | F1@50 |',
@@ -173,6 +178,10 @@ def write_evaluation(results: list, out: Path, model: Path, speed: float) -> Pat
                 lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
             except ImportError as exc:   # matplotlib is optional at run time
                 lines.append(f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)')
+    if failed:
+        lines += ['', f'## Bags not evaluated ({len(failed)})', '']
+        lines += [f'- `{bag}`: {reason}' for bag, reason in failed.items()]
+    record += [{'bag': str(bag), 'failed': reason} for bag, reason in failed.items()]
     (out / 'evaluation.json').write_text(json.dumps(record, indent=2), encoding='utf-8')
     path = out / 'evaluation.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
@@ -208,14 +217,21 @@ def main(argv=None) -> int:
         load_model(model, protocol='online')
     except ModelError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)
-        return 2
-    results = []
+        return NOT_DONE
+    results, failed = [], {}
     for i, bag in enumerate(args.bags, start=1):
         print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)
-        results.append(evaluate_bag(bag, model, args.mode, args.speed, args.domain_id))
-    path = write_evaluation(results, args.out, model, args.speed)
+        try:
+            results.append(evaluate_bag(bag, model, args.mode, args.speed, args.domain_id))
+        except DeskError as exc:
+            failed[bag] = str(exc)
+            print(f'evaluate: {exc}', file=sys.stderr)
+    path = write_evaluation(results, args.out, model, args.speed, failed)
     print(path.read_text())
-    return 0
+    if failed:
+        print(f'evaluate: {len(failed)} of {len(args.bags)} bags not evaluated (listed in {path})', file=sys.stderr)
+        return NOT_DONE if not results else PARTLY_DONE
+    return DONE
 
 
 if __name__ == '__main__':

@@ -28,6 +28,7 @@ from typing import Any, Optional, Protocol
 import numpy as np
 
 from desk_ros.decoder import MAX_STAGES, TaskModel
+from desk_ros.errors import DeskError
 from desk_ros.features import VARIANTS, FeatureSpec
 from desk_ros.frames import FEATURE_CHANNELS
 from desk_ros.trial import ARMS, SURGEME_NAMES
@@ -43,7 +44,7 @@ PROTOCOLS = ('online', 'sequence', 'frame')
 DEFAULT_MODEL = 'yumi_online' + MANIFEST_SUFFIX
 
 
-class ModelError(ValueError):
+class ModelError(DeskError):
     """A model that cannot be used; the message names the file and says why."""
 
 

@@ -25,7 +25,8 @@ from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
 from desk_ros.features import FeatureSpec, domain_calibration
 from desk_ros.online_study import default_choices, run_study
-from desk_ros.model import ModelError, graph_path
+from desk_ros.errors import NOT_DONE, DeskError
+from desk_ros.model import graph_path
 from desk_ros.model_export import input_envelope, write_model
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
@@ -100,8 +101,11 @@ def run(args: argparse.Namespace) -> Path:
     loaded = load_folder(args.data, args.robot, progress=_reading(args.data))
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
-        raise SystemExit(f'{args.data}: no annotated trials')
+        raise DeskError(f'{args.data}: no annotated trials')
     label = 'SYNTHETIC data' if is_synthetic(args.data) else 'real data'
+    args.protocols, limits = runnable_protocols(args.protocols, trials)
+    if limits:
+        print(f'train: {limits}', file=sys.stderr)
     calibration = domain_calibration(trials)
     specs = {'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
              'frame': FeatureSpec('raw', frames=1, **calibration),
@@ -109,6 +113,7 @@ def run(args: argparse.Namespace) -> Path:
                                       'extra_windows': args.extra_windows}, **calibration)}
     data = {p: build(trials, p, specs[p], args.stride) for p in ('sequence', 'frame', 'online') if p in args.protocols}
     subjects = sorted({t.subject for t in trials})
+    subjects = subjects if len(subjects) > 1 else []      # leave-one-subject-out folds, none with one subject
     steps = 0
     for p in ('sequence', 'frame', 'online'):
         if p in args.protocols:
@@ -118,8 +123,8 @@ def run(args: argparse.Namespace) -> Path:
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
     progress = Progress(steps, 'experiments')
-    task_models = (held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT) if 'sequence' in args.protocols
-                   else None)
+    task_models = (held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
+                   if 'sequence' in args.protocols and subjects else None)
     results = []
     for protocol in ('sequence', 'frame', 'online'):
         if protocol not in args.protocols:
@@ -128,8 +133,9 @@ def run(args: argparse.Namespace) -> Path:
             tick = lambda: progress.step(f'{protocol} {clf}')  # noqa: E731
             if protocol != 'online':
                 results += random_splits(data[protocol], protocol, clf, args.repeats, tick=tick)
-            results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick,
-                                             task_models=task_models if protocol == 'sequence' else None)
+            if subjects:
+                results += leave_one_subject_out(data[protocol], protocol, clf, tick=tick,
+                                                 task_models=task_models if protocol == 'sequence' else None)
     decoding = []
     if 'decoding' in args.protocols:
         decoding = run_study(trials, default_choices(specs['online']), args.model_classifier, args.stride,
@@ -163,12 +169,34 @@ def run(args: argparse.Namespace) -> Path:
                    segments=sum(len(t.segments) for t in trials), fingerprint=fingerprint(trials),
                    command=_command(), seconds=time.monotonic() - started,
                    machine=f'{platform.machine()}, {platform.python_version()}, 2 cores',
-                   load_report=loaded.report.summary(), specs={k: v.to_dict() for k, v in specs.items()},
+                   load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''), specs={k: v.to_dict() for k, v in specs.items()},
                    notes=f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) sample; '
                          f'SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
                    transfer_title=f'sim-to-real, {label}', transfer_note=transfer_note, model=model_text,
                    decoding=decoding, decoder_weight=DECODER_WEIGHT)
     return write_report(out, results, context)
+
+
+def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
+    """The protocols these trials can score, and a sentence on what was left out and why ('' if nothing).
+
+    Leave-one-subject-out (``online``, ``decoding``) needs two subjects; random splits (``sequence``,
+    ``frame``) and the sim-to-real sweep need two trials. A model can be written from any one trial.
+    """
+    subjects = sorted({t.subject for t in trials})
+    dropped = {}
+    if len(subjects) < 2:
+        dropped.update({p: 'two subjects (leave-one-subject-out)' for p in ('online', 'decoding')})
+    if len(trials) < 2:
+        dropped.update({p: 'two trials (held-out splits)' for p in ('sequence', 'frame', 'transfer')})
+    left_out = [p for p in protocols if p in dropped]
+    if not left_out:
+        return list(protocols), ''
+    what = '; '.join(f'{p} needs {dropped[p]}' for p in left_out)
+    scope = (f'{len(trials)} annotated trial{"s" if len(trials) != 1 else ""} of '
+             f'{len(subjects)} subject{"s" if len(subjects) != 1 else ""}')
+    extra = ' (sequence and frame are scored on random splits only)' if len(subjects) < 2 <= len(trials) else ''
+    return [p for p in protocols if p not in dropped], f'{scope}: not run: {what}{extra}'
 
 
 def transfer_sweeps(args: argparse.Namespace) -> list:
@@ -187,7 +215,7 @@ def _write_model(args, trials, loaded, online: Dataset, spec: FeatureSpec, resul
     holdout = set(args.model_holdout)
     unknown = holdout - {t.subject for t in trials}
     if unknown:
-        raise SystemExit(f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}')
+        raise DeskError(f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}')
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
@@ -240,9 +268,9 @@ def main(argv=None) -> int:
     """Entry point of the ``train`` executable."""
     try:
         report = run(parse_args(argv))
-    except ModelError as exc:
+    except DeskError as exc:
         print(f'train: {exc}', file=sys.stderr)
-        return 2
+        return NOT_DONE
     print(f'report: {report}')
     print(report.read_text(encoding='utf-8'))
     return 0

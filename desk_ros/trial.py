@@ -12,6 +12,8 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.errors import DeskError
+
 ARMS = ('left', 'right')
 SURGEMES = ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')
 SURGEME_NAMES = {
@@ -25,7 +27,7 @@ SURGEME_NAMES = {
 }
 
 
-class DeskFormatError(ValueError):
+class DeskFormatError(DeskError):
     """Input that cannot be read; the message names the file and line."""
 
     def __init__(self, path: str, line: Optional[int], problem: str):

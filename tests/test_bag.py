@@ -8,6 +8,7 @@ import yaml
 
 from desk_ros.bag import read_bag, write_bag
 from desk_ros.convert import convert_folder, main as convert_main
+from desk_ros.errors import DeskError
 from desk_ros.frames import matrix_from_quaternion, rpy_from_matrix
 from desk_ros.generate import main as generate_main
 from desk_ros.trial import ARMS
@@ -80,7 +81,7 @@ def test_converting_a_folder_accounts_for_every_row_and_refuses_to_overwrite(tmp
         written = int(line.split('read, ')[1].split()[0])
         dropped = sum(int(p.split()[0]) for p in line.split('dropped: ')[1].split(', ') if p != 'none')
         assert read == written + dropped
-    with pytest.raises(SystemExit, match='already exists'):
+    with pytest.raises(DeskError, match='already exists'):
         convert_folder(tmp_path / 'rec' / 'dvrk', tmp_path / 'bags')
 
 

@@ -75,7 +75,7 @@ def load_folder(folder: Path, robot: Optional[str] = None, progress=None) -> Fol
         raise DeskFormatError(folder, None, 'not a folder')
     robot = robot or detect_robot(folder)
     if robot not in FORMATS:
-        raise ValueError(f'unknown robot {robot!r}; known: {", ".join(FORMATS)}')
+        raise DeskError(f'unknown robot {robot!r}; known: {", ".join(FORMATS)}')
     fmt = FORMATS[robot]
     left_suffix = fmt.arm_files['left'].split('}', 2)[-1]
     candidates = {}

@@ -113,3 +113,17 @@ def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray]
     report.count('samples_missing_in_gaps', missing)
     return ArmSeries(time=time[keep], frame=frame[keep],
                      joints=None if joints is None else joints[keep])
+
+
+ROTATION_TOLERANCE = 0.1   # largest |R R^T - I| entry and |det R - 1| of a matrix taken for a rotation
+
+
+def check_rotations(rot: np.ndarray, path: Path, numbers: np.ndarray) -> None:
+    """Refuse a file with a row whose 3x3 matrix is not a rotation (zero, scaled, reflected), naming the line."""
+    error = np.abs(rot @ np.swapaxes(rot, 1, 2) - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(rot)
+    bad = (error > ROTATION_TOLERANCE) | (np.abs(det - 1.0) > ROTATION_TOLERANCE)
+    if bad.any():
+        first = int(np.argmax(bad))
+        raise DeskFormatError(path, int(numbers[first]), f'not a rotation matrix (determinant {det[first]:.3g}, '
+                                                         f'{int(bad.sum())} such rows in the file)')

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from desk_ros.frames import common_frame, matrix_from_quaternion, normalise_opening
-from desk_ros.readers.common import arm_series, read_table
+from desk_ros.readers.common import ROTATION_TOLERANCE, arm_series, read_table
 from desk_ros.readers.format import RobotFormat
 from desk_ros.trial import ArmSeries, DeskFormatError, LoadReport
 
@@ -18,8 +18,9 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     """One PSM log in the common frame; the jaw angle is mapped from [0, 1] rad."""
     values, _, numbers = read_table(path, ',', WIDTH, report)
     norms = np.linalg.norm(values[:, 7:11], axis=1)
-    if (norms < 1e-6).any():
-        raise DeskFormatError(path, int(numbers[(norms < 1e-6).argmax()]), 'zero quaternion')
+    bad = np.abs(norms - 1.0) > ROTATION_TOLERANCE
+    if bad.any():
+        raise DeskFormatError(path, int(numbers[bad.argmax()]), f'not a unit quaternion (norm {norms[bad.argmax()]:.3g})')
     opening, outside = normalise_opening(values[:, 14], JAW_CLOSED, JAW_OPEN)
     report.count('gripper_readings_clipped', outside)
     frame = common_frame(values[:, 11:14], matrix_from_quaternion(values[:, 7:11]), opening)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from desk_ros.frames import common_frame, normalise_opening
-from desk_ros.readers.common import arm_series, read_table
+from desk_ros.readers.common import arm_series, check_rotations, read_table
 from desk_ros.readers.format import RobotFormat
 from desk_ros.trial import ArmSeries, LoadReport
 
@@ -18,10 +18,11 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     Orientation comes from the rotation matrix (the logged Euler angles are
     redundant with it); position from ``x y z`` in microns.
     """
-    values, _, _ = read_table(path, None, WIDTH, report)
+    values, _, numbers = read_table(path, None, WIDTH, report)
     opening, outside = normalise_opening(values[:, 19], GRIPPER_CLOSED, GRIPPER_OPEN)
     report.count('gripper_readings_clipped', outside)
     rot = values[:, 1:10].reshape(-1, 3, 3) / 1e6
+    check_rotations(rot, path, numbers)
     frame = common_frame(values[:, 13:16] / 1e6, rot, opening)
     return arm_series(values[:, 0], frame, None, path, report)
 

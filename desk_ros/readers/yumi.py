@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from desk_ros.frames import common_frame
-from desk_ros.readers.common import arm_series, read_table
+from desk_ros.readers.common import arm_series, check_rotations, read_table
 from desk_ros.readers.format import RobotFormat
 from desk_ros.trial import ArmSeries, DeskFormatError, LoadReport
 
@@ -49,6 +49,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
             raise DeskFormatError(path, int(numbers[i]), f'gripper must be True or False, found {state!r}')
         closed[i] = state == 'True'
     rot = values[:, 11:20].reshape(-1, 3, 3)
+    check_rotations(rot, path, numbers)
     frame = common_frame(values[:, 8:11], rot, 1.0 - closed)
     return arm_series(values[:, 0], frame, np.radians(values[:, 1:8]), path, report)
 

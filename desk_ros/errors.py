@@ -1,0 +1,15 @@
+"""The one error type of desk_ros: bad input or a request that cannot be met, said in plain words.
+
+Library code raises :class:`DeskError` (or a subclass: ``DeskFormatError``
+for unreadable files, ``ModelError`` for model files); each command's
+``main()`` maps it to an exit code and prints its message, never a
+traceback. Exit codes of every command: 0 done, 1 done in part (some input
+skipped or failed, each named), 2 nothing done (bad input or arguments).
+"""
+from __future__ import annotations
+
+DONE, PARTLY_DONE, NOT_DONE = 0, 1, 2
+
+
+class DeskError(ValueError):
+    """Input or a request that desk_ros cannot use; the message names the file, line or field and why."""

@@ -1,0 +1,75 @@
+"""The offline tools under bad input: a message that names the file and what is wrong, never a traceback,
+an exit code that says whether everything, part or nothing was done, and nothing good lost."""
+import shutil
+
+import pytest
+
+from desk_ros.convert import main as convert_main
+from desk_ros.evaluate import main as evaluate_main
+from desk_ros.train import main as train_main
+
+SAMPLE_TRIAL = 'S2_T1'
+
+
+@pytest.fixture
+def folder(desk_root, tmp_path):
+    """Two real YuMi trials of subject S2, copied so that a test may break them."""
+    out = tmp_path / 'yumi' / 'S2'
+    out.mkdir(parents=True)
+    for path in (desk_root / 'yumi' / 'S2').glob('S2_T[12]_*'):
+        shutil.copy(path, out / path.name)
+    return out
+
+
+def test_convert_with_one_arm_file_missing_skips_that_trial_by_name_and_exits_1(folder, tmp_path, capsys):
+    (folder / 'S2_T2_yumi_right.txt').unlink()
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 1
+    err = capsys.readouterr().err
+    assert 'S2_T2: no kinematics' in err and '1 trials skipped' in err and 'Traceback' not in err
+    assert (tmp_path / 'bags' / 'yumi_S2_T1').is_dir()
+
+
+def test_convert_that_writes_nothing_exits_2(folder, tmp_path, capsys):
+    for path in folder.glob('*_yumi_right.txt'):
+        path.unlink()
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 2
+    assert 'no bag written' in capsys.readouterr().err
+
+
+def test_a_zero_rotation_matrix_is_refused_with_file_and_line(folder, tmp_path, capsys):
+    path = folder / 'S2_T1_yumi_left.txt'
+    lines = path.read_text().splitlines()
+    fields = lines[9].split(',')
+    fields[-9:-1] = ['0'] * 8                           # the 3x3 rotation of line 10 (its first entry
+    fields[-10] = fields[-10].rpartition('-')[0] + '-0.0'   # is glued to z in these files)
+    lines[9] = ','.join(fields)
+    path.write_text('\n'.join(lines) + '\n')
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 2
+    err = capsys.readouterr().err
+    assert f'{path}:10: not a rotation matrix (determinant 0' in err and 'Traceback' not in err
+
+
+def test_evaluate_scores_every_good_bag_and_names_each_bad_one(folder, tmp_path, capsys):
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 0
+    good = tmp_path / 'bags' / 'yumi_S2_T1'
+    truncated, no_metadata = tmp_path / 'bags' / 'truncated', tmp_path / 'bags' / 'no_metadata'
+    shutil.copytree(good, truncated)
+    shutil.copytree(good, no_metadata)
+    mcap = next(truncated.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
+    (no_metadata / 'metadata.yaml').write_text('rosbag2_bagfile_information: [broken\n')
+    out = tmp_path / 'report'
+    assert evaluate_main([str(good), str(truncated), str(no_metadata), '--mode', 'offline', '--out', str(out)]) == 1
+    err = capsys.readouterr().err
+    assert 'Traceback' not in err and f'{truncated}: cannot read the bag' in err and f'{no_metadata}:' in err
+    report = (out / 'evaluation.md').read_text()
+    assert '| yumi_S2_T1 offline' in report and '## Bags not evaluated (2)' in report
+
+
+def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_model(folder, tmp_path, capsys):
+    model = tmp_path / 'one.json'
+    assert train_main(['--data', str(folder.parent), '--out', str(tmp_path / 'report'), '--classifiers',
+                       'extra_trees', '--protocols', 'sequence', 'online', '--model', str(model)]) == 0
+    err = capsys.readouterr().err
+    assert 'not run: online needs two subjects (leave-one-subject-out)' in err
+    assert model.is_file()
