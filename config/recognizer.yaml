@@ -1,18 +1,20 @@
 # Parameters of `ros2 run desk_ros recognizer --ros-args --params-file config/recognizer.yaml`.
 # Every value shown is the default; `model` defaults to the shipped YuMi model.
+# (ro): read-only, fixed at start; (rw): can be set at run time (`ros2 param set`). `recognizer --help` says more.
 recognizer:
   ros__parameters:
     # model: /path/to/online_model.json   (a manifest; its .onnx.gz lies beside it)
-    window_seconds: 0.0          # 0: the model's window; any other value must equal it
-    decode: true                 # task-decoded labels on ~/surgeme when the model has a task model
-    trigger: reference           # 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
-    rate_hz: 30.0
-    staleness_limit: 0.5         # s; an arm whose newest sample is older says nothing
-    max_rate_hz: 1000.0          # highest input rate the ring buffers are sized for
-    diagnostics_period: 1.0
-    input_depth: 5               # queue depth of the four sensor-data subscriptions (bursts beyond it are lost: missing_* in diagnostics)
-    gripper_closed: 0.0          # position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
-    gripper_open: 1.0            # position[0] of an open gripper (dVRK jaw: about 1.0 rad)
+    window_seconds: 0.0          # (ro) 0: the model's window; any other value must equal it
+    decode: true                 # (ro) task-decoded labels on ~/surgeme when the model has a task model
+    trigger: reference           # (ro) 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
+    rate_hz: 30.0                # (rw)
+    staleness_limit: 0.5         # (rw) s; an input whose newest sample is older stops the labels
+    max_rate_hz: 1000.0          # (ro) highest input rate the ring buffers are sized for
+    diagnostics_period: 1.0      # (rw) s between /diagnostics messages; warnings are about this period
+    input_depth: 5               # (ro) queue depth of the four sensor-data subscriptions (bursts beyond it are lost: lost_* in diagnostics)
+    gripper_closed: 0.0          # (rw) position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
+    gripper_open: 1.0            # (rw) position[0] of an open gripper (dVRK jaw: about 1.0 rad)
+    # topics (ro): remap them instead
     left_pose_topic: /desk/left/pose
     right_pose_topic: /desk/right/pose
     left_gripper_topic: /desk/left/gripper

@@ -37,6 +37,8 @@ CLOSED_BELOW = 0.5                 # an opening below this is a closed gripper
 GRIPPER_EVIDENCE_S = 240.0         # seconds of reference-arm input before the inverted-gripper check speaks
 LONGEST_STEP_S = 1.0               # a longer step between reference samples counts as this long
 STUCK_FACTOR = 1.5
+_ANGLES = slice(ANGLE_COLUMNS[0], ANGLE_COLUMNS[-1] + 1)
+assert ANGLE_COLUMNS == tuple(range(_ANGLES.start, _ANGLES.stop)), 'the angles are contiguous in a frame'
 
 
 def gripper_shares(reference: np.ndarray, other: np.ndarray) -> tuple[float, float]:
@@ -65,6 +67,7 @@ class EnvelopeMonitor:
         self.envelope = envelope
         self.arms = arms
         self.reference_arm = reference_arm
+        self._index = {arm: i for i, arm in enumerate(arms)}
         low, high = np.asarray(envelope.low), np.asarray(envelope.high)
         margin = RANGE_MARGIN * (high - low)
         self.lower, self.upper = low - margin, high + margin
@@ -84,9 +87,9 @@ class EnvelopeMonitor:
 
     def push_frame(self, arm: str, stamp: float, frame: np.ndarray) -> None:
         """One accepted pose sample's common frame (7 values) of ``arm``."""
-        index = self.arms.index(arm)
+        index = self._index[arm]
         values = np.array(frame, dtype=float)
-        values[list(ANGLE_COLUMNS)] = wrap_near(values[list(ANGLE_COLUMNS)], self.centres[index])
+        values[_ANGLES] = wrap_near(values[_ANGLES], self.centres[index])
         columns = slice(7 * index, 7 * index + 7)
         self._seen[columns] += 1
         self._sum[columns] += values

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from desk_ros import synthetic
 from desk_ros.convert import bag_name, convert_folder
+from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.evaluate import evaluate_bag, write_evaluation
 from desk_ros.readers import load_folder
 from desk_ros.train import parse_args as train_args
@@ -42,9 +43,12 @@ def run(args: argparse.Namespace) -> Path:
         data = synthetic_folder(out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0)
     label = 'SYNTHETIC data' if synthetic.is_synthetic(data) else 'real data'
     subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
+    if len(subjects) < 2:
+        raise DeskError(f'{data}: the pipeline holds one subject out of training and needs annotated trials of '
+                        f'two or more subjects; found {len(subjects)}')
     holdout = args.holdout or subjects[-1]
     if holdout not in subjects:
-        raise SystemExit(f'--holdout {holdout}: no annotated trials of that subject in {data}')
+        raise DeskError(f'--holdout {holdout}: no annotated trials of that subject in {data}')
 
     bags = out / 'bags'
     if bags.exists():
@@ -79,9 +83,13 @@ def run(args: argparse.Namespace) -> Path:
 
 def main(argv=None) -> int:
     """Entry point of the ``pipeline`` executable."""
-    summary = run(parse_args(argv))
+    try:
+        summary = run(parse_args(argv))
+    except DeskError as exc:
+        print(f'pipeline: {exc}', file=sys.stderr)
+        return NOT_DONE
     print(summary.read_text(encoding='utf-8'))
-    return 0
+    return DONE
 
 
 if __name__ == '__main__':
