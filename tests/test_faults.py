@@ -6,7 +6,6 @@ rejection, never a wrong label under an OK status. The table in the README
 """
 import os
 import subprocess
-import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -50,13 +49,6 @@ def warmed(graph, node, start_s=100.0):
     return end
 
 
-def newest_status(graph, after: float):
-    """The first diagnostics status published after monotonic time ``after``."""
-    count = len(graph.diagnostics)
-    assert graph.spin_until(lambda: len(graph.diagnostics) > count, 3.0)
-    return graph.diagnostics[-1].status[0]
-
-
 def missing_total(node):
     return sum(v for k, v in node.core.counts.items() if k.startswith('missing_'))
 
@@ -69,8 +61,8 @@ def test_both_grippers_silent_while_poses_arrive_stops_the_labels_with_an_error(
     graph.spin_until(lambda: False, 0.1)
     stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped[labelled:]]
     assert len(stamps) <= 0.3 * RATE + 1                           # labels stop once the limit has passed
-    status = graph.diagnostics[-1].status[0]
-    assert status.level == ERROR and 'gripper is silent' in status.message
+    assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == ERROR
+                            and 'gripper is silent' in graph.diagnostics[-1].status[0].message, 3.0)
     fill(graph, node, t, 0.5)                                      # grippers back: labels back, at once
     assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].message.startswith('classifying'), 3.0)
 

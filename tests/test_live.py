@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from desk_ros.bag import read_bag
+from desk_ros.errors import DeskError
 from desk_ros.evaluate import evaluate_bag, main as evaluate_main
 from desk_ros.scoring import edit_score, f1_at, score
 from desk_ros.trial import Segment
@@ -85,5 +86,5 @@ def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_
     from desk_ros.bag import write_bag
     write_bag(taurus.trials[0], tmp_path / 'taurus')
     assert read_bag(tmp_path / 'taurus').segments == []
-    with pytest.raises(SystemExit, match='no /desk/annotations'):
+    with pytest.raises(DeskError, match='no /desk/annotations'):
         evaluate_bag(tmp_path / 'taurus', synthetic_model, 'offline')

@@ -111,8 +111,13 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
     status = graph.diagnostics[-1].status[0]
     values = {kv.key: kv.value for kv in status.values}
-    assert status.level == b'\x01' and status.message.startswith('classifying; about 20 input samples missing')
+    assert status.level == b'\x01' and status.message.startswith('classifying; about ')
     assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
+    # the 20 may fall into one period or two: the warnings of every period add up to them
+    graph.spin_until(lambda: False, 0.5)
+    told = [int(d.status[0].message.split('about ')[1].split()[0]) for d in graph.diagnostics
+            if 'input samples missing' in d.status[0].message]
+    assert sum(told) == 20
     # the warning is about the last period: with nothing missing since, it clears
     assert graph.spin_until(lambda: 'missing' not in graph.diagnostics[-1].status[0].message, 1.0)
 
