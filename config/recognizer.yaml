@@ -1,7 +1,7 @@
 # Parameters of `ros2 run desk_ros recognizer --ros-args --params-file config/recognizer.yaml`.
 # Every value shown is the default; `model` defaults to the shipped YuMi model.
 # (ro): read-only, fixed at start; (rw): can be set at run time (`ros2 param set`). `recognizer --help` says more.
-recognizer:
+/**:                             # any node name, any namespace: applies under -r __ns:=/robot1 too
   ros__parameters:
     # model: /path/to/online_model.json   (a manifest; its .onnx.gz lies beside it)
     window_seconds: 0.0          # (ro) 0: the model's window; any other value must equal it
@@ -14,8 +14,9 @@ recognizer:
     input_depth: 5               # (ro) queue depth of the four sensor-data subscriptions (bursts beyond it are lost: lost_* in diagnostics)
     gripper_closed: 0.0          # (rw) position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
     gripper_open: 1.0            # (rw) position[0] of an open gripper (dVRK jaw: about 1.0 rad)
-    # topics (ro): remap them instead
-    left_pose_topic: /desk/left/pose
-    right_pose_topic: /desk/right/pose
-    left_gripper_topic: /desk/left/gripper
-    right_gripper_topic: /desk/right/gripper
+    # topics (ro), relative: resolved in the node's namespace; remap them instead
+    left_pose_topic: desk/left/pose
+    right_pose_topic: desk/right/pose
+    left_gripper_topic: desk/left/gripper
+    right_gripper_topic: desk/right/gripper
+    hardware_id: ''              # (ro) the robot, for /diagnostics ('' = the node's namespace, or 'none')

@@ -28,7 +28,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
 
 from desk_ros.bag import BagContents
 from desk_ros.recognizer import per_topic, stamp_key
@@ -123,8 +122,9 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
             publishers[key] = node.create_publisher(MSG_TYPES[msg.kind], msg.topic, qos_profile_sensor_data)
     arrivals, diagnostics = [], []
     reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-    label_topic = f'/{NODE_NAME}/surgeme_stamped'
-    node.create_subscription(Header, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable)
+    label_topic = f'/{NODE_NAME}/surgeme_estimate'
+    node.create_subscription(JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)),
+                             reliable)
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
 
     deadline = time.monotonic() + startup_timeout
@@ -170,14 +170,14 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
     node.destroy_node()
 
     stamps, labels, latencies, unmatched = [], [], [], 0
-    for arrived, header in arrivals:
-        ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+    for arrived, estimate in arrivals:
+        ns = estimate.header.stamp.sec * 1_000_000_000 + estimate.header.stamp.nanosec
         if ns not in published_at:
             unmatched += 1
             continue
         sent_at, stamp = published_at[ns]
         stamps.append(stamp)
-        labels.append(SURGEMES.index(header.frame_id))
+        labels.append(SURGEMES.index(estimate.name[int(np.argmax(estimate.position))]))
         latencies.append(arrived - sent_at)
     counts = {}
     if diagnostics:

@@ -75,16 +75,20 @@ SETTINGS = (
             'behind', True, 1, 1000),
     Setting('gripper_closed', 0.0, 'position[0] of a closed gripper', False, -1000.0, 1000.0),
     Setting('gripper_open', 1.0, 'position[0] of an open gripper', False, -1000.0, 1000.0),
-) + tuple(Setting(f'{arm}_{kind}_topic', f'/desk/{arm}/{kind}', f'{arm} arm {kind} input (remap it instead, or set '
-                  'it at start)') for arm in ARMS for kind in INPUT_KINDS)
+) + tuple(Setting(f'{arm}_{kind}_topic', f'desk/{arm}/{kind}', f'{arm} arm {kind} input, resolved in the node\'s '
+                  'namespace (remap it instead, or set it at start)') for arm in ARMS for kind in INPUT_KINDS) + (
+    Setting('hardware_id', '', "hardware_id of the node's diagnostics: the robot it watches (default: the node's "
+            "namespace, or 'none' in the root namespace)"),
+)
 
 
 def usage() -> str:
     """What ``recognizer --help`` prints: how to run it and every parameter."""
     lines = ['usage: ros2 run desk_ros recognizer [--ros-args -p NAME:=VALUE ... -r FROM:=TO ...]', '',
              'Online surgeme recognition: subscribes to both arms\' pose (geometry_msgs/PoseStamped) and gripper',
-             '(sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_probabilities, ~/surgeme_stamped,',
-             '~/surgeme_raw and /diagnostics. Exit codes: 0 done, 2 bad parameters or model.', '', 'parameters:']
+             '(sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate, ~/surgeme_probabilities,',
+             '~/surgeme_raw, ~/surgeme_stamped (deprecated) and /diagnostics. Exit codes: 0 done, 2 bad parameters',
+             'or model.', '', 'parameters:']
     for s in SETTINGS:
         bounds = f' [{s.low:g}, {s.high:g}]' if s.low is not None else ''
         lines.append(f'  {s.name} (default {s.default!r}{bounds}{", read-only" if s.read_only else ""})')
@@ -115,9 +119,14 @@ class RecognizerNode(Node):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
         self.proba_pub = self.create_publisher(Float32MultiArray, '~/surgeme_probabilities', reliable)
-        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
+        self.estimate_pub = self.create_publisher(JointState, '~/surgeme_estimate', reliable)
+        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)   # deprecated: estimate
         self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        # diagnostic_updater's layout: '<node name>: <task>', the fully qualified name so that two
+        # recognizers in two namespaces read apart in rqt_robot_monitor
+        self.diagnostic_name = f'{self.get_fully_qualified_name().lstrip("/")}: surgeme recognition'
+        self.hardware_id = get('hardware_id') or self.get_namespace().strip('/') or 'none'
         sensor = copy.copy(qos_profile_sensor_data)
         sensor.depth = get('input_depth')
         self.inputs = [(arm, kind) for kind in ('gripper', 'pose') for arm in
@@ -200,8 +209,12 @@ class RecognizerNode(Node):
 
     def _publish(self, result: Recognition, arrived: float) -> None:
         self.label_pub.publish(String(data=result.label))
+        sec, nanosec = divmod(stamp_key(result.stamp), 1_000_000_000)
+        estimate = JointState(name=list(self.core.model.classes), position=[float(v) for v in result.probabilities])
+        estimate.header.stamp.sec, estimate.header.stamp.nanosec = sec, nanosec
+        self.estimate_pub.publish(estimate)
         stamped = Header(frame_id=result.label)
-        stamped.stamp.sec, stamped.stamp.nanosec = divmod(stamp_key(result.stamp), 1_000_000_000)
+        stamped.stamp.sec, stamped.stamp.nanosec = sec, nanosec
         self.stamped_pub.publish(stamped)
         proba = Float32MultiArray(data=[float(v) for v in result.probabilities])
         proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.model.classes),
@@ -267,8 +280,8 @@ class RecognizerNode(Node):
             values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
             values[f'{arm}_window_gap_s'] = f'{reference - last:.3f}' if known and np.isfinite(reference) else 'none'
         message = '; '.join((problems or ['classifying']) + notes)
-        diagnostic = DiagnosticStatus(level=bytes([int(health)]), name='desk_ros: recognizer', hardware_id='desk_ros',
-                                      message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        diagnostic = DiagnosticStatus(level=bytes([int(health)]), name=self.diagnostic_name,
+                                      hardware_id=self.hardware_id, message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[diagnostic])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)

@@ -1,34 +1,46 @@
-"""Launch the recognizer with config/recognizer.yaml; `robot:=dvrk` remaps it onto a dVRK graph."""
-import os
+"""Launch the recognizer with config/recognizer.yaml, in a namespace, on DESK or dVRK topics.
 
-from ament_index_python.packages import get_package_share_directory
+    ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk] [namespace:=robot1] [model:=PATH]
+
+Input names are relative, so ``namespace:=robot1`` moves inputs and outputs
+alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``).
+"""
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
 
-# DESK's dVRK convention: PSM1 is the right arm, PSM2 the left.
-DVRK_REMAPPINGS = [
-    ('/desk/left/pose', '/PSM2/measured_cp'),
-    ('/desk/left/gripper', '/PSM2/jaw/measured_js'),
-    ('/desk/right/pose', '/PSM1/measured_cp'),
-    ('/desk/right/gripper', '/PSM1/jaw/measured_js'),
-]
-
-
-def _recognizer(context):
-    params = [os.path.join(get_package_share_directory('desk_ros'), 'config', 'recognizer.yaml')]
-    model = LaunchConfiguration('model').perform(context)
-    if model:
-        params.append({'model': model})
-    robot = LaunchConfiguration('robot').perform(context)
-    return [Node(package='desk_ros', executable='recognizer', name='recognizer', parameters=params,
-                 remappings=DVRK_REMAPPINGS if robot == 'dvrk' else [], output='screen')]
+# Per robot, the node's input names mapped onto that robot's topics (relative: resolved in the
+# namespace). DESK's dVRK convention: PSM1 is the right arm, PSM2 the left.
+REMAPPINGS = {
+    'desk': [],
+    'dvrk': [('desk/left/pose', 'PSM2/measured_cp'), ('desk/left/gripper', 'PSM2/jaw/measured_js'),
+             ('desk/right/pose', 'PSM1/measured_cp'), ('desk/right/gripper', 'PSM1/jaw/measured_js')],
+}
 
 
-def generate_launch_description():
+def recognizer(robot: str) -> Node:
+    """The recognizer node as it runs on ``robot``'s topics (started when robot:= names it)."""
+    share = FindPackageShare('desk_ros')
+    return Node(package='desk_ros', executable='recognizer', name='recognizer',
+                namespace=LaunchConfiguration('namespace'),
+                parameters=[PathJoinSubstitution([share, 'config', 'recognizer.yaml']),
+                            {'model': LaunchConfiguration('model')}],
+                remappings=REMAPPINGS[robot], output='screen',
+                condition=IfCondition(EqualsSubstitution(LaunchConfiguration('robot'), robot)))
+
+
+def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
-        DeclareLaunchArgument('model', default_value='', description='model bundle (default: shipped YuMi model)'),
-        DeclareLaunchArgument('robot', default_value='desk', description="'desk' topics or 'dvrk' remappings"),
-        OpaqueFunction(function=_recognizer),
+        DeclareLaunchArgument('robot', default_value='desk', choices=list(REMAPPINGS),
+                              description="input topics: 'desk' (desk/<arm>/pose, desk/<arm>/gripper) or "
+                                          "'dvrk' (PSM2 = left, PSM1 = right)"),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='namespace of the node, its inputs and outputs (e.g. robot1)'),
+        DeclareLaunchArgument('model', default_value=PathJoinSubstitution(
+            [FindPackageShare('desk_ros'), 'models', 'yumi_online.json']),
+            description='online model manifest (.json)'),
+        *[recognizer(robot) for robot in REMAPPINGS],
     ])

@@ -1,11 +1,15 @@
 """Shared fixtures: the real DESK files beside the project, loaded once."""
+import os
 from pathlib import Path
 
 import pytest
 
 from desk_ros.readers import load_folder
 
-SHARED_DESK = Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'
+SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'))
+# make test and CI set this: there the real files must be present and a test that needs them fails without them;
+# elsewhere (colcon test in a workspace of one's own) such tests are skipped, saying why
+REQUIRE_DATA = os.environ.get('DESK_ROS_REQUIRE_DATA') == '1'
 RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
 
 
@@ -21,7 +25,11 @@ def pytest_ignore_collect(collection_path, config):
 @pytest.fixture(scope='session')
 def desk_root() -> Path:
     if not SHARED_DESK.is_dir():
-        pytest.fail(f'the real DESK files are expected at {SHARED_DESK}')
+        reason = (f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that holds yumi/ '
+                  f'and taurus/)')
+        if REQUIRE_DATA:
+            pytest.fail(reason + '; DESK_ROS_REQUIRE_DATA=1 requires them')
+        pytest.skip(reason)
     return SHARED_DESK
 
 

@@ -49,6 +49,8 @@ class Graph:
         self.probe.create_subscription(Float32MultiArray, f'/{node_name}/surgeme_probabilities',
                                        self.probabilities.append, reliable)
         self.probe.create_subscription(Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable)
+        self.estimates = []
+        self.probe.create_subscription(JointState, f'/{node_name}/surgeme_estimate', self.estimates.append, reliable)
         self.probe.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable)
         self.nodes = []
 

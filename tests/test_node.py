@@ -53,6 +53,17 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
     assert node.get_parameter('classes').value == list(SURGEMES)
 
 
+def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabilities_of_each_label(graph):
+    node = start(graph)
+    fill(graph, node, 1000.0, node.core.spec.window_seconds + 1.0)
+    assert graph.spin_until(lambda: len(graph.estimates) >= 19 and len(graph.labels) == len(graph.estimates))
+    for estimate, label, stamped, proba in zip(graph.estimates, graph.labels, graph.stamped, graph.probabilities):
+        assert estimate.name == list(SURGEMES) and estimate.header.frame_id == ''
+        assert estimate.name[max(range(7), key=estimate.position.__getitem__)] == label.data == stamped.frame_id
+        assert estimate.header.stamp == stamped.stamp                  # the deprecated topic says the same
+        assert list(estimate.position) == pytest.approx(list(proba.data), abs=1e-6)
+
+
 def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
     node = start(graph, diagnostics_period=0.2, staleness_limit=0.3)
     both_until = 50.0 + node.core.spec.window_seconds + 0.5
@@ -110,11 +121,11 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     fill(graph, node, t + 5 / RATE, 1.0)                 # the driver lost 5 ticks on all four topics
     assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
     status = graph.diagnostics[-1].status[0]
-    values = {kv.key: kv.value for kv in status.values}
     assert status.level == b'\x01' and status.message.startswith('classifying; about ')
-    assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
     # the 20 may fall into one period or two: the warnings of every period add up to them
     graph.spin_until(lambda: False, 0.5)
+    values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
+    assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
     told = [int(d.status[0].message.split('about ')[1].split()[0]) for d in graph.diagnostics
             if 'input samples missing' in d.status[0].message]
     assert sum(told) == 20
@@ -161,7 +172,17 @@ def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_inpu
 def test_the_shipped_params_file_starts_the_node(graph):
     node = graph.add(RecognizerNode(context=graph.context, cli_args=['--ros-args', '--params-file', str(CONFIG)]))
     assert node.get_parameter('staleness_limit').value == 0.5
-    assert node.get_parameter('left_pose_topic').value == '/desk/left/pose'
+    assert node.get_parameter('left_pose_topic').value == 'desk/left/pose'
+    assert node.subscriptions_by_input['left', 'pose'].topic_name == '/desk/left/pose'
+
+
+def test_the_params_file_applies_under_any_namespace_and_node_name(graph, tmp_path):
+    changed = tmp_path / 'recognizer.yaml'
+    changed.write_text(CONFIG.read_text().replace('staleness_limit: 0.5', 'staleness_limit: 0.7'))
+    node = graph.add(RecognizerNode(context=graph.context, cli_args=[
+        '--ros-args', '-r', '__ns:=/robot1', '-r', '__node:=watcher', '--params-file', str(changed)]))
+    assert node.get_parameter('staleness_limit').value == 0.7
+    assert node.subscriptions_by_input['left', 'pose'].topic_name == '/robot1/desk/left/pose'
 
 
 @pytest.mark.parametrize('parameters, error, text', [

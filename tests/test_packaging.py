@@ -43,3 +43,27 @@ def test_every_import_of_the_tests_is_declared():
     missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend',
                                                                                   'test_depend')
     assert not missing
+
+
+def launch_file():
+    """The launch file's syntax tree (launch and launch_ros are not installable from PyPI, so it is read, not run)."""
+    return ast.parse((ROOT / 'launch' / 'recognizer.launch.py').read_text(encoding='utf-8'))
+
+
+def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model():
+    tree = launch_file()
+    arguments = {call.args[0].value: {k.arg: k.value for k in call.keywords} for call in ast.walk(tree)
+                 if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'}
+    assert set(arguments) == {'robot', 'namespace', 'model'}
+    assert ast.unparse(arguments['robot']['choices']) == 'list(REMAPPINGS)'
+    assert not any(isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree))  # ros2 launch -p
+
+
+def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_names():
+    from desk_ros.node import SETTINGS
+    (remappings,) = [ast.literal_eval(n.value) for n in launch_file().body if isinstance(n, ast.Assign)
+                     and getattr(n.targets[0], 'id', '') == 'REMAPPINGS']
+    inputs = {s.default for s in SETTINGS if s.name.endswith('_topic')}
+    assert all(not name.startswith('/') for name in inputs)
+    assert remappings['desk'] == [] and {source for source, _ in remappings['dvrk']} == inputs
+    assert all(not target.startswith('/') for _, target in remappings['dvrk'])   # resolved in the namespace
