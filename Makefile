@@ -61,10 +61,10 @@ test: test-main test-ubuntu
 
 test-main: $(MAIN_BUILT)
 	mkdir -p $(WORK)/labels
-	$(MAIN_RUN) DESK_ROS_REQUIRE_DATA=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q tests
+	$(MAIN_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q tests
 
 test-ubuntu: $(UBUNTU_BUILT) test-main
-	$(UBUNTU_RUN) DESK_ROS_REQUIRE_DATA=1 DESK_ROS_LABELS_REFERENCE=$(abspath $(WORK)/labels/main.json) \
+	$(UBUNTU_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_REFERENCE=$(abspath $(WORK)/labels/main.json) \
 		$(UBUNTU_BIN)/pytest -q -m runtime tests
 
 clean:

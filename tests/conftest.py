@@ -7,9 +7,10 @@ import pytest
 from desk_ros.readers import load_folder
 
 SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'))
-# make test and CI set this: there the real files must be present and a test that needs them fails without them;
-# elsewhere (colcon test in a workspace of one's own) such tests are skipped, saying why
-REQUIRE_DATA = os.environ.get('DESK_ROS_REQUIRE_DATA') == '1'
+# make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs them fails
+# without them) and the installed package is the one under test; elsewhere (colcon test in a workspace of
+# one's own) tests that need the files are skipped, saying why
+TEAM_RUN = os.environ.get('DESK_ROS_TEAM_RUN') == '1'
 RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
 
 
@@ -27,8 +28,8 @@ def desk_root() -> Path:
     if not SHARED_DESK.is_dir():
         reason = (f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that holds yumi/ '
                   f'and taurus/)')
-        if REQUIRE_DATA:
-            pytest.fail(reason + '; DESK_ROS_REQUIRE_DATA=1 requires them')
+        if TEAM_RUN:
+            pytest.fail(reason + '; DESK_ROS_TEAM_RUN=1 requires them')
         pytest.skip(reason)
     return SHARED_DESK
 

@@ -55,6 +55,6 @@ def test_two_recognizers_in_two_namespaces_each_hear_only_their_own_robot(graph)
         'robot1': ticks, 'robot2': ticks // 2}
     assert graph.spin_until(lambda: len(labels['robot1']) > 0)
     assert labels['robot2'] == []                      # its window never filled: it heard nothing of robot1
-    names = {s.name for d in graph.diagnostics for s in d.status}
-    assert {'robot1/recognizer: surgeme recognition', 'robot2/recognizer: surgeme recognition'} <= names
+    expected = {'robot1/recognizer: surgeme recognition', 'robot2/recognizer: surgeme recognition'}
+    assert graph.spin_until(lambda: expected <= {s.name for d in graph.diagnostics for s in d.status}, 5.0)
     assert {s.hardware_id for d in graph.diagnostics for s in d.status} == {'robot1', 'robot2'}

@@ -17,7 +17,7 @@ from desk_ros.model import load_model
 from desk_ros.readers import load_folder
 from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, extra_windows, main
 from desk_ros.trial import SURGEMES
-
+from conftest import TEAM_RUN
 
 
 @pytest.fixture(scope='module')
@@ -69,7 +69,8 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
 
 def test_installed_executables_are_where_ros2_run_looks():
     prefix = Path(get_package_prefix('desk_ros'))
-    assert Path(sys.modules['desk_ros'].__file__).resolve().is_relative_to(prefix.resolve())
+    if TEAM_RUN:     # make test runs the installed package; colcon test imports the source tree beside it
+        assert Path(sys.modules['desk_ros'].__file__).resolve().is_relative_to(prefix.resolve())
     for exe in ('train', 'generate', 'convert', 'recognizer', 'evaluate', 'pipeline'):
         assert (prefix / 'lib/desk_ros' / exe).is_file()
     help_text = subprocess.run([str(prefix / 'lib/desk_ros/train'), '--help'], capture_output=True, text=True)

@@ -8,6 +8,7 @@ from typing import Optional
 
 from desk_ros.readers import dvrk, taurus, taurus_sim, yumi
 from desk_ros.readers.annotations import read_frame_times, read_segments
+from desk_ros.errors import DeskError
 from desk_ros.readers.format import RobotFormat
 from desk_ros.trial import ARMS, DeskFormatError, LoadReport, Trial
 
