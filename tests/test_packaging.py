@@ -39,7 +39,8 @@ def test_every_import_of_the_package_and_its_launch_file_is_an_exec_depend():
 
 
 def test_every_import_of_the_tests_is_declared():
-    imports = third_party_imports((ROOT / 'tests').glob('*.py')) - {'rosgraph', 'model_files'}
+    helpers = {path.stem for path in (ROOT / 'tests').glob('*.py')}      # rosgraph, model_files, conftest
+    imports = third_party_imports((ROOT / 'tests').glob('*.py')) - helpers
     missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend',
                                                                                   'test_depend')
     assert not missing
