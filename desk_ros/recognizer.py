@@ -311,6 +311,7 @@ class OnlineRecognizer:
             for detector in self.gap_detectors.values():
                 detector.restart()
             self.gripper_stamp = {a: -np.inf for a in ARMS}     # readings of the old timeline say nothing of the new
+            self.monitor.reset_gripper_statistics()
             self.reset(f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset')
             return True
         self.reject(arm, kind, verdict.value)

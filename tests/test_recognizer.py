@@ -135,6 +135,7 @@ def test_every_input_jumping_forward_by_hours_is_one_jump_not_a_million_missing_
     counts = recognizer.counts
     assert counts['time_jumps'] == 1 and 'time jumped by +10798' not in recognizer.last_reason
     assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
+    assert not any("stuck" in w for w in recognizer.status().unlike_training)   # held across the jump: not stuck
 
 
 def test_one_input_whose_clock_disagrees_is_rejected_alone_and_cannot_move_the_others(model):
