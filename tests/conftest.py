@@ -53,3 +53,12 @@ def synthetic_model(tmp_path_factory) -> Path:
     assert train_main(['--out', str(out / 'report'), '--protocols', 'online', '--classifiers', 'extra_trees',
                        '--model', str(model)]) == 0
     return model
+
+
+@pytest.fixture
+def graph():
+    """A real DDS graph on a domain of its own (see ``rosgraph.Graph``), closed after the test."""
+    from rosgraph import Graph     # rclpy only for the tests that ask for a graph
+    g = Graph()
+    yield g
+    g.close()

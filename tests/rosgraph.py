@@ -11,10 +11,12 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, String
 
+from desk_ros.node import RecognizerNode
 from desk_ros.recognizer import stamp_key
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -28,6 +30,8 @@ def next_domain_id() -> int:
 
 class Graph:
     """One rclpy context on its own domain, with a probe that talks to the node under test."""
+
+    RATE = 20.0   # Hz of the stamps :meth:`fill` sends
 
     def __init__(self, topics: dict | None = None, node_name: str = 'recognizer'):
         self.domain_id = next_domain_id()
@@ -89,6 +93,21 @@ class Graph:
         o = pose.pose.orientation
         o.x, o.y, o.z, o.w = map(float, quaternion)
         self._deliver(self.pose_pub[arm], pose, core, f'received_{arm}_pose')
+
+    def start_recognizer(self, **parameters):
+        """A recognizer node with these parameter overrides, added to the graph and subscribed to the probe."""
+        node = self.add(RecognizerNode(context=self.context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in parameters.items()]))
+        self.wait_connected()
+        return node
+
+    def fill(self, node, start_s: float, seconds: float, arms=('left', 'right'), **pose) -> float:
+        """``seconds`` of samples at :attr:`RATE` from ``start_s`` on, each delivered; returns the next stamp."""
+        ticks = int(round(seconds * self.RATE))
+        for i in range(ticks):
+            for arm in arms:
+                self.send(arm, start_s + i / self.RATE, core=node.core, **pose)
+        return start_s + ticks / self.RATE
 
     def _deliver(self, publisher, msg, core, counter: str) -> None:
         before = core.counts[counter] if core is not None else 0

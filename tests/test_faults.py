@@ -12,39 +12,21 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from desk_ros.live import recognizer_executable
-from desk_ros.node import RecognizerNode
 from rosgraph import Graph
 
 pytestmark = pytest.mark.runtime
-RATE = 20.0
+RATE = Graph.RATE
 OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
 
 
-@pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
-
-
 def start(graph, **parameters):
-    parameters.setdefault('diagnostics_period', 0.2)
-    node = graph.add(RecognizerNode(context=graph.context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in parameters.items()]))
-    graph.wait_connected()
-    return node
-
-
-def fill(graph, node, start_s, seconds, arms=('left', 'right'), **pose):
-    for i in range(int(round(seconds * RATE))):
-        for arm in arms:
-            graph.send(arm, start_s + i / RATE, core=node.core, **pose)
-    return start_s + int(round(seconds * RATE)) / RATE
+    """A recognizer that reports every 0.2 s unless told otherwise."""
+    return graph.start_recognizer(**{'diagnostics_period': 0.2, **parameters})
 
 
 def warmed(graph, node, start_s=100.0):
     """A node labelling a clean stream; returns the next stamp."""
-    end = fill(graph, node, start_s, node.core.spec.window_seconds + 0.5)
+    end = graph.fill(node, start_s, node.core.spec.window_seconds + 0.5)
     assert graph.spin_until(lambda: graph.stamped)
     return end
 
@@ -57,13 +39,13 @@ def test_both_grippers_silent_while_poses_arrive_stops_the_labels_with_an_error(
     node = start(graph, staleness_limit=0.3)
     t = warmed(graph, node)
     labelled = len(graph.stamped)
-    t = fill(graph, node, t, 1.5, gripper=None)                    # poses only, for 1.5 s of stamps
+    t = graph.fill(node, t, 1.5, gripper=None)                    # poses only, for 1.5 s of stamps
     graph.spin_until(lambda: False, 0.1)
     stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped[labelled:]]
     assert len(stamps) <= 0.3 * RATE + 1                           # labels stop once the limit has passed
     assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == ERROR
                             and 'gripper is silent' in graph.diagnostics[-1].status[0].message, 3.0)
-    fill(graph, node, t, 0.5)                                      # grippers back: labels back, at once
+    graph.fill(node, t, 0.5)                                      # grippers back: labels back, at once
     assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].message.startswith('classifying'), 3.0)
 
 
@@ -74,7 +56,7 @@ def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(gr
     for arm in ('left', 'right'):
         graph.send(arm, 0.0, core=node.core)
     labelled = len(graph.stamped)
-    fill(graph, node, t, 0.5)
+    graph.fill(node, t, 0.5)
     assert len(graph.stamped) >= labelled + 0.5 * RATE - 1          # labelling never paused
     counts = node.core.counts
     assert sum(v for k, v in counts.items() if k.startswith('rejected_unset_stamp')) == 4
@@ -88,7 +70,7 @@ def test_a_single_message_an_hour_ahead_is_an_outlier_and_the_counters_stay_true
     t = warmed(graph, node)
     for arm in ('left', 'right'):
         graph.send(arm, t + 3600.0, core=node.core)
-    fill(graph, node, t, 0.5)
+    graph.fill(node, t, 0.5)
     counts = node.core.counts
     assert sum(v for k, v in counts.items() if k.startswith('rejected_stamp_outlier')) == 4
     assert counts['resets'] == 0 and counts['time_jumps'] == 0 and missing_total(node) == 0
@@ -97,7 +79,7 @@ def test_a_single_message_an_hour_ahead_is_an_outlier_and_the_counters_stay_true
 def test_every_input_stepping_forward_by_hours_is_one_counted_jump_then_labels_resume(graph):
     node = start(graph)
     t = warmed(graph, node)
-    t = fill(graph, node, t + 3 * 3600.0, node.core.spec.window_seconds + 1.0)
+    t = graph.fill(node, t + 3 * 3600.0, node.core.spec.window_seconds + 1.0)
     assert node.core.counts['time_jumps'] == 1 and missing_total(node) == 0
     assert graph.spin_until(lambda: graph.stamped[-1].stamp.sec > 3 * 3600)
 
@@ -129,7 +111,7 @@ def test_absurd_positions_are_rejected_and_counted(graph, position, why):
 def test_poses_in_another_frame_are_labelled_under_a_warning_that_names_the_channel(graph):
     node = start(graph)
     t = warmed(graph, node, 100.0)
-    fill(graph, node, t, 1.0, position=(1.3, 0.0, 0.1))             # a metre off the training workspace in x
+    graph.fill(node, t, 1.0, position=(1.3, 0.0, 0.1))             # a metre off the training workspace in x
     assert graph.spin_until(lambda: 'unlike the training data: left_x' in graph.diagnostics[-1].status[0].message
                             and graph.diagnostics[-1].status[0].level == WARN, 3.0)
 

@@ -10,15 +10,8 @@ from desk_ros.recognizer import stamp_key
 from rosgraph import Graph
 
 pytestmark = pytest.mark.runtime
-RATE = 20.0
+RATE = Graph.RATE
 ROBOTS = {'robot1': 0.0, 'robot2': 0.2}     # each robot's workspace offset in y (m), to tell their input apart
-
-
-@pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
 
 
 def test_two_recognizers_in_two_namespaces_each_hear_only_their_own_robot(graph):

@@ -13,34 +13,14 @@ from desk_ros.trial import SURGEMES
 from rosgraph import Graph
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'recognizer.yaml'
-RATE = 20.0   # Hz of the test's stamps
+RATE = Graph.RATE   # Hz of the test's stamps
 pytestmark = pytest.mark.runtime
 
 
-@pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
-
-
-def start(graph, **parameters):
-    overrides = [Parameter(k, value=v) for k, v in parameters.items()]
-    node = graph.add(RecognizerNode(context=graph.context, parameter_overrides=overrides))
-    graph.wait_connected()
-    return node
-
-
-def fill(graph, node, start_s, seconds, arms=('left', 'right'), **pose):
-    for i in range(int(round(seconds * RATE))):
-        for arm in arms:
-            graph.send(arm, start_s + i / RATE, core=node.core, **pose)
-
-
 def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_window_is_full(graph):
-    node = start(graph)
+    node = graph.start_recognizer()
     window = node.core.spec.window_seconds
-    fill(graph, node, 1000.0, window + 1.0)
+    graph.fill(node, 1000.0, window + 1.0)
     expected = int(round(1.0 * RATE))
     assert graph.spin_until(lambda: len(graph.stamped) >= expected)
     assert abs(len(graph.stamped) - expected) <= 1
@@ -54,8 +34,8 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
 
 
 def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabilities_of_each_label(graph):
-    node = start(graph)
-    fill(graph, node, 1000.0, node.core.spec.window_seconds + 1.0)
+    node = graph.start_recognizer()
+    graph.fill(node, 1000.0, node.core.spec.window_seconds + 1.0)
     assert graph.spin_until(lambda: len(graph.estimates) >= 19 and len(graph.labels) == len(graph.estimates))
     for estimate, label, stamped, proba in zip(graph.estimates, graph.labels, graph.stamped, graph.probabilities):
         assert estimate.name == list(SURGEMES) and estimate.header.frame_id == ''
@@ -65,11 +45,11 @@ def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabil
 
 
 def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
-    node = start(graph, diagnostics_period=0.2, staleness_limit=0.3)
+    node = graph.start_recognizer(diagnostics_period=0.2, staleness_limit=0.3)
     both_until = 50.0 + node.core.spec.window_seconds + 0.5
-    fill(graph, node, 50.0, both_until - 50.0)
+    graph.fill(node, 50.0, both_until - 50.0)
     assert graph.spin_until(lambda: graph.stamped)
-    fill(graph, node, both_until, 1.0, arms=('left',))
+    graph.fill(node, both_until, 1.0, arms=('left',))
     graph.spin_until(lambda: False, 0.5)
     newest = max(m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped)
     assert newest < both_until + 0.3 + 1e-6
@@ -80,25 +60,25 @@ def test_a_stale_arm_stops_the_labels_and_diagnostics_say_why(graph):
 
 
 def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(graph):
-    node = start(graph, diagnostics_period=0.2)
+    node = graph.start_recognizer(diagnostics_period=0.2)
     window = node.core.spec.window_seconds
-    fill(graph, node, 100.0, window + 0.5)
+    graph.fill(node, 100.0, window + 0.5)
     labelled = len(graph.stamped)
     assert labelled > 0
-    fill(graph, node, 10.0, window - 0.5)   # a looping bag starts over: the window refills first
+    graph.fill(node, 10.0, window - 0.5)   # a looping bag starts over: the window refills first
     graph.spin_until(lambda: False, 0.3)
     assert len(graph.stamped) == labelled
     assert node.core.counts['resets'] == 1
-    fill(graph, node, 10.0 + window - 0.5, 1.0)
+    graph.fill(node, 10.0 + window - 0.5, 1.0)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: any(kv.key == 'resets' and kv.value == '1'
                                         for d in graph.diagnostics for kv in d.status[0].values))
 
 
 def test_malformed_input_is_rejected_counted_and_survived(graph):
-    node = start(graph, diagnostics_period=0.2)
+    node = graph.start_recognizer(diagnostics_period=0.2)
     t = 200.0 + node.core.spec.window_seconds + 0.5
-    fill(graph, node, 200.0, t - 200.0)
+    graph.fill(node, 200.0, t - 200.0)
     graph.send('left', t, position=(float('nan'), 0.0, 0.0), core=node.core)
     graph.send('left', t + 0.05, quaternion=(0.0, 0.0, 0.0, 0.0), core=node.core)
     before = node.core.counts['received_right_gripper']
@@ -106,7 +86,7 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     assert graph.spin_until(lambda: node.core.counts['rejected_empty_right_gripper'] == 1)
     assert node.core.counts['received_right_gripper'] == before
     labelled = len(graph.stamped)
-    fill(graph, node, t + 0.1, 0.5)
+    graph.fill(node, t + 0.1, 0.5)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
@@ -114,11 +94,11 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
 
 
 def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
-    node = start(graph, diagnostics_period=0.2, input_depth=20)
+    node = graph.start_recognizer(diagnostics_period=0.2, input_depth=20)
     assert node.get_parameter('input_depth').value == 20
     t = 400.0 + node.core.spec.window_seconds
-    fill(graph, node, 400.0, t - 400.0)
-    fill(graph, node, t + 5 / RATE, 1.0)                 # the driver lost 5 ticks on all four topics
+    graph.fill(node, 400.0, t - 400.0)
+    graph.fill(node, t + 5 / RATE, 1.0)                 # the driver lost 5 ticks on all four topics
     assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
     status = graph.diagnostics[-1].status[0]
     assert status.level == b'\x01' and status.message.startswith('classifying; about ')
@@ -144,7 +124,7 @@ def test_a_dvrk_graph_works_by_remapping_alone():
         node = graph.add(RecognizerNode(context=graph.context, cli_args=remaps, parameter_overrides=[
             Parameter('gripper_closed', value=-0.3), Parameter('gripper_open', value=1.2)]))
         graph.wait_connected()
-        fill(graph, node, 10.0, node.core.spec.window_seconds + 0.5, gripper=(1.2,))
+        graph.fill(node, 10.0, node.core.spec.window_seconds + 0.5, gripper=(1.2,))
         assert graph.spin_until(lambda: len(graph.stamped) > 5)
         assert node.core.opening['left'] == 1.0
     finally:
@@ -152,11 +132,11 @@ def test_a_dvrk_graph_works_by_remapping_alone():
 
 
 def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_input_stops(graph):
-    node = start(graph, trigger='rate', rate_hz=50.0, staleness_limit=0.3, diagnostics_period=0.1)
+    node = graph.start_recognizer(trigger='rate', rate_hz=50.0, staleness_limit=0.3, diagnostics_period=0.1)
     window = node.core.spec.window_seconds
-    fill(graph, node, 300.0, window)
+    graph.fill(node, 300.0, window)
     for i in range(10):                              # one pose pair every 0.1 s: several timer ticks each
-        fill(graph, node, 300.0 + window + i / RATE, 1 / RATE)
+        graph.fill(node, 300.0 + window + i / RATE, 1 / RATE)
         graph.spin_until(lambda: False, 0.1)
     assert graph.spin_until(lambda: len(graph.stamped) >= 10)
     stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped]
@@ -205,9 +185,9 @@ def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     graph.probe.create_subscription(String, '/recognizer/surgeme_raw', raw.append,
                                     QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-    node = start(graph, diagnostics_period=0.2)
+    node = graph.start_recognizer(diagnostics_period=0.2)
     assert node.core.decoder is not None
-    fill(graph, node, 400.0, node.core.spec.window_seconds + 1.0)
+    graph.fill(node, 400.0, node.core.spec.window_seconds + 1.0)
     assert graph.spin_until(lambda: len(raw) == len(graph.labels) > 0)
     assert graph.spin_until(lambda: any(kv.key == 'task_decoding' and kv.value == 'on'
                                         for d in graph.diagnostics for kv in d.status[0].values))
@@ -216,5 +196,5 @@ def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
 
 
 def test_decoding_can_be_switched_off(graph):
-    node = start(graph, decode=False)
+    node = graph.start_recognizer(decode=False)
     assert node.core.decoder is None
