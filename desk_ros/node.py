@@ -114,7 +114,9 @@ class RecognizerNode(Node):
         decode = get('decode') and model.task_model is not None
         self.core = OnlineRecognizer(model, get('staleness_limit'), get('trigger'), get('max_rate_hz'),
                                      decode=decode, gripper_range=(get('gripper_closed'), get('gripper_open')))
-        self.declare_parameter('classes', list(model.classes), ParameterDescriptor(
+        self.classes = list(model.classes)
+        self.class_layout = [MultiArrayDimension(label=','.join(model.classes), size=len(model.classes), stride=1)]
+        self.declare_parameter('classes', self.classes, ParameterDescriptor(
             description='class order of ~/surgeme_probabilities', read_only=True))
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
@@ -210,17 +212,17 @@ class RecognizerNode(Node):
     def _publish(self, result: Recognition, arrived: float) -> None:
         self.label_pub.publish(String(data=result.label))
         sec, nanosec = divmod(stamp_key(result.stamp), 1_000_000_000)
-        estimate = JointState(name=list(self.core.model.classes), position=[float(v) for v in result.probabilities])
+        probabilities = result.probabilities.tolist()
+        estimate = JointState(name=self.classes, position=probabilities)
         estimate.header.stamp.sec, estimate.header.stamp.nanosec = sec, nanosec
         self.estimate_pub.publish(estimate)
         stamped = Header(frame_id=result.label)
         stamped.stamp.sec, stamped.stamp.nanosec = sec, nanosec
         self.stamped_pub.publish(stamped)
-        proba = Float32MultiArray(data=[float(v) for v in result.probabilities])
-        proba.layout.dim = [MultiArrayDimension(label=','.join(self.core.model.classes),
-                                                size=len(result.probabilities), stride=1)]
+        proba = Float32MultiArray(data=probabilities)
+        proba.layout.dim = self.class_layout
         self.proba_pub.publish(proba)
-        self.raw_pub.publish(String(data=self.core.model.classes[result.raw_index]))
+        self.raw_pub.publish(String(data=self.classes[result.raw_index]))
         self.published += 1
         self.latencies.append(time.perf_counter() - arrived)
 
@@ -249,8 +251,10 @@ class RecognizerNode(Node):
         if rejected:
             notes.append(f'{sum(rejected.values())} input messages rejected in the last {elapsed:.1f} s ('
                          + ', '.join(f'{k}: {v}' for k, v in sorted(rejected.items())) + ')')
-        lost = sum(v for k, v in period.items() if k.startswith('lost_'))
-        missing = sum(v for k, v in period.items() if k.startswith('missing_'))
+        def total(prefix: str) -> int:
+            return sum(v for k, v in period.items() if k.startswith(prefix))
+
+        lost, missing = total('lost_'), total('missing_')
         busy = (self.busy_s - busy_before) / elapsed
         if lost or busy > BUSY_SHARE:
             notes.append(f'overloaded: {lost} input messages lost before the node took them (publisher sequence '
@@ -260,7 +264,7 @@ class RecognizerNode(Node):
                          f'{elapsed:.1f} s')
         for key, text in (('clipped_', 'gripper readings clipped into range'), ('late_', 'samples arrived late'),
                           ('time_jumps', 'time jumps (window reset)')):
-            n = sum(v for k, v in period.items() if k.startswith(key))
+            n = total(key)
             if n:
                 notes.append(f'{n} {text}')
         notes += [f'unlike the training data: {w}' for w in status.unlike_training]
