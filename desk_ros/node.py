@@ -17,6 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -133,15 +134,16 @@ class RecognizerNode(Node):
         sensor.depth = get('input_depth')
         self.inputs = [(arm, kind) for kind in ('gripper', 'pose') for arm in
                        (ARMS if kind == 'gripper' else sorted(ARMS, key=lambda a: a == model.reference_arm))]
+        self.sequences = {key: SequenceGaps() for key in self.inputs}
+        self.publishers_seen = {key: 0 for key in self.inputs}   # kept by the subscriptions' matched events
         # When several inputs wait at once, an executor may serve them in creation order: grippers
         # first, the reference arm's pose (which triggers a label) last, as the training rows assume.
         self.subscriptions_by_input = {
             (arm, kind): self.create_subscription(
                 JointState if kind == 'gripper' else PoseStamped, get(f'{arm}_{kind}_topic'),
-                functools.partial(self._on_gripper if kind == 'gripper' else self._on_pose, arm), sensor)
+                functools.partial(self._on_gripper if kind == 'gripper' else self._on_pose, arm), sensor,
+                event_callbacks=SubscriptionEventCallbacks(matched=functools.partial(self._on_matched, (arm, kind))))
             for arm, kind in self.inputs}
-        self.sequences = {key: SequenceGaps() for key in self.inputs}
-        self.publishers_seen = {key: 1 for key in self.inputs}
         self.arrival = {key: None for key in self.inputs}     # monotonic time of each input's newest message
         self.latencies = deque(maxlen=2000)
         self.busy_s = 0.0
@@ -180,6 +182,11 @@ class RecognizerNode(Node):
             self.destroy_timer(self.diag_timer)
             self.diag_timer = self.create_timer(new['diagnostics_period'], self._publish_diagnostics)
         return SetParametersResult(successful=True)
+
+    def _on_matched(self, key: tuple, info) -> None:
+        """A publisher of one input came or went: its sequence numbers start a new count."""
+        self.publishers_seen[key] = info.current_count
+        self.sequences[key] = SequenceGaps()
 
     def _lost(self, key: tuple, info: dict) -> int:
         if self.publishers_seen[key] != 1:
@@ -234,8 +241,6 @@ class RecognizerNode(Node):
         self._period_start = (now, counts, self.busy_s)
         elapsed = max(now - start, 1e-9)
         period = counts - before          # what happened in this period only (Counter drops what did not grow)
-        for key, subscription in self.subscriptions_by_input.items():
-            self.publishers_seen[key] = self.count_publishers(subscription.topic_name)
         health, problems = status.health, [] if status.reason == 'classifying' else [status.reason]
         values = {k: str(v) for k, v in sorted(counts.items())}
         for arm, kind in self.inputs:
@@ -285,7 +290,8 @@ class RecognizerNode(Node):
             values[f'{arm}_window_gap_s'] = f'{reference - last:.3f}' if known and np.isfinite(reference) else 'none'
         message = '; '.join((problems or ['classifying']) + notes)
         diagnostic = DiagnosticStatus(level=bytes([int(health)]), name=self.diagnostic_name,
-                                      hardware_id=self.hardware_id, message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])
+                                      hardware_id=self.hardware_id, message=message,
+                                      values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[diagnostic])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)

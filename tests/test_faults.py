@@ -8,7 +8,9 @@ import os
 import subprocess
 
 import pytest
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from desk_ros.live import recognizer_executable
@@ -132,6 +134,19 @@ def test_a_burst_beyond_the_queue_is_counted_lost_exactly_and_called_overload(gr
             assert got < burst and lost == burst - got, (arm, kind, got, lost)
             assert node.core.counts[f'missing_{arm}_{kind}'] >= 0.9 * lost     # the gap rule did not give up
     assert any('overloaded' in d.status[0].message for d in graph.diagnostics)
+
+
+def test_a_second_publisher_coming_and_going_counts_no_loss_that_did_not_happen(graph):
+    node = start(graph)
+    t = warmed(graph, node)                       # one publisher per topic: its sequence numbers count losses
+    intruder = graph.add(Node('intruder', context=graph.context))
+    extra = intruder.create_publisher(JointState, '/desk/left/gripper', qos_profile_sensor_data)
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 2, 5.0)
+    t = graph.fill(node, t, 2.0)                  # the probe goes on alone while the intruder is matched
+    intruder.destroy_publisher(extra)
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 1, 5.0)
+    graph.fill(node, t, 0.5)
+    assert node.core.counts['lost_left_gripper'] == 0
 
 
 def test_settable_parameters_take_effect_and_the_others_refuse_with_a_reason(graph):
