@@ -209,10 +209,11 @@ class OnlineRecognizer:
             raise ValueError(f'staleness limit must be positive, not {seconds}')
         self.staleness_limit_s = float(seconds)
         capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
-        if not self.buffers:
-            self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
-        elif any(b.capacity < capacity for b in self.buffers.values()):
-            self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        if self.buffers and all(b.capacity >= capacity for b in self.buffers.values()):
+            return
+        resized = bool(self.buffers)
+        self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        if resized:
             self.reset(f'staleness limit raised to {seconds:g} s: buffers resized, window refilling')
 
     def reset(self, reason: str) -> None:
