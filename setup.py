@@ -1,5 +1,5 @@
-import os
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
@@ -11,8 +11,11 @@ def tree(folder):
     entries = {}
     for path in sorted(glob(folder + '/**/*', recursive=True)):
         if os.path.isfile(path):
-            entries.setdefault(os.path.join('share', PACKAGE, os.path.dirname(path)), []).append(path)
+            entries.setdefault(os.path.join('share', PACKAGE, os.path.dirname(path)), []).append(
+                path
+            )
     return sorted(entries.items())
+
 
 setup(
     name=PACKAGE,
@@ -21,10 +24,14 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
-        ('share/' + PACKAGE + '/models', glob('models/*.json') + glob('models/*.onnx.gz') + glob('models/*.md')),
+        (
+            'share/' + PACKAGE + '/models',
+            glob('models/*.json') + glob('models/*.onnx.gz') + glob('models/*.md'),
+        ),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
-    ] + tree('bags'),
+    ]
+    + tree('bags'),
     # numpy, scipy, scikit-learn, joblib and rosbags come from rosdep on a
     # ROS install and from requirements.txt in the project's own venv.
     install_requires=['setuptools'],

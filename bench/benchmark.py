@@ -8,21 +8,22 @@ motion published by a separate driver process.
 
     make bench                      # or: python bench/benchmark.py --help
 """
+
 from __future__ import annotations
 
 import argparse
 import csv
+from dataclasses import replace
 import gc
 import json
 import os
+from pathlib import Path
 import platform
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -43,7 +44,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
 
 
-STRIDE, SEED = 4, 0      # how the shipped model was trained (its manifest's provenance says so)
+STRIDE, SEED = 4, 0  # how the shipped model was trained (its manifest's provenance says so)
 
 
 def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
@@ -64,20 +65,37 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
     return np.asarray(times), labels
 
 
-def sklearn_counterpart(trials: list, model: RecognitionModel, work: Path) -> tuple[RecognitionModel, Path]:
+def sklearn_counterpart(
+    trials: list, model: RecognitionModel, work: Path
+) -> tuple[RecognitionModel, Path]:
     """The shipped model run by scikit-learn: its recipe retrained here (model files hold no estimator).
 
     Also writes the same forest as skl2onnx exports it, with every zero leaf
     weight kept (the shipped graph before it was compacted); returns its path.
     """
     data = build(trials, 'online', model.spec, STRIDE)
-    estimator = single_threaded(make_classifier(model.classifier, SEED).fit(data.features, data.labels))
+    estimator = single_threaded(
+        make_classifier(model.classifier, SEED).fit(data.features, data.labels)
+    )
     path = work / 'not_compacted.json'
     m = model.manifest
-    write_model(path, estimator, m.classifier, 'online', m.spec, m.reference_arm, m.task_model, m.envelope,
-                {}, {'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'}, data.features,
-                compact=False)
-    return replace(model, predictor=SklearnPredictor(estimator, len(model.classes)), backend='scikit-learn'), path
+    write_model(
+        path,
+        estimator,
+        m.classifier,
+        'online',
+        m.spec,
+        m.reference_arm,
+        m.task_model,
+        m.envelope,
+        {},
+        {'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'},
+        data.features,
+        compact=False,
+    )
+    return replace(
+        model, predictor=SklearnPredictor(estimator, len(model.classes)), backend='scikit-learn'
+    ), path
 
 
 def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
@@ -92,13 +110,22 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
             if sum(map(len, samples)) >= min_frames:
                 break
         t = np.concatenate(samples) * 1e3
-        rows.append(dict(benchmark='per frame (features + model), real YuMi', variant=model.backend,
-                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+        rows.append(
+            {
+                'benchmark': 'per frame (features + model), real YuMi',
+                'variant': model.backend,
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
     slow, fast = rows[-2], rows[-1]
     fast['speedup_p50'] = slow['p50_ms'] / fast['p50_ms']
     fast['speedup_p99'] = slow['p99_ms'] / fast['p99_ms']
     agree = np.mean(np.array(labels['scikit-learn']) == np.array(labels['onnxruntime']))
-    slow['variant'] += f' (retrained here; same label as the graph on {100 * agree:.2f} % of frames)'
+    slow['variant'] += (
+        f' (retrained here; same label as the graph on {100 * agree:.2f} % of frames)'
+    )
     model = models[-1]
     if model.task_model is not None:
         decoder, rng = TaskDecoder(model.task_model), np.random.default_rng(0)
@@ -109,12 +136,20 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
             decoder.step(0.1 * i, p)
             t.append(time.perf_counter() - started)
         t = np.asarray(t) * 1e3
-        rows.append(dict(benchmark='task decoding per frame (included above)', variant='numpy forward filter',
-                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+        rows.append(
+            {
+                'benchmark': 'task decoding per frame (included above)',
+                'variant': 'numpy forward filter',
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
 
 
-def extra_windows_cost(trials: list, bags: list, shipped: RecognitionModel, work: Path, min_frames: int,
-                       rows: list) -> Optional[Path]:
+def extra_windows_cost(
+    trials: list, bags: list, shipped: RecognitionModel, work: Path, min_frames: int, rows: list
+) -> Optional[Path]:
     """Per frame on onnxruntime, the shipped features against the same model with its main window only.
 
     The baseline is trained here on the same trials with the extra windows
@@ -126,16 +161,41 @@ def extra_windows_cost(trials: list, bags: list, shipped: RecognitionModel, work
         return None
     spec = replace(shipped.spec, extra_windows=())
     data = build(trials, 'online', spec, STRIDE)
-    estimator = single_threaded(make_classifier(shipped.classifier, SEED).fit(data.features, data.labels))
+    estimator = single_threaded(
+        make_classifier(shipped.classifier, SEED).fit(data.features, data.labels)
+    )
     path = work / 'baseline.json'
-    baseline = write_model(path, estimator, shipped.classifier, 'online', spec, shipped.reference_arm,
-                           shipped.task_model, input_envelope(trials, spec), {}, {'data_source': 'benchmark baseline'},
-                           data.features)
-    times = timed_in_turn(bags, {f'{spec.name} (baseline, trained here)': baseline,
-                                 f'shipped: {shipped.spec.name}': shipped}, min_frames)
+    baseline = write_model(
+        path,
+        estimator,
+        shipped.classifier,
+        'online',
+        spec,
+        shipped.reference_arm,
+        shipped.task_model,
+        input_envelope(trials, spec),
+        {},
+        {'data_source': 'benchmark baseline'},
+        data.features,
+    )
+    times = timed_in_turn(
+        bags,
+        {
+            f'{spec.name} (baseline, trained here)': baseline,
+            f'shipped: {shipped.spec.name}': shipped,
+        },
+        min_frames,
+    )
     for name, t in times.items():
-        rows.append(dict(benchmark='per frame, extra windows cost, onnxruntime', variant=name, frames=len(t),
-                         p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+        rows.append(
+            {
+                'benchmark': 'per frame, extra windows cost, onnxruntime',
+                'variant': name,
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
     return path
 
 
@@ -153,8 +213,15 @@ def timed_in_turn(bags: list, models: dict, min_frames: int) -> dict:
 def compared_per_frame(bags: list, models: dict, min_frames: int, rows: list) -> None:
     """Per frame on onnxruntime: the shipped model beside the models given with --compare-model."""
     for name, t in timed_in_turn(bags, models, min_frames).items():
-        rows.append(dict(benchmark='per frame, shipped and compared models, onnxruntime', variant=name,
-                         frames=len(t), p50_ms=np.percentile(t, 50), p99_ms=np.percentile(t, 99)))
+        rows.append(
+            {
+                'benchmark': 'per frame, shipped and compared models, onnxruntime',
+                'variant': name,
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
 
 
 def offline_replay(contents, path: Path, models: list, rows: list) -> None:
@@ -167,12 +234,23 @@ def offline_replay(contents, path: Path, models: list, rows: list) -> None:
             started = time.perf_counter()
             replay(contents, OnlineRecognizer(model))
             runs.append(time.perf_counter() - started)
-        rows.append(dict(benchmark=f'offline replay of {path.name} ({duration:.0f} s)', variant=model.backend,
-                         seconds=float(np.median(runs)), x_real_time=duration / float(np.median(runs))))
+        rows.append(
+            {
+                'benchmark': f'offline replay of {path.name} ({duration:.0f} s)',
+                'variant': model.backend,
+                'seconds': float(np.median(runs)),
+                'x_real_time': duration / float(np.median(runs)),
+            }
+        )
     started = time.perf_counter()
     read_bag(path)
-    rows.append(dict(benchmark=f'reading {path.name} from rosbag2 (decode only)', variant='rosbags',
-                     seconds=time.perf_counter() - started))
+    rows.append(
+        {
+            'benchmark': f'reading {path.name} from rosbag2 (decode only)',
+            'variant': 'rosbags',
+            'seconds': time.perf_counter() - started,
+        }
+    )
 
 
 def footprint(models: dict, rounds: int, rows: list) -> None:
@@ -180,17 +258,27 @@ def footprint(models: dict, rounds: int, rows: list) -> None:
     results = {name: [] for name in models}
     for _ in range(rounds):
         for name, path in models.items():
-            done = subprocess.run([sys.executable, str(HERE / 'footprint.py'), str(path)], capture_output=True,
-                                  text=True, timeout=300, check=True)
+            done = subprocess.run(
+                [sys.executable, str(HERE / 'footprint.py'), str(path)],
+                capture_output=True,
+                text=True,
+                timeout=300,
+                check=True,
+            )
             results[name].append(json.loads(done.stdout.splitlines()[-1]))
     for name, runs in results.items():
         stages = list(runs[0]['rss_mb'])
         median = {s: float(np.median([r['rss_mb'][s] for r in runs])) for s in stages}
         steps = ', '.join(f'{s} {median[s]:.0f}' for s in stages)
-        rows.append(dict(benchmark='footprint of a fresh process, RSS MB after each start-up stage (median)',
-                         variant=f'{name}: {steps}', rss_mb=median[stages[-1]],
-                         seconds=float(np.median([r['import_and_load_s'] for r in runs])),
-                         model_files_mb=sum(p.stat().st_size for p in _model_files(models[name])) / 1e6))
+        rows.append(
+            {
+                'benchmark': 'footprint of a fresh process, RSS MB after each start-up stage (median)',
+                'variant': f'{name}: {steps}',
+                'rss_mb': median[stages[-1]],
+                'seconds': float(np.median([r['import_and_load_s'] for r in runs])),
+                'model_files_mb': sum(p.stat().st_size for p in _model_files(models[name])) / 1e6,
+            }
+        )
 
 
 def _model_files(manifest: Path) -> list:
@@ -209,19 +297,37 @@ def wait_until_ready(node: subprocess.Popen, timeout: float = 60.0) -> float:
     raise SystemExit(f'the recognizer did not start within {timeout:g} s')
 
 
-def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domain_id: int, rows: list,
-               name: str = 'shipped') -> None:
+def end_to_end(
+    model: Path,
+    rate: float,
+    seconds: float,
+    parameters: dict,
+    domain_id: int,
+    rows: list,
+    name: str = 'shipped',
+) -> None:
     """The installed node driven over DDS by a separate publisher process; ``name`` says which model."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    node = subprocess.Popen(recognizer_command(model, parameters), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    node = subprocess.Popen(
+        recognizer_command(model, parameters),
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     startup_s = wait_until_ready(node)
     rss_ready = psutil.Process(node.pid).memory_info().rss
-    driver = subprocess.Popen([sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    driver = subprocess.Popen(
+        [sys.executable, str(HERE / 'drive.py'), '--rate', str(rate), '--seconds', str(seconds)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         process = psutil.Process(node.pid)
-        driver.stderr.readline()                         # READY: discovery done, driving starts
-        time.sleep(3.0)                                  # the driver's warm-up
+        driver.stderr.readline()  # READY: discovery done, driving starts
+        time.sleep(3.0)  # the driver's warm-up
         cpu0, rss0, t0 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
         out, err = driver.communicate(timeout=seconds + 120)
         cpu1, rss1, t1 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
@@ -232,27 +338,62 @@ def end_to_end(model: Path, rate: float, seconds: float, parameters: dict, domai
         raise SystemExit(f'the driver printed no result:\n{out}\n{err}\n{node.stderr.read()}')
     result = json.loads(lines[-1])
     trigger = parameters.get('trigger', 'reference')
-    rows.append(dict(
-        benchmark=f'DDS end to end, {rate:g} Hz per topic', variant=f'trigger {trigger}'
-        + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '')
-        + f', {result["node_backend"]}, {name}',
-        seconds=result['seconds'], p50_ms=result['latency_ms'].get('p50'), p99_ms=result['latency_ms'].get('p99'),
-        latency_p50_first_half_ms=result['latency_p50_ms_first_half'],
-        latency_p50_second_half_ms=result['latency_p50_ms_second_half'],
-        labels_per_s=result['labels_per_s'], input_sent=4 * result['sent_per_topic'],
-        input_dropped=sum(result['dropped'].values()), driver_stalls=result['driver_stalls'],
-        driver_ticks_skipped=result['driver_ticks_skipped'],
-        node_missing=result['node_missing'], node_cpu_cores=(cpu1 - cpu0) / (t1 - t0),
-        node_startup_s=startup_s, node_rss_ready_mb=rss_ready / 1e6, node_rss_start_mb=rss0 / 1e6, node_rss_end_mb=rss1 / 1e6, rss_growth_pct=100 * (rss1 - rss0) / rss0,
-        node_exit_code=node.returncode))
+    rows.append(
+        {
+            'benchmark': f'DDS end to end, {rate:g} Hz per topic',
+            'variant': f'trigger {trigger}'
+            + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '')
+            + f', {result["node_backend"]}, {name}',
+            'seconds': result['seconds'],
+            'p50_ms': result['latency_ms'].get('p50'),
+            'p99_ms': result['latency_ms'].get('p99'),
+            'latency_p50_first_half_ms': result['latency_p50_ms_first_half'],
+            'latency_p50_second_half_ms': result['latency_p50_ms_second_half'],
+            'labels_per_s': result['labels_per_s'],
+            'input_sent': 4 * result['sent_per_topic'],
+            'input_dropped': sum(result['dropped'].values()),
+            'driver_stalls': result['driver_stalls'],
+            'driver_ticks_skipped': result['driver_ticks_skipped'],
+            'node_missing': result['node_missing'],
+            'node_cpu_cores': (cpu1 - cpu0) / (t1 - t0),
+            'node_startup_s': startup_s,
+            'node_rss_ready_mb': rss_ready / 1e6,
+            'node_rss_start_mb': rss0 / 1e6,
+            'node_rss_end_mb': rss1 / 1e6,
+            'rss_growth_pct': 100 * (rss1 - rss0) / rss0,
+            'node_exit_code': node.returncode,
+        }
+    )
 
 
-COLUMNS = ['benchmark', 'variant', 'frames', 'p50_ms', 'p99_ms', 'speedup_p50', 'speedup_p99', 'seconds',
-           'x_real_time', 'labels_per_s', 'input_sent', 'input_dropped', 'driver_stalls', 'driver_ticks_skipped',
-           'node_missing',
-           'latency_p50_first_half_ms', 'latency_p50_second_half_ms', 'node_cpu_cores', 'node_startup_s',
-           'node_rss_ready_mb', 'node_rss_start_mb', 'node_rss_end_mb', 'rss_growth_pct', 'rss_mb', 'model_files_mb',
-           'node_exit_code']
+COLUMNS = [
+    'benchmark',
+    'variant',
+    'frames',
+    'p50_ms',
+    'p99_ms',
+    'speedup_p50',
+    'speedup_p99',
+    'seconds',
+    'x_real_time',
+    'labels_per_s',
+    'input_sent',
+    'input_dropped',
+    'driver_stalls',
+    'driver_ticks_skipped',
+    'node_missing',
+    'latency_p50_first_half_ms',
+    'latency_p50_second_half_ms',
+    'node_cpu_cores',
+    'node_startup_s',
+    'node_rss_ready_mb',
+    'node_rss_start_mb',
+    'node_rss_end_mb',
+    'rss_growth_pct',
+    'rss_mb',
+    'model_files_mb',
+    'node_exit_code',
+]
 
 
 def _fmt(value) -> str:
@@ -274,27 +415,46 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--desk', type=Path, default=DEFAULT_DESK, help='real YuMi folder')
     parser.add_argument('--model', type=Path, default=None, help='default: the shipped model')
-    parser.add_argument('--frames', type=int, default=10000, help='labelled frames per backend, at least')
+    parser.add_argument(
+        '--frames', type=int, default=10000, help='labelled frames per backend, at least'
+    )
     parser.add_argument('--seconds', type=float, default=60.0, help='measured seconds per DDS run')
     parser.add_argument('--domain-id', type=int, default=77)
-    parser.add_argument('--dds-rounds', type=int, default=2, help='DDS runs per model and rate, in turn')
-    parser.add_argument('--footprint-rounds', type=int, default=3, help='fresh processes per model for the footprint')
-    parser.add_argument('--compare-model', action='append', default=[], metavar='NAME=MANIFEST',
-                        help='another model run beside the shipped one (footprint, per frame, 100 Hz DDS)')
+    parser.add_argument(
+        '--dds-rounds', type=int, default=2, help='DDS runs per model and rate, in turn'
+    )
+    parser.add_argument(
+        '--footprint-rounds',
+        type=int,
+        default=3,
+        help='fresh processes per model for the footprint',
+    )
+    parser.add_argument(
+        '--compare-model',
+        action='append',
+        default=[],
+        metavar='NAME=MANIFEST',
+        help='another model run beside the shipped one (footprint, per frame, 100 Hz DDS)',
+    )
     parser.add_argument('--skip-dds', action='store_true')
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
     model = args.model or default_model_path()
     try:
         shipped = load_model(model, protocol='online')
-        compare = {name: Path(path) for name, path in (item.split('=', 1) for item in args.compare_model)}
+        compare = {
+            name: Path(path) for name, path in (item.split('=', 1) for item in args.compare_model)
+        }
         for path in compare.values():
             load_model(path, protocol='online')
-    except ValueError as exc:     # a ModelError, or NAME=MANIFEST without its '='
+    except ValueError as exc:  # a ModelError, or NAME=MANIFEST without its '='
         print(f'benchmark: {exc}', file=sys.stderr)
         return 2
-    print(f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
-          f'model {model}', flush=True)
+    print(
+        f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
+        f'model {model}',
+        flush=True,
+    )
 
     trials = [t for t in load_folder(args.desk).trials if t.segments]
     work = Path(tempfile.mkdtemp(prefix='desk_bench_'))
@@ -311,13 +471,20 @@ def main(argv=None) -> int:
         gc.freeze()
         print(f'{len(bags)} real trials as bags in {work}', flush=True)
         slow, not_compacted = sklearn_counterpart(trials, shipped, work)
-        footprint({'shipped': model, 'same forest, graph not compacted': not_compacted, **compare},
-                  args.footprint_rounds, rows)
+        footprint(
+            {'shipped': model, 'same forest, graph not compacted': not_compacted, **compare},
+            args.footprint_rounds,
+            rows,
+        )
         models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
         if compare:
-            compared_per_frame(bags, {'shipped': shipped, **{name: load_model(path) for name, path in compare.items()}},
-                               args.frames, rows)
+            compared_per_frame(
+                bags,
+                {'shipped': shipped, **{name: load_model(path) for name, path in compare.items()}},
+                args.frames,
+                rows,
+            )
         baseline = extra_windows_cost(trials, bags, shipped, work, args.frames, rows)
         offline_replay(bags[0], paths[0], models, rows)
         if not args.skip_dds:
@@ -327,9 +494,11 @@ def main(argv=None) -> int:
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
                 # the compared models only at 100 Hz: the footprint and latency rows are what they are for
                 runs = dict(nodes, **(compare if rate == 100.0 else {}))
-                for _ in range(args.dds_rounds):          # the models in turn: the machine drifts
+                for _ in range(args.dds_rounds):  # the models in turn: the machine drifts
                     for name, path in runs.items():
-                        end_to_end(path, rate, args.seconds, parameters, args.domain_id, rows, name)
+                        end_to_end(
+                            path, rate, args.seconds, parameters, args.domain_id, rows, name
+                        )
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print_table(rows)

@@ -7,6 +7,7 @@ driver missed while its process stalled (more than ``STALL_S``) are
 skipped, not sent late in one burst; stalls and skips are counted. Prints
 one JSON line of results on stdout.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -15,10 +16,10 @@ import math
 import sys
 import time
 
-import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+import numpy as np
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -27,31 +28,49 @@ from std_msgs.msg import Header
 from desk_ros.recognizer import per_topic, stamp_key
 
 ARMS = ('left', 'right')
-STALL_S = 0.01   # later than this, missed ticks are skipped (shorter lateness is caught up, as before)
+STALL_S = (
+    0.01  # later than this, missed ticks are skipped (shorter lateness is caught up, as before)
+)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument('--rate', type=float, required=True, help='messages per second on each of the 4 topics')
+    parser.add_argument(
+        '--rate', type=float, required=True, help='messages per second on each of the 4 topics'
+    )
     parser.add_argument('--seconds', type=float, required=True)
     parser.add_argument('--node', default='recognizer')
-    parser.add_argument('--warmup', type=float, default=3.0, help='seconds driven before measuring')
+    parser.add_argument(
+        '--warmup', type=float, default=3.0, help='seconds driven before measuring'
+    )
     args = parser.parse_args()
 
     rclpy.init()
     node = rclpy.create_node('bench_driver')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    poses = {a: node.create_publisher(PoseStamped, f'/desk/{a}/pose', qos_profile_sensor_data) for a in ARMS}
-    grippers = {a: node.create_publisher(JointState, f'/desk/{a}/gripper', qos_profile_sensor_data) for a in ARMS}
+    poses = {
+        a: node.create_publisher(PoseStamped, f'/desk/{a}/pose', qos_profile_sensor_data)
+        for a in ARMS
+    }
+    grippers = {
+        a: node.create_publisher(JointState, f'/desk/{a}/gripper', qos_profile_sensor_data)
+        for a in ARMS
+    }
     reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
     arrivals, diagnostics = [], []
-    node.create_subscription(Header, f'/{args.node}/surgeme_stamped',
-                             lambda m: arrivals.append((time.perf_counter(), m.stamp.sec, m.stamp.nanosec)), reliable)
+    node.create_subscription(
+        Header,
+        f'/{args.node}/surgeme_stamped',
+        lambda m: arrivals.append((time.perf_counter(), m.stamp.sec, m.stamp.nanosec)),
+        reliable,
+    )
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
     deadline = time.monotonic() + 60
-    while not (all(p.get_subscription_count() for p in list(poses.values()) + list(grippers.values()))
-               and diagnostics):
+    while not (
+        all(p.get_subscription_count() for p in list(poses.values()) + list(grippers.values()))
+        and diagnostics
+    ):
         executor.spin_once(timeout_sec=0.05)
         if time.monotonic() > deadline:
             print(json.dumps({'error': 'recognizer not discovered within 60 s'}))
@@ -74,7 +93,7 @@ def main() -> int:
         if now - start > total:
             break
         behind = int((now - due) / period) if now - due > STALL_S else 0
-        if behind:                       # the process stalled: skip the missed ticks
+        if behind:  # the process stalled: skip the missed ticks
             tick += behind
             skipped += behind
             stalls += 1
@@ -89,7 +108,10 @@ def main() -> int:
             pose.pose.position.x = 0.35 + 0.05 * math.sin(phase + i)
             pose.pose.position.y = 0.05 * math.cos(phase + i) * (1 if i else -1)
             pose.pose.position.z = 0.1 + 0.02 * math.sin(2 * phase)
-            pose.pose.orientation.z, pose.pose.orientation.w = math.sin(0.1 * phase), math.cos(0.1 * phase)
+            pose.pose.orientation.z, pose.pose.orientation.w = (
+                math.sin(0.1 * phase),
+                math.cos(0.1 * phase),
+            )
             if arm == 'left' and time.perf_counter() >= measure_from:
                 published_at[stamp_key(ns * 1e-9)] = time.perf_counter()
             poses[arm].publish(pose)
@@ -113,17 +135,28 @@ def main() -> int:
     received = per_topic(counts, 'received')
     lat = np.asarray(latencies)
     half = len(lat) // 2
-    print(json.dumps({
-        'rate_hz': args.rate, 'seconds': end - measure_from, 'sent_per_topic': sent,
-        'driver_stalls': stalls, 'driver_ticks_skipped': skipped,
-        'received': received, 'dropped': {k: sent - v for k, v in received.items()},
-        'labels': len(arrivals), 'labels_per_s': labels_measured / max(end - measure_from, 1e-9),
-        'latency_ms': {f'p{q}': float(1e3 * np.percentile(lat, q)) for q in (50, 99)} if len(lat) else {},
-        'latency_p50_ms_first_half': float(1e3 * np.median(lat[:half])) if half else None,
-        'latency_p50_ms_second_half': float(1e3 * np.median(lat[half:])) if half else None,
-        'node_backend': counts.get('model_backend'),
-        'node_missing': sum(per_topic(counts, 'missing').values()),
-    }))
+    print(
+        json.dumps(
+            {
+                'rate_hz': args.rate,
+                'seconds': end - measure_from,
+                'sent_per_topic': sent,
+                'driver_stalls': stalls,
+                'driver_ticks_skipped': skipped,
+                'received': received,
+                'dropped': {k: sent - v for k, v in received.items()},
+                'labels': len(arrivals),
+                'labels_per_s': labels_measured / max(end - measure_from, 1e-9),
+                'latency_ms': {f'p{q}': float(1e3 * np.percentile(lat, q)) for q in (50, 99)}
+                if len(lat)
+                else {},
+                'latency_p50_ms_first_half': float(1e3 * np.median(lat[:half])) if half else None,
+                'latency_p50_ms_second_half': float(1e3 * np.median(lat[half:])) if half else None,
+                'node_backend': counts.get('model_backend'),
+                'node_missing': sum(per_topic(counts, 'missing').values()),
+            }
+        )
+    )
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

@@ -8,6 +8,7 @@ loaded (onnxruntime session built), and the freed heap returned to the
 system as the node does before it spins. Run by ``benchmark.py``, once per
 model and round, in a process of its own so that nothing else is resident.
 """
+
 import json
 import sys
 import time
@@ -24,15 +25,19 @@ def stage(name: str) -> None:
 
 
 import numpy  # noqa: E402,F401
+
 stage('numpy')
 import rclpy  # noqa: E402,F401
+
 stage('rclpy')
 import onnxruntime  # noqa: E402,F401
+
 stage('onnxruntime')
-import desk_ros.node  # noqa: E402,F401  (everything the node imports)
 from desk_ros.model import load_model, return_freed_heap  # noqa: E402
+import desk_ros.node  # noqa: E402,F401  (everything the node imports)
+
 stage('desk_ros.node')
-model = load_model(sys.argv[1], protocol='online')      # held, as the node holds it
+model = load_model(sys.argv[1], protocol='online')  # held, as the node holds it
 stage('model loaded')
 loaded = time.perf_counter() - STARTED
 return_freed_heap()

@@ -6,12 +6,13 @@ the plain filter (w = 1). Prints one line per figure.
 
     make extras                     # or: python bench/online_study_extras.py --help
 """
+
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import replace
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -49,11 +50,15 @@ def annotation_style(trials: list, subject: str) -> dict:
         for a, b in zip(ordered, ordered[1:]):
             if (a.surgeme, b.surgeme) == ('S2', 'S3') and len(closes):
                 close_offsets.append(closes[np.argmin(np.abs(closes - b.start))] - b.start)
-    return {'mean segment s': np.mean([np.mean(d) for d in durations.values()]),
-            'S4 mean s': np.mean(durations.get('S4', [np.nan])),
-            f'pairs with gap > {GAP_S:g} s %': 100 * np.mean(np.array(gaps) > GAP_S),
-            'unannotated share %': 100 * np.mean(unannotated),
-            'gripper close - S3 start, median s': np.median(close_offsets) if close_offsets else np.nan}
+    return {
+        'mean segment s': np.mean([np.mean(d) for d in durations.values()]),
+        'S4 mean s': np.mean(durations.get('S4', [np.nan])),
+        f'pairs with gap > {GAP_S:g} s %': 100 * np.mean(np.array(gaps) > GAP_S),
+        'unannotated share %': 100 * np.mean(unannotated),
+        'gripper close - S3 start, median s': np.median(close_offsets)
+        if close_offsets
+        else np.nan,
+    }
 
 
 def _gripper_closes(arm) -> np.ndarray:
@@ -69,8 +74,10 @@ def main(argv=None) -> int:
     trials = [t for t in load_folder(args.desk).trials if t.segments]
     base = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(trials))
     context, short = base.extra_windows
-    print(f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), frame accuracy %',
-          flush=True)
+    print(
+        f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), frame accuracy %',
+        flush=True,
+    )
     for windows in ((), (context,), (context, short)):
         spec = replace(base, extra_windows=windows)
         figures = ', '.join(f'seed {s}: {decoded_accuracy(trials, spec, s):.1f}' for s in SEEDS)

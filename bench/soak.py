@@ -13,6 +13,7 @@ said it was overloaded, its CPU use and RSS.
 
     python bench/soak.py [--steady 180] [--burst 5000] [--fast-seconds 20]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,10 +22,10 @@ import os
 import subprocess
 import time
 
-import psutil
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+import psutil
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -43,14 +44,21 @@ class Driver:
         self.node = rclpy.create_node('soak_driver', context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self.pubs = {(arm, kind): self.node.create_publisher(PoseStamped if kind == 'pose' else JointState,
-                                                               f'/desk/{arm}/{kind}', qos_profile_sensor_data)
-                     for arm, kind in INPUTS}
+        self.pubs = {
+            (arm, kind): self.node.create_publisher(
+                PoseStamped if kind == 'pose' else JointState,
+                f'/desk/{arm}/{kind}',
+                qos_profile_sensor_data,
+            )
+            for arm, kind in INPUTS
+        }
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.labels = 0
         self.diagnostics = []
         self.node.create_subscription(Header, '/recognizer/surgeme_stamped', self._label, reliable)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable)
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable
+        )
         self.sent = 0
         self.clock = time.time()
 
@@ -69,7 +77,10 @@ class Driver:
             else:
                 msg = PoseStamped()
                 msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
-                    0.35 + 0.05 * math.sin(phase), 0.05 * math.cos(phase), 0.07)
+                    0.35 + 0.05 * math.sin(phase),
+                    0.05 * math.cos(phase),
+                    0.07,
+                )
                 msg.pose.orientation.w = 1.0
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
             self.pubs[arm, kind].publish(msg)
@@ -87,8 +98,14 @@ class Driver:
         return {kv.key: kv.value for kv in status.values} | {'_message': status.message}
 
 
-def run_phase(driver: Driver, process: psutil.Process, name: str, rate_hz: float, seconds: float,
-              burst: int = 0) -> dict:
+def run_phase(
+    driver: Driver,
+    process: psutil.Process,
+    name: str,
+    rate_hz: float,
+    seconds: float,
+    burst: int = 0,
+) -> dict:
     before, labels0, sent0 = driver.counts(), driver.labels, driver.sent
     diag0 = len(driver.diagnostics)
     cpu0, t0 = sum(process.cpu_times()[:2]), time.monotonic()
@@ -107,23 +124,43 @@ def run_phase(driver: Driver, process: psutil.Process, name: str, rate_hz: float
     delta = lambda key: int(after.get(key, 0)) - int(before.get(key, 0))  # noqa: E731
     sent = driver.sent - sent0
     received = [delta(f'received_{a}_{k}') for a, k in INPUTS]
-    return dict(phase=name, seconds=t1 - t0, sent_per_topic=sent, received_per_topic=min(received),
-                true_lost=4 * sent - sum(received), lost_counted=sum(delta(f'lost_{a}_{k}') for a, k in INPUTS),
-                missing_counted=sum(delta(f'missing_{a}_{k}') for a, k in INPUTS), labels=driver.labels - labels0,
-                overload_said=any('overloaded' in d.status[0].message for d in driver.diagnostics[diag0:]),
-                cpu_cores=(cpu1 - cpu0) / (t1 - t0), rss_mb=process.memory_info().rss / 1e6)
+    return {
+        'phase': name,
+        'seconds': t1 - t0,
+        'sent_per_topic': sent,
+        'received_per_topic': min(received),
+        'true_lost': 4 * sent - sum(received),
+        'lost_counted': sum(delta(f'lost_{a}_{k}') for a, k in INPUTS),
+        'missing_counted': sum(delta(f'missing_{a}_{k}') for a, k in INPUTS),
+        'labels': driver.labels - labels0,
+        'overload_said': any(
+            'overloaded' in d.status[0].message for d in driver.diagnostics[diag0:]
+        ),
+        'cpu_cores': (cpu1 - cpu0) / (t1 - t0),
+        'rss_mb': process.memory_info().rss / 1e6,
+    }
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--steady', type=float, default=180.0, help='seconds at 100 Hz per topic')
-    parser.add_argument('--burst', type=int, default=5000, help='messages per topic, as fast as they go')
-    parser.add_argument('--fast-seconds', type=float, default=20.0, help='seconds at 2 kHz per topic')
+    parser.add_argument(
+        '--burst', type=int, default=5000, help='messages per topic, as fast as they go'
+    )
+    parser.add_argument(
+        '--fast-seconds', type=float, default=20.0, help='seconds at 2 kHz per topic'
+    )
     parser.add_argument('--domain-id', type=int, default=187)
     args = parser.parse_args(argv)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    node = subprocess.Popen(recognizer_command(default_model_path(), {'diagnostics_period': 1.0}), env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(args.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'
+    )
+    node = subprocess.Popen(
+        recognizer_command(default_model_path(), {'diagnostics_period': 1.0}),
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=args.domain_id)
     rows = []
@@ -134,7 +171,9 @@ def main(argv=None) -> int:
             driver.spin(0.2)
         rows.append(run_phase(driver, process, 'warm-up, 100 Hz', 100.0, 5.0))
         rows.append(run_phase(driver, process, '100 Hz steady', 100.0, args.steady))
-        rows.append(run_phase(driver, process, f'burst of {args.burst}', 0.0, 0.0, burst=args.burst))
+        rows.append(
+            run_phase(driver, process, f'burst of {args.burst}', 0.0, 0.0, burst=args.burst)
+        )
         rows.append(run_phase(driver, process, '100 Hz after the burst', 100.0, 10.0))
         rows.append(run_phase(driver, process, '2 kHz', 2000.0, args.fast_seconds))
         rows.append(run_phase(driver, process, '100 Hz after 2 kHz', 100.0, 10.0))
@@ -145,7 +184,11 @@ def main(argv=None) -> int:
     print('| ' + ' | '.join(columns) + ' |')
     print('|' + '---|' * len(columns))
     for row in rows:
-        print('| ' + ' | '.join(f'{v:.2f}' if isinstance(v, float) else str(v) for v in row.values()) + ' |')
+        print(
+            '| '
+            + ' | '.join(f'{v:.2f}' if isinstance(v, float) else str(v) for v in row.values())
+            + ' |'
+        )
     print(f'node exit code {node.returncode}')
     return 0
 

@@ -10,15 +10,23 @@ already there when the reference arm's pose triggers a label: gripper
 readings are logged 2 ns and the other arm's pose 1 ns before the
 reference pose of the same stamp.
 """
+
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
+import json
 from pathlib import Path
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -40,9 +48,17 @@ _INFINITE = QosTime(sec=9223372036, nsec=854775807)
 
 
 def _qos(reliability, durability, depth) -> Qos:
-    return Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=reliability, durability=durability,
-               deadline=_INFINITE, lifespan=_INFINITE, liveliness=QosLiveliness.AUTOMATIC,
-               liveliness_lease_duration=_INFINITE, avoid_ros_namespace_conventions=False)
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
+        durability=durability,
+        deadline=_INFINITE,
+        lifespan=_INFINITE,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_INFINITE,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 SENSOR_QOS = _qos(QosReliability.BEST_EFFORT, QosDurability.VOLATILE, 5)
@@ -70,13 +86,17 @@ class ConversionSummary:
     def text(self) -> str:
         written = sum(v for k, v in self.messages.items() if k.endswith('/pose'))
         dropped = ', '.join(f'{n} {why}' for why, n in sorted(self.dropped.items())) or 'none'
-        return (f'{self.bag}: {self.rows_read} kinematic rows read, {written} written as poses '
-                f'(each with its gripper reading), dropped: {dropped}')
+        return (
+            f'{self.bag}: {self.rows_read} kinematic rows read, {written} written as poses '
+            f'(each with its gripper reading), dropped: {dropped}'
+        )
 
 
 def _stamp(seconds: float):
     ns = stamp_key(seconds)
-    return TYPESTORE.types['builtin_interfaces/msg/Time'](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), ns
+    return TYPESTORE.types['builtin_interfaces/msg/Time'](
+        sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+    ), ns
 
 
 def _string(text: str):
@@ -85,9 +105,15 @@ def _string(text: str):
 
 def trial_metadata(trial: Trial) -> dict:
     """What a replay needs to know about where a bag came from."""
-    return {'robot': trial.robot, 'subject': trial.subject, 'trial': trial.trial,
-            'source_files': list(trial.source_files), 'converter': f'desk_ros {CONVERTER_VERSION}',
-            'reference_arm': REFERENCE_ARM, 'frame': 'x y z m; orientation quaternion; gripper opening 0..1'}
+    return {
+        'robot': trial.robot,
+        'subject': trial.subject,
+        'trial': trial.trial,
+        'source_files': list(trial.source_files),
+        'converter': f'desk_ros {CONVERTER_VERSION}',
+        'reference_arm': REFERENCE_ARM,
+        'frame': 'x y z m; orientation quaternion; gripper opening 0..1',
+    }
 
 
 def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSummary:
@@ -97,37 +123,62 @@ def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSumm
     path = Path(path)
     counts = {}
     with Writer(path, version=9, storage_plugin=plugin) as writer:
-        info = writer.add_connection(TRIAL_TOPIC, STRING, typestore=TYPESTORE, offered_qos_profiles=[LATCHED_QOS])
-        notes = writer.add_connection(ANNOTATION_TOPIC, STRING, typestore=TYPESTORE,
-                                      offered_qos_profiles=[RELIABLE_QOS])
+        info = writer.add_connection(
+            TRIAL_TOPIC, STRING, typestore=TYPESTORE, offered_qos_profiles=[LATCHED_QOS]
+        )
+        notes = writer.add_connection(
+            ANNOTATION_TOPIC, STRING, typestore=TYPESTORE, offered_qos_profiles=[RELIABLE_QOS]
+        )
         start_ns = _stamp(min(trial.arms[a].time[0] for a in ARMS))[1]
         writer.write(info, start_ns, _string(json.dumps(trial_metadata(trial))))
         counts[TRIAL_TOPIC] = 1
         for seg in trial.segments:
-            writer.write(notes, _stamp(seg.start)[1], _string(json.dumps(
-                {'surgeme': seg.surgeme, 'start': seg.start, 'end': seg.end, 'passed': seg.passed,
-                 'line': seg.line})))
+            writer.write(
+                notes,
+                _stamp(seg.start)[1],
+                _string(
+                    json.dumps(
+                        {
+                            'surgeme': seg.surgeme,
+                            'start': seg.start,
+                            'end': seg.end,
+                            'passed': seg.passed,
+                            'line': seg.line,
+                        }
+                    )
+                ),
+            )
         counts[ANNOTATION_TOPIC] = len(trial.segments)
         for arm in ARMS:
             series = trial.arms[arm]
-            poses = writer.add_connection(pose_topic(arm), POSE, typestore=TYPESTORE,
-                                          offered_qos_profiles=[SENSOR_QOS])
-            grippers = writer.add_connection(gripper_topic(arm), JOINTS, typestore=TYPESTORE,
-                                             offered_qos_profiles=[SENSOR_QOS])
+            poses = writer.add_connection(
+                pose_topic(arm), POSE, typestore=TYPESTORE, offered_qos_profiles=[SENSOR_QOS]
+            )
+            grippers = writer.add_connection(
+                gripper_topic(arm), JOINTS, typestore=TYPESTORE, offered_qos_profiles=[SENSOR_QOS]
+            )
             quats = quaternion_from_matrix(matrix_from_rpy(series.frame[:, 3:6]))
             lead = 0 if arm == REFERENCE_ARM else 1
             for i, seconds in enumerate(series.time):
                 stamp, ns = _stamp(seconds)
                 header = types['std_msgs/msg/Header'](stamp=stamp, frame_id=f'{trial.robot}_base')
-                joint = types[JOINTS](header=header, name=[f'{arm}_gripper'],
-                                      position=np.array([series.frame[i, 6]]),
-                                      velocity=np.empty(0), effort=np.empty(0))
+                joint = types[JOINTS](
+                    header=header,
+                    name=[f'{arm}_gripper'],
+                    position=np.array([series.frame[i, 6]]),
+                    velocity=np.empty(0),
+                    effort=np.empty(0),
+                )
                 writer.write(grippers, ns - 2, TYPESTORE.serialize_cdr(joint, JOINTS))
                 x, y, z = series.frame[i, :3]
                 qx, qy, qz, qw = quats[i]
-                pose = types[POSE](header=header, pose=types['geometry_msgs/msg/Pose'](
-                    position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
-                    orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw)))
+                pose = types[POSE](
+                    header=header,
+                    pose=types['geometry_msgs/msg/Pose'](
+                        position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
+                        orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw),
+                    ),
+                )
                 writer.write(poses, ns - lead, TYPESTORE.serialize_cdr(pose, POSE))
             counts[pose_topic(arm)] = counts[gripper_topic(arm)] = len(series)
     dropped = {k: v for k, v in trial.report.counts.items() if k.endswith('_rows_dropped')}
@@ -142,8 +193,8 @@ class BagMessage:
     log_ns: int
     stamp: float
     arm: str
-    kind: str            # 'pose' or 'gripper'
-    values: tuple        # (x, y, z, qx, qy, qz, qw) or (opening,)
+    kind: str  # 'pose' or 'gripper'
+    values: tuple  # (x, y, z, qx, qy, qz, qw) or (opening,)
     raw: bytes
     msgtype: str
 
@@ -165,7 +216,15 @@ def read_bag(path: Path) -> BagContents:
     """
     try:
         return _read_bag(Path(path))
-    except (AnyReaderError, ReaderError, OSError, EOFError, KeyError, TypeError, ValueError) as exc:
+    except (
+        AnyReaderError,
+        ReaderError,
+        OSError,
+        EOFError,
+        KeyError,
+        TypeError,
+        ValueError,
+    ) as exc:
         if isinstance(exc, DeskError):
             raise
         raise DeskError(f'{path}: cannot read the bag: {type(exc).__name__}: {exc}') from exc
@@ -181,7 +240,9 @@ def _read_bag(path: Path) -> BagContents:
                 metadata = json.loads(reader.deserialize(raw, conn.msgtype).data)
             elif conn.topic == ANNOTATION_TOPIC:
                 s = json.loads(reader.deserialize(raw, conn.msgtype).data)
-                segments.append(Segment(s['surgeme'], s['start'], s['end'], s['passed'], s['line']))
+                segments.append(
+                    Segment(s['surgeme'], s['start'], s['end'], s['passed'], s['line'])
+                )
             elif conn.topic in kinds:
                 arm, kind = kinds[conn.topic]
                 msg = reader.deserialize(raw, conn.msgtype)
@@ -191,7 +252,9 @@ def _read_bag(path: Path) -> BagContents:
                     values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
                 else:
                     values = (float(msg.position[0]) if len(msg.position) else float('nan'),)
-                messages.append(BagMessage(conn.topic, log_ns, stamp, arm, kind, values, bytes(raw),
-                                           conn.msgtype))
+                messages.append(
+                    BagMessage(
+                        conn.topic, log_ns, stamp, arm, kind, values, bytes(raw), conn.msgtype
+                    )
+                )
     return BagContents(messages, segments, metadata)
-

@@ -1,4 +1,5 @@
 """The classifiers the study compares, with the settings this project uses."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,18 +22,28 @@ EXTRA_TREES = 60
 def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     """A fresh, unfitted classifier; trees use ``n_jobs`` to train."""
     if name == 'rf':
-        return RandomForestClassifier(n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
+        return RandomForestClassifier(
+            n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
+        )
     if name == 'extra_trees':
         # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README, Benchmark);
         # leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of three seeds)
-        return ExtraTreesClassifier(n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed)
+        return ExtraTreesClassifier(
+            n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
+        )
     if name == 'svm':
         # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn 1.9)
-        return make_pipeline(StandardScaler(), CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3,
-                                                                      ensemble=False))
+        return make_pipeline(
+            StandardScaler(),
+            CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3, ensemble=False),
+        )
     if name == 'mlp':
-        return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(256,), max_iter=500,
-                                                             early_stopping=True, random_state=seed))
+        return make_pipeline(
+            StandardScaler(),
+            MLPClassifier(
+                hidden_layer_sizes=(256,), max_iter=500, early_stopping=True, random_state=seed
+            ),
+        )
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
@@ -54,4 +65,6 @@ class SklearnPredictor:
         self.estimator, self.n_classes = estimator, n_classes
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
-        return class_probabilities(self.estimator.predict_proba(features), self.estimator.classes_, self.n_classes)
+        return class_probabilities(
+            self.estimator.predict_proba(features), self.estimator.classes_, self.n_classes
+        )

@@ -1,9 +1,10 @@
 """``ros2 run desk_ros convert``: DESK recordings to one rosbag2 per trial."""
+
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 from typing import Optional
 
 from desk_ros.bag import write_bag
@@ -17,8 +18,13 @@ def bag_name(trial) -> str:
     return f'{trial.robot}_{trial.subject}_{trial.trial}'
 
 
-def convert_folder(source: Path, output: Path, robot: Optional[str] = None, storage: str = 'mcap',
-                   only: Optional[list] = None) -> tuple[FolderLoad, list]:
+def convert_folder(
+    source: Path,
+    output: Path,
+    robot: Optional[str] = None,
+    storage: str = 'mcap',
+    only: Optional[list] = None,
+) -> tuple[FolderLoad, list]:
     """Convert every trial (or those named in ``only``, e.g. ``S2_T1``) of a DESK folder.
 
     Returns the reader's load and one :class:`ConversionSummary` per bag.
@@ -43,24 +49,33 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='convert', description=__doc__.splitlines()[0])
     parser.add_argument('input', type=Path, help='a DESK folder of one robot')
     parser.add_argument('output', type=Path, help='folder for the bags')
-    parser.add_argument('--robot', choices=sorted(FORMATS), help='default: detected from the file names')
+    parser.add_argument(
+        '--robot', choices=sorted(FORMATS), help='default: detected from the file names'
+    )
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--trials', nargs='+', help='only these trials, e.g. S2_T1')
     args = parser.parse_args(argv)
     try:
-        loaded, summaries = convert_folder(args.input, args.output, args.robot, args.storage, args.trials)
+        loaded, summaries = convert_folder(
+            args.input, args.output, args.robot, args.storage, args.trials
+        )
     except DeskError as exc:
         print(f'convert: {exc}', file=sys.stderr)
         return NOT_DONE
     for summary in summaries:
         print(summary.text())
-    print(f'{len(summaries)} bags written to {args.output}; reader report:\n{loaded.report.summary()}')
+    print(
+        f'{len(summaries)} bags written to {args.output}; reader report:\n{loaded.report.summary()}'
+    )
     for note in loaded.report.notes:
         print(f'convert: {note}', file=sys.stderr)
     skipped = loaded.report.counts['trials_missing_kinematics']
     if not summaries:
-        print(f'convert: no bag written from {args.input}'
-              + (f' ({skipped} trials skipped, see above)' if skipped else ''), file=sys.stderr)
+        print(
+            f'convert: no bag written from {args.input}'
+            + (f' ({skipped} trials skipped, see above)' if skipped else ''),
+            file=sys.stderr,
+        )
         return NOT_DONE
     if skipped:
         print(f'convert: {skipped} trials skipped (see above)', file=sys.stderr)

@@ -6,14 +6,21 @@
 - ``online``: one row per reference-arm sample, the causal window ending
   there (what the live recognizer computes).
 """
+
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
+import hashlib
 
 import numpy as np
 
-from desk_ros.features import FeatureSpec, causal_features, sample_arms, segment_features, window_features
+from desk_ros.features import (
+    FeatureSpec,
+    causal_features,
+    sample_arms,
+    segment_features,
+    window_features,
+)
 from desk_ros.trial import ARMS, Trial, label_at
 
 PROTOCOLS = ('sequence', 'frame', 'online')
@@ -34,13 +41,19 @@ class Dataset:
 
     def subset(self, mask: np.ndarray) -> 'Dataset':
         """The rows where ``mask`` holds."""
-        return Dataset(self.features[mask], self.labels[mask], self.subjects[mask], self.trials[mask])
+        return Dataset(
+            self.features[mask], self.labels[mask], self.subjects[mask], self.trials[mask]
+        )
 
     @staticmethod
     def concat(parts: list) -> 'Dataset':
         """All rows of ``parts`` in order."""
-        return Dataset(*(np.concatenate([getattr(p, f) for p in parts])
-                         for f in ('features', 'labels', 'subjects', 'trials')))
+        return Dataset(
+            *(
+                np.concatenate([getattr(p, f) for p in parts])
+                for f in ('features', 'labels', 'subjects', 'trials')
+            )
+        )
 
 
 def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
@@ -60,14 +73,20 @@ def trial_rows(trial: Trial, protocol: str, spec: FeatureSpec, stride: int = 1) 
         labels = label_at(trial.segments, times)
         times, labels = times[labels >= 0], labels[labels >= 0]
         if protocol == 'frame':
-            features = window_features(sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times)))
+            features = window_features(
+                sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
+            )
         elif protocol == 'online':
             features = causal_features(trial.arms, times, spec)
         else:
             raise ValueError(f'unknown protocol {protocol!r}; known: {", ".join(PROTOCOLS)}')
     n = len(labels)
-    return Dataset(features.reshape(n, -1), np.asarray(labels, dtype=np.int64),
-                   np.full(n, trial.subject), np.full(n, trial.name))
+    return Dataset(
+        features.reshape(n, -1),
+        np.asarray(labels, dtype=np.int64),
+        np.full(n, trial.subject),
+        np.full(n, trial.name),
+    )
 
 
 def build(trials: list, protocol: str, spec: FeatureSpec, stride: int = 1) -> Dataset:

@@ -9,6 +9,7 @@ duration follows an Erlang law with the observed mean and spread.
 :class:`TaskDecoder` combines that with the classifier's per-frame
 probabilities by forward filtering: it uses the past only.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,31 +18,41 @@ from typing import Optional
 import numpy as np
 
 MAX_STAGES = 8
-PROBABILITY_FLOOR = 1e-3   # a forest's 0 is "no tree voted for it", not "impossible"
-RESTART_GAP_S = 10.0   # a pause longer than this starts the belief over
+PROBABILITY_FLOOR = 1e-3  # a forest's 0 is "no tree voted for it", not "impossible"
+RESTART_GAP_S = 10.0  # a pause longer than this starts the belief over
 
 
 @dataclass(frozen=True)
 class TaskModel:
     """Surgeme order and durations learned from annotated trials."""
 
-    transitions: np.ndarray     # (k, k): P(next segment is j | segment i ends)
-    mean_duration: np.ndarray   # (k,) seconds
-    stages: np.ndarray          # (k,) sub-states per surgeme
-    occupancy: np.ndarray       # (k,) share of annotated time: the belief of a decoder that knows nothing yet
-    weight: float = 1.0         # exponent on the classifier's probabilities
+    transitions: np.ndarray  # (k, k): P(next segment is j | segment i ends)
+    mean_duration: np.ndarray  # (k,) seconds
+    stages: np.ndarray  # (k,) sub-states per surgeme
+    occupancy: (
+        np.ndarray
+    )  # (k,) share of annotated time: the belief of a decoder that knows nothing yet
+    weight: float = 1.0  # exponent on the classifier's probabilities
     segments: int = 0
 
     def describe(self, classes: tuple) -> list:
         """Lines for a model card."""
-        lines = [f'- learned from {self.segments} annotated segments; exponent on the classifier probabilities {self.weight:g}']
+        lines = [
+            f'- learned from {self.segments} annotated segments; exponent on the classifier probabilities {self.weight:g}'
+        ]
         for i, c in enumerate(classes):
-            nxt = ', '.join(f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05)
-            lines.append(f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: {nxt}')
+            nxt = ', '.join(
+                f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05
+            )
+            lines.append(
+                f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: {nxt}'
+            )
         return lines
 
 
-def learn_task_model(trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1) -> TaskModel:
+def learn_task_model(
+    trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1
+) -> TaskModel:
     """Transitions, durations and occupancy from the annotated segments of ``trials``.
 
     The classifier's probabilities serve as emission scores as they are:
@@ -62,16 +73,25 @@ def learn_task_model(trials: list, n_classes: int, weight: float = 1.0, smoothin
     overall = np.concatenate([d for d in durations if d])
     mean = np.array([np.mean(d) if d else overall.mean() for d in durations])
     var = np.array([np.var(d) if len(d) > 1 else mean[i] ** 2 for i, d in enumerate(durations)])
-    stages = np.clip(np.round(mean ** 2 / np.maximum(var, 1e-6)), 1, MAX_STAGES).astype(int)
+    stages = np.clip(np.round(mean**2 / np.maximum(var, 1e-6)), 1, MAX_STAGES).astype(int)
     total = np.array([np.sum(d) for d in durations]) + 1e-9
-    return TaskModel(counts / counts.sum(axis=1, keepdims=True), mean, stages, total / total.sum(),
-                     float(weight), int(sum(map(len, durations))))
+    return TaskModel(
+        counts / counts.sum(axis=1, keepdims=True),
+        mean,
+        stages,
+        total / total.sum(),
+        float(weight),
+        int(sum(map(len, durations))),
+    )
 
 
 def held_out_task_models(trials: list, n_classes: int, weight: float = 1.0) -> dict:
     """Subject -> the task model learned from every other subject's trials (for leave-one-subject-out)."""
     subjects = sorted({t.subject for t in trials if t.segments})
-    return {s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight) for s in subjects}
+    return {
+        s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight)
+        for s in subjects
+    }
 
 
 class TaskDecoder:
@@ -84,7 +104,9 @@ class TaskDecoder:
         self.first = np.concatenate([[0], np.cumsum(stages)[:-1]])
         self.last = self.first + stages - 1
         self.rate = (stages / model.mean_duration)[self.owner]
-        self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)   # stages followed by a stage
+        self.inner = np.setdiff1d(
+            np.arange(len(self.owner)), self.last
+        )  # stages followed by a stage
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
         self.reset()
@@ -111,7 +133,7 @@ class TaskDecoder:
             prior = self.predict(dt)
         probabilities = np.asarray(probabilities, dtype=float)
         if not (np.all(np.isfinite(probabilities)) and probabilities.sum() > 0):
-            probabilities = np.ones(len(self.model.stages))       # an uninformative frame
+            probabilities = np.ones(len(self.model.stages))  # an uninformative frame
         likelihood = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
         belief = prior * likelihood[self.owner]
         self.belief = belief / belief.sum()
@@ -122,7 +144,9 @@ class TaskDecoder:
 def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
     """Decoded class indices of one trial's frames, in order (what the recognizer would publish)."""
     decoder = TaskDecoder(model)
-    return np.array([int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64)
+    return np.array(
+        [int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64
+    )
 
 
 def decode_segments(model: TaskModel, probabilities: np.ndarray) -> np.ndarray:

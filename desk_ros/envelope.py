@@ -23,6 +23,7 @@ looks unlike that data:
 These are warnings: the labels go on, flagged (a value that is physically
 impossible is rejected before it gets here, see the recognizer).
 """
+
 from __future__ import annotations
 
 from typing import Optional
@@ -31,14 +32,18 @@ import numpy as np
 
 from desk_ros.frames import ANGLE_COLUMNS, wrap_near
 
-RANGE_MARGIN = 0.5                 # the training range is widened by this share of its span on each side
-OUTSIDE_SHARE = 0.2                # more than this share of a period's samples outside warns
-CLOSED_BELOW = 0.5                 # an opening below this is a closed gripper
-GRIPPER_EVIDENCE_S = 240.0         # seconds of reference-arm input before the inverted-gripper check speaks
-LONGEST_STEP_S = 1.0               # a longer step between reference samples counts as this long
+RANGE_MARGIN = 0.5  # the training range is widened by this share of its span on each side
+OUTSIDE_SHARE = 0.2  # more than this share of a period's samples outside warns
+CLOSED_BELOW = 0.5  # an opening below this is a closed gripper
+GRIPPER_EVIDENCE_S = (
+    240.0  # seconds of reference-arm input before the inverted-gripper check speaks
+)
+LONGEST_STEP_S = 1.0  # a longer step between reference samples counts as this long
 STUCK_FACTOR = 1.5
 _ANGLES = slice(ANGLE_COLUMNS[0], ANGLE_COLUMNS[-1] + 1)
-assert ANGLE_COLUMNS == tuple(range(_ANGLES.start, _ANGLES.stop)), 'the angles are contiguous in a frame'
+assert ANGLE_COLUMNS == tuple(range(_ANGLES.start, _ANGLES.stop)), (
+    'the angles are contiguous in a frame'
+)
 
 
 def gripper_shares(reference: np.ndarray, other: np.ndarray) -> tuple[float, float]:
@@ -71,8 +76,12 @@ class EnvelopeMonitor:
         low, high = np.asarray(envelope.low), np.asarray(envelope.high)
         margin = RANGE_MARGIN * (high - low)
         self.lower, self.upper = low - margin, high + margin
-        self.centres = np.asarray(angle_centres, dtype=float).reshape(len(arms), len(ANGLE_COLUMNS))
-        self.inverted_above = (envelope.gripper_both_closed_max + envelope.gripper_both_open_min) / 2
+        self.centres = np.asarray(angle_centres, dtype=float).reshape(
+            len(arms), len(ANGLE_COLUMNS)
+        )
+        self.inverted_above = (
+            envelope.gripper_both_closed_max + envelope.gripper_both_open_min
+        ) / 2
         self._outside = np.zeros(len(self.lower))
         self._seen = np.zeros(len(self.lower))
         self._sum = np.zeros(len(self.lower))
@@ -82,8 +91,8 @@ class EnvelopeMonitor:
         """Start the gripper checks over (the gripper's meaning changed)."""
         self._paired_s = 0.0
         self._both_closed_s = 0.0
-        self._previous: Optional[float] = None           # stamp of the previous reference sample
-        self._held = {arm: None for arm in self.arms}    # (opening, stamp it was first read)
+        self._previous: Optional[float] = None  # stamp of the previous reference sample
+        self._held = dict.fromkeys(self.arms)  # (opening, stamp it was first read)
 
     def push_frame(self, arm: str, stamp: float, frame: np.ndarray) -> None:
         """One accepted pose sample's common frame (7 values) of ``arm``."""
@@ -114,22 +123,33 @@ class EnvelopeMonitor:
         for i in np.flatnonzero(self._seen > 0):
             share = self._outside[i] / self._seen[i]
             if share > OUTSIDE_SHARE:
-                found.append(f'{self.envelope.channels[i]}: {100 * share:.0f} % of {int(self._seen[i])} samples '
-                             f'outside the training range {self.envelope.low[i]:.3g}..{self.envelope.high[i]:.3g} '
-                             f'(mean {self._sum[i] / self._seen[i]:.3g}; another robot\'s frame or other units?)')
+                found.append(
+                    f'{self.envelope.channels[i]}: {100 * share:.0f} % of {int(self._seen[i])} samples '
+                    f'outside the training range {self.envelope.low[i]:.3g}..{self.envelope.high[i]:.3g} '
+                    f"(mean {self._sum[i] / self._seen[i]:.3g}; another robot's frame or other units?)"
+                )
         self._outside[:], self._seen[:], self._sum[:] = 0, 0, 0
         if self._paired_s >= GRIPPER_EVIDENCE_S:
             share = self._both_closed_s / self._paired_s
             if share > self.inverted_above:
-                found.append(f'grippers: both read closed {100 * share:.0f} % of the last {self._paired_s:.0f} s, '
-                             f'at most {100 * self.envelope.gripper_both_closed_max:.0f} % in any '
-                             f'training trial (inverted grippers would show '
-                             f'{100 * self.envelope.gripper_both_open_min:.0f} % or more): are gripper_open and '
-                             f'gripper_closed swapped?')
+                found.append(
+                    f'grippers: both read closed {100 * share:.0f} % of the last {self._paired_s:.0f} s, '
+                    f'at most {100 * self.envelope.gripper_both_closed_max:.0f} % in any '
+                    f'training trial (inverted grippers would show '
+                    f'{100 * self.envelope.gripper_both_open_min:.0f} % or more): are gripper_open and '
+                    f'gripper_closed swapped?'
+                )
         limit = STUCK_FACTOR * self.envelope.gripper_hold_max_s
         for arm in self.arms:
             held = self._held[arm]
-            if held is not None and newest_stamp is not None and limit > 0 and newest_stamp - held[1] > limit:
-                found.append(f'{arm}_gripper: reading {held[0]:.2f} unchanged for {newest_stamp - held[1]:.0f} s, '
-                             f'at most {self.envelope.gripper_hold_max_s:.0f} s in training: stuck?')
+            if (
+                held is not None
+                and newest_stamp is not None
+                and limit > 0
+                and newest_stamp - held[1] > limit
+            ):
+                found.append(
+                    f'{arm}_gripper: reading {held[0]:.2f} unchanged for {newest_stamp - held[1]:.0f} s, '
+                    f'at most {self.envelope.gripper_hold_max_s:.0f} s in training: stuck?'
+                )
         return found

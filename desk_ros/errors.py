@@ -6,6 +6,7 @@ for unreadable files, ``ModelError`` for model files); each command's
 traceback. Exit codes of every command: 0 done, 1 done in part (some input
 skipped or failed, each named), 2 nothing done (bad input or arguments).
 """
+
 from __future__ import annotations
 
 DONE, PARTLY_DONE, NOT_DONE = 0, 1, 2

@@ -9,14 +9,15 @@ frame accuracy, macro and per-class F1, segmental edit score and confusion
 many input samples the recognizer counted as missing: offline, the gaps
 of the recording itself; live, those plus whatever the transport lost.
 """
+
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 import json
+from pathlib import Path
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -40,8 +41,10 @@ class Agreement:
 
     compared: int
     agreeing: int
-    live_only: int                 # live labels with no offline label at the same stamp
-    input_anomalies: dict = field(default_factory=dict)   # late / out-of-order / dropped input, counted
+    live_only: int  # live labels with no offline label at the same stamp
+    input_anomalies: dict = field(
+        default_factory=dict
+    )  # late / out-of-order / dropped input, counted
 
     @property
     def share(self) -> float:
@@ -63,7 +66,9 @@ class BagEvaluation:
     offline: dict
     offline_seconds: float
     offline_frames: ReplayResult
-    offline_raw: Optional[dict] = None   # the classifier's own labels, when the published ones are decoded
+    offline_raw: Optional[dict] = (
+        None  # the classifier's own labels, when the published ones are decoded
+    )
     live: Optional[dict] = None
     live_result: Optional[LiveResult] = None
     agreement: Optional[Agreement] = None
@@ -72,11 +77,20 @@ class BagEvaluation:
 def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     """How often the live node said what the offline replay says at the same stamp."""
     offline = {stamp_key(s): int(l) for s, l in zip(offline.stamps, offline.labels)}
-    matched = [(offline[stamp_key(s)], int(l)) for s, l in zip(live.stamps, live.labels) if stamp_key(s) in offline]
-    anomalies = {k: int(v) for k, v in live.node_counts.items()
-                 if k.startswith(ANOMALY_PREFIXES) and int(v) > 0}
+    matched = [
+        (offline[stamp_key(s)], int(l))
+        for s, l in zip(live.stamps, live.labels)
+        if stamp_key(s) in offline
+    ]
+    anomalies = {
+        k: int(v)
+        for k, v in live.node_counts.items()
+        if k.startswith(ANOMALY_PREFIXES) and int(v) > 0
+    }
     anomalies.update({f'dropped_{k}': v for k, v in live.dropped().items() if v > 0})
-    return Agreement(len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies)
+    return Agreement(
+        len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies
+    )
 
 
 def latency_ms(latencies_s: np.ndarray) -> dict:
@@ -86,8 +100,9 @@ def latency_ms(latencies_s: np.ndarray) -> dict:
     return {f'p{q}': float(1e3 * np.percentile(latencies_s, q)) for q in (50, 95, 99)}
 
 
-def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
-                 domain_id: Optional[int] = None) -> BagEvaluation:
+def evaluate_bag(
+    path: Path, model: Path, mode: str, speed: float = 1.0, domain_id: Optional[int] = None
+) -> BagEvaluation:
     """Score one bag in ``mode`` ('offline', 'live' or 'both')."""
     contents = read_bag(path)
     if not contents.segments:
@@ -98,20 +113,31 @@ def evaluate_bag(path: Path, model: Path, mode: str, speed: float = 1.0,
     recognizer = OnlineRecognizer(load_model(model, protocol='online'))
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
-    result = BagEvaluation(Path(path), contents.segments, duration,
-                           score(frames.stamps, frames.labels, contents.segments),
-                           seconds, frames)
+    result = BagEvaluation(
+        Path(path),
+        contents.segments,
+        duration,
+        score(frames.stamps, frames.labels, contents.segments),
+        seconds,
+        frames,
+    )
     if recognizer.decoder is not None:
         result.offline_raw = score(frames.stamps, frames.raw_labels, contents.segments)
-    result.offline['skipped'] = {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))}
+    result.offline['skipped'] = {
+        k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))
+    }
     result.offline['missing'] = _missing(recognizer.counts)
     if mode in ('live', 'both'):
         live = live_replay(contents, model, speed=speed, domain_id=domain_id)
         result.live_result = live
         result.live = score(live.stamps, live.labels, contents.segments)
-        result.live.update(latency_ms=latency_ms(live.latencies_s), dropped=live.dropped(),
-                           missing=_missing(live.node_counts),
-                           labels=len(live.stamps), returncode=live.returncode)
+        result.live.update(
+            latency_ms=latency_ms(live.latencies_s),
+            dropped=live.dropped(),
+            missing=_missing(live.node_counts),
+            labels=len(live.stamps),
+            returncode=live.returncode,
+        )
         result.agreement = compare(frames, live)
     return result
 
@@ -122,62 +148,97 @@ def _missing(counts: dict) -> dict:
 
 
 def _row(name: str, scores: dict) -> str:
-    return (f'| {name} | {scores["frames_scored"]} | {100 * scores["frame_accuracy"]:.1f} | '
-            f'{100 * scores["macro_f1"]:.1f} | {scores["edit_score"]:.1f} | {scores["f1@10"]:.1f} | '
-            f'{scores["f1@25"]:.1f} | {scores["f1@50"]:.1f} |')
+    return (
+        f'| {name} | {scores["frames_scored"]} | {100 * scores["frame_accuracy"]:.1f} | '
+        f'{100 * scores["macro_f1"]:.1f} | {scores["edit_score"]:.1f} | {scores["f1@10"]:.1f} | '
+        f'{scores["f1@25"]:.1f} | {scores["f1@50"]:.1f} |'
+    )
 
 
-def write_evaluation(results: list, out: Path, model: Path, speed: float, failed: Optional[dict] = None) -> Path:
+def write_evaluation(
+    results: list, out: Path, model: Path, speed: float, failed: Optional[dict] = None
+) -> Path:
     """evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``.
 
     ``failed`` maps each bag that could not be evaluated to the reason.
     """
     failed = failed or {}
     out.mkdir(parents=True, exist_ok=True)
-    lines = [f'# desk_ros replay evaluation', '', f'- model: `{model}`', f'- live speed: {speed:g}x real time', '',
-             '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | F1@25 | F1@50 |',
-             '|---|---|---|---|---|---|---|---|']
+    lines = [
+        '# desk_ros replay evaluation',
+        '',
+        f'- model: `{model}`',
+        f'- live speed: {speed:g}x real time',
+        '',
+        '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | F1@25 | F1@50 |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
     record = []
     for r in results:
         if r.offline_raw is not None:
             lines.append(_row(f'{r.bag.name} offline, raw classifier', r.offline_raw))
-        lines.append(_row(f'{r.bag.name} offline' + (', decoded' if r.offline_raw is not None else ''), r.offline))
-        entry = {'bag': str(r.bag), 'duration_s': r.duration_s,
-                 'offline': _plain(r.offline), 'offline_raw': _plain(r.offline_raw or {}),
-                 'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9)}
+        lines.append(
+            _row(
+                f'{r.bag.name} offline' + (', decoded' if r.offline_raw is not None else ''),
+                r.offline,
+            )
+        )
+        entry = {
+            'bag': str(r.bag),
+            'duration_s': r.duration_s,
+            'offline': _plain(r.offline),
+            'offline_raw': _plain(r.offline_raw or {}),
+            'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9),
+        }
         if r.live is not None:
             lines.append(_row(f'{r.bag.name} live', r.live))
             entry['live'] = _plain(r.live)
-            entry['agreement'] = {'compared': r.agreement.compared, 'agreeing': r.agreement.agreeing,
-                                  'share': r.agreement.share, 'live_only': r.agreement.live_only,
-                                  'input_anomalies': r.agreement.input_anomalies}
+            entry['agreement'] = {
+                'compared': r.agreement.compared,
+                'agreeing': r.agreement.agreeing,
+                'share': r.agreement.share,
+                'live_only': r.agreement.live_only,
+                'input_anomalies': r.agreement.input_anomalies,
+            }
         record.append(entry)
     lines += ['']
     for r in results:
-        lines.append(f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording, offline replay '
-                     f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected offline: '
-                     f'{r.offline["skipped"] or "none"}; input missing (gaps in the bag\'s stamps): '
-                     f'{r.offline["missing"] or "none"}')
+        lines.append(
+            f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording, offline replay '
+            f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected offline: '
+            f"{r.offline['skipped'] or 'none'}; input missing (gaps in the bag's stamps): "
+            f'{r.offline["missing"] or "none"}'
+        )
         if r.live is not None:
             a = r.agreement
             lat = r.live['latency_ms']
-            lines.append(f'  - live: {r.live["labels"]} labels; latency p50 {lat["p50"]:.2f} ms, p95 '
-                         f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped {r.live["dropped"]}; '
-                         f'input missing per the node {r.live["missing"] or "none"}; '
-                         f'node exit code {r.live["returncode"]}')
-            lines.append(f'  - offline and live agree on {a.agreeing}/{a.compared} frames ({100 * a.share:.2f} %); '
-                         f'late, out-of-order or dropped input: {a.input_anomalies or "none"}')
+            lines.append(
+                f'  - live: {r.live["labels"]} labels; latency p50 {lat["p50"]:.2f} ms, p95 '
+                f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped {r.live["dropped"]}; '
+                f'input missing per the node {r.live["missing"] or "none"}; '
+                f'node exit code {r.live["returncode"]}'
+            )
+            lines.append(
+                f'  - offline and live agree on {a.agreeing}/{a.compared} frames ({100 * a.share:.2f} %); '
+                f'late, out-of-order or dropped input: {a.input_anomalies or "none"}'
+            )
     for mode in ('offline', 'live'):
         pairs = [_truth_and_prediction(r, mode) for r in results if getattr(r, mode) is not None]
         if pairs:
             truth = np.concatenate([t for t, _ in pairs])
             predicted = np.concatenate([p for _, p in pairs])
             try:
-                plot_confusion_matrix(truth, predicted, f'replay ({mode}), {len(pairs)} bags',
-                                      out / f'confusion_{mode}.png')
+                plot_confusion_matrix(
+                    truth,
+                    predicted,
+                    f'replay ({mode}), {len(pairs)} bags',
+                    out / f'confusion_{mode}.png',
+                )
                 lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
-            except ImportError as exc:   # matplotlib is optional at run time
-                lines.append(f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)')
+            except ImportError as exc:  # matplotlib is optional at run time
+                lines.append(
+                    f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)'
+                )
     if failed:
         lines += ['', f'## Bags not evaluated ({len(failed)})', '']
         lines += [f'- `{bag}`: {reason}' for bag, reason in failed.items()]
@@ -206,9 +267,16 @@ def main(argv=None) -> int:
     """Evaluate every bag given and write the evaluation report."""
     parser = argparse.ArgumentParser(prog='evaluate', description=__doc__.splitlines()[0])
     parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders written by `convert`')
-    parser.add_argument('--model', type=Path, default=None, help='online model manifest, .json (default: the shipped one)')
+    parser.add_argument(
+        '--model',
+        type=Path,
+        default=None,
+        help='online model manifest, .json (default: the shipped one)',
+    )
     parser.add_argument('--mode', choices=('offline', 'live', 'both'), default='both')
-    parser.add_argument('--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time')
+    parser.add_argument(
+        '--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time'
+    )
     parser.add_argument('--domain-id', type=int, default=None, help='ROS domain for the live run')
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
@@ -229,7 +297,10 @@ def main(argv=None) -> int:
     path = write_evaluation(results, args.out, model, args.speed, failed)
     print(path.read_text())
     if failed:
-        print(f'evaluate: {len(failed)} of {len(args.bags)} bags not evaluated (listed in {path})', file=sys.stderr)
+        print(
+            f'evaluate: {len(failed)} of {len(args.bags)} bags not evaluated (listed in {path})',
+            file=sys.stderr,
+        )
         return NOT_DONE if not results else PARTLY_DONE
     return DONE
 

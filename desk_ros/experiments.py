@@ -1,4 +1,5 @@
 """The study's evaluation protocols over a :class:`~desk_ros.dataset.Dataset`."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -21,17 +22,17 @@ class FoldResult:
 
     protocol: str
     classifier: str
-    scheme: str          # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
-    fold: str            # seed, held-out subject or real:sim ratio
+    scheme: str  # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
+    fold: str  # seed, held-out subject or real:sim ratio
     accuracy: float
     n_train: int
     n_test: int
     y_true: np.ndarray
     y_pred: np.ndarray
-    split: int = 0       # which real-trial split of a transfer sweep
+    split: int = 0  # which real-trial split of a transfer sweep
 
 
-CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}   # -> scheme
+CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
 
 
 def fit(classifier: str, train: Dataset, seed: int):
@@ -40,12 +41,23 @@ def fit(classifier: str, train: Dataset, seed: int):
     cap = MAX_TRAIN_ROWS.get(classifier)
     if cap is not None and len(rows) > cap:
         rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
-    return make_classifier(classifier, seed).fit(train.features[rows], train.labels[rows]), len(rows)
+    return make_classifier(classifier, seed).fit(train.features[rows], train.labels[rows]), len(
+        rows
+    )
 
 
 def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicted) -> FoldResult:
-    return FoldResult(protocol, classifier, scheme, str(fold), float(np.mean(predicted == test.labels)),
-                      n_train, len(test), test.labels, predicted)
+    return FoldResult(
+        protocol,
+        classifier,
+        scheme,
+        str(fold),
+        float(np.mean(predicted == test.labels)),
+        n_train,
+        len(test),
+        test.labels,
+        predicted,
+    )
 
 
 def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
@@ -53,22 +65,43 @@ def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
     return _result(protocol, classifier, scheme, fold, n_train, test, model.predict(test.features))
 
 
-def random_splits(data: Dataset, protocol: str, classifier: str, repeats: int = 5,
-                  test_size: float = 0.2, tick: Optional[Callable] = None) -> list:
+def random_splits(
+    data: Dataset,
+    protocol: str,
+    classifier: str,
+    repeats: int = 5,
+    test_size: float = 0.2,
+    tick: Optional[Callable] = None,
+) -> list:
     """The study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
     results = []
     for seed in range(repeats):
-        train_rows, test_rows = train_test_split(np.arange(len(data)), test_size=test_size,
-                                                 random_state=seed, stratify=data.labels)
-        results.append(_score(protocol, classifier, 'random', seed, data.subset(train_rows),
-                              data.subset(test_rows), seed))
+        train_rows, test_rows = train_test_split(
+            np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
+        )
+        results.append(
+            _score(
+                protocol,
+                classifier,
+                'random',
+                seed,
+                data.subset(train_rows),
+                data.subset(test_rows),
+                seed,
+            )
+        )
         if tick:
             tick()
     return results
 
 
-def leave_one_subject_out(data: Dataset, protocol: str, classifier: str, tick: Optional[Callable] = None,
-                          task_models: Optional[dict] = None) -> list:
+def leave_one_subject_out(
+    data: Dataset,
+    protocol: str,
+    classifier: str,
+    tick: Optional[Callable] = None,
+    task_models: Optional[dict] = None,
+) -> list:
     """Train on all subjects but one, test on that one, for each subject.
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.decoder.TaskModel`
@@ -81,22 +114,40 @@ def leave_one_subject_out(data: Dataset, protocol: str, classifier: str, tick: O
         held = data.subjects == subject
         train, test = data.subset(~held), data.subset(held)
         model, n_train = fit(classifier, train, 0)
-        proba = class_probabilities(model.predict_proba(test.features), model.classes_, len(SURGEMES))
-        results.append(_result(protocol, classifier, 'loso', subject, n_train, test, proba.argmax(axis=1)))
+        proba = class_probabilities(
+            model.predict_proba(test.features), model.classes_, len(SURGEMES)
+        )
+        results.append(
+            _result(protocol, classifier, 'loso', subject, n_train, test, proba.argmax(axis=1))
+        )
         if task_models is not None:
             decoded = np.empty(len(test), dtype=np.int64)
             for name in np.unique(test.trials):
-                rows = np.flatnonzero(test.trials == name)     # a trial's segments, in time order
+                rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
                 decoded[rows] = decode_segments(task_models[subject], proba[rows])
-            results.append(_result(protocol, classifier, 'loso, order-decoded', subject, n_train, test, decoded))
+            results.append(
+                _result(
+                    protocol, classifier, 'loso, order-decoded', subject, n_train, test, decoded
+                )
+            )
         if tick:
             tick()
     return results
 
 
-def transfer_sweep(simulated: list, real: list, protocol: str, classifier: str, spec: FeatureSpec,
-                   ratios: tuple, splits: tuple = (0,), calibrations: tuple = ('per-domain',), stride: int = 1,
-                   test_share: float = 0.3, tick: Optional[Callable] = None) -> list:
+def transfer_sweep(
+    simulated: list,
+    real: list,
+    protocol: str,
+    classifier: str,
+    spec: FeatureSpec,
+    ratios: tuple,
+    splits: tuple = (0,),
+    calibrations: tuple = ('per-domain',),
+    stride: int = 1,
+    test_share: float = 0.3,
+    tick: Optional[Callable] = None,
+) -> list:
     """Sim-to-real: train on every simulated trial plus a growing share of real ones.
 
     For each seed in ``splits`` the real trials are split once, by trial,
@@ -114,23 +165,42 @@ def transfer_sweep(simulated: list, real: list, protocol: str, classifier: str, 
         raise ValueError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     names = sorted(t.name for t in real)
     # the simulated trials' own calibration does not depend on the split
-    own_sim_rows = (build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
-                    if 'per-domain' in calibrations else None)
+    own_sim_rows = (
+        build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
+        if 'per-domain' in calibrations
+        else None
+    )
     results = []
     for split in splits:
         rng = np.random.default_rng(split)
-        test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
+        test_names = set(
+            rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False)
+        )
         pool = [t for t in real if t.name not in test_names]
         real_spec = replace(spec, **domain_calibration(pool))
         pool_rows = build(pool, protocol, real_spec, stride)
         test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
         pool_names = rng.permutation(sorted(t.name for t in pool))
         for calibration in calibrations:
-            sim_rows = own_sim_rows if calibration == 'per-domain' else build(simulated, protocol, real_spec, stride)
+            sim_rows = (
+                own_sim_rows
+                if calibration == 'per-domain'
+                else build(simulated, protocol, real_spec, stride)
+            )
             for ratio in ratios:
-                chosen = pool_names[:int(round(ratio * len(pool_names)))]
-                train = Dataset.concat([sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))])
-                result = _score(protocol, classifier, CALIBRATIONS[calibration], f'{ratio:g}', train, test, split)
+                chosen = pool_names[: int(round(ratio * len(pool_names)))]
+                train = Dataset.concat(
+                    [sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))]
+                )
+                result = _score(
+                    protocol,
+                    classifier,
+                    CALIBRATIONS[calibration],
+                    f'{ratio:g}',
+                    train,
+                    test,
+                    split,
+                )
                 result.split = int(split)
                 results.append(result)
                 if tick:
@@ -149,6 +219,10 @@ def summarise(results: list) -> dict:
         group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
         accs = np.array([r.accuracy for r in group])
         pooled = float(np.mean(np.concatenate([r.y_true == r.y_pred for r in group])))
-        table[key] = {'mean': float(accs.mean()), 'std': float(accs.std()), 'pooled': pooled,
-                      'folds': len(group)}
+        table[key] = {
+            'mean': float(accs.mean()),
+            'std': float(accs.std()),
+            'pooled': pooled,
+            'folds': len(group),
+        }
     return table

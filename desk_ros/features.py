@@ -5,6 +5,7 @@ functions: a window is a time grid, each arm is linearly interpolated in
 time onto it, and :func:`window_features` maps the result through the
 feature variant a model bundle names.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
@@ -65,24 +66,37 @@ class FeatureSpec:
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
-            raise ValueError(f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}')
+            raise ValueError(
+                f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}'
+            )
         if self.frames < (1 if self.variant == 'raw' else 2):
-            raise ValueError(f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames')
+            raise ValueError(
+                f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames'
+            )
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
             raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
-        if len(self.position_centres) != len(POSITION_FEATURE_COLUMNS) or len(self.position_scales) != len(
-                POSITION_FEATURE_COLUMNS):
-            raise ValueError(f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} values each')
+        if len(self.position_centres) != len(POSITION_FEATURE_COLUMNS) or len(
+            self.position_scales
+        ) != len(POSITION_FEATURE_COLUMNS):
+            raise ValueError(
+                f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} values each'
+            )
         if not all(s > 0 for s in self.position_scales):
             raise ValueError(f'position_scales must be positive, got {self.position_scales}')
-        object.__setattr__(self, 'extra_windows', tuple((float(w), int(c)) for w, c in self.extra_windows))
+        object.__setattr__(
+            self, 'extra_windows', tuple((float(w), int(c)) for w, c in self.extra_windows)
+        )
         for seconds, coefficients in self.extra_windows:
             if self.window_seconds is None or not 0 < seconds != self.window_seconds:
-                raise ValueError(f'an extra window ({seconds:g} s) needs a main online window of another length '
-                                 f'beside it (window_seconds is {self.window_seconds})')
+                raise ValueError(
+                    f'an extra window ({seconds:g} s) needs a main online window of another length '
+                    f'beside it (window_seconds is {self.window_seconds})'
+                )
             if self.variant == 'raw' or coefficients < 1:
-                raise ValueError('an extra window keeps FFT coefficients: it needs an rfft variant '
-                                 'and at least one coefficient')
+                raise ValueError(
+                    'an extra window keeps FFT coefficients: it needs an rfft variant '
+                    'and at least one coefficient'
+                )
 
     def to_dict(self) -> dict:
         """Plain values, for model cards and comparisons."""
@@ -97,7 +111,10 @@ class FeatureSpec:
     def name(self) -> str:
         """How reports and logs name an online feature choice."""
         name = f'{self.variant}, {self.coefficients} coef, {self.window_seconds:g} s window'
-        return name + ''.join(f' + {seconds:g} s ({coefficients} coef)' for seconds, coefficients in self.extra_windows)
+        return name + ''.join(
+            f' + {seconds:g} s ({coefficients} coef)'
+            for seconds, coefficients in self.extra_windows
+        )
 
     @property
     def history_seconds(self) -> float:
@@ -108,23 +125,37 @@ class FeatureSpec:
     def windows(self) -> tuple:
         """The spec of each window alone: the main one, then each extra window."""
         return (replace(self, extra_windows=()),) + tuple(
-            replace(self, window_seconds=seconds, coefficients=coefficients, include_duration=False, extra_windows=())
-            for seconds, coefficients in self.extra_windows)
+            replace(
+                self,
+                window_seconds=seconds,
+                coefficients=coefficients,
+                include_duration=False,
+                extra_windows=(),
+            )
+            for seconds, coefficients in self.extra_windows
+        )
 
     @cached_property
     def window_offsets(self) -> np.ndarray:
         """Times of every window's frames relative to the end time, main window first."""
-        return np.concatenate([np.linspace(-w.window_seconds, 0.0, w.frames) for w in self.windows])
+        return np.concatenate(
+            [np.linspace(-w.window_seconds, 0.0, w.frames) for w in self.windows]
+        )
 
     @property
     def size(self) -> int:
         """Length of the feature vector of one row, over all of its windows."""
-        return int(sum(window_features(np.zeros((1, w.frames, len(w.channels))), w, np.ones(1)).shape[1]
-                       for w in self.windows))
+        return int(
+            sum(
+                window_features(np.zeros((1, w.frames, len(w.channels))), w, np.ones(1)).shape[1]
+                for w in self.windows
+            )
+        )
 
 
-def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
-                horizon: Optional[np.ndarray] = None) -> np.ndarray:
+def interpolate(
+    time: np.ndarray, values: np.ndarray, grid: np.ndarray, horizon: Optional[np.ndarray] = None
+) -> np.ndarray:
     """Linear interpolation in time of ``values`` (n, c) at ``grid`` (..., m).
 
     Outside the samples the nearest one is held. With ``horizon`` (one end
@@ -148,7 +179,9 @@ def interpolate(time: np.ndarray, values: np.ndarray, grid: np.ndarray,
 
 def sample_arms(arms: dict, grid: np.ndarray, horizon: Optional[np.ndarray] = None) -> np.ndarray:
     """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
-    return np.concatenate([interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1)
+    return np.concatenate(
+        [interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1
+    )
 
 
 def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
@@ -167,8 +200,9 @@ def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """A copy of ``windows`` (..., channels) with angles wrapped near their centres and positions standardised."""
     windows = np.array(windows, dtype=float, copy=True)
     windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], np.asarray(spec.angle_centres))
-    windows[..., _POSITIONS] = (windows[..., _POSITIONS] - np.asarray(spec.position_centres)) / np.asarray(
-        spec.position_scales)
+    windows[..., _POSITIONS] = (
+        windows[..., _POSITIONS] - np.asarray(spec.position_centres)
+    ) / np.asarray(spec.position_scales)
     return windows
 
 
@@ -176,7 +210,7 @@ def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels) under an rfft variant."""
     n = len(spectrum)
     if spec.coefficients is not None:
-        spectrum = spectrum[:, :spec.coefficients]
+        spectrum = spectrum[:, : spec.coefficients]
     if spec.variant == 'rfft_magnitude':
         return np.abs(spectrum[:, 1:]).reshape(n, -1)
     imag = spectrum.imag[:, 1:]
@@ -187,7 +221,10 @@ def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
 
 def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
     """Evenly spaced times (n, frames) from each start to each end, both included."""
-    return np.asarray(start)[:, None] + np.linspace(0.0, 1.0, frames) * (np.asarray(end) - np.asarray(start))[:, None]
+    return (
+        np.asarray(start)[:, None]
+        + np.linspace(0.0, 1.0, frames) * (np.asarray(end) - np.asarray(start))[:, None]
+    )
 
 
 def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -215,11 +252,15 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     parts = spec.windows
     # one interpolation per arm over every window's grid
     grid = ends[:, None] + spec.window_offsets
-    windows = np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1)
+    windows = np.concatenate(
+        [interpolate(time, frame, grid, ends) for time, frame in series], axis=-1
+    )
     if len(parts) == 1:
         return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
     # extra windows need an rfft variant and share the main window's frames and calibration: one FFT for all
-    spectrum = np.fft.rfft(_calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2)
+    spectrum = np.fft.rfft(
+        _calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2
+    )
     features = [_spectral_features(spectrum[:, i], s) for i, s in enumerate(parts)]
     if spec.include_duration:
         features.insert(1, np.full((len(ends), 1), spec.window_seconds))
@@ -233,10 +274,17 @@ def domain_calibration(trials: list) -> dict:
     orientation channel, and the mean and standard deviation of each
     position channel over every sample of ``trials``.
     """
-    positions = {arm: np.concatenate([t.arms[arm].frame[:, list(POSITION_COLUMNS)] for t in trials]) for arm in ARMS}
-    return {'angle_centres': _circular_centres(trials),
-            'position_centres': tuple(float(v) for arm in ARMS for v in positions[arm].mean(axis=0)),
-            'position_scales': tuple(float(max(v, 1e-6)) for arm in ARMS for v in positions[arm].std(axis=0))}
+    positions = {
+        arm: np.concatenate([t.arms[arm].frame[:, list(POSITION_COLUMNS)] for t in trials])
+        for arm in ARMS
+    }
+    return {
+        'angle_centres': _circular_centres(trials),
+        'position_centres': tuple(float(v) for arm in ARMS for v in positions[arm].mean(axis=0)),
+        'position_scales': tuple(
+            float(max(v, 1e-6)) for arm in ARMS for v in positions[arm].std(axis=0)
+        ),
+    }
 
 
 def _circular_centres(trials: list) -> tuple:

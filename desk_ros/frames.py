@@ -4,6 +4,7 @@ Orientation convention: roll, pitch, yaw are the angles of
 ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (extrinsic x-y-z, the ROS ``tf``
 convention), unwrapped over time so that they are continuous.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -8,16 +8,19 @@ usual step as the stream goes and counts such gaps; the recognizer runs one
 per input and the readers one per arm file, so both say how much input was
 missing, by the same rule.
 """
+
 from __future__ import annotations
 
 from typing import Optional
 
 import numpy as np
 
-GAP_FACTOR = 1.75    # a step longer than this many usual steps is a gap (one lost sample makes it 2)
-SMOOTHING = 0.05     # weight of each new ordinary step in the usual step
+GAP_FACTOR = 1.75  # a step longer than this many usual steps is a gap (one lost sample makes it 2)
+SMOOTHING = 0.05  # weight of each new ordinary step in the usual step
 RATE_CHANGE_RUN = 3  # this many gaps in a row: the rate itself changed, learn the new step
-WARM_UP_STEPS = 8    # the usual step starts as the median of this many steps (gaps among them are not counted)
+WARM_UP_STEPS = (
+    8  # the usual step starts as the median of this many steps (gaps among them are not counted)
+)
 
 
 class GapDetector:
@@ -30,7 +33,7 @@ class GapDetector:
 
     def __init__(self, jump_back_s: float = 0.5):
         self.jump_back_s = jump_back_s
-        self.step: Optional[float] = None     # the usual step between stamps, seconds
+        self.step: Optional[float] = None  # the usual step between stamps, seconds
         self.last: Optional[float] = None
         self.gaps = 0
         self.missing = 0

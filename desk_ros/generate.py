@@ -1,9 +1,10 @@
 """``ros2 run desk_ros generate``: write seeded synthetic DESK recordings."""
+
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 from desk_ros.synthetic import PROFILES, generate
 

@@ -7,22 +7,23 @@ Latency is measured from the moment the triggering pose is published to the
 moment its label arrives back here, on one clock (so it includes the DDS
 transit of both messages).
 """
+
 from __future__ import annotations
 
+from dataclasses import dataclass
 import os
+from pathlib import Path
 import signal
 import subprocess
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
-import numpy as np
-import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+import numpy as np
+import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -46,14 +47,14 @@ def recognizer_executable() -> Path:
 class LiveResult:
     """What the node said during a live replay, and what it was sent."""
 
-    stamps: np.ndarray           # header stamp of the pose that triggered each label
-    labels: np.ndarray           # surgeme index of each label
-    latencies_s: np.ndarray      # publish of the triggering pose -> arrival of its label
-    sent: dict                   # messages published per topic
-    node_counts: dict            # the node's counters, from its last /diagnostics message
-    unmatched_labels: int = 0    # labels whose stamp was never sent (should be 0)
+    stamps: np.ndarray  # header stamp of the pose that triggered each label
+    labels: np.ndarray  # surgeme index of each label
+    latencies_s: np.ndarray  # publish of the triggering pose -> arrival of its label
+    sent: dict  # messages published per topic
+    node_counts: dict  # the node's counters, from its last /diagnostics message
+    unmatched_labels: int = 0  # labels whose stamp was never sent (should be 0)
     returncode: Optional[int] = None
-    node_output: str = ''        # what the node printed
+    node_output: str = ''  # what the node printed
 
     def dropped(self) -> dict:
         """Per topic: messages sent that the node never counted as received."""
@@ -71,9 +72,15 @@ def recognizer_command(model: Optional[Path], parameters: dict) -> list:
     return command
 
 
-def live_replay(contents: BagContents, model: Optional[Path] = None, speed: float = 1.0,
-                domain_id: Optional[int] = None, parameters: Optional[dict] = None,
-                startup_timeout: float = 60.0, settle_seconds: float = 3.0) -> LiveResult:
+def live_replay(
+    contents: BagContents,
+    model: Optional[Path] = None,
+    speed: float = 1.0,
+    domain_id: Optional[int] = None,
+    parameters: Optional[dict] = None,
+    startup_timeout: float = 60.0,
+    settle_seconds: float = 3.0,
+) -> LiveResult:
     """Start the recognizer, publish the bag's inputs to it at ``speed`` and collect its labels."""
     if speed <= 0:
         raise ValueError('speed must be positive (1.0 is real time)')
@@ -81,8 +88,13 @@ def live_replay(contents: BagContents, model: Optional[Path] = None, speed: floa
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    process = subprocess.Popen(recognizer_command(model, parameters or {}), env=env, stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        recognizer_command(model, parameters or {}),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     output: list = []
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
     reader.start()
@@ -111,7 +123,9 @@ def stop_node(process: subprocess.Popen) -> int:
     return process.returncode
 
 
-def _drive(contents, process, output, context, speed, startup_timeout, settle_seconds) -> LiveResult:
+def _drive(
+    contents, process, output, context, speed, startup_timeout, settle_seconds
+) -> LiveResult:
     node = Node('desk_replay', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -119,26 +133,36 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
     for msg in contents.messages:
         key = f'{msg.arm}/{msg.kind}'
         if key not in publishers:
-            publishers[key] = node.create_publisher(MSG_TYPES[msg.kind], msg.topic, qos_profile_sensor_data)
+            publishers[key] = node.create_publisher(
+                MSG_TYPES[msg.kind], msg.topic, qos_profile_sensor_data
+            )
     arrivals, diagnostics = [], []
     reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
     label_topic = f'/{NODE_NAME}/surgeme_estimate'
-    node.create_subscription(JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)),
-                             reliable)
+    node.create_subscription(
+        JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable
+    )
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
 
     deadline = time.monotonic() + startup_timeout
-    while not (all(p.get_subscription_count() > 0 for p in publishers.values())
-               and node.count_publishers(label_topic) > 0 and diagnostics):
+    while not (
+        all(p.get_subscription_count() > 0 for p in publishers.values())
+        and node.count_publishers(label_topic) > 0
+        and diagnostics
+    ):
         if process.poll() is not None:
-            raise RuntimeError(f'the recognizer exited with code {process.returncode} before it was ready:\n'
-                               + ''.join(output))
+            raise RuntimeError(
+                f'the recognizer exited with code {process.returncode} before it was ready:\n'
+                + ''.join(output)
+            )
         if time.monotonic() > deadline:
-            raise RuntimeError(f'the recognizer was not discovered within {startup_timeout:g} s:\n'
-                               + ''.join(output))
+            raise RuntimeError(
+                f'the recognizer was not discovered within {startup_timeout:g} s:\n'
+                + ''.join(output)
+            )
         executor.spin_once(timeout_sec=0.05)
 
-    sent = {key: 0 for key in publishers}
+    sent = dict.fromkeys(publishers, 0)
     published_at = {}
     first_ns = contents.messages[0].log_ns if contents.messages else 0
     done = threading.Event()
@@ -182,5 +206,11 @@ def _drive(contents, process, output, context, speed, startup_timeout, settle_se
     counts = {}
     if diagnostics:
         counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
-    return LiveResult(np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(latencies), sent,
-                      counts, unmatched)
+    return LiveResult(
+        np.asarray(stamps),
+        np.asarray(labels, dtype=np.int64),
+        np.asarray(latencies),
+        sent,
+        counts,
+        unmatched,
+    )

@@ -14,16 +14,17 @@ else with a :class:`ModelError` that names the file and what is wrong.
 
 This module needs numpy and onnxruntime only; nothing here unpickles.
 """
+
 from __future__ import annotations
 
 import ctypes
+from dataclasses import dataclass, field
 import hashlib
 import json
 import math
-import zlib
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Protocol
+import zlib
 
 import numpy as np
 
@@ -34,12 +35,12 @@ from desk_ros.frames import FEATURE_CHANNELS
 from desk_ros.trial import ARMS, SURGEME_NAMES
 
 SCHEMA = 'desk_ros.model'
-SCHEMA_VERSION = 2   # 2: the input envelope gained the gripper statistics
+SCHEMA_VERSION = 2  # 2: the input envelope gained the gripper statistics
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
-MAX_MANIFEST_BYTES = 1 << 20           # a manifest is a few kB
-MAX_GRAPH_FILE_BYTES = 64 << 20        # the stored (compressed) graph
-MAX_GRAPH_BYTES = 256 << 20            # the graph once decompressed
+MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
+MAX_GRAPH_FILE_BYTES = 64 << 20  # the stored (compressed) graph
+MAX_GRAPH_BYTES = 256 << 20  # the graph once decompressed
 PROTOCOLS = ('online', 'sequence', 'frame')
 DEFAULT_MODEL = 'yumi_online' + MANIFEST_SUFFIX
 
@@ -58,12 +59,12 @@ class Predictor(Protocol):
 class GraphFile:
     """The ONNX graph a manifest names, and how to check it."""
 
-    file: str                   # a file name in the manifest's folder
-    sha256: str                 # of the stored bytes (gzip), checked before decompressing
+    file: str  # a file name in the manifest's folder
+    sha256: str  # of the stored bytes (gzip), checked before decompressing
     stored_bytes: int
-    onnx_sha256: str            # of the decompressed ONNX bytes, checked before parsing
+    onnx_sha256: str  # of the decompressed ONNX bytes, checked before parsing
     onnx_bytes: int
-    class_indices: tuple        # the graph's output columns, as indices into the manifest's classes
+    class_indices: tuple  # the graph's output columns, as indices into the manifest's classes
     input_name: str = 'features'
     output_name: str = 'probabilities'
 
@@ -78,14 +79,16 @@ class InputEnvelope:
     channels: tuple
     minimum: tuple
     maximum: tuple
-    low: tuple                  # 0.1 percentile
-    high: tuple                 # 99.9 percentile
+    low: tuple  # 0.1 percentile
+    high: tuple  # 99.9 percentile
     mean: tuple
     std: tuple
     samples: int
-    gripper_both_closed_max: float   # largest share of a training trial with both grippers closed
-    gripper_both_open_min: float     # smallest share of a training trial with both open (what inverted grippers show as closed)
-    gripper_hold_max_s: float        # longest time a gripper reading stayed unchanged in a training trial
+    gripper_both_closed_max: float  # largest share of a training trial with both grippers closed
+    gripper_both_open_min: float  # smallest share of a training trial with both open (what inverted grippers show as closed)
+    gripper_hold_max_s: (
+        float  # longest time a gripper reading stayed unchanged in a training trial
+    )
 
 
 @dataclass(frozen=True)
@@ -112,22 +115,41 @@ class Manifest:
         task = None
         if self.task_model is not None:
             t = self.task_model
-            task = {'transitions': np.asarray(t.transitions).tolist(),
-                    'mean_duration': np.asarray(t.mean_duration).tolist(),
-                    'stages': [int(s) for s in t.stages], 'occupancy': np.asarray(t.occupancy).tolist(),
-                    'weight': float(t.weight), 'segments': int(t.segments)}
-        envelope = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.envelope).items()}
+            task = {
+                'transitions': np.asarray(t.transitions).tolist(),
+                'mean_duration': np.asarray(t.mean_duration).tolist(),
+                'stages': [int(s) for s in t.stages],
+                'occupancy': np.asarray(t.occupancy).tolist(),
+                'weight': float(t.weight),
+                'segments': int(t.segments),
+            }
+        envelope = {
+            k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.envelope).items()
+        }
         graph = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.graph).items()}
-        return {'schema': SCHEMA, 'schema_version': SCHEMA_VERSION, 'protocol': self.protocol,
-                'classifier': self.classifier, 'classes': list(self.classes), 'channels': list(self.channels),
-                'reference_arm': self.reference_arm, 'features': spec, 'task_model': task,
-                'input_envelope': envelope, 'graph': graph, 'metrics': dict(self.metrics),
-                'provenance': dict(self.provenance), 'versions': dict(self.versions)}
+        return {
+            'schema': SCHEMA,
+            'schema_version': SCHEMA_VERSION,
+            'protocol': self.protocol,
+            'classifier': self.classifier,
+            'classes': list(self.classes),
+            'channels': list(self.channels),
+            'reference_arm': self.reference_arm,
+            'features': spec,
+            'task_model': task,
+            'input_envelope': envelope,
+            'graph': graph,
+            'metrics': dict(self.metrics),
+            'provenance': dict(self.provenance),
+            'versions': dict(self.versions),
+        }
 
 
 def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np.ndarray:
     """Probabilities (n, n_classes) from a model whose outputs are only ``fitted_classes``."""
-    if proba.shape[1] == n_classes and np.array_equal(np.asarray(fitted_classes), np.arange(n_classes)):
+    if proba.shape[1] == n_classes and np.array_equal(
+        np.asarray(fitted_classes), np.arange(n_classes)
+    ):
         return proba
     full = np.zeros((len(proba), n_classes))
     full[:, np.asarray(fitted_classes, dtype=int)] = proba
@@ -141,47 +163,69 @@ class OnnxPredictor:
         try:
             import onnxruntime
         except ImportError as exc:
-            raise ModelError(f'{where}: onnxruntime is not installed ({exc}); the recognizer runs its models '
-                             'through it (pip install onnxruntime, rosdep key python3-onnxruntime-pip)') from exc
+            raise ModelError(
+                f'{where}: onnxruntime is not installed ({exc}); the recognizer runs its models '
+                'through it (pip install onnxruntime, rosdep key python3-onnxruntime-pip)'
+            ) from exc
         options = onnxruntime.SessionOptions()
         options.intra_op_num_threads = 1
         options.inter_op_num_threads = 1
         options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
         options.log_severity_level = 3
         try:
-            self.session = onnxruntime.InferenceSession(onnx, options, providers=['CPUExecutionProvider'])
+            self.session = onnxruntime.InferenceSession(
+                onnx, options, providers=['CPUExecutionProvider']
+            )
         except Exception as exc:  # onnxruntime raises its own types (InvalidProtobuf, Fail, ...)
-            raise ModelError(f'{where}: onnxruntime cannot load the graph: {type(exc).__name__}: '
-                             f'{_shorten(str(exc))}') from exc
+            raise ModelError(
+                f'{where}: onnxruntime cannot load the graph: {type(exc).__name__}: '
+                f'{_shorten(str(exc))}'
+            ) from exc
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if [i.name for i in inputs] != [graph.input_name]:
-            raise ModelError(f'{where}: the graph takes inputs {[i.name for i in inputs]}, '
-                             f'the manifest says [{graph.input_name!r}]')
+            raise ModelError(
+                f'{where}: the graph takes inputs {[i.name for i in inputs]}, '
+                f'the manifest says [{graph.input_name!r}]'
+            )
         shape = inputs[0].shape
         if inputs[0].type != 'tensor(float)' or len(shape) != 2 or shape[1] != n_features:
-            raise ModelError(f'{where}: the graph input is {inputs[0].type} of shape {shape}, the features are '
-                             f'float rows of {n_features} values')
+            raise ModelError(
+                f'{where}: the graph input is {inputs[0].type} of shape {shape}, the features are '
+                f'float rows of {n_features} values'
+            )
         if graph.output_name not in [o.name for o in outputs]:
-            raise ModelError(f'{where}: the graph has no output {graph.output_name!r} '
-                             f'(it has {[o.name for o in outputs]})')
+            raise ModelError(
+                f'{where}: the graph has no output {graph.output_name!r} '
+                f'(it has {[o.name for o in outputs]})'
+            )
         self.input_name, self.output = graph.input_name, graph.output_name
         self.class_indices = np.asarray(graph.class_indices, dtype=int)
         self.n_classes = n_classes
         self.all_classes_in_order = np.array_equal(self.class_indices, np.arange(n_classes))
         try:
-            probe = self.session.run([self.output], {graph.input_name: np.zeros((2, n_features), np.float32)})[0]
+            probe = self.session.run(
+                [self.output], {graph.input_name: np.zeros((2, n_features), np.float32)}
+            )[0]
         except Exception as exc:  # a graph that parses but cannot run
-            raise ModelError(f'{where}: the graph fails on a probe row: {type(exc).__name__}: '
-                             f'{_shorten(str(exc))}') from exc
+            raise ModelError(
+                f'{where}: the graph fails on a probe row: {type(exc).__name__}: '
+                f'{_shorten(str(exc))}'
+            ) from exc
         if probe.shape != (2, len(self.class_indices)):
-            raise ModelError(f'{where}: the graph answers {probe.shape[1:]} probabilities per row, the manifest '
-                             f'names {len(self.class_indices)} classes')
+            raise ModelError(
+                f'{where}: the graph answers {probe.shape[1:]} probabilities per row, the manifest '
+                f'names {len(self.class_indices)} classes'
+            )
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
         """Probabilities (n, classes of the manifest) of feature rows (n, d)."""
         x = np.ascontiguousarray(features, dtype=np.float32)
         proba = self.session.run([self.output], {self.input_name: x})[0]
-        return proba if self.all_classes_in_order else class_probabilities(proba, self.class_indices, self.n_classes)
+        return (
+            proba
+            if self.all_classes_in_order
+            else class_probabilities(proba, self.class_indices, self.n_classes)
+        )
 
 
 @dataclass
@@ -221,6 +265,7 @@ def default_model_path() -> Path:
     """The shipped YuMi model: share/desk_ros/models of the install, else the source tree."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
         try:
             path = Path(get_package_share_directory('desk_ros')) / 'models' / DEFAULT_MODEL
             if path.is_file():
@@ -241,20 +286,26 @@ def return_freed_heap() -> None:
     """
     try:
         ctypes.CDLL(None).malloc_trim(0)
-    except (OSError, AttributeError):   # no C library to ask, or not glibc
+    except (OSError, AttributeError):  # no C library to ask, or not glibc
         pass
 
 
 def graph_path(manifest_path: Path) -> Path:
     """Where a manifest's graph is written by default: ``<name>.onnx.gz`` beside ``<name>.json``."""
     manifest_path = Path(manifest_path)
-    return manifest_path.with_name(manifest_path.name[:-len(MANIFEST_SUFFIX)] + GRAPH_SUFFIX
-                                   if manifest_path.name.endswith(MANIFEST_SUFFIX)
-                                   else manifest_path.name + GRAPH_SUFFIX)
+    return manifest_path.with_name(
+        manifest_path.name[: -len(MANIFEST_SUFFIX)] + GRAPH_SUFFIX
+        if manifest_path.name.endswith(MANIFEST_SUFFIX)
+        else manifest_path.name + GRAPH_SUFFIX
+    )
 
 
-def load_model(path, protocol: Optional[str] = None, variant: Optional[str] = None,
-               channels: Optional[tuple] = None) -> RecognitionModel:
+def load_model(
+    path,
+    protocol: Optional[str] = None,
+    variant: Optional[str] = None,
+    channels: Optional[tuple] = None,
+) -> RecognitionModel:
     """Load and check a model; refuse it, saying why, if it is broken or does not fit the caller.
 
     ``protocol``, ``variant`` and ``channels``, when given, must equal the
@@ -272,8 +323,13 @@ def load_model(path, protocol: Optional[str] = None, variant: Optional[str] = No
     if problems:
         raise ModelError(f'{path}: cannot use this model: ' + '; '.join(problems))
     onnx = read_graph(path, manifest.graph)
-    predictor = OnnxPredictor(onnx, manifest.graph, manifest.spec.size, len(manifest.classes),
-                              str(path.parent / manifest.graph.file))
+    predictor = OnnxPredictor(
+        onnx,
+        manifest.graph,
+        manifest.spec.size,
+        len(manifest.classes),
+        str(path.parent / manifest.graph.file),
+    )
     return RecognitionModel(manifest, predictor)
 
 
@@ -281,18 +337,26 @@ def read_manifest(path: Path) -> Manifest:
     """The validated manifest of the model at ``path`` (reads JSON, nothing else)."""
     path = Path(path)
     if not path.is_file():
-        raise ModelError(f'{path}: no such model file' + (' (a directory)' if path.is_dir() else ''))
+        raise ModelError(
+            f'{path}: no such model file' + (' (a directory)' if path.is_dir() else '')
+        )
     with open(path, 'rb') as stream:
         raw = stream.read(MAX_MANIFEST_BYTES + 1)
     if len(raw) > MAX_MANIFEST_BYTES:
-        raise ModelError(f'{path}: larger than {MAX_MANIFEST_BYTES} bytes: not a desk_ros model manifest')
+        raise ModelError(
+            f'{path}: larger than {MAX_MANIFEST_BYTES} bytes: not a desk_ros model manifest'
+        )
     if raw[:1] == b'\x80' or path.suffix in ('.joblib', '.pkl', '.pickle'):
-        raise ModelError(f'{path}: looks like a pickle (e.g. a .joblib file): desk_ros never unpickles a model, '
-                         'since unpickling runs code from the file; pass the model\'s .json manifest')
+        raise ModelError(
+            f'{path}: looks like a pickle (e.g. a .joblib file): desk_ros never unpickles a model, '
+            "since unpickling runs code from the file; pass the model's .json manifest"
+        )
     try:
         data = json.loads(raw.decode('utf-8'), parse_constant=_refuse_constant)
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise ModelError(f'{path}: not a desk_ros model manifest (JSON): {_shorten(str(exc))}') from exc
+        raise ModelError(
+            f'{path}: not a desk_ros model manifest (JSON): {_shorten(str(exc))}'
+        ) from exc
     return parse_manifest(data, str(path))
 
 
@@ -304,34 +368,60 @@ def read_graph(path: Path, graph: GraphFile) -> bytes:
         raise ModelError(f'{where}: missing (named by {path})')
     size = file.stat().st_size
     if size != graph.stored_bytes:
-        raise ModelError(f'{where}: {size} bytes, the manifest {Path(path).name} says {graph.stored_bytes} '
-                         '(truncated or replaced)')
+        raise ModelError(
+            f'{where}: {size} bytes, the manifest {Path(path).name} says {graph.stored_bytes} '
+            '(truncated or replaced)'
+        )
     stored = file.read_bytes()
     if hashlib.sha256(stored).hexdigest() != graph.sha256:
-        raise ModelError(f'{where}: its SHA-256 is not the one in {Path(path).name} (the files do not belong '
-                         'together, or the graph was altered)')
+        raise ModelError(
+            f'{where}: its SHA-256 is not the one in {Path(path).name} (the files do not belong '
+            'together, or the graph was altered)'
+        )
     inflater = zlib.decompressobj(16 + zlib.MAX_WBITS)
     try:
         onnx = inflater.decompress(stored, graph.onnx_bytes + 1)
     except zlib.error as exc:
         raise ModelError(f'{where}: not gzip data: {exc}') from exc
     if len(onnx) > graph.onnx_bytes or inflater.unconsumed_tail:
-        raise ModelError(f'{where}: decompresses to more than the {graph.onnx_bytes} bytes the manifest states')
+        raise ModelError(
+            f'{where}: decompresses to more than the {graph.onnx_bytes} bytes the manifest states'
+        )
     if not inflater.eof or len(onnx) != graph.onnx_bytes:
-        raise ModelError(f'{where}: decompresses to {len(onnx)} bytes, the manifest states {graph.onnx_bytes}')
+        raise ModelError(
+            f'{where}: decompresses to {len(onnx)} bytes, the manifest states {graph.onnx_bytes}'
+        )
     if hashlib.sha256(onnx).hexdigest() != graph.onnx_sha256:
-        raise ModelError(f'{where}: the SHA-256 of its ONNX bytes is not the one in {Path(path).name}')
+        raise ModelError(
+            f'{where}: the SHA-256 of its ONNX bytes is not the one in {Path(path).name}'
+        )
     return onnx
 
 
 def parse_manifest(data: Any, where: str) -> Manifest:
     """A :class:`Manifest` from JSON values, every field checked; :class:`ModelError` names the first problem."""
     top = _Fields(data, where, 'manifest')
-    top.only({'schema', 'schema_version', 'protocol', 'classifier', 'classes', 'channels', 'reference_arm',
-              'features', 'task_model', 'input_envelope', 'graph', 'metrics', 'provenance', 'versions'})
+    top.only(
+        {
+            'schema',
+            'schema_version',
+            'protocol',
+            'classifier',
+            'classes',
+            'channels',
+            'reference_arm',
+            'features',
+            'task_model',
+            'input_envelope',
+            'graph',
+            'metrics',
+            'provenance',
+            'versions',
+        }
+    )
     if top.string('schema') != SCHEMA:
         top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
-    version = top.integer('schema_version', 1, 10 ** 6)
+    version = top.integer('schema_version', 1, 10**6)
     if version != SCHEMA_VERSION:
         top.fail('schema_version', f'{version}; this desk_ros reads version {SCHEMA_VERSION}')
     classes = top.strings('classes', 2, 64)
@@ -343,19 +433,38 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     spec = _feature_spec(top.object('features'))
     task = top.object('task_model', optional=True)
     manifest = Manifest(
-        protocol=top.string('protocol', choices=PROTOCOLS), classifier=top.string('classifier'),
-        classes=classes, channels=channels, reference_arm=top.string('reference_arm', choices=ARMS),
-        spec=spec, task_model=None if task is None else _task_model(task, len(classes)),
-        envelope=_envelope(top.object('input_envelope'), channels), graph=_graph(top.object('graph'), len(classes)),
-        metrics=top.text_map('metrics'), provenance=top.text_map('provenance'), versions=top.text_map('versions'))
+        protocol=top.string('protocol', choices=PROTOCOLS),
+        classifier=top.string('classifier'),
+        classes=classes,
+        channels=channels,
+        reference_arm=top.string('reference_arm', choices=ARMS),
+        spec=spec,
+        task_model=None if task is None else _task_model(task, len(classes)),
+        envelope=_envelope(top.object('input_envelope'), channels),
+        graph=_graph(top.object('graph'), len(classes)),
+        metrics=top.text_map('metrics'),
+        provenance=top.text_map('provenance'),
+        versions=top.text_map('versions'),
+    )
     if manifest.protocol == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
     return manifest
 
 
 def _feature_spec(f: '_Fields') -> FeatureSpec:
-    f.only({'variant', 'frames', 'coefficients', 'window_seconds', 'include_duration', 'angle_centres',
-            'extra_windows', 'position_centres', 'position_scales'})
+    f.only(
+        {
+            'variant',
+            'frames',
+            'coefficients',
+            'window_seconds',
+            'include_duration',
+            'angle_centres',
+            'extra_windows',
+            'position_centres',
+            'position_scales',
+        }
+    )
     frames = f.integer('frames', 1, 10_000)
     extra = f.list('extra_windows', 0, 8)
     windows = []
@@ -363,16 +472,21 @@ def _feature_spec(f: '_Fields') -> FeatureSpec:
         pair = _Fields(item, f.where, f'{f.name}.extra_windows[{i}]', kind=list)
         if len(item) != 2:
             pair.fail('', f'expected [seconds, coefficients], got {len(item)} values')
-        windows.append((_finite(item[0], pair, '[0]', 1e-3, 600.0), _whole(item[1], pair, '[1]', 1, frames)))
+        windows.append(
+            (_finite(item[0], pair, '[0]', 1e-3, 600.0), _whole(item[1], pair, '[1]', 1, frames))
+        )
     try:
         return FeatureSpec(
-            variant=f.string('variant', choices=VARIANTS), frames=frames,
+            variant=f.string('variant', choices=VARIANTS),
+            frames=frames,
             coefficients=f.integer('coefficients', 1, frames, optional=True),
             window_seconds=f.number('window_seconds', 1e-3, 600.0, optional=True),
             include_duration=f.boolean('include_duration'),
-            angle_centres=f.numbers('angle_centres', 6, -2 * math.pi, 2 * math.pi), extra_windows=tuple(windows),
+            angle_centres=f.numbers('angle_centres', 6, -2 * math.pi, 2 * math.pi),
+            extra_windows=tuple(windows),
             position_centres=f.numbers('position_centres', 6, -1e3, 1e3),
-            position_scales=f.numbers('position_scales', 6, 1e-9, 1e3))
+            position_scales=f.numbers('position_scales', 6, 1e-9, 1e3),
+        )
     except ValueError as exc:
         raise ModelError(f'{f.where}: {f.name}: {exc}') from exc
 
@@ -386,30 +500,71 @@ def _task_model(t: '_Fields', k: int) -> TaskModel:
     if not math.isclose(occupancy.sum(), 1.0, abs_tol=1e-6):
         t.fail('occupancy', 'must sum to 1')
     stages = t.list('stages', k, k)
-    return TaskModel(transitions, np.array(t.numbers('mean_duration', k, 1e-3, 1e4)),
-                     np.array([_whole(s, t, f'stages[{i}]', 1, MAX_STAGES) for i, s in enumerate(stages)]),
-                     occupancy, t.number('weight', 1e-3, 100.0), t.integer('segments', 0, 10 ** 9))
+    return TaskModel(
+        transitions,
+        np.array(t.numbers('mean_duration', k, 1e-3, 1e4)),
+        np.array([_whole(s, t, f'stages[{i}]', 1, MAX_STAGES) for i, s in enumerate(stages)]),
+        occupancy,
+        t.number('weight', 1e-3, 100.0),
+        t.integer('segments', 0, 10**9),
+    )
 
 
 def _envelope(e: '_Fields', channels: tuple) -> InputEnvelope:
-    e.only({'channels', 'minimum', 'maximum', 'low', 'high', 'mean', 'std', 'samples', 'gripper_both_closed_max',
-            'gripper_both_open_min', 'gripper_hold_max_s'})
+    e.only(
+        {
+            'channels',
+            'minimum',
+            'maximum',
+            'low',
+            'high',
+            'mean',
+            'std',
+            'samples',
+            'gripper_both_closed_max',
+            'gripper_both_open_min',
+            'gripper_hold_max_s',
+        }
+    )
     if e.strings('channels', len(channels), len(channels)) != channels:
-        e.fail('channels', 'are not the manifest\'s channels')
+        e.fail('channels', "are not the manifest's channels")
     n = len(channels)
-    values = {key: e.numbers(key, n, -1e6, 1e6) for key in ('minimum', 'maximum', 'low', 'high', 'mean')}
+    values = {
+        key: e.numbers(key, n, -1e6, 1e6) for key in ('minimum', 'maximum', 'low', 'high', 'mean')
+    }
     std = e.numbers('std', n, 0.0, 1e6)
-    if not all(a <= b <= c <= d for a, b, c, d in zip(values['minimum'], values['low'], values['high'],
-                                                       values['maximum'])):
+    if not all(
+        a <= b <= c <= d
+        for a, b, c, d in zip(values['minimum'], values['low'], values['high'], values['maximum'])
+    ):
         e.fail('', 'needs minimum <= low <= high <= maximum on every channel')
-    gripper = {key: e.number(key, 0.0, 1.0) for key in ('gripper_both_closed_max', 'gripper_both_open_min')}
-    return InputEnvelope(channels, std=std, samples=e.integer('samples', 1, 10 ** 12),
-                         gripper_hold_max_s=e.number('gripper_hold_max_s', 0.0, 1e6), **values, **gripper)
+    gripper = {
+        key: e.number(key, 0.0, 1.0)
+        for key in ('gripper_both_closed_max', 'gripper_both_open_min')
+    }
+    return InputEnvelope(
+        channels,
+        std=std,
+        samples=e.integer('samples', 1, 10**12),
+        gripper_hold_max_s=e.number('gripper_hold_max_s', 0.0, 1e6),
+        **values,
+        **gripper,
+    )
 
 
 def _graph(g: '_Fields', k: int) -> GraphFile:
-    g.only({'file', 'sha256', 'stored_bytes', 'onnx_sha256', 'onnx_bytes', 'class_indices', 'input_name',
-            'output_name'})
+    g.only(
+        {
+            'file',
+            'sha256',
+            'stored_bytes',
+            'onnx_sha256',
+            'onnx_bytes',
+            'class_indices',
+            'input_name',
+            'output_name',
+        }
+    )
     name = g.string('file')
     if Path(name).name != name or name in ('.', '..') or '\\' in name:
         g.fail('file', f'{name!r} must be a plain file name beside the manifest')
@@ -417,9 +572,16 @@ def _graph(g: '_Fields', k: int) -> GraphFile:
     indices = tuple(_whole(v, g, f'class_indices[{i}]', 0, k - 1) for i, v in enumerate(indices))
     if len(set(indices)) != len(indices):
         g.fail('class_indices', 'names a class twice')
-    return GraphFile(name, g.digest('sha256'), g.integer('stored_bytes', 1, MAX_GRAPH_FILE_BYTES),
-                     g.digest('onnx_sha256'), g.integer('onnx_bytes', 1, MAX_GRAPH_BYTES), indices,
-                     g.string('input_name'), g.string('output_name'))
+    return GraphFile(
+        name,
+        g.digest('sha256'),
+        g.integer('stored_bytes', 1, MAX_GRAPH_FILE_BYTES),
+        g.digest('onnx_sha256'),
+        g.integer('onnx_bytes', 1, MAX_GRAPH_BYTES),
+        indices,
+        g.string('input_name'),
+        g.string('output_name'),
+    )
 
 
 class _Fields:
@@ -428,7 +590,9 @@ class _Fields:
     def __init__(self, data: Any, where: str, name: str, kind: type = dict):
         self.data, self.where, self.name = data, where, name
         if not isinstance(data, kind):
-            self.fail('', f'expected a JSON {"object" if kind is dict else "array"}, got {_kind(data)}')
+            self.fail(
+                '', f'expected a JSON {"object" if kind is dict else "array"}, got {_kind(data)}'
+            )
 
     def fail(self, key: str, problem: str):
         field_name = f'{self.name}.{key}' if key and not key.startswith('[') else self.name + key
@@ -457,8 +621,11 @@ class _Fields:
         if not isinstance(value, list):
             self.fail(key, f'expected an array, got {_kind(value)}')
         if not shortest <= len(value) <= longest:
-            self.fail(key, f'has {len(value)} items, expected {shortest}' + (f' to {longest}' if longest != shortest
-                                                                              else ''))
+            self.fail(
+                key,
+                f'has {len(value)} items, expected {shortest}'
+                + (f' to {longest}' if longest != shortest else ''),
+            )
         return value
 
     def string(self, key: str, choices: Optional[tuple] = None, longest: int = 100_000) -> str:
@@ -496,20 +663,31 @@ class _Fields:
         return None if value is None else _finite(value, self, key, low, high)
 
     def numbers(self, key: str, length: int, low: float, high: float) -> tuple:
-        return tuple(_finite(v, self, f'{key}[{i}]', low, high) for i, v in enumerate(self.list(key, length, length)))
+        return tuple(
+            _finite(v, self, f'{key}[{i}]', low, high)
+            for i, v in enumerate(self.list(key, length, length))
+        )
 
     def matrix(self, key: str, rows: int, cols: int, low: float, high: float) -> np.ndarray:
         out = []
         for i, row in enumerate(self.list(key, rows, rows)):
             if not isinstance(row, list) or len(row) != cols:
                 self.fail(f'{key}[{i}]', f'expected an array of {cols} numbers')
-            out.append([_finite(v, self, f'{key}[{i}][{j}]', low, high) for j, v in enumerate(row)])
+            out.append(
+                [_finite(v, self, f'{key}[{i}][{j}]', low, high) for j, v in enumerate(row)]
+            )
         return np.array(out)
 
     def text_map(self, key: str) -> dict:
         value = self.get(key, False)
-        if not isinstance(value, dict) or len(value) > 200 or not all(
-                isinstance(k, str) and isinstance(v, str) and len(v) <= 10_000 for k, v in value.items()):
+        if (
+            not isinstance(value, dict)
+            or len(value) > 200
+            or not all(
+                isinstance(k, str) and isinstance(v, str) and len(v) <= 10_000
+                for k, v in value.items()
+            )
+        ):
             self.fail(key, 'expected an object of at most 200 string values')
         return dict(value)
 
@@ -532,8 +710,16 @@ def _finite(value: Any, fields: _Fields, key: str, low: float, high: float) -> f
 
 
 def _kind(value: Any) -> str:
-    return {dict: 'an object', list: 'an array', str: 'a string', bool: 'a boolean', type(None): 'null'}.get(
-        type(value), f'the number {value!r}' if isinstance(value, (int, float)) else type(value).__name__)
+    return {
+        dict: 'an object',
+        list: 'an array',
+        str: 'a string',
+        bool: 'a boolean',
+        type(None): 'null',
+    }.get(
+        type(value),
+        f'the number {value!r}' if isinstance(value, (int, float)) else type(value).__name__,
+    )
 
 
 def _refuse_constant(name: str):
@@ -549,27 +735,49 @@ def model_card(manifest: Manifest, name: str) -> str:
     """The human-readable description of a model, generated from its manifest (the one source of truth)."""
     m, g = manifest, manifest.graph
     p = m.provenance
-    lines = [f'# Model card: {name}', '',
-             f'Generated from `{name}` (schema `{SCHEMA}` {SCHEMA_VERSION}); edit nothing here.', '',
-             f'- classifier: `{m.classifier}`', f'- protocol: `{m.protocol}`',
-             *(f'- {key.replace("_", " ")}: {value}' for key, value in p.items() if key != 'command'),
-             f'- reproduce with: `{p["command"]}`' if p.get('command') else '- reproduce with: (not recorded)',
-             f'- reference arm (classification trigger): {m.reference_arm}',
-             f'- graph: `{g.file}` ({g.stored_bytes / 1e6:.1f} MB stored, {g.onnx_bytes / 1e6:.1f} MB ONNX, '
-             f'sha256 `{g.sha256[:16]}`), run by onnxruntime on one thread', '', '## Features', '']
+    lines = [
+        f'# Model card: {name}',
+        '',
+        f'Generated from `{name}` (schema `{SCHEMA}` {SCHEMA_VERSION}); edit nothing here.',
+        '',
+        f'- classifier: `{m.classifier}`',
+        f'- protocol: `{m.protocol}`',
+        *(f'- {key.replace("_", " ")}: {value}' for key, value in p.items() if key != 'command'),
+        f'- reproduce with: `{p["command"]}`'
+        if p.get('command')
+        else '- reproduce with: (not recorded)',
+        f'- reference arm (classification trigger): {m.reference_arm}',
+        f'- graph: `{g.file}` ({g.stored_bytes / 1e6:.1f} MB stored, {g.onnx_bytes / 1e6:.1f} MB ONNX, '
+        f'sha256 `{g.sha256[:16]}`), run by onnxruntime on one thread',
+        '',
+        '## Features',
+        '',
+    ]
     lines += [f'- {key}: `{value}`' for key, value in m.spec.to_dict().items()]
     lines += [f'- channels: {", ".join(m.channels)}', '', '## Classes', '']
     lines += [f'{i}. {c} ({SURGEME_NAMES.get(c, c)})' for i, c in enumerate(m.classes)]
     lines += ['', '## Task model (causal decoding)', '']
     lines += m.task_model.describe(m.classes) if m.task_model is not None else ['- none']
-    lines += ['', '## Input envelope (training data, per channel: 0.1 / 99.9 percentile; mean ± std)', '',
-              f'{m.envelope.samples} samples.', '', '| channel | low | high | mean | std |', '|---|---|---|---|---|']
+    lines += [
+        '',
+        '## Input envelope (training data, per channel: 0.1 / 99.9 percentile; mean ± std)',
+        '',
+        f'{m.envelope.samples} samples.',
+        '',
+        '| channel | low | high | mean | std |',
+        '|---|---|---|---|---|',
+    ]
     e = m.envelope
-    lines += [f'| {c} | {lo:.4g} | {hi:.4g} | {mu:.4g} | {sd:.3g} |'
-              for c, lo, hi, mu, sd in zip(e.channels, e.low, e.high, e.mean, e.std)]
-    lines += ['', f'Grippers: both closed on at most {100 * e.gripper_both_closed_max:.1f} % of a trial, both open '
-              f'on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged for at most '
-              f'{e.gripper_hold_max_s:.1f} s.']
+    lines += [
+        f'| {c} | {lo:.4g} | {hi:.4g} | {mu:.4g} | {sd:.3g} |'
+        for c, lo, hi, mu, sd in zip(e.channels, e.low, e.high, e.mean, e.std)
+    ]
+    lines += [
+        '',
+        f'Grippers: both closed on at most {100 * e.gripper_both_closed_max:.1f} % of a trial, both open '
+        f'on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged for at most '
+        f'{e.gripper_hold_max_s:.1f} s.',
+    ]
     lines += ['', '## Metrics (held-out data, see the report for protocol)', '']
     lines += [f'- {key}: {value}' for key, value in m.metrics.items()] or ['- none recorded']
     lines += ['', '## Library versions at training', '']

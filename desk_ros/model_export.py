@@ -8,15 +8,16 @@ The written model is loaded back through :func:`desk_ros.model.load_model`
 and must answer as the estimator does on the rows given, or nothing is
 left behind.
 """
+
 from __future__ import annotations
 
 import gzip
 import hashlib
 import json
+from pathlib import Path
 import platform
 import subprocess
 import sys
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -26,30 +27,50 @@ from desk_ros.decoder import TaskModel
 from desk_ros.envelope import gripper_shares, longest_hold
 from desk_ros.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
 from desk_ros.frames import FEATURE_CHANNELS, wrap_near
-from desk_ros.model import (MANIFEST_SUFFIX, GraphFile, InputEnvelope, Manifest, ModelError, RecognitionModel,
-                            graph_path, load_model, model_card)
+from desk_ros.model import (
+    MANIFEST_SUFFIX,
+    GraphFile,
+    InputEnvelope,
+    Manifest,
+    ModelError,
+    RecognitionModel,
+    graph_path,
+    load_model,
+    model_card,
+)
 from desk_ros.trial import ARMS, SURGEMES
 
 OPSETS = {'': 17, 'ai.onnx.ml': 3}
 INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
-AGREEMENT_REQUIRED = 0.999      # share of rows on which the ONNX graph must pick the estimator's class
+AGREEMENT_REQUIRED = 0.999  # share of rows on which the ONNX graph must pick the estimator's class
 
 
-def input_envelope(trials: list, spec: FeatureSpec, reference_arm: str = REFERENCE_ARM) -> InputEnvelope:
+def input_envelope(
+    trials: list, spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
+) -> InputEnvelope:
     """Per-channel statistics of every common frame of ``trials`` (left arm's channels, then right's).
 
     Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
     The gripper statistics pair each reference-arm sample with the other
     arm's newest reading, as the live recognizer sees them.
     """
-    columns = [np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)]
+    columns = [
+        np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)
+    ]
     for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
         columns[column] = wrap_near(columns[column], spec.angle_centres[i])
     stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
-    return InputEnvelope(FEATURE_CHANNELS, minimum=stat(np.min), maximum=stat(np.max),
-                         low=stat(lambda c: np.percentile(c, 0.1)), high=stat(lambda c: np.percentile(c, 99.9)),
-                         mean=stat(np.mean), std=stat(np.std), samples=int(min(len(c) for c in columns)),
-                         **_gripper_statistics(trials, reference_arm))
+    return InputEnvelope(
+        FEATURE_CHANNELS,
+        minimum=stat(np.min),
+        maximum=stat(np.max),
+        low=stat(lambda c: np.percentile(c, 0.1)),
+        high=stat(lambda c: np.percentile(c, 99.9)),
+        mean=stat(np.mean),
+        std=stat(np.std),
+        samples=int(min(len(c) for c in columns)),
+        **_gripper_statistics(trials, reference_arm),
+    )
 
 
 def _gripper_statistics(trials: list, reference_arm: str) -> dict:
@@ -61,8 +82,11 @@ def _gripper_statistics(trials: list, reference_arm: str) -> dict:
         paired = newest >= 0
         shares.append(gripper_shares(reference.frame[paired, 6], other.frame[newest[paired], 6]))
         holds += [longest_hold(trial.arms[a].time, trial.arms[a].frame[:, 6]) for a in ARMS]
-    return {'gripper_both_closed_max': max(s[0] for s in shares),
-            'gripper_both_open_min': min(s[1] for s in shares), 'gripper_hold_max_s': max(holds)}
+    return {
+        'gripper_both_closed_max': max(s[0] for s in shares),
+        'gripper_both_open_min': min(s[1] for s in shares),
+        'gripper_hold_max_s': max(holds),
+    }
 
 
 def training_versions() -> dict:
@@ -70,9 +94,15 @@ def training_versions() -> dict:
     import onnx
     import skl2onnx
     import sklearn
-    return {'python': platform.python_version(), 'numpy': np.__version__, 'scikit-learn': sklearn.__version__,
-            'skl2onnx': skl2onnx.__version__, 'onnx': onnx.__version__,
-            'opsets': ', '.join(f'{domain or "ai.onnx"} {v}' for domain, v in OPSETS.items())}
+
+    return {
+        'python': platform.python_version(),
+        'numpy': np.__version__,
+        'scikit-learn': sklearn.__version__,
+        'skl2onnx': skl2onnx.__version__,
+        'onnx': onnx.__version__,
+        'opsets': ', '.join(f'{domain or "ai.onnx"} {v}' for domain, v in OPSETS.items()),
+    }
 
 
 def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
@@ -83,8 +113,12 @@ def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
     from skl2onnx import to_onnx
     from skl2onnx.common.data_types import FloatTensorType
 
-    model = to_onnx(estimator, initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
-                    options={id(estimator): {'zipmap': False}}, target_opset=OPSETS)
+    model = to_onnx(
+        estimator,
+        initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
+        options={id(estimator): {'zipmap': False}},
+        target_opset=OPSETS,
+    )
     if compact:
         drop_zero_leaf_weights(model)
     return model.SerializeToString()
@@ -115,9 +149,21 @@ def drop_zero_leaf_weights(model) -> int:
     return dropped
 
 
-def write_model(path: Path, estimator, classifier: str, protocol: str, spec: FeatureSpec, reference_arm: str,
-                task_model: Optional[TaskModel], envelope: InputEnvelope, metrics: dict, provenance: dict,
-                check_rows: np.ndarray, compact: bool = True, measure_memory: bool = False) -> RecognitionModel:
+def write_model(
+    path: Path,
+    estimator,
+    classifier: str,
+    protocol: str,
+    spec: FeatureSpec,
+    reference_arm: str,
+    task_model: Optional[TaskModel],
+    envelope: InputEnvelope,
+    metrics: dict,
+    provenance: dict,
+    check_rows: np.ndarray,
+    compact: bool = True,
+    measure_memory: bool = False,
+) -> RecognitionModel:
     """Write ``<name>.json``, ``<name>.onnx.gz`` and ``<name>.md`` for a fitted classifier; returns it loaded.
 
     ``check_rows`` (feature rows, e.g. the training rows) are run through both
@@ -134,16 +180,37 @@ def write_model(path: Path, estimator, classifier: str, protocol: str, spec: Fea
     try:
         onnx = export_onnx(estimator, spec.size, compact)
     except Exception as exc:  # skl2onnx raises many types for what it cannot convert
-        raise ModelError(f'{path}: cannot export the {classifier} classifier to ONNX: '
-                         f'{type(exc).__name__}: {exc}') from exc
+        raise ModelError(
+            f'{path}: cannot export the {classifier} classifier to ONNX: '
+            f'{type(exc).__name__}: {exc}'
+        ) from exc
     stored = gzip.compress(onnx, compresslevel=9, mtime=0)
     graph_file = graph_path(path)
     graph_file.write_bytes(stored)
-    graph = GraphFile(graph_file.name, hashlib.sha256(stored).hexdigest(), len(stored),
-                      hashlib.sha256(onnx).hexdigest(), len(onnx),
-                      tuple(int(c) for c in estimator.classes_), INPUT_NAME, OUTPUT_NAME)
-    manifest = Manifest(protocol, classifier, SURGEMES, FEATURE_CHANNELS, reference_arm, spec, task_model,
-                        envelope, graph, dict(metrics), dict(provenance), training_versions())
+    graph = GraphFile(
+        graph_file.name,
+        hashlib.sha256(stored).hexdigest(),
+        len(stored),
+        hashlib.sha256(onnx).hexdigest(),
+        len(onnx),
+        tuple(int(c) for c in estimator.classes_),
+        INPUT_NAME,
+        OUTPUT_NAME,
+    )
+    manifest = Manifest(
+        protocol,
+        classifier,
+        SURGEMES,
+        FEATURE_CHANNELS,
+        reference_arm,
+        spec,
+        task_model,
+        envelope,
+        graph,
+        dict(metrics),
+        dict(provenance),
+        training_versions(),
+    )
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)
     expected = estimator.predict_proba(check_rows)
@@ -152,12 +219,15 @@ def write_model(path: Path, estimator, classifier: str, protocol: str, spec: Fea
     if agreement < AGREEMENT_REQUIRED:
         for written in (path, graph_file, card_path(path)):
             written.unlink()
-        raise ModelError(f'{path}: the ONNX graph picks the classifier\'s class on only {100 * agreement:.2f} % of '
-                         f'{len(check_rows)} rows; nothing written')
+        raise ModelError(
+            f"{path}: the ONNX graph picks the classifier's class on only {100 * agreement:.2f} % of "
+            f'{len(check_rows)} rows; nothing written'
+        )
     if measure_memory:
         manifest.metrics['resident memory of the loaded model'] = (
-            f'{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after start-up\'s freed '
-            f'heap is returned as the node does; Python {platform.python_version()})')
+            f"{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after start-up's freed "
+            f'heap is returned as the node does; Python {platform.python_version()})'
+        )
         _write_manifest(path, manifest)
         model = load_model(path, protocol=protocol)
     return model
@@ -170,17 +240,23 @@ def _write_manifest(path: Path, manifest: Manifest) -> None:
 
 def resident_memory_mb(path: Path) -> float:
     """MB that loading the model at ``path`` adds to a fresh process's resident memory (Linux, /proc)."""
-    code = ('import sys\n'
-            'from desk_ros.model import load_model, return_freed_heap\n'
-            'def rss():\n'
-            '    return int(open("/proc/self/statm").read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")\n'
-            'before = rss()\n'
-            'model = load_model(sys.argv[1])\n'
-            'return_freed_heap()\n'
-            'print((rss() - before) / 1e6)\n')
-    done = subprocess.run([sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=300)
+    code = (
+        'import sys\n'
+        'from desk_ros.model import load_model, return_freed_heap\n'
+        'def rss():\n'
+        '    return int(open("/proc/self/statm").read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")\n'
+        'before = rss()\n'
+        'model = load_model(sys.argv[1])\n'
+        'return_freed_heap()\n'
+        'print((rss() - before) / 1e6)\n'
+    )
+    done = subprocess.run(
+        [sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=300
+    )
     if done.returncode != 0:
-        raise ModelError(f'{path}: could not measure its memory in a fresh process: {done.stderr.strip()[-500:]}')
+        raise ModelError(
+            f'{path}: could not measure its memory in a fresh process: {done.stderr.strip()[-500:]}'
+        )
     return float(done.stdout.split()[-1])
 
 

@@ -7,6 +7,7 @@ classified in order, exactly as the recognizer would (causal windows,
 causal decoding), and scored per trial: frame accuracy, segmental edit
 score and F1@{10,25,50}, raw and decoded.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -22,7 +23,10 @@ from desk_ros.model import class_probabilities
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
 
-STUDY_WINDOWS = (1.5, 3.0)   # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
+STUDY_WINDOWS = (
+    1.5,
+    3.0,
+)  # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
 METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
 
 
@@ -32,12 +36,19 @@ class StudyResult:
 
     choice: str
     decoding: str
-    per_subject: dict = field(default_factory=dict)    # subject -> {metric: value}
-    totals: dict = field(default_factory=dict)         # metric -> value over all held-out trials
+    per_subject: dict = field(default_factory=dict)  # subject -> {metric: value}
+    totals: dict = field(default_factory=dict)  # metric -> value over all held-out trials
 
 
-def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stride: int = 4,
-              weights: tuple = (1.0,), seed: int = 0, tick: Optional[Callable] = None) -> list:
+def run_study(
+    trials: list,
+    choices: dict,
+    classifier: str = 'extra_trees',
+    stride: int = 4,
+    weights: tuple = (1.0,),
+    seed: int = 0,
+    tick: Optional[Callable] = None,
+) -> list:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
     subjects = sorted({t.subject for t in trials if t.segments})
     tasks = {w: held_out_task_models(trials, len(SURGEMES), w) for w in weights}
@@ -51,12 +62,17 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
             model, _ = fit(classifier, build(train, 'online', spec, stride), seed)
             for trial in test:
                 times = trigger_times(trial, spec)
-                proba = class_probabilities(model.predict_proba(causal_features(trial.arms, times, spec)),
-                                            model.classes_, len(SURGEMES))
+                proba = class_probabilities(
+                    model.predict_proba(causal_features(trial.arms, times, spec)),
+                    model.classes_,
+                    len(SURGEMES),
+                )
                 scored['raw'].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
                 for w, by_subject in tasks.items():
                     decoded = decode(by_subject[subject], times, proba)
-                    scored[f'decoded (w={w:g})'].append((subject, score(times, decoded, trial.segments)))
+                    scored[f'decoded (w={w:g})'].append(
+                        (subject, score(times, decoded, trial.segments))
+                    )
             if tick:
                 tick(f'{name} held out {subject}')
         for decoding, per_trial in scored.items():
@@ -66,12 +82,19 @@ def run_study(trials: list, choices: dict, classifier: str = 'extra_trees', stri
 
 def _pool(choice: str, decoding: str, per_trial: list) -> StudyResult:
     """Frame accuracy pooled over frames; segmental scores averaged over trials."""
+
     def totals(items):
         frames = np.array([s['frames_scored'] for s in items])
-        out = {'frame_accuracy': 100 * float(np.sum([s['frame_accuracy'] * n for s, n in zip(items, frames)])
-                                             / max(frames.sum(), 1))}
+        out = {
+            'frame_accuracy': 100
+            * float(
+                np.sum([s['frame_accuracy'] * n for s, n in zip(items, frames)])
+                / max(frames.sum(), 1)
+            )
+        }
         out.update({m: float(np.mean([s[m] for s in items])) for m in METRICS[1:]})
         return out
+
     result = StudyResult(choice, decoding, totals=totals([s for _, s in per_trial]))
     for subject in sorted({sub for sub, _ in per_trial}):
         result.per_subject[subject] = totals([s for sub, s in per_trial if sub == subject])
@@ -80,10 +103,16 @@ def _pool(choice: str, decoding: str, per_trial: list) -> StudyResult:
 
 def study_table(results: list) -> list:
     """Markdown lines: one row per choice and decoding."""
-    lines = ['| features | labels | frame accuracy % | edit score | F1@10 | F1@25 | F1@50 |',
-             '|---|---|---|---|---|---|---|']
+    lines = [
+        '| features | labels | frame accuracy % | edit score | F1@10 | F1@25 | F1@50 |',
+        '|---|---|---|---|---|---|---|',
+    ]
     for r in results:
-        lines.append('| ' + ' | '.join([r.choice, r.decoding] + [f'{r.totals[m]:.1f}' for m in METRICS]) + ' |')
+        lines.append(
+            '| '
+            + ' | '.join([r.choice, r.decoding] + [f'{r.totals[m]:.1f}' for m in METRICS])
+            + ' |'
+        )
     return lines
 
 
@@ -96,5 +125,8 @@ def default_choices(base: FeatureSpec) -> dict:
     """
     plain = replace(base, extra_windows=())
     specs = [replace(plain, window_seconds=w) for w in STUDY_WINDOWS]
-    specs += [replace(base, extra_windows=base.extra_windows[:k]) for k in range(len(base.extra_windows) + 1)]
+    specs += [
+        replace(base, extra_windows=base.extra_windows[:k])
+        for k in range(len(base.extra_windows) + 1)
+    ]
     return {spec.name: spec for spec in specs}

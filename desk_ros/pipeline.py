@@ -5,12 +5,13 @@ training report and an online model that has not seen the held-out
 subject -> live replay of that subject's bags through the recognizer node
 -> one summary. Every figure on synthetic recordings is labelled so.
 """
+
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import shutil
 import sys
-from pathlib import Path
 
 from desk_ros import synthetic
 from desk_ros.convert import bag_name, convert_folder
@@ -24,14 +25,26 @@ from desk_ros.train import synthetic_folder
 
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='pipeline', description=__doc__.splitlines()[0])
-    parser.add_argument('--data', type=Path, help='DESK folder of one robot (default: synthetic YuMi recordings)')
+    parser.add_argument(
+        '--data', type=Path, help='DESK folder of one robot (default: synthetic YuMi recordings)'
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/pipeline'))
-    parser.add_argument('--holdout', help='subject replayed live and left out of the model (default: the last)')
-    parser.add_argument('--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time')
-    parser.add_argument('--replay-trials', type=int, default=0,
-                        help="replay at most this many of the held-out subject's trials (0: all)")
+    parser.add_argument(
+        '--holdout', help='subject replayed live and left out of the model (default: the last)'
+    )
+    parser.add_argument(
+        '--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time'
+    )
+    parser.add_argument(
+        '--replay-trials',
+        type=int,
+        default=0,
+        help="replay at most this many of the held-out subject's trials (0: all)",
+    )
     parser.add_argument('--domain-id', type=int, default=None)
-    parser.add_argument('--train-args', default='', help='extra arguments for the training step, one string')
+    parser.add_argument(
+        '--train-args', default='', help='extra arguments for the training step, one string'
+    )
     return parser.parse_args(argv)
 
 
@@ -44,8 +57,10 @@ def run(args: argparse.Namespace) -> Path:
     label = 'SYNTHETIC data' if synthetic.is_synthetic(data) else 'real data'
     subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
     if len(subjects) < 2:
-        raise DeskError(f'{data}: the pipeline holds one subject out of training and needs annotated trials of '
-                        f'two or more subjects; found {len(subjects)}')
+        raise DeskError(
+            f'{data}: the pipeline holds one subject out of training and needs annotated trials of '
+            f'two or more subjects; found {len(subjects)}'
+        )
     holdout = args.holdout or subjects[-1]
     if holdout not in subjects:
         raise DeskError(f'--holdout {holdout}: no annotated trials of that subject in {data}')
@@ -55,25 +70,46 @@ def run(args: argparse.Namespace) -> Path:
         shutil.rmtree(bags)
     loaded, summaries = convert_folder(data, bags)
     model = out / 'training' / 'online_model.json'
-    report = train(train_args(['--data', str(data), '--out', str(out / 'training'), '--model', str(model),
-                               '--model-holdout', holdout] + args.train_args.split()))
+    report = train(
+        train_args(
+            [
+                '--data',
+                str(data),
+                '--out',
+                str(out / 'training'),
+                '--model',
+                str(model),
+                '--model-holdout',
+                holdout,
+            ]
+            + args.train_args.split()
+        )
+    )
 
     replayed = [bags / bag_name(t) for t in loaded.trials if t.subject == holdout and t.segments]
     if args.replay_trials:
-        replayed = replayed[:args.replay_trials]
+        replayed = replayed[: args.replay_trials]
     results = []
     for i, bag in enumerate(replayed, start=1):
-        print(f'live replay [{i}/{len(replayed)}] {bag.name} at {args.speed:g}x', file=sys.stderr, flush=True)
+        print(
+            f'live replay [{i}/{len(replayed)}] {bag.name} at {args.speed:g}x',
+            file=sys.stderr,
+            flush=True,
+        )
         results.append(evaluate_bag(bag, model, 'both', args.speed, args.domain_id))
     evaluation = write_evaluation(results, out / 'evaluation', model, args.speed)
 
-    lines = [f'# desk_ros pipeline — {label}', '',
-             f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
-             f'- bags: `{bags}` ({len(summaries)} written; '
-             f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the reader report)',
-             f'- training report: `{report}`',
-             f'- model: `{model}` (subject {holdout} held out)',
-             f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`', '']
+    lines = [
+        f'# desk_ros pipeline — {label}',
+        '',
+        f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
+        f'- bags: `{bags}` ({len(summaries)} written; '
+        f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the reader report)',
+        f'- training report: `{report}`',
+        f'- model: `{model}` (subject {holdout} held out)',
+        f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`',
+        '',
+    ]
     for line in evaluation.read_text(encoding='utf-8').splitlines()[5:]:
         lines.append(line.replace('](', '](evaluation/') if line.startswith('![') else line)
     summary = out / 'SUMMARY.md'

@@ -1,4 +1,5 @@
 """Figures shared by the training report and replay evaluation (matplotlib, imported when drawing)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,6 +13,7 @@ from desk_ros.trial import SURGEMES
 def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, path: Path) -> None:
     """Row-normalised confusion matrix of surgeme indices, as a PNG."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
@@ -21,8 +23,15 @@ def plot_confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, title: str, pa
     ax.imshow(matrix, cmap='Blues', vmin=0, vmax=1)
     for i in range(len(SURGEMES)):
         for j in range(len(SURGEMES)):
-            ax.text(j, i, f'{matrix[i, j]:.2f}', ha='center', va='center', fontsize=7,
-                    color='white' if matrix[i, j] > 0.5 else 'black')
+            ax.text(
+                j,
+                i,
+                f'{matrix[i, j]:.2f}',
+                ha='center',
+                va='center',
+                fontsize=7,
+                color='white' if matrix[i, j] > 0.5 else 'black',
+            )
     ax.set_xticks(range(len(SURGEMES)), SURGEMES)
     ax.set_yticks(range(len(SURGEMES)), SURGEMES)
     ax.set_xlabel('predicted')

@@ -1,4 +1,5 @@
 """A one-line progress display on standard error."""
+
 from __future__ import annotations
 
 import sys
@@ -20,7 +21,9 @@ class Progress:
         elapsed = time.monotonic() - self.started
         line = f'{self.title} [{self.done:>3}/{self.total}] {elapsed:6.1f}s {what}'
         if self.live:
-            self.stream.write('\r' + line.ljust(100)[:100] + ('\n' if self.done >= self.total else ''))
+            self.stream.write(
+                '\r' + line.ljust(100)[:100] + ('\n' if self.done >= self.total else '')
+            )
         else:
             self.stream.write(line + '\n')
         self.stream.flush()

@@ -4,6 +4,7 @@ The live node and bag replay both drive this class; its features come from
 :func:`desk_ros.features.causal_series_features`, the same function that
 builds the online training rows, so training and inference cannot drift.
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -16,15 +17,24 @@ import numpy as np
 from desk_ros.decoder import TaskDecoder
 from desk_ros.envelope import EnvelopeMonitor
 from desk_ros.features import causal_series_features
-from desk_ros.frames import matrix_from_quaternion, opening_from_reading, rpy_from_matrix, wrap_near
+from desk_ros.frames import (
+    matrix_from_quaternion,
+    opening_from_reading,
+    rpy_from_matrix,
+    wrap_near,
+)
 from desk_ros.gaps import GapDetector
 from desk_ros.model import RecognitionModel
 from desk_ros.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.trial import ARMS
 
-POSITION_LIMIT_M = 10.0      # a tool further than this from the robot's origin on any axis is implausible
-QUATERNION_TOLERANCE = 0.1   # a quaternion whose norm is off 1 by more than this is refused
-GRIPPER_TOLERANCE = 0.1      # a reading this share of the range beyond closed/open is clipped (and counted)
+POSITION_LIMIT_M = (
+    10.0  # a tool further than this from the robot's origin on any axis is implausible
+)
+QUATERNION_TOLERANCE = 0.1  # a quaternion whose norm is off 1 by more than this is refused
+GRIPPER_TOLERANCE = (
+    0.1  # a reading this share of the range beyond closed/open is clipped (and counted)
+)
 
 
 class ArmBuffer:
@@ -59,11 +69,13 @@ class ArmBuffer:
     def view(self) -> tuple[np.ndarray, np.ndarray]:
         """The held samples, oldest first, as (time, frame) views."""
         end = self._head + self.capacity
-        return self._time[end - self._count:end], self._frame[end - self._count:end]
+        return self._time[end - self._count : end], self._frame[end - self._count : end]
 
     @property
     def first(self) -> float:
-        return float(self._time[self._head + self.capacity - self._count]) if self._count else np.inf
+        return (
+            float(self._time[self._head + self.capacity - self._count]) if self._count else np.inf
+        )
 
     @property
     def last(self) -> float:
@@ -86,9 +98,13 @@ class Health(IntEnum):
 
 
 # why a window was not classified: counter, and how bad that is
-NOT_READY_LEVEL = {'skipped_window_not_full': Health.WARN, 'skipped_stale': Health.ERROR,
-                   'skipped_gripper_silent': Health.ERROR, 'skipped_clock_skew': Health.ERROR,
-                   'waiting_gripper': Health.WARN}
+NOT_READY_LEVEL = {
+    'skipped_window_not_full': Health.WARN,
+    'skipped_stale': Health.ERROR,
+    'skipped_gripper_silent': Health.ERROR,
+    'skipped_clock_skew': Health.ERROR,
+    'waiting_gripper': Health.WARN,
+}
 
 
 @dataclass(frozen=True)
@@ -98,14 +114,18 @@ class RecognizerStatus:
     health: Health
     reason: str
     counts: dict
-    newest_pose: dict        # arm -> newest accepted pose stamp (-inf: none)
-    newest_gripper: dict     # arm -> newest accepted gripper stamp (-inf: none)
-    unlike_training: list = field(default_factory=list)   # the envelope monitor's findings
+    newest_pose: dict  # arm -> newest accepted pose stamp (-inf: none)
+    newest_gripper: dict  # arm -> newest accepted gripper stamp (-inf: none)
+    unlike_training: list = field(default_factory=list)  # the envelope monitor's findings
 
 
 def per_topic(counts: dict, prefix: str) -> dict:
     """The per-input counters ``<prefix>_<arm>_<kind>`` of :class:`OnlineRecognizer` keyed by ``<arm>/<kind>``."""
-    return {f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0)) for arm in ARMS for kind in INPUT_KINDS}
+    return {
+        f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
+        for arm in ARMS
+        for kind in INPUT_KINDS
+    }
 
 
 def stamp_seconds(stamp) -> float:
@@ -132,7 +152,9 @@ class Recognition:
 
 def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
     """The 7-value common frame of one pose and gripper opening."""
-    rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[0]
+    rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[
+        0
+    ]
     return np.concatenate([np.asarray(position, dtype=float), rpy, [opening]])
 
 
@@ -162,13 +184,22 @@ class OnlineRecognizer:
     the transport reports lost are passed as ``lost`` (``lost_*``).
     """
 
-    def __init__(self, model: RecognitionModel, staleness_limit_s: float = 0.5, trigger: str = 'reference',
-                 max_rate_hz: float = 1000.0, decode: Optional[bool] = None,
-                 gripper_range: tuple = (0.0, 1.0), jump_limit_s: float = JUMP_LIMIT_S):
+    def __init__(
+        self,
+        model: RecognitionModel,
+        staleness_limit_s: float = 0.5,
+        trigger: str = 'reference',
+        max_rate_hz: float = 1000.0,
+        decode: Optional[bool] = None,
+        gripper_range: tuple = (0.0, 1.0),
+        jump_limit_s: float = JUMP_LIMIT_S,
+    ):
         if decode is None:
             decode = model.task_model is not None
         if decode and model.task_model is None:
-            raise ValueError('decoding asked for, but the model carries no task model (retrain it)')
+            raise ValueError(
+                'decoding asked for, but the model carries no task model (retrain it)'
+            )
         self.decoder = TaskDecoder(model.task_model) if decode else None
         if model.spec.window_seconds is None:
             raise ValueError('the model is not an online model (it has no window length)')
@@ -180,9 +211,11 @@ class OnlineRecognizer:
         self.trigger = trigger
         self.max_rate_hz = max_rate_hz
         self.timeline = Timeline(jump_limit_s)
-        self.monitor = EnvelopeMonitor(model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm)
-        self.opening = {arm: None for arm in ARMS}
-        self.gripper_stamp = {arm: -np.inf for arm in ARMS}
+        self.monitor = EnvelopeMonitor(
+            model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm
+        )
+        self.opening = dict.fromkeys(ARMS)
+        self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
         self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
         self.condition = (Health.WARN, 'no input yet')
@@ -199,7 +232,9 @@ class OnlineRecognizer:
     def set_gripper_range(self, closed: float, open_: float) -> None:
         """The raw gripper readings of a closed and an open gripper (they must differ)."""
         if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
-            raise ValueError(f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ')
+            raise ValueError(
+                f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ'
+            )
         self.gripper_range = (float(closed), float(open_))
         self.monitor.reset_gripper_statistics()
 
@@ -214,7 +249,9 @@ class OnlineRecognizer:
         resized = bool(self.buffers)
         self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
         if resized:
-            self.reset(f'staleness limit raised to {seconds:g} s: buffers resized, window refilling')
+            self.reset(
+                f'staleness limit raised to {seconds:g} s: buffers resized, window refilling'
+            )
 
     def reset(self, reason: str) -> None:
         """Forget all pose samples; the newest gripper readings stay the arms' state."""
@@ -229,9 +266,14 @@ class OnlineRecognizer:
     def status(self) -> RecognizerStatus:
         """A snapshot for diagnostics; the range checks of the envelope start their next period."""
         newest = max([b.last for b in self.buffers.values()] + list(self.gripper_stamp.values()))
-        return RecognizerStatus(self.condition[0], self.condition[1], dict(self.counts),
-                                {arm: self.buffers[arm].last for arm in ARMS}, dict(self.gripper_stamp),
-                                self.monitor.warnings(newest if np.isfinite(newest) else None))
+        return RecognizerStatus(
+            self.condition[0],
+            self.condition[1],
+            dict(self.counts),
+            {arm: self.buffers[arm].last for arm in ARMS},
+            dict(self.gripper_stamp),
+            self.monitor.warnings(newest if np.isfinite(newest) else None),
+        )
 
     def reject(self, arm: str, kind: str, why: str) -> None:
         """Count a refused sample of one input (also for checks the caller makes, e.g. an empty message)."""
@@ -259,10 +301,16 @@ class OnlineRecognizer:
         self.monitor.push_gripper(arm, stamp, opening)
         return True
 
-    def push_pose(self, arm: str, stamp: float, position, quaternion_xyzw, lost: int = 0) -> Optional[Recognition]:
+    def push_pose(
+        self, arm: str, stamp: float, position, quaternion_xyzw, lost: int = 0
+    ) -> Optional[Recognition]:
         """Record a pose; returns a recognition when this pose triggers one."""
-        values = np.concatenate([np.asarray(position, dtype=float), np.asarray(quaternion_xyzw, dtype=float)])
-        if not self._received(arm, 'pose', lost, np.all(np.isfinite(values)) and np.isfinite(stamp)):
+        values = np.concatenate(
+            [np.asarray(position, dtype=float), np.asarray(quaternion_xyzw, dtype=float)]
+        )
+        if not self._received(
+            arm, 'pose', lost, np.all(np.isfinite(values)) and np.isfinite(stamp)
+        ):
             return None
         if np.max(np.abs(values[:3])) > POSITION_LIMIT_M:
             self.reject(arm, 'pose', 'implausible_position')
@@ -311,9 +359,13 @@ class OnlineRecognizer:
             self.counts['time_jumps'] += 1
             for detector in self.gap_detectors.values():
                 detector.restart()
-            self.gripper_stamp = {a: -np.inf for a in ARMS}     # readings of the old timeline say nothing of the new
+            self.gripper_stamp = dict.fromkeys(
+                ARMS, -np.inf
+            )  # readings of the old timeline say nothing of the new
             self.monitor.reset_gripper_statistics()
-            self.reset(f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset')
+            self.reset(
+                f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset'
+            )
             return True
         self.reject(arm, kind, verdict.value)
         return False
@@ -329,17 +381,28 @@ class OnlineRecognizer:
         for arm in ARMS:
             buffer = self.buffers[arm]
             if len(buffer) == 0 or buffer.first > stamp - self.spec.window_seconds:
-                return ('skipped_window_not_full',
-                        f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples')
+                return (
+                    'skipped_window_not_full',
+                    f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples',
+                )
             if buffer.last < stamp - self.staleness_limit_s:
-                return 'skipped_stale', f'the {arm} arm is stale: newest pose {stamp - buffer.last:.3f} s old'
+                return (
+                    'skipped_stale',
+                    f'the {arm} arm is stale: newest pose {stamp - buffer.last:.3f} s old',
+                )
             if self.gripper_stamp[arm] < stamp - self.staleness_limit_s:
-                return ('skipped_gripper_silent', f'the {arm} gripper is silent: newest reading '
-                        f'{stamp - self.gripper_stamp[arm]:.3f} s older than the newest pose')
+                return (
+                    'skipped_gripper_silent',
+                    f'the {arm} gripper is silent: newest reading '
+                    f'{stamp - self.gripper_stamp[arm]:.3f} s older than the newest pose',
+                )
             ahead = max(buffer.last, self.gripper_stamp[arm]) - stamp
             if ahead > self.staleness_limit_s:
-                return ('skipped_clock_skew', f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
-                        f'the window\'s end ({self.reference_arm} pose)')
+                return (
+                    'skipped_clock_skew',
+                    f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
+                    f"the window's end ({self.reference_arm} pose)",
+                )
         return None
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
@@ -356,11 +419,15 @@ class OnlineRecognizer:
             self.counts[counter] += 1
             self.condition = (NOT_READY_LEVEL[counter], reason)
             return None
-        features = causal_series_features([self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec)
+        features = causal_series_features(
+            [self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec
+        )
         raw = self.model.predict_proba(features)[0]
         published = raw if self.decoder is None else self.decoder.step(stamp, raw)
         index = int(np.argmax(published))
         self.counts['classified'] += 1
         self.last_classified = stamp
         self.condition = (Health.OK, 'classifying')
-        return Recognition(stamp, self.model.classes[index], index, published, int(np.argmax(raw)), raw)
+        return Recognition(
+            stamp, self.model.classes[index], index, published, int(np.argmax(raw)), raw
+        )

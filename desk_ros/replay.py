@@ -1,4 +1,5 @@
 """Offline replay: a bag's messages pushed through the OnlineRecognizer as fast as it goes."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,8 +15,8 @@ class ReplayResult:
     """Every recognition of a replay, in log order."""
 
     stamps: np.ndarray
-    labels: np.ndarray       # published class index (decoded when decoding is on)
-    raw_labels: np.ndarray   # the classifier's own class index
+    labels: np.ndarray  # published class index (decoded when decoding is on)
+    raw_labels: np.ndarray  # the classifier's own class index
 
 
 def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
@@ -30,4 +31,6 @@ def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
             stamps.append(result.stamp)
             labels.append(result.index)
             raw.append(result.raw_index)
-    return ReplayResult(np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(raw, dtype=np.int64))
+    return ReplayResult(
+        np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(raw, dtype=np.int64)
+    )

@@ -1,4 +1,5 @@
 """The training report: markdown, CSV and PNG figures in one folder."""
+
 from __future__ import annotations
 
 import csv
@@ -13,20 +14,33 @@ import numpy as np  # noqa: E402
 from desk_ros.experiments import CALIBRATIONS, summarise  # noqa: E402
 from desk_ros.online_study import study_table  # noqa: E402
 from desk_ros.plots import plot_confusion_matrix  # noqa: E402
-from desk_ros.trial import SURGEMES  # noqa: E402
 
-SCHEME_TITLES = {'random': 'random 80/20 (mean ± std over splits)',
-                 'loso': 'leave-one-subject-out (pooled over held-out rows)'}
+SCHEME_TITLES = {
+    'random': 'random 80/20 (mean ± std over splits)',
+    'loso': 'leave-one-subject-out (pooled over held-out rows)',
+}
 
 
 def write_csv(results: list, path: Path) -> None:
     """One row per fold."""
     with open(path, 'w', newline='', encoding='utf-8') as out:
         writer = csv.writer(out)
-        writer.writerow(['protocol', 'classifier', 'scheme', 'fold', 'split', 'accuracy', 'n_train', 'n_test'])
+        writer.writerow(
+            ['protocol', 'classifier', 'scheme', 'fold', 'split', 'accuracy', 'n_train', 'n_test']
+        )
         for r in results:
-            writer.writerow([r.protocol, r.classifier, r.scheme, r.fold, r.split, f'{r.accuracy:.4f}', r.n_train,
-                             r.n_test])
+            writer.writerow(
+                [
+                    r.protocol,
+                    r.classifier,
+                    r.scheme,
+                    r.fold,
+                    r.split,
+                    f'{r.accuracy:.4f}',
+                    r.n_train,
+                    r.n_test,
+                ]
+            )
 
 
 def accuracy_table(results: list) -> list:
@@ -34,8 +48,10 @@ def accuracy_table(results: list) -> list:
     table = summarise(results)
     columns = sorted({(p, s) for p, _, s in table if not is_transfer(s)})
     classifiers = sorted({c for _, c, _ in table})
-    lines = ['| classifier | ' + ' | '.join(f'{p}, {s}' for p, s in columns) + ' |',
-             '|---|' + '---|' * len(columns)]
+    lines = [
+        '| classifier | ' + ' | '.join(f'{p}, {s}' for p, s in columns) + ' |',
+        '|---|' + '---|' * len(columns),
+    ]
     for clf in classifiers:
         cells = []
         for protocol, scheme in columns:
@@ -45,16 +61,22 @@ def accuracy_table(results: list) -> list:
             elif scheme == 'random':
                 cells.append(f'{100 * entry["mean"]:.1f} ± {100 * entry["std"]:.1f}')
             else:
-                cells.append(f'{100 * entry["pooled"]:.1f} (per subject {100 * entry["mean"]:.1f} ± '
-                             f'{100 * entry["std"]:.1f})')
+                cells.append(
+                    f'{100 * entry["pooled"]:.1f} (per subject {100 * entry["mean"]:.1f} ± '
+                    f'{100 * entry["std"]:.1f})'
+                )
         lines.append(f'| {clf} | ' + ' | '.join(cells) + ' |')
     return lines
 
 
 def plot_confusion(result_group: list, title: str, path: Path) -> None:
     """Row-normalised confusion matrix pooled over folds."""
-    plot_confusion_matrix(np.concatenate([r.y_true for r in result_group]),
-                          np.concatenate([r.y_pred for r in result_group]), title, path)
+    plot_confusion_matrix(
+        np.concatenate([r.y_true for r in result_group]),
+        np.concatenate([r.y_pred for r in result_group]),
+        title,
+        path,
+    )
 
 
 def is_transfer(scheme: str) -> bool:
@@ -77,10 +99,16 @@ def plot_transfer(curves: dict, title: str, path: Path) -> None:
     """Held-out real accuracy against the share of real training data added (mean over splits)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for (protocol, clf, scheme), rows in curves.items():
-        ax.errorbar([x for x, _, _ in rows], [100 * m for _, m, _ in rows], [100 * s for _, _, s in rows],
-                    marker='o' if protocol == 'sequence' else 's', capsize=2,
-                    linestyle='-' if scheme == CALIBRATIONS['per-domain'] else ':',
-                    label=f'{protocol}, {clf}' + ('' if scheme == CALIBRATIONS['per-domain'] else ', shared calib.'))
+        ax.errorbar(
+            [x for x, _, _ in rows],
+            [100 * m for _, m, _ in rows],
+            [100 * s for _, _, s in rows],
+            marker='o' if protocol == 'sequence' else 's',
+            capsize=2,
+            linestyle='-' if scheme == CALIBRATIONS['per-domain'] else ':',
+            label=f'{protocol}, {clf}'
+            + ('' if scheme == CALIBRATIONS['per-domain'] else ', shared calib.'),
+        )
     ax.set_xlabel('share of the real training trials added to the simulated ones')
     ax.set_ylabel('accuracy on held-out real trials (%)')
     ax.set_ylim(0, 100)
@@ -98,22 +126,33 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     write_csv(results, folder / 'results.csv')
     label = context['label']
-    lines = [f'# desk_ros training report — {label}', '',
-             f'- data: `{context["data"]}` ({context["robot"]}, {context["trials"]} trials, '
-             f'{context["segments"]} segments, fingerprint `{context["fingerprint"]}`)',
-             f'- command: `{context["command"]}`',
-             f'- run time: {context["seconds"]:.0f} s on {context["machine"]}', '',
-             '## Reader report', '', '```', context['load_report'], '```', '',
-             '## Accuracy (%)', '',
-             'Protocols: `sequence` = one row per annotated segment resampled to 40 frames; '
-             '`frame` = the study\'s frame-wise rows (14 instantaneous values); `online` = the causal '
-             'window ending at each frame, built by the code the live recognizer runs. '
-             'Random splits split rows (the study\'s protocol; neighbouring frames of one trial land on '
-             'both sides, so frame-level random figures are optimistic); leave-one-subject-out is the '
-             'honest figure for a new operator. `loso, order-decoded`: the same sequence-wise folds, each '
-             'held-out trial\'s segments then decoded in time order with the segment-to-segment '
-             'transitions learned from the training subjects (each label from its segment and the '
-             'ones before it, never later ones). ' + context['notes'], '']
+    lines = [
+        f'# desk_ros training report — {label}',
+        '',
+        f'- data: `{context["data"]}` ({context["robot"]}, {context["trials"]} trials, '
+        f'{context["segments"]} segments, fingerprint `{context["fingerprint"]}`)',
+        f'- command: `{context["command"]}`',
+        f'- run time: {context["seconds"]:.0f} s on {context["machine"]}',
+        '',
+        '## Reader report',
+        '',
+        '```',
+        context['load_report'],
+        '```',
+        '',
+        '## Accuracy (%)',
+        '',
+        'Protocols: `sequence` = one row per annotated segment resampled to 40 frames; '
+        "`frame` = the study's frame-wise rows (14 instantaneous values); `online` = the causal "
+        'window ending at each frame, built by the code the live recognizer runs. '
+        "Random splits split rows (the study's protocol; neighbouring frames of one trial land on "
+        'both sides, so frame-level random figures are optimistic); leave-one-subject-out is the '
+        'honest figure for a new operator. `loso, order-decoded`: the same sequence-wise folds, each '
+        "held-out trial's segments then decoded in time order with the segment-to-segment "
+        'transitions learned from the training subjects (each label from its segment and the '
+        'ones before it, never later ones). ' + context['notes'],
+        '',
+    ]
     lines += accuracy_table(results)
     lines += ['', '## Features', '']
     lines += [f'- {protocol}: `{spec}`' for protocol, spec in context['specs'].items()]
@@ -122,21 +161,28 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
         best = max(table, key=lambda k: table[k]['pooled'])
         group = [r for r in results if (r.protocol, r.classifier, r.scheme) == best]
         name = f'confusion_{protocol}_{best[1]}_loso.png'
-        plot_confusion(group, f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name)
+        plot_confusion(
+            group, f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name
+        )
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
         lines += ['', f'{protocol}, {best[1]} per held-out subject: {per_subject}']
     if context.get('decoding'):
-        lines += ['', '## Online recognition on unseen operators: features and task decoding', '',
-                  'Leave-one-subject-out: for each held-out subject the classifier and the task model '
-                  '(surgeme order, retries, durations) are learned from the other subjects only; every '
-                  'reference-arm frame of the held-out trials is then classified in order with causal '
-                  'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled over '
-                  'frames; edit score and F1@k are averaged over trials. `w` is the exponent on the '
-                  'classifier probabilities in the filter; the shipped model uses the plain filter, '
-                  f'w = {context["decoder_weight"]:g}, and the other weights are shown for information only '
-                  '(choosing among them here would select on the test subjects). The lengths of the shipped '
-                  'model\'s windows were chosen from this table, so its figure is mildly optimistic.', '']
+        lines += [
+            '',
+            '## Online recognition on unseen operators: features and task decoding',
+            '',
+            'Leave-one-subject-out: for each held-out subject the classifier and the task model '
+            '(surgeme order, retries, durations) are learned from the other subjects only; every '
+            'reference-arm frame of the held-out trials is then classified in order with causal '
+            'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled over '
+            'frames; edit score and F1@k are averaged over trials. `w` is the exponent on the '
+            'classifier probabilities in the filter; the shipped model uses the plain filter, '
+            f'w = {context["decoder_weight"]:g}, and the other weights are shown for information only '
+            '(choosing among them here would select on the test subjects). The lengths of the shipped '
+            "model's windows were chosen from this table, so its figure is mildly optimistic.",
+            '',
+        ]
         lines += study_table(context['decoding'])
         lines += ['', 'Per held-out subject (frame accuracy %):', '']
         for r in context['decoding']:
@@ -146,12 +192,21 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
     if curves:
         plot_transfer(curves, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
         ratios = sorted({x for rows in curves.values() for x, _, _ in rows})
-        lines += ['', '## Domain transfer', '', context['transfer_note'], '',
-                  '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
-                  '|---|' + '---|' * len(ratios)]
+        lines += [
+            '',
+            '## Domain transfer',
+            '',
+            context['transfer_note'],
+            '',
+            '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
+            '|---|' + '---|' * len(ratios),
+        ]
         for (protocol, clf, scheme), rows in curves.items():
-            lines.append(f'| {protocol}, {clf}, {scheme} | '
-                         + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows) + ' |')
+            lines.append(
+                f'| {protocol}, {clf}, {scheme} | '
+                + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows)
+                + ' |'
+            )
         lines += ['', '![transfer sweep](transfer_sweep.png)']
     if context.get('model'):
         lines += ['', '## Model written', '', context['model']]

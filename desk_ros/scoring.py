@@ -1,4 +1,5 @@
 """Frame-by-frame scores of recognised surgemes against annotations."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,19 +27,24 @@ def score(stamps: np.ndarray, predicted: np.ndarray, segments: list) -> dict:
     t, p = truth[scored], np.asarray(predicted)[scored]
     confusion = confusion_matrix(t, p, len(SURGEMES))
     per_class = f1_per_class(confusion)
-    return {'frames_scored': int(scored.sum()), 'frames_unlabelled': int((~scored).sum()),
-            'frame_accuracy': float(np.mean(t == p)) if len(t) else float('nan'),
-            'macro_f1': float(np.mean(per_class)),
-            'per_class_f1': {SURGEMES[i]: float(v) for i, v in enumerate(per_class)},
-            'edit_score': edit_score(t, p),
-            **{f'f1@{k}': f1_at(t, p, k / 100) for k in (10, 25, 50)},
-            'confusion': confusion}
+    return {
+        'frames_scored': int(scored.sum()),
+        'frames_unlabelled': int((~scored).sum()),
+        'frame_accuracy': float(np.mean(t == p)) if len(t) else float('nan'),
+        'macro_f1': float(np.mean(per_class)),
+        'per_class_f1': {SURGEMES[i]: float(v) for i, v in enumerate(per_class)},
+        'edit_score': edit_score(t, p),
+        **{f'f1@{k}': f1_at(t, p, k / 100) for k in (10, 25, 50)},
+        'confusion': confusion,
+    }
 
 
 def confusion_matrix(truth: np.ndarray, predicted: np.ndarray, n_classes: int) -> np.ndarray:
     """Counts (n_classes, n_classes): row = annotated class index, column = predicted."""
     truth, predicted = np.asarray(truth, dtype=int), np.asarray(predicted, dtype=int)
-    return np.bincount(truth * n_classes + predicted, minlength=n_classes ** 2).reshape(n_classes, n_classes)
+    return np.bincount(truth * n_classes + predicted, minlength=n_classes**2).reshape(
+        n_classes, n_classes
+    )
 
 
 def f1_per_class(confusion: np.ndarray) -> np.ndarray:
@@ -61,7 +67,8 @@ def runs(labels: np.ndarray) -> list:
 
 def f1_at(truth: np.ndarray, predicted: np.ndarray, overlap: float) -> float:
     """Segmental F1@overlap (0-100, Lea et al. 2017): a predicted run is a hit when its IoU
-    with an unmatched annotated run of the same label reaches ``overlap``."""
+    with an unmatched annotated run of the same label reaches ``overlap``.
+    """
     true_runs, pred_runs = runs(truth), runs(predicted)
     used = np.zeros(len(true_runs), dtype=bool)
     hits = 0

@@ -10,6 +10,7 @@ pauses and failure rate. The joint angles written are smooth functions of
 the pose, not inverse kinematics. Everything measured on these files is
 synthetic and must be labelled so.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,8 +34,8 @@ class RobotProfile:
     """How one robot differs: rate, workspace, orientation and joints."""
 
     rate_hz: float
-    centre: tuple          # metres, robot frame
-    scale: float           # metres between the two arms' peg areas
+    centre: tuple  # metres, robot frame
+    scale: float  # metres between the two arms' peg areas
     rpy_left: tuple
     rpy_right: tuple
     joints: int
@@ -42,8 +43,12 @@ class RobotProfile:
 
 PROFILES = {
     'yumi': RobotProfile(8.5, (0.35, 0.0, 0.05), 0.10, (-2.2, 0.1, -3.0), (2.2, -0.2, 2.9), 7),
-    'taurus': RobotProfile(250.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 0),
-    'taurus_sim': RobotProfile(30.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 7),
+    'taurus': RobotProfile(
+        250.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 0
+    ),
+    'taurus_sim': RobotProfile(
+        30.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 7
+    ),
     'dvrk': RobotProfile(100.0, (0.0, 0.0, -0.12), 0.04, (3.0, 0.0, 1.5), (3.0, 0.0, -1.5), 6),
 }
 
@@ -53,20 +58,28 @@ class Subject:
     """An operator's habits."""
 
     name: str
-    speed: float      # duration multiplier
-    tremor_m: float   # tremor amplitude, metres at unit scale
+    speed: float  # duration multiplier
+    tremor_m: float  # tremor amplitude, metres at unit scale
     pause_prob: float
     fail_prob: float
 
 
 def make_subjects(count: int, rng: np.random.Generator) -> list:
     """``count`` operators S1..Sn with random habits."""
-    return [Subject(f'S{i + 1}', float(rng.uniform(0.7, 1.4)), float(rng.uniform(0.0005, 0.002)),
-                    float(rng.uniform(0.1, 0.5)), float(rng.uniform(0.03, 0.12))) for i in range(count)]
+    return [
+        Subject(
+            f'S{i + 1}',
+            float(rng.uniform(0.7, 1.4)),
+            float(rng.uniform(0.0005, 0.002)),
+            float(rng.uniform(0.1, 0.5)),
+            float(rng.uniform(0.03, 0.12)),
+        )
+        for i in range(count)
+    ]
 
 
 def _min_jerk(s: np.ndarray) -> np.ndarray:
-    return 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
 class _Script:
@@ -76,10 +89,17 @@ class _Script:
         self.profile, self.rng, self.subject = profile, rng, subject
         self.t = 0.0
         centre = np.asarray(profile.centre)
-        self.home = {'left': centre + [0.0, 0.8 * profile.scale, 0.4 * profile.scale],
-                     'right': centre + [0.0, -0.8 * profile.scale, 0.4 * profile.scale]}
-        self.base_rpy = {'left': np.asarray(profile.rpy_left), 'right': np.asarray(profile.rpy_right)}
-        self.keys = {arm: [(0.0, self.home[arm].copy(), self.base_rpy[arm].copy(), 1.0)] for arm in ARMS}
+        self.home = {
+            'left': centre + [0.0, 0.8 * profile.scale, 0.4 * profile.scale],
+            'right': centre + [0.0, -0.8 * profile.scale, 0.4 * profile.scale],
+        }
+        self.base_rpy = {
+            'left': np.asarray(profile.rpy_left),
+            'right': np.asarray(profile.rpy_right),
+        }
+        self.keys = {
+            arm: [(0.0, self.home[arm].copy(), self.base_rpy[arm].copy(), 1.0)] for arm in ARMS
+        }
         self.segments = []
 
     def pose(self, arm):
@@ -120,8 +140,16 @@ def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -
     up = np.array([0.0, 0.0, 0.35 * profile.scale])
     zero = np.zeros(3)
     for _ in range(3):
-        peg = centre + [rng.uniform(-0.3, 0.3) * profile.scale, side[giver] * 0.6 * profile.scale, 0.0]
-        pole = centre + [rng.uniform(-0.3, 0.3) * profile.scale, side[receiver] * 0.6 * profile.scale, 0.0]
+        peg = centre + [
+            rng.uniform(-0.3, 0.3) * profile.scale,
+            side[giver] * 0.6 * profile.scale,
+            0.0,
+        ]
+        pole = centre + [
+            rng.uniform(-0.3, 0.3) * profile.scale,
+            side[receiver] * 0.6 * profile.scale,
+            0.0,
+        ]
         meet = centre + [0.0, 0.0, 0.3 * profile.scale]
         tilt = np.array([0.0, 0.25, 0.0])
         twist = np.array([0.0, 0.0, 0.45 * side[giver]])
@@ -130,24 +158,58 @@ def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -
             if surgeme == 'S1':
                 script.step('S1', {giver: (peg + up + script.jitter(), zero, 1.0)}, passed)
             elif surgeme == 'S2':
-                script.step('S2', {giver: (peg + script.jitter(0.02), tilt, 0.0 if passed else 1.0)}, passed)
+                script.step(
+                    'S2',
+                    {giver: (peg + script.jitter(0.02), tilt, 0.0 if passed else 1.0)},
+                    passed,
+                )
             elif surgeme == 'S3':
-                script.step('S3', {giver: (peg + 1.3 * up, zero, 1.0 if not passed else 0.0)}, passed)
+                script.step(
+                    'S3', {giver: (peg + 1.3 * up, zero, 1.0 if not passed else 0.0)}, passed
+                )
             elif surgeme == 'S4':
-                script.step('S4', {giver: (meet + [0, side[giver] * 0.08 * profile.scale, 0], twist, 0.0),
-                                   receiver: (meet + [0, side[receiver] * 0.08 * profile.scale, 0], -twist, 1.0)},
-                            passed)
+                script.step(
+                    'S4',
+                    {
+                        giver: (meet + [0, side[giver] * 0.08 * profile.scale, 0], twist, 0.0),
+                        receiver: (
+                            meet + [0, side[receiver] * 0.08 * profile.scale, 0],
+                            -twist,
+                            1.0,
+                        ),
+                    },
+                    passed,
+                )
             elif surgeme == 'S5':
                 _, gpos, _, _ = script.pose(giver)
                 _, rpos, _, _ = script.pose(receiver)
-                script.step('S5', {giver: (gpos + [0, side[giver] * 0.15 * profile.scale, 0],
-                                           zero, 1.0 if passed else 0.0),
-                                   receiver: (rpos, -twist, 0.0 if passed else 1.0)}, passed)
+                script.step(
+                    'S5',
+                    {
+                        giver: (
+                            gpos + [0, side[giver] * 0.15 * profile.scale, 0],
+                            zero,
+                            1.0 if passed else 0.0,
+                        ),
+                        receiver: (rpos, -twist, 0.0 if passed else 1.0),
+                    },
+                    passed,
+                )
             elif surgeme == 'S6':
-                script.step('S6', {receiver: (pole + up + script.jitter(), zero, 0.0),
-                                   giver: (script.home[giver], zero, 1.0)}, passed)
+                script.step(
+                    'S6',
+                    {
+                        receiver: (pole + up + script.jitter(), zero, 0.0),
+                        giver: (script.home[giver], zero, 1.0),
+                    },
+                    passed,
+                )
             elif surgeme == 'S7':
-                script.step('S7', {receiver: (pole + script.jitter(0.02), tilt, 1.0 if passed else 0.0)}, passed)
+                script.step(
+                    'S7',
+                    {receiver: (pole + script.jitter(0.02), tilt, 1.0 if passed else 0.0)},
+                    passed,
+                )
 
         for surgeme in SURGEMES:
             while surgeme in FAILURE_RETRY and rng.random() < subject.fail_prob:
@@ -186,20 +248,32 @@ def _write_yumi(path, t, pos, rot, opening, joints):
         for i in range(len(t)):
             r = rot[i].reshape(-1)
             glued = f'{pos[i, 2]:.8f}{r[0]:+.6f}'  # the real logger's missing comma
-            fields = [f'{t[i]:.2f}'] + _fmt(np.degrees(joints[i]), 2) + _fmt(pos[i, :2], 8) + [glued]
+            fields = (
+                [f'{t[i]:.2f}'] + _fmt(np.degrees(joints[i]), 2) + _fmt(pos[i, :2], 8) + [glued]
+            )
             fields += _fmt(r[1:]) + ['True' if opening[i] < 0.5 else 'False']
             out.write(','.join(fields) + '\n')
 
 
 def _write_taurus(path, t, pos, rot, opening, joints):
     microns = pos * 1e6
-    table = np.column_stack([t, rot.reshape(-1, 9) * 1e6, microns, microns,
-                             rpy_from_matrix(rot)[:, ::-1] * 1e6, 30.0 + 70.0 * opening])
+    table = np.column_stack(
+        [
+            t,
+            rot.reshape(-1, 9) * 1e6,
+            microns,
+            microns,
+            rpy_from_matrix(rot)[:, ::-1] * 1e6,
+            30.0 + 70.0 * opening,
+        ]
+    )
     np.savetxt(path, table, fmt=['%.6f'] + ['%.1f'] * 18 + ['%.4f'], delimiter=' ')
 
 
 def _write_taurus_sim(path, t, pos, rot, opening, joints):
-    table = np.column_stack([t, pos / METRES_PER_INCH, rpy_from_matrix(rot), joints, 30.0 + 70.0 * opening])
+    table = np.column_stack(
+        [t, pos / METRES_PER_INCH, rpy_from_matrix(rot), joints, 30.0 + 70.0 * opening]
+    )
     np.savetxt(path, table, fmt=['%.6f'] * 14 + ['%.4f'], delimiter=' ')
 
 
@@ -208,11 +282,22 @@ def _write_dvrk(path, t, pos, rot, opening, joints):
     np.savetxt(path, table, fmt='%.6f', delimiter=', ')
 
 
-WRITERS = {'yumi': _write_yumi, 'taurus': _write_taurus, 'taurus_sim': _write_taurus_sim, 'dvrk': _write_dvrk}
+WRITERS = {
+    'yumi': _write_yumi,
+    'taurus': _write_taurus,
+    'taurus_sim': _write_taurus_sim,
+    'dvrk': _write_dvrk,
+}
 
 
-def write_trial(folder: Path, robot: str, subject: Subject, trial: str, rng: np.random.Generator,
-                start_time: float) -> list:
+def write_trial(
+    folder: Path,
+    robot: str,
+    subject: Subject,
+    trial: str,
+    rng: np.random.Generator,
+    start_time: float,
+) -> list:
     """Simulate and write one trial of ``robot``; returns the paths written."""
     profile = PROFILES[robot]
     fmt = FORMATS[robot]
@@ -226,16 +311,26 @@ def write_trial(folder: Path, robot: str, subject: Subject, trial: str, rng: np.
         t = _stamps(duration, profile.rate_hz, rng, offset=0.05 * index)
         pos, rpy, opening = _sample(script.keys[arm], t)
         tremor = subject.tremor_m * profile.scale / 0.1
-        pos = pos + tremor * np.sin(2 * np.pi * 8.0 * t + rng.uniform(0, 6))[:, None] \
+        pos = (
+            pos
+            + tremor * np.sin(2 * np.pi * 8.0 * t + rng.uniform(0, 6))[:, None]
             + rng.normal(0.0, 0.2 * tremor, pos.shape)
+        )
         rpy = rpy + rng.normal(0.0, 0.005, rpy.shape)
         if robot == 'yumi':
             opening = (opening > 0.5).astype(float)
             idle = int(rng.integers(2, 6))  # the YuMi log repeats its first line while idle
             t = np.concatenate([np.full(idle, t[0]), t])
-            pos, rpy, opening = (np.concatenate([np.repeat(a[:1], idle, axis=0), a]) for a in (pos, rpy, opening))
-        joints = np.column_stack([np.sin(rpy[:, k % 3] + pos[:, k % 3] * (k + 1)) for k in range(profile.joints)]) \
-            if profile.joints else None
+            pos, rpy, opening = (
+                np.concatenate([np.repeat(a[:1], idle, axis=0), a]) for a in (pos, rpy, opening)
+            )
+        joints = (
+            np.column_stack(
+                [np.sin(rpy[:, k % 3] + pos[:, k % 3] * (k + 1)) for k in range(profile.joints)]
+            )
+            if profile.joints
+            else None
+        )
         path = fmt.arm_path(folder, subject.name, trial, arm)
         WRITERS[robot](path, start_time + t, pos, matrix_from_rpy(rpy), opening, joints)
         written.append(path)
@@ -263,8 +358,11 @@ def generate(folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed:
             paths += write_trial(folder, robot, subject, f'T{k + 1}', rng, clock)
             clock += 600.0
     mark = Path(folder) / SYNTHETIC_MARK
-    mark.write_text(f'Synthetic DESK recordings written by desk_ros.synthetic: robot {robot}, '
-                    f'{subjects} subjects x {trials} trials, seed {seed}. Not real data.\n', encoding='utf-8')
+    mark.write_text(
+        f'Synthetic DESK recordings written by desk_ros.synthetic: robot {robot}, '
+        f'{subjects} subjects x {trials} trials, seed {seed}. Not real data.\n',
+        encoding='utf-8',
+    )
     return paths + [mark]
 
 

@@ -23,23 +23,23 @@ therefore rejected on its own (it cannot re-base the rest), and goes stale;
 a smaller disagreement is the recognizer's to catch (an input ahead of the
 window's end).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Hashable, Optional
 
-
-JUMP_LIMIT_S = 5.0   # longer than any gap of a real recording (YuMi files: at most 1.6 s), far shorter than a clock step
+JUMP_LIMIT_S = 5.0  # longer than any gap of a real recording (YuMi files: at most 1.6 s), far shorter than a clock step
 
 
 class Verdict(Enum):
     """What :meth:`Timeline.check` made of a stamp."""
 
     ACCEPT = 'accept'
-    UNSET = 'unset_stamp'          # at or before 0
-    OUTLIER = 'stamp_outlier'      # far from the time base, not (yet) a new timeline
-    REBASE = 'rebase'              # accepted as the first stamp of a new timeline
+    UNSET = 'unset_stamp'  # at or before 0
+    OUTLIER = 'stamp_outlier'  # far from the time base, not (yet) a new timeline
+    REBASE = 'rebase'  # accepted as the first stamp of a new timeline
 
 
 @dataclass
@@ -54,11 +54,16 @@ class _Candidates:
 class Timeline:
     """Accepts, rejects or re-bases stamps by the module's rule."""
 
-    def __init__(self, jump_limit_s: float = JUMP_LIMIT_S, rebase_span_s: float = 0.2, rebase_inputs: int = 3):
+    def __init__(
+        self,
+        jump_limit_s: float = JUMP_LIMIT_S,
+        rebase_span_s: float = 0.2,
+        rebase_inputs: int = 3,
+    ):
         self.jump_limit_s = jump_limit_s
         self.rebase_span_s = rebase_span_s
         self.rebase_inputs = rebase_inputs
-        self.base: Optional[float] = None      # newest accepted stamp over every input
+        self.base: Optional[float] = None  # newest accepted stamp over every input
         self._candidates: Optional[_Candidates] = None
 
     def check(self, source: Hashable, stamp: float) -> Verdict:
@@ -74,7 +79,10 @@ class Timeline:
             group = self._candidates = _Candidates(stamp, stamp)
         group.first, group.newest = min(group.first, stamp), max(group.newest, stamp)
         group.inputs.add(source)
-        if len(group.inputs) >= self.rebase_inputs and group.newest - group.first >= self.rebase_span_s - 1e-9:
+        if (
+            len(group.inputs) >= self.rebase_inputs
+            and group.newest - group.first >= self.rebase_span_s - 1e-9
+        ):
             self.base, self._candidates = group.newest, None
             return Verdict.REBASE
         return Verdict.OUTLIER

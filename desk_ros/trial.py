@@ -4,6 +4,7 @@ A :class:`Trial` holds, per arm, a time series in the common frame (see
 :mod:`desk_ros.frames`) and the annotated surgeme segments in the same clock.
 Nothing downstream of a reader needs to know which robot a trial came from.
 """
+
 from __future__ import annotations
 
 from collections import Counter

@@ -5,42 +5,68 @@
 Input names are relative, so ``namespace:=robot1`` moves inputs and outputs
 alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``).
 """
-from launch import LaunchDescription
+
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
 from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+from launch import LaunchDescription
+
 # Per robot, the node's input names mapped onto that robot's topics (relative: resolved in the
 # namespace). DESK's dVRK convention: PSM1 is the right arm, PSM2 the left.
 REMAPPINGS = {
     'desk': [],
-    'dvrk': [('desk/left/pose', 'PSM2/measured_cp'), ('desk/left/gripper', 'PSM2/jaw/measured_js'),
-             ('desk/right/pose', 'PSM1/measured_cp'), ('desk/right/gripper', 'PSM1/jaw/measured_js')],
+    'dvrk': [
+        ('desk/left/pose', 'PSM2/measured_cp'),
+        ('desk/left/gripper', 'PSM2/jaw/measured_js'),
+        ('desk/right/pose', 'PSM1/measured_cp'),
+        ('desk/right/gripper', 'PSM1/jaw/measured_js'),
+    ],
 }
 
 
 def recognizer(robot: str) -> Node:
     """The recognizer node as it runs on ``robot``'s topics (started when robot:= names it)."""
     share = FindPackageShare('desk_ros')
-    return Node(package='desk_ros', executable='recognizer', name='recognizer',
-                namespace=LaunchConfiguration('namespace'),
-                parameters=[PathJoinSubstitution([share, 'config', 'recognizer.yaml']),
-                            {'model': LaunchConfiguration('model')}],
-                remappings=REMAPPINGS[robot], output='screen',
-                condition=IfCondition(EqualsSubstitution(LaunchConfiguration('robot'), robot)))
+    return Node(
+        package='desk_ros',
+        executable='recognizer',
+        name='recognizer',
+        namespace=LaunchConfiguration('namespace'),
+        parameters=[
+            PathJoinSubstitution([share, 'config', 'recognizer.yaml']),
+            {'model': LaunchConfiguration('model')},
+        ],
+        remappings=REMAPPINGS[robot],
+        output='screen',
+        condition=IfCondition(EqualsSubstitution(LaunchConfiguration('robot'), robot)),
+    )
 
 
 def generate_launch_description() -> LaunchDescription:
-    return LaunchDescription([
-        DeclareLaunchArgument('robot', default_value='desk', choices=list(REMAPPINGS),
-                              description="input topics: 'desk' (desk/<arm>/pose, desk/<arm>/gripper) or "
-                                          "'dvrk' (PSM2 = left, PSM1 = right)"),
-        DeclareLaunchArgument('namespace', default_value='',
-                              description='namespace of the node, its inputs and outputs (e.g. robot1)'),
-        DeclareLaunchArgument('model', default_value=PathJoinSubstitution(
-            [FindPackageShare('desk_ros'), 'models', 'yumi_online.json']),
-            description='online model manifest (.json)'),
-        *[recognizer(robot) for robot in REMAPPINGS],
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'robot',
+                default_value='desk',
+                choices=list(REMAPPINGS),
+                description="input topics: 'desk' (desk/<arm>/pose, desk/<arm>/gripper) or "
+                "'dvrk' (PSM2 = left, PSM1 = right)",
+            ),
+            DeclareLaunchArgument(
+                'namespace',
+                default_value='',
+                description='namespace of the node, its inputs and outputs (e.g. robot1)',
+            ),
+            DeclareLaunchArgument(
+                'model',
+                default_value=PathJoinSubstitution(
+                    [FindPackageShare('desk_ros'), 'models', 'yumi_online.json']
+                ),
+                description='online model manifest (.json)',
+            ),
+            *[recognizer(robot) for robot in REMAPPINGS],
+        ]
+    )

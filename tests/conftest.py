@@ -1,4 +1,5 @@
 """Shared fixtures: the real DESK files beside the project, loaded once."""
+
 import os
 from pathlib import Path
 
@@ -6,7 +7,9 @@ import pytest
 
 from desk_ros.readers import load_folder
 
-SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk'))
+SHARED_DESK = Path(
+    os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk')
+)
 # make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs them fails
 # without them) and the installed package is the one under test; elsewhere (colcon test in a workspace of
 # one's own) tests that need the files are skipped, saying why
@@ -16,9 +19,13 @@ RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
 
 def pytest_ignore_collect(collection_path, config):
     """Under ``-m runtime`` (the Ubuntu 24.04 leg), leave out the modules not marked runtime without importing
-    them: they need the training side (scikit-learn, skl2onnx, matplotlib)."""
-    if (config.getoption('markexpr') == 'runtime' and collection_path.suffix == '.py'
-            and collection_path.name.startswith('test_')):
+    them: they need the training side (scikit-learn, skl2onnx, matplotlib).
+    """
+    if (
+        config.getoption('markexpr') == 'runtime'
+        and collection_path.suffix == '.py'
+        and collection_path.name.startswith('test_')
+    ):
         return RUNTIME_MARK not in collection_path.read_text(encoding='utf-8')
     return None
 
@@ -26,8 +33,10 @@ def pytest_ignore_collect(collection_path, config):
 @pytest.fixture(scope='session')
 def desk_root() -> Path:
     if not SHARED_DESK.is_dir():
-        reason = (f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that holds yumi/ '
-                  f'and taurus/)')
+        reason = (
+            f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that holds yumi/ '
+            f'and taurus/)'
+        )
         if TEAM_RUN:
             pytest.fail(reason + '; DESK_ROS_TEAM_RUN=1 requires them')
         pytest.skip(reason)
@@ -48,17 +57,32 @@ def taurus(desk_root):
 def synthetic_model(tmp_path_factory) -> Path:
     """An online model trained on the default synthetic YuMi recordings (seed 0), none of the sample bag's."""
     from desk_ros.train import main as train_main
+
     out = tmp_path_factory.mktemp('synthetic_model')
     model = out / 'online.json'
-    assert train_main(['--out', str(out / 'report'), '--protocols', 'online', '--classifiers', 'extra_trees',
-                       '--model', str(model)]) == 0
+    assert (
+        train_main(
+            [
+                '--out',
+                str(out / 'report'),
+                '--protocols',
+                'online',
+                '--classifiers',
+                'extra_trees',
+                '--model',
+                str(model),
+            ]
+        )
+        == 0
+    )
     return model
 
 
 @pytest.fixture
 def graph():
     """A real DDS graph on a domain of its own (see ``rosgraph.Graph``), closed after the test."""
-    from rosgraph import Graph     # rclpy only for the tests that ask for a graph
+    from rosgraph import Graph  # rclpy only for the tests that ask for a graph
+
     g = Graph()
     yield g
     g.close()

@@ -1,4 +1,5 @@
 """Real model files for tests: small forests written through the training side's writer."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,11 +14,27 @@ from desk_ros.model import RecognitionModel
 from desk_ros.model_export import input_envelope, write_model
 
 
-def forest_model(spec: FeatureSpec, path: Path, trials: list, task_model: Optional[TaskModel] = None,
-                 protocol: str = 'online') -> RecognitionModel:
+def forest_model(
+    spec: FeatureSpec,
+    path: Path,
+    trials: list,
+    task_model: Optional[TaskModel] = None,
+    protocol: str = 'online',
+) -> RecognitionModel:
     """A real forest over ``spec`` fitted to random rows (its labels mean nothing), written to ``path``."""
     rng = np.random.default_rng(0)
     rows = rng.normal(size=(70, spec.size))
     estimator = single_threaded(make_classifier('extra_trees').fit(rows, np.arange(70) % 7))
-    return write_model(path, estimator, 'extra_trees', protocol, spec, 'left', task_model, input_envelope(trials, spec),
-                       {'note': 'unit test, random rows'}, {'data_source': 'unit test'}, rows)
+    return write_model(
+        path,
+        estimator,
+        'extra_trees',
+        protocol,
+        spec,
+        'left',
+        task_model,
+        input_envelope(trials, spec),
+        {'note': 'unit test, random rows'},
+        {'data_source': 'unit test'},
+        rows,
+    )

@@ -1,13 +1,14 @@
 """A real DDS graph for tests: an isolated domain on localhost, a probe node and helpers."""
+
 from __future__ import annotations
 
 import itertools
 import os
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,7 +32,7 @@ def next_domain_id() -> int:
 class Graph:
     """One rclpy context on its own domain, with a probe that talks to the node under test."""
 
-    RATE = 20.0   # Hz of the stamps :meth:`fill` sends
+    RATE = 20.0  # Hz of the stamps :meth:`fill` sends
 
     def __init__(self, topics: dict | None = None, node_name: str = 'recognizer'):
         self.domain_id = next_domain_id()
@@ -41,21 +42,43 @@ class Graph:
         self.probe = Node('probe', context=self.context)
         self.executor.add_node(self.probe)
         topics = topics or {}
-        self.pose_pub = {arm: self.probe.create_publisher(
-            PoseStamped, topics.get(f'{arm}_pose', f'/desk/{arm}/pose'), qos_profile_sensor_data)
-            for arm in ('left', 'right')}
-        self.gripper_pub = {arm: self.probe.create_publisher(
-            JointState, topics.get(f'{arm}_gripper', f'/desk/{arm}/gripper'), qos_profile_sensor_data)
-            for arm in ('left', 'right')}
+        self.pose_pub = {
+            arm: self.probe.create_publisher(
+                PoseStamped,
+                topics.get(f'{arm}_pose', f'/desk/{arm}/pose'),
+                qos_profile_sensor_data,
+            )
+            for arm in ('left', 'right')
+        }
+        self.gripper_pub = {
+            arm: self.probe.create_publisher(
+                JointState,
+                topics.get(f'{arm}_gripper', f'/desk/{arm}/gripper'),
+                qos_profile_sensor_data,
+            )
+            for arm in ('left', 'right')
+        }
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.labels, self.probabilities, self.stamped, self.diagnostics = [], [], [], []
-        self.probe.create_subscription(String, f'/{node_name}/surgeme', self.labels.append, reliable)
-        self.probe.create_subscription(Float32MultiArray, f'/{node_name}/surgeme_probabilities',
-                                       self.probabilities.append, reliable)
-        self.probe.create_subscription(Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable)
+        self.probe.create_subscription(
+            String, f'/{node_name}/surgeme', self.labels.append, reliable
+        )
+        self.probe.create_subscription(
+            Float32MultiArray,
+            f'/{node_name}/surgeme_probabilities',
+            self.probabilities.append,
+            reliable,
+        )
+        self.probe.create_subscription(
+            Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable
+        )
         self.estimates = []
-        self.probe.create_subscription(JointState, f'/{node_name}/surgeme_estimate', self.estimates.append, reliable)
-        self.probe.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable)
+        self.probe.create_subscription(
+            JointState, f'/{node_name}/surgeme_estimate', self.estimates.append, reliable
+        )
+        self.probe.create_subscription(
+            DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable
+        )
         self.nodes = []
 
     def add(self, node: Node) -> Node:
@@ -72,16 +95,28 @@ class Graph:
         return condition()
 
     def wait_connected(self, timeout: float = 20.0) -> None:
-        ok = self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in
-                                         list(self.pose_pub.values()) + list(self.gripper_pub.values())),
-                             timeout)
+        ok = self.spin_until(
+            lambda: all(
+                p.get_subscription_count() > 0
+                for p in list(self.pose_pub.values()) + list(self.gripper_pub.values())
+            ),
+            timeout,
+        )
         assert ok, 'the node under test never subscribed to the input topics'
         self.spin_until(lambda: False, 0.3)
 
-    def send(self, arm: str, stamp: float, position=(0.3, 0.0, 0.1), quaternion=(0.0, 0.0, 0.0, 1.0),
-             gripper=(0.5,), core=None) -> None:
+    def send(
+        self,
+        arm: str,
+        stamp: float,
+        position=(0.3, 0.0, 0.1),
+        quaternion=(0.0, 0.0, 0.0, 1.0),
+        gripper=(0.5,),
+        core=None,
+    ) -> None:
         """Publish a gripper reading (none when ``gripper`` is None) then a pose; with ``core``, wait until the
-        node has them."""
+        node has them.
+        """
         sec, nsec = divmod(stamp_key(stamp), 1_000_000_000)
         if gripper is not None:
             joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
@@ -96,8 +131,12 @@ class Graph:
 
     def start_recognizer(self, **parameters):
         """A recognizer node with these parameter overrides, added to the graph and subscribed to the probe."""
-        node = self.add(RecognizerNode(context=self.context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in parameters.items()]))
+        node = self.add(
+            RecognizerNode(
+                context=self.context,
+                parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()],
+            )
+        )
         self.wait_connected()
         return node
 
@@ -113,8 +152,9 @@ class Graph:
         before = core.counts[counter] if core is not None else 0
         publisher.publish(msg)
         if core is not None:
-            assert self.spin_until(lambda: core.counts[counter] > before, 5.0), \
+            assert self.spin_until(lambda: core.counts[counter] > before, 5.0), (
                 f'the node never received a message on {publisher.topic_name}'
+            )
 
     def close(self) -> None:
         for node in self.nodes:

@@ -1,4 +1,5 @@
 """Task-aware decoding: learned from annotations, causal, and steadier than the raw classifier."""
+
 import numpy as np
 import pytest
 
@@ -21,9 +22,16 @@ def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotation
     model, _ = task
     t = model.transitions
     assert np.allclose(t.sum(axis=1), 1.0)
-    for a, b in [('S1', 'S2'), ('S2', 'S3'), ('S3', 'S4'), ('S4', 'S5'), ('S5', 'S6'), ('S6', 'S7')]:
+    for a, b in [
+        ('S1', 'S2'),
+        ('S2', 'S3'),
+        ('S3', 'S4'),
+        ('S4', 'S5'),
+        ('S5', 'S6'),
+        ('S6', 'S7'),
+    ]:
         assert t[S[a]].argmax() == S[b], f'{a} is mostly followed by {b}'
-    assert t[S['S2'], S['S2']] > 0.01          # a failed grasp is retried
+    assert t[S['S2'], S['S2']] > 0.01  # a failed grasp is retried
     assert model.segments == 652
     assert np.all((model.stages >= 1) & (model.stages <= 8)) and np.all(model.mean_duration > 0.3)
 
@@ -65,7 +73,9 @@ def test_a_long_pause_or_time_going_back_restarts_the_belief(task):
     decoder.step(0.1, np.eye(7)[3])
     np.testing.assert_allclose(decoder.step(100.0, np.eye(7)[3]), first)
     np.testing.assert_allclose(decoder.step(50.0, np.eye(7)[3]), first)
-    assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(1.0)   # an impossible frame is survived
+    assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(
+        1.0
+    )  # an impossible frame is survived
 
 
 def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never_looks_ahead(task):
@@ -74,10 +84,12 @@ def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never
     proba = np.full((len(order), 7), 0.02)
     proba[np.arange(len(order)), order] = 0.88
     proba[9] = 0.02
-    proba[9, S['S4']], proba[9, S['S3']] = 0.5, 0.38    # the classifier prefers S4 right after S2
+    proba[9, S['S4']], proba[9, S['S3']] = 0.5, 0.38  # the classifier prefers S4 right after S2
     assert proba.argmax(axis=1)[9] == S['S4']
     decoded = decode_segments(model, proba / proba.sum(axis=1, keepdims=True))
     assert decoded.tolist() == order
     later = proba.copy()
-    later[10:] = np.roll(later[10:], 3, axis=1)          # changing later segments changes nothing before them
+    later[10:] = np.roll(
+        later[10:], 3, axis=1
+    )  # changing later segments changes nothing before them
     assert decode_segments(model, later)[:10].tolist() == decoded[:10].tolist()

@@ -1,4 +1,5 @@
 """Counting the samples missing from a stream of stamps."""
+
 import numpy as np
 import pytest
 
@@ -15,12 +16,12 @@ def test_a_steady_stream_with_jitter_has_no_gaps():
 
 def test_each_run_of_lost_samples_is_one_gap_with_its_samples_counted():
     stamps = np.arange(1000) * 0.01
-    lost = np.r_[100, 300:303, 700:710]      # 1, 3 and 10 samples in three places
+    lost = np.r_[100, 300:303, 700:710]  # 1, 3 and 10 samples in three places
     assert count_gaps(np.delete(stamps, lost)) == (3, 14)
 
 
 def test_a_change_of_rate_is_learned_after_a_few_long_steps():
-    stamps = np.r_[np.arange(100) * 0.01, 1.0 + np.arange(1, 101) * 0.1]   # 100 Hz, then 10 Hz
+    stamps = np.r_[np.arange(100) * 0.01, 1.0 + np.arange(1, 101) * 0.1]  # 100 Hz, then 10 Hz
     gaps, _ = count_gaps(stamps)
     assert gaps == 3
 
@@ -29,9 +30,9 @@ def test_time_jumping_back_starts_the_stream_over_and_a_small_step_back_is_left_
     detector = GapDetector(jump_back_s=0.5)
     for stamp in np.arange(10.0, 11.0, 0.01):
         detector.push(stamp)
-    assert detector.push(10.95) == 0          # late by 0.04 s: left out
-    assert detector.push(11.0) == 0           # the stream goes on where it was
-    assert detector.push(2.0) == 0            # a looping bag starts again
+    assert detector.push(10.95) == 0  # late by 0.04 s: left out
+    assert detector.push(11.0) == 0  # the stream goes on where it was
+    assert detector.push(2.0) == 0  # a looping bag starts again
     assert [detector.push(2.0 + i * 0.01) for i in range(1, 50)] == [0] * 49
     assert detector.push(2.52) == 2
     assert (detector.gaps, detector.missing) == (1, 2)

@@ -6,11 +6,12 @@ its own with that file (``$DESK_ROS_LABELS_REFERENCE``, required when set).
 Both replay the same bags live through the installed node and compare
 live with offline.
 """
+
+from dataclasses import replace
 import json
 import os
-import platform
-from dataclasses import replace
 from pathlib import Path
+import platform
 
 import numpy as np
 import pytest
@@ -24,15 +25,21 @@ from desk_ros.replay import replay
 pytestmark = pytest.mark.runtime
 SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
 AGREEMENT_ACROSS_LEGS = 0.999
-LIVE_SECONDS = 90.0       # of a real trial replayed live
+LIVE_SECONDS = 90.0  # of a real trial replayed live
 
 
 def first_seconds(trial, seconds: float):
     """The trial cut after its first ``seconds`` (both arms, the segments that start before the cut)."""
     cut = trial.start + seconds
-    arms = {arm: replace(series, time=series.time[series.time <= cut], frame=series.frame[series.time <= cut],
-                         joints=None if series.joints is None else series.joints[series.time <= cut])
-            for arm, series in trial.arms.items()}
+    arms = {
+        arm: replace(
+            series,
+            time=series.time[series.time <= cut],
+            frame=series.frame[series.time <= cut],
+            joints=None if series.joints is None else series.joints[series.time <= cut],
+        )
+        for arm, series in trial.arms.items()
+    }
     return replace(trial, arms=arms, segments=[s for s in trial.segments if s.start < cut])
 
 
@@ -64,14 +71,19 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
     for name, path in bags.items():
         result = replay(read_bag(path), OnlineRecognizer(model))
         assert len(result.labels) > 500, name
-        labels[name] = {'stamps_ns': [stamp_key(s) for s in result.stamps], 'labels': result.labels.tolist(),
-                        'raw_labels': result.raw_labels.tolist()}
+        labels[name] = {
+            'stamps_ns': [stamp_key(s) for s in result.stamps],
+            'labels': result.labels.tolist(),
+            'raw_labels': result.raw_labels.tolist(),
+        }
     record = {'python': platform.python_version(), 'numpy': np.__version__, 'bags': labels}
     if os.environ.get('DESK_ROS_LABELS_OUT'):
         Path(os.environ['DESK_ROS_LABELS_OUT']).write_text(json.dumps(record), encoding='utf-8')
     if not os.environ.get('DESK_ROS_LABELS_REFERENCE'):
         return
-    reference = json.loads(Path(os.environ['DESK_ROS_LABELS_REFERENCE']).read_text(encoding='utf-8'))
+    reference = json.loads(
+        Path(os.environ['DESK_ROS_LABELS_REFERENCE']).read_text(encoding='utf-8')
+    )
     assert sorted(reference['bags']) == sorted(labels)
     frames = agreeing = 0
     for name, ours in labels.items():
@@ -81,8 +93,10 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
             same = int(np.sum(np.array(ours[key]) == np.array(theirs[key])))
             frames, agreeing = frames + len(ours[key]), agreeing + same
     share = agreeing / frames
-    print(f'labels agree with Python {reference["python"]} / numpy {reference["numpy"]} on {agreeing}/{frames} '
-          f'frames ({100 * share:.3f} %)')
+    print(
+        f'labels agree with Python {reference["python"]} / numpy {reference["numpy"]} on {agreeing}/{frames} '
+        f'frames ({100 * share:.3f} %)'
+    )
     assert share >= AGREEMENT_ACROSS_LEGS
 
 

@@ -1,4 +1,5 @@
 """Replay evaluation: the sample bag through the core offline and through the node live."""
+
 from pathlib import Path
 
 import numpy as np
@@ -6,7 +7,8 @@ import pytest
 
 from desk_ros.bag import read_bag
 from desk_ros.errors import DeskError
-from desk_ros.evaluate import evaluate_bag, main as evaluate_main
+from desk_ros.evaluate import evaluate_bag
+from desk_ros.evaluate import main as evaluate_main
 from desk_ros.scoring import edit_score, f1_at, score
 from desk_ros.trial import Segment
 
@@ -29,7 +31,7 @@ def test_frames_outside_every_segment_are_not_scored():
 
 def test_segmental_f1_needs_the_overlap_it_names():
     truth = np.array([0] * 10 + [1] * 10)
-    shifted = np.array([0] * 14 + [1] * 6)    # run IoUs 10/14 and 6/10
+    shifted = np.array([0] * 14 + [1] * 6)  # run IoUs 10/14 and 6/10
     assert f1_at(truth, shifted, 0.5) == 100.0
     assert f1_at(truth, shifted, 0.65) == 50.0
     assert f1_at(truth, np.array([0, 1] * 10), 0.1) < 20
@@ -42,10 +44,10 @@ def live_evaluation(synthetic_model):
 
 def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluation):
     live = live_evaluation.live
-    assert live['returncode'] == 0                      # the node shut down cleanly on Ctrl-C
+    assert live['returncode'] == 0  # the node shut down cleanly on Ctrl-C
     assert live['frames_scored'] > 500
-    assert live['frame_accuracy'] >= 0.85               # SYNTHETIC data; measured 0.933 decoded (0.921 raw)
-    assert live['edit_score'] >= 80                      # measured 100 decoded
+    assert live['frame_accuracy'] >= 0.85  # SYNTHETIC data; measured 0.933 decoded (0.921 raw)
+    assert live['edit_score'] >= 80  # measured 100 decoded
     assert all(v == 0 for v in live['dropped'].values())
     assert live_evaluation.live_result.unmatched_labels == 0
     assert live['latency_ms']['p99'] < 100
@@ -55,27 +57,48 @@ def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(li
     agreement = live_evaluation.agreement
     assert agreement.compared >= 0.99 * len(live_evaluation.live_result.stamps)
     assert agreement.share >= 0.99
-    assert agreement.explained, f'{agreement.compared - agreement.agreeing} disagreements with no late input'
+    assert agreement.explained, (
+        f'{agreement.compared - agreement.agreeing} disagreements with no late input'
+    )
     offline = live_evaluation.offline
     assert abs(offline['frame_accuracy'] - live_evaluation.live['frame_accuracy']) <= 0.01
-    assert live_evaluation.live['missing'] == offline['missing'] == {}   # the sample bag has no gaps
+    assert (
+        live_evaluation.live['missing'] == offline['missing'] == {}
+    )  # the sample bag has no gaps
 
 
-def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(yumi, synthetic_model,
-                                                                                      tmp_path):
+def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(
+    yumi, synthetic_model, tmp_path
+):
     from desk_ros.bag import write_bag
     from desk_ros.gaps import count_gaps
+
     trial = next(t for t in yumi.trials if t.segments)
     write_bag(trial, tmp_path / 'real')
     missing = evaluate_bag(tmp_path / 'real', synthetic_model, 'offline').offline['missing']
-    expected = {f'{arm}/{kind}': count_gaps(trial.arms[arm].time)[1] for arm in ('left', 'right')
-                for kind in ('pose', 'gripper')}
+    expected = {
+        f'{arm}/{kind}': count_gaps(trial.arms[arm].time)[1]
+        for arm in ('left', 'right')
+        for kind in ('pose', 'gripper')
+    }
     assert missing == expected and min(expected.values()) > 0
 
 
 def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp_path, capsys):
-    assert evaluate_main([str(SAMPLE), '--model', str(synthetic_model), '--mode', 'offline',
-                          '--out', str(tmp_path)]) == 0
+    assert (
+        evaluate_main(
+            [
+                str(SAMPLE),
+                '--model',
+                str(synthetic_model),
+                '--mode',
+                'offline',
+                '--out',
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     text = (tmp_path / 'evaluation.md').read_text()
     assert 'synthetic_yumi_S1_T1 offline' in text and 'real time' in text
     assert (tmp_path / 'confusion_offline.png').stat().st_size > 1000
@@ -84,6 +107,7 @@ def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp
 
 def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_model):
     from desk_ros.bag import write_bag
+
     write_bag(taurus.trials[0], tmp_path / 'taurus')
     assert read_bag(tmp_path / 'taurus').segments == []
     with pytest.raises(DeskError, match='no /desk/annotations'):

@@ -5,31 +5,48 @@ ways: through :func:`load_model`, through ``evaluate`` and through the
 installed recognizer executable (exit code 2 and the reason on stderr).
 A pickle payload would create a marker file if anything unpickled it.
 """
+
 import gzip
 import hashlib
 import json
 import os
+from pathlib import Path
 import pickle
 import shutil
 import subprocess
 import sys
 import zlib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.live import recognizer_executable
-from desk_ros.model import MAX_MANIFEST_BYTES, ModelError, default_model_path, load_model, model_card, read_manifest
+from desk_ros.model import (
+    MAX_MANIFEST_BYTES,
+    ModelError,
+    default_model_path,
+    load_model,
+    model_card,
+    read_manifest,
+)
 from desk_ros.trial import SURGEMES
 
 pytestmark = pytest.mark.runtime
 SHIPPED = default_model_path()
 SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
-RUNTIME_MODULES = ('desk_ros.node', 'desk_ros.recognizer', 'desk_ros.model', 'desk_ros.features',
-                   'desk_ros.decoder', 'desk_ros.bag', 'desk_ros.replay', 'desk_ros.evaluate', 'desk_ros.live',
-                   'desk_ros.convert')
+RUNTIME_MODULES = (
+    'desk_ros.node',
+    'desk_ros.recognizer',
+    'desk_ros.model',
+    'desk_ros.features',
+    'desk_ros.decoder',
+    'desk_ros.bag',
+    'desk_ros.replay',
+    'desk_ros.evaluate',
+    'desk_ros.live',
+    'desk_ros.convert',
+)
 
 
 class Payload:
@@ -53,13 +70,19 @@ def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest()
     assert envelope.samples > 50_000 and envelope.channels[6] == 'left_gripper'
     assert 0.0 <= envelope.low[6] < envelope.high[6] <= 1.0
     rng = np.random.default_rng(0)
-    assert model.predict_proba(rng.normal(size=(2, model.spec.size))).sum(axis=1) == pytest.approx([1, 1])
+    assert model.predict_proba(rng.normal(size=(2, model.spec.size))).sum(axis=1) == pytest.approx(
+        [1, 1]
+    )
 
 
 def test_the_runtime_imports_neither_scikit_learn_nor_scipy_nor_joblib():
-    code = (f'import sys; import {", ".join(RUNTIME_MODULES)}; '
-            'print(sorted({m.split(".")[0] for m in sys.modules} & {"sklearn", "scipy", "joblib", "matplotlib"}))')
-    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    code = (
+        f'import sys; import {", ".join(RUNTIME_MODULES)}; '
+        'print(sorted({m.split(".")[0] for m in sys.modules} & {"sklearn", "scipy", "joblib", "matplotlib"}))'
+    )
+    done = subprocess.run(
+        [sys.executable, '-c', code], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == '[]'
 
@@ -84,7 +107,10 @@ def _replace_graph(path: Path, stored: bytes, onnx_bytes=None) -> None:
     def fit(data):
         data['graph'].update(stored_bytes=len(stored), sha256=hashlib.sha256(stored).hexdigest())
         if onnx_bytes is not None:
-            data['graph'].update(onnx_bytes=len(onnx_bytes), onnx_sha256=hashlib.sha256(onnx_bytes).hexdigest())
+            data['graph'].update(
+                onnx_bytes=len(onnx_bytes), onnx_sha256=hashlib.sha256(onnx_bytes).hexdigest()
+            )
+
     _edit(path, fit)
 
 
@@ -126,12 +152,14 @@ def _truncated_manifest(path, marker):
 def _gzip_bomb(path, marker):
     deflate = zlib.compressobj(9, zlib.DEFLATED, 16 + zlib.MAX_WBITS)
     chunk = bytes(1 << 20)
-    stored = b''.join(deflate.compress(chunk) for _ in range(300)) + deflate.flush()   # 300 MB of zeros
+    stored = (
+        b''.join(deflate.compress(chunk) for _ in range(300)) + deflate.flush()
+    )  # 300 MB of zeros
     _replace_graph(path, stored)
 
 
 def _huge_claim(path, marker):
-    _edit(path, lambda d: d['graph'].update(onnx_bytes=10 ** 12))
+    _edit(path, lambda d: d['graph'].update(onnx_bytes=10**12))
 
 
 def _oversized_manifest(path, marker):
@@ -194,7 +222,7 @@ def _a_sequence_model(path, marker):
 
 
 BROKEN = {
-    'a pickle payload under the manifest\'s name': (_pickle_as_manifest, 'looks like a pickle'),
+    "a pickle payload under the manifest's name": (_pickle_as_manifest, 'looks like a pickle'),
     'a pickle payload as .joblib': (_pickle_as_joblib, 'never unpickles'),
     'a text (protocol 0) pickle': (_text_pickle, r'not a desk_ros model manifest \(JSON\)'),
     'a graph that does not match its hash': (_flip_graph_byte, 'SHA-256 is not the one'),
@@ -207,15 +235,27 @@ BROKEN = {
     'NaN in the calibration': (_nan_calibration, 'NaN is not a JSON number'),
     'a string in the calibration': (_string_calibration, r"angle_centres\[0\]' expected a number"),
     'an infinite calibration value': (_infinite_calibration, 'expected a finite number'),
-    'a class list shorter than the graph\'s output': (_one_class_fewer_than_the_graph, 'answers'),
-    'class names that do not cover the graph': (_class_names_that_do_not_cover_the_graph, 'has 7 items, expected 6'),
-    'features the graph was not trained on': (_features_the_graph_was_not_trained_on, 'graph input is'),
+    "a class list shorter than the graph's output": (_one_class_fewer_than_the_graph, 'answers'),
+    'class names that do not cover the graph': (
+        _class_names_that_do_not_cover_the_graph,
+        'has 7 items, expected 6',
+    ),
+    'features the graph was not trained on': (
+        _features_the_graph_was_not_trained_on,
+        'graph input is',
+    ),
     'a missing graph': (_missing_graph, 'missing'),
     'a missing manifest': (_missing_manifest, 'no such model file'),
-    'a graph outside the model\'s folder': (_graph_outside_the_folder, 'plain file name'),
+    "a graph outside the model's folder": (_graph_outside_the_folder, 'plain file name'),
     'an unknown field': (_unknown_field, r'unknown fields \[\'run\'\]'),
-    'transitions that are not probabilities': (_transitions_that_are_not_probabilities, 'sum to 1'),
-    'a model of another protocol': (_a_sequence_model, "protocol 'sequence', caller needs 'online'"),
+    'transitions that are not probabilities': (
+        _transitions_that_are_not_probabilities,
+        'sum to 1',
+    ),
+    'a model of another protocol': (
+        _a_sequence_model,
+        "protocol 'sequence', caller needs 'online'",
+    ),
 }
 
 
@@ -239,17 +279,33 @@ def test_a_broken_or_crafted_model_is_refused_with_the_reason_and_runs_no_code(b
 
 def test_evaluate_refuses_it_with_exit_code_2(broken, capsys):
     path, reason, marker = broken
-    assert evaluate_main([str(SAMPLE), '--model', str(path), '--mode', 'offline',
-                          '--out', str(path.parent / 'out')]) == 2
+    assert (
+        evaluate_main(
+            [
+                str(SAMPLE),
+                '--model',
+                str(path),
+                '--mode',
+                'offline',
+                '--out',
+                str(path.parent / 'out'),
+            ]
+        )
+        == 2
+    )
     assert 'evaluate: ' in capsys.readouterr().err
     assert not marker.exists() and not (path.parent / 'out').exists()
 
 
 def test_the_installed_recognizer_refuses_it_with_exit_code_2_and_no_traceback(broken):
     path, reason, marker = broken
-    done = subprocess.run([str(recognizer_executable()), '--ros-args', '-p', f'model:={path}'],
-                          capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, ROS_DOMAIN_ID='199'))
+    done = subprocess.run(
+        [str(recognizer_executable()), '--ros-args', '-p', f'model:={path}'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, ROS_DOMAIN_ID='199'),
+    )
     assert done.returncode == 2, done.stderr
     assert 'Traceback' not in done.stderr and 'recognizer: ' in done.stderr
     assert not marker.exists()
@@ -262,5 +318,5 @@ def test_the_manifest_reader_reads_only_json(tmp_path):
     with pytest.raises(ModelError):
         read_manifest(path)
     assert not marker.exists()
-    pickle.loads(path.read_bytes())          # the payload is live: unpickling it does run code
+    pickle.loads(path.read_bytes())  # the payload is live: unpickling it does run code
     assert marker.exists()

@@ -1,23 +1,26 @@
 """The recognizer node on a real DDS graph (isolated domain on localhost)."""
+
 import math
 from pathlib import Path
 
 import pytest
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
+from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
 from desk_ros.model import ModelError
 from desk_ros.node import RecognizerNode
 from desk_ros.trial import SURGEMES
-from rosgraph import Graph
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'recognizer.yaml'
-RATE = Graph.RATE   # Hz of the test's stamps
+RATE = Graph.RATE  # Hz of the test's stamps
 pytestmark = pytest.mark.runtime
 
 
-def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_window_is_full(graph):
+def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_window_is_full(
+    graph,
+):
     node = graph.start_recognizer()
     window = node.core.spec.window_seconds
     graph.fill(node, 1000.0, window + 1.0)
@@ -29,18 +32,30 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
     assert len(proba.data) == 7 and math.isclose(sum(proba.data), 1.0, rel_tol=1e-5)
     assert proba.layout.dim[0].label == ','.join(SURGEMES)
     last = graph.stamped[-1]
-    assert last.stamp.sec + last.stamp.nanosec * 1e-9 == pytest.approx(1000.0 + (window + 1.0) - 1 / RATE)
+    assert last.stamp.sec + last.stamp.nanosec * 1e-9 == pytest.approx(
+        1000.0 + (window + 1.0) - 1 / RATE
+    )
     assert node.get_parameter('classes').value == list(SURGEMES)
 
 
-def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabilities_of_each_label(graph):
+def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabilities_of_each_label(
+    graph,
+):
     node = graph.start_recognizer()
     graph.fill(node, 1000.0, node.core.spec.window_seconds + 1.0)
-    assert graph.spin_until(lambda: len(graph.estimates) >= 19 and len(graph.labels) == len(graph.estimates))
-    for estimate, label, stamped, proba in zip(graph.estimates, graph.labels, graph.stamped, graph.probabilities):
+    assert graph.spin_until(
+        lambda: len(graph.estimates) >= 19 and len(graph.labels) == len(graph.estimates)
+    )
+    for estimate, label, stamped, proba in zip(
+        graph.estimates, graph.labels, graph.stamped, graph.probabilities
+    ):
         assert estimate.name == list(SURGEMES) and estimate.header.frame_id == ''
-        assert estimate.name[max(range(7), key=estimate.position.__getitem__)] == label.data == stamped.frame_id
-        assert estimate.header.stamp == stamped.stamp                  # the deprecated topic says the same
+        assert (
+            estimate.name[max(range(7), key=estimate.position.__getitem__)]
+            == label.data
+            == stamped.frame_id
+        )
+        assert estimate.header.stamp == stamped.stamp  # the deprecated topic says the same
         assert list(estimate.position) == pytest.approx(list(proba.data), abs=1e-6)
 
 
@@ -65,14 +80,19 @@ def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(gra
     graph.fill(node, 100.0, window + 0.5)
     labelled = len(graph.stamped)
     assert labelled > 0
-    graph.fill(node, 10.0, window - 0.5)   # a looping bag starts over: the window refills first
+    graph.fill(node, 10.0, window - 0.5)  # a looping bag starts over: the window refills first
     graph.spin_until(lambda: False, 0.3)
     assert len(graph.stamped) == labelled
     assert node.core.counts['resets'] == 1
     graph.fill(node, 10.0 + window - 0.5, 1.0)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
-    assert graph.spin_until(lambda: any(kv.key == 'resets' and kv.value == '1'
-                                        for d in graph.diagnostics for kv in d.status[0].values))
+    assert graph.spin_until(
+        lambda: any(
+            kv.key == 'resets' and kv.value == '1'
+            for d in graph.diagnostics
+            for kv in d.status[0].values
+        )
+    )
 
 
 def test_malformed_input_is_rejected_counted_and_survived(graph):
@@ -90,7 +110,10 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
-    assert values['rejected_nonfinite_left_pose'] == '1' and values['rejected_non_unit_quaternion_left_pose'] == '1'
+    assert (
+        values['rejected_nonfinite_left_pose'] == '1'
+        and values['rejected_non_unit_quaternion_left_pose'] == '1'
+    )
 
 
 def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
@@ -98,16 +121,25 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     assert node.get_parameter('input_depth').value == 20
     t = 400.0 + node.core.spec.window_seconds
     graph.fill(node, 400.0, t - 400.0)
-    graph.fill(node, t + 5 / RATE, 1.0)                 # the driver lost 5 ticks on all four topics
-    assert graph.spin_until(lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message)
+    graph.fill(node, t + 5 / RATE, 1.0)  # the driver lost 5 ticks on all four topics
+    assert graph.spin_until(
+        lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message
+    )
     status = graph.diagnostics[-1].status[0]
     assert status.level == b'\x01' and status.message.startswith('classifying; about ')
     # the 20 may fall into one period or two: the warnings of every period add up to them
     graph.spin_until(lambda: False, 0.5)
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
-    assert all(values[f'missing_{arm}_{kind}'] == '5' for arm in ('left', 'right') for kind in ('pose', 'gripper'))
-    told = [int(d.status[0].message.split('about ')[1].split()[0]) for d in graph.diagnostics
-            if 'input samples missing' in d.status[0].message]
+    assert all(
+        values[f'missing_{arm}_{kind}'] == '5'
+        for arm in ('left', 'right')
+        for kind in ('pose', 'gripper')
+    )
+    told = [
+        int(d.status[0].message.split('about ')[1].split()[0])
+        for d in graph.diagnostics
+        if 'input samples missing' in d.status[0].message
+    ]
     assert sum(told) == 20
     # the warning is about the last period: with nothing missing since, it clears
     assert graph.spin_until(lambda: 'missing' not in graph.diagnostics[-1].status[0].message, 1.0)
@@ -115,14 +147,30 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
 
 def test_a_dvrk_graph_works_by_remapping_alone():
     # DESK's dVRK convention: PSM1 is the right arm, PSM2 the left
-    topics = {'left_pose': '/PSM2/measured_cp', 'left_gripper': '/PSM2/jaw/measured_js',
-              'right_pose': '/PSM1/measured_cp', 'right_gripper': '/PSM1/jaw/measured_js'}
+    topics = {
+        'left_pose': '/PSM2/measured_cp',
+        'left_gripper': '/PSM2/jaw/measured_js',
+        'right_pose': '/PSM1/measured_cp',
+        'right_gripper': '/PSM1/jaw/measured_js',
+    }
     graph = Graph(topics)
     try:
-        remaps = ['--ros-args'] + [a for arm in ('left', 'right') for kind in ('pose', 'gripper')
-                                   for a in ('-r', f'/desk/{arm}/{kind}:={topics[f"{arm}_{kind}"]}')]
-        node = graph.add(RecognizerNode(context=graph.context, cli_args=remaps, parameter_overrides=[
-            Parameter('gripper_closed', value=-0.3), Parameter('gripper_open', value=1.2)]))
+        remaps = ['--ros-args'] + [
+            a
+            for arm in ('left', 'right')
+            for kind in ('pose', 'gripper')
+            for a in ('-r', f'/desk/{arm}/{kind}:={topics[f"{arm}_{kind}"]}')
+        ]
+        node = graph.add(
+            RecognizerNode(
+                context=graph.context,
+                cli_args=remaps,
+                parameter_overrides=[
+                    Parameter('gripper_closed', value=-0.3),
+                    Parameter('gripper_open', value=1.2),
+                ],
+            )
+        )
         graph.wait_connected()
         graph.fill(node, 10.0, node.core.spec.window_seconds + 0.5, gripper=(1.2,))
         assert graph.spin_until(lambda: len(graph.stamped) > 5)
@@ -132,25 +180,31 @@ def test_a_dvrk_graph_works_by_remapping_alone():
 
 
 def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_input_stops(graph):
-    node = graph.start_recognizer(trigger='rate', rate_hz=50.0, staleness_limit=0.3, diagnostics_period=0.1)
+    node = graph.start_recognizer(
+        trigger='rate', rate_hz=50.0, staleness_limit=0.3, diagnostics_period=0.1
+    )
     window = node.core.spec.window_seconds
     graph.fill(node, 300.0, window)
-    for i in range(10):                              # one pose pair every 0.1 s: several timer ticks each
+    for i in range(10):  # one pose pair every 0.1 s: several timer ticks each
         graph.fill(node, 300.0 + window + i / RATE, 1 / RATE)
         graph.spin_until(lambda: False, 0.1)
     assert graph.spin_until(lambda: len(graph.stamped) >= 10)
     stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped]
-    assert len(set(stamps)) == len(stamps)           # each window labelled once, under its own stamp
+    assert len(set(stamps)) == len(stamps)  # each window labelled once, under its own stamp
     count = len(graph.stamped)
     graph.spin_until(lambda: False, 0.6)
-    assert len(graph.stamped) == count               # no new pose, no new label
+    assert len(graph.stamped) == count  # no new pose, no new label
     assert node.core.counts['skipped_no_new_input'] >= 20
     status = graph.diagnostics[-1].status[0]
     assert 'no left pose received for' in status.message and status.level == b'\x02'
 
 
 def test_the_shipped_params_file_starts_the_node(graph):
-    node = graph.add(RecognizerNode(context=graph.context, cli_args=['--ros-args', '--params-file', str(CONFIG)]))
+    node = graph.add(
+        RecognizerNode(
+            context=graph.context, cli_args=['--ros-args', '--params-file', str(CONFIG)]
+        )
+    )
     assert node.get_parameter('staleness_limit').value == 0.5
     assert node.get_parameter('left_pose_topic').value == 'desk/left/pose'
     assert node.subscriptions_by_input['left', 'pose'].topic_name == '/desk/left/pose'
@@ -159,20 +213,39 @@ def test_the_shipped_params_file_starts_the_node(graph):
 def test_the_params_file_applies_under_any_namespace_and_node_name(graph, tmp_path):
     changed = tmp_path / 'recognizer.yaml'
     changed.write_text(CONFIG.read_text().replace('staleness_limit: 0.5', 'staleness_limit: 0.7'))
-    node = graph.add(RecognizerNode(context=graph.context, cli_args=[
-        '--ros-args', '-r', '__ns:=/robot1', '-r', '__node:=watcher', '--params-file', str(changed)]))
+    node = graph.add(
+        RecognizerNode(
+            context=graph.context,
+            cli_args=[
+                '--ros-args',
+                '-r',
+                '__ns:=/robot1',
+                '-r',
+                '__node:=watcher',
+                '--params-file',
+                str(changed),
+            ],
+        )
+    )
     assert node.get_parameter('staleness_limit').value == 0.7
     assert node.subscriptions_by_input['left', 'pose'].topic_name == '/robot1/desk/left/pose'
 
 
-@pytest.mark.parametrize('parameters, error, text', [
-    ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
-    ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
-    ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
-    ({'gripper_open': 0.0}, ValueError, 'must be finite and differ'),
-    ({'window_seconds': 2.5}, ModelError, r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s'),
-    ({'model': '/nonexistent/model.json'}, ModelError, 'no such model file'),
-])
+@pytest.mark.parametrize(
+    'parameters, error, text',
+    [
+        ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
+        ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
+        ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
+        ({'gripper_open': 0.0}, ValueError, 'must be finite and differ'),
+        (
+            {'window_seconds': 2.5},
+            ModelError,
+            r'trained on [\d.]+ s windows, window_seconds asks for 2.5 s',
+        ),
+        ({'model': '/nonexistent/model.json'}, ModelError, 'no such model file'),
+    ],
+)
 def test_invalid_parameters_are_refused_at_start_with_the_reason(graph, parameters, error, text):
     overrides = [Parameter(k, value=v) for k, v in parameters.items()]
     with pytest.raises(error, match=text):
@@ -181,18 +254,31 @@ def test_invalid_parameters_are_refused_at_start_with_the_reason(graph, paramete
 
 def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
     raw = []
-    from std_msgs.msg import String
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    graph.probe.create_subscription(String, '/recognizer/surgeme_raw', raw.append,
-                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    from std_msgs.msg import String
+
+    graph.probe.create_subscription(
+        String,
+        '/recognizer/surgeme_raw',
+        raw.append,
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
     node = graph.start_recognizer(diagnostics_period=0.2)
     assert node.core.decoder is not None
     graph.fill(node, 400.0, node.core.spec.window_seconds + 1.0)
     assert graph.spin_until(lambda: len(raw) == len(graph.labels) > 0)
-    assert graph.spin_until(lambda: any(kv.key == 'task_decoding' and kv.value == 'on'
-                                        for d in graph.diagnostics for kv in d.status[0].values))
-    assert any(kv.key == 'model_backend' and kv.value == 'onnxruntime'
-               for d in graph.diagnostics for kv in d.status[0].values)
+    assert graph.spin_until(
+        lambda: any(
+            kv.key == 'task_decoding' and kv.value == 'on'
+            for d in graph.diagnostics
+            for kv in d.status[0].values
+        )
+    )
+    assert any(
+        kv.key == 'model_backend' and kv.value == 'onnxruntime'
+        for d in graph.diagnostics
+        for kv in d.status[0].values
+    )
 
 
 def test_decoding_can_be_switched_off(graph):

@@ -1,18 +1,25 @@
 """package.xml declares what the code imports, so rosdep installs it on a system ROS 2 Jazzy."""
+
 import ast
+from pathlib import Path
 import sys
 import xml.etree.ElementTree as ElementTree
-from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.runtime
 ROOT = Path(__file__).resolve().parents[1]
 # import name -> rosdep key, for modules whose key is not their own name
-ROSDEP_KEYS = {'numpy': 'python3-numpy', 'onnxruntime': 'python3-onnxruntime-pip', 'rosbags': 'python3-rosbags-pip',
-               'sklearn': 'python3-sklearn', 'matplotlib': 'python3-matplotlib', 'yaml': 'python3-yaml',
-               'pytest': 'python3-pytest'}
-NO_ROSDEP_KEY = {'skl2onnx', 'onnx'}      # the training side's ONNX export: pip, as the README says
+ROSDEP_KEYS = {
+    'numpy': 'python3-numpy',
+    'onnxruntime': 'python3-onnxruntime-pip',
+    'rosbags': 'python3-rosbags-pip',
+    'sklearn': 'python3-sklearn',
+    'matplotlib': 'python3-matplotlib',
+    'yaml': 'python3-yaml',
+    'pytest': 'python3-pytest',
+}
+NO_ROSDEP_KEY = {'skl2onnx', 'onnx'}  # the training side's ONNX export: pip, as the README says
 
 
 def third_party_imports(files) -> set:
@@ -32,17 +39,24 @@ def declared(*tags) -> set:
 
 
 def test_every_import_of_the_package_and_its_launch_file_is_an_exec_depend():
-    imports = third_party_imports(list((ROOT / 'desk_ros').rglob('*.py')) + list((ROOT / 'launch').glob('*.py')))
+    imports = third_party_imports(
+        list((ROOT / 'desk_ros').rglob('*.py')) + list((ROOT / 'launch').glob('*.py'))
+    )
     assert {'rclpy', 'numpy', 'onnxruntime', 'rosbags', 'launch_ros'} <= imports
-    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend')
+    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared(
+        'exec_depend', 'depend'
+    )
     assert not missing
 
 
 def test_every_import_of_the_tests_is_declared():
-    helpers = {path.stem for path in (ROOT / 'tests').glob('*.py')}      # rosgraph, model_files, conftest
+    helpers = {
+        path.stem for path in (ROOT / 'tests').glob('*.py')
+    }  # rosgraph, model_files, conftest
     imports = third_party_imports((ROOT / 'tests').glob('*.py')) - helpers
-    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared('exec_depend', 'depend',
-                                                                                  'test_depend')
+    missing = {ROSDEP_KEYS.get(n, n) for n in imports - NO_ROSDEP_KEY} - declared(
+        'exec_depend', 'depend', 'test_depend'
+    )
     assert not missing
 
 
@@ -53,18 +67,29 @@ def launch_file():
 
 def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model():
     tree = launch_file()
-    arguments = {call.args[0].value: {k.arg: k.value for k in call.keywords} for call in ast.walk(tree)
-                 if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'}
+    arguments = {
+        call.args[0].value: {k.arg: k.value for k in call.keywords}
+        for call in ast.walk(tree)
+        if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'
+    }
     assert set(arguments) == {'robot', 'namespace', 'model'}
     assert ast.unparse(arguments['robot']['choices']) == 'list(REMAPPINGS)'
-    assert not any(isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree))  # ros2 launch -p
+    assert not any(
+        isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree)
+    )  # ros2 launch -p
 
 
 def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_names():
     from desk_ros.node import SETTINGS
-    (remappings,) = [ast.literal_eval(n.value) for n in launch_file().body if isinstance(n, ast.Assign)
-                     and getattr(n.targets[0], 'id', '') == 'REMAPPINGS']
+
+    (remappings,) = [
+        ast.literal_eval(n.value)
+        for n in launch_file().body
+        if isinstance(n, ast.Assign) and getattr(n.targets[0], 'id', '') == 'REMAPPINGS'
+    ]
     inputs = {s.default for s in SETTINGS if s.name.endswith('_topic')}
     assert all(not name.startswith('/') for name in inputs)
     assert remappings['desk'] == [] and {source for source, _ in remappings['dvrk']} == inputs
-    assert all(not target.startswith('/') for _, target in remappings['dvrk'])   # resolved in the namespace
+    assert all(
+        not target.startswith('/') for _, target in remappings['dvrk']
+    )  # resolved in the namespace

@@ -1,12 +1,13 @@
 """The readers load every real DESK file, count what they repair and name what is broken."""
+
 import shutil
 
 import numpy as np
 import pytest
 
-from desk_ros.readers import load_folder, read_trial, FORMATS
+from desk_ros.readers import FORMATS, load_folder, read_trial
 from desk_ros.readers.yumi import split_glued
-from desk_ros.trial import DeskFormatError, SURGEMES
+from desk_ros.trial import SURGEMES, DeskFormatError
 
 pytestmark = pytest.mark.runtime
 
@@ -26,10 +27,10 @@ def test_missing_kinematics_of_s2_t6_is_reported_not_fatal(yumi):
 
 def test_yumi_quirks_are_counted(yumi):
     counts = yumi.report.counts
-    assert counts['glued_fields_split'] == 106885          # every row of every arm file
-    assert counts['outcome_typos_repaired'] == 1           # S2_T1 line 9: 'Ture'
-    assert counts['overlapping_segments'] == 1             # S2_T1 line 24 starts inside line 23
-    assert counts['trailing_whitespace'] == 652            # every annotation line
+    assert counts['glued_fields_split'] == 106885  # every row of every arm file
+    assert counts['outcome_typos_repaired'] == 1  # S2_T1 line 9: 'Ture'
+    assert counts['overlapping_segments'] == 1  # S2_T1 line 24 starts inside line 23
+    assert counts['trailing_whitespace'] == 652  # every annotation line
     assert counts['repeated_timestamp_rows_dropped'] == 50
     assert counts['failed_attempts_retried'] > 20
 
@@ -38,7 +39,7 @@ def test_gaps_in_the_yumi_kinematics_are_counted_not_filled(yumi):
     """The 10 Hz YuMi logs lack samples in places (up to 4 s at once); the reader says how many."""
     counts = yumi.report.counts
     assert counts['sampling_gaps'] == 1756
-    assert counts['samples_missing_in_gaps'] == 7912        # about 7 % of the 106,835 rows kept
+    assert counts['samples_missing_in_gaps'] == 7912  # about 7 % of the 106,835 rows kept
     kept = sum(len(t.arms[arm].time) for t in yumi.trials for arm in ('left', 'right'))
     assert kept == counts['rows_read'] - counts['repeated_timestamp_rows_dropped']
 
@@ -88,13 +89,22 @@ def _copy_trial(desk_root, tmp_path):
     return folder
 
 
-@pytest.mark.parametrize('line, problem', [
-    ('1544742118.29,-74.55,oops\n', 'expected 21 fields'),
-    ('1544742118.29,-74.55,-116.51,30.45,84.05,68.46,1.99,50.71,0.4,0.05,0.09,-0.97,0.1,0.1,-0.1,0.4,'
-     '-0.8,-0.1,-0.8,-0.4,Maybe\n', 'gripper must be True or False'),
-    ('1544742118.29,-74.55,-116.51,30.45,84.05,68.46,1.99,50.71,0.4,x,0.09,-0.97,0.1,0.1,-0.1,0.4,'
-     '-0.8,-0.1,-0.8,-0.4,False\n', 'field 10 is not a number'),
-])
+@pytest.mark.parametrize(
+    'line, problem',
+    [
+        ('1544742118.29,-74.55,oops\n', 'expected 21 fields'),
+        (
+            '1544742118.29,-74.55,-116.51,30.45,84.05,68.46,1.99,50.71,0.4,0.05,0.09,-0.97,0.1,0.1,-0.1,0.4,'
+            '-0.8,-0.1,-0.8,-0.4,Maybe\n',
+            'gripper must be True or False',
+        ),
+        (
+            '1544742118.29,-74.55,-116.51,30.45,84.05,68.46,1.99,50.71,0.4,x,0.09,-0.97,0.1,0.1,-0.1,0.4,'
+            '-0.8,-0.1,-0.8,-0.4,False\n',
+            'field 10 is not a number',
+        ),
+    ],
+)
 def test_broken_kinematics_line_names_file_and_line(desk_root, tmp_path, line, problem):
     folder = _copy_trial(desk_root, tmp_path)
     path = folder / 'S2_T1_yumi_right.txt'
@@ -110,7 +120,9 @@ def test_annotation_outside_the_video_names_the_line(desk_root, tmp_path):
     folder = _copy_trial(desk_root, tmp_path)
     path = folder / 'S2_T1_color_annot.txt'
     path.write_text(path.read_text() + '3690 99999 S7 True\n')
-    with pytest.raises(DeskFormatError, match=r'S2_T1_color_annot.txt:33: frames 3690..99999 outside'):
+    with pytest.raises(
+        DeskFormatError, match=r'S2_T1_color_annot.txt:33: frames 3690..99999 outside'
+    ):
         read_trial(FORMATS['yumi'], folder, 'S2', 'T1')
 
 

@@ -1,4 +1,6 @@
 """The ROS-free OnlineRecognizer: what it says, when it stays quiet, and why."""
+
+from model_files import forest_model
 import numpy as np
 import pytest
 
@@ -7,10 +9,9 @@ from desk_ros.dataset import trigger_times
 from desk_ros.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.recognizer import ArmBuffer, Health, OnlineRecognizer
 from desk_ros.replay import replay
-from model_files import forest_model
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
-T0 = 10_000.0    # stamps start here: a stamp at 0 is an unset header
+T0 = 10_000.0  # stamps start here: a stamp at 0 is an unset header
 
 
 @pytest.fixture(scope='module')
@@ -20,19 +21,38 @@ def real_trial(yumi):
 
 @pytest.fixture(scope='module')
 def model(yumi, tmp_path_factory):
-    return forest_model(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
-                                    **domain_calibration(yumi.trials[:3])),
-                        tmp_path_factory.mktemp('model') / 'plain.json', yumi.trials[:3])
+    return forest_model(
+        FeatureSpec(
+            'rfft_phase', coefficients=8, window_seconds=1.5, **domain_calibration(yumi.trials[:3])
+        ),
+        tmp_path_factory.mktemp('model') / 'plain.json',
+        yumi.trials[:3],
+    )
 
 
 @pytest.fixture(scope='module')
 def extra_windows_model(yumi, tmp_path_factory):
-    return forest_model(FeatureSpec('rfft_phase', coefficients=8, window_seconds=1.5,
-                                    extra_windows=((6.0, 4), (0.5, 4)), **domain_calibration(yumi.trials[:3])),
-                        tmp_path_factory.mktemp('model') / 'extra.json', yumi.trials[:3])
+    return forest_model(
+        FeatureSpec(
+            'rfft_phase',
+            coefficients=8,
+            window_seconds=1.5,
+            extra_windows=((6.0, 4), (0.5, 4)),
+            **domain_calibration(yumi.trials[:3]),
+        ),
+        tmp_path_factory.mktemp('model') / 'extra.json',
+        yumi.trials[:3],
+    )
 
 
-def feed(recognizer, stamps, arms=('left', 'right'), position=(0.3, 0.0, 0.1), gripper=0.5, grippers=True):
+def feed(
+    recognizer,
+    stamps,
+    arms=('left', 'right'),
+    position=(0.3, 0.0, 0.1),
+    gripper=0.5,
+    grippers=True,
+):
     """Poses (and a gripper reading before each) of still arms at ``stamps``; returns the recognitions."""
     out = []
     for stamp in stamps:
@@ -71,7 +91,9 @@ def test_a_window_already_labelled_is_not_labelled_again(model):
     feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     first = recognizer.classify()
     assert first is not None and first.stamp == pytest.approx(T0 + 1.9)
-    assert recognizer.classify() is None and recognizer.classify(T0 + 1.5) is None   # no newer reference pose
+    assert (
+        recognizer.classify() is None and recognizer.classify(T0 + 1.5) is None
+    )  # no newer reference pose
     assert recognizer.counts['skipped_no_new_input'] == 2
     assert recognizer.last_reason == 'classifying'
     feed(recognizer, [T0 + 2.0])
@@ -81,7 +103,9 @@ def test_a_window_already_labelled_is_not_labelled_again(model):
 def test_a_stale_arm_silences_the_recognizer_and_says_which(model):
     recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
     feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
-    assert feed(recognizer, T0 + np.arange(2.0, 3.0, 0.1), arms=('left',)) != []  # right still fresh until 2.4
+    assert (
+        feed(recognizer, T0 + np.arange(2.0, 3.0, 0.1), arms=('left',)) != []
+    )  # right still fresh until 2.4
     assert recognizer.classify(T0 + 3.0) is None
     assert 'right arm is stale' in recognizer.last_reason
     assert recognizer.counts['skipped_stale'] > 0
@@ -92,19 +116,27 @@ def test_a_silent_gripper_silences_the_recognizer_while_its_poses_still_arrive(m
     recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     quiet = feed(recognizer, T0 + np.arange(2.0, 5.0, 0.1), grippers=False)
-    assert [r.stamp for r in quiet] == pytest.approx(T0 + np.arange(2.0, 2.45, 0.1))   # until the limit
+    assert [r.stamp for r in quiet] == pytest.approx(
+        T0 + np.arange(2.0, 2.45, 0.1)
+    )  # until the limit
     status = recognizer.status()
     assert status.health == Health.ERROR and 'left gripper is silent' in status.reason
     assert recognizer.counts['skipped_gripper_silent'] == 25
-    assert feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK   # back at once
+    assert (
+        feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK
+    )  # back at once
 
 
-def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timeline_is_confirmed(model):
+def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timeline_is_confirmed(
+    model,
+):
     recognizer = OnlineRecognizer(model)
     assert feed(recognizer, np.arange(100.0, 102.0, 0.1))
-    assert feed(recognizer, np.arange(10.0, 11.0, 0.1)) == []   # the window refills first
+    assert feed(recognizer, np.arange(10.0, 11.0, 0.1)) == []  # the window refills first
     assert recognizer.counts['resets'] == recognizer.counts['time_jumps'] == 1
-    assert recognizer.counts['rejected_stamp_outlier_left_pose'] == 2   # 10.0 and 10.1, before the 0.2 s proof
+    assert (
+        recognizer.counts['rejected_stamp_outlier_left_pose'] == 2
+    )  # 10.0 and 10.1, before the 0.2 s proof
     assert feed(recognizer, np.arange(11.0, 12.0, 0.1))
     assert sum(v for k, v in recognizer.counts.items() if k.startswith('missing')) == 0
 
@@ -118,12 +150,16 @@ def test_a_single_sample_stamped_zero_or_far_away_is_rejected_and_changes_no_lab
     clean = labels_of(feed(OnlineRecognizer(model), stamps))
     recognizer = OnlineRecognizer(model)
     out = feed(recognizer, stamps[:20])
-    for stamp in (0.0, T0 + 3600.0, T0 - 7200.0):     # unset, an hour ahead, two hours back
+    for stamp in (0.0, T0 + 3600.0, T0 - 7200.0):  # unset, an hour ahead, two hours back
         out += feed(recognizer, [stamp])
     out += feed(recognizer, stamps[20:])
     assert labels_of(out) == clean
     counts = recognizer.counts
-    assert counts['rejected_unset_stamp_left_pose'] == counts['rejected_unset_stamp_right_gripper'] == 1
+    assert (
+        counts['rejected_unset_stamp_left_pose']
+        == counts['rejected_unset_stamp_right_gripper']
+        == 1
+    )
     assert counts['rejected_stamp_outlier_left_pose'] == 2 and counts['resets'] == 0
     assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
 
@@ -135,27 +171,36 @@ def test_every_input_jumping_forward_by_hours_is_one_jump_not_a_million_missing_
     counts = recognizer.counts
     assert counts['time_jumps'] == 1 and 'time jumped by +10798' not in recognizer.last_reason
     assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
-    assert not any("stuck" in w for w in recognizer.status().unlike_training)   # held across the jump: not stuck
+    assert not any(
+        'stuck' in w for w in recognizer.status().unlike_training
+    )  # held across the jump: not stuck
 
 
 def test_one_input_whose_clock_disagrees_is_rejected_alone_and_cannot_move_the_others(model):
     recognizer = OnlineRecognizer(model)
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     for stamp in T0 + np.arange(2.0, 4.0, 0.1):
-        recognizer.push_gripper('right', stamp + 30.0, 0.5)      # the right gripper's clock runs 30 s ahead
+        recognizer.push_gripper(
+            'right', stamp + 30.0, 0.5
+        )  # the right gripper's clock runs 30 s ahead
         recognizer.push_gripper('left', stamp, 0.5)
         recognizer.push_pose('right', stamp, (0.3, 0.0, 0.1), IDENTITY)
         recognizer.push_pose('left', stamp, (0.3, 0.0, 0.1), IDENTITY)
-    assert recognizer.counts['rejected_stamp_outlier_right_gripper'] == 20 and recognizer.counts['time_jumps'] == 0
+    assert (
+        recognizer.counts['rejected_stamp_outlier_right_gripper'] == 20
+        and recognizer.counts['time_jumps'] == 0
+    )
     assert 'right gripper is silent' in recognizer.last_reason
 
 
 def test_an_input_a_little_ahead_of_the_others_stops_the_labels_as_a_clock_disagreement(model):
     recognizer = OnlineRecognizer(model)
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
-    recognizer.push_gripper('right', T0 + 4.0, 0.5)                 # 2 s ahead: within the jump limit
+    recognizer.push_gripper('right', T0 + 4.0, 0.5)  # 2 s ahead: within the jump limit
     assert feed(recognizer, [T0 + 2.0]) == []
-    assert recognizer.status().health == Health.ERROR and 'clocks disagree' in recognizer.last_reason
+    assert (
+        recognizer.status().health == Health.ERROR and 'clocks disagree' in recognizer.last_reason
+    )
 
 
 def test_malformed_and_out_of_order_samples_are_rejected_and_counted(model):
@@ -167,18 +212,23 @@ def test_malformed_and_out_of_order_samples_are_rejected_and_counted(model):
     assert recognizer.push_pose('left', t, (0, 0, 0), (0, 0, 0, 0)) is None
     assert recognizer.push_pose('left', t, (0, 0, 0), (0, 0, 0, 2.0)) is None
     assert recognizer.push_pose('left', float('inf'), (0, 0, 0), IDENTITY) is None
-    assert recognizer.push_pose('left', t, (1e6, 0, 0), IDENTITY) is None       # a million metres away
-    assert recognizer.push_pose('left', t, (300.0, 0, 0), IDENTITY) is None     # millimetres
+    assert recognizer.push_pose('left', t, (1e6, 0, 0), IDENTITY) is None  # a million metres away
+    assert recognizer.push_pose('left', t, (300.0, 0, 0), IDENTITY) is None  # millimetres
     for reading in (float('nan'), float('inf'), -float('inf'), 1e9, -1e9, 1.5):
         assert recognizer.push_gripper('left', t, reading) is False
-    assert recognizer.push_gripper('left', t, 1.05) is True                     # within 10 %: clipped, counted
+    assert recognizer.push_gripper('left', t, 1.05) is True  # within 10 %: clipped, counted
     assert recognizer.opening['left'] == 1.0
-    assert recognizer.push_pose('left', T0 + 1.85, (0, 0, 0), IDENTITY) is None  # 0.05 s back: out of order
+    assert (
+        recognizer.push_pose('left', T0 + 1.85, (0, 0, 0), IDENTITY) is None
+    )  # 0.05 s back: out of order
     counts = recognizer.counts
     assert counts['rejected_nonfinite_left_pose'] == 2
     assert counts['rejected_non_unit_quaternion_left_pose'] == 2
     assert counts['rejected_implausible_position_left_pose'] == 2
-    assert counts['rejected_nonfinite_left_gripper'] == 3 and counts['rejected_out_of_range_left_gripper'] == 3
+    assert (
+        counts['rejected_nonfinite_left_gripper'] == 3
+        and counts['rejected_out_of_range_left_gripper'] == 3
+    )
     assert counts['clipped_left_gripper'] == 1
     assert counts['rejected_out_of_order_left_pose'] == 1
     assert counts['resets'] == 0 and counts['classified'] == before
@@ -189,7 +239,9 @@ def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(model):
     recognizer = OnlineRecognizer(model)
     feed(recognizer, np.round(T0 + np.arange(0, 4.0, 0.05), 3))
     for i, stamp in enumerate(np.round(T0 + np.arange(4.0, 6.0, 0.05), 3)):
-        feed(recognizer, [stamp], arms=('left',) if 1 <= i <= 3 else ('left', 'right'))   # 3 right samples lost
+        feed(
+            recognizer, [stamp], arms=('left',) if 1 <= i <= 3 else ('left', 'right')
+        )  # 3 right samples lost
     counts = recognizer.counts
     assert (counts['gaps_right_pose'], counts['missing_right_pose']) == (1, 3)
     assert (counts['gaps_right_gripper'], counts['missing_right_gripper']) == (1, 3)
@@ -198,7 +250,9 @@ def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(model):
 
 
 @pytest.mark.parametrize('which', ['model', 'extra_windows_model'])
-def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, which, request, tmp_path):
+def test_online_features_equal_the_training_rows_on_a_real_trial(
+    real_trial, which, request, tmp_path
+):
     """Training and inference share one feature path: replaying a real trial reproduces its rows."""
     model = request.getfixturevalue(which)
     write_bag(real_trial, tmp_path / 'bag')
@@ -228,23 +282,34 @@ def test_online_features_equal_the_training_rows_on_a_real_trial(real_trial, whi
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
 
 
-def test_extra_windows_wait_only_for_the_main_window_and_buffers_hold_the_longest(extra_windows_model):
+def test_extra_windows_wait_only_for_the_main_window_and_buffers_hold_the_longest(
+    extra_windows_model,
+):
     recognizer = OnlineRecognizer(extra_windows_model)
     results = feed(recognizer, T0 + np.arange(0, 3.0, 0.1))
-    assert results[0].stamp == pytest.approx(T0 + 1.5)      # the 6 s context does not delay the first label
+    assert results[0].stamp == pytest.approx(
+        T0 + 1.5
+    )  # the 6 s context does not delay the first label
     assert recognizer.buffers['left'].capacity >= 6.5 * 1000
 
 
-def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_raw_label(model, yumi):
+def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_raw_label(
+    model, yumi
+):
     from dataclasses import replace as with_field
+
     from desk_ros.decoder import learn_task_model
+
     with pytest.raises(ValueError, match='no task model'):
         OnlineRecognizer(model, decode=True)
-    decoded = OnlineRecognizer(with_field(model, manifest=with_field(model.manifest,
-                                                                     task_model=learn_task_model(yumi.trials, 7))))
+    decoded = OnlineRecognizer(
+        with_field(
+            model, manifest=with_field(model.manifest, task_model=learn_task_model(yumi.trials, 7))
+        )
+    )
     plain = OnlineRecognizer(model)
     assert decoded.decoder is not None and plain.decoder is None
     a, b = feed(decoded, T0 + np.arange(0, 4.0, 0.1)), feed(plain, T0 + np.arange(0, 4.0, 0.1))
-    assert [r.raw_index for r in a] == [r.index for r in b]           # the classifier's own label survives
+    assert [r.raw_index for r in a] == [r.index for r in b]  # the classifier's own label survives
     assert all(r.probabilities.sum() == pytest.approx(1.0) for r in a)
     assert all(r.raw_index == r.index for r in b)

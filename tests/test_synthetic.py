@@ -1,4 +1,5 @@
 """Synthetic recordings are written in each robot's native files and read back as trials."""
+
 import numpy as np
 import pytest
 

@@ -1,5 +1,7 @@
 """The offline tools under bad input: a message that names the file and what is wrong, never a traceback,
-an exit code that says whether everything, part or nothing was done, and nothing good lost."""
+an exit code that says whether everything, part or nothing was done, and nothing good lost.
+"""
+
 import shutil
 
 import pytest
@@ -21,7 +23,9 @@ def folder(desk_root, tmp_path):
     return out
 
 
-def test_convert_with_one_arm_file_missing_skips_that_trial_by_name_and_exits_1(folder, tmp_path, capsys):
+def test_convert_with_one_arm_file_missing_skips_that_trial_by_name_and_exits_1(
+    folder, tmp_path, capsys
+):
     (folder / 'S2_T2_yumi_right.txt').unlink()
     assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 1
     err = capsys.readouterr().err
@@ -40,8 +44,8 @@ def test_a_zero_rotation_matrix_is_refused_with_file_and_line(folder, tmp_path, 
     path = folder / 'S2_T1_yumi_left.txt'
     lines = path.read_text().splitlines()
     fields = lines[9].split(',')
-    fields[-9:-1] = ['0'] * 8                           # the 3x3 rotation of line 10 (its first entry
-    fields[-10] = fields[-10].rpartition('-')[0] + '-0.0'   # is glued to z in these files)
+    fields[-9:-1] = ['0'] * 8  # the 3x3 rotation of line 10 (its first entry
+    fields[-10] = fields[-10].rpartition('-')[0] + '-0.0'  # is glued to z in these files)
     lines[9] = ','.join(fields)
     path.write_text('\n'.join(lines) + '\n')
     assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 2
@@ -56,20 +60,47 @@ def test_evaluate_scores_every_good_bag_and_names_each_bad_one(folder, tmp_path,
     shutil.copytree(good, truncated)
     shutil.copytree(good, no_metadata)
     mcap = next(truncated.glob('*.mcap'))
-    mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
+    mcap.write_bytes(mcap.read_bytes()[: len(mcap.read_bytes()) // 2])
     (no_metadata / 'metadata.yaml').write_text('rosbag2_bagfile_information: [broken\n')
     out = tmp_path / 'report'
-    assert evaluate_main([str(good), str(truncated), str(no_metadata), '--mode', 'offline', '--out', str(out)]) == 1
+    assert (
+        evaluate_main(
+            [str(good), str(truncated), str(no_metadata), '--mode', 'offline', '--out', str(out)]
+        )
+        == 1
+    )
     err = capsys.readouterr().err
-    assert 'Traceback' not in err and f'{truncated}: cannot read the bag' in err and f'{no_metadata}:' in err
+    assert (
+        'Traceback' not in err
+        and f'{truncated}: cannot read the bag' in err
+        and f'{no_metadata}:' in err
+    )
     report = (out / 'evaluation.md').read_text()
     assert '| yumi_S2_T1 offline' in report and '## Bags not evaluated (2)' in report
 
 
-def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_model(folder, tmp_path, capsys):
+def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_model(
+    folder, tmp_path, capsys
+):
     model = tmp_path / 'one.json'
-    assert train_main(['--data', str(folder.parent), '--out', str(tmp_path / 'report'), '--classifiers',
-                       'extra_trees', '--protocols', 'sequence', 'online', '--model', str(model)]) == 0
+    assert (
+        train_main(
+            [
+                '--data',
+                str(folder.parent),
+                '--out',
+                str(tmp_path / 'report'),
+                '--classifiers',
+                'extra_trees',
+                '--protocols',
+                'sequence',
+                'online',
+                '--model',
+                str(model),
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert 'not run: online needs two subjects (leave-one-subject-out)' in err
     assert model.is_file()

@@ -1,14 +1,15 @@
 """Readers of every DESK robot's native files, and discovery of trials in a folder."""
+
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
 from typing import Optional
 
+from desk_ros.errors import DeskError
 from desk_ros.readers import dvrk, taurus, taurus_sim, yumi
 from desk_ros.readers.annotations import read_frame_times, read_segments
-from desk_ros.errors import DeskError
 from desk_ros.readers.format import RobotFormat
 from desk_ros.trial import ARMS, DeskFormatError, LoadReport, Trial
 
@@ -40,7 +41,9 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
     if annotation.exists():
         frame_times_path = Path(folder) / FRAME_TIMES_FILE.format(subject=subject, trial=trial)
         if not frame_times_path.exists():
-            raise DeskFormatError(annotation, None, f'annotations need {frame_times_path.name} beside them')
+            raise DeskFormatError(
+                annotation, None, f'annotations need {frame_times_path.name} beside them'
+            )
         segments = read_segments(annotation, read_frame_times(frame_times_path, report), report)
         sources += [str(annotation), str(frame_times_path)]
     else:
@@ -59,7 +62,11 @@ def detect_robot(folder: Path) -> str:
         if any(Path(folder).rglob('*' + suffix)):
             found.add(robot)
     if len(found) != 1:
-        what = 'no DESK arm files' if not found else f'files of several robots ({", ".join(sorted(found))})'
+        what = (
+            'no DESK arm files'
+            if not found
+            else f'files of several robots ({", ".join(sorted(found))})'
+        )
         raise DeskFormatError(folder, None, f'{what}; name the robot')
     return found.pop()
 
@@ -87,11 +94,16 @@ def load_folder(folder: Path, robot: Optional[str] = None, progress=None) -> Fol
     result = FolderLoad(robot)
     keys = sorted(candidates, key=lambda k: (str(k[0]), _natural(k[1]), _natural(k[2])))
     for done, (parent, subject, trial) in enumerate(keys, start=1):
-        missing = [str(fmt.arm_path(parent, subject, trial, arm)) for arm in ARMS
-                   if not fmt.arm_path(parent, subject, trial, arm).exists()]
+        missing = [
+            str(fmt.arm_path(parent, subject, trial, arm))
+            for arm in ARMS
+            if not fmt.arm_path(parent, subject, trial, arm).exists()
+        ]
         if missing:
-            result.report.count('trials_missing_kinematics',
-                                note=f'{subject}_{trial}: no kinematics ({", ".join(missing)})')
+            result.report.count(
+                'trials_missing_kinematics',
+                note=f'{subject}_{trial}: no kinematics ({", ".join(missing)})',
+            )
         else:
             loaded = read_trial(fmt, parent, subject, trial)
             result.report.merge(loaded.report)

@@ -1,4 +1,5 @@
 """Surgeme annotations: ``start_frame end_frame Sk outcome`` over a colour video."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,10 +30,14 @@ def _outcome(text: str, path: Path, number: int, report: LoadReport) -> bool:
         return text == 'True'
     lowered = text.lower()
     if lowered in ('ture', 'treu', 'true', 'tru', 't'):
-        report.count('outcome_typos_repaired', note=f'{path}:{number}: outcome {text!r} read as True')
+        report.count(
+            'outcome_typos_repaired', note=f'{path}:{number}: outcome {text!r} read as True'
+        )
         return True
     if lowered in ('flase', 'fasle', 'false', 'fals', 'f'):
-        report.count('outcome_typos_repaired', note=f'{path}:{number}: outcome {text!r} read as False')
+        report.count(
+            'outcome_typos_repaired', note=f'{path}:{number}: outcome {text!r} read as False'
+        )
         return False
     raise DeskFormatError(path, number, f'outcome must be True or False, found {text!r}')
 
@@ -47,23 +52,35 @@ def read_segments(path: Path, frame_times: np.ndarray, report: LoadReport) -> li
     for number, line in numbered_lines(path, report):
         fields = split_fields(line, None)
         if len(fields) != 4:
-            raise DeskFormatError(path, number, f'expected "start end Sk outcome", found {len(fields)} fields')
+            raise DeskFormatError(
+                path, number, f'expected "start end Sk outcome", found {len(fields)} fields'
+            )
         start, end = (int(v) for v in to_floats(fields[:2], path, number))
         surgeme = fields[2]
         if surgeme not in SURGEMES:
             raise DeskFormatError(path, number, f'unknown surgeme {surgeme!r} (S1..S7)')
         if not 1 <= start <= end <= len(frame_times):
-            raise DeskFormatError(path, number, f'frames {start}..{end} outside 1..{len(frame_times)} '
-                                                f'of the colour time stamps')
-        segments.append(Segment(surgeme, float(frame_times[start - 1]), float(frame_times[end - 1]),
-                                _outcome(fields[3], path, number, report), number))
+            raise DeskFormatError(
+                path,
+                number,
+                f'frames {start}..{end} outside 1..{len(frame_times)} of the colour time stamps',
+            )
+        segments.append(
+            Segment(
+                surgeme,
+                float(frame_times[start - 1]),
+                float(frame_times[end - 1]),
+                _outcome(fields[3], path, number, report),
+                number,
+            )
+        )
     for before, after in zip(segments, segments[1:]):
         if after.start < before.end:
             report.count('overlapping_segments')
         elif after.start > before.end:
             report.count('gaps_between_segments')
     for i, seg in enumerate(segments):
-        if not seg.passed and any(s.surgeme == seg.surgeme for s in segments[i + 1:i + 4]):
+        if not seg.passed and any(s.surgeme == seg.surgeme for s in segments[i + 1 : i + 4]):
             report.count('failed_attempts_retried')
     report.count('segments', len(segments))
     return segments

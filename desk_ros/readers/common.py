@@ -1,8 +1,9 @@
 """Line-level parsing shared by every DESK reader."""
+
 from __future__ import annotations
 
-import re
 from pathlib import Path
+import re
 from typing import Callable, Iterator, Optional
 
 import numpy as np
@@ -46,13 +47,20 @@ def to_floats(fields: list[str], path: Path, number: int) -> list[float]:
         try:
             values.append(float(field))
         except ValueError:
-            raise DeskFormatError(path, number, f'field {index} is not a number: {field!r}') from None
+            raise DeskFormatError(
+                path, number, f'field {index} is not a number: {field!r}'
+            ) from None
     return values
 
 
-def read_table(path: Path, separator: Optional[str], width: int, report: LoadReport,
-               fix: Optional[Callable[[list[str], Path, int], list[str]]] = None,
-               text_last: bool = False) -> tuple[np.ndarray, list[str], np.ndarray]:
+def read_table(
+    path: Path,
+    separator: Optional[str],
+    width: int,
+    report: LoadReport,
+    fix: Optional[Callable[[list[str], Path, int], list[str]]] = None,
+    text_last: bool = False,
+) -> tuple[np.ndarray, list[str], np.ndarray]:
     """Read a table of ``width`` columns, all numeric unless ``text_last``.
 
     ``fix`` may repair a row's fields before the width is checked. Returns
@@ -94,13 +102,21 @@ def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarr
             latest = stamp
     repeated = np.count_nonzero(~keep & np.isin(time, time[keep]))
     report.count('repeated_timestamp_rows_dropped', int(repeated))
-    report.count('backward_timestamp_rows_dropped', int(np.count_nonzero(~keep) - repeated),
-                 note=f'{path}: time stamps went back' if np.count_nonzero(~keep) > repeated else None)
+    report.count(
+        'backward_timestamp_rows_dropped',
+        int(np.count_nonzero(~keep) - repeated),
+        note=f'{path}: time stamps went back' if np.count_nonzero(~keep) > repeated else None,
+    )
     return np.flatnonzero(keep)
 
 
-def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray],
-               path: Path, report: LoadReport) -> ArmSeries:
+def arm_series(
+    time: np.ndarray,
+    frame: np.ndarray,
+    joints: Optional[np.ndarray],
+    path: Path,
+    report: LoadReport,
+) -> ArmSeries:
     """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase.
 
     Gaps in the kept stamps (samples the recording lacks) are counted, by
@@ -111,11 +127,14 @@ def arm_series(time: np.ndarray, frame: np.ndarray, joints: Optional[np.ndarray]
     gaps, missing = count_gaps(time[keep])
     report.count('sampling_gaps', gaps)
     report.count('samples_missing_in_gaps', missing)
-    return ArmSeries(time=time[keep], frame=frame[keep],
-                     joints=None if joints is None else joints[keep])
+    return ArmSeries(
+        time=time[keep], frame=frame[keep], joints=None if joints is None else joints[keep]
+    )
 
 
-ROTATION_TOLERANCE = 0.1   # largest |R R^T - I| entry and |det R - 1| of a matrix taken for a rotation
+ROTATION_TOLERANCE = (
+    0.1  # largest |R R^T - I| entry and |det R - 1| of a matrix taken for a rotation
+)
 
 
 def check_rotations(rot: np.ndarray, path: Path, numbers: np.ndarray) -> None:
@@ -125,5 +144,9 @@ def check_rotations(rot: np.ndarray, path: Path, numbers: np.ndarray) -> None:
     bad = (error > ROTATION_TOLERANCE) | (np.abs(det - 1.0) > ROTATION_TOLERANCE)
     if bad.any():
         first = int(np.argmax(bad))
-        raise DeskFormatError(path, int(numbers[first]), f'not a rotation matrix (determinant {det[first]:.3g}, '
-                                                         f'{int(bad.sum())} such rows in the file)')
+        raise DeskFormatError(
+            path,
+            int(numbers[first]),
+            f'not a rotation matrix (determinant {det[first]:.3g}, '
+            f'{int(bad.sum())} such rows in the file)',
+        )

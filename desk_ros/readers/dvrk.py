@@ -1,4 +1,5 @@
 """da Vinci Research Kit logs: ``time, j1..j6, qx qy qz qw, x y z, jaw`` (m, rad)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -20,7 +21,11 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     norms = np.linalg.norm(values[:, 7:11], axis=1)
     bad = np.abs(norms - 1.0) > ROTATION_TOLERANCE
     if bad.any():
-        raise DeskFormatError(path, int(numbers[bad.argmax()]), f'not a unit quaternion (norm {norms[bad.argmax()]:.3g})')
+        raise DeskFormatError(
+            path,
+            int(numbers[bad.argmax()]),
+            f'not a unit quaternion (norm {norms[bad.argmax()]:.3g})',
+        )
     opening, outside = normalise_opening(values[:, 14], JAW_CLOSED, JAW_OPEN)
     report.count('gripper_readings_clipped', outside)
     frame = common_frame(values[:, 11:14], matrix_from_quaternion(values[:, 7:11]), opening)

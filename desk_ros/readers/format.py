@@ -1,4 +1,5 @@
 """What a reader must know about one robot's native files."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,4 +1,5 @@
 """SRI Taurus II logs: 20 space-separated columns, micro-units, gripper 30..100."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,8 +30,10 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
 
 FORMAT = RobotFormat(
     robot='taurus',
-    arm_files={'left': '{subject}_{trial}_left_kinematics.txt',
-               'right': '{subject}_{trial}_right_kinematics.txt'},
+    arm_files={
+        'left': '{subject}_{trial}_left_kinematics.txt',
+        'right': '{subject}_{trial}_right_kinematics.txt',
+    },
     read_arm=read_arm,
     nominal_rate_hz=250.0,
     description='SRI Taurus II: rotation x1e6, microns, gripper 30 (closed) to 100 (open)',

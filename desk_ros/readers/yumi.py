@@ -1,8 +1,9 @@
 """ABB YuMi logs: ``time, 7 joints (deg), x y z (m), 3x3 rotation, True/False``."""
+
 from __future__ import annotations
 
-import re
 from pathlib import Path
+import re
 
 import numpy as np
 
@@ -26,9 +27,13 @@ def split_glued(fields: list[str], path: Path, number: int) -> list[str]:
         return fields
     match = _GLUED.match(fields[GLUED_COLUMN])
     if match is None:
-        raise DeskFormatError(path, number, f'20 fields and field {GLUED_COLUMN + 1} '
-                                            f'({fields[GLUED_COLUMN]!r}) is not two glued numbers')
-    return fields[:GLUED_COLUMN] + [match.group(1), match.group(2)] + fields[GLUED_COLUMN + 1:]
+        raise DeskFormatError(
+            path,
+            number,
+            f'20 fields and field {GLUED_COLUMN + 1} '
+            f'({fields[GLUED_COLUMN]!r}) is not two glued numbers',
+        )
+    return fields[:GLUED_COLUMN] + [match.group(1), match.group(2)] + fields[GLUED_COLUMN + 1 :]
 
 
 def read_arm(path: Path, report: LoadReport) -> ArmSeries:
@@ -46,7 +51,9 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     closed = np.empty(len(gripper))
     for i, state in enumerate(gripper):
         if state not in ('True', 'False'):
-            raise DeskFormatError(path, int(numbers[i]), f'gripper must be True or False, found {state!r}')
+            raise DeskFormatError(
+                path, int(numbers[i]), f'gripper must be True or False, found {state!r}'
+            )
         closed[i] = state == 'True'
     rot = values[:, 11:20].reshape(-1, 3, 3)
     check_rotations(rot, path, numbers)
@@ -56,7 +63,10 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
 
 FORMAT = RobotFormat(
     robot='yumi',
-    arm_files={'left': '{subject}_{trial}_yumi_left.txt', 'right': '{subject}_{trial}_yumi_right.txt'},
+    arm_files={
+        'left': '{subject}_{trial}_yumi_left.txt',
+        'right': '{subject}_{trial}_yumi_right.txt',
+    },
     read_arm=read_arm,
     nominal_rate_hz=8.5,
     description='ABB YuMi: metres, rotation matrix, joints in degrees, gripper True (closed) / False',
