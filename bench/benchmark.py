@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """desk_ros benchmark: per-frame inference, end to end over DDS, offline replay.
 
 Every comparison runs side by side in this one run and is printed as one
@@ -68,7 +70,7 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
 def sklearn_counterpart(
     trials: list, model: RecognitionModel, work: Path
 ) -> tuple[RecognitionModel, Path]:
-    """The shipped model run by scikit-learn: its recipe retrained here (model files hold no estimator).
+    """Retrain the shipped model's recipe for scikit-learn (model files hold no estimator).
 
     Also writes the same forest as skl2onnx exports it, with every zero leaf
     weight kept (the shipped graph before it was compacted); returns its path.
@@ -150,7 +152,7 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
 def extra_windows_cost(
     trials: list, bags: list, shipped: RecognitionModel, work: Path, min_frames: int, rows: list
 ) -> Optional[Path]:
-    """Per frame on onnxruntime, the shipped features against the same model with its main window only.
+    """Time per frame on onnxruntime: the shipped features against its main window alone.
 
     The baseline is trained here on the same trials with the extra windows
     left out, so the two differ only in the features; their frames are timed
@@ -200,7 +202,7 @@ def extra_windows_cost(
 
 
 def timed_in_turn(bags: list, models: dict, min_frames: int) -> dict:
-    """Milliseconds per labelled frame of each model, the models timed in turn bag by bag (the machine drifts)."""
+    """Milliseconds per labelled frame of each model, timed in turn per bag (machines drift)."""
     samples = {name: [] for name in models}
     for contents in bags:
         for name, model in models.items():
@@ -254,7 +256,7 @@ def offline_replay(contents, path: Path, models: list, rows: list) -> None:
 
 
 def footprint(models: dict, rounds: int, rows: list) -> None:
-    """Resident memory of a fresh process at each start-up stage (bench/footprint.py), models in turn."""
+    """RSS of a fresh process after each start-up stage (bench/footprint.py), models in turn."""
     results = {name: [] for name in models}
     for _ in range(rounds):
         for name, path in models.items():
@@ -272,7 +274,8 @@ def footprint(models: dict, rounds: int, rows: list) -> None:
         steps = ', '.join(f'{s} {median[s]:.0f}' for s in stages)
         rows.append(
             {
-                'benchmark': 'footprint of a fresh process, RSS MB after each start-up stage (median)',
+                'benchmark': 'footprint of a fresh process, RSS MB after each start-up stage '
+                '(median)',
                 'variant': f'{name}: {steps}',
                 'rss_mb': median[stages[-1]],
                 'seconds': float(np.median([r['import_and_load_s'] for r in runs])),
@@ -286,7 +289,7 @@ def _model_files(manifest: Path) -> list:
 
 
 def wait_until_ready(node: subprocess.Popen, timeout: float = 60.0) -> float:
-    """Seconds from now until the node logs that it loaded its model (subscriptions are up then)."""
+    """Seconds until the node logs that it loaded its model (its subscriptions are up then)."""
     started = time.monotonic()
     while time.monotonic() - started < timeout:
         line = node.stderr.readline()
@@ -306,7 +309,7 @@ def end_to_end(
     rows: list,
     name: str = 'shipped',
 ) -> None:
-    """The installed node driven over DDS by a separate publisher process; ``name`` says which model."""
+    """Run the installed node, driven over DDS by a publisher process; ``name`` names the model."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     node = subprocess.Popen(
         recognizer_command(model, parameters),
@@ -333,7 +336,7 @@ def end_to_end(
         cpu1, rss1, t1 = sum(process.cpu_times()[:2]), process.memory_info().rss, time.monotonic()
     finally:
         stop_node(node)
-    lines = [l for l in out.splitlines() if l.startswith('{')]
+    lines = [line for line in out.splitlines() if line.startswith('{')]
     if not lines:
         raise SystemExit(f'the driver printed no result:\n{out}\n{err}\n{node.stderr.read()}')
     result = json.loads(lines[-1])
@@ -451,8 +454,8 @@ def main(argv=None) -> int:
         print(f'benchmark: {exc}', file=sys.stderr)
         return 2
     print(
-        f'machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; '
-        f'model {model}',
+        f'machine: {platform.machine()}, {os.cpu_count()} cores, Python '
+        f'{platform.python_version()}; model {model}',
         flush=True,
     )
 
@@ -492,7 +495,8 @@ def main(argv=None) -> int:
             if baseline is not None:
                 nodes['baseline, main window only'] = baseline
             for rate, parameters in ((100.0, {}), (1000.0, {'trigger': 'rate', 'rate_hz': 100.0})):
-                # the compared models only at 100 Hz: the footprint and latency rows are what they are for
+                # the compared models only at 100 Hz: the footprint and latency rows are what they
+                # are for
                 runs = dict(nodes, **(compare if rate == 100.0 else {}))
                 for _ in range(args.dds_rounds):  # the models in turn: the machine drifts
                     for name, path in runs.items():

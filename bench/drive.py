@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark driver: publishes both arms' poses and grippers at a fixed rate and times the labels.
 
 Run as its own process by ``bench/benchmark.py``. Stamps are the publish
@@ -28,9 +30,8 @@ from std_msgs.msg import Header
 from desk_ros.recognizer import per_topic, stamp_key
 
 ARMS = ('left', 'right')
-STALL_S = (
-    0.01  # later than this, missed ticks are skipped (shorter lateness is caught up, as before)
-)
+# later than this, missed ticks are skipped (shorter lateness is caught up, as before)
+STALL_S = 0.01
 
 
 def main() -> int:

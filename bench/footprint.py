@@ -1,4 +1,6 @@
-"""Footprint probe: resident memory of a fresh process after each start-up stage of the recognizer, as JSON.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Footprint probe: resident memory of a fresh process after each start-up stage, as JSON.
 
     python bench/footprint.py MODEL.json
 

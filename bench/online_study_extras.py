@@ -1,4 +1,6 @@
-"""Figures behind the README's online-study remarks: seeds, other extra windows, subject S6's annotations.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Figures behind the README's online-study remarks: seeds, extra windows, S6's annotations.
 
 Leave-one-subject-out on the real YuMi files, through the training
 report's own study (:func:`desk_ros.online_study.run_study`), decoded with
@@ -23,7 +25,8 @@ from desk_ros.train import DEFAULT_ONLINE
 
 DEFAULT_DESK = Path(__file__).resolve().parent.parent.parent / 'shared' / 'desk' / 'yumi'
 SEEDS = (0, 1, 2)
-# each replaces one of the shipped extra windows (8 s, 4 coef context; 0.5 s, 4 coef), the other kept
+# each replaces one of the shipped extra windows (8 s, 4 coef context; 0.5 s, 4 coef), the other
+# kept
 OTHER_CONTEXTS = ((5.0, 4), (12.0, 4), (16.0, 4), (8.0, 2), (8.0, 8))
 OTHER_SHORT_WINDOWS = ((0.25, 2), (0.3, 3), (0.5, 2), (0.5, 6), (0.75, 4), (1.0, 6))
 GAP_S = 0.1
@@ -75,7 +78,8 @@ def main(argv=None) -> int:
     base = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(trials))
     context, short = base.extra_windows
     print(
-        f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), frame accuracy %',
+        f'{len(trials)} annotated trials in {args.desk}; leave-one-subject-out, decoded (w=1), '
+        'frame accuracy %',
         flush=True,
     )
     for windows in ((), (context,), (context, short)):

@@ -1,4 +1,6 @@
-"""Soak and overload benchmark: the installed node under minutes of steady input, a burst and a 2 kHz phase.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Soak and overload benchmark: the node under minutes of steady input, a burst and 2 kHz.
 
 The node runs as its own process (the shipped model, queue depth 5); this
 script publishes both arms' poses and grippers on its own DDS domain
@@ -92,7 +94,7 @@ class Driver:
             self.executor.spin_once(timeout_sec=0.01)
 
     def counts(self) -> dict:
-        """The node's cumulative counts from its newest diagnostics."""
+        """Return the node's cumulative counts from its newest diagnostics."""
         self.spin(1.5)
         status = self.diagnostics[-1].status[0]
         return {kv.key: kv.value for kv in status.values} | {'_message': status.message}

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 files of DESK trials: writing (conversion) and reading (replay).
 
 Topics (DESIGN.md): ``/desk/{left,right}/pose`` (PoseStamped) and
@@ -104,7 +106,7 @@ def _string(text: str):
 
 
 def trial_metadata(trial: Trial) -> dict:
-    """What a replay needs to know about where a bag came from."""
+    """Return what a replay needs to know about where a bag came from."""
     return {
         'robot': trial.robot,
         'subject': trial.subject,

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The classifiers the study compares, with the settings this project uses."""
 
 from __future__ import annotations
@@ -20,19 +22,21 @@ EXTRA_TREES = 60
 
 
 def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
-    """A fresh, unfitted classifier; trees use ``n_jobs`` to train."""
+    """Return a fresh, unfitted classifier; trees use ``n_jobs`` to train."""
     if name == 'rf':
         return RandomForestClassifier(
             n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
         )
     if name == 'extra_trees':
-        # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README, Benchmark);
-        # leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of three seeds)
+        # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README,
+        # Benchmark); leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of
+        # three seeds)
         return ExtraTreesClassifier(
             n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
         )
     if name == 'svm':
-        # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn 1.9)
+        # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn
+        # 1.9)
         return make_pipeline(
             StandardScaler(),
             CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3, ensemble=False),
@@ -48,14 +52,14 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
 
 
 def single_threaded(model):
-    """The model set to predict on one thread (per-row calls are slower with more)."""
+    """Set the model to predict on one thread (per-row calls are slower with more)."""
     if hasattr(model, 'n_jobs'):
         model.set_params(n_jobs=1)
     return model
 
 
 class SklearnPredictor:
-    """A fitted scikit-learn classifier as a :class:`desk_ros.model.Predictor` over ``n_classes`` classes.
+    """A fitted scikit-learn classifier as a :class:`desk_ros.model.Predictor`.
 
     For comparisons with the ONNX graph (benchmark, tests) only: the
     recognizer loads models from their files, which never hold an estimator.

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros convert``: DESK recordings to one rosbag2 per trial."""
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from desk_ros.readers import FORMATS, FolderLoad, load_folder
 
 
 def bag_name(trial) -> str:
-    """The bag folder name of a trial: ``<robot>_<subject>_<trial>``."""
+    """Return the bag folder name of a trial: ``<robot>_<subject>_<trial>``."""
     return f'{trial.robot}_{trial.subject}_{trial.trial}'
 
 
@@ -65,7 +67,8 @@ def main(argv=None) -> int:
     for summary in summaries:
         print(summary.text())
     print(
-        f'{len(summaries)} bags written to {args.output}; reader report:\n{loaded.report.summary()}'
+        f'{len(summaries)} bags written to {args.output}; reader report:\n'
+        f'{loaded.report.summary()}'
     )
     for note in loaded.report.notes:
         print(f'convert: {note}', file=sys.stderr)

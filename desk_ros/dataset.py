@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Labelled feature matrices of the study's three protocols, built from trials.
 
 - ``sequence``: one row per annotated segment, resampled over its span;
@@ -40,7 +42,7 @@ class Dataset:
         return len(self.labels)
 
     def subset(self, mask: np.ndarray) -> 'Dataset':
-        """The rows where ``mask`` holds."""
+        """Return the rows where ``mask`` holds."""
         return Dataset(
             self.features[mask], self.labels[mask], self.subjects[mask], self.trials[mask]
         )
@@ -98,7 +100,7 @@ def build(trials: list, protocol: str, spec: FeatureSpec, stride: int = 1) -> Da
 
 
 def fingerprint(trials: list) -> str:
-    """A short hash of the trials' samples and annotations: which data a model saw."""
+    """Return a short hash of the trials' samples and annotations: which data a model saw."""
     digest = hashlib.sha256()
     for trial in sorted(trials, key=lambda t: t.name):
         digest.update(trial.name.encode())

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Causal task-aware decoding: a forward filter over surgeme states.
 
 A peg transfer runs its surgemes in a known order, with failed attempts
@@ -29,23 +31,24 @@ class TaskModel:
     transitions: np.ndarray  # (k, k): P(next segment is j | segment i ends)
     mean_duration: np.ndarray  # (k,) seconds
     stages: np.ndarray  # (k,) sub-states per surgeme
-    occupancy: (
-        np.ndarray
-    )  # (k,) share of annotated time: the belief of a decoder that knows nothing yet
+    # (k,) share of annotated time: the belief of a decoder that knows nothing yet
+    occupancy: np.ndarray
     weight: float = 1.0  # exponent on the classifier's probabilities
     segments: int = 0
 
     def describe(self, classes: tuple) -> list:
         """Lines for a model card."""
         lines = [
-            f'- learned from {self.segments} annotated segments; exponent on the classifier probabilities {self.weight:g}'
+            f'- learned from {self.segments} annotated segments; exponent on the classifier '
+            f'probabilities {self.weight:g}'
         ]
         for i, c in enumerate(classes):
             nxt = ', '.join(
                 f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05
             )
             lines.append(
-                f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: {nxt}'
+                f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: '
+                f'{nxt}'
             )
         return lines
 
@@ -86,7 +89,7 @@ def learn_task_model(
 
 
 def held_out_task_models(trials: list, n_classes: int, weight: float = 1.0) -> dict:
-    """Subject -> the task model learned from every other subject's trials (for leave-one-subject-out)."""
+    """Map each subject to the task model learned from every other subject's trials."""
     subjects = sorted({t.subject for t in trials if t.segments})
     return {
         s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight)
@@ -95,7 +98,7 @@ def held_out_task_models(trials: list, n_classes: int, weight: float = 1.0) -> d
 
 
 class TaskDecoder:
-    """Forward filter: push each frame's class probabilities, get the decoded surgeme probabilities."""
+    """Forward filter: push a frame's class probabilities, get decoded surgeme probabilities."""
 
     def __init__(self, model: TaskModel):
         self.model = model
@@ -104,9 +107,8 @@ class TaskDecoder:
         self.first = np.concatenate([[0], np.cumsum(stages)[:-1]])
         self.last = self.first + stages - 1
         self.rate = (stages / model.mean_duration)[self.owner]
-        self.inner = np.setdiff1d(
-            np.arange(len(self.owner)), self.last
-        )  # stages followed by a stage
+        # stages followed by a stage
+        self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
         self.reset()
@@ -117,7 +119,7 @@ class TaskDecoder:
         self.stamp = -np.inf
 
     def predict(self, dt: float) -> np.ndarray:
-        """The belief ``dt`` seconds later, before seeing a frame."""
+        """Return the belief ``dt`` seconds later, before seeing a frame."""
         leave = -np.expm1(-self.rate * dt) * self.belief
         moved = self.belief - leave
         moved[self.inner + 1] += leave[self.inner]
@@ -125,7 +127,7 @@ class TaskDecoder:
         return moved
 
     def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
-        """Decoded surgeme probabilities after a frame stamped ``stamp``."""
+        """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
         dt = stamp - self.stamp
         if self.belief is None or dt > RESTART_GAP_S or dt < 0:
             prior = self.start
@@ -142,7 +144,7 @@ class TaskDecoder:
 
 
 def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
-    """Decoded class indices of one trial's frames, in order (what the recognizer would publish)."""
+    """Decode one trial's frames in order: class indices as the recognizer would publish them."""
     decoder = TaskDecoder(model)
     return np.array(
         [int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64
@@ -150,7 +152,7 @@ def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> n
 
 
 def decode_segments(model: TaskModel, probabilities: np.ndarray) -> np.ndarray:
-    """Labels of one trial's segments, in time order, each from its own probabilities and the segments before it.
+    """Label one trial's segments in time order, each from its probabilities and those before it.
 
     The sequence-wise counterpart of :class:`TaskDecoder`: segment boundaries
     are given, so only the segment-to-segment transitions matter (a causal

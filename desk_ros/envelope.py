@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Is the live input like the training data? Checks against a model's input envelope.
 
 A model's manifest carries its training data's envelope
@@ -35,9 +37,8 @@ from desk_ros.frames import ANGLE_COLUMNS, wrap_near
 RANGE_MARGIN = 0.5  # the training range is widened by this share of its span on each side
 OUTSIDE_SHARE = 0.2  # more than this share of a period's samples outside warns
 CLOSED_BELOW = 0.5  # an opening below this is a closed gripper
-GRIPPER_EVIDENCE_S = (
-    240.0  # seconds of reference-arm input before the inverted-gripper check speaks
-)
+# seconds of reference-arm input before the inverted-gripper check speaks
+GRIPPER_EVIDENCE_S = 240.0
 LONGEST_STEP_S = 1.0  # a longer step between reference samples counts as this long
 STUCK_FACTOR = 1.5
 _ANGLES = slice(ANGLE_COLUMNS[0], ANGLE_COLUMNS[-1] + 1)
@@ -118,26 +119,28 @@ class EnvelopeMonitor:
             self._held[arm] = (opening, stamp)
 
     def warnings(self, newest_stamp: Optional[float]) -> list[str]:
-        """What looks unlike the training data since the last call (range) or overall (grippers)."""
+        """Name what looks unlike training since the last call (range) or overall (grippers)."""
         found = []
         for i in np.flatnonzero(self._seen > 0):
             share = self._outside[i] / self._seen[i]
             if share > OUTSIDE_SHARE:
                 found.append(
-                    f'{self.envelope.channels[i]}: {100 * share:.0f} % of {int(self._seen[i])} samples '
-                    f'outside the training range {self.envelope.low[i]:.3g}..{self.envelope.high[i]:.3g} '
-                    f"(mean {self._sum[i] / self._seen[i]:.3g}; another robot's frame or other units?)"
+                    f'{self.envelope.channels[i]}: {100 * share:.0f} % of {int(self._seen[i])} '
+                    'samples outside the training range '
+                    f'{self.envelope.low[i]:.3g}..{self.envelope.high[i]:.3g} (mean '
+                    f"{self._sum[i] / self._seen[i]:.3g}; another robot's frame or other units?)"
                 )
         self._outside[:], self._seen[:], self._sum[:] = 0, 0, 0
         if self._paired_s >= GRIPPER_EVIDENCE_S:
             share = self._both_closed_s / self._paired_s
             if share > self.inverted_above:
                 found.append(
-                    f'grippers: both read closed {100 * share:.0f} % of the last {self._paired_s:.0f} s, '
-                    f'at most {100 * self.envelope.gripper_both_closed_max:.0f} % in any '
-                    f'training trial (inverted grippers would show '
-                    f'{100 * self.envelope.gripper_both_open_min:.0f} % or more): are gripper_open and '
-                    f'gripper_closed swapped?'
+                    f'grippers: both read closed {100 * share:.0f} % of the last '
+                    f'{self._paired_s:.0f} s, at most '
+                    f'{100 * self.envelope.gripper_both_closed_max:.0f} % in any training trial '
+                    '(inverted grippers would show '
+                    f'{100 * self.envelope.gripper_both_open_min:.0f} % or more): are '
+                    'gripper_open and gripper_closed swapped?'
                 )
         limit = STUCK_FACTOR * self.envelope.gripper_hold_max_s
         for arm in self.arms:
@@ -149,7 +152,8 @@ class EnvelopeMonitor:
                 and newest_stamp - held[1] > limit
             ):
                 found.append(
-                    f'{arm}_gripper: reading {held[0]:.2f} unchanged for {newest_stamp - held[1]:.0f} s, '
-                    f'at most {self.envelope.gripper_hold_max_s:.0f} s in training: stuck?'
+                    f'{arm}_gripper: reading {held[0]:.2f} unchanged for '
+                    f'{newest_stamp - held[1]:.0f} s, at most '
+                    f'{self.envelope.gripper_hold_max_s:.0f} s in training: stuck?'
                 )
         return found

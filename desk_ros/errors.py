@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The one error type of desk_ros: bad input or a request that cannot be met, said in plain words.
 
 Library code raises :class:`DeskError` (or a subclass: ``DeskFormatError``
@@ -13,4 +15,4 @@ DONE, PARTLY_DONE, NOT_DONE = 0, 1, 2
 
 
 class DeskError(ValueError):
-    """Input or a request that desk_ros cannot use; the message names the file, line or field and why."""
+    """Input or a request desk_ros cannot use; the message names the file, line or field."""

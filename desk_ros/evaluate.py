@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros evaluate``: replay bags through the recognizer and score it.
 
 ``--mode offline`` pushes each bag's messages through the OnlineRecognizer
@@ -42,9 +44,8 @@ class Agreement:
     compared: int
     agreeing: int
     live_only: int  # live labels with no offline label at the same stamp
-    input_anomalies: dict = field(
-        default_factory=dict
-    )  # late / out-of-order / dropped input, counted
+    # late / out-of-order / dropped input, counted
+    input_anomalies: dict = field(default_factory=dict)
 
     @property
     def share(self) -> float:
@@ -52,7 +53,7 @@ class Agreement:
 
     @property
     def explained(self) -> bool:
-        """True when every disagreement has counted late, out-of-order or dropped input behind it."""
+        """True when late, out-of-order or dropped input was counted behind each disagreement."""
         return self.agreeing == self.compared or sum(self.input_anomalies.values()) > 0
 
 
@@ -66,9 +67,8 @@ class BagEvaluation:
     offline: dict
     offline_seconds: float
     offline_frames: ReplayResult
-    offline_raw: Optional[dict] = (
-        None  # the classifier's own labels, when the published ones are decoded
-    )
+    # the classifier's own labels, when the published ones are decoded
+    offline_raw: Optional[dict] = None
     live: Optional[dict] = None
     live_result: Optional[LiveResult] = None
     agreement: Optional[Agreement] = None
@@ -76,10 +76,10 @@ class BagEvaluation:
 
 def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     """How often the live node said what the offline replay says at the same stamp."""
-    offline = {stamp_key(s): int(l) for s, l in zip(offline.stamps, offline.labels)}
+    offline = {stamp_key(s): int(label) for s, label in zip(offline.stamps, offline.labels)}
     matched = [
-        (offline[stamp_key(s)], int(l))
-        for s, l in zip(live.stamps, live.labels)
+        (offline[stamp_key(s)], int(label))
+        for s, label in zip(live.stamps, live.labels)
         if stamp_key(s) in offline
     ]
     anomalies = {
@@ -143,7 +143,7 @@ def evaluate_bag(
 
 
 def _missing(counts: dict) -> dict:
-    """The input samples a recognizer counted as missing (gaps in the stamps), per topic; zeros left out."""
+    """Return the input samples counted missing (gaps in the stamps) per topic; zeros left out."""
     return {topic: n for topic, n in sorted(per_topic(counts, 'missing').items()) if n}
 
 
@@ -170,7 +170,8 @@ def write_evaluation(
         f'- model: `{model}`',
         f'- live speed: {speed:g}x real time',
         '',
-        '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | F1@25 | F1@50 |',
+        '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | '
+        'F1@25 | F1@50 |',
         '|---|---|---|---|---|---|---|---|',
     ]
     record = []
@@ -205,22 +206,23 @@ def write_evaluation(
     for r in results:
         lines.append(
             f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording, offline replay '
-            f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected offline: '
-            f"{r.offline['skipped'] or 'none'}; input missing (gaps in the bag's stamps): "
-            f'{r.offline["missing"] or "none"}'
+            f'{r.duration_s / max(r.offline_seconds, 1e-9):.0f}x real time; skipped/rejected '
+            f"offline: {r.offline['skipped'] or 'none'}; input missing (gaps in the bag's "
+            f'stamps): {r.offline["missing"] or "none"}'
         )
         if r.live is not None:
             a = r.agreement
             lat = r.live['latency_ms']
             lines.append(
                 f'  - live: {r.live["labels"]} labels; latency p50 {lat["p50"]:.2f} ms, p95 '
-                f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped {r.live["dropped"]}; '
-                f'input missing per the node {r.live["missing"] or "none"}; '
+                f'{lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped '
+                f'{r.live["dropped"]}; input missing per the node {r.live["missing"] or "none"}; '
                 f'node exit code {r.live["returncode"]}'
             )
             lines.append(
-                f'  - offline and live agree on {a.agreeing}/{a.compared} frames ({100 * a.share:.2f} %); '
-                f'late, out-of-order or dropped input: {a.input_anomalies or "none"}'
+                f'  - offline and live agree on {a.agreeing}/{a.compared} frames '
+                f'({100 * a.share:.2f} %); late, out-of-order or dropped input: '
+                f'{a.input_anomalies or "none"}'
             )
     for mode in ('offline', 'live'):
         pairs = [_truth_and_prediction(r, mode) for r in results if getattr(r, mode) is not None]

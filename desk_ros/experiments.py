@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The study's evaluation protocols over a :class:`~desk_ros.dataset.Dataset`."""
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ def random_splits(
     test_size: float = 0.2,
     tick: Optional[Callable] = None,
 ) -> list:
-    """The study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
+    """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
     results = []
     for seed in range(repeats):
         train_rows, test_rows = train_test_split(

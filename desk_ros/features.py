@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Windows of the common frame and their mapping to classifier features.
 
 Every front (training, offline replay, the live node) calls these same
@@ -71,7 +73,8 @@ class FeatureSpec:
             )
         if self.frames < (1 if self.variant == 'raw' else 2):
             raise ValueError(
-                f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} frames'
+                f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} '
+                'frames'
             )
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
             raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
@@ -79,7 +82,8 @@ class FeatureSpec:
             self.position_scales
         ) != len(POSITION_FEATURE_COLUMNS):
             raise ValueError(
-                f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} values each'
+                f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} '
+                'values each'
             )
         if not all(s > 0 for s in self.position_scales):
             raise ValueError(f'position_scales must be positive, got {self.position_scales}')
@@ -89,8 +93,8 @@ class FeatureSpec:
         for seconds, coefficients in self.extra_windows:
             if self.window_seconds is None or not 0 < seconds != self.window_seconds:
                 raise ValueError(
-                    f'an extra window ({seconds:g} s) needs a main online window of another length '
-                    f'beside it (window_seconds is {self.window_seconds})'
+                    f'an extra window ({seconds:g} s) needs a main online window of another '
+                    f'length beside it (window_seconds is {self.window_seconds})'
                 )
             if self.variant == 'raw' or coefficients < 1:
                 raise ValueError(
@@ -197,7 +201,7 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
 
 
 def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """A copy of ``windows`` (..., channels) with angles wrapped near their centres and positions standardised."""
+    """Copy ``windows`` (..., channels), angles wrapped near their centres, positions scaled."""
     windows = np.array(windows, dtype=float, copy=True)
     windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], np.asarray(spec.angle_centres))
     windows[..., _POSITIONS] = (
@@ -207,7 +211,7 @@ def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
 
 
 def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels) under an rfft variant."""
+    """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels), by variant."""
     n = len(spectrum)
     if spec.coefficients is not None:
         spectrum = spectrum[:, : spec.coefficients]
@@ -228,7 +232,7 @@ def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
 
 
 def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Sequence-wise features: one row per annotated segment in time order, and its surgeme index."""
+    """Sequence-wise features: a row per annotated segment in time order, and its surgeme index."""
     segments = trial.segments_in_order
     starts = np.array([s.start for s in segments])
     ends = np.array([s.end for s in segments])
@@ -247,7 +251,10 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
 
 
 def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """:func:`causal_features` over (time, frame) pairs, left then right; extra windows' features after the main one's."""
+    """Compute :func:`causal_features` at each end, left arm then right, extra windows last.
+
+    Each end is a (time, frame) pair; the extra windows' features follow the main one's.
+    """
     ends = np.asarray(ends, dtype=float)
     parts = spec.windows
     # one interpolation per arm over every window's grid
@@ -257,7 +264,8 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     )
     if len(parts) == 1:
         return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
-    # extra windows need an rfft variant and share the main window's frames and calibration: one FFT for all
+    # extra windows need an rfft variant and share the main window's frames and calibration: one
+    # FFT for all
     spectrum = np.fft.rfft(
         _calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2
     )
@@ -268,7 +276,7 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
 
 
 def domain_calibration(trials: list) -> dict:
-    """A domain's FeatureSpec calibration from its recordings: angle centres, position centres and scales.
+    """Calibrate a domain's FeatureSpec from its recordings: angle and position centres, scales.
 
     Unsupervised (no annotations are read): the circular mean of each
     orientation channel, and the mean and standard deviation of each
@@ -288,7 +296,7 @@ def domain_calibration(trials: list) -> dict:
 
 
 def _circular_centres(trials: list) -> tuple:
-    """The circular mean of each orientation channel over the trials' samples."""
+    """Return the circular mean of each orientation channel over the trials' samples."""
     centres = []
     for arm in ARMS:
         angles = np.concatenate([t.arms[arm].frame[:, 3:6] for t in trials])

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The common kinematic frame: conversions every reader and the node share.
 
 Orientation convention: roll, pitch, yaw are the angles of
@@ -62,7 +64,7 @@ def matrix_from_quaternion(quat: np.ndarray) -> np.ndarray:
 
 
 def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternions (n, 4), x y z w with w >= 0, of rotation matrices (n, 3, 3)."""
+    """Convert rotation matrices (n, 3, 3) to unit quaternions (n, 4), x y z w with w >= 0."""
     rot = np.asarray(rot, dtype=float)
     # Shepperd's method on the symmetric 4x4 matrix, vectorised by taking
     # its dominant eigenvector: exact for orthonormal input, robust otherwise.
@@ -94,7 +96,7 @@ def unwrap_angles(rpy: np.ndarray) -> np.ndarray:
 
 
 def opening_from_reading(raw, closed: float, open_: float):
-    """A gripper reading mapped linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped)."""
+    """Map a gripper reading linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped)."""
     return (np.asarray(raw, dtype=float) - closed) / (open_ - closed)
 
 
@@ -109,6 +111,6 @@ def normalise_opening(raw: np.ndarray, closed: float, open_: float) -> tuple[np.
 
 
 def common_frame(position: np.ndarray, rot: np.ndarray, opening: np.ndarray) -> np.ndarray:
-    """The (n, 7) common frame from positions (m), rotations and openings."""
+    """Build the (n, 7) common frame from positions (m), rotations and openings."""
     rpy = unwrap_angles(rpy_from_matrix(rot))
     return np.column_stack([position, rpy, opening])

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Gaps in a stream of time stamps: where samples went missing.
 
 A robot driver stamps its samples at a steady rate, so a step between two
@@ -18,9 +20,8 @@ import numpy as np
 GAP_FACTOR = 1.75  # a step longer than this many usual steps is a gap (one lost sample makes it 2)
 SMOOTHING = 0.05  # weight of each new ordinary step in the usual step
 RATE_CHANGE_RUN = 3  # this many gaps in a row: the rate itself changed, learn the new step
-WARM_UP_STEPS = (
-    8  # the usual step starts as the median of this many steps (gaps among them are not counted)
-)
+# the usual step starts as the median of this many steps (gaps among them are not counted)
+WARM_UP_STEPS = 8
 
 
 class GapDetector:
@@ -41,7 +42,7 @@ class GapDetector:
         self._first_steps = []
 
     def restart(self) -> None:
-        """Start the stream over (time was re-based): the next stamp opens it, the usual step stays."""
+        """Start the stream over (time was re-based): the next stamp opens it; the step stays."""
         self.last = None
         self._run = 0
 
@@ -95,7 +96,10 @@ class SequenceGaps:
         self.lost = 0
 
     def push(self, sequence: Optional[int]) -> int:
-        """Record the next message's sequence number (None or 0: unknown); returns how many were lost before it."""
+        """Record the next message's sequence number (None or 0: unknown); return how many lost.
+
+        The count is of the messages lost just before this one.
+        """
         if not sequence:
             return 0
         last, self.last = self.last, sequence

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros generate``: write seeded synthetic DESK recordings."""
 
 from __future__ import annotations

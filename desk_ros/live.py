@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Live replay: a bag's inputs published over DDS to the installed recognizer process.
 
 The recognizer runs as its own process (``lib/desk_ros/recognizer``), as it
@@ -39,7 +41,7 @@ MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
 
 
 def recognizer_executable() -> Path:
-    """The installed recognizer, where ``ros2 run desk_ros recognizer`` finds it."""
+    """Return the installed recognizer, where ``ros2 run desk_ros recognizer`` finds it."""
     return Path(get_package_prefix('desk_ros')) / 'lib' / 'desk_ros' / 'recognizer'
 
 
@@ -63,7 +65,7 @@ class LiveResult:
 
 
 def recognizer_command(model: Optional[Path], parameters: dict) -> list:
-    """The command line starting the installed recognizer with ``parameters``."""
+    """Return the command line that starts the installed recognizer with ``parameters``."""
     command = [str(recognizer_executable()), '--ros-args', '-r', f'__node:={NODE_NAME}']
     if model is not None:
         command += ['-p', f'model:={model}']

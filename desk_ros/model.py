@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The runtime model: an ONNX graph and the JSON manifest that says how to feed it.
 
 A model is data, never code. ``<name>.json`` (the manifest, schema
@@ -71,7 +73,7 @@ class GraphFile:
 
 @dataclass(frozen=True)
 class InputEnvelope:
-    """Per-channel statistics of the training data's common frames (what live input should look like).
+    """Per-channel statistics of the training data's common frames (what live input looks like).
 
     Angles are wrapped into centre +- pi around the feature spec's angle centres.
     """
@@ -85,10 +87,10 @@ class InputEnvelope:
     std: tuple
     samples: int
     gripper_both_closed_max: float  # largest share of a training trial with both grippers closed
-    gripper_both_open_min: float  # smallest share of a training trial with both open (what inverted grippers show as closed)
-    gripper_hold_max_s: (
-        float  # longest time a gripper reading stayed unchanged in a training trial
-    )
+    # smallest share of a training trial with both open (what inverted grippers show as closed)
+    gripper_both_open_min: float
+    # longest time a gripper reading stayed unchanged in a training trial
+    gripper_hold_max_s: float
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class Manifest:
     versions: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        """The manifest as JSON values (what :func:`parse_manifest` reads back)."""
+        """Return the manifest as JSON values (what :func:`parse_manifest` reads back)."""
         spec = self.spec.to_dict()
         spec['extra_windows'] = [list(w) for w in spec['extra_windows']]
         task = None
@@ -157,7 +159,7 @@ def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np
 
 
 class OnnxPredictor:
-    """Class probabilities from an ONNX graph, on one thread (per-row calls are slower with more)."""
+    """Class probabilities from an ONNX graph, on one thread (per-row calls are slower on more)."""
 
     def __init__(self, onnx: bytes, graph: GraphFile, n_features: int, n_classes: int, where: str):
         try:
@@ -213,8 +215,8 @@ class OnnxPredictor:
             ) from exc
         if probe.shape != (2, len(self.class_indices)):
             raise ModelError(
-                f'{where}: the graph answers {probe.shape[1:]} probabilities per row, the manifest '
-                f'names {len(self.class_indices)} classes'
+                f'{where}: the graph answers {probe.shape[1:]} probabilities per row, the '
+                f'manifest names {len(self.class_indices)} classes'
             )
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
@@ -262,7 +264,7 @@ class RecognitionModel:
 
 
 def default_model_path() -> Path:
-    """The shipped YuMi model: share/desk_ros/models of the install, else the source tree."""
+    """Return the shipped YuMi model: share/desk_ros/models of the install, else the source."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
@@ -278,7 +280,7 @@ def default_model_path() -> Path:
 
 
 def return_freed_heap() -> None:
-    """Give the C heap that start-up freed back to the system (glibc's malloc_trim; elsewhere nothing).
+    """Give the C heap that start-up freed back to the system (glibc's malloc_trim; else nothing).
 
     Building the onnxruntime session for a forest allocates and frees more
     than the session keeps; without this the freed part stays in the
@@ -291,7 +293,7 @@ def return_freed_heap() -> None:
 
 
 def graph_path(manifest_path: Path) -> Path:
-    """Where a manifest's graph is written by default: ``<name>.onnx.gz`` beside ``<name>.json``."""
+    """Return where a manifest's graph goes by default: ``<name>.onnx.gz`` by ``<name>.json``."""
     manifest_path = Path(manifest_path)
     return manifest_path.with_name(
         manifest_path.name[: -len(MANIFEST_SUFFIX)] + GRAPH_SUFFIX
@@ -334,7 +336,7 @@ def load_model(
 
 
 def read_manifest(path: Path) -> Manifest:
-    """The validated manifest of the model at ``path`` (reads JSON, nothing else)."""
+    """Return the validated manifest of the model at ``path`` (reads JSON, nothing else)."""
     path = Path(path)
     if not path.is_file():
         raise ModelError(
@@ -348,8 +350,8 @@ def read_manifest(path: Path) -> Manifest:
         )
     if raw[:1] == b'\x80' or path.suffix in ('.joblib', '.pkl', '.pickle'):
         raise ModelError(
-            f'{path}: looks like a pickle (e.g. a .joblib file): desk_ros never unpickles a model, '
-            "since unpickling runs code from the file; pass the model's .json manifest"
+            f'{path}: looks like a pickle (e.g. a .joblib file): desk_ros never unpickles a '
+            "model, since unpickling runs code from the file; pass the model's .json manifest"
         )
     try:
         data = json.loads(raw.decode('utf-8'), parse_constant=_refuse_constant)
@@ -361,7 +363,7 @@ def read_manifest(path: Path) -> Manifest:
 
 
 def read_graph(path: Path, graph: GraphFile) -> bytes:
-    """The graph's ONNX bytes, after checking its size and both hashes; decompression is bounded."""
+    """Return the graph's ONNX bytes, size and both hashes checked; decompression is bounded."""
     file = Path(path).parent / graph.file
     where = str(file)
     if not file.is_file():
@@ -399,7 +401,10 @@ def read_graph(path: Path, graph: GraphFile) -> bytes:
 
 
 def parse_manifest(data: Any, where: str) -> Manifest:
-    """A :class:`Manifest` from JSON values, every field checked; :class:`ModelError` names the first problem."""
+    """Build a :class:`Manifest` from JSON values, every field checked.
+
+    :class:`ModelError` names the first problem.
+    """
     top = _Fields(data, where, 'manifest')
     top.only(
         {
@@ -585,7 +590,7 @@ def _graph(g: '_Fields', k: int) -> GraphFile:
 
 
 class _Fields:
-    """Typed access to one JSON object of a manifest; every failure names the file and the field."""
+    """Typed access to one JSON object of a manifest; each failure names the file and the field."""
 
     def __init__(self, data: Any, where: str, name: str, kind: type = dict):
         self.data, self.where, self.name = data, where, name
@@ -732,7 +737,10 @@ def _shorten(text: str, limit: int = 300) -> str:
 
 
 def model_card(manifest: Manifest, name: str) -> str:
-    """The human-readable description of a model, generated from its manifest (the one source of truth)."""
+    """Return the human-readable description of a model, generated from its manifest.
+
+    The manifest is the one source of truth; the card is derived from it.
+    """
     m, g = manifest, manifest.graph
     p = m.provenance
     lines = [
@@ -747,8 +755,8 @@ def model_card(manifest: Manifest, name: str) -> str:
         if p.get('command')
         else '- reproduce with: (not recorded)',
         f'- reference arm (classification trigger): {m.reference_arm}',
-        f'- graph: `{g.file}` ({g.stored_bytes / 1e6:.1f} MB stored, {g.onnx_bytes / 1e6:.1f} MB ONNX, '
-        f'sha256 `{g.sha256[:16]}`), run by onnxruntime on one thread',
+        f'- graph: `{g.file}` ({g.stored_bytes / 1e6:.1f} MB stored, {g.onnx_bytes / 1e6:.1f} MB '
+        f'ONNX, sha256 `{g.sha256[:16]}`), run by onnxruntime on one thread',
         '',
         '## Features',
         '',
@@ -774,9 +782,9 @@ def model_card(manifest: Manifest, name: str) -> str:
     ]
     lines += [
         '',
-        f'Grippers: both closed on at most {100 * e.gripper_both_closed_max:.1f} % of a trial, both open '
-        f'on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged for at most '
-        f'{e.gripper_hold_max_s:.1f} s.',
+        f'Grippers: both closed on at most {100 * e.gripper_both_closed_max:.1f} % of a trial, '
+        f'both open on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged '
+        f'for at most {e.gripper_hold_max_s:.1f} s.',
     ]
     lines += ['', '## Metrics (held-out data, see the report for protocol)', '']
     lines += [f'- {key}: {value}' for key, value in m.metrics.items()] or ['- none recorded']

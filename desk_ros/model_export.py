@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Writing a runtime model (:mod:`desk_ros.model`) from a fitted scikit-learn classifier.
 
 Training side only (needs scikit-learn and skl2onnx): the classifier is
@@ -48,7 +50,7 @@ AGREEMENT_REQUIRED = 0.999  # share of rows on which the ONNX graph must pick th
 def input_envelope(
     trials: list, spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
 ) -> InputEnvelope:
-    """Per-channel statistics of every common frame of ``trials`` (left arm's channels, then right's).
+    """Per-channel statistics of every common frame of ``trials`` (left arm's channels first).
 
     Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
     The gripper statistics pair each reference-arm sample with the other
@@ -106,7 +108,9 @@ def training_versions() -> dict:
 
 
 def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
-    """The ONNX bytes of a fitted classifier: input ``features`` (float32, n x d), output ``probabilities``.
+    """Export a fitted classifier as ONNX bytes: input ``features`` (float32, n x d).
+
+    The output is ``probabilities``.
 
     ``compact`` drops the zero leaf weights of tree ensembles (see :func:`drop_zero_leaf_weights`).
     """
@@ -164,7 +168,7 @@ def write_model(
     compact: bool = True,
     measure_memory: bool = False,
 ) -> RecognitionModel:
-    """Write ``<name>.json``, ``<name>.onnx.gz`` and ``<name>.md`` for a fitted classifier; returns it loaded.
+    """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
 
     ``check_rows`` (feature rows, e.g. the training rows) are run through both
     the estimator and the written graph; a graph that disagrees on more than
@@ -220,13 +224,14 @@ def write_model(
         for written in (path, graph_file, card_path(path)):
             written.unlink()
         raise ModelError(
-            f"{path}: the ONNX graph picks the classifier's class on only {100 * agreement:.2f} % of "
-            f'{len(check_rows)} rows; nothing written'
+            f"{path}: the ONNX graph picks the classifier's class on only {100 * agreement:.2f} % "
+            f'of {len(check_rows)} rows; nothing written'
         )
     if measure_memory:
         manifest.metrics['resident memory of the loaded model'] = (
-            f"{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after start-up's freed "
-            f'heap is returned as the node does; Python {platform.python_version()})'
+            f'{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after '
+            "start-up's freed heap is returned as the node does; Python "
+            f'{platform.python_version()})'
         )
         _write_manifest(path, manifest)
         model = load_model(path, protocol=protocol)
@@ -239,12 +244,13 @@ def _write_manifest(path: Path, manifest: Manifest) -> None:
 
 
 def resident_memory_mb(path: Path) -> float:
-    """MB that loading the model at ``path`` adds to a fresh process's resident memory (Linux, /proc)."""
+    """MB that loading the model at ``path`` adds to a fresh process's resident memory (/proc)."""
     code = (
         'import sys\n'
         'from desk_ros.model import load_model, return_freed_heap\n'
         'def rss():\n'
-        '    return int(open("/proc/self/statm").read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")\n'
+        '    return int(open("/proc/self/statm").read().split()[1]) * '
+        '__import__("os").sysconf("SC_PAGE_SIZE")\n'
         'before = rss()\n'
         'model = load_model(sys.argv[1])\n'
         'return_freed_heap()\n'
@@ -255,11 +261,12 @@ def resident_memory_mb(path: Path) -> float:
     )
     if done.returncode != 0:
         raise ModelError(
-            f'{path}: could not measure its memory in a fresh process: {done.stderr.strip()[-500:]}'
+            f'{path}: could not measure its memory in a fresh process: '
+            f'{done.stderr.strip()[-500:]}'
         )
     return float(done.stdout.split()[-1])
 
 
 def card_path(manifest_path: Path) -> Path:
-    """The model card beside a manifest: ``<name>.md``."""
+    """Return the model card beside a manifest: ``<name>.md``."""
     return Path(manifest_path).with_suffix('.md')

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros recognizer``: the live node, a thin shell around OnlineRecognizer."""
 
 from __future__ import annotations
@@ -43,14 +45,13 @@ from desk_ros.recognizer import (
 )
 from desk_ros.trial import ARMS
 
-BUSY_SHARE = (
-    0.9  # a node busy in its input callbacks for more than this share of a period is overloaded
-)
+# a node busy in its input callbacks for more than this share of a period is overloaded
+BUSY_SHARE = 0.9
 
 
 @dataclass(frozen=True)
 class Setting:
-    """One parameter: its default, what it means, whether it can change while the node runs, its range."""
+    """One parameter: its default, meaning, whether it can change while the node runs, range."""
 
     name: str
     default: Any
@@ -136,8 +137,8 @@ SETTINGS = (
             'input_depth',
             5,
             'queue depth of the four sensor-data subscriptions: a burst beyond it is lost (and '
-            "counted from the publisher's sequence numbers), a deeper queue adds latency when the node falls "
-            'behind',
+            "counted from the publisher's sequence numbers), a deeper queue adds latency when "
+            'the node falls behind',
             True,
             1,
             1000,
@@ -167,14 +168,14 @@ SETTINGS = (
 
 
 def usage() -> str:
-    """What ``recognizer --help`` prints: how to run it and every parameter."""
+    """Return what ``recognizer --help`` prints: how to run it and every parameter."""
     lines = [
         'usage: ros2 run desk_ros recognizer [--ros-args -p NAME:=VALUE ... -r FROM:=TO ...]',
         '',
-        "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped) and gripper",
-        '(sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate, ~/surgeme_probabilities,',
-        '~/surgeme_raw, ~/surgeme_stamped (deprecated) and /diagnostics. Exit codes: 0 done, 2 bad parameters',
-        'or model.',
+        "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped)",
+        'and gripper (sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate,',
+        '~/surgeme_probabilities, ~/surgeme_raw, ~/surgeme_stamped (deprecated) and /diagnostics.',
+        'Exit codes: 0 done, 2 bad parameters or model.',
         '',
         'parameters:',
     ]
@@ -230,9 +231,8 @@ class RecognizerNode(Node):
             Float32MultiArray, '~/surgeme_probabilities', reliable
         )
         self.estimate_pub = self.create_publisher(JointState, '~/surgeme_estimate', reliable)
-        self.stamped_pub = self.create_publisher(
-            Header, '~/surgeme_stamped', reliable
-        )  # deprecated: estimate
+        # deprecated: estimate
+        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
         self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         # diagnostic_updater's layout: '<node name>: <task>', the fully qualified name so that two
@@ -251,11 +251,11 @@ class RecognizerNode(Node):
             )
         ]
         self.sequences = {key: SequenceGaps() for key in self.inputs}
-        self.publishers_seen = dict.fromkeys(
-            self.inputs, 0
-        )  # kept by the subscriptions' matched events
+        # kept by the subscriptions' matched events
+        self.publishers_seen = dict.fromkeys(self.inputs, 0)
         # When several inputs wait at once, an executor may serve them in creation order: grippers
-        # first, the reference arm's pose (which triggers a label) last, as the training rows assume.
+        # first, the reference arm's pose (which triggers a label) last, as the training rows
+        # assume.
         self.subscriptions_by_input = {
             (arm, kind): self.create_subscription(
                 JointState if kind == 'gripper' else PoseStamped,
@@ -291,7 +291,7 @@ class RecognizerNode(Node):
         return self.get_parameter(name).value
 
     def _on_set_parameters(self, parameters: list) -> SetParametersResult:
-        """Apply the settable parameters (ranges and read-only are checked by rclpy before this)."""
+        """Apply the settable parameters (rclpy checked ranges and read-only before this)."""
         new = {p.name: p.value for p in parameters}
         closed = new.get('gripper_closed', self.value('gripper_closed'))
         open_ = new.get('gripper_open', self.value('gripper_open'))
@@ -318,7 +318,7 @@ class RecognizerNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_matched(self, key: tuple, info) -> None:
-        """A publisher of one input came or went: its sequence numbers start a new count."""
+        """Start a new sequence count: a publisher of one input came or went."""
         self.publishers_seen[key] = info.current_count
         self.sequences[key] = SequenceGaps()
 
@@ -379,9 +379,8 @@ class RecognizerNode(Node):
         start, before, busy_before = self._period_start
         self._period_start = (now, counts, self.busy_s)
         elapsed = max(now - start, 1e-9)
-        period = (
-            counts - before
-        )  # what happened in this period only (Counter drops what did not grow)
+        # what happened in this period only (Counter drops what did not grow)
+        period = counts - before
         health, problems = status.health, [] if status.reason == 'classifying' else [status.reason]
         values = {k: str(v) for k, v in sorted(counts.items())}
         for arm, kind in self.inputs:
@@ -410,13 +409,13 @@ class RecognizerNode(Node):
         busy = (self.busy_s - busy_before) / elapsed
         if lost or busy > BUSY_SHARE:
             notes.append(
-                f'overloaded: {lost} input messages lost before the node took them (publisher sequence '
-                f'numbers), busy {100 * busy:.0f} % of the last {elapsed:.1f} s'
+                f'overloaded: {lost} input messages lost before the node took them (publisher '
+                f'sequence numbers), busy {100 * busy:.0f} % of the last {elapsed:.1f} s'
             )
         if missing:
             notes.append(
-                f'about {missing} input samples missing (estimated from gaps in their stamps) in the last '
-                f'{elapsed:.1f} s'
+                f'about {missing} input samples missing (estimated from gaps in their stamps) in '
+                f'the last {elapsed:.1f} s'
             )
         for key, text in (
             ('clipped_', 'gripper readings clipped into range'),
@@ -460,7 +459,7 @@ class RecognizerNode(Node):
 
 
 def main(args=None) -> int:
-    """Set up, spin until Ctrl-C, shut down cleanly; exit 2 with the reason for bad parameters or model."""
+    """Set up, spin until Ctrl-C, shut down cleanly; exit 2 naming bad parameters or model."""
     own = remove_ros_args(args if args is not None else sys.argv)[1:]
     if any(a in ('-h', '--help') for a in own):
         print(usage())

@@ -1,4 +1,6 @@
-"""Online recognition on unseen operators: feature choices and task decoding, leave-one-subject-out.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Online recognition on unseen operators: feature choices and task decoding, by subject.
 
 For each held-out subject a classifier is trained on the other subjects'
 online rows and a :class:`~desk_ros.decoder.TaskModel` on their
@@ -23,16 +25,14 @@ from desk_ros.model import class_probabilities
 from desk_ros.scoring import score
 from desk_ros.trial import SURGEMES
 
-STUDY_WINDOWS = (
-    1.5,
-    3.0,
-)  # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
+# 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
+STUDY_WINDOWS = (1.5, 3.0)
 METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
 
 
 @dataclass
 class StudyResult:
-    """Pooled figures of one (features, classifier, decoding) choice over every held-out subject."""
+    """Pooled figures of one (features, classifier, decoding) choice over all held-out subjects."""
 
     choice: str
     decoding: str
@@ -117,7 +117,7 @@ def study_table(results: list) -> list:
 
 
 def default_choices(base: FeatureSpec) -> dict:
-    """The online feature choices the report compares, each a FeatureSpec; ``base`` is the last of them.
+    """Return the online feature choices the report compares; ``base`` is the last of them.
 
     Plain windows of :data:`STUDY_WINDOWS`, then ``base``'s main window with
     its extra windows added one at a time, so each row shows what one more

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros pipeline``: the main job, end to end.
 
 recordings (synthetic by default, or a DESK folder) -> rosbag2 bags ->
@@ -58,8 +60,8 @@ def run(args: argparse.Namespace) -> Path:
     subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
     if len(subjects) < 2:
         raise DeskError(
-            f'{data}: the pipeline holds one subject out of training and needs annotated trials of '
-            f'two or more subjects; found {len(subjects)}'
+            f'{data}: the pipeline holds one subject out of training and needs annotated trials '
+            f'of two or more subjects; found {len(subjects)}'
         )
     holdout = args.holdout or subjects[-1]
     if holdout not in subjects:
@@ -104,7 +106,8 @@ def run(args: argparse.Namespace) -> Path:
         '',
         f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
         f'- bags: `{bags}` ({len(summaries)} written; '
-        f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the reader report)',
+        f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the '
+        'reader report)',
         f'- training report: `{report}`',
         f'- model: `{model}` (subject {holdout} held out)',
         f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`',

@@ -1,4 +1,6 @@
-"""Figures shared by the training report and replay evaluation (matplotlib, imported when drawing)."""
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Figures shared by the training report and replay evaluation (matplotlib, loaded to draw)."""
 
 from __future__ import annotations
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A one-line progress display on standard error."""
 
 from __future__ import annotations

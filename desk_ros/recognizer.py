@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The ROS-free online recognizer: push samples in, get surgeme labels out.
 
 The live node and bag replay both drive this class; its features come from
@@ -28,13 +30,11 @@ from desk_ros.model import RecognitionModel
 from desk_ros.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.trial import ARMS
 
-POSITION_LIMIT_M = (
-    10.0  # a tool further than this from the robot's origin on any axis is implausible
-)
+# a tool further than this from the robot's origin on any axis is implausible
+POSITION_LIMIT_M = 10.0
 QUATERNION_TOLERANCE = 0.1  # a quaternion whose norm is off 1 by more than this is refused
-GRIPPER_TOLERANCE = (
-    0.1  # a reading this share of the range beyond closed/open is clipped (and counted)
-)
+# a reading this share of the range beyond closed/open is clipped (and counted)
+GRIPPER_TOLERANCE = 0.1
 
 
 class ArmBuffer:
@@ -67,7 +67,7 @@ class ArmBuffer:
         self._count = min(self._count + 1, self.capacity)
 
     def view(self) -> tuple[np.ndarray, np.ndarray]:
-        """The held samples, oldest first, as (time, frame) views."""
+        """Return the held samples, oldest first, as (time, frame) views."""
         end = self._head + self.capacity
         return self._time[end - self._count : end], self._frame[end - self._count : end]
 
@@ -109,7 +109,7 @@ NOT_READY_LEVEL = {
 
 @dataclass(frozen=True)
 class RecognizerStatus:
-    """A snapshot of the recognizer for diagnostics: what it does now and what it counted so far."""
+    """A snapshot of the recognizer for diagnostics: what it does now, what it counted so far."""
 
     health: Health
     reason: str
@@ -120,7 +120,7 @@ class RecognizerStatus:
 
 
 def per_topic(counts: dict, prefix: str) -> dict:
-    """The per-input counters ``<prefix>_<arm>_<kind>`` of :class:`OnlineRecognizer` keyed by ``<arm>/<kind>``."""
+    """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``."""
     return {
         f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
         for arm in ARMS
@@ -140,7 +140,7 @@ def stamp_key(seconds: float) -> int:
 
 @dataclass(frozen=True)
 class Recognition:
-    """One classified frame: the published surgeme (decoded when decoding is on) and the classifier's own."""
+    """One classified frame: the published surgeme (decoded if decoding is on), the raw one."""
 
     stamp: float
     label: str
@@ -151,7 +151,7 @@ class Recognition:
 
 
 def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
-    """The 7-value common frame of one pose and gripper opening."""
+    """Return the 7-value common frame of one pose and gripper opening."""
     rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[
         0
     ]
@@ -159,7 +159,7 @@ def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
 
 
 class OnlineRecognizer:
-    """Causal windows over both arms, classified by a model (:class:`~desk_ros.model.RecognitionModel`).
+    """Causal windows over both arms, classified by a :class:`~desk_ros.model.RecognitionModel`.
 
     ``push_pose`` and ``push_gripper`` take header stamps in seconds; the
     gripper takes its raw reading, mapped through ``gripper_range``
@@ -230,7 +230,7 @@ class OnlineRecognizer:
         return self.condition[1]
 
     def set_gripper_range(self, closed: float, open_: float) -> None:
-        """The raw gripper readings of a closed and an open gripper (they must differ)."""
+        """Set the raw gripper readings of a closed and an open gripper (they must differ)."""
         if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
             raise ValueError(
                 f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ'
@@ -239,7 +239,7 @@ class OnlineRecognizer:
         self.monitor.reset_gripper_statistics()
 
     def set_staleness_limit(self, seconds: float) -> None:
-        """How old an input's newest sample may be; the buffers are resized (and emptied) when it grows."""
+        """Set how old an input's newest sample may be; buffers too small for it restart empty."""
         if not seconds > 0:
             raise ValueError(f'staleness limit must be positive, not {seconds}')
         self.staleness_limit_s = float(seconds)
@@ -264,7 +264,7 @@ class OnlineRecognizer:
         self.condition = (Health.WARN, reason)
 
     def status(self) -> RecognizerStatus:
-        """A snapshot for diagnostics; the range checks of the envelope start their next period."""
+        """Return a snapshot for diagnostics; the envelope's range checks start a new period."""
         newest = max([b.last for b in self.buffers.values()] + list(self.gripper_stamp.values()))
         return RecognizerStatus(
             self.condition[0],
@@ -276,7 +276,7 @@ class OnlineRecognizer:
         )
 
     def reject(self, arm: str, kind: str, why: str) -> None:
-        """Count a refused sample of one input (also for checks the caller makes, e.g. an empty message)."""
+        """Count a refused sample of one input (also for the caller's checks: an empty message)."""
         self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
 
     def push_gripper(self, arm: str, stamp: float, reading: float, lost: int = 0) -> bool:
@@ -359,9 +359,8 @@ class OnlineRecognizer:
             self.counts['time_jumps'] += 1
             for detector in self.gap_detectors.values():
                 detector.restart()
-            self.gripper_stamp = dict.fromkeys(
-                ARMS, -np.inf
-            )  # readings of the old timeline say nothing of the new
+            # readings of the old timeline say nothing of the new
+            self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
             self.monitor.reset_gripper_statistics()
             self.reset(
                 f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset'
@@ -377,13 +376,14 @@ class OnlineRecognizer:
             self.counts[f'missing_{arm}_{kind}'] += missing
 
     def ready(self, stamp: float) -> Optional[tuple[str, str]]:
-        """None when a window ending at ``stamp`` can be classified, else (counter name, why not)."""
+        """None when a window ending at ``stamp`` can be classified, else (counter, why not)."""
         for arm in ARMS:
             buffer = self.buffers[arm]
             if len(buffer) == 0 or buffer.first > stamp - self.spec.window_seconds:
                 return (
                     'skipped_window_not_full',
-                    f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} s of samples',
+                    f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} '
+                    's of samples',
                 )
             if buffer.last < stamp - self.staleness_limit_s:
                 return (

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Offline replay: a bag's messages pushed through the OnlineRecognizer as fast as it goes."""
 
 from __future__ import annotations

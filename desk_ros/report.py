@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The training report: markdown, CSV and PNG figures in one folder."""
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ def write_csv(results: list, path: Path) -> None:
 
 
 def accuracy_table(results: list) -> list:
-    """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1 layout)."""
+    """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1)."""
     table = summarise(results)
     columns = sorted({(p, s) for p, _, s in table if not is_transfer(s)})
     classifiers = sorted({c for _, c, _ in table})
@@ -85,7 +87,7 @@ def is_transfer(scheme: str) -> bool:
 
 
 def transfer_curves(results: list) -> dict:
-    """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)], ratios ascending."""
+    """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)] by ratio."""
     curves = {}
     for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
         group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
@@ -142,14 +144,14 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
         '',
         '## Accuracy (%)',
         '',
-        'Protocols: `sequence` = one row per annotated segment resampled to 40 frames; '
-        "`frame` = the study's frame-wise rows (14 instantaneous values); `online` = the causal "
-        'window ending at each frame, built by the code the live recognizer runs. '
-        "Random splits split rows (the study's protocol; neighbouring frames of one trial land on "
-        'both sides, so frame-level random figures are optimistic); leave-one-subject-out is the '
-        'honest figure for a new operator. `loso, order-decoded`: the same sequence-wise folds, each '
-        "held-out trial's segments then decoded in time order with the segment-to-segment "
-        'transitions learned from the training subjects (each label from its segment and the '
+        'Protocols: `sequence` = one row per annotated segment resampled to 40 frames; `frame` = '
+        "the study's frame-wise rows (14 instantaneous values); `online` = the causal window "
+        'ending at each frame, built by the code the live recognizer runs. Random splits split '
+        "rows (the study's protocol; neighbouring frames of one trial land on both sides, so "
+        'frame-level random figures are optimistic); leave-one-subject-out is the honest figure '
+        'for a new operator. `loso, order-decoded`: the same sequence-wise folds, each held-out '
+        "trial's segments then decoded in time order with the segment-to-segment transitions "
+        'learned from the training subjects (each label from its segment and the '
         'ones before it, never later ones). ' + context['notes'],
         '',
     ]
@@ -175,12 +177,13 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
             'Leave-one-subject-out: for each held-out subject the classifier and the task model '
             '(surgeme order, retries, durations) are learned from the other subjects only; every '
             'reference-arm frame of the held-out trials is then classified in order with causal '
-            'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled over '
-            'frames; edit score and F1@k are averaged over trials. `w` is the exponent on the '
-            'classifier probabilities in the filter; the shipped model uses the plain filter, '
-            f'w = {context["decoder_weight"]:g}, and the other weights are shown for information only '
-            '(choosing among them here would select on the test subjects). The lengths of the shipped '
-            "model's windows were chosen from this table, so its figure is mildly optimistic.",
+            'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled '
+            'over frames; edit score and F1@k are averaged over trials. `w` is the exponent on '
+            'the classifier probabilities in the filter; the shipped model uses the plain '
+            f'filter, w = {context["decoder_weight"]:g}, and the other weights are shown for '
+            'information only (choosing among them here would select on the test subjects). The '
+            "lengths of the shipped model's windows were chosen from this table, so its figure "
+            'is mildly optimistic.',
             '',
         ]
         lines += study_table(context['decoding'])

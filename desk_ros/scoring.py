@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Frame-by-frame scores of recognised surgemes against annotations."""
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def score(stamps: np.ndarray, predicted: np.ndarray, segments: list) -> dict:
 
 
 def confusion_matrix(truth: np.ndarray, predicted: np.ndarray, n_classes: int) -> np.ndarray:
-    """Counts (n_classes, n_classes): row = annotated class index, column = predicted."""
+    """Count (n_classes, n_classes): row = annotated class index, column = predicted."""
     truth, predicted = np.asarray(truth, dtype=int), np.asarray(predicted, dtype=int)
     return np.bincount(truth * n_classes + predicted, minlength=n_classes**2).reshape(
         n_classes, n_classes
@@ -66,8 +68,10 @@ def runs(labels: np.ndarray) -> list:
 
 
 def f1_at(truth: np.ndarray, predicted: np.ndarray, overlap: float) -> float:
-    """Segmental F1@overlap (0-100, Lea et al. 2017): a predicted run is a hit when its IoU
-    with an unmatched annotated run of the same label reaches ``overlap``.
+    """Segmental F1@overlap (0-100, Lea et al. 2017) of predicted runs against annotated runs.
+
+    A predicted run is a hit when its IoU with an unmatched annotated run of the same label
+    reaches ``overlap``.
     """
     true_runs, pred_runs = runs(truth), runs(predicted)
     used = np.zeros(len(true_runs), dtype=bool)

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Seeded synthetic DESK recordings, written in every robot's native files.
 
 A peg transfer is simulated as keyframes of both arms (three pegs, seven

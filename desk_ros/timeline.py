@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Which header stamps to believe: one time base shared by every input.
 
 Time in ``desk_ros`` is always the header stamp, so a single bad stamp could
@@ -30,7 +32,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Hashable, Optional
 
-JUMP_LIMIT_S = 5.0  # longer than any gap of a real recording (YuMi files: at most 1.6 s), far shorter than a clock step
+# longer than any gap of a real recording (YuMi files: at most 1.6 s), shorter than a clock step
+JUMP_LIMIT_S = 5.0
 
 
 class Verdict(Enum):

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``ros2 run desk_ros train``: the study's experiments, a report, and the online model.
 
 With no ``--data`` it runs on synthetic YuMi-like recordings it writes
@@ -33,19 +35,15 @@ from desk_ros.synthetic import is_synthetic
 from desk_ros.trial import SURGEMES
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
-TRANSFER_SPLITS = (
-    0,
-    1,
-    2,
-)  # the sweep moves by several points from one real-trial split to another
+# the sweep moves by several points from one real-trial split to another
+TRANSFER_SPLITS = (0, 1, 2)
 PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
-DECODER_WEIGHT = (
-    1.0  # the plain forward filter; other weights are reported, not chosen on test subjects
-)
+# the plain forward filter; other weights are reported, not chosen on test subjects
+DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
 # Measured on unseen YuMi operators (the training report's decoding study and `make extras`): a 3 s
-# window best of 1, 1.5 and 3 s; beside it an 8 s context of 4 coefficients, best of the contexts tried,
-# and a 0.5 s window of 4 coefficients, best of the short windows tried
+# window best of 1, 1.5 and 3 s; beside it an 8 s context of 4 coefficients, best of the contexts
+# tried, and a 0.5 s window of 4 coefficients, best of the short windows tried
 DEFAULT_ONLINE = {
     'variant': 'rfft_phase',
     'coefficients': 8,
@@ -134,7 +132,7 @@ def extra_windows(text: str) -> tuple:
 
 
 def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed: int) -> Path:
-    """A seeded synthetic recording set, written unless already there."""
+    """Write a seeded synthetic recording set unless it is already there."""
     if not is_synthetic(folder):
         synthetic.generate(folder, robot, subjects, trials, seed)
     return folder
@@ -179,9 +177,8 @@ def run(args: argparse.Namespace) -> Path:
         if p in args.protocols
     }
     subjects = sorted({t.subject for t in trials})
-    subjects = (
-        subjects if len(subjects) > 1 else []
-    )  # leave-one-subject-out folds, none with one subject
+    # leave-one-subject-out folds, none with one subject
+    subjects = subjects if len(subjects) > 1 else []
     steps = 0
     for p in ('sequence', 'frame', 'online'):
         if p in args.protocols:
@@ -260,15 +257,15 @@ def run(args: argparse.Namespace) -> Path:
                 else ''
             )
             + f'. Simulated domain: `{sim_folder}` '
-            f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} trials, '
-            f'{sum(len(t.segments) for t in sim_trials)} segments). '
-            f'Real domain: `{args.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of '
-            f'the real trials are held out, by trial; the column is the share of the remaining real '
-            f'trials added to the simulated ones; cells are the mean ± standard deviation over the '
-            f"splits. `transfer`: each domain's features use their own calibration (angle centres, "
-            f"position centre and scale: unsupervised statistics of that domain's kinematics; the "
-            f"real domain's from the training pool, never the test trials); `transfer, shared "
-            f"calibration`: the simulated trials use the real domain's, for comparison."
+            f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} '
+            f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Real domain: '
+            f'`{args.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of the real '
+            'trials are held out, by trial; the column is the share of the remaining real trials '
+            'added to the simulated ones; cells are the mean ± standard deviation over the '
+            "splits. `transfer`: each domain's features use their own calibration (angle centres, "
+            "position centre and scale: unsupervised statistics of that domain's kinematics; the "
+            "real domain's from the training pool, never the test trials); `transfer, shared "
+            "calibration`: the simulated trials use the real domain's, for comparison."
         )
     model_text = ''
     if args.model is not None:
@@ -287,8 +284,8 @@ def run(args: argparse.Namespace) -> Path:
         'machine': f'{platform.machine()}, {platform.python_version()}, 2 cores',
         'load_report': loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
         'specs': {k: v.to_dict() for k, v in specs.items()},
-        'notes': f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) sample; '
-        f'SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
+        'notes': f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) '
+        f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
         'transfer_title': f'sim-to-real, {label}',
         'transfer_note': transfer_note,
         'model': model_text,
@@ -299,10 +296,11 @@ def run(args: argparse.Namespace) -> Path:
 
 
 def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
-    """The protocols these trials can score, and a sentence on what was left out and why ('' if nothing).
+    """Return the protocols these trials can score, and what was left out and why ('' if nothing).
 
-    Leave-one-subject-out (``online``, ``decoding``) needs two subjects; random splits (``sequence``,
-    ``frame``) and the sim-to-real sweep need two trials. A model can be written from any one trial.
+    Leave-one-subject-out (``online``, ``decoding``) needs two subjects; random splits
+    (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model can be written
+    from any one trial.
     """
     subjects = sorted({t.subject for t in trials})
     dropped = {}
@@ -331,8 +329,10 @@ def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
 
 
 def transfer_sweeps(args: argparse.Namespace) -> list:
-    """(protocol, classifier, calibrations) of each sim-to-real sweep: every classifier sequence-wise with
-    per-domain calibration; the model's classifier with both calibrations, sequence-wise and online.
+    """List (protocol, classifier, calibrations) of each sim-to-real sweep.
+
+    Every classifier sequence-wise with per-domain calibration; the model's classifier with both
+    calibrations, sequence-wise and online.
     """
     both = ('per-domain', 'shared')
     sweeps = [
@@ -374,7 +374,9 @@ def _write_model(
         ]
     )
     metrics = {
-        f'online {scheme} accuracy': f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
+        f'online {scheme} accuracy': (
+            f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
+        )
         for (_, _, scheme), v in table.items()
     }
     for study in decoding:

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The robot-agnostic representation every reader produces.
 
 A :class:`Trial` holds, per arm, a time series in the common frame (see

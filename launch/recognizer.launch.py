@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Launch the recognizer with config/recognizer.yaml, in a namespace, on DESK or dVRK topics.
 
     ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk] [namespace:=robot1] [model:=PATH]
@@ -28,7 +30,7 @@ REMAPPINGS = {
 
 
 def recognizer(robot: str) -> Node:
-    """The recognizer node as it runs on ``robot``'s topics (started when robot:= names it)."""
+    """Return the recognizer node as it runs on ``robot``'s topics (started if robot:= says so)."""
     share = FindPackageShare('desk_ros')
     return Node(
         package='desk_ros',

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: the real DESK files beside the project, loaded once."""
 
 import os
@@ -10,16 +12,17 @@ from desk_ros.readers import load_folder
 SHARED_DESK = Path(
     os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk')
 )
-# make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs them fails
-# without them) and the installed package is the one under test; elsewhere (colcon test in a workspace of
-# one's own) tests that need the files are skipped, saying why
+# make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs
+# them fails without them) and the installed package is the one under test; elsewhere (colcon test
+# in a workspace of one's own) tests that need the files are skipped, saying why
 TEAM_RUN = os.environ.get('DESK_ROS_TEAM_RUN') == '1'
 RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
 
 
 def pytest_ignore_collect(collection_path, config):
-    """Under ``-m runtime`` (the Ubuntu 24.04 leg), leave out the modules not marked runtime without importing
-    them: they need the training side (scikit-learn, skl2onnx, matplotlib).
+    """Under ``-m runtime`` (the Ubuntu 24.04 leg), leave out modules not marked runtime.
+
+    They are not imported: they need the training side (scikit-learn, skl2onnx, matplotlib).
     """
     if (
         config.getoption('markexpr') == 'runtime'
@@ -34,8 +37,8 @@ def pytest_ignore_collect(collection_path, config):
 def desk_root() -> Path:
     if not SHARED_DESK.is_dir():
         reason = (
-            f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that holds yumi/ '
-            f'and taurus/)'
+            f'the real DESK files are not at {SHARED_DESK} (set DESK_ROS_DATA to the folder that '
+            'holds yumi/ and taurus/)'
         )
         if TEAM_RUN:
             pytest.fail(reason + '; DESK_ROS_TEAM_RUN=1 requires them')
@@ -55,7 +58,7 @@ def taurus(desk_root):
 
 @pytest.fixture(scope='session')
 def synthetic_model(tmp_path_factory) -> Path:
-    """An online model trained on the default synthetic YuMi recordings (seed 0), none of the sample bag's."""
+    """Train an online model on the default synthetic YuMi recordings (seed 0), not the bag's."""
     from desk_ros.train import main as train_main
 
     out = tmp_path_factory.mktemp('synthetic_model')
@@ -80,7 +83,7 @@ def synthetic_model(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def graph():
-    """A real DDS graph on a domain of its own (see ``rosgraph.Graph``), closed after the test."""
+    """Open a real DDS graph on a domain of its own (see ``rosgraph.Graph``); close it after."""
     from rosgraph import Graph  # rclpy only for the tests that ask for a graph
 
     g = Graph()

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Real model files for tests: small forests written through the training side's writer."""
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ def forest_model(
     task_model: Optional[TaskModel] = None,
     protocol: str = 'online',
 ) -> RecognitionModel:
-    """A real forest over ``spec`` fitted to random rows (its labels mean nothing), written to ``path``."""
+    """Fit a real forest over ``spec`` to random rows (labels mean nothing), at ``path``."""
     rng = np.random.default_rng(0)
     rows = rng.normal(size=(70, spec.size))
     estimator = single_threaded(make_classifier('extra_trees').fit(rows, np.arange(70) % 7))

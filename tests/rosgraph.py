@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A real DDS graph for tests: an isolated domain on localhost, a probe node and helpers."""
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ _DOMAINS = itertools.count(100 + os.getpid() % 50 * 2)
 
 
 def next_domain_id() -> int:
-    """A ROS domain id no other test of this run uses."""
+    """Return a ROS domain id no other test of this run uses."""
     return next(_DOMAINS) % 230
 
 
@@ -114,8 +116,9 @@ class Graph:
         gripper=(0.5,),
         core=None,
     ) -> None:
-        """Publish a gripper reading (none when ``gripper`` is None) then a pose; with ``core``, wait until the
-        node has them.
+        """Publish a gripper reading (none when ``gripper`` is None), then a pose.
+
+        With ``core``, wait until the node has them.
         """
         sec, nsec = divmod(stamp_key(stamp), 1_000_000_000)
         if gripper is not None:
@@ -130,7 +133,7 @@ class Graph:
         self._deliver(self.pose_pub[arm], pose, core, f'received_{arm}_pose')
 
     def start_recognizer(self, **parameters):
-        """A recognizer node with these parameter overrides, added to the graph and subscribed to the probe."""
+        """Start a recognizer with these parameter overrides, in the graph, heard by the probe."""
         node = self.add(
             RecognizerNode(
                 context=self.context,
@@ -141,7 +144,7 @@ class Graph:
         return node
 
     def fill(self, node, start_s: float, seconds: float, arms=('left', 'right'), **pose) -> float:
-        """``seconds`` of samples at :attr:`RATE` from ``start_s`` on, each delivered; returns the next stamp."""
+        """Deliver ``seconds`` of samples at :attr:`RATE` from ``start_s``; return the next."""
         ticks = int(round(seconds * self.RATE))
         for i in range(ticks):
             for arm in arms:

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Converting DESK trials to rosbag2 and reading them back."""
 
 import json
@@ -98,7 +100,7 @@ def test_converting_a_folder_accounts_for_every_row_and_refuses_to_overwrite(tmp
     assert convert_main([str(tmp_path / 'rec' / 'dvrk'), str(tmp_path / 'bags')]) == 0
     out = capsys.readouterr()
     assert '2 bags written' in out.out and 'converting' in out.err
-    for line in (l for l in out.out.splitlines() if 'kinematic rows read' in l):
+    for line in (row for row in out.out.splitlines() if 'kinematic rows read' in row):
         read = int(line.split(': ')[1].split()[0])
         written = int(line.split('read, ')[1].split()[0])
         dropped = sum(
@@ -127,7 +129,8 @@ def test_the_sample_bag_is_what_its_readme_command_writes(tmp_path):
     )
     convert_folder(tmp_path / 'rec' / 'yumi', tmp_path / 'bags')
     fresh, shipped = read_bag(tmp_path / 'bags' / 'yumi_S1_T1'), read_bag(SAMPLE)
-    # the same messages; their values to the last few bits (another numpy rounds its sines differently)
+    # the same messages; their values to the last few bits (another numpy rounds its sines
+    # differently)
     assert [(m.topic, m.log_ns, m.stamp) for m in fresh.messages] == [
         (m.topic, m.log_ns, m.stamp) for m in shipped.messages
     ]

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Task-aware decoding: learned from annotations, causal, and steadier than the raw classifier."""
 
 import numpy as np
@@ -37,7 +39,10 @@ def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotation
 
 
 def noisy_probabilities(truth: np.ndarray, rng, boost: float = 0.25) -> np.ndarray:
-    """Classifier-like output: Dirichlet noise with ``boost`` added to the true class (raw argmax right about half the time)."""
+    """Classifier-like output: Dirichlet noise, ``boost`` added to the true class.
+
+    The raw argmax is right about half the time.
+    """
     proba = rng.dirichlet(np.full(7, 0.7), size=len(truth))
     proba[np.arange(len(truth)), truth] += boost
     return proba / proba.sum(axis=1, keepdims=True)
@@ -73,9 +78,8 @@ def test_a_long_pause_or_time_going_back_restarts_the_belief(task):
     decoder.step(0.1, np.eye(7)[3])
     np.testing.assert_allclose(decoder.step(100.0, np.eye(7)[3]), first)
     np.testing.assert_allclose(decoder.step(50.0, np.eye(7)[3]), first)
-    assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(
-        1.0
-    )  # an impossible frame is survived
+    # an impossible frame is survived
+    assert decoder.step(50.1, np.zeros(7)).sum() == pytest.approx(1.0)
 
 
 def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never_looks_ahead(task):
@@ -89,7 +93,6 @@ def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never
     decoded = decode_segments(model, proba / proba.sum(axis=1, keepdims=True))
     assert decoded.tolist() == order
     later = proba.copy()
-    later[10:] = np.roll(
-        later[10:], 3, axis=1
-    )  # changing later segments changes nothing before them
+    # changing later segments changes nothing before them
+    later[10:] = np.roll(later[10:], 3, axis=1)
     assert decode_segments(model, later)[:10].tolist() == decoded[:10].tolist()

@@ -1,4 +1,6 @@
-"""Live input unlike the training data is named in plain words, and real held-out operators are not."""
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Live input unlike the training data is named in plain words; real held-out operators are not."""
 
 import numpy as np
 import pytest
@@ -44,7 +46,7 @@ def watch(monitor, trials, invert=False, period_s=1.0):
 
 @pytest.fixture(scope='module')
 def folds(yumi):
-    """Per held-out subject: its trials and a monitor factory built from the other subjects only."""
+    """Per held-out subject: its trials and a monitor factory built from the other subjects."""
     out = {}
     for subject in sorted({t.subject for t in yumi.trials}):
         train = [t for t in yumi.trials if t.subject != subject]

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The fault suite: the installed node under hostile input, on a real DDS graph.
 
 Every case ends in a correct label, a silence with its reason, or a counted
@@ -23,12 +25,12 @@ OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
 
 
 def start(graph, **parameters):
-    """A recognizer that reports every 0.2 s unless told otherwise."""
+    """Start a recognizer that reports every 0.2 s unless told otherwise."""
     return graph.start_recognizer(**{'diagnostics_period': 0.2, **parameters})
 
 
 def warmed(graph, node, start_s=100.0):
-    """A node labelling a clean stream; returns the next stamp."""
+    """Bring a node to labelling a clean stream; return the next stamp."""
     end = graph.fill(node, start_s, node.core.spec.window_seconds + 0.5)
     assert graph.spin_until(lambda: graph.stamped)
     return end
@@ -70,9 +72,8 @@ def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(gr
     assert sum(v for k, v in counts.items() if k.startswith('rejected_unset_stamp')) == 4
     assert counts['resets'] == 0 and missing_total(node) == missing
     assert graph.spin_until(lambda: 'unset_stamp' in graph.diagnostics[-1].status[0].message, 3.0)
-    assert graph.spin_until(
-        lambda: graph.diagnostics[-1].status[0].level == OK, 3.0
-    )  # clears next period
+    # clears next period
+    assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == OK, 3.0)
 
 
 def test_a_single_message_an_hour_ahead_is_an_outlier_and_the_counters_stay_true(graph):
@@ -162,9 +163,8 @@ def test_a_burst_beyond_the_queue_is_counted_lost_exactly_and_called_overload(gr
             )
             lost = node.core.counts[f'lost_{arm}_{kind}']
             assert got < burst and lost == burst - got, (arm, kind, got, lost)
-            assert (
-                node.core.counts[f'missing_{arm}_{kind}'] >= 0.9 * lost
-            )  # the gap rule did not give up
+            # the gap rule did not give up
+            assert node.core.counts[f'missing_{arm}_{kind}'] >= 0.9 * lost
     assert any('overloaded' in d.status[0].message for d in graph.diagnostics)
 
 

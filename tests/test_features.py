@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Windows are resampled in time, causal where asked, and mapped by a named variant."""
 
 from dataclasses import replace
@@ -90,7 +92,8 @@ def test_a_robot_of_another_scale_calibrated_on_its_own_recordings_gives_the_sam
         'left': _arm(np.arange(0, 20, 0.1), np.sin),
         'right': _arm(np.arange(0.05, 20, 0.13), np.cos),
     }
-    # twice the workspace, elsewhere: positions scaled and shifted, orientation and gripper as they were
+    # twice the workspace, elsewhere: positions scaled and shifted, orientation and gripper as they
+    # were
     scale, shift = np.array([2, 2, 2, 1, 1, 1, 1.0]), np.array([0.5, -0.3, 0.1, 0, 0, 0, 0])
     bigger = {a: ArmSeries(s.time, s.frame * scale + shift) for a, s in arms.items()}
     spec = FeatureSpec(

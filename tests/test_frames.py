@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The common frame is physically plausible on the real YuMi and Taurus files."""
 
 import numpy as np

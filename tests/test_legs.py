@@ -1,4 +1,6 @@
-"""The shipped model gives the same labels on every leg: the pinned venv and Ubuntu 24.04's Python and numpy.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The shipped model gives the same labels on every leg: the pinned venv and Ubuntu 24.04's.
 
 ``make test`` runs this module on both legs. The main leg writes its
 offline labels to ``$DESK_ROS_LABELS_OUT``; the Ubuntu 24.04 leg compares
@@ -29,7 +31,7 @@ LIVE_SECONDS = 90.0  # of a real trial replayed live
 
 
 def first_seconds(trial, seconds: float):
-    """The trial cut after its first ``seconds`` (both arms, the segments that start before the cut)."""
+    """Cut the trial after its first ``seconds`` (both arms, segments starting before the cut)."""
     cut = trial.start + seconds
     arms = {
         arm: replace(
@@ -45,7 +47,7 @@ def first_seconds(trial, seconds: float):
 
 @pytest.fixture(scope='module')
 def bags(yumi, tmp_path_factory) -> dict:
-    """The sample bag and the first annotated real YuMi trial of every subject, as bags."""
+    """Write the sample bag and the first annotated real YuMi trial of every subject, as bags."""
     folder = tmp_path_factory.mktemp('legs')
     paths = {'synthetic_yumi_S1_T1': SAMPLE}
     for subject in sorted({t.subject for t in yumi.trials}):
@@ -58,7 +60,7 @@ def bags(yumi, tmp_path_factory) -> dict:
 
 @pytest.fixture(scope='module')
 def live_bags(yumi, tmp_path_factory) -> dict:
-    """The sample bag and the first 90 s of the first real YuMi trial, as bags."""
+    """Write the sample bag and the first 90 s of the first real YuMi trial, as bags."""
     trial = next(t for t in yumi.trials if t.segments)
     path = tmp_path_factory.mktemp('live') / 'real_start'
     write_bag(first_seconds(trial, LIVE_SECONDS), path)
@@ -94,8 +96,8 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
             frames, agreeing = frames + len(ours[key]), agreeing + same
     share = agreeing / frames
     print(
-        f'labels agree with Python {reference["python"]} / numpy {reference["numpy"]} on {agreeing}/{frames} '
-        f'frames ({100 * share:.3f} %)'
+        f'labels agree with Python {reference["python"]} / numpy {reference["numpy"]} on '
+        f'{agreeing}/{frames} frames ({100 * share:.3f} %)'
     )
     assert share >= AGREEMENT_ACROSS_LEGS
 

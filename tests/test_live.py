@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Replay evaluation: the sample bag through the core offline and through the node live."""
 
 from pathlib import Path
@@ -62,9 +64,8 @@ def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(li
     )
     offline = live_evaluation.offline
     assert abs(offline['frame_accuracy'] - live_evaluation.live['frame_accuracy']) <= 0.01
-    assert (
-        live_evaluation.live['missing'] == offline['missing'] == {}
-    )  # the sample bag has no gaps
+    # the sample bag has no gaps
+    assert live_evaluation.live['missing'] == offline['missing'] == {}
 
 
 def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(

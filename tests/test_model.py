@@ -1,4 +1,6 @@
-"""A model file is data: the shipped model loads, and every crafted or broken file is refused with the reason.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""A model file is data: the shipped model loads; every crafted or broken file is refused.
 
 Each broken file is made from a copy of the shipped model and tried three
 ways: through :func:`load_model`, through ``evaluate`` and through the
@@ -78,7 +80,8 @@ def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest()
 def test_the_runtime_imports_neither_scikit_learn_nor_scipy_nor_joblib():
     code = (
         f'import sys; import {", ".join(RUNTIME_MODULES)}; '
-        'print(sorted({m.split(".")[0] for m in sys.modules} & {"sklearn", "scipy", "joblib", "matplotlib"}))'
+        'loaded = {m.split(".")[0] for m in sys.modules}; '
+        'print(sorted(loaded & {"sklearn", "scipy", "joblib", "matplotlib"}))'
     )
     done = subprocess.run(
         [sys.executable, '-c', code], capture_output=True, text=True, timeout=120
@@ -152,9 +155,8 @@ def _truncated_manifest(path, marker):
 def _gzip_bomb(path, marker):
     deflate = zlib.compressobj(9, zlib.DEFLATED, 16 + zlib.MAX_WBITS)
     chunk = bytes(1 << 20)
-    stored = (
-        b''.join(deflate.compress(chunk) for _ in range(300)) + deflate.flush()
-    )  # 300 MB of zeros
+    # 300 MB of zeros
+    stored = b''.join(deflate.compress(chunk) for _ in range(300)) + deflate.flush()
     _replace_graph(path, stored)
 
 
@@ -167,7 +169,7 @@ def _oversized_manifest(path, marker):
 
 
 def _raw_number(path, section, key, text):
-    """Write ``text`` as it is (not JSON-encoded) in place of the first value of ``section.key``."""
+    """Write ``text`` as it is (not JSON-encoded) as the first value of ``section.key``."""
     data = json.loads(path.read_text())
     data[section][key][0] = '__RAW__'
     path.write_text(json.dumps(data).replace('"__RAW__"', text))

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Training writes a runtime model that answers as its scikit-learn classifier does."""
 
 import numpy as np
@@ -14,7 +16,7 @@ from desk_ros.trial import SURGEMES
 
 @pytest.fixture(scope='module')
 def held_out(yumi, tmp_path_factory):
-    """A forest trained on S2-S5 of the real YuMi files, written as a model, with S6's windows."""
+    """Train a forest on S2-S5 of the real YuMi files, write it as a model, with S6's windows."""
     train = [t for t in yumi.trials if t.subject != 'S6' and t.segments]
     test = [t for t in yumi.trials if t.subject == 'S6']
     spec = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(train))

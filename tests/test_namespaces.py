@@ -1,4 +1,6 @@
-"""Two robots, two recognizers, one DDS graph: each in its own namespace hears only its own robot."""
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Two robots, two recognizers, one DDS graph: each in its namespace hears only its own robot."""
 
 from geometry_msgs.msg import PoseStamped
 import pytest

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The recognizer node on a real DDS graph (isolated domain on localhost)."""
 
 import math
@@ -38,7 +40,7 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
     assert node.get_parameter('classes').value == list(SURGEMES)
 
 
-def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_the_probabilities_of_each_label(
+def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_each_labels_probabilities(
     graph,
 ):
     node = graph.start_recognizer()

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """package.xml declares what the code imports, so rosdep installs it on a system ROS 2 Jazzy."""
 
 import ast
@@ -61,7 +63,7 @@ def test_every_import_of_the_tests_is_declared():
 
 
 def launch_file():
-    """The launch file's syntax tree (launch and launch_ros are not installable from PyPI, so it is read, not run)."""
+    """Parse the launch file (launch and launch_ros are not on PyPI, so it is read, not run)."""
     return ast.parse((ROOT / 'launch' / 'recognizer.launch.py').read_text(encoding='utf-8'))
 
 
@@ -74,9 +76,8 @@ def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model()
     }
     assert set(arguments) == {'robot', 'namespace', 'model'}
     assert ast.unparse(arguments['robot']['choices']) == 'list(REMAPPINGS)'
-    assert not any(
-        isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree)
-    )  # ros2 launch -p
+    # ros2 launch -p
+    assert not any(isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree))
 
 
 def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_names():
@@ -90,6 +91,5 @@ def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_nam
     inputs = {s.default for s in SETTINGS if s.name.endswith('_topic')}
     assert all(not name.startswith('/') for name in inputs)
     assert remappings['desk'] == [] and {source for source, _ in remappings['dvrk']} == inputs
-    assert all(
-        not target.startswith('/') for _, target in remappings['dvrk']
-    )  # resolved in the namespace
+    # resolved in the namespace
+    assert all(not target.startswith('/') for _, target in remappings['dvrk'])

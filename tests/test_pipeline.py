@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The main job end to end, on small synthetic recordings."""
 
 from desk_ros.generate import main as generate_main

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The readers load every real DESK file, count what they repair and name what is broken."""
 
 import shutil
@@ -45,7 +47,10 @@ def test_gaps_in_the_yumi_kinematics_are_counted_not_filled(yumi):
 
 
 def test_glued_fields_split_into_position_and_rotation():
-    fields = '1.0,a,b,c,d,e,f,g,0.41738003,0.05166,0.09922001-0.976183,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,False'
+    fields = (
+        '1.0,a,b,c,d,e,f,g,0.41738003,0.05166,0.09922001-0.976183,'
+        '0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,False'
+    )
     split = split_glued(fields.split(','), 'f.txt', 1)
     assert split[10:12] == ['0.09922001', '-0.976183']
     assert len(split) == 21

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The ROS-free OnlineRecognizer: what it says, when it stays quiet, and why."""
 
 from model_files import forest_model
@@ -53,7 +55,7 @@ def feed(
     gripper=0.5,
     grippers=True,
 ):
-    """Poses (and a gripper reading before each) of still arms at ``stamps``; returns the recognitions."""
+    """Push poses (a gripper reading before each) of still arms at ``stamps``; return results."""
     out = []
     for stamp in stamps:
         for arm in arms:
@@ -91,9 +93,8 @@ def test_a_window_already_labelled_is_not_labelled_again(model):
     feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     first = recognizer.classify()
     assert first is not None and first.stamp == pytest.approx(T0 + 1.9)
-    assert (
-        recognizer.classify() is None and recognizer.classify(T0 + 1.5) is None
-    )  # no newer reference pose
+    # no newer reference pose
+    assert recognizer.classify() is None and recognizer.classify(T0 + 1.5) is None
     assert recognizer.counts['skipped_no_new_input'] == 2
     assert recognizer.last_reason == 'classifying'
     feed(recognizer, [T0 + 2.0])
@@ -103,9 +104,8 @@ def test_a_window_already_labelled_is_not_labelled_again(model):
 def test_a_stale_arm_silences_the_recognizer_and_says_which(model):
     recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
     feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
-    assert (
-        feed(recognizer, T0 + np.arange(2.0, 3.0, 0.1), arms=('left',)) != []
-    )  # right still fresh until 2.4
+    # right still fresh until 2.4
+    assert feed(recognizer, T0 + np.arange(2.0, 3.0, 0.1), arms=('left',)) != []
     assert recognizer.classify(T0 + 3.0) is None
     assert 'right arm is stale' in recognizer.last_reason
     assert recognizer.counts['skipped_stale'] > 0
@@ -116,15 +116,13 @@ def test_a_silent_gripper_silences_the_recognizer_while_its_poses_still_arrive(m
     recognizer = OnlineRecognizer(model, staleness_limit_s=0.5)
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     quiet = feed(recognizer, T0 + np.arange(2.0, 5.0, 0.1), grippers=False)
-    assert [r.stamp for r in quiet] == pytest.approx(
-        T0 + np.arange(2.0, 2.45, 0.1)
-    )  # until the limit
+    # until the limit
+    assert [r.stamp for r in quiet] == pytest.approx(T0 + np.arange(2.0, 2.45, 0.1))
     status = recognizer.status()
     assert status.health == Health.ERROR and 'left gripper is silent' in status.reason
     assert recognizer.counts['skipped_gripper_silent'] == 25
-    assert (
-        feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK
-    )  # back at once
+    # back at once
+    assert feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK
 
 
 def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timeline_is_confirmed(
@@ -134,9 +132,8 @@ def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timelin
     assert feed(recognizer, np.arange(100.0, 102.0, 0.1))
     assert feed(recognizer, np.arange(10.0, 11.0, 0.1)) == []  # the window refills first
     assert recognizer.counts['resets'] == recognizer.counts['time_jumps'] == 1
-    assert (
-        recognizer.counts['rejected_stamp_outlier_left_pose'] == 2
-    )  # 10.0 and 10.1, before the 0.2 s proof
+    # 10.0 and 10.1, before the 0.2 s proof
+    assert recognizer.counts['rejected_stamp_outlier_left_pose'] == 2
     assert feed(recognizer, np.arange(11.0, 12.0, 0.1))
     assert sum(v for k, v in recognizer.counts.items() if k.startswith('missing')) == 0
 
@@ -171,18 +168,16 @@ def test_every_input_jumping_forward_by_hours_is_one_jump_not_a_million_missing_
     counts = recognizer.counts
     assert counts['time_jumps'] == 1 and 'time jumped by +10798' not in recognizer.last_reason
     assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
-    assert not any(
-        'stuck' in w for w in recognizer.status().unlike_training
-    )  # held across the jump: not stuck
+    # held across the jump: not stuck
+    assert not any('stuck' in w for w in recognizer.status().unlike_training)
 
 
 def test_one_input_whose_clock_disagrees_is_rejected_alone_and_cannot_move_the_others(model):
     recognizer = OnlineRecognizer(model)
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
     for stamp in T0 + np.arange(2.0, 4.0, 0.1):
-        recognizer.push_gripper(
-            'right', stamp + 30.0, 0.5
-        )  # the right gripper's clock runs 30 s ahead
+        # the right gripper's clock runs 30 s ahead
+        recognizer.push_gripper('right', stamp + 30.0, 0.5)
         recognizer.push_gripper('left', stamp, 0.5)
         recognizer.push_pose('right', stamp, (0.3, 0.0, 0.1), IDENTITY)
         recognizer.push_pose('left', stamp, (0.3, 0.0, 0.1), IDENTITY)
@@ -218,9 +213,8 @@ def test_malformed_and_out_of_order_samples_are_rejected_and_counted(model):
         assert recognizer.push_gripper('left', t, reading) is False
     assert recognizer.push_gripper('left', t, 1.05) is True  # within 10 %: clipped, counted
     assert recognizer.opening['left'] == 1.0
-    assert (
-        recognizer.push_pose('left', T0 + 1.85, (0, 0, 0), IDENTITY) is None
-    )  # 0.05 s back: out of order
+    # 0.05 s back: out of order
+    assert recognizer.push_pose('left', T0 + 1.85, (0, 0, 0), IDENTITY) is None
     counts = recognizer.counts
     assert counts['rejected_nonfinite_left_pose'] == 2
     assert counts['rejected_non_unit_quaternion_left_pose'] == 2
@@ -239,9 +233,8 @@ def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(model):
     recognizer = OnlineRecognizer(model)
     feed(recognizer, np.round(T0 + np.arange(0, 4.0, 0.05), 3))
     for i, stamp in enumerate(np.round(T0 + np.arange(4.0, 6.0, 0.05), 3)):
-        feed(
-            recognizer, [stamp], arms=('left',) if 1 <= i <= 3 else ('left', 'right')
-        )  # 3 right samples lost
+        # 3 right samples lost
+        feed(recognizer, [stamp], arms=('left',) if 1 <= i <= 3 else ('left', 'right'))
     counts = recognizer.counts
     assert (counts['gaps_right_pose'], counts['missing_right_pose']) == (1, 3)
     assert (counts['gaps_right_gripper'], counts['missing_right_gripper']) == (1, 3)
@@ -253,7 +246,7 @@ def test_samples_missing_from_an_input_are_counted_per_arm_and_kind(model):
 def test_online_features_equal_the_training_rows_on_a_real_trial(
     real_trial, which, request, tmp_path
 ):
-    """Training and inference share one feature path: replaying a real trial reproduces its rows."""
+    """Training and inference share one feature path: a replayed real trial gives its rows."""
     model = request.getfixturevalue(which)
     write_bag(real_trial, tmp_path / 'bag')
     contents = read_bag(tmp_path / 'bag')
@@ -287,9 +280,8 @@ def test_extra_windows_wait_only_for_the_main_window_and_buffers_hold_the_longes
 ):
     recognizer = OnlineRecognizer(extra_windows_model)
     results = feed(recognizer, T0 + np.arange(0, 3.0, 0.1))
-    assert results[0].stamp == pytest.approx(
-        T0 + 1.5
-    )  # the 6 s context does not delay the first label
+    # the 6 s context does not delay the first label
+    assert results[0].stamp == pytest.approx(T0 + 1.5)
     assert recognizer.buffers['left'].capacity >= 6.5 * 1000
 
 

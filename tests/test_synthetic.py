@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Synthetic recordings are written in each robot's native files and read back as trials."""
 
 import numpy as np

@@ -1,5 +1,8 @@
-"""The offline tools under bad input: a message that names the file and what is wrong, never a traceback,
-an exit code that says whether everything, part or nothing was done, and nothing good lost.
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The offline tools under bad input: a message naming the file and what is wrong, no traceback.
+
+An exit code says whether everything, part or nothing was done, and nothing good is lost.
 """
 
 import shutil

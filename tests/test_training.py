@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A smaller run of the study's experiments on the real YuMi files, with floors."""
 
 import argparse
@@ -38,9 +40,8 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
     assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93  # measured 0.951
-    assert (
-        table[('sequence', 'extra_trees', 'loso, order-decoded')]['pooled'] >= 0.96
-    )  # measured 0.982
+    # measured 0.982
+    assert table[('sequence', 'extra_trees', 'loso, order-decoded')]['pooled'] >= 0.96
     # the held-out subject's rows never appear in training
     assert all(r.n_train + r.n_test == 652 for r in results if r.scheme.startswith('loso'))
 
@@ -50,9 +51,8 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     data = build(trials, 'online', spec, stride=4)
     results = leave_one_subject_out(data, 'online', 'extra_trees')
-    assert (
-        summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
-    )  # measured 0.830 (3 s + 8 s + 0.5 s windows)
+    # measured 0.830 (3 s + 8 s + 0.5 s windows)
+    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
 
 
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Readers of every DESK robot's native files, and discovery of trials in a folder."""
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
 
 
 def detect_robot(folder: Path) -> str:
-    """The robot whose arm files appear under ``folder``; raises if none or several."""
+    """Return the robot whose arm files appear under ``folder``; raise if none or several."""
     found = set()
     for robot, fmt in FORMATS.items():
         suffix = fmt.arm_files['left'].split('}', 2)[-1]

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Surgeme annotations: ``start_frame end_frame Sk outcome`` over a colour video."""
 
 from __future__ import annotations

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Line-level parsing shared by every DESK reader."""
 
 from __future__ import annotations
@@ -89,7 +91,7 @@ def read_table(
 
 
 def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarray:
-    """Indices of the rows to keep so that time strictly increases.
+    """Return the indices of the rows to keep so that time strictly increases.
 
     A row whose stamp equals the last kept one (the idle repeats at the
     start of a YuMi log) or lies before it is dropped and counted.
@@ -117,7 +119,7 @@ def arm_series(
     path: Path,
     report: LoadReport,
 ) -> ArmSeries:
-    """An :class:`ArmSeries` from raw rows, dropping rows whose time does not increase.
+    """Build an :class:`ArmSeries` from raw rows, dropping rows whose time does not increase.
 
     Gaps in the kept stamps (samples the recording lacks) are counted, by
     the rule the recognizer applies to its live input.
@@ -132,13 +134,12 @@ def arm_series(
     )
 
 
-ROTATION_TOLERANCE = (
-    0.1  # largest |R R^T - I| entry and |det R - 1| of a matrix taken for a rotation
-)
+# largest |R R^T - I| entry and |det R - 1| of a matrix taken for a rotation
+ROTATION_TOLERANCE = 0.1
 
 
 def check_rotations(rot: np.ndarray, path: Path, numbers: np.ndarray) -> None:
-    """Refuse a file with a row whose 3x3 matrix is not a rotation (zero, scaled, reflected), naming the line."""
+    """Refuse a file with a row whose 3x3 matrix is no rotation (zero, scaled, reflected)."""
     error = np.abs(rot @ np.swapaxes(rot, 1, 2) - np.eye(3)).max(axis=(1, 2))
     det = np.linalg.det(rot)
     bad = (error > ROTATION_TOLERANCE) | (np.abs(det - 1.0) > ROTATION_TOLERANCE)

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """da Vinci Research Kit logs: ``time, j1..j6, qx qy qz qw, x y z, jaw`` (m, rad)."""
 
 from __future__ import annotations
@@ -37,5 +39,8 @@ FORMAT = RobotFormat(
     arm_files={'left': '{subject}_{trial}_PSM2.txt', 'right': '{subject}_{trial}_PSM1.txt'},
     read_arm=read_arm,
     nominal_rate_hz=100.0,
-    description='dVRK: metres, quaternion x y z w, joints in radians, jaw in radians; PSM2 left, PSM1 right',
+    description=(
+        'dVRK: metres, quaternion x y z w, joints in radians, jaw in radians; '
+        'PSM2 left, PSM1 right'
+    ),
 )

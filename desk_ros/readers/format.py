@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """What a reader must know about one robot's native files."""
 
 from __future__ import annotations

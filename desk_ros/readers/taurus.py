@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """SRI Taurus II logs: 20 space-separated columns, micro-units, gripper 30..100."""
 
 from __future__ import annotations

@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Taurus II simulator logs: ``ut x y z rx ry rz J0..J6 gs`` (inches, radians, 30..100)."""
 
 from __future__ import annotations
@@ -33,5 +35,7 @@ FORMAT = RobotFormat(
     },
     read_arm=read_arm,
     nominal_rate_hz=60.0,
-    description='Taurus II simulator: inches, roll pitch yaw in radians, gripper 30 (closed) to 100 (open)',
+    description=(
+        'Taurus II simulator: inches, roll pitch yaw in radians, gripper 30 (closed) to 100 (open)'
+    ),
 )

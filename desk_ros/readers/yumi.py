@@ -1,3 +1,5 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """ABB YuMi logs: ``time, 7 joints (deg), x y z (m), 3x3 rotation, True/False``."""
 
 from __future__ import annotations
@@ -69,5 +71,7 @@ FORMAT = RobotFormat(
     },
     read_arm=read_arm,
     nominal_rate_hz=8.5,
-    description='ABB YuMi: metres, rotation matrix, joints in degrees, gripper True (closed) / False',
+    description=(
+        'ABB YuMi: metres, rotation matrix, joints in degrees, gripper True (closed) / False'
+    ),
 )
