@@ -21,9 +21,11 @@
   <!-- launch/recognizer.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <!-- train (scikit-learn brings scipy and joblib) and the figures of its report and of evaluate;
-       the ONNX export also needs skl2onnx, which has no rosdep key (pip, see the README) -->
+  <!-- train (scikit-learn brings scipy; joblib runs the nested-selection grid) and the figures of
+       its report and of evaluate; the ONNX export also needs skl2onnx and LightGBM models need
+       lightgbm, which have no rosdep key (pip, see the README) -->
   <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-joblib</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -14,7 +14,8 @@ from sklearn.svm import SVC
 
 from desk_ros.model import class_probabilities
 
-CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')
+STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
+CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm')
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}
@@ -47,6 +48,26 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
             MLPClassifier(
                 hidden_layer_sizes=(256,), max_iter=500, early_stopping=True, random_state=seed
             ),
+        )
+    if name == 'lightgbm':
+        from lightgbm import LGBMClassifier  # the training side only
+
+        # gradient-boosted trees, sized to train in seconds on the online rows; deterministic and
+        # row-wise so that a fit gives the same trees on any number of threads
+        return LGBMClassifier(
+            n_estimators=150,
+            learning_rate=0.1,
+            num_leaves=15,
+            min_child_samples=20,
+            subsample=0.8,
+            subsample_freq=1,
+            colsample_bytree=0.3,
+            reg_lambda=1.0,
+            n_jobs=n_jobs,
+            random_state=seed,
+            deterministic=True,
+            force_row_wise=True,
+            verbose=-1,
         )
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 

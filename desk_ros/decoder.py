@@ -35,12 +35,15 @@ class TaskModel:
     occupancy: np.ndarray
     weight: float = 1.0  # exponent on the classifier's probabilities
     segments: int = 0
+    # share of the decoded probabilities in the published ones, the rest the classifier's own
+    blend: float = 1.0
 
     def describe(self, classes: tuple) -> list:
         """Lines for a model card."""
         lines = [
             f'- learned from {self.segments} annotated segments; exponent on the classifier '
-            f'probabilities {self.weight:g}'
+            f'probabilities {self.weight:g}; published: {self.blend:g} of the decoded '
+            f"probabilities, {1 - self.blend:g} of the classifier's"
         ]
         for i, c in enumerate(classes):
             nxt = ', '.join(
@@ -54,7 +57,7 @@ class TaskModel:
 
 
 def learn_task_model(
-    trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1
+    trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1, blend: float = 1.0
 ) -> TaskModel:
     """Transitions, durations and occupancy from the annotated segments of ``trials``.
 
@@ -85,6 +88,7 @@ def learn_task_model(
         total / total.sum(),
         float(weight),
         int(sum(map(len, durations))),
+        float(blend),
     )
 
 
@@ -140,7 +144,16 @@ class TaskDecoder:
         belief = prior * likelihood[self.owner]
         self.belief = belief / belief.sum()
         self.stamp = stamp
-        return np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
+        decoded = np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
+        return blend(decoded, probabilities / probabilities.sum(), self.model.blend)
+
+
+def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
+    """Return the published probabilities: ``share`` of the decoded ones, the rest ``raw``.
+
+    With ``share`` 1 the decoded probabilities come back unchanged (to the bit).
+    """
+    return share * decoded + (1.0 - share) * raw
 
 
 def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:

@@ -37,15 +37,14 @@ class FoldResult:
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
 
 
-def fit(classifier: str, train: Dataset, seed: int):
+def fit(classifier: str, train: Dataset, seed: int, n_jobs: int = 2):
     """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says."""
     rows = np.arange(len(train))
     cap = MAX_TRAIN_ROWS.get(classifier)
     if cap is not None and len(rows) > cap:
         rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
-    return make_classifier(classifier, seed).fit(train.features[rows], train.labels[rows]), len(
-        rows
-    )
+    model = make_classifier(classifier, seed, n_jobs)
+    return model.fit(train.features[rows], train.labels[rows]), len(rows)
 
 
 def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicted) -> FoldResult:

@@ -37,7 +37,9 @@ from desk_ros.frames import FEATURE_CHANNELS
 from desk_ros.trial import ARMS, SURGEME_NAMES
 
 SCHEMA = 'desk_ros.model'
-SCHEMA_VERSION = 2  # 2: the input envelope gained the gripper statistics
+# 2: the input envelope gained the gripper statistics; 3: the task model gained its blend
+SCHEMA_VERSION = 3
+READABLE_VERSIONS = (2, 3)
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
@@ -124,6 +126,7 @@ class Manifest:
                 'occupancy': np.asarray(t.occupancy).tolist(),
                 'weight': float(t.weight),
                 'segments': int(t.segments),
+                'blend': float(t.blend),
             }
         envelope = {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.envelope).items()
@@ -427,8 +430,11 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     if top.string('schema') != SCHEMA:
         top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
     version = top.integer('schema_version', 1, 10**6)
-    if version != SCHEMA_VERSION:
-        top.fail('schema_version', f'{version}; this desk_ros reads version {SCHEMA_VERSION}')
+    if version not in READABLE_VERSIONS:
+        top.fail(
+            'schema_version',
+            f'{version}; this desk_ros reads versions {", ".join(map(str, READABLE_VERSIONS))}',
+        )
     classes = top.strings('classes', 2, 64)
     if len(set(classes)) != len(classes):
         top.fail('classes', 'names a class twice')
@@ -444,7 +450,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         channels=channels,
         reference_arm=top.string('reference_arm', choices=ARMS),
         spec=spec,
-        task_model=None if task is None else _task_model(task, len(classes)),
+        task_model=None if task is None else _task_model(task, len(classes), version),
         envelope=_envelope(top.object('input_envelope'), channels),
         graph=_graph(top.object('graph'), len(classes)),
         metrics=top.text_map('metrics'),
@@ -496,8 +502,9 @@ def _feature_spec(f: '_Fields') -> FeatureSpec:
         raise ModelError(f'{f.where}: {f.name}: {exc}') from exc
 
 
-def _task_model(t: '_Fields', k: int) -> TaskModel:
-    t.only({'transitions', 'mean_duration', 'stages', 'occupancy', 'weight', 'segments'})
+def _task_model(t: '_Fields', k: int, version: int) -> TaskModel:
+    keys = {'transitions', 'mean_duration', 'stages', 'occupancy', 'weight', 'segments'}
+    t.only(keys | {'blend'} if version >= 3 else keys)
     transitions = t.matrix('transitions', k, k, 0.0, 1.0)
     if not np.allclose(transitions.sum(axis=1), 1.0, atol=1e-6):
         t.fail('transitions', 'rows must each sum to 1')
@@ -512,6 +519,7 @@ def _task_model(t: '_Fields', k: int) -> TaskModel:
         occupancy,
         t.number('weight', 1e-3, 100.0),
         t.integer('segments', 0, 10**9),
+        t.number('blend', 0.0, 1.0) if version >= 3 else 1.0,  # version 2: the decoder alone
     )
 
 

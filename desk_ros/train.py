@@ -19,7 +19,13 @@ import sys
 import time
 
 from desk_ros import synthetic
-from desk_ros.classifiers import CLASSIFIERS, MAX_TRAIN_ROWS, make_classifier, single_threaded
+from desk_ros.classifiers import (
+    CLASSIFIERS,
+    MAX_TRAIN_ROWS,
+    STUDY_CLASSIFIERS,
+    make_classifier,
+    single_threaded,
+)
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
 from desk_ros.decoder import held_out_task_models, learn_task_model
 from desk_ros.errors import NOT_DONE, DeskError
@@ -80,7 +86,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         metavar='SUBJECT',
         help='subjects left out of the written model (to replay them as unseen operators)',
     )
-    parser.add_argument('--classifiers', nargs='+', default=list(CLASSIFIERS), choices=CLASSIFIERS)
+    parser.add_argument(
+        '--classifiers', nargs='+', default=list(STUDY_CLASSIFIERS), choices=CLASSIFIERS
+    )
     parser.add_argument(
         '--protocols',
         nargs='+',

@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Task-aware decoding: learned from annotations, causal, and steadier than the raw classifier."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,19 @@ def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never
     # changing later segments changes nothing before them
     later[10:] = np.roll(later[10:], 3, axis=1)
     assert decode_segments(model, later)[:10].tolist() == decoded[:10].tolist()
+
+
+def test_the_blend_publishes_between_the_classifier_and_the_decoder(task):
+    model, trials = task
+    trial = trials[0]
+    times = np.arange(trial.segments[0].start, trial.segments[-1].end, 0.1)
+    truth = label_at(trial.segments, times)
+    times, truth = times[truth >= 0], truth[truth >= 0]
+    proba = noisy_probabilities(truth, np.random.default_rng(1))
+    published = {
+        share: decode(replace(model, blend=share), times, proba) for share in (0.0, 0.5, 1.0)
+    }
+    np.testing.assert_array_equal(published[0.0], proba.argmax(axis=1))
+    np.testing.assert_array_equal(published[1.0], decode(model, times, proba))
+    runs = {share: len(np.flatnonzero(np.diff(labels))) for share, labels in published.items()}
+    assert runs[1.0] < runs[0.5] < runs[0.0]

@@ -219,6 +219,14 @@ def _transitions_that_are_not_probabilities(path, marker):
     _edit(path, lambda d: d['task_model']['transitions'][0].__setitem__(0, 0.5))
 
 
+def _a_blend_past_one(path, marker):
+    _edit(path, lambda d: d['task_model'].update(blend=1.5))
+
+
+def _a_blend_in_a_version_2_manifest(path, marker):
+    _edit(path, lambda d: d.update(schema_version=2))
+
+
 def _a_sequence_model(path, marker):
     _edit(path, lambda d: d.update(protocol='sequence'))
 
@@ -253,6 +261,11 @@ BROKEN = {
     'transitions that are not probabilities': (
         _transitions_that_are_not_probabilities,
         'sum to 1',
+    ),
+    'a blend past 1': (_a_blend_past_one, r"'manifest.task_model.blend' is 1.5"),
+    'a blend in a version 2 manifest': (
+        _a_blend_in_a_version_2_manifest,
+        r"unknown fields \['blend'\]",
     ),
     'a model of another protocol': (
         _a_sequence_model,
@@ -322,3 +335,9 @@ def test_the_manifest_reader_reads_only_json(tmp_path):
     assert not marker.exists()
     pickle.loads(path.read_bytes())  # the payload is live: unpickling it does run code
     assert marker.exists()
+
+
+def test_a_version_2_manifest_still_loads_and_publishes_the_decoder_alone(tmp_path):
+    path = _copy(tmp_path)
+    _edit(path, lambda d: (d.update(schema_version=2), d['task_model'].pop('blend')))
+    assert load_model(path, protocol='online').task_model.blend == 1.0

@@ -19,9 +19,11 @@ ROSDEP_KEYS = {
     'sklearn': 'python3-sklearn',
     'matplotlib': 'python3-matplotlib',
     'yaml': 'python3-yaml',
+    'joblib': 'python3-joblib',
     'pytest': 'python3-pytest',
 }
-NO_ROSDEP_KEY = {'skl2onnx', 'onnx'}  # the training side's ONNX export: pip, as the README says
+# the training side's ONNX export and gradient-boosted trees: pip, as the README says
+NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm'}
 
 
 def third_party_imports(files) -> set:
