@@ -50,14 +50,17 @@ def noisy_probabilities(truth: np.ndarray, rng, boost: float = 0.25) -> np.ndarr
     return proba / proba.sum(axis=1, keepdims=True)
 
 
-def test_decoding_a_noisy_classifier_is_more_accurate_and_far_less_fragmented(task):
-    model, trials = task
-    trial = trials[0]
+def noisy_trial(trial, seed: int) -> tuple:
+    """(times, truth, probabilities) of ``trial``'s annotated frames every 0.1 s, noisy."""
     times = np.arange(trial.segments[0].start, trial.segments[-1].end, 0.1)
     truth = label_at(trial.segments, times)
     times, truth = times[truth >= 0], truth[truth >= 0]
-    rng = np.random.default_rng(0)
-    proba = noisy_probabilities(truth, rng)
+    return times, truth, noisy_probabilities(truth, np.random.default_rng(seed))
+
+
+def test_decoding_a_noisy_classifier_is_more_accurate_and_far_less_fragmented(task):
+    model, trials = task
+    times, truth, proba = noisy_trial(trials[0], seed=0)
     raw, decoded = proba.argmax(axis=1), decode(model, times, proba)
     assert 0.3 < np.mean(raw == truth) < 0.7
     assert np.mean(decoded == truth) > np.mean(raw == truth) + 0.15
@@ -102,11 +105,7 @@ def test_segment_order_decoding_corrects_a_segment_the_order_rules_out_and_never
 
 def test_the_blend_publishes_between_the_classifier_and_the_decoder(task):
     model, trials = task
-    trial = trials[0]
-    times = np.arange(trial.segments[0].start, trial.segments[-1].end, 0.1)
-    truth = label_at(trial.segments, times)
-    times, truth = times[truth >= 0], truth[truth >= 0]
-    proba = noisy_probabilities(truth, np.random.default_rng(1))
+    times, truth, proba = noisy_trial(trials[0], seed=1)
     published = {
         share: decode(replace(model, blend=share), times, proba) for share in (0.0, 0.5, 1.0)
     }
