@@ -51,7 +51,7 @@ def noisy_probabilities(truth: np.ndarray, rng, boost: float = 0.25) -> np.ndarr
 
 
 def noisy_trial(trial, seed: int) -> tuple:
-    """(times, truth, probabilities) of ``trial``'s annotated frames every 0.1 s, noisy."""
+    """Return (times, truth, noisy probabilities) of ``trial``'s annotated frames every 0.1 s."""
     times = np.arange(trial.segments[0].start, trial.segments[-1].end, 0.1)
     truth = label_at(trial.segments, times)
     times, truth = times[truth >= 0], truth[truth >= 0]
