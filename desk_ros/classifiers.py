@@ -72,10 +72,21 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
+def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2):
+    """Return one family's classifier, or the mean of several families' probabilities."""
+    if len(families) == 1:
+        return make_classifier(families[0], seed, n_jobs)
+    from sklearn.ensemble import VotingClassifier
+
+    members = [(name, make_classifier(name, seed, n_jobs)) for name in families]
+    return VotingClassifier(members, voting='soft', flatten_transform=False)
+
+
 def single_threaded(model):
     """Set the model to predict on one thread (per-row calls are slower with more)."""
-    if hasattr(model, 'n_jobs'):
-        model.set_params(n_jobs=1)
+    for estimator in [model, *getattr(model, 'estimators_', [])]:
+        if hasattr(estimator, 'n_jobs'):
+            estimator.set_params(n_jobs=1)
     return model
 
 

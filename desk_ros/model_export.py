@@ -117,6 +117,7 @@ def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
     from skl2onnx import to_onnx
     from skl2onnx.common.data_types import FloatTensorType
 
+    _register_lightgbm()
     model = to_onnx(
         estimator,
         initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
@@ -126,6 +127,25 @@ def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
     if compact:
         drop_zero_leaf_weights(model)
     return model.SerializeToString()
+
+
+def _register_lightgbm() -> None:
+    """Teach skl2onnx LightGBM's classifier (onnxmltools' converter), when lightgbm is there."""
+    try:
+        from lightgbm import LGBMClassifier
+    except ImportError:
+        return
+    from onnxmltools.convert.lightgbm.operator_converters.LightGbm import convert_lightgbm
+    from skl2onnx import update_registered_converter
+    from skl2onnx.common.shape_calculator import calculate_linear_classifier_output_shapes
+
+    update_registered_converter(
+        LGBMClassifier,
+        'LightGbmLGBMClassifier',
+        calculate_linear_classifier_output_shapes,
+        convert_lightgbm,
+        options={'nocl': [True, False], 'zipmap': [True, False, 'columns']},
+    )
 
 
 def drop_zero_leaf_weights(model) -> int:

@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from desk_ros.experiments import CALIBRATIONS, summarise  # noqa: E402
 from desk_ros.online_study import study_table  # noqa: E402
 from desk_ros.plots import plot_confusion_matrix  # noqa: E402
+from desk_ros.selection import EDIT_FLOOR, NestedResult, Tally, choose  # noqa: E402
 
 SCHEME_TITLES = {
     'random': 'random 80/20 (mean ± std over splits)',
@@ -191,6 +192,8 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
         for r in context['decoding']:
             per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
             lines.append(f'- {r.choice}, {r.decoding}: {per}')
+    if context.get('nested') is not None:
+        lines += nested_lines(context['nested'], context['nested_grid'])
     curves = transfer_curves([r for r in results if is_transfer(r.scheme)])
     if curves:
         plot_transfer(curves, f'{context["transfer_title"]}', folder / 'transfer_sweep.png')
@@ -216,3 +219,80 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
     path = folder / 'report.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path
+
+
+def nested_lines(result: NestedResult, grid) -> list:
+    """Markdown lines: nested selection's outer folds, families side by side, timings."""
+    pooled, raw = result.pooled(), result.pooled('raw')
+    lines = [
+        '',
+        '## Nested selection: what a new operator gets (headline)',
+        '',
+        'For each held-out subject, every setting below is scored by leave-one-subject-out '
+        'among the other subjects only (inner folds; classifier, calibration and task model '
+        'learned without the inner and the outer subject); the setting ranked first there is '
+        'refit on all the other subjects and scored once on the held-out one. Ranking: frame '
+        f'accuracy among the settings whose edit score reaches {EDIT_FLOOR:g}, else edit '
+        f'score. Grid: features {", ".join(grid.features)}; families '
+        f'{", ".join(grid.families)}'
+        + (' and the mean of each two' if grid.ensembles else '')
+        + f'; decoder exponent w {", ".join(f"{w:g}" for w in grid.weights)}; blend (share of '
+        f'the decoded probabilities in the published ones, 0 = the classifier alone) '
+        f'{", ".join(f"{b:g}" for b in grid.blends)}. `raw` is the chosen classifier alone.',
+        '',
+        '| held-out subject | chosen on the other subjects | inner frame accuracy % / edit '
+        '| raw % | decoded % | decoded - raw | edit score |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for f in result.folds:
+        lines.append(
+            f'| {f.subject} | {f.chosen.name} | {f.inner.accuracy:.1f} / {f.inner.edit:.1f} '
+            f'| {f.raw.accuracy:.1f} | {f.decoded.accuracy:.1f} '
+            f'| {f.decoded.accuracy - f.raw.accuracy:+.1f} | {f.decoded.edit:.1f} |'
+        )
+    lines.append(
+        f'| **pooled** | | | {raw.accuracy:.1f} | **{pooled.accuracy:.1f}** '
+        f'| {pooled.accuracy - raw.accuracy:+.1f} | {pooled.edit:.1f} |'
+    )
+    without = [f for f in result.folds if f.subject != 'S6']
+    if len(without) < len(result.folds):
+        total = sum((f.decoded for f in without), Tally())
+        lines += [
+            '',
+            f'S6 stays in the pool; without it the pooled decoded frame accuracy is '
+            f"{total.accuracy:.1f} %. S6 annotates another way (the README's online-study "
+            'remarks: longer gaps between segments, surgemes starting earlier).',
+        ]
+    best = result.optimistic_tally
+    lines += [
+        '',
+        f'Chosen on the reporting folds instead (the best setting on the held-out subjects '
+        f'themselves, optimistic by construction): {result.optimistic.name}, frame accuracy '
+        f'{best.accuracy:.1f} %, edit score {best.edit:.1f}.',
+        '',
+        'Families side by side, each under the same nested procedure with the choice '
+        'restricted to its settings:',
+        '',
+        '| family | decoded % | edit score | raw % | decoded >= raw on | fit and predict, s |',
+        '|---|---|---|---|---|---|',
+    ]
+    subjects = [f.subject for f in result.folds]
+    groups = {}
+    for setting in result.per_setting:
+        groups.setdefault(' + '.join(m.family for m in setting.members), []).append(setting)
+    for family, settings in groups.items():
+        folds = choose(result.tallies, settings, subjects)
+        decoded = sum((f.decoded for f in folds), Tally())
+        raw = sum((f.raw for f in folds), Tally())
+        wins = sum(f.decoded.accuracy >= f.raw.accuracy for f in folds)
+        seconds = sum(result.fit_seconds.get(name, 0.0) for name in family.split(' + '))
+        lines.append(
+            f'| {family} | {decoded.accuracy:.1f} | {decoded.edit:.1f} | {raw.accuracy:.1f} '
+            f'| {wins} of {len(folds)} subjects | {seconds:.0f} |'
+        )
+    lines += [
+        '',
+        f'Nested run: {result.seconds:.0f} s wall clock; fit and predict seconds are summed over '
+        "fits (an ensemble reuses its members' fits).",
+    ]
+    return lines

@@ -23,7 +23,7 @@ from desk_ros.classifiers import (
     CLASSIFIERS,
     MAX_TRAIN_ROWS,
     STUDY_CLASSIFIERS,
-    make_classifier,
+    make_estimator,
     single_threaded,
 )
 from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
@@ -37,13 +37,14 @@ from desk_ros.online_study import default_choices, run_study
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
 from desk_ros.report import write_report
+from desk_ros.selection import Grid, model_setting, nested_loso
 from desk_ros.synthetic import is_synthetic
 from desk_ros.trial import SURGEMES
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)
-PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'transfer')
+PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'nested', 'transfer')
 # the plain forward filter; other weights are reported, not chosen on test subjects
 DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
@@ -57,6 +58,16 @@ DEFAULT_ONLINE = {
     'extra_windows': ((8.0, 4), (0.5, 4)),
 }
 DEFAULT_SEQUENCE = {'variant': 'raw'}
+# What nested selection chooses among (the report's "Nested selection"): the shipped windows and
+# two neighbours, extra trees, LightGBM and their mean, the decoder's exponent and blend
+NESTED_GRID = Grid(
+    features={
+        '3 s + 8 s + 0.5 s': DEFAULT_ONLINE,
+        '3 s + 8 s': {**DEFAULT_ONLINE, 'extra_windows': ((8.0, 4),)},
+        '1.5 s + 8 s + 0.5 s': {**DEFAULT_ONLINE, 'window_seconds': 1.5},
+    },
+    families=('extra_trees', 'lightgbm'),
+)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -78,7 +89,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         help='where to write the online model: its manifest (.json), with the ONNX graph '
         'and the model card beside it',
     )
-    parser.add_argument('--model-classifier', default='extra_trees', choices=CLASSIFIERS)
+    parser.add_argument(
+        '--model-classifier',
+        default='extra_trees',
+        choices=CLASSIFIERS,
+        help="the model's classifier when the nested protocol does not run (it chooses otherwise)",
+    )
     parser.add_argument(
         '--model-holdout',
         nargs='+',
@@ -94,7 +110,20 @@ def parse_args(argv=None) -> argparse.Namespace:
         nargs='+',
         default=list(PROTOCOL_CHOICES),
         choices=PROTOCOL_CHOICES,
-        help='decoding = the online feature / task-decoding study (leave-one-subject-out)',
+        help='decoding = the online feature / task-decoding study (leave-one-subject-out); '
+        'nested = settings chosen inside the training subjects, scored on the held-out one',
+    )
+    parser.add_argument(
+        '--jobs',
+        type=int,
+        default=-1,
+        help='parallel jobs of the nested grid (joblib n_jobs; -1: every core)',
+    )
+    parser.add_argument(
+        '--backend',
+        default='loky',
+        help='joblib backend of the nested grid: loky (processes, the default), threading, '
+        'multiprocessing, or one registered for a cluster (dask, ray)',
     )
     parser.add_argument(
         '--repeats', type=int, default=5, help='random 80/20 splits per classifier'
@@ -201,6 +230,8 @@ def run(args: argparse.Namespace) -> Path:
     )
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
+    if 'nested' in args.protocols:
+        steps += NESTED_GRID.steps(len(subjects))
     progress = Progress(steps, 'experiments')
     task_models = (
         held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
@@ -233,6 +264,17 @@ def run(args: argparse.Namespace) -> Path:
             STUDY_WEIGHTS,
             args.seed,
             tick=lambda what: progress.step(f'decoding {what}'),
+        )
+    nested = None
+    if 'nested' in args.protocols:
+        nested = nested_loso(
+            trials,
+            NESTED_GRID,
+            args.stride,
+            args.seed,
+            args.jobs,
+            args.backend,
+            tick=lambda what: progress.step(f'nested {what}'),
         )
     transfer_note = ''
     if 'transfer' in args.protocols:
@@ -278,7 +320,7 @@ def run(args: argparse.Namespace) -> Path:
     model_text = ''
     if args.model is not None:
         model_text = _write_model(
-            args, trials, loaded, data.get('online'), specs['online'], results, label, decoding
+            args, trials, data.get('online'), specs['online'], results, label, decoding, nested
         )
     context = {
         'label': label,
@@ -299,6 +341,8 @@ def run(args: argparse.Namespace) -> Path:
         'model': model_text,
         'decoding': decoding,
         'decoder_weight': DECODER_WEIGHT,
+        'nested': nested,
+        'nested_grid': NESTED_GRID,
     }
     return write_report(out, results, context)
 
@@ -306,9 +350,9 @@ def run(args: argparse.Namespace) -> Path:
 def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
     """Return the protocols these trials can score, and what was left out and why ('' if nothing).
 
-    Leave-one-subject-out (``online``, ``decoding``) needs two subjects; random splits
-    (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model can be written
-    from any one trial.
+    Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
+    random splits (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model
+    can be written from any one trial.
     """
     subjects = sorted({t.subject for t in trials})
     dropped = {}
@@ -316,6 +360,8 @@ def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
         dropped.update(
             dict.fromkeys(('online', 'decoding'), 'two subjects (leave-one-subject-out)')
         )
+    if len(subjects) < 3:
+        dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'
     if len(trials) < 2:
         dropped.update(
             dict.fromkeys(('sequence', 'frame', 'transfer'), 'two trials (held-out splits)')
@@ -355,30 +401,41 @@ def transfer_sweeps(args: argparse.Namespace) -> list:
 
 
 def _write_model(
-    args, trials, loaded, online: Dataset, spec: FeatureSpec, results, label, decoding
+    args, trials, online: Dataset, spec: FeatureSpec, results, label, decoding, nested
 ) -> str:
+    """Write the online model; with a nested run, in the setting chosen on its subjects."""
     holdout = set(args.model_holdout)
     unknown = holdout - {t.subject for t in trials}
     if unknown:
         raise DeskError(
             f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}'
         )
+    families, weight, blend = (args.model_classifier,), DECODER_WEIGHT, 1.0
+    if nested is not None:
+        subjects = sorted({t.subject for t in trials})
+        try:
+            chosen = model_setting(nested, subjects, frozenset(holdout))
+        except ValueError as exc:
+            raise DeskError(f'--model-holdout: {exc}') from None
+        families = tuple(m.family for m in chosen.members)
+        weight, blend = chosen.weight, chosen.blend
+        spec = replace(spec, **NESTED_GRID.features[chosen.members[0].features])
+        online = None
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
         online = None
     if online is None:
         online = build(trials, 'online', spec, args.stride)
+    classifier = ' + '.join(families)
     model = single_threaded(
-        make_classifier(args.model_classifier, args.seed).fit(online.features, online.labels)
+        make_estimator(families, args.seed).fit(online.features, online.labels)
     )
     table = summarise(
         [
             r
             for r in results
-            if r.protocol == 'online'
-            and r.classifier == args.model_classifier
-            and r.scheme == 'loso'
+            if r.protocol == 'online' and r.classifier == classifier and r.scheme == 'loso'
         ]
     )
     metrics = {
@@ -397,7 +454,15 @@ def _write_model(
                 f'frame accuracy {t["frame_accuracy"]:.1f} %, edit score {t["edit_score"]:.1f}, '
                 f'F1@10/25/50 {t["f1@10"]:.1f}/{t["f1@25"]:.1f}/{t["f1@50"]:.1f} ({label})'
             )
-    task = learn_task_model(trials, len(SURGEMES), DECODER_WEIGHT)
+    if nested is not None:
+        decoded, raw = nested.pooled(), nested.pooled('raw')
+        metrics['online nested loso, every frame'] = (
+            f'frame accuracy {decoded.accuracy:.1f} % (classifier alone {raw.accuracy:.1f} %), '
+            f'edit score {decoded.edit:.1f}; every setting chosen inside the training subjects '
+            f'({label})'
+        )
+        metrics['setting'] = f'{chosen.name} (leave-one-subject-out on its training subjects)'
+    task = learn_task_model(trials, len(SURGEMES), weight, blend=blend)
     provenance = {
         'data_source': (
             f'{args.data} ({label}; {len(trials)} trials'
@@ -413,7 +478,7 @@ def _write_model(
     write_model(
         args.model,
         model,
-        args.model_classifier,
+        classifier,
         'online',
         spec,
         REFERENCE_ARM,

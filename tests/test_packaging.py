@@ -22,8 +22,9 @@ ROSDEP_KEYS = {
     'joblib': 'python3-joblib',
     'pytest': 'python3-pytest',
 }
-# the training side's ONNX export and gradient-boosted trees: pip, as the README says
-NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm'}
+# the training side's ONNX export and gradient-boosted trees: pip, as the README says; and the
+# cluster backends of the nested grid, imported only when asked for
+NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm', 'onnxmltools', 'distributed', 'ray'}
 
 
 def third_party_imports(files) -> set:

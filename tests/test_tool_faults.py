@@ -98,6 +98,7 @@ def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_m
                 '--protocols',
                 'sequence',
                 'online',
+                'nested',
                 '--model',
                 str(model),
             ]
@@ -105,5 +106,6 @@ def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_m
         == 0
     )
     err = capsys.readouterr().err
-    assert 'not run: online needs two subjects (leave-one-subject-out)' in err
+    assert 'online needs two subjects (leave-one-subject-out)' in err
+    assert 'nested needs three subjects' in err
     assert model.is_file()

@@ -98,9 +98,8 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
 
 def test_installed_executables_are_where_ros2_run_looks():
     prefix = Path(get_package_prefix('desk_ros'))
-    if (
-        TEAM_RUN
-    ):  # make test runs the installed package; colcon test imports the source tree beside it
+    # make test runs the installed package; colcon test imports the source tree beside it
+    if TEAM_RUN:
         assert Path(sys.modules['desk_ros'].__file__).resolve().is_relative_to(prefix.resolve())
     for exe in ('train', 'generate', 'convert', 'recognizer', 'evaluate', 'pipeline'):
         assert (prefix / 'lib/desk_ros' / exe).is_file()
@@ -151,3 +150,23 @@ def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path
     with pytest.raises(SystemExit) as refused:
         main(['--out', str(tmp_path), '--model', str(tmp_path / 'm.joblib')])
     assert refused.value.code == 2 and 'a .json file' in capsys.readouterr().err
+
+
+def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(tmp_path):
+    out = tmp_path / 'report'
+    args = ['--out', str(out), '--protocols', 'nested', '--model', str(out / 'm.json')]
+    args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
+    assert main(args) == 0
+    report = (out / 'report.md').read_text()
+    assert '## Nested selection: what a new operator gets (headline)' in report
+    assert all(f'\n| S{i} | ' in report for i in (1, 2, 3)) and '| **pooled** |' in report
+    assert 'Chosen on the reporting folds instead' in report
+    manifest = load_model(out / 'm.json', protocol='online').manifest
+    setting = manifest.metrics['setting']
+    assert f'blend={manifest.task_model.blend:g}' in setting
+    assert f'w={manifest.task_model.weight:g}' in setting
+    assert setting.startswith(manifest.classifier + ', ')
+    assert (
+        'every setting chosen inside the training subjects'
+        in (manifest.metrics['online nested loso, every frame'])
+    )

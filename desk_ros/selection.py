@@ -1,0 +1,380 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Nested leave-one-subject-out: every tuned setting is chosen on the training subjects only.
+
+For each held-out (outer) subject, every setting of the grid (a feature choice, a classifier
+family or an ensemble of two, the decoder's exponent and its blend with the classifier) is
+scored by leave-one-subject-out among the other subjects (inner folds); the best is refit on
+all of them and scored once on the held-out subject. The pooled outer score is what a new
+operator can expect. Beside it the report shows the setting that scores best on the outer
+folds themselves: what choosing on the reporting folds gives, optimistic by construction.
+
+A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
+with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
+subject. Fits and decodings run through joblib (``n_jobs``, ``backend``: loky here, dask or
+ray where a lab has a cluster); every fit is seeded and single-threaded, so the result does
+not depend on how the work is scheduled.
+
+Calibration (angle centres, position centres and scales) comes from each fit's training
+trials, as a shipped model's does; every candidate is scored at the same frames (those with
+a full window of the grid's longest main window).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import itertools
+import time
+from typing import Callable, Optional
+
+from joblib import Parallel, delayed, parallel_config
+import numpy as np
+
+from desk_ros.augment import Augmentation, augmented
+from desk_ros.dataset import build, trigger_times
+from desk_ros.decoder import TaskDecoder, blend, learn_task_model
+from desk_ros.experiments import fit
+from desk_ros.features import FeatureSpec, causal_features, domain_calibration
+from desk_ros.model import class_probabilities
+from desk_ros.scoring import edit_score
+from desk_ros.trial import SURGEMES, label_at
+
+K = len(SURGEMES)
+# the edit score a setting must reach on the inner folds to be chosen for its frame accuracy:
+# below it the published labels fragment (raw classifier labels score 45-60)
+EDIT_FLOOR = 85.0
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """What one fit needs: a named feature choice and a classifier family."""
+
+    features: str
+    family: str
+
+    @property
+    def name(self) -> str:
+        return f'{self.family}, {self.features}'
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the grid: the mean probabilities of ``members``, decoded and blended.
+
+    ``blend`` is the share of the decoded probabilities in the published ones (0: the
+    classifier alone, 1: the decoder alone); ``weight`` the decoder's exponent on the
+    classifier's probabilities.
+    """
+
+    members: tuple[Candidate, ...]
+    weight: float
+    blend: float
+
+    @property
+    def name(self) -> str:
+        families = ' + '.join(m.family for m in self.members)
+        return f'{families}, {self.members[0].features}, w={self.weight:g}, blend={self.blend:g}'
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The settings nested selection chooses among."""
+
+    features: dict  # name -> FeatureSpec keyword arguments without calibration
+    families: tuple[str, ...]
+    ensembles: bool = True  # also the mean of every two families on the same features
+    weights: tuple[float, ...] = (0.5, 1.0, 2.0)
+    blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    augmentation: Optional[Augmentation] = None  # added to every fit's training trials
+
+    def __post_init__(self):
+        if 0.0 not in self.blends:
+            raise ValueError('the blends must include 0 (the classifier alone): the raw figures')
+
+    def candidates(self) -> list[Candidate]:
+        return [Candidate(f, c) for f in self.features for c in self.families]
+
+    def member_sets(self) -> list[tuple[Candidate, ...]]:
+        sets = [(c,) for c in self.candidates()]
+        if self.ensembles:
+            for f in self.features:
+                sets += [
+                    (Candidate(f, a), Candidate(f, b))
+                    for a, b in itertools.combinations(self.families, 2)
+                ]
+        return sets
+
+    def settings(self) -> list[Setting]:
+        return [
+            Setting(members, w, b)
+            for members in self.member_sets()
+            for w in self.weights
+            for b in self.blends
+        ]
+
+    def steps(self, subjects: int) -> int:
+        """How many jobs :func:`nested_loso` runs for ``subjects`` subjects (for progress)."""
+        held_outs = subjects + subjects * (subjects - 1) // 2
+        sides = subjects + subjects * (subjects - 1)
+        return held_outs * len(self.candidates()) + sides * len(self.member_sets())
+
+    def lead_seconds(self) -> float:
+        return max(f.get('window_seconds') or 0.0 for f in self.features.values())
+
+
+@dataclass
+class Tally:
+    """Frame accuracy pooled over frames and edit score averaged over trials."""
+
+    frames: int = 0
+    correct: int = 0
+    edits: list = field(default_factory=list)
+
+    def __add__(self, other: 'Tally') -> 'Tally':
+        return Tally(
+            self.frames + other.frames, self.correct + other.correct, [*self.edits, *other.edits]
+        )
+
+    @property
+    def accuracy(self) -> float:
+        return 100.0 * self.correct / max(self.frames, 1)
+
+    @property
+    def edit(self) -> float:
+        return float(np.mean(self.edits)) if self.edits else float('nan')
+
+
+@dataclass
+class OuterFold:
+    """One held-out subject: the setting its inner folds chose and what it scored."""
+
+    subject: str
+    chosen: Setting
+    inner: Tally  # the chosen setting on the inner folds
+    decoded: Tally  # the chosen setting on the held-out subject
+    raw: Tally  # the chosen members without the decoder (blend 0) on the held-out subject
+
+
+@dataclass
+class NestedResult:
+    """Outer folds of nested selection, the reporting-fold choice beside them, and timings."""
+
+    folds: list[OuterFold]
+    optimistic: Setting  # the setting best on the outer folds themselves
+    optimistic_tally: Tally
+    per_setting: dict  # Setting -> Tally pooled over the outer folds (what a fixed choice gives)
+    fit_seconds: dict  # family -> seconds of fitting and predicting, summed over fits
+    seconds: float
+    tallies: dict = field(default_factory=dict)  # (held out, scored subject, Setting) -> Tally
+
+    def pooled(self, kind: str = 'decoded') -> Tally:
+        return sum((getattr(fold, kind) for fold in self.folds), Tally())
+
+
+def prepare_backend(name: str) -> None:
+    """Make a cluster backend ready for joblib; its own (loky, threading, ...) need nothing.
+
+    ``dask`` uses the running distributed client, else starts one (``DASK_SCHEDULER_ADDRESS``
+    names a cluster's scheduler, without it a local cluster); ``ray`` registers Ray's backend.
+    """
+    if name == 'dask':
+        from distributed import Client, get_client
+
+        try:
+            get_client()
+        except ValueError:
+            Client()
+    elif name == 'ray':
+        from ray.util.joblib import register_ray
+
+        register_ray()
+
+
+def _fit_predict(
+    trials: list,
+    held_out: frozenset,
+    features: dict,
+    family: str,
+    lead: float,
+    stride: int,
+    seed: int,
+    augmentation: Optional[Augmentation],
+) -> tuple[dict, float]:
+    """Train on the trials outside ``held_out``; return held-out trials' probabilities."""
+    started = time.monotonic()
+    train = [t for t in trials if t.subject not in held_out]
+    spec = FeatureSpec(**features, **domain_calibration(train))
+    if augmentation is not None:
+        train = augmented(train, augmentation, seed)
+    model, _ = fit(family, build(train, 'online', spec, stride), seed, n_jobs=1)
+    timing = replace(spec, window_seconds=lead)
+    probabilities = {}
+    for trial in trials:
+        if trial.subject in held_out:
+            times = trigger_times(trial, timing)
+            raw = model.predict_proba(causal_features(trial.arms, times, spec))
+            probabilities[trial.name] = class_probabilities(raw, model.classes_, K)
+    return probabilities, time.monotonic() - started
+
+
+def _score_side(
+    trials: list,
+    held_out: frozenset,
+    side: str,
+    member_probabilities: list,
+    weights: tuple,
+    blends: tuple,
+    lead: float,
+) -> dict:
+    """Tally every (weight, blend) on ``side``'s trials; the task model learns from the rest."""
+    train = [t for t in trials if t.subject not in held_out]
+    timing = FeatureSpec('raw', window_seconds=lead)
+    tallies = {(w, b): Tally() for w in weights for b in blends}
+    for w in weights:
+        task = learn_task_model(train, K, w)
+        for trial in (t for t in trials if t.subject == side):
+            times = trigger_times(trial, timing)
+            raw = np.mean([p[trial.name] for p in member_probabilities], axis=0)
+            raw /= raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
+            decoder = TaskDecoder(task)
+            decoded = np.array([decoder.step(s, p) for s, p in zip(times, raw)])
+            truth = label_at(trial.segments, times)
+            scored = truth >= 0
+            for b in blends:
+                predicted = blend(decoded, raw, b).argmax(axis=1)[scored]
+                tallies[w, b] += Tally(
+                    int(scored.sum()),
+                    int(np.sum(predicted == truth[scored])),
+                    [edit_score(truth[scored], predicted)],
+                )
+    return tallies
+
+
+def nested_loso(
+    trials: list,
+    grid: Grid,
+    stride: int = 4,
+    seed: int = 0,
+    n_jobs: int = 1,
+    backend: str = 'loky',
+    tick: Optional[Callable[[str], None]] = None,
+) -> NestedResult:
+    """Run nested leave-one-subject-out selection over ``grid`` (see the module docstring)."""
+    started = time.monotonic()
+    trials = [t for t in trials if t.segments]
+    subjects = sorted({t.subject for t in trials})
+    if len(subjects) < 3:
+        raise ValueError(
+            f'nested leave-one-subject-out needs annotated trials of three or more subjects; '
+            f'found {len(subjects)}'
+        )
+    lead = grid.lead_seconds()
+    held_outs = [frozenset([s]) for s in subjects] + [
+        frozenset(p) for p in itertools.combinations(subjects, 2)
+    ]
+    fits = [(h, c) for c in grid.candidates() for h in held_outs]
+    # a side: the subject scored by the fit without held_out (itself, or itself and an outer one)
+    sides = [(h, s) for h in held_outs for s in sorted(h)]
+    scored = [(h, s, m) for m in grid.member_sets() for h, s in sides]
+    predictions, fit_seconds, tallies = {}, dict.fromkeys(grid.families, 0.0), {}
+    prepare_backend(backend)
+    with parallel_config(backend=backend, n_jobs=n_jobs):
+        parallel = Parallel(return_as='generator')
+        jobs = (
+            delayed(_fit_predict)(
+                trials,
+                h,
+                grid.features[c.features],
+                c.family,
+                lead,
+                stride,
+                seed,
+                grid.augmentation,
+            )
+            for h, c in fits
+        )
+        for (h, c), (probabilities, seconds) in zip(fits, parallel(jobs)):
+            predictions[h, c] = probabilities
+            fit_seconds[c.family] += seconds
+            if tick:
+                tick(f'fit {c.name} without {"+".join(sorted(h))}')
+        jobs = (
+            delayed(_score_side)(
+                trials, h, s, [predictions[h, c] for c in m], grid.weights, grid.blends, lead
+            )
+            for h, s, m in scored
+        )
+        for (h, s, m), side_tallies in zip(scored, parallel(jobs)):
+            for (w, b), tally in side_tallies.items():
+                tallies[h, s, Setting(m, w, b)] = tally
+            if tick:
+                tick(f'decode {s} without {"+".join(sorted(h))}')
+    settings = grid.settings()
+    per_setting = {
+        setting: _sum(tallies[frozenset([s]), s, setting] for s in subjects)
+        for setting in settings
+    }
+    optimistic = max(settings, key=lambda s: preference(per_setting[s]))
+    return NestedResult(
+        choose(tallies, settings, subjects),
+        optimistic,
+        per_setting[optimistic],
+        per_setting,
+        fit_seconds,
+        time.monotonic() - started,
+        tallies,
+    )
+
+
+def preference(tally: Tally) -> tuple:
+    """Rank a setting: frame accuracy if its edit score reaches EDIT_FLOOR, else edit score."""
+    meets = tally.edit >= EDIT_FLOOR
+    return (meets, tally.accuracy if meets else tally.edit)
+
+
+def choose(tallies: dict, settings: list, subjects: list) -> list[OuterFold]:
+    """For each outer subject, the setting its inner folds score best, scored on it."""
+    folds = []
+    for outer in subjects:
+        inner = {
+            setting: _sum(
+                tallies[frozenset([outer, u]), u, setting] for u in subjects if u != outer
+            )
+            for setting in settings
+        }
+        chosen = max(settings, key=lambda s: preference(inner[s]))  # first of equals: grid order
+        alone = frozenset([outer])
+        folds.append(
+            OuterFold(
+                outer,
+                chosen,
+                inner[chosen],
+                tallies[alone, outer, chosen],
+                tallies[alone, outer, replace(chosen, blend=0.0)],
+            )
+        )
+    return folds
+
+
+def model_setting(result: NestedResult, subjects: list, held_out: frozenset) -> Setting:
+    """Choose a written model's setting: leave-one-subject-out among its training subjects.
+
+    The model is trained on ``subjects`` outside ``held_out`` (at most one subject, whose pair
+    fits the nested run has); the setting is ranked as inner folds rank them.
+    """
+    if len(held_out) > 1:
+        raise ValueError(
+            f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
+        )
+    settings = list(result.per_setting)
+    pooled = {
+        setting: _sum(
+            result.tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out
+        )
+        for setting in settings
+    }
+    return max(settings, key=lambda s: preference(pooled[s]))
+
+
+def _sum(tallies) -> Tally:
+    return sum(tallies, Tally())
