@@ -86,6 +86,8 @@ class Grid:
     weights: tuple[float, ...] = (0.5, 1.0, 2.0)
     blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
     augmentation: Optional[Augmentation] = None  # added to every fit's training trials
+    # the families a model may be written with (the node's budget); the others are compared
+    deployable: Optional[tuple[str, ...]] = None
 
     def __post_init__(self):
         if 0.0 not in self.blends:
@@ -117,6 +119,11 @@ class Grid:
         held_outs = subjects + subjects * (subjects - 1) // 2
         sides = subjects + subjects * (subjects - 1)
         return held_outs * len(self.candidates()) + sides * len(self.member_sets())
+
+    def deployable_settings(self) -> list[Setting]:
+        """Return the settings of deployable families only: what selection picks among."""
+        allowed = set(self.deployable or self.families)
+        return [s for s in self.settings() if all(m.family in allowed for m in s.members)]
 
     def lead_seconds(self) -> float:
         return max(f.get('window_seconds') or 0.0 for f in self.features.values())
@@ -309,11 +316,11 @@ def nested_loso(
                 tallies[h, s, Setting(m, w, b)] = tally
             if tick:
                 tick(f'decode {s} without {"+".join(sorted(h))}')
-    settings = grid.settings()
     per_setting = {
         setting: _sum(tallies[frozenset([s]), s, setting] for s in subjects)
-        for setting in settings
+        for setting in grid.settings()
     }
+    settings = grid.deployable_settings()
     optimistic = max(settings, key=lambda s: preference(per_setting[s]))
     return NestedResult(
         choose(tallies, settings, subjects),
@@ -356,7 +363,9 @@ def choose(tallies: dict, settings: list, subjects: list) -> list[OuterFold]:
     return folds
 
 
-def model_setting(result: NestedResult, subjects: list, held_out: frozenset) -> Setting:
+def model_setting(
+    result: NestedResult, grid: Grid, subjects: list, held_out: frozenset
+) -> Setting:
     """Choose a written model's setting: leave-one-subject-out among its training subjects.
 
     The model is trained on ``subjects`` outside ``held_out`` (at most one subject, whose pair
@@ -366,7 +375,7 @@ def model_setting(result: NestedResult, subjects: list, held_out: frozenset) -> 
         raise ValueError(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
-    settings = list(result.per_setting)
+    settings = grid.deployable_settings()
     pooled = {
         setting: _sum(
             result.tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out

@@ -59,7 +59,9 @@ DEFAULT_ONLINE = {
 }
 DEFAULT_SEQUENCE = {'variant': 'raw'}
 # What nested selection chooses among (the report's "Nested selection"): the shipped windows and
-# two neighbours, extra trees, LightGBM and their mean, the decoder's exponent and blend
+# two neighbours, the decoder's exponent and blend, with extra trees; LightGBM and its mean with
+# extra trees are compared under the same procedure but not deployed: the mean would take the
+# node past its footprint budget (README, Nested selection)
 NESTED_GRID = Grid(
     features={
         '3 s + 8 s + 0.5 s': DEFAULT_ONLINE,
@@ -67,6 +69,8 @@ NESTED_GRID = Grid(
         '1.5 s + 8 s + 0.5 s': {**DEFAULT_ONLINE, 'window_seconds': 1.5},
     },
     families=('extra_trees', 'lightgbm'),
+    blends=(0.0, 0.25, 0.5, 0.75, 1.0),
+    deployable=('extra_trees',),
 )
 
 
@@ -414,7 +418,7 @@ def _write_model(
     if nested is not None:
         subjects = sorted({t.subject for t in trials})
         try:
-            chosen = model_setting(nested, subjects, frozenset(holdout))
+            chosen = model_setting(nested, NESTED_GRID, subjects, frozenset(holdout))
         except ValueError as exc:
             raise DeskError(f'--model-holdout: {exc}') from None
         families = tuple(m.family for m in chosen.members)

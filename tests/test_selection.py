@@ -12,7 +12,7 @@ import pytest
 
 from desk_ros import synthetic
 from desk_ros.readers import load_folder
-from desk_ros.selection import Grid, nested_loso
+from desk_ros.selection import Grid, choose, model_setting, nested_loso
 from desk_ros.trial import SURGEMES
 
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
@@ -54,17 +54,22 @@ def test_every_subject_is_held_out_once_and_its_raw_figure_is_the_chosen_classif
     assert set(serial.fit_seconds) == {'extra_trees', 'rf'}
 
 
-def test_the_held_out_subjects_annotations_never_reach_its_choice(trials, serial):
-    # relabel every segment of S1: its own score changes, what its inner folds chose does not
+@pytest.fixture(scope='module')
+def relabelled(trials):
+    """Run the same grid with every segment of S1 given another surgeme."""
     wrong = {s: SURGEMES[(i + 3) % len(SURGEMES)] for i, s in enumerate(SURGEMES)}
-    relabelled = [
+    changed = [
         t
         if t.subject != 'S1'
         else replace(t, segments=[replace(s, surgeme=wrong[s.surgeme]) for s in t.segments])
         for t in trials
     ]
-    changed = nested_loso(relabelled, GRID, stride=8)
-    before, after = serial.folds[0], changed.folds[0]
+    return nested_loso(changed, GRID, stride=8)
+
+
+def test_the_held_out_subjects_annotations_never_reach_its_choice(serial, relabelled):
+    before, after = serial.folds[0], relabelled.folds[0]
+    assert before.subject == after.subject == 'S1'
     assert after.chosen == before.chosen and after.inner == before.inner
     assert after.decoded.accuracy < before.decoded.accuracy - 20
 
@@ -72,3 +77,19 @@ def test_the_held_out_subjects_annotations_never_reach_its_choice(trials, serial
 def test_fewer_than_three_subjects_are_refused_with_the_count(trials):
     with pytest.raises(ValueError, match='three or more subjects; found 2'):
         nested_loso([t for t in trials if t.subject != 'S3'], GRID)
+
+
+def test_only_deployable_families_are_chosen_while_the_others_are_still_scored(serial):
+    grid = replace(GRID, deployable=('rf',))
+    folds = choose(serial.tallies, grid.deployable_settings(), ['S1', 'S2', 'S3'])
+    assert all(m.family == 'rf' for f in folds for m in f.chosen.members)
+    assert any(m.family == 'extra_trees' for s in serial.per_setting for m in s.members)
+
+
+def test_a_written_models_setting_is_chosen_without_the_subject_it_leaves_out(serial, relabelled):
+    subjects = ['S1', 'S2', 'S3']
+    chosen = model_setting(serial, GRID, subjects, frozenset({'S1'}))
+    assert chosen in GRID.deployable_settings()
+    assert model_setting(relabelled, GRID, subjects, frozenset({'S1'})) == chosen
+    with pytest.raises(ValueError, match='can leave out one subject, not 2'):
+        model_setting(serial, GRID, subjects, frozenset({'S2', 'S3'}))
