@@ -6,8 +6,11 @@ For each held-out (outer) subject, every setting of the grid (a feature choice, 
 family or an ensemble of two, the decoder's exponent and its blend with the classifier) is
 scored by leave-one-subject-out among the other subjects (inner folds); the best is refit on
 all of them and scored once on the held-out subject. The pooled outer score is what a new
-operator can expect. Beside it the report shows the setting that scores best on the outer
-folds themselves: what choosing on the reporting folds gives, optimistic by construction.
+operator can expect. Selection picks among the settings of the grid's deployable families
+(those the node can run within its budget); the other families are scored by the same
+procedure, for comparison. Beside the outer score the report shows the setting that scores
+best on the outer folds themselves: what choosing on the reporting folds gives, optimistic by
+construction.
 
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per

@@ -139,13 +139,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         '--window',
         type=float,
         default=DEFAULT_ONLINE['window_seconds'],
-        help='online window length in seconds',
+        help="online window length in seconds (the model's when nested does not run)",
     )
     parser.add_argument(
         '--extra-windows',
         type=extra_windows,
         default=DEFAULT_ONLINE['extra_windows'],
-        help='online windows beside the main one, as SECONDS:COEFFICIENTS,... (none: "")',
+        help='online windows beside the main one, as SECONDS:COEFFICIENTS,... (none: ""; '
+        "the model's when nested does not run)",
     )
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument(
