@@ -37,13 +37,17 @@ class TaskModel:
     segments: int = 0
     # share of the decoded probabilities in the published ones, the rest the classifier's own
     blend: float = 1.0
+    # the decoder expects each surgeme to last this share of its annotated mean (below 1: it
+    # follows a change sooner)
+    duration_scale: float = 1.0
 
     def describe(self, classes: tuple) -> list:
         """Lines for a model card."""
         lines = [
             f'- learned from {self.segments} annotated segments; exponent on the classifier '
             f'probabilities {self.weight:g}; published: {self.blend:g} of the decoded '
-            f"probabilities, {1 - self.blend:g} of the classifier's"
+            f"probabilities, {1 - self.blend:g} of the classifier's; durations expected at "
+            f'{self.duration_scale:g} of the annotated means below'
         ]
         for i, c in enumerate(classes):
             nxt = ', '.join(
@@ -57,7 +61,12 @@ class TaskModel:
 
 
 def learn_task_model(
-    trials: list, n_classes: int, weight: float = 1.0, smoothing: float = 0.1, blend: float = 1.0
+    trials: list,
+    n_classes: int,
+    weight: float = 1.0,
+    smoothing: float = 0.1,
+    blend: float = 1.0,
+    duration_scale: float = 1.0,
 ) -> TaskModel:
     """Transitions, durations and occupancy from the annotated segments of ``trials``.
 
@@ -89,6 +98,7 @@ def learn_task_model(
         float(weight),
         int(sum(map(len, durations))),
         float(blend),
+        float(duration_scale),
     )
 
 
@@ -110,7 +120,7 @@ class TaskDecoder:
         self.owner = np.repeat(np.arange(len(stages)), stages)
         self.first = np.concatenate([[0], np.cumsum(stages)[:-1]])
         self.last = self.first + stages - 1
-        self.rate = (stages / model.mean_duration)[self.owner]
+        self.rate = (stages / (model.mean_duration * model.duration_scale))[self.owner]
         # stages followed by a stage
         self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
         start = model.occupancy[self.owner] / stages[self.owner]

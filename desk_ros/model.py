@@ -37,7 +37,8 @@ from desk_ros.frames import FEATURE_CHANNELS
 from desk_ros.trial import ARMS, SURGEME_NAMES
 
 SCHEMA = 'desk_ros.model'
-# 2: the input envelope gained the gripper statistics; 3: the task model gained its blend
+# 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
+# duration scale
 SCHEMA_VERSION = 3
 READABLE_VERSIONS = (2, 3)
 MANIFEST_SUFFIX = '.json'
@@ -127,6 +128,7 @@ class Manifest:
                 'weight': float(t.weight),
                 'segments': int(t.segments),
                 'blend': float(t.blend),
+                'duration_scale': float(t.duration_scale),
             }
         envelope = {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.envelope).items()
@@ -504,7 +506,7 @@ def _feature_spec(f: '_Fields') -> FeatureSpec:
 
 def _task_model(t: '_Fields', k: int, version: int) -> TaskModel:
     keys = {'transitions', 'mean_duration', 'stages', 'occupancy', 'weight', 'segments'}
-    t.only(keys | {'blend'} if version >= 3 else keys)
+    t.only(keys | {'blend', 'duration_scale'} if version >= 3 else keys)
     transitions = t.matrix('transitions', k, k, 0.0, 1.0)
     if not np.allclose(transitions.sum(axis=1), 1.0, atol=1e-6):
         t.fail('transitions', 'rows must each sum to 1')
@@ -520,6 +522,7 @@ def _task_model(t: '_Fields', k: int, version: int) -> TaskModel:
         t.number('weight', 1e-3, 100.0),
         t.integer('segments', 0, 10**9),
         t.number('blend', 0.0, 1.0) if version >= 3 else 1.0,  # version 2: the decoder alone
+        t.number('duration_scale', 0.05, 20.0) if version >= 3 else 1.0,
     )
 
 

@@ -236,8 +236,10 @@ def nested_lines(result: NestedResult, grid) -> list:
         f'score. Grid: features {", ".join(grid.features)}; families '
         f'{", ".join(grid.families)}'
         + (' and the mean of each two' if grid.ensembles else '')
-        + f'; decoder exponent w {", ".join(f"{w:g}" for w in grid.weights)}; blend (share of '
-        f'the decoded probabilities in the published ones, 0 = the classifier alone) '
+        + f'; decoder exponent w {", ".join(f"{w:g}" for w in grid.weights)}; expected '
+        f'durations x {", ".join(f"{d:g}" for d in grid.duration_scales)} of the annotated '
+        'means; blend (share of the decoded probabilities in the published ones, 0 = the '
+        'classifier alone) '
         f'{", ".join(f"{b:g}" for b in grid.blends)}. `raw` is the chosen classifier alone.',
         '',
         '| held-out subject | chosen on the other subjects | inner frame accuracy % / edit '

@@ -66,17 +66,22 @@ class Setting:
 
     ``blend`` is the share of the decoded probabilities in the published ones (0: the
     classifier alone, 1: the decoder alone); ``weight`` the decoder's exponent on the
-    classifier's probabilities.
+    classifier's probabilities; ``duration_scale`` the share of its annotated mean the decoder
+    expects a surgeme to last.
     """
 
     members: tuple[Candidate, ...]
     weight: float
     blend: float
+    duration_scale: float = 1.0
 
     @property
     def name(self) -> str:
         families = ' + '.join(m.family for m in self.members)
-        return f'{families}, {self.members[0].features}, w={self.weight:g}, blend={self.blend:g}'
+        return (
+            f'{families}, {self.members[0].features}, w={self.weight:g}, '
+            f'durations x{self.duration_scale:g}, blend={self.blend:g}'
+        )
 
 
 @dataclass(frozen=True)
@@ -88,6 +93,7 @@ class Grid:
     ensembles: bool = True  # also the mean of every two families on the same features
     weights: tuple[float, ...] = (0.5, 1.0, 2.0)
     blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    duration_scales: tuple[float, ...] = (1.0,)
     augmentation: Optional[Augmentation] = None  # added to every fit's training trials
     # the families a model may be written with (the node's budget); the others are compared
     deployable: Optional[tuple[str, ...]] = None
@@ -111,9 +117,10 @@ class Grid:
 
     def settings(self) -> list[Setting]:
         return [
-            Setting(members, w, b)
+            Setting(members, w, b, d)
             for members in self.member_sets()
             for w in self.weights
+            for d in self.duration_scales
             for b in self.blends
         ]
 
@@ -233,15 +240,19 @@ def _score_side(
     side: str,
     member_probabilities: list,
     weights: tuple,
+    duration_scales: tuple,
     blends: tuple,
     lead: float,
 ) -> dict:
-    """Tally every (weight, blend) on ``side``'s trials; the task model learns from the rest."""
+    """Tally every (weight, duration scale, blend) on ``side``'s trials.
+
+    The task model learns from the trials outside ``held_out``.
+    """
     train = [t for t in trials if t.subject not in held_out]
     timing = FeatureSpec('raw', window_seconds=lead)
-    tallies = {(w, b): Tally() for w in weights for b in blends}
-    for w in weights:
-        task = learn_task_model(train, K, w)
+    tallies = {(w, d, b): Tally() for w in weights for d in duration_scales for b in blends}
+    for w, d in itertools.product(weights, duration_scales):
+        task = learn_task_model(train, K, w, duration_scale=d)
         for trial in (t for t in trials if t.subject == side):
             times = trigger_times(trial, timing)
             raw = np.mean([p[trial.name] for p in member_probabilities], axis=0)
@@ -252,7 +263,7 @@ def _score_side(
             scored = truth >= 0
             for b in blends:
                 predicted = blend(decoded, raw, b).argmax(axis=1)[scored]
-                tallies[w, b] += Tally(
+                tallies[w, d, b] += Tally(
                     int(scored.sum()),
                     int(np.sum(predicted == truth[scored])),
                     [edit_score(truth[scored], predicted)],
@@ -310,13 +321,20 @@ def nested_loso(
                 tick(f'fit {c.name} without {"+".join(sorted(h))}')
         jobs = (
             delayed(_score_side)(
-                trials, h, s, [predictions[h, c] for c in m], grid.weights, grid.blends, lead
+                trials,
+                h,
+                s,
+                [predictions[h, c] for c in m],
+                grid.weights,
+                grid.duration_scales,
+                grid.blends,
+                lead,
             )
             for h, s, m in scored
         )
         for (h, s, m), side_tallies in zip(scored, parallel(jobs)):
-            for (w, b), tally in side_tallies.items():
-                tallies[h, s, Setting(m, w, b)] = tally
+            for (w, d, b), tally in side_tallies.items():
+                tallies[h, s, Setting(m, w, b, d)] = tally
             if tick:
                 tick(f'decode {s} without {"+".join(sorted(h))}')
     per_setting = {

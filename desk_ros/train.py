@@ -59,9 +59,9 @@ DEFAULT_ONLINE = {
 }
 DEFAULT_SEQUENCE = {'variant': 'raw'}
 # What nested selection chooses among (the report's "Nested selection"): the shipped windows and
-# two neighbours, the decoder's exponent and blend, with extra trees; LightGBM and its mean with
-# extra trees are compared under the same procedure but not deployed: the mean would take the
-# node past its footprint budget (README, Nested selection)
+# two neighbours, the decoder's exponent, expected durations and blend, with extra trees;
+# LightGBM and its mean with extra trees are compared under the same procedure but not deployed:
+# the mean would take the node past its footprint budget (README, Nested selection)
 NESTED_GRID = Grid(
     features={
         '3 s + 8 s + 0.5 s': DEFAULT_ONLINE,
@@ -70,6 +70,7 @@ NESTED_GRID = Grid(
     },
     families=('extra_trees', 'lightgbm'),
     blends=(0.0, 0.25, 0.5, 0.75, 1.0),
+    duration_scales=(0.5, 0.7, 1.0),
     deployable=('extra_trees',),
 )
 
@@ -415,7 +416,7 @@ def _write_model(
         raise DeskError(
             f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}'
         )
-    families, weight, blend = (args.model_classifier,), DECODER_WEIGHT, 1.0
+    families, weight, blend, duration_scale = (args.model_classifier,), DECODER_WEIGHT, 1.0, 1.0
     if nested is not None:
         subjects = sorted({t.subject for t in trials})
         try:
@@ -423,7 +424,7 @@ def _write_model(
         except ValueError as exc:
             raise DeskError(f'--model-holdout: {exc}') from None
         families = tuple(m.family for m in chosen.members)
-        weight, blend = chosen.weight, chosen.blend
+        weight, blend, duration_scale = chosen.weight, chosen.blend, chosen.duration_scale
         spec = replace(spec, **NESTED_GRID.features[chosen.members[0].features])
         online = None
     if holdout:
@@ -467,7 +468,9 @@ def _write_model(
             f'({label})'
         )
         metrics['setting'] = f'{chosen.name} (leave-one-subject-out on its training subjects)'
-    task = learn_task_model(trials, len(SURGEMES), weight, blend=blend)
+    task = learn_task_model(
+        trials, len(SURGEMES), weight, blend=blend, duration_scale=duration_scale
+    )
     provenance = {
         'data_source': (
             f'{args.data} ({label}; {len(trials)} trials'

@@ -113,3 +113,15 @@ def test_the_blend_publishes_between_the_classifier_and_the_decoder(task):
     np.testing.assert_array_equal(published[1.0], decode(model, times, proba))
     runs = {share: len(np.flatnonzero(np.diff(labels))) for share, labels in published.items()}
     assert runs[1.0] < runs[0.5] < runs[0.0]
+
+
+def test_shorter_expected_durations_let_the_decoder_follow_a_change_sooner(task):
+    model, trials = task
+    times, truth, proba = noisy_trial(trials[0], seed=2)
+    runs = {
+        scale: len(
+            np.flatnonzero(np.diff(decode(replace(model, duration_scale=scale), times, proba)))
+        )
+        for scale in (0.5, 1.0)
+    }
+    assert runs[0.5] > runs[1.0]

@@ -223,6 +223,10 @@ def _a_blend_past_one(path, marker):
     _edit(path, lambda d: d['task_model'].update(blend=1.5))
 
 
+def _durations_scaled_to_nothing(path, marker):
+    _edit(path, lambda d: d['task_model'].update(duration_scale=0.0))
+
+
 def _a_blend_in_a_version_2_manifest(path, marker):
     _edit(path, lambda d: d.update(schema_version=2))
 
@@ -263,9 +267,13 @@ BROKEN = {
         'sum to 1',
     ),
     'a blend past 1': (_a_blend_past_one, r"'manifest.task_model.blend' is 1.5"),
+    'durations scaled to nothing': (
+        _durations_scaled_to_nothing,
+        r"'manifest.task_model.duration_scale' is 0",
+    ),
     'a blend in a version 2 manifest': (
         _a_blend_in_a_version_2_manifest,
-        r"unknown fields \['blend'\]",
+        r"unknown fields \['blend', 'duration_scale'\]",
     ),
     'a model of another protocol': (
         _a_sequence_model,
@@ -337,7 +345,14 @@ def test_the_manifest_reader_reads_only_json(tmp_path):
     assert marker.exists()
 
 
-def test_a_version_2_manifest_still_loads_and_publishes_the_decoder_alone(tmp_path):
+def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotated_pace(tmp_path):
     path = _copy(tmp_path)
-    _edit(path, lambda d: (d.update(schema_version=2), d['task_model'].pop('blend')))
-    assert load_model(path, protocol='online').task_model.blend == 1.0
+
+    def as_version_2(data):
+        data.update(schema_version=2)
+        data['task_model'].pop('blend')
+        data['task_model'].pop('duration_scale')
+
+    _edit(path, as_version_2)
+    task = load_model(path, protocol='online').task_model
+    assert task.blend == 1.0 and task.duration_scale == 1.0
