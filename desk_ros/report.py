@@ -180,11 +180,12 @@ def write_report(folder: Path, results: list, context: dict) -> Path:
             'reference-arm frame of the held-out trials is then classified in order with causal '
             'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled '
             'over frames; edit score and F1@k are averaged over trials. `w` is the exponent on '
-            'the classifier probabilities in the filter; the shipped model uses the plain '
-            f'filter, w = {context["decoder_weight"]:g}, and the other weights are shown for '
-            'information only (choosing among them here would select on the test subjects). The '
-            "lengths of the shipped model's windows were chosen from this table, so its figure "
-            'is mildly optimistic.',
+            'the classifier probabilities in the filter; without nested selection a model is '
+            f'written with the plain filter, w = {context["decoder_weight"]:g}, and the other '
+            'weights are shown for information only (choosing among them here would select on '
+            "the test subjects). The lengths of the shipped model's windows were chosen from this "
+            'table, so these figures are mildly optimistic; nested selection (below, when it '
+            'runs) chooses windows and decoder inside the training subjects.',
             '',
         ]
         lines += study_table(context['decoding'])
