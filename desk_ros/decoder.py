@@ -166,12 +166,17 @@ def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
     return share * decoded + (1.0 - share) * raw
 
 
+def decoded_probabilities(
+    model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray
+) -> np.ndarray:
+    """Decode one trial's frames in order: the published probabilities (n, k) of each."""
+    decoder = TaskDecoder(model)
+    return np.array([decoder.step(s, p) for s, p in zip(stamps, probabilities)])
+
+
 def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
     """Decode one trial's frames in order: class indices as the recognizer would publish them."""
-    decoder = TaskDecoder(model)
-    return np.array(
-        [int(np.argmax(decoder.step(s, p))) for s, p in zip(stamps, probabilities)], dtype=np.int64
-    )
+    return decoded_probabilities(model, stamps, probabilities).argmax(axis=1).astype(np.int64)
 
 
 def decode_segments(model: TaskModel, probabilities: np.ndarray) -> np.ndarray:

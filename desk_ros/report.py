@@ -282,15 +282,16 @@ def nested_lines(result: NestedResult, grid) -> list:
     subjects = [f.subject for f in result.folds]
     groups = {}
     for setting in result.per_setting:
-        groups.setdefault(' + '.join(m.family for m in setting.members), []).append(setting)
-    for family, settings in groups.items():
+        groups.setdefault(tuple(m.family for m in setting.members), []).append(setting)
+    for families, settings in groups.items():
         folds = choose(result.tallies, settings, subjects)
         decoded = sum((f.decoded for f in folds), Tally())
         raw = sum((f.raw for f in folds), Tally())
         wins = sum(f.decoded.accuracy >= f.raw.accuracy for f in folds)
-        seconds = sum(result.fit_seconds.get(name, 0.0) for name in family.split(' + '))
+        seconds = sum(result.fit_seconds[name] for name in families)
         lines.append(
-            f'| {family} | {decoded.accuracy:.1f} | {decoded.edit:.1f} | {raw.accuracy:.1f} '
+            f'| {settings[0].family} | {decoded.accuracy:.1f} | {decoded.edit:.1f} '
+            f'| {raw.accuracy:.1f} '
             f'| {wins} of {len(folds)} subjects | {seconds:.0f} |'
         )
     lines += [

@@ -35,12 +35,12 @@ import numpy as np
 
 from desk_ros.augment import Augmentation, augmented
 from desk_ros.dataset import build, trigger_times
-from desk_ros.decoder import TaskDecoder, blend, learn_task_model
+from desk_ros.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.experiments import fit
 from desk_ros.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.model import class_probabilities
 from desk_ros.scoring import edit_score
-from desk_ros.trial import SURGEMES, label_at
+from desk_ros.trial import SURGEMES, Trial, label_at
 
 K = len(SURGEMES)
 # the edit score a setting must reach on the inner folds to be chosen for its frame accuracy:
@@ -76,10 +76,14 @@ class Setting:
     duration_scale: float = 1.0
 
     @property
+    def family(self) -> str:
+        """The members' classifier families, as a model's manifest names them."""
+        return ' + '.join(m.family for m in self.members)
+
+    @property
     def name(self) -> str:
-        families = ' + '.join(m.family for m in self.members)
         return (
-            f'{families}, {self.members[0].features}, w={self.weight:g}, '
+            f'{self.family}, {self.members[0].features}, w={self.weight:g}, '
             f'durations x{self.duration_scale:g}, blend={self.blend:g}'
         )
 
@@ -124,11 +128,23 @@ class Grid:
             for b in self.blends
         ]
 
-    def steps(self, subjects: int) -> int:
-        """How many jobs :func:`nested_loso` runs for ``subjects`` subjects (for progress)."""
-        held_outs = subjects + subjects * (subjects - 1) // 2
-        sides = subjects + subjects * (subjects - 1)
-        return held_outs * len(self.candidates()) + sides * len(self.member_sets())
+    def jobs(self, subjects: list) -> tuple[list, list]:
+        """Return the fits (held out, candidate) and the scorings (held out, side, members).
+
+        Every subject and every pair of subjects is held out once; a side is a held-out
+        subject, scored by the fit without it (and without the other one of a pair).
+        """
+        held_outs = [frozenset([s]) for s in subjects] + [
+            frozenset(p) for p in itertools.combinations(subjects, 2)
+        ]
+        fits = [(h, c) for c in self.candidates() for h in held_outs]
+        sides = [(h, s) for h in held_outs for s in sorted(h)]
+        return fits, [(h, s, m) for m in self.member_sets() for h, s in sides]
+
+    def steps(self, subjects: list) -> int:
+        """How many jobs :func:`nested_loso` runs for ``subjects`` (for progress)."""
+        fits, scorings = self.jobs(subjects)
+        return len(fits) + len(scorings)
 
     def deployable_settings(self) -> list[Setting]:
         """Return the settings of deployable families only: what selection picks among."""
@@ -207,6 +223,11 @@ def prepare_backend(name: str) -> None:
         register_ray()
 
 
+def _scored_times(trial: Trial, lead: float) -> np.ndarray:
+    """Return the frames every candidate is scored at: ``lead`` seconds of both arms before."""
+    return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
+
+
 def _fit_predict(
     trials: list,
     held_out: frozenset,
@@ -224,11 +245,10 @@ def _fit_predict(
     if augmentation is not None:
         train = augmented(train, augmentation, seed)
     model, _ = fit(family, build(train, 'online', spec, stride), seed, n_jobs=1)
-    timing = replace(spec, window_seconds=lead)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
-            times = trigger_times(trial, timing)
+            times = _scored_times(trial, lead)
             raw = model.predict_proba(causal_features(trial.arms, times, spec))
             probabilities[trial.name] = class_probabilities(raw, model.classes_, K)
     return probabilities, time.monotonic() - started
@@ -249,18 +269,19 @@ def _score_side(
     The task model learns from the trials outside ``held_out``.
     """
     train = [t for t in trials if t.subject not in held_out]
-    timing = FeatureSpec('raw', window_seconds=lead)
-    tallies = {(w, d, b): Tally() for w in weights for d in duration_scales for b in blends}
-    for w, d in itertools.product(weights, duration_scales):
-        task = learn_task_model(train, K, w, duration_scale=d)
-        for trial in (t for t in trials if t.subject == side):
-            times = trigger_times(trial, timing)
-            raw = np.mean([p[trial.name] for p in member_probabilities], axis=0)
-            raw /= raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
-            decoder = TaskDecoder(task)
-            decoded = np.array([decoder.step(s, p) for s, p in zip(times, raw)])
-            truth = label_at(trial.segments, times)
-            scored = truth >= 0
+    tasks = {
+        (w, d): learn_task_model(train, K, w, duration_scale=d)
+        for w, d in itertools.product(weights, duration_scales)
+    }
+    tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
+    for trial in (t for t in trials if t.subject == side):
+        times = _scored_times(trial, lead)
+        raw = np.mean([p[trial.name] for p in member_probabilities], axis=0)
+        raw /= raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
+        truth = label_at(trial.segments, times)
+        scored = truth >= 0
+        for (w, d), task in tasks.items():
+            decoded = decoded_probabilities(task, times, raw)
             for b in blends:
                 predicted = blend(decoded, raw, b).argmax(axis=1)[scored]
                 tallies[w, d, b] += Tally(
@@ -290,13 +311,7 @@ def nested_loso(
             f'found {len(subjects)}'
         )
     lead = grid.lead_seconds()
-    held_outs = [frozenset([s]) for s in subjects] + [
-        frozenset(p) for p in itertools.combinations(subjects, 2)
-    ]
-    fits = [(h, c) for c in grid.candidates() for h in held_outs]
-    # a side: the subject scored by the fit without held_out (itself, or itself and an outer one)
-    sides = [(h, s) for h in held_outs for s in sorted(h)]
-    scored = [(h, s, m) for m in grid.member_sets() for h, s in sides]
+    fits, scored = grid.jobs(subjects)
     predictions, fit_seconds, tallies = {}, dict.fromkeys(grid.families, 0.0), {}
     prepare_backend(backend)
     with parallel_config(backend=backend, n_jobs=n_jobs):
@@ -337,10 +352,7 @@ def nested_loso(
                 tallies[h, s, Setting(m, w, b, d)] = tally
             if tick:
                 tick(f'decode {s} without {"+".join(sorted(h))}')
-    per_setting = {
-        setting: _sum(tallies[frozenset([s]), s, setting] for s in subjects)
-        for setting in grid.settings()
-    }
+    per_setting = loso(tallies, grid.settings(), subjects, frozenset())
     settings = grid.deployable_settings()
     optimistic = max(settings, key=lambda s: preference(per_setting[s]))
     return NestedResult(
@@ -364,12 +376,7 @@ def choose(tallies: dict, settings: list, subjects: list) -> list[OuterFold]:
     """For each outer subject, the setting its inner folds score best, scored on it."""
     folds = []
     for outer in subjects:
-        inner = {
-            setting: _sum(
-                tallies[frozenset([outer, u]), u, setting] for u in subjects if u != outer
-            )
-            for setting in settings
-        }
+        inner = loso(tallies, settings, subjects, frozenset([outer]))
         chosen = max(settings, key=lambda s: preference(inner[s]))  # first of equals: grid order
         alone = frozenset([outer])
         folds.append(
@@ -397,14 +404,19 @@ def model_setting(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
     settings = grid.deployable_settings()
-    pooled = {
-        setting: _sum(
-            result.tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out
-        )
-        for setting in settings
-    }
+    pooled = loso(result.tallies, settings, subjects, held_out)
     return max(settings, key=lambda s: preference(pooled[s]))
 
 
-def _sum(tallies) -> Tally:
-    return sum(tallies, Tally())
+def loso(tallies: dict, settings: list, subjects: list, held_out: frozenset) -> dict:
+    """Pool each setting's leave-one-subject-out folds over the subjects outside ``held_out``.
+
+    The fold of subject ``u`` is the fit without ``held_out`` and ``u``, scored on ``u``.
+    """
+    return {
+        setting: sum(
+            (tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out),
+            Tally(),
+        )
+        for setting in settings
+    }

@@ -237,7 +237,7 @@ def run(args: argparse.Namespace) -> Path:
     if 'decoding' in args.protocols:
         steps += len(default_choices(specs['online'])) * len(subjects)
     if 'nested' in args.protocols:
-        steps += NESTED_GRID.steps(len(subjects))
+        steps += NESTED_GRID.steps(subjects)
     progress = Progress(steps, 'experiments')
     task_models = (
         held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
@@ -416,14 +416,15 @@ def _write_model(
         raise DeskError(
             f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}'
         )
-    families, weight, blend, duration_scale = (args.model_classifier,), DECODER_WEIGHT, 1.0, 1.0
+    classifier, families = args.model_classifier, (args.model_classifier,)
+    weight, blend, duration_scale = DECODER_WEIGHT, 1.0, 1.0
     if nested is not None:
         subjects = sorted({t.subject for t in trials})
         try:
             chosen = model_setting(nested, NESTED_GRID, subjects, frozenset(holdout))
         except ValueError as exc:
             raise DeskError(f'--model-holdout: {exc}') from None
-        families = tuple(m.family for m in chosen.members)
+        classifier, families = chosen.family, tuple(m.family for m in chosen.members)
         weight, blend, duration_scale = chosen.weight, chosen.blend, chosen.duration_scale
         spec = replace(spec, **NESTED_GRID.features[chosen.members[0].features])
         online = None
@@ -433,7 +434,6 @@ def _write_model(
         online = None
     if online is None:
         online = build(trials, 'online', spec, args.stride)
-    classifier = ' + '.join(families)
     model = single_threaded(
         make_estimator(families, args.seed).fit(online.features, online.labels)
     )
