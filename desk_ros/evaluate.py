@@ -15,6 +15,7 @@ of the recording itself; live, those plus whatever the transport lost.
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from dataclasses import dataclass, field
 import json
 from pathlib import Path
@@ -31,8 +32,9 @@ from desk_ros.model import ModelError, default_model_path, load_model
 from desk_ros.plots import plot_confusion_matrix
 from desk_ros.recognizer import OnlineRecognizer, per_topic, stamp_key
 from desk_ros.replay import ReplayResult, replay
-from desk_ros.scoring import score
-from desk_ros.trial import label_at
+from desk_ros.scoring import SegmentTally, Span, auroc, judged_attempts, score, segment_tally
+from desk_ros.segments import SegmentEvent
+from desk_ros.trial import SURGEMES, label_at
 
 ANOMALY_PREFIXES = ('late_', 'rejected_out_of_order_')
 
@@ -72,6 +74,10 @@ class BagEvaluation:
     live: Optional[dict] = None
     live_result: Optional[LiveResult] = None
     agreement: Optional[Agreement] = None
+    # segment events: each mode's end events against the annotations, and the events both gave
+    offline_segments: Optional[SegmentTally] = None
+    live_segments: Optional[SegmentTally] = None
+    event_agreement: Optional[tuple] = None  # (offline events, also live and identical)
 
 
 def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
@@ -91,6 +97,41 @@ def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     return Agreement(
         len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies
     )
+
+
+def event_key(event: SegmentEvent) -> tuple:
+    """Identify a segment event by everything it says (stamps to the nanosecond)."""
+    end = None if event.end is None else stamp_key(event.end)
+    failure = None if event.failure_probability is None else round(event.failure_probability, 9)
+    return (
+        event.kind,
+        event.surgeme,
+        stamp_key(event.start),
+        end,
+        stamp_key(event.stamp),
+        event.frames,
+        failure,
+        event.failed,
+    )
+
+
+def compare_events(offline: list, live: list) -> tuple:
+    """Return (offline events, how many of them the live node published identically)."""
+    live_keys = Counter(event_key(e) for e in live)
+    same = 0
+    for event in offline:
+        key = event_key(event)
+        if live_keys[key]:
+            live_keys[key] -= 1
+            same += 1
+    return len(offline), same
+
+
+def events_tally(events: list, segments: list) -> SegmentTally:
+    """Score the end events of one replay against the annotated segments."""
+    ends = [e for e in events if e.kind == 'end']
+    spans = [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in ends]
+    return segment_tally(spans, [e.stamp for e in ends], segments)
 
 
 def latency_ms(latencies_s: np.ndarray) -> dict:
@@ -123,6 +164,7 @@ def evaluate_bag(
     )
     if recognizer.decoder is not None:
         result.offline_raw = score(frames.stamps, frames.raw_labels, contents.segments)
+    result.offline_segments = events_tally(frames.events, contents.segments)
     result.offline['skipped'] = {
         k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))
     }
@@ -139,6 +181,8 @@ def evaluate_bag(
             returncode=live.returncode,
         )
         result.agreement = compare(frames, live)
+        result.live_segments = events_tally(live.events, contents.segments)
+        result.event_agreement = compare_events(frames.events, live.events)
     return result
 
 
@@ -191,8 +235,14 @@ def write_evaluation(
             'offline_raw': _plain(r.offline_raw or {}),
             'offline_real_time_factor': r.duration_s / max(r.offline_seconds, 1e-9),
         }
+        entry['offline_segments'] = _segment_record(r.offline_segments)
         if r.live is not None:
             lines.append(_row(f'{r.bag.name} live', r.live))
+            entry['live_segments'] = _segment_record(r.live_segments)
+            entry['event_agreement'] = {
+                'offline_events': r.event_agreement[0],
+                'identical_live': r.event_agreement[1],
+            }
             entry['live'] = _plain(r.live)
             entry['agreement'] = {
                 'compared': r.agreement.compared,
@@ -224,6 +274,7 @@ def write_evaluation(
                 f'({100 * a.share:.2f} %); late, out-of-order or dropped input: '
                 f'{a.input_anomalies or "none"}'
             )
+    lines += segment_event_lines(results)
     for mode in ('offline', 'live'):
         pairs = [_truth_and_prediction(r, mode) for r in results if getattr(r, mode) is not None]
         if pairs:
@@ -249,6 +300,74 @@ def write_evaluation(
     path = out / 'evaluation.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path
+
+
+def segment_event_lines(results: list) -> list:
+    """Markdown lines: each bag's segment events against its annotations, offline and live."""
+    lines = [
+        '',
+        '## Segment events',
+        '',
+        'End events of `~/segment_events` against the annotated segments (IoU on the annotated '
+        'time; the segment still open when a replay ends has no end event and is not scored); '
+        'delay = end event issued - annotated end (median over the matches at IoU 50 %). '
+        'Outcome: the outcome events of the recognised segments matched to an annotated '
+        'attempt.',
+        '',
+        '| bag / mode | end events | F1@10 | F1@25 | F1@50 | delay, s | matched attempts / failed '
+        '| failed and alarmed | outcome AUROC |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
+    for mode in ('offline', 'live'):
+        pooled = []
+        for r in results:
+            tally = getattr(r, f'{mode}_segments')
+            if tally is None:
+                continue
+            events = r.offline_frames.events if mode == 'offline' else r.live_result.events
+            judged = [a for a in judged_attempts(events, r.segments) if a.outcome is not None]
+            pooled += judged
+            lines.append(_segment_row(f'{r.bag.name} {mode}', tally, judged))
+        if len(results) > 1 and pooled:
+            total = sum(
+                (
+                    getattr(r, f'{mode}_segments')
+                    for r in results
+                    if getattr(r, f'{mode}_segments')
+                ),
+                SegmentTally(),
+            )
+            lines.append(_segment_row(f'all bags {mode}', total, pooled))
+    for r in results:
+        if r.event_agreement is not None:
+            n, same = r.event_agreement
+            lines.append(
+                f'- `{r.bag.name}`: {same} of {n} offline segment events published identically '
+                f'live ({len(r.live_result.events)} received live)'
+            )
+    return lines
+
+
+def _segment_row(name: str, tally: SegmentTally, judged: list) -> str:
+    failed = [a for a in judged if a.failed]
+    alarmed = sum(bool(a.outcome.failed) for a in failed)
+    value = auroc([a.failed for a in judged], [a.outcome.failure_probability for a in judged])
+    return (
+        f'| {name} | {tally.wall_predicted} | {tally.f1(0.1):.1f} | {tally.f1(0.25):.1f} '
+        f'| {tally.f1():.1f} | {tally.median(tally.delays):.2f} | {len(judged)} / {len(failed)} '
+        f'| {alarmed} | {"n/a" if value != value else f"{value:.2f}"} |'
+    )
+
+
+def _segment_record(tally: Optional[SegmentTally]) -> dict:
+    if tally is None:
+        return {}
+    return {
+        'end_events': tally.wall_predicted,
+        'annotated': tally.annotated,
+        **{f'f1@{round(100 * k)}': tally.f1(k) for k in tally.hits},
+        'median_delay_s': tally.median(tally.delays),
+    }
 
 
 def _truth_and_prediction(result: BagEvaluation, mode: str):

@@ -12,7 +12,7 @@ transit of both messages).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import signal
@@ -31,9 +31,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from desk_ros.bag import BagContents
 from desk_ros.recognizer import per_topic, stamp_key
+from desk_ros.segments import parse_segment_event
 from desk_ros.trial import SURGEMES
 
 NODE_NAME = 'recognizer'
@@ -57,6 +59,7 @@ class LiveResult:
     unmatched_labels: int = 0  # labels whose stamp was never sent (should be 0)
     returncode: Optional[int] = None
     node_output: str = ''  # what the node printed
+    events: list = field(default_factory=list)  # segment events received, in order
 
     def dropped(self) -> dict:
         """Per topic: messages sent that the node never counted as received."""
@@ -145,11 +148,17 @@ def _drive(
         JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable
     )
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
+    events = []
+    events_topic = f'/{NODE_NAME}/segment_events'
+    node.create_subscription(
+        String, events_topic, lambda m: events.append(parse_segment_event(m.data)), reliable
+    )
 
     deadline = time.monotonic() + startup_timeout
     while not (
         all(p.get_subscription_count() > 0 for p in publishers.values())
         and node.count_publishers(label_topic) > 0
+        and node.count_publishers(events_topic) > 0
         and diagnostics
     ):
         if process.poll() is not None:
@@ -215,4 +224,5 @@ def _drive(
         sent,
         counts,
         unmatched,
+        events=events,
     )

@@ -34,13 +34,14 @@ from desk_ros.decoder import MAX_STAGES, TaskModel
 from desk_ros.errors import DeskError
 from desk_ros.features import VARIANTS, FeatureSpec
 from desk_ros.frames import FEATURE_CHANNELS
+from desk_ros.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.trial import ARMS, SURGEME_NAMES
 
 SCHEMA = 'desk_ros.model'
 # 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
-# duration scale
-SCHEMA_VERSION = 3
-READABLE_VERSIONS = (2, 3)
+# duration scale; 4: the confidence gate and the outcome model (segment events)
+SCHEMA_VERSION = 4
+READABLE_VERSIONS = (2, 3, 4)
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
@@ -112,6 +113,9 @@ class Manifest:
     metrics: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
     versions: dict = field(default_factory=dict)
+    # per-class thresholds of the confidence gate, chosen on training folds (None: no gate)
+    gate_thresholds: Optional[tuple] = None
+    outcome_model: Optional[OutcomeModel] = None  # failure probability of a segment
 
     def to_json(self) -> dict:
         """Return the manifest as JSON values (what :func:`parse_manifest` reads back)."""
@@ -149,7 +153,26 @@ class Manifest:
             'metrics': dict(self.metrics),
             'provenance': dict(self.provenance),
             'versions': dict(self.versions),
+            'confidence_gate': None
+            if self.gate_thresholds is None
+            else {'thresholds': [float(v) for v in self.gate_thresholds]},
+            'outcome_model': None
+            if self.outcome_model is None
+            else _outcome_json(self.outcome_model),
         }
+
+
+def _outcome_json(o: OutcomeModel) -> dict:
+    return {
+        'features': list(OUTCOME_FEATURES),
+        'mean': np.asarray(o.mean).tolist(),
+        'scale': np.asarray(o.scale).tolist(),
+        'coefficients': np.asarray(o.coefficients).tolist(),
+        'surgeme_terms': np.asarray(o.surgeme_terms).tolist(),
+        'threshold': float(o.threshold),
+        'failures': int(o.failures),
+        'segments': int(o.segments),
+    }
 
 
 def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np.ndarray:
@@ -411,6 +434,14 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     :class:`ModelError` names the first problem.
     """
     top = _Fields(data, where, 'manifest')
+    if top.string('schema') != SCHEMA:
+        top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
+    version = top.integer('schema_version', 1, 10**6)
+    if version not in READABLE_VERSIONS:
+        top.fail(
+            'schema_version',
+            f'{version}; this desk_ros reads versions {", ".join(map(str, READABLE_VERSIONS))}',
+        )
     top.only(
         {
             'schema',
@@ -428,15 +459,8 @@ def parse_manifest(data: Any, where: str) -> Manifest:
             'provenance',
             'versions',
         }
+        | ({'confidence_gate', 'outcome_model'} if version >= 4 else set())
     )
-    if top.string('schema') != SCHEMA:
-        top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
-    version = top.integer('schema_version', 1, 10**6)
-    if version not in READABLE_VERSIONS:
-        top.fail(
-            'schema_version',
-            f'{version}; this desk_ros reads versions {", ".join(map(str, READABLE_VERSIONS))}',
-        )
     classes = top.strings('classes', 2, 64)
     if len(set(classes)) != len(classes):
         top.fail('classes', 'names a class twice')
@@ -445,6 +469,11 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         top.fail('channels', f'{list(channels)}; this desk_ros computes {list(FEATURE_CHANNELS)}')
     spec = _feature_spec(top.object('features'))
     task = top.object('task_model', optional=True)
+    k = len(classes)
+    gate = top.object('confidence_gate', optional=True) if version >= 4 else None
+    if gate is not None:
+        gate.only({'thresholds'})
+    outcome = top.object('outcome_model', optional=True) if version >= 4 else None
     manifest = Manifest(
         protocol=top.string('protocol', choices=PROTOCOLS),
         classifier=top.string('classifier'),
@@ -458,6 +487,8 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         metrics=top.text_map('metrics'),
         provenance=top.text_map('provenance'),
         versions=top.text_map('versions'),
+        gate_thresholds=None if gate is None else gate.numbers('thresholds', k, 0.0, 1.0),
+        outcome_model=None if outcome is None else _outcome_model(outcome, k),
     )
     if manifest.protocol == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
@@ -523,6 +554,36 @@ def _task_model(t: '_Fields', k: int, version: int) -> TaskModel:
         t.integer('segments', 0, 10**9),
         t.number('blend', 0.0, 1.0) if version >= 3 else 1.0,  # version 2: the decoder alone
         t.number('duration_scale', 0.05, 20.0) if version >= 3 else 1.0,
+    )
+
+
+def _outcome_model(o: '_Fields', k: int) -> OutcomeModel:
+    o.only(
+        {
+            'features',
+            'mean',
+            'scale',
+            'coefficients',
+            'surgeme_terms',
+            'threshold',
+            'failures',
+            'segments',
+        }
+    )
+    n = len(OUTCOME_FEATURES)
+    if o.strings('features', n, n) != OUTCOME_FEATURES:
+        o.fail(
+            'features',
+            f'{o.get("features", False)}; this desk_ros computes {list(OUTCOME_FEATURES)}',
+        )
+    return OutcomeModel(
+        o.matrix('mean', k, n, -1e6, 1e6),
+        o.matrix('scale', k, n, 1e-9, 1e6),
+        np.array(o.numbers('coefficients', n, -1e3, 1e3)),
+        np.array(o.numbers('surgeme_terms', k, -1e3, 1e3)),
+        o.number('threshold', 0.0, 1.0),
+        o.integer('failures', 0, 10**9),
+        o.integer('segments', 0, 10**9),
     )
 
 
@@ -777,6 +838,20 @@ def model_card(manifest: Manifest, name: str) -> str:
     lines += [f'{i}. {c} ({SURGEME_NAMES.get(c, c)})' for i, c in enumerate(m.classes)]
     lines += ['', '## Task model (causal decoding)', '']
     lines += m.task_model.describe(m.classes) if m.task_model is not None else ['- none']
+    lines += ['', '## Segment events', '']
+    lines += [
+        '- confidence gate (optional, parameter `confidence_gate`): '
+        + (
+            'none'
+            if m.gate_thresholds is None
+            else ', '.join(f'{c} {t:.2f}' for c, t in zip(m.classes, m.gate_thresholds))
+        )
+    ]
+    lines += (
+        m.outcome_model.describe(m.classes)
+        if m.outcome_model is not None
+        else ['- outcome model: none (end events carry no failure probability)']
+    )
     lines += [
         '',
         '## Input envelope (training data, per channel: 0.1 / 99.9 percentile; mean ± std)',

@@ -40,6 +40,7 @@ from desk_ros.model import (
     load_model,
     model_card,
 )
+from desk_ros.segments import OutcomeModel
 from desk_ros.trial import ARMS, SURGEMES
 
 OPSETS = {'': 17, 'ai.onnx.ml': 3}
@@ -187,6 +188,8 @@ def write_model(
     check_rows: np.ndarray,
     compact: bool = True,
     measure_memory: bool = False,
+    gate_thresholds: Optional[tuple] = None,
+    outcome_model: Optional[OutcomeModel] = None,
 ) -> RecognitionModel:
     """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
 
@@ -234,6 +237,8 @@ def write_model(
         dict(metrics),
         dict(provenance),
         training_versions(),
+        gate_thresholds,
+        outcome_model,
     )
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)

@@ -102,6 +102,12 @@ SETTINGS = (
             "classifier's own label is always on ~/surgeme_raw)",
         ),
         Setting(
+            'confidence_gate',
+            False,
+            "hold ~/surgeme and the segments until another surgeme's probability reaches the "
+            "model's per-class threshold (chosen on training folds; the model must carry them)",
+        ),
+        Setting(
             'trigger',
             'reference',
             "'reference': classify at every reference-arm pose; 'rate': the newest window "
@@ -174,7 +180,8 @@ def usage() -> str:
         '',
         "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped)",
         'and gripper (sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate,',
-        '~/surgeme_probabilities, ~/surgeme_raw, ~/surgeme_stamped (deprecated) and /diagnostics.',
+        '~/surgeme_probabilities, ~/surgeme_raw, ~/segment_events (JSON, README: Segment',
+        'events), ~/surgeme_stamped (deprecated) and /diagnostics.',
         'Exit codes: 0 done, 2 bad parameters or model.',
         '',
         'parameters:',
@@ -213,6 +220,7 @@ class RecognizerNode(Node):
             get('max_rate_hz'),
             decode=decode,
             gripper_range=(get('gripper_closed'), get('gripper_open')),
+            gate=get('confidence_gate'),
         )
         self.classes = list(model.classes)
         self.class_layout = [
@@ -234,6 +242,11 @@ class RecognizerNode(Node):
         # deprecated: estimate
         self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
         self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
+        self.segment_pub = self.create_publisher(
+            String,
+            '~/segment_events',
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         # diagnostic_updater's layout: '<node name>: <task>', the fully qualified name so that two
         # recognizers in two namespaces read apart in rqt_robot_monitor
@@ -284,7 +297,8 @@ class RecognizerNode(Node):
         self.get_logger().info(
             f'loaded {get("model")}: {model.classifier} through {model.backend}, '
             f'{model.spec.name}, '
-            f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}'
+            f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}, confidence '
+            f'gate {"on" if get("confidence_gate") else "off"}'
         )
 
     def value(self, name: str) -> Any:
@@ -369,6 +383,8 @@ class RecognizerNode(Node):
         proba.layout.dim = self.class_layout
         self.proba_pub.publish(proba)
         self.raw_pub.publish(String(data=self.classes[result.raw_index]))
+        for event in result.events:
+            self.segment_pub.publish(String(data=event.to_json()))
         self.published += 1
         self.latencies.append(time.perf_counter() - arrived)
 
@@ -431,6 +447,10 @@ class RecognizerNode(Node):
         values['labels_published'] = str(self.published)
         values['model_backend'] = self.core.model.backend
         values['task_decoding'] = 'on' if self.core.decoder is not None else 'off'
+        values['confidence_gate'] = 'on' if self.core.gate is not None else 'off'
+        values['outcome_model'] = (
+            'on' if self.core.model.manifest.outcome_model is not None else 'off'
+        )
         values['busy_share'] = f'{busy:.3f}'
         if self.latencies:
             for q in (50, 99):

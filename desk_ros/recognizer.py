@@ -27,6 +27,7 @@ from desk_ros.frames import (
 )
 from desk_ros.gaps import GapDetector
 from desk_ros.model import RecognitionModel
+from desk_ros.segments import ConfidenceGate, SegmentEvent, SegmentTracker
 from desk_ros.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.trial import ARMS
 
@@ -140,7 +141,11 @@ def stamp_key(seconds: float) -> int:
 
 @dataclass(frozen=True)
 class Recognition:
-    """One classified frame: the published surgeme (decoded if decoding is on), the raw one."""
+    """One classified frame: the published surgeme (decoded if decoding is on), the raw one.
+
+    ``index`` is the most probable of ``probabilities`` unless the confidence gate holds the
+    previous label; ``events`` are the segment events this frame issued.
+    """
 
     stamp: float
     label: str
@@ -148,6 +153,7 @@ class Recognition:
     probabilities: np.ndarray
     raw_index: int
     raw_probabilities: np.ndarray
+    events: tuple[SegmentEvent, ...] = ()
 
 
 def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
@@ -193,6 +199,7 @@ class OnlineRecognizer:
         decode: Optional[bool] = None,
         gripper_range: tuple = (0.0, 1.0),
         jump_limit_s: float = JUMP_LIMIT_S,
+        gate: bool = False,
     ):
         if decode is None:
             decode = model.task_model is not None
@@ -201,6 +208,12 @@ class OnlineRecognizer:
                 'decoding asked for, but the model carries no task model (retrain it)'
             )
         self.decoder = TaskDecoder(model.task_model) if decode else None
+        if gate and model.manifest.gate_thresholds is None:
+            raise ValueError(
+                'the confidence gate asked for, but the model carries no thresholds (retrain it)'
+            )
+        self.gate = ConfidenceGate(model.manifest.gate_thresholds) if gate else None
+        self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
         if model.spec.window_seconds is None:
             raise ValueError('the model is not an online model (it has no window length)')
         if trigger not in ('reference', 'rate'):
@@ -259,6 +272,9 @@ class OnlineRecognizer:
             self.buffers[arm].clear()
         if self.decoder is not None:
             self.decoder.reset()
+        if self.gate is not None:
+            self.gate.reset()
+        self.segments.interrupt()
         self.last_classified = -np.inf
         self.counts['resets'] += 1
         self.condition = (Health.WARN, reason)
@@ -424,10 +440,19 @@ class OnlineRecognizer:
         )
         raw = self.model.predict_proba(features)[0]
         published = raw if self.decoder is None else self.decoder.step(stamp, raw)
-        index = int(np.argmax(published))
+        index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
+        arms = np.stack([self.buffers[a].newest_frame for a in ARMS])
+        events = tuple(self.segments.push(stamp, index, published, arms))
         self.counts['classified'] += 1
+        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
         self.last_classified = stamp
         self.condition = (Health.OK, 'classifying')
         return Recognition(
-            stamp, self.model.classes[index], index, published, int(np.argmax(raw)), raw
+            stamp,
+            self.model.classes[index],
+            index,
+            published,
+            int(np.argmax(raw)),
+            raw,
+            events,
         )

@@ -4,7 +4,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,11 +19,12 @@ class ReplayResult:
     stamps: np.ndarray
     labels: np.ndarray  # published class index (decoded when decoding is on)
     raw_labels: np.ndarray  # the classifier's own class index
+    events: list = field(default_factory=list)  # segment events, as the node publishes them
 
 
 def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
     """Push every input message of ``contents`` through ``recognizer``."""
-    stamps, labels, raw = [], [], []
+    stamps, labels, raw, events = [], [], [], []
     for msg in contents.messages:
         if msg.kind == 'gripper':
             recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
@@ -33,6 +34,10 @@ def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
             stamps.append(result.stamp)
             labels.append(result.index)
             raw.append(result.raw_index)
+            events += result.events
     return ReplayResult(
-        np.asarray(stamps), np.asarray(labels, dtype=np.int64), np.asarray(raw, dtype=np.int64)
+        np.asarray(stamps),
+        np.asarray(labels, dtype=np.int64),
+        np.asarray(raw, dtype=np.int64),
+        events,
     )

@@ -199,6 +199,9 @@ class NestedResult:
     fit_seconds: dict  # family -> seconds of fitting and predicting, summed over fits
     seconds: float
     tallies: dict = field(default_factory=dict)  # (held out, scored subject, Setting) -> Tally
+    # (held out, Candidate) -> {trial name: class probabilities at its scored frames}
+    predictions: dict = field(default_factory=dict)
+    lead: float = 0.0  # the grid's longest main window: the scored frames have it
 
     def pooled(self, kind: str = 'decoded') -> Tally:
         return sum((getattr(fold, kind) for fold in self.folds), Tally())
@@ -223,7 +226,7 @@ def prepare_backend(name: str) -> None:
         register_ray()
 
 
-def _scored_times(trial: Trial, lead: float) -> np.ndarray:
+def scored_times(trial: Trial, lead: float) -> np.ndarray:
     """Return the frames every candidate is scored at: ``lead`` seconds of both arms before."""
     return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
 
@@ -248,7 +251,7 @@ def _fit_predict(
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
-            times = _scored_times(trial, lead)
+            times = scored_times(trial, lead)
             raw = model.predict_proba(causal_features(trial.arms, times, spec))
             probabilities[trial.name] = class_probabilities(raw, model.classes_, K)
     return probabilities, time.monotonic() - started
@@ -275,9 +278,8 @@ def _score_side(
     }
     tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
     for trial in (t for t in trials if t.subject == side):
-        times = _scored_times(trial, lead)
-        raw = np.mean([p[trial.name] for p in member_probabilities], axis=0)
-        raw /= raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
+        times = scored_times(trial, lead)
+        raw = _member_mean(member_probabilities, trial.name)
         truth = label_at(trial.segments, times)
         scored = truth >= 0
         for (w, d), task in tasks.items():
@@ -290,6 +292,35 @@ def _score_side(
                     [edit_score(truth[scored], predicted)],
                 )
     return tallies
+
+
+def _member_mean(member_probabilities: list, name: str) -> np.ndarray:
+    """Return the mean of the members' probabilities of trial ``name``, rows summing to 1."""
+    raw = np.mean([p[name] for p in member_probabilities], axis=0)
+    return raw / raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
+
+
+def published_probabilities(
+    trials: list, result: 'NestedResult', setting: Setting, held_out: frozenset, side: str
+) -> dict:
+    """Map each trial of ``side`` to (frame stamps, published probabilities) under ``setting``.
+
+    The classifiers are the nested run's fits without ``held_out``, the task model is learned
+    from the trials outside it: what a model trained without ``held_out`` publishes.
+    """
+    train = [t for t in trials if t.subject not in held_out and t.segments]
+    task = learn_task_model(
+        train, K, setting.weight, blend=setting.blend, duration_scale=setting.duration_scale
+    )
+    members = [result.predictions[held_out, c] for c in setting.members]
+    out = {}
+    for trial in (t for t in trials if t.subject == side and t.segments):
+        times = scored_times(trial, result.lead)
+        out[trial.name] = (
+            times,
+            decoded_probabilities(task, times, _member_mean(members, trial.name)),
+        )
+    return out
 
 
 def nested_loso(
@@ -363,6 +394,8 @@ def nested_loso(
         fit_seconds,
         time.monotonic() - started,
         tallies,
+        predictions,
+        lead,
     )
 
 

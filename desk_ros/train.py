@@ -37,6 +37,12 @@ from desk_ros.online_study import default_choices, run_study
 from desk_ros.progress import Progress
 from desk_ros.readers import load_folder
 from desk_ros.report import write_report
+from desk_ros.segment_study import (
+    fitted_outcome_model,
+    model_gate,
+    outcome_rows,
+    run_segment_study,
+)
 from desk_ros.selection import Grid, model_setting, nested_loso
 from desk_ros.synthetic import is_synthetic
 from desk_ros.trial import SURGEMES
@@ -44,7 +50,15 @@ from desk_ros.trial import SURGEMES
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)
-PROTOCOL_CHOICES = ('sequence', 'frame', 'online', 'decoding', 'nested', 'transfer')
+PROTOCOL_CHOICES = (
+    'sequence',
+    'frame',
+    'online',
+    'decoding',
+    'nested',
+    'segments',
+    'transfer',
+)
 # the plain forward filter; other weights are reported, not chosen on test subjects
 DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
@@ -116,7 +130,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=list(PROTOCOL_CHOICES),
         choices=PROTOCOL_CHOICES,
         help='decoding = the online feature / task-decoding study (leave-one-subject-out); '
-        'nested = settings chosen inside the training subjects, scored on the held-out one',
+        'nested = settings chosen inside the training subjects, scored on the held-out one; '
+        'segments = segment events, confidence gate and failure prediction on its outer folds',
     )
     parser.add_argument(
         '--jobs',
@@ -238,6 +253,8 @@ def run(args: argparse.Namespace) -> Path:
         steps += len(default_choices(specs['online'])) * len(subjects)
     if 'nested' in args.protocols:
         steps += NESTED_GRID.steps(subjects)
+    if 'segments' in args.protocols:
+        steps += len(subjects)
     progress = Progress(steps, 'experiments')
     task_models = (
         held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
@@ -282,6 +299,9 @@ def run(args: argparse.Namespace) -> Path:
             args.backend,
             tick=lambda what: progress.step(f'nested {what}'),
         )
+    segments = None
+    if 'segments' in args.protocols:
+        segments = run_segment_study(trials, nested, tick=progress.step)
     transfer_note = ''
     if 'transfer' in args.protocols:
         sim_folder = args.sim or synthetic_folder(
@@ -326,7 +346,15 @@ def run(args: argparse.Namespace) -> Path:
     model_text = ''
     if args.model is not None:
         model_text = _write_model(
-            args, trials, data.get('online'), specs['online'], results, label, decoding, nested
+            args,
+            trials,
+            data.get('online'),
+            specs['online'],
+            results,
+            label,
+            decoding,
+            nested,
+            segments,
         )
     context = {
         'label': label,
@@ -349,6 +377,7 @@ def run(args: argparse.Namespace) -> Path:
         'decoder_weight': DECODER_WEIGHT,
         'nested': nested,
         'nested_grid': NESTED_GRID,
+        'segment_study': segments,
     }
     return write_report(out, results, context)
 
@@ -368,6 +397,8 @@ def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
         )
     if len(subjects) < 3:
         dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'
+    if 'nested' in dropped or 'nested' not in protocols:
+        dropped['segments'] = 'the nested protocol in the same run (it scores its outer folds)'
     if len(trials) < 2:
         dropped.update(
             dict.fromkeys(('sequence', 'frame', 'transfer'), 'two trials (held-out splits)')
@@ -407,9 +438,14 @@ def transfer_sweeps(args: argparse.Namespace) -> list:
 
 
 def _write_model(
-    args, trials, online: Dataset, spec: FeatureSpec, results, label, decoding, nested
+    args, trials, online: Dataset, spec: FeatureSpec, results, label, decoding, nested, segments
 ) -> str:
-    """Write the online model; with a nested run, in the setting chosen on its subjects."""
+    """Write the online model; with a nested run, in the setting chosen on its subjects.
+
+    With the segment study, the model also carries the confidence gate (chosen by
+    leave-one-subject-out among its training subjects) and the outcome model (trained on their
+    annotated attempts).
+    """
     holdout = set(args.model_holdout)
     unknown = holdout - {t.subject for t in trials}
     if unknown:
@@ -428,6 +464,12 @@ def _write_model(
         weight, blend, duration_scale = chosen.weight, chosen.blend, chosen.duration_scale
         spec = replace(spec, **NESTED_GRID.features[chosen.members[0].features])
         online = None
+    gate, outcome = None, None
+    if segments is not None:
+        kept = [s for s in subjects if s not in holdout]
+        gate = tuple(model_gate(trials, nested, chosen, kept, frozenset(holdout)))
+        rows = outcome_rows([t for t in trials if t.subject not in holdout])
+        outcome = fitted_outcome_model(rows)
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
@@ -496,6 +538,8 @@ def _write_model(
         provenance,
         online.features,
         measure_memory=True,
+        gate_thresholds=gate,
+        outcome_model=outcome,
     )
     graph = graph_path(args.model)
     return (

@@ -113,3 +113,36 @@ def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_
     assert read_bag(tmp_path / 'taurus').segments == []
     with pytest.raises(DeskError, match='no /desk/annotations'):
         evaluate_bag(tmp_path / 'taurus', synthetic_model, 'offline')
+
+
+@pytest.fixture(scope='module')
+def real_replay(yumi, tmp_path_factory):
+    """Replay a real YuMi trial with failed attempts through the shipped model, both modes."""
+    from desk_ros.bag import write_bag
+    from desk_ros.model import default_model_path
+
+    trial = next(t for t in yumi.trials if sum(not s.passed for s in t.segments) >= 3)
+    path = tmp_path_factory.mktemp('real') / 'bag'
+    write_bag(trial, path)
+    return evaluate_bag(path, default_model_path(), 'both', speed=4.0)
+
+
+@pytest.mark.parametrize('bag', ['sample', 'real'])
+def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
+    bag, real_replay, tmp_path_factory
+):
+    from desk_ros.model import default_model_path
+
+    result = (
+        real_replay if bag == 'real' else evaluate_bag(SAMPLE, default_model_path(), 'both', 4.0)
+    )
+    offline, live = result.offline_frames.events, result.live_result.events
+    kinds = {e.kind for e in live}
+    assert kinds == {'start', 'end', 'outcome'}
+    total, same = result.event_agreement
+    assert total == len(offline) > 20
+    # a disagreement needs a label disagreement behind it (late or dropped input, counted)
+    assert same == total or not result.agreement.share == 1.0
+    assert same >= 0.95 * total
+    assert result.live_segments.f1() == pytest.approx(result.offline_segments.f1(), abs=5.0)
+    assert result.offline_segments.f1(0.1) > 50  # real: measured 79 (ungated, nested study)

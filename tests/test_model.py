@@ -43,6 +43,8 @@ RUNTIME_MODULES = (
     'desk_ros.model',
     'desk_ros.features',
     'desk_ros.decoder',
+    'desk_ros.segments',
+    'desk_ros.scoring',
     'desk_ros.bag',
     'desk_ros.replay',
     'desk_ros.evaluate',
@@ -228,7 +230,28 @@ def _durations_scaled_to_nothing(path, marker):
 
 
 def _a_blend_in_a_version_2_manifest(path, marker):
-    _edit(path, lambda d: d.update(schema_version=2))
+    def as_version_2(data):
+        data.update(schema_version=2)
+        data.pop('confidence_gate')
+        data.pop('outcome_model')
+
+    _edit(path, as_version_2)
+
+
+def _a_gate_in_a_version_3_manifest(path, marker):
+    _edit(path, lambda d: d.update(schema_version=3))
+
+
+def _a_gate_threshold_past_1(path, marker):
+    _edit(path, lambda d: d['confidence_gate']['thresholds'].__setitem__(0, 1.5))
+
+
+def _an_outcome_model_over_other_features(path, marker):
+    _edit(path, lambda d: d['outcome_model']['features'].reverse())
+
+
+def _an_outcome_model_with_a_zero_scale(path, marker):
+    _edit(path, lambda d: d['outcome_model']['scale'][0].__setitem__(0, 0.0))
 
 
 def _a_sequence_model(path, marker):
@@ -274,6 +297,22 @@ BROKEN = {
     'a blend in a version 2 manifest': (
         _a_blend_in_a_version_2_manifest,
         r"unknown fields \['blend', 'duration_scale'\]",
+    ),
+    'a gate in a version 3 manifest': (
+        _a_gate_in_a_version_3_manifest,
+        r"unknown fields \['confidence_gate', 'outcome_model'\]",
+    ),
+    'a gate threshold past 1': (
+        _a_gate_threshold_past_1,
+        r"'manifest.confidence_gate.thresholds\[0\]' is 1.5",
+    ),
+    'an outcome model over other features': (
+        _an_outcome_model_over_other_features,
+        'this desk_ros computes',
+    ),
+    'an outcome model with a zero scale': (
+        _an_outcome_model_with_a_zero_scale,
+        r"'manifest.outcome_model.scale\[0\]\[0\]' is 0",
     ),
     'a model of another protocol': (
         _a_sequence_model,
@@ -352,7 +391,25 @@ def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotate
         data.update(schema_version=2)
         data['task_model'].pop('blend')
         data['task_model'].pop('duration_scale')
+        data.pop('confidence_gate')
+        data.pop('outcome_model')
 
     _edit(path, as_version_2)
-    task = load_model(path, protocol='online').task_model
+    model = load_model(path, protocol='online')
+    task = model.task_model
     assert task.blend == 1.0 and task.duration_scale == 1.0
+    assert model.manifest.gate_thresholds is None and model.manifest.outcome_model is None
+
+
+def test_a_version_3_manifest_still_loads_without_gate_and_outcome_model(tmp_path):
+    path = _copy(tmp_path)
+
+    def as_version_3(data):
+        data.update(schema_version=3)
+        data.pop('confidence_gate')
+        data.pop('outcome_model')
+
+    _edit(path, as_version_3)
+    manifest = load_model(path, protocol='online').manifest
+    assert manifest.gate_thresholds is None and manifest.outcome_model is None
+    assert manifest.task_model.blend == read_manifest(SHIPPED).task_model.blend

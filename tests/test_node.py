@@ -286,3 +286,54 @@ def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
 def test_decoding_can_be_switched_off(graph):
     node = graph.start_recognizer(decode=False)
     assert node.core.decoder is None
+
+
+def test_segment_events_come_on_their_topic_as_json_the_parser_reads(graph):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from desk_ros.segments import LOOK_AHEAD_S, SEGMENT_GAP_S, parse_segment_event
+
+    events = []
+    graph.probe.create_subscription(
+        String,
+        '/recognizer/segment_events',
+        lambda m: events.append(parse_segment_event(m.data)),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
+    node = graph.start_recognizer(confidence_gate=True)
+    assert node.core.gate is not None and node.core.segments.outcome is not None
+    window = node.core.spec.window_seconds
+    resume = graph.fill(node, 400.0, window + 1.0) + SEGMENT_GAP_S + 1.0
+    graph.fill(node, resume, 0.5)
+    assert graph.spin_until(lambda: len(events) >= 4)
+    first, ended, second, judged = events[:4]
+    assert (first.kind, ended.kind, second.kind, judged.kind) == (
+        'start',
+        'end',
+        'start',
+        'outcome',
+    )
+    assert first.start == pytest.approx(400.0 + window, abs=1e-6) == ended.start
+    assert second.start == pytest.approx(resume) == ended.stamp
+    assert judged.surgeme == ended.surgeme and judged.end == ended.end
+    assert judged.stamp >= judged.end + LOOK_AHEAD_S
+    assert 0.0 <= judged.failure_probability <= 1.0 and isinstance(judged.failed, bool)
+
+
+def test_the_confidence_gate_needs_a_model_that_carries_thresholds(graph, tmp_path):
+    import json
+    import shutil
+
+    from desk_ros.model import default_model_path
+
+    shipped = default_model_path()
+    for name in (shipped.name, shipped.name.replace('.json', '.onnx.gz')):
+        shutil.copy(shipped.with_name(name), tmp_path / name)
+    manifest = tmp_path / shipped.name
+    data = json.loads(manifest.read_text())
+    data['confidence_gate'] = None
+    manifest.write_text(json.dumps(data))
+    overrides = [Parameter('model', value=str(manifest)), Parameter('confidence_gate', value=True)]
+    with pytest.raises(ValueError, match='carries no thresholds'):
+        RecognizerNode(context=graph.context, parameter_overrides=overrides)

@@ -41,5 +41,9 @@ def test_pipeline_goes_from_recordings_to_a_live_replay_summary(tmp_path):
     summary = (tmp_path / 'out' / 'SUMMARY.md').read_text()
     assert 'SYNTHETIC data' in summary and 'subject S3 held out' in summary
     assert 'yumi_S3_T1 live' in summary and 'node exit code 0' in summary
+    events = summary.split('## Segment events')[1]
+    assert (
+        '| yumi_S3_T1 live |' in events and 'segment events published identically live' in events
+    )
     assert len(list((tmp_path / 'out' / 'bags').iterdir())) == 3
     assert (tmp_path / 'out' / 'evaluation' / 'confusion_live.png').is_file()

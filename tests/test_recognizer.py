@@ -305,3 +305,49 @@ def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_r
     assert [r.raw_index for r in a] == [r.index for r in b]  # the classifier's own label survives
     assert all(r.probabilities.sum() == pytest.approx(1.0) for r in a)
     assert all(r.raw_index == r.index for r in b)
+
+
+def test_the_shipped_model_tells_segments_and_their_outcome_on_a_real_trial(real_trial, tmp_path):
+    from desk_ros.model import default_model_path, load_model
+    from desk_ros.scoring import runs
+    from desk_ros.segments import LOOK_AHEAD_S, gated
+
+    write_bag(real_trial, tmp_path / 'bag')
+    contents = read_bag(tmp_path / 'bag')
+    shipped = load_model(default_model_path(), protocol='online')
+    result = replay(contents, OnlineRecognizer(shipped))
+    ends = [e for e in result.events if e.kind == 'end']
+    # every end event is one run of the published labels (the last run is still open)
+    expected = [
+        (shipped.classes[k], result.stamps[a], result.stamps[b - 1])
+        for k, a, b in runs(result.labels)
+    ][:-1]
+    assert [(e.surgeme, e.start, e.end) for e in ends] == expected
+    starts = [e for e in result.events if e.kind == 'start']
+    assert [(e.surgeme, e.start) for e in starts[:-1]] == [(e.surgeme, e.start) for e in ends]
+    outcomes = {(e.surgeme, e.start): e for e in result.events if e.kind == 'outcome'}
+    assert len(outcomes) >= len(ends) - 2  # the last ones wait for their look-ahead
+    for end in ends:
+        judged = outcomes.get((end.surgeme, end.start))
+        if judged is not None:
+            assert judged.stamp >= end.end + LOOK_AHEAD_S
+            assert 0.0 <= judged.failure_probability <= 1.0
+            assert judged.failed == (
+                judged.failure_probability >= shipped.manifest.outcome_model.threshold
+            )
+
+    gated_run = replay(contents, OnlineRecognizer(shipped, gate=True))
+    ungated, published = OnlineRecognizer(shipped), []
+    for m in contents.messages:
+        if m.kind == 'gripper':
+            ungated.push_gripper(m.arm, m.stamp, m.values[0])
+        elif (r := ungated.push_pose(m.arm, m.stamp, m.values[:3], m.values[3:])) is not None:
+            published.append(r.probabilities)
+    thresholds = shipped.manifest.gate_thresholds
+    assert list(gated_run.labels) == list(gated(thresholds, np.array(published)))
+    assert len(runs(gated_run.labels)) < len(runs(result.labels))  # the gate holds flicker back
+
+
+def test_the_gate_is_refused_for_a_model_without_thresholds(model):
+    with pytest.raises(ValueError, match='carries no thresholds'):
+        OnlineRecognizer(model, gate=True)

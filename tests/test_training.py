@@ -154,7 +154,7 @@ def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path
 
 def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(tmp_path):
     out = tmp_path / 'report'
-    args = ['--out', str(out), '--protocols', 'nested', '--model', str(out / 'm.json')]
+    args = ['--out', str(out), '--protocols', 'nested', 'segments', '--model', str(out / 'm.json')]
     args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
     assert main(args) == 0
     report = (out / 'report.md').read_text()
@@ -170,3 +170,20 @@ def test_nested_selection_heads_the_report_and_chooses_the_written_models_settin
         'every setting chosen inside the training subjects'
         in (manifest.metrics['online nested loso, every frame'])
     )
+    # the segment study scores the same outer folds; the model carries what it chose
+    assert '## Segment events and their outcome, on unseen operators' in report
+    assert all(f'\n| S{i} | ' in report.split('## Segment events')[1] for i in (1, 2, 3))
+    assert '| gated |' in report and '| all |' in report
+    assert len(manifest.gate_thresholds) == 7
+    assert all(0.0 <= t <= 1.0 for t in manifest.gate_thresholds)
+    outcome = manifest.outcome_model
+    assert outcome.segments > 50 and outcome.failures > 0 and 0.0 <= outcome.threshold <= 1.0
+
+
+def test_the_segment_study_needs_nested_selection_in_the_same_run(tmp_path, capsys):
+    out = tmp_path / 'report'
+    args = ['--out', str(out), '--protocols', 'online', 'segments', '--classifiers', 'rf']
+    args += ['--synthetic-subjects', '2', '--synthetic-trials', '1']
+    assert main(args) == 0
+    assert 'segments needs the nested protocol in the same run' in capsys.readouterr().err
+    assert '## Segment events' not in (out / 'report.md').read_text()
