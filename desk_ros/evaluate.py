@@ -310,13 +310,15 @@ def segment_event_lines(results: list) -> list:
         '',
         'End events of `~/segment_events` against the annotated segments (IoU on the annotated '
         'time; the segment still open when a replay ends has no end event and is not scored); '
-        'delay = end event issued - annotated end (median over the matches at IoU 50 %). '
+        'errors (absolute) and delay = end event issued - annotated end: medians over the '
+        'matches at IoU 50 %. '
         'Outcome: the outcome events of the recognised segments matched to an annotated '
         'attempt.',
         '',
-        '| bag / mode | end events | F1@10 | F1@25 | F1@50 | delay, s | matched attempts / failed '
-        '| failed and alarmed | outcome AUROC |',
-        '|---|---|---|---|---|---|---|---|---|',
+        '| bag / mode | end events | F1@10 | F1@25 | F1@50 | precision / recall @50 '
+        '| start, end error, s | delay, s | matched attempts / failed | failed and alarmed '
+        '| outcome AUROC |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for mode in ('offline', 'live'):
         pooled = []
@@ -352,10 +354,13 @@ def _segment_row(name: str, tally: SegmentTally, judged: list) -> str:
     failed = [a for a in judged if a.failed]
     alarmed = sum(bool(a.outcome.failed) for a in failed)
     value = auroc([a.failed for a in judged], [a.outcome.failure_probability for a in judged])
+    area = 'n/a' if value != value else f'{value:.2f}'
     return (
         f'| {name} | {tally.wall_predicted} | {tally.f1(0.1):.1f} | {tally.f1(0.25):.1f} '
-        f'| {tally.f1():.1f} | {tally.median(tally.delays):.2f} | {len(judged)} / {len(failed)} '
-        f'| {alarmed} | {"n/a" if value != value else f"{value:.2f}"} |'
+        f'| {tally.f1():.1f} | {tally.precision():.1f} / {tally.recall():.1f} '
+        f'| {tally.median(tally.start_errors, True):.2f}, '
+        f'{tally.median(tally.end_errors, True):.2f} | {tally.median(tally.delays):.2f} '
+        f'| {len(judged)} / {len(failed)} | {alarmed} | {area} |'
     )
 
 
@@ -366,6 +371,10 @@ def _segment_record(tally: Optional[SegmentTally]) -> dict:
         'end_events': tally.wall_predicted,
         'annotated': tally.annotated,
         **{f'f1@{round(100 * k)}': tally.f1(k) for k in tally.hits},
+        'precision@50': tally.precision(),
+        'recall@50': tally.recall(),
+        'median_start_error_s': tally.median(tally.start_errors, True),
+        'median_end_error_s': tally.median(tally.end_errors, True),
         'median_delay_s': tally.median(tally.delays),
     }
 

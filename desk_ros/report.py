@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from desk_ros.experiments import CALIBRATIONS, summarise  # noqa: E402
 from desk_ros.online_study import study_table  # noqa: E402
 from desk_ros.plots import plot_confusion_matrix  # noqa: E402
-from desk_ros.scoring import RETRY_WITHIN  # noqa: E402
+from desk_ros.scoring import RETRY_WITHIN, SegmentTally  # noqa: E402
 from desk_ros.segment_study import (  # noqa: E402
     CATCH_SECONDS,
     GATE_ACCURACY_MARGIN,
@@ -356,6 +356,10 @@ def segment_lines(study: SegmentStudy) -> list:
             f'| {s.segments["ungated"].f1():.1f} -> {s.segments["gated"].f1():.1f} '
             f'| {s.outcome_threshold:.2f} |'
         )
+    others = [s for s in study.subjects if s.subject != 'S6']
+    if len(others) < len(study.subjects):
+        total = sum((s.segments['ungated'] for s in others), SegmentTally())
+        lines += ['', f'Without S6 (its annotation convention), ungated F1@50 {total.f1():.1f}.']
     lines += [
         '',
         'Failure prediction: a logistic model over the kinematics of the attempt and of the '

@@ -364,3 +364,22 @@ def _event_records(subject: str, events: list, trial: Trial) -> list:
 def outcome_auroc(records: list, score: Callable) -> float:
     """Return the AUROC of ``score(record)`` for failure over ``records`` (nan: one class)."""
     return auroc([r.failed for r in records], [score(r) for r in records])
+
+
+def segment_metrics(study: SegmentStudy, label: str) -> dict:
+    """Return a model card's lines for the study: segment events and failure prediction."""
+    ungated, gated_ = study.pooled_segments('ungated'), study.pooled_segments('gated')
+    grasps = [r for r in study.events if r.kind == SURGEMES.index('S2')]
+    return {
+        'segment events, nested outer folds': (
+            f'F1@50 {ungated.f1():.1f} (confidence gate on: {gated_.f1():.1f}), '
+            f'F1@10 {ungated.f1(0.1):.1f}, end event {ungated.median(ungated.delays):.2f} s '
+            f'after the annotated end (median) ({label})'
+        ),
+        'failure prediction, nested outer folds': (
+            f'AUROC {outcome_auroc(study.annotated, lambda r: r.probability):.2f} on annotated '
+            f'attempts, {outcome_auroc(study.events, lambda r: r.probability):.2f} on recognised '
+            f'ones; grasps (S2) {outcome_auroc(grasps, lambda r: r.probability):.2f} (baseline '
+            f'"a retry follows" {outcome_auroc(grasps, lambda r: r.retry):.2f}) ({label})'
+        ),
+    }

@@ -42,6 +42,7 @@ from desk_ros.segment_study import (
     model_gate,
     outcome_rows,
     run_segment_study,
+    segment_metrics,
 )
 from desk_ros.selection import Grid, model_setting, nested_loso
 from desk_ros.synthetic import is_synthetic
@@ -510,6 +511,8 @@ def _write_model(
             f'({label})'
         )
         metrics['setting'] = f'{chosen.name} (leave-one-subject-out on its training subjects)'
+    if segments is not None:
+        metrics.update(segment_metrics(segments, label))
     task = learn_task_model(
         trials, len(SURGEMES), weight, blend=blend, duration_scale=duration_scale
     )
