@@ -41,6 +41,8 @@ from desk_ros.model_export import input_envelope, write_model
 from desk_ros.readers import load_folder
 from desk_ros.recognizer import OnlineRecognizer
 from desk_ros.replay import replay
+from desk_ros.segments import SegmentTracker
+from desk_ros.trial import ARMS
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -147,6 +149,47 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
                 'p99_ms': np.percentile(t, 99),
             }
         )
+
+
+def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, rows: list) -> None:
+    """Time the segment tracker alone per frame, on the recognitions of real bags.
+
+    Each labelled frame's label, probabilities and arm frames are pushed into a fresh
+    :class:`~desk_ros.segments.SegmentTracker` with the model's outcome model, timed; the frames
+    that issue an outcome event (the features of a whole attempt) are quoted apart.
+    """
+    tracker = SegmentTracker(model.classes, model.manifest.outcome_model)
+    every, judged = [], []
+    for contents in bags:
+        recognizer = OnlineRecognizer(model)
+        for msg in contents.messages:
+            if msg.kind == 'gripper':
+                recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
+                continue
+            result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+            if result is None:
+                continue
+            arms = np.stack([recognizer.buffers[a].newest_frame for a in ARMS])
+            started = time.perf_counter()
+            events = tracker.push(result.stamp, result.index, result.probabilities, arms)
+            seconds = time.perf_counter() - started
+            every.append(seconds)
+            if any(e.kind == 'outcome' for e in events):
+                judged.append(seconds)
+        if len(every) >= min_frames:
+            break
+    for variant, t in (('every frame', every), ('frames issuing an outcome event', judged)):
+        if t:
+            t = np.asarray(t) * 1e3
+            rows.append(
+                {
+                    'benchmark': 'segment events per frame (included above)',
+                    'variant': variant,
+                    'frames': len(t),
+                    'p50_ms': np.percentile(t, 50),
+                    'p99_ms': np.percentile(t, 99),
+                }
+            )
 
 
 def extra_windows_cost(
@@ -481,6 +524,7 @@ def main(argv=None) -> int:
         )
         models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
+        segment_events_cost(bags, shipped, args.frames, rows)
         if compare:
             compared_per_frame(
                 bags,

@@ -109,8 +109,8 @@ def frames_at(trial: Trial, times: np.ndarray) -> np.ndarray:
 def attempts(trial: Trial) -> list:
     """Return (segment, features, retried) of each annotated attempt with two frames or more.
 
-    The features are those the node computes: the reference arm's frames inside the segment
-    and in the LOOK_AHEAD_S after it.
+    The features are those the node computes: both arms' newest frames at each reference-arm
+    stamp inside the segment and in the LOOK_AHEAD_S after it.
     """
     ordered = trial.segments_in_order
     stamps = trial.arms[REFERENCE_ARM].time
@@ -176,7 +176,10 @@ def learn_outcome_model(rows: OutcomeRows, threshold: float = 0.5) -> OutcomeMod
     if rows.failed.all() or not rows.failed.any():
         rate = float(rows.failed.mean()) if len(rows.failed) else 0.0
         logit = np.log(max(rate, 1e-3) / max(1 - rate, 1e-3))
-        return OutcomeModel(mean, scale, np.zeros(n), np.full(K, logit), threshold, 0, 0)
+        failures = int(rows.failed.sum())
+        return OutcomeModel(
+            mean, scale, np.zeros(n), np.full(K, logit), threshold, failures, len(rows.failed)
+        )
     standard = (rows.features - mean[rows.kinds]) / scale[rows.kinds]
     design = np.hstack([standard, np.eye(K)[rows.kinds]])
     fitted = LogisticRegression(
