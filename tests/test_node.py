@@ -304,21 +304,31 @@ def test_segment_events_come_on_their_topic_as_json_the_parser_reads(graph):
     node = graph.start_recognizer(confidence_gate=True)
     assert node.core.gate is not None and node.core.segments.outcome is not None
     window = node.core.spec.window_seconds
-    resume = graph.fill(node, 400.0, window + 1.0) + SEGMENT_GAP_S + 1.0
+    last = graph.fill(node, 400.0, window + 1.0) - 1 / RATE
+    resume = last + SEGMENT_GAP_S + 1.0
     graph.fill(node, resume, 0.5)
-    assert graph.spin_until(lambda: len(events) >= 4)
-    first, ended, second, judged = events[:4]
-    assert (first.kind, ended.kind, second.kind, judged.kind) == (
-        'start',
-        'end',
-        'start',
-        'outcome',
+    # the first left pose after the pause is refused as stale (the right arm's newest is from
+    # before it); labels resume one tick later
+    resume += 1 / RATE
+
+    def at(stamp):
+        return pytest.approx(stamp, abs=1e-6)
+
+    assert graph.spin_until(
+        lambda: any(e.kind == 'start' and e.start == at(resume) for e in events)
     )
-    assert first.start == pytest.approx(400.0 + window, abs=1e-6) == ended.start
-    assert second.start == pytest.approx(resume) == ended.stamp
-    assert judged.surgeme == ended.surgeme and judged.end == ended.end
-    assert judged.stamp >= judged.end + LOOK_AHEAD_S
-    assert 0.0 <= judged.failure_probability <= 1.0 and isinstance(judged.failed, bool)
+    assert graph.spin_until(lambda: any(e.kind == 'outcome' and e.end == at(last) for e in events))
+    assert events[0].kind == 'start' and events[0].start == at(400.0 + window)
+    # the pause ended the open segment at its last frame, issued with the first frame after it
+    (paused,) = [e for e in events if e.kind == 'end' and e.end == at(last)]
+    assert paused.stamp == at(resume)
+    ends = [e for e in events if e.kind == 'end']
+    judged = {(e.surgeme, e.start): e for e in events if e.kind == 'outcome'}
+    assert set(judged) == {(e.surgeme, e.start) for e in ends}  # every ended segment is judged
+    for end in ends:
+        outcome = judged[end.surgeme, end.start]
+        assert outcome.end == end.end and outcome.stamp >= end.end + LOOK_AHEAD_S - 1e-6
+        assert 0.0 <= outcome.failure_probability <= 1.0 and isinstance(outcome.failed, bool)
 
 
 def test_the_confidence_gate_needs_a_model_that_carries_thresholds(graph, tmp_path):
