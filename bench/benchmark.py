@@ -41,8 +41,6 @@ from desk_ros.model_export import input_envelope, write_model
 from desk_ros.readers import load_folder
 from desk_ros.recognizer import OnlineRecognizer
 from desk_ros.replay import replay
-from desk_ros.segments import SegmentTracker
-from desk_ros.trial import ARMS
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -152,13 +150,10 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
 
 
 def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, rows: list) -> None:
-    """Time the segment tracker alone per frame, on the recognitions of real bags.
+    """Time the segment events of each labelled frame of real bags (issued after its label).
 
-    Each labelled frame's label, probabilities and arm frames are pushed into a fresh
-    :class:`~desk_ros.segments.SegmentTracker` with the model's outcome model, timed; the frames
-    that issue an outcome event (the features of a whole attempt) are quoted apart.
+    The frames that issue an outcome event (the features of a whole attempt) are quoted apart.
     """
-    tracker = SegmentTracker(model.classes, model.manifest.outcome_model)
     every, judged = [], []
     for contents in bags:
         recognizer = OnlineRecognizer(model)
@@ -169,9 +164,8 @@ def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, ro
             result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
             if result is None:
                 continue
-            arms = np.stack([recognizer.buffers[a].newest_frame for a in ARMS])
             started = time.perf_counter()
-            events = tracker.push(result.stamp, result.index, result.probabilities, arms)
+            events = recognizer.segment_events(result)
             seconds = time.perf_counter() - started
             every.append(seconds)
             if any(e.kind == 'outcome' for e in events):
@@ -183,7 +177,7 @@ def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, ro
             t = np.asarray(t) * 1e3
             rows.append(
                 {
-                    'benchmark': 'segment events per frame (included above)',
+                    'benchmark': 'segment events per frame (after its label, not included above)',
                     'variant': variant,
                     'frames': len(t),
                     'p50_ms': np.percentile(t, 50),

@@ -383,10 +383,10 @@ class RecognizerNode(Node):
         proba.layout.dim = self.class_layout
         self.proba_pub.publish(proba)
         self.raw_pub.publish(String(data=self.classes[result.raw_index]))
-        for event in result.events:
-            self.segment_pub.publish(String(data=event.to_json()))
         self.published += 1
         self.latencies.append(time.perf_counter() - arrived)
+        for event in self.core.segment_events(result):
+            self.segment_pub.publish(String(data=event.to_json()))
 
     def _publish_diagnostics(self) -> None:
         status = self.core.status()

@@ -144,7 +144,8 @@ class Recognition:
     """One classified frame: the published surgeme (decoded if decoding is on), the raw one.
 
     ``index`` is the most probable of ``probabilities`` unless the confidence gate holds the
-    previous label; ``events`` are the segment events this frame issued.
+    previous label; ``arm_frames`` (arms, 7) are the arms' newest frames at ``stamp``, what
+    :meth:`OnlineRecognizer.segment_events` judges an attempt by.
     """
 
     stamp: float
@@ -153,7 +154,7 @@ class Recognition:
     probabilities: np.ndarray
     raw_index: int
     raw_probabilities: np.ndarray
-    events: tuple[SegmentEvent, ...] = ()
+    arm_frames: np.ndarray
 
 
 def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
@@ -441,10 +442,7 @@ class OnlineRecognizer:
         raw = self.model.predict_proba(features)[0]
         published = raw if self.decoder is None else self.decoder.step(stamp, raw)
         index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
-        arms = np.stack([self.buffers[a].newest_frame for a in ARMS])
-        events = tuple(self.segments.push(stamp, index, published, arms))
         self.counts['classified'] += 1
-        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
         self.last_classified = stamp
         self.condition = (Health.OK, 'classifying')
         return Recognition(
@@ -454,5 +452,17 @@ class OnlineRecognizer:
             published,
             int(np.argmax(raw)),
             raw,
-            events,
+            np.stack([self.buffers[a].newest_frame for a in ARMS]),
         )
+
+    def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:
+        """Return the segment events a recognition issues (call it once per recognition, in order).
+
+        Kept apart from :meth:`classify` so that a caller publishes the label first: the frame
+        that ends an attempt judges its outcome, a fraction of a millisecond.
+        """
+        events = self.segments.push(
+            recognition.stamp, recognition.index, recognition.probabilities, recognition.arm_frames
+        )
+        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
+        return events

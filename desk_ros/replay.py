@@ -34,7 +34,7 @@ def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
             stamps.append(result.stamp)
             labels.append(result.index)
             raw.append(result.raw_index)
-            events += result.events
+            events += recognizer.segment_events(result)
     return ReplayResult(
         np.asarray(stamps),
         np.asarray(labels, dtype=np.int64),

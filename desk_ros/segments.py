@@ -180,26 +180,24 @@ def _wrapped(angles: np.ndarray) -> np.ndarray:
 
 
 def _arm_features(stamps: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """ARM_FEATURES of one arm's (n, 7) frames at ``stamps``."""
-    position, gripper = frames[:, :3], frames[:, 6]
-    steps = np.linalg.norm(np.diff(position, axis=0), axis=1)
-    dt = np.maximum(np.diff(stamps), 1e-6)
+    """ARM_FEATURES (arms, features) of every arm's (n, arms, 7) frames at ``stamps``."""
+    position, gripper = frames[:, :, :3], frames[:, :, 6]
+    steps = np.sqrt(np.square(position[1:] - position[:-1]).sum(axis=2))  # (n - 1, arms)
+    dt = np.maximum(stamps[1:] - stamps[:-1], 1e-6)[:, None]
     closed = gripper < 0.5
-    return np.array(
-        [
-            steps.sum(),
-            np.linalg.norm(position[-1] - position[0]),
-            position[-1, 2] - position[0, 2],
-            position[:, 2].max() - position[0, 2],
-            float(np.mean(steps / dt < DWELL_SPEED)) if len(steps) else 1.0,
-            np.abs(_wrapped(np.diff(frames[:, 3:6], axis=0))).sum(),
-            gripper[0],
-            gripper[-1],
-            gripper.min(),
-            gripper.max(),
-            float(np.count_nonzero(closed[1:] != closed[:-1])),
-        ]
-    )
+    out = np.empty((frames.shape[1], len(ARM_FEATURES)))
+    out[:, 0] = steps.sum(axis=0)
+    out[:, 1] = np.sqrt(np.square(position[-1] - position[0]).sum(axis=1))
+    out[:, 2] = position[-1, :, 2] - position[0, :, 2]
+    out[:, 3] = position[:, :, 2].max(axis=0) - position[0, :, 2]
+    out[:, 4] = (steps / dt < DWELL_SPEED).mean(axis=0) if len(steps) else 1.0
+    out[:, 5] = np.abs(_wrapped(frames[1:, :, 3:6] - frames[:-1, :, 3:6])).sum(axis=(0, 2))
+    out[:, 6] = gripper[0]
+    out[:, 7] = gripper[-1]
+    out[:, 8] = gripper.min(axis=0)
+    out[:, 9] = gripper.max(axis=0)
+    out[:, 10] = np.count_nonzero(closed[1:] != closed[:-1], axis=0)
+    return out
 
 
 def outcome_features(
@@ -214,13 +212,13 @@ def outcome_features(
     frame.
     """
     stamps = np.asarray(stamps, dtype=float)
-    arms = [_arm_features(stamps, frames[:, a]) for a in range(frames.shape[1])]
-    active = int(np.argmax([f[0] for f in arms]))
+    arms = _arm_features(stamps, frames)
+    active = int(np.argmax(arms[:, 0]))
     after_stamps = np.concatenate([stamps[-1:], np.asarray(after_stamps, dtype=float)])
     after_frames = np.concatenate(
         [frames[-1:], np.asarray(after_frames).reshape(-1, *frames.shape[1:])]
     )
-    after = [_arm_features(after_stamps, after_frames[:, a]) for a in range(frames.shape[1])]
+    after = _arm_features(after_stamps, after_frames)
     return np.concatenate(
         [
             [stamps[-1] - stamps[0]],
