@@ -86,6 +86,14 @@ class ArmBuffer:
     def newest_frame(self) -> np.ndarray:
         return self._frame[self._head + self.capacity - 1]
 
+    def frame_at(self, stamp: float) -> np.ndarray:
+        """Return the newest sample's frame at or before ``stamp`` (the oldest held if none).
+
+        What the arm was doing when a window ends, however the inputs' messages interleaved.
+        """
+        times, frames = self.view()
+        return frames[max(int(np.searchsorted(times, stamp, side='right')) - 1, 0)]
+
 
 INPUT_KINDS = ('pose', 'gripper')
 
@@ -144,7 +152,7 @@ class Recognition:
     """One classified frame: the published surgeme (decoded if decoding is on), the raw one.
 
     ``index`` is the most probable of ``probabilities`` unless the confidence gate holds the
-    previous label; ``arm_frames`` (arms, 7) are the arms' newest frames at ``stamp``, what
+    previous label; ``arm_frames`` (arms, 7) are the arms' frames at ``stamp``, what
     :meth:`OnlineRecognizer.segment_events` judges an attempt by.
     """
 
@@ -452,7 +460,7 @@ class OnlineRecognizer:
             published,
             int(np.argmax(raw)),
             raw,
-            np.stack([self.buffers[a].newest_frame for a in ARMS]),
+            np.stack([self.buffers[a].frame_at(stamp) for a in ARMS]),
         )
 
     def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:

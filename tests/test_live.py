@@ -141,8 +141,11 @@ def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
     assert kinds == {'start', 'end', 'outcome'}
     total, same = result.event_agreement
     assert total == len(offline) > 20
-    # a disagreement needs a label disagreement behind it (late or dropped input, counted)
-    assert same == total or not result.agreement.share == 1.0
+    # the node labelled every frame the offline replay did, alike: its events are the same
+    labelled_alike = (
+        result.agreement.agreeing == result.agreement.compared == len(result.offline_frames.stamps)
+    )
+    assert same == total or not labelled_alike
     assert same >= 0.95 * total
     assert result.live_segments.f1() == pytest.approx(result.offline_segments.f1(), abs=5.0)
     assert result.offline_segments.f1(0.1) > 50  # real: measured 79 (ungated, nested study)

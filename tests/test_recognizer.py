@@ -351,3 +351,16 @@ def test_the_shipped_model_tells_segments_and_their_outcome_on_a_real_trial(real
 def test_the_gate_is_refused_for_a_model_without_thresholds(model):
     with pytest.raises(ValueError, match='carries no thresholds'):
         OnlineRecognizer(model, gate=True)
+
+
+def test_a_recognition_holds_each_arms_frame_at_its_stamp_however_the_inputs_interleaved(model):
+    recognizer = OnlineRecognizer(model)
+    feed(recognizer, T0 + np.arange(0, 2.0, 0.1))
+    # the right arm's next pose (moved) arrives before the left pose that ends the window
+    recognizer.push_gripper('right', T0 + 2.05, 0.5)
+    recognizer.push_pose('right', T0 + 2.05, (0.5, 0.0, 0.1), IDENTITY)
+    recognizer.push_gripper('left', T0 + 2.0, 0.5)
+    result = recognizer.push_pose('left', T0 + 2.0, (0.3, 0.0, 0.1), IDENTITY)
+    assert result is not None and result.stamp == T0 + 2.0
+    assert result.arm_frames[1][0] == pytest.approx(0.3)  # the right arm as it was at T0 + 2.0
+    assert recognizer.buffers['right'].newest_frame[0] == pytest.approx(0.5)
