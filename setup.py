@@ -48,7 +48,7 @@ setup(
             'train = desk_ros.train:main',
             'generate = desk_ros.generate:main',
             'convert = desk_ros.convert:main',
-            'recognizer = desk_ros.node:main',
+            'recognizer = desk_ros.ros.node:main',
             'evaluate = desk_ros.evaluate:main',
             'pipeline = desk_ros.pipeline:main',
         ],

@@ -31,16 +31,16 @@ from typing import Optional
 import numpy as np
 import psutil
 
-from desk_ros.bag import read_bag, write_bag
-from desk_ros.classifiers import SklearnPredictor, make_classifier, single_threaded
-from desk_ros.dataset import build
-from desk_ros.decoder import TaskDecoder
-from desk_ros.live import recognizer_command, stop_node
-from desk_ros.model import RecognitionModel, default_model_path, load_model
-from desk_ros.model_export import input_envelope, write_model
-from desk_ros.readers import load_folder
-from desk_ros.recognizer import OnlineRecognizer
-from desk_ros.replay import replay
+from desk_ros.core.decoder import TaskDecoder
+from desk_ros.core.model import RecognitionModel, default_model_path, load_model
+from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.io.bag import read_bag, write_bag
+from desk_ros.io.readers import load_folder
+from desk_ros.io.replay import push, replay
+from desk_ros.ros.live import recognizer_command, stop_node
+from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
+from desk_ros.study.dataset import build
+from desk_ros.study.model_export import input_envelope, write_model
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -56,11 +56,8 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
     labels = []
     clock = time.perf_counter
     for msg in contents.messages:
-        if msg.kind == 'gripper':
-            recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
-            continue
         started = clock()
-        result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+        result = push(recognizer, msg)  # a gripper reading triggers nothing: not timed
         if result is not None:
             times.append(clock() - started)
             labels.append(result.raw_index)
@@ -158,10 +155,7 @@ def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, ro
     for contents in bags:
         recognizer = OnlineRecognizer(model)
         for msg in contents.messages:
-            if msg.kind == 'gripper':
-                recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
-                continue
-            result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+            result = push(recognizer, msg)
             if result is None:
                 continue
             started = time.perf_counter()

@@ -27,7 +27,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from desk_ros.recognizer import per_topic, stamp_key
+from desk_ros.core.recognizer import input_topic, per_topic
+from desk_ros.core.stamps import NANOSECONDS, stamp_key
 
 ARMS = ('left', 'right')
 # later than this, missed ticks are skipped (shorter lateness is caught up, as before)
@@ -51,11 +52,15 @@ def main() -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     poses = {
-        a: node.create_publisher(PoseStamped, f'/desk/{a}/pose', qos_profile_sensor_data)
+        a: node.create_publisher(
+            PoseStamped, '/' + input_topic(a, 'pose'), qos_profile_sensor_data
+        )
         for a in ARMS
     }
     grippers = {
-        a: node.create_publisher(JointState, f'/desk/{a}/gripper', qos_profile_sensor_data)
+        a: node.create_publisher(
+            JointState, '/' + input_topic(a, 'gripper'), qos_profile_sensor_data
+        )
         for a in ARMS
     }
     reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
@@ -99,7 +104,7 @@ def main() -> int:
             skipped += behind
             stalls += 1
         ns = time.time_ns()
-        sec, nsec = divmod(ns, 1_000_000_000)
+        sec, nsec = divmod(ns, NANOSECONDS)
         phase = 2 * math.pi * 0.2 * tick * period
         for i, arm in enumerate(ARMS):
             joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec
@@ -127,7 +132,7 @@ def main() -> int:
             break
     latencies, labels_measured = [], 0
     for arrived, sec, nsec in arrivals:
-        key = sec * 1_000_000_000 + nsec
+        key = sec * NANOSECONDS + nsec
         if measure_from <= arrived <= end:
             labels_measured += 1
         if key in published_at:

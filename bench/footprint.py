@@ -35,10 +35,10 @@ stage('rclpy')
 import onnxruntime  # noqa: E402,F401
 
 stage('onnxruntime')
-from desk_ros.model import load_model, return_freed_heap  # noqa: E402
-import desk_ros.node  # noqa: E402,F401  (everything the node imports)
+from desk_ros.core.model import load_model, return_freed_heap  # noqa: E402
+import desk_ros.ros.node  # noqa: E402,F401  (everything the node imports)
 
-stage('desk_ros.node')
+stage('desk_ros.ros.node')
 model = load_model(sys.argv[1], protocol='online')  # held, as the node holds it
 stage('model loaded')
 loaded = time.perf_counter() - STARTED

@@ -3,7 +3,7 @@
 """Figures behind the README's online-study remarks: seeds, extra windows, S6's annotations.
 
 Leave-one-subject-out on the real YuMi files, through the training
-report's own study (:func:`desk_ros.online_study.run_study`), decoded with
+report's own study (:func:`desk_ros.study.online_study.run_study`), decoded with
 the plain filter (w = 1). Prints one line per figure.
 
     make extras                     # or: python bench/online_study_extras.py --help
@@ -18,9 +18,9 @@ import sys
 
 import numpy as np
 
-from desk_ros.features import FeatureSpec, domain_calibration
-from desk_ros.online_study import run_study
-from desk_ros.readers import load_folder
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.io.readers import load_folder
+from desk_ros.study.online_study import run_study
 from desk_ros.train import DEFAULT_ONLINE
 
 DEFAULT_DESK = Path(__file__).resolve().parent.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -35,7 +35,7 @@ GAP_S = 0.1
 def decoded_accuracy(trials: list, spec: FeatureSpec, seed: int = 0) -> float:
     """Pooled decoded frame accuracy (%) of ``spec``, leave-one-subject-out."""
     results = run_study(trials, {spec.name: spec}, seed=seed)
-    return next(r.totals['frame_accuracy'] for r in results if r.decoding == 'decoded (w=1)')
+    return next(r.totals['frame_accuracy'] for r in results if r.weight == 1.0)
 
 
 def annotation_style(trials: list, subject: str) -> dict:

@@ -33,8 +33,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from desk_ros.live import recognizer_command, stop_node
-from desk_ros.model import default_model_path
+from desk_ros.core.model import default_model_path
+from desk_ros.core.recognizer import input_topic
+from desk_ros.ros.live import recognizer_command, stop_node
 
 INPUTS = [(arm, kind) for arm in ('left', 'right') for kind in ('pose', 'gripper')]
 
@@ -49,7 +50,7 @@ class Driver:
         self.pubs = {
             (arm, kind): self.node.create_publisher(
                 PoseStamped if kind == 'pose' else JointState,
-                f'/desk/{arm}/{kind}',
+                '/' + input_topic(arm, kind),
                 qos_profile_sensor_data,
             )
             for arm, kind in INPUTS

@@ -9,10 +9,10 @@ from pathlib import Path
 import sys
 from typing import Optional
 
-from desk_ros.bag import write_bag
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
+from desk_ros.io.bag import write_bag
+from desk_ros.io.readers import FORMATS, FolderLoad, load_folder
 from desk_ros.progress import Progress
-from desk_ros.readers import FORMATS, FolderLoad, load_folder
 
 
 def bag_name(trial) -> str:

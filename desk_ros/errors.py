@@ -1,10 +1,11 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""The one error type of desk_ros: bad input or a request that cannot be met, said in plain words.
+"""The error type of desk_ros: bad input or a request that cannot be met, said in plain words.
 
-Library code raises :class:`DeskError` (or a subclass: ``DeskFormatError``
-for unreadable files, ``ModelError`` for model files); each command's
-``main()`` maps it to an exit code and prints its message, never a
+Library code raises :class:`DeskError` through its layer's subclass (``desk_ros.core.errors``:
+``CoreError``, ``ModelError`` for model files; ``desk_ros.io.errors``: ``InputError``,
+``DeskFormatError`` for unreadable files; ``desk_ros.study.errors``: ``StudyError``); each
+command's ``main()`` maps it to an exit code in one place and prints its message, never a
 traceback. Exit codes of every command: 0 done, 1 done in part (some input
 skipped or failed, each named), 2 nothing done (bad input or arguments).
 """

@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from desk_ros.synthetic import PROFILES, generate
+from desk_ros.io.synthetic import PROFILES, generate
 
 
 def main(argv=None) -> int:

@@ -15,11 +15,12 @@ from pathlib import Path
 import shutil
 import sys
 
-from desk_ros import synthetic
 from desk_ros.convert import bag_name, convert_folder
 from desk_ros.errors import DONE, NOT_DONE, DeskError
-from desk_ros.evaluate import evaluate_bag, write_evaluation
-from desk_ros.readers import load_folder
+from desk_ros.evaluate import evaluate_bag
+from desk_ros.io import synthetic
+from desk_ros.io.evaluation import evaluation_lines, write_evaluation
+from desk_ros.io.readers import load_folder
 from desk_ros.train import parse_args as train_args
 from desk_ros.train import run as train
 from desk_ros.train import synthetic_folder
@@ -113,8 +114,12 @@ def run(args: argparse.Namespace) -> Path:
         f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`',
         '',
     ]
-    for line in evaluation.read_text(encoding='utf-8').splitlines()[5:]:
-        lines.append(line.replace('](', '](evaluation/') if line.startswith('![') else line)
+    lines += evaluation_lines(results)
+    lines += [
+        f'\n![{mode} confusion](evaluation/confusion_{mode}.png)'
+        for mode in ('offline', 'live')
+        if (evaluation.parent / f'confusion_{mode}.png').is_file()
+    ]
     summary = out / 'SUMMARY.md'
     summary.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return summary

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Callable, Optional
 
 
 class Progress:
@@ -29,3 +30,18 @@ class Progress:
         else:
             self.stream.write(line + '\n')
         self.stream.flush()
+
+
+def progress_callback(title: str) -> Callable[[int, int, str], None]:
+    """Return a ``(done, total, name)`` callback that draws a :class:`Progress` of ``title``.
+
+    For loops that learn their total only as they start (as ``load_folder`` reports it).
+    """
+    progress: Optional[Progress] = None
+
+    def tick(done: int, total: int, name: str) -> None:
+        nonlocal progress
+        progress = progress or Progress(total, title)
+        progress.step(name)
+
+    return tick

@@ -18,35 +18,40 @@ import shlex
 import sys
 import time
 
-from desk_ros import synthetic
-from desk_ros.classifiers import (
+from desk_ros.core.decoder import held_out_task_models, learn_task_model
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.model import graph_path
+from desk_ros.core.trial import REFERENCE_ARM, SURGEMES, Trial
+from desk_ros.errors import NOT_DONE, DeskError
+from desk_ros.io import synthetic
+from desk_ros.io.readers import load_folder
+from desk_ros.io.synthetic import is_synthetic
+from desk_ros.progress import Progress, progress_callback
+from desk_ros.study.classifiers import (
     CLASSIFIERS,
     MAX_TRAIN_ROWS,
     STUDY_CLASSIFIERS,
     make_estimator,
     single_threaded,
 )
-from desk_ros.dataset import REFERENCE_ARM, Dataset, build, fingerprint
-from desk_ros.decoder import held_out_task_models, learn_task_model
-from desk_ros.errors import NOT_DONE, DeskError
-from desk_ros.experiments import leave_one_subject_out, random_splits, summarise, transfer_sweep
-from desk_ros.features import FeatureSpec, domain_calibration
-from desk_ros.model import graph_path
-from desk_ros.model_export import input_envelope, write_model
-from desk_ros.online_study import default_choices, run_study
-from desk_ros.progress import Progress
-from desk_ros.readers import load_folder
-from desk_ros.report import write_report
-from desk_ros.segment_study import (
+from desk_ros.study.dataset import Dataset, build, fingerprint
+from desk_ros.study.experiments import (
+    leave_one_subject_out,
+    random_splits,
+    summarise,
+    transfer_sweep,
+)
+from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.online_study import default_choices, run_study
+from desk_ros.study.report import ReportContext, write_report
+from desk_ros.study.segment_study import (
     fitted_outcome_model,
     model_gate,
     outcome_rows,
     run_segment_study,
     segment_metrics,
 )
-from desk_ros.selection import Grid, model_setting, nested_loso
-from desk_ros.synthetic import is_synthetic
-from desk_ros.trial import SURGEMES
+from desk_ros.study.selection import BACKENDS, Grid, model_setting, nested_loso
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
@@ -143,6 +148,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         '--backend',
         default='loky',
+        choices=BACKENDS,
         help='joblib backend of the nested grid: loky (processes, the default), threading, '
         'multiprocessing, or one registered for a cluster (dask, ray)',
     )
@@ -209,7 +215,7 @@ def run(args: argparse.Namespace) -> Path:
             args.synthetic_trials,
             args.seed,
         )
-    loaded = load_folder(args.data, args.robot, progress=_reading(args.data))
+    loaded = load_folder(args.data, args.robot, progress=progress_callback(f'reading {args.data}'))
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{args.data}: no annotated trials')
@@ -357,33 +363,33 @@ def run(args: argparse.Namespace) -> Path:
             nested,
             segments,
         )
-    context = {
-        'label': label,
-        'data': str(args.data),
-        'robot': loaded.robot,
-        'trials': len(trials),
-        'segments': sum(len(t.segments) for t in trials),
-        'fingerprint': fingerprint(trials),
-        'command': _command(),
-        'seconds': time.monotonic() - started,
-        'machine': f'{platform.machine()}, {platform.python_version()}, 2 cores',
-        'load_report': loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
-        'specs': {k: v.to_dict() for k, v in specs.items()},
-        'notes': f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) '
+    context = ReportContext(
+        label=label,
+        data=str(args.data),
+        robot=loaded.robot,
+        trials=len(trials),
+        segments=sum(len(t.segments) for t in trials),
+        fingerprint=fingerprint(trials),
+        command=_command(),
+        seconds=time.monotonic() - started,
+        machine=f'{platform.machine()}, {platform.python_version()}, 2 cores',
+        load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
+        specs={k: v.to_dict() for k, v in specs.items()},
+        notes=f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) '
         f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
-        'transfer_title': f'sim-to-real, {label}',
-        'transfer_note': transfer_note,
-        'model': model_text,
-        'decoding': decoding,
-        'decoder_weight': DECODER_WEIGHT,
-        'nested': nested,
-        'nested_grid': NESTED_GRID,
-        'segment_study': segments,
-    }
+        transfer_title=f'sim-to-real, {label}',
+        transfer_note=transfer_note,
+        model=model_text,
+        decoding=decoding,
+        decoder_weight=DECODER_WEIGHT,
+        nested=nested,
+        nested_grid=NESTED_GRID,
+        segment_study=segments,
+    )
     return write_report(out, results, context)
 
 
-def runnable_protocols(protocols: list, trials: list) -> tuple[list, str]:
+def runnable_protocols(protocols: list, trials: list[Trial]) -> tuple[list, str]:
     """Return the protocols these trials can score, and what was left out and why ('' if nothing).
 
     Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
@@ -494,10 +500,7 @@ def _write_model(
         for (_, _, scheme), v in table.items()
     }
     for study in decoding:
-        if study.choice == spec.name and study.decoding in (
-            'raw',
-            f'decoded (w={DECODER_WEIGHT:g})',
-        ):
+        if study.choice == spec.name and study.weight in (None, DECODER_WEIGHT):
             t = study.totals
             metrics[f'online loso, every frame, {study.decoding}'] = (
                 f'frame accuracy {t["frame_accuracy"]:.1f} %, edit score {t["edit_score"]:.1f}, '
@@ -549,17 +552,6 @@ def _write_model(
         f'`{args.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
         f'{graph.stat().st_size / 1e6:.1f} MB), card `{args.model.with_suffix(".md")}`'
     )
-
-
-def _reading(folder: Path) -> Progress:
-    progress = None
-
-    def tick(done, total, name):
-        nonlocal progress
-        progress = progress or Progress(total, f'reading {folder}')
-        progress.step(name)
-
-    return tick
 
 
 def _command() -> str:

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from desk_ros.readers import load_folder
+from desk_ros.io.readers import load_folder
 
-SHARED_DESK = Path(
-    os.environ.get('DESK_ROS_DATA', Path(__file__).resolve().parents[1].parent / 'shared' / 'desk')
-)
+ROOT = Path(__file__).resolve().parents[1]  # the project
+SAMPLE_BAG = ROOT / 'bags' / 'synthetic_yumi_S1_T1'
+SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', ROOT.parent / 'shared' / 'desk'))
 # make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs
 # them fails without them) and the installed package is the one under test; elsewhere (colcon test
 # in a workspace of one's own) tests that need the files are skipped, saying why
@@ -49,6 +49,12 @@ def desk_root() -> Path:
 @pytest.fixture(scope='session')
 def yumi(desk_root):
     return load_folder(desk_root / 'yumi')
+
+
+@pytest.fixture(scope='session')
+def real_trial(yumi):
+    """Return the first annotated real YuMi trial."""
+    return next(t for t in yumi.trials if t.segments)
 
 
 @pytest.fixture(scope='session')

@@ -9,11 +9,11 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.classifiers import make_classifier, single_threaded
-from desk_ros.decoder import TaskModel
-from desk_ros.features import FeatureSpec
-from desk_ros.model import RecognitionModel
-from desk_ros.model_export import input_envelope, write_model
+from desk_ros.core.decoder import TaskModel
+from desk_ros.core.features import FeatureSpec
+from desk_ros.core.model import RecognitionModel
+from desk_ros.study.classifiers import make_classifier, single_threaded
+from desk_ros.study.model_export import input_envelope, write_model
 
 
 def forest_model(

@@ -19,8 +19,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, String
 
-from desk_ros.node import RecognizerNode
-from desk_ros.recognizer import stamp_key
+from desk_ros.core.recognizer import input_topic
+from desk_ros.core.stamps import sec_nanosec
+from desk_ros.ros.node import RecognizerNode
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 _DOMAINS = itertools.count(100 + os.getpid() % 50 * 2)
@@ -47,7 +48,7 @@ class Graph:
         self.pose_pub = {
             arm: self.probe.create_publisher(
                 PoseStamped,
-                topics.get(f'{arm}_pose', f'/desk/{arm}/pose'),
+                topics.get(f'{arm}_pose', '/' + input_topic(arm, 'pose')),
                 qos_profile_sensor_data,
             )
             for arm in ('left', 'right')
@@ -55,7 +56,7 @@ class Graph:
         self.gripper_pub = {
             arm: self.probe.create_publisher(
                 JointState,
-                topics.get(f'{arm}_gripper', f'/desk/{arm}/gripper'),
+                topics.get(f'{arm}_gripper', '/' + input_topic(arm, 'gripper')),
                 qos_profile_sensor_data,
             )
             for arm in ('left', 'right')
@@ -120,7 +121,7 @@ class Graph:
 
         With ``core``, wait until the node has them.
         """
-        sec, nsec = divmod(stamp_key(stamp), 1_000_000_000)
+        sec, nsec = sec_nanosec(stamp)
         if gripper is not None:
             joint = JointState(name=[f'{arm}_gripper'], position=[float(v) for v in gripper])
             joint.header.stamp.sec, joint.header.stamp.nanosec = sec, nsec

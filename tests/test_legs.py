@@ -15,17 +15,19 @@ import os
 from pathlib import Path
 import platform
 
+from conftest import SAMPLE_BAG
 import numpy as np
 import pytest
 
-from desk_ros.bag import read_bag, write_bag
+from desk_ros.core.model import default_model_path, load_model
+from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.core.stamps import stamp_key
 from desk_ros.evaluate import evaluate_bag
-from desk_ros.model import default_model_path, load_model
-from desk_ros.recognizer import OnlineRecognizer, stamp_key
-from desk_ros.replay import replay
+from desk_ros.io.bag import read_bag, write_bag
+from desk_ros.io.replay import replay
 
 pytestmark = pytest.mark.runtime
-SAMPLE = Path(__file__).resolve().parents[1] / 'bags' / 'synthetic_yumi_S1_T1'
+SAMPLE = SAMPLE_BAG
 AGREEMENT_ACROSS_LEGS = 0.999
 LIVE_SECONDS = 90.0  # of a real trial replayed live
 
@@ -59,9 +61,9 @@ def bags(yumi, tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope='module')
-def live_bags(yumi, tmp_path_factory) -> dict:
+def live_bags(real_trial, tmp_path_factory) -> dict:
     """Write the sample bag and the first 90 s of the first real YuMi trial, as bags."""
-    trial = next(t for t in yumi.trials if t.segments)
+    trial = real_trial
     path = tmp_path_factory.mktemp('live') / 'real_start'
     write_bag(first_seconds(trial, LIVE_SECONDS), path)
     return {'sample': SAMPLE, 'real': path}
@@ -106,8 +108,8 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
 def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(live_bags, name):
     evaluation = evaluate_bag(live_bags[name], default_model_path(), 'both', speed=4.0)
     live, agreement = evaluation.live, evaluation.agreement
-    assert live['returncode'] == 0
-    assert all(v == 0 for v in live['dropped'].values())
-    assert agreement.compared >= 0.99 * len(evaluation.live_result.stamps) > 500
+    assert live.result.returncode == 0
+    assert all(v == 0 for v in live.dropped.values())
+    assert agreement.compared >= 0.99 * len(live.result.stamps) > 500
     assert agreement.share >= 0.99
-    assert live['missing'] == evaluation.offline['missing']
+    assert live.missing == evaluation.offline.missing

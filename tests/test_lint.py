@@ -9,15 +9,13 @@ and formatting change between versions).
 """
 
 import importlib.util
-from pathlib import Path
 import re
 import subprocess
 import sys
 
-from conftest import TEAM_RUN
+from conftest import ROOT, TEAM_RUN
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
 CHECKED = ['desk_ros', 'tests', 'bench', 'launch', 'setup.py']
 
 

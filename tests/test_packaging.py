@@ -3,14 +3,13 @@
 """package.xml declares what the code imports, so rosdep installs it on a system ROS 2 Jazzy."""
 
 import ast
-from pathlib import Path
 import sys
 import xml.etree.ElementTree as ElementTree
 
+from conftest import ROOT
 import pytest
 
 pytestmark = pytest.mark.runtime
-ROOT = Path(__file__).resolve().parents[1]
 # import name -> rosdep key, for modules whose key is not their own name
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy',
@@ -84,7 +83,7 @@ def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model()
 
 
 def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_names():
-    from desk_ros.node import SETTINGS
+    from desk_ros.ros.node import SETTINGS
 
     (remappings,) = [
         ast.literal_eval(n.value)

@@ -1,0 +1,198 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Causal task-aware decoding: a forward filter over surgeme states.
+
+A peg transfer runs its surgemes in a known order, with failed attempts
+retried, and each surgeme lasts a typical time. :class:`TaskModel` learns
+both from training annotations: segment-to-segment transition
+probabilities (a retry is a transition back into the same surgeme) and
+durations, each surgeme modelled as a chain of ``stages`` sub-states so its
+duration follows an Erlang law with the observed mean and spread.
+:class:`TaskDecoder` combines that with the classifier's per-frame
+probabilities by forward filtering: it uses the past only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.core.trial import Trial
+
+MAX_STAGES = 8
+PROBABILITY_FLOOR = 1e-3  # a forest's 0 is "no tree voted for it", not "impossible"
+RESTART_GAP_S = 10.0  # a pause longer than this starts the belief over
+
+
+@dataclass(frozen=True)
+class TaskModel:
+    """Surgeme order and durations learned from annotated trials."""
+
+    transitions: np.ndarray  # (k, k): P(next segment is j | segment i ends)
+    mean_duration: np.ndarray  # (k,) seconds
+    stages: np.ndarray  # (k,) sub-states per surgeme
+    # (k,) share of annotated time: the belief of a decoder that knows nothing yet
+    occupancy: np.ndarray
+    weight: float = 1.0  # exponent on the classifier's probabilities
+    segments: int = 0
+    # share of the decoded probabilities in the published ones, the rest the classifier's own
+    blend: float = 1.0
+    # the decoder expects each surgeme to last this share of its annotated mean (below 1: it
+    # follows a change sooner)
+    duration_scale: float = 1.0
+
+    def describe(self, classes: tuple) -> list:
+        """Lines for a model card."""
+        lines = [
+            f'- learned from {self.segments} annotated segments; exponent on the classifier '
+            f'probabilities {self.weight:g}; published: {self.blend:g} of the decoded '
+            f"probabilities, {1 - self.blend:g} of the classifier's; durations expected at "
+            f'{self.duration_scale:g} of the annotated means below'
+        ]
+        for i, c in enumerate(classes):
+            nxt = ', '.join(
+                f'{classes[j]} {p:.2f}' for j, p in enumerate(self.transitions[i]) if p >= 0.05
+            )
+            lines.append(
+                f'- {c}: mean {self.mean_duration[i]:.2f} s, {int(self.stages[i])} stages; next: '
+                f'{nxt}'
+            )
+        return lines
+
+
+def learn_task_model(
+    trials: list[Trial],
+    n_classes: int,
+    weight: float = 1.0,
+    smoothing: float = 0.1,
+    blend: float = 1.0,
+    duration_scale: float = 1.0,
+) -> TaskModel:
+    """Transitions, durations and occupancy from the annotated segments of ``trials``.
+
+    The classifier's probabilities serve as emission scores as they are:
+    dividing them by the training class shares (the textbook scaled
+    likelihood) cost about four points of frame accuracy on unseen YuMi
+    operators, without gaining edit score.
+    """
+    counts = np.full((n_classes, n_classes), smoothing)
+    durations = [[] for _ in range(n_classes)]
+    for trial in trials:
+        ordered = trial.segments_in_order
+        for seg in ordered:
+            durations[seg.label].append(seg.end - seg.start)
+        for a, b in zip(ordered, ordered[1:]):
+            counts[a.label, b.label] += 1
+    if not any(durations):
+        raise ValueError('no annotated segments to learn a task model from')
+    overall = np.concatenate([d for d in durations if d])
+    mean = np.array([np.mean(d) if d else overall.mean() for d in durations])
+    var = np.array([np.var(d) if len(d) > 1 else mean[i] ** 2 for i, d in enumerate(durations)])
+    stages = np.clip(np.round(mean**2 / np.maximum(var, 1e-6)), 1, MAX_STAGES).astype(int)
+    total = np.array([np.sum(d) for d in durations]) + 1e-9
+    return TaskModel(
+        counts / counts.sum(axis=1, keepdims=True),
+        mean,
+        stages,
+        total / total.sum(),
+        float(weight),
+        int(sum(map(len, durations))),
+        float(blend),
+        float(duration_scale),
+    )
+
+
+def held_out_task_models(trials: list[Trial], n_classes: int, weight: float = 1.0) -> dict:
+    """Map each subject to the task model learned from every other subject's trials."""
+    subjects = sorted({t.subject for t in trials if t.segments})
+    return {
+        s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight)
+        for s in subjects
+    }
+
+
+class TaskDecoder:
+    """Forward filter: push a frame's class probabilities, get decoded surgeme probabilities."""
+
+    def __init__(self, model: TaskModel):
+        self.model = model
+        stages = model.stages
+        self.owner = np.repeat(np.arange(len(stages)), stages)
+        self.first = np.concatenate([[0], np.cumsum(stages)[:-1]])
+        self.last = self.first + stages - 1
+        self.rate = (stages / (model.mean_duration * model.duration_scale))[self.owner]
+        # stages followed by a stage
+        self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
+        start = model.occupancy[self.owner] / stages[self.owner]
+        self.start = start / start.sum()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the past: the next frame starts from the occupancy prior."""
+        self.belief: Optional[np.ndarray] = None
+        self.stamp = -np.inf
+
+    def predict(self, dt: float) -> np.ndarray:
+        """Return the belief ``dt`` seconds later, before seeing a frame."""
+        leave = -np.expm1(-self.rate * dt) * self.belief
+        moved = self.belief - leave
+        moved[self.inner + 1] += leave[self.inner]
+        moved[self.first] += leave[self.last] @ self.model.transitions
+        return moved
+
+    def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
+        """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
+        dt = stamp - self.stamp
+        if self.belief is None or dt > RESTART_GAP_S or dt < 0:
+            prior = self.start
+        else:
+            prior = self.predict(dt)
+        probabilities = np.asarray(probabilities, dtype=float)
+        if not (np.all(np.isfinite(probabilities)) and probabilities.sum() > 0):
+            probabilities = np.ones(len(self.model.stages))  # an uninformative frame
+        likelihood = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
+        belief = prior * likelihood[self.owner]
+        self.belief = belief / belief.sum()
+        self.stamp = stamp
+        decoded = np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
+        return blend(decoded, probabilities / probabilities.sum(), self.model.blend)
+
+
+def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
+    """Return the published probabilities: ``share`` of the decoded ones, the rest ``raw``.
+
+    With ``share`` 1 the decoded probabilities come back unchanged (to the bit).
+    """
+    return share * decoded + (1.0 - share) * raw
+
+
+def decoded_probabilities(
+    model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray
+) -> np.ndarray:
+    """Decode one trial's frames in order: the published probabilities (n, k) of each."""
+    decoder = TaskDecoder(model)
+    return np.array([decoder.step(s, p) for s, p in zip(stamps, probabilities)])
+
+
+def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
+    """Decode one trial's frames in order: class indices as the recognizer would publish them."""
+    return decoded_probabilities(model, stamps, probabilities).argmax(axis=1).astype(np.int64)
+
+
+def decode_segments(model: TaskModel, probabilities: np.ndarray) -> np.ndarray:
+    """Label one trial's segments in time order, each from its probabilities and those before it.
+
+    The sequence-wise counterpart of :class:`TaskDecoder`: segment boundaries
+    are given, so only the segment-to-segment transitions matter (a causal
+    forward filter over segments, no durations).
+    """
+    labels = np.empty(len(probabilities), dtype=np.int64)
+    belief = None
+    for i, p in enumerate(np.asarray(probabilities, dtype=float)):
+        prior = model.occupancy if belief is None else belief @ model.transitions
+        belief = prior * (p + PROBABILITY_FLOOR) ** model.weight
+        belief /= belief.sum()
+        labels[i] = int(np.argmax(belief))
+    return labels

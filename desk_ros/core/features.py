@@ -1,0 +1,304 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Windows of the common frame and their mapping to classifier features.
+
+Every front (training, offline replay, the live node) calls these same
+functions: a window is a time grid, each arm is linearly interpolated in
+time onto it, and :func:`window_features` maps the result through the
+feature variant a model bundle names.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
+from desk_ros.core.trial import ARMS, Trial
+
+VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
+ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
+POSITION_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in POSITION_COLUMNS)
+_ANGLES, _POSITIONS = np.array(ANGLE_FEATURE_COLUMNS), np.array(POSITION_FEATURE_COLUMNS)
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """How a window becomes a feature vector; stored in every model bundle.
+
+    ``variant``:
+      - ``rfft_phase``: real and imaginary parts of the real FFT of each
+        channel (the imaginary parts of DC and Nyquist, always zero, left
+        out); with all coefficients kept this is an invertible map of the
+        window, so phase (the direction of motion) survives.
+      - ``rfft_magnitude``: the study's |FFT| without DC; loses phase.
+      - ``raw``: the resampled window itself.
+    ``coefficients`` keeps only the lowest FFT coefficients (None: all).
+    ``window_seconds`` is the causal window of online models (None for
+    models of whole segments). ``extra_windows`` are further causal windows
+    ending at the same time, each ``(seconds, coefficients)``: mapped the
+    same way but keeping only their lowest coefficients, their features
+    after the main window's. A longer one says where in the task the arms
+    are (a context); a shorter one follows a change of movement at once.
+    Until a window's history exists, its early part holds the first sample
+    (a trial's start and a recognizer's start or reset look the same).
+    ``angle_centres`` are the six orientation channels' centres: each angle
+    is wrapped into centre +- pi, so an angle that hovers around +-pi stays
+    continuous and two trials unwrapped from different starts agree.
+    ``position_centres`` and ``position_scales`` standardise the six
+    position channels (x, y, z of each arm): the calibration of one robot's
+    workspace, so that robots of different scale (or a simulator and its
+    robot) give comparable features. The angle centres and the position
+    calibration are unsupervised statistics of one domain's recordings
+    (:func:`domain_calibration`).
+    """
+
+    variant: str = 'rfft_phase'
+    frames: int = 40
+    coefficients: Optional[int] = None
+    window_seconds: Optional[float] = None
+    include_duration: bool = False
+    angle_centres: tuple = field(default=(0.0,) * 6)
+    extra_windows: tuple = ()
+    position_centres: tuple = field(default=(0.0,) * 6)
+    position_scales: tuple = field(default=(1.0,) * 6)
+
+    def __post_init__(self):
+        if self.variant not in VARIANTS:
+            raise ValueError(
+                f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}'
+            )
+        if self.frames < (1 if self.variant == 'raw' else 2):
+            raise ValueError(
+                f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} '
+                'frames'
+            )
+        if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
+            raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
+        if len(self.position_centres) != len(POSITION_FEATURE_COLUMNS) or len(
+            self.position_scales
+        ) != len(POSITION_FEATURE_COLUMNS):
+            raise ValueError(
+                f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} '
+                'values each'
+            )
+        if not all(s > 0 for s in self.position_scales):
+            raise ValueError(f'position_scales must be positive, got {self.position_scales}')
+        object.__setattr__(
+            self, 'extra_windows', tuple((float(w), int(c)) for w, c in self.extra_windows)
+        )
+        for seconds, coefficients in self.extra_windows:
+            if self.window_seconds is None or not 0 < seconds != self.window_seconds:
+                raise ValueError(
+                    f'an extra window ({seconds:g} s) needs a main online window of another '
+                    f'length beside it (window_seconds is {self.window_seconds})'
+                )
+            if self.variant == 'raw' or coefficients < 1:
+                raise ValueError(
+                    'an extra window keeps FFT coefficients: it needs an rfft variant '
+                    'and at least one coefficient'
+                )
+
+    def to_dict(self) -> dict:
+        """Plain values, for model cards and comparisons."""
+        return asdict(self)
+
+    @property
+    def channels(self) -> tuple:
+        """Names of the per-frame channels a window holds, in order."""
+        return FEATURE_CHANNELS
+
+    @property
+    def name(self) -> str:
+        """How reports and logs name an online feature choice."""
+        name = f'{self.variant}, {self.coefficients} coef, {self.window_seconds:g} s window'
+        return name + ''.join(
+            f' + {seconds:g} s ({coefficients} coef)'
+            for seconds, coefficients in self.extra_windows
+        )
+
+    @property
+    def history_seconds(self) -> float:
+        """How far back an online feature vector looks: the longest of its windows."""
+        return max([self.window_seconds or 0.0] + [seconds for seconds, _ in self.extra_windows])
+
+    @cached_property
+    def windows(self) -> tuple:
+        """The spec of each window alone: the main one, then each extra window."""
+        return (replace(self, extra_windows=()),) + tuple(
+            replace(
+                self,
+                window_seconds=seconds,
+                coefficients=coefficients,
+                include_duration=False,
+                extra_windows=(),
+            )
+            for seconds, coefficients in self.extra_windows
+        )
+
+    @cached_property
+    def window_offsets(self) -> np.ndarray:
+        """Times of every window's frames relative to the end time, main window first."""
+        return np.concatenate(
+            [np.linspace(-w.window_seconds, 0.0, w.frames) for w in self.windows]
+        )
+
+    @property
+    def size(self) -> int:
+        """Length of the feature vector of one row, over all of its windows."""
+        return int(
+            sum(
+                window_features(np.zeros((1, w.frames, len(w.channels))), w, np.ones(1)).shape[1]
+                for w in self.windows
+            )
+        )
+
+
+def interpolate(
+    time: np.ndarray, values: np.ndarray, grid: np.ndarray, horizon: Optional[np.ndarray] = None
+) -> np.ndarray:
+    """Linear interpolation in time of ``values`` (n, c) at ``grid`` (..., m).
+
+    Outside the samples the nearest one is held. With ``horizon`` (one end
+    time per row of ``grid``) a sample later than its row's horizon is
+    treated as not yet received: the last sample before it is held, exactly
+    what a causal receiver holding only the past would compute.
+    """
+    grid = np.asarray(grid, dtype=float)
+    n = len(time)
+    if n == 1:
+        return np.broadcast_to(values[0], grid.shape + values.shape[1:]).copy()
+    # np.minimum / np.maximum rather than np.clip: a fraction of its call overhead, per frame
+    upper = np.minimum(np.maximum(np.searchsorted(time, grid, side='right'), 1), n - 1)
+    t0, t1 = time[upper - 1], time[upper]
+    weight = np.minimum(np.maximum((grid - t0) / (t1 - t0), 0.0), 1.0)
+    if horizon is not None:
+        weight = np.where(t1 > np.asarray(horizon, dtype=float)[..., None], 0.0, weight)
+    v0, v1 = values[upper - 1], values[upper]
+    return v0 + weight[..., None] * (v1 - v0)
+
+
+def sample_arms(arms: dict, grid: np.ndarray, horizon: Optional[np.ndarray] = None) -> np.ndarray:
+    """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
+    return np.concatenate(
+        [interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1
+    )
+
+
+def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
+    """Feature vectors (n, d) of resampled windows (n, frames, channels)."""
+    windows = _calibrated(windows, spec)
+    if spec.variant == 'raw':
+        features = windows.reshape(len(windows), -1)
+    else:
+        features = _spectral_features(np.fft.rfft(windows, axis=1), spec)
+    if spec.include_duration:
+        features = np.column_stack([features, durations])
+    return features
+
+
+def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Copy ``windows`` (..., channels), angles wrapped near their centres, positions scaled."""
+    windows = np.array(windows, dtype=float, copy=True)
+    windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], np.asarray(spec.angle_centres))
+    windows[..., _POSITIONS] = (
+        windows[..., _POSITIONS] - np.asarray(spec.position_centres)
+    ) / np.asarray(spec.position_scales)
+    return windows
+
+
+def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels), by variant."""
+    n = len(spectrum)
+    if spec.coefficients is not None:
+        spectrum = spectrum[:, : spec.coefficients]
+    if spec.variant == 'rfft_magnitude':
+        return np.abs(spectrum[:, 1:]).reshape(n, -1)
+    imag = spectrum.imag[:, 1:]
+    if spec.coefficients is None and spec.frames % 2 == 0:
+        imag = imag[:, :-1]
+    return np.concatenate([spectrum.real.reshape(n, -1), imag.reshape(n, -1)], axis=1)
+
+
+def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
+    """Evenly spaced times (n, frames) from each start to each end, both included."""
+    return (
+        np.asarray(start)[:, None]
+        + np.linspace(0.0, 1.0, frames) * (np.asarray(end) - np.asarray(start))[:, None]
+    )
+
+
+def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Sequence-wise features: a row per annotated segment in time order, and its surgeme index."""
+    segments = trial.segments_in_order
+    starts = np.array([s.start for s in segments])
+    ends = np.array([s.end for s in segments])
+    windows = sample_arms(trial.arms, segment_grid(starts, ends, spec.frames))
+    labels = np.array([s.label for s in segments])
+    return window_features(windows, spec, ends - starts), labels
+
+
+def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Online features: for each end time, the window of the past ``window_seconds``.
+
+    Only samples stamped at or before the end time are used; this is the
+    computation the :class:`~desk_ros.core.recognizer.OnlineRecognizer` runs.
+    """
+    return causal_series_features([(arms[a].time, arms[a].frame) for a in ARMS], ends, spec)
+
+
+def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Compute :func:`causal_features` at each end, left arm then right, extra windows last.
+
+    Each end is a (time, frame) pair; the extra windows' features follow the main one's.
+    """
+    ends = np.asarray(ends, dtype=float)
+    parts = spec.windows
+    # one interpolation per arm over every window's grid
+    grid = ends[:, None] + spec.window_offsets
+    windows = np.concatenate(
+        [interpolate(time, frame, grid, ends) for time, frame in series], axis=-1
+    )
+    if len(parts) == 1:
+        return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
+    # extra windows need an rfft variant and share the main window's frames and calibration: one
+    # FFT for all
+    spectrum = np.fft.rfft(
+        _calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2
+    )
+    features = [_spectral_features(spectrum[:, i], s) for i, s in enumerate(parts)]
+    if spec.include_duration:
+        features.insert(1, np.full((len(ends), 1), spec.window_seconds))
+    return np.concatenate(features, axis=1)
+
+
+def domain_calibration(trials: list[Trial]) -> dict:
+    """Calibrate a domain's FeatureSpec from its recordings: angle and position centres, scales.
+
+    Unsupervised (no annotations are read): the circular mean of each
+    orientation channel, and the mean and standard deviation of each
+    position channel over every sample of ``trials``.
+    """
+    positions = {
+        arm: np.concatenate([t.arms[arm].frame[:, list(POSITION_COLUMNS)] for t in trials])
+        for arm in ARMS
+    }
+    return {
+        'angle_centres': _circular_centres(trials),
+        'position_centres': tuple(float(v) for arm in ARMS for v in positions[arm].mean(axis=0)),
+        'position_scales': tuple(
+            float(max(v, 1e-6)) for arm in ARMS for v in positions[arm].std(axis=0)
+        ),
+    }
+
+
+def _circular_centres(trials: list[Trial]) -> tuple:
+    """Return the circular mean of each orientation channel over the trials' samples."""
+    centres = []
+    for arm in ARMS:
+        angles = np.concatenate([t.arms[arm].frame[:, 3:6] for t in trials])
+        centres.extend(np.arctan2(np.sin(angles).mean(0), np.cos(angles).mean(0)).tolist())
+    return tuple(float(c) for c in centres)

@@ -1,0 +1,494 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The ROS-free online recognizer: push samples in, get surgeme labels out.
+
+The live node and bag replay both drive this class; its features come from
+:func:`desk_ros.core.features.causal_series_features`, the same function that
+builds the online training rows, so training and inference cannot drift.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Literal, Optional
+
+import numpy as np
+
+from desk_ros.core.decoder import TaskDecoder
+from desk_ros.core.envelope import EnvelopeMonitor
+from desk_ros.core.features import causal_series_features
+from desk_ros.core.frames import (
+    matrix_from_quaternion,
+    opening_from_reading,
+    rpy_from_matrix,
+    wrap_near,
+)
+from desk_ros.core.gaps import GapDetector
+from desk_ros.core.model import RecognitionModel
+from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
+from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
+from desk_ros.core.trial import ARMS, Arm
+
+# a tool further than this from the robot's origin on any axis is implausible
+POSITION_LIMIT_M = 10.0
+QUATERNION_TOLERANCE = 0.1  # a quaternion whose norm is off 1 by more than this is refused
+# a reading this share of the range beyond closed/open is clipped (and counted)
+GRIPPER_TOLERANCE = 0.1
+
+
+class ArmBuffer:
+    """A preallocated ring of (stamp, 7-value frame) samples.
+
+    Every sample is written twice, ``capacity`` apart, so the newest
+    ``len(self)`` samples are always one contiguous view: no copy per frame.
+    """
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self._time = np.empty(2 * capacity)
+        self._frame = np.empty((2 * capacity, 7))
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every sample."""
+        self._head = 0
+        self._count = 0
+
+    def __len__(self) -> int:
+        return self._count
+
+    def push(self, stamp: float, frame: np.ndarray) -> None:
+        """Append one sample (the oldest falls out when full)."""
+        for index in (self._head, self._head + self.capacity):
+            self._time[index] = stamp
+            self._frame[index] = frame
+        self._head = (self._head + 1) % self.capacity
+        self._count = min(self._count + 1, self.capacity)
+
+    def view(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the held samples, oldest first, as (time, frame) views."""
+        end = self._head + self.capacity
+        return self._time[end - self._count : end], self._frame[end - self._count : end]
+
+    @property
+    def first(self) -> float:
+        return (
+            float(self._time[self._head + self.capacity - self._count]) if self._count else np.inf
+        )
+
+    @property
+    def last(self) -> float:
+        return float(self._time[self._head + self.capacity - 1]) if self._count else -np.inf
+
+    @property
+    def newest_frame(self) -> np.ndarray:
+        return self._frame[self._head + self.capacity - 1]
+
+    def frame_at(self, stamp: float) -> np.ndarray:
+        """Return the newest sample's frame at or before ``stamp`` (the oldest held if none).
+
+        What the arm was doing when a window ends, however the inputs' messages interleaved.
+        """
+        times, frames = self.view()
+        return frames[max(int(np.searchsorted(times, stamp, side='right')) - 1, 0)]
+
+
+InputKind = Literal['pose', 'gripper']
+INPUT_KINDS: tuple[InputKind, ...] = ('pose', 'gripper')
+# when a window is classified: at every reference-arm pose, or the newest window at a rate
+Trigger = Literal['reference', 'rate']
+TRIGGERS: tuple[Trigger, ...] = ('reference', 'rate')
+
+
+def input_topic(arm: Arm, kind: InputKind) -> str:
+    """Return an input's topic name relative to the node's namespace: ``desk/<arm>/<kind>``.
+
+    Bags and the tools that feed a node in the root namespace use it with a leading ``/``.
+    """
+    return f'desk/{arm}/{kind}'
+
+
+class Health(IntEnum):
+    """How well the recognizer is doing; the values are diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+# why a window was not classified: counter, and how bad that is
+NOT_READY_LEVEL = {
+    'skipped_window_not_full': Health.WARN,
+    'skipped_stale': Health.ERROR,
+    'skipped_gripper_silent': Health.ERROR,
+    'skipped_clock_skew': Health.ERROR,
+    'waiting_gripper': Health.WARN,
+}
+
+
+@dataclass(frozen=True)
+class RecognizerStatus:
+    """A snapshot of the recognizer for diagnostics: what it does now, what it counted so far."""
+
+    health: Health
+    reason: str
+    counts: dict[str, int]
+    newest_pose: dict[str, float]  # arm -> newest accepted pose stamp (-inf: none)
+    newest_gripper: dict[str, float]  # arm -> newest accepted gripper stamp (-inf: none)
+    unlike_training: list[str] = field(default_factory=list)  # the envelope monitor's findings
+    staleness_limit_s: float = 0.5
+    reference_arm: str = 'left'
+    # what runs: model backend, and 'on'/'off' of task decoding, confidence gate, outcome model
+    running: dict[str, str] = field(default_factory=dict)
+
+
+def _on(running: bool) -> str:
+    return 'on' if running else 'off'
+
+
+def per_topic(counts: dict, prefix: str) -> dict:
+    """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``."""
+    return {
+        f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
+        for arm in ARMS
+        for kind in INPUT_KINDS
+    }
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """One classified frame: the published surgeme (decoded if decoding is on), the raw one.
+
+    ``index`` is the most probable of ``probabilities`` unless the confidence gate holds the
+    previous label; ``arm_frames`` (arms, 7) are the arms' frames at ``stamp``, what
+    :meth:`OnlineRecognizer.segment_events` judges an attempt by.
+    """
+
+    stamp: float
+    label: str
+    index: int
+    probabilities: np.ndarray
+    raw_index: int
+    raw_probabilities: np.ndarray
+    arm_frames: np.ndarray
+
+
+def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
+    """Return the 7-value common frame of one pose and gripper opening."""
+    rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[
+        0
+    ]
+    return np.concatenate([np.asarray(position, dtype=float), rpy, [opening]])
+
+
+class OnlineRecognizer:
+    """Causal windows over both arms, classified by a recognition model.
+
+    ``push_pose`` and ``push_gripper`` take header stamps in seconds; the
+    gripper takes its raw reading, mapped through ``gripper_range``
+    (closed, open) to an opening in [0, 1]. A pose of the reference arm
+    triggers classification when ``trigger='reference'``; otherwise call
+    :meth:`classify`. Every sample is checked in this order, and a refused
+    one is counted under ``rejected_<why>_<arm>_<kind>`` and changes nothing:
+
+    1. finite values; a position within :data:`POSITION_LIMIT_M`; a unit
+       quaternion (within :data:`QUATERNION_TOLERANCE`); a gripper reading
+       within its range (readings up to :data:`GRIPPER_TOLERANCE` of the
+       range beyond it are clipped and counted as ``clipped_*``);
+    2. its stamp, by the rule of :mod:`desk_ros.core.timeline` (unset stamps and
+       outliers refused; a confirmed jump resets the window, ``time_jumps``);
+    3. poses in order per arm (``out_of_order``).
+
+    A window is classified only when every input is alive: each arm's pose
+    and gripper have a sample no older than ``staleness_limit_s`` before the
+    window's end. Otherwise the recognizer stays silent and says why
+    (:meth:`status`). Gaps in each input's stamps are counted (``gaps_*``)
+    with the samples estimated missing in them (``missing_*``); messages
+    the transport reports lost are passed as ``lost`` (``lost_*``).
+    """
+
+    def __init__(
+        self,
+        model: RecognitionModel,
+        staleness_limit_s: float = 0.5,
+        trigger: Trigger = 'reference',
+        max_rate_hz: float = 1000.0,
+        decode: Optional[bool] = None,
+        gripper_range: tuple = (0.0, 1.0),
+        jump_limit_s: float = JUMP_LIMIT_S,
+        gate: bool = False,
+    ):
+        if decode is None:
+            decode = model.task_model is not None
+        if decode and model.task_model is None:
+            raise ValueError(
+                'decoding asked for, but the model carries no task model (retrain it)'
+            )
+        self.decoder = TaskDecoder(model.task_model) if decode else None
+        if gate and model.manifest.gate_thresholds is None:
+            raise ValueError(
+                'the confidence gate asked for, but the model carries no thresholds (retrain it)'
+            )
+        self.gate = ConfidenceGate(model.manifest.gate_thresholds) if gate else None
+        self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
+        if model.spec.window_seconds is None:
+            raise ValueError('the model is not an online model (it has no window length)')
+        if trigger not in TRIGGERS:
+            raise ValueError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
+        self.model = model
+        self.spec = model.spec
+        self.reference_arm = model.reference_arm
+        self.trigger = trigger
+        self.max_rate_hz = max_rate_hz
+        self.timeline = Timeline(jump_limit_s)
+        self.monitor = EnvelopeMonitor(
+            model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm
+        )
+        self.opening = dict.fromkeys(ARMS)
+        self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
+        self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
+        self.counts = Counter()
+        self.condition = (Health.WARN, 'no input yet')
+        self.last_classified = -np.inf
+        self.set_gripper_range(*gripper_range)
+        self.buffers = {}
+        self.set_staleness_limit(staleness_limit_s)
+
+    @property
+    def last_reason(self) -> str:
+        """Why the newest window was or was not classified."""
+        return self.condition[1]
+
+    def set_gripper_range(self, closed: float, open_: float) -> None:
+        """Set the raw gripper readings of a closed and an open gripper (they must differ)."""
+        if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
+            raise ValueError(
+                f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ'
+            )
+        self.gripper_range = (float(closed), float(open_))
+        self.monitor.reset_gripper_statistics()
+
+    def set_staleness_limit(self, seconds: float) -> None:
+        """Set how old an input's newest sample may be; buffers too small for it restart empty."""
+        if not seconds > 0:
+            raise ValueError(f'staleness limit must be positive, not {seconds}')
+        self.staleness_limit_s = float(seconds)
+        capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
+        if self.buffers and all(b.capacity >= capacity for b in self.buffers.values()):
+            return
+        resized = bool(self.buffers)
+        self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        if resized:
+            self.reset(
+                f'staleness limit raised to {seconds:g} s: buffers resized, window refilling'
+            )
+
+    def reset(self, reason: str) -> None:
+        """Forget all pose samples; the newest gripper readings stay the arms' state."""
+        for arm in ARMS:
+            self.buffers[arm].clear()
+        if self.decoder is not None:
+            self.decoder.reset()
+        if self.gate is not None:
+            self.gate.reset()
+        self.segments.interrupt()
+        self.last_classified = -np.inf
+        self.counts['resets'] += 1
+        self.condition = (Health.WARN, reason)
+
+    def status(self) -> RecognizerStatus:
+        """Return a snapshot for diagnostics; the envelope's range checks start a new period."""
+        newest = max([b.last for b in self.buffers.values()] + list(self.gripper_stamp.values()))
+        return RecognizerStatus(
+            self.condition[0],
+            self.condition[1],
+            dict(self.counts),
+            {arm: self.buffers[arm].last for arm in ARMS},
+            dict(self.gripper_stamp),
+            self.monitor.warnings(newest if np.isfinite(newest) else None),
+            self.staleness_limit_s,
+            self.reference_arm,
+            {
+                'model_backend': self.model.backend,
+                'task_decoding': _on(self.decoder is not None),
+                'confidence_gate': _on(self.gate is not None),
+                'outcome_model': _on(self.segments.outcome is not None),
+            },
+        )
+
+    def reject(self, arm: str, kind: InputKind, why: str) -> None:
+        """Count a refused sample of one input (also for the caller's checks: an empty message)."""
+        self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
+
+    def push_gripper(self, arm: str, stamp: float, reading: float, lost: int = 0) -> bool:
+        """Record an arm's raw gripper reading; False if rejected."""
+        if not self._received(arm, 'gripper', lost, np.isfinite(reading) and np.isfinite(stamp)):
+            return False
+        opening = float(opening_from_reading(reading, *self.gripper_range))
+        if not -GRIPPER_TOLERANCE <= opening <= 1 + GRIPPER_TOLERANCE:
+            self.reject(arm, 'gripper', 'out_of_range')
+            return False
+        if not self._accept_time(arm, 'gripper', stamp):
+            return False
+        if not 0.0 <= opening <= 1.0:
+            self.counts[f'clipped_{arm}_gripper'] += 1
+            opening = min(max(opening, 0.0), 1.0)
+        if stamp <= self.buffers[arm].last:
+            # the pose of this stamp (or a later one) already used the previous opening
+            self.counts[f'late_{arm}_gripper'] += 1
+        self._count_gap(arm, 'gripper', stamp, lost)
+        self.opening[arm] = opening
+        self.gripper_stamp[arm] = max(self.gripper_stamp[arm], stamp)
+        self.monitor.push_gripper(arm, stamp, opening)
+        return True
+
+    def push_pose(
+        self, arm: str, stamp: float, position, quaternion_xyzw, lost: int = 0
+    ) -> Optional[Recognition]:
+        """Record a pose; returns a recognition when this pose triggers one."""
+        values = np.concatenate(
+            [np.asarray(position, dtype=float), np.asarray(quaternion_xyzw, dtype=float)]
+        )
+        if not self._received(
+            arm, 'pose', lost, np.all(np.isfinite(values)) and np.isfinite(stamp)
+        ):
+            return None
+        if np.max(np.abs(values[:3])) > POSITION_LIMIT_M:
+            self.reject(arm, 'pose', 'implausible_position')
+            return None
+        if abs(np.linalg.norm(values[3:]) - 1.0) > QUATERNION_TOLERANCE:
+            self.reject(arm, 'pose', 'non_unit_quaternion')
+            return None
+        if not self._accept_time(arm, 'pose', stamp):
+            return None
+        if self.opening[arm] is None:
+            self.counts[f'waiting_gripper_{arm}'] += 1
+            self.condition = (Health.WARN, f'no gripper reading yet for the {arm} arm')
+            return None
+        buffer = self.buffers[arm]
+        if stamp <= buffer.last:
+            self.reject(arm, 'pose', 'out_of_order')
+            return None
+        if stamp <= self.last_classified:
+            # a window ending at a later stamp was classified without this sample
+            self.counts[f'late_{arm}_pose'] += 1
+        self._count_gap(arm, 'pose', stamp, lost)
+        frame = pose_frame(values[:3], values[3:], self.opening[arm])
+        if len(buffer):
+            # unwrap the orientation against the previous sample, as the readers do
+            frame[3:6] = wrap_near(frame[3:6], buffer.newest_frame[3:6])
+        buffer.push(stamp, frame)
+        self.monitor.push_frame(arm, stamp, frame)
+        if self.trigger == 'reference' and arm == self.reference_arm:
+            return self.classify(stamp)
+        return None
+
+    def _received(self, arm: str, kind: InputKind, lost: int, finite: bool) -> bool:
+        self.counts[f'received_{arm}_{kind}'] += 1
+        if lost:
+            self.counts[f'lost_{arm}_{kind}'] += lost
+        if not finite:
+            self.reject(arm, kind, 'nonfinite')
+        return bool(finite)
+
+    def _accept_time(self, arm: str, kind: InputKind, stamp: float) -> bool:
+        before = self.timeline.base
+        verdict = self.timeline.check((arm, kind), stamp)
+        if verdict is Verdict.ACCEPT:
+            return True
+        if verdict is Verdict.REBASE:
+            self.counts['time_jumps'] += 1
+            for detector in self.gap_detectors.values():
+                detector.restart()
+            # readings of the old timeline say nothing of the new
+            self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
+            self.monitor.reset_gripper_statistics()
+            self.reset(
+                f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset'
+            )
+            return True
+        self.reject(arm, kind, verdict.value)
+        return False
+
+    def _count_gap(self, arm: str, kind: InputKind, stamp: float, lost: int) -> None:
+        missing = self.gap_detectors[arm, kind].push(stamp, lost)
+        if missing:
+            self.counts[f'gaps_{arm}_{kind}'] += 1
+            self.counts[f'missing_{arm}_{kind}'] += missing
+
+    def why_not_ready(self, stamp: float) -> Optional[tuple[str, str]]:
+        """Return (counter, reason) of what stops a window ending at ``stamp``; None if nothing."""
+        for arm in ARMS:
+            buffer = self.buffers[arm]
+            if len(buffer) == 0 or buffer.first > stamp - self.spec.window_seconds:
+                return (
+                    'skipped_window_not_full',
+                    f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} '
+                    's of samples',
+                )
+            if buffer.last < stamp - self.staleness_limit_s:
+                return (
+                    'skipped_stale',
+                    f'the {arm} arm is stale: newest pose {stamp - buffer.last:.3f} s old',
+                )
+            if self.gripper_stamp[arm] < stamp - self.staleness_limit_s:
+                return (
+                    'skipped_gripper_silent',
+                    f'the {arm} gripper is silent: newest reading '
+                    f'{stamp - self.gripper_stamp[arm]:.3f} s older than the newest pose',
+                )
+            ahead = max(buffer.last, self.gripper_stamp[arm]) - stamp
+            if ahead > self.staleness_limit_s:
+                return (
+                    'skipped_clock_skew',
+                    f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
+                    f"the window's end ({self.reference_arm} pose)",
+                )
+        return None
+
+    def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
+        """Classify the window ending at ``stamp`` (default: the newest reference stamp)."""
+        stamp = self.buffers[self.reference_arm].last if stamp is None else stamp
+        if stamp <= self.last_classified:
+            # nothing new since the last label: the same window again would repeat it under an old
+            # stamp and make the decoder count the same evidence twice
+            self.counts['skipped_no_new_input'] += 1
+            return None
+        not_ready = self.why_not_ready(stamp)
+        if not_ready is not None:
+            counter, reason = not_ready
+            self.counts[counter] += 1
+            self.condition = (NOT_READY_LEVEL[counter], reason)
+            return None
+        features = causal_series_features(
+            [self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec
+        )
+        raw = self.model.predict_proba(features)[0]
+        published = raw if self.decoder is None else self.decoder.step(stamp, raw)
+        index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
+        self.counts['classified'] += 1
+        self.last_classified = stamp
+        self.condition = (Health.OK, 'classifying')
+        return Recognition(
+            stamp,
+            self.model.classes[index],
+            index,
+            published,
+            int(np.argmax(raw)),
+            raw,
+            np.stack([self.buffers[a].frame_at(stamp) for a in ARMS]),
+        )
+
+    def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:
+        """Return the segment events a recognition issues (call it once per recognition, in order).
+
+        Kept apart from :meth:`classify` so that a caller publishes the label first: the frame
+        that ends an attempt judges its outcome, a fraction of a millisecond.
+        """
+        events = self.segments.push(
+            recognition.stamp, recognition.index, recognition.probabilities, recognition.arm_frames
+        )
+        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
+        return events

@@ -1,0 +1,140 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The robot-agnostic representation every reader produces.
+
+A :class:`Trial` holds, per arm, a time series in the common frame (see
+:mod:`desk_ros.core.frames`) and the annotated surgeme segments in the same clock.
+Nothing downstream of a reader needs to know which robot a trial came from.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Literal, Optional
+
+import numpy as np
+
+Arm = Literal['left', 'right']
+ARMS: tuple[Arm, ...] = ('left', 'right')
+# the arm whose poses trigger classification: every training row ends at one of its samples
+REFERENCE_ARM = 'left'
+SURGEMES = ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')
+SURGEME_NAMES = {
+    'S1': 'approach peg',
+    'S2': 'align and grasp',
+    'S3': 'lift peg',
+    'S4': 'get together',
+    'S5': 'exchange',
+    'S6': 'approach pole',
+    'S7': 'align and place',
+}
+
+
+@dataclass(frozen=True)
+class ArmSeries:
+    """One arm's samples: strictly increasing ``time`` (s) and ``frame`` (n, 7).
+
+    ``frame`` columns are x y z (m), roll pitch yaw (rad, unwrapped) and the
+    gripper opening in [0, 1]. ``joints`` (n, k) in radians, when recorded.
+    """
+
+    time: np.ndarray
+    frame: np.ndarray
+    joints: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        if self.frame.ndim != 2 or self.frame.shape != (len(self.time), 7):
+            raise ValueError(f'frame must be ({len(self.time)}, 7), got {self.frame.shape}')
+        if len(self.time) > 1 and not np.all(np.diff(self.time) > 0):
+            raise ValueError('arm time stamps must be strictly increasing')
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One annotated surgeme: ``surgeme`` is 'S1'..'S7', times in seconds, end inclusive."""
+
+    surgeme: str
+    start: float
+    end: float
+    passed: bool
+    line: int
+
+    @property
+    def label(self) -> int:
+        """Index of the surgeme in :data:`SURGEMES`."""
+        return SURGEMES.index(self.surgeme)
+
+
+@dataclass
+class LoadReport:
+    """What a reader repaired, skipped or found missing, counted by kind."""
+
+    counts: Counter = field(default_factory=Counter)
+    notes: list = field(default_factory=list)
+
+    def count(self, kind: str, n: int = 1, note: Optional[str] = None) -> None:
+        """Add ``n`` occurrences of ``kind``; keep ``note`` for the summary."""
+        if n:
+            self.counts[kind] += n
+            if note:
+                self.notes.append(note)
+
+    def merge(self, other: 'LoadReport') -> None:
+        """Fold another report into this one."""
+        self.counts.update(other.counts)
+        self.notes.extend(other.notes)
+
+    def summary(self) -> str:
+        """One line per kind, sorted by name."""
+        if not self.counts:
+            return 'nothing repaired, skipped or missing'
+        return '\n'.join(f'{kind}: {n}' for kind, n in sorted(self.counts.items()))
+
+
+@dataclass
+class Trial:
+    """One recorded peg transfer of one subject on one robot."""
+
+    robot: str
+    subject: str
+    trial: str
+    arms: dict
+    segments: list[Segment]
+    source_files: tuple
+    report: LoadReport = field(default_factory=LoadReport)
+
+    @property
+    def name(self) -> str:
+        """``<robot>/<subject>_<trial>``, unique within a data set."""
+        return f'{self.robot}/{self.subject}_{self.trial}'
+
+    @property
+    def segments_in_order(self) -> list:
+        """The annotated segments by start time (then end): the order the task ran in."""
+        return sorted(self.segments, key=lambda s: (s.start, s.end))
+
+    @property
+    def start(self) -> float:
+        """The latest first sample over the arms: both arms are known from here."""
+        return max(float(self.arms[a].time[0]) for a in ARMS)
+
+    @property
+    def end(self) -> float:
+        """The earliest last sample over the arms."""
+        return min(float(self.arms[a].time[-1]) for a in ARMS)
+
+
+def label_at(segments: list[Segment], times: np.ndarray) -> np.ndarray:
+    """Surgeme index at each time, -1 where no segment covers it.
+
+    Where segments overlap, the one that started last wins: it is the
+    operator's current attempt.
+    """
+    labels = np.full(len(times), -1, dtype=np.int64)
+    for seg in sorted(segments, key=lambda s: s.start):
+        labels[(times >= seg.start) & (times <= seg.end)] = seg.label
+    return labels

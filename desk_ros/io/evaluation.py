@@ -1,0 +1,447 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Replay evaluation: what a replay said, scored against the bag's annotations, and its report.
+
+:func:`offline_run` pushes a bag through the core in this process; a live run
+(:func:`desk_ros.ros.live.live_replay`) gives a :class:`LiveResult`, scored by
+:func:`live_run`. :class:`BagEvaluation` holds either or both and how far they agree;
+:func:`evaluation_lines` and :func:`write_evaluation` turn a list of them into the report.
+Nothing here needs ROS: a live result is plain data.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+import time
+from typing import Literal, Optional
+
+import numpy as np
+
+from desk_ros.core.model import load_model
+from desk_ros.core.recognizer import OnlineRecognizer, per_topic
+from desk_ros.core.scoring import (
+    FrameScores,
+    SegmentTally,
+    Span,
+    auroc,
+    judged_attempts,
+    score,
+    segment_tally,
+)
+from desk_ros.core.segments import SegmentEvent
+from desk_ros.core.stamps import stamp_key
+from desk_ros.core.trial import SURGEMES, Segment, label_at
+from desk_ros.io.bag import BagContents
+from desk_ros.io.plots import plot_confusion_matrix
+from desk_ros.io.replay import ReplayResult, replay
+
+ANOMALY_PREFIXES = ('late_', 'rejected_out_of_order_')
+
+
+@dataclass
+class LiveResult:
+    """What the node said during a live replay, and what it was sent."""
+
+    stamps: np.ndarray  # header stamp of the pose that triggered each label
+    labels: np.ndarray  # surgeme index of each label
+    latencies_s: np.ndarray  # publish of the triggering pose -> arrival of its label
+    sent: dict[str, int]  # messages published per topic
+    node_counts: dict[str, str]  # the node's counters, from its last /diagnostics message
+    unmatched_labels: int = 0  # labels whose stamp was never sent (should be 0)
+    returncode: Optional[int] = None
+    node_output: str = ''  # what the node printed
+    events: list[SegmentEvent] = field(default_factory=list)  # segment events, in order
+
+    def dropped(self) -> dict[str, int]:
+        """Per topic: messages sent that the node never counted as received."""
+        received = per_topic(self.node_counts, 'received')
+        return {topic: sent - received[topic] for topic, sent in self.sent.items()}
+
+
+@dataclass(frozen=True)
+class OfflineRun:
+    """A bag through the core in this process: its labels, scores and segment events."""
+
+    frames: ReplayResult
+    scores: FrameScores
+    raw_scores: Optional[FrameScores]  # the classifier's own labels, when decoding is on
+    segments: SegmentTally
+    seconds: float
+    skipped: dict[str, int]  # windows skipped and samples rejected, by counter
+    missing: dict[str, int]  # input samples missing from the bag's stamps, per topic
+
+
+@dataclass(frozen=True)
+class LiveRun:
+    """A bag through the installed node over DDS: its labels, scores and segment events."""
+
+    result: LiveResult
+    scores: FrameScores
+    segments: SegmentTally
+    latency_ms: dict[str, float]  # p50, p95, p99
+    dropped: dict[str, int]  # per topic: sent, never received
+    missing: dict[str, int]  # per topic: what the node counted missing from the stamps
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """Offline and live labels compared on the frames the live run scored."""
+
+    compared: int
+    agreeing: int
+    live_only: int  # live labels with no offline label at the same stamp
+    # late / out-of-order / dropped input, counted
+    input_anomalies: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def share(self) -> float:
+        return self.agreeing / self.compared if self.compared else float('nan')
+
+    @property
+    def explained(self) -> bool:
+        """Return True when late, out-of-order or dropped input lies behind each disagreement."""
+        return self.agreeing == self.compared or sum(self.input_anomalies.values()) > 0
+
+
+@dataclass(frozen=True)
+class EventAgreement:
+    """Offline segment events and how many of them the live node published identically."""
+
+    offline: int
+    identical: int
+    live: int
+
+
+@dataclass
+class BagEvaluation:
+    """One bag's evaluation: offline, live, or both and how far they agree."""
+
+    bag: Path
+    segments: list[Segment]
+    duration_s: float
+    offline: Optional[OfflineRun] = None
+    live: Optional[LiveRun] = None
+    agreement: Optional[Agreement] = None  # both modes
+    event_agreement: Optional[EventAgreement] = None  # both modes
+
+
+def duration(contents: BagContents) -> float:
+    """Return the seconds between a bag's first and last input stamps."""
+    stamps = [m.stamp for m in contents.messages]
+    return (max(stamps) - min(stamps)) if stamps else 0.0
+
+
+def offline_run(contents: BagContents, model: Path) -> OfflineRun:
+    """Push a bag through a fresh recognizer of ``model`` and score what it said."""
+    started = time.perf_counter()
+    recognizer = OnlineRecognizer(load_model(model, protocol='online'))
+    frames = replay(contents, recognizer)
+    seconds = time.perf_counter() - started
+    return OfflineRun(
+        frames,
+        score(frames.stamps, frames.labels, contents.segments),
+        None
+        if recognizer.decoder is None
+        else score(frames.stamps, frames.raw_labels, contents.segments),
+        events_tally(frames.events, contents.segments),
+        seconds,
+        {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))},
+        missing_per_topic(recognizer.counts),
+    )
+
+
+def live_run(contents: BagContents, result: LiveResult) -> LiveRun:
+    """Score what the node said during a live replay of ``contents``."""
+    return LiveRun(
+        result,
+        score(result.stamps, result.labels, contents.segments),
+        events_tally(result.events, contents.segments),
+        latency_ms(result.latencies_s),
+        result.dropped(),
+        missing_per_topic(result.node_counts),
+    )
+
+
+def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
+    """Return how often the live node said what the offline replay says at the same stamp."""
+    offline = {stamp_key(s): int(label) for s, label in zip(offline.stamps, offline.labels)}
+    matched = [
+        (offline[stamp_key(s)], int(label))
+        for s, label in zip(live.stamps, live.labels)
+        if stamp_key(s) in offline
+    ]
+    anomalies = {
+        k: int(v)
+        for k, v in live.node_counts.items()
+        if k.startswith(ANOMALY_PREFIXES) and int(v) > 0
+    }
+    anomalies.update({f'dropped_{k}': v for k, v in live.dropped().items() if v > 0})
+    return Agreement(
+        len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies
+    )
+
+
+def event_key(event: SegmentEvent) -> tuple:
+    """Identify a segment event by everything it says (stamps to the nanosecond)."""
+    end = None if event.end is None else stamp_key(event.end)
+    failure = None if event.failure_probability is None else round(event.failure_probability, 9)
+    return (
+        event.kind,
+        event.surgeme,
+        stamp_key(event.start),
+        end,
+        stamp_key(event.stamp),
+        event.frames,
+        failure,
+        event.failed,
+    )
+
+
+def compare_events(offline: list, live: list) -> EventAgreement:
+    """Return how many offline segment events the live node published identically."""
+    live_keys = Counter(event_key(e) for e in live)
+    same = 0
+    for event in offline:
+        key = event_key(event)
+        if live_keys[key]:
+            live_keys[key] -= 1
+            same += 1
+    return EventAgreement(len(offline), same, len(live))
+
+
+def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> SegmentTally:
+    """Score the end events of one replay against the annotated segments."""
+    ends = [e for e in events if e.kind == 'end']
+    spans = [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in ends]
+    return segment_tally(spans, [e.stamp for e in ends], segments)
+
+
+def latency_ms(latencies_s: np.ndarray) -> dict[str, float]:
+    """Return p50, p95 and p99 of latencies, in milliseconds."""
+    if len(latencies_s) == 0:
+        return {'p50': float('nan'), 'p95': float('nan'), 'p99': float('nan')}
+    return {f'p{q}': float(1e3 * np.percentile(latencies_s, q)) for q in (50, 95, 99)}
+
+
+def missing_per_topic(counts: dict) -> dict[str, int]:
+    """Return the input samples counted missing (gaps in the stamps) per topic; zeros left out."""
+    return {topic: int(n) for topic, n in sorted(per_topic(counts, 'missing').items()) if n}
+
+
+def _row(name: str, scores: FrameScores) -> str:
+    return (
+        f'| {name} | {scores.frames_scored} | {100 * scores.frame_accuracy:.1f} | '
+        f'{100 * scores.macro_f1:.1f} | {scores.edit_score:.1f} | {scores.f1[10]:.1f} | '
+        f'{scores.f1[25]:.1f} | {scores.f1[50]:.1f} |'
+    )
+
+
+def evaluation_lines(results: list) -> list[str]:
+    """Return the report's markdown after its title: scores, runs, segment events."""
+    lines = [
+        '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | '
+        'F1@25 | F1@50 |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
+    for r in results:
+        if r.offline is not None:
+            decoded = r.offline.raw_scores is not None
+            if decoded:
+                lines.append(_row(f'{r.bag.name} offline, raw classifier', r.offline.raw_scores))
+            lines.append(
+                _row(f'{r.bag.name} offline' + (', decoded' if decoded else ''), r.offline.scores)
+            )
+        if r.live is not None:
+            lines.append(_row(f'{r.bag.name} live', r.live.scores))
+    lines += ['']
+    for r in results:
+        line = f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording'
+        if r.offline is not None:
+            line += (
+                f', offline replay {r.duration_s / max(r.offline.seconds, 1e-9):.0f}x real time; '
+                f'skipped/rejected offline: {r.offline.skipped or "none"}; input missing (gaps '
+                f"in the bag's stamps): {r.offline.missing or 'none'}"
+            )
+        lines.append(line)
+        if r.live is not None:
+            lat = r.live.latency_ms
+            lines.append(
+                f'  - live: {len(r.live.result.stamps)} labels; latency p50 {lat["p50"]:.2f} ms, '
+                f'p95 {lat["p95"]:.2f} ms, p99 {lat["p99"]:.2f} ms; input dropped '
+                f'{r.live.dropped}; input missing per the node {r.live.missing or "none"}; '
+                f'node exit code {r.live.result.returncode}'
+            )
+        if r.agreement is not None:
+            a = r.agreement
+            lines.append(
+                f'  - offline and live agree on {a.agreeing}/{a.compared} frames '
+                f'({100 * a.share:.2f} %); late, out-of-order or dropped input: '
+                f'{a.input_anomalies or "none"}'
+            )
+    return lines + segment_event_lines(results)
+
+
+def write_evaluation(
+    results: list, out: Path, model: Path, speed: float, failed: Optional[dict] = None
+) -> Path:
+    """Write evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``.
+
+    ``failed`` maps each bag that could not be evaluated to the reason.
+    """
+    failed = failed or {}
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [
+        '# desk_ros replay evaluation',
+        '',
+        f'- model: `{model}`',
+        f'- live speed: {speed:g}x real time',
+        '',
+        *evaluation_lines(results),
+    ]
+    for mode in ('offline', 'live'):
+        pairs = [_truth_and_prediction(r, mode) for r in results if getattr(r, mode) is not None]
+        if pairs:
+            truth = np.concatenate([t for t, _ in pairs])
+            predicted = np.concatenate([p for _, p in pairs])
+            try:
+                plot_confusion_matrix(
+                    truth,
+                    predicted,
+                    f'replay ({mode}), {len(pairs)} bags',
+                    out / f'confusion_{mode}.png',
+                )
+                lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
+            except ImportError as exc:  # matplotlib is optional at run time
+                lines.append(
+                    f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)'
+                )
+    if failed:
+        lines += ['', f'## Bags not evaluated ({len(failed)})', '']
+        lines += [f'- `{bag}`: {reason}' for bag, reason in failed.items()]
+    record = [_record(r) for r in results]
+    record += [{'bag': str(bag), 'failed': reason} for bag, reason in failed.items()]
+    (out / 'evaluation.json').write_text(json.dumps(record, indent=2), encoding='utf-8')
+    path = out / 'evaluation.md'
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path
+
+
+def _record(r: BagEvaluation) -> dict:
+    """Return one bag's evaluation as JSON values."""
+    entry = {'bag': str(r.bag), 'duration_s': r.duration_s}
+    if r.offline is not None:
+        entry['offline'] = {
+            **r.offline.scores.to_json(),
+            'skipped': r.offline.skipped,
+            'missing': r.offline.missing,
+        }
+        entry['offline_raw'] = r.offline.raw_scores.to_json() if r.offline.raw_scores else {}
+        entry['offline_real_time_factor'] = r.duration_s / max(r.offline.seconds, 1e-9)
+        entry['offline_segments'] = _segment_record(r.offline.segments)
+    if r.live is not None:
+        entry['live'] = {
+            **r.live.scores.to_json(),
+            'latency_ms': r.live.latency_ms,
+            'dropped': r.live.dropped,
+            'missing': r.live.missing,
+            'labels': len(r.live.result.stamps),
+            'returncode': r.live.result.returncode,
+        }
+        entry['live_segments'] = _segment_record(r.live.segments)
+    if r.agreement is not None:
+        a = r.agreement
+        entry['agreement'] = {
+            'compared': a.compared,
+            'agreeing': a.agreeing,
+            'share': a.share,
+            'live_only': a.live_only,
+            'input_anomalies': a.input_anomalies,
+        }
+    if r.event_agreement is not None:
+        entry['event_agreement'] = {
+            'offline_events': r.event_agreement.offline,
+            'identical_live': r.event_agreement.identical,
+        }
+    return entry
+
+
+def segment_event_lines(results: list) -> list[str]:
+    """Return markdown lines: each bag's segment events against its annotations, by mode."""
+    lines = [
+        '',
+        '## Segment events',
+        '',
+        'End events of `~/segment_events` against the annotated segments (IoU on the annotated '
+        'time; the segment still open when a replay ends has no end event and is not scored); '
+        'errors (absolute) and delay = end event issued - annotated end: medians over the '
+        'matches at IoU 50 %. '
+        'Outcome: the outcome events of the recognised segments matched to an annotated '
+        'attempt.',
+        '',
+        '| bag / mode | end events | F1@10 | F1@25 | F1@50 | precision / recall @50 '
+        '| start, end error, s | delay, s | matched attempts / failed | failed and alarmed '
+        '| outcome AUROC |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
+    ]
+    for mode in ('offline', 'live'):
+        pooled, total, bags = [], SegmentTally(), 0
+        for r in results:
+            run = getattr(r, mode)
+            if run is None:
+                continue
+            events = run.frames.events if mode == 'offline' else run.result.events
+            judged = [a for a in judged_attempts(events, r.segments) if a.outcome is not None]
+            pooled += judged
+            total += run.segments
+            bags += 1
+            lines.append(_segment_row(f'{r.bag.name} {mode}', run.segments, judged))
+        if bags > 1:
+            lines.append(_segment_row(f'all bags {mode}', total, pooled))
+    for r in results:
+        if r.event_agreement is not None:
+            e = r.event_agreement
+            lines.append(
+                f'- `{r.bag.name}`: {e.identical} of {e.offline} offline segment events published '
+                f'identically live ({e.live} received live)'
+            )
+    return lines
+
+
+def _segment_row(name: str, tally: SegmentTally, judged: list) -> str:
+    failed = [a for a in judged if a.failed]
+    alarmed = sum(bool(a.outcome.failed) for a in failed)
+    value = auroc([a.failed for a in judged], [a.outcome.failure_probability for a in judged])
+    area = 'n/a' if value != value else f'{value:.2f}'
+    return (
+        f'| {name} | {tally.wall_predicted} | {tally.f1(0.1):.1f} | {tally.f1(0.25):.1f} '
+        f'| {tally.f1():.1f} | {tally.precision():.1f} / {tally.recall():.1f} '
+        f'| {tally.median(tally.start_errors, True):.2f}, '
+        f'{tally.median(tally.end_errors, True):.2f} | {tally.median(tally.delays):.2f} '
+        f'| {len(judged)} / {len(failed)} | {alarmed} | {area} |'
+    )
+
+
+def _segment_record(tally: SegmentTally) -> dict:
+    return {
+        'end_events': tally.wall_predicted,
+        'annotated': tally.annotated,
+        **{f'f1@{round(100 * k)}': tally.f1(k) for k in tally.hits},
+        'precision@50': tally.precision(),
+        'recall@50': tally.recall(),
+        'median_start_error_s': tally.median(tally.start_errors, True),
+        'median_end_error_s': tally.median(tally.end_errors, True),
+        'median_delay_s': tally.median(tally.delays),
+    }
+
+
+def _truth_and_prediction(result: BagEvaluation, mode: Literal['offline', 'live']) -> tuple:
+    if mode == 'offline':
+        stamps, labels = result.offline.frames.stamps, result.offline.frames.labels
+    else:
+        stamps, labels = result.live.result.stamps, result.live.result.labels
+    truth = label_at(result.segments, np.asarray(stamps, dtype=float))
+    keep = truth >= 0
+    return truth[keep], np.asarray(labels)[keep]

@@ -1,0 +1,52 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Offline replay: a bag's messages pushed through the OnlineRecognizer as fast as it goes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.core.recognizer import OnlineRecognizer, Recognition
+from desk_ros.core.segments import SegmentEvent
+from desk_ros.io.bag import BagContents, BagMessage
+
+
+@dataclass
+class ReplayResult:
+    """Every recognition of a replay, in log order."""
+
+    stamps: np.ndarray
+    labels: np.ndarray  # published class index (decoded when decoding is on)
+    raw_labels: np.ndarray  # the classifier's own class index
+    events: list[SegmentEvent] = field(
+        default_factory=list
+    )  # segment events, as the node publishes them
+
+
+def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]:
+    """Push one input message of a bag; return the recognition it triggers, if any."""
+    if msg.kind == 'gripper':
+        recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
+        return None
+    return recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+
+
+def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
+    """Push every input message of ``contents`` through ``recognizer``."""
+    stamps, labels, raw, events = [], [], [], []
+    for msg in contents.messages:
+        result = push(recognizer, msg)
+        if result is not None:
+            stamps.append(result.stamp)
+            labels.append(result.index)
+            raw.append(result.raw_index)
+            events += recognizer.segment_events(result)
+    return ReplayResult(
+        np.asarray(stamps),
+        np.asarray(labels, dtype=np.int64),
+        np.asarray(raw, dtype=np.int64),
+        events,
+    )

@@ -1,0 +1,374 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Seeded synthetic DESK recordings, written in every robot's native files.
+
+A peg transfer is simulated as keyframes of both arms (three pegs, seven
+surgemes each, failed attempts followed by retries, pauses between
+surgemes), joined by minimum-jerk motion, then sampled at the robot's rate
+and written in its units and file layout. Robots differ where it matters
+for transfer: units, sampling rate, workspace scale and placement,
+orientation behaviour, gripper encoding; subjects differ in speed, tremor,
+pauses and failure rate. The joint angles written are smooth functions of
+the pose, not inverse kinematics. Everything measured on these files is
+synthetic and must be labelled so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix, rpy_from_matrix
+from desk_ros.core.trial import ARMS, SURGEMES
+from desk_ros.io.readers import ANNOTATION_FILE, FORMATS, FRAME_TIMES_FILE
+from desk_ros.io.readers.taurus_sim import METRES_PER_INCH
+
+BASE_SECONDS = {'S1': 3.0, 'S2': 2.5, 'S3': 1.5, 'S4': 4.0, 'S5': 2.5, 'S6': 3.0, 'S7': 3.0}
+FAILURE_RETRY = {'S2': ('S2',), 'S3': ('S2', 'S3'), 'S5': ('S5',), 'S7': ('S7',)}
+VIDEO_FPS = 15.0
+SYNTHETIC_MARK = 'SYNTHETIC.md'
+
+
+@dataclass(frozen=True)
+class RobotProfile:
+    """How one robot differs: rate, workspace, orientation and joints."""
+
+    rate_hz: float
+    centre: tuple  # metres, robot frame
+    scale: float  # metres between the two arms' peg areas
+    rpy_left: tuple
+    rpy_right: tuple
+    joints: int
+
+
+PROFILES = {
+    'yumi': RobotProfile(8.5, (0.35, 0.0, 0.05), 0.10, (-2.2, 0.1, -3.0), (2.2, -0.2, 2.9), 7),
+    'taurus': RobotProfile(
+        250.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 0
+    ),
+    'taurus_sim': RobotProfile(
+        30.0, (0.33, 0.0, 0.14), 0.05, (1.5, -1.2, 0.4), (-2.0, -1.1, -1.2), 7
+    ),
+    'dvrk': RobotProfile(100.0, (0.0, 0.0, -0.12), 0.04, (3.0, 0.0, 1.5), (3.0, 0.0, -1.5), 6),
+}
+
+
+@dataclass(frozen=True)
+class Subject:
+    """An operator's habits."""
+
+    name: str
+    speed: float  # duration multiplier
+    tremor_m: float  # tremor amplitude, metres at unit scale
+    pause_prob: float
+    fail_prob: float
+
+
+def make_subjects(count: int, rng: np.random.Generator) -> list:
+    """``count`` operators S1..Sn with random habits."""
+    return [
+        Subject(
+            f'S{i + 1}',
+            float(rng.uniform(0.7, 1.4)),
+            float(rng.uniform(0.0005, 0.002)),
+            float(rng.uniform(0.1, 0.5)),
+            float(rng.uniform(0.03, 0.12)),
+        )
+        for i in range(count)
+    ]
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+class _Script:
+    """Keyframes of both arms (time, position, rpy, opening) and the segments."""
+
+    def __init__(self, profile: RobotProfile, rng: np.random.Generator, subject: Subject):
+        self.profile, self.rng, self.subject = profile, rng, subject
+        self.t = 0.0
+        centre = np.asarray(profile.centre)
+        self.home = {
+            'left': centre + [0.0, 0.8 * profile.scale, 0.4 * profile.scale],
+            'right': centre + [0.0, -0.8 * profile.scale, 0.4 * profile.scale],
+        }
+        self.base_rpy = {
+            'left': np.asarray(profile.rpy_left),
+            'right': np.asarray(profile.rpy_right),
+        }
+        self.keys = {
+            arm: [(0.0, self.home[arm].copy(), self.base_rpy[arm].copy(), 1.0)] for arm in ARMS
+        }
+        self.segments = []
+
+    def pose(self, arm):
+        return self.keys[arm][-1]
+
+    def step(self, surgeme, moves, passed=True):
+        """Run one surgeme: ``moves`` maps arm to (position, rpy offset, opening)."""
+        duration = BASE_SECONDS[surgeme] * self.subject.speed * float(self.rng.lognormal(0.0, 0.2))
+        start, end = self.t, self.t + duration
+        for arm in ARMS:
+            _, pos, rpy, grip = self.pose(arm)
+            target = moves.get(arm)
+            if target is None:
+                self.keys[arm].append((end, pos, rpy, grip))
+                continue
+            new_pos, rpy_offset, new_grip = target
+            new_rpy = self.base_rpy[arm] + rpy_offset
+            if new_grip != grip:  # the gripper moves in the last third, after the arm has arrived
+                self.keys[arm].append((start + 0.65 * duration, new_pos, new_rpy, grip))
+            self.keys[arm].append((end, new_pos, new_rpy, new_grip))
+        self.segments.append((surgeme, start, end, passed))
+        self.t = end
+        if self.rng.random() < self.subject.pause_prob:
+            self.t += float(self.rng.uniform(0.3, 1.5))
+            for arm in ARMS:
+                _, pos, rpy, grip = self.pose(arm)
+                self.keys[arm].append((self.t, pos, rpy, grip))
+
+    def jitter(self, scale=0.08):
+        return self.rng.normal(0.0, scale * self.profile.scale, 3)
+
+
+def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -> _Script:
+    script = _Script(profile, rng, subject)
+    receiver = 'right' if giver == 'left' else 'left'
+    side = {'left': 1.0, 'right': -1.0}
+    centre = np.asarray(profile.centre)
+    up = np.array([0.0, 0.0, 0.35 * profile.scale])
+    zero = np.zeros(3)
+    for _ in range(3):
+        peg = centre + [
+            rng.uniform(-0.3, 0.3) * profile.scale,
+            side[giver] * 0.6 * profile.scale,
+            0.0,
+        ]
+        pole = centre + [
+            rng.uniform(-0.3, 0.3) * profile.scale,
+            side[receiver] * 0.6 * profile.scale,
+            0.0,
+        ]
+        meet = centre + [0.0, 0.0, 0.3 * profile.scale]
+        tilt = np.array([0.0, 0.25, 0.0])
+        twist = np.array([0.0, 0.0, 0.45 * side[giver]])
+
+        def run(surgeme, passed=True):
+            if surgeme == 'S1':
+                script.step('S1', {giver: (peg + up + script.jitter(), zero, 1.0)}, passed)
+            elif surgeme == 'S2':
+                script.step(
+                    'S2',
+                    {giver: (peg + script.jitter(0.02), tilt, 0.0 if passed else 1.0)},
+                    passed,
+                )
+            elif surgeme == 'S3':
+                script.step(
+                    'S3', {giver: (peg + 1.3 * up, zero, 1.0 if not passed else 0.0)}, passed
+                )
+            elif surgeme == 'S4':
+                script.step(
+                    'S4',
+                    {
+                        giver: (meet + [0, side[giver] * 0.08 * profile.scale, 0], twist, 0.0),
+                        receiver: (
+                            meet + [0, side[receiver] * 0.08 * profile.scale, 0],
+                            -twist,
+                            1.0,
+                        ),
+                    },
+                    passed,
+                )
+            elif surgeme == 'S5':
+                _, gpos, _, _ = script.pose(giver)
+                _, rpos, _, _ = script.pose(receiver)
+                script.step(
+                    'S5',
+                    {
+                        giver: (
+                            gpos + [0, side[giver] * 0.15 * profile.scale, 0],
+                            zero,
+                            1.0 if passed else 0.0,
+                        ),
+                        receiver: (rpos, -twist, 0.0 if passed else 1.0),
+                    },
+                    passed,
+                )
+            elif surgeme == 'S6':
+                script.step(
+                    'S6',
+                    {
+                        receiver: (pole + up + script.jitter(), zero, 0.0),
+                        giver: (script.home[giver], zero, 1.0),
+                    },
+                    passed,
+                )
+            elif surgeme == 'S7':
+                script.step(
+                    'S7',
+                    {receiver: (pole + script.jitter(0.02), tilt, 1.0 if passed else 0.0)},
+                    passed,
+                )
+
+        for surgeme in SURGEMES:
+            while surgeme in FAILURE_RETRY and rng.random() < subject.fail_prob:
+                run(surgeme, passed=False)
+                for retry in FAILURE_RETRY[surgeme][:-1]:
+                    run(retry)
+            run(surgeme)
+        script.step('S1', {receiver: (script.home[receiver], zero, 1.0)})
+        script.segments.pop()  # the return home is not a surgeme
+    return script
+
+
+def _sample(keys: list, times: np.ndarray) -> tuple:
+    """Positions, rpy and openings at ``times`` along minimum-jerk keyframe motion."""
+    key_t = np.array([k[0] for k in keys])
+    values = np.array([np.concatenate([k[1], k[2], [k[3]]]) for k in keys])
+    upper = np.clip(np.searchsorted(key_t, times, side='right'), 1, len(key_t) - 1)
+    span = np.maximum(key_t[upper] - key_t[upper - 1], 1e-9)
+    s = _min_jerk(np.clip((times - key_t[upper - 1]) / span, 0.0, 1.0))[:, None]
+    out = values[upper - 1] + s * (values[upper] - values[upper - 1])
+    return out[:, :3], out[:, 3:6], out[:, 6]
+
+
+def _stamps(duration: float, rate: float, rng, offset: float) -> np.ndarray:
+    steps = (1.0 / rate) * rng.uniform(0.85, 1.15, int(duration * rate * 1.2) + 10)
+    stamps = offset + np.cumsum(steps)
+    return stamps[stamps < duration]
+
+
+def _fmt(values, digits=6) -> list:
+    return [f'{v:.{digits}f}' for v in values]
+
+
+def _write_yumi(path, t, pos, rot, opening, joints):
+    with open(path, 'w', encoding='utf-8') as out:
+        for i in range(len(t)):
+            r = rot[i].reshape(-1)
+            glued = f'{pos[i, 2]:.8f}{r[0]:+.6f}'  # the real logger's missing comma
+            fields = (
+                [f'{t[i]:.2f}'] + _fmt(np.degrees(joints[i]), 2) + _fmt(pos[i, :2], 8) + [glued]
+            )
+            fields += _fmt(r[1:]) + ['True' if opening[i] < 0.5 else 'False']
+            out.write(','.join(fields) + '\n')
+
+
+def _write_taurus(path, t, pos, rot, opening, joints):
+    microns = pos * 1e6
+    table = np.column_stack(
+        [
+            t,
+            rot.reshape(-1, 9) * 1e6,
+            microns,
+            microns,
+            rpy_from_matrix(rot)[:, ::-1] * 1e6,
+            30.0 + 70.0 * opening,
+        ]
+    )
+    np.savetxt(path, table, fmt=['%.6f'] + ['%.1f'] * 18 + ['%.4f'], delimiter=' ')
+
+
+def _write_taurus_sim(path, t, pos, rot, opening, joints):
+    table = np.column_stack(
+        [t, pos / METRES_PER_INCH, rpy_from_matrix(rot), joints, 30.0 + 70.0 * opening]
+    )
+    np.savetxt(path, table, fmt=['%.6f'] * 14 + ['%.4f'], delimiter=' ')
+
+
+def _write_dvrk(path, t, pos, rot, opening, joints):
+    table = np.column_stack([t, joints, quaternion_from_matrix(rot), pos, opening])
+    np.savetxt(path, table, fmt='%.6f', delimiter=', ')
+
+
+WRITERS = {
+    'yumi': _write_yumi,
+    'taurus': _write_taurus,
+    'taurus_sim': _write_taurus_sim,
+    'dvrk': _write_dvrk,
+}
+
+
+def write_trial(
+    folder: Path,
+    robot: str,
+    subject: Subject,
+    trial: str,
+    rng: np.random.Generator,
+    start_time: float,
+) -> list:
+    """Simulate and write one trial of ``robot``; returns the paths written."""
+    profile = PROFILES[robot]
+    fmt = FORMATS[robot]
+    folder = Path(folder) / subject.name
+    folder.mkdir(parents=True, exist_ok=True)
+    giver = 'left' if rng.random() < 0.5 else 'right'
+    script = _transfer_script(profile, rng, subject, giver)
+    duration = script.t + 1.0
+    written = []
+    for index, arm in enumerate(ARMS):
+        t = _stamps(duration, profile.rate_hz, rng, offset=0.05 * index)
+        pos, rpy, opening = _sample(script.keys[arm], t)
+        tremor = subject.tremor_m * profile.scale / 0.1
+        pos = (
+            pos
+            + tremor * np.sin(2 * np.pi * 8.0 * t + rng.uniform(0, 6))[:, None]
+            + rng.normal(0.0, 0.2 * tremor, pos.shape)
+        )
+        rpy = rpy + rng.normal(0.0, 0.005, rpy.shape)
+        if robot == 'yumi':
+            opening = (opening > 0.5).astype(float)
+            idle = int(rng.integers(2, 6))  # the YuMi log repeats its first line while idle
+            t = np.concatenate([np.full(idle, t[0]), t])
+            pos, rpy, opening = (
+                np.concatenate([np.repeat(a[:1], idle, axis=0), a]) for a in (pos, rpy, opening)
+            )
+        joints = (
+            np.column_stack(
+                [np.sin(rpy[:, k % 3] + pos[:, k % 3] * (k + 1)) for k in range(profile.joints)]
+            )
+            if profile.joints
+            else None
+        )
+        path = fmt.arm_path(folder, subject.name, trial, arm)
+        WRITERS[robot](path, start_time + t, pos, matrix_from_rpy(rpy), opening, joints)
+        written.append(path)
+    frames = start_time + np.arange(0.0, duration, 1.0 / VIDEO_FPS) + rng.uniform(0.0, 0.02)
+    ts_path = folder / FRAME_TIMES_FILE.format(subject=subject.name, trial=trial)
+    ts_path.write_text(''.join(f'{f:.3f}\n' for f in frames), encoding='utf-8')
+    annot_path = folder / ANNOTATION_FILE.format(subject=subject.name, trial=trial)
+    with open(annot_path, 'w', encoding='utf-8') as out:
+        for surgeme, start, end, passed in script.segments:
+            first = int(np.searchsorted(frames, start_time + start)) + 1
+            last = max(first, int(np.searchsorted(frames, start_time + end, side='right')))
+            out.write(f'{first} {min(last, len(frames))} {surgeme} {passed}\n')
+    return written + [ts_path, annot_path]
+
+
+def generate(folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed: int = 0) -> list:
+    """Write ``subjects`` x ``trials`` synthetic trials of ``robot`` under ``folder``."""
+    if robot not in PROFILES:
+        raise ValueError(f'unknown robot {robot!r}; known: {", ".join(PROFILES)}')
+    rng = np.random.default_rng([seed, sorted(PROFILES).index(robot)])
+    paths = []
+    clock = 1.6e9
+    for subject in make_subjects(subjects, rng):
+        for k in range(trials):
+            paths += write_trial(folder, robot, subject, f'T{k + 1}', rng, clock)
+            clock += 600.0
+    mark = Path(folder) / SYNTHETIC_MARK
+    mark.write_text(
+        f'Synthetic DESK recordings written by desk_ros.io.synthetic: robot {robot}, '
+        f'{subjects} subjects x {trials} trials, seed {seed}. Not real data.\n',
+        encoding='utf-8',
+    )
+    return paths + [mark]
+
+
+def is_synthetic(folder: Path) -> bool:
+    """Whether ``folder`` (or a parent) was written by this generator."""
+    folder = Path(folder).resolve()
+    return any((p / SYNTHETIC_MARK).exists() for p in [folder, *folder.parents])

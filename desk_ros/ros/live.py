@@ -1,0 +1,208 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Live replay: a bag's inputs published over DDS to the installed recognizer process.
+
+The recognizer runs as its own process (``lib/desk_ros/recognizer``), as it
+would on a robot; this side publishes the bag's raw CDR messages at a chosen
+speed on the recording's schedule and listens to what the node says.
+Latency is measured from the moment the triggering pose is published to the
+moment its label arrives back here, on one clock (so it includes the DDS
+transit of both messages).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import threading
+import time
+from typing import Optional
+
+from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from desk_ros.core.segments import parse_segment_event
+from desk_ros.core.stamps import stamp_key, time_key
+from desk_ros.core.trial import SURGEMES
+from desk_ros.io.bag import BagContents
+from desk_ros.io.evaluation import LiveResult
+
+NODE_NAME = 'recognizer'
+MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
+
+
+def recognizer_executable() -> Path:
+    """Return the installed recognizer, where ``ros2 run desk_ros recognizer`` finds it."""
+    return Path(get_package_prefix('desk_ros')) / 'lib' / 'desk_ros' / 'recognizer'
+
+
+def recognizer_command(model: Optional[Path], parameters: dict) -> list:
+    """Return the command line that starts the installed recognizer with ``parameters``."""
+    command = [str(recognizer_executable()), '--ros-args', '-r', f'__node:={NODE_NAME}']
+    if model is not None:
+        command += ['-p', f'model:={model}']
+    for key, value in parameters.items():
+        command += ['-p', f'{key}:={value}']
+    return command
+
+
+def live_replay(
+    contents: BagContents,
+    model: Optional[Path] = None,
+    speed: float = 1.0,
+    domain_id: Optional[int] = None,
+    parameters: Optional[dict] = None,
+    startup_timeout: float = 60.0,
+    settle_seconds: float = 3.0,
+) -> LiveResult:
+    """Start the recognizer, publish the bag's inputs to it at ``speed`` and collect its labels."""
+    if speed <= 0:
+        raise ValueError('speed must be positive (1.0 is real time)')
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    process = subprocess.Popen(
+        recognizer_command(model, parameters or {}),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    output: list = []
+    reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
+    reader.start()
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        result = _drive(contents, process, output, context, speed, startup_timeout, settle_seconds)
+    finally:
+        returncode = stop_node(process)
+        reader.join(timeout=5)
+        rclpy.try_shutdown(context=context)
+    result.returncode = returncode
+    result.node_output = ''.join(output)
+    return result
+
+
+def stop_node(process: subprocess.Popen) -> int:
+    """Ctrl-C the node as a user would; kill it if it does not exit within 10 s."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    return process.returncode
+
+
+def _drive(
+    contents, process, output, context, speed, startup_timeout, settle_seconds
+) -> LiveResult:
+    node = Node('desk_replay', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    publishers = {}
+    for msg in contents.messages:
+        key = f'{msg.arm}/{msg.kind}'
+        if key not in publishers:
+            publishers[key] = node.create_publisher(
+                MSG_TYPES[msg.kind], msg.topic, qos_profile_sensor_data
+            )
+    arrivals, diagnostics = [], []
+    reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    label_topic = f'/{NODE_NAME}/surgeme_estimate'
+    node.create_subscription(
+        JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable
+    )
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
+    events = []
+    events_topic = f'/{NODE_NAME}/segment_events'
+    node.create_subscription(
+        String, events_topic, lambda m: events.append(parse_segment_event(m.data)), reliable
+    )
+
+    deadline = time.monotonic() + startup_timeout
+    while not (
+        all(p.get_subscription_count() > 0 for p in publishers.values())
+        and node.count_publishers(label_topic) > 0
+        and node.count_publishers(events_topic) > 0
+        and diagnostics
+    ):
+        if process.poll() is not None:
+            raise RuntimeError(
+                f'the recognizer exited with code {process.returncode} before it was ready:\n'
+                + ''.join(output)
+            )
+        if time.monotonic() > deadline:
+            raise RuntimeError(
+                f'the recognizer was not discovered within {startup_timeout:g} s:\n'
+                + ''.join(output)
+            )
+        executor.spin_once(timeout_sec=0.05)
+
+    sent = dict.fromkeys(publishers, 0)
+    published_at = {}
+    first_ns = contents.messages[0].log_ns if contents.messages else 0
+    done = threading.Event()
+
+    def publish_all():
+        start = time.perf_counter()
+        for msg in contents.messages:
+            delay = start + (msg.log_ns - first_ns) * 1e-9 / speed - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            key = f'{msg.arm}/{msg.kind}'
+            if msg.kind == 'pose':
+                published_at[stamp_key(msg.stamp)] = (time.perf_counter(), msg.stamp)
+            publishers[key].publish(msg.raw)
+            sent[key] += 1
+        done.set()
+
+    publisher = threading.Thread(target=publish_all, daemon=True)
+    publisher.start()
+    while not done.is_set():
+        executor.spin_once(timeout_sec=0.01)
+    seen = len(diagnostics)
+    quiet_until = time.monotonic() + settle_seconds
+    # Let the last labels and one diagnostics message issued after the last input arrive.
+    while time.monotonic() < quiet_until or len(diagnostics) <= seen:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() > quiet_until + 10:
+            break
+    node.destroy_node()
+
+    stamps, labels, latencies, unmatched = [], [], [], 0
+    for arrived, estimate in arrivals:
+        ns = time_key(estimate.header.stamp)
+        if ns not in published_at:
+            unmatched += 1
+            continue
+        sent_at, stamp = published_at[ns]
+        stamps.append(stamp)
+        labels.append(SURGEMES.index(estimate.name[int(np.argmax(estimate.position))]))
+        latencies.append(arrived - sent_at)
+    counts = {}
+    if diagnostics:
+        counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    return LiveResult(
+        np.asarray(stamps),
+        np.asarray(labels, dtype=np.int64),
+        np.asarray(latencies),
+        sent,
+        counts,
+        unmatched,
+        events=events,
+    )

@@ -1,0 +1,517 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""``ros2 run desk_ros recognizer``: the live node, a thin shell around OnlineRecognizer."""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+import copy
+from dataclasses import dataclass
+import functools
+import gc
+import sys
+import time
+from typing import Any, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
+
+from desk_ros.core.gaps import SequenceGaps
+from desk_ros.core.model import ModelError, default_model_path, load_model, return_freed_heap
+from desk_ros.core.recognizer import (
+    INPUT_KINDS,
+    TRIGGERS,
+    Health,
+    OnlineRecognizer,
+    Recognition,
+    input_topic,
+)
+from desk_ros.core.stamps import sec_nanosec, stamp_seconds
+from desk_ros.core.trial import ARMS
+
+# a node busy in its input callbacks for more than this share of a period is overloaded
+BUSY_SHARE = 0.9
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One parameter: its default, meaning, whether it can change while the node runs, range."""
+
+    name: str
+    default: Any
+    description: str
+    read_only: bool = True
+    low: Optional[float] = None
+    high: Optional[float] = None
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (
+            ' (read-only: fixed at start)' if self.read_only else ' (can be set at run time)'
+        )
+        descriptor = ParameterDescriptor(description=text, read_only=self.read_only)
+        if isinstance(self.default, float):
+            descriptor.type = ParameterType.PARAMETER_DOUBLE
+            if self.low is not None:
+                descriptor.floating_point_range = [
+                    FloatingPointRange(from_value=self.low, to_value=self.high)
+                ]
+        elif isinstance(self.default, int) and not isinstance(self.default, bool):
+            descriptor.type = ParameterType.PARAMETER_INTEGER
+            if self.low is not None:
+                descriptor.integer_range = [
+                    IntegerRange(from_value=int(self.low), to_value=int(self.high))
+                ]
+        return descriptor
+
+
+SETTINGS = (
+    (
+        Setting(
+            'model',
+            str(default_model_path()),
+            'manifest (.json) of an online model; its ONNX graph lies beside it',
+        ),
+        Setting(
+            'window_seconds',
+            0.0,
+            "window length; 0 takes the model's, another value must equal it",
+            True,
+            0.0,
+            30.0,
+        ),
+        Setting(
+            'decode',
+            True,
+            'publish task-decoded labels on ~/surgeme when the model has a task model (the '
+            "classifier's own label is always on ~/surgeme_raw)",
+        ),
+        Setting(
+            'confidence_gate',
+            False,
+            "hold ~/surgeme and the segments until another surgeme's probability reaches the "
+            "model's per-class threshold (chosen on training folds; the model must carry them)",
+        ),
+        Setting(
+            'trigger',
+            'reference',
+            "'reference': classify at every reference-arm pose; 'rate': the newest window "
+            'at rate_hz, once per window',
+        ),
+        Setting('rate_hz', 30.0, 'classification rate when trigger is rate', False, 0.1, 1000.0),
+        Setting(
+            'staleness_limit',
+            0.5,
+            'an input whose newest sample is older than this (s) stops the labels; '
+            'raising it empties the window',
+            False,
+            0.01,
+            10.0,
+        ),
+        Setting(
+            'max_rate_hz',
+            1000.0,
+            'highest input rate the window buffers are sized for',
+            True,
+            1.0,
+            10000.0,
+        ),
+        Setting(
+            'diagnostics_period',
+            1.0,
+            'seconds between /diagnostics messages (warnings count this period)',
+            False,
+            0.1,
+            60.0,
+        ),
+        Setting(
+            'input_depth',
+            5,
+            'queue depth of the four sensor-data subscriptions: a burst beyond it is lost (and '
+            "counted from the publisher's sequence numbers), a deeper queue adds latency when "
+            'the node falls behind',
+            True,
+            1,
+            1000,
+        ),
+        Setting('gripper_closed', 0.0, 'position[0] of a closed gripper', False, -1000.0, 1000.0),
+        Setting('gripper_open', 1.0, 'position[0] of an open gripper', False, -1000.0, 1000.0),
+    )
+    + tuple(
+        Setting(
+            f'{arm}_{kind}_topic',
+            input_topic(arm, kind),
+            f"{arm} arm {kind} input, resolved in the node's "
+            'namespace (remap it instead, or set it at start)',
+        )
+        for arm in ARMS
+        for kind in INPUT_KINDS
+    )
+    + (
+        Setting(
+            'hardware_id',
+            '',
+            "hardware_id of the node's diagnostics: the robot it watches (default: the node's "
+            "namespace, or 'none' in the root namespace)",
+        ),
+    )
+)
+
+
+def usage() -> str:
+    """Return what ``recognizer --help`` prints: how to run it and every parameter."""
+    lines = [
+        'usage: ros2 run desk_ros recognizer [--ros-args -p NAME:=VALUE ... -r FROM:=TO ...]',
+        '',
+        "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped)",
+        'and gripper (sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate,',
+        '~/surgeme_probabilities, ~/surgeme_raw, ~/segment_events (JSON, README: Segment',
+        'events), ~/surgeme_stamped (deprecated) and /diagnostics.',
+        'Exit codes: 0 done, 2 bad parameters or model.',
+        '',
+        'parameters:',
+    ]
+    for s in SETTINGS:
+        bounds = f' [{s.low:g}, {s.high:g}]' if s.low is not None else ''
+        lines.append(
+            f'  {s.name} (default {s.default!r}{bounds}{", read-only" if s.read_only else ""})'
+        )
+        lines.append(f'      {s.description}')
+    return '\n'.join(lines)
+
+
+class RecognizerNode(Node):
+    """Subscribes to both arms' pose and gripper, publishes surgeme labels and diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recognizer', **kwargs)
+        for setting in SETTINGS:
+            self.declare_parameter(setting.name, setting.default, setting.descriptor())
+        get = self.value
+        if get('trigger') not in TRIGGERS:
+            raise ValueError(f"trigger must be 'reference' or 'rate', not {get('trigger')!r}")
+        model = load_model(get('model'), protocol='online')
+        window = get('window_seconds')
+        if window and abs(window - model.spec.window_seconds) > 1e-9:
+            raise ModelError(
+                f'{get("model")}: the model was trained on {model.spec.window_seconds:g} s '
+                f'windows, window_seconds asks for {window:g} s'
+            )
+        decode = get('decode') and model.task_model is not None
+        self.core = OnlineRecognizer(
+            model,
+            get('staleness_limit'),
+            get('trigger'),
+            get('max_rate_hz'),
+            decode=decode,
+            gripper_range=(get('gripper_closed'), get('gripper_open')),
+            gate=get('confidence_gate'),
+        )
+        self.classes = list(model.classes)
+        self.class_layout = [
+            MultiArrayDimension(label=','.join(model.classes), size=len(model.classes), stride=1)
+        ]
+        self.declare_parameter(
+            'classes',
+            self.classes,
+            ParameterDescriptor(
+                description='class order of ~/surgeme_probabilities', read_only=True
+            ),
+        )
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
+        self.proba_pub = self.create_publisher(
+            Float32MultiArray, '~/surgeme_probabilities', reliable
+        )
+        self.estimate_pub = self.create_publisher(JointState, '~/surgeme_estimate', reliable)
+        # deprecated: estimate
+        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
+        self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
+        self.segment_pub = self.create_publisher(
+            String,
+            '~/segment_events',
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        # diagnostic_updater's layout: '<node name>: <task>', the fully qualified name so that two
+        # recognizers in two namespaces read apart in rqt_robot_monitor
+        self.diagnostic_name = (
+            f'{self.get_fully_qualified_name().lstrip("/")}: surgeme recognition'
+        )
+        self.hardware_id = get('hardware_id') or self.get_namespace().strip('/') or 'none'
+        sensor = copy.copy(qos_profile_sensor_data)
+        sensor.depth = get('input_depth')
+        self.inputs = [
+            (arm, kind)
+            for kind in ('gripper', 'pose')
+            for arm in (
+                ARMS if kind == 'gripper' else sorted(ARMS, key=lambda a: a == model.reference_arm)
+            )
+        ]
+        self.sequences = {key: SequenceGaps() for key in self.inputs}
+        # kept by the subscriptions' matched events
+        self.publishers_seen = dict.fromkeys(self.inputs, 0)
+        # When several inputs wait at once, an executor may serve them in creation order: grippers
+        # first, the reference arm's pose (which triggers a label) last, as the training rows
+        # assume.
+        self.subscriptions_by_input = {
+            (arm, kind): self.create_subscription(
+                JointState if kind == 'gripper' else PoseStamped,
+                get(f'{arm}_{kind}_topic'),
+                functools.partial(self._on_gripper if kind == 'gripper' else self._on_pose, arm),
+                sensor,
+                event_callbacks=SubscriptionEventCallbacks(
+                    matched=functools.partial(self._on_matched, (arm, kind))
+                ),
+            )
+            for arm, kind in self.inputs
+        }
+        self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
+        self.latencies = deque(maxlen=2000)
+        self.busy_s = 0.0
+        self.published = 0
+        self._period_start = (time.monotonic(), Counter(), 0.0)
+        self.rate_timer = (
+            self.create_timer(1.0 / get('rate_hz'), self._on_timer)
+            if get('trigger') == 'rate'
+            else None
+        )
+        self.diag_timer = self.create_timer(get('diagnostics_period'), self._publish_diagnostics)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        return_freed_heap()  # what building the session freed; RSS from here on is the node's own
+        self.get_logger().info(
+            f'loaded {get("model")}: {model.classifier} through {model.backend}, '
+            f'{model.spec.name}, '
+            f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}, confidence '
+            f'gate {"on" if get("confidence_gate") else "off"}'
+        )
+
+    def value(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+        """Apply the settable parameters (rclpy checked ranges and read-only before this)."""
+        new = {p.name: p.value for p in parameters}
+        closed = new.get('gripper_closed', self.value('gripper_closed'))
+        open_ = new.get('gripper_open', self.value('gripper_open'))
+        if ('gripper_closed' in new or 'gripper_open' in new) and closed == open_:
+            return SetParametersResult(
+                successful=False,
+                reason=f'gripper_closed and gripper_open must differ (both would be {closed})',
+            )
+        try:
+            if 'gripper_closed' in new or 'gripper_open' in new:
+                self.core.set_gripper_range(closed, open_)
+            if 'staleness_limit' in new:
+                self.core.set_staleness_limit(new['staleness_limit'])
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        if 'rate_hz' in new and self.rate_timer is not None:
+            self.destroy_timer(self.rate_timer)
+            self.rate_timer = self.create_timer(1.0 / new['rate_hz'], self._on_timer)
+        if 'diagnostics_period' in new:
+            self.destroy_timer(self.diag_timer)
+            self.diag_timer = self.create_timer(
+                new['diagnostics_period'], self._publish_diagnostics
+            )
+        return SetParametersResult(successful=True)
+
+    def _on_matched(self, key: tuple, info) -> None:
+        """Start a new sequence count: a publisher of one input came or went."""
+        self.publishers_seen[key] = info.current_count
+        self.sequences[key] = SequenceGaps()
+
+    def _lost(self, key: tuple, info: dict) -> int:
+        if self.publishers_seen[key] != 1:
+            return 0  # several publishers interleave their sequence numbers: only stamp gaps count
+        return self.sequences[key].push(info.get('publication_sequence_number'))
+
+    def _on_gripper(self, arm: str, msg: JointState, info: dict) -> None:
+        self.arrival[arm, 'gripper'] = time.monotonic()
+        lost = self._lost((arm, 'gripper'), info)
+        if len(msg.position) == 0:
+            self.core.reject(arm, 'gripper', 'empty')
+            return
+        self.core.push_gripper(arm, stamp_seconds(msg.header.stamp), msg.position[0], lost)
+
+    def _on_pose(self, arm: str, msg: PoseStamped, info: dict) -> None:
+        arrived = time.perf_counter()
+        self.arrival[arm, 'pose'] = time.monotonic()
+        p, q = msg.pose.position, msg.pose.orientation
+        result = self.core.push_pose(
+            arm,
+            stamp_seconds(msg.header.stamp),
+            (p.x, p.y, p.z),
+            (q.x, q.y, q.z, q.w),
+            self._lost((arm, 'pose'), info),
+        )
+        if result is not None:
+            self._publish(result, arrived)
+        self.busy_s += time.perf_counter() - arrived
+
+    def _on_timer(self) -> None:
+        result = self.core.classify()
+        if result is not None:
+            self._publish(result, time.perf_counter())
+
+    def _publish(self, result: Recognition, arrived: float) -> None:
+        self.label_pub.publish(String(data=result.label))
+        sec, nanosec = sec_nanosec(result.stamp)
+        probabilities = result.probabilities.tolist()
+        estimate = JointState(name=self.classes, position=probabilities)
+        estimate.header.stamp.sec, estimate.header.stamp.nanosec = sec, nanosec
+        self.estimate_pub.publish(estimate)
+        stamped = Header(frame_id=result.label)
+        stamped.stamp.sec, stamped.stamp.nanosec = sec, nanosec
+        self.stamped_pub.publish(stamped)
+        proba = Float32MultiArray(data=probabilities)
+        proba.layout.dim = self.class_layout
+        self.proba_pub.publish(proba)
+        self.raw_pub.publish(String(data=self.classes[result.raw_index]))
+        self.published += 1
+        self.latencies.append(time.perf_counter() - arrived)
+        for event in self.core.segment_events(result):
+            self.segment_pub.publish(String(data=event.to_json()))
+
+    def _publish_diagnostics(self) -> None:
+        status = self.core.status()
+        counts = Counter(status.counts)
+        now = time.monotonic()
+        start, before, busy_before = self._period_start
+        self._period_start = (now, counts, self.busy_s)
+        elapsed = max(now - start, 1e-9)
+        # what happened in this period only (Counter drops what did not grow)
+        period = counts - before
+        health, problems = status.health, [] if status.reason == 'classifying' else [status.reason]
+        values = {k: str(v) for k, v in sorted(counts.items())}
+        for arm, kind in self.inputs:
+            values[f'{arm}_{kind}_rate_hz'] = f'{period[f"received_{arm}_{kind}"] / elapsed:.1f}'
+            arrival = self.arrival[arm, kind]
+            values[f'{arm}_{kind}_age_s'] = 'never' if arrival is None else f'{now - arrival:.3f}'
+            values[f'{arm}_{kind}_publishers'] = str(self.publishers_seen[arm, kind])
+            if arrival is not None and now - arrival > status.staleness_limit_s:
+                health = Health.ERROR
+                problems.append(f'no {arm} {kind} received for {now - arrival:.1f} s')
+        notes = []
+        rejected = {
+            k[len('rejected_') :]: v for k, v in period.items() if k.startswith('rejected_')
+        }
+        if rejected:
+            notes.append(
+                f'{sum(rejected.values())} input messages rejected in the last {elapsed:.1f} s ('
+                + ', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))
+                + ')'
+            )
+
+        def total(prefix: str) -> int:
+            return sum(v for k, v in period.items() if k.startswith(prefix))
+
+        lost, missing = total('lost_'), total('missing_')
+        busy = (self.busy_s - busy_before) / elapsed
+        if lost or busy > BUSY_SHARE:
+            notes.append(
+                f'overloaded: {lost} input messages lost before the node took them (publisher '
+                f'sequence numbers), busy {100 * busy:.0f} % of the last {elapsed:.1f} s'
+            )
+        if missing:
+            notes.append(
+                f'about {missing} input samples missing (estimated from gaps in their stamps) in '
+                f'the last {elapsed:.1f} s'
+            )
+        for key, text in (
+            ('clipped_', 'gripper readings clipped into range'),
+            ('late_', 'samples arrived late'),
+            ('time_jumps', 'time jumps (window reset)'),
+        ):
+            n = total(key)
+            if n:
+                notes.append(f'{n} {text}')
+        notes += [f'unlike the training data: {w}' for w in status.unlike_training]
+        if notes:
+            health = max(health, Health.WARN)
+        values['labels_published'] = str(self.published)
+        values.update(status.running)
+        values['busy_share'] = f'{busy:.3f}'
+        if self.latencies:
+            for q in (50, 99):
+                values[f'processing_latency_p{q}_ms'] = (
+                    f'{1e3 * np.percentile(self.latencies, q):.3f}'
+                )
+        reference = status.newest_pose[status.reference_arm]
+        for arm in ARMS:
+            last = status.newest_pose[arm]
+            known = np.isfinite(last)
+            values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
+            values[f'{arm}_window_gap_s'] = (
+                f'{reference - last:.3f}' if known and np.isfinite(reference) else 'none'
+            )
+        message = '; '.join((problems or ['classifying']) + notes)
+        diagnostic = DiagnosticStatus(
+            level=bytes([int(health)]),
+            name=self.diagnostic_name,
+            hardware_id=self.hardware_id,
+            message=message,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+        array = DiagnosticArray(status=[diagnostic])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(array)
+
+
+def main(args=None) -> int:
+    """Set up, spin until Ctrl-C, shut down cleanly; exit 2 naming bad parameters or model."""
+    own = remove_ros_args(args if args is not None else sys.argv)[1:]
+    if any(a in ('-h', '--help') for a in own):
+        print(usage())
+        return 0
+    if own:
+        print(
+            f'recognizer: unexpected arguments {own} (parameters go after --ros-args; see --help)',
+            file=sys.stderr,
+        )
+        return 2
+    node = None
+    try:
+        rclpy.init(args=args)
+        node = RecognizerNode()
+        # the model and libraries are loaded: move them out of the cyclic collector's way so that
+        # its full passes do not land inside a frame
+        gc.collect()
+        gc.freeze()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (
+        ModelError,
+        ValueError,
+        ParameterException,
+        NameValidationException,
+        RuntimeError,
+    ) as exc:
+        print(f'recognizer: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,106 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The classifiers the study compares, with the settings this project uses."""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
+from sklearn.neural_network import MLPClassifier
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from desk_ros.core.model import class_probabilities
+
+STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
+CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm')
+# SVM training grows with the square of the rows: frame-level data sets are
+# subsampled to this many rows for it (said in the report).
+MAX_TRAIN_ROWS = {'svm': 4000}
+EXTRA_TREES = 60
+
+
+def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
+    """Return a fresh, unfitted classifier; trees use ``n_jobs`` to train."""
+    if name == 'rf':
+        return RandomForestClassifier(
+            n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
+        )
+    if name == 'extra_trees':
+        # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README,
+        # Benchmark); leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of
+        # three seeds)
+        return ExtraTreesClassifier(
+            n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
+        )
+    if name == 'svm':
+        # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn
+        # 1.9)
+        return make_pipeline(
+            StandardScaler(),
+            CalibratedClassifierCV(SVC(C=10.0, random_state=seed), cv=3, ensemble=False),
+        )
+    if name == 'mlp':
+        return make_pipeline(
+            StandardScaler(),
+            MLPClassifier(
+                hidden_layer_sizes=(256,), max_iter=500, early_stopping=True, random_state=seed
+            ),
+        )
+    if name == 'lightgbm':
+        from lightgbm import LGBMClassifier  # the training side only
+
+        # gradient-boosted trees, sized to train in seconds on the online rows; deterministic and
+        # row-wise so that a fit gives the same trees on any number of threads
+        return LGBMClassifier(
+            n_estimators=150,
+            learning_rate=0.1,
+            num_leaves=15,
+            min_child_samples=20,
+            subsample=0.8,
+            subsample_freq=1,
+            colsample_bytree=0.3,
+            reg_lambda=1.0,
+            n_jobs=n_jobs,
+            random_state=seed,
+            deterministic=True,
+            force_row_wise=True,
+            verbose=-1,
+        )
+    raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
+
+
+def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2):
+    """Return one family's classifier, or the mean of several families' probabilities."""
+    if len(families) == 1:
+        return make_classifier(families[0], seed, n_jobs)
+    from sklearn.ensemble import VotingClassifier
+
+    members = [(name, make_classifier(name, seed, n_jobs)) for name in families]
+    return VotingClassifier(members, voting='soft', flatten_transform=False)
+
+
+def single_threaded(model):
+    """Set the model to predict on one thread (per-row calls are slower with more)."""
+    for estimator in [model, *getattr(model, 'estimators_', [])]:
+        if hasattr(estimator, 'n_jobs'):
+            estimator.set_params(n_jobs=1)
+    return model
+
+
+class SklearnPredictor:
+    """A fitted scikit-learn classifier as a :class:`desk_ros.core.model.Predictor`.
+
+    For comparisons with the ONNX graph (benchmark, tests) only: the
+    recognizer loads models from their files, which never hold an estimator.
+    """
+
+    def __init__(self, estimator, n_classes: int):
+        self.estimator, self.n_classes = estimator, n_classes
+
+    def predict_proba(self, features: np.ndarray) -> np.ndarray:
+        return class_probabilities(
+            self.estimator.predict_proba(features), self.estimator.classes_, self.n_classes
+        )

@@ -1,0 +1,116 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Labelled feature matrices of the study's three protocols, built from trials.
+
+- ``sequence``: one row per annotated segment, resampled over its span;
+- ``frame``: one row per reference-arm sample, its 14 instantaneous values
+  (the study's frame-wise protocol);
+- ``online``: one row per reference-arm sample, the causal window ending
+  there (what the live recognizer computes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import hashlib
+from typing import Literal
+
+import numpy as np
+
+from desk_ros.core.features import (
+    FeatureSpec,
+    causal_features,
+    sample_arms,
+    segment_features,
+    window_features,
+)
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial, label_at
+from desk_ros.study.errors import StudyError
+
+RowProtocol = Literal['sequence', 'frame', 'online']
+PROTOCOLS: tuple[RowProtocol, ...] = ('sequence', 'frame', 'online')
+
+
+@dataclass
+class Dataset:
+    """Rows of features with their surgeme index, subject and trial name."""
+
+    features: np.ndarray
+    labels: np.ndarray
+    subjects: np.ndarray
+    trials: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def subset(self, mask: np.ndarray) -> 'Dataset':
+        """Return the rows where ``mask`` holds."""
+        return Dataset(
+            self.features[mask], self.labels[mask], self.subjects[mask], self.trials[mask]
+        )
+
+    @staticmethod
+    def concat(parts: list) -> 'Dataset':
+        """All rows of ``parts`` in order."""
+        return Dataset(
+            *(
+                np.concatenate([getattr(p, f) for p in parts])
+                for f in ('features', 'labels', 'subjects', 'trials')
+            )
+        )
+
+
+def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
+    """Reference-arm stamps at which a full causal window exists for both arms."""
+    stamps = trial.arms[REFERENCE_ARM].time
+    first = max(float(trial.arms[a].time[0]) for a in ARMS)
+    lead = spec.window_seconds or 0.0
+    return stamps[stamps - lead >= first]
+
+
+def trial_rows(trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: int = 1) -> Dataset:
+    """One trial's labelled rows under ``protocol``; unlabelled frames are left out."""
+    if protocol == 'sequence':
+        features, labels = segment_features(trial, spec)
+    else:
+        times = trigger_times(trial, spec)[::stride]
+        labels = label_at(trial.segments, times)
+        times, labels = times[labels >= 0], labels[labels >= 0]
+        if protocol == 'frame':
+            features = window_features(
+                sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
+            )
+        elif protocol == 'online':
+            features = causal_features(trial.arms, times, spec)
+        else:
+            raise ValueError(f'unknown protocol {protocol!r}; known: {", ".join(PROTOCOLS)}')
+    n = len(labels)
+    return Dataset(
+        features.reshape(n, -1),
+        np.asarray(labels, dtype=np.int64),
+        np.full(n, trial.subject),
+        np.full(n, trial.name),
+    )
+
+
+def build(
+    trials: list[Trial], protocol: RowProtocol, spec: FeatureSpec, stride: int = 1
+) -> Dataset:
+    """Rows of every trial; trials without annotations contribute nothing."""
+    parts = [trial_rows(t, protocol, spec, stride) for t in trials if t.segments]
+    if not parts:
+        raise StudyError('no annotated trials to build a data set from')
+    return Dataset.concat(parts)
+
+
+def fingerprint(trials: list[Trial]) -> str:
+    """Return a short hash of the trials' samples and annotations: which data a model saw."""
+    digest = hashlib.sha256()
+    for trial in sorted(trials, key=lambda t: t.name):
+        digest.update(trial.name.encode())
+        for arm in ARMS:
+            digest.update(np.ascontiguousarray(trial.arms[arm].time).tobytes())
+            digest.update(np.ascontiguousarray(trial.arms[arm].frame).tobytes())
+        for seg in trial.segments:
+            digest.update(f'{seg.surgeme}{seg.start:.6f}{seg.end:.6f}{seg.passed}'.encode())
+    return digest.hexdigest()[:16]

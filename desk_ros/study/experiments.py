@@ -1,0 +1,229 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The study's evaluation protocols over a :class:`~desk_ros.study.dataset.Dataset`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Callable, Optional
+
+import numpy as np
+from sklearn.model_selection import train_test_split
+
+from desk_ros.core.decoder import decode_segments
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.model import class_probabilities
+from desk_ros.core.trial import SURGEMES
+from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.study.dataset import Dataset, build
+
+
+@dataclass
+class FoldResult:
+    """The outcome of one train/test split."""
+
+    protocol: str
+    classifier: str
+    scheme: str  # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
+    fold: str  # seed, held-out subject or real:sim ratio
+    accuracy: float
+    n_train: int
+    n_test: int
+    y_true: np.ndarray
+    y_pred: np.ndarray
+    split: int = 0  # which real-trial split of a transfer sweep
+
+
+CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
+
+
+def fit(classifier: str, train: Dataset, seed: int, n_jobs: int = 2):
+    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says."""
+    rows = np.arange(len(train))
+    cap = MAX_TRAIN_ROWS.get(classifier)
+    if cap is not None and len(rows) > cap:
+        rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
+    model = make_classifier(classifier, seed, n_jobs)
+    return model.fit(train.features[rows], train.labels[rows]), len(rows)
+
+
+def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicted) -> FoldResult:
+    return FoldResult(
+        protocol,
+        classifier,
+        scheme,
+        str(fold),
+        float(np.mean(predicted == test.labels)),
+        n_train,
+        len(test),
+        test.labels,
+        predicted,
+    )
+
+
+def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
+    model, n_train = fit(classifier, train, seed)
+    return _result(protocol, classifier, scheme, fold, n_train, test, model.predict(test.features))
+
+
+def random_splits(
+    data: Dataset,
+    protocol: str,
+    classifier: str,
+    repeats: int = 5,
+    test_size: float = 0.2,
+    tick: Optional[Callable] = None,
+) -> list:
+    """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
+    results = []
+    for seed in range(repeats):
+        train_rows, test_rows = train_test_split(
+            np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
+        )
+        results.append(
+            _score(
+                protocol,
+                classifier,
+                'random',
+                seed,
+                data.subset(train_rows),
+                data.subset(test_rows),
+                seed,
+            )
+        )
+        if tick:
+            tick()
+    return results
+
+
+def leave_one_subject_out(
+    data: Dataset,
+    protocol: str,
+    classifier: str,
+    tick: Optional[Callable] = None,
+    task_models: Optional[dict] = None,
+) -> list:
+    """Train on all subjects but one, test on that one, for each subject.
+
+    With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
+    learned without that subject) and sequence rows, each fold is scored a
+    second time with the segments of each held-out trial decoded in order
+    (scheme ``loso, order-decoded``), from the same fitted classifier.
+    """
+    results = []
+    for subject in np.unique(data.subjects):
+        held = data.subjects == subject
+        train, test = data.subset(~held), data.subset(held)
+        model, n_train = fit(classifier, train, 0)
+        proba = class_probabilities(
+            model.predict_proba(test.features), model.classes_, len(SURGEMES)
+        )
+        results.append(
+            _result(protocol, classifier, 'loso', subject, n_train, test, proba.argmax(axis=1))
+        )
+        if task_models is not None:
+            decoded = np.empty(len(test), dtype=np.int64)
+            for name in np.unique(test.trials):
+                rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
+                decoded[rows] = decode_segments(task_models[subject], proba[rows])
+            results.append(
+                _result(
+                    protocol, classifier, 'loso, order-decoded', subject, n_train, test, decoded
+                )
+            )
+        if tick:
+            tick()
+    return results
+
+
+def transfer_sweep(
+    simulated: list,
+    real: list,
+    protocol: str,
+    classifier: str,
+    spec: FeatureSpec,
+    ratios: tuple,
+    splits: tuple = (0,),
+    calibrations: tuple = ('per-domain',),
+    stride: int = 1,
+    test_share: float = 0.3,
+    tick: Optional[Callable] = None,
+) -> list:
+    """Sim-to-real: train on every simulated trial plus a growing share of real ones.
+
+    For each seed in ``splits`` the real trials are split once, by trial,
+    into a training pool and a held-out test set; ``ratio`` is the share of
+    the pool added to the simulated trials (0: simulated only, 1: all of the
+    pool). Each of ``calibrations`` says whose
+    :func:`~desk_ros.core.features.domain_calibration` each domain's features use:
+    ``per-domain`` (scheme ``transfer``), the simulated trials their own and
+    the real ones the pool's; ``shared`` (scheme ``transfer, shared
+    calibration``), both the pool's. The test trials never enter a
+    calibration, and no calibration reads annotations.
+    """
+    unknown = [c for c in calibrations if c not in CALIBRATIONS]
+    if unknown:
+        raise ValueError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
+    names = sorted(t.name for t in real)
+    # the simulated trials' own calibration does not depend on the split
+    own_sim_rows = (
+        build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
+        if 'per-domain' in calibrations
+        else None
+    )
+    results = []
+    for split in splits:
+        rng = np.random.default_rng(split)
+        test_names = set(
+            rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False)
+        )
+        pool = [t for t in real if t.name not in test_names]
+        real_spec = replace(spec, **domain_calibration(pool))
+        pool_rows = build(pool, protocol, real_spec, stride)
+        test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
+        pool_names = rng.permutation(sorted(t.name for t in pool))
+        for calibration in calibrations:
+            sim_rows = (
+                own_sim_rows
+                if calibration == 'per-domain'
+                else build(simulated, protocol, real_spec, stride)
+            )
+            for ratio in ratios:
+                chosen = pool_names[: int(round(ratio * len(pool_names)))]
+                train = Dataset.concat(
+                    [sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))]
+                )
+                result = _score(
+                    protocol,
+                    classifier,
+                    CALIBRATIONS[calibration],
+                    f'{ratio:g}',
+                    train,
+                    test,
+                    split,
+                )
+                result.split = int(split)
+                results.append(result)
+                if tick:
+                    tick()
+    return results
+
+
+def summarise(results: list) -> dict:
+    """Mean and standard deviation of accuracy per (protocol, classifier, scheme).
+
+    LOSO accuracy is pooled over all held-out rows (each subject weighted by
+    its rows); random splits report the mean and std over the repeats.
+    """
+    table = {}
+    for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
+        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
+        accs = np.array([r.accuracy for r in group])
+        pooled = float(np.mean(np.concatenate([r.y_true == r.y_pred for r in group])))
+        table[key] = {
+            'mean': float(accs.mean()),
+            'std': float(accs.std()),
+            'pooled': pooled,
+            'folds': len(group),
+        }
+    return table

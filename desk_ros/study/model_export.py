@@ -1,0 +1,296 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Writing a runtime model (:mod:`desk_ros.core.model`) from a fitted scikit-learn classifier.
+
+Training side only (needs scikit-learn and skl2onnx): the classifier is
+converted to ONNX with float32 inputs (what scikit-learn's trees compare
+against, so splits are taken identically), stored gzip-compressed beside
+its JSON manifest, and the model card is generated from the manifest.
+The written model is loaded back through :func:`desk_ros.core.model.load_model`
+and must answer as the estimator does on the rows given, or nothing is
+left behind.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+from pathlib import Path
+import platform
+import subprocess
+import sys
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.core.decoder import TaskModel
+from desk_ros.core.envelope import gripper_shares, longest_hold
+from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
+from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
+from desk_ros.core.model import (
+    MANIFEST_SUFFIX,
+    GraphFile,
+    InputEnvelope,
+    Manifest,
+    ModelError,
+    RecognitionModel,
+    graph_path,
+    load_model,
+    model_card,
+)
+from desk_ros.core.segments import OutcomeModel
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Trial
+
+OPSETS = {'': 17, 'ai.onnx.ml': 3}
+INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
+AGREEMENT_REQUIRED = 0.999  # share of rows on which the ONNX graph must pick the estimator's class
+
+
+def input_envelope(
+    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
+) -> InputEnvelope:
+    """Per-channel statistics of every common frame of ``trials`` (left arm's channels first).
+
+    Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
+    The gripper statistics pair each reference-arm sample with the other
+    arm's newest reading, as the live recognizer sees them.
+    """
+    columns = [
+        np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)
+    ]
+    for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
+        columns[column] = wrap_near(columns[column], spec.angle_centres[i])
+    stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
+    return InputEnvelope(
+        FEATURE_CHANNELS,
+        minimum=stat(np.min),
+        maximum=stat(np.max),
+        low=stat(lambda c: np.percentile(c, 0.1)),
+        high=stat(lambda c: np.percentile(c, 99.9)),
+        mean=stat(np.mean),
+        std=stat(np.std),
+        samples=int(min(len(c) for c in columns)),
+        **_gripper_statistics(trials, reference_arm),
+    )
+
+
+def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict:
+    shares, holds = [], []
+    for trial in trials:
+        reference = trial.arms[reference_arm]
+        (other,) = [trial.arms[a] for a in ARMS if a != reference_arm]
+        newest = np.searchsorted(other.time, reference.time, side='right') - 1
+        paired = newest >= 0
+        shares.append(gripper_shares(reference.frame[paired, 6], other.frame[newest[paired], 6]))
+        holds += [longest_hold(trial.arms[a].time, trial.arms[a].frame[:, 6]) for a in ARMS]
+    return {
+        'gripper_both_closed_max': max(s[0] for s in shares),
+        'gripper_both_open_min': min(s[1] for s in shares),
+        'gripper_hold_max_s': max(holds),
+    }
+
+
+def training_versions() -> dict:
+    """Versions of the libraries that trained and exported a model (for its manifest)."""
+    import onnx
+    import skl2onnx
+    import sklearn
+
+    return {
+        'python': platform.python_version(),
+        'numpy': np.__version__,
+        'scikit-learn': sklearn.__version__,
+        'skl2onnx': skl2onnx.__version__,
+        'onnx': onnx.__version__,
+        'opsets': ', '.join(f'{domain or "ai.onnx"} {v}' for domain, v in OPSETS.items()),
+    }
+
+
+def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
+    """Export a fitted classifier as ONNX bytes: input ``features`` (float32, n x d).
+
+    The output is ``probabilities``.
+
+    ``compact`` drops the zero leaf weights of tree ensembles (see :func:`drop_zero_leaf_weights`).
+    """
+    from skl2onnx import to_onnx
+    from skl2onnx.common.data_types import FloatTensorType
+
+    _register_lightgbm()
+    model = to_onnx(
+        estimator,
+        initial_types=[(INPUT_NAME, FloatTensorType([None, n_features]))],
+        options={id(estimator): {'zipmap': False}},
+        target_opset=OPSETS,
+    )
+    if compact:
+        drop_zero_leaf_weights(model)
+    return model.SerializeToString()
+
+
+def _register_lightgbm() -> None:
+    """Teach skl2onnx LightGBM's classifier (onnxmltools' converter), when lightgbm is there."""
+    try:
+        from lightgbm import LGBMClassifier
+    except ImportError:
+        return
+    from onnxmltools.convert.lightgbm.operator_converters.LightGbm import convert_lightgbm
+    from skl2onnx import update_registered_converter
+    from skl2onnx.common.shape_calculator import calculate_linear_classifier_output_shapes
+
+    update_registered_converter(
+        LGBMClassifier,
+        'LightGbmLGBMClassifier',
+        calculate_linear_classifier_output_shapes,
+        convert_lightgbm,
+        options={'nocl': [True, False], 'zipmap': [True, False, 'columns']},
+    )
+
+
+def drop_zero_leaf_weights(model) -> int:
+    """Leave out of every tree-ensemble classifier the leaf weights that are 0; returns how many.
+
+    skl2onnx writes one weight per leaf and class, most of them 0 for a
+    forest grown to small leaves (4 of every 5 in the shipped model). A
+    leaf adds only the weights it lists, so the probabilities stay the
+    same, and onnxruntime holds about half the memory for the graph.
+    """
+    dropped = 0
+    for node in model.graph.node:
+        if node.op_type != 'TreeEnsembleClassifier':
+            continue
+        attributes = {a.name: a for a in node.attribute}
+        weights = np.array(attributes['class_weights'].floats)
+        keep = weights != 0
+        dropped += int((~keep).sum())
+        for name in ('class_ids', 'class_nodeids', 'class_treeids'):
+            values = np.array(attributes[name].ints)[keep].tolist()
+            del attributes[name].ints[:]
+            attributes[name].ints.extend(values)
+        del attributes['class_weights'].floats[:]
+        attributes['class_weights'].floats.extend(weights[keep].tolist())
+    return dropped
+
+
+def write_model(
+    path: Path,
+    estimator,
+    classifier: str,
+    protocol: str,
+    spec: FeatureSpec,
+    reference_arm: str,
+    task_model: Optional[TaskModel],
+    envelope: InputEnvelope,
+    metrics: dict,
+    provenance: dict,
+    check_rows: np.ndarray,
+    compact: bool = True,
+    measure_memory: bool = False,
+    gate_thresholds: Optional[tuple] = None,
+    outcome_model: Optional[OutcomeModel] = None,
+) -> RecognitionModel:
+    """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
+
+    ``check_rows`` (feature rows, e.g. the training rows) are run through both
+    the estimator and the written graph; a graph that disagrees on more than
+    0.1 % of them is removed again and refused. ``compact=False`` keeps the
+    graph as skl2onnx writes it (the benchmark's baseline). ``measure_memory``
+    adds to the metrics what the loaded model adds to a process's resident
+    memory (a fresh process, a few seconds).
+    """
+    path = Path(path)
+    if not path.name.endswith(MANIFEST_SUFFIX):
+        raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        onnx = export_onnx(estimator, spec.size, compact)
+    except Exception as exc:  # skl2onnx raises many types for what it cannot convert
+        raise ModelError(
+            f'{path}: cannot export the {classifier} classifier to ONNX: '
+            f'{type(exc).__name__}: {exc}'
+        ) from exc
+    stored = gzip.compress(onnx, compresslevel=9, mtime=0)
+    graph_file = graph_path(path)
+    graph_file.write_bytes(stored)
+    graph = GraphFile(
+        graph_file.name,
+        hashlib.sha256(stored).hexdigest(),
+        len(stored),
+        hashlib.sha256(onnx).hexdigest(),
+        len(onnx),
+        tuple(int(c) for c in estimator.classes_),
+        INPUT_NAME,
+        OUTPUT_NAME,
+    )
+    manifest = Manifest(
+        protocol,
+        classifier,
+        SURGEMES,
+        FEATURE_CHANNELS,
+        reference_arm,
+        spec,
+        task_model,
+        envelope,
+        graph,
+        dict(metrics),
+        dict(provenance),
+        training_versions(),
+        gate_thresholds,
+        outcome_model,
+    )
+    _write_manifest(path, manifest)
+    model = load_model(path, protocol=protocol)
+    expected = estimator.predict_proba(check_rows)
+    got = model.predict_proba(check_rows)[:, list(graph.class_indices)]
+    agreement = float(np.mean(expected.argmax(axis=1) == got.argmax(axis=1)))
+    if agreement < AGREEMENT_REQUIRED:
+        for written in (path, graph_file, card_path(path)):
+            written.unlink()
+        raise ModelError(
+            f"{path}: the ONNX graph picks the classifier's class on only {100 * agreement:.2f} % "
+            f'of {len(check_rows)} rows; nothing written'
+        )
+    if measure_memory:
+        manifest.metrics['resident memory of the loaded model'] = (
+            f'{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after '
+            "start-up's freed heap is returned as the node does; Python "
+            f'{platform.python_version()})'
+        )
+        _write_manifest(path, manifest)
+        model = load_model(path, protocol=protocol)
+    return model
+
+
+def _write_manifest(path: Path, manifest: Manifest) -> None:
+    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
+    card_path(path).write_text(model_card(manifest, path.name), encoding='utf-8')
+
+
+def resident_memory_mb(path: Path) -> float:
+    """MB that loading the model at ``path`` adds to a fresh process's resident memory (/proc)."""
+    code = (
+        'import sys\n'
+        'from desk_ros.core.model import load_model, return_freed_heap\n'
+        'def rss():\n'
+        '    return int(open("/proc/self/statm").read().split()[1]) * '
+        '__import__("os").sysconf("SC_PAGE_SIZE")\n'
+        'before = rss()\n'
+        'model = load_model(sys.argv[1])\n'
+        'return_freed_heap()\n'
+        'print((rss() - before) / 1e6)\n'
+    )
+    done = subprocess.run(
+        [sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=300
+    )
+    if done.returncode != 0:
+        raise ModelError(
+            f'{path}: could not measure its memory in a fresh process: '
+            f'{done.stderr.strip()[-500:]}'
+        )
+    return float(done.stdout.split()[-1])
+
+
+def card_path(manifest_path: Path) -> Path:
+    """Return the model card beside a manifest: ``<name>.md``."""
+    return Path(manifest_path).with_suffix('.md')

@@ -1,0 +1,140 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Online recognition on unseen operators: feature choices and task decoding, by subject.
+
+For each held-out subject a classifier is trained on the other subjects'
+online rows and a :class:`~desk_ros.core.decoder.TaskModel` on their
+annotations; every reference-arm frame of the held-out trials is then
+classified in order, exactly as the recognizer would (causal windows,
+causal decoding), and scored per trial: frame accuracy, segmental edit
+score and F1@{10,25,50}, raw and decoded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable, Optional
+
+import numpy as np
+
+from desk_ros.core.decoder import decode, held_out_task_models
+from desk_ros.core.features import FeatureSpec, causal_features
+from desk_ros.core.model import class_probabilities
+from desk_ros.core.scoring import FrameScores, score
+from desk_ros.core.trial import SURGEMES, Trial
+from desk_ros.study.dataset import build, trigger_times
+from desk_ros.study.experiments import fit
+
+# 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
+STUDY_WINDOWS = (1.5, 3.0)
+METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')
+
+
+@dataclass
+class StudyResult:
+    """Pooled figures of one (features, classifier, decoding) choice over all held-out subjects."""
+
+    choice: str
+    weight: Optional[float]  # the decoder's exponent; None: the classifier's own labels
+    per_subject: dict[str, dict[str, float]] = field(default_factory=dict)  # subject -> metrics
+    totals: dict[str, float] = field(default_factory=dict)  # metric -> over all held-out trials
+
+    @property
+    def decoding(self) -> str:
+        """Return how the labels were made, as the report's tables say it."""
+        return 'raw' if self.weight is None else f'decoded (w={self.weight:g})'
+
+
+def run_study(
+    trials: list[Trial],
+    choices: dict,
+    classifier: str = 'extra_trees',
+    stride: int = 4,
+    weights: tuple = (1.0,),
+    seed: int = 0,
+    tick: Optional[Callable] = None,
+) -> list:
+    """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
+    subjects = sorted({t.subject for t in trials if t.segments})
+    tasks = {w: held_out_task_models(trials, len(SURGEMES), w) for w in weights}
+    results = []
+    for name, spec in choices.items():
+        scored = {None: []}
+        scored.update({w: [] for w in weights})
+        for subject in subjects:
+            train = [t for t in trials if t.subject != subject and t.segments]
+            test = [t for t in trials if t.subject == subject and t.segments]
+            model, _ = fit(classifier, build(train, 'online', spec, stride), seed)
+            for trial in test:
+                times = trigger_times(trial, spec)
+                proba = class_probabilities(
+                    model.predict_proba(causal_features(trial.arms, times, spec)),
+                    model.classes_,
+                    len(SURGEMES),
+                )
+                scored[None].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
+                for w, by_subject in tasks.items():
+                    decoded = decode(by_subject[subject], times, proba)
+                    scored[w].append((subject, score(times, decoded, trial.segments)))
+            if tick:
+                tick(f'{name} held out {subject}')
+        for weight, per_trial in scored.items():
+            results.append(_pool(name, weight, per_trial))
+    return results
+
+
+def _segmental(scores: FrameScores, metric: str) -> float:
+    """Return one of METRICS' segmental scores (edit score, F1@k) of one trial's labels."""
+    return scores.edit_score if metric == 'edit_score' else scores.f1[int(metric[len('f1@') :])]
+
+
+def _pool(choice: str, weight: Optional[float], per_trial: list) -> StudyResult:
+    """Frame accuracy pooled over frames; segmental scores averaged over trials."""
+
+    def totals(items: list) -> dict:
+        frames = np.array([s.frames_scored for s in items])
+        out = {
+            'frame_accuracy': 100
+            * float(
+                np.sum([s.frame_accuracy * n for s, n in zip(items, frames)])
+                / max(frames.sum(), 1)
+            )
+        }
+        out.update({m: float(np.mean([_segmental(s, m) for s in items])) for m in METRICS[1:]})
+        return out
+
+    result = StudyResult(choice, weight, totals=totals([s for _, s in per_trial]))
+    for subject in sorted({sub for sub, _ in per_trial}):
+        result.per_subject[subject] = totals([s for sub, s in per_trial if sub == subject])
+    return result
+
+
+def study_table(results: list) -> list:
+    """Markdown lines: one row per choice and decoding."""
+    lines = [
+        '| features | labels | frame accuracy % | edit score | F1@10 | F1@25 | F1@50 |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for r in results:
+        lines.append(
+            '| '
+            + ' | '.join([r.choice, r.decoding] + [f'{r.totals[m]:.1f}' for m in METRICS])
+            + ' |'
+        )
+    return lines
+
+
+def default_choices(base: FeatureSpec) -> dict:
+    """Return the online feature choices the report compares; ``base`` is the last of them.
+
+    Plain windows of :data:`STUDY_WINDOWS`, then ``base``'s main window with
+    its extra windows added one at a time, so each row shows what one more
+    window brings.
+    """
+    plain = replace(base, extra_windows=())
+    specs = [replace(plain, window_seconds=w) for w in STUDY_WINDOWS]
+    specs += [
+        replace(base, extra_windows=base.extra_windows[:k])
+        for k in range(len(base.extra_windows) + 1)
+    ]
+    return {spec.name: spec for spec in specs}

@@ -1,0 +1,392 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Segment events, the confidence gate and failure prediction on unseen operators.
+
+Built on a nested run (:mod:`desk_ros.study.selection`): for each held-out (outer) subject the
+setting its inner folds chose publishes probabilities from the fits without it. On those:
+
+- the **confidence gate**'s per-class thresholds are chosen on the inner folds (the fits
+  without the outer subject and one more, scored on that one), by coordinate ascent on the
+  pooled segment F1@50 among thresholds that keep the inner frame accuracy within
+  :data:`GATE_ACCURACY_MARGIN` points of the ungated labels; then scored once on the outer
+  subject, gated and ungated;
+- **segment events** come from a :class:`~desk_ros.core.segments.SegmentTracker` over the
+  published labels, as in the node, scored against the annotations (F1 at IoU 0.1/0.25/0.5,
+  start and end error, delay from the annotated end to the end event);
+- the **outcome model** learns from the annotated segments of the training subjects (its
+  alarm threshold from leave-one-subject-out among them) and gives every end event a
+  failure probability; it is scored per surgeme on the outer subject's annotated segments
+  (true boundaries) and on its matched end events (recognised boundaries, with the time the
+  event came), beside the baseline "a retry of the same surgeme follows".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+from sklearn.linear_model import LogisticRegression
+
+from desk_ros.core.scoring import (
+    RETRY_WITHIN,
+    SegmentTally,
+    Span,
+    auroc,
+    edit_score,
+    judged_attempts,
+    segment_tally,
+)
+from desk_ros.core.segments import (
+    LOOK_AHEAD_S,
+    OUTCOME_FEATURES,
+    OutcomeModel,
+    SegmentEvent,
+    SegmentTracker,
+    gated,
+    outcome_features,
+)
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Trial, label_at
+from desk_ros.study.selection import K, NestedResult, Setting, Tally, published_probabilities
+
+GATE_LEVELS = (0.0, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+GATE_ACCURACY_MARGIN = 1.0  # points of inner frame accuracy the gate may cost
+GATE_PASSES = 2
+CATCH_SECONDS = (0.5, 1.0, 2.0, 5.0)
+OUTCOME_C = 0.3  # inverse regularisation of the logistic failure model, fixed before any run
+
+
+@dataclass
+class OutcomeRecord:
+    """One attempt scored for failure: annotated, or an end event matched to one."""
+
+    subject: str
+    kind: int
+    failed: bool
+    probability: float  # the learned model's failure probability
+    retry: bool  # the baseline: the same surgeme follows within RETRY_WITHIN segments
+    delay: float = 0.0  # end event (learned) after the annotated end, s
+    retry_delay: float = float('inf')  # start of the recognised retry after the annotated end
+
+
+@dataclass
+class SubjectSegments:
+    """One outer subject: the gate chosen, labels and segment events scored with and without."""
+
+    subject: str
+    setting: Setting
+    thresholds: np.ndarray
+    frames: dict  # 'ungated' / 'gated' -> Tally
+    segments: dict  # 'ungated' / 'gated' -> SegmentTally
+    outcome_threshold: float
+
+
+@dataclass
+class SegmentStudy:
+    """Every outer subject's figures, and the outcome records pooled over them."""
+
+    subjects: list[str] = field(default_factory=list)  # SubjectSegments
+    annotated: list = field(default_factory=list)  # OutcomeRecord on annotated segments
+    events: list[SegmentEvent] = field(default_factory=list)  # OutcomeRecord on matched end events
+
+    def pooled_frames(self, gate: str) -> Tally:
+        return sum((s.frames[gate] for s in self.subjects), Tally())
+
+    def pooled_segments(self, gate: str) -> SegmentTally:
+        return sum((s.segments[gate] for s in self.subjects), SegmentTally())
+
+
+def frames_at(trial: Trial, times: np.ndarray) -> np.ndarray:
+    """Return each arm's newest frame at each of ``times`` (n, arms, 7), as the node holds them."""
+    out = np.empty((len(times), len(ARMS), 7))
+    for a, arm in enumerate(ARMS):
+        series = trial.arms[arm]
+        index = np.clip(np.searchsorted(series.time, times, side='right') - 1, 0, len(series) - 1)
+        out[:, a] = series.frame[index]
+    return out
+
+
+def attempts(trial: Trial) -> list:
+    """Return (segment, features, retried) of each annotated attempt with two frames or more.
+
+    The features are those the node computes: both arms' newest frames at each reference-arm
+    stamp inside the segment and in the LOOK_AHEAD_S after it.
+    """
+    ordered = trial.segments_in_order
+    stamps = trial.arms[REFERENCE_ARM].time
+    out = []
+    for i, seg in enumerate(ordered):
+        inside = stamps[(stamps >= seg.start) & (stamps <= seg.end)]
+        if len(inside) < 2:
+            continue
+        after = stamps[(stamps > inside[-1]) & (stamps <= inside[-1] + LOOK_AHEAD_S)]
+        features = outcome_features(
+            inside, frames_at(trial, inside), after, frames_at(trial, after)
+        )
+        retried = any(s.surgeme == seg.surgeme for s in ordered[i + 1 : i + 1 + RETRY_WITHIN])
+        out.append((seg, features, retried))
+    return out
+
+
+@dataclass(frozen=True)
+class OutcomeRows:
+    """Failure-model rows: features, surgeme and outcome of each annotated attempt."""
+
+    features: np.ndarray
+    kinds: np.ndarray
+    failed: np.ndarray
+    subjects: np.ndarray
+    retried: np.ndarray
+
+    def where(self, keep: np.ndarray) -> 'OutcomeRows':
+        return OutcomeRows(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
+
+
+def outcome_rows(trials: list[Trial]) -> OutcomeRows:
+    """Return the failure-model rows of every annotated attempt of ``trials``."""
+    rows = [
+        (features, seg.label, not seg.passed, t.subject, retried)
+        for t in trials
+        for seg, features, retried in attempts(t)
+    ]
+    if not rows:
+        empty = np.empty(0)
+        return OutcomeRows(np.empty((0, len(OUTCOME_FEATURES))), empty, empty, empty, empty)
+    columns = list(zip(*rows))
+    return OutcomeRows(
+        np.array(columns[0]),
+        np.array(columns[1], dtype=int),
+        np.array(columns[2], dtype=bool),
+        np.array(columns[3]),
+        np.array(columns[4], dtype=bool),
+    )
+
+
+def learn_outcome_model(rows: OutcomeRows, threshold: float = 0.5) -> OutcomeModel:
+    """Fit the logistic failure model."""
+    n = rows.features.shape[1]
+    mean, scale = np.zeros((K, n)), np.ones((K, n))
+    overall_mean = rows.features.mean(axis=0) if len(rows.features) else np.zeros(n)
+    overall_scale = rows.features.std(axis=0) if len(rows.features) else np.ones(n)
+    for k in range(K):
+        own = rows.features[rows.kinds == k]
+        mean[k] = own.mean(axis=0) if len(own) > 1 else overall_mean
+        scale[k] = own.std(axis=0) if len(own) > 1 else overall_scale
+    scale = np.maximum(scale, 1e-6)
+    if rows.failed.all() or not rows.failed.any():
+        rate = float(rows.failed.mean()) if len(rows.failed) else 0.0
+        logit = np.log(max(rate, 1e-3) / max(1 - rate, 1e-3))
+        failures = int(rows.failed.sum())
+        return OutcomeModel(
+            mean, scale, np.zeros(n), np.full(K, logit), threshold, failures, len(rows.failed)
+        )
+    standard = (rows.features - mean[rows.kinds]) / scale[rows.kinds]
+    design = np.hstack([standard, np.eye(K)[rows.kinds]])
+    fitted = LogisticRegression(
+        C=OUTCOME_C, class_weight='balanced', fit_intercept=False, max_iter=2000
+    ).fit(design, rows.failed)
+    coefficients = fitted.coef_[0]
+    return OutcomeModel(
+        mean,
+        scale,
+        coefficients[:n],
+        coefficients[n:],
+        threshold,
+        int(rows.failed.sum()),
+        len(rows.failed),
+    )
+
+
+def outcome_threshold(rows: OutcomeRows) -> float:
+    """Choose the alarm threshold: best F1 of leave-one-subject-out probabilities on ``rows``."""
+    subjects = sorted(set(rows.subjects))
+    if len(subjects) < 2 or not rows.failed.any():
+        return 0.5
+    probability = np.empty(len(rows.failed))
+    for s in subjects:
+        test = rows.subjects == s
+        model = learn_outcome_model(rows.where(~test))
+        probability[test] = [
+            model.probability(k, f) for k, f in zip(rows.kinds[test], rows.features[test])
+        ]
+    best, best_f1 = 0.5, -1.0
+    for threshold in np.unique(np.round(probability, 3)):
+        alarm = probability >= threshold
+        hits = np.sum(alarm & rows.failed)
+        f1 = 2 * hits / (alarm.sum() + rows.failed.sum())
+        if f1 > best_f1:
+            best, best_f1 = float(threshold), f1
+    return best
+
+
+def fitted_outcome_model(rows: OutcomeRows):
+    """Return the failure model of ``rows`` with its LOSO-chosen alarm threshold."""
+    return learn_outcome_model(rows, outcome_threshold(rows))
+
+
+def _events(stamps, labels, probabilities, frames, outcome) -> list:
+    """Every segment event of one trial's labels through a SegmentTracker, flushed at its end."""
+    tracker = SegmentTracker(SURGEMES, outcome)
+    events = []
+    for i, stamp in enumerate(stamps):
+        events += tracker.push(stamp, labels[i], probabilities[i], frames[i])
+    return events + tracker.flush(stamps[-1]) if len(stamps) else events
+
+
+def _ends(events: list[SegmentEvent]) -> list:
+    return [e for e in events if e.kind == 'end']
+
+
+def _spans(events: list[SegmentEvent]) -> list:
+    return [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in events]
+
+
+def _frame_tally(times, labels, trial) -> Tally:
+    truth = label_at(trial.segments, times)
+    scored = truth >= 0
+    return Tally(
+        int(scored.sum()),
+        int(np.sum(labels[scored] == truth[scored])),
+        [edit_score(truth[scored], labels[scored])],
+    )
+
+
+def _gate_score(published: dict, trials: dict, thresholds) -> tuple:
+    """Pooled (frame Tally, SegmentTally) of gated labels over the trials in ``published``."""
+    frames, segments = Tally(), SegmentTally()
+    for name, (times, probabilities) in published.items():
+        labels = gated(thresholds, probabilities)
+        frames += _frame_tally(times, labels, trials[name])
+        no_kinematics = np.broadcast_to(0.0, (len(times), len(ARMS), 7))
+        ends = _ends(_events(times, labels, probabilities, no_kinematics, None))
+        segments += segment_tally(_spans(ends), [e.stamp for e in ends], trials[name].segments)
+    return frames, segments
+
+
+def choose_gate(published: dict, trials: dict) -> np.ndarray:
+    """Choose per-class thresholds on ``published`` (training folds' trials) by coordinate ascent.
+
+    The objective is the pooled segment F1@50 among thresholds whose frame accuracy stays within
+    GATE_ACCURACY_MARGIN points of the ungated labels'; all zeros (no gate) is where it starts.
+    """
+    thresholds = np.zeros(K)
+    base_frames, base_segments = _gate_score(published, trials, thresholds)
+    floor = base_frames.accuracy - GATE_ACCURACY_MARGIN
+    best = base_segments.f1()
+    for _ in range(GATE_PASSES):
+        changed = False
+        for k in range(K):
+            for level in GATE_LEVELS:
+                if level == thresholds[k]:
+                    continue
+                trial_thresholds = thresholds.copy()
+                trial_thresholds[k] = level
+                frames, segments = _gate_score(published, trials, trial_thresholds)
+                if frames.accuracy >= floor and segments.f1() > best + 1e-9:
+                    thresholds, best, changed = trial_thresholds, segments.f1(), True
+        if not changed:
+            break
+    return thresholds
+
+
+def model_gate(
+    trials: list[Trial],
+    result: NestedResult,
+    setting: Setting,
+    subjects: list[str],
+    held_out: frozenset,
+) -> np.ndarray:
+    """Choose a written model's gate: leave-one-subject-out over ``subjects`` under ``setting``.
+
+    The model leaves out ``held_out`` (at most one subject, whose pair fits the nested run
+    has); the fold of subject ``u`` is the fit without ``held_out`` and ``u``.
+    """
+    published = {}
+    for u in subjects:
+        published.update(published_probabilities(trials, result, setting, held_out | {u}, u))
+    return choose_gate(published, {t.name: t for t in trials})
+
+
+def run_segment_study(
+    trials: list[Trial], result: NestedResult, tick: Optional[Callable[[str], None]] = None
+) -> SegmentStudy:
+    """Run the study of the module docstring on the outer folds of ``result``."""
+    trials = [t for t in trials if t.segments]
+    by_name = {t.name: t for t in trials}
+    rows = outcome_rows(trials)
+    study = SegmentStudy()
+    for fold in result.folds:
+        s, setting = fold.subject, fold.chosen
+        subjects = sorted({t.subject for t in trials} - {s})
+        inner = {}
+        for u in subjects:
+            inner.update(published_probabilities(trials, result, setting, frozenset([s, u]), u))
+        thresholds = choose_gate(inner, by_name)
+        outer = published_probabilities(trials, result, setting, frozenset([s]), s)
+        outcome = fitted_outcome_model(rows.where(rows.subjects != s))
+        frames = {'ungated': Tally(), 'gated': Tally()}
+        segments = {'ungated': SegmentTally(), 'gated': SegmentTally()}
+        for name, (times, probabilities) in outer.items():
+            trial = by_name[name]
+            arm_frames = frames_at(trial, times)
+            for gate, levels in (('ungated', np.zeros(K)), ('gated', thresholds)):
+                labels = gated(levels, probabilities)
+                frames[gate] += _frame_tally(times, labels, trial)
+                events = _events(times, labels, probabilities, arm_frames, outcome)
+                ends = _ends(events)
+                segments[gate] += segment_tally(
+                    _spans(ends), [e.stamp for e in ends], trial.segments
+                )
+                if gate == 'ungated':
+                    study.events += _event_records(s, events, trial)
+        mine = rows.where(rows.subjects == s)
+        study.annotated += [
+            OutcomeRecord(s, k, bool(f), outcome.probability(k, x), bool(r))
+            for x, k, f, r in zip(mine.features, mine.kinds, mine.failed, mine.retried)
+        ]
+        study.subjects.append(
+            SubjectSegments(s, setting, thresholds, frames, segments, outcome.threshold)
+        )
+        if tick:
+            tick(f'segments of {s}')
+    return study
+
+
+def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> list:
+    """Outcome records of the recognised segments matched to annotated attempts."""
+    return [
+        OutcomeRecord(
+            subject,
+            a.segment.label,
+            a.failed,
+            a.outcome.failure_probability,
+            bool(np.isfinite(a.retry_delay)),
+            a.outcome.stamp - a.segment.end,
+            a.retry_delay,
+        )
+        for a in judged_attempts(events, trial.segments)
+    ]
+
+
+def outcome_auroc(records: list, score: Callable) -> float:
+    """Return the AUROC of ``score(record)`` for failure over ``records`` (nan: one class)."""
+    return auroc([r.failed for r in records], [score(r) for r in records])
+
+
+def segment_metrics(study: SegmentStudy, label: str) -> dict:
+    """Return a model card's lines for the study: segment events and failure prediction."""
+    ungated, gated_ = study.pooled_segments('ungated'), study.pooled_segments('gated')
+    grasps = [r for r in study.events if r.kind == SURGEMES.index('S2')]
+    return {
+        'segment events, nested outer folds': (
+            f'F1@50 {ungated.f1():.1f} (confidence gate on: {gated_.f1():.1f}), '
+            f'F1@10 {ungated.f1(0.1):.1f}, end event {ungated.median(ungated.delays):.2f} s '
+            f'after the annotated end (median) ({label})'
+        ),
+        'failure prediction, nested outer folds': (
+            f'AUROC {outcome_auroc(study.annotated, lambda r: r.probability):.2f} on annotated '
+            f'attempts, {outcome_auroc(study.events, lambda r: r.probability):.2f} on recognised '
+            f'ones; grasps (S2) {outcome_auroc(grasps, lambda r: r.probability):.2f} (baseline '
+            f'"a retry follows" {outcome_auroc(grasps, lambda r: r.retry):.2f}) ({label})'
+        ),
+    }

@@ -1,0 +1,459 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Nested leave-one-subject-out: every tuned setting is chosen on the training subjects only.
+
+For each held-out (outer) subject, every setting of the grid (a feature choice, a classifier
+family or an ensemble of two, the decoder's exponent and its blend with the classifier) is
+scored by leave-one-subject-out among the other subjects (inner folds); the best is refit on
+all of them and scored once on the held-out subject. The pooled outer score is what a new
+operator can expect. Selection picks among the settings of the grid's deployable families
+(those the node can run within its budget); the other families are scored by the same
+procedure, for comparison. Beside the outer score the report shows the setting that scores
+best on the outer folds themselves: what choosing on the reporting folds gives, optimistic by
+construction.
+
+A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
+with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
+subject. Fits and decodings run through joblib (``n_jobs``, ``backend``: loky here, dask or
+ray where a lab has a cluster); every fit is seeded and single-threaded, so the result does
+not depend on how the work is scheduled.
+
+Calibration (angle centres, position centres and scales) comes from each fit's training
+trials, as a shipped model's does; every candidate is scored at the same frames (those with
+a full window of the grid's longest main window).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import itertools
+import time
+from typing import Callable, Literal, Optional
+
+from joblib import Parallel, delayed, parallel_config
+import numpy as np
+
+from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
+from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
+from desk_ros.core.model import class_probabilities
+from desk_ros.core.scoring import edit_score
+from desk_ros.core.trial import SURGEMES, Trial, label_at
+from desk_ros.study.augment import Augmentation, augmented
+from desk_ros.study.dataset import build, trigger_times
+from desk_ros.study.errors import StudyError
+from desk_ros.study.experiments import fit
+
+K = len(SURGEMES)
+# joblib backends: its own, or a cluster's registered by prepare_backend
+Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
+BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
+# the edit score a setting must reach on the inner folds to be chosen for its frame accuracy:
+# below it the published labels fragment (raw classifier labels score 45-60)
+EDIT_FLOOR = 85.0
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """What one fit needs: a named feature choice and a classifier family."""
+
+    features: str
+    family: str
+
+    @property
+    def name(self) -> str:
+        return f'{self.family}, {self.features}'
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the grid: the mean probabilities of ``members``, decoded and blended.
+
+    ``blend`` is the share of the decoded probabilities in the published ones (0: the
+    classifier alone, 1: the decoder alone); ``weight`` the decoder's exponent on the
+    classifier's probabilities; ``duration_scale`` the share of its annotated mean the decoder
+    expects a surgeme to last.
+    """
+
+    members: tuple[Candidate, ...]
+    weight: float
+    blend: float
+    duration_scale: float = 1.0
+
+    @property
+    def family(self) -> str:
+        """The members' classifier families, as a model's manifest names them."""
+        return ' + '.join(m.family for m in self.members)
+
+    @property
+    def name(self) -> str:
+        return (
+            f'{self.family}, {self.members[0].features}, w={self.weight:g}, '
+            f'durations x{self.duration_scale:g}, blend={self.blend:g}'
+        )
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The settings nested selection chooses among."""
+
+    features: dict  # name -> FeatureSpec keyword arguments without calibration
+    families: tuple[str, ...]
+    ensembles: bool = True  # also the mean of every two families on the same features
+    weights: tuple[float, ...] = (0.5, 1.0, 2.0)
+    blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    duration_scales: tuple[float, ...] = (1.0,)
+    augmentation: Optional[Augmentation] = None  # added to every fit's training trials
+    # the families a model may be written with (the node's budget); the others are compared
+    deployable: Optional[tuple[str, ...]] = None
+
+    def __post_init__(self):
+        if 0.0 not in self.blends:
+            raise ValueError('the blends must include 0 (the classifier alone): the raw figures')
+
+    def candidates(self) -> list[Candidate]:
+        return [Candidate(f, c) for f in self.features for c in self.families]
+
+    def member_sets(self) -> list[tuple[Candidate, ...]]:
+        sets = [(c,) for c in self.candidates()]
+        if self.ensembles:
+            for f in self.features:
+                sets += [
+                    (Candidate(f, a), Candidate(f, b))
+                    for a, b in itertools.combinations(self.families, 2)
+                ]
+        return sets
+
+    def settings(self) -> list[Setting]:
+        return [
+            Setting(members, w, b, d)
+            for members in self.member_sets()
+            for w in self.weights
+            for d in self.duration_scales
+            for b in self.blends
+        ]
+
+    def jobs(self, subjects: list[str]) -> tuple[list, list]:
+        """Return the fits (held out, candidate) and the scorings (held out, side, members).
+
+        Every subject and every pair of subjects is held out once; a side is a held-out
+        subject, scored by the fit without it (and without the other one of a pair).
+        """
+        held_outs = [frozenset([s]) for s in subjects] + [
+            frozenset(p) for p in itertools.combinations(subjects, 2)
+        ]
+        fits = [(h, c) for c in self.candidates() for h in held_outs]
+        sides = [(h, s) for h in held_outs for s in sorted(h)]
+        return fits, [(h, s, m) for m in self.member_sets() for h, s in sides]
+
+    def steps(self, subjects: list[str]) -> int:
+        """How many jobs :func:`nested_loso` runs for ``subjects`` (for progress)."""
+        fits, scorings = self.jobs(subjects)
+        return len(fits) + len(scorings)
+
+    def deployable_settings(self) -> list[Setting]:
+        """Return the settings of deployable families only: what selection picks among."""
+        allowed = set(self.deployable or self.families)
+        return [s for s in self.settings() if all(m.family in allowed for m in s.members)]
+
+    def lead_seconds(self) -> float:
+        return max(f.get('window_seconds') or 0.0 for f in self.features.values())
+
+
+@dataclass
+class Tally:
+    """Frame accuracy pooled over frames and edit score averaged over trials."""
+
+    frames: int = 0
+    correct: int = 0
+    edits: list = field(default_factory=list)
+
+    def __add__(self, other: 'Tally') -> 'Tally':
+        return Tally(
+            self.frames + other.frames, self.correct + other.correct, [*self.edits, *other.edits]
+        )
+
+    @property
+    def accuracy(self) -> float:
+        return 100.0 * self.correct / max(self.frames, 1)
+
+    @property
+    def edit(self) -> float:
+        return float(np.mean(self.edits)) if self.edits else float('nan')
+
+
+@dataclass
+class OuterFold:
+    """One held-out subject: the setting its inner folds chose and what it scored."""
+
+    subject: str
+    chosen: Setting
+    inner: Tally  # the chosen setting on the inner folds
+    decoded: Tally  # the chosen setting on the held-out subject
+    raw: Tally  # the chosen members without the decoder (blend 0) on the held-out subject
+
+
+@dataclass
+class NestedResult:
+    """Outer folds of nested selection, the reporting-fold choice beside them, and timings."""
+
+    folds: list[OuterFold]
+    optimistic: Setting  # the setting best on the outer folds themselves
+    optimistic_tally: Tally
+    per_setting: dict  # Setting -> Tally pooled over the outer folds (what a fixed choice gives)
+    fit_seconds: dict  # family -> seconds of fitting and predicting, summed over fits
+    seconds: float
+    tallies: dict = field(default_factory=dict)  # (held out, scored subject, Setting) -> Tally
+    # (held out, Candidate) -> {trial name: class probabilities at its scored frames}
+    predictions: dict = field(default_factory=dict)
+    lead: float = 0.0  # the grid's longest main window: the scored frames have it
+
+    def pooled(self, kind: Literal['decoded', 'raw'] = 'decoded') -> Tally:
+        return sum((getattr(fold, kind) for fold in self.folds), Tally())
+
+
+def prepare_backend(name: Backend) -> None:
+    """Make a cluster backend ready for joblib; its own (loky, threading, ...) need nothing.
+
+    ``dask`` uses the running distributed client, else starts one (``DASK_SCHEDULER_ADDRESS``
+    names a cluster's scheduler, without it a local cluster); ``ray`` registers Ray's backend.
+    """
+    if name == 'dask':
+        from distributed import Client, get_client
+
+        try:
+            get_client()
+        except ValueError:
+            Client()
+    elif name == 'ray':
+        from ray.util.joblib import register_ray
+
+        register_ray()
+
+
+def scored_times(trial: Trial, lead: float) -> np.ndarray:
+    """Return the frames every candidate is scored at: ``lead`` seconds of both arms before."""
+    return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
+
+
+def _fit_predict(
+    trials: list[Trial],
+    held_out: frozenset,
+    features: dict,
+    family: str,
+    lead: float,
+    stride: int,
+    seed: int,
+    augmentation: Optional[Augmentation],
+) -> tuple[dict, float]:
+    """Train on the trials outside ``held_out``; return held-out trials' probabilities."""
+    started = time.monotonic()
+    train = [t for t in trials if t.subject not in held_out]
+    spec = FeatureSpec(**features, **domain_calibration(train))
+    if augmentation is not None:
+        train = augmented(train, augmentation, seed)
+    model, _ = fit(family, build(train, 'online', spec, stride), seed, n_jobs=1)
+    probabilities = {}
+    for trial in trials:
+        if trial.subject in held_out:
+            times = scored_times(trial, lead)
+            raw = model.predict_proba(causal_features(trial.arms, times, spec))
+            probabilities[trial.name] = class_probabilities(raw, model.classes_, K)
+    return probabilities, time.monotonic() - started
+
+
+def _score_side(
+    trials: list[Trial],
+    held_out: frozenset,
+    side: str,
+    member_probabilities: list,
+    weights: tuple,
+    duration_scales: tuple,
+    blends: tuple,
+    lead: float,
+) -> dict:
+    """Tally every (weight, duration scale, blend) on ``side``'s trials.
+
+    The task model learns from the trials outside ``held_out``.
+    """
+    train = [t for t in trials if t.subject not in held_out]
+    tasks = {
+        (w, d): learn_task_model(train, K, w, duration_scale=d)
+        for w, d in itertools.product(weights, duration_scales)
+    }
+    tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
+    for trial in (t for t in trials if t.subject == side):
+        times = scored_times(trial, lead)
+        raw = _member_mean(member_probabilities, trial.name)
+        truth = label_at(trial.segments, times)
+        scored = truth >= 0
+        for (w, d), task in tasks.items():
+            decoded = decoded_probabilities(task, times, raw)
+            for b in blends:
+                predicted = blend(decoded, raw, b).argmax(axis=1)[scored]
+                tallies[w, d, b] += Tally(
+                    int(scored.sum()),
+                    int(np.sum(predicted == truth[scored])),
+                    [edit_score(truth[scored], predicted)],
+                )
+    return tallies
+
+
+def _member_mean(member_probabilities: list, name: str) -> np.ndarray:
+    """Return the mean of the members' probabilities of trial ``name``, rows summing to 1."""
+    raw = np.mean([p[name] for p in member_probabilities], axis=0)
+    return raw / raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
+
+
+def published_probabilities(
+    trials: list[Trial], result: 'NestedResult', setting: Setting, held_out: frozenset, side: str
+) -> dict:
+    """Map each trial of ``side`` to (frame stamps, published probabilities) under ``setting``.
+
+    The classifiers are the nested run's fits without ``held_out``, the task model is learned
+    from the trials outside it: what a model trained without ``held_out`` publishes.
+    """
+    train = [t for t in trials if t.subject not in held_out and t.segments]
+    task = learn_task_model(
+        train, K, setting.weight, blend=setting.blend, duration_scale=setting.duration_scale
+    )
+    members = [result.predictions[held_out, c] for c in setting.members]
+    out = {}
+    for trial in (t for t in trials if t.subject == side and t.segments):
+        times = scored_times(trial, result.lead)
+        out[trial.name] = (
+            times,
+            decoded_probabilities(task, times, _member_mean(members, trial.name)),
+        )
+    return out
+
+
+def nested_loso(
+    trials: list[Trial],
+    grid: Grid,
+    stride: int = 4,
+    seed: int = 0,
+    n_jobs: int = 1,
+    backend: Backend = 'loky',
+    tick: Optional[Callable[[str], None]] = None,
+) -> NestedResult:
+    """Run nested leave-one-subject-out selection over ``grid`` (see the module docstring)."""
+    started = time.monotonic()
+    trials = [t for t in trials if t.segments]
+    subjects = sorted({t.subject for t in trials})
+    if len(subjects) < 3:
+        raise StudyError(
+            f'nested leave-one-subject-out needs annotated trials of three or more subjects; '
+            f'found {len(subjects)}'
+        )
+    lead = grid.lead_seconds()
+    fits, scored = grid.jobs(subjects)
+    predictions, fit_seconds, tallies = {}, dict.fromkeys(grid.families, 0.0), {}
+    prepare_backend(backend)
+    with parallel_config(backend=backend, n_jobs=n_jobs):
+        parallel = Parallel(return_as='generator')
+        jobs = (
+            delayed(_fit_predict)(
+                trials,
+                h,
+                grid.features[c.features],
+                c.family,
+                lead,
+                stride,
+                seed,
+                grid.augmentation,
+            )
+            for h, c in fits
+        )
+        for (h, c), (probabilities, seconds) in zip(fits, parallel(jobs)):
+            predictions[h, c] = probabilities
+            fit_seconds[c.family] += seconds
+            if tick:
+                tick(f'fit {c.name} without {"+".join(sorted(h))}')
+        jobs = (
+            delayed(_score_side)(
+                trials,
+                h,
+                s,
+                [predictions[h, c] for c in m],
+                grid.weights,
+                grid.duration_scales,
+                grid.blends,
+                lead,
+            )
+            for h, s, m in scored
+        )
+        for (h, s, m), side_tallies in zip(scored, parallel(jobs)):
+            for (w, d, b), tally in side_tallies.items():
+                tallies[h, s, Setting(m, w, b, d)] = tally
+            if tick:
+                tick(f'decode {s} without {"+".join(sorted(h))}')
+    per_setting = loso(tallies, grid.settings(), subjects, frozenset())
+    settings = grid.deployable_settings()
+    optimistic = max(settings, key=lambda s: preference(per_setting[s]))
+    return NestedResult(
+        choose(tallies, settings, subjects),
+        optimistic,
+        per_setting[optimistic],
+        per_setting,
+        fit_seconds,
+        time.monotonic() - started,
+        tallies,
+        predictions,
+        lead,
+    )
+
+
+def preference(tally: Tally) -> tuple:
+    """Rank a setting: frame accuracy if its edit score reaches EDIT_FLOOR, else edit score."""
+    meets = tally.edit >= EDIT_FLOOR
+    return (meets, tally.accuracy if meets else tally.edit)
+
+
+def choose(tallies: dict, settings: list, subjects: list[str]) -> list[OuterFold]:
+    """For each outer subject, the setting its inner folds score best, scored on it."""
+    folds = []
+    for outer in subjects:
+        inner = loso(tallies, settings, subjects, frozenset([outer]))
+        chosen = max(settings, key=lambda s: preference(inner[s]))  # first of equals: grid order
+        alone = frozenset([outer])
+        folds.append(
+            OuterFold(
+                outer,
+                chosen,
+                inner[chosen],
+                tallies[alone, outer, chosen],
+                tallies[alone, outer, replace(chosen, blend=0.0)],
+            )
+        )
+    return folds
+
+
+def model_setting(
+    result: NestedResult, grid: Grid, subjects: list[str], held_out: frozenset
+) -> Setting:
+    """Choose a written model's setting: leave-one-subject-out among its training subjects.
+
+    The model is trained on ``subjects`` outside ``held_out`` (at most one subject, whose pair
+    fits the nested run has); the setting is ranked as inner folds rank them.
+    """
+    if len(held_out) > 1:
+        raise ValueError(
+            f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
+        )
+    settings = grid.deployable_settings()
+    pooled = loso(result.tallies, settings, subjects, held_out)
+    return max(settings, key=lambda s: preference(pooled[s]))
+
+
+def loso(tallies: dict, settings: list, subjects: list[str], held_out: frozenset) -> dict:
+    """Pool each setting's leave-one-subject-out folds over the subjects outside ``held_out``.
+
+    The fold of subject ``u`` is the fit without ``held_out`` and ``u``, scored on ``u``.
+    """
+    return {
+        setting: sum(
+            (tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out),
+            Tally(),
+        )
+        for setting in settings
+    }

@@ -1,0 +1,236 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The fault suite: the installed node under hostile input, on a real DDS graph.
+
+Every case ends in a correct label, a silence with its reason, or a counted
+rejection, never a wrong label under an OK status. The table in the README
+("Faults and what the node does") is this module's list.
+"""
+
+import os
+import subprocess
+
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph import Graph
+from sensor_msgs.msg import JointState
+
+from desk_ros.ros.live import recognizer_executable
+
+pytestmark = pytest.mark.runtime
+RATE = Graph.RATE
+OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
+
+
+def start(graph, **parameters):
+    """Start a recognizer that reports every 0.2 s unless told otherwise."""
+    return graph.start_recognizer(**{'diagnostics_period': 0.2, **parameters})
+
+
+def warmed(graph, node, start_s=100.0):
+    """Bring a node to labelling a clean stream; return the next stamp."""
+    end = graph.fill(node, start_s, node.core.spec.window_seconds + 0.5)
+    assert graph.spin_until(lambda: graph.stamped)
+    return end
+
+
+def missing_total(node):
+    return sum(v for k, v in node.core.counts.items() if k.startswith('missing_'))
+
+
+def test_both_grippers_silent_while_poses_arrive_stops_the_labels_with_an_error(graph):
+    node = start(graph, staleness_limit=0.3)
+    t = warmed(graph, node)
+    labelled = len(graph.stamped)
+    t = graph.fill(node, t, 1.5, gripper=None)  # poses only, for 1.5 s of stamps
+    graph.spin_until(lambda: False, 0.1)
+    stamps = [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in graph.stamped[labelled:]]
+    assert len(stamps) <= 0.3 * RATE + 1  # labels stop once the limit has passed
+    assert graph.spin_until(
+        lambda: graph.diagnostics[-1].status[0].level == ERROR
+        and 'gripper is silent' in graph.diagnostics[-1].status[0].message,
+        3.0,
+    )
+    graph.fill(node, t, 0.5)  # grippers back: labels back, at once
+    assert graph.spin_until(
+        lambda: graph.diagnostics[-1].status[0].message.startswith('classifying'), 3.0
+    )
+
+
+def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(graph):
+    node = start(graph)
+    t = warmed(graph, node)
+    missing = missing_total(node)
+    for arm in ('left', 'right'):
+        graph.send(arm, 0.0, core=node.core)
+    labelled = len(graph.stamped)
+    graph.fill(node, t, 0.5)
+    assert len(graph.stamped) >= labelled + 0.5 * RATE - 1  # labelling never paused
+    counts = node.core.counts
+    assert sum(v for k, v in counts.items() if k.startswith('rejected_unset_stamp')) == 4
+    assert counts['resets'] == 0 and missing_total(node) == missing
+    assert graph.spin_until(lambda: 'unset_stamp' in graph.diagnostics[-1].status[0].message, 3.0)
+    # clears next period
+    assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == OK, 3.0)
+
+
+def test_a_single_message_an_hour_ahead_is_an_outlier_and_the_counters_stay_true(graph):
+    node = start(graph)
+    t = warmed(graph, node)
+    for arm in ('left', 'right'):
+        graph.send(arm, t + 3600.0, core=node.core)
+    graph.fill(node, t, 0.5)
+    counts = node.core.counts
+    assert sum(v for k, v in counts.items() if k.startswith('rejected_stamp_outlier')) == 4
+    assert counts['resets'] == 0 and counts['time_jumps'] == 0 and missing_total(node) == 0
+
+
+def test_every_input_stepping_forward_by_hours_is_one_counted_jump_then_labels_resume(graph):
+    node = start(graph)
+    t = warmed(graph, node)
+    t = graph.fill(node, t + 3 * 3600.0, node.core.spec.window_seconds + 1.0)
+    assert node.core.counts['time_jumps'] == 1 and missing_total(node) == 0
+    assert graph.spin_until(lambda: graph.stamped[-1].stamp.sec > 3 * 3600)
+
+
+@pytest.mark.parametrize(
+    'reading, why',
+    [
+        (1e9, 'out_of_range'),
+        (-1e9, 'out_of_range'),
+        (float('inf'), 'nonfinite'),
+        (float('nan'), 'nonfinite'),
+    ],
+)
+def test_absurd_gripper_readings_are_rejected_and_counted_not_clipped(graph, reading, why):
+    node = start(graph)
+    t = warmed(graph, node)
+    opening = node.core.opening['left']
+    graph.send('left', t, gripper=(reading,), core=node.core)
+    assert (
+        node.core.counts[f'rejected_{why}_left_gripper'] == 1
+        and node.core.opening['left'] == opening
+    )
+    assert graph.spin_until(
+        lambda: f'{why}_left_gripper: 1' in graph.diagnostics[-1].status[0].message, 3.0
+    )
+
+
+@pytest.mark.parametrize(
+    'position, why',
+    [
+        ((1e6, 0.0, 0.0), 'implausible_position'),
+        ((300.0, 20.0, 100.0), 'implausible_position'),  # millimetres
+        ((float('inf'), 0.0, 0.0), 'nonfinite'),
+    ],
+)
+def test_absurd_positions_are_rejected_and_counted(graph, position, why):
+    node = start(graph)
+    t = warmed(graph, node)
+    labelled = len(graph.stamped)
+    graph.send('left', t, position=position, core=node.core)
+    assert node.core.counts[f'rejected_{why}_left_pose'] == 1
+    graph.spin_until(lambda: False, 0.1)
+    assert len(graph.stamped) == labelled  # no label from a refused pose
+
+
+def test_poses_in_another_frame_are_labelled_under_a_warning_that_names_the_channel(graph):
+    node = start(graph)
+    t = warmed(graph, node, 100.0)
+    graph.fill(node, t, 1.0, position=(1.3, 0.0, 0.1))  # a metre off the training workspace in x
+    assert graph.spin_until(
+        lambda: 'unlike the training data: left_x' in graph.diagnostics[-1].status[0].message
+        and graph.diagnostics[-1].status[0].level == WARN,
+        3.0,
+    )
+
+
+def test_a_burst_beyond_the_queue_is_counted_lost_exactly_and_called_overload(graph):
+    node = start(graph, input_depth=5, diagnostics_period=0.5)
+    t = warmed(graph, node)
+    burst = 80  # 4 s of stamps, 16 queues' worth
+    received = dict(node.core.counts)
+    for i in range(burst):
+        for arm in ('left', 'right'):
+            graph.send(arm, t + i / RATE)  # as fast as the probe can publish
+    graph.spin_until(lambda: False, 1.0)
+    for arm in ('left', 'right'):
+        for kind in ('pose', 'gripper'):
+            got = node.core.counts[f'received_{arm}_{kind}'] - received.get(
+                f'received_{arm}_{kind}', 0
+            )
+            lost = node.core.counts[f'lost_{arm}_{kind}']
+            assert got < burst and lost == burst - got, (arm, kind, got, lost)
+            # the gap rule did not give up
+            assert node.core.counts[f'missing_{arm}_{kind}'] >= 0.9 * lost
+    assert any('overloaded' in d.status[0].message for d in graph.diagnostics)
+
+
+def test_a_second_publisher_coming_and_going_counts_no_loss_that_did_not_happen(graph):
+    node = start(graph)
+    t = warmed(graph, node)  # one publisher per topic: its sequence numbers count losses
+    intruder = graph.add(Node('intruder', context=graph.context))
+    extra = intruder.create_publisher(JointState, '/desk/left/gripper', qos_profile_sensor_data)
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 2, 5.0)
+    t = graph.fill(node, t, 2.0)  # the probe goes on alone while the intruder is matched
+    intruder.destroy_publisher(extra)
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 1, 5.0)
+    graph.fill(node, t, 0.5)
+    assert node.core.counts['lost_left_gripper'] == 0
+
+
+def test_settable_parameters_take_effect_and_the_others_refuse_with_a_reason(graph):
+    node = start(graph)
+    results = node.set_parameters(
+        [Parameter('staleness_limit', value=2.0), Parameter('gripper_open', value=2.0)]
+    )
+    assert all(r.successful for r in results)
+    assert node.core.staleness_limit_s == 2.0 and node.core.gripper_range == (0.0, 2.0)
+    refused = {
+        'model': Parameter('model', value='/tmp/other.json'),
+        'window_seconds': Parameter('window_seconds', value=1.0),
+        'left_pose_topic': Parameter('left_pose_topic', value='/elsewhere'),
+        'staleness_limit': Parameter('staleness_limit', value=-1.0),
+        'gripper_closed': Parameter('gripper_closed', value=2.0),  # would equal gripper_open
+    }
+    for name, parameter in refused.items():
+        result = node.set_parameters([parameter])[0]
+        assert not result.successful and result.reason, name
+    assert node.core.staleness_limit_s == 2.0 and node.core.gripper_range == (0.0, 2.0)
+
+
+def run_installed(*args):
+    return subprocess.run(
+        [str(recognizer_executable()), *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, ROS_DOMAIN_ID='198'),
+    )
+
+
+def test_help_prints_usage_with_every_parameter_and_starts_nothing():
+    done = run_installed('--help')
+    assert done.returncode == 0 and 'usage: ros2 run desk_ros recognizer' in done.stdout
+    assert all(
+        name in done.stdout
+        for name in ('staleness_limit', 'gripper_open', 'input_depth', 'read-only')
+    )
+
+
+@pytest.mark.parametrize(
+    'parameter',
+    [
+        'staleness_limit:=abc',
+        'staleness_limit:=99.0',
+        'input_depth:=0',
+        'trigger:=sometimes',
+        'left_pose_topic:=not a topic',
+    ],
+)
+def test_bad_parameters_at_start_exit_2_with_a_message_not_a_traceback(parameter):
+    done = run_installed('--ros-args', '-p', parameter)
+    assert done.returncode == 2, done.stderr
+    assert 'Traceback' not in done.stderr and 'recognizer: ' in done.stderr

@@ -1,0 +1,128 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Replay evaluation: the sample bag through the core offline and through the node live."""
+
+from conftest import SAMPLE_BAG
+import pytest
+
+from desk_ros.errors import DeskError
+from desk_ros.evaluate import evaluate_bag
+from desk_ros.evaluate import main as evaluate_main
+from desk_ros.io.bag import read_bag
+
+SAMPLE = SAMPLE_BAG
+
+
+@pytest.fixture(scope='module')
+def live_evaluation(synthetic_model):
+    return evaluate_bag(SAMPLE, synthetic_model, 'both', speed=2.0)
+
+
+def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluation):
+    live = live_evaluation.live
+    assert live.result.returncode == 0  # the node shut down cleanly on Ctrl-C
+    assert live.scores.frames_scored > 500
+    # SYNTHETIC data; measured 0.933 decoded (0.921 raw)
+    assert live.scores.frame_accuracy >= 0.85
+    assert live.scores.edit_score >= 80  # measured 100 decoded
+    assert all(v == 0 for v in live.dropped.values())
+    assert live.result.unmatched_labels == 0
+    assert live.latency_ms['p99'] < 100
+
+
+def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(live_evaluation):
+    agreement = live_evaluation.agreement
+    assert agreement.compared >= 0.99 * len(live_evaluation.live.result.stamps)
+    assert agreement.share >= 0.99
+    assert agreement.explained, (
+        f'{agreement.compared - agreement.agreeing} disagreements with no late input'
+    )
+    offline, live = live_evaluation.offline, live_evaluation.live
+    assert abs(offline.scores.frame_accuracy - live.scores.frame_accuracy) <= 0.01
+    # the sample bag has no gaps
+    assert live.missing == offline.missing == {}
+
+
+def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(
+    real_trial, synthetic_model, tmp_path
+):
+    from desk_ros.core.gaps import count_gaps
+    from desk_ros.io.bag import write_bag
+
+    trial = real_trial
+    write_bag(trial, tmp_path / 'real')
+    evaluation = evaluate_bag(tmp_path / 'real', synthetic_model, 'offline')
+    assert evaluation.live is None and evaluation.agreement is None
+    missing = evaluation.offline.missing
+    expected = {
+        f'{arm}/{kind}': count_gaps(trial.arms[arm].time)[1]
+        for arm in ('left', 'right')
+        for kind in ('pose', 'gripper')
+    }
+    assert missing == expected and min(expected.values()) > 0
+
+
+def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp_path, capsys):
+    assert (
+        evaluate_main(
+            [
+                str(SAMPLE),
+                '--model',
+                str(synthetic_model),
+                '--mode',
+                'offline',
+                '--out',
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    text = (tmp_path / 'evaluation.md').read_text()
+    assert 'synthetic_yumi_S1_T1 offline' in text and 'real time' in text
+    assert (tmp_path / 'confusion_offline.png').stat().st_size > 1000
+    assert (tmp_path / 'evaluation.json').is_file()
+
+
+def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_model):
+    from desk_ros.io.bag import write_bag
+
+    write_bag(taurus.trials[0], tmp_path / 'taurus')
+    assert read_bag(tmp_path / 'taurus').segments == []
+    with pytest.raises(DeskError, match='no /desk/annotations'):
+        evaluate_bag(tmp_path / 'taurus', synthetic_model, 'offline')
+
+
+@pytest.fixture(scope='module')
+def real_replay(yumi, tmp_path_factory):
+    """Replay a real YuMi trial with failed attempts through the shipped model, both modes."""
+    from desk_ros.core.model import default_model_path
+    from desk_ros.io.bag import write_bag
+
+    trial = next(t for t in yumi.trials if sum(not s.passed for s in t.segments) >= 3)
+    path = tmp_path_factory.mktemp('real') / 'bag'
+    write_bag(trial, path)
+    return evaluate_bag(path, default_model_path(), 'both', speed=4.0)
+
+
+@pytest.mark.parametrize('bag', ['sample', 'real'])
+def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
+    bag, real_replay, tmp_path_factory
+):
+    from desk_ros.core.model import default_model_path
+
+    result = (
+        real_replay if bag == 'real' else evaluate_bag(SAMPLE, default_model_path(), 'both', 4.0)
+    )
+    offline, live = result.offline.frames.events, result.live.result.events
+    kinds = {e.kind for e in live}
+    assert kinds == {'start', 'end', 'outcome'}
+    total, same = result.event_agreement.offline, result.event_agreement.identical
+    assert total == len(offline) > 20
+    # the node labelled every frame the offline replay did, alike: its events are the same
+    labelled_alike = (
+        result.agreement.agreeing == result.agreement.compared == len(result.offline.frames.stamps)
+    )
+    assert same == total or not labelled_alike
+    assert same >= 0.95 * total
+    assert result.live.segments.f1() == pytest.approx(result.offline.segments.f1(), abs=5.0)
+    assert result.offline.segments.f1(0.1) > 50  # real: measured 79 (ungated, nested study)

@@ -1,0 +1,95 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Nested selection chooses on training subjects only; its result does not depend on scheduling.
+
+On small synthetic recordings (three subjects, two trials each) with a small grid; the real
+figures are in the training report.
+"""
+
+from dataclasses import replace
+
+import pytest
+
+from desk_ros.core.trial import SURGEMES
+from desk_ros.io import synthetic
+from desk_ros.io.readers import load_folder
+from desk_ros.study.selection import Grid, choose, model_setting, nested_loso
+
+SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
+GRID = Grid(
+    {'small': SMALL, 'small+4s': {**SMALL, 'extra_windows': ((4.0, 2),)}},
+    ('extra_trees', 'rf'),
+    weights=(1.0,),
+    blends=(0.0, 0.5, 1.0),
+)
+
+
+@pytest.fixture(scope='module')
+def trials(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('nested') / 'yumi'
+    synthetic.generate(folder, 'yumi', subjects=3, trials=2, seed=3)
+    return [t for t in load_folder(folder).trials if t.segments]
+
+
+@pytest.fixture(scope='module')
+def serial(trials):
+    return nested_loso(trials, GRID, stride=8)
+
+
+def test_a_parallel_run_gives_exactly_the_serial_result(trials, serial):
+    parallel = nested_loso(trials, GRID, stride=8, n_jobs=2, backend='loky')
+    assert parallel.tallies == serial.tallies
+    assert [f.chosen for f in parallel.folds] == [f.chosen for f in serial.folds]
+
+
+def test_every_subject_is_held_out_once_and_its_raw_figure_is_the_chosen_classifier_alone(serial):
+    assert [f.subject for f in serial.folds] == ['S1', 'S2', 'S3']
+    for fold in serial.folds:
+        alone = frozenset([fold.subject])
+        classifier_alone = replace(fold.chosen, blend=0.0)
+        assert fold.decoded == serial.tallies[alone, fold.subject, fold.chosen]
+        assert fold.raw == serial.tallies[alone, fold.subject, classifier_alone]
+        assert fold.decoded.frames > 500
+    assert serial.pooled().frames == sum(f.decoded.frames for f in serial.folds)
+    assert set(serial.fit_seconds) == {'extra_trees', 'rf'}
+
+
+@pytest.fixture(scope='module')
+def relabelled(trials):
+    """Run the same grid with every segment of S1 given another surgeme."""
+    wrong = {s: SURGEMES[(i + 3) % len(SURGEMES)] for i, s in enumerate(SURGEMES)}
+    changed = [
+        t
+        if t.subject != 'S1'
+        else replace(t, segments=[replace(s, surgeme=wrong[s.surgeme]) for s in t.segments])
+        for t in trials
+    ]
+    return nested_loso(changed, GRID, stride=8)
+
+
+def test_the_held_out_subjects_annotations_never_reach_its_choice(serial, relabelled):
+    before, after = serial.folds[0], relabelled.folds[0]
+    assert before.subject == after.subject == 'S1'
+    assert after.chosen == before.chosen and after.inner == before.inner
+    assert after.decoded.accuracy < before.decoded.accuracy - 20
+
+
+def test_fewer_than_three_subjects_are_refused_with_the_count(trials):
+    with pytest.raises(ValueError, match='three or more subjects; found 2'):
+        nested_loso([t for t in trials if t.subject != 'S3'], GRID)
+
+
+def test_only_deployable_families_are_chosen_while_the_others_are_still_scored(serial):
+    grid = replace(GRID, deployable=('rf',))
+    folds = choose(serial.tallies, grid.deployable_settings(), ['S1', 'S2', 'S3'])
+    assert all(m.family == 'rf' for f in folds for m in f.chosen.members)
+    assert any(m.family == 'extra_trees' for s in serial.per_setting for m in s.members)
+
+
+def test_a_written_models_setting_is_chosen_without_the_subject_it_leaves_out(serial, relabelled):
+    subjects = ['S1', 'S2', 'S3']
+    chosen = model_setting(serial, GRID, subjects, frozenset({'S1'}))
+    assert chosen in GRID.deployable_settings()
+    assert model_setting(relabelled, GRID, subjects, frozenset({'S1'})) == chosen
+    with pytest.raises(ValueError, match='can leave out one subject, not 2'):
+        model_setting(serial, GRID, subjects, frozenset({'S2', 'S3'}))

@@ -1,0 +1,194 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""A smaller run of the study's experiments on the real YuMi files, with floors."""
+
+import argparse
+from pathlib import Path
+import subprocess
+import sys
+
+from ament_index_python.packages import get_package_prefix
+from conftest import TEAM_RUN
+import numpy as np
+import pytest
+
+from desk_ros.core.decoder import held_out_task_models
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.model import load_model
+from desk_ros.core.trial import SURGEMES
+from desk_ros.io import synthetic
+from desk_ros.io.readers import load_folder
+from desk_ros.study.dataset import build
+from desk_ros.study.experiments import (
+    leave_one_subject_out,
+    random_splits,
+    summarise,
+    transfer_sweep,
+)
+from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, extra_windows, main
+
+
+@pytest.fixture(scope='module')
+def real(yumi):
+    trials = yumi.trials
+    return trials, domain_calibration(trials)
+
+
+def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
+    trials, calibration = real
+    data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **calibration))
+    assert len(data) == 652
+    results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
+    results += leave_one_subject_out(
+        data, 'sequence', 'extra_trees', task_models=held_out_task_models(trials, len(SURGEMES))
+    )
+    table = summarise(results)
+    assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
+    assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93  # measured 0.951
+    # measured 0.982
+    assert table[('sequence', 'extra_trees', 'loso, order-decoded')]['pooled'] >= 0.96
+    # the held-out subject's rows never appear in training
+    assert all(r.n_train + r.n_test == 652 for r in results if r.scheme.startswith('loso'))
+
+
+def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
+    trials, calibration = real
+    spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
+    data = build(trials, 'online', spec, stride=4)
+    results = leave_one_subject_out(data, 'online', 'extra_trees')
+    # measured 0.830 (3 s + 8 s + 0.5 s windows)
+    assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
+
+
+def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
+    out = tmp_path / 'report'
+    assert (
+        main(
+            [
+                '--out',
+                str(out),
+                '--classifiers',
+                'extra_trees',
+                'mlp',
+                '--repeats',
+                '2',
+                '--protocols',
+                'sequence',
+                'online',
+                'transfer',
+                '--model',
+                str(out / 'm.json'),
+                '--synthetic-subjects',
+                '3',
+                '--synthetic-trials',
+                '2',
+            ]
+        )
+        == 0
+    )
+    report = (out / 'report.md').read_text()
+    assert 'SYNTHETIC data' in report
+    assert 'Domain transfer' in report and (out / 'transfer_sweep.png').stat().st_size > 1000
+    assert list(out.glob('confusion_*_loso.png'))
+    rows = (out / 'results.csv').read_text().splitlines()
+    assert rows[0].startswith('protocol,classifier,scheme')
+    assert any(',transfer,' in row for row in rows) and any(
+        ',"transfer, shared calibration",' in row for row in rows
+    )
+    assert '| online, extra_trees, transfer, shared calibration | ' in report
+    model = load_model(out / 'm.json', protocol='online')
+    assert 'SYNTHETIC' in model.manifest.provenance['data_source']
+    assert 'experiments [' in capsys.readouterr().err
+
+
+def test_installed_executables_are_where_ros2_run_looks():
+    prefix = Path(get_package_prefix('desk_ros'))
+    # make test runs the installed package; colcon test imports the source tree beside it
+    if TEAM_RUN:
+        assert Path(sys.modules['desk_ros'].__file__).resolve().is_relative_to(prefix.resolve())
+    for exe in ('train', 'generate', 'convert', 'recognizer', 'evaluate', 'pipeline'):
+        assert (prefix / 'lib/desk_ros' / exe).is_file()
+    help_text = subprocess.run(
+        [str(prefix / 'lib/desk_ros/train'), '--help'], capture_output=True, text=True
+    )
+    assert help_text.returncode == 0 and '--data' in help_text.stdout
+
+
+def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, tmp_path):
+    trials, calibration = real
+    synthetic.generate(tmp_path, 'yumi', subjects=2, trials=2, seed=5)
+    simulated = [t for t in load_folder(tmp_path).trials if t.segments]
+    spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
+    per_domain = transfer_sweep(
+        simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1)
+    )
+    shared = transfer_sweep(
+        simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), ('shared',)
+    )
+    assert [(r.split, r.fold, r.scheme) for r in per_domain] == [
+        (0, '0', 'transfer'),
+        (0, '1', 'transfer'),
+        (1, '0', 'transfer'),
+        (1, '1', 'transfer'),
+    ]
+    assert {r.scheme for r in shared} == {'transfer, shared calibration'}
+    # 30 % of the 29 real trials held out, a different set per split; the pool is all of the rest
+    assert not np.array_equal(per_domain[0].y_true, per_domain[2].y_true)
+    segments = sum(len(t.segments) for t in simulated)
+    assert all(r.n_train + r.n_test == segments + 652 for r in per_domain if r.fold == '1')
+    assert all(r.n_train == segments for r in per_domain if r.fold == '0')
+    assert per_domain[1].accuracy >= 0.9  # with all of the real pool: measured 0.96-0.99
+    with pytest.raises(ValueError, match='unknown calibration'):
+        transfer_sweep(
+            simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibrations=('none',)
+        )
+
+
+def test_extra_windows_are_given_as_seconds_and_coefficients_pairs():
+    assert extra_windows('8:4, 0.5:2') == ((8.0, 4), (0.5, 2))
+    assert extra_windows('') == ()
+    with pytest.raises(argparse.ArgumentTypeError, match='SECONDS:COEFFICIENTS'):
+        extra_windows('8')
+
+
+def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
+        main(['--out', str(tmp_path), '--model', str(tmp_path / 'm.joblib')])
+    assert refused.value.code == 2 and 'a .json file' in capsys.readouterr().err
+
+
+def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(tmp_path):
+    out = tmp_path / 'report'
+    args = ['--out', str(out), '--protocols', 'nested', 'segments', '--model', str(out / 'm.json')]
+    args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
+    assert main(args) == 0
+    report = (out / 'report.md').read_text()
+    assert '## Nested selection: what a new operator gets (headline)' in report
+    assert all(f'\n| S{i} | ' in report for i in (1, 2, 3)) and '| **pooled** |' in report
+    assert 'Chosen on the reporting folds instead' in report
+    manifest = load_model(out / 'm.json', protocol='online').manifest
+    setting = manifest.metrics['setting']
+    assert f'blend={manifest.task_model.blend:g}' in setting
+    assert f'w={manifest.task_model.weight:g}' in setting
+    assert setting.startswith(manifest.classifier + ', ')
+    assert (
+        'every setting chosen inside the training subjects'
+        in (manifest.metrics['online nested loso, every frame'])
+    )
+    # the segment study scores the same outer folds; the model carries what it chose
+    assert '## Segment events and their outcome, on unseen operators' in report
+    assert all(f'\n| S{i} | ' in report.split('## Segment events')[1] for i in (1, 2, 3))
+    assert '| gated |' in report and '| all |' in report
+    assert len(manifest.gate_thresholds) == 7
+    assert all(0.0 <= t <= 1.0 for t in manifest.gate_thresholds)
+    outcome = manifest.outcome_model
+    assert outcome.segments > 50 and outcome.failures > 0 and 0.0 <= outcome.threshold <= 1.0
+
+
+def test_the_segment_study_needs_nested_selection_in_the_same_run(tmp_path, capsys):
+    out = tmp_path / 'report'
+    args = ['--out', str(out), '--protocols', 'online', 'segments', '--classifiers', 'rf']
+    args += ['--synthetic-subjects', '2', '--synthetic-trials', '1']
+    assert main(args) == 0
+    assert 'segments needs the nested protocol in the same run' in capsys.readouterr().err
+    assert '## Segment events' not in (out / 'report.md').read_text()

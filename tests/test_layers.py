@@ -1,0 +1,76 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The layers import one way: core <- io <- ros, core <- io <- study; the command lines use all."""
+
+import ast
+from pathlib import Path
+
+from conftest import ROOT
+import pytest
+
+pytestmark = pytest.mark.runtime
+
+PACKAGE = ROOT / 'desk_ros'
+# what each layer may import of desk_ros besides itself; every layer may use desk_ros.errors
+ALLOWED = {
+    'core': set(),
+    'io': {'core'},
+    'ros': {'core', 'io'},
+    'study': {'core', 'io'},
+}
+
+
+def layer_of(path: Path) -> str:
+    """Return the layer of a module file: its subpackage, or 'cli' for the top level."""
+    parts = path.relative_to(PACKAGE).parts
+    return parts[0] if len(parts) > 1 else 'cli'
+
+
+def desk_imports(path: Path) -> list:
+    """Return (line, imported desk_ros module) of every import in a module, lazy ones included."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module == 'desk_ros':
+                found += [(node.lineno, f'desk_ros.{a.name}') for a in node.names]
+            elif node.module.startswith('desk_ros.'):
+                found.append((node.lineno, node.module))
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith('desk_ros.')]
+    return found
+
+
+def imported_layer(module: str) -> str:
+    part = module.split('.')[1]
+    return part if part in ALLOWED else 'cli'
+
+
+MODULES = sorted(p for p in PACKAGE.rglob('*.py') if layer_of(p) != 'cli')
+
+
+@pytest.mark.parametrize('path', MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_a_layer_imports_only_the_layers_below_it(path):
+    layer = layer_of(path)
+    wrong = [
+        f'{path.relative_to(PACKAGE)}:{line} imports {module}'
+        for line, module in desk_imports(path)
+        if module != 'desk_ros.errors'
+        and imported_layer(module) != layer
+        and imported_layer(module) not in ALLOWED[layer]
+    ]
+    assert not wrong, '\n'.join(wrong)
+
+
+def test_every_layer_says_what_it_is_and_what_it_may_import():
+    for layer in ALLOWED:
+        doc = ast.get_docstring(ast.parse((PACKAGE / layer / '__init__.py').read_text()))
+        assert doc and 'import' in doc, f'desk_ros/{layer}/__init__.py'
+
+
+def test_the_checker_sees_a_forbidden_import(tmp_path):
+    """The rule is not vacuous: a core module importing the study is caught."""
+    crafted = PACKAGE / 'core' / 'recognizer.py'
+    assert ('core', 'study') == (layer_of(crafted), imported_layer('desk_ros.study.dataset'))
+    bad = tmp_path / 'bad.py'
+    bad.write_text('def f():\n    from desk_ros.study.dataset import build\n')
+    assert desk_imports(bad) == [(2, 'desk_ros.study.dataset')]
