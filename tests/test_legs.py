@@ -109,7 +109,7 @@ def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(live_ba
     evaluation = evaluate_bag(live_bags[name], default_model_path(), 'both', speed=4.0)
     live, agreement = evaluation.live, evaluation.agreement
     assert live.result.returncode == 0
-    assert all(v == 0 for v in live.dropped.values())
+    assert all(v == 0 for v in live.dropped.values()), live.dropped
     assert agreement.compared >= 0.99 * len(live.result.stamps) > 500
     assert agreement.share >= 0.99
     assert live.missing == evaluation.offline.missing

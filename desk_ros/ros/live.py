@@ -32,6 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from desk_ros.core.recognizer import per_topic
 from desk_ros.core.segments import parse_segment_event
 from desk_ros.core.stamps import stamp_key, time_key
 from desk_ros.core.trial import SURGEMES
@@ -177,8 +178,17 @@ def _drive(
         executor.spin_once(timeout_sec=0.01)
     seen = len(diagnostics)
     quiet_until = time.monotonic() + settle_seconds
-    # Let the last labels and one diagnostics message issued after the last input arrive.
-    while time.monotonic() < quiet_until or len(diagnostics) <= seen:
+
+    def counted_everything() -> bool:
+        """Return True when the newest diagnostics count every message sent as received."""
+        counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        received = per_topic(counts, 'received')
+        return all(received[topic] >= n for topic, n in sent.items())
+
+    # Let the last labels arrive, and a diagnostics message issued after the last input that
+    # counts it (one issued while the node still works through its queue would count input as
+    # dropped that is only late); what is truly lost shows once the wait runs out.
+    while time.monotonic() < quiet_until or len(diagnostics) <= seen or not counted_everything():
         executor.spin_once(timeout_sec=0.05)
         if time.monotonic() > quiet_until + 10:
             break
