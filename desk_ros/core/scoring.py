@@ -280,6 +280,16 @@ class JudgedAttempt:
         return not self.segment.passed
 
 
+def end_spans(events: list[SegmentEvent]) -> list[Span]:
+    """Return the spans of the end events among ``events``, in order."""
+    return [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in events if e.kind == 'end']
+
+
+def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> SegmentTally:
+    """Score one replay's end events against the annotated segments."""
+    return segment_tally(end_spans(events), [e.stamp for e in events if e.kind == 'end'], segments)
+
+
 def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list:
     """Match one trial's end events to its annotated attempts, each with its outcome event.
 
@@ -290,9 +300,8 @@ def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list
     annotated = [Span(a.label, a.start, a.end) for a in ordered]
     ends = [e for e in events if e.kind == 'end']
     outcomes = {(e.surgeme, e.start): e for e in events if e.kind == 'outcome'}
-    spans = [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in ends]
     attempts = []
-    for i, j in match_spans(spans, annotated, MATCH_OVERLAP, coverage_of(annotated)):
+    for i, j in match_spans(end_spans(ends), annotated, MATCH_OVERLAP, coverage_of(annotated)):
         end, seg = ends[i], ordered[j]
         retry = next(
             (e for e in ends[i + 1 : i + 1 + RETRY_WITHIN] if e.surgeme == end.surgeme), None

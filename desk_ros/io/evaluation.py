@@ -25,15 +25,14 @@ from desk_ros.core.recognizer import OnlineRecognizer, per_topic
 from desk_ros.core.scoring import (
     FrameScores,
     SegmentTally,
-    Span,
     auroc,
+    events_tally,
     judged_attempts,
     score,
-    segment_tally,
 )
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.stamps import stamp_key
-from desk_ros.core.trial import SURGEMES, Segment, label_at
+from desk_ros.core.trial import Segment, label_at
 from desk_ros.io.bag import BagContents
 from desk_ros.io.plots import plot_confusion_matrix
 from desk_ros.io.replay import ReplayResult, replay
@@ -57,8 +56,13 @@ class LiveResult:
 
     def dropped(self) -> dict[str, int]:
         """Per topic: messages sent that the node never counted as received."""
-        received = per_topic(self.node_counts, 'received')
-        return {topic: sent - received[topic] for topic, sent in self.sent.items()}
+        return uncounted(self.sent, self.node_counts)
+
+
+def uncounted(sent: dict[str, int], node_counts: dict) -> dict[str, int]:
+    """Per topic: how many of the messages ``sent`` the node's counters do not count received."""
+    received = per_topic(node_counts, 'received')
+    return {topic: n - received[topic] for topic, n in sent.items()}
 
 
 @dataclass(frozen=True)
@@ -210,13 +214,6 @@ def compare_events(offline: list, live: list) -> EventAgreement:
             live_keys[key] -= 1
             same += 1
     return EventAgreement(len(offline), same, len(live))
-
-
-def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> SegmentTally:
-    """Score the end events of one replay against the annotated segments."""
-    ends = [e for e in events if e.kind == 'end']
-    spans = [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in ends]
-    return segment_tally(spans, [e.stamp for e in ends], segments)
 
 
 def latency_ms(latencies_s: np.ndarray) -> dict[str, float]:

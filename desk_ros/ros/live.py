@@ -32,12 +32,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from desk_ros.core.recognizer import per_topic
 from desk_ros.core.segments import parse_segment_event
 from desk_ros.core.stamps import stamp_key, time_key
 from desk_ros.core.trial import SURGEMES
 from desk_ros.io.bag import BagContents
-from desk_ros.io.evaluation import LiveResult
+from desk_ros.io.evaluation import LiveResult, uncounted
 
 NODE_NAME = 'recognizer'
 MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
@@ -107,6 +106,11 @@ def stop_node(process: subprocess.Popen) -> int:
             process.kill()
             process.wait()
     return process.returncode
+
+
+def node_counts(diagnostics: DiagnosticArray) -> dict[str, str]:
+    """Return the key-values of the recognizer's status in one /diagnostics message."""
+    return {kv.key: kv.value for kv in diagnostics.status[0].values}
 
 
 def _drive(
@@ -181,9 +185,7 @@ def _drive(
 
     def counted_everything() -> bool:
         """Return True when the newest diagnostics count every message sent as received."""
-        counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
-        received = per_topic(counts, 'received')
-        return all(received[topic] >= n for topic, n in sent.items())
+        return all(n <= 0 for n in uncounted(sent, node_counts(diagnostics[-1])).values())
 
     # Let the last labels arrive, and a diagnostics message issued after the last input that
     # counts it (one issued while the node still works through its queue would count input as
@@ -204,9 +206,7 @@ def _drive(
         stamps.append(stamp)
         labels.append(SURGEMES.index(estimate.name[int(np.argmax(estimate.position))]))
         latencies.append(arrived - sent_at)
-    counts = {}
-    if diagnostics:
-        counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    counts = node_counts(diagnostics[-1]) if diagnostics else {}
     return LiveResult(
         np.asarray(stamps),
         np.asarray(labels, dtype=np.int64),

@@ -413,15 +413,15 @@ def segment_lines(study: SegmentStudy) -> list:
         lines.append(
             f'| {name} | {len(a)} / {sum(r.failed for r in a)} | {_auc(a, "probability")} '
             f'| {_auc(a, "retry")} | {len(e)} / {sum(r.failed for r in e)} '
-            f'| {_auc(e, "probability")} | {_auc(e, "retry")} | {_alarms(study, e)} '
-            f'| {_caught(study, e, 2.0)} |'
+            f'| {_auc(e, "probability")} | {_auc(e, "retry")} | {_alarms(e)} '
+            f'| {_caught(e, 2.0)} |'
         )
     a, e = study.annotated, study.events
     lines.append(
         f'| all | {len(a)} / {sum(r.failed for r in a)} | {_auc(a, "probability")} '
         f'| {_auc(a, "retry")} | {len(e)} / {sum(r.failed for r in e)} '
-        f'| {_auc(e, "probability")} | {_auc(e, "retry")} | {_alarms(study, e)} '
-        f'| {_caught(study, e, 2.0)} |'
+        f'| {_auc(e, "probability")} | {_auc(e, "retry")} | {_alarms(e)} '
+        f'| {_caught(e, 2.0)} |'
     )
     failed = [r for r in e if r.failed]
     lines += [
@@ -434,9 +434,9 @@ def segment_lines(study: SegmentStudy) -> list:
         '|---|' + '---|' * len(CATCH_SECONDS),
     ]
     for name, caught in (
-        ('learned', lambda r, t: _alarm(study, r) and r.delay <= t),
+        ('learned', lambda r, t: r.alarm and r.delay <= t),
         ('baseline', lambda r, t: r.retry_delay <= t),
-        ('either', lambda r, t: (_alarm(study, r) and r.delay <= t) or r.retry_delay <= t),
+        ('either', lambda r, t: (r.alarm and r.delay <= t) or r.retry_delay <= t),
     ):
         lines.append(
             f'| {name} | '
@@ -453,13 +453,8 @@ def _auc(records: list, score: str) -> str:
     return 'n/a' if value != value else f'{value:.2f}'
 
 
-def _alarm(study: SegmentStudy, record) -> bool:
-    threshold = {s.subject: s.outcome_threshold for s in study.subjects}[record.subject]
-    return record.probability >= threshold
-
-
-def _alarms(study: SegmentStudy, records: list) -> str:
-    alarms = [_alarm(study, r) for r in records]
+def _alarms(records: list) -> str:
+    alarms = [r.alarm for r in records]
     hits = sum(a and r.failed for a, r in zip(alarms, records))
     failed = sum(r.failed for r in records)
     precision = f'{100 * hits / sum(alarms):.0f}' if any(alarms) else 'n/a'
@@ -467,10 +462,10 @@ def _alarms(study: SegmentStudy, records: list) -> str:
     return f'{precision} / {recall} %'
 
 
-def _caught(study: SegmentStudy, records: list, seconds: float) -> str:
+def _caught(records: list, seconds: float) -> str:
     failed = [r for r in records if r.failed]
     if not failed:
         return 'n/a'
-    learned = sum(_alarm(study, r) and r.delay <= seconds for r in failed)
+    learned = sum(r.alarm and r.delay <= seconds for r in failed)
     baseline = sum(r.retry_delay <= seconds for r in failed)
     return f'{learned}, {baseline} of {len(failed)}'

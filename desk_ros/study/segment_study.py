@@ -31,11 +31,9 @@ from sklearn.linear_model import LogisticRegression
 from desk_ros.core.scoring import (
     RETRY_WITHIN,
     SegmentTally,
-    Span,
     auroc,
-    edit_score,
+    events_tally,
     judged_attempts,
-    segment_tally,
 )
 from desk_ros.core.segments import (
     LOOK_AHEAD_S,
@@ -64,6 +62,7 @@ class OutcomeRecord:
     kind: int
     failed: bool
     probability: float  # the learned model's failure probability
+    alarm: bool  # the probability reaches the model's alarm threshold
     retry: bool  # the baseline: the same surgeme follows within RETRY_WITHIN segments
     delay: float = 0.0  # end event (learned) after the annotated end, s
     retry_delay: float = float('inf')  # start of the recognised retry after the annotated end
@@ -85,9 +84,9 @@ class SubjectSegments:
 class SegmentStudy:
     """Every outer subject's figures, and the outcome records pooled over them."""
 
-    subjects: list[str] = field(default_factory=list)  # SubjectSegments
-    annotated: list = field(default_factory=list)  # OutcomeRecord on annotated segments
-    events: list[SegmentEvent] = field(default_factory=list)  # OutcomeRecord on matched end events
+    subjects: list[SubjectSegments] = field(default_factory=list)
+    annotated: list[OutcomeRecord] = field(default_factory=list)  # on annotated attempts
+    events: list[OutcomeRecord] = field(default_factory=list)  # on matched recognised ones
 
     def pooled_frames(self, gate: str) -> Tally:
         return sum((s.frames[gate] for s in self.subjects), Tally())
@@ -233,21 +232,18 @@ def _events(stamps, labels, probabilities, frames, outcome) -> list:
     return events + tracker.flush(stamps[-1]) if len(stamps) else events
 
 
-def _ends(events: list[SegmentEvent]) -> list:
-    return [e for e in events if e.kind == 'end']
-
-
-def _spans(events: list[SegmentEvent]) -> list:
-    return [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in events]
-
-
-def _frame_tally(times, labels, trial) -> Tally:
+def _trial_scores(
+    trial: Trial, times, probabilities, thresholds, arm_frames, outcome
+) -> tuple[Tally, SegmentTally, list[SegmentEvent]]:
+    """Gate one trial's published probabilities; score its labels and segment events."""
+    labels = gated(thresholds, probabilities)
     truth = label_at(trial.segments, times)
     scored = truth >= 0
-    return Tally(
-        int(scored.sum()),
-        int(np.sum(labels[scored] == truth[scored])),
-        [edit_score(truth[scored], labels[scored])],
+    events = _events(times, labels, probabilities, arm_frames, outcome)
+    return (
+        Tally.of(truth[scored], labels[scored]),
+        events_tally(events, trial.segments),
+        events,
     )
 
 
@@ -255,11 +251,12 @@ def _gate_score(published: dict, trials: dict, thresholds) -> tuple:
     """Pooled (frame Tally, SegmentTally) of gated labels over the trials in ``published``."""
     frames, segments = Tally(), SegmentTally()
     for name, (times, probabilities) in published.items():
-        labels = gated(thresholds, probabilities)
-        frames += _frame_tally(times, labels, trials[name])
         no_kinematics = np.broadcast_to(0.0, (len(times), len(ARMS), 7))
-        ends = _ends(_events(times, labels, probabilities, no_kinematics, None))
-        segments += segment_tally(_spans(ends), [e.stamp for e in ends], trials[name].segments)
+        tally, tallied, _ = _trial_scores(
+            trials[name], times, probabilities, thresholds, no_kinematics, None
+        )
+        frames += tally
+        segments += tallied
     return frames, segments
 
 
@@ -330,19 +327,18 @@ def run_segment_study(
             trial = by_name[name]
             arm_frames = frames_at(trial, times)
             for gate, levels in (('ungated', np.zeros(K)), ('gated', thresholds)):
-                labels = gated(levels, probabilities)
-                frames[gate] += _frame_tally(times, labels, trial)
-                events = _events(times, labels, probabilities, arm_frames, outcome)
-                ends = _ends(events)
-                segments[gate] += segment_tally(
-                    _spans(ends), [e.stamp for e in ends], trial.segments
+                tally, tallied, events = _trial_scores(
+                    trial, times, probabilities, levels, arm_frames, outcome
                 )
+                frames[gate] += tally
+                segments[gate] += tallied
                 if gate == 'ungated':
                     study.events += _event_records(s, events, trial)
         mine = rows.where(rows.subjects == s)
+        probabilities = [outcome.probability(k, x) for x, k in zip(mine.features, mine.kinds)]
         study.annotated += [
-            OutcomeRecord(s, k, bool(f), outcome.probability(k, x), bool(r))
-            for x, k, f, r in zip(mine.features, mine.kinds, mine.failed, mine.retried)
+            OutcomeRecord(s, k, bool(f), p, p >= outcome.threshold, bool(r))
+            for p, k, f, r in zip(probabilities, mine.kinds, mine.failed, mine.retried)
         ]
         study.subjects.append(
             SubjectSegments(s, setting, thresholds, frames, segments, outcome.threshold)
@@ -360,6 +356,7 @@ def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> li
             a.segment.label,
             a.failed,
             a.outcome.failure_probability,
+            a.outcome.failed,
             bool(np.isfinite(a.retry_delay)),
             a.outcome.stamp - a.segment.end,
             a.retry_delay,

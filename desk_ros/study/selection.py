@@ -167,6 +167,11 @@ class Tally:
     correct: int = 0
     edits: list = field(default_factory=list)
 
+    @classmethod
+    def of(cls, truth: np.ndarray, predicted: np.ndarray) -> 'Tally':
+        """Return the tally of one trial's scored frames: annotated and predicted labels."""
+        return cls(len(truth), int(np.sum(predicted == truth)), [edit_score(truth, predicted)])
+
     def __add__(self, other: 'Tally') -> 'Tally':
         return Tally(
             self.frames + other.frames, self.correct + other.correct, [*self.edits, *other.edits]
@@ -290,11 +295,7 @@ def _score_side(
             decoded = decoded_probabilities(task, times, raw)
             for b in blends:
                 predicted = blend(decoded, raw, b).argmax(axis=1)[scored]
-                tallies[w, d, b] += Tally(
-                    int(scored.sum()),
-                    int(np.sum(predicted == truth[scored])),
-                    [edit_score(truth[scored], predicted)],
-                )
+                tallies[w, d, b] += Tally.of(truth[scored], predicted)
     return tallies
 
 
