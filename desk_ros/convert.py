@@ -9,13 +9,14 @@ from pathlib import Path
 import sys
 from typing import Optional
 
+from desk_ros.core.trial import Trial
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
-from desk_ros.io.bag import write_bag
+from desk_ros.io.bag import ConversionSummary, write_bag
 from desk_ros.io.readers import FORMATS, FolderLoad, load_folder
 from desk_ros.progress import Progress
 
 
-def bag_name(trial) -> str:
+def bag_name(trial: Trial) -> str:
     """Return the bag folder name of a trial: ``<robot>_<subject>_<trial>``."""
     return f'{trial.robot}_{trial.subject}_{trial.trial}'
 
@@ -25,8 +26,8 @@ def convert_folder(
     output: Path,
     robot: Optional[str] = None,
     storage: str = 'mcap',
-    only: Optional[list] = None,
-) -> tuple[FolderLoad, list]:
+    only: Optional[list[str]] = None,
+) -> tuple[FolderLoad, list[ConversionSummary]]:
     """Convert every trial (or those named in ``only``, e.g. ``S2_T1``) of a DESK folder.
 
     Returns the reader's load and one :class:`ConversionSummary` per bag.
@@ -46,7 +47,7 @@ def convert_folder(
     return loaded, summaries
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     """Convert every trial under ``input`` into ``output/<robot>_<subject>_<trial>``."""
     parser = argparse.ArgumentParser(prog='convert', description=__doc__.splitlines()[0])
     parser.add_argument('input', type=Path, help='a DESK folder of one robot')

@@ -61,7 +61,7 @@ def evaluate_bag(
     return result
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     """Evaluate every bag given and write the evaluation report."""
     parser = argparse.ArgumentParser(prog='evaluate', description=__doc__.splitlines()[0])
     parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders written by `convert`')

@@ -7,11 +7,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
+from typing import Optional
 
 from desk_ros.io.synthetic import PROFILES, generate
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     """Write synthetic native files for the chosen robots under ``--out/<robot>``."""
     parser = argparse.ArgumentParser(prog='generate', description=__doc__.splitlines()[0])
     parser.add_argument('--out', type=Path, required=True)

@@ -11,9 +11,12 @@ subject -> live replay of that subject's bags through the recognizer node
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
+import shlex
 import shutil
 import sys
+from typing import Optional
 
 from desk_ros.convert import bag_name, convert_folder
 from desk_ros.errors import DONE, NOT_DONE, DeskError
@@ -21,12 +24,11 @@ from desk_ros.evaluate import evaluate_bag
 from desk_ros.io import synthetic
 from desk_ros.io.evaluation import evaluation_lines, write_evaluation
 from desk_ros.io.readers import load_folder
-from desk_ros.train import parse_args as train_args
-from desk_ros.train import run as train
-from desk_ros.train import synthetic_folder
+from desk_ros.train import parse_args as train_config
+from desk_ros.train import synthetic_folder, train
 
 
-def parse_args(argv=None) -> argparse.Namespace:
+def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='pipeline', description=__doc__.splitlines()[0])
     parser.add_argument(
         '--data', type=Path, help='DESK folder of one robot (default: synthetic YuMi recordings)'
@@ -46,7 +48,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument('--domain-id', type=int, default=None)
     parser.add_argument(
-        '--train-args', default='', help='extra arguments for the training step, one string'
+        '--train-args',
+        default='',
+        help='options of the training step, one string (its data, report folder, model and '
+        "held-out subject are the pipeline's)",
     )
     return parser.parse_args(argv)
 
@@ -73,21 +78,15 @@ def run(args: argparse.Namespace) -> Path:
         shutil.rmtree(bags)
     loaded, summaries = convert_folder(data, bags)
     model = out / 'training' / 'online_model.json'
-    report = train(
-        train_args(
-            [
-                '--data',
-                str(data),
-                '--out',
-                str(out / 'training'),
-                '--model',
-                str(model),
-                '--model-holdout',
-                holdout,
-            ]
-            + args.train_args.split()
-        )
+    config = replace(
+        train_config(shlex.split(args.train_args)),
+        data=data,
+        out=out / 'training',
+        model=model,
+        model_holdout=(holdout,),
+        command='pipeline ' + shlex.join(sys.argv[1:]),
     )
+    report = train(config).report
 
     replayed = [bags / bag_name(t) for t in loaded.trials if t.subject == holdout and t.segments]
     if args.replay_trials:
@@ -125,7 +124,7 @@ def run(args: argparse.Namespace) -> Path:
     return summary
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``pipeline`` executable."""
     try:
         summary = run(parse_args(argv))

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Callable, Optional
+from typing import Callable, Optional, TextIO
 
 
 class Progress:
     """Counts steps of known total; redraws one line on a terminal, prints lines elsewhere."""
 
-    def __init__(self, total: int, title: str, stream=None):
+    def __init__(self, total: int, title: str, stream: Optional[TextIO] = None):
         self.total, self.title, self.done = max(total, 1), title, 0
         self.stream = stream or sys.stderr
         self.started = time.monotonic()

@@ -10,13 +10,14 @@ for the real files.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 import datetime
 from pathlib import Path
 import platform
 import shlex
 import sys
 import time
+from typing import Callable, Literal, Optional
 
 from desk_ros.core.decoder import held_out_task_models, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
@@ -34,29 +35,41 @@ from desk_ros.study.classifiers import (
     make_estimator,
     single_threaded,
 )
-from desk_ros.study.dataset import Dataset, build, fingerprint
+from desk_ros.study.dataset import PROTOCOLS, Dataset, build, fingerprint
 from desk_ros.study.experiments import (
+    FoldResult,
     leave_one_subject_out,
     random_splits,
     summarise,
     transfer_sweep,
 )
 from desk_ros.study.model_export import input_envelope, write_model
-from desk_ros.study.online_study import default_choices, run_study
+from desk_ros.study.online_study import StudyResult, default_choices, run_study
 from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.segment_study import (
+    SegmentStudy,
     fitted_outcome_model,
     model_gate,
     outcome_rows,
     run_segment_study,
     segment_metrics,
 )
-from desk_ros.study.selection import BACKENDS, Grid, model_setting, nested_loso
+from desk_ros.study.selection import (
+    BACKENDS,
+    Backend,
+    Grid,
+    NestedResult,
+    model_setting,
+    nested_loso,
+)
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)
-PROTOCOL_CHOICES = (
+TrainProtocol = Literal[
+    'sequence', 'frame', 'online', 'decoding', 'nested', 'segments', 'transfer'
+]
+PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = (
     'sequence',
     'frame',
     'online',
@@ -95,7 +108,54 @@ NESTED_GRID = Grid(
 )
 
 
-def parse_args(argv=None) -> argparse.Namespace:
+@dataclass(frozen=True)
+class TrainConfig:
+    """What one training run does: the ``train`` command line's options as data."""
+
+    data: Optional[Path] = None  # None: write synthetic YuMi recordings under out
+    robot: Optional[str] = None
+    sim: Optional[Path] = None
+    out: Path = Path('reports/train')
+    model: Optional[Path] = None
+    model_classifier: str = 'extra_trees'
+    model_holdout: tuple[str, ...] = ()
+    classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
+    protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
+    jobs: int = -1
+    backend: Backend = 'loky'
+    repeats: int = 5
+    stride: int = 4
+    window: float = DEFAULT_ONLINE['window_seconds']
+    extra_windows: tuple[tuple[float, int], ...] = DEFAULT_ONLINE['extra_windows']
+    seed: int = 0
+    data_note: str = ''
+    synthetic_subjects: int = 4
+    synthetic_trials: int = 3
+    command: str = ''  # the command line that asked for the run ('' when called from Python)
+
+    def provenance(self) -> str:
+        """Return how the run was asked for, for the report and the model card."""
+        return self.command or f'desk_ros.train.train({self!r})'
+
+
+@dataclass
+class TrainResult:
+    """What a training run produced."""
+
+    report: Path
+    model: Optional[Path]
+    config: TrainConfig  # as run: the data folder resolved, the protocols that could run
+    folds: list[FoldResult]
+    decoding: list[StudyResult]
+    nested: Optional[NestedResult]
+    segments: Optional[SegmentStudy]
+
+
+DEFAULTS = TrainConfig()
+
+
+def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
+    """Return the run the ``train`` command line ``argv`` asks for."""
     parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
     parser.add_argument(
         '--data', type=Path, help='DESK folder of one robot (default: write synthetic YuMi data)'
@@ -107,7 +167,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help='simulated-domain folder for the transfer sweep '
         '(default: synthetic recordings of the same robot)',
     )
-    parser.add_argument('--out', type=Path, default=Path('reports/train'), help='report folder')
+    parser.add_argument('--out', type=Path, default=DEFAULTS.out, help='report folder')
     parser.add_argument(
         '--model',
         type=Path,
@@ -116,24 +176,24 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument(
         '--model-classifier',
-        default='extra_trees',
+        default=DEFAULTS.model_classifier,
         choices=CLASSIFIERS,
         help="the model's classifier when the nested protocol does not run (it chooses otherwise)",
     )
     parser.add_argument(
         '--model-holdout',
         nargs='+',
-        default=[],
+        default=list(DEFAULTS.model_holdout),
         metavar='SUBJECT',
         help='subjects left out of the written model (to replay them as unseen operators)',
     )
     parser.add_argument(
-        '--classifiers', nargs='+', default=list(STUDY_CLASSIFIERS), choices=CLASSIFIERS
+        '--classifiers', nargs='+', default=list(DEFAULTS.classifiers), choices=CLASSIFIERS
     )
     parser.add_argument(
         '--protocols',
         nargs='+',
-        default=list(PROTOCOL_CHOICES),
+        default=list(DEFAULTS.protocols),
         choices=PROTOCOL_CHOICES,
         help='decoding = the online feature / task-decoding study (leave-one-subject-out); '
         'nested = settings chosen inside the training subjects, scored on the held-out one; '
@@ -142,48 +202,58 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         '--jobs',
         type=int,
-        default=-1,
+        default=DEFAULTS.jobs,
         help='parallel jobs of the nested grid (joblib n_jobs; -1: every core)',
     )
     parser.add_argument(
         '--backend',
-        default='loky',
+        default=DEFAULTS.backend,
         choices=BACKENDS,
         help='joblib backend of the nested grid: loky (processes, the default), threading, '
         'multiprocessing, or one registered for a cluster (dask, ray)',
     )
     parser.add_argument(
-        '--repeats', type=int, default=5, help='random 80/20 splits per classifier'
+        '--repeats', type=int, default=DEFAULTS.repeats, help='random 80/20 splits per classifier'
     )
     parser.add_argument(
-        '--stride', type=int, default=4, help='use every n-th frame for frame-level rows'
+        '--stride',
+        type=int,
+        default=DEFAULTS.stride,
+        help='use every n-th frame for frame-level rows',
     )
     parser.add_argument(
         '--window',
         type=float,
-        default=DEFAULT_ONLINE['window_seconds'],
+        default=DEFAULTS.window,
         help="online window length in seconds (the model's when nested does not run)",
     )
     parser.add_argument(
         '--extra-windows',
         type=extra_windows,
-        default=DEFAULT_ONLINE['extra_windows'],
+        default=DEFAULTS.extra_windows,
         help='online windows beside the main one, as SECONDS:COEFFICIENTS,... (none: ""; '
         "the model's when nested does not run)",
     )
-    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--seed', type=int, default=DEFAULTS.seed)
     parser.add_argument(
-        '--data-note', default='', help='provenance of --data, written into the model card'
+        '--data-note',
+        default=DEFAULTS.data_note,
+        help='provenance of --data, written into the model card',
     )
-    parser.add_argument('--synthetic-subjects', type=int, default=4)
-    parser.add_argument('--synthetic-trials', type=int, default=3)
+    parser.add_argument('--synthetic-subjects', type=int, default=DEFAULTS.synthetic_subjects)
+    parser.add_argument('--synthetic-trials', type=int, default=DEFAULTS.synthetic_trials)
     args = parser.parse_args(argv)
     if args.model is not None and args.model.suffix != '.json':
         parser.error(f'--model {args.model}: a model is written as its manifest, a .json file')
-    return args
+    options = {
+        name: tuple(value) if isinstance(value, list) else value
+        for name, value in vars(args).items()
+    }
+    command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
+    return TrainConfig(**options, command=command)
 
 
-def extra_windows(text: str) -> tuple:
+def extra_windows(text: str) -> tuple[tuple[float, int], ...]:
     """``--extra-windows`` text, e.g. ``8:4,0.5:4``, as ((seconds, coefficients), ...)."""
     try:
         return tuple(
@@ -203,193 +273,234 @@ def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed:
     return folder
 
 
-def run(args: argparse.Namespace) -> Path:
-    """Run the experiments of ``args``; returns the report's path."""
+Tick = Callable[[str], None]
+
+
+@dataclass
+class Experiments:
+    """What the stages of a run found, each stage filling its part."""
+
+    folds: list[FoldResult] = field(default_factory=list)
+    decoding: list[StudyResult] = field(default_factory=list)
+    nested: Optional[NestedResult] = None
+    segments: Optional[SegmentStudy] = None
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One experiment of a run: its name, its progress steps and what runs it."""
+
+    name: str
+    steps: int
+    run: Callable[[Tick, Experiments], None]
+
+
+def train(config: TrainConfig) -> TrainResult:
+    """Run the experiments ``config`` asks for, write their report (and the model); return them."""
     started = time.monotonic()
-    out = args.out
-    if args.data is None:
-        args.data = synthetic_folder(
-            out / 'data' / 'yumi',
-            'yumi',
-            args.synthetic_subjects,
-            args.synthetic_trials,
-            args.seed,
-        )
-    loaded = load_folder(args.data, args.robot, progress=progress_callback(f'reading {args.data}'))
+    data = config.data or synthetic_folder(
+        config.out / 'data' / 'yumi',
+        'yumi',
+        config.synthetic_subjects,
+        config.synthetic_trials,
+        config.seed,
+    )
+    loaded = load_folder(data, config.robot, progress=progress_callback(f'reading {data}'))
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
-        raise DeskError(f'{args.data}: no annotated trials')
-    label = 'SYNTHETIC data' if is_synthetic(args.data) else 'real data'
-    args.protocols, limits = runnable_protocols(args.protocols, trials)
+        raise DeskError(f'{data}: no annotated trials')
+    protocols, limits = runnable_protocols(config.protocols, trials)
     if limits:
         print(f'train: {limits}', file=sys.stderr)
-    calibration = domain_calibration(trials)
-    specs = {
-        'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
-        'frame': FeatureSpec('raw', frames=1, **calibration),
-        'online': FeatureSpec(
-            **{
-                **DEFAULT_ONLINE,
-                'window_seconds': args.window,
-                'extra_windows': args.extra_windows,
-            },
-            **calibration,
-        ),
-    }
-    data = {
-        p: build(trials, p, specs[p], args.stride)
-        for p in ('sequence', 'frame', 'online')
-        if p in args.protocols
-    }
-    subjects = sorted({t.subject for t in trials})
-    # leave-one-subject-out folds, none with one subject
-    subjects = subjects if len(subjects) > 1 else []
-    steps = 0
-    for p in ('sequence', 'frame', 'online'):
-        if p in args.protocols:
-            steps += len(args.classifiers) * (
-                (args.repeats if p != 'online' else 0) + len(subjects)
-            )
-    sweeps = transfer_sweeps(args) if 'transfer' in args.protocols else []
-    steps += (
-        sum(len(calibrations) for _, _, calibrations in sweeps)
-        * len(TRANSFER_RATIOS)
-        * len(TRANSFER_SPLITS)
-    )
-    if 'decoding' in args.protocols:
-        steps += len(default_choices(specs['online'])) * len(subjects)
-    if 'nested' in args.protocols:
-        steps += NESTED_GRID.steps(subjects)
-    if 'segments' in args.protocols:
-        steps += len(subjects)
-    progress = Progress(steps, 'experiments')
-    task_models = (
-        held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
-        if 'sequence' in args.protocols and subjects
-        else None
-    )
-    results = []
-    for protocol in ('sequence', 'frame', 'online'):
-        if protocol not in args.protocols:
-            continue
-        for clf in args.classifiers:
-            tick = lambda: progress.step(f'{protocol} {clf}')  # noqa: E731
-            if protocol != 'online':
-                results += random_splits(data[protocol], protocol, clf, args.repeats, tick=tick)
-            if subjects:
-                results += leave_one_subject_out(
-                    data[protocol],
-                    protocol,
-                    clf,
-                    tick=tick,
-                    task_models=task_models if protocol == 'sequence' else None,
-                )
-    decoding = []
-    if 'decoding' in args.protocols:
-        decoding = run_study(
-            trials,
-            default_choices(specs['online']),
-            args.model_classifier,
-            args.stride,
-            STUDY_WEIGHTS,
-            args.seed,
-            tick=lambda what: progress.step(f'decoding {what}'),
-        )
-    nested = None
-    if 'nested' in args.protocols:
-        nested = nested_loso(
-            trials,
-            NESTED_GRID,
-            args.stride,
-            args.seed,
-            args.jobs,
-            args.backend,
-            tick=lambda what: progress.step(f'nested {what}'),
-        )
-    segments = None
-    if 'segments' in args.protocols:
-        segments = run_segment_study(trials, nested, tick=progress.step)
-    transfer_note = ''
-    if 'transfer' in args.protocols:
-        sim_folder = args.sim or synthetic_folder(
-            out / 'data' / f'{loaded.robot}_simulated',
+    config = replace(config, data=data, protocols=tuple(protocols))
+    label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
+    specs = feature_specs(config, domain_calibration(trials))
+    sim_folder = None
+    if 'transfer' in config.protocols:
+        sim_folder = config.sim or synthetic_folder(
+            config.out / 'data' / f'{loaded.robot}_simulated',
             loaded.robot,
-            args.synthetic_subjects,
-            args.synthetic_trials,
-            args.seed + 1,
+            config.synthetic_subjects,
+            config.synthetic_trials,
+            config.seed + 1,
         )
+    rows = {
+        p: build(trials, p, specs[p], config.stride) for p in PROTOCOLS if p in config.protocols
+    }
+    sim_trials = None
+    if sim_folder is not None:
         sim_trials = [t for t in load_folder(sim_folder, loaded.robot).trials if t.segments]
-        for protocol, clf, calibrations in sweeps:
-            results += transfer_sweep(
-                sim_trials,
-                trials,
-                protocol,
-                clf,
-                specs[protocol],
-                TRANSFER_RATIOS,
-                TRANSFER_SPLITS,
-                calibrations,
-                args.stride if protocol == 'online' else 1,
-                tick=lambda: progress.step(f'transfer {protocol} {clf}'),
-            )
-        transfer_note = (
-            'Sequence-wise for every classifier'
-            + (
-                f', online frame-wise for {args.model_classifier}'
-                if 'online' in args.protocols
-                else ''
-            )
-            + f'. Simulated domain: `{sim_folder}` '
-            f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} '
-            f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Real domain: '
-            f'`{args.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of the real '
-            'trials are held out, by trial; the column is the share of the remaining real trials '
-            'added to the simulated ones; cells are the mean ± standard deviation over the '
-            "splits. `transfer`: each domain's features use their own calibration (angle centres, "
-            "position centre and scale: unsupervised statistics of that domain's kinematics; the "
-            "real domain's from the training pool, never the test trials); `transfer, shared "
-            "calibration`: the simulated trials use the real domain's, for comparison."
-        )
+    stages = plan(config, trials, rows, specs, sim_trials)
+    progress = Progress(sum(stage.steps for stage in stages), 'experiments')
+    found = Experiments()
+    for stage in stages:
+        stage.run(lambda what: progress.step(f'{stage.name} {what}'.strip()), found)
     model_text = ''
-    if args.model is not None:
+    if config.model is not None:
         model_text = _write_model(
-            args,
-            trials,
-            data.get('online'),
-            specs['online'],
-            results,
-            label,
-            decoding,
-            nested,
-            segments,
+            config, trials, rows.get('online'), specs['online'], found, label
         )
     context = ReportContext(
         label=label,
-        data=str(args.data),
+        data=str(data),
         robot=loaded.robot,
         trials=len(trials),
         segments=sum(len(t.segments) for t in trials),
         fingerprint=fingerprint(trials),
-        command=_command(),
+        command=config.provenance(),
         seconds=time.monotonic() - started,
         machine=f'{platform.machine()}, {platform.python_version()}, 2 cores',
         load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
         specs={k: v.to_dict() for k, v in specs.items()},
-        notes=f'Frame-level rows use every {args.stride}. reference-arm ({REFERENCE_ARM}) '
+        notes=f'Frame-level rows use every {config.stride}. reference-arm ({REFERENCE_ARM}) '
         f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
         transfer_title=f'sim-to-real, {label}',
-        transfer_note=transfer_note,
+        transfer_note=(
+            _transfer_note(config, sim_folder, sim_trials, label) if sim_trials is not None else ''
+        ),
         model=model_text,
-        decoding=decoding,
+        decoding=found.decoding,
         decoder_weight=DECODER_WEIGHT,
-        nested=nested,
+        nested=found.nested,
         nested_grid=NESTED_GRID,
-        segment_study=segments,
+        segment_study=found.segments,
     )
-    return write_report(out, results, context)
+    return TrainResult(
+        write_report(config.out, found.folds, context),
+        config.model,
+        config,
+        found.folds,
+        found.decoding,
+        found.nested,
+        found.segments,
+    )
 
 
-def runnable_protocols(protocols: list, trials: list[Trial]) -> tuple[list, str]:
+def feature_specs(
+    config: TrainConfig, calibration: dict[str, tuple[float, ...]]
+) -> dict[str, FeatureSpec]:
+    """Features of the sequence, frame and online rows (the online windows from ``config``)."""
+    online = {
+        **DEFAULT_ONLINE,
+        'window_seconds': config.window,
+        'extra_windows': config.extra_windows,
+    }
+    return {
+        'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
+        'frame': FeatureSpec('raw', frames=1, **calibration),
+        'online': FeatureSpec(**online, **calibration),
+    }
+
+
+def plan(
+    config: TrainConfig,
+    trials: list[Trial],
+    rows: dict[str, Dataset],
+    specs: dict[str, FeatureSpec],
+    sim_trials: Optional[list[Trial]],
+) -> list[Stage]:
+    """Return the stages of a run, in order; the progress total is the sum of their steps."""
+    protocols = config.protocols
+    subjects = sorted({t.subject for t in trials})
+    # leave-one-subject-out folds, none with one subject
+    subjects = subjects if len(subjects) > 1 else []
+    task_models = (
+        held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
+        if 'sequence' in protocols and subjects
+        else None
+    )
+    stages = []
+    for protocol in rows:
+        for clf in config.classifiers:
+            name = f'{protocol} {clf}'
+            if protocol != 'online':
+                stages.append(
+                    fold_stage(
+                        name,
+                        config.repeats,
+                        random_splits,
+                        rows[protocol],
+                        protocol,
+                        clf,
+                        config.repeats,
+                    )
+                )
+            if subjects:
+                stages.append(
+                    fold_stage(
+                        name,
+                        len(subjects),
+                        leave_one_subject_out,
+                        rows[protocol],
+                        protocol,
+                        clf,
+                        task_models=task_models if protocol == 'sequence' else None,
+                    )
+                )
+    if 'decoding' in protocols:
+        choices = default_choices(specs['online'])
+
+        def decoding(tick: Tick, found: Experiments) -> None:
+            found.decoding = run_study(
+                trials,
+                choices,
+                config.model_classifier,
+                config.stride,
+                STUDY_WEIGHTS,
+                config.seed,
+                tick=tick,
+            )
+
+        stages.append(Stage('decoding', len(choices) * len(subjects), decoding))
+    if 'nested' in protocols:
+
+        def nested(tick: Tick, found: Experiments) -> None:
+            found.nested = nested_loso(
+                trials, NESTED_GRID, config.stride, config.seed, config.jobs, config.backend, tick
+            )
+
+        stages.append(Stage('nested', NESTED_GRID.steps(subjects), nested))
+    if 'segments' in protocols:
+
+        def segments(tick: Tick, found: Experiments) -> None:
+            found.segments = run_segment_study(trials, found.nested, tick=tick)
+
+        stages.append(Stage('', len(subjects), segments))
+    if sim_trials is not None:
+        for protocol, clf, calibrations in transfer_sweeps(config):
+            stages.append(
+                fold_stage(
+                    f'transfer {protocol} {clf}',
+                    len(calibrations) * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS),
+                    transfer_sweep,
+                    sim_trials,
+                    trials,
+                    protocol,
+                    clf,
+                    specs[protocol],
+                    TRANSFER_RATIOS,
+                    TRANSFER_SPLITS,
+                    calibrations,
+                    config.stride if protocol == 'online' else 1,
+                )
+            )
+    return stages
+
+
+def fold_stage(
+    name: str, steps: int, experiment: Callable[..., list[FoldResult]], *args, **kwargs
+) -> Stage:
+    """Return a stage of ``experiment(*args, **kwargs)``, which ticks ``steps`` times."""
+
+    def run(tick: Tick, found: Experiments) -> None:
+        found.folds.extend(experiment(*args, tick=lambda: tick(''), **kwargs))
+
+    return Stage(name, steps, run)
+
+
+def runnable_protocols(
+    protocols: tuple[TrainProtocol, ...], trials: list[Trial]
+) -> tuple[list[TrainProtocol], str]:
     """Return the protocols these trials can score, and what was left out and why ('' if nothing).
 
     Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
@@ -426,7 +537,7 @@ def runnable_protocols(protocols: list, trials: list[Trial]) -> tuple[list, str]
     return [p for p in protocols if p not in dropped], f'{scope}: not run: {what}{extra}'
 
 
-def transfer_sweeps(args: argparse.Namespace) -> list:
+def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:
     """List (protocol, classifier, calibrations) of each sim-to-real sweep.
 
     Every classifier sequence-wise with per-domain calibration; the model's classifier with both
@@ -434,18 +545,23 @@ def transfer_sweeps(args: argparse.Namespace) -> list:
     """
     both = ('per-domain', 'shared')
     sweeps = [
-        ('sequence', clf, both if clf == args.model_classifier else both[:1])
-        for clf in args.classifiers
+        ('sequence', clf, both if clf == config.model_classifier else both[:1])
+        for clf in config.classifiers
     ]
-    if args.model_classifier not in args.classifiers:
-        sweeps.append(('sequence', args.model_classifier, both))
-    if 'online' in args.protocols:
-        sweeps.append(('online', args.model_classifier, both))
+    if config.model_classifier not in config.classifiers:
+        sweeps.append(('sequence', config.model_classifier, both))
+    if 'online' in config.protocols:
+        sweeps.append(('online', config.model_classifier, both))
     return sweeps
 
 
 def _write_model(
-    args, trials, online: Dataset, spec: FeatureSpec, results, label, decoding, nested, segments
+    config: TrainConfig,
+    trials: list[Trial],
+    online: Optional[Dataset],
+    spec: FeatureSpec,
+    found: Experiments,
+    label: str,
 ) -> str:
     """Write the online model; with a nested run, in the setting chosen on its subjects.
 
@@ -453,13 +569,14 @@ def _write_model(
     leave-one-subject-out among its training subjects) and the outcome model (trained on their
     annotated attempts).
     """
-    holdout = set(args.model_holdout)
+    holdout = set(config.model_holdout)
+    nested, segments = found.nested, found.segments
     unknown = holdout - {t.subject for t in trials}
     if unknown:
         raise DeskError(
-            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {args.data}'
+            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
         )
-    classifier, families = args.model_classifier, (args.model_classifier,)
+    classifier, families = config.model_classifier, (config.model_classifier,)
     weight, blend, duration_scale = DECODER_WEIGHT, 1.0, 1.0
     if nested is not None:
         subjects = sorted({t.subject for t in trials})
@@ -482,14 +599,14 @@ def _write_model(
         spec = replace(spec, **domain_calibration(trials))
         online = None
     if online is None:
-        online = build(trials, 'online', spec, args.stride)
+        online = build(trials, 'online', spec, config.stride)
     model = single_threaded(
-        make_estimator(families, args.seed).fit(online.features, online.labels)
+        make_estimator(families, config.seed).fit(online.features, online.labels)
     )
     table = summarise(
         [
             r
-            for r in results
+            for r in found.folds
             if r.protocol == 'online' and r.classifier == classifier and r.scheme == 'loso'
         ]
     )
@@ -499,7 +616,7 @@ def _write_model(
         )
         for (_, _, scheme), v in table.items()
     }
-    for study in decoding:
+    for study in found.decoding:
         if study.choice == spec.name and study.weight in (None, DECODER_WEIGHT):
             t = study.totals
             metrics[f'online loso, every frame, {study.decoding}'] = (
@@ -521,18 +638,18 @@ def _write_model(
     )
     provenance = {
         'data_source': (
-            f'{args.data} ({label}; {len(trials)} trials'
+            f'{config.data} ({label}; {len(trials)} trials'
             + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
-            + f') {args.data_note}'
+            + f') {config.data_note}'
         ).strip(),
         'data_fingerprint': fingerprint(trials),
-        'training_rows': f'{len(online)} online rows (every {args.stride}. reference-arm sample), '
-        f'seed {args.seed}',
+        'training_rows': f'{len(online)} online rows '
+        f'(every {config.stride}. reference-arm sample), seed {config.seed}',
         'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
-        'command': _command(),
+        'command': config.provenance(),
     }
     write_model(
-        args.model,
+        config.model,
         model,
         classifier,
         'online',
@@ -547,21 +664,41 @@ def _write_model(
         gate_thresholds=gate,
         outcome_model=outcome,
     )
-    graph = graph_path(args.model)
+    graph = graph_path(config.model)
     return (
-        f'`{args.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
-        f'{graph.stat().st_size / 1e6:.1f} MB), card `{args.model.with_suffix(".md")}`'
+        f'`{config.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
+        f'{graph.stat().st_size / 1e6:.1f} MB), card `{config.model.with_suffix(".md")}`'
     )
 
 
-def _command() -> str:
-    return 'train ' + shlex.join(sys.argv[1:])
+def _transfer_note(
+    config: TrainConfig, sim_folder: Path, sim_trials: list[Trial], label: str
+) -> str:
+    """Return the report's paragraph on the sim-to-real sweep: what trained, what was tested."""
+    return (
+        'Sequence-wise for every classifier'
+        + (
+            f', online frame-wise for {config.model_classifier}'
+            if 'online' in config.protocols
+            else ''
+        )
+        + f'. Simulated domain: `{sim_folder}` '
+        f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} '
+        f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Real domain: '
+        f'`{config.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of the real '
+        'trials are held out, by trial; the column is the share of the remaining real trials '
+        'added to the simulated ones; cells are the mean ± standard deviation over the '
+        "splits. `transfer`: each domain's features use their own calibration (angle centres, "
+        "position centre and scale: unsupervised statistics of that domain's kinematics; the "
+        "real domain's from the training pool, never the test trials); `transfer, shared "
+        "calibration`: the simulated trials use the real domain's, for comparison."
+    )
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``train`` executable."""
     try:
-        report = run(parse_args(argv))
+        report = train(parse_args(argv)).report
     except DeskError as exc:
         print(f'train: {exc}', file=sys.stderr)
         return NOT_DONE

@@ -27,7 +27,6 @@ from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import replay
 
 pytestmark = pytest.mark.runtime
-SAMPLE = SAMPLE_BAG
 AGREEMENT_ACROSS_LEGS = 0.999
 LIVE_SECONDS = 90.0  # of a real trial replayed live
 
@@ -51,7 +50,7 @@ def first_seconds(trial, seconds: float):
 def bags(yumi, tmp_path_factory) -> dict:
     """Write the sample bag and the first annotated real YuMi trial of every subject, as bags."""
     folder = tmp_path_factory.mktemp('legs')
-    paths = {'synthetic_yumi_S1_T1': SAMPLE}
+    paths = {'synthetic_yumi_S1_T1': SAMPLE_BAG}
     for subject in sorted({t.subject for t in yumi.trials}):
         trial = next(t for t in yumi.trials if t.subject == subject and t.segments)
         name = f'{trial.subject}_{trial.trial}'
@@ -66,7 +65,7 @@ def live_bags(real_trial, tmp_path_factory) -> dict:
     trial = real_trial
     path = tmp_path_factory.mktemp('live') / 'real_start'
     write_bag(first_seconds(trial, LIVE_SECONDS), path)
-    return {'sample': SAMPLE, 'real': path}
+    return {'sample': SAMPLE_BAG, 'real': path}
 
 
 def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):

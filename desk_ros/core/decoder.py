@@ -43,7 +43,7 @@ class TaskModel:
     # follows a change sooner)
     duration_scale: float = 1.0
 
-    def describe(self, classes: tuple) -> list:
+    def describe(self, classes: tuple[str, ...]) -> list[str]:
         """Lines for a model card."""
         lines = [
             f'- learned from {self.segments} annotated segments; exponent on the classifier '
@@ -104,7 +104,9 @@ def learn_task_model(
     )
 
 
-def held_out_task_models(trials: list[Trial], n_classes: int, weight: float = 1.0) -> dict:
+def held_out_task_models(
+    trials: list[Trial], n_classes: int, weight: float = 1.0
+) -> dict[str, TaskModel]:
     """Map each subject to the task model learned from every other subject's trials."""
     subjects = sorted({t.subject for t in trials if t.segments})
     return {

@@ -28,11 +28,14 @@ impossible is rejected before it gets here, see the recognizer).
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
 from desk_ros.core.frames import ANGLE_COLUMNS, wrap_near
+
+if TYPE_CHECKING:
+    from desk_ros.core.model import InputEnvelope
 
 RANGE_MARGIN = 0.5  # the training range is widened by this share of its span on each side
 OUTSIDE_SHARE = 0.2  # more than this share of a period's samples outside warns
@@ -69,7 +72,13 @@ class EnvelopeMonitor:
     round them), ``arms`` the arms in channel order, reference arm named.
     """
 
-    def __init__(self, envelope, angle_centres, arms: tuple, reference_arm: str):
+    def __init__(
+        self,
+        envelope: InputEnvelope,
+        angle_centres: tuple[float, ...],
+        arms: tuple[str, ...],
+        reference_arm: str,
+    ):
         self.envelope = envelope
         self.arms = arms
         self.reference_arm = reference_arm

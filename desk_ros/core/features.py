@@ -17,7 +17,7 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
-from desk_ros.core.trial import ARMS, Trial
+from desk_ros.core.trial import ARMS, Arm, Trial
 
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
 ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
@@ -61,10 +61,10 @@ class FeatureSpec:
     coefficients: Optional[int] = None
     window_seconds: Optional[float] = None
     include_duration: bool = False
-    angle_centres: tuple = field(default=(0.0,) * 6)
-    extra_windows: tuple = ()
-    position_centres: tuple = field(default=(0.0,) * 6)
-    position_scales: tuple = field(default=(1.0,) * 6)
+    angle_centres: tuple[float, ...] = field(default=(0.0,) * 6)
+    extra_windows: tuple[tuple[float, int], ...] = ()
+    position_centres: tuple[float, ...] = field(default=(0.0,) * 6)
+    position_scales: tuple[float, ...] = field(default=(1.0,) * 6)
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -102,12 +102,12 @@ class FeatureSpec:
                     'and at least one coefficient'
                 )
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         """Plain values, for model cards and comparisons."""
         return asdict(self)
 
     @property
-    def channels(self) -> tuple:
+    def channels(self) -> tuple[str, ...]:
         """Names of the per-frame channels a window holds, in order."""
         return FEATURE_CHANNELS
 
@@ -126,7 +126,7 @@ class FeatureSpec:
         return max([self.window_seconds or 0.0] + [seconds for seconds, _ in self.extra_windows])
 
     @cached_property
-    def windows(self) -> tuple:
+    def windows(self) -> tuple[FeatureSpec, ...]:
         """The spec of each window alone: the main one, then each extra window."""
         return (replace(self, extra_windows=()),) + tuple(
             replace(
@@ -181,7 +181,9 @@ def interpolate(
     return v0 + weight[..., None] * (v1 - v0)
 
 
-def sample_arms(arms: dict, grid: np.ndarray, horizon: Optional[np.ndarray] = None) -> np.ndarray:
+def sample_arms(
+    arms: dict[str, Arm], grid: np.ndarray, horizon: Optional[np.ndarray] = None
+) -> np.ndarray:
     """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
     return np.concatenate(
         [interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1
@@ -241,7 +243,7 @@ def segment_features(trial: Trial, spec: FeatureSpec) -> tuple[np.ndarray, np.nd
     return window_features(windows, spec, ends - starts), labels
 
 
-def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+def causal_features(arms: dict[str, Arm], ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """Online features: for each end time, the window of the past ``window_seconds``.
 
     Only samples stamped at or before the end time are used; this is the
@@ -250,7 +252,9 @@ def causal_features(arms: dict, ends: np.ndarray, spec: FeatureSpec) -> np.ndarr
     return causal_series_features([(arms[a].time, arms[a].frame) for a in ARMS], ends, spec)
 
 
-def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+def causal_series_features(
+    series: list[tuple[np.ndarray, np.ndarray]], ends: np.ndarray, spec: FeatureSpec
+) -> np.ndarray:
     """Compute :func:`causal_features` at each end, left arm then right, extra windows last.
 
     Each end is a (time, frame) pair; the extra windows' features follow the main one's.
@@ -275,7 +279,7 @@ def causal_series_features(series: list, ends: np.ndarray, spec: FeatureSpec) ->
     return np.concatenate(features, axis=1)
 
 
-def domain_calibration(trials: list[Trial]) -> dict:
+def domain_calibration(trials: list[Trial]) -> dict[str, tuple[float, ...]]:
     """Calibrate a domain's FeatureSpec from its recordings: angle and position centres, scales.
 
     Unsupervised (no annotations are read): the circular mean of each
@@ -295,7 +299,7 @@ def domain_calibration(trials: list[Trial]) -> dict:
     }
 
 
-def _circular_centres(trials: list[Trial]) -> tuple:
+def _circular_centres(trials: list[Trial]) -> tuple[float, ...]:
     """Return the circular mean of each orientation channel over the trials' samples."""
     centres = []
     for arm in ARMS:

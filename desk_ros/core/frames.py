@@ -10,6 +10,7 @@ convention), unwrapped over time so that they are continuous.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 FRAME_CHANNELS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'gripper')
 POSITION_COLUMNS = (0, 1, 2)
@@ -95,7 +96,7 @@ def unwrap_angles(rpy: np.ndarray) -> np.ndarray:
     return np.unwrap(rpy, axis=0)
 
 
-def opening_from_reading(raw, closed: float, open_: float):
+def opening_from_reading(raw: ArrayLike, closed: float, open_: float) -> np.ndarray:
     """Map a gripper reading linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped)."""
     return (np.asarray(raw, dtype=float) - closed) / (open_ - closed)
 

@@ -25,7 +25,7 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Any, Literal, Optional, Protocol
+from typing import Any, Literal, NoReturn, Optional, Protocol
 import zlib
 
 import numpy as np
@@ -67,7 +67,9 @@ class GraphFile:
     stored_bytes: int
     onnx_sha256: str  # of the decompressed ONNX bytes, checked before parsing
     onnx_bytes: int
-    class_indices: tuple  # the graph's output columns, as indices into the manifest's classes
+    class_indices: tuple[
+        int, ...
+    ]  # the graph's output columns, as indices into the manifest's classes
     input_name: str = 'features'
     output_name: str = 'probabilities'
 
@@ -79,13 +81,13 @@ class InputEnvelope:
     Angles are wrapped into centre +- pi around the feature spec's angle centres.
     """
 
-    channels: tuple
-    minimum: tuple
-    maximum: tuple
-    low: tuple  # 0.1 percentile
-    high: tuple  # 99.9 percentile
-    mean: tuple
-    std: tuple
+    channels: tuple[str, ...]
+    minimum: tuple[float, ...]
+    maximum: tuple[float, ...]
+    low: tuple[float, ...]  # 0.1 percentile
+    high: tuple[float, ...]  # 99.9 percentile
+    mean: tuple[float, ...]
+    std: tuple[float, ...]
     samples: int
     gripper_both_closed_max: float  # largest share of a training trial with both grippers closed
     # smallest share of a training trial with both open (what inverted grippers show as closed)
@@ -100,21 +102,21 @@ class Manifest:
 
     protocol: ModelProtocol
     classifier: str
-    classes: tuple
-    channels: tuple
+    classes: tuple[str, ...]
+    channels: tuple[str, ...]
     reference_arm: str
     spec: FeatureSpec
     task_model: Optional[TaskModel]
     envelope: InputEnvelope
     graph: GraphFile
-    metrics: dict = field(default_factory=dict)
-    provenance: dict = field(default_factory=dict)
-    versions: dict = field(default_factory=dict)
+    metrics: dict[str, str] = field(default_factory=dict)
+    provenance: dict[str, str] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
     # per-class thresholds of the confidence gate, chosen on training folds (None: no gate)
-    gate_thresholds: Optional[tuple] = None
+    gate_thresholds: Optional[tuple[float, ...]] = None
     outcome_model: Optional[OutcomeModel] = None  # failure probability of a segment
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, object]:
         """Return the manifest as JSON values (what :func:`parse_manifest` reads back)."""
         spec = self.spec.to_dict()
         spec['extra_windows'] = [list(w) for w in spec['extra_windows']]
@@ -159,7 +161,7 @@ class Manifest:
         }
 
 
-def _outcome_json(o: OutcomeModel) -> dict:
+def _outcome_json(o: OutcomeModel) -> dict[str, object]:
     return {
         'features': list(OUTCOME_FEATURES),
         'mean': np.asarray(o.mean).tolist(),
@@ -172,7 +174,9 @@ def _outcome_json(o: OutcomeModel) -> dict:
     }
 
 
-def class_probabilities(proba: np.ndarray, fitted_classes, n_classes: int) -> np.ndarray:
+def class_probabilities(
+    proba: np.ndarray, fitted_classes: np.ndarray, n_classes: int
+) -> np.ndarray:
     """Probabilities (n, n_classes) from a model whose outputs are only ``fitted_classes``."""
     if proba.shape[1] == n_classes and np.array_equal(
         np.asarray(fitted_classes), np.arange(n_classes)
@@ -268,7 +272,7 @@ class RecognitionModel:
         return self.manifest.spec
 
     @property
-    def classes(self) -> tuple:
+    def classes(self) -> tuple[str, ...]:
         return self.manifest.classes
 
     @property
@@ -328,10 +332,10 @@ def graph_path(manifest_path: Path) -> Path:
 
 
 def load_model(
-    path,
+    path: Path,
     protocol: Optional[str] = None,
     variant: Optional[str] = None,
-    channels: Optional[tuple] = None,
+    channels: Optional[tuple[str, ...]] = None,
 ) -> RecognitionModel:
     """Load and check a model; refuse it, saying why, if it is broken or does not fit the caller.
 
@@ -584,7 +588,7 @@ def _outcome_model(o: '_Fields', k: int) -> OutcomeModel:
     )
 
 
-def _envelope(e: '_Fields', channels: tuple) -> InputEnvelope:
+def _envelope(e: '_Fields', channels: tuple[str, ...]) -> InputEnvelope:
     e.only(
         {
             'channels',
@@ -668,7 +672,7 @@ class _Fields:
                 '', f'expected a JSON {"object" if kind is dict else "array"}, got {_kind(data)}'
             )
 
-    def fail(self, key: str, problem: str):
+    def fail(self, key: str, problem: str) -> NoReturn:
         field_name = f'{self.name}.{key}' if key and not key.startswith('[') else self.name + key
         raise ModelError(f'{self.where}: field {field_name!r} {problem}')
 
@@ -680,7 +684,7 @@ class _Fields:
         if missing:
             self.fail('', f'lacks fields {missing}')
 
-    def get(self, key: str, optional: bool):
+    def get(self, key: str, optional: bool) -> Any:
         value = self.data.get(key)
         if value is None and not optional:
             self.fail(key, 'is missing or null')
@@ -690,7 +694,7 @@ class _Fields:
         value = self.get(key, optional)
         return None if value is None else _Fields(value, self.where, f'{self.name}.{key}')
 
-    def list(self, key: str, shortest: int, longest: int) -> list:
+    def list(self, key: str, shortest: int, longest: int) -> list[object]:
         value = self.get(key, False)
         if not isinstance(value, list):
             self.fail(key, f'expected an array, got {_kind(value)}')
@@ -702,7 +706,9 @@ class _Fields:
             )
         return value
 
-    def string(self, key: str, choices: Optional[tuple] = None, longest: int = 100_000) -> str:
+    def string(
+        self, key: str, choices: Optional[tuple[str, ...]] = None, longest: int = 100_000
+    ) -> str:
         value = self.get(key, False)
         if not isinstance(value, str) or len(value) > longest:
             self.fail(key, f'expected a string, got {_kind(value)}')
@@ -710,7 +716,7 @@ class _Fields:
             self.fail(key, f'is {value!r}, expected one of {list(choices)}')
         return value
 
-    def strings(self, key: str, shortest: int, longest: int) -> tuple:
+    def strings(self, key: str, shortest: int, longest: int) -> tuple[str, ...]:
         values = self.list(key, shortest, longest)
         if not all(isinstance(v, str) and 0 < len(v) <= 200 for v in values):
             self.fail(key, 'expected non-empty strings')
@@ -736,7 +742,7 @@ class _Fields:
         value = self.get(key, optional)
         return None if value is None else _finite(value, self, key, low, high)
 
-    def numbers(self, key: str, length: int, low: float, high: float) -> tuple:
+    def numbers(self, key: str, length: int, low: float, high: float) -> tuple[float, ...]:
         return tuple(
             _finite(v, self, f'{key}[{i}]', low, high)
             for i, v in enumerate(self.list(key, length, length))
@@ -752,7 +758,7 @@ class _Fields:
             )
         return np.array(out)
 
-    def text_map(self, key: str) -> dict:
+    def text_map(self, key: str) -> dict[str, str]:
         value = self.get(key, False)
         if (
             not isinstance(value, dict)

@@ -15,6 +15,7 @@ from enum import IntEnum
 from typing import Literal, Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
@@ -148,7 +149,7 @@ def _on(running: bool) -> str:
     return 'on' if running else 'off'
 
 
-def per_topic(counts: dict, prefix: str) -> dict:
+def per_topic(counts: dict[str, int], prefix: str) -> dict[str, int]:
     """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``."""
     return {
         f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
@@ -175,7 +176,7 @@ class Recognition:
     arm_frames: np.ndarray
 
 
-def pose_frame(position, quaternion_xyzw, opening: float) -> np.ndarray:
+def pose_frame(position: ArrayLike, quaternion_xyzw: ArrayLike, opening: float) -> np.ndarray:
     """Return the 7-value common frame of one pose and gripper opening."""
     rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[
         0
@@ -216,7 +217,7 @@ class OnlineRecognizer:
         trigger: Trigger = 'reference',
         max_rate_hz: float = 1000.0,
         decode: Optional[bool] = None,
-        gripper_range: tuple = (0.0, 1.0),
+        gripper_range: tuple[float, float] = (0.0, 1.0),
         jump_limit_s: float = JUMP_LIMIT_S,
         gate: bool = False,
     ):
@@ -345,7 +346,12 @@ class OnlineRecognizer:
         return True
 
     def push_pose(
-        self, arm: str, stamp: float, position, quaternion_xyzw, lost: int = 0
+        self,
+        arm: str,
+        stamp: float,
+        position: ArrayLike,
+        quaternion_xyzw: ArrayLike,
+        lost: int = 0,
     ) -> Optional[Recognition]:
         """Record a pose; returns a recognition when this pose triggers one."""
         values = np.concatenate(

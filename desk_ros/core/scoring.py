@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.trial import SURGEMES, Segment, label_at
@@ -46,7 +47,7 @@ class FrameScores:
     f1: dict[int, float]
     confusion: np.ndarray  # (classes, classes): row annotated, column predicted
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, object]:
         """Return the scores as JSON values."""
         return {
             'frames_scored': self.frames_scored,
@@ -94,7 +95,7 @@ def f1_per_class(confusion: np.ndarray) -> np.ndarray:
     return np.divide(2 * hits, denominator, out=np.zeros_like(hits), where=denominator > 0)
 
 
-def runs(labels: np.ndarray) -> list:
+def runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     """(label, first index, last index + 1) of each run of equal labels."""
     labels = np.asarray(labels)
     if len(labels) == 0:
@@ -129,12 +130,12 @@ class Span:
     end: float
 
 
-def covered(span: Span, coverage: list) -> float:
+def covered(span: Span, coverage: list[tuple[float, float]]) -> float:
     """Return the seconds of ``span`` inside the (start, end) intervals of ``coverage``."""
     return sum(max(0.0, min(span.end, e) - max(span.start, b)) for b, e in coverage)
 
 
-def coverage_of(spans: list) -> list:
+def coverage_of(spans: list[Span]) -> list[tuple[float, float]]:
     """Return the union of ``spans``' time as sorted, disjoint (start, end) intervals."""
     merged = []
     for start, end in sorted((s.start, s.end) for s in spans):
@@ -145,7 +146,9 @@ def coverage_of(spans: list) -> list:
     return merged
 
 
-def interval_iou(predicted: Span, annotated: Span, coverage: Optional[list] = None) -> float:
+def interval_iou(
+    predicted: Span, annotated: Span, coverage: Optional[list[tuple[float, float]]] = None
+) -> float:
     """Return the intersection over union of two spans' time (0 if they do not overlap).
 
     With ``coverage`` (the annotated time), the predicted span counts only inside it, as
@@ -158,8 +161,11 @@ def interval_iou(predicted: Span, annotated: Span, coverage: Optional[list] = No
 
 
 def match_spans(
-    predicted: list, annotated: list, overlap: float, coverage: Optional[list] = None
-) -> list:
+    predicted: list[Span],
+    annotated: list[Span],
+    overlap: float,
+    coverage: Optional[list[tuple[float, float]]] = None,
+) -> list[tuple[int, int]]:
     """Return (predicted index, annotated index) pairs matched at ``overlap``, in time order.
 
     Each predicted span, in order, is a hit when the annotated span of its label it overlaps
@@ -196,12 +202,12 @@ class SegmentTally:
 
     predicted: int = 0
     annotated: int = 0
-    hits: dict = field(default_factory=lambda: dict.fromkeys(OVERLAPS, 0))
+    hits: dict[float, int] = field(default_factory=lambda: dict.fromkeys(OVERLAPS, 0))
     wall_predicted: int = 0
     wall_hits: int = 0
-    start_errors: list = field(default_factory=list)
-    end_errors: list = field(default_factory=list)
-    delays: list = field(default_factory=list)
+    start_errors: list[float] = field(default_factory=list)
+    end_errors: list[float] = field(default_factory=list)
+    delays: list[float] = field(default_factory=list)
 
     def __add__(self, other: 'SegmentTally') -> 'SegmentTally':
         return SegmentTally(
@@ -231,12 +237,14 @@ class SegmentTally:
         return 200.0 * self.wall_hits / total if total else 0.0
 
     @staticmethod
-    def median(values: list, absolute: bool = False) -> float:
+    def median(values: list[float], absolute: bool = False) -> float:
         values = np.abs(values) if absolute else np.asarray(values)
         return float(np.median(values)) if len(values) else float('nan')
 
 
-def segment_tally(predicted: list, issued: list, segments: list[Segment]) -> SegmentTally:
+def segment_tally(
+    predicted: list[Span], issued: list[float], segments: list[Segment]
+) -> SegmentTally:
     """Score one trial's predicted spans (end events issued at ``issued``) against ``segments``."""
     annotated = [Span(s.label, s.start, s.end) for s in segments]
     coverage = coverage_of(annotated)
@@ -290,7 +298,7 @@ def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> Segment
     return segment_tally(end_spans(events), [e.stamp for e in events if e.kind == 'end'], segments)
 
 
-def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list:
+def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list[JudgedAttempt]:
     """Match one trial's end events to its annotated attempts, each with its outcome event.
 
     A match is an IoU of at least MATCH_OVERLAP on the annotated time; the outcome event is
@@ -317,7 +325,7 @@ def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list
     return attempts
 
 
-def auroc(failed, scores) -> float:
+def auroc(failed: ArrayLike, scores: ArrayLike) -> float:
     """Return the area under the ROC curve of ``scores`` for ``failed`` (nan with one class).
 
     The Mann-Whitney statistic: the chance that a failed attempt scores above a passed one,

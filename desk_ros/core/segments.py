@@ -21,6 +21,7 @@ import math
 from typing import Literal, Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 # a pause between two labelled frames longer than this ends the open segment
 SEGMENT_GAP_S = 2.0
@@ -154,7 +155,7 @@ class ConfidenceGate:
     ``thresholds[c]`` (all zeros: the gate passes every label).
     """
 
-    def __init__(self, thresholds):
+    def __init__(self, thresholds: ArrayLike):
         self.thresholds = np.asarray(thresholds, dtype=float)
         self.reset()
 
@@ -170,7 +171,7 @@ class ConfidenceGate:
         return self.label
 
 
-def gated(thresholds, probabilities: np.ndarray) -> np.ndarray:
+def gated(thresholds: ArrayLike, probabilities: np.ndarray) -> np.ndarray:
     """Return the gated class indices of one trial's frames (n, k), in order."""
     gate = ConfidenceGate(thresholds)
     return np.array([gate.step(p) for p in probabilities], dtype=np.int64)
@@ -257,7 +258,7 @@ class OutcomeModel:
         score = self.standardised(kind, features) @ self.coefficients + self.surgeme_terms[kind]
         return float(1.0 / (1.0 + np.exp(-np.clip(score, -50.0, 50.0))))
 
-    def describe(self, classes: tuple) -> list:
+    def describe(self, classes: tuple[str, ...]) -> list[str]:
         """Lines for a model card."""
         heaviest = np.argsort(-np.abs(self.coefficients))[:5]
         return [
@@ -275,11 +276,11 @@ class _Attempt:
     """A segment's frames; once it ended, the frames of the look-ahead after it."""
 
     label: int
-    stamps: list
-    frames: list
+    stamps: list[float]
+    frames: list[np.ndarray]
     confidence: float = 0.0
-    after_stamps: list = field(default_factory=list)
-    after_frames: list = field(default_factory=list)
+    after_stamps: list[float] = field(default_factory=list)
+    after_frames: list[np.ndarray] = field(default_factory=list)
 
 
 class SegmentTracker:
@@ -290,18 +291,20 @@ class SegmentTracker:
     event follows at the first frame :data:`LOOK_AHEAD_S` or more after its last frame.
     """
 
-    def __init__(self, classes: tuple, outcome: Optional[OutcomeModel] = None):
+    def __init__(self, classes: tuple[str, ...], outcome: Optional[OutcomeModel] = None):
         self.classes = tuple(classes)
         self.outcome = outcome
         self.open: Optional[_Attempt] = None
-        self.pending: list = []  # ended attempts waiting for their look-ahead
+        self.pending: list[_Attempt] = []  # ended attempts waiting for their look-ahead
         self.interrupted = False
 
     def interrupt(self) -> None:
         """End the open segment at its last frame; its end event comes with the next frame."""
         self.interrupted = True
 
-    def push(self, stamp: float, label: int, probabilities: np.ndarray, frames: np.ndarray):
+    def push(
+        self, stamp: float, label: int, probabilities: np.ndarray, frames: np.ndarray
+    ) -> list[SegmentEvent]:
         """Record one frame (its label, published probabilities, arms' frames (arms, 7)).
 
         Return the events it issues, in this order: outcomes now due, the end of the previous
@@ -339,7 +342,7 @@ class SegmentTracker:
             events.append(self._event('start', current, None, stamp))
         return events
 
-    def flush(self, stamp: float) -> list:
+    def flush(self, stamp: float) -> list[SegmentEvent]:
         """End the open segment and issue every waiting outcome at ``stamp`` (the stream ended)."""
         events = []
         if self.open is not None:

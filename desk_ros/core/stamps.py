@@ -9,10 +9,19 @@ label and the pose that triggered it match exactly however often they cross the 
 
 from __future__ import annotations
 
+from typing import Protocol
+
 NANOSECONDS = 1_000_000_000
 
 
-def stamp_seconds(stamp) -> float:
+class Stamp(Protocol):
+    """A ``builtin_interfaces/Time``, whichever library made it."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_seconds(stamp: Stamp) -> float:
     """Return the seconds of a ``builtin_interfaces/Time`` (rclpy or rosbags message)."""
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -22,7 +31,7 @@ def stamp_key(seconds: float) -> int:
     return int(round(seconds * NANOSECONDS))
 
 
-def time_key(stamp) -> int:
+def time_key(stamp: Stamp) -> int:
     """Return the integer nanoseconds of a ``builtin_interfaces/Time``."""
     return stamp.sec * NANOSECONDS + stamp.nanosec
 

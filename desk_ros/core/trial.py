@@ -74,7 +74,7 @@ class LoadReport:
     """What a reader repaired, skipped or found missing, counted by kind."""
 
     counts: Counter = field(default_factory=Counter)
-    notes: list = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
     def count(self, kind: str, n: int = 1, note: Optional[str] = None) -> None:
         """Add ``n`` occurrences of ``kind``; keep ``note`` for the summary."""
@@ -102,9 +102,9 @@ class Trial:
     robot: str
     subject: str
     trial: str
-    arms: dict
+    arms: dict[str, Arm]
     segments: list[Segment]
-    source_files: tuple
+    source_files: tuple[str, ...]
     report: LoadReport = field(default_factory=LoadReport)
 
     @property
@@ -113,7 +113,7 @@ class Trial:
         return f'{self.robot}/{self.subject}_{self.trial}'
 
     @property
-    def segments_in_order(self) -> list:
+    def segments_in_order(self) -> list[Segment]:
         """The annotated segments by start time (then end): the order the task ran in."""
         return sorted(self.segments, key=lambda s: (s.start, s.end))
 

@@ -83,8 +83,8 @@ class ConversionSummary:
 
     bag: Path
     rows_read: int
-    messages: dict
-    dropped: dict = field(default_factory=dict)
+    messages: dict[str, int]
+    dropped: dict[str, int] = field(default_factory=dict)
 
     def text(self) -> str:
         written = sum(v for k, v in self.messages.items() if k.endswith('/pose'))
@@ -106,7 +106,7 @@ def _string(text: str):
     return TYPESTORE.serialize_cdr(TYPESTORE.types[STRING](data=text), STRING)
 
 
-def trial_metadata(trial: Trial) -> dict:
+def trial_metadata(trial: Trial) -> dict[str, object]:
     """Return what a replay needs to know about where a bag came from."""
     return {
         'robot': trial.robot,
@@ -197,7 +197,7 @@ class BagMessage:
     stamp: float
     arm: str
     kind: InputKind
-    values: tuple  # (x, y, z, qx, qy, qz, qw) or (opening,)
+    values: tuple[float, ...]  # (x, y, z, qx, qy, qz, qw) or (opening,)
     raw: bytes
     msgtype: str
 
@@ -206,9 +206,9 @@ class BagMessage:
 class BagContents:
     """A bag's inputs in log order, its annotated segments and metadata."""
 
-    messages: list
+    messages: list[BagMessage]
     segments: list[Segment]
-    metadata: dict
+    metadata: dict[str, object]
 
 
 def read_bag(path: Path) -> BagContents:

@@ -24,6 +24,7 @@ from desk_ros.core.model import load_model
 from desk_ros.core.recognizer import OnlineRecognizer, per_topic
 from desk_ros.core.scoring import (
     FrameScores,
+    JudgedAttempt,
     SegmentTally,
     auroc,
     events_tally,
@@ -59,7 +60,7 @@ class LiveResult:
         return uncounted(self.sent, self.node_counts)
 
 
-def uncounted(sent: dict[str, int], node_counts: dict) -> dict[str, int]:
+def uncounted(sent: dict[str, int], node_counts: dict[str, int]) -> dict[str, int]:
     """Per topic: how many of the messages ``sent`` the node's counters do not count received."""
     received = per_topic(node_counts, 'received')
     return {topic: n - received[topic] for topic, n in sent.items()}
@@ -188,7 +189,7 @@ def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     )
 
 
-def event_key(event: SegmentEvent) -> tuple:
+def event_key(event: SegmentEvent) -> tuple[object, ...]:
     """Identify a segment event by everything it says (stamps to the nanosecond)."""
     end = None if event.end is None else stamp_key(event.end)
     failure = None if event.failure_probability is None else round(event.failure_probability, 9)
@@ -204,7 +205,7 @@ def event_key(event: SegmentEvent) -> tuple:
     )
 
 
-def compare_events(offline: list, live: list) -> EventAgreement:
+def compare_events(offline: list[SegmentEvent], live: list[SegmentEvent]) -> EventAgreement:
     """Return how many offline segment events the live node published identically."""
     live_keys = Counter(event_key(e) for e in live)
     same = 0
@@ -223,7 +224,7 @@ def latency_ms(latencies_s: np.ndarray) -> dict[str, float]:
     return {f'p{q}': float(1e3 * np.percentile(latencies_s, q)) for q in (50, 95, 99)}
 
 
-def missing_per_topic(counts: dict) -> dict[str, int]:
+def missing_per_topic(counts: dict[str, int]) -> dict[str, int]:
     """Return the input samples counted missing (gaps in the stamps) per topic; zeros left out."""
     return {topic: int(n) for topic, n in sorted(per_topic(counts, 'missing').items()) if n}
 
@@ -236,7 +237,7 @@ def _row(name: str, scores: FrameScores) -> str:
     )
 
 
-def evaluation_lines(results: list) -> list[str]:
+def evaluation_lines(results: list[BagEvaluation]) -> list[str]:
     """Return the report's markdown after its title: scores, runs, segment events."""
     lines = [
         '| bag / mode | frames scored | frame accuracy % | macro F1 % | edit score | F1@10 | '
@@ -282,7 +283,11 @@ def evaluation_lines(results: list) -> list[str]:
 
 
 def write_evaluation(
-    results: list, out: Path, model: Path, speed: float, failed: Optional[dict] = None
+    results: list[BagEvaluation],
+    out: Path,
+    model: Path,
+    speed: float,
+    failed: Optional[dict[str, str]] = None,
 ) -> Path:
     """Write evaluation.md, evaluation.json and confusion PNGs (pooled over bags) in ``out``.
 
@@ -326,7 +331,7 @@ def write_evaluation(
     return path
 
 
-def _record(r: BagEvaluation) -> dict:
+def _record(r: BagEvaluation) -> dict[str, object]:
     """Return one bag's evaluation as JSON values."""
     entry = {'bag': str(r.bag), 'duration_s': r.duration_s}
     if r.offline is not None:
@@ -365,7 +370,7 @@ def _record(r: BagEvaluation) -> dict:
     return entry
 
 
-def segment_event_lines(results: list) -> list[str]:
+def segment_event_lines(results: list[BagEvaluation]) -> list[str]:
     """Return markdown lines: each bag's segment events against its annotations, by mode."""
     lines = [
         '',
@@ -407,7 +412,7 @@ def segment_event_lines(results: list) -> list[str]:
     return lines
 
 
-def _segment_row(name: str, tally: SegmentTally, judged: list) -> str:
+def _segment_row(name: str, tally: SegmentTally, judged: list[JudgedAttempt]) -> str:
     failed = [a for a in judged if a.failed]
     alarmed = sum(bool(a.outcome.failed) for a in failed)
     value = auroc([a.failed for a in judged], [a.outcome.failure_probability for a in judged])
@@ -421,7 +426,7 @@ def _segment_row(name: str, tally: SegmentTally, judged: list) -> str:
     )
 
 
-def _segment_record(tally: SegmentTally) -> dict:
+def _segment_record(tally: SegmentTally) -> dict[str, object]:
     return {
         'end_events': tally.wall_predicted,
         'annotated': tally.annotated,
@@ -434,7 +439,9 @@ def _segment_record(tally: SegmentTally) -> dict:
     }
 
 
-def _truth_and_prediction(result: BagEvaluation, mode: Literal['offline', 'live']) -> tuple:
+def _truth_and_prediction(
+    result: BagEvaluation, mode: Literal['offline', 'live']
+) -> tuple[np.ndarray, np.ndarray]:
     if mode == 'offline':
         stamps, labels = result.offline.frames.stamps, result.offline.frames.labels
     else:

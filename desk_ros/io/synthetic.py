@@ -36,10 +36,10 @@ class RobotProfile:
     """How one robot differs: rate, workspace, orientation and joints."""
 
     rate_hz: float
-    centre: tuple  # metres, robot frame
+    centre: tuple[float, float, float]  # metres, robot frame
     scale: float  # metres between the two arms' peg areas
-    rpy_left: tuple
-    rpy_right: tuple
+    rpy_left: tuple[float, float, float]
+    rpy_right: tuple[float, float, float]
     joints: int
 
 
@@ -66,7 +66,7 @@ class Subject:
     fail_prob: float
 
 
-def make_subjects(count: int, rng: np.random.Generator) -> list:
+def make_subjects(count: int, rng: np.random.Generator) -> list[Subject]:
     """``count`` operators S1..Sn with random habits."""
     return [
         Subject(
@@ -82,6 +82,10 @@ def make_subjects(count: int, rng: np.random.Generator) -> list:
 
 def _min_jerk(s: np.ndarray) -> np.ndarray:
     return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+# (time, position, rpy, opening): where an arm is at a moment of its scripted motion
+Keyframe = tuple[float, np.ndarray, np.ndarray, float]
 
 
 class _Script:
@@ -102,12 +106,17 @@ class _Script:
         self.keys = {
             arm: [(0.0, self.home[arm].copy(), self.base_rpy[arm].copy(), 1.0)] for arm in ARMS
         }
-        self.segments = []
+        self.segments: list[tuple[str, float, float, bool]] = []
 
-    def pose(self, arm):
+    def pose(self, arm: str) -> Keyframe:
         return self.keys[arm][-1]
 
-    def step(self, surgeme, moves, passed=True):
+    def step(
+        self,
+        surgeme: str,
+        moves: dict[str, tuple[np.ndarray, np.ndarray, float]],
+        passed: bool = True,
+    ) -> None:
         """Run one surgeme: ``moves`` maps arm to (position, rpy offset, opening)."""
         duration = BASE_SECONDS[surgeme] * self.subject.speed * float(self.rng.lognormal(0.0, 0.2))
         start, end = self.t, self.t + duration
@@ -130,11 +139,13 @@ class _Script:
                 _, pos, rpy, grip = self.pose(arm)
                 self.keys[arm].append((self.t, pos, rpy, grip))
 
-    def jitter(self, scale=0.08):
+    def jitter(self, scale: float = 0.08) -> np.ndarray:
         return self.rng.normal(0.0, scale * self.profile.scale, 3)
 
 
-def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -> _Script:
+def _transfer_script(
+    profile: RobotProfile, rng: np.random.Generator, subject: Subject, giver: str
+) -> _Script:
     script = _Script(profile, rng, subject)
     receiver = 'right' if giver == 'left' else 'left'
     side = {'left': 1.0, 'right': -1.0}
@@ -156,7 +167,7 @@ def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -
         tilt = np.array([0.0, 0.25, 0.0])
         twist = np.array([0.0, 0.0, 0.45 * side[giver]])
 
-        def run(surgeme, passed=True):
+        def run(surgeme: str, passed: bool = True) -> None:
             if surgeme == 'S1':
                 script.step('S1', {giver: (peg + up + script.jitter(), zero, 1.0)}, passed)
             elif surgeme == 'S2':
@@ -224,7 +235,7 @@ def _transfer_script(profile: RobotProfile, rng, subject: Subject, giver: str) -
     return script
 
 
-def _sample(keys: list, times: np.ndarray) -> tuple:
+def _sample(keys: list[Keyframe], times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Positions, rpy and openings at ``times`` along minimum-jerk keyframe motion."""
     key_t = np.array([k[0] for k in keys])
     values = np.array([np.concatenate([k[1], k[2], [k[3]]]) for k in keys])
@@ -241,7 +252,7 @@ def _stamps(duration: float, rate: float, rng, offset: float) -> np.ndarray:
     return stamps[stamps < duration]
 
 
-def _fmt(values, digits=6) -> list:
+def _fmt(values: np.ndarray, digits: int = 6) -> list[str]:
     return [f'{v:.{digits}f}' for v in values]
 
 
@@ -299,7 +310,7 @@ def write_trial(
     trial: str,
     rng: np.random.Generator,
     start_time: float,
-) -> list:
+) -> list[Path]:
     """Simulate and write one trial of ``robot``; returns the paths written."""
     profile = PROFILES[robot]
     fmt = FORMATS[robot]
@@ -348,7 +359,9 @@ def write_trial(
     return written + [ts_path, annot_path]
 
 
-def generate(folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed: int = 0) -> list:
+def generate(
+    folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed: int = 0
+) -> list[Path]:
     """Write ``subjects`` x ``trials`` synthetic trials of ``robot`` under ``folder``."""
     if robot not in PROFILES:
         raise ValueError(f'unknown robot {robot!r}; known: {", ".join(PROFILES)}')

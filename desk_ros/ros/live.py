@@ -47,7 +47,7 @@ def recognizer_executable() -> Path:
     return Path(get_package_prefix('desk_ros')) / 'lib' / 'desk_ros' / 'recognizer'
 
 
-def recognizer_command(model: Optional[Path], parameters: dict) -> list:
+def recognizer_command(model: Optional[Path], parameters: dict[str, object]) -> list[str]:
     """Return the command line that starts the installed recognizer with ``parameters``."""
     command = [str(recognizer_executable()), '--ros-args', '-r', f'__node:={NODE_NAME}']
     if model is not None:
@@ -62,7 +62,7 @@ def live_replay(
     model: Optional[Path] = None,
     speed: float = 1.0,
     domain_id: Optional[int] = None,
-    parameters: Optional[dict] = None,
+    parameters: Optional[dict[str, object]] = None,
     startup_timeout: float = 60.0,
     settle_seconds: float = 3.0,
 ) -> LiveResult:
@@ -80,7 +80,7 @@ def live_replay(
         stderr=subprocess.STDOUT,
         text=True,
     )
-    output: list = []
+    output: list[str] = []
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
     reader.start()
     context = Context()
@@ -163,7 +163,7 @@ def _drive(
     first_ns = contents.messages[0].log_ns if contents.messages else 0
     done = threading.Event()
 
-    def publish_all():
+    def publish_all() -> None:
         start = time.perf_counter()
         for msg in contents.messages:
             delay = start + (msg.log_ns - first_ns) * 1e-9 / speed - time.perf_counter()

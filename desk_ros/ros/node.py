@@ -24,10 +24,11 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
@@ -305,7 +306,7 @@ class RecognizerNode(Node):
     def value(self, name: str) -> Any:
         return self.get_parameter(name).value
 
-    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Apply the settable parameters (rclpy checked ranges and read-only before this)."""
         new = {p.name: p.value for p in parameters}
         closed = new.get('gripper_closed', self.value('gripper_closed'))
@@ -332,17 +333,17 @@ class RecognizerNode(Node):
             )
         return SetParametersResult(successful=True)
 
-    def _on_matched(self, key: tuple, info) -> None:
+    def _on_matched(self, key: tuple[str, str], info: QoSSubscriptionMatchedInfo) -> None:
         """Start a new sequence count: a publisher of one input came or went."""
         self.publishers_seen[key] = info.current_count
         self.sequences[key] = SequenceGaps()
 
-    def _lost(self, key: tuple, info: dict) -> int:
+    def _lost(self, key: tuple[str, str], info: dict[str, int]) -> int:
         if self.publishers_seen[key] != 1:
             return 0  # several publishers interleave their sequence numbers: only stamp gaps count
         return self.sequences[key].push(info.get('publication_sequence_number'))
 
-    def _on_gripper(self, arm: str, msg: JointState, info: dict) -> None:
+    def _on_gripper(self, arm: str, msg: JointState, info: dict[str, int]) -> None:
         self.arrival[arm, 'gripper'] = time.monotonic()
         lost = self._lost((arm, 'gripper'), info)
         if len(msg.position) == 0:
@@ -350,7 +351,7 @@ class RecognizerNode(Node):
             return
         self.core.push_gripper(arm, stamp_seconds(msg.header.stamp), msg.position[0], lost)
 
-    def _on_pose(self, arm: str, msg: PoseStamped, info: dict) -> None:
+    def _on_pose(self, arm: str, msg: PoseStamped, info: dict[str, int]) -> None:
         arrived = time.perf_counter()
         self.arrival[arm, 'pose'] = time.monotonic()
         p, q = msg.pose.position, msg.pose.orientation
@@ -474,7 +475,7 @@ class RecognizerNode(Node):
         self.diag_pub.publish(array)
 
 
-def main(args=None) -> int:
+def main(args: Optional[list[str]] = None) -> int:
     """Set up, spin until Ctrl-C, shut down cleanly; exit 2 naming bad parameters or model."""
     own = remove_ros_args(args if args is not None else sys.argv)[1:]
     if any(a in ('-h', '--help') for a in own):

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import numpy as np
+from sklearn.base import ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 from sklearn.neural_network import MLPClassifier
@@ -22,7 +23,7 @@ MAX_TRAIN_ROWS = {'svm': 4000}
 EXTRA_TREES = 60
 
 
-def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
+def make_classifier(name: str, seed: int = 0, n_jobs: int = 2) -> ClassifierMixin:
     """Return a fresh, unfitted classifier; trees use ``n_jobs`` to train."""
     if name == 'rf':
         return RandomForestClassifier(
@@ -72,7 +73,7 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2):
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
-def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2):
+def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2) -> ClassifierMixin:
     """Return one family's classifier, or the mean of several families' probabilities."""
     if len(families) == 1:
         return make_classifier(families[0], seed, n_jobs)
@@ -82,7 +83,7 @@ def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2):
     return VotingClassifier(members, voting='soft', flatten_transform=False)
 
 
-def single_threaded(model):
+def single_threaded(model: ClassifierMixin) -> ClassifierMixin:
     """Set the model to predict on one thread (per-row calls are slower with more)."""
     for estimator in [model, *getattr(model, 'estimators_', [])]:
         if hasattr(estimator, 'n_jobs'):
@@ -97,7 +98,7 @@ class SklearnPredictor:
     recognizer loads models from their files, which never hold an estimator.
     """
 
-    def __init__(self, estimator, n_classes: int):
+    def __init__(self, estimator: ClassifierMixin, n_classes: int):
         self.estimator, self.n_classes = estimator, n_classes
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:

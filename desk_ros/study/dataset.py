@@ -50,7 +50,7 @@ class Dataset:
         )
 
     @staticmethod
-    def concat(parts: list) -> 'Dataset':
+    def concat(parts: list[Dataset]) -> Dataset:
         """All rows of ``parts`` in order."""
         return Dataset(
             *(

@@ -5,17 +5,52 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 import numpy as np
+from sklearn.base import ClassifierMixin
 from sklearn.model_selection import train_test_split
 
-from desk_ros.core.decoder import decode_segments
+from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import class_probabilities
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.trial import SURGEMES, Trial
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier
 from desk_ros.study.dataset import Dataset, build
+
+
+@dataclass(frozen=True)
+class RandomSplit:
+    """A stratified random split of the rows, drawn with ``seed``."""
+
+    seed: int
+
+    def __str__(self) -> str:
+        return str(self.seed)
+
+
+@dataclass(frozen=True)
+class HeldOutSubject:
+    """Leave-one-subject-out: every subject but ``subject`` trains, ``subject`` is tested."""
+
+    subject: str
+
+    def __str__(self) -> str:
+        return self.subject
+
+
+@dataclass(frozen=True)
+class TransferSplit:
+    """Sim-to-real: the real trials split by seed ``split``, ``real_share`` of their pool added."""
+
+    split: int
+    real_share: float
+
+    def __str__(self) -> str:
+        return f'{self.real_share:g}'
+
+
+Fold = Union[RandomSplit, HeldOutSubject, TransferSplit]
 
 
 @dataclass
@@ -25,19 +60,25 @@ class FoldResult:
     protocol: str
     classifier: str
     scheme: str  # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
-    fold: str  # seed, held-out subject or real:sim ratio
+    fold: Fold
     accuracy: float
     n_train: int
     n_test: int
     y_true: np.ndarray
     y_pred: np.ndarray
-    split: int = 0  # which real-trial split of a transfer sweep
+
+    @property
+    def split(self) -> int:
+        """Which real-trial split of a transfer sweep scored this (0 for other folds)."""
+        return self.fold.split if isinstance(self.fold, TransferSplit) else 0
 
 
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
 
 
-def fit(classifier: str, train: Dataset, seed: int, n_jobs: int = 2):
+def fit(
+    classifier: str, train: Dataset, seed: int, n_jobs: int = 2
+) -> tuple[ClassifierMixin, int]:
     """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says."""
     rows = np.arange(len(train))
     cap = MAX_TRAIN_ROWS.get(classifier)
@@ -47,12 +88,20 @@ def fit(classifier: str, train: Dataset, seed: int, n_jobs: int = 2):
     return model.fit(train.features[rows], train.labels[rows]), len(rows)
 
 
-def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicted) -> FoldResult:
+def _result(
+    protocol: str,
+    classifier: str,
+    scheme: str,
+    fold: Fold,
+    n_train: int,
+    test: Dataset,
+    predicted: np.ndarray,
+) -> FoldResult:
     return FoldResult(
         protocol,
         classifier,
         scheme,
-        str(fold),
+        fold,
         float(np.mean(predicted == test.labels)),
         n_train,
         len(test),
@@ -61,7 +110,15 @@ def _result(protocol, classifier, scheme, fold, n_train, test: Dataset, predicte
     )
 
 
-def _score(protocol, classifier, scheme, fold, train, test, seed) -> FoldResult:
+def _score(
+    protocol: str,
+    classifier: str,
+    scheme: str,
+    fold: Fold,
+    train: Dataset,
+    test: Dataset,
+    seed: int,
+) -> FoldResult:
     model, n_train = fit(classifier, train, seed)
     return _result(protocol, classifier, scheme, fold, n_train, test, model.predict(test.features))
 
@@ -73,7 +130,7 @@ def random_splits(
     repeats: int = 5,
     test_size: float = 0.2,
     tick: Optional[Callable] = None,
-) -> list:
+) -> list[FoldResult]:
     """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
     results = []
     for seed in range(repeats):
@@ -85,7 +142,7 @@ def random_splits(
                 protocol,
                 classifier,
                 'random',
-                seed,
+                RandomSplit(seed),
                 data.subset(train_rows),
                 data.subset(test_rows),
                 seed,
@@ -101,8 +158,8 @@ def leave_one_subject_out(
     protocol: str,
     classifier: str,
     tick: Optional[Callable] = None,
-    task_models: Optional[dict] = None,
-) -> list:
+    task_models: Optional[dict[str, TaskModel]] = None,
+) -> list[FoldResult]:
     """Train on all subjects but one, test on that one, for each subject.
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
@@ -113,13 +170,14 @@ def leave_one_subject_out(
     results = []
     for subject in np.unique(data.subjects):
         held = data.subjects == subject
+        fold = HeldOutSubject(str(subject))
         train, test = data.subset(~held), data.subset(held)
         model, n_train = fit(classifier, train, 0)
         proba = class_probabilities(
             model.predict_proba(test.features), model.classes_, len(SURGEMES)
         )
         results.append(
-            _result(protocol, classifier, 'loso', subject, n_train, test, proba.argmax(axis=1))
+            _result(protocol, classifier, 'loso', fold, n_train, test, proba.argmax(axis=1))
         )
         if task_models is not None:
             decoded = np.empty(len(test), dtype=np.int64)
@@ -127,9 +185,7 @@ def leave_one_subject_out(
                 rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
                 decoded[rows] = decode_segments(task_models[subject], proba[rows])
             results.append(
-                _result(
-                    protocol, classifier, 'loso, order-decoded', subject, n_train, test, decoded
-                )
+                _result(protocol, classifier, 'loso, order-decoded', fold, n_train, test, decoded)
             )
         if tick:
             tick()
@@ -137,18 +193,18 @@ def leave_one_subject_out(
 
 
 def transfer_sweep(
-    simulated: list,
-    real: list,
+    simulated: list[Trial],
+    real: list[Trial],
     protocol: str,
     classifier: str,
     spec: FeatureSpec,
-    ratios: tuple,
-    splits: tuple = (0,),
-    calibrations: tuple = ('per-domain',),
+    ratios: tuple[float, ...],
+    splits: tuple[int, ...] = (0,),
+    calibrations: tuple[str, ...] = ('per-domain',),
     stride: int = 1,
     test_share: float = 0.3,
     tick: Optional[Callable] = None,
-) -> list:
+) -> list[FoldResult]:
     """Sim-to-real: train on every simulated trial plus a growing share of real ones.
 
     For each seed in ``splits`` the real trials are split once, by trial,
@@ -193,23 +249,23 @@ def transfer_sweep(
                 train = Dataset.concat(
                     [sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))]
                 )
-                result = _score(
-                    protocol,
-                    classifier,
-                    CALIBRATIONS[calibration],
-                    f'{ratio:g}',
-                    train,
-                    test,
-                    split,
+                results.append(
+                    _score(
+                        protocol,
+                        classifier,
+                        CALIBRATIONS[calibration],
+                        TransferSplit(int(split), float(ratio)),
+                        train,
+                        test,
+                        split,
+                    )
                 )
-                result.split = int(split)
-                results.append(result)
                 if tick:
                     tick()
     return results
 
 
-def summarise(results: list) -> dict:
+def summarise(results: list[FoldResult]) -> dict[tuple[str, str, str], dict[str, float]]:
     """Mean and standard deviation of accuracy per (protocol, classifier, scheme).
 
     LOSO accuracy is pooled over all held-out rows (each subject weighted by

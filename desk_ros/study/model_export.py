@@ -20,9 +20,10 @@ from pathlib import Path
 import platform
 import subprocess
 import sys
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
+from sklearn.base import ClassifierMixin
 
 from desk_ros.core.decoder import TaskModel
 from desk_ros.core.envelope import gripper_shares, longest_hold
@@ -41,6 +42,9 @@ from desk_ros.core.model import (
 )
 from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Trial
+
+if TYPE_CHECKING:
+    import onnx
 
 OPSETS = {'': 17, 'ai.onnx.ml': 3}
 INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
@@ -75,7 +79,7 @@ def input_envelope(
     )
 
 
-def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict:
+def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict[str, float]:
     shares, holds = [], []
     for trial in trials:
         reference = trial.arms[reference_arm]
@@ -91,7 +95,7 @@ def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict:
     }
 
 
-def training_versions() -> dict:
+def training_versions() -> dict[str, str]:
     """Versions of the libraries that trained and exported a model (for its manifest)."""
     import onnx
     import skl2onnx
@@ -107,7 +111,7 @@ def training_versions() -> dict:
     }
 
 
-def export_onnx(estimator, n_features: int, compact: bool = True) -> bytes:
+def export_onnx(estimator: ClassifierMixin, n_features: int, compact: bool = True) -> bytes:
     """Export a fitted classifier as ONNX bytes: input ``features`` (float32, n x d).
 
     The output is ``probabilities``.
@@ -148,7 +152,7 @@ def _register_lightgbm() -> None:
     )
 
 
-def drop_zero_leaf_weights(model) -> int:
+def drop_zero_leaf_weights(model: onnx.ModelProto) -> int:
     """Leave out of every tree-ensemble classifier the leaf weights that are 0; returns how many.
 
     skl2onnx writes one weight per leaf and class, most of them 0 for a
@@ -175,19 +179,19 @@ def drop_zero_leaf_weights(model) -> int:
 
 def write_model(
     path: Path,
-    estimator,
+    estimator: ClassifierMixin,
     classifier: str,
     protocol: str,
     spec: FeatureSpec,
     reference_arm: str,
     task_model: Optional[TaskModel],
     envelope: InputEnvelope,
-    metrics: dict,
-    provenance: dict,
+    metrics: dict[str, str],
+    provenance: dict[str, str],
     check_rows: np.ndarray,
     compact: bool = True,
     measure_memory: bool = False,
-    gate_thresholds: Optional[tuple] = None,
+    gate_thresholds: Optional[tuple[float, ...]] = None,
     outcome_model: Optional[OutcomeModel] = None,
 ) -> RecognitionModel:
     """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.

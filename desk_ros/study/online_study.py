@@ -47,13 +47,13 @@ class StudyResult:
 
 def run_study(
     trials: list[Trial],
-    choices: dict,
+    choices: dict[str, FeatureSpec],
     classifier: str = 'extra_trees',
     stride: int = 4,
-    weights: tuple = (1.0,),
+    weights: tuple[float, ...] = (1.0,),
     seed: int = 0,
     tick: Optional[Callable] = None,
-) -> list:
+) -> list[StudyResult]:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
     subjects = sorted({t.subject for t in trials if t.segments})
     tasks = {w: held_out_task_models(trials, len(SURGEMES), w) for w in weights}
@@ -88,10 +88,12 @@ def _segmental(scores: FrameScores, metric: str) -> float:
     return scores.edit_score if metric == 'edit_score' else scores.f1[int(metric[len('f1@') :])]
 
 
-def _pool(choice: str, weight: Optional[float], per_trial: list) -> StudyResult:
+def _pool(
+    choice: str, weight: Optional[float], per_trial: list[tuple[str, FrameScores]]
+) -> StudyResult:
     """Frame accuracy pooled over frames; segmental scores averaged over trials."""
 
-    def totals(items: list) -> dict:
+    def totals(items: list[FrameScores]) -> dict[str, float]:
         frames = np.array([s.frames_scored for s in items])
         out = {
             'frame_accuracy': 100
@@ -109,7 +111,7 @@ def _pool(choice: str, weight: Optional[float], per_trial: list) -> StudyResult:
     return result
 
 
-def study_table(results: list) -> list:
+def study_table(results: list[StudyResult]) -> list[str]:
     """Markdown lines: one row per choice and decoding."""
     lines = [
         '| features | labels | frame accuracy % | edit score | F1@10 | F1@25 | F1@50 |',
@@ -124,7 +126,7 @@ def study_table(results: list) -> list:
     return lines
 
 
-def default_choices(base: FeatureSpec) -> dict:
+def default_choices(base: FeatureSpec) -> dict[str, FeatureSpec]:
     """Return the online feature choices the report compares; ``base`` is the last of them.
 
     Plain windows of :data:`STUDY_WINDOWS`, then ``base``'s main window with

@@ -19,12 +19,13 @@ from desk_ros.core.scoring import RETRY_WITHIN, SegmentTally  # noqa: E402
 from desk_ros.core.segments import LOOK_AHEAD_S  # noqa: E402
 from desk_ros.core.trial import SURGEMES  # noqa: E402
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
-from desk_ros.study.experiments import CALIBRATIONS, summarise  # noqa: E402
-from desk_ros.study.online_study import study_table  # noqa: E402
+from desk_ros.study.experiments import CALIBRATIONS, FoldResult, summarise  # noqa: E402
+from desk_ros.study.online_study import StudyResult, study_table  # noqa: E402
 from desk_ros.study.segment_study import (  # noqa: E402
     CATCH_SECONDS,
     GATE_ACCURACY_MARGIN,
     GATE_LEVELS,
+    OutcomeRecord,
     SegmentStudy,
     outcome_auroc,
 )
@@ -36,7 +37,7 @@ SCHEME_TITLES = {
 }
 
 
-def write_csv(results: list, path: Path) -> None:
+def write_csv(results: list[FoldResult], path: Path) -> None:
     """One row per fold."""
     with open(path, 'w', newline='', encoding='utf-8') as out:
         writer = csv.writer(out)
@@ -58,7 +59,7 @@ def write_csv(results: list, path: Path) -> None:
             )
 
 
-def accuracy_table(results: list) -> list:
+def accuracy_table(results: list[FoldResult]) -> list[str]:
     """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1)."""
     table = summarise(results)
     columns = sorted({(p, s) for p, _, s in table if not is_transfer(s)})
@@ -84,7 +85,7 @@ def accuracy_table(results: list) -> list:
     return lines
 
 
-def plot_confusion(result_group: list, title: str, path: Path) -> None:
+def plot_confusion(result_group: list[FoldResult], title: str, path: Path) -> None:
     """Row-normalised confusion matrix pooled over folds."""
     plot_confusion_matrix(
         np.concatenate([r.y_true for r in result_group]),
@@ -99,18 +100,22 @@ def is_transfer(scheme: str) -> bool:
     return scheme in CALIBRATIONS.values()
 
 
-def transfer_curves(results: list) -> dict:
+def transfer_curves(
+    results: list[FoldResult],
+) -> dict[tuple[str, str, str], list[tuple[float, float, float]]]:
     """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)] by ratio."""
     curves = {}
     for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
         group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
-        ratios = sorted({float(r.fold) for r in group})
-        accs = [np.array([r.accuracy for r in group if float(r.fold) == x]) for x in ratios]
+        ratios = sorted({r.fold.real_share for r in group})
+        accs = [np.array([r.accuracy for r in group if r.fold.real_share == x]) for x in ratios]
         curves[key] = [(x, float(a.mean()), float(a.std())) for x, a in zip(ratios, accs)]
     return curves
 
 
-def plot_transfer(curves: dict, title: str, path: Path) -> None:
+def plot_transfer(
+    curves: dict[tuple[str, str, str], list[tuple[float, float, float]]], title: str, path: Path
+) -> None:
     """Held-out real accuracy against the share of real training data added (mean over splits)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for (protocol, clf, scheme), rows in curves.items():
@@ -154,14 +159,14 @@ class ReportContext:
     transfer_title: str = ''
     transfer_note: str = ''
     model: str = ''  # the model written, in a sentence ('' when none)
-    decoding: list = field(default_factory=list)  # the online study's StudyResults
+    decoding: list[StudyResult] = field(default_factory=list)
     decoder_weight: float = 1.0
     nested: Optional[NestedResult] = None
     nested_grid: Optional[Grid] = None
     segment_study: Optional[SegmentStudy] = None
 
 
-def write_report(folder: Path, results: list, context: ReportContext) -> Path:
+def write_report(folder: Path, results: list[FoldResult], context: ReportContext) -> Path:
     """Write ``report.md``, ``results.csv`` and figures; returns the markdown path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -262,7 +267,7 @@ def write_report(folder: Path, results: list, context: ReportContext) -> Path:
     return path
 
 
-def nested_lines(result: NestedResult, grid) -> list:
+def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
     """Markdown lines: nested selection's outer folds, families side by side, timings."""
     pooled, raw = result.pooled(), result.pooled('raw')
     lines = [
@@ -342,7 +347,7 @@ def nested_lines(result: NestedResult, grid) -> list:
     return lines
 
 
-def segment_lines(study: SegmentStudy) -> list:
+def segment_lines(study: SegmentStudy) -> list[str]:
     """Markdown lines: segment events, the confidence gate and failure prediction, by subject."""
     lines = [
         '',
@@ -448,12 +453,12 @@ def segment_lines(study: SegmentStudy) -> list:
     return lines
 
 
-def _auc(records: list, score: str) -> str:
+def _auc(records: list[OutcomeRecord], score: str) -> str:
     value = outcome_auroc(records, lambda r: float(getattr(r, score)))
     return 'n/a' if value != value else f'{value:.2f}'
 
 
-def _alarms(records: list) -> str:
+def _alarms(records: list[OutcomeRecord]) -> str:
     alarms = [r.alarm for r in records]
     hits = sum(a and r.failed for a, r in zip(alarms, records))
     failed = sum(r.failed for r in records)
@@ -462,7 +467,7 @@ def _alarms(records: list) -> str:
     return f'{precision} / {recall} %'
 
 
-def _caught(records: list, seconds: float) -> str:
+def _caught(records: list[OutcomeRecord], seconds: float) -> str:
     failed = [r for r in records if r.failed]
     if not failed:
         return 'n/a'

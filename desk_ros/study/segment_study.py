@@ -44,8 +44,15 @@ from desk_ros.core.segments import (
     gated,
     outcome_features,
 )
-from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Trial, label_at
-from desk_ros.study.selection import K, NestedResult, Setting, Tally, published_probabilities
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Segment, Trial, label_at
+from desk_ros.study.selection import (
+    K,
+    NestedResult,
+    Published,
+    Setting,
+    Tally,
+    published_probabilities,
+)
 
 GATE_LEVELS = (0.0, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 GATE_ACCURACY_MARGIN = 1.0  # points of inner frame accuracy the gate may cost
@@ -75,8 +82,8 @@ class SubjectSegments:
     subject: str
     setting: Setting
     thresholds: np.ndarray
-    frames: dict  # 'ungated' / 'gated' -> Tally
-    segments: dict  # 'ungated' / 'gated' -> SegmentTally
+    frames: dict[str, Tally]  # 'ungated' / 'gated'
+    segments: dict[str, SegmentTally]  # 'ungated' / 'gated'
     outcome_threshold: float
 
 
@@ -105,7 +112,7 @@ def frames_at(trial: Trial, times: np.ndarray) -> np.ndarray:
     return out
 
 
-def attempts(trial: Trial) -> list:
+def attempts(trial: Trial) -> list[tuple[Segment, np.ndarray, bool]]:
     """Return (segment, features, retried) of each annotated attempt with two frames or more.
 
     The features are those the node computes: both arms' newest frames at each reference-arm
@@ -218,12 +225,12 @@ def outcome_threshold(rows: OutcomeRows) -> float:
     return best
 
 
-def fitted_outcome_model(rows: OutcomeRows):
+def fitted_outcome_model(rows: OutcomeRows) -> OutcomeModel:
     """Return the failure model of ``rows`` with its LOSO-chosen alarm threshold."""
     return learn_outcome_model(rows, outcome_threshold(rows))
 
 
-def _events(stamps, labels, probabilities, frames, outcome) -> list:
+def _events(stamps, labels, probabilities, frames, outcome) -> list[SegmentEvent]:
     """Every segment event of one trial's labels through a SegmentTracker, flushed at its end."""
     tracker = SegmentTracker(SURGEMES, outcome)
     events = []
@@ -247,7 +254,9 @@ def _trial_scores(
     )
 
 
-def _gate_score(published: dict, trials: dict, thresholds) -> tuple:
+def _gate_score(
+    published: dict[str, Published], trials: dict[str, Trial], thresholds: np.ndarray
+) -> tuple[Tally, SegmentTally]:
     """Pooled (frame Tally, SegmentTally) of gated labels over the trials in ``published``."""
     frames, segments = Tally(), SegmentTally()
     for name, (times, probabilities) in published.items():
@@ -260,7 +269,7 @@ def _gate_score(published: dict, trials: dict, thresholds) -> tuple:
     return frames, segments
 
 
-def choose_gate(published: dict, trials: dict) -> np.ndarray:
+def choose_gate(published: dict[str, Published], trials: dict[str, Trial]) -> np.ndarray:
     """Choose per-class thresholds on ``published`` (training folds' trials) by coordinate ascent.
 
     The objective is the pooled segment F1@50 among thresholds whose frame accuracy stays within
@@ -348,7 +357,7 @@ def run_segment_study(
     return study
 
 
-def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> list:
+def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> list[OutcomeRecord]:
     """Outcome records of the recognised segments matched to annotated attempts."""
     return [
         OutcomeRecord(
@@ -365,12 +374,12 @@ def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> li
     ]
 
 
-def outcome_auroc(records: list, score: Callable) -> float:
+def outcome_auroc(records: list[OutcomeRecord], score: Callable) -> float:
     """Return the AUROC of ``score(record)`` for failure over ``records`` (nan: one class)."""
     return auroc([r.failed for r in records], [score(r) for r in records])
 
 
-def segment_metrics(study: SegmentStudy, label: str) -> dict:
+def segment_metrics(study: SegmentStudy, label: str) -> dict[str, str]:
     """Return a model card's lines for the study: segment events and failure prediction."""
     ungated, gated_ = study.pooled_segments('ungated'), study.pooled_segments('gated')
     grasps = [r for r in study.events if r.kind == SURGEMES.index('S2')]

@@ -96,7 +96,7 @@ class Setting:
 class Grid:
     """The settings nested selection chooses among."""
 
-    features: dict  # name -> FeatureSpec keyword arguments without calibration
+    features: dict[str, dict]  # name -> FeatureSpec keyword arguments without calibration
     families: tuple[str, ...]
     ensembles: bool = True  # also the mean of every two families on the same features
     weights: tuple[float, ...] = (0.5, 1.0, 2.0)
@@ -165,7 +165,7 @@ class Tally:
 
     frames: int = 0
     correct: int = 0
-    edits: list = field(default_factory=list)
+    edits: list[float] = field(default_factory=list)
 
     @classmethod
     def of(cls, truth: np.ndarray, predicted: np.ndarray) -> 'Tally':
@@ -186,6 +186,12 @@ class Tally:
         return float(np.mean(self.edits)) if self.edits else float('nan')
 
 
+# (held-out subjects of the fit, scored subject, setting): what a Tally in NestedResult scored
+TallyKey = tuple[frozenset, str, Setting]
+# a trial's scored frame stamps and the probabilities published at them
+Published = tuple[np.ndarray, np.ndarray]
+
+
 @dataclass
 class OuterFold:
     """One held-out subject: the setting its inner folds chose and what it scored."""
@@ -204,12 +210,14 @@ class NestedResult:
     folds: list[OuterFold]
     optimistic: Setting  # the setting best on the outer folds themselves
     optimistic_tally: Tally
-    per_setting: dict  # Setting -> Tally pooled over the outer folds (what a fixed choice gives)
-    fit_seconds: dict  # family -> seconds of fitting and predicting, summed over fits
+    per_setting: dict[Setting, Tally]  # pooled over the outer folds (what a fixed choice gives)
+    fit_seconds: dict[str, float]  # family -> seconds of fitting and predicting, summed
     seconds: float
-    tallies: dict = field(default_factory=dict)  # (held out, scored subject, Setting) -> Tally
+    tallies: dict[TallyKey, Tally] = field(default_factory=dict)
     # (held out, Candidate) -> {trial name: class probabilities at its scored frames}
-    predictions: dict = field(default_factory=dict)
+    predictions: dict[tuple[frozenset, Candidate], dict[str, np.ndarray]] = field(
+        default_factory=dict
+    )
     lead: float = 0.0  # the grid's longest main window: the scored frames have it
 
     def pooled(self, kind: Literal['decoded', 'raw'] = 'decoded') -> Tally:
@@ -243,7 +251,7 @@ def scored_times(trial: Trial, lead: float) -> np.ndarray:
 def _fit_predict(
     trials: list[Trial],
     held_out: frozenset,
-    features: dict,
+    features: dict[str, object],
     family: str,
     lead: float,
     stride: int,
@@ -270,12 +278,12 @@ def _score_side(
     trials: list[Trial],
     held_out: frozenset,
     side: str,
-    member_probabilities: list,
-    weights: tuple,
-    duration_scales: tuple,
-    blends: tuple,
+    member_probabilities: list[dict[str, np.ndarray]],
+    weights: tuple[float, ...],
+    duration_scales: tuple[float, ...],
+    blends: tuple[float, ...],
     lead: float,
-) -> dict:
+) -> dict[tuple[float, float, float], Tally]:
     """Tally every (weight, duration scale, blend) on ``side``'s trials.
 
     The task model learns from the trials outside ``held_out``.
@@ -299,7 +307,7 @@ def _score_side(
     return tallies
 
 
-def _member_mean(member_probabilities: list, name: str) -> np.ndarray:
+def _member_mean(member_probabilities: list[dict[str, np.ndarray]], name: str) -> np.ndarray:
     """Return the mean of the members' probabilities of trial ``name``, rows summing to 1."""
     raw = np.mean([p[name] for p in member_probabilities], axis=0)
     return raw / raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
@@ -307,7 +315,7 @@ def _member_mean(member_probabilities: list, name: str) -> np.ndarray:
 
 def published_probabilities(
     trials: list[Trial], result: 'NestedResult', setting: Setting, held_out: frozenset, side: str
-) -> dict:
+) -> dict[str, Published]:
     """Map each trial of ``side`` to (frame stamps, published probabilities) under ``setting``.
 
     The classifiers are the nested run's fits without ``held_out``, the task model is learned
@@ -404,13 +412,15 @@ def nested_loso(
     )
 
 
-def preference(tally: Tally) -> tuple:
+def preference(tally: Tally) -> tuple[float, float]:
     """Rank a setting: frame accuracy if its edit score reaches EDIT_FLOOR, else edit score."""
     meets = tally.edit >= EDIT_FLOOR
     return (meets, tally.accuracy if meets else tally.edit)
 
 
-def choose(tallies: dict, settings: list, subjects: list[str]) -> list[OuterFold]:
+def choose(
+    tallies: dict[TallyKey, Tally], settings: list[Setting], subjects: list[str]
+) -> list[OuterFold]:
     """For each outer subject, the setting its inner folds score best, scored on it."""
     folds = []
     for outer in subjects:
@@ -446,7 +456,12 @@ def model_setting(
     return max(settings, key=lambda s: preference(pooled[s]))
 
 
-def loso(tallies: dict, settings: list, subjects: list[str], held_out: frozenset) -> dict:
+def loso(
+    tallies: dict[TallyKey, Tally],
+    settings: list[Setting],
+    subjects: list[str],
+    held_out: frozenset,
+) -> dict[Setting, Tally]:
     """Pool each setting's leave-one-subject-out folds over the subjects outside ``held_out``.
 
     The fold of subject ``u`` is the fit without ``held_out`` and ``u``, scored on ``u``.

@@ -37,7 +37,6 @@ from desk_ros.ros.live import recognizer_executable
 
 pytestmark = pytest.mark.runtime
 SHIPPED = default_model_path()
-SAMPLE = SAMPLE_BAG
 RUNTIME_MODULES = (
     'desk_ros.ros.node',
     'desk_ros.core.recognizer',
@@ -347,7 +346,7 @@ def test_evaluate_refuses_it_with_exit_code_2(broken, capsys):
     assert (
         evaluate_main(
             [
-                str(SAMPLE),
+                str(SAMPLE_BAG),
                 '--model',
                 str(path),
                 '--mode',

@@ -19,8 +19,6 @@ from desk_ros.io.bag import read_bag, write_bag
 
 pytestmark = pytest.mark.runtime
 
-SAMPLE = SAMPLE_BAG
-
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_every_sample_written_is_read_back_identical(real_trial, tmp_path, storage):
@@ -107,7 +105,7 @@ def test_converting_a_folder_accounts_for_every_row_and_refuses_to_overwrite(tmp
 
 
 def test_the_sample_bag_is_what_its_readme_command_writes(tmp_path):
-    assert sum(f.stat().st_size for f in SAMPLE.iterdir()) < 2e6
+    assert sum(f.stat().st_size for f in SAMPLE_BAG.iterdir()) < 2e6
     generate_main(
         [
             '--out',
@@ -123,7 +121,7 @@ def test_the_sample_bag_is_what_its_readme_command_writes(tmp_path):
         ]
     )
     convert_folder(tmp_path / 'rec' / 'yumi', tmp_path / 'bags')
-    fresh, shipped = read_bag(tmp_path / 'bags' / 'yumi_S1_T1'), read_bag(SAMPLE)
+    fresh, shipped = read_bag(tmp_path / 'bags' / 'yumi_S1_T1'), read_bag(SAMPLE_BAG)
     # the same messages; their values to the last few bits (another numpy rounds its sines
     # differently)
     assert [(m.topic, m.log_ns, m.stamp) for m in fresh.messages] == [
@@ -139,5 +137,5 @@ def test_the_sample_bag_is_what_its_readme_command_writes(tmp_path):
     assert json.loads(json.dumps(shipped.metadata))['robot'] == 'yumi'
     assert any(
         'SYNTHETIC' in line
-        for line in (SAMPLE.parent / 'README.md').read_text().upper().splitlines()
+        for line in (SAMPLE_BAG.parent / 'README.md').read_text().upper().splitlines()
     )

@@ -10,12 +10,10 @@ from desk_ros.evaluate import evaluate_bag
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.io.bag import read_bag
 
-SAMPLE = SAMPLE_BAG
-
 
 @pytest.fixture(scope='module')
 def live_evaluation(synthetic_model):
-    return evaluate_bag(SAMPLE, synthetic_model, 'both', speed=2.0)
+    return evaluate_bag(SAMPLE_BAG, synthetic_model, 'both', speed=2.0)
 
 
 def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluation):
@@ -66,7 +64,7 @@ def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp
     assert (
         evaluate_main(
             [
-                str(SAMPLE),
+                str(SAMPLE_BAG),
                 '--model',
                 str(synthetic_model),
                 '--mode',
@@ -111,7 +109,9 @@ def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
     from desk_ros.core.model import default_model_path
 
     result = (
-        real_replay if bag == 'real' else evaluate_bag(SAMPLE, default_model_path(), 'both', 4.0)
+        real_replay
+        if bag == 'real'
+        else evaluate_bag(SAMPLE_BAG, default_model_path(), 'both', 4.0)
     )
     offline, live = result.offline.frames.events, result.live.result.events
     kinds = {e.kind for e in live}

@@ -3,6 +3,7 @@
 """A smaller run of the study's experiments on the real YuMi files, with floors."""
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 import subprocess
 import sys
@@ -20,12 +21,22 @@ from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import (
+    TransferSplit,
     leave_one_subject_out,
     random_splits,
     summarise,
     transfer_sweep,
 )
-from desk_ros.train import DEFAULT_ONLINE, DEFAULT_SEQUENCE, extra_windows, main
+from desk_ros.train import (
+    DEFAULT_ONLINE,
+    DEFAULT_SEQUENCE,
+    DEFAULTS,
+    TrainConfig,
+    extra_windows,
+    main,
+    parse_args,
+    train,
+)
 
 
 @pytest.fixture(scope='module')
@@ -101,6 +112,48 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
     assert 'experiments [' in capsys.readouterr().err
 
 
+def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, capsys):
+    config = TrainConfig(
+        out=tmp_path / 'report',
+        classifiers=('extra_trees',),
+        protocols=('sequence', 'online', 'nested'),
+        repeats=2,
+        synthetic_subjects=2,
+        synthetic_trials=2,
+    )
+    result = train(config)
+    err = capsys.readouterr().err
+    # nested needs three subjects: left out, and said so
+    assert result.config.protocols == ('sequence', 'online')
+    assert 'nested needs three subjects' in err
+    assert result.config.data == tmp_path / 'report' / 'data' / 'yumi'
+    assert result.nested is None and result.segments is None and result.model is None
+    # sequence: 2 random splits, 2 held-out subjects scored raw and order-decoded; online: 2
+    assert [(r.protocol, r.scheme, str(r.fold)) for r in result.folds] == [
+        ('sequence', 'random', '0'),
+        ('sequence', 'random', '1'),
+        ('sequence', 'loso', 'S1'),
+        ('sequence', 'loso, order-decoded', 'S1'),
+        ('sequence', 'loso', 'S2'),
+        ('sequence', 'loso, order-decoded', 'S2'),
+        ('online', 'loso', 'S1'),
+        ('online', 'loso', 'S2'),
+    ]
+    assert len((result.report.parent / 'results.csv').read_text().splitlines()) == 1 + 8
+    progress = [line for line in err.splitlines() if 'experiments [' in line]
+    # one step per split or held-out subject, and the total is what ran
+    assert len(progress) == 6 and '[  6/6]' in progress[-1]
+
+
+def test_the_command_line_is_a_train_config():
+    assert parse_args([]) == replace(DEFAULTS, command='train ')
+    config = parse_args(['--protocols', 'online', '--model-holdout', 'S2', '--extra-windows', ''])
+    assert config.protocols == ('online',) and config.model_holdout == ('S2',)
+    assert config.extra_windows == () and config.command == (
+        "train --protocols online --model-holdout S2 --extra-windows ''"
+    )
+
+
 def test_installed_executables_are_where_ros2_run_looks():
     prefix = Path(get_package_prefix('desk_ros'))
     # make test runs the installed package; colcon test imports the source tree beside it
@@ -125,18 +178,20 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     shared = transfer_sweep(
         simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), ('shared',)
     )
-    assert [(r.split, r.fold, r.scheme) for r in per_domain] == [
-        (0, '0', 'transfer'),
-        (0, '1', 'transfer'),
-        (1, '0', 'transfer'),
-        (1, '1', 'transfer'),
+    assert [(r.fold, r.scheme) for r in per_domain] == [
+        (TransferSplit(0, 0.0), 'transfer'),
+        (TransferSplit(0, 1.0), 'transfer'),
+        (TransferSplit(1, 0.0), 'transfer'),
+        (TransferSplit(1, 1.0), 'transfer'),
     ]
     assert {r.scheme for r in shared} == {'transfer, shared calibration'}
     # 30 % of the 29 real trials held out, a different set per split; the pool is all of the rest
     assert not np.array_equal(per_domain[0].y_true, per_domain[2].y_true)
     segments = sum(len(t.segments) for t in simulated)
-    assert all(r.n_train + r.n_test == segments + 652 for r in per_domain if r.fold == '1')
-    assert all(r.n_train == segments for r in per_domain if r.fold == '0')
+    assert all(
+        r.n_train + r.n_test == segments + 652 for r in per_domain if r.fold.real_share == 1
+    )
+    assert all(r.n_train == segments for r in per_domain if r.fold.real_share == 0)
     assert per_domain[1].accuracy >= 0.9  # with all of the real pool: measured 0.96-0.99
     with pytest.raises(ValueError, match='unknown calibration'):
         transfer_sweep(

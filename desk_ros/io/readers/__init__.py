@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 import re
-from typing import Optional
+from typing import Callable, Optional
 
 from desk_ros.core.trial import ARMS, LoadReport, Trial
 from desk_ros.io.errors import DeskFormatError, InputError
@@ -73,7 +73,11 @@ def detect_robot(folder: Path) -> str:
     return found.pop()
 
 
-def load_folder(folder: Path, robot: Optional[str] = None, progress=None) -> FolderLoad:
+def load_folder(
+    folder: Path,
+    robot: Optional[str] = None,
+    progress: Optional[Callable[[int, int, str], None]] = None,
+) -> FolderLoad:
     """Every trial under ``folder`` (subject sub-folders or flat).
 
     A trial with annotations but no kinematics is reported missing and

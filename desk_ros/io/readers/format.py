@@ -21,7 +21,7 @@ class RobotFormat:
     """
 
     robot: str
-    arm_files: dict
+    arm_files: dict[str, str]
     read_arm: Callable[[Path, LoadReport], ArmSeries]
     nominal_rate_hz: float
     description: str

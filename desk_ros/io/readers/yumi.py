@@ -43,7 +43,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     """One YuMi arm log in the common frame; gripper ``True`` means closed."""
     glued = []
 
-    def fix(fields, path_, number):
+    def fix(fields: list[str], path_: Path, number: int) -> list[str]:
         repaired = split_glued(fields, path_, number)
         if repaired is not fields:
             glued.append(number)
