@@ -31,6 +31,7 @@ from desk_ros.progress import Progress, progress_callback
 from desk_ros.study.classifiers import (
     CLASSIFIERS,
     MAX_TRAIN_ROWS,
+    SEQUENCE_ONLY,
     STUDY_CLASSIFIERS,
     make_estimator,
     single_threaded,
@@ -62,15 +63,22 @@ from desk_ros.study.selection import (
     model_setting,
     nested_loso,
 )
+from desk_ros.study.sequence_selection import (
+    SequenceCandidate,
+    SequenceGrid,
+    SequenceNested,
+    nested_sequence,
+)
 
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)
 TrainProtocol = Literal[
-    'sequence', 'frame', 'online', 'decoding', 'nested', 'segments', 'transfer'
+    'sequence', 'sequence-nested', 'frame', 'online', 'decoding', 'nested', 'segments', 'transfer'
 ]
 PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = (
     'sequence',
+    'sequence-nested',
     'frame',
     'online',
     'decoding',
@@ -91,6 +99,27 @@ DEFAULT_ONLINE = {
     'extra_windows': ((8.0, 4), (0.5, 4)),
 }
 DEFAULT_SEQUENCE = {'variant': 'raw'}
+# What sequence-wise nested selection chooses among (fixed before its first run on real data):
+# the study's raw rows, with the segment's duration, or FFT coefficients with it; extra trees,
+# MiniRocket, and the mean of the two
+SEQUENCE_GRID = SequenceGrid(
+    features={
+        'raw': DEFAULT_SEQUENCE,
+        'raw + duration': {**DEFAULT_SEQUENCE, 'include_duration': True},
+        'rfft_phase 8 + duration': {
+            'variant': 'rfft_phase',
+            'coefficients': 8,
+            'include_duration': True,
+        },
+    },
+    candidates=(
+        SequenceCandidate('raw', ('extra_trees',)),
+        SequenceCandidate('raw + duration', ('extra_trees',)),
+        SequenceCandidate('rfft_phase 8 + duration', ('extra_trees',)),
+        SequenceCandidate('raw', ('minirocket',)),
+        SequenceCandidate('raw', ('extra_trees', 'minirocket')),
+    ),
+)
 # What nested selection chooses among (the report's "Nested selection"): the shipped windows and
 # two neighbours, the decoder's exponent, expected durations and blend, with extra trees;
 # LightGBM and its mean with extra trees are compared under the same procedure but not deployed:
@@ -149,6 +178,7 @@ class TrainResult:
     decoding: list[StudyResult]
     nested: Optional[NestedResult]
     segments: Optional[SegmentStudy]
+    sequence_nested: Optional[SequenceNested]
 
 
 DEFAULTS = TrainConfig()
@@ -177,7 +207,7 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     parser.add_argument(
         '--model-classifier',
         default=DEFAULTS.model_classifier,
-        choices=CLASSIFIERS,
+        choices=[c for c in CLASSIFIERS if c not in SEQUENCE_ONLY],
         help="the model's classifier when the nested protocol does not run (it chooses otherwise)",
     )
     parser.add_argument(
@@ -188,14 +218,19 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='subjects left out of the written model (to replay them as unseen operators)',
     )
     parser.add_argument(
-        '--classifiers', nargs='+', default=list(DEFAULTS.classifiers), choices=CLASSIFIERS
+        '--classifiers',
+        nargs='+',
+        default=list(DEFAULTS.classifiers),
+        choices=CLASSIFIERS,
+        help=f'classifiers scored side by side ({", ".join(SEQUENCE_ONLY)}: sequence-wise only)',
     )
     parser.add_argument(
         '--protocols',
         nargs='+',
         default=list(DEFAULTS.protocols),
         choices=PROTOCOL_CHOICES,
-        help='decoding = the online feature / task-decoding study (leave-one-subject-out); '
+        help='sequence-nested = sequence-wise candidates chosen inside the training subjects; '
+        'decoding = the online feature / task-decoding study (leave-one-subject-out); '
         'nested = settings chosen inside the training subjects, scored on the held-out one; '
         'segments = segment events, confidence gate and failure prediction on its outer folds',
     )
@@ -284,6 +319,7 @@ class Experiments:
     decoding: list[StudyResult] = field(default_factory=list)
     nested: Optional[NestedResult] = None
     segments: Optional[SegmentStudy] = None
+    sequence_nested: Optional[SequenceNested] = None
 
 
 @dataclass(frozen=True)
@@ -364,6 +400,7 @@ def train(config: TrainConfig) -> TrainResult:
         nested=found.nested,
         nested_grid=NESTED_GRID,
         segment_study=found.segments,
+        sequence_nested=found.sequence_nested,
     )
     return TrainResult(
         write_report(config.out, found.folds, context),
@@ -373,6 +410,7 @@ def train(config: TrainConfig) -> TrainResult:
         found.decoding,
         found.nested,
         found.segments,
+        found.sequence_nested,
     )
 
 
@@ -412,6 +450,8 @@ def plan(
     stages = []
     for protocol in rows:
         for clf in config.classifiers:
+            if clf in SEQUENCE_ONLY and protocol != 'sequence':
+                continue
             name = f'{protocol} {clf}'
             if protocol != 'online':
                 stages.append(
@@ -437,6 +477,12 @@ def plan(
                         task_models=task_models if protocol == 'sequence' else None,
                     )
                 )
+    if 'sequence-nested' in protocols:
+
+        def sequence_nested(tick: Tick, found: Experiments) -> None:
+            found.sequence_nested = nested_sequence(trials, SEQUENCE_GRID, config.seed, tick)
+
+        stages.append(Stage('sequence nested', SEQUENCE_GRID.steps(subjects), sequence_nested))
     if 'decoding' in protocols:
         choices = default_choices(specs['online'])
 
@@ -515,6 +561,7 @@ def runnable_protocols(
         )
     if len(subjects) < 3:
         dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'
+        dropped['sequence-nested'] = dropped['nested']
     if 'nested' in dropped or 'nested' not in protocols:
         dropped['segments'] = 'the nested protocol in the same run (it scores its outer folds)'
     if len(trials) < 2:

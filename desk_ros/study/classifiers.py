@@ -13,10 +13,13 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.model import class_probabilities
 
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
-CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm')
+# classifiers of whole resampled segments only (their rows are series, not FFT features)
+SEQUENCE_ONLY = ('minirocket',)
+CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm', *SEQUENCE_ONLY)
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}
@@ -70,6 +73,10 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2) -> ClassifierMixi
             force_row_wise=True,
             verbose=-1,
         )
+    if name == 'minirocket':
+        from desk_ros.study.minirocket import MiniRocketClassifier
+
+        return MiniRocketClassifier(len(FEATURE_CHANNELS), seed)
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 

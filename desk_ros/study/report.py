@@ -30,6 +30,7 @@ from desk_ros.study.segment_study import (  # noqa: E402
     outcome_auroc,
 )
 from desk_ros.study.selection import EDIT_FLOOR, Grid, NestedResult, Tally, choose  # noqa: E402
+from desk_ros.study.sequence_selection import SequenceNested  # noqa: E402
 
 SCHEME_TITLES = {
     'random': 'random 80/20 (mean ± std over splits)',
@@ -164,6 +165,7 @@ class ReportContext:
     nested: Optional[NestedResult] = None
     nested_grid: Optional[Grid] = None
     segment_study: Optional[SegmentStudy] = None
+    sequence_nested: Optional[SequenceNested] = None
 
 
 def write_report(folder: Path, results: list[FoldResult], context: ReportContext) -> Path:
@@ -236,6 +238,8 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         for r in context.decoding:
             per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
             lines.append(f'- {r.choice}, {r.decoding}: {per}')
+    if context.sequence_nested is not None:
+        lines += sequence_nested_lines(context.sequence_nested)
     if context.nested is not None:
         lines += nested_lines(context.nested, context.nested_grid)
     if context.segment_study is not None:
@@ -265,6 +269,46 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
     path = folder / 'report.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path
+
+
+def sequence_nested_lines(result: SequenceNested) -> list[str]:
+    """Markdown lines: sequence-wise nested selection's outer folds and its candidates."""
+    lines = [
+        '',
+        '## Sequence-wise nested selection',
+        '',
+        'Whole annotated segments. For each held-out subject every candidate is scored by '
+        'leave-one-subject-out among the other subjects (each fit calibrated on its own '
+        'training trials); the one with the best pooled inner accuracy is refit on all the '
+        'other subjects and scored once on the held-out one. `decoded`: the same labels, each '
+        "trial's segments then decoded in order by the task model of the other subjects "
+        "(MiniRocket's probabilities are a softmax of ridge scores, not calibrated).",
+        '',
+        '| held-out subject | chosen on the other subjects | inner accuracy % | accuracy % '
+        '| decoded % | segments |',
+        '|---|---|---|---|---|---|',
+    ]
+    for f in result.folds:
+        lines.append(
+            f'| {f.subject} | {f.chosen.name} | {100 * f.inner:.1f} | {100 * f.accuracy:.1f} '
+            f'| {100 * f.decoded:.1f} | {f.rows} |'
+        )
+    lines += [
+        f'| **pooled** | | | **{100 * result.pooled():.1f}** | {100 * result.pooled(True):.1f} '
+        f'| {sum(f.rows for f in result.folds)} |',
+        '',
+        'Each candidate by plain leave-one-subject-out (choosing among these on the same folds '
+        'would report the best of them: optimistic):',
+        '',
+        '| candidate | accuracy % | decoded % |',
+        '|---|---|---|',
+    ]
+    lines += [
+        f'| {c.name} | {100 * raw:.1f} | {100 * decoded:.1f} |'
+        for c, (raw, decoded) in result.per_candidate.items()
+    ]
+    lines += ['', f'Sequence-wise nested run: {result.seconds:.0f} s.']
+    return lines
 
 
 def nested_lines(result: NestedResult, grid: Grid) -> list[str]:

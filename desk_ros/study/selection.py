@@ -138,9 +138,7 @@ class Grid:
         Every subject and every pair of subjects is held out once; a side is a held-out
         subject, scored by the fit without it (and without the other one of a pair).
         """
-        held_outs = [frozenset([s]) for s in subjects] + [
-            frozenset(p) for p in itertools.combinations(subjects, 2)
-        ]
+        held_outs = held_out_sets(subjects)
         fits = [(h, c) for c in self.candidates() for h in held_outs]
         sides = [(h, s) for h in held_outs for s in sorted(h)]
         return fits, [(h, s, m) for m in self.member_sets() for h, s in sides]
@@ -190,6 +188,28 @@ class Tally:
 TallyKey = tuple[frozenset, str, Setting]
 # a trial's scored frame stamps and the probabilities published at them
 Published = tuple[np.ndarray, np.ndarray]
+
+
+def held_out_sets(subjects: list[str]) -> list[frozenset]:
+    """Return every subject and every pair of subjects: what nested selection fits without.
+
+    A fit without {a, b} serves two inner folds (outer a with inner b, outer b with inner a);
+    a fit without {a} scores the outer fold of a.
+    """
+    return [frozenset([s]) for s in subjects] + [
+        frozenset(p) for p in itertools.combinations(subjects, 2)
+    ]
+
+
+def nested_subjects(trials: list[Trial], what: str) -> tuple[list[Trial], list[str]]:
+    """Return the annotated trials and their subjects; refuse fewer than three subjects."""
+    trials = [t for t in trials if t.segments]
+    subjects = sorted({t.subject for t in trials})
+    if len(subjects) < 3:
+        raise StudyError(
+            f'{what} needs annotated trials of three or more subjects; found {len(subjects)}'
+        )
+    return trials, subjects
 
 
 @dataclass
@@ -347,13 +367,7 @@ def nested_loso(
 ) -> NestedResult:
     """Run nested leave-one-subject-out selection over ``grid`` (see the module docstring)."""
     started = time.monotonic()
-    trials = [t for t in trials if t.segments]
-    subjects = sorted({t.subject for t in trials})
-    if len(subjects) < 3:
-        raise StudyError(
-            f'nested leave-one-subject-out needs annotated trials of three or more subjects; '
-            f'found {len(subjects)}'
-        )
+    trials, subjects = nested_subjects(trials, 'nested leave-one-subject-out')
     lead = grid.lead_seconds()
     fits, scored = grid.jobs(subjects)
     predictions, fit_seconds, tallies = {}, dict.fromkeys(grid.families, 0.0), {}

@@ -1,0 +1,152 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""MiniRocket (Dempster, Schmidt and Webb, KDD 2021): convolutional features of short series.
+
+A transform for the sequence-wise rows (each annotated segment resampled to a fixed number of
+frames): 84 fixed kernels of length 9 (six weights -1, three weights 2), each at a few
+dilations and over a random subset of the channels; each convolution output, less a bias
+taken at a quantile of the output on a training example, gives one feature, the proportion
+of positive values (PPV). A ridge classifier on the features completes the classifier
+(:func:`minirocket_classifier`). Written from the paper; the settings are the paper's defaults
+(about 10 000 features, a ridge penalty chosen by leave-one-out on the training rows), none
+tuned on this data.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+from typing import Optional
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
+from sklearn.linear_model import RidgeClassifierCV
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+KERNEL_LENGTH = 9
+# the three positions of weight 2 of each of the 84 kernels
+KERNELS = np.array(list(combinations(range(KERNEL_LENGTH), 3)))
+MAX_DILATIONS_PER_KERNEL = 32
+GOLDEN = (np.sqrt(5.0) + 1.0) / 2.0
+
+
+class MiniRocket(TransformerMixin, BaseEstimator):
+    """Map series (rows of length x ``channels`` values, frame by frame) to PPV features."""
+
+    def __init__(self, channels: int, features: int = 10_000, seed: int = 0):
+        self.channels = channels
+        self.features = features
+        self.seed = seed
+
+    def _series(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] % self.channels:
+            raise ValueError(
+                f'expected rows of length x {self.channels} channels, got shape {x.shape}'
+            )
+        return x.reshape(len(x), -1, self.channels).swapaxes(1, 2)  # (n, channels, length)
+
+    def fit(self, x: np.ndarray, y: Optional[np.ndarray] = None) -> MiniRocket:
+        """Choose dilations, channel subsets and biases from the training rows ``x``."""
+        series = self._series(x)
+        length = series.shape[2]
+        rng = np.random.default_rng(self.seed)
+        per_kernel = max(1, self.features // len(KERNELS))
+        # dilations spaced exponentially from 1 to where the kernel spans the series
+        top = np.log2(max((length - 1) / (KERNEL_LENGTH - 1), 1.0))
+        grid = np.floor(
+            2 ** np.linspace(0, top, min(per_kernel, MAX_DILATIONS_PER_KERNEL))
+        ).astype(int)
+        self.dilations_, counts = np.unique(grid, return_counts=True)
+        # biases per (dilation, kernel): as many as that dilation's share of the features
+        self.biases_per_ = counts * per_kernel // counts.sum()
+        self.biases_per_[-1] += per_kernel - self.biases_per_.sum()
+        combos = len(self.dilations_) * len(KERNELS)
+        most = min(self.channels, KERNEL_LENGTH)
+        sizes = np.floor(2 ** rng.uniform(0, np.log2(most + 1), combos)).astype(int)
+        self.channel_sets_ = [
+            np.sort(rng.choice(self.channels, size, replace=False)) for size in sizes
+        ]
+        examples = rng.integers(0, len(series), combos)
+        self.biases_ = []
+        quantile_index = 0
+        for d_index, dilation in enumerate(self.dilations_):
+            taps = _taps(series, dilation)
+            for k in range(len(KERNELS)):
+                combo = d_index * len(KERNELS) + k
+                n = self.biases_per_[d_index]
+                quantiles = ((np.arange(quantile_index, quantile_index + n) + 1) * GOLDEN) % 1
+                quantile_index += n
+                out = _convolve(taps, KERNELS[k], self.channel_sets_[combo], examples[combo])
+                self.biases_.append(np.quantile(out[0], quantiles))
+        return self
+
+    def transform(self, x: np.ndarray) -> np.ndarray:
+        """Return the PPV features of each row of ``x``."""
+        series = self._series(x)
+        columns = []
+        for d_index, dilation in enumerate(self.dilations_):
+            taps = _taps(series, dilation)
+            padding = (KERNEL_LENGTH - 1) * dilation // 2
+            for k in range(len(KERNELS)):
+                combo = d_index * len(KERNELS) + k
+                out = _convolve(taps, KERNELS[k], self.channel_sets_[combo])
+                # every other combination is scored without the padded ends (as the paper does)
+                if combo % 2 and out.shape[1] > 2 * padding:
+                    out = out[:, padding : out.shape[1] - padding]
+                biases = self.biases_[combo]
+                columns.append((out[:, None, :] > biases[None, :, None]).mean(axis=2))
+        return np.concatenate(columns, axis=1)
+
+
+def _taps(series: np.ndarray, dilation: int) -> np.ndarray:
+    """Return the series shifted by each kernel position at ``dilation``, zero-padded.
+
+    The shape is (9, rows, channels, length).
+    """
+    n, c, length = series.shape
+    half = (KERNEL_LENGTH - 1) // 2
+    pad = half * dilation
+    padded = np.zeros((n, c, length + 2 * pad))
+    padded[:, :, pad : pad + length] = series
+    return np.stack(
+        [padded[:, :, i * dilation : i * dilation + length] for i in range(KERNEL_LENGTH)]
+    )
+
+
+def _convolve(
+    taps: np.ndarray, kernel: np.ndarray, channels: np.ndarray, row: Optional[int] = None
+) -> np.ndarray:
+    """Return the convolution with weights -1, 2 at ``kernel``, summed over ``channels``."""
+    picked = taps[:, :, channels] if row is None else taps[:, row : row + 1, channels]
+    summed = picked.sum(axis=2)  # (9, n, l)
+    return -summed.sum(axis=0) + 3.0 * summed[kernel].sum(axis=0)
+
+
+class MiniRocketClassifier(ClassifierMixin, BaseEstimator):
+    """MiniRocket features, standardised, and a ridge classifier (penalty by leave-one-out).
+
+    ``predict_proba`` is the softmax of the ridge scores: it ranks the classes as ``predict``
+    does, for the order decoding of the sequence-wise study, but it is not calibrated.
+    """
+
+    def __init__(self, channels: int, seed: int = 0):
+        self.channels = channels
+        self.seed = seed
+
+    def fit(self, x: np.ndarray, y: np.ndarray) -> MiniRocketClassifier:
+        self.pipeline_ = make_pipeline(
+            MiniRocket(self.channels, seed=self.seed),
+            StandardScaler(),
+            RidgeClassifierCV(alphas=np.logspace(-3, 3, 10)),
+        ).fit(x, y)
+        self.classes_ = self.pipeline_.classes_
+        return self
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        return self.pipeline_.predict(x)
+
+    def predict_proba(self, x: np.ndarray) -> np.ndarray:
+        scores = np.atleast_2d(self.pipeline_.decision_function(x))
+        scores = np.exp(scores - scores.max(axis=1, keepdims=True))
+        return scores / scores.sum(axis=1, keepdims=True)

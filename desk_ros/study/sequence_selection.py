@@ -1,0 +1,163 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Nested leave-one-subject-out for the sequence-wise protocol (whole annotated segments).
+
+For each held-out (outer) subject every candidate (a feature choice and a classifier family,
+or the mean of two families' probabilities) is scored by leave-one-subject-out among the
+other subjects; the candidate with the best pooled inner accuracy is scored once on the
+held-out subject, by its fit on all the others. Beside the outer score, each candidate's
+plain leave-one-subject-out accuracy: what choosing on the reporting folds would report.
+
+Every fit takes its calibration (angle centres, position centres and scales) from its own
+training trials. A fit without subjects {a, b} serves two inner folds, as in
+:mod:`desk_ros.study.selection`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import time
+from typing import Callable, Optional
+
+import numpy as np
+
+from desk_ros.core.decoder import decode_segments, held_out_task_models
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.model import class_probabilities
+from desk_ros.core.trial import SURGEMES, Trial
+from desk_ros.study.classifiers import SEQUENCE_ONLY
+from desk_ros.study.dataset import build
+from desk_ros.study.experiments import fit
+from desk_ros.study.selection import held_out_sets, nested_subjects
+
+K = len(SURGEMES)
+
+
+@dataclass(frozen=True)
+class SequenceCandidate:
+    """A feature choice (a key of the features dict) and the families whose mean is taken."""
+
+    features: str
+    families: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        return f'{" + ".join(self.families)}, {self.features}'
+
+
+@dataclass(frozen=True)
+class SequenceGrid:
+    """What sequence-wise nested selection chooses among."""
+
+    features: dict[str, dict]  # name -> FeatureSpec keyword arguments without calibration
+    candidates: tuple[SequenceCandidate, ...]
+
+    def __post_init__(self):
+        for c in self.candidates:
+            if c.features not in self.features:
+                raise ValueError(f'{c.name}: no feature choice {c.features!r}')
+            spec = FeatureSpec(**self.features[c.features])
+            if spec.variant != 'raw' or spec.include_duration:
+                if any(f in SEQUENCE_ONLY for f in c.families):
+                    raise ValueError(
+                        f'{c.name}: {", ".join(SEQUENCE_ONLY)} take raw rows without duration'
+                    )
+
+    def members(self) -> list[tuple[str, str]]:
+        """Return each (features, family) that some candidate needs a fit of."""
+        return sorted({(c.features, f) for c in self.candidates for f in c.families})
+
+    def steps(self, subjects: list[str]) -> int:
+        """How many fits :func:`nested_sequence` runs for ``subjects`` (for progress)."""
+        return len(held_out_sets(subjects)) * len(self.members())
+
+
+@dataclass
+class SequenceFold:
+    """One held-out subject: the candidate its inner folds chose and what it scored."""
+
+    subject: str
+    chosen: SequenceCandidate
+    inner: float  # the chosen candidate's pooled accuracy on the inner folds
+    accuracy: float  # on the held-out subject
+    decoded: float  # the same, each trial's segments decoded in order
+    rows: int
+
+
+@dataclass
+class SequenceNested:
+    """The outer folds, and each candidate's plain leave-one-subject-out accuracy."""
+
+    folds: list[SequenceFold]
+    per_candidate: dict[SequenceCandidate, tuple[float, float]]  # pooled (raw, decoded)
+    seconds: float
+
+    def pooled(self, decoded: bool = False) -> float:
+        """Return the outer accuracy pooled over every held-out segment."""
+        rows = sum(f.rows for f in self.folds)
+        hits = sum((f.decoded if decoded else f.accuracy) * f.rows for f in self.folds)
+        return hits / max(rows, 1)
+
+
+def nested_sequence(
+    trials: list[Trial],
+    grid: SequenceGrid,
+    seed: int = 0,
+    tick: Optional[Callable[[str], None]] = None,
+) -> SequenceNested:
+    """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
+    started = time.monotonic()
+    trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
+    # (held out, features, family) -> (labels, subjects, trials, probabilities) of held-out rows
+    predicted = {}
+    for held in held_out_sets(subjects):
+        train = [t for t in trials if t.subject not in held]
+        test = [t for t in trials if t.subject in held]
+        calibration = domain_calibration(train)
+        for features, family in grid.members():
+            spec = FeatureSpec(**grid.features[features], **calibration)
+            train_rows, test_rows = build(train, 'sequence', spec), build(test, 'sequence', spec)
+            model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees on any machine
+            proba = class_probabilities(model.predict_proba(test_rows.features), model.classes_, K)
+            predicted[held, features, family] = (test_rows, proba)
+            if tick:
+                tick(f'{family}, {features} without {"+".join(sorted(held))}')
+
+    def probabilities(held: frozenset, c: SequenceCandidate, subject: str):
+        rows, _ = predicted[held, c.features, c.families[0]]
+        mask = rows.subjects == subject
+        mean = np.mean([predicted[held, c.features, f][1][mask] for f in c.families], axis=0)
+        return rows.subset(mask), mean
+
+    def hits(held: frozenset, c: SequenceCandidate, subject: str) -> tuple[int, int]:
+        rows, proba = probabilities(held, c, subject)
+        return int(np.sum(proba.argmax(axis=1) == rows.labels)), len(rows)
+
+    task_models = held_out_task_models(trials, K)
+
+    def decoded_hits(c: SequenceCandidate, subject: str) -> int:
+        rows, proba = probabilities(frozenset([subject]), c, subject)
+        labels = np.empty(len(rows), dtype=np.int64)
+        for name in np.unique(rows.trials):
+            in_trial = np.flatnonzero(rows.trials == name)  # a trial's segments, in time order
+            labels[in_trial] = decode_segments(task_models[subject], proba[in_trial])
+        return int(np.sum(labels == rows.labels))
+
+    folds = []
+    for u in subjects:
+        inner = {}
+        for c in grid.candidates:
+            counts = [hits(frozenset([u, v]), c, v) for v in subjects if v != u]
+            inner[c] = sum(h for h, _ in counts) / sum(n for _, n in counts)
+        chosen = max(grid.candidates, key=lambda c: inner[c])  # ties: the first listed
+        h, n = hits(frozenset([u]), chosen, u)
+        folds.append(SequenceFold(u, chosen, inner[chosen], h / n, decoded_hits(chosen, u) / n, n))
+    per_candidate = {}
+    for c in grid.candidates:
+        counts = [hits(frozenset([u]), c, u) for u in subjects]
+        rows = sum(n for _, n in counts)
+        per_candidate[c] = (
+            sum(h for h, _ in counts) / rows,
+            sum(decoded_hits(c, u) for u in subjects) / rows,
+        )
+    return SequenceNested(folds, per_candidate, time.monotonic() - started)
