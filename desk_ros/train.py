@@ -346,6 +346,19 @@ def train(config: TrainConfig) -> TrainResult:
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
     protocols, limits = runnable_protocols(config.protocols, trials)
+    sequence_only = [c for c in config.classifiers if c in SEQUENCE_ONLY]
+    elsewhere = [p for p in ('frame', 'online') if p in protocols]
+    if sequence_only and elsewhere:
+        limits = '; '.join(
+            filter(
+                None,
+                [
+                    limits,
+                    f'{", ".join(sequence_only)} scored sequence-wise only, not '
+                    f'{" or ".join(elsewhere)} (its rows are whole resampled segments)',
+                ],
+            )
+        )
     if limits:
         print(f'train: {limits}', file=sys.stderr)
     config = replace(config, data=data, protocols=tuple(protocols))

@@ -145,6 +145,21 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert len(progress) == 6 and '[  6/6]' in progress[-1]
 
 
+def test_a_sequence_only_classifier_is_left_out_of_frame_rows_and_says_so(tmp_path, capsys):
+    config = TrainConfig(
+        out=tmp_path / 'report',
+        classifiers=('minirocket',),
+        protocols=('sequence', 'frame'),
+        repeats=1,
+        synthetic_subjects=2,
+        synthetic_trials=2,
+    )
+    result = train(config)
+    assert {r.protocol for r in result.folds} == {'sequence'}
+    assert 'minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
+    assert 'minirocket scored sequence-wise only' in result.report.read_text()
+
+
 def test_the_command_line_is_a_train_config():
     assert parse_args([]) == replace(DEFAULTS, command='train ')
     config = parse_args(['--protocols', 'online', '--model-holdout', 'S2', '--extra-windows', ''])
