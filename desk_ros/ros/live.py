@@ -139,12 +139,25 @@ def _drive(
         String, events_topic, lambda m: events.append(parse_segment_event(m.data)), reliable
     )
 
+    def node_sees_every_input() -> bool:
+        """Return True when the node's newest diagnostics count a publisher on every input.
+
+        Our publishers seeing its subscriptions is not enough: until the node's side has
+        matched too, a best-effort message can be lost (one per input, before the first one
+        the node counts).
+        """
+        values = node_counts(diagnostics[-1])
+        return all(
+            int(values.get(f'{key.replace("/", "_")}_publishers', '0')) > 0 for key in publishers
+        )
+
     deadline = time.monotonic() + startup_timeout
     while not (
         all(p.get_subscription_count() > 0 for p in publishers.values())
         and node.count_publishers(label_topic) > 0
         and node.count_publishers(events_topic) > 0
         and diagnostics
+        and node_sees_every_input()
     ):
         if process.poll() is not None:
             raise RuntimeError(
