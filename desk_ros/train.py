@@ -168,17 +168,24 @@ class TrainConfig:
 
 
 @dataclass
+class Experiments:
+    """What the stages of a run found, each stage filling its part."""
+
+    folds: list[FoldResult] = field(default_factory=list)
+    decoding: list[StudyResult] = field(default_factory=list)
+    nested: Optional[NestedResult] = None
+    segments: Optional[SegmentStudy] = None
+    sequence_nested: Optional[SequenceNested] = None
+
+
+@dataclass
 class TrainResult:
     """What a training run produced."""
 
     report: Path
     model: Optional[Path]
     config: TrainConfig  # as run: the data folder resolved, the protocols that could run
-    folds: list[FoldResult]
-    decoding: list[StudyResult]
-    nested: Optional[NestedResult]
-    segments: Optional[SegmentStudy]
-    sequence_nested: Optional[SequenceNested]
+    experiments: Experiments
 
 
 DEFAULTS = TrainConfig()
@@ -311,17 +318,6 @@ def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed:
 Tick = Callable[[str], None]
 
 
-@dataclass
-class Experiments:
-    """What the stages of a run found, each stage filling its part."""
-
-    folds: list[FoldResult] = field(default_factory=list)
-    decoding: list[StudyResult] = field(default_factory=list)
-    nested: Optional[NestedResult] = None
-    segments: Optional[SegmentStudy] = None
-    sequence_nested: Optional[SequenceNested] = None
-
-
 @dataclass(frozen=True)
 class Stage:
     """One experiment of a run: its name, its progress steps and what runs it."""
@@ -349,16 +345,11 @@ def train(config: TrainConfig) -> TrainResult:
     sequence_only = [c for c in config.classifiers if c in SEQUENCE_ONLY]
     elsewhere = [p for p in ('frame', 'online') if p in protocols]
     if sequence_only and elsewhere:
-        limits = '; '.join(
-            filter(
-                None,
-                [
-                    limits,
-                    f'{", ".join(sequence_only)} scored sequence-wise only, not '
-                    f'{" or ".join(elsewhere)} (its rows are whole resampled segments)',
-                ],
-            )
+        note = (
+            f'{", ".join(sequence_only)} scored sequence-wise only, not '
+            f'{" or ".join(elsewhere)} (its rows are whole resampled segments)'
         )
+        limits = f'{limits}; {note}' if limits else note
     if limits:
         print(f'train: {limits}', file=sys.stderr)
     config = replace(config, data=data, protocols=tuple(protocols))
@@ -415,16 +406,7 @@ def train(config: TrainConfig) -> TrainResult:
         segment_study=found.segments,
         sequence_nested=found.sequence_nested,
     )
-    return TrainResult(
-        write_report(config.out, found.folds, context),
-        config.model,
-        config,
-        found.folds,
-        found.decoding,
-        found.nested,
-        found.segments,
-        found.sequence_nested,
-    )
+    return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
 
 
 def feature_specs(

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Literal, Optional
+from typing import Literal, Mapping, Optional, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -149,8 +149,11 @@ def _on(running: bool) -> str:
     return 'on' if running else 'off'
 
 
-def per_topic(counts: dict[str, int], prefix: str) -> dict[str, int]:
-    """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``."""
+def per_topic(counts: Mapping[str, Union[int, str]], prefix: str) -> dict[str, int]:
+    """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``.
+
+    The counters are numbers, or their text as a /diagnostics message carries them.
+    """
     return {
         f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
         for arm in ARMS

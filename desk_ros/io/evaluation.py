@@ -60,7 +60,7 @@ class LiveResult:
         return uncounted(self.sent, self.node_counts)
 
 
-def uncounted(sent: dict[str, int], node_counts: dict[str, int]) -> dict[str, int]:
+def uncounted(sent: dict[str, int], node_counts: dict[str, str]) -> dict[str, int]:
     """Per topic: how many of the messages ``sent`` the node's counters do not count received."""
     received = per_topic(node_counts, 'received')
     return {topic: n - received[topic] for topic, n in sent.items()}

@@ -71,13 +71,14 @@ class MiniRocket(TransformerMixin, BaseEstimator):
         self.biases_ = []
         quantile_index = 0
         for d_index, dilation in enumerate(self.dilations_):
-            taps = _taps(series, dilation)
+            first = d_index * len(KERNELS)
+            # each combination's example row, shifted: (9, kernels, channels, length)
+            taps = _taps(series[examples[first : first + len(KERNELS)]], dilation)
             for k in range(len(KERNELS)):
-                combo = d_index * len(KERNELS) + k
                 n = self.biases_per_[d_index]
                 quantiles = ((np.arange(quantile_index, quantile_index + n) + 1) * GOLDEN) % 1
                 quantile_index += n
-                out = _convolve(taps, KERNELS[k], self.channel_sets_[combo], examples[combo])
+                out = _convolve(taps[:, k : k + 1], KERNELS[k], self.channel_sets_[first + k])
                 self.biases_.append(np.quantile(out[0], quantiles))
         return self
 
@@ -114,12 +115,9 @@ def _taps(series: np.ndarray, dilation: int) -> np.ndarray:
     )
 
 
-def _convolve(
-    taps: np.ndarray, kernel: np.ndarray, channels: np.ndarray, row: Optional[int] = None
-) -> np.ndarray:
+def _convolve(taps: np.ndarray, kernel: np.ndarray, channels: np.ndarray) -> np.ndarray:
     """Return the convolution with weights -1, 2 at ``kernel``, summed over ``channels``."""
-    picked = taps[:, :, channels] if row is None else taps[:, row : row + 1, channels]
-    summed = picked.sum(axis=2)  # (9, n, l)
+    summed = taps[:, :, channels].sum(axis=2)  # (9, n, l)
     return -summed.sum(axis=0) + 3.0 * summed[kernel].sum(axis=0)
 
 

@@ -16,6 +16,7 @@ training trials. A fit without subjects {a, b} serves two inner folds, as in
 from __future__ import annotations
 
 from dataclasses import dataclass
+import itertools
 import time
 from typing import Callable, Optional
 
@@ -108,20 +109,23 @@ def nested_sequence(
     """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
-    # (held out, features, family) -> (labels, subjects, trials, probabilities) of held-out rows
+    # (held out, features, family) -> (held-out rows, their class probabilities)
     predicted = {}
     for held in held_out_sets(subjects):
         train = [t for t in trials if t.subject not in held]
         test = [t for t in trials if t.subject in held]
         calibration = domain_calibration(train)
-        for features, family in grid.members():
+        for features, members in itertools.groupby(grid.members(), key=lambda m: m[0]):
             spec = FeatureSpec(**grid.features[features], **calibration)
             train_rows, test_rows = build(train, 'sequence', spec), build(test, 'sequence', spec)
-            model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees on any machine
-            proba = class_probabilities(model.predict_proba(test_rows.features), model.classes_, K)
-            predicted[held, features, family] = (test_rows, proba)
-            if tick:
-                tick(f'{family}, {features} without {"+".join(sorted(held))}')
+            for _, family in members:
+                model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees anywhere
+                proba = class_probabilities(
+                    model.predict_proba(test_rows.features), model.classes_, K
+                )
+                predicted[held, features, family] = (test_rows, proba)
+                if tick:
+                    tick(f'{family}, {features} without {"+".join(sorted(held))}')
 
     def probabilities(held: frozenset, c: SequenceCandidate, subject: str):
         rows, _ = predicted[held, c.features, c.families[0]]
@@ -135,14 +139,17 @@ def nested_sequence(
 
     task_models = held_out_task_models(trials, K)
 
-    def decoded_hits(c: SequenceCandidate, subject: str) -> int:
+    def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
+        """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""
         rows, proba = probabilities(frozenset([subject]), c, subject)
-        labels = np.empty(len(rows), dtype=np.int64)
+        decoded = np.empty(len(rows), dtype=np.int64)
         for name in np.unique(rows.trials):
             in_trial = np.flatnonzero(rows.trials == name)  # a trial's segments, in time order
-            labels[in_trial] = decode_segments(task_models[subject], proba[in_trial])
-        return int(np.sum(labels == rows.labels))
+            decoded[in_trial] = decode_segments(task_models[subject], proba[in_trial])
+        raw = int(np.sum(proba.argmax(axis=1) == rows.labels))
+        return raw, int(np.sum(decoded == rows.labels)), len(rows)
 
+    outer = {(c, u): outer_hits(c, u) for c in grid.candidates for u in subjects}
     folds = []
     for u in subjects:
         inner = {}
@@ -150,14 +157,10 @@ def nested_sequence(
             counts = [hits(frozenset([u, v]), c, v) for v in subjects if v != u]
             inner[c] = sum(h for h, _ in counts) / sum(n for _, n in counts)
         chosen = max(grid.candidates, key=lambda c: inner[c])  # ties: the first listed
-        h, n = hits(frozenset([u]), chosen, u)
-        folds.append(SequenceFold(u, chosen, inner[chosen], h / n, decoded_hits(chosen, u) / n, n))
+        raw, decoded, n = outer[chosen, u]
+        folds.append(SequenceFold(u, chosen, inner[chosen], raw / n, decoded / n, n))
     per_candidate = {}
     for c in grid.candidates:
-        counts = [hits(frozenset([u]), c, u) for u in subjects]
-        rows = sum(n for _, n in counts)
-        per_candidate[c] = (
-            sum(h for h, _ in counts) / rows,
-            sum(decoded_hits(c, u) for u in subjects) / rows,
-        )
+        raw, decoded, n = (sum(column) for column in zip(*(outer[c, u] for u in subjects)))
+        per_candidate[c] = (raw / n, decoded / n)
     return SequenceNested(folds, per_candidate, time.monotonic() - started)

@@ -127,9 +127,10 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert result.config.protocols == ('sequence', 'online')
     assert 'nested needs three subjects' in err
     assert result.config.data == tmp_path / 'report' / 'data' / 'yumi'
-    assert result.nested is None and result.segments is None and result.model is None
+    assert result.experiments.nested is None and result.experiments.segments is None
+    assert result.model is None
     # sequence: 2 random splits, 2 held-out subjects scored raw and order-decoded; online: 2
-    assert [(r.protocol, r.scheme, str(r.fold)) for r in result.folds] == [
+    assert [(r.protocol, r.scheme, str(r.fold)) for r in result.experiments.folds] == [
         ('sequence', 'random', '0'),
         ('sequence', 'random', '1'),
         ('sequence', 'loso', 'S1'),
@@ -155,7 +156,7 @@ def test_a_sequence_only_classifier_is_left_out_of_frame_rows_and_says_so(tmp_pa
         synthetic_trials=2,
     )
     result = train(config)
-    assert {r.protocol for r in result.folds} == {'sequence'}
+    assert {r.protocol for r in result.experiments.folds} == {'sequence'}
     assert 'minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
     assert 'minirocket scored sequence-wise only' in result.report.read_text()
 
