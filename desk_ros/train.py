@@ -31,10 +31,11 @@ from desk_ros.progress import Progress, progress_callback
 from desk_ros.study.classifiers import (
     CLASSIFIERS,
     MAX_TRAIN_ROWS,
-    SEQUENCE_ONLY,
+    SERIES_CLASSIFIERS,
     STUDY_CLASSIFIERS,
     make_estimator,
     single_threaded,
+    takes_series,
 )
 from desk_ros.study.dataset import PROTOCOLS, Dataset, build, fingerprint
 from desk_ros.study.experiments import (
@@ -123,17 +124,23 @@ SEQUENCE_GRID = SequenceGrid(
 # What nested selection chooses among (the report's "Nested selection"): the shipped windows and
 # two neighbours, the decoder's exponent, expected durations and blend, with extra trees;
 # LightGBM and its mean with extra trees are compared under the same procedure but not deployed:
-# the mean would take the node past its footprint budget (README, Nested selection)
+# the mean would take the node past its footprint budget (README, Nested selection). MiniRocket
+# (--nested-families ... minirocket) classifies the raw 8 s window (40 frames: the context the
+# FFT choices carry as their 8 s window); its graph is over the per-frame budget, so it is
+# compared, not deployed. Every candidate is scored after 3 s of history (the shipped main
+# window), a longer window's start held as the extra windows' is.
 NESTED_GRID = Grid(
     features={
         '3 s + 8 s + 0.5 s': DEFAULT_ONLINE,
         '3 s + 8 s': {**DEFAULT_ONLINE, 'extra_windows': ((8.0, 4),)},
         '1.5 s + 8 s + 0.5 s': {**DEFAULT_ONLINE, 'window_seconds': 1.5},
+        'raw 8 s': {'variant': 'raw', 'window_seconds': 8.0},
     },
     families=('extra_trees', 'lightgbm'),
     blends=(0.0, 0.25, 0.5, 0.75, 1.0),
     duration_scales=(0.5, 0.7, 1.0),
     deployable=('extra_trees',),
+    lead=DEFAULT_ONLINE['window_seconds'],
 )
 
 
@@ -150,6 +157,7 @@ class TrainConfig:
     model_holdout: tuple[str, ...] = ()
     classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
     protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
+    nested_families: tuple[str, ...] = NESTED_GRID.families
     jobs: int = -1
     backend: Backend = 'loky'
     repeats: int = 5
@@ -165,6 +173,11 @@ class TrainConfig:
     def provenance(self) -> str:
         """Return how the run was asked for, for the report and the model card."""
         return self.command or f'desk_ros.train.train({self!r})'
+
+    @property
+    def nested_grid(self) -> Grid:
+        """Return the grid nested selection runs: NESTED_GRID with this run's families."""
+        return replace(NESTED_GRID, families=self.nested_families)
 
 
 @dataclass
@@ -214,7 +227,7 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     parser.add_argument(
         '--model-classifier',
         default=DEFAULTS.model_classifier,
-        choices=[c for c in CLASSIFIERS if c not in SEQUENCE_ONLY],
+        choices=[c for c in CLASSIFIERS if c not in SERIES_CLASSIFIERS],
         help="the model's classifier when the nested protocol does not run (it chooses otherwise)",
     )
     parser.add_argument(
@@ -229,7 +242,8 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         nargs='+',
         default=list(DEFAULTS.classifiers),
         choices=CLASSIFIERS,
-        help=f'classifiers scored side by side ({", ".join(SEQUENCE_ONLY)}: sequence-wise only)',
+        help=f'classifiers scored side by side ({", ".join(SERIES_CLASSIFIERS)}: sequence-wise '
+        'only; online in nested selection, see --nested-families)',
     )
     parser.add_argument(
         '--protocols',
@@ -240,6 +254,14 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         'decoding = the online feature / task-decoding study (leave-one-subject-out); '
         'nested = settings chosen inside the training subjects, scored on the held-out one; '
         'segments = segment events, confidence gate and failure prediction on its outer folds',
+    )
+    parser.add_argument(
+        '--nested-families',
+        nargs='+',
+        default=list(DEFAULTS.nested_families),
+        choices=CLASSIFIERS,
+        help='classifier families nested selection scores side by side (and the mean of each '
+        f'two); a model is written with {", ".join(NESTED_GRID.deployable)} only',
     )
     parser.add_argument(
         '--jobs',
@@ -342,12 +364,13 @@ def train(config: TrainConfig) -> TrainResult:
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
     protocols, limits = runnable_protocols(config.protocols, trials)
-    sequence_only = [c for c in config.classifiers if c in SEQUENCE_ONLY]
+    series = [c for c in config.classifiers if takes_series(c)]
     elsewhere = [p for p in ('frame', 'online') if p in protocols]
-    if sequence_only and elsewhere:
+    if series and elsewhere:
         note = (
-            f'{", ".join(sequence_only)} scored sequence-wise only, not '
-            f'{" or ".join(elsewhere)} (its rows are whole resampled segments)'
+            f'{", ".join(series)} scored sequence-wise only, not '
+            f'{" or ".join(elsewhere)} (it classifies raw series, not FFT coefficients; '
+            'nested selection scores it online with --nested-families)'
         )
         limits = f'{limits}; {note}' if limits else note
     if limits:
@@ -402,7 +425,7 @@ def train(config: TrainConfig) -> TrainResult:
         decoding=found.decoding,
         decoder_weight=DECODER_WEIGHT,
         nested=found.nested,
-        nested_grid=NESTED_GRID,
+        nested_grid=config.nested_grid,
         segment_study=found.segments,
         sequence_nested=found.sequence_nested,
     )
@@ -445,7 +468,7 @@ def plan(
     stages = []
     for protocol in rows:
         for clf in config.classifiers:
-            if clf in SEQUENCE_ONLY and protocol != 'sequence':
+            if takes_series(clf) and protocol != 'sequence':
                 continue
             name = f'{protocol} {clf}'
             if protocol != 'online':
@@ -497,10 +520,16 @@ def plan(
 
         def nested(tick: Tick, found: Experiments) -> None:
             found.nested = nested_loso(
-                trials, NESTED_GRID, config.stride, config.seed, config.jobs, config.backend, tick
+                trials,
+                config.nested_grid,
+                config.stride,
+                config.seed,
+                config.jobs,
+                config.backend,
+                tick,
             )
 
-        stages.append(Stage('nested', NESTED_GRID.steps(subjects), nested))
+        stages.append(Stage('nested', config.nested_grid.steps(subjects), nested))
     if 'segments' in protocols:
 
         def segments(tick: Tick, found: Experiments) -> None:
@@ -623,12 +652,12 @@ def _write_model(
     if nested is not None:
         subjects = sorted({t.subject for t in trials})
         try:
-            chosen = model_setting(nested, NESTED_GRID, subjects, frozenset(holdout))
+            chosen = model_setting(nested, config.nested_grid, subjects, frozenset(holdout))
         except ValueError as exc:
             raise DeskError(f'--model-holdout: {exc}') from None
         classifier, families = chosen.family, tuple(m.family for m in chosen.members)
         weight, blend, duration_scale = chosen.weight, chosen.blend, chosen.duration_scale
-        spec = replace(spec, **NESTED_GRID.features[chosen.members[0].features])
+        spec = replace(spec, **NESTED_GRID.features[chosen.features])
         online = None
     gate, outcome = None, None
     if segments is not None:

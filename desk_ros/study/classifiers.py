@@ -17,9 +17,10 @@ from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.model import class_probabilities
 
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
-# classifiers of whole resampled segments only (their rows are series, not FFT features)
-SEQUENCE_ONLY = ('minirocket',)
-CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm', *SEQUENCE_ONLY)
+# classifiers of resampled series: their rows are raw windows frame by frame (the 'raw' feature
+# variant: whole segments, or the causal windows of nested selection), not FFT coefficients
+SERIES_CLASSIFIERS = ('minirocket',)
+CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm', *SERIES_CLASSIFIERS)
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}
@@ -78,6 +79,11 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2) -> ClassifierMixi
 
         return MiniRocketClassifier(len(FEATURE_CHANNELS), seed)
     raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
+
+
+def takes_series(family: str) -> bool:
+    """Return whether ``family`` classifies raw series (see SERIES_CLASSIFIERS)."""
+    return family in SERIES_CLASSIFIERS
 
 
 def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2) -> ClassifierMixin:

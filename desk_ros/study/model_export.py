@@ -49,6 +49,7 @@ if TYPE_CHECKING:
 OPSETS = {'': 17, 'ai.onnx.ml': 3}
 INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
 AGREEMENT_REQUIRED = 0.999  # share of rows on which the ONNX graph must pick the estimator's class
+CHECK_BATCH = 256  # rows per call of the written graph when it is checked
 
 
 def input_envelope(
@@ -117,8 +118,17 @@ def export_onnx(estimator: ClassifierMixin, n_features: int, compact: bool = Tru
     The output is ``probabilities``.
 
     ``compact`` drops the zero leaf weights of tree ensembles (see :func:`drop_zero_leaf_weights`).
+    MiniRocket, which skl2onnx does not know, is written as its own graph
+    (:func:`desk_ros.study.minirocket.onnx_graph`).
     """
     from skl2onnx import to_onnx
+
+    from desk_ros.study.minirocket import MiniRocketClassifier, onnx_graph
+
+    if isinstance(estimator, MiniRocketClassifier):
+        return onnx_graph(
+            estimator, n_features, INPUT_NAME, OUTPUT_NAME, OPSETS['']
+        ).SerializeToString()
     from skl2onnx.common.data_types import FloatTensorType
 
     _register_lightgbm()
@@ -246,7 +256,13 @@ def write_model(
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)
     expected = estimator.predict_proba(check_rows)
-    got = model.predict_proba(check_rows)[:, list(graph.class_indices)]
+    # in parts: a graph's intermediate tensors grow with the rows (MiniRocket's, 10 000 x frames)
+    got = np.concatenate(
+        [
+            model.predict_proba(check_rows[i : i + CHECK_BATCH])
+            for i in range(0, len(check_rows), CHECK_BATCH)
+        ]
+    )[:, list(graph.class_indices)]
     agreement = float(np.mean(expected.argmax(axis=1) == got.argmax(axis=1)))
     if agreement < AGREEMENT_REQUIRED:
         for written in (path, graph_file, card_path(path)):

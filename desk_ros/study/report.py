@@ -314,6 +314,7 @@ def sequence_nested_lines(result: SequenceNested) -> list[str]:
 def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
     """Markdown lines: nested selection's outer folds, families side by side, timings."""
     pooled, raw = result.pooled(), result.pooled('raw')
+    features = dict.fromkeys(c.features for c in grid.candidates())
     lines = [
         '',
         '## Nested selection: what a new operator gets (headline)',
@@ -321,9 +322,11 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
         'For each held-out subject, every setting below is scored by leave-one-subject-out '
         'among the other subjects only (inner folds; classifier, calibration and task model '
         'learned without the inner and the outer subject); the setting ranked first there is '
-        'refit on all the other subjects and scored once on the held-out one. Ranking: frame '
-        f'accuracy among the settings whose edit score reaches {EDIT_FLOOR:g}, else edit '
-        f'score. Grid: features {", ".join(grid.features)}; families '
+        'refit on all the other subjects and scored once on the held-out one. Eligible: the '
+        'settings whose decoder cost no inner subject frame accuracy (against the same '
+        'classifier alone, which always is). Ranking among them: frame accuracy among the '
+        f'settings whose edit score reaches {EDIT_FLOOR:g}, else edit score. Grid: features '
+        f'{", ".join(features)}; families '
         f'{", ".join(grid.families)}'
         + (' and the mean of each two' if grid.ensembles else '')
         + f'; decoder exponent w {", ".join(f"{w:g}" for w in grid.weights)}; expected '
@@ -355,6 +358,19 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
             f"{total.accuracy:.1f} %. S6 annotates another way (the README's online-study "
             'remarks: longer gaps between segments, surgemes starting earlier).',
         ]
+    subjects = [f.subject for f in result.folds]
+    unguarded = choose(result.tallies, grid.deployable_settings(), subjects, guarded=False)
+    decoded_u, raw_u = (
+        sum((getattr(f, k) for f in unguarded), Tally()) for k in ('decoded', 'raw')
+    )
+    lines += [
+        '',
+        'Without the eligibility guard (the ranking alone, on the same tallies): frame accuracy '
+        f'{decoded_u.accuracy:.1f} % decoded, {raw_u.accuracy:.1f} % raw, edit score '
+        f'{decoded_u.edit:.1f}; decoded >= raw on '
+        f'{sum(f.decoded.accuracy >= f.raw.accuracy for f in unguarded)} of {len(unguarded)} '
+        'subjects.',
+    ]
     best = result.optimistic_tally
     lines += [
         '',
@@ -368,7 +384,6 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
         '| family | decoded % | edit score | raw % | decoded >= raw on | fit and predict, s |',
         '|---|---|---|---|---|---|',
     ]
-    subjects = [f.subject for f in result.folds]
     groups = {}
     for setting in result.per_setting:
         groups.setdefault(tuple(m.family for m in setting.members), []).append(setting)

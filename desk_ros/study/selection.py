@@ -12,6 +12,11 @@ procedure, for comparison. Beside the outer score the report shows the setting t
 best on the outer folds themselves: what choosing on the reporting folds gives, optimistic by
 construction.
 
+Eligible for the choice are the settings whose decoder cost no inner subject frame accuracy
+(decoded >= the same classifier alone on every inner fold; the classifier alone always is): a
+decoder that lowered a training operator's frame accuracy is not trusted with a new one. Among
+them the ranking is frame accuracy among the settings reaching the edit floor, else edit score.
+
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
 subject. Fits and decodings run through joblib (``n_jobs``, ``backend``: loky here, dask or
@@ -39,6 +44,7 @@ from desk_ros.core.model import class_probabilities
 from desk_ros.core.scoring import edit_score
 from desk_ros.core.trial import SURGEMES, Trial, label_at
 from desk_ros.study.augment import Augmentation, augmented
+from desk_ros.study.classifiers import takes_series
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
@@ -85,9 +91,14 @@ class Setting:
         return ' + '.join(m.family for m in self.members)
 
     @property
+    def features(self) -> str:
+        """The members' feature choices (one, or one per member where they differ)."""
+        return ' / '.join(dict.fromkeys(m.features for m in self.members))
+
+    @property
     def name(self) -> str:
         return (
-            f'{self.family}, {self.members[0].features}, w={self.weight:g}, '
+            f'{self.family}, {self.features}, w={self.weight:g}, '
             f'durations x{self.duration_scale:g}, blend={self.blend:g}'
         )
 
@@ -96,31 +107,45 @@ class Setting:
 class Grid:
     """The settings nested selection chooses among."""
 
-    features: dict[str, dict]  # name -> FeatureSpec keyword arguments without calibration
+    # name -> FeatureSpec keyword arguments without calibration; a family is fitted on each
+    # choice of its kind: series classifiers on raw windows, the others on FFT features
+    features: dict[str, dict]
     families: tuple[str, ...]
-    ensembles: bool = True  # also the mean of every two families on the same features
+    # also the mean of every two candidates of different families: on the same features, or a
+    # series classifier's beside another's
+    ensembles: bool = True
     weights: tuple[float, ...] = (0.5, 1.0, 2.0)
     blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
     duration_scales: tuple[float, ...] = (1.0,)
     augmentation: Optional[Augmentation] = None  # added to every fit's training trials
     # the families a model may be written with (the node's budget); the others are compared
     deployable: Optional[tuple[str, ...]] = None
+    # history every scored frame has, s (None: the longest main window of the candidates)
+    lead: Optional[float] = None
 
     def __post_init__(self):
         if 0.0 not in self.blends:
             raise ValueError('the blends must include 0 (the classifier alone): the raw figures')
 
     def candidates(self) -> list[Candidate]:
-        return [Candidate(f, c) for f in self.features for c in self.families]
+        """Every family on every feature choice of its kind, feature choices first."""
+        return [
+            Candidate(f, c)
+            for f, spec in self.features.items()
+            for c in self.families
+            if takes_series(c) == (spec.get('variant') == 'raw')
+        ]
 
     def member_sets(self) -> list[tuple[Candidate, ...]]:
-        sets = [(c,) for c in self.candidates()]
+        candidates = self.candidates()
+        sets = [(c,) for c in candidates]
         if self.ensembles:
-            for f in self.features:
-                sets += [
-                    (Candidate(f, a), Candidate(f, b))
-                    for a, b in itertools.combinations(self.families, 2)
-                ]
+            sets += [
+                (a, b)
+                for a, b in itertools.combinations(candidates, 2)
+                if a.family != b.family
+                and (a.features == b.features or takes_series(a.family) != takes_series(b.family))
+            ]
         return sets
 
     def settings(self) -> list[Setting]:
@@ -154,7 +179,11 @@ class Grid:
         return [s for s in self.settings() if all(m.family in allowed for m in s.members)]
 
     def lead_seconds(self) -> float:
-        return max(f.get('window_seconds') or 0.0 for f in self.features.values())
+        """Return the history every candidate is scored after (see ``lead``)."""
+        if self.lead is not None:
+            return self.lead
+        used = {c.features for c in self.candidates()}
+        return max(self.features[f].get('window_seconds') or 0.0 for f in used)
 
 
 @dataclass
@@ -412,7 +441,8 @@ def nested_loso(
                 tick(f'decode {s} without {"+".join(sorted(h))}')
     per_setting = loso(tallies, grid.settings(), subjects, frozenset())
     settings = grid.deployable_settings()
-    optimistic = max(settings, key=lambda s: preference(per_setting[s]))
+    # the outer folds themselves (subjects held out of nothing but their own fit)
+    optimistic = best(tallies, settings, subjects, frozenset())
     return NestedResult(
         choose(tallies, settings, subjects),
         optimistic,
@@ -432,20 +462,57 @@ def preference(tally: Tally) -> tuple[float, float]:
     return (meets, tally.accuracy if meets else tally.edit)
 
 
+def never_worse(
+    tallies: dict[TallyKey, Tally], setting: Setting, subjects: list[str], held_out: frozenset
+) -> bool:
+    """Return whether ``setting``'s decoder costs no subject outside ``held_out`` frame accuracy.
+
+    Each subject's fold (the fit without ``held_out`` and it) is compared with the same
+    members' classifier alone (blend 0).
+    """
+    raw = replace(setting, blend=0.0)
+    return all(
+        tallies[held_out | {u}, u, setting].accuracy >= tallies[held_out | {u}, u, raw].accuracy
+        for u in subjects
+        if u not in held_out
+    )
+
+
+def best(
+    tallies: dict[TallyKey, Tally],
+    settings: list[Setting],
+    subjects: list[str],
+    held_out: frozenset,
+    guarded: bool = True,
+) -> Setting:
+    """Return the setting ranked first on the leave-one-subject-out folds outside ``held_out``.
+
+    ``guarded``: among the settings whose decoder cost no such fold frame accuracy
+    (:func:`never_worse`; the classifier alone, blend 0, always qualifies); the first of
+    equals in grid order.
+    """
+    pooled = loso(tallies, settings, subjects, held_out)
+    if guarded:
+        settings = [s for s in settings if never_worse(tallies, s, subjects, held_out)]
+    return max(settings, key=lambda s: preference(pooled[s]))
+
+
 def choose(
-    tallies: dict[TallyKey, Tally], settings: list[Setting], subjects: list[str]
+    tallies: dict[TallyKey, Tally],
+    settings: list[Setting],
+    subjects: list[str],
+    guarded: bool = True,
 ) -> list[OuterFold]:
-    """For each outer subject, the setting its inner folds score best, scored on it."""
+    """For each outer subject, the setting its inner folds rank first (:func:`best`), scored."""
     folds = []
     for outer in subjects:
-        inner = loso(tallies, settings, subjects, frozenset([outer]))
-        chosen = max(settings, key=lambda s: preference(inner[s]))  # first of equals: grid order
         alone = frozenset([outer])
+        chosen = best(tallies, settings, subjects, alone, guarded)
         folds.append(
             OuterFold(
                 outer,
                 chosen,
-                inner[chosen],
+                loso(tallies, [chosen], subjects, alone)[chosen],
                 tallies[alone, outer, chosen],
                 tallies[alone, outer, replace(chosen, blend=0.0)],
             )
@@ -465,9 +532,7 @@ def model_setting(
         raise ValueError(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
-    settings = grid.deployable_settings()
-    pooled = loso(result.tallies, settings, subjects, held_out)
-    return max(settings, key=lambda s: preference(pooled[s]))
+    return best(result.tallies, grid.deployable_settings(), subjects, held_out)
 
 
 def loso(

@@ -26,7 +26,7 @@ from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import class_probabilities
 from desk_ros.core.trial import SURGEMES, Trial
-from desk_ros.study.classifiers import SEQUENCE_ONLY
+from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import fit
 from desk_ros.study.selection import held_out_sets, nested_subjects
@@ -59,9 +59,9 @@ class SequenceGrid:
                 raise ValueError(f'{c.name}: no feature choice {c.features!r}')
             spec = FeatureSpec(**self.features[c.features])
             if spec.variant != 'raw' or spec.include_duration:
-                if any(f in SEQUENCE_ONLY for f in c.families):
+                if any(takes_series(f) for f in c.families):
                     raise ValueError(
-                        f'{c.name}: {", ".join(SEQUENCE_ONLY)} take raw rows without duration'
+                        f'{c.name}: {", ".join(SERIES_CLASSIFIERS)} take raw rows without duration'
                     )
 
     def members(self) -> list[tuple[str, str]]:

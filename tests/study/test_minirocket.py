@@ -5,12 +5,18 @@
 import numpy as np
 import pytest
 
-from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
+from desk_ros.core.model import load_model
+from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.io.bag import read_bag, write_bag
+from desk_ros.io.replay import replay
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import leave_one_subject_out
 from desk_ros.study.minirocket import KERNELS, MiniRocket, _convolve, _taps
-from desk_ros.train import DEFAULT_SEQUENCE
+from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.selection import scored_times
+from desk_ros.train import DEFAULT_SEQUENCE, NESTED_GRID
 
 
 def test_the_84_kernels_weigh_six_positions_minus_one_and_three_two():
@@ -67,3 +73,63 @@ def test_sequence_only_classifiers_are_scored_by_the_study_protocols(yumi):
     results = leave_one_subject_out(data, 'sequence', 'minirocket')
     assert [str(r.fold) for r in results] == ['S2', 'S3']
     assert all(r.accuracy > 0.8 for r in results)
+
+
+@pytest.fixture(scope='module')
+def online_model(yumi, tmp_path_factory):
+    """MiniRocket on S3's raw 8 s windows (every 8th frame), written as a runtime model."""
+    train = [t for t in yumi.trials if t.subject == 'S3']
+    spec = FeatureSpec(**NESTED_GRID.features['raw 8 s'], **domain_calibration(train))
+    rows = build(train, 'online', spec, stride=8)
+    estimator = make_classifier('minirocket').fit(rows.features, rows.labels)
+    path = tmp_path_factory.mktemp('minirocket') / 'minirocket.json'
+    write_model(
+        path,
+        estimator,
+        'minirocket',
+        'online',
+        spec,
+        'left',
+        None,
+        input_envelope(train, spec),
+        {},
+        {'data_source': 'S3 of the real YuMi files, every 8th frame'},
+        rows.features,
+    )
+    return path, estimator, spec
+
+
+def test_the_onnx_graph_answers_as_minirocket_on_an_unseen_operators_windows(yumi, online_model):
+    path, estimator, spec = online_model
+    trial = next(t for t in yumi.trials if t.subject == 'S2')
+    # from 3 s on, as nested selection scores: the 8 s window's start holds the first sample, a
+    # constant stretch whose outputs equal training outputs exactly (the ties the margin settles)
+    windows = causal_features(trial.arms, scored_times(trial, 3.0), spec)
+    graph = load_model(path).predict_proba(windows)
+    expected = estimator.predict_proba(windows)
+    assert len(windows) > 1000
+    assert np.mean(graph.argmax(axis=1) == expected.argmax(axis=1)) >= 0.999
+    assert np.abs(graph - expected).max() <= 1e-2
+
+
+def test_a_still_window_gives_the_same_features_in_float32_as_in_float64():
+    rng = np.random.default_rng(2)
+    moving = rng.normal(size=(30, 40, 14))
+    still = np.repeat(moving[:, :1], 40, axis=1)  # every frame the first: outputs repeat exactly
+    rows = np.concatenate([moving, still]).reshape(60, -1)
+    rocket = MiniRocket(14, seed=0).fit(rows)
+    np.testing.assert_array_equal(
+        rocket.transform(rows.astype(np.float32).astype(np.float64)), rocket.transform(rows)
+    )
+
+
+def test_the_recognizer_runs_a_minirocket_model_on_a_real_trial_as_offline(
+    yumi, online_model, tmp_path
+):
+    path, estimator, spec = online_model
+    trial = next(t for t in yumi.trials if t.subject == 'S2')
+    write_bag(trial, tmp_path / 'bag')
+    result = replay(read_bag(tmp_path / 'bag'), OnlineRecognizer(load_model(path)))
+    offline = estimator.predict_proba(causal_features(trial.arms, result.stamps, spec))
+    assert len(result.stamps) > 1000
+    assert np.mean(result.raw_labels == estimator.classes_[offline.argmax(axis=1)]) >= 0.99

@@ -13,7 +13,17 @@ import pytest
 from desk_ros.core.trial import SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
-from desk_ros.study.selection import Grid, choose, model_setting, nested_loso
+from desk_ros.study.selection import (
+    Candidate,
+    Grid,
+    Setting,
+    Tally,
+    best,
+    choose,
+    model_setting,
+    nested_loso,
+    never_worse,
+)
 
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
 GRID = Grid(
@@ -93,3 +103,51 @@ def test_a_written_models_setting_is_chosen_without_the_subject_it_leaves_out(se
     assert model_setting(relabelled, GRID, subjects, frozenset({'S1'})) == chosen
     with pytest.raises(ValueError, match='can leave out one subject, not 2'):
         model_setting(serial, GRID, subjects, frozenset({'S2', 'S3'}))
+
+
+def test_a_series_family_is_fitted_on_raw_windows_only_and_averaged_with_the_others_features():
+    grid = Grid(
+        {'small': SMALL, 'raw 4 s': {'variant': 'raw', 'window_seconds': 4.0}},
+        ('extra_trees', 'rf', 'minirocket'),
+        lead=1.5,
+    )
+    assert [c.name for c in grid.candidates()] == [
+        'extra_trees, small',
+        'rf, small',
+        'minirocket, raw 4 s',
+    ]
+    pairs = [tuple(c.name for c in s) for s in grid.member_sets() if len(s) == 2]
+    assert pairs == [
+        ('extra_trees, small', 'rf, small'),
+        ('extra_trees, small', 'minirocket, raw 4 s'),
+        ('rf, small', 'minirocket, raw 4 s'),
+    ]
+    assert grid.settings()[-1].name.startswith('rf + minirocket, small / raw 4 s, ')
+    # scored after the lead, not after the longer series window
+    assert grid.lead_seconds() == 1.5
+    assert replace(grid, lead=None).lead_seconds() == 4.0
+    assert replace(grid, families=('extra_trees',), lead=None).lead_seconds() == 1.5
+
+
+def test_a_decoder_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
+    decoded, alone = (Setting((Candidate('f', 'extra_trees'),), 1.0, b) for b in (1.0, 0.0))
+    fold = lambda u: frozenset({'a', u})  # noqa: E731
+    tallies = {
+        # b: the decoder gains 10 points; c: it loses 5; pooled it is ahead, and only it
+        # reaches the edit floor
+        (fold('b'), 'b', decoded): Tally(100, 90, [90.0]),
+        (fold('b'), 'b', alone): Tally(100, 80, [50.0]),
+        (fold('c'), 'c', decoded): Tally(100, 70, [90.0]),
+        (fold('c'), 'c', alone): Tally(100, 75, [50.0]),
+    }
+    subjects, outer = ['a', 'b', 'c'], frozenset({'a'})
+    assert not never_worse(tallies, decoded, subjects, outer)
+    assert never_worse(tallies, alone, subjects, outer)
+    assert best(tallies, [decoded, alone], subjects, outer, guarded=False) == decoded
+    assert best(tallies, [decoded, alone], subjects, outer) == alone
+
+
+def test_every_chosen_setting_cost_its_inner_subjects_no_frame_accuracy(trials, serial):
+    subjects = sorted({t.subject for t in trials})
+    for fold in serial.folds:
+        assert never_worse(serial.tallies, fold.chosen, subjects, frozenset([fold.subject]))

@@ -146,7 +146,7 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert len(progress) == 6 and '[  6/6]' in progress[-1]
 
 
-def test_a_sequence_only_classifier_is_left_out_of_frame_rows_and_says_so(tmp_path, capsys):
+def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp_path, capsys):
     config = TrainConfig(
         out=tmp_path / 'report',
         classifiers=('minirocket',),
@@ -168,6 +168,13 @@ def test_the_command_line_is_a_train_config():
     assert config.extra_windows == () and config.command == (
         "train --protocols online --model-holdout S2 --extra-windows ''"
     )
+
+
+def test_nested_families_choose_the_grid_and_a_series_family_takes_the_raw_window():
+    assert DEFAULTS.nested_grid.families == ('extra_trees', 'lightgbm')
+    grid = parse_args(['--nested-families', 'extra_trees', 'minirocket']).nested_grid
+    assert [c.name for c in grid.candidates()][-1] == 'minirocket, raw 8 s'
+    assert grid.lead_seconds() == 3.0 and grid.deployable == ('extra_trees',)
 
 
 def test_installed_executables_are_where_ros2_run_looks():
