@@ -50,6 +50,7 @@ setup(
             'convert = desk_ros.convert:main',
             'recognizer = desk_ros.ros.node:main',
             'evaluate = desk_ros.evaluate:main',
+            'annotate = desk_ros.annotate:main',
             'pipeline = desk_ros.pipeline:main',
         ],
     },

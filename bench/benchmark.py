@@ -90,6 +90,7 @@ def sklearn_counterpart(
         {},
         {'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'},
         data.features,
+        classes=m.classes,
         compact=False,
     )
     return replace(
@@ -210,6 +211,7 @@ def extra_windows_cost(
         {},
         {'data_source': 'benchmark baseline'},
         data.features,
+        classes=data.classes,
     )
     times = timed_in_turn(
         bags,

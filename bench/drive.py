@@ -27,7 +27,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from desk_ros.core.recognizer import input_topic, per_topic
+from desk_ros.core.inputs import input_topic
+from desk_ros.core.recognizer import per_topic
 from desk_ros.core.stamps import NANOSECONDS, stamp_key
 
 ARMS = ('left', 'right')

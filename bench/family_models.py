@@ -22,7 +22,8 @@ import time
 from desk_ros.core.decoder import learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import default_model_path, load_model
-from desk_ros.core.trial import REFERENCE_ARM, SURGEMES
+from desk_ros.core.trial import REFERENCE_ARM
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.dataset import build, fingerprint
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     decoder = load_model(default_model_path(), protocol='online').task_model
     task = learn_task_model(
         trials,
-        len(SURGEMES),
+        len(DESK_SURGEMES),
         decoder.weight,
         blend=decoder.blend,
         duration_scale=decoder.duration_scale,
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                 'command': 'bench/family_models.py ' + ' '.join(argv or sys.argv[1:]),
             },
             rows.features,
+            classes=rows.classes,
             measure_memory=True,
         )
         print(f'{name}: {path} ({time.monotonic() - started:.0f} s)', flush=True)

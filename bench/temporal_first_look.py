@@ -26,7 +26,7 @@ import torch
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.frames import FEATURE_CHANNELS
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.readers import load_folder
 from desk_ros.study.dataset import build
 
@@ -58,7 +58,7 @@ def fit_predict(train: np.ndarray, labels: np.ndarray, test: np.ndarray, seed: i
     x = torch.tensor((train - mean) / std, dtype=torch.float32)
     y = torch.tensor(labels)
     torch.manual_seed(seed)
-    net = WindowGRU(train.shape[2], len(SURGEMES))
+    net = WindowGRU(train.shape[2], len(DESK_SURGEMES))
     optimiser = torch.optim.Adam(net.parameters(), lr=LEARNING_RATE)
     order = torch.Generator().manual_seed(seed)
     for _ in range(EPOCHS):

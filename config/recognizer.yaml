@@ -12,11 +12,14 @@
     max_rate_hz: 1000.0          # (ro) highest input rate the ring buffers are sized for
     diagnostics_period: 1.0      # (rw) s between /diagnostics messages; warnings are about this period
     input_depth: 5               # (ro) queue depth of the four sensor-data subscriptions (bursts beyond it are lost: lost_* in diagnostics)
-    gripper_closed: 0.0          # (rw) position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
-    gripper_open: 1.0            # (rw) position[0] of an open gripper (dVRK jaw: about 1.0 rad)
+    # Where the inputs are and how the grippers read: a model trained from a lab's bags carries
+    # them (its manifest's `inputs`) and they are the defaults; otherwise the values below.
+    # Set one here only to override the model's.
+    # gripper_closed: 0.0        # (rw) position[0] of a closed gripper (dVRK jaw: about 0.0 rad)
+    # gripper_open: 1.0          # (rw) position[0] of an open gripper (dVRK jaw: about 1.0 rad)
     # topics (ro), relative: resolved in the node's namespace; remap them instead
-    left_pose_topic: desk/left/pose
-    right_pose_topic: desk/right/pose
-    left_gripper_topic: desk/left/gripper
-    right_gripper_topic: desk/right/gripper
+    # left_pose_topic: desk/left/pose
+    # right_pose_topic: desk/right/pose
+    # left_gripper_topic: desk/left/gripper
+    # right_gripper_topic: desk/right/gripper
     hardware_id: ''              # (ro) the robot, for /diagnostics ('' = the node's namespace, or 'none')

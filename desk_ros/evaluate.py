@@ -10,6 +10,11 @@ frame accuracy, macro and per-class F1, segmental edit score and confusion
 (PNG); the live run adds label latency and input dropped. Both say how
 many input samples the recognizer counted as missing: offline, the gaps
 of the recording itself; live, those plus whatever the transport lost.
+
+Bags of a lab's own robot are read on the topics and gripper range the
+model was trained with (a model trained from bags records them), or as
+``--robot`` / ``--topic`` / ``--gripper-range`` say; live, the node gets the
+same mapping, started directly or (``--launch``) through the launch file.
 """
 
 from __future__ import annotations
@@ -19,9 +24,11 @@ from pathlib import Path
 import sys
 from typing import Literal, Optional
 
-from desk_ros.core.model import ModelError, default_model_path, load_model
+from desk_ros.core.inputs import INPUTS, ROBOTS, InputMapping
+from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import read_bag
+from desk_ros.io.sources import input_mapping
 from desk_ros.io.evaluation import (
     BagEvaluation,
     compare,
@@ -37,28 +44,79 @@ Mode = Literal['offline', 'live', 'both']
 MODES: tuple[Mode, ...] = ('offline', 'live', 'both')
 
 
-def evaluate_bag(
-    path: Path, model: Path, mode: Mode, speed: float = 1.0, domain_id: Optional[int] = None
-) -> BagEvaluation:
-    """Score one bag in ``mode``; ``both`` also compares the two runs."""
-    contents = read_bag(path)
-    if not contents.segments:
-        raise DeskError(f'{path}: the bag has no /desk/annotations messages to score against')
-    result = BagEvaluation(Path(path), contents.segments, duration(contents))
-    if mode in ('offline', 'both'):
-        result.offline = offline_run(contents, model)
-    if mode in ('live', 'both'):
-        from desk_ros.ros.live import live_replay  # rclpy: only for a live run
+def model_mapping(model: Path) -> InputMapping:
+    """Return the input mapping a model was trained with (the node's own topics if none)."""
+    return read_manifest(model).inputs or ROBOTS['desk']
 
-        result.live = live_run(
-            contents, live_replay(contents, model, speed=speed, domain_id=domain_id)
+
+def evaluate_bag(
+    path: Path,
+    model: Path,
+    mode: Mode,
+    speed: float = 1.0,
+    domain_id: Optional[int] = None,
+    *,
+    mapping: Optional[InputMapping] = None,
+    launch: bool = False,
+) -> BagEvaluation:
+    """Score one bag in ``mode``; ``both`` also compares the two runs.
+
+    ``mapping``: where the bag's inputs are (default: the model's); the live node is given
+    it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
+    mapping's robot, as on a robot.
+    """
+    trained = model_mapping(model)
+    mapping = mapping or trained
+    contents = read_bag(path, mapping)
+    classes = read_manifest(model).classes
+    if not contents.segments:
+        raise DeskError(
+            f'{path}: the bag has no /desk/annotations messages to score against (write its '
+            'CSV into it with annotate)'
         )
+    segments = contents.labelled(classes, path)
+    result = BagEvaluation(Path(path), segments, classes, duration(contents))
+    if mode in ('offline', 'both'):
+        result.offline = offline_run(contents, model, segments)
+    if mode in ('live', 'both'):
+        from desk_ros.ros.live import live_replay, mapping_parameters  # rclpy: live runs only
+
+        replayed = live_replay(
+            contents,
+            model,
+            speed=speed,
+            domain_id=domain_id,
+            parameters=None if mapping == trained else mapping_parameters(mapping),
+            launch_robot=(mapping.robot or None) if launch else None,
+        )
+        result.live = live_run(replayed, segments, classes)
     if mode == 'both':
         result.agreement = compare(result.offline.frames, result.live.result)
         result.event_agreement = compare_events(
             result.offline.frames.events, result.live.result.events
         )
     return result
+
+
+def chosen_mapping(
+    model: Path,
+    robot: Optional[str],
+    topics: list[str],
+    gripper_range: Optional[tuple[float, float]],
+) -> Optional[InputMapping]:
+    """Return the mapping the options ask for (None: the model's)."""
+    if robot is None and not topics and gripper_range is None:
+        return None
+    pairs = {}
+    for text in topics:
+        name, _, topic = text.partition('=')
+        if name not in INPUTS or not topic:
+            raise DeskError(f'--topic {text!r}: expected INPUT=TOPIC, INPUT one of {", ".join(INPUTS)}')
+        pairs[name] = topic
+    if robot is None:
+        base = model_mapping(model)
+        return base.with_changes(pairs, tuple(gripper_range) if gripper_range else None)
+    return input_mapping(robot, pairs, tuple(gripper_range) if gripper_range else None)
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -76,6 +134,29 @@ def main(argv: Optional[list[str]] = None) -> int:
         '--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time'
     )
     parser.add_argument('--domain-id', type=int, default=None, help='ROS domain for the live run')
+    parser.add_argument(
+        '--robot',
+        choices=sorted(ROBOTS),
+        help="the row of the robot table that maps the bags' topics (default: the model's)",
+    )
+    parser.add_argument(
+        '--topic',
+        dest='topics',
+        action='append',
+        default=[],
+        metavar='INPUT=TOPIC',
+        help=f'the topic of one input ({", ".join(INPUTS)}), beside --robot\'s',
+    )
+    parser.add_argument(
+        '--gripper-range', type=float, nargs=2, metavar=('CLOSED', 'OPEN'),
+        help="position[0] of a closed and an open gripper (default: the model's)",
+    )
+    parser.add_argument(
+        '--launch',
+        action='store_true',
+        help='live: start the node with ros2 launch desk_ros recognizer.launch.py robot:=ROBOT '
+        'model:=MODEL (needs the ros2 command line) instead of its executable',
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
     model = args.model or default_model_path()
@@ -84,11 +165,26 @@ def main(argv: Optional[list[str]] = None) -> int:
     except ModelError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE
+    try:
+        mapping = chosen_mapping(model, args.robot, args.topics, args.gripper_range)
+    except DeskError as exc:
+        print(f'evaluate: {exc}', file=sys.stderr)
+        return NOT_DONE
     results, failed = [], {}
     for i, bag in enumerate(args.bags, start=1):
         print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)
         try:
-            results.append(evaluate_bag(bag, model, args.mode, args.speed, args.domain_id))
+            results.append(
+                evaluate_bag(
+                    bag,
+                    model,
+                    args.mode,
+                    args.speed,
+                    args.domain_id,
+                    mapping=mapping,
+                    launch=args.launch,
+                )
+            )
         except DeskError as exc:
             failed[bag] = str(exc)
             print(f'evaluate: {exc}', file=sys.stderr)

@@ -4,7 +4,9 @@
 
 With no ``--data`` it runs on synthetic YuMi-like recordings it writes
 itself (the embedded default); point ``--data`` at ``../shared/desk/yumi``
-for the real files.
+for the real files, or at a folder of a lab's own bags (one sub-folder per
+operator, annotations as ``<bag>.csv`` beside each bag or written into it by
+``annotate``), their topics mapped by ``--robot`` or ``--topic``.
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ from typing import Callable, Literal, Optional
 from desk_ros.core.decoder import held_out_task_models, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import graph_path
-from desk_ros.core.trial import REFERENCE_ARM, SURGEMES, Trial
+from desk_ros.core.inputs import INPUTS, InputMapping
+from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
+from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.errors import NOT_DONE, DeskError
 from desk_ros.io import synthetic
-from desk_ros.io.readers import load_folder
+from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocabulary
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.progress import Progress, progress_callback
 from desk_ros.study.classifiers import (
@@ -150,6 +154,9 @@ class TrainConfig:
 
     data: Optional[Path] = None  # None: write synthetic YuMi recordings under out
     robot: Optional[str] = None
+    topics: tuple[tuple[str, str], ...] = ()  # (input, topic) of bags, beside --robot's
+    gripper_range: Optional[tuple[float, float]] = None  # of bags: closed, open
+    vocabulary: Optional[Path] = None  # a label[,name] file: the classes in model order
     sim: Optional[Path] = None
     out: Path = Path('reports/train')
     model: Optional[Path] = None
@@ -208,13 +215,42 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     """Return the run the ``train`` command line ``argv`` asks for."""
     parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
     parser.add_argument(
-        '--data', type=Path, help='DESK folder of one robot (default: write synthetic YuMi data)'
+        '--data',
+        type=Path,
+        help='DESK folder of one robot, or a folder of bags (default: write synthetic YuMi data)',
     )
-    parser.add_argument('--robot', help='robot of --data (default: detected from the file names)')
+    parser.add_argument(
+        '--robot',
+        help='DESK files: their robot (default: detected from the file names); bags: the row '
+        'of the robot table that maps their topics (desk, dvrk; default desk)',
+    )
+    parser.add_argument(
+        '--topic',
+        dest='topics',
+        type=topic_mapping,
+        action='append',
+        default=[],
+        metavar='INPUT=TOPIC',
+        help=f'bags: the topic of one input ({", ".join(INPUTS)}), e.g. '
+        'left_pose=/arm_l/measured_cp; repeat for each input the robot table does not map',
+    )
+    parser.add_argument(
+        '--gripper-range',
+        type=float,
+        nargs=2,
+        metavar=('CLOSED', 'OPEN'),
+        help="bags: position[0] of a closed and an open gripper (default: the robot table's)",
+    )
+    parser.add_argument(
+        '--vocabulary',
+        type=Path,
+        help='bags: a file of label[,human name] lines, the classes in model order (labels '
+        'outside it are refused; default: the labels the annotations use)',
+    )
     parser.add_argument(
         '--sim',
         type=Path,
-        help='simulated-domain folder for the transfer sweep '
+        help='simulated-domain folder (DESK files or bags) for the transfer sweep '
         '(default: synthetic recordings of the same robot)',
     )
     parser.add_argument('--out', type=Path, default=DEFAULTS.out, help='report folder')
@@ -313,8 +349,20 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         name: tuple(value) if isinstance(value, list) else value
         for name, value in vars(args).items()
     }
+    if args.topics and args.data is None:
+        parser.error('--topic maps the topics of bags given with --data')
     command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
     return TrainConfig(**options, command=command)
+
+
+def topic_mapping(text: str) -> tuple[str, str]:
+    """``--topic`` text, e.g. ``left_pose=/arm_l/measured_cp``, as (input, topic)."""
+    name, _, topic = text.partition('=')
+    if name not in INPUTS or not topic.strip():
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: expected INPUT=TOPIC with INPUT one of {", ".join(INPUTS)}'
+        )
+    return name, topic.strip()
 
 
 def extra_windows(text: str) -> tuple[tuple[float, int], ...]:
@@ -359,7 +407,7 @@ def train(config: TrainConfig) -> TrainResult:
         config.synthetic_trials,
         config.seed,
     )
-    loaded = load_folder(data, config.robot, progress=progress_callback(f'reading {data}'))
+    loaded = read_data(config, data)
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
@@ -392,7 +440,13 @@ def train(config: TrainConfig) -> TrainResult:
     }
     sim_trials = None
     if sim_folder is not None:
-        sim_trials = [t for t in load_folder(sim_folder, loaded.robot).trials if t.segments]
+        sim = read_data(config, sim_folder, loaded.robot if loaded.inputs is None else None)
+        if sim.vocabulary.classes != loaded.vocabulary.classes:
+            raise DeskError(
+                f'{sim_folder}: annotated with {", ".join(sim.vocabulary.classes)}, the real '
+                f'domain with {", ".join(loaded.vocabulary.classes)}'
+            )
+        sim_trials = [t for t in sim.trials if t.segments]
     stages = plan(config, trials, rows, specs, sim_trials)
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')
     found = Experiments()
@@ -401,12 +455,13 @@ def train(config: TrainConfig) -> TrainResult:
     model_text = ''
     if config.model is not None:
         model_text = _write_model(
-            config, trials, rows.get('online'), specs['online'], found, label
+            config, trials, rows.get('online'), specs['online'], found, label, loaded
         )
     context = ReportContext(
         label=label,
         data=str(data),
         robot=loaded.robot,
+        classes=loaded.vocabulary.classes,
         trials=len(trials),
         segments=sum(len(t.segments) for t in trials),
         fingerprint=fingerprint(trials),
@@ -430,6 +485,19 @@ def train(config: TrainConfig) -> TrainResult:
         sequence_nested=found.sequence_nested,
     )
     return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
+
+
+def read_data(config: TrainConfig, folder: Path, robot: Optional[str] = None) -> Recordings:
+    """Read the DESK files or bags at ``folder`` as ``config`` maps them."""
+    bags_options = config.topics or config.gripper_range or config.vocabulary
+    robot = robot or config.robot
+    mapping = (
+        input_mapping(robot, dict(config.topics), config.gripper_range) if bags_options else None
+    )
+    vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
+    return load_data(
+        folder, robot, mapping, vocabulary, progress=progress_callback(f'reading {folder}')
+    )
 
 
 def feature_specs(
@@ -461,7 +529,7 @@ def plan(
     # leave-one-subject-out folds, none with one subject
     subjects = subjects if len(subjects) > 1 else []
     task_models = (
-        held_out_task_models(trials, len(SURGEMES), DECODER_WEIGHT)
+        held_out_task_models(trials, len(classes_of(trials)), DECODER_WEIGHT)
         if 'sequence' in protocols and subjects
         else None
     )
@@ -633,6 +701,7 @@ def _write_model(
     spec: FeatureSpec,
     found: Experiments,
     label: str,
+    data: Recordings,
 ) -> str:
     """Write the online model; with a nested run, in the setting chosen on its subjects.
 
@@ -705,7 +774,7 @@ def _write_model(
     if segments is not None:
         metrics.update(segment_metrics(segments, label))
     task = learn_task_model(
-        trials, len(SURGEMES), weight, blend=blend, duration_scale=duration_scale
+        trials, len(classes_of(trials)), weight, blend=blend, duration_scale=duration_scale
     )
     provenance = {
         'data_source': (
@@ -731,6 +800,9 @@ def _write_model(
         metrics,
         provenance,
         online.features,
+        classes=data.vocabulary.classes,
+        class_names=dict(data.vocabulary.names),
+        inputs=data.inputs,
         measure_memory=True,
         gate_thresholds=gate,
         outcome_model=outcome,

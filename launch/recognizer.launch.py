@@ -1,11 +1,14 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""Launch the recognizer with config/recognizer.yaml, in a namespace, on DESK or dVRK topics.
+"""Launch the recognizer with config/recognizer.yaml, in a namespace, on a robot's topics.
 
     ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk] [namespace:=robot1] [model:=PATH]
 
 Input names are relative, so ``namespace:=robot1`` moves inputs and outputs
-alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``).
+alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``). The
+robots are the rows of ``desk_ros.core.inputs.ROBOTS``, the table ``train``
+and ``evaluate`` read bags by. A model trained from a lab's bags names its
+topics and gripper range itself: ``model:=`` alone deploys it.
 """
 
 from launch.actions import DeclareLaunchArgument
@@ -14,19 +17,12 @@ from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJo
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+from desk_ros.core.inputs import ROBOTS, remappings
 from launch import LaunchDescription
 
 # Per robot, the node's input names mapped onto that robot's topics (relative: resolved in the
 # namespace). DESK's dVRK convention: PSM1 is the right arm, PSM2 the left.
-REMAPPINGS = {
-    'desk': [],
-    'dvrk': [
-        ('desk/left/pose', 'PSM2/measured_cp'),
-        ('desk/left/gripper', 'PSM2/jaw/measured_js'),
-        ('desk/right/pose', 'PSM1/measured_cp'),
-        ('desk/right/gripper', 'PSM1/jaw/measured_js'),
-    ],
-}
+REMAPPINGS = {robot: remappings(mapping) for robot, mapping in ROBOTS.items()}
 
 
 def recognizer(robot: str) -> Node:

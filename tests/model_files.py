@@ -12,6 +12,7 @@ import numpy as np
 from desk_ros.core.decoder import TaskModel
 from desk_ros.core.features import FeatureSpec
 from desk_ros.core.model import RecognitionModel
+from desk_ros.core.trial import classes_of
 from desk_ros.study.classifiers import make_classifier, single_threaded
 from desk_ros.study.model_export import input_envelope, write_model
 
@@ -39,4 +40,5 @@ def forest_model(
         {'note': 'unit test, random rows'},
         {'data_source': 'unit test'},
         rows,
+        classes=classes_of(trials),
     )

@@ -19,7 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, String
 
-from desk_ros.core.recognizer import input_topic
+from desk_ros.core.inputs import input_topic
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.ros.node import RecognizerNode
 

@@ -35,13 +35,16 @@ from desk_ros.core.errors import ModelError
 from desk_ros.core.features import VARIANTS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
-from desk_ros.core.trial import ARMS, SURGEME_NAMES
+from desk_ros.core.inputs import INPUTS, InputMapping
+from desk_ros.core.trial import ARMS
+from desk_ros.core.vocabulary import label_problem
 
 SCHEMA = 'desk_ros.model'
 # 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
-# duration scale; 4: the confidence gate and the outcome model (segment events)
-SCHEMA_VERSION = 4
-READABLE_VERSIONS = (2, 3, 4)
+# duration scale; 4: the confidence gate and the outcome model (segment events); 5: the classes'
+# human names and the input mapping the training data was recorded with
+SCHEMA_VERSION = 5
+READABLE_VERSIONS = (2, 3, 4, 5)
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
@@ -115,6 +118,13 @@ class Manifest:
     # per-class thresholds of the confidence gate, chosen on training folds (None: no gate)
     gate_thresholds: Optional[tuple[float, ...]] = None
     outcome_model: Optional[OutcomeModel] = None  # failure probability of a segment
+    class_names: dict[str, str] = field(default_factory=dict)  # human names of some classes
+    # topics and gripper range of the recordings it was trained on (None: DESK's own topics)
+    inputs: Optional[InputMapping] = None
+
+    def class_name(self, label: str) -> str:
+        """Return a class's human name (the label itself when it has none)."""
+        return self.class_names.get(label, label)
 
     def to_json(self) -> dict[str, object]:
         """Return the manifest as JSON values (what :func:`parse_manifest` reads back)."""
@@ -158,7 +168,18 @@ class Manifest:
             'outcome_model': None
             if self.outcome_model is None
             else _outcome_json(self.outcome_model),
+            'class_names': dict(self.class_names),
+            'inputs': None if self.inputs is None else _inputs_json(self.inputs),
         }
+
+
+def _inputs_json(m: InputMapping) -> dict[str, object]:
+    return {
+        'robot': m.robot,
+        'topics': dict(m.topics),
+        'gripper_closed': float(m.gripper_closed),
+        'gripper_open': float(m.gripper_open),
+    }
 
 
 def _outcome_json(o: OutcomeModel) -> dict[str, object]:
@@ -461,10 +482,18 @@ def parse_manifest(data: Any, where: str) -> Manifest:
             'versions',
         }
         | ({'confidence_gate', 'outcome_model'} if version >= 4 else set())
+        | ({'class_names', 'inputs'} if version >= 5 else set())
     )
     classes = top.strings('classes', 2, 64)
     if len(set(classes)) != len(classes):
         top.fail('classes', 'names a class twice')
+    for label in classes:
+        if label_problem(label):
+            top.fail('classes', label_problem(label))
+    names = top.text_map('class_names') if version >= 5 else {}
+    if set(names) - set(classes):
+        top.fail('class_names', f'names labels that are not classes: {sorted(set(names) - set(classes))}')
+    inputs = top.object('inputs', optional=True) if version >= 5 else None
     channels = top.strings('channels', 1, 64)
     if channels != FEATURE_CHANNELS:
         top.fail('channels', f'{list(channels)}; this desk_ros computes {list(FEATURE_CHANNELS)}')
@@ -490,6 +519,8 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         versions=top.text_map('versions'),
         gate_thresholds=None if gate is None else gate.numbers('thresholds', k, 0.0, 1.0),
         outcome_model=None if outcome is None else _outcome_model(outcome, k),
+        class_names=names,
+        inputs=None if inputs is None else _inputs(inputs),
     )
     if manifest.protocol == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
@@ -556,6 +587,21 @@ def _task_model(t: '_Fields', k: int, version: int) -> TaskModel:
         t.number('blend', 0.0, 1.0) if version >= 3 else 1.0,  # version 2: the decoder alone
         t.number('duration_scale', 0.05, 20.0) if version >= 3 else 1.0,
     )
+
+
+def _inputs(i: '_Fields') -> InputMapping:
+    i.only({'robot', 'topics', 'gripper_closed', 'gripper_open'})
+    topics = i.object('topics')
+    topics.only(set(INPUTS))
+    try:
+        return InputMapping(
+            {name: topics.string(name, longest=1000) for name in INPUTS},
+            i.number('gripper_closed', -1e6, 1e6),
+            i.number('gripper_open', -1e6, 1e6),
+            i.string('robot', longest=100),
+        )
+    except ValueError as exc:
+        raise ModelError(f'{i.where}: {i.name}: {exc}') from exc
 
 
 def _outcome_model(o: '_Fields', k: int) -> OutcomeModel:
@@ -838,7 +884,20 @@ def model_card(manifest: Manifest, name: str) -> str:
     ]
     lines += [f'- {key}: `{value}`' for key, value in m.spec.to_dict().items()]
     lines += [f'- channels: {", ".join(m.channels)}', '', '## Classes', '']
-    lines += [f'{i}. {c} ({SURGEME_NAMES.get(c, c)})' for i, c in enumerate(m.classes)]
+    lines += [
+        f'{i}. {c}' + (f' ({m.class_names[c]})' if c in m.class_names else '')
+        for i, c in enumerate(m.classes)
+    ]
+    lines += ['', '## Inputs', '']
+    if m.inputs is None:
+        lines += ["- the node's own topics (desk/<arm>/pose, desk/<arm>/gripper), gripper 0..1"]
+    else:
+        lines += [f'- robot table: {m.inputs.robot or "(mapped by hand)"}']
+        lines += [f'- {name}: `{topic}`' for name, topic in m.inputs.topics.items()]
+        lines += [
+            f'- gripper: closed {m.inputs.gripper_closed:g}, open {m.inputs.gripper_open:g} '
+            '(position[0])'
+        ]
     lines += ['', '## Task model (causal decoding)', '']
     lines += m.task_model.describe(m.classes) if m.task_model is not None else ['- none']
     lines += ['', '## Segment events', '']

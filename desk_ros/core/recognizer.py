@@ -103,14 +103,6 @@ Trigger = Literal['reference', 'rate']
 TRIGGERS: tuple[Trigger, ...] = ('reference', 'rate')
 
 
-def input_topic(arm: Arm, kind: InputKind) -> str:
-    """Return an input's topic name relative to the node's namespace: ``desk/<arm>/<kind>``.
-
-    Bags and the tools that feed a node in the root namespace use it with a leading ``/``.
-    """
-    return f'desk/{arm}/{kind}'
-
-
 class Health(IntEnum):
     """How well the recognizer is doing; the values are diagnostic_msgs/DiagnosticStatus levels."""
 

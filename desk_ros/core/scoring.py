@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from desk_ros.core.segments import SegmentEvent
-from desk_ros.core.trial import SURGEMES, Segment, label_at
+from desk_ros.core.trial import Segment, label_at
 
 
 def edit_score(truth: np.ndarray, predicted: np.ndarray) -> float:
@@ -61,19 +61,21 @@ class FrameScores:
         }
 
 
-def score(stamps: np.ndarray, predicted: np.ndarray, segments: list[Segment]) -> FrameScores:
-    """Score predictions at ``stamps`` against ``segments``."""
+def score(
+    stamps: np.ndarray, predicted: np.ndarray, segments: list[Segment], classes: tuple[str, ...]
+) -> FrameScores:
+    """Score predictions at ``stamps`` against ``segments``; both index ``classes``."""
     truth = label_at(segments, np.asarray(stamps, dtype=float))
     scored = truth >= 0
     t, p = truth[scored], np.asarray(predicted)[scored]
-    confusion = confusion_matrix(t, p, len(SURGEMES))
+    confusion = confusion_matrix(t, p, len(classes))
     per_class = f1_per_class(confusion)
     return FrameScores(
         int(scored.sum()),
         int((~scored).sum()),
         float(np.mean(t == p)) if len(t) else float('nan'),
         float(np.mean(per_class)),
-        {SURGEMES[i]: float(v) for i, v in enumerate(per_class)},
+        {classes[i]: float(v) for i, v in enumerate(per_class)},
         edit_score(t, p),
         {k: f1_at(t, p, k / 100) for k in SEGMENTAL_OVERLAPS},
         confusion,
@@ -288,14 +290,19 @@ class JudgedAttempt:
         return not self.segment.passed
 
 
-def end_spans(events: list[SegmentEvent]) -> list[Span]:
-    """Return the spans of the end events among ``events``, in order."""
-    return [Span(SURGEMES.index(e.surgeme), e.start, e.end) for e in events if e.kind == 'end']
+def end_spans(events: list[SegmentEvent], segments: list[Segment]) -> list[Span]:
+    """Return the spans of the end events among ``events``, in order, labelled as ``segments``.
+
+    An event whose class no annotated segment has gets label -1: it matches none.
+    """
+    index = {s.surgeme: s.label for s in segments}
+    return [Span(index.get(e.surgeme, -1), e.start, e.end) for e in events if e.kind == 'end']
 
 
 def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> SegmentTally:
     """Score one replay's end events against the annotated segments."""
-    return segment_tally(end_spans(events), [e.stamp for e in events if e.kind == 'end'], segments)
+    return segment_tally(
+        end_spans(events, segments), [e.stamp for e in events if e.kind == 'end'], segments)
 
 
 def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list[JudgedAttempt]:
@@ -309,7 +316,7 @@ def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list
     ends = [e for e in events if e.kind == 'end']
     outcomes = {(e.surgeme, e.start): e for e in events if e.kind == 'outcome'}
     attempts = []
-    for i, j in match_spans(end_spans(ends), annotated, MATCH_OVERLAP, coverage_of(annotated)):
+    for i, j in match_spans(end_spans(ends, segments), annotated, MATCH_OVERLAP, coverage_of(annotated)):
         end, seg = ends[i], ordered[j]
         retry = next(
             (e for e in ends[i + 1 : i + 1 + RETRY_WITHIN] if e.surgeme == end.surgeme), None

@@ -3,14 +3,15 @@
 """The robot-agnostic representation every reader produces.
 
 A :class:`Trial` holds, per arm, a time series in the common frame (see
-:mod:`desk_ros.core.frames`) and the annotated surgeme segments in the same clock.
-Nothing downstream of a reader needs to know which robot a trial came from.
+:mod:`desk_ros.core.frames`), the annotated segments in the same clock and the classes their
+labels index. Nothing downstream of a reader needs to know which robot a trial came from, or
+how many classes its vocabulary has.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal, Optional
 
 import numpy as np
@@ -19,16 +20,6 @@ Arm = Literal['left', 'right']
 ARMS: tuple[Arm, ...] = ('left', 'right')
 # the arm whose poses trigger classification: every training row ends at one of its samples
 REFERENCE_ARM = 'left'
-SURGEMES = ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')
-SURGEME_NAMES = {
-    'S1': 'approach peg',
-    'S2': 'align and grasp',
-    'S3': 'lift peg',
-    'S4': 'get together',
-    'S5': 'exchange',
-    'S6': 'approach pole',
-    'S7': 'align and place',
-}
 
 
 @dataclass(frozen=True)
@@ -55,18 +46,24 @@ class ArmSeries:
 
 @dataclass(frozen=True)
 class Segment:
-    """One annotated surgeme: ``surgeme`` is 'S1'..'S7', times in seconds, end inclusive."""
+    """One annotated segment: its class ``surgeme`` and index ``label``, seconds, end inclusive.
+
+    ``label`` indexes the classes of the trial (or model) the segment is scored against;
+    ``line`` is where the annotation came from (file line, or 0).
+    """
 
     surgeme: str
     start: float
     end: float
     passed: bool
     line: int
+    label: int
 
-    @property
-    def label(self) -> int:
-        """Index of the surgeme in :data:`SURGEMES`."""
-        return SURGEMES.index(self.surgeme)
+    def indexed(self, classes: tuple[str, ...]) -> 'Segment':
+        """Return this segment with its label's index in ``classes`` (ValueError if absent)."""
+        if self.surgeme not in classes:
+            raise ValueError(f'label {self.surgeme!r} is not one of {", ".join(classes)}')
+        return replace(self, label=classes.index(self.surgeme))
 
 
 @dataclass
@@ -104,8 +101,17 @@ class Trial:
     trial: str
     arms: dict[str, Arm]
     segments: list[Segment]
+    classes: tuple[str, ...]  # what the segments' labels index
     source_files: tuple[str, ...]
     report: LoadReport = field(default_factory=LoadReport)
+
+    def with_classes(self, classes: tuple[str, ...]) -> 'Trial':
+        """Return this trial with its segments indexed into ``classes``."""
+        try:
+            segments = [s.indexed(classes) for s in self.segments]
+        except ValueError as exc:
+            raise ValueError(f'{self.name}: {exc}') from None
+        return replace(self, segments=segments, classes=tuple(classes))
 
     @property
     def name(self) -> str:
@@ -128,8 +134,21 @@ class Trial:
         return min(float(self.arms[a].time[-1]) for a in ARMS)
 
 
+def classes_of(trials: list[Trial]) -> tuple[str, ...]:
+    """Return the classes every trial's labels index; raise ValueError if they differ."""
+    found = {t.classes for t in trials}
+    if len(found) != 1:
+        raise ValueError(
+            'trials of different vocabularies: '
+            + ' / '.join(','.join(c) for c in sorted(found))
+            if found
+            else 'no trials'
+        )
+    return found.pop()
+
+
 def label_at(segments: list[Segment], times: np.ndarray) -> np.ndarray:
-    """Surgeme index at each time, -1 where no segment covers it.
+    """Class index at each time, -1 where no segment covers it.
 
     Where segments overlap, the one that started last wins: it is the
     operator's current attempt.

@@ -1,8 +1,11 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""rosbag2 files of DESK trials: writing (conversion) and reading (replay).
+"""rosbag2 files: DESK trials written (conversion), any robot's bags read (replay, training).
 
-Topics (DESIGN.md): ``/desk/{left,right}/pose`` (PoseStamped) and
+:func:`read_bag` decodes the four inputs on the topics an
+:class:`~desk_ros.core.inputs.InputMapping` names (the node's own by default), the annotations
+and the trial metadata; :func:`write_annotated_copy` carries a person's annotations into a copy
+of a bag. Topics of the bags ``convert`` writes (DESIGN.md): ``/desk/{left,right}/pose`` (PoseStamped) and
 ``/desk/{left,right}/gripper`` (JointState, ``position[0]`` = opening in
 [0, 1]) with sensor-data QoS; ``/desk/annotations`` (one std_msgs/String
 of JSON per segment, at its start) and ``/desk/trial`` (JSON metadata,
@@ -18,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import json
 from pathlib import Path
+import shutil
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
@@ -33,10 +37,12 @@ from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
-from desk_ros.core.recognizer import InputKind, input_topic
+from desk_ros.core.inputs import KINDS, ROBOTS, InputMapping, input_topic
+from desk_ros.core.recognizer import InputKind
 from desk_ros.core.stamps import sec_nanosec, stamp_key, stamp_seconds
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial
 from desk_ros.errors import DeskError
+from desk_ros.io.annotation_csv import AnnotatedSegment
 from desk_ros.io.errors import InputError
 
 CONVERTER_VERSION = '0.1.0'
@@ -106,6 +112,23 @@ def _string(text: str):
     return TYPESTORE.serialize_cdr(TYPESTORE.types[STRING](data=text), STRING)
 
 
+def _annotation(row: AnnotatedSegment) -> bytes:
+    """Return the /desk/annotations message of one segment (std_msgs/String of JSON)."""
+    seg = row.segment
+    return _string(
+        json.dumps(
+            {
+                'surgeme': seg.surgeme,
+                'start': seg.start,
+                'end': seg.end,
+                'passed': seg.passed,
+                'line': seg.line,
+                'outcome_given': row.outcome_given,
+            }
+        )
+    )
+
+
 def trial_metadata(trial: Trial) -> dict[str, object]:
     """Return what a replay needs to know about where a bag came from."""
     return {
@@ -136,21 +159,7 @@ def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSumm
         writer.write(info, start_ns, _string(json.dumps(trial_metadata(trial))))
         counts[TRIAL_TOPIC] = 1
         for seg in trial.segments:
-            writer.write(
-                notes,
-                _stamp(seg.start)[1],
-                _string(
-                    json.dumps(
-                        {
-                            'surgeme': seg.surgeme,
-                            'start': seg.start,
-                            'end': seg.end,
-                            'passed': seg.passed,
-                            'line': seg.line,
-                        }
-                    )
-                ),
-            )
+            writer.write(notes, _stamp(seg.start)[1], _annotation(AnnotatedSegment(seg, True)))
         counts[ANNOTATION_TOPIC] = len(trial.segments)
         for arm in ARMS:
             series = trial.arms[arm]
@@ -197,28 +206,49 @@ class BagMessage:
     stamp: float
     arm: str
     kind: InputKind
-    values: tuple[float, ...]  # (x, y, z, qx, qy, qz, qw) or (opening,)
+    values: tuple[float, ...]  # (x, y, z, qx, qy, qz, qw) or (raw gripper reading,)
     raw: bytes
     msgtype: str
 
 
 @dataclass
 class BagContents:
-    """A bag's inputs in log order, its annotated segments and metadata."""
+    """A bag's inputs in log order, its annotations and metadata, and the mapping read with."""
 
     messages: list[BagMessage]
-    segments: list[Segment]
+    annotations: list[AnnotatedSegment]
     metadata: dict[str, object]
+    mapping: InputMapping = ROBOTS['desk']
+    topics: dict[str, str] = field(default_factory=dict)  # every topic of the bag -> its type
+
+    @property
+    def segments(self) -> list[Segment]:
+        """The annotated segments, labels indexed in the order the bag first names them."""
+        return [a.segment for a in self.annotations]
+
+    def labelled(self, classes: tuple[str, ...], where: object) -> list[Segment]:
+        """Return the segments indexed into ``classes``; refuse a label they lack."""
+        unknown = sorted({s.surgeme for s in self.segments} - set(classes))
+        if unknown:
+            raise InputError(
+                f'{where}: annotated with {", ".join(unknown)}, which the model does not know '
+                f'(its classes: {", ".join(classes)})'
+            )
+        return [s.indexed(classes) for s in self.segments]
 
 
-def read_bag(path: Path) -> BagContents:
-    """Decode a bag written by :func:`write_bag` (or recorded with the same topics).
+EXPECTED_TYPES = {'pose': POSE, 'gripper': JOINTS}
 
-    A bag that cannot be read (missing or broken metadata, truncated storage,
-    malformed annotation or trial messages) raises :class:`DeskError` naming it.
+
+def read_bag(path: Path, mapping: InputMapping = ROBOTS['desk']) -> BagContents:
+    """Decode a bag: the inputs on ``mapping``'s topics, its annotations and metadata.
+
+    A bag that cannot be read (missing or broken metadata, truncated storage, malformed
+    annotation or trial messages), lacks a mapped topic or carries one with another message
+    type raises :class:`DeskError` naming it.
     """
     try:
-        return _read_bag(Path(path))
+        return _read_bag(Path(path), mapping)
     except (
         AnyReaderError,
         ReaderError,
@@ -233,21 +263,41 @@ def read_bag(path: Path) -> BagContents:
         raise InputError(f'{path}: cannot read the bag: {type(exc).__name__}: {exc}') from exc
 
 
-def _read_bag(path: Path) -> BagContents:
-    messages, segments, metadata = [], [], {}
-    kinds = {pose_topic(a): (a, 'pose') for a in ARMS}
-    kinds.update({gripper_topic(a): (a, 'gripper') for a in ARMS})
+def _read_bag(path: Path, mapping: InputMapping) -> BagContents:
+    messages, annotations, metadata = [], [], {}
+    inputs = {mapping.bag_topic(a, k): (a, k) for a in ARMS for k in KINDS}
+    labels: list[str] = []
     with AnyReader([path], default_typestore=TYPESTORE) as reader:
-        for conn, log_ns, raw in reader.messages():
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        missing = [t for t in inputs if t not in topics]
+        if missing:
+            raise InputError(
+                f'{path}: no messages on {", ".join(missing)} (mapped to the '
+                f'{", ".join(f"{a} {k}" for a, k in (inputs[t] for t in missing))} input); '
+                f'the bag has {", ".join(sorted(topics)) or "no topics"}: map its topics with '
+                '--robot or --topic'
+            )
+        for topic, (_, kind) in inputs.items():
+            if topics[topic] != EXPECTED_TYPES[kind]:
+                raise InputError(
+                    f'{path}: {topic} carries {topics[topic]}, the {kind} input takes '
+                    f'{EXPECTED_TYPES[kind]}'
+                )
+        wanted = [c for c in reader.connections if c.topic in inputs or c.topic in (
+            TRIAL_TOPIC, ANNOTATION_TOPIC)]
+        for conn, log_ns, raw in reader.messages(connections=wanted):
             if conn.topic == TRIAL_TOPIC:
                 metadata = json.loads(reader.deserialize(raw, conn.msgtype).data)
             elif conn.topic == ANNOTATION_TOPIC:
                 s = json.loads(reader.deserialize(raw, conn.msgtype).data)
-                segments.append(
-                    Segment(s['surgeme'], s['start'], s['end'], s['passed'], s['line'])
+                if s['surgeme'] not in labels:
+                    labels.append(s['surgeme'])
+                segment = Segment(
+                    s['surgeme'], s['start'], s['end'], s['passed'], s['line'], -1
                 )
-            elif conn.topic in kinds:
-                arm, kind = kinds[conn.topic]
+                annotations.append(AnnotatedSegment(segment, s.get('outcome_given', True)))
+            else:
+                arm, kind = inputs[conn.topic]
                 msg = reader.deserialize(raw, conn.msgtype)
                 stamp = stamp_seconds(msg.header.stamp)
                 if kind == 'pose':
@@ -260,4 +310,71 @@ def _read_bag(path: Path) -> BagContents:
                         conn.topic, log_ns, stamp, arm, kind, values, bytes(raw), conn.msgtype
                     )
                 )
-    return BagContents(messages, segments, metadata)
+    indexed = [
+        AnnotatedSegment(a.segment.indexed(tuple(labels)), a.outcome_given) for a in annotations
+    ]
+    return BagContents(messages, indexed, metadata, mapping, topics)
+
+
+def write_annotated_copy(
+    source: Path, target: Path, rows: list[AnnotatedSegment]
+) -> int:
+    """Copy the bag ``source`` to ``target`` with ``rows`` as its /desk/annotations.
+
+    Every other topic is copied message for message (raw bytes, log times, QoS); annotations
+    the source had are replaced. The copy keeps the source's storage format. Returns the
+    messages copied. Nothing is left at ``target`` if the copy fails.
+    """
+    source, target = Path(source), Path(target)
+    if target.exists():
+        raise InputError(f'{target}: already exists; remove it or choose another name')
+    try:
+        copied = _copy_with_annotations(source, target, rows)
+    except BaseException as exc:
+        if target.exists():
+            shutil.rmtree(target)
+        if isinstance(exc, (AnyReaderError, ReaderError, OSError, KeyError, ValueError)):
+            raise InputError(f'{source}: cannot copy the bag: {type(exc).__name__}: {exc}') from exc
+        raise
+    return copied
+
+
+def _copy_with_annotations(source: Path, target: Path, rows: list[AnnotatedSegment]) -> int:
+    with AnyReader([source], default_typestore=TYPESTORE) as reader:
+        storage = _storage_of(source)
+        with Writer(target, version=9, storage_plugin=storage) as writer:
+            added = {}
+            for conn in reader.connections:
+                if conn.topic == ANNOTATION_TOPIC:
+                    continue
+                known = conn.msgtype in TYPESTORE.fielddefs
+                added[conn.id] = writer.add_connection(
+                    conn.topic,
+                    conn.msgtype,
+                    typestore=TYPESTORE if known else None,
+                    msgdef=None if known else conn.msgdef.data,
+                    rihs01=None if known else conn.digest,
+                    serialization_format=conn.ext.serialization_format,
+                    offered_qos_profiles=conn.ext.offered_qos_profiles,
+                )
+            notes = writer.add_connection(
+                ANNOTATION_TOPIC, STRING, typestore=TYPESTORE, offered_qos_profiles=[RELIABLE_QOS]
+            )
+            copied = 0
+            for conn, log_ns, raw in reader.messages():
+                if conn.id in added:
+                    writer.write(added[conn.id], log_ns, raw)
+                    copied += 1
+            for row in rows:
+                writer.write(notes, _stamp(row.segment.start)[1], _annotation(row))
+    return copied
+
+
+def _storage_of(path: Path) -> StoragePlugin:
+    """Return the storage plugin of the bag at ``path`` (MCAP or sqlite3)."""
+    files = [p.suffix for p in Path(path).iterdir()]
+    if '.mcap' in files:
+        return StoragePlugin.MCAP
+    if '.db3' in files:
+        return StoragePlugin.SQLITE3
+    raise InputError(f'{path}: neither an MCAP nor a sqlite3 bag')

@@ -125,7 +125,8 @@ class BagEvaluation:
     """One bag's evaluation: offline, live, or both and how far they agree."""
 
     bag: Path
-    segments: list[Segment]
+    segments: list[Segment]  # indexed into the model's classes
+    classes: tuple[str, ...]  # the model's
     duration_s: float
     offline: Optional[OfflineRun] = None
     live: Optional[LiveRun] = None
@@ -139,31 +140,40 @@ def duration(contents: BagContents) -> float:
     return (max(stamps) - min(stamps)) if stamps else 0.0
 
 
-def offline_run(contents: BagContents, model: Path) -> OfflineRun:
-    """Push a bag through a fresh recognizer of ``model`` and score what it said."""
+def offline_run(contents: BagContents, model: Path, segments: list[Segment]) -> OfflineRun:
+    """Push a bag through a fresh recognizer of ``model`` and score it against ``segments``.
+
+    ``segments`` index the model's classes; the recognizer reads grippers in the range of
+    the mapping the bag was read with.
+    """
     started = time.perf_counter()
-    recognizer = OnlineRecognizer(load_model(model, protocol='online'))
+    mapping = contents.mapping
+    recognizer = OnlineRecognizer(
+        load_model(model, protocol='online'),
+        gripper_range=(mapping.gripper_closed, mapping.gripper_open),
+    )
+    classes = recognizer.model.classes
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
     return OfflineRun(
         frames,
-        score(frames.stamps, frames.labels, contents.segments),
+        score(frames.stamps, frames.labels, segments, classes),
         None
         if recognizer.decoder is None
-        else score(frames.stamps, frames.raw_labels, contents.segments),
-        events_tally(frames.events, contents.segments),
+        else score(frames.stamps, frames.raw_labels, segments, classes),
+        events_tally(frames.events, segments),
         seconds,
         {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))},
         missing_per_topic(recognizer.counts),
     )
 
 
-def live_run(contents: BagContents, result: LiveResult) -> LiveRun:
-    """Score what the node said during a live replay of ``contents``."""
+def live_run(result: LiveResult, segments: list[Segment], classes: tuple[str, ...]) -> LiveRun:
+    """Score what the node said during a live replay against ``segments`` (of ``classes``)."""
     return LiveRun(
         result,
-        score(result.stamps, result.labels, contents.segments),
-        events_tally(result.events, contents.segments),
+        score(result.stamps, result.labels, segments, classes),
+        events_tally(result.events, segments),
         latency_ms(result.latencies_s),
         result.dropped(),
         missing_per_topic(result.node_counts),
@@ -312,6 +322,7 @@ def write_evaluation(
                 plot_confusion_matrix(
                     truth,
                     predicted,
+                    results[0].classes,
                     f'replay ({mode}), {len(pairs)} bags',
                     out / f'confusion_{mode}.png',
                 )

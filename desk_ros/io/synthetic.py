@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix, rpy_from_matrix
-from desk_ros.core.trial import ARMS, SURGEMES
+from desk_ros.core.trial import ARMS
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.readers import ANNOTATION_FILE, FORMATS, FRAME_TIMES_FILE
 from desk_ros.io.readers.taurus_sim import METRES_PER_INCH
 
@@ -224,7 +225,7 @@ def _transfer_script(
                     passed,
                 )
 
-        for surgeme in SURGEMES:
+        for surgeme in DESK_SURGEMES:
             while surgeme in FAILURE_RETRY and rng.random() < subject.fail_prob:
                 run(surgeme, passed=False)
                 for retry in FAILURE_RETRY[surgeme][:-1]:

@@ -32,9 +32,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from desk_ros.core.inputs import InputMapping
 from desk_ros.core.segments import parse_segment_event
 from desk_ros.core.stamps import stamp_key, time_key
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import BagContents
 from desk_ros.io.evaluation import LiveResult, uncounted
 
@@ -57,6 +58,24 @@ def recognizer_command(model: Optional[Path], parameters: dict[str, object]) -> 
     return command
 
 
+def launch_command(model: Optional[Path], robot: str) -> list[str]:
+    """Return the ``ros2 launch`` command that starts the recognizer on ``robot``'s topics."""
+    command = ['ros2', 'launch', 'desk_ros', 'recognizer.launch.py', f'robot:={robot}']
+    return command + ([f'model:={model}'] if model is not None else [])
+
+
+def mapping_parameters(mapping: InputMapping) -> dict[str, object]:
+    """Return the node parameters that make it read ``mapping``'s topics and gripper range."""
+    parameters: dict[str, object] = {
+        f'{arm}_{kind}_topic': mapping.topic(arm, kind)
+        for arm in ARMS
+        for kind in ('pose', 'gripper')
+    }
+    parameters['gripper_closed'] = float(mapping.gripper_closed)
+    parameters['gripper_open'] = float(mapping.gripper_open)
+    return parameters
+
+
 def live_replay(
     contents: BagContents,
     model: Optional[Path] = None,
@@ -65,16 +84,25 @@ def live_replay(
     parameters: Optional[dict[str, object]] = None,
     startup_timeout: float = 60.0,
     settle_seconds: float = 3.0,
+    launch_robot: Optional[str] = None,
 ) -> LiveResult:
-    """Start the recognizer, publish the bag's inputs to it at ``speed`` and collect its labels."""
+    """Start the recognizer, publish the bag's inputs to it at ``speed`` and collect its labels.
+
+    ``launch_robot``: start it with ``ros2 launch`` on that robot's topics (the ``ros2``
+    command line must be installed) instead of its executable with ``parameters``.
+    """
     if speed <= 0:
         raise ValueError('speed must be positive (1.0 is real time)')
+    if launch_robot is not None and parameters:
+        raise ValueError('parameters go to the executable; the launch file takes robot and model')
     env = dict(os.environ)
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     process = subprocess.Popen(
-        recognizer_command(model, parameters or {}),
+        recognizer_command(model, parameters or {})
+        if launch_robot is None
+        else launch_command(model, launch_robot),
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -217,7 +245,7 @@ def _drive(
             continue
         sent_at, stamp = published_at[ns]
         stamps.append(stamp)
-        labels.append(SURGEMES.index(estimate.name[int(np.argmax(estimate.position))]))
+        labels.append(int(np.argmax(estimate.position)))  # estimate.name: the model's classes
         latencies.append(arrived - sent_at)
     counts = node_counts(diagnostics[-1]) if diagnostics else {}
     return LiveResult(

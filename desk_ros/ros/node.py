@@ -35,15 +35,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.core.gaps import SequenceGaps
-from desk_ros.core.model import ModelError, default_model_path, load_model, return_freed_heap
+from desk_ros.core.model import (
+    Manifest,
+    ModelError,
+    default_model_path,
+    load_model,
+    return_freed_heap,
+)
 from desk_ros.core.recognizer import (
     INPUT_KINDS,
     TRIGGERS,
     Health,
     OnlineRecognizer,
     Recognition,
-    input_topic,
 )
+from desk_ros.core.inputs import input_topic
 from desk_ros.core.stamps import sec_nanosec, stamp_seconds
 from desk_ros.core.trial import ARMS
 
@@ -151,15 +157,29 @@ SETTINGS = (
             1,
             1000,
         ),
-        Setting('gripper_closed', 0.0, 'position[0] of a closed gripper', False, -1000.0, 1000.0),
-        Setting('gripper_open', 1.0, 'position[0] of an open gripper', False, -1000.0, 1000.0),
+        Setting(
+            'gripper_closed',
+            0.0,
+            "position[0] of a closed gripper (default: the model's recordings', if it has them)",
+            False,
+            -1000.0,
+            1000.0,
+        ),
+        Setting(
+            'gripper_open',
+            1.0,
+            "position[0] of an open gripper (default: the model's recordings', if it has them)",
+            False,
+            -1000.0,
+            1000.0,
+        ),
     )
     + tuple(
         Setting(
             f'{arm}_{kind}_topic',
             input_topic(arm, kind),
-            f"{arm} arm {kind} input, resolved in the node's "
-            'namespace (remap it instead, or set it at start)',
+            f"{arm} arm {kind} input, resolved in the node's namespace (default: the topic "
+            "the model's recordings had, if it has them; remap it instead, or set it at start)",
         )
         for arm in ARMS
         for kind in INPUT_KINDS
@@ -173,6 +193,21 @@ SETTINGS = (
         ),
     )
 )
+
+
+def model_defaults(manifest: Manifest) -> dict[str, object]:
+    """Return the parameter defaults a model sets: the topics and gripper range it was trained on.
+
+    A model trained from a lab's bags records where its inputs were; one trained from DESK
+    files records nothing, and the node's own defaults stand.
+    """
+    if manifest.inputs is None:
+        return {}
+    inputs = manifest.inputs
+    defaults: dict[str, object] = {f'{name}_topic': t for name, t in inputs.topics.items()}
+    defaults['gripper_closed'] = float(inputs.gripper_closed)
+    defaults['gripper_open'] = float(inputs.gripper_open)
+    return defaults
 
 
 def usage() -> str:
@@ -202,12 +237,17 @@ class RecognizerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('recognizer', **kwargs)
-        for setting in SETTINGS:
-            self.declare_parameter(setting.name, setting.default, setting.descriptor())
+        model_setting, *others = SETTINGS
+        self.declare_parameter(model_setting.name, model_setting.default, model_setting.descriptor())
         get = self.value
+        model = load_model(get('model'), protocol='online')
+        defaults = model_defaults(model.manifest)
+        for setting in others:
+            self.declare_parameter(
+                setting.name, defaults.get(setting.name, setting.default), setting.descriptor()
+            )
         if get('trigger') not in TRIGGERS:
             raise ValueError(f"trigger must be 'reference' or 'rate', not {get('trigger')!r}")
-        model = load_model(get('model'), protocol='online')
         window = get('window_seconds')
         if window and abs(window - model.spec.window_seconds) > 1e-9:
             raise ModelError(

@@ -33,12 +33,13 @@ PROTOCOLS: tuple[RowProtocol, ...] = ('sequence', 'frame', 'online')
 
 @dataclass
 class Dataset:
-    """Rows of features with their surgeme index, subject and trial name."""
+    """Rows of features with their class index into ``classes``, subject and trial name."""
 
     features: np.ndarray
     labels: np.ndarray
     subjects: np.ndarray
     trials: np.ndarray
+    classes: tuple[str, ...]
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -46,17 +47,25 @@ class Dataset:
     def subset(self, mask: np.ndarray) -> 'Dataset':
         """Return the rows where ``mask`` holds."""
         return Dataset(
-            self.features[mask], self.labels[mask], self.subjects[mask], self.trials[mask]
+            self.features[mask],
+            self.labels[mask],
+            self.subjects[mask],
+            self.trials[mask],
+            self.classes,
         )
 
     @staticmethod
     def concat(parts: list[Dataset]) -> Dataset:
-        """All rows of ``parts`` in order."""
+        """All rows of ``parts`` in order (they must share one vocabulary)."""
+        classes = {p.classes for p in parts}
+        if len(classes) != 1:
+            raise StudyError(f'rows of different vocabularies: {sorted(classes)}')
         return Dataset(
             *(
                 np.concatenate([getattr(p, f) for p in parts])
                 for f in ('features', 'labels', 'subjects', 'trials')
-            )
+            ),
+            classes.pop(),
         )
 
 
@@ -90,6 +99,7 @@ def trial_rows(trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: i
         np.asarray(labels, dtype=np.int64),
         np.full(n, trial.subject),
         np.full(n, trial.name),
+        trial.classes,
     )
 
 

@@ -14,7 +14,7 @@ from sklearn.model_selection import train_test_split
 from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import class_probabilities
-from desk_ros.core.trial import SURGEMES, Trial
+from desk_ros.core.trial import Trial
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier
 from desk_ros.study.dataset import Dataset, build
 
@@ -174,7 +174,7 @@ def leave_one_subject_out(
         train, test = data.subset(~held), data.subset(held)
         model, n_train = fit(classifier, train, 0)
         proba = class_probabilities(
-            model.predict_proba(test.features), model.classes_, len(SURGEMES)
+            model.predict_proba(test.features), model.classes_, len(data.classes)
         )
         results.append(
             _result(protocol, classifier, 'loso', fold, n_train, test, proba.argmax(axis=1))

@@ -41,7 +41,8 @@ from desk_ros.core.model import (
     model_card,
 )
 from desk_ros.core.segments import OutcomeModel
-from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Trial
+from desk_ros.core.inputs import InputMapping
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
 
 if TYPE_CHECKING:
     import onnx
@@ -199,6 +200,10 @@ def write_model(
     metrics: dict[str, str],
     provenance: dict[str, str],
     check_rows: np.ndarray,
+    *,
+    classes: tuple[str, ...],
+    class_names: Optional[dict[str, str]] = None,
+    inputs: Optional[InputMapping] = None,
     compact: bool = True,
     measure_memory: bool = False,
     gate_thresholds: Optional[tuple[float, ...]] = None,
@@ -206,6 +211,9 @@ def write_model(
 ) -> RecognitionModel:
     """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
 
+    ``classes`` are the labels the estimator's class indices index (the training data's
+    vocabulary), ``class_names`` their human names, ``inputs`` the topics and gripper range of
+    the recordings it was trained on (None: the node's own topics, gripper 0..1).
     ``check_rows`` (feature rows, e.g. the training rows) are run through both
     the estimator and the written graph; a graph that disagrees on more than
     0.1 % of them is removed again and refused. ``compact=False`` keeps the
@@ -240,7 +248,7 @@ def write_model(
     manifest = Manifest(
         protocol,
         classifier,
-        SURGEMES,
+        tuple(classes),
         FEATURE_CHANNELS,
         reference_arm,
         spec,
@@ -252,6 +260,8 @@ def write_model(
         training_versions(),
         gate_thresholds,
         outcome_model,
+        dict(class_names or {}),
+        inputs,
     )
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)

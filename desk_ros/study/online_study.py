@@ -21,7 +21,7 @@ from desk_ros.core.decoder import decode, held_out_task_models
 from desk_ros.core.features import FeatureSpec, causal_features
 from desk_ros.core.model import class_probabilities
 from desk_ros.core.scoring import FrameScores, score
-from desk_ros.core.trial import SURGEMES, Trial
+from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.experiments import fit
 
@@ -56,7 +56,8 @@ def run_study(
 ) -> list[StudyResult]:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
     subjects = sorted({t.subject for t in trials if t.segments})
-    tasks = {w: held_out_task_models(trials, len(SURGEMES), w) for w in weights}
+    classes = classes_of(trials)
+    tasks = {w: held_out_task_models(trials, len(classes), w) for w in weights}
     results = []
     for name, spec in choices.items():
         scored = {None: []}
@@ -70,12 +71,12 @@ def run_study(
                 proba = class_probabilities(
                     model.predict_proba(causal_features(trial.arms, times, spec)),
                     model.classes_,
-                    len(SURGEMES),
+                    len(classes),
                 )
-                scored[None].append((subject, score(times, proba.argmax(axis=1), trial.segments)))
+                scored[None].append((subject, score(times, proba.argmax(axis=1), trial.segments, classes)))
                 for w, by_subject in tasks.items():
                     decoded = decode(by_subject[subject], times, proba)
-                    scored[w].append((subject, score(times, decoded, trial.segments)))
+                    scored[w].append((subject, score(times, decoded, trial.segments, classes)))
             if tick:
                 tick(f'{name} held out {subject}')
         for weight, per_trial in scored.items():

@@ -17,7 +17,6 @@ import numpy as np  # noqa: E402
 
 from desk_ros.core.scoring import RETRY_WITHIN, SegmentTally  # noqa: E402
 from desk_ros.core.segments import LOOK_AHEAD_S  # noqa: E402
-from desk_ros.core.trial import SURGEMES  # noqa: E402
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
 from desk_ros.study.experiments import CALIBRATIONS, FoldResult, summarise  # noqa: E402
 from desk_ros.study.online_study import StudyResult, study_table  # noqa: E402
@@ -86,11 +85,14 @@ def accuracy_table(results: list[FoldResult]) -> list[str]:
     return lines
 
 
-def plot_confusion(result_group: list[FoldResult], title: str, path: Path) -> None:
+def plot_confusion(
+    result_group: list[FoldResult], classes: tuple[str, ...], title: str, path: Path
+) -> None:
     """Row-normalised confusion matrix pooled over folds."""
     plot_confusion_matrix(
         np.concatenate([r.y_true for r in result_group]),
         np.concatenate([r.y_pred for r in result_group]),
+        classes,
         title,
         path,
     )
@@ -148,6 +150,7 @@ class ReportContext:
     label: str  # 'real data' or 'SYNTHETIC data'
     data: str  # the data folder
     robot: str
+    classes: tuple[str, ...]  # the vocabulary, in model order
     trials: int
     segments: int
     fingerprint: str
@@ -179,6 +182,7 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         '',
         f'- data: `{context.data}` ({context.robot}, {context.trials} trials, '
         f'{context.segments} segments, fingerprint `{context.fingerprint}`)',
+        f'- classes: {", ".join(context.classes)}',
         f'- command: `{context.command}`',
         f'- run time: {context.seconds:.0f} s on {context.machine}',
         '',
@@ -210,7 +214,9 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         group = [r for r in results if (r.protocol, r.classifier, r.scheme) == best]
         name = f'confusion_{protocol}_{best[1]}_loso.png'
         plot_confusion(
-            group, f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name
+            group,
+            context.classes,
+            f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name
         )
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
@@ -469,7 +475,7 @@ def segment_lines(study: SegmentStudy) -> list[str]:
         '| failures caught within 2 s: learned, baseline |',
         '|---|---|---|---|---|---|---|---|---|',
     ]
-    for k, name in enumerate(SURGEMES):
+    for k, name in enumerate(study.classes):
         a = [r for r in study.annotated if r.kind == k]
         e = [r for r in study.events if r.kind == k]
         if not a:

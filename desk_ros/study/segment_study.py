@@ -22,7 +22,7 @@ setting its inner folds chose publishes probabilities from the fits without it. 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 import numpy as np
@@ -44,9 +44,8 @@ from desk_ros.core.segments import (
     gated,
     outcome_features,
 )
-from desk_ros.core.trial import ARMS, REFERENCE_ARM, SURGEMES, Segment, Trial, label_at
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial, classes_of, label_at
 from desk_ros.study.selection import (
-    K,
     NestedResult,
     Published,
     Setting,
@@ -91,6 +90,7 @@ class SubjectSegments:
 class SegmentStudy:
     """Every outer subject's figures, and the outcome records pooled over them."""
 
+    classes: tuple[str, ...] = ()  # what the records' kinds index
     subjects: list[SubjectSegments] = field(default_factory=list)
     annotated: list[OutcomeRecord] = field(default_factory=list)  # on annotated attempts
     events: list[OutcomeRecord] = field(default_factory=list)  # on matched recognised ones
@@ -143,9 +143,11 @@ class OutcomeRows:
     failed: np.ndarray
     subjects: np.ndarray
     retried: np.ndarray
+    classes: tuple[str, ...]  # what the kinds index
 
     def where(self, keep: np.ndarray) -> 'OutcomeRows':
-        return OutcomeRows(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
+        arrays = ('features', 'kinds', 'failed', 'subjects', 'retried')
+        return replace(self, **{f: getattr(self, f)[keep] for f in arrays})
 
 
 def outcome_rows(trials: list[Trial]) -> OutcomeRows:
@@ -155,9 +157,11 @@ def outcome_rows(trials: list[Trial]) -> OutcomeRows:
         for t in trials
         for seg, features, retried in attempts(t)
     ]
+    classes = classes_of(trials)
     if not rows:
         empty = np.empty(0)
-        return OutcomeRows(np.empty((0, len(OUTCOME_FEATURES))), empty, empty, empty, empty)
+        features = np.empty((0, len(OUTCOME_FEATURES)))
+        return OutcomeRows(features, empty, empty, empty, empty, classes)
     columns = list(zip(*rows))
     return OutcomeRows(
         np.array(columns[0]),
@@ -165,16 +169,17 @@ def outcome_rows(trials: list[Trial]) -> OutcomeRows:
         np.array(columns[2], dtype=bool),
         np.array(columns[3]),
         np.array(columns[4], dtype=bool),
+        classes,
     )
 
 
 def learn_outcome_model(rows: OutcomeRows, threshold: float = 0.5) -> OutcomeModel:
     """Fit the logistic failure model."""
-    n = rows.features.shape[1]
-    mean, scale = np.zeros((K, n)), np.ones((K, n))
+    n, n_classes = rows.features.shape[1], len(rows.classes)
+    mean, scale = np.zeros((n_classes, n)), np.ones((n_classes, n))
     overall_mean = rows.features.mean(axis=0) if len(rows.features) else np.zeros(n)
     overall_scale = rows.features.std(axis=0) if len(rows.features) else np.ones(n)
-    for k in range(K):
+    for k in range(n_classes):
         own = rows.features[rows.kinds == k]
         mean[k] = own.mean(axis=0) if len(own) > 1 else overall_mean
         scale[k] = own.std(axis=0) if len(own) > 1 else overall_scale
@@ -184,10 +189,10 @@ def learn_outcome_model(rows: OutcomeRows, threshold: float = 0.5) -> OutcomeMod
         logit = np.log(max(rate, 1e-3) / max(1 - rate, 1e-3))
         failures = int(rows.failed.sum())
         return OutcomeModel(
-            mean, scale, np.zeros(n), np.full(K, logit), threshold, failures, len(rows.failed)
+            mean, scale, np.zeros(n), np.full(n_classes, logit), threshold, failures, len(rows.failed)
         )
     standard = (rows.features - mean[rows.kinds]) / scale[rows.kinds]
-    design = np.hstack([standard, np.eye(K)[rows.kinds]])
+    design = np.hstack([standard, np.eye(n_classes)[rows.kinds]])
     fitted = LogisticRegression(
         C=OUTCOME_C, class_weight='balanced', fit_intercept=False, max_iter=2000
     ).fit(design, rows.failed)
@@ -230,9 +235,9 @@ def fitted_outcome_model(rows: OutcomeRows) -> OutcomeModel:
     return learn_outcome_model(rows, outcome_threshold(rows))
 
 
-def _events(stamps, labels, probabilities, frames, outcome) -> list[SegmentEvent]:
+def _events(classes, stamps, labels, probabilities, frames, outcome) -> list[SegmentEvent]:
     """Every segment event of one trial's labels through a SegmentTracker, flushed at its end."""
-    tracker = SegmentTracker(SURGEMES, outcome)
+    tracker = SegmentTracker(classes, outcome)
     events = []
     for i, stamp in enumerate(stamps):
         events += tracker.push(stamp, labels[i], probabilities[i], frames[i])
@@ -246,7 +251,7 @@ def _trial_scores(
     labels = gated(thresholds, probabilities)
     truth = label_at(trial.segments, times)
     scored = truth >= 0
-    events = _events(times, labels, probabilities, arm_frames, outcome)
+    events = _events(trial.classes, times, labels, probabilities, arm_frames, outcome)
     return (
         Tally.of(truth[scored], labels[scored]),
         events_tally(events, trial.segments),
@@ -275,13 +280,14 @@ def choose_gate(published: dict[str, Published], trials: dict[str, Trial]) -> np
     The objective is the pooled segment F1@50 among thresholds whose frame accuracy stays within
     GATE_ACCURACY_MARGIN points of the ungated labels'; all zeros (no gate) is where it starts.
     """
-    thresholds = np.zeros(K)
+    n_classes = len(classes_of(list(trials.values())))
+    thresholds = np.zeros(n_classes)
     base_frames, base_segments = _gate_score(published, trials, thresholds)
     floor = base_frames.accuracy - GATE_ACCURACY_MARGIN
     best = base_segments.f1()
     for _ in range(GATE_PASSES):
         changed = False
-        for k in range(K):
+        for k in range(n_classes):
             for level in GATE_LEVELS:
                 if level == thresholds[k]:
                     continue
@@ -320,7 +326,7 @@ def run_segment_study(
     trials = [t for t in trials if t.segments]
     by_name = {t.name: t for t in trials}
     rows = outcome_rows(trials)
-    study = SegmentStudy()
+    study = SegmentStudy(classes_of(trials))
     for fold in result.folds:
         s, setting = fold.subject, fold.chosen
         subjects = sorted({t.subject for t in trials} - {s})
@@ -335,7 +341,7 @@ def run_segment_study(
         for name, (times, probabilities) in outer.items():
             trial = by_name[name]
             arm_frames = frames_at(trial, times)
-            for gate, levels in (('ungated', np.zeros(K)), ('gated', thresholds)):
+            for gate, levels in (('ungated', np.zeros_like(thresholds)), ('gated', thresholds)):
                 tally, tallied, events = _trial_scores(
                     trial, times, probabilities, levels, arm_frames, outcome
                 )
@@ -382,8 +388,10 @@ def outcome_auroc(records: list[OutcomeRecord], score: Callable) -> float:
 def segment_metrics(study: SegmentStudy, label: str) -> dict[str, str]:
     """Return a model card's lines for the study: segment events and failure prediction."""
     ungated, gated_ = study.pooled_segments('ungated'), study.pooled_segments('gated')
-    grasps = [r for r in study.events if r.kind == SURGEMES.index('S2')]
-    return {
+    # DESK's grasp (S2), the surgeme the retry baseline was measured on, when the vocabulary has it
+    grasp = study.classes.index('S2') if 'S2' in study.classes else None
+    grasps = [r for r in study.events if r.kind == grasp]
+    metrics = {
         'segment events, nested outer folds': (
             f'F1@50 {ungated.f1():.1f} (confidence gate on: {gated_.f1():.1f}), '
             f'F1@10 {ungated.f1(0.1):.1f}, end event {ungated.median(ungated.delays):.2f} s '
@@ -392,7 +400,14 @@ def segment_metrics(study: SegmentStudy, label: str) -> dict[str, str]:
         'failure prediction, nested outer folds': (
             f'AUROC {outcome_auroc(study.annotated, lambda r: r.probability):.2f} on annotated '
             f'attempts, {outcome_auroc(study.events, lambda r: r.probability):.2f} on recognised '
-            f'ones; grasps (S2) {outcome_auroc(grasps, lambda r: r.probability):.2f} (baseline '
-            f'"a retry follows" {outcome_auroc(grasps, lambda r: r.retry):.2f}) ({label})'
+            f'ones'
+            + (
+                f'; grasps (S2) {outcome_auroc(grasps, lambda r: r.probability):.2f} (baseline '
+                f'"a retry follows" {outcome_auroc(grasps, lambda r: r.retry):.2f})'
+                if grasp is not None
+                else ''
+            )
+            + f' ({label})'
         ),
     }
+    return metrics

@@ -42,14 +42,13 @@ from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.model import class_probabilities
 from desk_ros.core.scoring import edit_score
-from desk_ros.core.trial import SURGEMES, Trial, label_at
+from desk_ros.core.trial import Trial, classes_of, label_at
 from desk_ros.study.augment import Augmentation, augmented
 from desk_ros.study.classifiers import takes_series
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
 
-K = len(SURGEMES)
 # joblib backends: its own, or a cluster's registered by prepare_backend
 Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
 BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
@@ -319,7 +318,7 @@ def _fit_predict(
         if trial.subject in held_out:
             times = scored_times(trial, lead)
             raw = model.predict_proba(causal_features(trial.arms, times, spec))
-            probabilities[trial.name] = class_probabilities(raw, model.classes_, K)
+            probabilities[trial.name] = class_probabilities(raw, model.classes_, len(trial.classes))
     return probabilities, time.monotonic() - started
 
 
@@ -339,7 +338,7 @@ def _score_side(
     """
     train = [t for t in trials if t.subject not in held_out]
     tasks = {
-        (w, d): learn_task_model(train, K, w, duration_scale=d)
+        (w, d): learn_task_model(train, len(classes_of(trials)), w, duration_scale=d)
         for w, d in itertools.product(weights, duration_scales)
     }
     tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
@@ -372,7 +371,10 @@ def published_probabilities(
     """
     train = [t for t in trials if t.subject not in held_out and t.segments]
     task = learn_task_model(
-        train, K, setting.weight, blend=setting.blend, duration_scale=setting.duration_scale
+        train,
+        len(classes_of(trials)),
+        setting.weight,
+        blend=setting.blend, duration_scale=setting.duration_scale
     )
     members = [result.predictions[held_out, c] for c in setting.members]
     out = {}

@@ -25,13 +25,11 @@ import numpy as np
 from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import class_probabilities
-from desk_ros.core.trial import SURGEMES, Trial
+from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import fit
 from desk_ros.study.selection import held_out_sets, nested_subjects
-
-K = len(SURGEMES)
 
 
 @dataclass(frozen=True)
@@ -121,7 +119,7 @@ def nested_sequence(
             for _, family in members:
                 model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees anywhere
                 proba = class_probabilities(
-                    model.predict_proba(test_rows.features), model.classes_, K
+                    model.predict_proba(test_rows.features), model.classes_, len(train_rows.classes)
                 )
                 predicted[held, features, family] = (test_rows, proba)
                 if tick:
@@ -137,7 +135,7 @@ def nested_sequence(
         rows, proba = probabilities(held, c, subject)
         return int(np.sum(proba.argmax(axis=1) == rows.labels)), len(rows)
 
-    task_models = held_out_task_models(trials, K)
+    task_models = held_out_task_models(trials, len(classes_of(trials)))
 
     def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
         """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""

@@ -9,17 +9,18 @@ import pytest
 
 from desk_ros.core.decoder import TaskDecoder, decode, decode_segments, learn_task_model
 from desk_ros.core.scoring import edit_score
-from desk_ros.core.trial import SURGEMES, label_at
+from desk_ros.core.trial import label_at
+from desk_ros.core.vocabulary import DESK_SURGEMES
 
 pytestmark = pytest.mark.runtime
 
-S = {name: i for i, name in enumerate(SURGEMES)}
+S = {name: i for i, name in enumerate(DESK_SURGEMES)}
 
 
 @pytest.fixture(scope='module')
 def task(yumi):
     trials = [t for t in yumi.trials if t.segments]
-    return learn_task_model(trials, len(SURGEMES)), trials
+    return learn_task_model(trials, len(DESK_SURGEMES)), trials
 
 
 def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotations(task):

@@ -31,7 +31,7 @@ from desk_ros.core.model import (
     model_card,
     read_manifest,
 )
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.ros.live import recognizer_executable
 
@@ -67,7 +67,7 @@ class Payload:
 
 def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest():
     model = load_model(SHIPPED, protocol='online')
-    assert model.backend == 'onnxruntime' and model.classes == SURGEMES
+    assert model.backend == 'onnxruntime' and model.classes == DESK_SURGEMES
     assert model.task_model is not None and model.task_model.segments > 500
     assert 'real data' in model.manifest.provenance['data_source']
     assert SHIPPED.stat().st_size + SHIPPED.with_name('yumi_online.onnx.gz').stat().st_size < 5e6
@@ -196,7 +196,11 @@ def _one_class_fewer_than_the_graph(path, marker):
 
 
 def _class_names_that_do_not_cover_the_graph(path, marker):
-    _edit(path, lambda d: d.update(classes=d['classes'][:-1]))
+    def one_class_fewer(data):
+        data['class_names'].pop(data['classes'][-1])
+        data.update(classes=data['classes'][:-1])
+
+    _edit(path, one_class_fewer)
 
 
 def _features_the_graph_was_not_trained_on(path, marker):
@@ -234,14 +238,39 @@ def _durations_scaled_to_nothing(path, marker):
 def _a_blend_in_a_version_2_manifest(path, marker):
     def as_version_2(data):
         data.update(schema_version=2)
-        data.pop('confidence_gate')
-        data.pop('outcome_model')
+        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
+            data.pop(key)
 
     _edit(path, as_version_2)
 
 
 def _a_gate_in_a_version_3_manifest(path, marker):
-    _edit(path, lambda d: d.update(schema_version=3))
+    def as_version_3(data):
+        data.update(schema_version=3)
+        data.pop('class_names')
+        data.pop('inputs')
+
+    _edit(path, as_version_3)
+
+
+def _inputs_in_a_version_4_manifest(path, marker):
+    _edit(path, lambda d: d.update(schema_version=4))
+
+
+def _an_input_mapping_without_a_topic(path, marker):
+    def without_a_topic(data):
+        data['inputs'] = {
+            'robot': 'dvrk',
+            'topics': {'left_pose': 'PSM2/measured_cp'},
+            'gripper_closed': 0.0,
+            'gripper_open': 1.0,
+        }
+
+    _edit(path, without_a_topic)
+
+
+def _a_class_label_with_a_comma(path, marker):
+    _edit(path, lambda d: d['classes'].__setitem__(0, 'S1,S2'))
 
 
 def _a_gate_threshold_past_1(path, marker):
@@ -300,6 +329,15 @@ BROKEN = {
         _a_blend_in_a_version_2_manifest,
         r"unknown fields \['blend', 'duration_scale'\]",
     ),
+    'inputs in a version 4 manifest': (
+        _inputs_in_a_version_4_manifest,
+        r"unknown fields \['class_names', 'inputs'\]",
+    ),
+    'an input mapping without a topic': (
+        _an_input_mapping_without_a_topic,
+        r"'manifest.inputs.topics' lacks fields \['left_gripper', 'right_gripper', 'right_pose'\]",
+    ),
+    'a class label with a comma': (_a_class_label_with_a_comma, r"label 'S1,S2' holds ','"),
     'a gate in a version 3 manifest': (
         _a_gate_in_a_version_3_manifest,
         r"unknown fields \['confidence_gate', 'outcome_model'\]",
@@ -393,8 +431,8 @@ def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotate
         data.update(schema_version=2)
         data['task_model'].pop('blend')
         data['task_model'].pop('duration_scale')
-        data.pop('confidence_gate')
-        data.pop('outcome_model')
+        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
+            data.pop(key)
 
     _edit(path, as_version_2)
     model = load_model(path, protocol='online')
@@ -408,8 +446,8 @@ def test_a_version_3_manifest_still_loads_without_gate_and_outcome_model(tmp_pat
 
     def as_version_3(data):
         data.update(schema_version=3)
-        data.pop('confidence_gate')
-        data.pop('outcome_model')
+        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
+            data.pop(key)
 
     _edit(path, as_version_3)
     manifest = load_model(path, protocol='online').manifest

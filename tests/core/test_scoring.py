@@ -17,6 +17,7 @@ from desk_ros.core.scoring import (
 )
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.trial import Segment
+from desk_ros.core.vocabulary import DESK_SURGEMES
 
 pytestmark = pytest.mark.runtime
 
@@ -28,8 +29,8 @@ def test_edit_score_counts_segment_edits_not_frames():
 
 
 def test_frames_outside_every_segment_are_not_scored():
-    segments = [Segment('S1', 0.0, 1.0, True, 1), Segment('S2', 2.0, 3.0, True, 2)]
-    result = score(np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments)
+    segments = [Segment('S1', 0.0, 1.0, True, 1, 0), Segment('S2', 2.0, 3.0, True, 2, 1)]
+    result = score(np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments, DESK_SURGEMES)
     assert result.frames_scored == 2 and result.frames_unlabelled == 1
     assert result.frame_accuracy == 1.0
     assert result.f1[50] == 100.0
@@ -44,7 +45,7 @@ def test_segmental_f1_needs_the_overlap_it_names():
 
 
 def test_segment_iou_is_measured_on_the_annotated_time():
-    segments = [Segment('S1', 0.0, 2.0, True, 1), Segment('S2', 4.0, 6.0, True, 2)]
+    segments = [Segment('S1', 0.0, 2.0, True, 1, 0), Segment('S2', 4.0, 6.0, True, 2, 1)]
     # S1 recognised over the unannotated 2..4 s as well: on all time IoU 0.5, on annotated 1
     predicted = [Span(0, 0.0, 4.0), Span(1, 4.0, 6.0), Span(2, 2.5, 3.5)]
     tally = segment_tally(predicted, [4.1, 6.2, 3.6], segments)
@@ -79,9 +80,9 @@ def test_auroc_is_the_chance_a_failure_scores_above_a_pass():
 
 def test_a_recognised_attempt_is_judged_by_its_own_outcome_and_a_retry_after_it():
     segments = [
-        Segment('S2', 0.0, 2.0, False, 1),
-        Segment('S1', 2.0, 3.0, True, 2),
-        Segment('S2', 3.0, 5.0, True, 3),
+        Segment('S2', 0.0, 2.0, False, 1, 1),
+        Segment('S1', 2.0, 3.0, True, 2, 0),
+        Segment('S2', 3.0, 5.0, True, 3, 1),
     ]
     events = [
         SegmentEvent('end', 'S2', 0.0, 1.9, 2.0, 19, 0.8),

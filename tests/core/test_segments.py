@@ -19,11 +19,11 @@ from desk_ros.core.segments import (
     outcome_features,
     parse_segment_event,
 )
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 
 pytestmark = pytest.mark.runtime
 
-K, F = len(SURGEMES), len(OUTCOME_FEATURES)
+K, F = len(DESK_SURGEMES), len(OUTCOME_FEATURES)
 STILL = np.zeros((2, 7))
 
 
@@ -49,7 +49,7 @@ def constant_model(probability_logit: float, threshold: float = 0.5) -> OutcomeM
 
 def test_a_segment_starts_at_its_first_frame_and_ends_when_the_label_changes():
     stamps = 100 + 0.1 * np.arange(6)
-    events = run(SegmentTracker(SURGEMES), stamps, [0, 0, 0, 1, 1, 1])
+    events = run(SegmentTracker(DESK_SURGEMES), stamps, [0, 0, 0, 1, 1, 1])
     assert [(e.kind, e.surgeme) for e in events] == [
         ('start', 'S1'),
         ('end', 'S1'),
@@ -63,7 +63,7 @@ def test_a_segment_starts_at_its_first_frame_and_ends_when_the_label_changes():
 
 
 def test_a_pause_or_an_interruption_ends_the_open_segment():
-    tracker = SegmentTracker(SURGEMES)
+    tracker = SegmentTracker(DESK_SURGEMES)
     events = run(tracker, [100.0, 100.1, 100.2 + SEGMENT_GAP_S + 0.01], [3, 3, 3])
     assert [e.kind for e in events] == ['start', 'end', 'start']
     assert events[1].end == 100.1
@@ -73,12 +73,12 @@ def test_a_pause_or_an_interruption_ends_the_open_segment():
 
 
 def test_without_an_outcome_model_no_outcome_events_are_issued():
-    events = run(SegmentTracker(SURGEMES), 100 + 0.1 * np.arange(40), [1] * 10 + [2] * 30)
+    events = run(SegmentTracker(DESK_SURGEMES), 100 + 0.1 * np.arange(40), [1] * 10 + [2] * 30)
     assert {e.kind for e in events} == {'start', 'end'}
 
 
 def test_the_outcome_comes_look_ahead_seconds_after_the_segment_with_the_model_probability():
-    tracker = SegmentTracker(SURGEMES, constant_model(np.log(0.8 / 0.2), threshold=0.7))
+    tracker = SegmentTracker(DESK_SURGEMES, constant_model(np.log(0.8 / 0.2), threshold=0.7))
     stamps = 100 + 0.1 * np.arange(30)
     events = run(tracker, stamps, [1] * 10 + [2] * 20)
     outcome = [e for e in events if e.kind == 'outcome']
@@ -93,7 +93,7 @@ def test_the_outcome_comes_look_ahead_seconds_after_the_segment_with_the_model_p
 
 
 def test_flush_ends_the_open_segment_and_issues_the_waiting_outcomes():
-    tracker = SegmentTracker(SURGEMES, constant_model(-2.0))
+    tracker = SegmentTracker(DESK_SURGEMES, constant_model(-2.0))
     run(tracker, [100.0, 100.1, 100.2], [0, 0, 4])
     flushed = tracker.flush(100.3)
     assert [(e.kind, e.surgeme) for e in flushed] == [

@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.errors import DeskFormatError
 from desk_ros.io.readers import FORMATS, load_folder, read_trial
 from desk_ros.io.readers.yumi import split_glued
@@ -72,7 +72,7 @@ def test_first_yumi_trial_matches_its_file(yumi, desk_root):
 
 def test_every_surgeme_is_annotated_with_outcomes(yumi):
     segments = [s for t in yumi.trials for s in t.segments]
-    assert {s.surgeme for s in segments} == set(SURGEMES)
+    assert {s.surgeme for s in segments} == set(DESK_SURGEMES)
     assert sum(not s.passed for s in segments) == 38
     assert all(s.end >= s.start for s in segments)
 

@@ -12,7 +12,7 @@ from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
 from desk_ros.core.model import ModelError
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.ros.node import RecognizerNode
 
 CONFIG = ROOT / 'config' / 'recognizer.yaml'
@@ -29,15 +29,15 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
     expected = int(round(1.0 * RATE))
     assert graph.spin_until(lambda: len(graph.stamped) >= expected)
     assert abs(len(graph.stamped) - expected) <= 1
-    assert all(msg.data in SURGEMES for msg in graph.labels)
+    assert all(msg.data in DESK_SURGEMES for msg in graph.labels)
     proba = graph.probabilities[-1]
     assert len(proba.data) == 7 and math.isclose(sum(proba.data), 1.0, rel_tol=1e-5)
-    assert proba.layout.dim[0].label == ','.join(SURGEMES)
+    assert proba.layout.dim[0].label == ','.join(DESK_SURGEMES)
     last = graph.stamped[-1]
     assert last.stamp.sec + last.stamp.nanosec * 1e-9 == pytest.approx(
         1000.0 + (window + 1.0) - 1 / RATE
     )
-    assert node.get_parameter('classes').value == list(SURGEMES)
+    assert node.get_parameter('classes').value == list(DESK_SURGEMES)
 
 
 def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_each_labels_probabilities(
@@ -51,7 +51,7 @@ def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_each_labels_
     for estimate, label, stamped, proba in zip(
         graph.estimates, graph.labels, graph.stamped, graph.probabilities
     ):
-        assert estimate.name == list(SURGEMES) and estimate.header.frame_id == ''
+        assert estimate.name == list(DESK_SURGEMES) and estimate.header.frame_id == ''
         assert (
             estimate.name[max(range(7), key=estimate.position.__getitem__)]
             == label.data

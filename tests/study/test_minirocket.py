@@ -95,6 +95,7 @@ def online_model(yumi, tmp_path_factory):
         {},
         {'data_source': 'S3 of the real YuMi files, every 8th frame'},
         rows.features,
+        classes=rows.classes,
     )
     return path, estimator, spec
 

@@ -8,7 +8,8 @@ import pytest
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import ModelError, graph_path, load_model, model_card, read_manifest
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.trial import classes_of
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
 from desk_ros.study.model_export import input_envelope, write_model
@@ -36,6 +37,7 @@ def held_out(yumi, tmp_path_factory):
         {},
         {'data_source': 'S2-S5 of the real YuMi files'},
         rows.features,
+        classes=rows.classes,
     )
     return path, model, estimator, build(test, 'online', spec, stride=1).features
 
@@ -59,7 +61,7 @@ def test_the_files_written_are_a_manifest_a_graph_and_a_card_generated_from_the_
         'held_out.onnx.gz',
     ]
     manifest = read_manifest(path)
-    assert manifest == model.manifest and manifest.classes == SURGEMES
+    assert manifest == model.manifest and manifest.classes == DESK_SURGEMES
     assert path.with_suffix('.md').read_text() == model_card(manifest, path.name)
     assert graph_path(path).stat().st_size == manifest.graph.stored_bytes
     assert {'python', 'numpy', 'scikit-learn', 'skl2onnx'} <= set(manifest.versions)
@@ -88,6 +90,7 @@ def test_a_model_is_written_as_a_json_manifest_only(held_out, tmp_path):
             {},
             {},
             windows[:10],
+            classes=model.classes,
         )
     assert list(tmp_path.iterdir()) == []
 
@@ -111,6 +114,7 @@ def test_a_classifier_that_saw_only_some_classes_maps_its_outputs_to_the_right_o
         {},
         {},
         rows,
+        classes=classes_of(yumi.trials),
     )
     proba = model.predict_proba(rows[:5])
     assert proba.shape == (5, 7) and np.all(proba[:, [0, 2, 3, 5]] == 0)
@@ -131,6 +135,7 @@ def test_a_compacted_forest_graph_answers_as_the_full_export_and_is_smaller(held
         {},
         {},
         windows[:100],
+        classes=model.classes,
         compact=False,
     )
     assert full.manifest.graph.onnx_bytes > 1.5 * model.manifest.graph.onnx_bytes

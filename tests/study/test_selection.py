@@ -10,7 +10,7 @@ from dataclasses import replace
 
 import pytest
 
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
 from desk_ros.study.selection import (
@@ -67,11 +67,13 @@ def test_every_subject_is_held_out_once_and_its_raw_figure_is_the_chosen_classif
 @pytest.fixture(scope='module')
 def relabelled(trials):
     """Run the same grid with every segment of S1 given another surgeme."""
-    wrong = {s: SURGEMES[(i + 3) % len(SURGEMES)] for i, s in enumerate(SURGEMES)}
+    wrong = {s: DESK_SURGEMES[(i + 3) % len(DESK_SURGEMES)] for i, s in enumerate(DESK_SURGEMES)}
     changed = [
         t
         if t.subject != 'S1'
-        else replace(t, segments=[replace(s, surgeme=wrong[s.surgeme]) for s in t.segments])
+        else replace(
+            t, segments=[replace(s, surgeme=wrong[s.surgeme]) for s in t.segments]
+        ).with_classes(t.classes)
         for t in trials
     ]
     return nested_loso(changed, GRID, stride=8)

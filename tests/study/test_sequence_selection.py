@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.errors import StudyError
 from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid, nested_sequence
 
@@ -33,7 +33,12 @@ def relabelled(trials, subject):
         replace(
             t,
             segments=[
-                replace(s, surgeme=SURGEMES[(s.label + 1) % len(SURGEMES)]) for s in t.segments
+                replace(
+                    s,
+                    surgeme=DESK_SURGEMES[(s.label + 1) % len(DESK_SURGEMES)],
+                    label=(s.label + 1) % len(DESK_SURGEMES),
+                )
+                for s in t.segments
             ],
         )
         if t.subject == subject

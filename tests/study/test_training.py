@@ -16,7 +16,7 @@ import pytest
 from desk_ros.core.decoder import held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import load_model
-from desk_ros.core.trial import SURGEMES
+from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
 from desk_ros.study.dataset import build
@@ -51,7 +51,7 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     assert len(data) == 652
     results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
     results += leave_one_subject_out(
-        data, 'sequence', 'extra_trees', task_models=held_out_task_models(trials, len(SURGEMES))
+        data, 'sequence', 'extra_trees', task_models=held_out_task_models(trials, len(DESK_SURGEMES))
     )
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95

@@ -10,6 +10,7 @@ import re
 from typing import Callable, Optional
 
 from desk_ros.core.trial import ARMS, LoadReport, Trial
+from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError, InputError
 from desk_ros.io.readers import dvrk, taurus, taurus_sim, yumi
 from desk_ros.io.readers.annotations import read_frame_times, read_segments
@@ -50,7 +51,9 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
         sources += [str(annotation), str(frame_times_path)]
     else:
         report.count('trials_without_annotations')
-    loaded = Trial(fmt.robot, subject, trial, arms, segments, tuple(sources), report)
+    loaded = Trial(
+        fmt.robot, subject, trial, arms, segments, DESK.classes, tuple(sources), report
+    )
     outside = sum(1 for s in segments if s.end < loaded.start or s.start > loaded.end)
     report.count('segments_outside_kinematics', outside)
     return loaded

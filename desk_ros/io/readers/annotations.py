@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from desk_ros.core.trial import SURGEMES, LoadReport, Segment
+from desk_ros.core.trial import LoadReport, Segment
+from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError
 from desk_ros.io.readers.common import numbered_lines, split_fields, to_floats
 
@@ -60,7 +61,7 @@ def read_segments(path: Path, frame_times: np.ndarray, report: LoadReport) -> li
             )
         start, end = (int(v) for v in to_floats(fields[:2], path, number))
         surgeme = fields[2]
-        if surgeme not in SURGEMES:
+        if surgeme not in DESK.classes:
             raise DeskFormatError(path, number, f'unknown surgeme {surgeme!r} (S1..S7)')
         if not 1 <= start <= end <= len(frame_times):
             raise DeskFormatError(
@@ -75,6 +76,7 @@ def read_segments(path: Path, frame_times: np.ndarray, report: LoadReport) -> li
                 float(frame_times[end - 1]),
                 _outcome(fields[3], path, number, report),
                 number,
+                DESK.index(surgeme),
             )
         )
     for before, after in zip(segments, segments[1:]):

@@ -1,0 +1,97 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Training data from either front door: a DESK folder of native files, or a folder of bags."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Optional
+
+from desk_ros.core.inputs import DEFAULT_ROBOT, ROBOTS, InputMapping
+from desk_ros.core.trial import LoadReport, Trial
+from desk_ros.core.vocabulary import DESK, Vocabulary
+from desk_ros.io.errors import DeskFormatError, InputError
+from desk_ros.io.readers import FORMATS, load_folder
+from desk_ros.io.recordings import find_bags, load_recordings
+
+
+@dataclass
+class Recordings:
+    """Trials of one robot, their vocabulary, and the input mapping of bags (None: DESK files)."""
+
+    robot: str
+    trials: list[Trial]
+    report: LoadReport
+    vocabulary: Vocabulary
+    inputs: Optional[InputMapping]
+
+
+def input_mapping(
+    robot: Optional[str] = None,
+    topics: Optional[Mapping[str, str]] = None,
+    gripper_range: Optional[tuple[float, float]] = None,
+) -> InputMapping:
+    """Return the mapping of ``robot``'s row of the robot table, with the given changes."""
+    name = robot or DEFAULT_ROBOT
+    if name not in ROBOTS:
+        raise InputError(f'unknown robot {name!r} for bags; the robot table has {", ".join(ROBOTS)}')
+    try:
+        return ROBOTS[name].with_changes(topics or {}, gripper_range)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+
+
+def read_vocabulary(path: Path) -> Vocabulary:
+    """Read a vocabulary file: one ``label[,human name]`` per line, in model order."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8-sig')
+    except OSError as exc:
+        raise DeskFormatError(path, None, f'cannot read: {exc.strerror or exc}') from exc
+    labels, names = [], {}
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith('#'):
+            continue
+        label, _, name = (part.strip() for part in line.partition(','))
+        if label in labels:
+            raise DeskFormatError(path, number, f'label {label!r} given twice')
+        labels.append(label)
+        if name:
+            names[label] = name
+    try:
+        return Vocabulary(tuple(labels), names)
+    except ValueError as exc:
+        raise DeskFormatError(path, None, str(exc)) from None
+
+
+def is_bag_folder(folder: Path) -> bool:
+    """Whether ``folder`` is a bag or holds bags (rather than DESK native files)."""
+    return bool(find_bags(folder)) if Path(folder).is_dir() else False
+
+
+def load_data(
+    folder: Path,
+    robot: Optional[str] = None,
+    mapping: Optional[InputMapping] = None,
+    vocabulary: Optional[Vocabulary] = None,
+    progress: Optional[Callable[[int, int, str], None]] = None,
+) -> Recordings:
+    """Read a DESK folder (``robot`` one of its formats) or bags (``mapping``'s topics)."""
+    folder = Path(folder)
+    if not folder.exists():
+        raise InputError(f'{folder}: no such folder')
+    if is_bag_folder(folder):
+        mapping = mapping or input_mapping(robot)
+        loaded = load_recordings(folder, mapping, vocabulary, progress)
+        return Recordings(loaded.robot, loaded.trials, loaded.report, loaded.vocabulary, mapping)
+    if robot is not None and robot not in FORMATS:
+        raise InputError(
+            f'{folder}: --robot {robot}: DESK files are of {", ".join(FORMATS)} '
+            f'(the robot table for bags: {", ".join(ROBOTS)})'
+        )
+    loaded = load_folder(folder, robot, progress=progress)
+    if vocabulary is not None and vocabulary.classes != DESK.classes:
+        raise InputError(f'{folder}: DESK files are annotated with {", ".join(DESK.classes)}')
+    return Recordings(loaded.robot, loaded.trials, loaded.report, DESK, None)
