@@ -17,6 +17,8 @@ DATA ?=
 OUT ?= reports/demo
 SPEED ?= 1
 REPLAY ?= 1
+# the real ros2 command line (ros2 run/launch/param/topic), from ../shared when it is there
+ROS2_CLI ?= ../shared/ros2-cli
 
 # One leg. $(1): name, $(2): its folder (venv/ and ws/ below it), $(3): interpreter, $(4): pythonX.Y,
 # $(5): requirements file. Defines $(1)_BIN, $(1)_BUILT and $(1)_RUN (an env prefix for commands).
@@ -31,6 +33,7 @@ $(2)/venv/.requirements-installed: $(5)
 	test -x $(2)/venv/bin/python || $(3) -m venv $(2)/venv
 	touch $(WORK)/COLCON_IGNORE
 	$(2)/venv/bin/python -m pip install --quiet -r $(5)
+	if [ -f $(ROS2_CLI)/install.sh ]; then bash $(ROS2_CLI)/install.sh $(2)/venv/bin/python; fi
 	touch $$@
 
 $(2)/ws/install/desk_ros/.built: $(2)/venv/.requirements-installed $(SOURCES)

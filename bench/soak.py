@@ -33,8 +33,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from desk_ros.core.model import default_model_path
 from desk_ros.core.inputs import input_topic
+from desk_ros.core.model import default_model_path
 from desk_ros.ros.live import recognizer_command, stop_node
 
 INPUTS = [(arm, kind) for arm in ('left', 'right') for kind in ('pose', 'gripper')]

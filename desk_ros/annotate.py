@@ -51,7 +51,10 @@ def write(
 
 
 def export(
-    bag: Path, *, robot: Optional[str] = None, topics: Optional[dict[str, str]] = None,
+    bag: Path,
+    *,
+    robot: Optional[str] = None,
+    topics: Optional[dict[str, str]] = None,
     relative: bool = False,
 ) -> str:
     """Return a bag's /desk/annotations as CSV text."""

@@ -28,7 +28,6 @@ from desk_ros.core.inputs import INPUTS, ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import read_bag
-from desk_ros.io.sources import input_mapping
 from desk_ros.io.evaluation import (
     BagEvaluation,
     compare,
@@ -38,6 +37,7 @@ from desk_ros.io.evaluation import (
     offline_run,
     write_evaluation,
 )
+from desk_ros.io.sources import input_mapping
 
 # offline: through the core in this process; live: through the installed node over DDS
 Mode = Literal['offline', 'live', 'both']
@@ -111,7 +111,9 @@ def chosen_mapping(
     for text in topics:
         name, _, topic = text.partition('=')
         if name not in INPUTS or not topic:
-            raise DeskError(f'--topic {text!r}: expected INPUT=TOPIC, INPUT one of {", ".join(INPUTS)}')
+            raise DeskError(
+                f'--topic {text!r}: expected INPUT=TOPIC, INPUT one of {", ".join(INPUTS)}'
+            )
         pairs[name] = topic
     if robot is None:
         base = model_mapping(model)
@@ -145,10 +147,13 @@ def main(argv: Optional[list[str]] = None) -> int:
         action='append',
         default=[],
         metavar='INPUT=TOPIC',
-        help=f'the topic of one input ({", ".join(INPUTS)}), beside --robot\'s',
+        help=f"the topic of one input ({', '.join(INPUTS)}), beside --robot's",
     )
     parser.add_argument(
-        '--gripper-range', type=float, nargs=2, metavar=('CLOSED', 'OPEN'),
+        '--gripper-range',
+        type=float,
+        nargs=2,
+        metavar=('CLOSED', 'OPEN'),
         help="position[0] of a closed and an open gripper (default: the model's)",
     )
     parser.add_argument(

@@ -23,10 +23,9 @@ from typing import Callable, Literal, Optional
 
 from desk_ros.core.decoder import held_out_task_models, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.inputs import INPUTS
 from desk_ros.core.model import graph_path
-from desk_ros.core.inputs import INPUTS, InputMapping
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
-from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.errors import NOT_DONE, DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocabulary

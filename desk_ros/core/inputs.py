@@ -61,9 +61,7 @@ class InputMapping:
                 f'gripper_closed ({self.gripper_closed}) and gripper_open ({self.gripper_open}) '
                 'must be finite and differ'
             )
-        object.__setattr__(
-            self, 'topics', {n: self.topics[n].lstrip('/') for n in INPUTS}
-        )
+        object.__setattr__(self, 'topics', {n: self.topics[n].lstrip('/') for n in INPUTS})
 
     def topic(self, arm: str, kind: str) -> str:
         """Return the relative topic of one arm's input."""
@@ -98,7 +96,9 @@ def remappings(mapping: InputMapping) -> list[tuple[str, str]]:
 
 # DESK's dVRK convention: PSM1 is the right arm, PSM2 the left; the jaw reads radians
 ROBOTS: dict[str, InputMapping] = {
-    'desk': InputMapping({f'{a}_{k}': input_topic(a, k) for a in ARMS for k in KINDS}, 0.0, 1.0, 'desk'),
+    'desk': InputMapping(
+        {f'{a}_{k}': input_topic(a, k) for a in ARMS for k in KINDS}, 0.0, 1.0, 'desk'
+    ),
     'dvrk': InputMapping(
         {
             'left_pose': 'PSM2/measured_cp',

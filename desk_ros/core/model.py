@@ -34,8 +34,8 @@ from desk_ros.core.decoder import MAX_STAGES, TaskModel
 from desk_ros.core.errors import ModelError
 from desk_ros.core.features import VARIANTS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS
-from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.core.inputs import INPUTS, InputMapping
+from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.core.trial import ARMS
 from desk_ros.core.vocabulary import label_problem
 
@@ -492,7 +492,10 @@ def parse_manifest(data: Any, where: str) -> Manifest:
             top.fail('classes', label_problem(label))
     names = top.text_map('class_names') if version >= 5 else {}
     if set(names) - set(classes):
-        top.fail('class_names', f'names labels that are not classes: {sorted(set(names) - set(classes))}')
+        top.fail(
+            'class_names',
+            f'names labels that are not classes: {sorted(set(names) - set(classes))}',
+        )
     inputs = top.object('inputs', optional=True) if version >= 5 else None
     channels = top.strings('channels', 1, 64)
     if channels != FEATURE_CHANNELS:

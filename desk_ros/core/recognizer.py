@@ -30,7 +30,7 @@ from desk_ros.core.gaps import GapDetector
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
-from desk_ros.core.trial import ARMS, Arm
+from desk_ros.core.trial import ARMS
 
 # a tool further than this from the robot's origin on any axis is implausible
 POSITION_LIMIT_M = 10.0

@@ -302,7 +302,8 @@ def end_spans(events: list[SegmentEvent], segments: list[Segment]) -> list[Span]
 def events_tally(events: list[SegmentEvent], segments: list[Segment]) -> SegmentTally:
     """Score one replay's end events against the annotated segments."""
     return segment_tally(
-        end_spans(events, segments), [e.stamp for e in events if e.kind == 'end'], segments)
+        end_spans(events, segments), [e.stamp for e in events if e.kind == 'end'], segments
+    )
 
 
 def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list[JudgedAttempt]:
@@ -316,7 +317,9 @@ def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list
     ends = [e for e in events if e.kind == 'end']
     outcomes = {(e.surgeme, e.start): e for e in events if e.kind == 'outcome'}
     attempts = []
-    for i, j in match_spans(end_spans(ends, segments), annotated, MATCH_OVERLAP, coverage_of(annotated)):
+    for i, j in match_spans(
+        end_spans(ends, segments), annotated, MATCH_OVERLAP, coverage_of(annotated)
+    ):
         end, seg = ends[i], ordered[j]
         retry = next(
             (e for e in ends[i + 1 : i + 1 + RETRY_WITHIN] if e.surgeme == end.surgeme), None

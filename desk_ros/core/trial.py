@@ -139,8 +139,7 @@ def classes_of(trials: list[Trial]) -> tuple[str, ...]:
     found = {t.classes for t in trials}
     if len(found) != 1:
         raise ValueError(
-            'trials of different vocabularies: '
-            + ' / '.join(','.join(c) for c in sorted(found))
+            'trials of different vocabularies: ' + ' / '.join(','.join(c) for c in sorted(found))
             if found
             else 'no trials'
         )

@@ -116,14 +116,10 @@ def read_annotations(
                 f'overlaps the segment of line {before.segment.line} '
                 f'({before.segment.surgeme} until {before.segment.end!r} s)',
             )
-    return [
-        AnnotatedSegment(r.segment.indexed(tuple(labels)), r.outcome_given) for r in rows
-    ]
+    return [AnnotatedSegment(r.segment.indexed(tuple(labels)), r.outcome_given) for r in rows]
 
 
-def annotations_text(
-    rows: list[AnnotatedSegment], relative_to: Optional[float] = None
-) -> str:
+def annotations_text(rows: list[AnnotatedSegment], relative_to: Optional[float] = None) -> str:
     """Return the CSV text of ``rows`` (with a header; an outcome column if any has one)."""
     with_outcome = any(r.outcome_given for r in rows)
     lines = [','.join(HEADER if with_outcome else HEADER[:3])]

@@ -5,8 +5,8 @@
 :func:`read_bag` decodes the four inputs on the topics an
 :class:`~desk_ros.core.inputs.InputMapping` names (the node's own by default), the annotations
 and the trial metadata; :func:`write_annotated_copy` carries a person's annotations into a copy
-of a bag. Topics of the bags ``convert`` writes (DESIGN.md): ``/desk/{left,right}/pose`` (PoseStamped) and
-``/desk/{left,right}/gripper`` (JointState, ``position[0]`` = opening in
+of a bag. Topics of the bags ``convert`` writes (DESIGN.md): ``/desk/{left,right}/pose``
+(PoseStamped) and ``/desk/{left,right}/gripper`` (JointState, ``position[0]`` = opening in
 [0, 1]) with sensor-data QoS; ``/desk/annotations`` (one std_msgs/String
 of JSON per segment, at its start) and ``/desk/trial`` (JSON metadata,
 transient local). Header stamps and bag times are the recording clock. At
@@ -283,8 +283,11 @@ def _read_bag(path: Path, mapping: InputMapping) -> BagContents:
                     f'{path}: {topic} carries {topics[topic]}, the {kind} input takes '
                     f'{EXPECTED_TYPES[kind]}'
                 )
-        wanted = [c for c in reader.connections if c.topic in inputs or c.topic in (
-            TRIAL_TOPIC, ANNOTATION_TOPIC)]
+        wanted = [
+            c
+            for c in reader.connections
+            if c.topic in inputs or c.topic in (TRIAL_TOPIC, ANNOTATION_TOPIC)
+        ]
         for conn, log_ns, raw in reader.messages(connections=wanted):
             if conn.topic == TRIAL_TOPIC:
                 metadata = json.loads(reader.deserialize(raw, conn.msgtype).data)
@@ -292,9 +295,7 @@ def _read_bag(path: Path, mapping: InputMapping) -> BagContents:
                 s = json.loads(reader.deserialize(raw, conn.msgtype).data)
                 if s['surgeme'] not in labels:
                     labels.append(s['surgeme'])
-                segment = Segment(
-                    s['surgeme'], s['start'], s['end'], s['passed'], s['line'], -1
-                )
+                segment = Segment(s['surgeme'], s['start'], s['end'], s['passed'], s['line'], -1)
                 annotations.append(AnnotatedSegment(segment, s.get('outcome_given', True)))
             else:
                 arm, kind = inputs[conn.topic]
@@ -316,9 +317,7 @@ def _read_bag(path: Path, mapping: InputMapping) -> BagContents:
     return BagContents(messages, indexed, metadata, mapping, topics)
 
 
-def write_annotated_copy(
-    source: Path, target: Path, rows: list[AnnotatedSegment]
-) -> int:
+def write_annotated_copy(source: Path, target: Path, rows: list[AnnotatedSegment]) -> int:
     """Copy the bag ``source`` to ``target`` with ``rows`` as its /desk/annotations.
 
     Every other topic is copied message for message (raw bytes, log times, QoS); annotations
@@ -334,7 +333,9 @@ def write_annotated_copy(
         if target.exists():
             shutil.rmtree(target)
         if isinstance(exc, (AnyReaderError, ReaderError, OSError, KeyError, ValueError)):
-            raise InputError(f'{source}: cannot copy the bag: {type(exc).__name__}: {exc}') from exc
+            raise InputError(
+                f'{source}: cannot copy the bag: {type(exc).__name__}: {exc}'
+            ) from exc
         raise
     return copied
 

@@ -227,7 +227,9 @@ def load_recordings(
         try:
             vocabulary = Vocabulary.from_labels(labels)
         except ValueError as exc:
-            raise InputError(f'{folder}: the annotations cannot make a vocabulary: {exc}') from None
+            raise InputError(
+                f'{folder}: the annotations cannot make a vocabulary: {exc}'
+            ) from None
     return RecordingsLoad(
         mapping.robot or 'robot',
         vocabulary,

@@ -35,7 +35,9 @@ def input_mapping(
     """Return the mapping of ``robot``'s row of the robot table, with the given changes."""
     name = robot or DEFAULT_ROBOT
     if name not in ROBOTS:
-        raise InputError(f'unknown robot {name!r} for bags; the robot table has {", ".join(ROBOTS)}')
+        raise InputError(
+            f'unknown robot {name!r} for bags; the robot table has {", ".join(ROBOTS)}'
+        )
     try:
         return ROBOTS[name].with_changes(topics or {}, gripper_range)
     except ValueError as exc:

@@ -35,6 +35,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.core.gaps import SequenceGaps
+from desk_ros.core.inputs import input_topic
 from desk_ros.core.model import (
     Manifest,
     ModelError,
@@ -49,7 +50,6 @@ from desk_ros.core.recognizer import (
     OnlineRecognizer,
     Recognition,
 )
-from desk_ros.core.inputs import input_topic
 from desk_ros.core.stamps import sec_nanosec, stamp_seconds
 from desk_ros.core.trial import ARMS
 
@@ -238,7 +238,9 @@ class RecognizerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('recognizer', **kwargs)
         model_setting, *others = SETTINGS
-        self.declare_parameter(model_setting.name, model_setting.default, model_setting.descriptor())
+        self.declare_parameter(
+            model_setting.name, model_setting.default, model_setting.descriptor()
+        )
         get = self.value
         model = load_model(get('model'), protocol='online')
         defaults = model_defaults(model.manifest)

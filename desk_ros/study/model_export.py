@@ -29,6 +29,7 @@ from desk_ros.core.decoder import TaskModel
 from desk_ros.core.envelope import gripper_shares, longest_hold
 from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
+from desk_ros.core.inputs import InputMapping
 from desk_ros.core.model import (
     MANIFEST_SUFFIX,
     GraphFile,
@@ -41,7 +42,6 @@ from desk_ros.core.model import (
     model_card,
 )
 from desk_ros.core.segments import OutcomeModel
-from desk_ros.core.inputs import InputMapping
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
 
 if TYPE_CHECKING:

@@ -73,7 +73,9 @@ def run_study(
                     model.classes_,
                     len(classes),
                 )
-                scored[None].append((subject, score(times, proba.argmax(axis=1), trial.segments, classes)))
+                scored[None].append(
+                    (subject, score(times, proba.argmax(axis=1), trial.segments, classes))
+                )
                 for w, by_subject in tasks.items():
                     decoded = decode(by_subject[subject], times, proba)
                     scored[w].append((subject, score(times, decoded, trial.segments, classes)))

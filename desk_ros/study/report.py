@@ -216,7 +216,8 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         plot_confusion(
             group,
             context.classes,
-            f'{label}: {protocol}, {best[1]}, leave-one-subject-out', folder / name
+            f'{label}: {protocol}, {best[1]}, leave-one-subject-out',
+            folder / name,
         )
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)

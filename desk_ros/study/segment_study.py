@@ -189,7 +189,13 @@ def learn_outcome_model(rows: OutcomeRows, threshold: float = 0.5) -> OutcomeMod
         logit = np.log(max(rate, 1e-3) / max(1 - rate, 1e-3))
         failures = int(rows.failed.sum())
         return OutcomeModel(
-            mean, scale, np.zeros(n), np.full(n_classes, logit), threshold, failures, len(rows.failed)
+            mean,
+            scale,
+            np.zeros(n),
+            np.full(n_classes, logit),
+            threshold,
+            failures,
+            len(rows.failed),
         )
     standard = (rows.features - mean[rows.kinds]) / scale[rows.kinds]
     design = np.hstack([standard, np.eye(n_classes)[rows.kinds]])

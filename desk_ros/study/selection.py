@@ -318,7 +318,9 @@ def _fit_predict(
         if trial.subject in held_out:
             times = scored_times(trial, lead)
             raw = model.predict_proba(causal_features(trial.arms, times, spec))
-            probabilities[trial.name] = class_probabilities(raw, model.classes_, len(trial.classes))
+            probabilities[trial.name] = class_probabilities(
+                raw, model.classes_, len(trial.classes)
+            )
     return probabilities, time.monotonic() - started
 
 
@@ -374,7 +376,8 @@ def published_probabilities(
         train,
         len(classes_of(trials)),
         setting.weight,
-        blend=setting.blend, duration_scale=setting.duration_scale
+        blend=setting.blend,
+        duration_scale=setting.duration_scale,
     )
     members = [result.predictions[held_out, c] for c in setting.members]
     out = {}

@@ -119,7 +119,9 @@ def nested_sequence(
             for _, family in members:
                 model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees anywhere
                 proba = class_probabilities(
-                    model.predict_proba(test_rows.features), model.classes_, len(train_rows.classes)
+                    model.predict_proba(test_rows.features),
+                    model.classes_,
+                    len(train_rows.classes),
                 )
                 predicted[held, features, family] = (test_rows, proba)
                 if tick:

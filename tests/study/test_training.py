@@ -51,7 +51,10 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     assert len(data) == 652
     results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
     results += leave_one_subject_out(
-        data, 'sequence', 'extra_trees', task_models=held_out_task_models(trials, len(DESK_SURGEMES))
+        data,
+        'sequence',
+        'extra_trees',
+        task_models=held_out_task_models(trials, len(DESK_SURGEMES)),
     )
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95

@@ -51,9 +51,7 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
         sources += [str(annotation), str(frame_times_path)]
     else:
         report.count('trials_without_annotations')
-    loaded = Trial(
-        fmt.robot, subject, trial, arms, segments, DESK.classes, tuple(sources), report
-    )
+    loaded = Trial(fmt.robot, subject, trial, arms, segments, DESK.classes, tuple(sources), report)
     outside = sum(1 for s in segments if s.end < loaded.start or s.start > loaded.end)
     report.count('segments_outside_kinematics', outside)
     return loaded

@@ -1,0 +1,150 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""A lab's own bags as training data: any topics, its gripper units, CSV annotations."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from desk_ros.annotate import main as annotate
+from desk_ros.core.inputs import InputMapping
+from desk_ros.core.model import read_manifest
+from desk_ros.core.vocabulary import Vocabulary
+from desk_ros.errors import DeskError
+from desk_ros.evaluate import evaluate_bag
+from desk_ros.io.annotation_csv import read_annotations
+from desk_ros.io.bag import write_bag
+from desk_ros.io.lab_bags import FOUR_GESTURES, relabelled, write_lab_bag
+from desk_ros.io.recordings import load_recordings, read_recording
+from desk_ros.train import main as train
+
+# a robot of nobody's table: its own names, gripper in millimetres with 0 closed
+FOREIGN = InputMapping(
+    {
+        'left_pose': '/yumi/left/tool_pose',
+        'left_gripper': '/yumi/left/gripper_state',
+        'right_pose': '/yumi/right/tool_pose',
+        'right_gripper': '/yumi/right/gripper_state',
+    },
+    gripper_closed=0.0,
+    gripper_open=20.0,
+)
+
+
+def foreign_bag(trial, folder, **kwargs):
+    """Write ``trial`` as a lab with FOREIGN's topics records it; return the bag's path."""
+    bag = folder / trial.subject / f'{trial.subject}_{trial.trial}'
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    write_lab_bag(trial, bag, FOREIGN, jitter_arm='right', jitter_s=0.003, **kwargs)
+    return bag
+
+
+def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
+    real_trial, tmp_path
+):
+    bag = foreign_bag(real_trial, tmp_path)
+    read = read_recording(bag, FOREIGN, real_trial.subject, real_trial.trial)
+    left, right = read.arms['left'], real_trial.arms['left']
+    np.testing.assert_allclose(left.time, right.time, atol=1e-9)
+    np.testing.assert_allclose(left.frame, right.frame, atol=1e-9)  # gripper mm -> 0..1 too
+    assert len(read.arms['right']) == len(real_trial.arms['right'])
+    assert [s.surgeme for s in read.segments] == [s.surgeme for s in real_trial.segments_in_order]
+
+
+def test_a_bag_lacking_a_mapped_topic_is_refused_naming_it_and_the_topics_it_has(
+    real_trial, tmp_path
+):
+    write_bag(real_trial, tmp_path / 'desk_topics')
+    with pytest.raises(DeskError, match=r'no messages on .*/yumi/left/tool_pose.*the bag has'):
+        read_recording(tmp_path / 'desk_topics', FOREIGN, 'S2', 'T1')
+
+
+def test_a_gripper_range_most_readings_fall_outside_is_refused_as_probably_wrong(
+    real_trial, tmp_path
+):
+    bag = foreign_bag(real_trial, tmp_path)
+    wrong = replace(FOREIGN, gripper_closed=100.0, gripper_open=130.0)
+    with pytest.raises(DeskError, match='probably the wrong range'):
+        read_recording(bag, wrong, 'S2', 'T1')
+
+
+@pytest.mark.parametrize(
+    'line, problem',
+    [
+        ('5.0,x,S1', 'end is not a number'),
+        ('5.0,4.0,S1', 'before it starts'),
+        ('1.0,2.0', 'found 2 fields'),
+        ('3.0,4.5,S2', 'overlaps the segment of line 2'),
+        ('3.5,4.0,S9', "unknown label 'S9'"),
+        ('90.0,200.0,S2', 'outside the recording'),
+        ('4.0,4.5,S2,maybe', 'outcome must be pass or fail'),
+    ],
+)
+def test_a_csv_line_that_cannot_be_used_is_refused_naming_file_and_line(tmp_path, line, problem):
+    csv = tmp_path / 'a.csv'
+    csv.write_text(f'start,end,label\n1.0,4.0,S1\n{line}\n', encoding='utf-8')
+    vocabulary = Vocabulary(('S1', 'S2'))
+    with pytest.raises(DeskError, match=f'{csv}:3: .*{problem}'):
+        read_annotations(csv, vocabulary, recording=(0.0, 100.0))
+
+
+def test_csv_to_bag_to_csv_is_exact_and_a_refused_csv_writes_nothing(real_trial, tmp_path):
+    bag = foreign_bag(real_trial, tmp_path / 'lab')
+    csv = bag.with_name(bag.name + '.csv')
+    topics = [f'--topic={k}={v}' for k, v in FOREIGN.topics.items()]
+    assert annotate(['write', str(bag), str(csv), str(tmp_path / 'copy'), *topics]) == 0
+    assert annotate(['export', str(tmp_path / 'copy'), str(tmp_path / 'out.csv'), *topics]) == 0
+    assert (tmp_path / 'out.csv').read_text() == csv.read_text()
+    relative = tmp_path / 'relative.csv'
+    assert annotate(['export', str(tmp_path / 'copy'), str(relative), '--relative', *topics]) == 0
+    back = tmp_path / 'copy_again'
+    assert annotate(['write', str(bag), str(relative), str(back), '--relative', *topics]) == 0
+    again = tmp_path / 'again.csv'
+    assert annotate(['export', str(back), str(again), '--relative', *topics]) == 0
+    assert again.read_text() == relative.read_text()
+    broken = tmp_path / 'broken.csv'
+    broken.write_text(csv.read_text() + 'not,a,row,at all\n', encoding='utf-8')
+    assert annotate(['write', str(bag), str(broken), str(tmp_path / 'never'), *topics]) == 2
+    assert not (tmp_path / 'never').exists()
+
+
+def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, capsys):
+    """Four gestures with names, none of them S<k>: the model, its outputs and scores follow."""
+    trials = [relabelled(t, FOUR_GESTURES) for t in yumi.trials if t.subject in ('S2', 'S3')]
+    for k, trial in enumerate(trials):
+        foreign_bag(trial, tmp_path / 'bags', seed=k)
+    vocabulary = tmp_path / 'vocabulary.csv'
+    vocabulary.write_text('reach,to the object\ngrasp\nlift\nhandover,to the other arm\n')
+    loaded = load_recordings(
+        tmp_path / 'bags', FOREIGN, Vocabulary.from_labels(FOUR_GESTURES.values())
+    )
+    assert loaded.vocabulary.classes == ('grasp', 'handover', 'lift', 'reach')
+    topics = [f'--topic={k}={v}' for k, v in FOREIGN.topics.items()]
+    model = tmp_path / 'four.json'
+    argv = ['--data', str(tmp_path / 'bags'), *topics, '--gripper-range', '0', '20']
+    argv += ['--vocabulary', str(vocabulary), '--protocols', 'online', '--classifiers']
+    argv += [
+        'extra_trees',
+        '--model-holdout',
+        'S3',
+        '--model',
+        str(model),
+        '--out',
+        str(tmp_path / 'r'),
+    ]
+    assert train(argv) == 0
+    manifest = read_manifest(model)
+    assert manifest.classes == ('reach', 'grasp', 'lift', 'handover')
+    assert manifest.class_names['reach'] == 'to the object' and 'grasp' not in manifest.class_names
+    assert manifest.inputs.topics['left_pose'] == 'yumi/left/tool_pose'
+    assert manifest.inputs.gripper_open == 20.0
+    held_out = sorted((tmp_path / 'bags' / 'S3').glob('S3_*'))[0]
+    held_out = held_out if held_out.is_dir() else held_out.with_suffix('')
+    annotated = tmp_path / 'annotated'
+    assert annotate(['write', str(held_out), str(held_out) + '.csv', str(annotated), *topics]) == 0
+    result = evaluate_bag(annotated, model, 'offline')
+    scores = result.offline.scores
+    assert set(scores.per_class_f1) == {'reach', 'grasp', 'lift', 'handover'}
+    assert scores.confusion.shape == (4, 4)
+    assert scores.frame_accuracy > 0.5  # an operator the model never saw

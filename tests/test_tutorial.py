@@ -1,0 +1,76 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""docs/your-robot.md runs as written: every ``bash`` block, in order, in a scratch folder."""
+
+import json
+import os
+from pathlib import Path
+import re
+import shutil
+import subprocess
+
+from conftest import ROOT, TEAM_RUN
+import pytest
+
+TUTORIAL = ROOT / 'docs' / 'your-robot.md'
+DOMAIN_ID = 93
+
+
+def tutorial_commands() -> list[str]:
+    """Return the command lines of the tutorial's ``bash`` blocks, in order."""
+    blocks = re.findall(r'^```bash\n(.*?)^```', TUTORIAL.read_text(encoding='utf-8'), re.M | re.S)
+    return [line for block in blocks for line in block.splitlines() if line.strip()]
+
+
+def test_the_tutorial_has_a_command_for_each_step():
+    commands = ' '.join(tutorial_commands())
+    for verb in ('generate --lab', 'annotate write', 'annotate export', 'train', 'evaluate'):
+        assert f'ros2 run desk_ros {verb}' in commands
+    assert '--launch' in commands  # the node deployed through the launch file
+
+
+@pytest.fixture(scope='module')
+def ran_tutorial(tmp_path_factory):
+    """Run the tutorial's commands in a fresh folder; return the folder."""
+    if shutil.which('ros2') is None:
+        reason = 'the ros2 command line is not installed (../shared/ros2-cli/install.sh)'
+        if TEAM_RUN:
+            pytest.fail(reason + '; make test installs it')
+        pytest.skip(reason)
+    folder = tmp_path_factory.mktemp('tutorial')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    for command in tutorial_commands():
+        done = subprocess.run(
+            ['bash', '-c', command],
+            cwd=folder,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        assert done.returncode == 0, f'{command}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}'
+    return folder
+
+
+def test_the_tutorial_trains_a_dvrk_model_that_carries_its_topics_and_gripper_range(ran_tutorial):
+    manifest = json.loads((ran_tutorial / 'models' / 'dvrk_lab.json').read_text())
+    assert manifest['inputs']['robot'] == 'dvrk'
+    assert manifest['inputs']['topics']['right_pose'] == 'PSM1/measured_cp'
+    assert manifest['classes'] == ['S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7']
+
+
+def test_the_tutorials_live_node_labels_every_frame_as_the_offline_replay(ran_tutorial):
+    evaluation = json.loads(
+        (ran_tutorial / 'reports' / 'dvrk_lab_eval' / 'evaluation.json').read_text()
+    )
+    (bag,) = evaluation
+    agreement = bag['agreement']
+    assert agreement['compared'] > 1000
+    assert agreement['agreeing'] == agreement['compared'], bag
+    assert bag['offline']['frame_accuracy'] > 0.5  # an operator the model never saw
+
+
+def test_the_exported_annotations_are_the_csv_that_went_in(ran_tutorial):
+    exported = (ran_tutorial / 'lab' / 'S3_T2_exported.csv').read_bytes()
+    assert exported == (ran_tutorial / 'lab' / 'bags' / 'S3' / 'S3_T2.csv').read_bytes()
+    assert Path(ran_tutorial / 'lab' / 'annotated' / 'S3_T2' / 'metadata.yaml').is_file()
