@@ -4,7 +4,8 @@
 
 Writes every annotated trial of ``--desk`` (``../shared/desk/yumi``) as a bag a lab with other
 topic names would record (``/yumi/<arm>/tool_pose``, gripper in millimetres, 0 closed and 20
-open, the right arm's stamps jittered by up to 3 ms, receive times after the stamps) with its
+open, the right arm's stamps jittered by up to ``--jitter-ms`` (3), receive times after
+the stamps) with its
 annotations as ``<bag>.csv`` (overlapping DESK segments trimmed, say how many), then runs
 ``train`` on the DESK files and on the bags with the same options and prints the
 leave-one-subject-out figures of both side by side. Real data; nothing synthetic.
@@ -58,15 +59,16 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('reports/bag_route'))
     parser.add_argument('--protocols', nargs='+', default=['online'])
     parser.add_argument('--classifiers', nargs='+', default=['extra_trees'])
+    parser.add_argument('--jitter-ms', type=float, default=3.0, help="of the right arm's stamps")
     args = parser.parse_args(argv)
     shutil.rmtree(args.out, ignore_errors=True)
     bags, trimmed = args.out / 'bags', 0
     for k, trial in enumerate(t for t in load_folder(args.desk).trials if t.segments):
         bag = bags / trial.subject / f'{trial.subject}_{trial.trial}'
         bag.parent.mkdir(parents=True, exist_ok=True)
-        trimmed += write_lab_bag(trial, bag, FOREIGN, jitter_arm='right', jitter_s=0.003, seed=k)[
-            1
-        ]
+        trimmed += write_lab_bag(
+            trial, bag, FOREIGN, jitter_arm='right', jitter_s=args.jitter_ms / 1e3, seed=k
+        )[1]
     print(f'{bags}: {k + 1} bags; {trimmed} segments trimmed or clipped for the CSV', flush=True)
     common = ['--protocols', *args.protocols, '--classifiers', *args.classifiers]
     topics = [f'--topic={name}={topic}' for name, topic in FOREIGN.topics.items()]
