@@ -74,3 +74,26 @@ def test_the_exported_annotations_are_the_csv_that_went_in(ran_tutorial):
     exported = (ran_tutorial / 'lab' / 'S3_T2_exported.csv').read_bytes()
     assert exported == (ran_tutorial / 'lab' / 'bags' / 'S3' / 'S3_T2.csv').read_bytes()
     assert Path(ran_tutorial / 'lab' / 'annotated' / 'S3_T2' / 'metadata.yaml').is_file()
+
+
+def loso_pooled(folder: Path, *data: str) -> float:
+    """Return the online leave-one-subject-out accuracy (pooled) of ``train`` on ``data``."""
+    from desk_ros.study.experiments import summarise
+    from desk_ros.train import parse_args, train
+
+    config = parse_args(
+        [*data, '--protocols', 'online', '--classifiers', 'extra_trees', '--out', str(folder)]
+    )
+    table = summarise(train(config).experiments.folds)
+    return table['online', 'extra_trees', 'loso']['pooled']
+
+
+def test_the_bag_route_scores_a_new_operator_as_the_desk_files_of_the_same_recordings(
+    ran_tutorial,
+):
+    """The tutorial's dVRK bags and the DESK files they were made from, trained alike."""
+    lab = ran_tutorial / 'lab'
+    bags = loso_pooled(ran_tutorial / 'loso_bags', '--data', str(lab / 'bags'), '--robot', 'dvrk')
+    files = loso_pooled(ran_tutorial / 'loso_files', '--data', str(lab / 'native'))
+    print(f'online LOSO, extra trees: bags {100 * bags:.1f} %, DESK files {100 * files:.1f} %')
+    assert abs(bags - files) <= 0.02

@@ -3,6 +3,7 @@
 """A lab's own bags as training data: any topics, its gripper units, CSV annotations."""
 
 from dataclasses import replace
+import shutil
 
 import numpy as np
 import pytest
@@ -148,3 +149,40 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     assert set(scores.per_class_f1) == {'reach', 'grasp', 'lift', 'handover'}
     assert scores.confusion.shape == (4, 4)
     assert scores.frame_accuracy > 0.5  # an operator the model never saw
+
+
+@pytest.fixture(scope='module')
+def lab(tmp_path_factory):
+    """Synthetic dVRK lab recordings, 2 operators x 2 trials, and another seed's: a simulator."""
+    from desk_ros.io.lab_bags import write_lab_recordings
+
+    folder = tmp_path_factory.mktemp('lab')
+    write_lab_recordings(folder / 'real', 'dvrk', 2, 2, seed=3)
+    write_lab_recordings(folder / 'sim', 'dvrk', 2, 2, seed=4)
+    return folder
+
+
+def test_the_sim_to_real_sweep_takes_a_simulator_and_a_robot_as_bags(lab, tmp_path, capsys):
+    argv = ['--data', str(lab / 'real' / 'bags'), '--robot', 'dvrk']
+    argv += ['--sim', str(lab / 'sim' / 'bags'), '--protocols', 'transfer']
+    argv += ['--classifiers', 'extra_trees', '--out', str(tmp_path)]
+    assert train(argv) == 0
+    report = (tmp_path / 'report.md').read_text()
+    assert f'Simulated domain: `{lab / "sim" / "bags"}`' in report
+    assert 'transfer, shared calibration' in report
+
+
+def test_train_refuses_bags_it_cannot_use_naming_them_with_exit_code_2(lab, tmp_path, capsys):
+    bags = ['--data', str(lab / 'real' / 'bags')]
+    assert train([*bags, '--protocols', 'online', '--out', str(tmp_path / 'a')]) == 2
+    assert 'no messages on /desk/left/pose' in capsys.readouterr().err  # desk topics: none
+    broken = tmp_path / 'broken'
+    shutil.copytree(lab / 'real' / 'bags', broken)
+    csv = next(broken.rglob('*.csv'))
+    csv.write_text(csv.read_text() + '12.0,oops,S1,pass\n')
+    argv = ['--data', str(broken), '--robot', 'dvrk', '--protocols', 'online']
+    assert train([*argv, '--out', str(tmp_path / 'b')]) == 2
+    lines = len(csv.read_text().splitlines())
+    assert f'{csv}:{lines}: end is not a number' in capsys.readouterr().err
+    assert train([*argv, '--gripper-range', '5', '9', '--out', str(tmp_path / 'c')]) == 2
+    assert 'probably the wrong range' in capsys.readouterr().err
