@@ -48,7 +48,7 @@ def loso_lines(report: Path) -> list[str]:
         for line in text.splitlines()
         if re.match(r'^\| (extra_trees|random_forest|svm|mlp) \|', line)
         or 'per held-out subject' in line
-        or line.startswith('| nested')
+        or re.match(r'^\| (S\d+|\*\*pooled\*\*) \|', line)
     ]
 
 

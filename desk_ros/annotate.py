@@ -19,12 +19,13 @@ from pathlib import Path
 import sys
 from typing import Optional
 
-from desk_ros.core.inputs import INPUTS, ROBOTS
+from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io.annotation_csv import annotations_text, read_annotations
 from desk_ros.io.bag import read_bag, write_annotated_copy
 from desk_ros.io.recordings import input_span
-from desk_ros.io.sources import input_mapping, read_vocabulary
+from desk_ros.io.sources import read_vocabulary
+from desk_ros.mapping_options import add_mapping_options, mapping_from
 
 
 def write(
@@ -32,14 +33,17 @@ def write(
     csv: Path,
     out: Path,
     *,
-    robot: Optional[str] = None,
-    topics: Optional[dict[str, str]] = None,
+    mapping: Optional[InputMapping] = None,
     vocabulary: Optional[Path] = None,
     relative: bool = False,
 ) -> int:
-    """Copy ``bag`` to ``out`` with ``csv``'s segments; return how many were written."""
-    contents = read_bag(bag, input_mapping(robot, topics))
-    span = input_span(contents)
+    """Copy ``bag`` to ``out`` with ``csv``'s segments; return how many were written.
+
+    ``mapping`` names the bag's inputs (default: the node's own topics), whose header stamps
+    give the recording's span.
+    """
+    contents = read_bag(bag, mapping or ROBOTS['desk'])
+    span = input_span(contents, bag)
     rows = read_annotations(
         csv,
         read_vocabulary(vocabulary) if vocabulary else None,
@@ -50,18 +54,12 @@ def write(
     return len(rows)
 
 
-def export(
-    bag: Path,
-    *,
-    robot: Optional[str] = None,
-    topics: Optional[dict[str, str]] = None,
-    relative: bool = False,
-) -> str:
-    """Return a bag's /desk/annotations as CSV text."""
-    contents = read_bag(bag, input_mapping(robot, topics))
+def export(bag: Path, *, mapping: Optional[InputMapping] = None, relative: bool = False) -> str:
+    """Return a bag's /desk/annotations as CSV text (``mapping`` as for :func:`write`)."""
+    contents = read_bag(bag, mapping or ROBOTS['desk'])
     if not contents.annotations:
         raise DeskError(f'{bag}: no /desk/annotations messages')
-    first = input_span(contents)[0] if relative else None
+    first = input_span(contents, bag)[0] if relative else None
     return annotations_text(contents.annotations, relative_to=first)
 
 
@@ -85,35 +83,26 @@ def main(argv: Optional[list[str]] = None) -> int:
             action='store_true',
             help="times in seconds from the first input message's header stamp",
         )
-        verb.add_argument(
-            '--robot',
-            choices=sorted(ROBOTS),
-            help="the row of the robot table naming the bag's input topics (default desk)",
-        )
-        verb.add_argument(
-            '--topic',
-            dest='topics',
-            action='append',
-            default=[],
-            metavar='INPUT=TOPIC',
-            help=f'the topic of one input ({", ".join(INPUTS)})',
+        add_mapping_options(
+            verb,
+            robot_help="the row of the robot table naming the bag's input topics",
+            default='desk',
         )
     args = parser.parse_args(argv)
-    topics = dict(t.partition('=')[::2] for t in args.topics)
     try:
+        mapping = mapping_from(args)
         if args.verb == 'write':
             n = write(
                 args.bag,
                 args.csv,
                 args.out,
-                robot=args.robot,
-                topics=topics,
+                mapping=mapping,
                 vocabulary=args.vocabulary,
                 relative=args.relative,
             )
             print(f'{args.out}: a copy of {args.bag} with {n} annotated segments from {args.csv}')
         else:
-            text = export(args.bag, robot=args.robot, topics=topics, relative=args.relative)
+            text = export(args.bag, mapping=mapping, relative=args.relative)
             if args.csv is None:
                 sys.stdout.write(text)
             else:

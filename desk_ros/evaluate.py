@@ -24,7 +24,7 @@ from pathlib import Path
 import sys
 from typing import Literal, Optional
 
-from desk_ros.core.inputs import INPUTS, ROBOTS, InputMapping
+from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import read_bag
@@ -37,7 +37,7 @@ from desk_ros.io.evaluation import (
     offline_run,
     write_evaluation,
 )
-from desk_ros.io.sources import input_mapping
+from desk_ros.mapping_options import add_mapping_options, mapping_from
 
 # offline: through the core in this process; live: through the installed node over DDS
 Mode = Literal['offline', 'live', 'both']
@@ -79,14 +79,14 @@ def evaluate_bag(
     if mode in ('offline', 'both'):
         result.offline = offline_run(contents, model, segments)
     if mode in ('live', 'both'):
-        from desk_ros.ros.live import live_replay, mapping_parameters  # rclpy: live runs only
+        from desk_ros.ros.live import live_replay  # rclpy: live runs only
 
         replayed = live_replay(
             contents,
             model,
             speed=speed,
             domain_id=domain_id,
-            parameters=None if mapping == trained else mapping_parameters(mapping),
+            parameters=None if mapping == trained else mapping.node_parameters(),
             launch_robot=(mapping.robot or None) if launch else None,
         )
         result.live = live_run(replayed, segments, classes)
@@ -96,29 +96,6 @@ def evaluate_bag(
             result.offline.frames.events, result.live.result.events
         )
     return result
-
-
-def chosen_mapping(
-    model: Path,
-    robot: Optional[str],
-    topics: list[str],
-    gripper_range: Optional[tuple[float, float]],
-) -> Optional[InputMapping]:
-    """Return the mapping the options ask for (None: the model's)."""
-    if robot is None and not topics and gripper_range is None:
-        return None
-    pairs = {}
-    for text in topics:
-        name, _, topic = text.partition('=')
-        if name not in INPUTS or not topic:
-            raise DeskError(
-                f'--topic {text!r}: expected INPUT=TOPIC, INPUT one of {", ".join(INPUTS)}'
-            )
-        pairs[name] = topic
-    if robot is None:
-        base = model_mapping(model)
-        return base.with_changes(pairs, tuple(gripper_range) if gripper_range else None)
-    return input_mapping(robot, pairs, tuple(gripper_range) if gripper_range else None)
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -136,25 +113,10 @@ def main(argv: Optional[list[str]] = None) -> int:
         '--speed', type=float, default=1.0, help='live replay speed, 1.0 = real time'
     )
     parser.add_argument('--domain-id', type=int, default=None, help='ROS domain for the live run')
-    parser.add_argument(
-        '--robot',
-        choices=sorted(ROBOTS),
-        help="the row of the robot table that maps the bags' topics (default: the model's)",
-    )
-    parser.add_argument(
-        '--topic',
-        dest='topics',
-        action='append',
-        default=[],
-        metavar='INPUT=TOPIC',
-        help=f"the topic of one input ({', '.join(INPUTS)}), beside --robot's",
-    )
-    parser.add_argument(
-        '--gripper-range',
-        type=float,
-        nargs=2,
-        metavar=('CLOSED', 'OPEN'),
-        help="position[0] of a closed and an open gripper (default: the model's)",
+    add_mapping_options(
+        parser,
+        robot_help="the row of the robot table that maps the bags' topics",
+        default="the model's",
     )
     parser.add_argument(
         '--launch',
@@ -171,7 +133,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE
     try:
-        mapping = chosen_mapping(model, args.robot, args.topics, args.gripper_range)
+        mapping = mapping_from(args, base=model_mapping(model))
     except DeskError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE

@@ -23,13 +23,13 @@ from typing import Callable, Literal, Optional
 
 from desk_ros.core.decoder import held_out_task_models, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.inputs import INPUTS
 from desk_ros.core.model import graph_path
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
 from desk_ros.errors import NOT_DONE, DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocabulary
 from desk_ros.io.synthetic import is_synthetic
+from desk_ros.mapping_options import add_mapping_options
 from desk_ros.progress import Progress, progress_callback
 from desk_ros.study.classifiers import (
     CLASSIFIERS,
@@ -223,23 +223,7 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='DESK files: their robot (default: detected from the file names); bags: the row '
         'of the robot table that maps their topics (desk, dvrk; default desk)',
     )
-    parser.add_argument(
-        '--topic',
-        dest='topics',
-        type=topic_mapping,
-        action='append',
-        default=[],
-        metavar='INPUT=TOPIC',
-        help=f'bags: the topic of one input ({", ".join(INPUTS)}), e.g. '
-        'left_pose=/arm_l/measured_cp; repeat for each input the robot table does not map',
-    )
-    parser.add_argument(
-        '--gripper-range',
-        type=float,
-        nargs=2,
-        metavar=('CLOSED', 'OPEN'),
-        help="bags: position[0] of a closed and an open gripper (default: the robot table's)",
-    )
+    add_mapping_options(parser, robot_help=None, default="bags: the robot table's row")
     parser.add_argument(
         '--vocabulary',
         type=Path,
@@ -352,16 +336,6 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         parser.error('--topic maps the topics of bags given with --data')
     command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
     return TrainConfig(**options, command=command)
-
-
-def topic_mapping(text: str) -> tuple[str, str]:
-    """``--topic`` text, e.g. ``left_pose=/arm_l/measured_cp``, as (input, topic)."""
-    name, _, topic = text.partition('=')
-    if name not in INPUTS or not topic.strip():
-        raise argparse.ArgumentTypeError(
-            f'{text!r}: expected INPUT=TOPIC with INPUT one of {", ".join(INPUTS)}'
-        )
-    return name, topic.strip()
 
 
 def extra_windows(text: str) -> tuple[tuple[float, int], ...]:

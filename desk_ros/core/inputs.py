@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Mapping
+from typing import Mapping, Optional
 
 from desk_ros.core.trial import ARMS
 
@@ -73,15 +73,31 @@ class InputMapping:
 
     def with_changes(
         self,
-        topics: Mapping[str, str] = {},  # noqa: B006 (read, never changed)
-        gripper_range: tuple[float, float] | None = None,
+        topics: Optional[Mapping[str, str]] = None,
+        gripper_range: Optional[tuple[float, float]] = None,
     ) -> 'InputMapping':
-        """Return this mapping with some topics and the gripper range replaced."""
+        """Return this mapping with some topics and the gripper range replaced.
+
+        A mapping with topics of its own is no longer the robot table's row.
+        """
         closed, open_ = gripper_range or (self.gripper_closed, self.gripper_open)
-        changed = bool(topics) or gripper_range is not None
-        return InputMapping(
-            {**self.topics, **topics}, closed, open_, '' if changed and topics else self.robot
-        )
+        robot = '' if topics else self.robot
+        return InputMapping({**self.topics, **(topics or {})}, closed, open_, robot)
+
+    def node_parameters(self) -> dict[str, object]:
+        """Return the node parameters that read this mapping: four topics, the gripper range."""
+        parameters: dict[str, object] = {f'{name}_topic': t for name, t in self.topics.items()}
+        parameters['gripper_closed'] = float(self.gripper_closed)
+        parameters['gripper_open'] = float(self.gripper_open)
+        return parameters
+
+
+def parse_topic_option(text: str) -> tuple[str, str]:
+    """Return (input, topic) of a ``--topic INPUT=TOPIC`` option; ValueError saying the form."""
+    name, _, topic = text.partition('=')
+    if name not in INPUTS or not topic.strip():
+        raise ValueError(f'{text!r}: expected INPUT=TOPIC with INPUT one of {", ".join(INPUTS)}')
+    return name, topic.strip()
 
 
 def remappings(mapping: InputMapping) -> list[tuple[str, str]]:

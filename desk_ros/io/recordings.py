@@ -24,7 +24,7 @@ import numpy as np
 from desk_ros.core.frames import common_frame, matrix_from_quaternion, opening_from_reading
 from desk_ros.core.inputs import InputMapping
 from desk_ros.core.recognizer import GRIPPER_TOLERANCE, POSITION_LIMIT_M, QUATERNION_TOLERANCE
-from desk_ros.core.trial import ARMS, ArmSeries, LoadReport, Segment, Trial
+from desk_ros.core.trial import ARMS, ArmSeries, LoadReport, Trial
 from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.io.annotation_csv import AnnotatedSegment, read_annotations
 from desk_ros.io.bag import BagContents, read_bag
@@ -54,11 +54,13 @@ def annotation_file(bag: Path) -> Path:
     return bag.with_name(bag.name + '.csv')
 
 
-def input_span(contents: BagContents) -> tuple[float, float]:
-    """Return the first and last header stamp of a bag's inputs."""
+def input_span(contents: BagContents, where: object) -> tuple[float, float]:
+    """Return the first and last header stamp of the inputs of the bag at ``where``."""
     stamps = [m.stamp for m in contents.messages if np.isfinite(m.stamp)]
     if not stamps:
-        raise InputError('no input messages')
+        raise InputError(
+            f'{where}: no input messages on {", ".join(contents.mapping.topics.values())}'
+        )
     return min(stamps), max(stamps)
 
 
@@ -83,7 +85,7 @@ def recording_annotations(
                         f'{", ".join(vocabulary.classes)})'
                     )
         return inside
-    rows = read_annotations(csv, vocabulary, input_span(contents))
+    rows = read_annotations(csv, vocabulary, input_span(contents, bag))
     if contents.annotations and _spans(contents.annotations) != _spans(rows):
         raise InputError(
             f'{bag}: its /desk/annotations differ from {csv}: remove one, or write the CSV '
@@ -243,8 +245,3 @@ def _identity(folder: Path, bag: Path) -> tuple[str, str]:
     relative = bag.relative_to(folder) if bag != folder else Path(bag.name)
     subject = relative.parts[0] if len(relative.parts) > 1 else 'S0'
     return subject, bag.name
-
-
-def segment_rows(segments: list[Segment]) -> list[AnnotatedSegment]:
-    """Return segments as CSV rows, every outcome written."""
-    return [AnnotatedSegment(s, True) for s in segments]

@@ -31,15 +31,16 @@ def input_mapping(
     robot: Optional[str] = None,
     topics: Optional[Mapping[str, str]] = None,
     gripper_range: Optional[tuple[float, float]] = None,
+    base: Optional[InputMapping] = None,
 ) -> InputMapping:
-    """Return the mapping of ``robot``'s row of the robot table, with the given changes."""
-    name = robot or DEFAULT_ROBOT
-    if name not in ROBOTS:
+    """Return ``robot``'s row of the robot table (else ``base``, else desk's), changed as given."""
+    if robot is not None and robot not in ROBOTS:
         raise InputError(
-            f'unknown robot {name!r} for bags; the robot table has {", ".join(ROBOTS)}'
+            f'unknown robot {robot!r} for bags; the robot table has {", ".join(ROBOTS)}'
         )
+    start = ROBOTS[robot] if robot else base or ROBOTS[DEFAULT_ROBOT]
     try:
-        return ROBOTS[name].with_changes(topics or {}, gripper_range)
+        return start.with_changes(topics, tuple(gripper_range) if gripper_range else None)
     except ValueError as exc:
         raise InputError(str(exc)) from None
 

@@ -32,10 +32,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from desk_ros.core.inputs import InputMapping
 from desk_ros.core.segments import parse_segment_event
 from desk_ros.core.stamps import stamp_key, time_key
-from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import BagContents
 from desk_ros.io.evaluation import LiveResult, uncounted
 
@@ -62,18 +60,6 @@ def launch_command(model: Optional[Path], robot: str) -> list[str]:
     """Return the ``ros2 launch`` command that starts the recognizer on ``robot``'s topics."""
     command = ['ros2', 'launch', 'desk_ros', 'recognizer.launch.py', f'robot:={robot}']
     return command + ([f'model:={model}'] if model is not None else [])
-
-
-def mapping_parameters(mapping: InputMapping) -> dict[str, object]:
-    """Return the node parameters that make it read ``mapping``'s topics and gripper range."""
-    parameters: dict[str, object] = {
-        f'{arm}_{kind}_topic': mapping.topic(arm, kind)
-        for arm in ARMS
-        for kind in ('pose', 'gripper')
-    }
-    parameters['gripper_closed'] = float(mapping.gripper_closed)
-    parameters['gripper_open'] = float(mapping.gripper_open)
-    return parameters
 
 
 def live_replay(

@@ -201,13 +201,7 @@ def model_defaults(manifest: Manifest) -> dict[str, object]:
     A model trained from a lab's bags records where its inputs were; one trained from DESK
     files records nothing, and the node's own defaults stand.
     """
-    if manifest.inputs is None:
-        return {}
-    inputs = manifest.inputs
-    defaults: dict[str, object] = {f'{name}_topic': t for name, t in inputs.topics.items()}
-    defaults['gripper_closed'] = float(inputs.gripper_closed)
-    defaults['gripper_open'] = float(inputs.gripper_open)
-    return defaults
+    return {} if manifest.inputs is None else manifest.inputs.node_parameters()
 
 
 def usage() -> str:
