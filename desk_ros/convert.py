@@ -12,6 +12,7 @@ from typing import Optional
 from desk_ros.core.trial import Trial
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import ConversionSummary, write_bag
+from desk_ros.io.errors import output_folder
 from desk_ros.io.readers import FORMATS, FolderLoad, load_folder
 from desk_ros.progress import Progress
 
@@ -35,7 +36,7 @@ def convert_folder(
     """
     loaded = load_folder(source, robot)
     trials = [t for t in loaded.trials if not only or f'{t.subject}_{t.trial}' in only]
-    output.mkdir(parents=True, exist_ok=True)
+    output_folder(output)
     progress = Progress(len(trials), f'converting {source}')
     summaries = []
     for trial in trials:
@@ -73,7 +74,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     )
     for note in loaded.report.notes:
         print(f'convert: {note}', file=sys.stderr)
-    skipped = loaded.report.counts['trials_missing_kinematics']
+    skipped = (
+        loaded.report.counts['trials_missing_kinematics']
+        + loaded.report.counts['trials_unreadable']
+    )
     if not summaries:
         print(
             f'convert: no bag written from {args.input}'

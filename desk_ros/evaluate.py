@@ -28,6 +28,7 @@ from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import read_bag
+from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import (
     BagEvaluation,
     compare,
@@ -133,6 +134,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE
     try:
+        output_folder(args.out)  # before the bags, not after them
         mapping = mapping_from(args, base=model_mapping(model))
     except DeskError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)

@@ -381,6 +381,8 @@ def train(config: TrainConfig) -> TrainResult:
         config.seed,
     )
     loaded = read_data(config, data)
+    for note in loaded.skipped:
+        print(f'train: skipped {note}', file=sys.stderr)
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')

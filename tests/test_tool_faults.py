@@ -7,6 +7,7 @@ An exit code says whether everything, part or nothing was done, and nothing good
 
 import shutil
 
+from conftest import SAMPLE_BAG
 import pytest
 
 from desk_ros.convert import main as convert_main
@@ -43,7 +44,7 @@ def test_convert_that_writes_nothing_exits_2(folder, tmp_path, capsys):
     assert 'no bag written' in capsys.readouterr().err
 
 
-def test_a_zero_rotation_matrix_is_refused_with_file_and_line(folder, tmp_path, capsys):
+def test_a_zero_rotation_matrix_skips_its_trial_with_file_and_line(folder, tmp_path, capsys):
     path = folder / 'S2_T1_yumi_left.txt'
     lines = path.read_text().splitlines()
     fields = lines[9].split(',')
@@ -51,9 +52,11 @@ def test_a_zero_rotation_matrix_is_refused_with_file_and_line(folder, tmp_path, 
     fields[-10] = fields[-10].rpartition('-')[0] + '-0.0'  # is glued to z in these files)
     lines[9] = ','.join(fields)
     path.write_text('\n'.join(lines) + '\n')
-    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 2
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 1
     err = capsys.readouterr().err
     assert f'{path}:10: not a rotation matrix (determinant 0' in err and 'Traceback' not in err
+    assert not (tmp_path / 'bags' / 'yumi_S2_T1').exists()
+    assert (tmp_path / 'bags' / 'yumi_S2_T2').is_dir()
 
 
 def test_evaluate_scores_every_good_bag_and_names_each_bad_one(folder, tmp_path, capsys):
@@ -109,3 +112,35 @@ def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_m
     assert 'online needs two subjects (leave-one-subject-out)' in err
     assert 'nested needs three subjects' in err
     assert model.is_file()
+
+
+def test_a_truncated_file_skips_its_trial_naming_file_and_line_and_converts_the_rest(
+    folder, tmp_path, capsys
+):
+    right = folder / 'S2_T2_yumi_right.txt'
+    lines = right.read_text().splitlines()
+    right.write_text('\n'.join(lines[:40] + [lines[40][:25]]) + '\n')  # cut inside a line
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 1
+    err = capsys.readouterr().err
+    assert f'{right}:41:' in err and '1 trials skipped' in err and 'Traceback' not in err
+    assert (tmp_path / 'bags' / 'yumi_S2_T1').is_dir()
+
+
+def test_a_byte_order_mark_is_read_as_text_like_a_crlf_file(folder, tmp_path, capsys):
+    left = folder / 'S2_T1_yumi_left.txt'
+    left.write_bytes(b'\xef\xbb\xbf' + left.read_bytes())
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 0
+
+
+@pytest.mark.parametrize('tool', ['convert', 'evaluate'])
+def test_an_output_folder_that_is_a_file_is_refused_before_any_work(
+    folder, tmp_path, capsys, tool
+):
+    taken = tmp_path / 'taken'
+    taken.write_text('a file')
+    if tool == 'convert':
+        code = convert_main([str(folder.parent), str(taken)])
+    else:
+        code = evaluate_main([str(SAMPLE_BAG), '--mode', 'offline', '--out', str(taken)])
+    err = capsys.readouterr().err
+    assert code == 2 and f'{taken}: is a file' in err and 'Traceback' not in err

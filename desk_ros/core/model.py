@@ -322,11 +322,11 @@ def default_model_path() -> Path:
             path = Path(get_package_share_directory('desk_ros')) / 'models' / DEFAULT_MODEL
             if path.is_file():
                 return path
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH is not set
             pass
     except ImportError:  # no ament index: running from a source checkout
         pass
-    return Path(__file__).resolve().parents[1] / 'models' / DEFAULT_MODEL
+    return Path(__file__).resolve().parents[2] / 'models' / DEFAULT_MODEL
 
 
 def return_freed_heap() -> None:

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Optional
 
 from desk_ros.errors import DeskError
@@ -11,6 +12,18 @@ from desk_ros.errors import DeskError
 
 class InputError(DeskError):
     """A file, folder or bag that cannot be used; the message names it."""
+
+
+def output_folder(path: Path) -> Path:
+    """Return ``path`` as a folder to write into, made if missing; refuse a file in its way."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f'{path}: is a file, not a folder to write into')
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f'{path}: cannot make the folder: {exc.strerror or exc}') from exc
+    return path
 
 
 class DeskFormatError(InputError):

@@ -35,6 +35,7 @@ from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.stamps import stamp_key
 from desk_ros.core.trial import Segment, label_at
 from desk_ros.io.bag import BagContents
+from desk_ros.io.errors import output_folder
 from desk_ros.io.plots import plot_confusion_matrix
 from desk_ros.io.replay import ReplayResult, replay
 
@@ -304,7 +305,7 @@ def write_evaluation(
     ``failed`` maps each bag that could not be evaluated to the reason.
     """
     failed = failed or {}
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out)
     lines = [
         '# desk_ros replay evaluation',
         '',

@@ -4,7 +4,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Optional
 
@@ -25,6 +25,7 @@ class Recordings:
     report: LoadReport
     vocabulary: Vocabulary
     inputs: Optional[InputMapping]
+    skipped: list[str] = field(default_factory=list)  # trials left out, and why
 
 
 def input_mapping(
@@ -97,4 +98,4 @@ def load_data(
     loaded = load_folder(folder, robot, progress=progress)
     if vocabulary is not None and vocabulary.classes != DESK.classes:
         raise InputError(f'{folder}: DESK files are annotated with {", ".join(DESK.classes)}')
-    return Recordings(loaded.robot, loaded.trials, loaded.report, DESK, None)
+    return Recordings(loaded.robot, loaded.trials, loaded.report, DESK, None, loaded.skipped)

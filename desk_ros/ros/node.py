@@ -9,6 +9,7 @@ import copy
 from dataclasses import dataclass
 import functools
 import gc
+import re
 import sys
 import time
 from typing import Any, Optional
@@ -24,6 +25,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -262,15 +264,23 @@ class RecognizerNode(Node):
         )
         self.classes = list(model.classes)
         self.class_layout = [
-            MultiArrayDimension(label=','.join(model.classes), size=len(model.classes), stride=1)
+            MultiArrayDimension(
+                label=','.join(model.classes), size=len(model.classes), stride=len(model.classes)
+            )
         ]
         self.declare_parameter(
             'classes',
             self.classes,
             ParameterDescriptor(
-                description='class order of ~/surgeme_probabilities', read_only=True
+                description="class order of ~/surgeme_probabilities (the model's)",
+                read_only=True,
             ),
         )
+        if list(self.value('classes')) != self.classes:
+            raise ValueError(
+                f"classes is read-only, the model's: {','.join(self.classes)}; the parameters "
+                f'set {",".join(map(str, self.value("classes")))} (remove it from the params file)'
+            )
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
         self.proba_pub = self.create_publisher(
@@ -329,7 +339,11 @@ class RecognizerNode(Node):
             if get('trigger') == 'rate'
             else None
         )
-        self.diag_timer = self.create_timer(get('diagnostics_period'), self._publish_diagnostics)
+        # on the steady clock: with use_sim_time and no /clock a ROS-time timer would never fire
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.diag_timer = self.create_timer(
+            get('diagnostics_period'), self._publish_diagnostics, clock=self.steady
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
         return_freed_heap()  # what building the session freed; RSS from here on is the node's own
         self.get_logger().info(
@@ -365,7 +379,7 @@ class RecognizerNode(Node):
         if 'diagnostics_period' in new:
             self.destroy_timer(self.diag_timer)
             self.diag_timer = self.create_timer(
-                new['diagnostics_period'], self._publish_diagnostics
+                new['diagnostics_period'], self._publish_diagnostics, clock=self.steady
             )
         return SetParametersResult(successful=True)
 
@@ -511,9 +525,18 @@ class RecognizerNode(Node):
         self.diag_pub.publish(array)
 
 
+def ros_argument_problem(exc: Exception) -> str:
+    """Return rcl's complaint about the command line without its source location."""
+    return re.sub(r'(,? at /\S+)+$', '', str(exc).strip())
+
+
 def main(args: Optional[list[str]] = None) -> int:
-    """Set up, spin until Ctrl-C, shut down cleanly; exit 2 naming bad parameters or model."""
-    own = remove_ros_args(args if args is not None else sys.argv)[1:]
+    """Set up, spin until Ctrl-C or SIGTERM, shut down cleanly; exit 2 naming what was bad."""
+    try:
+        own = remove_ros_args(args if args is not None else sys.argv)[1:]
+    except RuntimeError as exc:  # rcl's RCLInvalidROSArgsError: a rule, params file or level
+        print(f'recognizer: bad ROS arguments: {ros_argument_problem(exc)}', file=sys.stderr)
+        return 2
     if any(a in ('-h', '--help') for a in own):
         print(usage())
         return 0
@@ -534,19 +557,22 @@ def main(args: Optional[list[str]] = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (
-        ModelError,
-        ValueError,
-        ParameterException,
-        NameValidationException,
-        RuntimeError,
-    ) as exc:
+    except RuntimeError as exc:
+        if node is not None and not rclpy.ok():
+            # SIGTERM (systemd, docker stop) shut the context down while a callback published
+            return 0
+        print(f'recognizer: {ros_argument_problem(exc)}', file=sys.stderr)
+        return 2
+    except (ModelError, ValueError, ParameterException, NameValidationException) as exc:
         print(f'recognizer: {exc}', file=sys.stderr)
         return 2
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:  # a second Ctrl-C (ros2 launch forwards one) while closing
+            pass
     return 0
 
 

@@ -144,11 +144,14 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     held_out = held_out if held_out.is_dir() else held_out.with_suffix('')
     annotated = tmp_path / 'annotated'
     assert annotate(['write', str(held_out), str(held_out) + '.csv', str(annotated), *topics]) == 0
-    result = evaluate_bag(annotated, model, 'offline')
-    scores = result.offline.scores
-    assert set(scores.per_class_f1) == {'reach', 'grasp', 'lift', 'handover'}
-    assert scores.confusion.shape == (4, 4)
-    assert scores.frame_accuracy > 0.5  # an operator the model never saw
+    result = evaluate_bag(annotated, model, 'both', speed=4.0, domain_id=94)
+    for run in (result.offline, result.live):
+        assert set(run.scores.per_class_f1) == {'reach', 'grasp', 'lift', 'handover'}
+        assert run.scores.confusion.shape == (4, 4)
+        assert run.scores.frame_accuracy > 0.5  # an operator the model never saw
+    # the installed node subscribed to the model's topics and published its four classes
+    assert result.live.result.returncode == 0 and len(result.live.result.labels) > 100
+    assert result.agreement.share >= 0.99, result.agreement
 
 
 @pytest.fixture(scope='module')

@@ -8,7 +8,11 @@ rejection, never a wrong label under an OK status. The table in the README
 """
 
 import os
+from pathlib import Path
+import signal
 import subprocess
+import sys
+import time
 
 import pytest
 from rclpy.node import Node
@@ -234,3 +238,88 @@ def test_bad_parameters_at_start_exit_2_with_a_message_not_a_traceback(parameter
     done = run_installed('--ros-args', '-p', parameter)
     assert done.returncode == 2, done.stderr
     assert 'Traceback' not in done.stderr and 'recognizer: ' in done.stderr
+
+
+@pytest.mark.parametrize(
+    'arguments, said',
+    [
+        (('-p', 'model:='), "parameter override rule: '-p model:='"),
+        (('-p', 'left_pose_topic:='), "parameter override rule: '-p left_pose_topic:='"),
+        (('-r', '__ns:=bad//ns'), "remap rule: '-r __ns:=bad//ns'"),
+        (('--params-file', '/nonexistent.yaml'), "params file: '--params-file /nonexistent"),
+        (('--log-level', 'nonsense'), "log level: '--log-level nonsense'"),
+    ],
+)
+def test_a_command_line_rcl_cannot_parse_exits_2_naming_the_rule(arguments, said):
+    done = run_installed('--ros-args', *arguments)
+    assert done.returncode == 2, done.stderr
+    assert 'Traceback' not in done.stderr
+    assert 'recognizer: bad ROS arguments: ' in done.stderr and said in done.stderr
+    assert ', at /' not in done.stderr  # rcl's source locations are not the user's business
+
+
+def test_classes_are_the_models_and_a_params_file_that_sets_others_is_refused(tmp_path):
+    params = tmp_path / 'classes.yaml'
+    eight = ', '.join(f'S{k}' for k in range(1, 9))
+    params.write_text(f'/**:\n  ros__parameters:\n    classes: [{eight}]\n')
+    done = run_installed('--ros-args', '--params-file', str(params))
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+    assert 'classes is read-only' in done.stderr and 'S1,S2,S3,S4,S5,S6,S7' in done.stderr
+
+
+def test_the_node_starts_from_a_source_checkout_without_an_ament_index():
+    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+    code = 'from desk_ros.core.model import default_model_path; print(default_model_path())'
+    done = subprocess.run(
+        [sys.executable, '-c', code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    assert Path(done.stdout.strip()).is_file()
+
+
+def test_sigterm_under_load_exits_0_without_a_publish_error():
+    """Stop the node as systemd and docker do, with SIGTERM, while input floods it."""
+    env = dict(os.environ, ROS_DOMAIN_ID='197')
+    flood = subprocess.Popen(
+        [sys.executable, '-c', FLOOD], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    try:
+        for _ in range(3):
+            node = subprocess.Popen(
+                [str(recognizer_executable()), '--ros-args', '-p', 'diagnostics_period:=0.1'],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+            time.sleep(6.0)  # started, subscribed, labelling the flood
+            node.send_signal(signal.SIGTERM)
+            output, _ = node.communicate(timeout=30)
+            assert node.returncode == 0, output
+            assert 'Traceback' not in output and 'Failed to publish' not in output, output
+    finally:
+        flood.kill()
+        flood.wait()
+
+
+# publishes both arms' grippers and poses as fast as it can, on a 100 Hz stamp clock
+FLOOD = """
+import itertools, rclpy
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from rclpy.qos import qos_profile_sensor_data
+rclpy.init()
+node = rclpy.create_node('flood')
+kinds = {'gripper': JointState, 'pose': PoseStamped}
+pubs = {(a, k): node.create_publisher(kinds[k], f'/desk/{a}/{k}', qos_profile_sensor_data)
+        for a in ('left', 'right') for k in kinds}
+for i in itertools.count():
+    sec, nsec = divmod(1_000_000_000_000 + i * 10_000_000, 1_000_000_000)
+    for (a, k), pub in pubs.items():
+        msg = PoseStamped() if k == 'pose' else JointState(position=[0.5])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        if k == 'pose':
+            msg.pose.position.x = 0.3 + 0.01 * (i % 100) / 100
+            msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+"""

@@ -33,6 +33,7 @@ def test_publishes_a_label_with_probabilities_for_every_reference_pose_once_the_
     proba = graph.probabilities[-1]
     assert len(proba.data) == 7 and math.isclose(sum(proba.data), 1.0, rel_tol=1e-5)
     assert proba.layout.dim[0].label == ','.join(DESK_SURGEMES)
+    assert proba.layout.dim[0].size == proba.layout.dim[0].stride == 7  # MultiArrayLayout's rule
     last = graph.stamped[-1]
     assert last.stamp.sec + last.stamp.nanosec * 1e-9 == pytest.approx(
         1000.0 + (window + 1.0) - 1 / RATE

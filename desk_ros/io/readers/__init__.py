@@ -29,6 +29,7 @@ class FolderLoad:
     robot: str
     trials: list[Trial] = field(default_factory=list)
     report: LoadReport = field(default_factory=LoadReport)
+    skipped: list[str] = field(default_factory=list)  # each trial left out, and why
 
 
 def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Trial:
@@ -82,7 +83,9 @@ def load_folder(
     """Every trial under ``folder`` (subject sub-folders or flat).
 
     A trial with annotations but no kinematics is reported missing and
-    skipped; one with kinematics but no annotations is loaded unlabelled.
+    skipped, one whose files cannot be read (a truncated line, ...) is reported unreadable,
+    naming the file and line, and skipped; one with kinematics but no annotations is loaded
+    unlabelled.
     ``progress`` is called with (done, total, name) after each trial.
     """
     folder = Path(folder)
@@ -107,14 +110,18 @@ def load_folder(
             if not fmt.arm_path(parent, subject, trial, arm).exists()
         ]
         if missing:
-            result.report.count(
-                'trials_missing_kinematics',
-                note=f'{subject}_{trial}: no kinematics ({", ".join(missing)})',
-            )
+            why = f'{subject}_{trial}: no kinematics ({", ".join(missing)})'
+            result.report.count('trials_missing_kinematics', note=why)
+            result.skipped.append(why)
         else:
-            loaded = read_trial(fmt, parent, subject, trial)
-            result.report.merge(loaded.report)
-            result.trials.append(loaded)
+            try:
+                loaded = read_trial(fmt, parent, subject, trial)
+            except DeskFormatError as exc:
+                result.report.count('trials_unreadable', note=f'{subject}_{trial}: {exc}')
+                result.skipped.append(f'{subject}_{trial}: {exc}')
+            else:
+                result.report.merge(loaded.report)
+                result.trials.append(loaded)
         if progress is not None:
             progress(done, len(keys), f'{subject}_{trial}')
     return result

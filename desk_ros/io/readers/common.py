@@ -23,7 +23,7 @@ def numbered_lines(path: Path, report: LoadReport) -> Iterator[tuple[int, str]]:
     Blank lines are skipped and counted; so are lines with trailing spaces.
     """
     try:
-        text = Path(path).read_text(encoding='utf-8')
+        text = Path(path).read_text(encoding='utf-8-sig')  # a byte-order mark is no field
     except UnicodeDecodeError as exc:
         raise DeskFormatError(path, None, f'not UTF-8 text ({exc})') from exc
     for number, raw in enumerate(text.splitlines(), start=1):
