@@ -57,6 +57,10 @@ from desk_ros.core.trial import ARMS
 
 # a node busy in its input callbacks for more than this share of a period is overloaded
 BUSY_SHARE = 0.9
+# an input that has not sent one message this long after start is an error (a wrong topic name
+# or type), not a wait
+NEVER_ARRIVED_S = 10.0
+HEALTH_LOG_QUIET_S = 30.0  # a health told the console is not told again within this
 
 
 @dataclass(frozen=True)
@@ -330,6 +334,9 @@ class RecognizerNode(Node):
             for arm, kind in self.inputs
         }
         self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
+        self.started = time.monotonic()
+        self.logged_health = (Health.OK, ())  # what the console was last told
+        self.health_said: dict[tuple, float] = {}  # when each health was last told
         self.latencies = deque(maxlen=2000)
         self.busy_s = 0.0
         self.published = 0
@@ -440,6 +447,43 @@ class RecognizerNode(Node):
         for event in self.core.segment_events(result):
             self.segment_pub.publish(String(data=event.to_json()))
 
+    def _never_arrived(self, arm: str, kind: str, waited: float) -> str:
+        """Say why an input never sent a message: nobody publishes it, or in another type."""
+        subscription = self.subscriptions_by_input[arm, kind]
+        topic = subscription.topic_name
+        wanted = (
+            'sensor_msgs/msg/JointState' if kind == 'gripper' else 'geometry_msgs/msg/PoseStamped'
+        )
+        types = {i.topic_type for i in self.get_publishers_info_by_topic(topic)}
+        if types - {wanted}:
+            why = (
+                f'it is published as {", ".join(sorted(types - {wanted}))}, the input takes '
+                f'{wanted}'
+            )
+        elif types:
+            why = 'its publishers sent nothing the node could take (QoS, or stopped)'
+        else:
+            why = 'nobody publishes it (a topic name or remapping wrong?)'
+        return f'no {arm} {kind} on {topic} in {waited:.0f} s since start: {why}'
+
+    def _log_health(self, health: Health, problems: list[str], message: str) -> None:
+        """Tell the console (and /rosout) when the health or its problems change."""
+        key = (health, tuple(p.split(' for ')[0].split(' in ')[0] for p in problems))
+        now = time.monotonic()
+        last, said = self.logged_health, self.health_said.get(key, -np.inf)
+        if key == last or now - said < HEALTH_LOG_QUIET_S:
+            self.logged_health = key
+            return  # said already, or said lately: a flapping status is not a log flood
+        self.logged_health, self.health_said[key] = key, now
+        log, text = self.get_logger(), f'{health.name}: {message}'
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if health == Health.OK:
+            log.info(text)
+        elif health == Health.WARN:
+            log.warning(text)
+        else:
+            log.error(text)
+
     def _publish_diagnostics(self) -> None:
         status = self.core.status()
         counts = Counter(status.counts)
@@ -459,6 +503,9 @@ class RecognizerNode(Node):
             if arrival is not None and now - arrival > status.staleness_limit_s:
                 health = Health.ERROR
                 problems.append(f'no {arm} {kind} received for {now - arrival:.1f} s')
+            elif arrival is None and now - self.started > NEVER_ARRIVED_S:
+                health = Health.ERROR
+                problems.append(self._never_arrived(arm, kind, now - self.started))
         notes = []
         rejected = {
             k[len('rejected_') :]: v for k, v in period.items() if k.startswith('rejected_')
@@ -513,6 +560,7 @@ class RecognizerNode(Node):
                 f'{reference - last:.3f}' if known and np.isfinite(reference) else 'none'
             )
         message = '; '.join((problems or ['classifying']) + notes)
+        self._log_health(health, problems, message)
         diagnostic = DiagnosticStatus(
             level=bytes([int(health)]),
             name=self.diagnostic_name,

@@ -323,3 +323,46 @@ for i in itertools.count():
             msg.pose.orientation.w = 1.0
         pub.publish(msg)
 """
+
+
+def test_an_input_that_never_arrives_is_an_error_naming_its_topic_and_the_type_it_has(
+    graph, monkeypatch, capfd
+):
+    """A wrong message type on an input (or a remapping typo) is an ERROR, not a wait."""
+    import rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import String
+
+    import desk_ros.ros.node as node_module
+
+    monkeypatch.setattr(node_module, 'NEVER_ARRIVED_S', 1.0)
+    elsewhere = Context()  # another participant: the probe publishes poses on that name
+    rclpy.init(context=elsewhere, domain_id=graph.domain_id)
+    other = Node('wrong_type', context=elsewhere)
+    wrong = other.create_publisher(String, '/desk/right/pose', 10)
+    graph.add(
+        node_module.RecognizerNode(
+            context=graph.context,
+            parameter_overrides=[
+                Parameter('diagnostics_period', value=0.2),
+                Parameter('left_gripper_topic', value='desk/left/griper'),
+            ],
+        )
+    )
+    assert graph.spin_until(lambda: len(graph.diagnostics) > 0)
+
+    def says(text: str) -> bool:
+        return graph.diagnostics and text in graph.diagnostics[-1].status[0].message
+
+    assert graph.spin_until(lambda: says('since start'), 10.0)
+    status = graph.diagnostics[-1].status[0]
+    assert status.level == b'\x02'
+    assert 'no right pose on /desk/right/pose' in status.message
+    assert 'published as std_msgs/msg/String' in status.message
+    assert 'no left gripper on /desk/left/griper' in status.message
+    assert 'nobody publishes it' in status.message
+    other.destroy_node()
+    rclpy.try_shutdown(context=elsewhere)
+    assert wrong is not None
+    console = [line for line in capfd.readouterr().err.splitlines() if '[ERROR]' in line]
+    assert any('no left gripper on /desk/left/griper' in line for line in console)
