@@ -35,6 +35,7 @@ from std_msgs.msg import String
 from desk_ros.core.segments import parse_segment_event
 from desk_ros.core.stamps import stamp_key, time_key
 from desk_ros.io.bag import BagContents
+from desk_ros.io.errors import InputError
 from desk_ros.io.evaluation import LiveResult, uncounted
 
 NODE_NAME = 'recognizer'
@@ -85,6 +86,13 @@ def live_replay(
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        refuse_a_busy_domain(context)
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
     process = subprocess.Popen(
         recognizer_command(model, parameters or {})
         if launch_robot is None
@@ -97,8 +105,6 @@ def live_replay(
     output: list[str] = []
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
     reader.start()
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
     try:
         result = _drive(contents, process, output, context, speed, startup_timeout, settle_seconds)
     finally:
@@ -108,6 +114,27 @@ def live_replay(
     result.returncode = returncode
     result.node_output = ''.join(output)
     return result
+
+
+LABEL_TOPIC = f'/{NODE_NAME}/surgeme_estimate'
+DISCOVERY_S = 1.0  # how long a replay listens for another recognizer before starting its own
+
+
+def refuse_a_busy_domain(context: Context) -> None:
+    """Refuse to replay where another recognizer already publishes labels: they would count."""
+    probe = Node('desk_replay_probe', context=context)
+    try:
+        until = time.monotonic() + DISCOVERY_S
+        while time.monotonic() < until:
+            if probe.count_publishers(LABEL_TOPIC):
+                raise InputError(
+                    f'another recognizer publishes {LABEL_TOPIC} on ROS domain '
+                    f"{context.get_domain_id()}: its labels would count as this replay's; "
+                    'replay on a domain of its own (--domain-id)'
+                )
+            time.sleep(0.05)
+    finally:
+        probe.destroy_node()
 
 
 def stop_node(process: subprocess.Popen) -> int:
@@ -142,7 +169,7 @@ def _drive(
             )
     arrivals, diagnostics = [], []
     reliable = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-    label_topic = f'/{NODE_NAME}/surgeme_estimate'
+    label_topic = LABEL_TOPIC
     node.create_subscription(
         JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable
     )

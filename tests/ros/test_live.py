@@ -126,3 +126,34 @@ def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
     assert same >= 0.95 * total
     assert result.live.segments.f1() == pytest.approx(result.offline.segments.f1(), abs=5.0)
     assert result.offline.segments.f1(0.1) > 50  # real: measured 79 (ungated, nested study)
+
+
+def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
+    synthetic_model, tmp_path
+):
+    """Its labels would be counted as the replay's (1,768 labels for 900 frames, before)."""
+    import os
+    import signal
+    import subprocess
+
+    from rosgraph import next_domain_id
+
+    from desk_ros.ros.live import recognizer_executable
+
+    domain = next_domain_id()
+    other = subprocess.Popen(
+        [str(recognizer_executable())],
+        env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert 'loaded' in other.stderr.readline()  # its start-up line: publishing from here
+        with pytest.raises(
+            DeskError, match='another recognizer publishes /recognizer/surgeme_estimate'
+        ):
+            evaluate_bag(SAMPLE_BAG, synthetic_model, 'live', domain_id=domain)
+    finally:
+        other.send_signal(signal.SIGINT)
+        other.wait(timeout=20)
