@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field, replace
 import datetime
+import os
 from pathlib import Path
 import platform
 import shlex
@@ -442,7 +443,7 @@ def train(config: TrainConfig) -> TrainResult:
         fingerprint=fingerprint(trials),
         command=config.provenance(),
         seconds=time.monotonic() - started,
-        machine=f'{platform.machine()}, {platform.python_version()}, 2 cores',
+        machine=f'{platform.machine()}, {platform.python_version()}, {os.cpu_count()} cores',
         load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
         specs={k: v.to_dict() for k, v in specs.items()},
         notes=f'Frame-level rows use every {config.stride}. reference-arm ({REFERENCE_ARM}) '

@@ -135,6 +135,12 @@ class RecognizerStatus:
     reference_arm: str = 'left'
     # what runs: model backend, and 'on'/'off' of task decoding, confidence gate, outcome model
     running: dict[str, str] = field(default_factory=dict)
+    last_time_jump_s: float = 0.0  # size of the newest time jump (s, signed; 0: none yet)
+
+
+def time_jump_text(seconds: float) -> str:
+    """Say how far time jumped: ``time jumped by +3600.0 s on every input``."""
+    return f'time jumped by {seconds:+.1f} s on every input'
 
 
 def _on(running: bool) -> str:
@@ -248,6 +254,7 @@ class OnlineRecognizer:
         self.counts = Counter()
         self.condition = (Health.WARN, 'no input yet')
         self.last_classified = -np.inf
+        self.last_time_jump_s = 0.0
         self.set_gripper_range(*gripper_range)
         self.buffers = {}
         self.set_staleness_limit(staleness_limit_s)
@@ -312,6 +319,7 @@ class OnlineRecognizer:
                 'confidence_gate': _on(self.gate is not None),
                 'outcome_model': _on(self.segments.outcome is not None),
             },
+            self.last_time_jump_s,
         )
 
     def reject(self, arm: str, kind: InputKind, why: str) -> None:
@@ -401,14 +409,13 @@ class OnlineRecognizer:
             return True
         if verdict is Verdict.REBASE:
             self.counts['time_jumps'] += 1
+            self.last_time_jump_s = self.timeline.base - before
             for detector in self.gap_detectors.values():
                 detector.restart()
             # readings of the old timeline say nothing of the new
             self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
             self.monitor.reset_gripper_statistics()
-            self.reset(
-                f'time jumped by {self.timeline.base - before:+.1f} s on every input: window reset'
-            )
+            self.reset(f'{time_jump_text(self.last_time_jump_s)}: window reset')
             return True
         self.reject(arm, kind, verdict.value)
         return False

@@ -51,6 +51,7 @@ from desk_ros.core.recognizer import (
     Health,
     OnlineRecognizer,
     Recognition,
+    time_jump_text,
 )
 from desk_ros.core.stamps import sec_nanosec, stamp_seconds
 from desk_ros.core.trial import ARMS
@@ -535,11 +536,17 @@ class RecognizerNode(Node):
         for key, text in (
             ('clipped_', 'gripper readings clipped into range'),
             ('late_', 'samples arrived late'),
-            ('time_jumps', 'time jumps (window reset)'),
         ):
             n = total(key)
             if n:
                 notes.append(f'{n} {text}')
+        jumps = total('time_jumps')
+        if jumps:
+            notes.append(
+                time_jump_text(status.last_time_jump_s)
+                + (f' (the last of {jumps} time jumps)' if jumps > 1 else '')
+                + ': window reset'
+            )
         notes += [f'unlike the training data: {w}' for w in status.unlike_training]
         if notes:
             health = max(health, Health.WARN)

@@ -3,6 +3,7 @@
 """The recognizer node on a real DDS graph (isolated domain on localhost)."""
 
 import math
+import re
 
 from conftest import ROOT
 import pytest
@@ -96,6 +97,10 @@ def test_time_jumping_back_resets_the_window_instead_of_mixing_two_timelines(gra
             for kv in d.status[0].values
         )
     )
+    # its size: the new timeline's offset from the old, about 10 s - (100 s + window + 0.5 s)
+    said = re.compile(r'time jumped by -9\d\.\d s on every input: window reset')
+    jumped = [d.status[0] for d in graph.diagnostics if said.search(d.status[0].message)]
+    assert jumped and jumped[0].level >= b'\x01'
 
 
 def test_malformed_input_is_rejected_counted_and_survived(graph):
