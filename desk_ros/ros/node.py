@@ -507,6 +507,20 @@ class RecognizerNode(Node):
             elif arrival is None and now - self.started > NEVER_ARRIVED_S:
                 health = Health.ERROR
                 problems.append(self._never_arrived(arm, kind, now - self.started))
+            received = period[f'received_{arm}_{kind}']
+            refused = {
+                k[len('rejected_') : -len(f'_{arm}_{kind}')]: v
+                for k, v in period.items()
+                if k.startswith('rejected_') and k.endswith(f'_{arm}_{kind}')
+            }
+            if received and sum(refused.values()) >= received:
+                # nothing of this input reaches the window: no label can be right, say so
+                health = Health.ERROR
+                problems.append(
+                    f'every {arm} {kind} of the last {elapsed:.1f} s refused ('
+                    + ', '.join(f'{why}: {n}' for why, n in sorted(refused.items()))
+                    + ')'
+                )
         notes = []
         rejected = {
             k[len('rejected_') :]: v for k, v in period.items() if k.startswith('rejected_')

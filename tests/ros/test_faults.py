@@ -366,3 +366,21 @@ def test_an_input_that_never_arrives_is_an_error_naming_its_topic_and_the_type_i
     assert wrong is not None
     console = [line for line in capfd.readouterr().err.splitlines() if '[ERROR]' in line]
     assert any('no left gripper on /desk/left/griper' in line for line in console)
+
+
+def test_every_reference_pose_refused_is_an_error_not_classifying(graph):
+    """Poses in millimetres on the left (reference) arm: nothing triggers a label, and it says so.
+
+    Before, the status stayed WARN "classifying" for good: nothing re-evaluates the window.
+    """
+    node = graph.start_recognizer(diagnostics_period=0.2)
+    t = graph.fill(node, 300.0, node.core.spec.window_seconds + 0.5)
+    assert graph.spin_until(lambda: graph.stamped)
+    labelled = len(graph.stamped)
+    for i in range(40):  # 2 s of the left arm in millimetres, the right arm as before
+        graph.send('left', t + i / graph.RATE, position=(300.0, 0.0, 100.0), core=node.core)
+        graph.send('right', t + i / graph.RATE, core=node.core)
+    assert graph.spin_until(lambda: 'every left pose' in graph.diagnostics[-1].status[0].message)
+    status = graph.diagnostics[-1].status[0]
+    assert status.level == b'\x02' and 'implausible_position' in status.message
+    assert len(graph.stamped) == labelled  # silent, and saying why
