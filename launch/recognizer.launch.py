@@ -3,6 +3,7 @@
 """Launch the recognizer with config/recognizer.yaml, in a namespace, on a robot's topics.
 
     ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk] [namespace:=robot1] [model:=PATH]
+        [params_file:=YAML]
 
 Input names are relative, so ``namespace:=robot1`` moves inputs and outputs
 alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``). The
@@ -13,7 +14,13 @@ topics and gripper range itself: ``model:=`` alone deploys it.
 
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
-from launch.substitutions import EqualsSubstitution, LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import (
+    AndSubstitution,
+    EqualsSubstitution,
+    LaunchConfiguration,
+    NotEqualsSubstitution,
+    PathJoinSubstitution,
+)
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
@@ -25,21 +32,28 @@ from launch import LaunchDescription
 REMAPPINGS = {robot: remappings(mapping) for robot, mapping in ROBOTS.items()}
 
 
-def recognizer(robot: str) -> Node:
-    """Return the recognizer node as it runs on ``robot``'s topics (started if robot:= says so)."""
-    share = FindPackageShare('desk_ros')
+def recognizer(robot: str, model_given: bool) -> Node:
+    """Return the recognizer on ``robot``'s topics, started if robot:= says so.
+
+    ``model_given``: the variant started when model:= is given, which sets the model over the
+    params file's; without model:= the params file's model (else the shipped one) stands.
+    """
+    model = LaunchConfiguration('model')
     return Node(
         package='desk_ros',
         executable='recognizer',
         name='recognizer',
         namespace=LaunchConfiguration('namespace'),
-        parameters=[
-            PathJoinSubstitution([share, 'config', 'recognizer.yaml']),
-            {'model': LaunchConfiguration('model')},
-        ],
+        parameters=[LaunchConfiguration('params_file')]
+        + ([{'model': model}] if model_given else []),
         remappings=REMAPPINGS[robot],
         output='screen',
-        condition=IfCondition(EqualsSubstitution(LaunchConfiguration('robot'), robot)),
+        condition=IfCondition(
+            AndSubstitution(
+                EqualsSubstitution(LaunchConfiguration('robot'), robot),
+                NotEqualsSubstitution(model, '') if model_given else EqualsSubstitution(model, ''),
+            )
+        ),
     )
 
 
@@ -60,11 +74,17 @@ def generate_launch_description() -> LaunchDescription:
             ),
             DeclareLaunchArgument(
                 'model',
-                default_value=PathJoinSubstitution(
-                    [FindPackageShare('desk_ros'), 'models', 'yumi_online.json']
-                ),
-                description='online model manifest (.json)',
+                default_value='',
+                description="online model manifest (.json); default: the params file's model, "
+                'else the shipped one',
             ),
-            *[recognizer(robot) for robot in REMAPPINGS],
+            DeclareLaunchArgument(
+                'params_file',
+                default_value=PathJoinSubstitution(
+                    [FindPackageShare('desk_ros'), 'config', 'recognizer.yaml']
+                ),
+                description="the node's parameters (default: the shipped config/recognizer.yaml)",
+            ),
+            *[recognizer(robot, given) for robot in REMAPPINGS for given in (True, False)],
         ]
     )

@@ -76,7 +76,7 @@ def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model()
         for call in ast.walk(tree)
         if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'
     }
-    assert set(arguments) == {'robot', 'namespace', 'model'}
+    assert set(arguments) == {'robot', 'namespace', 'model', 'params_file'}
     assert ast.unparse(arguments['robot']['choices']) == 'list(REMAPPINGS)'
     # ros2 launch -p
     assert not any(isinstance(n, ast.Name) and n.id == 'OpaqueFunction' for n in ast.walk(tree))
