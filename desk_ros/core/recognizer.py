@@ -37,6 +37,8 @@ POSITION_LIMIT_M = 10.0
 QUATERNION_TOLERANCE = 0.1  # a quaternion whose norm is off 1 by more than this is refused
 # a reading this share of the range beyond closed/open is clipped (and counted)
 GRIPPER_TOLERANCE = 0.1
+# the most samples an arm's buffer grows to when input outruns max_rate_hz (32 MB per arm)
+MAX_BUFFER_SAMPLES = 1 << 18
 
 
 class ArmBuffer:
@@ -67,6 +69,13 @@ class ArmBuffer:
             self._frame[index] = frame
         self._head = (self._head + 1) % self.capacity
         self._count = min(self._count + 1, self.capacity)
+
+    def grown(self, capacity: int) -> 'ArmBuffer':
+        """Return a buffer of ``capacity`` holding this one's samples."""
+        bigger = ArmBuffer(capacity)
+        for stamp, frame in zip(*self.view()):
+            bigger.push(float(stamp), frame)
+        return bigger
 
     def view(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the held samples, oldest first, as (time, frame) views."""
@@ -279,6 +288,7 @@ class OnlineRecognizer:
             raise ValueError(f'staleness limit must be positive, not {seconds}')
         self.staleness_limit_s = float(seconds)
         capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
+        capacity = min(capacity, MAX_BUFFER_SAMPLES)
         if self.buffers and all(b.capacity >= capacity for b in self.buffers.values()):
             return
         resized = bool(self.buffers)
@@ -384,6 +394,8 @@ class OnlineRecognizer:
             # a window ending at a later stamp was classified without this sample
             self.counts[f'late_{arm}_pose'] += 1
         self._count_gap(arm, 'pose', stamp, lost)
+        if len(buffer) == buffer.capacity and buffer.first > stamp - self.history_needed_s:
+            buffer = self._grow(arm)
         frame = pose_frame(values[:3], values[3:], self.opening[arm])
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
@@ -393,6 +405,26 @@ class OnlineRecognizer:
         if self.trigger == 'reference' and arm == self.reference_arm:
             return self.classify(stamp)
         return None
+
+    @property
+    def history_needed_s(self) -> float:
+        """Seconds of samples a buffer must hold: the longest window and the staleness limit."""
+        return self.spec.history_seconds + self.staleness_limit_s
+
+    def _grow(self, arm: str) -> ArmBuffer:
+        """Double a full buffer whose samples span less than the history needed.
+
+        Input faster than ``max_rate_hz`` would otherwise push out samples the window still
+        holds, and the labels would come from a shorter history than the model was trained on.
+        """
+        buffer = self.buffers[arm]
+        if buffer.capacity < MAX_BUFFER_SAMPLES:
+            buffer = buffer.grown(min(2 * buffer.capacity, MAX_BUFFER_SAMPLES))
+            self.buffers[arm] = buffer
+            self.counts[f'buffer_grown_{arm}'] += 1
+        else:
+            self.counts[f'buffer_full_{arm}'] += 1
+        return buffer
 
     def _received(self, arm: str, kind: InputKind, lost: int, finite: bool) -> bool:
         self.counts[f'received_{arm}_{kind}'] += 1

@@ -554,6 +554,18 @@ class RecognizerNode(Node):
             n = total(key)
             if n:
                 notes.append(f'{n} {text}')
+        grown, full = total('buffer_grown_'), total('buffer_full_')
+        if grown:
+            notes.append(
+                f'input faster than max_rate_hz ({self.core.max_rate_hz:g} Hz): the window '
+                f'buffers grew {grown} times to hold the history (raise max_rate_hz)'
+            )
+        if full:
+            health = Health.ERROR
+            problems.append(
+                f'input too fast for the window buffers ({full} samples pushed out a window '
+                'still held): the labels see less history than the model was trained on'
+            )
         jumps = total('time_jumps')
         if jumps:
             notes.append(

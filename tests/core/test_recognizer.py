@@ -359,3 +359,30 @@ def test_a_recognition_holds_each_arms_frame_at_its_stamp_however_the_inputs_int
     assert result is not None and result.stamp == T0 + 2.0
     assert result.arm_frames[1][0] == pytest.approx(0.3)  # the right arm as it was at T0 + 2.0
     assert recognizer.buffers['right'].newest_frame[0] == pytest.approx(0.5)
+
+
+def test_input_faster_than_max_rate_grows_the_buffers_and_labels_as_a_roomy_recognizer(
+    model, yumi
+):
+    """At 100 Hz with buffers sized for 20 Hz the window kept a fifth of its history (before)."""
+    trial = yumi.trials[0]
+    stamps = np.arange(trial.start, trial.start + 20.0, 0.01)  # the real motion, resampled
+    roomy, tight = (
+        OnlineRecognizer(model, max_rate_hz=1000.0),
+        OnlineRecognizer(model, max_rate_hz=20.0),
+    )
+    labels = {}
+    for name, recognizer in (('roomy', roomy), ('tight', tight)):
+        out = []
+        for stamp in stamps:
+            for arm in ('right', 'left'):
+                series = trial.arms[arm]
+                i = max(int(np.searchsorted(series.time, stamp, side='right')) - 1, 0)
+                recognizer.push_gripper(arm, stamp, series.frame[i, 6])
+                result = recognizer.push_pose(arm, stamp, series.frame[i, :3], IDENTITY)
+                if result is not None:
+                    out.append(result.raw_index)
+        labels[name] = out
+    assert len(labels['tight']) == len(labels['roomy']) > 1000
+    assert labels['tight'] == labels['roomy']
+    assert tight.counts['buffer_grown_left'] >= 2 and not roomy.counts['buffer_grown_left']
