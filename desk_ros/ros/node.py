@@ -61,7 +61,11 @@ BUSY_SHARE = 0.9
 # an input that has not sent one message this long after start is an error (a wrong topic name
 # or type), not a wait
 NEVER_ARRIVED_S = 10.0
-HEALTH_LOG_QUIET_S = 30.0  # a health told the console is not told again within this
+HEALTH_LOG_QUIET_S = 30.0
+# with two publishers matched on one input, a sequence number that steps back is a second source
+# sending (or one restarting): the input is refused until this long passes without another
+INTERLEAVED_STEPS = 1
+INTERLEAVED_WINDOW_S = 1.0  # a health told the console is not told again within this
 
 
 @dataclass(frozen=True)
@@ -317,6 +321,8 @@ class RecognizerNode(Node):
             )
         ]
         self.sequences = {key: SequenceGaps() for key in self.inputs}
+        self.last_sequence: dict[tuple[str, str], Optional[int]] = {}
+        self.sequence_steps_back = {key: deque() for key in self.inputs}
         # kept by the subscriptions' matched events
         self.publishers_seen = dict.fromkeys(self.inputs, 0)
         # When several inputs wait at once, an executor may serve them in creation order: grippers
@@ -401,8 +407,28 @@ class RecognizerNode(Node):
             return 0  # several publishers interleave their sequence numbers: only stamp gaps count
         return self.sequences[key].push(info.get('publication_sequence_number'))
 
+    def _interleaved(self, key: tuple[str, str], info: dict[str, int]) -> bool:
+        """Return True while two publishers send on one input: their samples would mix.
+
+        With two publishers matched, a sequence number that steps back is another source's
+        (an idle second publisher sends none, so it stops nothing). The input is refused until
+        a second passes without such a step.
+        """
+        sequence = info.get('publication_sequence_number')
+        last, self.last_sequence[key] = self.last_sequence.get(key), sequence
+        now = time.monotonic()
+        steps = self.sequence_steps_back[key]
+        if self.publishers_seen[key] > 1 and None not in (sequence, last) and sequence <= last:
+            steps.append(now)
+        while steps and now - steps[0] > INTERLEAVED_WINDOW_S:
+            steps.popleft()
+        return len(steps) >= INTERLEAVED_STEPS
+
     def _on_gripper(self, arm: str, msg: JointState, info: dict[str, int]) -> None:
         self.arrival[arm, 'gripper'] = time.monotonic()
+        if self._interleaved((arm, 'gripper'), info):
+            self.core.reject(arm, 'gripper', 'interleaved_publishers')
+            return
         lost = self._lost((arm, 'gripper'), info)
         if len(msg.position) == 0:
             self.core.reject(arm, 'gripper', 'empty')
@@ -412,6 +438,9 @@ class RecognizerNode(Node):
     def _on_pose(self, arm: str, msg: PoseStamped, info: dict[str, int]) -> None:
         arrived = time.perf_counter()
         self.arrival[arm, 'pose'] = time.monotonic()
+        if self._interleaved((arm, 'pose'), info):
+            self.core.reject(arm, 'pose', 'interleaved_publishers')
+            return
         p, q = msg.pose.position, msg.pose.orientation
         result = self.core.push_pose(
             arm,
@@ -507,6 +536,13 @@ class RecognizerNode(Node):
             elif arrival is None and now - self.started > NEVER_ARRIVED_S:
                 health = Health.ERROR
                 problems.append(self._never_arrived(arm, kind, now - self.started))
+            if period[f'rejected_interleaved_publishers_{arm}_{kind}']:
+                health = Health.ERROR
+                problems.append(
+                    f'{self.publishers_seen[arm, kind]} publishers send on '
+                    f'{self.subscriptions_by_input[arm, kind].topic_name}: their samples would '
+                    'mix in the window, the input is refused until one remains'
+                )
             received = period[f'received_{arm}_{kind}']
             refused = {
                 k[len('rejected_') : -len(f'_{arm}_{kind}')]: v

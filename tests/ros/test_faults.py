@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 
+from geometry_msgs.msg import PoseStamped
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -21,6 +22,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
+from desk_ros.core.stamps import sec_nanosec
 from desk_ros.ros.live import recognizer_executable
 
 pytestmark = pytest.mark.runtime
@@ -384,3 +386,29 @@ def test_every_reference_pose_refused_is_an_error_not_classifying(graph):
     status = graph.diagnostics[-1].status[0]
     assert status.level == b'\x02' and 'implausible_position' in status.message
     assert len(graph.stamped) == labelled  # silent, and saying why
+
+
+def test_two_publishers_sending_on_one_input_stop_the_labels_and_say_so(graph):
+    """Two sources on the left pose, stamps 5 ms apart: before, 19 % of labels differed, OK."""
+    node = start(graph)
+    t = warmed(graph, node)
+    labelled = len(graph.stamped)
+    twin = graph.add(Node('twin', context=graph.context))
+    second = twin.create_publisher(PoseStamped, '/desk/left/pose', qos_profile_sensor_data)
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'pose'] == 2, 5.0)
+    for i in range(40):
+        stamp = t + i / graph.RATE
+        graph.send('right', stamp)
+        graph.send('left', stamp)
+        other = PoseStamped()
+        other.header.stamp.sec, other.header.stamp.nanosec = sec_nanosec(stamp + 0.005)
+        other.pose.position.x, other.pose.orientation.w = 0.35, 1.0
+        second.publish(other)
+        graph.spin_until(lambda: False, 0.01)
+    assert graph.spin_until(
+        lambda: 'publishers send on' in graph.diagnostics[-1].status[0].message
+    )
+    status = graph.diagnostics[-1].status[0]
+    assert status.level == b'\x02' and '2 publishers send on /desk/left/pose' in status.message
+    assert node.core.counts['rejected_interleaved_publishers_left_pose'] > 0
+    assert len(graph.stamped) - labelled <= 1  # at most the probe's first, before the twin's
