@@ -379,11 +379,16 @@ def test_every_reference_pose_refused_is_an_error_not_classifying(graph):
     t = graph.fill(node, 300.0, node.core.spec.window_seconds + 0.5)
     assert graph.spin_until(lambda: graph.stamped)
     labelled = len(graph.stamped)
-    for i in range(40):  # 2 s of the left arm in millimetres, the right arm as before
+    for i in range(40):  # 2 s of the left arm in millimetres, the right arm as before, in time
         graph.send('left', t + i / graph.RATE, position=(300.0, 0.0, 100.0), core=node.core)
         graph.send('right', t + i / graph.RATE, core=node.core)
-    assert graph.spin_until(lambda: 'every left pose' in graph.diagnostics[-1].status[0].message)
-    status = graph.diagnostics[-1].status[0]
+        graph.spin_until(lambda: False, 1 / graph.RATE)
+
+    def refused() -> list:
+        return [d.status[0] for d in graph.diagnostics if 'every left pose' in d.status[0].message]
+
+    assert graph.spin_until(lambda: refused())
+    status = refused()[0]
     assert status.level == b'\x02' and 'implausible_position' in status.message
     assert len(graph.stamped) == labelled  # silent, and saying why
 
