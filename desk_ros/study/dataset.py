@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import hashlib
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -114,13 +115,18 @@ def build(
 
 
 def fingerprint(trials: list[Trial]) -> str:
-    """Return a short hash of the trials' samples and annotations: which data a model saw."""
+    """Return a short hash of the files the trials were read from: which data a model saw.
+
+    The bytes read, not the floats computed from them (those change in their last digit
+    between machines); a bag is hashed file by file.
+    """
     digest = hashlib.sha256()
     for trial in sorted(trials, key=lambda t: t.name):
         digest.update(trial.name.encode())
-        for arm in ARMS:
-            digest.update(np.ascontiguousarray(trial.arms[arm].time).tobytes())
-            digest.update(np.ascontiguousarray(trial.arms[arm].frame).tobytes())
-        for seg in trial.segments:
-            digest.update(f'{seg.surgeme}{seg.start:.6f}{seg.end:.6f}{seg.passed}'.encode())
+        for source in sorted(trial.source_files):
+            path = Path(source)
+            for file in sorted(path.rglob('*')) if path.is_dir() else [path]:
+                if file.is_file():
+                    digest.update(file.name.encode())
+                    digest.update(file.read_bytes())
     return digest.hexdigest()[:16]

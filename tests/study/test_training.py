@@ -5,6 +5,7 @@
 import argparse
 from dataclasses import replace
 from pathlib import Path
+import shutil
 import subprocess
 import sys
 
@@ -19,7 +20,7 @@ from desk_ros.core.model import load_model
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
-from desk_ros.study.dataset import build
+from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
     TransferSplit,
     leave_one_subject_out,
@@ -273,3 +274,17 @@ def test_the_segment_study_needs_nested_selection_in_the_same_run(tmp_path, caps
     assert main(args) == 0
     assert 'segments needs the nested protocol in the same run' in capsys.readouterr().err
     assert '## Segment events' not in (out / 'report.md').read_text()
+
+
+def test_the_data_fingerprint_hashes_the_files_read_not_the_floats_computed(tmp_path):
+    synthetic.generate(tmp_path / 'a', 'yumi', subjects=1, trials=2, seed=7)
+    shutil.copytree(tmp_path / 'a', tmp_path / 'b')
+    first, again = load_folder(tmp_path / 'a').trials, load_folder(tmp_path / 'b').trials
+    assert fingerprint(first) == fingerprint(again)  # the same bytes elsewhere
+    left = first[0].arms['left']
+    moved = replace(left, frame=left.frame + np.spacing(left.frame))  # the last digit moved
+    nudged = [replace(first[0], arms={**first[0].arms, 'left': moved}), *first[1:]]
+    assert fingerprint(nudged) == fingerprint(again)  # another CPU's arithmetic: the same data
+    path = next((tmp_path / 'b').rglob('*_yumi_left.txt'))
+    path.write_text(path.read_text().replace('0', '1', 1))
+    assert fingerprint(load_folder(tmp_path / 'b').trials) != fingerprint(first)
