@@ -2,7 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The launch file under the real ``ros2 launch``, inspected with the real ``ros2 param``."""
 
+import contextlib
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -28,8 +30,20 @@ def ros2_env():
     return dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
 
 
-def launched_model(env: dict, *arguments: str) -> tuple[str, str]:
-    """Launch the recognizer, return (its model parameter, what ros2 launch printed on Ctrl-C)."""
+def ros2(env: dict, *arguments: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    """Run one ros2 command line without the daemon (no process outlives the test)."""
+    verb = list(arguments)
+    verb.insert(2, '--no-daemon')  # ros2 <command> <verb> --no-daemon ...
+    if verb[0] == 'param':
+        verb[3:3] = ['--timeout', '10']  # seconds to discover the node (1 by default)
+    return subprocess.run(
+        ['ros2', *verb], env=env, capture_output=True, text=True, timeout=timeout
+    )
+
+
+@contextlib.contextmanager
+def launched(env: dict, *arguments: str):
+    """Run ros2 launch of the recognizer; stop it with Ctrl-C and check it exits cleanly."""
     launch = subprocess.Popen(
         ['ros2', 'launch', 'desk_ros', 'recognizer.launch.py', *arguments],
         env=env,
@@ -39,25 +53,29 @@ def launched_model(env: dict, *arguments: str) -> tuple[str, str]:
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        deadline, value = time.monotonic() + 60, None
-        while value is None and time.monotonic() < deadline and launch.poll() is None:
-            got = subprocess.run(
-                ['ros2', 'param', 'get', '--no-daemon', '/recognizer', 'model'],
-                env=env,
-                capture_output=True,
-                text=True,
-                timeout=30,
-            )
-            if got.returncode == 0 and 'String value is:' in got.stdout:
-                value = got.stdout.split('String value is:', 1)[1].strip()
-            else:
-                time.sleep(0.5)
+        yield launch
     finally:
         launch.send_signal(signal.SIGINT)
         output, _ = launch.communicate(timeout=30)
-    assert value is not None, output
     assert launch.returncode == 0 and 'Traceback' not in output, output
-    return value, output
+
+
+def parameter(env: dict, node: str, name: str, timeout: float = 60.0) -> str:
+    """Return ``ros2 param get`` of a node's parameter once the node answers."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = ros2(env, 'param', 'get', node, name)
+        said = re.search(r' values? (?:is|are): (.*)', got.stdout, re.S)
+        if got.returncode == 0 and said:
+            return said.group(1).strip()
+        time.sleep(0.5)
+    raise AssertionError(f'{node} never answered ros2 param get {name}: {got.stdout}{got.stderr}')
+
+
+def launched_model(env: dict, *arguments: str) -> str:
+    """Return the model parameter of the recognizer ros2 launch starts with ``arguments``."""
+    with launched(env, *arguments):
+        return parameter(env, '/recognizer', 'model')
 
 
 def test_the_params_files_model_stands_unless_model_is_given_on_the_command_line(
@@ -69,6 +87,56 @@ def test_the_params_files_model_stands_unless_model_is_given_on_the_command_line
     copy = tmp_path / 'yumi_online.json'
     params = tmp_path / 'recognizer.yaml'
     params.write_text(f'/**:\n  ros__parameters:\n    model: {copy}\n')
-    assert launched_model(ros2_env, f'params_file:={params}')[0] == str(copy)
-    assert launched_model(ros2_env, f'params_file:={params}', f'model:={shipped}')[0] == shipped
-    assert launched_model(ros2_env)[0] == shipped  # the shipped params file names no model
+    assert launched_model(ros2_env, f'params_file:={params}') == str(copy)
+    assert launched_model(ros2_env, f'params_file:={params}', f'model:={shipped}') == shipped
+    assert launched_model(ros2_env) == shipped  # the shipped params file names no model
+
+
+def test_ros2_param_sets_gets_and_dumps_the_live_node_and_refuses_read_only_ones(ros2_env):
+    with launched(ros2_env):
+        assert parameter(ros2_env, '/recognizer', 'staleness_limit') == '0.5'
+        done = ros2(ros2_env, 'param', 'set', '/recognizer', 'staleness_limit', '1.0')
+        assert 'Set parameter successful' in done.stdout
+        assert parameter(ros2_env, '/recognizer', 'staleness_limit') == '1.0'
+        refused = ros2(ros2_env, 'param', 'set', '/recognizer', 'window_seconds', '2.0')
+        assert 'Setting parameter failed' in refused.stderr and 'read-only' in refused.stderr
+        dumped = ros2(ros2_env, 'param', 'dump', '/recognizer').stdout
+        assert '/recognizer:' in dumped and '- S7' in dumped and 'staleness_limit: 1.0' in dumped
+
+
+def test_ros2_topic_echo_hears_the_nodes_diagnostics(ros2_env):
+    with launched(ros2_env, 'namespace:=robot1'):
+        parameter(ros2_env, '/robot1/recognizer', 'model')
+        echoed = ros2(
+            ros2_env,
+            'topic',
+            'echo',
+            '/diagnostics',
+            'diagnostic_msgs/msg/DiagnosticArray',
+            '--once',
+            '--field',
+            'status',
+            timeout=60,
+        )
+        assert "name='robot1/recognizer: surgeme recognition'" in echoed.stdout, echoed.stderr
+        assert "hardware_id='robot1'" in echoed.stdout
+
+
+def test_two_robots_launch_side_by_side_in_their_namespaces(ros2_env):
+    with (
+        launched(ros2_env, 'namespace:=robot1'),
+        launched(ros2_env, 'namespace:=robot2', 'robot:=dvrk'),
+    ):
+        for robot in ('robot1', 'robot2'):
+            assert parameter(ros2_env, f'/{robot}/recognizer', 'classes').startswith("['S1'")
+        expected = {
+            '/robot1/desk/left/pose',  # robot1 on the node's own topics
+            '/robot2/PSM2/measured_cp',  # robot2 remapped onto dVRK's
+            '/robot1/recognizer/surgeme',
+            '/robot2/recognizer/surgeme',
+        }
+        deadline, listed = time.monotonic() + 30, set()
+        while not expected <= listed and time.monotonic() < deadline:  # discovery takes a moment
+            listed = set(ros2(ros2_env, 'topic', 'list').stdout.split())
+        assert expected <= listed, sorted(listed)
+        assert '/robot2/desk/left/pose' not in listed
