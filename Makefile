@@ -1,7 +1,9 @@
 # Two commands set everything up on a fresh machine with Python 3.11 (and 3.12 for the Ubuntu 24.04 leg):
-#   make demo   - the main job on the embedded default (synthetic recordings):
-#                 recordings -> bags -> training -> live replay through the node -> report
-#                 (DATA=../shared/desk/yumi for the real files, SPEED=1 real time, REPLAY=0 all held-out trials)
+#   make demo   - the main job on the embedded default (synthetic recordings), in about a minute:
+#                 recordings -> bags -> a quick online model -> live replay through the node -> report
+#                 (DATA=../shared/desk/yumi for the real files, SPEED=1 real time, REPLAY=0 all held-out
+#                 trials, TRAIN_ARGS= the full study's training instead of the quick model)
+#   make study  - the study's experiments and the model nested selection chooses (DATA= as above)
 #   make test   - the test suite, on two legs:
 #                 main    the pinned venv (.work/venv, requirements.txt, Python 3.11): every test
 #                 ubuntu  Ubuntu 24.04's Python 3.12 and apt versions of numpy, scipy, scikit-learn, joblib
@@ -15,8 +17,11 @@ UBUNTU := $(WORK)/ubuntu24.04
 SOURCES := $(shell find desk_ros config launch models bags resource -type f 2>/dev/null) setup.py setup.cfg package.xml
 DATA ?=
 OUT ?= reports/demo
-SPEED ?= 1
+SPEED ?= 4
 REPLAY ?= 1
+# the demo's training: one online model, no study (the study is `make study`)
+TRAIN_ARGS ?= --protocols online --classifiers extra_trees
+STUDY_OUT ?= reports/study
 # the real ros2 command line (ros2 run/launch/param/topic), from ../shared when it is there
 ROS2_CLI ?= ../shared/ros2-cli
 
@@ -46,13 +51,17 @@ endef
 $(eval $(call LEG,MAIN,$(WORK),$(PYTHON),python3.11,requirements.txt))
 $(eval $(call LEG,UBUNTU,$(UBUNTU),$(UBUNTU_PYTHON),python3.12,requirements-ubuntu24.04.txt))
 
-.PHONY: demo test test-main test-ubuntu bench extras build clean
+.PHONY: demo study test test-main test-ubuntu bench extras build clean
 
 build: $(MAIN_BUILT)
 
 demo: build
 	$(MAIN_RUN) $(WORK)/ws/install/desk_ros/lib/desk_ros/pipeline --out $(OUT) $(if $(DATA),--data $(DATA)) \
-		--speed $(SPEED) --replay-trials $(REPLAY)
+		--speed $(SPEED) --replay-trials $(REPLAY) --train-args "$(TRAIN_ARGS)"
+
+study: build
+	$(MAIN_RUN) $(WORK)/ws/install/desk_ros/lib/desk_ros/train --out $(STUDY_OUT) $(if $(DATA),--data $(DATA)) \
+		--model $(STUDY_OUT)/online_model.json
 
 bench: build
 	$(MAIN_RUN) $(MAIN_BIN)/python bench/benchmark.py $(BENCH_ARGS)
