@@ -115,6 +115,10 @@ def run(args: argparse.Namespace) -> Path:
     ]
     lines += evaluation_lines(results)
     lines += [
+        f'\n![timeline of {path.stem[len("timeline_") :]}](evaluation/{path.name})'
+        for path in sorted(evaluation.parent.glob('timeline_*.png'))
+    ]
+    lines += [
         f'\n![{mode} confusion](evaluation/confusion_{mode}.png)'
         for mode in ('offline', 'live')
         if (evaluation.parent / f'confusion_{mode}.png').is_file()

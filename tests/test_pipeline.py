@@ -47,3 +47,5 @@ def test_pipeline_goes_from_recordings_to_a_live_replay_summary(tmp_path):
     )
     assert len(list((tmp_path / 'out' / 'bags').iterdir())) == 3
     assert (tmp_path / 'out' / 'evaluation' / 'confusion_live.png').is_file()
+    assert (tmp_path / 'out' / 'evaluation' / 'timeline_yumi_S3_T1.png').is_file()
+    assert '![timeline of yumi_S3_T1](evaluation/timeline_yumi_S3_T1.png)' in summary

@@ -332,6 +332,9 @@ def write_evaluation(
                 lines.append(
                     f'\n(no {mode} confusion figure: {exc}; the matrix is in evaluation.json)'
                 )
+    figures = timeline_lines(results, out)
+    if figures:
+        lines += ['', '## Timelines', '', *figures]
     if failed:
         lines += ['', f'## Bags not evaluated ({len(failed)})', '']
         lines += [f'- `{bag}`: {reason}' for bag, reason in failed.items()]
@@ -341,6 +344,59 @@ def write_evaluation(
     path = out / 'evaluation.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path
+
+
+# frames further apart than this many typical frame steps leave a span without labels
+SILENT_STEPS = 3.0
+
+
+def silent_spans(stamps: np.ndarray) -> list[tuple[float, float]]:
+    """Return the (from, to) spans between labelled frames much further apart than usual."""
+    if len(stamps) < 3:
+        return []
+    steps = np.diff(stamps)
+    wide = np.flatnonzero(steps > SILENT_STEPS * np.median(steps))
+    return [(float(stamps[i]), float(stamps[i + 1])) for i in wide]
+
+
+def timeline_lines(results: list[BagEvaluation], out: Path) -> list[str]:
+    """Draw each bag's timeline (annotated, raw, decoded and live labels) beside the report."""
+    from desk_ros.io.plots import plot_timeline
+
+    lines = []
+    for r in results:
+        runs = [(mode, getattr(r, mode)) for mode in ('offline', 'live') if getattr(r, mode)]
+        if not runs:
+            continue
+        frames = r.offline.frames if r.offline is not None else None
+        stamps = frames.stamps if frames is not None else r.live.result.stamps
+        ribbons = [('annotated', stamps, label_at(r.segments, np.asarray(stamps, dtype=float)))]
+        if frames is not None:
+            ribbons += [('raw (offline)', frames.stamps, frames.raw_labels)]
+            ribbons += [('published (offline)', frames.stamps, frames.labels)]
+        if r.live is not None:
+            ribbons += [('published (live)', r.live.result.stamps, r.live.result.labels)]
+        events = frames.events if frames is not None else r.live.result.events
+        name = f'timeline_{r.bag.name}.png'
+        try:
+            plot_timeline(
+                r.classes,
+                ribbons,
+                f'{r.bag.name}: annotated and recognised labels over time',
+                out / name,
+                confidence=(frames.stamps, frames.confidence)
+                if frames is not None and len(frames.confidence)
+                else None,
+                starts=[e.stamp for e in events if e.kind == 'start'],
+                ends=[e.stamp for e in events if e.kind == 'end'],
+                alarms=[e.stamp for e in events if e.kind == 'outcome' and e.failed],
+                silent=silent_spans(np.asarray(stamps, dtype=float)),
+            )
+        except ImportError as exc:  # matplotlib is optional at run time
+            lines.append(f'(no timeline of {r.bag.name}: {exc})')
+            continue
+        lines.append(f'![timeline of {r.bag.name}]({name})')
+    return lines
 
 
 def _record(r: BagEvaluation) -> dict[str, object]:

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -42,5 +43,109 @@ def plot_confusion_matrix(
     ax.set_ylabel('annotated')
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def class_colours(n: int) -> list:
+    """Return one colour per class, the same in every figure (tab10, then tab20)."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps['tab10' if n <= 10 else 'tab20']
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def plot_timeline(
+    classes: tuple[str, ...],
+    ribbons: list[tuple[str, np.ndarray, np.ndarray]],
+    title: str,
+    path: Path,
+    *,
+    confidence: Optional[tuple[np.ndarray, np.ndarray]] = None,
+    starts: Sequence[float] = (),
+    ends: Sequence[float] = (),
+    alarms: Sequence[float] = (),
+    silent: Sequence[tuple[float, float]] = (),
+) -> None:
+    """Draw labels over time as colour ribbons, one row each, as a PNG.
+
+    ``ribbons``: (row name, frame stamps, class index per frame; -1 = none). ``confidence``:
+    (stamps, the published class's probability) drawn under them; ``starts``/``ends``: segment
+    events; ``alarms``: failure alarms; ``silent``: (from, to) spans without labels, shaded.
+    """
+    import matplotlib
+
+    matplotlib.use('Agg')
+    from matplotlib.patches import Patch
+    import matplotlib.pyplot as plt
+
+    colours = class_colours(len(classes))
+    origin = min(float(s[0]) for _, s, _ in ribbons if len(s))
+    rows = len(ribbons) + (1 if confidence is not None else 0)
+    fig, axes = plt.subplots(
+        rows,
+        1,
+        figsize=(12, 0.55 * len(ribbons) + (1.6 if confidence is not None else 0) + 1.4),
+        sharex=True,
+        gridspec_kw={
+            'height_ratios': [1] * len(ribbons) + ([2.2] if confidence is not None else [])
+        },
+        squeeze=False,
+    )
+    axes = axes[:, 0]
+    for ax, (name, stamps, labels) in zip(axes, ribbons):
+        t = np.asarray(stamps, dtype=float) - origin
+        labels = np.asarray(labels)
+        if len(t):
+            step = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.1))
+            for k in range(len(classes)):
+                mask = labels == k
+                if mask.any():
+                    ax.broken_barh(
+                        list(zip(t[mask], step[mask])), (0, 1), facecolors=[colours[k]], lw=0
+                    )
+        for start, end in silent:
+            ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+        ax.set_yticks([0.5], [name])
+        ax.set_ylim(0, 1)
+        ax.tick_params(axis='y', length=0)
+        for side in ('top', 'right', 'left'):
+            ax.spines[side].set_visible(False)
+    if confidence is not None:
+        ax = axes[-1]
+        ax.plot(np.asarray(confidence[0]) - origin, confidence[1], color='0.25', lw=0.8)
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel('top class\nprobability', fontsize=8)
+        for v in starts:
+            ax.axvline(v - origin, color='tab:green', lw=0.6, ls=':')
+        for v in ends:
+            ax.axvline(v - origin, color='tab:blue', lw=0.6, ls='--')
+        for v in alarms:
+            ax.plot([v - origin], [1.02], marker='v', color='tab:red', ms=6)
+        for start, end in silent:
+            ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+    axes[-1].set_xlabel('seconds from the first frame')
+    handles = [Patch(color=colours[k], label=c) for k, c in enumerate(classes)]
+    handles += [
+        Patch(color='0.85', label='no label (window filling, stale or refused input)'),
+    ]
+    if confidence is not None:
+        from matplotlib.lines import Line2D
+
+        handles += [
+            Line2D([], [], color='tab:green', ls=':', label='segment start event'),
+            Line2D([], [], color='tab:blue', ls='--', label='segment end event'),
+            Line2D([], [], color='tab:red', marker='v', ls='', label='failure alarm'),
+        ]
+    fig.legend(
+        handles=handles,
+        loc='lower center',
+        ncol=min(len(handles), 6),
+        fontsize=8,
+        frameon=False,
+        bbox_to_anchor=(0.5, 0.0),
+    )
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.06 + 0.03 * (len(handles) // 6), 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -24,6 +24,8 @@ class ReplayResult:
     events: list[SegmentEvent] = field(
         default_factory=list
     )  # segment events, as the node publishes them
+    # the published class's probability at each frame
+    confidence: np.ndarray = field(default_factory=lambda: np.empty(0))
 
 
 def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]:
@@ -36,17 +38,19 @@ def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]
 
 def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
     """Push every input message of ``contents`` through ``recognizer``."""
-    stamps, labels, raw, events = [], [], [], []
+    stamps, labels, raw, events, confidence = [], [], [], [], []
     for msg in contents.messages:
         result = push(recognizer, msg)
         if result is not None:
             stamps.append(result.stamp)
             labels.append(result.index)
             raw.append(result.raw_index)
+            confidence.append(float(result.probabilities[result.index]))
             events += recognizer.segment_events(result)
     return ReplayResult(
         np.asarray(stamps),
         np.asarray(labels, dtype=np.int64),
         np.asarray(raw, dtype=np.int64),
         events,
+        np.asarray(confidence),
     )

@@ -60,7 +60,9 @@ def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_
     assert missing == expected and min(expected.values()) > 0
 
 
-def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp_path, capsys):
+def test_evaluate_writes_a_report_with_scores_confusion_and_timeline(
+    synthetic_model, tmp_path, capsys
+):
     assert (
         evaluate_main(
             [
@@ -79,6 +81,8 @@ def test_evaluate_writes_a_report_with_scores_and_confusion(synthetic_model, tmp
     assert 'synthetic_yumi_S1_T1 offline' in text and 'real time' in text
     assert (tmp_path / 'confusion_offline.png').stat().st_size > 1000
     assert (tmp_path / 'evaluation.json').is_file()
+    assert (tmp_path / 'timeline_synthetic_yumi_S1_T1.png').stat().st_size > 10000
+    assert '![timeline of synthetic_yumi_S1_T1](timeline_synthetic_yumi_S1_T1.png)' in text
 
 
 def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_model):
