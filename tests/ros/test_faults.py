@@ -3,7 +3,7 @@
 """The fault suite: the installed node under hostile input, on a real DDS graph.
 
 Every case ends in a correct label, a silence with its reason, or a counted
-rejection, never a wrong label under an OK status. The table in the README
+rejection, never a wrong label under an OK status. The table in docs/faults.md
 ("Faults and what the node does") is this module's list.
 """
 

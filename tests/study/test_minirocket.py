@@ -63,7 +63,7 @@ def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(yumi):
     np.testing.assert_array_equal(
         model.classes_[proba.argmax(axis=1)], model.predict(test.features)
     )
-    # measured 0.975 on S2 (0.929 pooled over five held-out subjects, README)
+    # measured 0.975 on S2 (0.929 pooled over five held-out subjects, docs/results.md)
     assert np.mean(model.predict(test.features) == test.labels) >= 0.93
 
 
