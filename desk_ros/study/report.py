@@ -171,6 +171,51 @@ class ReportContext:
     sequence_nested: Optional[SequenceNested] = None
 
 
+def headline_lines(results: list[FoldResult], context: ReportContext) -> list[str]:
+    """Return the report's opening: the figure for a new operator and what the model is."""
+    lines = ['## Headline', '']
+    if context.nested is not None:
+        decoded, raw = context.nested.pooled(), context.nested.pooled('raw')
+        lines.append(
+            f'- a new operator (nested leave-one-subject-out, every setting chosen inside the '
+            f'training subjects): **{decoded.accuracy:.1f} %** frame accuracy decoded '
+            f'({raw.accuracy:.1f} % the classifier alone), edit score {decoded.edit:.1f}'
+        )
+    online = summarise([r for r in results if r.protocol == 'online' and r.scheme == 'loso'])
+    for (_, classifier, _), row in sorted(online.items()):
+        lines.append(
+            f'- a new operator (online leave-one-subject-out, {classifier}, the frames '
+            f'classified on their own): {100 * row["pooled"]:.1f} % frame accuracy'
+        )
+    if len(lines) == 2:
+        lines.append('- no figure for a new operator: the data has too few subjects (below)')
+    lines.append(f'- model written: {context.model}' if context.model else '- no model written')
+    return lines + ['']
+
+
+def feature_lines(specs: dict[str, dict]) -> list[str]:
+    """Return the feature choices as a short table (calibration lives in the model manifest)."""
+    lines = [
+        '| rows | variant | frames | window | coefficients | extra windows (s: coefficients) |',
+        '|---|---|---|---|---|---|',
+    ]
+    for protocol, spec in specs.items():
+        window = spec.get('window_seconds')
+        span = f'{window:g} s' if window else ('one frame' if spec['frames'] == 1 else 'segment')
+        extra = ', '.join(f'{w:g}: {c}' for w, c in spec.get('extra_windows') or ()) or '—'
+        lines.append(
+            f'| {protocol} | {spec["variant"]}'
+            + (' + duration' if spec.get('include_duration') else '')
+            + f' | {spec["frames"]} | {span} '
+            f'| {spec.get("coefficients") or "all"} | {extra} |'
+        )
+    return lines + [
+        '',
+        'Calibration (angle centres, position centres and scales: statistics of the training '
+        "kinematics) is in the model's manifest.",
+    ]
+
+
 def write_report(folder: Path, results: list[FoldResult], context: ReportContext) -> Path:
     """Write ``report.md``, ``results.csv`` and figures; returns the markdown path."""
     folder = Path(folder)
@@ -186,6 +231,7 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         f'- command: `{context.command}`',
         f'- run time: {context.seconds:.0f} s on {context.machine}',
         '',
+        *headline_lines(results, context),
         '## Reader report',
         '',
         '```',
@@ -206,8 +252,7 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         '',
     ]
     lines += accuracy_table(results)
-    lines += ['', '## Features', '']
-    lines += [f'- {protocol}: `{spec}`' for protocol, spec in context.specs.items()]
+    lines += ['', '## Features', '', *feature_lines(context.specs)]
     for protocol in sorted({r.protocol for r in results if r.scheme == 'loso'}):
         table = summarise([r for r in results if r.protocol == protocol and r.scheme == 'loso'])
         best = max(table, key=lambda k: table[k]['pooled'])

@@ -245,6 +245,10 @@ def test_nested_selection_heads_the_report_and_chooses_the_written_models_settin
     args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
     assert main(args) == 0
     report = (out / 'report.md').read_text()
+    opening = report.split('## Reader report')[0]  # what a reader sees first
+    assert '## Headline' in opening and 'nested leave-one-subject-out' in opening
+    assert f'model written: `{out / "m.json"}`' in opening
+    assert 'angle_centres' not in report  # calibration floats belong in the manifest
     assert '## Nested selection: what a new operator gets (headline)' in report
     assert all(f'\n| S{i} | ' in report for i in (1, 2, 3)) and '| **pooled** |' in report
     assert 'Chosen on the reporting folds instead' in report
