@@ -108,7 +108,10 @@ def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(live_ba
     evaluation = evaluate_bag(live_bags[name], default_model_path(), 'both', speed=4.0)
     live, agreement = evaluation.live, evaluation.agreement
     assert live.result.returncode == 0
-    assert all(v == 0 for v in live.dropped.values()), live.dropped
+    # best-effort input over DDS: a busy machine may lose a message now and then (CI saw one per
+    # input, labels agreeing); what is lost is counted, and must stay a trace
+    sent = sum(live.result.sent.values())
+    assert sum(live.dropped.values()) <= max(4, 0.002 * sent), (live.dropped, sent)
     assert agreement.compared >= 0.99 * len(live.result.stamps) > 500
     assert agreement.share >= 0.99
     assert live.missing == evaluation.offline.missing

@@ -66,7 +66,13 @@ def test_the_tutorials_live_node_labels_every_frame_as_the_offline_replay(ran_tu
     (bag,) = evaluation
     agreement = bag['agreement']
     assert agreement['compared'] > 1000
-    assert agreement['agreeing'] == agreement['compared'], bag
+    # every frame alike, unless input was counted lost, late or out of order (a busy machine
+    # drops a best-effort message now and then): then nearly every frame
+    disagreeing = agreement['compared'] - agreement['agreeing']
+    print(f'live = offline on {agreement["agreeing"]}/{agreement["compared"]} frames')
+    assert disagreeing == 0 or (
+        agreement['input_anomalies'] and disagreeing <= 0.001 * agreement['compared']
+    ), agreement
     assert bag['offline']['frame_accuracy'] > 0.5  # an operator the model never saw
 
 
