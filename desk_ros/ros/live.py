@@ -117,7 +117,15 @@ def live_replay(
 
 
 LABEL_TOPIC = f'/{NODE_NAME}/surgeme_estimate'
-DISCOVERY_S = 1.0  # how long a replay listens for another recognizer before starting its own
+DISCOVERY_S = 2.0  # how long a replay listens for another recognizer before starting its own
+
+
+def busy_domain(context: Context) -> InputError:
+    """Return the error of a replay on a domain where another recognizer publishes labels."""
+    return InputError(
+        f'another recognizer publishes {LABEL_TOPIC} on ROS domain {context.get_domain_id()}: '
+        "its labels would count as this replay's; replay on a domain of its own (--domain-id)"
+    )
 
 
 def refuse_a_busy_domain(context: Context) -> None:
@@ -127,11 +135,7 @@ def refuse_a_busy_domain(context: Context) -> None:
         until = time.monotonic() + DISCOVERY_S
         while time.monotonic() < until:
             if probe.count_publishers(LABEL_TOPIC):
-                raise InputError(
-                    f'another recognizer publishes {LABEL_TOPIC} on ROS domain '
-                    f"{context.get_domain_id()}: its labels would count as this replay's; "
-                    'replay on a domain of its own (--domain-id)'
-                )
+                raise busy_domain(context)
             time.sleep(0.05)
     finally:
         probe.destroy_node()
@@ -212,6 +216,8 @@ def _drive(
             )
         executor.spin_once(timeout_sec=0.05)
 
+    if node.count_publishers(label_topic) > 1:  # one discovered only once ours started
+        raise busy_domain(context)
     sent = dict.fromkeys(publishers, 0)
     published_at = {}
     first_ns = contents.messages[0].log_ns if contents.messages else 0

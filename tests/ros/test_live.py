@@ -139,6 +139,7 @@ def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
     import os
     import signal
     import subprocess
+    import time
 
     from rosgraph import next_domain_id
 
@@ -154,6 +155,7 @@ def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
     )
     try:
         assert 'loaded' in other.stderr.readline()  # its start-up line: publishing from here
+        time.sleep(3.0)  # announced on the domain well before the replay looks
         with pytest.raises(
             DeskError, match='another recognizer publishes /recognizer/surgeme_estimate'
         ):
