@@ -23,21 +23,9 @@ import sys
 import time
 from typing import Optional
 
-from desk_ros.core.inputs import InputMapping
-from desk_ros.io.lab_bags import write_lab_bag
+from desk_ros.io.lab_bags import FOREIGN_YUMI, write_lab_bag
 from desk_ros.io.readers import load_folder
 from desk_ros.train import main as train
-
-FOREIGN = InputMapping(
-    {
-        'left_pose': '/yumi/left/tool_pose',
-        'left_gripper': '/yumi/left/gripper_state',
-        'right_pose': '/yumi/right/tool_pose',
-        'right_gripper': '/yumi/right/gripper_state',
-    },
-    gripper_closed=0.0,
-    gripper_open=20.0,
-)
 
 
 def loso_lines(report: Path) -> list[str]:
@@ -67,11 +55,11 @@ def main(argv: Optional[list[str]] = None) -> int:
         bag = bags / trial.subject / f'{trial.subject}_{trial.trial}'
         bag.parent.mkdir(parents=True, exist_ok=True)
         trimmed += write_lab_bag(
-            trial, bag, FOREIGN, jitter_arm='right', jitter_s=args.jitter_ms / 1e3, seed=k
+            trial, bag, FOREIGN_YUMI, jitter_arm='right', jitter_s=args.jitter_ms / 1e3, seed=k
         )[1]
     print(f'{bags}: {k + 1} bags; {trimmed} segments trimmed or clipped for the CSV', flush=True)
     common = ['--protocols', *args.protocols, '--classifiers', *args.classifiers]
-    topics = [f'--topic={name}={topic}' for name, topic in FOREIGN.topics.items()]
+    topics = [f'--topic={name}={topic}' for name, topic in FOREIGN_YUMI.topics.items()]
     runs = {
         'DESK files': ['--data', str(args.desk)],
         'foreign bags': ['--data', str(bags), *topics, '--gripper-range', '0', '20'],

@@ -112,6 +112,38 @@ def _string(text: str):
     return TYPESTORE.serialize_cdr(TYPESTORE.types[STRING](data=text), STRING)
 
 
+def header_at(seconds: float, frame_id: str):
+    """Return a std_msgs/Header stamped ``seconds``."""
+    return TYPESTORE.types['std_msgs/msg/Header'](stamp=_stamp(seconds)[0], frame_id=frame_id)
+
+
+def joint_cdr(header, name: str, reading: float) -> bytes:
+    """Return a serialised JointState of one joint's ``reading`` (the gripper input)."""
+    joint = TYPESTORE.types[JOINTS](
+        header=header,
+        name=[name],
+        position=np.array([reading]),
+        velocity=np.empty(0),
+        effort=np.empty(0),
+    )
+    return TYPESTORE.serialize_cdr(joint, JOINTS)
+
+
+def pose_cdr(header, position, quaternion_xyzw) -> bytes:
+    """Return a serialised PoseStamped of a position (m) and an x y z w quaternion."""
+    types = TYPESTORE.types
+    x, y, z = position
+    qx, qy, qz, qw = quaternion_xyzw
+    pose = types[POSE](
+        header=header,
+        pose=types['geometry_msgs/msg/Pose'](
+            position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
+            orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw),
+        ),
+    )
+    return TYPESTORE.serialize_cdr(pose, POSE)
+
+
 def _annotation(row: AnnotatedSegment) -> bytes:
     """Return the /desk/annotations message of one segment (std_msgs/String of JSON)."""
     seg = row.segment
@@ -144,7 +176,6 @@ def trial_metadata(trial: Trial) -> dict[str, object]:
 
 def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSummary:
     """Write one trial as a rosbag2 (metadata version 9, Jazzy)."""
-    types = TYPESTORE.types
     plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
     path = Path(path)
     counts = {}
@@ -172,26 +203,12 @@ def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSumm
             quats = quaternion_from_matrix(matrix_from_rpy(series.frame[:, 3:6]))
             lead = 0 if arm == REFERENCE_ARM else 1
             for i, seconds in enumerate(series.time):
-                stamp, ns = _stamp(seconds)
-                header = types['std_msgs/msg/Header'](stamp=stamp, frame_id=f'{trial.robot}_base')
-                joint = types[JOINTS](
-                    header=header,
-                    name=[f'{arm}_gripper'],
-                    position=np.array([series.frame[i, 6]]),
-                    velocity=np.empty(0),
-                    effort=np.empty(0),
+                ns = stamp_key(seconds)
+                header = header_at(seconds, f'{trial.robot}_base')
+                writer.write(
+                    grippers, ns - 2, joint_cdr(header, f'{arm}_gripper', series.frame[i, 6])
                 )
-                writer.write(grippers, ns - 2, TYPESTORE.serialize_cdr(joint, JOINTS))
-                x, y, z = series.frame[i, :3]
-                qx, qy, qz, qw = quats[i]
-                pose = types[POSE](
-                    header=header,
-                    pose=types['geometry_msgs/msg/Pose'](
-                        position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
-                        orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw),
-                    ),
-                )
-                writer.write(poses, ns - lead, TYPESTORE.serialize_cdr(pose, POSE))
+                writer.write(poses, ns - lead, pose_cdr(header, series.frame[i, :3], quats[i]))
             counts[pose_topic(arm)] = counts[gripper_topic(arm)] = len(series)
     dropped = {k: v for k, v in trial.report.counts.items() if k.endswith('_rows_dropped')}
     return ConversionSummary(path, int(trial.report.counts['rows_read']), counts, dropped)

@@ -20,12 +20,24 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
 from desk_ros.core.inputs import ROBOTS, InputMapping
-from desk_ros.core.stamps import sec_nanosec, stamp_key
+from desk_ros.core.stamps import stamp_key
 from desk_ros.core.trial import ARMS, Trial
 from desk_ros.io.annotation_csv import AnnotatedSegment, annotations_text
-from desk_ros.io.bag import JOINTS, POSE, SENSOR_QOS, TYPESTORE
+from desk_ros.io.bag import JOINTS, POSE, SENSOR_QOS, TYPESTORE, header_at, joint_cdr, pose_cdr
 from desk_ros.io.recordings import annotation_file
 
+# a robot of nobody's table, as another lab records a YuMi: its own topic names, the gripper in
+# millimetres with 0 closed (the tests' and bench/bag_route.py's foreign lab)
+FOREIGN_YUMI = InputMapping(
+    {
+        'left_pose': '/yumi/left/tool_pose',
+        'left_gripper': '/yumi/left/gripper_state',
+        'right_pose': '/yumi/right/tool_pose',
+        'right_gripper': '/yumi/right/gripper_state',
+    },
+    gripper_closed=0.0,
+    gripper_open=20.0,
+)
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
@@ -68,7 +80,6 @@ def write_lab_bag(
     the CSV and how many segments :func:`writable_segments` changed.
     """
     rng = np.random.default_rng(seed)
-    types = TYPESTORE.types
     span = mapping.gripper_open - mapping.gripper_closed
     entries, stamped = [], {}
     for arm in ARMS:
@@ -80,30 +91,12 @@ def write_lab_bag(
         stamped[arm] = times
         quats = quaternion_from_matrix(matrix_from_rpy(series.frame[:, 3:6]))
         for i, seconds in enumerate(times):
-            sec, nanosec = sec_nanosec(float(seconds))
-            header = types['std_msgs/msg/Header'](
-                stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
-                frame_id=f'{mapping.robot or "robot"}_{arm}_base',
-            )
+            header = header_at(float(seconds), f'{mapping.robot or "robot"}_{arm}_base')
             received = stamp_key(float(seconds)) + int(rng.uniform(2e5, 2e6))
-            jaw = types[JOINTS](
-                header=header,
-                name=['jaw'],
-                position=np.array([mapping.gripper_closed + span * series.frame[i, 6]]),
-                velocity=np.empty(0),
-                effort=np.empty(0),
-            )
-            x, y, z = series.frame[i, :3]
-            qx, qy, qz, qw = quats[i]
-            pose = types[POSE](
-                header=header,
-                pose=types['geometry_msgs/msg/Pose'](
-                    position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
-                    orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw),
-                ),
-            )
-            entries.append((received, mapping.bag_topic(arm, 'gripper'), JOINTS, jaw))
-            entries.append((received + 1, mapping.bag_topic(arm, 'pose'), POSE, pose))
+            jaw = joint_cdr(header, 'jaw', mapping.gripper_closed + span * series.frame[i, 6])
+            pose = pose_cdr(header, series.frame[i, :3], quats[i])
+            entries.append((received, mapping.bag_topic(arm, 'gripper'), jaw))
+            entries.append((received + 1, mapping.bag_topic(arm, 'pose'), pose))
     entries.sort(key=lambda e: e[0])
     with Writer(Path(path), version=9, storage_plugin=STORAGES[storage]) as writer:
         connections = {}
@@ -113,8 +106,8 @@ def write_lab_bag(
                 connections[topic] = writer.add_connection(
                     topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=[SENSOR_QOS]
                 )
-        for received, topic, msgtype, msg in entries:
-            writer.write(connections[topic], received, TYPESTORE.serialize_cdr(msg, msgtype))
+        for received, topic, raw in entries:
+            writer.write(connections[topic], received, raw)
     segments, changed = writable_segments(trial, stamped)
     csv = annotation_file(path)
     csv.write_text(

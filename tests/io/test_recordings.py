@@ -9,35 +9,22 @@ import numpy as np
 import pytest
 
 from desk_ros.annotate import main as annotate
-from desk_ros.core.inputs import InputMapping
 from desk_ros.core.model import read_manifest
 from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.errors import DeskError
 from desk_ros.evaluate import evaluate_bag
 from desk_ros.io.annotation_csv import read_annotations
 from desk_ros.io.bag import write_bag
-from desk_ros.io.lab_bags import FOUR_GESTURES, relabelled, write_lab_bag
+from desk_ros.io.lab_bags import FOREIGN_YUMI, FOUR_GESTURES, relabelled, write_lab_bag
 from desk_ros.io.recordings import load_recordings, read_recording
 from desk_ros.train import main as train
 
-# a robot of nobody's table: its own names, gripper in millimetres with 0 closed
-FOREIGN = InputMapping(
-    {
-        'left_pose': '/yumi/left/tool_pose',
-        'left_gripper': '/yumi/left/gripper_state',
-        'right_pose': '/yumi/right/tool_pose',
-        'right_gripper': '/yumi/right/gripper_state',
-    },
-    gripper_closed=0.0,
-    gripper_open=20.0,
-)
-
 
 def foreign_bag(trial, folder, **kwargs):
-    """Write ``trial`` as a lab with FOREIGN's topics records it; return the bag's path."""
+    """Write ``trial`` as a lab with FOREIGN_YUMI's topics records it; return the bag's path."""
     bag = folder / trial.subject / f'{trial.subject}_{trial.trial}'
     bag.parent.mkdir(parents=True, exist_ok=True)
-    write_lab_bag(trial, bag, FOREIGN, jitter_arm='right', jitter_s=0.003, **kwargs)
+    write_lab_bag(trial, bag, FOREIGN_YUMI, jitter_arm='right', jitter_s=0.003, **kwargs)
     return bag
 
 
@@ -45,7 +32,7 @@ def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
     real_trial, tmp_path
 ):
     bag = foreign_bag(real_trial, tmp_path)
-    read = read_recording(bag, FOREIGN, real_trial.subject, real_trial.trial)
+    read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
     left, right = read.arms['left'], real_trial.arms['left']
     np.testing.assert_allclose(left.time, right.time, atol=1e-9)
     np.testing.assert_allclose(left.frame, right.frame, atol=1e-9)  # gripper mm -> 0..1 too
@@ -58,14 +45,14 @@ def test_a_bag_lacking_a_mapped_topic_is_refused_naming_it_and_the_topics_it_has
 ):
     write_bag(real_trial, tmp_path / 'desk_topics')
     with pytest.raises(DeskError, match=r'no messages on .*/yumi/left/tool_pose.*the bag has'):
-        read_recording(tmp_path / 'desk_topics', FOREIGN, 'S2', 'T1')
+        read_recording(tmp_path / 'desk_topics', FOREIGN_YUMI, 'S2', 'T1')
 
 
 def test_a_gripper_range_most_readings_fall_outside_is_refused_as_probably_wrong(
     real_trial, tmp_path
 ):
     bag = foreign_bag(real_trial, tmp_path)
-    wrong = replace(FOREIGN, gripper_closed=100.0, gripper_open=130.0)
+    wrong = replace(FOREIGN_YUMI, gripper_closed=100.0, gripper_open=130.0)
     with pytest.raises(DeskError, match='probably the wrong range'):
         read_recording(bag, wrong, 'S2', 'T1')
 
@@ -93,7 +80,7 @@ def test_a_csv_line_that_cannot_be_used_is_refused_naming_file_and_line(tmp_path
 def test_csv_to_bag_to_csv_is_exact_and_a_refused_csv_writes_nothing(real_trial, tmp_path):
     bag = foreign_bag(real_trial, tmp_path / 'lab')
     csv = bag.with_name(bag.name + '.csv')
-    topics = [f'--topic={k}={v}' for k, v in FOREIGN.topics.items()]
+    topics = [f'--topic={k}={v}' for k, v in FOREIGN_YUMI.topics.items()]
     assert annotate(['write', str(bag), str(csv), str(tmp_path / 'copy'), *topics]) == 0
     assert annotate(['export', str(tmp_path / 'copy'), str(tmp_path / 'out.csv'), *topics]) == 0
     assert (tmp_path / 'out.csv').read_text() == csv.read_text()
@@ -118,10 +105,10 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     vocabulary = tmp_path / 'vocabulary.csv'
     vocabulary.write_text('reach,to the object\ngrasp\nlift\nhandover,to the other arm\n')
     loaded = load_recordings(
-        tmp_path / 'bags', FOREIGN, Vocabulary.from_labels(FOUR_GESTURES.values())
+        tmp_path / 'bags', FOREIGN_YUMI, Vocabulary.from_labels(FOUR_GESTURES.values())
     )
     assert loaded.vocabulary.classes == ('grasp', 'handover', 'lift', 'reach')
-    topics = [f'--topic={k}={v}' for k, v in FOREIGN.topics.items()]
+    topics = [f'--topic={k}={v}' for k, v in FOREIGN_YUMI.topics.items()]
     model = tmp_path / 'four.json'
     argv = ['--data', str(tmp_path / 'bags'), *topics, '--gripper-range', '0', '20']
     argv += ['--vocabulary', str(vocabulary), '--protocols', 'online', '--classifiers']
