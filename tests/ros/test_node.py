@@ -127,7 +127,9 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
 def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     node = graph.start_recognizer(diagnostics_period=0.2, input_depth=20)
     assert node.get_parameter('input_depth').value == 20
-    t = 400.0 + node.core.spec.window_seconds
+    # a window with room to spare: a diagnostics period that falls between the gap's left gripper
+    # and left pose still finds the window full
+    t = 400.0 + node.core.spec.window_seconds + 0.5
     graph.fill(node, 400.0, t - 400.0)
     graph.fill(node, t + 5 / RATE, 1.0)  # the driver lost 5 ticks on all four topics
     assert graph.spin_until(
