@@ -7,7 +7,7 @@
   <maintainer email="desk-ros@example.com">desk_ros developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- the node, replay and evaluate: rclpy, the messages, numpy, onnxruntime, rosbags -->
+  <!-- the node, replay and evaluate: rclpy, the messages, numpy, onnxruntime, rosbags, tqdm -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -18,6 +18,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-onnxruntime-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- progress bars and the live view of a replay -->
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- launch/recognizer.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
-from typing import Literal, Optional
+from typing import Callable, Literal, Optional
 
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
@@ -38,7 +38,9 @@ from desk_ros.io.evaluation import (
     offline_run,
     write_evaluation,
 )
+from desk_ros.io.replay_status import ReplayStatus
 from desk_ros.mapping_options import add_mapping_options, mapping_from
+from desk_ros.progress import LiveView
 
 # offline: through the core in this process; live: through the installed node over DDS
 Mode = Literal['offline', 'live', 'both']
@@ -59,12 +61,14 @@ def evaluate_bag(
     *,
     mapping: Optional[InputMapping] = None,
     launch: bool = False,
+    on_status: Optional[Callable[[ReplayStatus], None]] = None,
 ) -> BagEvaluation:
     """Score one bag in ``mode``; ``both`` also compares the two runs.
 
     ``mapping``: where the bag's inputs are (default: the model's); the live node is given
     it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
-    mapping's robot, as on a robot.
+    mapping's robot, as on a robot. ``on_status``: the live replay's view (see
+    :func:`desk_ros.ros.live.live_replay`).
     """
     trained = model_mapping(model)
     mapping = mapping or trained
@@ -89,6 +93,7 @@ def evaluate_bag(
             domain_id=domain_id,
             parameters=None if mapping == trained else mapping.node_parameters(),
             launch_robot=(mapping.robot or None) if launch else None,
+            on_status=on_status,
         )
         result.live = live_run(replayed, segments, classes)
     if mode == 'both':
@@ -152,6 +157,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                     args.domain_id,
                     mapping=mapping,
                     launch=args.launch,
+                    on_status=LiveView(bag.name),
                 )
             )
         except DeskError as exc:

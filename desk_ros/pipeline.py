@@ -24,6 +24,7 @@ from desk_ros.evaluate import evaluate_bag
 from desk_ros.io import synthetic
 from desk_ros.io.evaluation import evaluation_lines, write_evaluation
 from desk_ros.io.readers import load_folder
+from desk_ros.progress import LiveView
 from desk_ros.train import parse_args as train_config
 from desk_ros.train import synthetic_folder, train
 
@@ -98,7 +99,11 @@ def run(args: argparse.Namespace) -> Path:
             file=sys.stderr,
             flush=True,
         )
-        results.append(evaluate_bag(bag, model, 'both', args.speed, args.domain_id))
+        results.append(
+            evaluate_bag(
+                bag, model, 'both', args.speed, args.domain_id, on_status=LiveView(bag.name)
+            )
+        )
     evaluation = write_evaluation(results, out / 'evaluation', model, args.speed)
 
     lines = [

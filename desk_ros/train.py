@@ -427,7 +427,7 @@ def train(config: TrainConfig) -> TrainResult:
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')
     found = Experiments()
     for stage in stages:
-        stage.run(lambda what: progress.step(f'{stage.name} {what}'.strip()), found)
+        stage.run(lambda what: progress.step(what, stage=stage.name), found)
     model_text = ''
     if config.model is not None:
         model_text = _write_model(

@@ -20,6 +20,7 @@ ROSDEP_KEYS = {
     'yaml': 'python3-yaml',
     'joblib': 'python3-joblib',
     'pytest': 'python3-pytest',
+    'tqdm': 'python3-tqdm',
 }
 # the training side's ONNX export and gradient-boosted trees: pip, as the README says; and the
 # cluster backends of the nested grid, imported only when asked for

@@ -36,15 +36,17 @@ from desk_ros.core.features import VARIANTS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.inputs import INPUTS, InputMapping
 from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
+from desk_ros.core.spacing import TRAINING_QUANTILE, SpacingLimits
 from desk_ros.core.trial import ARMS
 from desk_ros.core.vocabulary import label_problem
 
 SCHEMA = 'desk_ros.model'
 # 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
 # duration scale; 4: the confidence gate and the outcome model (segment events); 5: the classes'
-# human names and the input mapping the training data was recorded with
-SCHEMA_VERSION = 5
-READABLE_VERSIONS = (2, 3, 4, 5)
+# human names and the input mapping the training data was recorded with; 6: the input envelope's
+# spacing (how densely the training windows were sampled)
+SCHEMA_VERSION = 6
+READABLE_VERSIONS = (2, 3, 4, 5, 6)
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
@@ -97,6 +99,7 @@ class InputEnvelope:
     gripper_both_open_min: float
     # longest time a gripper reading stayed unchanged in a training trial
     gripper_hold_max_s: float
+    spacing: Optional[SpacingLimits] = None  # what the training windows held (None: unknown)
 
 
 @dataclass(frozen=True)
@@ -145,6 +148,11 @@ class Manifest:
             }
         envelope = {
             k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.envelope).items()
+        }
+        spacing = self.envelope.spacing
+        envelope['spacing'] = spacing and {
+            'median_step_s': spacing.median_step_s,
+            'longest_step_s': list(spacing.longest_step_s),
         }
         graph = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.graph).items()}
         return {
@@ -515,7 +523,9 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         reference_arm=top.string('reference_arm', choices=ARMS),
         spec=spec,
         task_model=None if task is None else _task_model(task, len(classes), version),
-        envelope=_envelope(top.object('input_envelope'), channels),
+        envelope=_envelope(
+            top.object('input_envelope'), channels, version, 1 + len(spec.extra_windows)
+        ),
         graph=_graph(top.object('graph'), len(classes)),
         metrics=top.text_map('metrics'),
         provenance=top.text_map('provenance'),
@@ -637,22 +647,30 @@ def _outcome_model(o: '_Fields', k: int) -> OutcomeModel:
     )
 
 
-def _envelope(e: '_Fields', channels: tuple[str, ...]) -> InputEnvelope:
-    e.only(
-        {
-            'channels',
-            'minimum',
-            'maximum',
-            'low',
-            'high',
-            'mean',
-            'std',
-            'samples',
-            'gripper_both_closed_max',
-            'gripper_both_open_min',
-            'gripper_hold_max_s',
-        }
-    )
+def _envelope(
+    e: '_Fields', channels: tuple[str, ...], version: int, windows: int
+) -> InputEnvelope:
+    keys = {
+        'channels',
+        'minimum',
+        'maximum',
+        'low',
+        'high',
+        'mean',
+        'std',
+        'samples',
+        'gripper_both_closed_max',
+        'gripper_both_open_min',
+        'gripper_hold_max_s',
+    }
+    e.only(keys | ({'spacing'} if version >= 6 else set()))
+    spacing = e.object('spacing', optional=True) if version >= 6 else None
+    if spacing is not None:
+        spacing.only({'median_step_s', 'longest_step_s'})
+        spacing = SpacingLimits(
+            spacing.number('median_step_s', 1e-6, 1e4),
+            spacing.numbers('longest_step_s', windows, 1e-6, 1e4),
+        )
     if e.strings('channels', len(channels), len(channels)) != channels:
         e.fail('channels', "are not the manifest's channels")
     n = len(channels)
@@ -674,6 +692,7 @@ def _envelope(e: '_Fields', channels: tuple[str, ...]) -> InputEnvelope:
         std=std,
         samples=e.integer('samples', 1, 10**12),
         gripper_hold_max_s=e.number('gripper_hold_max_s', 0.0, 1e6),
+        spacing=spacing,
         **values,
         **gripper,
     )
@@ -937,6 +956,19 @@ def model_card(manifest: Manifest, name: str) -> str:
         f'both open on at least {100 * e.gripper_both_open_min:.1f} %; a reading held unchanged '
         f'for at most {e.gripper_hold_max_s:.1f} s.',
     ]
+    if e.spacing is not None:
+        windows = (m.spec.window_seconds,) + tuple(s for s, _ in m.spec.extra_windows)
+        lines += [
+            '',
+            'Spacing of the training windows (a live window beyond it is not labelled): '
+            f'median step in the {windows[0]:g} s window {e.spacing.median_step_s:.3f} s '
+            f'({TRAINING_QUANTILE:g} percentile over frames); longest step '
+            + ', '.join(
+                f'{step:.2f} s in the {seconds:g} s window'
+                for seconds, step in zip(windows, e.spacing.longest_step_s)
+            )
+            + '.',
+        ]
     lines += ['', '## Metrics (held-out data, see the report for protocol)', '']
     lines += [f'- {key}: {value}' for key, value in m.metrics.items()] or ['- none recorded']
     lines += ['', '## Library versions at training', '']

@@ -29,6 +29,7 @@ from desk_ros.core.frames import (
 from desk_ros.core.gaps import GapDetector
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
+from desk_ros.core.spacing import beyond_training, window_steps
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
@@ -126,6 +127,8 @@ NOT_READY_LEVEL = {
     'skipped_stale': Health.ERROR,
     'skipped_gripper_silent': Health.ERROR,
     'skipped_clock_skew': Health.ERROR,
+    'skipped_sparse_input': Health.ERROR,  # an arm slower than training: lasts while the rate does
+    'skipped_window_gap': Health.WARN,  # an outage still in the window: passes
     'waiting_gripper': Health.WARN,
 }
 
@@ -486,6 +489,21 @@ class OnlineRecognizer:
                     f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
                     f"the window's end ({self.reference_arm} pose)",
                 )
+        return self._unlike_training_spacing(stamp)
+
+    def _unlike_training_spacing(self, stamp: float) -> Optional[tuple[str, str]]:
+        """Return (counter, reason) when an arm's window is sampled unlike the training's."""
+        limits = self.model.manifest.envelope.spacing
+        if limits is None:
+            return None
+        windows = (self.spec.window_seconds,) + tuple(s for s, _ in self.spec.extra_windows)
+        for arm in ARMS:
+            times = self.buffers[arm].view()[0]
+            for i, seconds in enumerate(windows):
+                problem = beyond_training(window_steps(times, stamp, seconds), limits, i, seconds)
+                if problem is not None:
+                    counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}
+                    return counter[problem.kind], f'the {arm} arm {problem.text}'
         return None
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:

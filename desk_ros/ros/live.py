@@ -18,7 +18,7 @@ import signal
 import subprocess
 import threading
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
@@ -37,6 +37,7 @@ from desk_ros.core.stamps import stamp_key, time_key
 from desk_ros.io.bag import BagContents
 from desk_ros.io.errors import InputError
 from desk_ros.io.evaluation import LiveResult, uncounted
+from desk_ros.io.replay_status import ReplayStatus, annotation_at
 
 NODE_NAME = 'recognizer'
 MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
@@ -72,11 +73,14 @@ def live_replay(
     startup_timeout: float = 60.0,
     settle_seconds: float = 3.0,
     launch_robot: Optional[str] = None,
+    on_status: Optional[Callable[[ReplayStatus], None]] = None,
 ) -> LiveResult:
     """Start the recognizer, publish the bag's inputs to it at ``speed`` and collect its labels.
 
     ``launch_robot``: start it with ``ros2 launch`` on that robot's topics (the ``ros2``
     command line must be installed) instead of its executable with ``parameters``.
+    ``on_status``: called with where the replay is every :data:`STATUS_PERIOD_S` while it
+    publishes, and once when it is done.
     """
     if speed <= 0:
         raise ValueError('speed must be positive (1.0 is real time)')
@@ -106,7 +110,9 @@ def live_replay(
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
     reader.start()
     try:
-        result = _drive(contents, process, output, context, speed, startup_timeout, settle_seconds)
+        result = _drive(
+            contents, process, output, context, speed, startup_timeout, settle_seconds, on_status
+        )
     finally:
         returncode = stop_node(process)
         reader.join(timeout=5)
@@ -117,6 +123,7 @@ def live_replay(
 
 
 LABEL_TOPIC = f'/{NODE_NAME}/surgeme_estimate'
+STATUS_PERIOD_S = 0.25  # how often a replay reports where it is
 DISCOVERY_S = 2.0  # how long a replay listens for another recognizer before starting its own
 
 
@@ -158,8 +165,13 @@ def node_counts(diagnostics: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for kv in diagnostics.status[0].values}
 
 
+def missing_input(counts: dict[str, str]) -> int:
+    """Return the input a node's counters say is missing (gaps in stamps) or lost in transport."""
+    return sum(int(v) for k, v in counts.items() if k.startswith(('missing_', 'lost_')))
+
+
 def _drive(
-    contents, process, output, context, speed, startup_timeout, settle_seconds
+    contents, process, output, context, speed, startup_timeout, settle_seconds, on_status
 ) -> LiveResult:
     node = Node('desk_replay', context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -221,7 +233,33 @@ def _drive(
     sent = dict.fromkeys(publishers, 0)
     published_at = {}
     first_ns = contents.messages[0].log_ns if contents.messages else 0
+    total_s = (contents.messages[-1].log_ns - first_ns) * 1e-9 if contents.messages else 0.0
+    newest_ns = [first_ns]
     done = threading.Event()
+
+    def status(finished: bool = False) -> ReplayStatus:
+        """Where the replay is now: the newest message sent and the newest label."""
+        label = probability = latency = annotated = None
+        if arrivals:
+            arrived, estimate = arrivals[-1]
+            best = int(np.argmax(estimate.position))
+            label = estimate.name[best] if best < len(estimate.name) else str(best)
+            probability = float(estimate.position[best])
+            stamp = estimate.header.stamp.sec + estimate.header.stamp.nanosec * 1e-9
+            annotated = annotation_at(contents.segments, stamp)
+            sent_at = published_at.get(time_key(estimate.header.stamp))
+            latency = (arrived - sent_at[0]) * 1e3 if sent_at else float('nan')
+        return ReplayStatus(
+            bag_s=(newest_ns[0] - first_ns) * 1e-9,
+            total_s=total_s,
+            annotated=annotated,
+            label=label,
+            probability=probability,
+            latency_ms=latency,
+            labels=len(arrivals),
+            missing=missing_input(node_counts(diagnostics[-1])) if diagnostics else 0,
+            finished=finished,
+        )
 
     def publish_all() -> None:
         start = time.perf_counter()
@@ -234,12 +272,17 @@ def _drive(
                 published_at[stamp_key(msg.stamp)] = (time.perf_counter(), msg.stamp)
             publishers[key].publish(msg.raw)
             sent[key] += 1
+            newest_ns[0] = msg.log_ns
         done.set()
 
     publisher = threading.Thread(target=publish_all, daemon=True)
     publisher.start()
+    report_at = time.monotonic()
     while not done.is_set():
         executor.spin_once(timeout_sec=0.01)
+        if on_status is not None and time.monotonic() >= report_at:
+            on_status(status())
+            report_at = time.monotonic() + STATUS_PERIOD_S
     seen = len(diagnostics)
     quiet_until = time.monotonic() + settle_seconds
 
@@ -254,6 +297,8 @@ def _drive(
         executor.spin_once(timeout_sec=0.05)
         if time.monotonic() > quiet_until + 10:
             break
+    if on_status is not None:
+        on_status(status(finished=True))
     node.destroy_node()
 
     stamps, labels, latencies, unmatched = [], [], [], 0

@@ -42,6 +42,7 @@ from desk_ros.core.model import (
     model_card,
 )
 from desk_ros.core.segments import OutcomeModel
+from desk_ros.core.spacing import SpacingLimits, training_limits
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
 
 if TYPE_CHECKING:
@@ -78,6 +79,20 @@ def input_envelope(
         std=stat(np.std),
         samples=int(min(len(c) for c in columns)),
         **_gripper_statistics(trials, reference_arm),
+        spacing=training_spacing(trials, spec, reference_arm),
+    )
+
+
+def training_spacing(
+    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
+) -> Optional[SpacingLimits]:
+    """Return what the windows of ``spec`` held in ``trials`` (None for a model without any)."""
+    if spec.window_seconds is None:
+        return None
+    return training_limits(
+        [[t.arms[a].time for a in ARMS] for t in trials],
+        [t.arms[reference_arm].time for t in trials],
+        (spec.window_seconds,) + tuple(seconds for seconds, _ in spec.extra_windows),
     )
 
 

@@ -235,26 +235,43 @@ def _durations_scaled_to_nothing(path, marker):
     _edit(path, lambda d: d['task_model'].update(duration_scale=0.0))
 
 
-def _a_blend_in_a_version_2_manifest(path, marker):
-    def as_version_2(data):
-        data.update(schema_version=2)
-        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
-            data.pop(key)
+def as_version(version: int, keep: tuple = ()):
+    """Return an edit that makes a manifest one of ``version``, but for the fields in ``keep``."""
+    newer = {
+        3: [('task_model', 'blend'), ('task_model', 'duration_scale')],
+        4: [('confidence_gate',), ('outcome_model',)],
+        5: [('class_names',), ('inputs',)],
+        6: [('input_envelope', 'spacing')],
+    }
 
-    _edit(path, as_version_2)
+    def edit(data):
+        data.update(schema_version=version)
+        for since, fields in newer.items():
+            for field in fields:
+                if since > version and field[-1] not in keep:
+                    (data if len(field) == 1 else data[field[0]]).pop(field[-1])
+
+    return edit
+
+
+def _a_blend_in_a_version_2_manifest(path, marker):
+    _edit(path, as_version(2, keep=('blend', 'duration_scale')))
 
 
 def _a_gate_in_a_version_3_manifest(path, marker):
-    def as_version_3(data):
-        data.update(schema_version=3)
-        data.pop('class_names')
-        data.pop('inputs')
-
-    _edit(path, as_version_3)
+    _edit(path, as_version(3, keep=('confidence_gate', 'outcome_model')))
 
 
 def _inputs_in_a_version_4_manifest(path, marker):
-    _edit(path, lambda d: d.update(schema_version=4))
+    _edit(path, as_version(4, keep=('class_names', 'inputs')))
+
+
+def _spacing_in_a_version_5_manifest(path, marker):
+    _edit(path, as_version(5, keep=('spacing',)))
+
+
+def _a_spacing_limit_for_each_window_but_one(path, marker):
+    _edit(path, lambda d: d['input_envelope']['spacing']['longest_step_s'].pop())
 
 
 def _an_input_mapping_without_a_topic(path, marker):
@@ -328,6 +345,14 @@ BROKEN = {
     'a blend in a version 2 manifest': (
         _a_blend_in_a_version_2_manifest,
         r"unknown fields \['blend', 'duration_scale'\]",
+    ),
+    'spacing in a version 5 manifest': (
+        _spacing_in_a_version_5_manifest,
+        r"'manifest.input_envelope' has unknown fields \['spacing'\]",
+    ),
+    'a spacing limit for each window but one': (
+        _a_spacing_limit_for_each_window_but_one,
+        r"'manifest.input_envelope.spacing.longest_step_s' has 2 items, expected 3",
     ),
     'inputs in a version 4 manifest': (
         _inputs_in_a_version_4_manifest,
@@ -427,14 +452,7 @@ def test_the_manifest_reader_reads_only_json(tmp_path):
 def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotated_pace(tmp_path):
     path = _copy(tmp_path)
 
-    def as_version_2(data):
-        data.update(schema_version=2)
-        data['task_model'].pop('blend')
-        data['task_model'].pop('duration_scale')
-        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
-            data.pop(key)
-
-    _edit(path, as_version_2)
+    _edit(path, as_version(2))
     model = load_model(path, protocol='online')
     task = model.task_model
     assert task.blend == 1.0 and task.duration_scale == 1.0
@@ -444,12 +462,7 @@ def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotate
 def test_a_version_3_manifest_still_loads_without_gate_and_outcome_model(tmp_path):
     path = _copy(tmp_path)
 
-    def as_version_3(data):
-        data.update(schema_version=3)
-        for key in ('confidence_gate', 'outcome_model', 'class_names', 'inputs'):
-            data.pop(key)
-
-    _edit(path, as_version_3)
+    _edit(path, as_version(3))
     manifest = load_model(path, protocol='online').manifest
     assert manifest.gate_thresholds is None and manifest.outcome_model is None
     assert manifest.task_model.blend == read_manifest(SHIPPED).task_model.blend

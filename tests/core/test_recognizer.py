@@ -386,3 +386,50 @@ def test_input_faster_than_max_rate_grows_the_buffers_and_labels_as_a_roomy_reco
     assert len(labels['tight']) == len(labels['roomy']) > 1000
     assert labels['tight'] == labels['roomy']
     assert tight.counts['buffer_grown_left'] >= 2 and not roomy.counts['buffer_grown_left']
+
+
+def test_an_arm_far_sparser_than_in_training_is_not_labelled_and_says_why(model):
+    limits = model.manifest.envelope.spacing
+    assert 0.1 <= limits.median_step_s < 0.2  # YuMi's files: about 10 Hz
+    recognizer = OnlineRecognizer(model)
+    labels = []
+    for i in range(400):  # the left arm at 100 Hz, the right at 5 Hz, for 4 s
+        stamp = T0 + i / 100
+        arms = ('left', 'right') if i % 20 == 0 else ('left',)
+        labels += feed(recognizer, [stamp], arms=arms[::-1])
+    assert labels == [] and recognizer.counts['skipped_sparse_input'] > 200
+    status = recognizer.status()
+    assert status.health == Health.ERROR
+    assert status.reason.startswith('the right arm arrives every 0.200 s (median in the 1.5 s')
+
+
+def test_after_an_outage_labels_wait_until_the_outage_has_left_every_window(extra_windows_model):
+    recognizer = OnlineRecognizer(extra_windows_model)
+    before = feed(recognizer, T0 + np.arange(0, 8.0, 0.1))
+    assert before  # labelled with both arms at 10 Hz
+    outage = T0 + np.arange(8.0, 13.0, 0.1)
+    # 5 s without the right arm: labels for the staleness limit's 0.5 s, then an error
+    assert all(r.stamp < T0 + 8.5 for r in feed(recognizer, outage, arms=('left',)))
+    assert recognizer.status().health == Health.ERROR
+    after = feed(recognizer, T0 + np.arange(13.0, 22.0, 0.1))
+    # silent while the 6 s window still holds the 5 s step, with the reason, as a warning
+    assert after[0].stamp == pytest.approx(T0 + 13.0 + 6.0, abs=0.11)
+    assert 55 <= recognizer.counts['skipped_window_gap'] <= 60  # about 6 s of poses at 10 Hz
+    assert recognizer.status().health == Health.OK
+    quiet = OnlineRecognizer(extra_windows_model)
+    feed(quiet, T0 + np.arange(0, 8.0, 0.1))
+    feed(quiet, outage, arms=('left',))
+    feed(quiet, T0 + np.arange(13.0, 15.0, 0.1))
+    assert quiet.status().health == Health.WARN
+    assert 'right arm has a 5.10 s step between samples in the 6 s window' in quiet.last_reason
+    assert 'longer than any training window held' in quiet.last_reason
+    assert quiet.last_reason.endswith('labels resume once it has left the window')
+
+
+def test_a_model_without_spacing_limits_labels_a_sparse_arm_as_before(model):
+    from dataclasses import replace
+
+    manifest = replace(model.manifest, envelope=replace(model.manifest.envelope, spacing=None))
+    recognizer = OnlineRecognizer(replace(model, manifest=manifest))
+    labels = feed(recognizer, T0 + np.arange(0, 4.0, 0.5))  # both arms at 2 Hz
+    assert labels and recognizer.counts['skipped_sparse_input'] == 0

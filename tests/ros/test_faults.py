@@ -417,3 +417,51 @@ def test_two_publishers_sending_on_one_input_stop_the_labels_and_say_so(graph):
     assert status.level == b'\x02' and '2 publishers send on /desk/left/pose' in status.message
     assert node.core.counts['rejected_interleaved_publishers_left_pose'] > 0
     assert len(graph.stamped) - labelled <= 1  # at most the probe's first, before the twin's
+
+
+def stamps_of(messages) -> list:
+    return [m.stamp.sec + m.stamp.nanosec * 1e-9 for m in messages]
+
+
+def test_an_arm_far_slower_than_in_training_stops_the_labels_with_an_error(graph):
+    """Left at 100 Hz, right at 5 Hz (the model learnt YuMi's 10 Hz): before, 5 % differed, OK."""
+    node = start(graph)
+    t = warmed(graph, node)
+    labelled = len(graph.stamped)
+    for i in range(int(3.0 * RATE)):
+        stamp = t + i / RATE
+        if i % (RATE // 5) == 0:
+            graph.send('right', stamp, core=node.core)
+        graph.send('left', stamp, core=node.core)
+    window = node.core.spec.window_seconds
+    # labels stop once the window is mostly 5 Hz samples (its median step is the 5 Hz one)
+    assert max(stamps_of(graph.stamped[labelled:])) < t + window
+    assert node.core.counts['skipped_sparse_input'] >= (3.0 - window) * RATE
+    assert graph.spin_until(lambda: 'arrives every' in graph.diagnostics[-1].status[0].message)
+    status = graph.diagnostics[-1].status[0]
+    assert status.level == ERROR
+    assert status.message.startswith(
+        f'the right arm arrives every 0.200 s (median in the {window:g}'
+    )
+
+
+def test_after_an_outage_labels_resume_once_the_windows_no_longer_hold_it(graph):
+    """5 s without the right pose: before, labels resumed at once and 29 of 401 differed, OK."""
+    node = start(graph)
+    t = warmed(graph, node)
+    t = graph.fill(node, t, 5.0, arms=('left',))  # the right arm silent: stale, an error
+    assert graph.spin_until(lambda: 'is stale' in graph.diagnostics[-1].status[0].message)
+    resumed = t
+    labelled = len(graph.stamped)
+    longest = max([node.core.spec.window_seconds] + [s for s, _ in node.core.spec.extra_windows])
+    t = graph.fill(node, t, longest - 0.5)  # both arms again: the longest window holds the gap
+    assert graph.spin_until(
+        lambda: 'longer than any training window held' in graph.diagnostics[-1].status[0].message
+    )
+    status = graph.diagnostics[-1].status[0]
+    assert status.level == WARN and 'the right arm has a 5.0' in status.message
+    assert len(graph.stamped) == labelled
+    graph.fill(node, t, 1.0)
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
+    assert min(stamps_of(graph.stamped[labelled:])) >= resumed + longest - 1 / RATE
+    assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == OK)

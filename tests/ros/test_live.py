@@ -12,8 +12,14 @@ from desk_ros.io.bag import read_bag
 
 
 @pytest.fixture(scope='module')
-def live_evaluation(synthetic_model):
-    return evaluate_bag(SAMPLE_BAG, synthetic_model, 'both', speed=2.0)
+def live_view():
+    """Return the list the live replay of the sample bag reports its statuses into."""
+    return []
+
+
+@pytest.fixture(scope='module')
+def live_evaluation(synthetic_model, live_view):
+    return evaluate_bag(SAMPLE_BAG, synthetic_model, 'both', speed=2.0, on_status=live_view.append)
 
 
 def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluation):
@@ -26,6 +32,22 @@ def test_live_replay_of_the_sample_bag_labels_the_unseen_operator(live_evaluatio
     assert all(v == 0 for v in live.dropped.values())
     assert live.result.unmatched_labels == 0
     assert live.latency_ms['p99'] < 100
+
+
+def test_a_live_replay_reports_where_it_is_while_it_runs_and_when_it_is_done(
+    live_evaluation, live_view
+):
+    live = live_evaluation.live.result
+    assert len(live_view) >= 10  # the sample bag at 2x: every 0.25 s for several seconds
+    *running, last = live_view
+    assert not any(s.finished for s in running) and last.finished
+    assert [s.bag_s for s in live_view] == sorted(s.bag_s for s in live_view)
+    assert last.bag_s == last.total_s and last.labels == len(live.stamps) + live.unmatched_labels
+    assert last.label in live_evaluation.classes and 0 < last.probability <= 1
+    assert last.missing == 0
+    # the annotation shown is the bag's at that label's stamp
+    annotated = {s.annotated for s in live_view if s.annotated is not None}
+    assert annotated <= set(live_evaluation.classes) and len(annotated) >= 2
 
 
 def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(live_evaluation):

@@ -146,8 +146,10 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     ]
     assert len((result.report.parent / 'results.csv').read_text().splitlines()) == 1 + 8
     progress = [line for line in err.splitlines() if 'experiments [' in line]
-    # one step per split or held-out subject, and the total is what ran
-    assert len(progress) == 6 and '[  6/6]' in progress[-1]
+    # one step per split or held-out subject, and the total is what ran; without a terminal a
+    # line as each stage starts (and every few seconds), and one at the end
+    assert progress[0].startswith('experiments [  1/6]') and ' sequence ' in progress[0]
+    assert any(' online ' in line for line in progress) and '[  6/6]' in progress[-1]
 
 
 def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp_path, capsys):
