@@ -32,6 +32,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>
+  <!-- the ros2 command line's own dependency; the tests find the node ros2 run starts -->
+  <test_depend>python3-psutil</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -153,7 +153,7 @@ def main(argv=None) -> int:
     parser.add_argument(
         '--fast-seconds', type=float, default=20.0, help='seconds at 2 kHz per topic'
     )
-    parser.add_argument('--domain-id', type=int, default=187)
+    parser.add_argument('--domain-id', type=int, default=87)
     args = parser.parse_args(argv)
     env = dict(
         os.environ, ROS_DOMAIN_ID=str(args.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'

@@ -36,7 +36,7 @@ from desk_ros.core.features import VARIANTS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.inputs import INPUTS, InputMapping
 from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
-from desk_ros.core.spacing import TRAINING_QUANTILE, SpacingLimits
+from desk_ros.core.spacing import RECENT_STEPS, TRAINING_QUANTILE, SpacingLimits
 from desk_ros.core.trial import ARMS
 from desk_ros.core.vocabulary import label_problem
 
@@ -151,7 +151,7 @@ class Manifest:
         }
         spacing = self.envelope.spacing
         envelope['spacing'] = spacing and {
-            'median_step_s': spacing.median_step_s,
+            'recent_step_s': spacing.recent_step_s,
             'longest_step_s': list(spacing.longest_step_s),
         }
         graph = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.graph).items()}
@@ -666,9 +666,9 @@ def _envelope(
     e.only(keys | ({'spacing'} if version >= 6 else set()))
     spacing = e.object('spacing', optional=True) if version >= 6 else None
     if spacing is not None:
-        spacing.only({'median_step_s', 'longest_step_s'})
+        spacing.only({'recent_step_s', 'longest_step_s'})
         spacing = SpacingLimits(
-            spacing.number('median_step_s', 1e-6, 1e4),
+            spacing.number('recent_step_s', 1e-6, 1e4),
             spacing.numbers('longest_step_s', windows, 1e-6, 1e4),
         )
     if e.strings('channels', len(channels), len(channels)) != channels:
@@ -960,8 +960,9 @@ def model_card(manifest: Manifest, name: str) -> str:
         windows = (m.spec.window_seconds,) + tuple(s for s, _ in m.spec.extra_windows)
         lines += [
             '',
-            'Spacing of the training windows (a live window beyond it is not labelled): '
-            f'median step in the {windows[0]:g} s window {e.spacing.median_step_s:.3f} s '
+            'Spacing of the training data (live input beyond it is not labelled): '
+            f"an arm's recent step (median of its last {RECENT_STEPS}) "
+            f'{e.spacing.recent_step_s:.3f} s '
             f'({TRAINING_QUANTILE:g} percentile over frames); longest step '
             + ', '.join(
                 f'{step:.2f} s in the {seconds:g} s window'

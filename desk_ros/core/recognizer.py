@@ -29,7 +29,7 @@ from desk_ros.core.frames import (
 from desk_ros.core.gaps import GapDetector
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
-from desk_ros.core.spacing import beyond_training, window_steps
+from desk_ros.core.spacing import beyond_training
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
@@ -498,12 +498,10 @@ class OnlineRecognizer:
             return None
         windows = (self.spec.window_seconds,) + tuple(s for s, _ in self.spec.extra_windows)
         for arm in ARMS:
-            times = self.buffers[arm].view()[0]
-            for i, seconds in enumerate(windows):
-                problem = beyond_training(window_steps(times, stamp, seconds), limits, i, seconds)
-                if problem is not None:
-                    counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}
-                    return counter[problem.kind], f'the {arm} arm {problem.text}'
+            problem = beyond_training(self.buffers[arm].view()[0], stamp, limits, windows)
+            if problem is not None:
+                counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}
+                return counter[problem.kind], f'the {arm} arm {problem.text}'
         return None
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:

@@ -1,17 +1,18 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""How densely a window is sampled, and whether that is like the windows a model was trained on.
+"""How densely an arm is sampled, and whether that is like the data a model was trained on.
 
 A window's features interpolate each arm's samples onto a fixed grid. An arm that
 arrives far sparser than in training (another rate), or a window that still holds
 an outage, gives features the model never saw, and labels that differ from what
-the same motion at the usual rate would give. The training side records what its
-windows held (:class:`SpacingLimits`): the main window's median step (its
-:data:`TRAINING_QUANTILE` over the training frames: the rate, with the slow
-stretches real recordings have) and each window's longest step (the longest any
-training window held: recordings have their own gaps, and a label across a gap
-the model has seen is as good as the model). The recognizer withholds a label
-whose window goes beyond either and says why.
+the same motion at the usual rate would give. The training side records
+(:class:`SpacingLimits`) the arm's recent step (the median of its last
+:data:`RECENT_STEPS` steps: its rate, which one gap does not move; the
+:data:`TRAINING_QUANTILE` over the training frames, since real recordings have
+slow stretches) and each window's longest step (the longest any training window
+held: recordings have their own gaps, and a label across a gap the model has
+seen is as good as the model). The recognizer withholds a label whose windows go
+beyond either and says why.
 """
 
 from __future__ import annotations
@@ -21,32 +22,40 @@ from typing import Literal, Optional
 
 import numpy as np
 
-TRAINING_QUANTILE = 99.5  # percentile of the training windows' median step a live one may reach
+RECENT_STEPS = 9  # an arm's rate: the median of this many of its newest steps
+TRAINING_QUANTILE = 99.5  # percentile of the training frames' recent step a live one may reach
 STATISTIC_STEP_S = 0.1  # training frames are sampled this far apart for the statistics
 
 
 @dataclass(frozen=True)
 class SpacingLimits:
-    """What a model's training windows held, in seconds.
+    """What a model's training data held, in seconds.
 
-    The main window's median step (its :data:`TRAINING_QUANTILE` over the frames), the
-    longest step of each window (the main one, then the extra ones; the longest of all).
+    The recent step (its :data:`TRAINING_QUANTILE` over the frames), and the longest
+    step of each window (the main one, then the extra ones; the longest any held).
     """
 
-    median_step_s: float
+    recent_step_s: float
     longest_step_s: tuple[float, ...]
 
 
 @dataclass(frozen=True)
 class SpacingProblem:
-    """How a window goes beyond its training limits: ``sparse`` input, or a ``gap`` in it."""
+    """How an arm goes beyond the limits: ``sparse`` input, or a ``gap`` in a window."""
 
     kind: Literal['sparse', 'gap']
     text: str
 
 
-def window_steps(time: np.ndarray, end: float, seconds: float) -> np.ndarray:
-    """Return the steps between an arm's samples in the ``seconds`` before ``end``.
+def recent_step(time: np.ndarray, end: float) -> float:
+    """Return the median of the last :data:`RECENT_STEPS` steps of samples up to ``end``."""
+    stop = int(np.searchsorted(time, end, side='right'))
+    steps = np.diff(time[max(stop - RECENT_STEPS - 1, 0) : stop])
+    return float(np.median(steps)) if len(steps) else np.inf
+
+
+def longest_step(time: np.ndarray, end: float, seconds: float) -> float:
+    """Return the longest step between samples in the ``seconds`` before ``end``.
 
     ``time`` is increasing. The step from the last sample before the window into it
     and the one from the window's last sample to ``end`` count: an outage that began
@@ -55,60 +64,56 @@ def window_steps(time: np.ndarray, end: float, seconds: float) -> np.ndarray:
     start = max(int(np.searchsorted(time, end - seconds, side='right')) - 1, 0)
     stop = int(np.searchsorted(time, end, side='right'))
     inside = time[start:stop]
-    if len(inside) == 0:
-        return np.array([np.inf])
-    return np.diff(np.append(inside, end))
+    return float(np.max(np.diff(np.append(inside, end)))) if len(inside) else np.inf
 
 
 def training_limits(
     arm_times: list[list[np.ndarray]], references: list[np.ndarray], windows: tuple[float, ...]
 ) -> Optional[SpacingLimits]:
-    """Return the limits that windows ending at reference-arm samples show, over all arms.
+    """Return the limits that frames ending at reference-arm samples show, over all arms.
 
     ``arm_times[trial]`` holds each arm's stamps of one trial, ``references[trial]`` its
     reference arm's; ``windows`` the window lengths, main first. Frames whose longest
     window reaches before the trial's start are left out. None when no frame has the history.
     """
-    medians, longest = [], [[] for _ in windows]
-    history = max(windows)
+    recent, longest = [], [[] for _ in windows]
     for times, ref in zip(arm_times, references):
-        first = max(t[0] for t in times)
-        ends = ref[ref >= first + history]
+        ends = ref[ref >= max(t[0] for t in times) + max(windows)]
         if len(ends) == 0:
             continue
         grid = np.arange(ends[0], ends[-1] + STATISTIC_STEP_S / 2, STATISTIC_STEP_S)
         ends = ends[np.unique(np.minimum(np.searchsorted(ends, grid), len(ends) - 1))]
         for time in times:
             for end in ends:
+                recent.append(recent_step(time, end))
                 for i, seconds in enumerate(windows):
-                    steps = window_steps(time, end, seconds)
-                    longest[i].append(steps.max())
-                    if i == 0:
-                        medians.append(np.median(steps))
-    if not medians:
+                    longest[i].append(longest_step(time, end, seconds))
+    if not recent:
         return None
     return SpacingLimits(
-        float(np.percentile(medians, TRAINING_QUANTILE)), tuple(float(max(v)) for v in longest)
+        float(np.percentile(recent, TRAINING_QUANTILE)), tuple(float(max(v)) for v in longest)
     )
 
 
 def beyond_training(
-    steps: np.ndarray, limits: SpacingLimits, window: int, seconds: float
+    time: np.ndarray, end: float, limits: SpacingLimits, windows: tuple[float, ...]
 ) -> Optional[SpacingProblem]:
-    """Say how the steps of window ``window`` (``seconds`` long) go beyond ``limits``; or None."""
-    if window == 0 and np.median(steps) > limits.median_step_s:
+    """Say how an arm's samples ``time`` go beyond ``limits`` at ``end``; or None."""
+    step = recent_step(time, end)
+    if step > limits.recent_step_s:
         return SpacingProblem(
             'sparse',
-            f'arrives every {np.median(steps):.3f} s (median in the {seconds:g} s window), '
-            f'sparser than {TRAINING_QUANTILE:g} % of the training windows '
-            f'({limits.median_step_s:.3f} s)',
+            f'arrives every {step:.3f} s (median of its last {RECENT_STEPS} steps), sparser '
+            f'than in {TRAINING_QUANTILE:g} % of the training frames '
+            f'({limits.recent_step_s:.3f} s)',
         )
-    longest = float(np.max(steps))
-    if longest > limits.longest_step_s[window]:
-        return SpacingProblem(
-            'gap',
-            f'has a {longest:.2f} s step between samples in the {seconds:g} s window, longer '
-            f'than any training window held ({limits.longest_step_s[window]:.2f} s): labels '
-            'resume once it has left the window',
-        )
+    for seconds, limit in zip(windows, limits.longest_step_s):
+        longest = longest_step(time, end, seconds)
+        if longest > limit:
+            return SpacingProblem(
+                'gap',
+                f'has a {longest:.2f} s step between samples in the {seconds:g} s window, '
+                f'longer than any training window held ({limit:.2f} s): labels resume once '
+                'it has left the window',
+            )
     return None

@@ -261,9 +261,13 @@ def _drive(
             finished=finished,
         )
 
+    stop = threading.Event()
+
     def publish_all() -> None:
         start = time.perf_counter()
         for msg in contents.messages:
+            if stop.is_set():
+                break
             delay = start + (msg.log_ns - first_ns) * 1e-9 / speed - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
@@ -278,11 +282,19 @@ def _drive(
     publisher = threading.Thread(target=publish_all, daemon=True)
     publisher.start()
     report_at = time.monotonic()
-    while not done.is_set():
-        executor.spin_once(timeout_sec=0.01)
-        if on_status is not None and time.monotonic() >= report_at:
-            on_status(status())
-            report_at = time.monotonic() + STATUS_PERIOD_S
+    try:
+        while not done.is_set():
+            executor.spin_once(timeout_sec=0.01)
+            if time.monotonic() >= report_at:
+                # discovery can take seconds here: look again while the replay runs
+                if node.count_publishers(label_topic) > 1:
+                    raise busy_domain(context)
+                if on_status is not None:
+                    on_status(status())
+                report_at = time.monotonic() + STATUS_PERIOD_S
+    finally:
+        stop.set()
+        publisher.join()
     seen = len(diagnostics)
     quiet_until = time.monotonic() + settle_seconds
 
@@ -301,6 +313,9 @@ def _drive(
         on_status(status(finished=True))
     node.destroy_node()
 
+    keys = [time_key(estimate.header.stamp) for _, estimate in arrivals]
+    if len(set(keys)) < len(keys):  # two labels for one pose: two recognizers heard it
+        raise busy_domain(context)
     stamps, labels, latencies, unmatched = [], [], [], 0
     for arrived, estimate in arrivals:
         ns = time_key(estimate.header.stamp)

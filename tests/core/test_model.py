@@ -22,6 +22,7 @@ import zlib
 from conftest import SAMPLE_BAG
 import numpy as np
 import pytest
+from rosgraph import next_domain_id
 
 from desk_ros.core.model import (
     MAX_MANIFEST_BYTES,
@@ -431,7 +432,7 @@ def test_the_installed_recognizer_refuses_it_with_exit_code_2_and_no_traceback(b
         capture_output=True,
         text=True,
         timeout=120,
-        env=dict(os.environ, ROS_DOMAIN_ID='199'),
+        env=dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id())),
     )
     assert done.returncode == 2, done.stderr
     assert 'Traceback' not in done.stderr and 'recognizer: ' in done.stderr

@@ -390,7 +390,7 @@ def test_input_faster_than_max_rate_grows_the_buffers_and_labels_as_a_roomy_reco
 
 def test_an_arm_far_sparser_than_in_training_is_not_labelled_and_says_why(model):
     limits = model.manifest.envelope.spacing
-    assert 0.1 <= limits.median_step_s < 0.2  # YuMi's files: about 10 Hz
+    assert 0.1 <= limits.recent_step_s < 0.2  # YuMi's files: about 10 Hz
     recognizer = OnlineRecognizer(model)
     labels = []
     for i in range(400):  # the left arm at 100 Hz, the right at 5 Hz, for 4 s
@@ -400,7 +400,7 @@ def test_an_arm_far_sparser_than_in_training_is_not_labelled_and_says_why(model)
     assert labels == [] and recognizer.counts['skipped_sparse_input'] > 200
     status = recognizer.status()
     assert status.health == Health.ERROR
-    assert status.reason.startswith('the right arm arrives every 0.200 s (median in the 1.5 s')
+    assert status.reason.startswith('the right arm arrives every 0.200 s (median of its last 9')
 
 
 def test_after_an_outage_labels_wait_until_the_outage_has_left_every_window(extra_windows_model):

@@ -19,7 +19,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-from rosgraph import Graph
+from rosgraph import Graph, next_domain_id
 from sensor_msgs.msg import JointState
 
 from desk_ros.core.stamps import sec_nanosec
@@ -213,7 +213,7 @@ def run_installed(*args):
         capture_output=True,
         text=True,
         timeout=120,
-        env=dict(os.environ, ROS_DOMAIN_ID='198'),
+        env=dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id())),
     )
 
 
@@ -281,7 +281,7 @@ def test_the_node_starts_from_a_source_checkout_without_an_ament_index():
 
 def test_sigterm_under_load_exits_0_without_a_publish_error():
     """Stop the node as systemd and docker do, with SIGTERM, while input floods it."""
-    env = dict(os.environ, ROS_DOMAIN_ID='197')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
     flood = subprocess.Popen(
         [sys.executable, '-c', FLOOD], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
     )
@@ -424,29 +424,32 @@ def stamps_of(messages) -> list:
 
 
 def test_an_arm_far_slower_than_in_training_stops_the_labels_with_an_error(graph):
-    """Left at 100 Hz, right at 5 Hz (the model learnt YuMi's 10 Hz): before, 5 % differed, OK."""
+    """Right at 5 Hz, left at the graph's rate (the model learnt YuMi's 10 Hz on both).
+
+    Before, with left at 100 Hz, 5 % of the labels differed from a clean node's, under OK.
+    """
     node = start(graph)
     t = warmed(graph, node)
     labelled = len(graph.stamped)
     for i in range(int(3.0 * RATE)):
         stamp = t + i / RATE
-        if i % (RATE // 5) == 0:
+        if i % int(RATE / 5) == 0:
             graph.send('right', stamp, core=node.core)
         graph.send('left', stamp, core=node.core)
-    window = node.core.spec.window_seconds
-    # labels stop once the window is mostly 5 Hz samples (its median step is the 5 Hz one)
-    assert max(stamps_of(graph.stamped[labelled:])) < t + window
-    assert node.core.counts['skipped_sparse_input'] >= (3.0 - window) * RATE
+    # labels stop once most of the right arm's last 9 steps are 5 Hz ones: within a second
+    assert max(stamps_of(graph.stamped[labelled:])) < t + 1.0
+    assert node.core.counts['skipped_sparse_input'] >= 2.0 * RATE
     assert graph.spin_until(lambda: 'arrives every' in graph.diagnostics[-1].status[0].message)
     status = graph.diagnostics[-1].status[0]
     assert status.level == ERROR
-    assert status.message.startswith(
-        f'the right arm arrives every 0.200 s (median in the {window:g}'
-    )
+    assert status.message.startswith('the right arm arrives every 0.200 s (median of its last 9')
 
 
 def test_after_an_outage_labels_resume_once_the_windows_no_longer_hold_it(graph):
-    """5 s without the right pose: before, labels resumed at once and 29 of 401 differed, OK."""
+    """5 s without the right pose: before, labels resumed at once and 29 of 401 differed, OK.
+
+    The shipped model's training windows held steps of up to 4.43 s.
+    """
     node = start(graph)
     t = warmed(graph, node)
     t = graph.fill(node, t, 5.0, arms=('left',))  # the right arm silent: stale, an error

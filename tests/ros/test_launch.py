@@ -140,3 +140,70 @@ def test_two_robots_launch_side_by_side_in_their_namespaces(ros2_env):
             listed = set(ros2(ros2_env, 'topic', 'list').stdout.split())
         assert expected <= listed, sorted(listed)
         assert '/robot2/desk/left/pose' not in listed
+
+
+PR_SET_CHILD_SUBREAPER = 36  # linux/prctl.h
+
+
+@contextlib.contextmanager
+def reaping_orphans():
+    """Make this process the one orphans of its children are given to, to wait for them."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    assert libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    try:
+        yield
+    finally:
+        libc.prctl(PR_SET_CHILD_SUBREAPER, 0, 0, 0, 0)
+
+
+def exit_code_of_orphan(pid: int, timeout: float):
+    """Wait for an orphan handed to this process; its exit code, or None if it runs on."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with contextlib.suppress(ChildProcessError):  # not handed over yet
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return os.waitstatus_to_exitcode(status)
+        time.sleep(0.1)
+    return None
+
+
+def test_sigterm_to_ros2_run_stops_the_node_it_started_cleanly(ros2_env):
+    """ros2 run does not pass SIGTERM on: before, the node ran on, orphaned."""
+    import psutil
+
+    with reaping_orphans():
+        run = subprocess.Popen(
+            ['ros2', 'run', 'desk_ros', 'recognizer'],
+            env=ros2_env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        try:
+            parameter(ros2_env, '/recognizer', 'model')  # up and answering
+            (node,) = psutil.Process(run.pid).children()
+            run.send_signal(signal.SIGTERM)
+            run.wait(timeout=10)
+            code = exit_code_of_orphan(node.pid, timeout=15.0)
+        finally:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                for child in psutil.Process(run.pid).children():
+                    child.kill()
+            run.kill()
+        output = run.stdout.read()
+    assert code == 0, (
+        f'the node {"outlived ros2 run" if code is None else f"exited {code}"}:\n{output}'
+    )
+    assert 'Traceback' not in output and 'Failed to publish' not in output, output
+
+
+def test_only_ros2_run_as_the_parent_asks_for_its_signal():
+    from desk_ros.ros.parent import started_by_ros2_run
+
+    assert started_by_ros2_run(['/usr/bin/python3', '/opt/ros/jazzy/bin/ros2', 'run', 'desk_ros'])
+    assert started_by_ros2_run(['ros2', 'run', 'desk_ros', 'recognizer'])
+    assert not started_by_ros2_run(['ros2', 'launch', 'desk_ros', 'recognizer.launch.py'])
+    assert not started_by_ros2_run(['/bin/bash']) and not started_by_ros2_run([])

@@ -1,0 +1,54 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Stop with the ``ros2 run`` that started the node.
+
+``ros2 run`` passes Ctrl-C on to the node it starts (the terminal sends SIGINT to
+both), but a SIGTERM sent to it (``kill``, systemd, docker stop) ends it alone and
+leaves the node running, orphaned, still publishing. On Linux the node asks the
+kernel to send it SIGTERM when that parent exits; rclpy's handler then shuts it
+down as for any SIGTERM. Started any other way (``ros2 launch``, which stops its
+nodes itself; systemd; a shell), nothing changes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+import signal
+import sys
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def started_by_ros2_run(parent_cmdline: list[str]) -> bool:
+    """Return True when a parent's command line (argv) is ``[python] …/ros2 run …``."""
+    names = [Path(word).name for word in parent_cmdline]
+    return 'ros2' in names and names[names.index('ros2') + 1 : names.index('ros2') + 2] == ['run']
+
+
+def parent_cmdline(pid: int) -> list[str]:
+    """Return a process's argv from /proc (empty when it cannot be read)."""
+    try:
+        raw = Path(f'/proc/{pid}/cmdline').read_bytes()
+    except OSError:
+        return []
+    return [word.decode(errors='replace') for word in raw.split(b'\0') if word]
+
+
+def stop_with_ros2_run() -> bool:
+    """Ask for SIGTERM when the ``ros2 run`` that started this process exits; True if asked.
+
+    Call it once rclpy has installed its signal handlers.
+    """
+    if not sys.platform.startswith('linux'):
+        return False
+    parent = os.getppid()
+    if not started_by_ros2_run(parent_cmdline(parent)):
+        return False
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+        return False
+    if os.getppid() != parent:  # it exited before the request took hold
+        os.kill(os.getpid(), signal.SIGTERM)
+    return True
