@@ -32,8 +32,10 @@ import numpy as np
 import psutil
 
 from desk_ros.core.decoder import TaskDecoder
+from desk_ros.core.features import causal_series_features
 from desk_ros.core.model import RecognitionModel, default_model_path, load_model
 from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
 from desk_ros.io.replay import push, replay
@@ -62,6 +64,62 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
             times.append(clock() - started)
             labels.append(result.raw_index)
     return np.asarray(times), labels
+
+
+def stage_profile(bags: list, model: RecognitionModel, min_frames: int, rows: list) -> None:
+    """Where a labelled frame's time goes: each stage of ``classify`` timed on its own.
+
+    The recognizer runs as in the node; at each reference-arm pose the stages are
+    timed once more outside it (readiness checks, the spacing check, features, the
+    graph, the task decoder on a decoder of its own), then ``classify`` moves it on.
+    """
+    stages = {name: [] for name in ('readiness', 'spacing', 'features', 'model', 'decoder')}
+    clock = time.perf_counter
+    frames = 0
+    for contents in bags:
+        recognizer = OnlineRecognizer(model, trigger='rate')  # pushes only; labels below
+        decoder = TaskDecoder(model.task_model) if model.task_model is not None else None
+        for msg in contents.messages:
+            push(recognizer, msg)
+            if msg.kind != 'pose' or msg.arm != recognizer.reference_arm:
+                continue
+            stamp = msg.stamp
+            t0 = clock()
+            ready = recognizer.why_not_ready(stamp)
+            t1 = clock()
+            recognizer._unlike_training_spacing(stamp)
+            t2 = clock()
+            if ready is None:
+                views = [recognizer.buffers[a].view() for a in ARMS]
+                t3 = clock()
+                features = causal_series_features(views, np.array([stamp]), model.spec)
+                t4 = clock()
+                raw = model.predict_proba(features)[0]
+                t5 = clock()
+                if decoder is not None:
+                    decoder.step(stamp, raw)
+                t6 = clock()
+                # readiness includes the spacing check: it is timed apart above
+                stages['readiness'].append((t1 - t0) - (t2 - t1))
+                stages['spacing'].append(t2 - t1)
+                stages['features'].append(t4 - t3)
+                stages['model'].append(t5 - t4)
+                stages['decoder'].append(t6 - t5)
+                frames += 1
+            recognizer.classify(stamp)
+        if frames >= min_frames:
+            break
+    for name, times in stages.items():
+        t = np.asarray(times) * 1e3
+        rows.append(
+            {
+                'benchmark': 'per frame, one stage, real YuMi',
+                'variant': name,
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
 
 
 def sklearn_counterpart(
@@ -514,6 +572,7 @@ def main(argv=None) -> int:
         )
         models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
+        stage_profile(bags, shipped, args.frames, rows)
         segment_events_cost(bags, shipped, args.frames, rows)
         if compare:
             compared_per_frame(

@@ -55,7 +55,7 @@ from desk_ros.core.recognizer import (
 )
 from desk_ros.core.stamps import sec_nanosec, stamp_seconds
 from desk_ros.core.trial import ARMS
-from desk_ros.ros.parent import stop_with_ros2_run
+from desk_ros.ros.parent import stop_with_ros2_parent
 
 # a node busy in its input callbacks for more than this share of a period is overloaded
 BUSY_SHARE = 0.9
@@ -667,7 +667,7 @@ def main(args: Optional[list[str]] = None) -> int:
     node = None
     try:
         rclpy.init(args=args)
-        stop_with_ros2_run()  # it does not pass SIGTERM on
+        stop_with_ros2_parent()  # they do not pass SIGTERM on
         node = RecognizerNode()
         # the model and libraries are loaded: move them out of the cyclic collector's way so that
         # its full passes do not land inside a frame

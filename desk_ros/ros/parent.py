@@ -1,13 +1,14 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""Stop with the ``ros2 run`` that started the node.
+"""Stop with the ``ros2 run`` or ``ros2 launch`` that started the node.
 
-``ros2 run`` passes Ctrl-C on to the node it starts (the terminal sends SIGINT to
-both), but a SIGTERM sent to it (``kill``, systemd, docker stop) ends it alone and
-leaves the node running, orphaned, still publishing. On Linux the node asks the
-kernel to send it SIGTERM when that parent exits; rclpy's handler then shuts it
-down as for any SIGTERM. Started any other way (``ros2 launch``, which stops its
-nodes itself; systemd; a shell), nothing changes.
+Both pass Ctrl-C on to the node (the terminal sends SIGINT to all; launch sends
+its own), but a SIGTERM sent to them (``kill``, systemd, docker stop) ends them
+alone: ``ros2 run`` does not forward it, and launch says "using SIGTERM can result
+in orphaned processes" and exits. The node would run on, orphaned, still
+publishing. On Linux the node asks the kernel to send it SIGTERM when that parent
+exits; rclpy's handler then shuts it down as for any SIGTERM. Started any other
+way (systemd, a shell, a test), nothing changes.
 """
 
 from __future__ import annotations
@@ -21,10 +22,16 @@ import sys
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def started_by_ros2_run(parent_cmdline: list[str]) -> bool:
-    """Return True when a parent's command line (argv) is ``[python] …/ros2 run …``."""
+ROS2_VERBS = ('run', 'launch')  # the ros2 commands that start nodes and leave them on SIGTERM
+
+
+def started_by_ros2(parent_cmdline: list[str]) -> bool:
+    """Return True when a parent's command line (argv) is ``[python] …/ros2 run|launch …``."""
     names = [Path(word).name for word in parent_cmdline]
-    return 'ros2' in names and names[names.index('ros2') + 1 : names.index('ros2') + 2] == ['run']
+    if 'ros2' not in names:
+        return False
+    verb = names[names.index('ros2') + 1 : names.index('ros2') + 2]
+    return bool(verb) and verb[0] in ROS2_VERBS
 
 
 def parent_cmdline(pid: int) -> list[str]:
@@ -36,15 +43,15 @@ def parent_cmdline(pid: int) -> list[str]:
     return [word.decode(errors='replace') for word in raw.split(b'\0') if word]
 
 
-def stop_with_ros2_run() -> bool:
-    """Ask for SIGTERM when the ``ros2 run`` that started this process exits; True if asked.
+def stop_with_ros2_parent() -> bool:
+    """Ask for SIGTERM when the ``ros2 run``/``launch`` that started this exits; True if asked.
 
     Call it once rclpy has installed its signal handlers.
     """
     if not sys.platform.startswith('linux'):
         return False
     parent = os.getppid()
-    if not started_by_ros2_run(parent_cmdline(parent)):
+    if not started_by_ros2(parent_cmdline(parent)):
         return False
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:

@@ -200,10 +200,66 @@ def test_sigterm_to_ros2_run_stops_the_node_it_started_cleanly(ros2_env):
     assert 'Traceback' not in output and 'Failed to publish' not in output, output
 
 
-def test_only_ros2_run_as_the_parent_asks_for_its_signal():
-    from desk_ros.ros.parent import started_by_ros2_run
+def test_only_ros2_run_or_launch_as_the_parent_asks_for_its_signal():
+    from desk_ros.ros.parent import started_by_ros2
 
-    assert started_by_ros2_run(['/usr/bin/python3', '/opt/ros/jazzy/bin/ros2', 'run', 'desk_ros'])
-    assert started_by_ros2_run(['ros2', 'run', 'desk_ros', 'recognizer'])
-    assert not started_by_ros2_run(['ros2', 'launch', 'desk_ros', 'recognizer.launch.py'])
-    assert not started_by_ros2_run(['/bin/bash']) and not started_by_ros2_run([])
+    assert started_by_ros2(['/usr/bin/python3', '/opt/ros/jazzy/bin/ros2', 'run', 'desk_ros'])
+    assert started_by_ros2(['ros2', 'run', 'desk_ros', 'recognizer'])
+    assert started_by_ros2(['ros2', 'launch', 'desk_ros', 'recognizer.launch.py'])
+    assert not started_by_ros2(['ros2', 'topic', 'echo', '/diagnostics'])
+    assert not started_by_ros2(['/bin/bash']) and not started_by_ros2(['ros2'])
+    assert not started_by_ros2([])
+
+
+def started(env: dict, *arguments: str, group: bool = False) -> subprocess.Popen:
+    """Start a ros2 command as a terminal would (Ctrl-C reaches it; ``group``: its own group)."""
+
+    def restore_ctrl_c():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if group:
+            os.setpgrp()
+
+    return subprocess.Popen(
+        ['ros2', *arguments],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        preexec_fn=restore_ctrl_c,
+    )
+
+
+def test_sigterm_to_ros2_launch_stops_its_node_cleanly(ros2_env):
+    """Launch exits on SIGTERM without stopping its nodes ("can result in orphaned processes")."""
+    import psutil
+
+    with reaping_orphans():
+        launch = started(ros2_env, 'launch', 'desk_ros', 'recognizer.launch.py')
+        try:
+            parameter(ros2_env, '/recognizer', 'model')
+            (node,) = psutil.Process(launch.pid).children()
+            launch.send_signal(signal.SIGTERM)
+            output, _ = launch.communicate(timeout=30)
+            code = exit_code_of_orphan(node.pid, timeout=15.0)
+        finally:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                for child in psutil.Process(launch.pid).children():
+                    child.kill()
+            launch.kill()
+    assert code == 0, (
+        f'the node {"outlived ros2 launch" if code is None else f"exited {code}"}:\n{output}'
+    )
+    assert 'Traceback' not in output, output
+
+
+def test_ctrl_c_of_ros2_run_stops_the_node_cleanly(ros2_env):
+    """A terminal's Ctrl-C goes to the whole foreground group: ros2 run and its node."""
+    run = started(ros2_env, 'run', 'desk_ros', 'recognizer', group=True)
+    try:
+        parameter(ros2_env, '/recognizer', 'model')
+        os.killpg(run.pid, signal.SIGINT)
+        output, _ = run.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(run.pid, signal.SIGKILL)
+    assert run.returncode == 0 and 'Traceback' not in output, output
