@@ -170,36 +170,6 @@ def exit_code_of_orphan(pid: int, timeout: float):
     return None
 
 
-def test_sigterm_to_ros2_run_stops_the_node_it_started_cleanly(ros2_env):
-    """ros2 run does not pass SIGTERM on: before, the node ran on, orphaned."""
-    import psutil
-
-    with reaping_orphans():
-        run = subprocess.Popen(
-            ['ros2', 'run', 'desk_ros', 'recognizer'],
-            env=ros2_env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        try:
-            parameter(ros2_env, '/recognizer', 'model')  # up and answering
-            (node,) = psutil.Process(run.pid).children()
-            run.send_signal(signal.SIGTERM)
-            run.wait(timeout=10)
-            code = exit_code_of_orphan(node.pid, timeout=15.0)
-        finally:
-            with contextlib.suppress(psutil.NoSuchProcess):
-                for child in psutil.Process(run.pid).children():
-                    child.kill()
-            run.kill()
-        output = run.stdout.read()
-    assert code == 0, (
-        f'the node {"outlived ros2 run" if code is None else f"exited {code}"}:\n{output}'
-    )
-    assert 'Traceback' not in output and 'Failed to publish' not in output, output
-
-
 def test_only_ros2_run_or_launch_as_the_parent_asks_for_its_signal():
     from desk_ros.ros.parent import started_by_ros2
 
@@ -229,27 +199,42 @@ def started(env: dict, *arguments: str, group: bool = False) -> subprocess.Popen
     )
 
 
-def test_sigterm_to_ros2_launch_stops_its_node_cleanly(ros2_env):
-    """Launch exits on SIGTERM without stopping its nodes ("can result in orphaned processes")."""
+def sigterm_to_parent(env: dict, *arguments: str) -> tuple:
+    """Start ``ros2 ARGUMENTS``, SIGTERM it once its node answers; (node's exit code, output).
+
+    The exit code is None when the node outlived its parent by 15 s.
+    """
     import psutil
 
     with reaping_orphans():
-        launch = started(ros2_env, 'launch', 'desk_ros', 'recognizer.launch.py')
+        parent = started(env, *arguments)
         try:
-            parameter(ros2_env, '/recognizer', 'model')
-            (node,) = psutil.Process(launch.pid).children()
-            launch.send_signal(signal.SIGTERM)
-            output, _ = launch.communicate(timeout=30)
-            code = exit_code_of_orphan(node.pid, timeout=15.0)
+            parameter(env, '/recognizer', 'model')  # up and answering
+            (node,) = psutil.Process(parent.pid).children()
+            parent.send_signal(signal.SIGTERM)
+            output, _ = parent.communicate(timeout=30)
+            return exit_code_of_orphan(node.pid, timeout=15.0), output
         finally:
             with contextlib.suppress(psutil.NoSuchProcess):
-                for child in psutil.Process(launch.pid).children():
+                for child in psutil.Process(parent.pid).children():
                     child.kill()
-            launch.kill()
-    assert code == 0, (
-        f'the node {"outlived ros2 launch" if code is None else f"exited {code}"}:\n{output}'
-    )
-    assert 'Traceback' not in output, output
+            parent.kill()
+
+
+@pytest.mark.parametrize(
+    'arguments',
+    [('run', 'desk_ros', 'recognizer'), ('launch', 'desk_ros', 'recognizer.launch.py')],
+    ids=['ros2 run', 'ros2 launch'],
+)
+def test_sigterm_to_ros2_run_or_launch_stops_its_node_cleanly(ros2_env, arguments):
+    """ros2 run does not pass SIGTERM on; ros2 launch exits on it, leaving its nodes.
+
+    Before, the node ran on, orphaned ("using SIGTERM can result in orphaned processes").
+    """
+    code, output = sigterm_to_parent(ros2_env, *arguments)
+    said = 'outlived its parent' if code is None else f'exited {code}'
+    assert code == 0, f'the node {said}:\n{output}'
+    assert 'Traceback' not in output and 'Failed to publish' not in output, output
 
 
 def test_ctrl_c_of_ros2_run_stops_the_node_cleanly(ros2_env):
