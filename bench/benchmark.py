@@ -317,6 +317,23 @@ def compared_per_frame(bags: list, models: dict, min_frames: int, rows: list) ->
         )
 
 
+def spacing_cost(bags: list, shipped: RecognitionModel, min_frames: int, rows: list) -> None:
+    """Per frame with and without the spacing check (the model's limits removed), in turn."""
+    envelope = replace(shipped.manifest.envelope, spacing=None)
+    without = replace(shipped, manifest=replace(shipped.manifest, envelope=envelope))
+    timed = timed_in_turn(bags, {'shipped': shipped, 'no spacing limits': without}, min_frames)
+    for name, t in timed.items():
+        rows.append(
+            {
+                'benchmark': 'per frame (features + model), spacing check on and off',
+                'variant': name,
+                'frames': len(t),
+                'p50_ms': np.percentile(t, 50),
+                'p99_ms': np.percentile(t, 99),
+            }
+        )
+
+
 def offline_replay(contents, path: Path, models: list, rows: list) -> None:
     """One real trial replayed through the core as fast as it goes, as a multiple of real time."""
     stamps = [m.stamp for m in contents.messages]
@@ -573,6 +590,7 @@ def main(argv=None) -> int:
         models = [slow, shipped]
         per_frame(bags, models, args.frames, rows)
         stage_profile(bags, shipped, args.frames, rows)
+        spacing_cost(bags, shipped, args.frames, rows)
         segment_events_cost(bags, shipped, args.frames, rows)
         if compare:
             compared_per_frame(

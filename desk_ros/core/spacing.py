@@ -18,6 +18,7 @@ beyond either and says why.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import statistics
 from typing import Literal, Optional
 
 import numpy as np
@@ -49,9 +50,10 @@ class SpacingProblem:
 
 def recent_step(time: np.ndarray, end: float) -> float:
     """Return the median of the last :data:`RECENT_STEPS` steps of samples up to ``end``."""
-    stop = int(np.searchsorted(time, end, side='right'))
-    steps = np.diff(time[max(stop - RECENT_STEPS - 1, 0) : stop])
-    return float(np.median(steps)) if len(steps) else np.inf
+    stop = len(time) if len(time) and time[-1] <= end else np.searchsorted(time, end, 'right')
+    recent = time[max(int(stop) - RECENT_STEPS - 1, 0) : int(stop)].tolist()  # a few: in Python
+    steps = [b - a for a, b in zip(recent, recent[1:])]
+    return statistics.median(steps) if steps else np.inf
 
 
 def longest_step(time: np.ndarray, end: float, seconds: float) -> float:
@@ -62,9 +64,12 @@ def longest_step(time: np.ndarray, end: float, seconds: float) -> float:
     before the window or has not ended is part of it.
     """
     start = max(int(np.searchsorted(time, end - seconds, side='right')) - 1, 0)
-    stop = int(np.searchsorted(time, end, side='right'))
-    inside = time[start:stop]
-    return float(np.max(np.diff(np.append(inside, end)))) if len(inside) else np.inf
+    stop = len(time) if len(time) and time[-1] <= end else np.searchsorted(time, end, 'right')
+    inside = time[start : int(stop)]
+    if len(inside) == 0:
+        return np.inf
+    last = end - float(inside[-1])
+    return max(float(np.max(np.diff(inside))), last) if len(inside) > 1 else last
 
 
 def training_limits(
@@ -107,6 +112,9 @@ def beyond_training(
             f'than in {TRAINING_QUANTILE:g} % of the training frames '
             f'({limits.recent_step_s:.3f} s)',
         )
+    # the windows end together: none holds a longer step than the longest window does
+    if longest_step(time, end, max(windows)) <= min(limits.longest_step_s):
+        return None
     for seconds, limit in zip(windows, limits.longest_step_s):
         longest = longest_step(time, end, seconds)
         if longest > limit:
