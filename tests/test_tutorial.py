@@ -67,11 +67,14 @@ def test_the_tutorials_live_node_labels_every_frame_as_the_offline_replay(ran_tu
     agreement = bag['agreement']
     assert agreement['compared'] > 1000
     # every frame alike, unless input was counted lost, late or out of order (a busy machine
-    # drops a best-effort message now and then): then nearly every frame
+    # drops a best-effort message now and then, or delivers a right pose after the left one of
+    # the same stamp): then no more frames differ than inputs were counted so, and at most 1 %
+    # (a fresh-clone CI run: 14 of 7,370 frames, with 113 late right poses and 4 dropped)
     disagreeing = agreement['compared'] - agreement['agreeing']
+    anomalies = sum(agreement['input_anomalies'].values())
     print(f'live = offline on {agreement["agreeing"]}/{agreement["compared"]} frames')
     assert disagreeing == 0 or (
-        agreement['input_anomalies'] and disagreeing <= 0.001 * agreement['compared']
+        disagreeing <= anomalies and disagreeing <= 0.01 * agreement['compared']
     ), agreement
     assert bag['offline']['frame_accuracy'] > 0.5  # an operator the model never saw
 
