@@ -11,8 +11,10 @@ the same motion at the usual rate would give. The training side records
 :data:`TRAINING_QUANTILE` over the training frames, since real recordings have
 slow stretches) and each window's longest step (the longest any training window
 held: recordings have their own gaps, and a label across a gap the model has
-seen is as good as the model). The recognizer withholds a label whose windows go
-beyond either and says why.
+seen is as good as the model; and never less than :data:`GAP_TOLERANCE_STEPS`
+recent steps, so that a few lost samples in clean training data's model do not
+silence it). The recognizer withholds a label whose windows go beyond either and
+says why.
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from typing import Literal, Optional
 import numpy as np
 
 RECENT_STEPS = 9  # an arm's rate: the median of this many of its newest steps
+# a window may always hold a step of this many recent-step limits (a few lost samples), however
+# clean the training data was: one lost message must not silence the longest window's length
+GAP_TOLERANCE_STEPS = 10
 TRAINING_QUANTILE = 99.5  # percentile of the training frames' recent step a live one may reach
 STATISTIC_STEP_S = 0.1  # training frames are sampled this far apart for the statistics
 
@@ -112,16 +117,19 @@ def beyond_training(
             f'than in {TRAINING_QUANTILE:g} % of the training frames '
             f'({limits.recent_step_s:.3f} s)',
         )
+    tolerated = [
+        max(held, GAP_TOLERANCE_STEPS * limits.recent_step_s) for held in limits.longest_step_s
+    ]
     # the windows end together: none holds a longer step than the longest window does
-    if longest_step(time, end, max(windows)) <= min(limits.longest_step_s):
+    if longest_step(time, end, max(windows)) <= min(tolerated):
         return None
-    for seconds, limit in zip(windows, limits.longest_step_s):
+    for seconds, limit in zip(windows, tolerated):
         longest = longest_step(time, end, seconds)
         if longest > limit:
             return SpacingProblem(
                 'gap',
                 f'has a {longest:.2f} s step between samples in the {seconds:g} s window, '
-                f'longer than any training window held ({limit:.2f} s): labels resume once '
-                'it has left the window',
+                f'longer than any training window held and than {GAP_TOLERANCE_STEPS} recent '
+                f'steps ({limit:.2f} s): labels resume once it has left the window',
             )
     return None

@@ -433,3 +433,23 @@ def test_a_model_without_spacing_limits_labels_a_sparse_arm_as_before(model):
     recognizer = OnlineRecognizer(replace(model, manifest=manifest))
     labels = feed(recognizer, T0 + np.arange(0, 4.0, 0.5))  # both arms at 2 Hz
     assert labels and recognizer.counts['skipped_sparse_input'] == 0
+
+
+def test_a_few_lost_samples_do_not_silence_a_model_trained_on_gapless_data(model):
+    from dataclasses import replace
+
+    from desk_ros.core.spacing import SpacingLimits
+
+    gapless = SpacingLimits(recent_step_s=0.11, longest_step_s=(0.11,))  # never a gap in training
+    envelope = replace(model.manifest.envelope, spacing=gapless)
+    recognizer = OnlineRecognizer(
+        replace(model, manifest=replace(model.manifest, envelope=envelope))
+    )
+    stamps = np.concatenate([np.arange(0, 3.0, 0.1), np.arange(3.3, 5.0, 0.1)])  # 2 lost at 10 Hz
+    labels = feed(recognizer, T0 + stamps)
+    assert recognizer.counts['skipped_window_gap'] == 0
+    assert [r.stamp for r in labels] == pytest.approx(T0 + stamps[stamps >= 1.5])
+    # an outage of more than 10 recent steps is still one
+    feed(recognizer, T0 + np.arange(6.2, 7.0, 0.1))
+    assert recognizer.counts['skipped_window_gap'] > 0
+    assert 'than 10 recent steps (1.10 s)' in recognizer.last_reason
