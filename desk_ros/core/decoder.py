@@ -15,6 +15,7 @@ probabilities by forward filtering: it uses the past only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -152,14 +153,15 @@ class TaskDecoder:
         else:
             prior = self.predict(dt)
         probabilities = np.asarray(probabilities, dtype=float)
-        if not (np.all(np.isfinite(probabilities)) and probabilities.sum() > 0):
-            probabilities = np.ones(len(self.model.stages))  # an uninformative frame
+        total = float(probabilities.sum())  # not finite when any probability is not
+        if not (math.isfinite(total) and total > 0):
+            probabilities, total = np.ones(len(self.model.stages)), len(self.model.stages)
         likelihood = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
         belief = prior * likelihood[self.owner]
         self.belief = belief / belief.sum()
         self.stamp = stamp
         decoded = np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
-        return blend(decoded, probabilities / probabilities.sum(), self.model.blend)
+        return blend(decoded, probabilities / total, self.model.blend)
 
 
 def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
@@ -167,6 +169,8 @@ def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
 
     With ``share`` 1 the decoded probabilities come back unchanged (to the bit).
     """
+    if share == 1.0:
+        return decoded
     return share * decoded + (1.0 - share) * raw
 
 

@@ -44,6 +44,7 @@ CLOSED_BELOW = 0.5  # an opening below this is a closed gripper
 GRIPPER_EVIDENCE_S = 240.0
 LONGEST_STEP_S = 1.0  # a longer step between reference samples counts as this long
 STUCK_FACTOR = 1.5
+RANGE_BATCH = 256  # frames of one arm checked against the range at once
 _ANGLES = slice(ANGLE_COLUMNS[0], ANGLE_COLUMNS[-1] + 1)
 assert ANGLE_COLUMNS == tuple(range(_ANGLES.start, _ANGLES.stop)), (
     'the angles are contiguous in a frame'
@@ -95,6 +96,7 @@ class EnvelopeMonitor:
         self._outside = np.zeros(len(self.lower))
         self._seen = np.zeros(len(self.lower))
         self._sum = np.zeros(len(self.lower))
+        self._pending: dict[str, list[np.ndarray]] = {arm: [] for arm in arms}
         self.reset_gripper_statistics()
 
     def reset_gripper_statistics(self) -> None:
@@ -105,14 +107,16 @@ class EnvelopeMonitor:
         self._held = dict.fromkeys(self.arms)  # (opening, stamp it was first read)
 
     def push_frame(self, arm: str, stamp: float, frame: np.ndarray) -> None:
-        """One accepted pose sample's common frame (7 values) of ``arm``."""
-        index = self._index[arm]
-        values = np.array(frame, dtype=float)
-        values[_ANGLES] = wrap_near(values[_ANGLES], self.centres[index])
-        columns = slice(7 * index, 7 * index + 7)
-        self._seen[columns] += 1
-        self._sum[columns] += values
-        self._outside[columns] += (values < self.lower[columns]) | (values > self.upper[columns])
+        """One accepted pose sample's common frame (7 values) of ``arm``.
+
+        The range check runs on batches of :data:`RANGE_BATCH` frames (and on what is pending
+        when :meth:`warnings` is called): numpy on one 7-value row would cost more than the
+        check. ``frame`` is held until then, not copied: the caller must not change it.
+        """
+        pending = self._pending[arm]
+        pending.append(frame)
+        if len(pending) >= RANGE_BATCH:
+            self._check_ranges(arm)
         if arm == self.reference_arm:
             openings = [self._held[a][0] for a in self.arms if self._held[a] is not None]
             previous, self._previous = self._previous, stamp
@@ -120,6 +124,22 @@ class EnvelopeMonitor:
                 step = min(stamp - previous, LONGEST_STEP_S)
                 self._paired_s += step
                 self._both_closed_s += step * all(o < CLOSED_BELOW for o in openings)
+
+    def _check_ranges(self, arm: str) -> None:
+        """Count the pending frames of ``arm`` inside and outside the training range."""
+        pending = self._pending[arm]
+        if not pending:
+            return
+        index = self._index[arm]
+        values = np.array(pending, dtype=float)
+        pending.clear()
+        values[:, _ANGLES] = wrap_near(values[:, _ANGLES], self.centres[index])
+        columns = slice(7 * index, 7 * index + 7)
+        self._seen[columns] += len(values)
+        self._sum[columns] += values.sum(axis=0)
+        self._outside[columns] += np.count_nonzero(
+            (values < self.lower[columns]) | (values > self.upper[columns]), axis=0
+        )
 
     def push_gripper(self, arm: str, stamp: float, opening: float) -> None:
         """One accepted gripper reading (opening in [0, 1])."""
@@ -129,6 +149,8 @@ class EnvelopeMonitor:
 
     def warnings(self, newest_stamp: Optional[float]) -> list[str]:
         """Name what looks unlike training since the last call (range) or overall (grippers)."""
+        for arm in self.arms:
+            self._check_ranges(arm)
         found = []
         for i in np.flatnonzero(self._seen > 0):
             share = self._outside[i] / self._seen[i]

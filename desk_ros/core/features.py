@@ -146,6 +146,52 @@ class FeatureSpec:
             [np.linspace(-w.window_seconds, 0.0, w.frames) for w in self.windows]
         )
 
+    @cached_property
+    def spectral_rows(self) -> np.ndarray:
+        """The real DFT of all windows as one matrix (rows, windows x frames), in output order.
+
+        ``rfft_phase``: each window's real parts, then its imaginary ones, window after window;
+        ``rfft_magnitude``: every window's real parts, then every window's imaginary ones, in
+        the same order (the features are their moduli). A window's rows see its frames only. One
+        matrix product in place of an FFT per window and the slicing of its coefficients: the
+        same numbers (to rounding), a fraction of the calls per frame.
+        """
+        frames, parts = self.frames, self.windows
+        real, imag = [], []
+        for i, part in enumerate(parts):
+            kept = part.coefficients or frames // 2 + 1
+            if self.variant == 'rfft_magnitude':
+                real_k = imag_k = range(1, kept)
+            else:
+                real_k = range(kept)
+                nyquist = part.coefficients is None and frames % 2 == 0
+                imag_k = range(1, kept - 1 if nyquist else kept)
+            angle = 2 * np.pi * np.arange(frames) / frames
+            real.append([(i, np.cos(k * angle)) for k in real_k])
+            imag.append([(i, -np.sin(k * angle)) for k in imag_k])
+        if self.variant == 'rfft_magnitude':
+            order = [row for part in real for row in part] + [row for part in imag for row in part]
+        else:
+            order = [row for r, m in zip(real, imag) for row in r + m]
+        matrix = np.zeros((len(order), len(parts) * frames))
+        for row, (i, values) in enumerate(order):
+            matrix[row, i * frames : (i + 1) * frames] = values
+        return matrix
+
+    @cached_property
+    def main_rows(self) -> int:
+        """Rows of spectral features that are the main window's: the duration column follows."""
+        rows = len(self.windows[0].spectral_rows)
+        return rows // 2 if self.variant == 'rfft_magnitude' else rows
+
+    @cached_property
+    def calibration(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(angle centres, position centres, position scales) as arrays."""
+        return tuple(
+            np.asarray(values, dtype=float)
+            for values in (self.angle_centres, self.position_centres, self.position_scales)
+        )
+
     @property
     def size(self) -> int:
         """Length of the feature vector of one row, over all of its windows."""
@@ -171,14 +217,22 @@ def interpolate(
     n = len(time)
     if n == 1:
         return np.broadcast_to(values[0], grid.shape + values.shape[1:]).copy()
-    # np.minimum / np.maximum rather than np.clip: a fraction of its call overhead, per frame
-    upper = np.minimum(np.maximum(np.searchsorted(time, grid, side='right'), 1), n - 1)
-    t0, t1 = time[upper - 1], time[upper]
-    weight = np.minimum(np.maximum((grid - t0) / (t1 - t0), 0.0), 1.0)
+    # in place, take() and np.minimum / np.maximum rather than np.clip and fancy indexing: a
+    # fraction of the calls' overhead, per frame
+    upper = np.searchsorted(time, grid, side='right')
+    np.minimum(np.maximum(upper, 1, out=upper), n - 1, out=upper)
+    lower = upper - 1
+    t0, t1 = time.take(lower), time.take(upper)
+    weight = grid - t0
+    weight /= t1 - t0
+    np.minimum(np.maximum(weight, 0.0, out=weight), 1.0, out=weight)
     if horizon is not None:
-        weight = np.where(t1 > np.asarray(horizon, dtype=float)[..., None], 0.0, weight)
-    v0, v1 = values[upper - 1], values[upper]
-    return v0 + weight[..., None] * (v1 - v0)
+        weight[t1 > np.asarray(horizon, dtype=float)[..., None]] = 0.0
+    v0, v1 = values.take(lower, axis=0), values.take(upper, axis=0)
+    v1 -= v0
+    v1 *= weight[..., None]
+    v1 += v0
+    return v1
 
 
 def sample_arms(
@@ -191,38 +245,39 @@ def sample_arms(
 
 
 def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
-    """Feature vectors (n, d) of resampled windows (n, frames, channels)."""
-    windows = _calibrated(windows, spec)
+    """Feature vectors (n, d) of resampled windows (n, frames, channels): one window each.
+
+    A spec's extra windows play no part: they are the online rows' (:func:`causal_features`).
+    """
+    windows = _calibrate(np.array(windows, dtype=float, copy=True), spec)
     if spec.variant == 'raw':
         features = windows.reshape(len(windows), -1)
     else:
-        features = _spectral_features(np.fft.rfft(windows, axis=1), spec)
+        features = _spectral_features(windows, spec.windows[0])
     if spec.include_duration:
         features = np.column_stack([features, durations])
     return features
 
 
-def _calibrated(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """Copy ``windows`` (..., channels), angles wrapped near their centres, positions scaled."""
-    windows = np.array(windows, dtype=float, copy=True)
-    windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], np.asarray(spec.angle_centres))
-    windows[..., _POSITIONS] = (
-        windows[..., _POSITIONS] - np.asarray(spec.position_centres)
-    ) / np.asarray(spec.position_scales)
+def _calibrate(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Wrap ``windows``' angles (..., channels) near their centres, scale positions: in place."""
+    centres, position_centres, position_scales = spec.calibration
+    windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], centres)
+    windows[..., _POSITIONS] = (windows[..., _POSITIONS] - position_centres) / position_scales
     return windows
 
 
-def _spectral_features(spectrum: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """Feature vectors (n, d) of windows' real FFTs (n, frames // 2 + 1, channels), by variant."""
-    n = len(spectrum)
-    if spec.coefficients is not None:
-        spectrum = spectrum[:, : spec.coefficients]
+def _spectral_features(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Feature vectors (n, d) of calibrated windows (n, windows x frames, channels), by variant.
+
+    The duration column, when the spec has one, is not added here.
+    """
+    n = len(windows)
+    rows = spec.spectral_rows @ windows  # (n, rows, channels)
     if spec.variant == 'rfft_magnitude':
-        return np.abs(spectrum[:, 1:]).reshape(n, -1)
-    imag = spectrum.imag[:, 1:]
-    if spec.coefficients is None and spec.frames % 2 == 0:
-        imag = imag[:, :-1]
-    return np.concatenate([spectrum.real.reshape(n, -1), imag.reshape(n, -1)], axis=1)
+        half = rows.shape[1] // 2
+        rows = np.hypot(rows[:, :half], rows[:, half:])
+    return rows.reshape(n, -1)
 
 
 def segment_grid(start: np.ndarray, end: np.ndarray, frames: int) -> np.ndarray:
@@ -260,23 +315,21 @@ def causal_series_features(
     Each end is a (time, frame) pair; the extra windows' features follow the main one's.
     """
     ends = np.asarray(ends, dtype=float)
-    parts = spec.windows
     # one interpolation per arm over every window's grid
     grid = ends[:, None] + spec.window_offsets
-    windows = np.concatenate(
-        [interpolate(time, frame, grid, ends) for time, frame in series], axis=-1
+    windows = _calibrate(
+        np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1),
+        spec,
     )
-    if len(parts) == 1:
-        return window_features(windows, spec, np.full(len(ends), spec.window_seconds))
-    # extra windows need an rfft variant and share the main window's frames and calibration: one
-    # FFT for all
-    spectrum = np.fft.rfft(
-        _calibrated(windows, spec).reshape(len(ends), len(parts), spec.frames, -1), axis=2
-    )
-    features = [_spectral_features(spectrum[:, i], s) for i, s in enumerate(parts)]
+    if spec.variant == 'raw':  # a raw spec has no extra windows
+        features = windows.reshape(len(ends), -1)
+    else:
+        features = _spectral_features(windows, spec)
     if spec.include_duration:
-        features.insert(1, np.full((len(ends), 1), spec.window_seconds))
-    return np.concatenate(features, axis=1)
+        main = spec.main_rows * windows.shape[-1]
+        duration = np.full((len(ends), 1), spec.window_seconds)
+        features = np.concatenate([features[:, :main], duration, features[:, main:]], axis=1)
+    return features
 
 
 def domain_calibration(trials: list[Trial]) -> dict[str, tuple[float, ...]]:

@@ -9,6 +9,8 @@ convention), unwrapped over time so that they are continuous.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -84,6 +86,26 @@ def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
     _, vecs = np.linalg.eigh(k / 3.0)
     q = vecs[:, :, -1]
     return q * np.where(q[:, 3:4] < 0, -1.0, 1.0)
+
+
+def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """Roll, pitch, yaw of one quaternion (normalised first), in plain floats.
+
+    The per-sample path of the node: the same arithmetic, in the same order, as
+    ``rpy_from_matrix(matrix_from_quaternion(q))`` (bit-identical, tested), without the cost of
+    numpy on one row.
+    """
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    roll = math.atan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(min(max(-(2 * (x * z - y * w)), -1.0), 1.0))
+    yaw = math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def angle_near(angle: float, reference: float) -> float:
+    """``angle`` shifted by whole turns into ``reference`` +- pi (:func:`wrap_near` of one)."""
+    return reference + (angle - reference + math.pi) % (2 * math.pi) - math.pi
 
 
 def wrap_near(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:

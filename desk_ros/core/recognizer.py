@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from enum import IntEnum
+import math
 from typing import Literal, Mapping, Optional, Union
 
 import numpy as np
@@ -20,12 +21,7 @@ from numpy.typing import ArrayLike
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
 from desk_ros.core.features import causal_series_features
-from desk_ros.core.frames import (
-    matrix_from_quaternion,
-    opening_from_reading,
-    rpy_from_matrix,
-    wrap_near,
-)
+from desk_ros.core.frames import angle_near, opening_from_reading, rpy_from_quaternion
 from desk_ros.core.gaps import GapDetector
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
@@ -187,14 +183,6 @@ class Recognition:
     raw_index: int
     raw_probabilities: np.ndarray
     arm_frames: np.ndarray
-
-
-def pose_frame(position: ArrayLike, quaternion_xyzw: ArrayLike, opening: float) -> np.ndarray:
-    """Return the 7-value common frame of one pose and gripper opening."""
-    rpy = rpy_from_matrix(matrix_from_quaternion(np.asarray(quaternion_xyzw, dtype=float)[None]))[
-        0
-    ]
-    return np.concatenate([np.asarray(position, dtype=float), rpy, [opening]])
 
 
 class OnlineRecognizer:
@@ -370,17 +358,17 @@ class OnlineRecognizer:
         lost: int = 0,
     ) -> Optional[Recognition]:
         """Record a pose; returns a recognition when this pose triggers one."""
-        values = np.concatenate(
-            [np.asarray(position, dtype=float), np.asarray(quaternion_xyzw, dtype=float)]
-        )
+        # plain floats: numpy on one 7-value row costs more than the rest of the sample's work
+        x, y, z = (float(v) for v in position)
+        qx, qy, qz, qw = (float(v) for v in quaternion_xyzw)
         if not self._received(
-            arm, 'pose', lost, np.all(np.isfinite(values)) and np.isfinite(stamp)
+            arm, 'pose', lost, all(map(math.isfinite, (x, y, z, qx, qy, qz, qw, stamp)))
         ):
             return None
-        if np.max(np.abs(values[:3])) > POSITION_LIMIT_M:
+        if max(abs(x), abs(y), abs(z)) > POSITION_LIMIT_M:
             self.reject(arm, 'pose', 'implausible_position')
             return None
-        if abs(np.linalg.norm(values[3:]) - 1.0) > QUATERNION_TOLERANCE:
+        if abs(math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw) - 1.0) > QUATERNION_TOLERANCE:
             self.reject(arm, 'pose', 'non_unit_quaternion')
             return None
         if not self._accept_time(arm, 'pose', stamp):
@@ -399,10 +387,12 @@ class OnlineRecognizer:
         self._count_gap(arm, 'pose', stamp, lost)
         if len(buffer) == buffer.capacity and buffer.first > stamp - self.history_needed_s:
             buffer = self._grow(arm)
-        frame = pose_frame(values[:3], values[3:], self.opening[arm])
+        rpy = rpy_from_quaternion(qx, qy, qz, qw)
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
-            frame[3:6] = wrap_near(frame[3:6], buffer.newest_frame[3:6])
+            previous = buffer.newest_frame[3:6].tolist()
+            rpy = tuple(angle_near(a, b) for a, b in zip(rpy, previous))
+        frame = np.array((x, y, z, *rpy, self.opening[arm]))
         buffer.push(stamp, frame)
         self.monitor.push_frame(arm, stamp, frame)
         if self.trigger == 'reference' and arm == self.reference_arm:

@@ -20,6 +20,7 @@ says why.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 import statistics
 from typing import Literal, Optional
 
@@ -43,6 +44,13 @@ class SpacingLimits:
 
     recent_step_s: float
     longest_step_s: tuple[float, ...]
+
+    @cached_property
+    def tolerated_step_s(self) -> tuple[float, ...]:
+        """Each window's step limit: the longest held, at least GAP_TOLERANCE_STEPS recent."""
+        return tuple(
+            max(held, GAP_TOLERANCE_STEPS * self.recent_step_s) for held in self.longest_step_s
+        )
 
 
 @dataclass(frozen=True)
@@ -117,9 +125,7 @@ def beyond_training(
             f'than in {TRAINING_QUANTILE:g} % of the training frames '
             f'({limits.recent_step_s:.3f} s)',
         )
-    tolerated = [
-        max(held, GAP_TOLERANCE_STEPS * limits.recent_step_s) for held in limits.longest_step_s
-    ]
+    tolerated = limits.tolerated_step_s
     # the windows end together: none holds a longer step than the longest window does
     if longest_step(time, end, max(windows)) <= min(tolerated):
         return None

@@ -21,9 +21,14 @@ class Stamp(Protocol):
     nanosec: int
 
 
+def seconds(sec: int, nanosec: int) -> float:
+    """Return the seconds of a stamp's ``sec`` and ``nanosec`` fields."""
+    return sec + nanosec * 1e-9
+
+
 def stamp_seconds(stamp: Stamp) -> float:
     """Return the seconds of a ``builtin_interfaces/Time`` (rclpy or rosbags message)."""
-    return stamp.sec + stamp.nanosec * 1e-9
+    return seconds(stamp.sec, stamp.nanosec)
 
 
 def stamp_key(seconds: float) -> int:

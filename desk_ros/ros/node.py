@@ -26,11 +26,15 @@ from rcl_interfaces.msg import (
 )
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (
+    PublisherEventCallbacks,
+    SubscriptionEventCallbacks,
+)
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
@@ -53,9 +57,11 @@ from desk_ros.core.recognizer import (
     Recognition,
     time_jump_text,
 )
-from desk_ros.core.stamps import sec_nanosec, stamp_seconds
+from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS
+from desk_ros.ros.intake import Intake
 from desk_ros.ros.parent import stop_with_ros2_parent
+from desk_ros.ros.wire import read_gripper, read_pose
 
 # a node busy in its input callbacks for more than this share of a period is overloaded
 BUSY_SHARE = 0.9
@@ -161,10 +167,11 @@ SETTINGS = (
         ),
         Setting(
             'input_depth',
-            5,
-            'queue depth of the four sensor-data subscriptions: a burst beyond it is lost (and '
-            "counted from the publisher's sequence numbers), a deeper queue adds latency when "
-            'the node falls behind',
+            50,
+            'queue depth of the four sensor-data subscriptions (50 ms at 1 kHz): a burst beyond '
+            "it is lost (and counted from the publisher's sequence numbers); the node takes "
+            'all that waits at each wake-up, so a deeper queue holds older messages only while '
+            'the node is behind',
             True,
             1,
             1000,
@@ -205,6 +212,9 @@ SETTINGS = (
         ),
     )
 )
+
+
+InputKey = tuple[str, str]  # (arm, kind)
 
 
 def model_defaults(manifest: Manifest) -> dict[str, object]:
@@ -291,21 +301,13 @@ class RecognizerNode(Node):
                 f"classes is read-only, the model's: {','.join(self.classes)}; the parameters "
                 f'set {",".join(map(str, self.value("classes")))} (remove it from the params file)'
             )
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.label_pub = self.create_publisher(String, '~/surgeme', reliable)
-        self.proba_pub = self.create_publisher(
-            Float32MultiArray, '~/surgeme_probabilities', reliable
-        )
-        self.estimate_pub = self.create_publisher(JointState, '~/surgeme_estimate', reliable)
-        # deprecated: estimate
-        self.stamped_pub = self.create_publisher(Header, '~/surgeme_stamped', reliable)
-        self.raw_pub = self.create_publisher(String, '~/surgeme_raw', reliable)
-        self.segment_pub = self.create_publisher(
-            String,
-            '~/segment_events',
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
-        )
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.label_pub = self._output(String, '~/surgeme')
+        self.proba_pub = self._output(Float32MultiArray, '~/surgeme_probabilities')
+        self.estimate_pub = self._output(JointState, '~/surgeme_estimate')
+        self.stamped_pub = self._output(Header, '~/surgeme_stamped')  # deprecated: estimate
+        self.raw_pub = self._output(String, '~/surgeme_raw')
+        self.segment_pub = self._output(String, '~/segment_events', depth=100)
+        self.diag_pub = self._output(DiagnosticArray, '/diagnostics')
         # diagnostic_updater's layout: '<node name>: <task>', the fully qualified name so that two
         # recognizers in two namespaces read apart in rqt_robot_monitor
         self.diagnostic_name = (
@@ -324,23 +326,29 @@ class RecognizerNode(Node):
         self.sequences = {key: SequenceGaps() for key in self.inputs}
         self.last_sequence: dict[tuple[str, str], Optional[int]] = {}
         self.sequence_steps_back = {key: deque() for key in self.inputs}
-        # kept by the subscriptions' matched events
-        self.publishers_seen = dict.fromkeys(self.inputs, 0)
-        # When several inputs wait at once, an executor may serve them in creation order: grippers
-        # first, the reference arm's pose (which triggers a label) last, as the training rows
-        # assume.
+        # each input's publishers when its newest message was taken (a change restarts the
+        # sequence count); polled, not kept by matched events: an event handler is a waitable
+        # the executor adds to its wait set at every wake-up
+        self.publisher_counts = dict.fromkeys(self.inputs, 0)
         self.subscriptions_by_input = {
             (arm, kind): self.create_subscription(
                 JointState if kind == 'gripper' else PoseStamped,
                 get(f'{arm}_{kind}_topic'),
-                functools.partial(self._on_gripper if kind == 'gripper' else self._on_pose, arm),
+                functools.partial(self._on_input, (arm, kind)),
                 sensor,
-                event_callbacks=SubscriptionEventCallbacks(
-                    matched=functools.partial(self._on_matched, (arm, kind))
-                ),
+                raw=True,  # read by ros/wire: deserialising costs more than the rest
+                # no event handlers (see publisher_counts; a mismatched QoS cannot happen on a
+                # best-effort volatile subscription, a wrong type is named by the diagnostics)
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
             )
             for arm, kind in self.inputs
         }
+        # a batch's messages of one stamp go in the inputs' order: grippers first, the reference
+        # arm's pose (which triggers a label) last, as the training rows assume
+        self.intake = Intake(
+            self.subscriptions_by_input,
+            {key: read_gripper if key[1] == 'gripper' else read_pose for key in self.inputs},
+        )
         self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
         self.started = time.monotonic()
         self.logged_health = (Health.OK, ())  # what the console was last told
@@ -366,6 +374,20 @@ class RecognizerNode(Node):
             f'{model.spec.name}, '
             f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}, confidence '
             f'gate {"on" if get("confidence_gate") else "off"}'
+        )
+
+    def _output(self, msg_type: type, topic: str, depth: int = 10) -> Publisher:
+        """Create a reliable publisher without rclpy's default QoS-mismatch event handlers.
+
+        Each handler is a waitable the executor adds to its wait set on every wake-up, a cost
+        paid per input message at kHz rates; a subscriber asking for incompatible QoS is told
+        so by its own side's handler.
+        """
+        return self.create_publisher(
+            msg_type,
+            topic,
+            QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE),
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
         )
 
     def value(self, name: str) -> Any:
@@ -398,13 +420,23 @@ class RecognizerNode(Node):
             )
         return SetParametersResult(successful=True)
 
-    def _on_matched(self, key: tuple[str, str], info: QoSSubscriptionMatchedInfo) -> None:
-        """Start a new sequence count: a publisher of one input came or went."""
-        self.publishers_seen[key] = info.current_count
-        self.sequences[key] = SequenceGaps()
+    @property
+    def publishers_seen(self) -> dict[InputKey, int]:
+        """Publishers matched on each input now."""
+        return {
+            key: subscription.get_publisher_count()
+            for key, subscription in self.subscriptions_by_input.items()
+        }
+
+    def _count_publishers(self, key: InputKey) -> None:
+        """Start a new sequence count when a publisher of the input came or went."""
+        count = self.subscriptions_by_input[key].get_publisher_count()
+        if count != self.publisher_counts[key]:
+            self.publisher_counts[key] = count
+            self.sequences[key] = SequenceGaps()
 
     def _lost(self, key: tuple[str, str], info: dict[str, int]) -> int:
-        if self.publishers_seen[key] != 1:
+        if self.publisher_counts[key] != 1:
             return 0  # several publishers interleave their sequence numbers: only stamp gaps count
         return self.sequences[key].push(info.get('publication_sequence_number'))
 
@@ -419,40 +451,42 @@ class RecognizerNode(Node):
         last, self.last_sequence[key] = self.last_sequence.get(key), sequence
         now = time.monotonic()
         steps = self.sequence_steps_back[key]
-        if self.publishers_seen[key] > 1 and None not in (sequence, last) and sequence <= last:
+        if self.publisher_counts[key] > 1 and None not in (sequence, last) and sequence <= last:
             steps.append(now)
         while steps and now - steps[0] > INTERLEAVED_WINDOW_S:
             steps.popleft()
         return len(steps) >= INTERLEAVED_STEPS
 
-    def _on_gripper(self, arm: str, msg: JointState, info: dict[str, int]) -> None:
-        self.arrival[arm, 'gripper'] = time.monotonic()
-        if self._interleaved((arm, 'gripper'), info):
-            self.core.reject(arm, 'gripper', 'interleaved_publishers')
-            return
-        lost = self._lost((arm, 'gripper'), info)
-        if len(msg.position) == 0:
-            self.core.reject(arm, 'gripper', 'empty')
-            return
-        self.core.push_gripper(arm, stamp_seconds(msg.header.stamp), msg.position[0], lost)
-
-    def _on_pose(self, arm: str, msg: PoseStamped, info: dict[str, int]) -> None:
-        arrived = time.perf_counter()
-        self.arrival[arm, 'pose'] = time.monotonic()
-        if self._interleaved((arm, 'pose'), info):
-            self.core.reject(arm, 'pose', 'interleaved_publishers')
-            return
-        p, q = msg.pose.position, msg.pose.orientation
-        result = self.core.push_pose(
-            arm,
-            stamp_seconds(msg.header.stamp),
-            (p.x, p.y, p.z),
-            (q.x, q.y, q.z, q.w),
-            self._lost((arm, 'pose'), info),
-        )
-        if result is not None:
-            self._publish(result, arrived)
-        self.busy_s += time.perf_counter() - arrived
+    def _on_input(self, key: InputKey, data: bytes, info: dict[str, int]) -> None:
+        """Push one input message and every other one waiting, in stamp order (ros/intake)."""
+        started = time.perf_counter()
+        for taken in self.intake.batch(key, data, info):
+            arm, kind = taken.key
+            self.arrival[arm, kind] = time.monotonic()
+            self._count_publishers(taken.key)
+            if self._interleaved(taken.key, taken.info):
+                self.core.reject(arm, kind, 'interleaved_publishers')
+                continue
+            lost = self._lost(taken.key, taken.info)
+            sample = taken.sample
+            if sample is None:
+                self.core.reject(arm, kind, 'undecodable')
+                self.get_logger().error(
+                    f'{self.subscriptions_by_input[taken.key].topic_name}: {taken.problem} (the '
+                    'first such message; the diagnostics count them)',
+                    once=True,
+                )
+            elif kind == 'gripper':
+                if sample.reading is None:
+                    self.core.reject(arm, 'gripper', 'empty')
+                else:
+                    self.core.push_gripper(arm, sample.stamp, sample.reading, lost)
+            else:
+                values = sample.values
+                result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost)
+                if result is not None:
+                    self._publish(result, started)
+        self.busy_s += time.perf_counter() - started - self.intake.waited_s
 
     def _on_timer(self) -> None:
         result = self.core.classify()
@@ -526,11 +560,12 @@ class RecognizerNode(Node):
         period = counts - before
         health, problems = status.health, [] if status.reason == 'classifying' else [status.reason]
         values = {k: str(v) for k, v in sorted(counts.items())}
+        publishers = self.publishers_seen
         for arm, kind in self.inputs:
             values[f'{arm}_{kind}_rate_hz'] = f'{period[f"received_{arm}_{kind}"] / elapsed:.1f}'
             arrival = self.arrival[arm, kind]
             values[f'{arm}_{kind}_age_s'] = 'never' if arrival is None else f'{now - arrival:.3f}'
-            values[f'{arm}_{kind}_publishers'] = str(self.publishers_seen[arm, kind])
+            values[f'{arm}_{kind}_publishers'] = str(publishers[arm, kind])
             if arrival is not None and now - arrival > status.staleness_limit_s:
                 health = Health.ERROR
                 problems.append(f'no {arm} {kind} received for {now - arrival:.1f} s')
@@ -540,7 +575,7 @@ class RecognizerNode(Node):
             if period[f'rejected_interleaved_publishers_{arm}_{kind}']:
                 health = Health.ERROR
                 problems.append(
-                    f'{self.publishers_seen[arm, kind]} publishers send on '
+                    f'{publishers[arm, kind]} publishers send on '
                     f'{self.subscriptions_by_input[arm, kind].topic_name}: their samples would '
                     'mix in the window, the input is refused until one remains'
                 )

@@ -172,7 +172,7 @@ def test_extra_windows_add_their_low_coefficients_after_the_main_window_in_order
         for w, c in ((1.5, 8), (6.0, 3), (0.5, 2))
     ]
     assert features.shape == (2, every.size) == (2, sum(a.shape[1] for a in alone))
-    np.testing.assert_allclose(features, np.concatenate(alone, axis=1))
+    np.testing.assert_allclose(features, np.concatenate(alone, axis=1), atol=1e-12)  # rounding
     assert every.history_seconds == 6.0 and main.history_seconds == 1.5
     assert every.name == f'{variant}, 8 coef, 1.5 s window + 6 s (3 coef) + 0.5 s (2 coef)'
     changed = {

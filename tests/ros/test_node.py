@@ -4,6 +4,7 @@
 
 import math
 import re
+import time
 
 from conftest import ROOT
 import pytest
@@ -122,6 +123,24 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
         values['rejected_nonfinite_left_pose'] == '1'
         and values['rejected_non_unit_quaternion_left_pose'] == '1'
     )
+
+
+def test_input_waiting_on_several_topics_is_taken_in_stamp_order_not_queue_order(graph):
+    node = graph.start_recognizer()
+    reference = node.core.reference_arm
+    other = next(a for a in ('left', 'right') if a != reference)
+    t = graph.fill(node, 300.0, node.core.spec.window_seconds + 0.5)
+    late, received = node.core.counts[f'late_{other}_pose'], node.core.counts['classified']
+    # while the node is not spun: the reference arm's newer pose waits beside two older ones of
+    # the other arm; served a message per queue, the second would come after the label of the
+    # newer one, late
+    graph.send(reference, t + 2 / RATE)
+    graph.send(other, t)
+    graph.send(other, t + 1 / RATE)
+    time.sleep(0.5)  # delivered into the node's queues, not taken
+    graph.spin_until(lambda: False, 0.5)
+    assert node.core.counts[f'late_{other}_pose'] == late
+    assert node.core.counts['classified'] == received + 1  # the reference pose's label
 
 
 def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):

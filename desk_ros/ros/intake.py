@@ -1,0 +1,108 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The node's intake: input messages taken in batches, handed on in stamp order.
+
+rclpy's executor wakes once per message and rebuilds its wait set each time: at a kHz per
+topic that cost alone fills a core (a da Vinci's CRTK topics, four inputs at 1 kHz). So a
+wake-up takes every message waiting on the four inputs, and when the input runs fast
+(:data:`SPACED_ABOVE_HZ`) wake-ups are spaced :data:`SLOT_S` apart, so that each takes a
+slot's worth of messages. A batch is read from the messages' bytes (:mod:`desk_ros.ros.wire`) and
+sorted by header stamp, ties in the inputs' order, so the recognizer sees the order the robot
+sampled in rather than the order the executor served its queues.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable, Generic, Hashable, Iterator, NamedTuple, Optional, TypeVar
+
+from rclpy.subscription import Subscription
+
+from desk_ros.ros.wire import WireError
+
+# at most this many messages taken from one input per wake-up (its queue holds input_depth)
+TAKE_LIMIT = 1000
+# above this many input messages per second (all inputs together), wake-ups are spaced
+SPACED_ABOVE_HZ = 2000.0
+# the spacing: a wake-up at most this long after the previous takes place this long after it,
+# so the latency it adds is at most this
+SLOT_S = 0.001
+RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
+
+Key = TypeVar('Key', bound=Hashable)
+
+
+class Taken(NamedTuple):
+    """One input message of a batch: its sample, or why its bytes could not be read."""
+
+    key: Hashable
+    sample: Optional[NamedTuple]  # None: unreadable, see ``problem``
+    info: dict[str, int]  # rmw's message info (sequence numbers)
+    problem: str = ''
+
+
+def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, int]]]:
+    """Yield the messages waiting in ``subscription``'s queue, with their message info."""
+    for _ in range(TAKE_LIMIT):
+        with subscription.handle:
+            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        if taken is None:
+            return
+        yield taken
+
+
+class Intake(Generic[Key]):
+    """Batches of the messages waiting on several raw subscriptions, read, in stamp order.
+
+    ``subscriptions`` maps each input's key to its subscription (``raw=True``), in tie-break
+    order; ``readers`` each key to the function that reads its bytes into a sample with a
+    ``stamp`` (seconds), raising :class:`~desk_ros.ros.wire.WireError` on bytes it cannot read.
+    """
+
+    def __init__(
+        self,
+        subscriptions: dict[Key, Subscription],
+        readers: dict[Key, Callable[[bytes], NamedTuple]],
+        clock: Callable[[], float] = time.perf_counter,
+    ):
+        self.subscriptions = subscriptions
+        self.readers = readers
+        self.clock = clock
+        self.order = {key: i for i, key in enumerate(subscriptions)}
+        self.rate_hz = 0.0  # input messages per second over the last full period
+        self.waited_s = 0.0  # how long the last batch waited for its slot (not work)
+        self._period = (clock(), 0)  # (start, messages taken since)
+        self._last_take = -float('inf')
+
+    def batch(self, key: Key, data: bytes, info: dict[str, int]) -> list[Taken]:
+        """Return ``data`` (the message the executor took for ``key``) and all waiting, read.
+
+        Unreadable messages come first (they have no stamp), then the rest by stamp.
+        """
+        now = self.clock()
+        self.waited_s = 0.0
+        if self.rate_hz > SPACED_ABOVE_HZ and now - self._last_take < SLOT_S:
+            self.waited_s = SLOT_S - (now - self._last_take)
+            time.sleep(self.waited_s)
+        taken = [self._read(key, data, info)]
+        for other, subscription in self.subscriptions.items():
+            taken += [self._read(other, d, i) for d, i in take_waiting(subscription)]
+        taken.sort(key=lambda item: item[:2])
+        self._last_take = now = self.clock()
+        self._count(len(taken), now)
+        return [item[2] for item in taken]
+
+    def _read(self, key: Key, data: bytes, info: dict[str, int]) -> tuple[float, int, Taken]:
+        try:
+            sample = self.readers[key](data)
+        except WireError as exc:
+            return -float('inf'), self.order[key], Taken(key, None, info, str(exc))
+        return sample.stamp, self.order[key], Taken(key, sample, info)
+
+    def _count(self, messages: int, now: float) -> None:
+        start, count = self._period
+        count += messages
+        if now - start >= RATE_PERIOD_S:
+            self.rate_hz = count / (now - start)
+            start, count = now, 0
+        self._period = (start, count)

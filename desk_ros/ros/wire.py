@@ -1,0 +1,93 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The two input messages read from their serialized (CDR) bytes, only the fields used.
+
+rclpy's deserialisation builds a Python object per nested message (a PoseStamped is six):
+20-25 µs a message here, a tenth of a core at four topics of 1 kHz. The recognizer needs a
+stamp and seven numbers of a pose, a stamp and ``position[0]`` of a gripper's JointState;
+this reads those from the bytes the subscription takes (``raw=True``) in 2-3 µs. The layout is
+OMG CDR (XCDR1, as rmw serializes ROS messages): a 4-byte encapsulation header whose first two
+bytes say the byte order, then the fields, each aligned to its size counted from the end of
+that header. Equality with rclpy's deserialisation is tested on both byte orders.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple, Optional
+
+from desk_ros.core.stamps import seconds
+
+# the encapsulation header's representation id: plain CDR, big or little endian
+_BYTE_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
+_HEADER = 4  # bytes of the encapsulation header; alignment counts from its end
+_STAMP = {order: struct.Struct(order + 'iII') for order in _BYTE_ORDER.values()}
+_COUNT = {order: struct.Struct(order + 'I') for order in _BYTE_ORDER.values()}
+_POSE = {order: struct.Struct(order + '7d') for order in _BYTE_ORDER.values()}
+_DOUBLE = {order: struct.Struct(order + 'd') for order in _BYTE_ORDER.values()}
+
+
+class WireError(ValueError):
+    """Bytes that are not a message of the expected type in a byte order rmw writes."""
+
+
+class PoseSample(NamedTuple):
+    """A geometry_msgs/PoseStamped's stamp (s) and x y z, quaternion x y z w."""
+
+    stamp: float
+    values: tuple[float, float, float, float, float, float, float]
+
+
+class GripperSample(NamedTuple):
+    """A sensor_msgs/JointState's stamp (s) and ``position[0]`` (None: no positions)."""
+
+    stamp: float
+    reading: Optional[float]
+
+
+def _aligned(offset: int, size: int) -> int:
+    return offset + (-offset) % size
+
+
+def _header(data: bytes) -> tuple[str, float, int]:
+    """Return (byte order, stamp in s, offset past its frame_id) of a std_msgs/Header."""
+    order = _BYTE_ORDER.get(bytes(data[:2]))
+    if order is None:
+        raise WireError(f'unknown CDR representation {bytes(data[:2]).hex()}')
+    sec, nanosec, frame_id_length = _STAMP[order].unpack_from(data, _HEADER)
+    end = 12 + frame_id_length  # the string's bytes, NUL included
+    if _HEADER + end > len(data):
+        raise WireError(f'frame_id of {frame_id_length} bytes runs past the message end')
+    return order, seconds(sec, nanosec), end
+
+
+def read_pose(data: bytes) -> PoseSample:
+    """Read a serialized geometry_msgs/msg/PoseStamped."""
+    try:
+        order, stamp, offset = _header(data)
+        values = _POSE[order].unpack_from(data, _HEADER + _aligned(offset, 8))
+    except struct.error as exc:
+        raise WireError(f'PoseStamped of {len(data)} bytes too short: {exc}') from None
+    return PoseSample(stamp, values)
+
+
+def read_gripper(data: bytes) -> GripperSample:
+    """Read a serialized sensor_msgs/msg/JointState's stamp and first position."""
+    try:
+        order, stamp, offset = _header(data)
+        count = _COUNT[order]
+        offset = _aligned(offset, 4)
+        (names,) = count.unpack_from(data, _HEADER + offset)
+        offset += 4
+        for _ in range(names):  # skip the joint names
+            offset = _aligned(offset, 4)
+            (length,) = count.unpack_from(data, _HEADER + offset)
+            offset += 4 + length
+        offset = _aligned(offset, 4)
+        (positions,) = count.unpack_from(data, _HEADER + offset)
+        if positions == 0:
+            return GripperSample(stamp, None)
+        (reading,) = _DOUBLE[order].unpack_from(data, _HEADER + _aligned(offset + 4, 8))
+    except struct.error as exc:
+        raise WireError(f'JointState of {len(data)} bytes too short: {exc}') from None
+    return GripperSample(stamp, reading)
