@@ -392,6 +392,44 @@ def footprint(models: dict, rounds: int, rows: list) -> None:
         )
 
 
+def install_env(prefix: Path) -> dict[str, str]:
+    """Return the environment that makes ``prefix``'s desk_ros the one imported and run."""
+    version = f'python{sys.version_info.major}.{sys.version_info.minor}'
+    return {
+        'PYTHONPATH': str(prefix / 'lib' / version / 'site-packages'),
+        'AMENT_PREFIX_PATH': str(prefix),
+    }
+
+
+def frames_versus_baseline(desk: Path, baseline: Path, rounds: int, rows: list) -> None:
+    """Time labelled frames of the real bags under today's code and ``baseline``'s, in turn."""
+    script = [sys.executable, str(HERE / 'frame_times.py'), '--desk', str(desk)]
+    results: dict[str, list] = {'today': [], 'baseline': []}
+    for _ in range(rounds):
+        for name, env in (('today', {}), ('baseline', install_env(baseline))):
+            out = subprocess.run(
+                script, env=dict(os.environ, **env), capture_output=True, text=True, check=True
+            ).stdout
+            results[name].append(json.loads(out.splitlines()[-1]))
+    for name, runs in results.items():
+        rows.append(
+            {
+                'benchmark': 'per frame (push_pose that labels), real YuMi, 29 trials',
+                'variant': f'{name}'
+                + (f' ({baseline.parent.parent.name})' if name != 'today' else '')
+                + f', median of {rounds} runs',
+                'frames': runs[0]['frames'],
+                'p50_ms': float(np.median([r['p50_ms'] for r in runs])),
+                'p99_ms': float(np.median([r['p99_ms'] for r in runs])),
+            }
+        )
+    today, before = rows[-2], rows[-1]
+    today['speedup_p50'] = before['p50_ms'] / today['p50_ms']
+    today['speedup_p99'] = before['p99_ms'] / today['p99_ms']
+    same = {r['labels_sha256'] for runs in results.values() for r in runs}
+    today['variant'] += ', same label on every frame' if len(same) == 1 else ', LABELS DIFFER'
+
+
 def _model_files(manifest: Path) -> list:
     return [manifest, manifest.with_name(json.loads(manifest.read_text())['graph']['file'])]
 
@@ -416,12 +454,19 @@ def end_to_end(
     domain_id: int,
     rows: list,
     name: str = 'shipped',
+    prefix: Optional[Path] = None,
 ) -> None:
-    """Run the installed node, driven over DDS by a publisher process; ``name`` names the model."""
+    """Run the installed node, driven over DDS by a publisher process; ``name`` names the model.
+
+    ``prefix``: run the node of that install (another commit's, see ``bench/baseline.sh``).
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    command = recognizer_command(model, parameters)
+    if prefix is not None:
+        command[0] = str(prefix / 'lib' / 'desk_ros' / 'recognizer')
     node = subprocess.Popen(
-        recognizer_command(model, parameters),
-        env=env,
+        command,
+        env=env if prefix is None else dict(env, **install_env(prefix)),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -454,7 +499,8 @@ def end_to_end(
             'benchmark': f'DDS end to end, {rate:g} Hz per topic',
             'variant': f'trigger {trigger}'
             + (f' at {parameters["rate_hz"]} Hz' if trigger == 'rate' else '')
-            + f', {result["node_backend"]}, {name}',
+            + f', {result["node_backend"]}, {name}'
+            + ('' if prefix is None else f', code of {prefix.parent.parent.name}'),
             'seconds': result['seconds'],
             'p50_ms': result['latency_ms'].get('p50'),
             'p99_ms': result['latency_ms'].get('p99'),
@@ -548,6 +594,19 @@ def main(argv=None) -> int:
         help='another model run beside the shipped one (footprint, per frame, 100 Hz DDS)',
     )
     parser.add_argument('--skip-dds', action='store_true')
+    parser.add_argument(
+        '--baseline',
+        type=Path,
+        default=None,
+        metavar='PREFIX',
+        help="another commit's install (bash bench/baseline.sh REV prints it): its node and "
+        "frames run beside today's, in turn",
+    )
+    parser.add_argument(
+        '--only-versus',
+        action='store_true',
+        help='with --baseline: only the rows that compare with it (frames, DDS at 1 and 2 kHz)',
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/bench/benchmark.csv'))
     args = parser.parse_args(argv)
     model = args.model or default_model_path()
@@ -567,9 +626,15 @@ def main(argv=None) -> int:
         flush=True,
     )
 
+    if args.only_versus and args.baseline is None:
+        print('benchmark: --only-versus needs --baseline', file=sys.stderr)
+        return 2
+    rows = []
+    if args.only_versus:
+        versus_baseline(args, model, rows)
+        return write_rows(rows, args.out)
     trials = [t for t in load_folder(args.desk).trials if t.segments]
     work = Path(tempfile.mkdtemp(prefix='desk_bench_'))
-    rows = []
     try:
         bags, paths = [], []
         for trial in trials:
@@ -614,16 +679,41 @@ def main(argv=None) -> int:
                         end_to_end(
                             path, rate, args.seconds, parameters, args.domain_id, rows, name
                         )
+        if args.baseline is not None:
+            versus_baseline(args, model, rows)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+    return write_rows(rows, args.out)
+
+
+def versus_baseline(args: argparse.Namespace, model: Path, rows: list) -> None:
+    """Today's code beside ``args.baseline``'s: labelled frames, then the node at 1 and 2 kHz."""
+    frames_versus_baseline(args.desk, args.baseline, args.dds_rounds, rows)
+    for rate in (1000.0, 2000.0):
+        for _ in range(args.dds_rounds):  # in turn: the machine drifts
+            for name, prefix in (('shipped', None), ('shipped', args.baseline)):
+                end_to_end(
+                    model,
+                    rate,
+                    args.seconds,
+                    {'trigger': 'rate', 'rate_hz': 100.0},
+                    args.domain_id,
+                    rows,
+                    name,
+                    prefix,
+                )
+
+
+def write_rows(rows: list, out: Path) -> int:
+    """Print the table and write it as CSV to ``out``; return the exit code."""
     print_table(rows)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    with open(args.out, 'w', newline='', encoding='utf-8') as handle:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, 'w', newline='', encoding='utf-8') as handle:
         writer = csv.DictWriter(handle, fieldnames=COLUMNS)
         writer.writeheader()
         for row in rows:
             writer.writerow({k: _fmt(row.get(k)) for k in COLUMNS})
-    print(f'written: {args.out}')
+    print(f'written: {out}')
     return 0
 
 

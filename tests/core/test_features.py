@@ -67,6 +67,23 @@ def test_phase_keeping_fft_is_invertible():
     assert np.allclose(np.fft.irfft(spectrum, n=40, axis=1), windows)
 
 
+@pytest.mark.parametrize('frames, coefficients', [(40, None), (39, None), (40, 8)])
+def test_the_spectral_matrix_gives_the_fft_coefficients_each_variant_keeps(frames, coefficients):
+    windows = np.random.default_rng(6).normal(size=(3, frames, 14))
+    spectrum = np.fft.rfft(windows, axis=1)[:, :coefficients]
+    kept = spectrum.shape[1]
+    imag_end = kept - 1 if coefficients is None and frames % 2 == 0 else kept
+    phase = FeatureSpec('rfft_phase', frames=frames, coefficients=coefficients)
+    expected = np.concatenate(
+        [spectrum.real.reshape(3, -1), spectrum.imag[:, 1:imag_end].reshape(3, -1)], axis=1
+    )
+    assert np.allclose(phase.spectral_rows @ windows, expected.reshape(3, -1, 14))
+    magnitude = FeatureSpec('rfft_magnitude', frames=frames, coefficients=coefficients)
+    rows = magnitude.spectral_rows @ windows
+    half = len(rows[0]) // 2
+    assert np.allclose(np.hypot(rows[:, :half], rows[:, half:]), np.abs(spectrum[:, 1:]))
+
+
 def test_magnitude_variant_cannot_tell_a_motion_from_its_time_reversal():
     motion = np.linspace(0, 1, 40) ** 2
     windows = np.zeros((2, 40, 14))

@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 
 from desk_ros.core.frames import (
+    angle_near,
     matrix_from_quaternion,
     matrix_from_rpy,
     quaternion_from_matrix,
     rpy_from_matrix,
+    rpy_from_quaternion,
+    wrap_near,
 )
 from desk_ros.core.trial import ARMS, LoadReport
 from desk_ros.io.readers.common import read_table
@@ -26,6 +29,21 @@ def test_rpy_round_trips_through_matrices_and_quaternions():
     rot = matrix_from_rpy(rpy)
     assert np.allclose(rpy_from_matrix(rot), rpy)
     assert np.allclose(matrix_from_quaternion(quaternion_from_matrix(rot)), rot)
+
+
+def test_the_per_sample_conversions_give_the_vectorised_ones_to_the_bit():
+    rng = np.random.default_rng(5)
+    quaternions = np.concatenate(
+        [rng.normal(size=(5000, 4)), [0, 0, 0, 1] + 1e-4 * rng.normal(size=(500, 4))]
+    )
+    vectorised = rpy_from_matrix(matrix_from_quaternion(quaternions))
+    one_by_one = np.array([rpy_from_quaternion(*map(float, q)) for q in quaternions])
+    assert np.array_equal(vectorised, one_by_one)
+    angles, references = rng.uniform(-12, 12, 5000), rng.uniform(-4, 4, 5000)
+    assert np.array_equal(
+        wrap_near(angles, references),
+        [angle_near(float(a), float(r)) for a, r in zip(angles, references)],
+    )
 
 
 def test_yumi_rotations_in_the_files_are_orthonormal_and_match_the_angles(desk_root, yumi):
