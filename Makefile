@@ -73,11 +73,11 @@ test: test-main test-ubuntu
 
 test-main: $(MAIN_BUILT)
 	mkdir -p $(WORK)/labels
-	$(MAIN_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q tests
+	$(MAIN_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q --durations=15 tests
 
 test-ubuntu: $(UBUNTU_BUILT) test-main
 	$(UBUNTU_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_REFERENCE=$(abspath $(WORK)/labels/main.json) \
-		$(UBUNTU_BIN)/pytest -q -m runtime tests
+		$(UBUNTU_BIN)/pytest -q --durations=10 -m runtime tests
 
 clean:
 	rm -rf $(WORK) reports

@@ -19,6 +19,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import serialize_message
 from rosgraph import Graph, next_domain_id
 from sensor_msgs.msg import JointState
 
@@ -151,6 +152,26 @@ def test_poses_in_another_frame_are_labelled_under_a_warning_that_names_the_chan
         and graph.diagnostics[-1].status[0].level == WARN,
         3.0,
     )
+
+
+def test_bytes_that_are_not_the_inputs_type_are_rejected_and_the_labels_go_on(graph):
+    node = start(graph)
+    t = warmed(graph, node)
+    good = serialize_message(PoseStamped())
+    graph.pose_pub['left'].publish(b'\x00\x07' + good[2:])  # another CDR representation
+    graph.pose_pub['left'].publish(good[:20])  # cut short
+    assert graph.spin_until(lambda: node.core.counts['rejected_undecodable_left_pose'] == 2)
+    labelled = len(graph.stamped)
+    graph.fill(node, t, 0.5)
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
+
+    def told() -> list:
+        return [d.status[0] for d in graph.diagnostics if 'undecodable' in d.status[0].message]
+
+    assert graph.spin_until(lambda: told(), 3.0)
+    assert all(status.level == WARN for status in told())
+    values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
+    assert values['rejected_undecodable_left_pose'] == '2'
 
 
 def test_a_burst_beyond_the_queue_is_counted_lost_exactly_and_called_overload(graph):
