@@ -128,6 +128,7 @@ class TaskDecoder:
         self.rate = (stages / (model.mean_duration * model.duration_scale))[self.owner]
         # stages followed by a stage
         self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
+        self.inner_next = self.inner + 1
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
         self.reset()
@@ -141,7 +142,7 @@ class TaskDecoder:
         """Return the belief ``dt`` seconds later, before seeing a frame."""
         leave = -np.expm1(-self.rate * dt) * self.belief
         moved = self.belief - leave
-        moved[self.inner + 1] += leave[self.inner]
+        moved[self.inner_next] += leave[self.inner]
         moved[self.first] += leave[self.last] @ self.model.transitions
         return moved
 

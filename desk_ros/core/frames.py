@@ -119,8 +119,12 @@ def unwrap_angles(rpy: np.ndarray) -> np.ndarray:
 
 
 def opening_from_reading(raw: ArrayLike, closed: float, open_: float) -> np.ndarray:
-    """Map a gripper reading linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped)."""
-    return (np.asarray(raw, dtype=float) - closed) / (open_ - closed)
+    """Map a gripper reading linearly so that ``closed`` is 0 and ``open_`` is 1 (not clipped).
+
+    A float comes back a float (the node's per-sample path), anything else an array.
+    """
+    values = raw if isinstance(raw, float) else np.asarray(raw, dtype=float)
+    return (values - closed) / (open_ - closed)
 
 
 def normalise_opening(raw: np.ndarray, closed: float, open_: float) -> tuple[np.ndarray, int]:

@@ -45,8 +45,11 @@ class ArmBuffer:
     ``len(self)`` samples are always one contiguous view: no copy per frame.
     """
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, long_step_s: float = np.inf):
         self.capacity = capacity
+        # the stamp of the newest sample whose step from the one before is longer than this:
+        # a window starting at or after it holds no such step (the spacing check's shortcut)
+        self.long_step_s = long_step_s
         self._time = np.empty(2 * capacity)
         self._frame = np.empty((2 * capacity, 7))
         self.clear()
@@ -55,12 +58,15 @@ class ArmBuffer:
         """Forget every sample."""
         self._head = 0
         self._count = 0
+        self.last_long_step_end = -np.inf
 
     def __len__(self) -> int:
         return self._count
 
     def push(self, stamp: float, frame: np.ndarray) -> None:
         """Append one sample (the oldest falls out when full)."""
+        if self._count and stamp - self._time[self._head + self.capacity - 1] > self.long_step_s:
+            self.last_long_step_end = stamp
         for index in (self._head, self._head + self.capacity):
             self._time[index] = stamp
             self._frame[index] = frame
@@ -69,7 +75,7 @@ class ArmBuffer:
 
     def grown(self, capacity: int) -> 'ArmBuffer':
         """Return a buffer of ``capacity`` holding this one's samples."""
-        bigger = ArmBuffer(capacity)
+        bigger = ArmBuffer(capacity, self.long_step_s)
         for stamp, frame in zip(*self.view()):
             bigger.push(float(stamp), frame)
         return bigger
@@ -92,6 +98,15 @@ class ArmBuffer:
     @property
     def newest_frame(self) -> np.ndarray:
         return self._frame[self._head + self.capacity - 1]
+
+    def steps_within(self, start: float, end: float) -> bool:
+        """Return True when no step of more than ``long_step_s`` lies in ``start``..``end``.
+
+        Counted as :func:`~desk_ros.core.spacing.longest_step` counts (the step into the
+        window and the one from its last sample to ``end`` included), from what the pushes
+        recorded, without a scan; False may also mean "not known so": scan then.
+        """
+        return self.last_long_step_end <= start and end - self.last <= self.long_step_s
 
     def frame_at(self, stamp: float) -> np.ndarray:
         """Return the newest sample's frame at or before ``stamp`` (the oldest held if none).
@@ -283,7 +298,9 @@ class OnlineRecognizer:
         if self.buffers and all(b.capacity >= capacity for b in self.buffers.values()):
             return
         resized = bool(self.buffers)
-        self.buffers = {arm: ArmBuffer(capacity) for arm in ARMS}
+        limits = self.model.manifest.envelope.spacing
+        long_step = np.inf if limits is None else min(limits.tolerated_step_s)
+        self.buffers = {arm: ArmBuffer(capacity, long_step) for arm in ARMS}
         if resized:
             self.reset(
                 f'staleness limit raised to {seconds:g} s: buffers resized, window refilling'
@@ -329,9 +346,12 @@ class OnlineRecognizer:
 
     def push_gripper(self, arm: str, stamp: float, reading: float, lost: int = 0) -> bool:
         """Record an arm's raw gripper reading; False if rejected."""
-        if not self._received(arm, 'gripper', lost, np.isfinite(reading) and np.isfinite(stamp)):
+        reading = float(reading)
+        if not self._received(
+            arm, 'gripper', lost, math.isfinite(reading) and math.isfinite(stamp)
+        ):
             return False
-        opening = float(opening_from_reading(reading, *self.gripper_range))
+        opening = opening_from_reading(reading, *self.gripper_range)
         if not -GRIPPER_TOLERANCE <= opening <= 1 + GRIPPER_TOLERANCE:
             self.reject(arm, 'gripper', 'out_of_range')
             return False
@@ -488,7 +508,14 @@ class OnlineRecognizer:
             return None
         windows = (self.spec.window_seconds,) + tuple(s for s, _ in self.spec.extra_windows)
         for arm in ARMS:
-            problem = beyond_training(self.buffers[arm].view()[0], stamp, limits, windows)
+            buffer = self.buffers[arm]
+            problem = beyond_training(
+                buffer.view()[0],
+                stamp,
+                limits,
+                windows,
+                steps_within=buffer.steps_within(stamp - max(windows), stamp),
+            )
             if problem is not None:
                 counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}
                 return counter[problem.kind], f'the {arm} arm {problem.text}'

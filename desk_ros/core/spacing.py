@@ -114,9 +114,19 @@ def training_limits(
 
 
 def beyond_training(
-    time: np.ndarray, end: float, limits: SpacingLimits, windows: tuple[float, ...]
+    time: np.ndarray,
+    end: float,
+    limits: SpacingLimits,
+    windows: tuple[float, ...],
+    *,
+    steps_within: bool = False,
 ) -> Optional[SpacingProblem]:
-    """Say how an arm's samples ``time`` go beyond ``limits`` at ``end``; or None."""
+    """Say how an arm's samples ``time`` go beyond ``limits`` at ``end``; or None.
+
+    ``steps_within``: the caller knows that no step in the longest window is longer than the
+    shortest of the windows' limits (``min(limits.tolerated_step_s)``), so the windows are
+    not scanned.
+    """
     step = recent_step(time, end)
     if step > limits.recent_step_s:
         return SpacingProblem(
@@ -125,6 +135,8 @@ def beyond_training(
             f'than in {TRAINING_QUANTILE:g} % of the training frames '
             f'({limits.recent_step_s:.3f} s)',
         )
+    if steps_within:
+        return None
     tolerated = limits.tolerated_step_s
     # the windows end together: none holds a longer step than the longest window does
     if longest_step(time, end, max(windows)) <= min(tolerated):

@@ -26,7 +26,7 @@ TAKE_LIMIT = 1000
 SPACED_ABOVE_HZ = 2000.0
 # the spacing: a wake-up at most this long after the previous takes place this long after it,
 # so the latency it adds is at most this
-SLOT_S = 0.001
+SLOT_S = 0.0015
 RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
 
 Key = TypeVar('Key', bound=Hashable)

@@ -440,7 +440,7 @@ class RecognizerNode(Node):
             return 0  # several publishers interleave their sequence numbers: only stamp gaps count
         return self.sequences[key].push(info.get('publication_sequence_number'))
 
-    def _interleaved(self, key: tuple[str, str], info: dict[str, int]) -> bool:
+    def _interleaved(self, key: tuple[str, str], info: dict[str, int], now: float) -> bool:
         """Return True while two publishers send on one input: their samples would mix.
 
         With two publishers matched, a sequence number that steps back is another source's
@@ -449,7 +449,6 @@ class RecognizerNode(Node):
         """
         sequence = info.get('publication_sequence_number')
         last, self.last_sequence[key] = self.last_sequence.get(key), sequence
-        now = time.monotonic()
         steps = self.sequence_steps_back[key]
         if self.publisher_counts[key] > 1 and None not in (sequence, last) and sequence <= last:
             steps.append(now)
@@ -460,11 +459,14 @@ class RecognizerNode(Node):
     def _on_input(self, key: InputKey, data: bytes, info: dict[str, int]) -> None:
         """Push one input message and every other one waiting, in stamp order (ros/intake)."""
         started = time.perf_counter()
-        for taken in self.intake.batch(key, data, info):
+        batch = self.intake.batch(key, data, info)
+        now = time.monotonic()
+        for waiting in {taken.key for taken in batch}:
+            self.arrival[waiting] = now
+            self._count_publishers(waiting)
+        for taken in batch:
             arm, kind = taken.key
-            self.arrival[arm, kind] = time.monotonic()
-            self._count_publishers(taken.key)
-            if self._interleaved(taken.key, taken.info):
+            if self._interleaved(taken.key, taken.info, now):
                 self.core.reject(arm, kind, 'interleaved_publishers')
                 continue
             lost = self._lost(taken.key, taken.info)
