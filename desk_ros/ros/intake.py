@@ -25,8 +25,10 @@ TAKE_LIMIT = 1000
 # above this many input messages per second (all inputs together), wake-ups are spaced
 SPACED_ABOVE_HZ = 2000.0
 # the spacing: a wake-up at most this long after the previous takes place this long after it,
-# so the latency it adds is at most this
-SLOT_S = 0.0015
+# so the latency it adds is at most this. At 1 kHz per topic, 1, 1.5 and 2 ms in turn (two
+# rounds): node CPU 0.55/0.57, 0.51/0.53, 0.50/0.50 core; label latency p99 3.6/3.6, 3.5/3.8,
+# 3.9/3.9 ms (docs/benchmark.md)
+SLOT_S = 0.002
 RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
 
 Key = TypeVar('Key', bound=Hashable)
