@@ -9,6 +9,9 @@ Real data: the YuMi files in ../shared/desk. The DDS load is synthetic
 motion published by a separate driver process.
 
     make bench                      # or: python bench/benchmark.py --help
+
+``--baseline PREFIX`` (an install of another commit, ``bash bench/baseline.sh REV`` builds
+it) runs labelled frames and the node at 1 and 2 kHz under that code beside today's, in turn.
 """
 
 from __future__ import annotations
