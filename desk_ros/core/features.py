@@ -180,7 +180,9 @@ class FeatureSpec:
 
     @cached_property
     def main_rows(self) -> int:
-        """Rows of spectral features that are the main window's: the duration column follows."""
+        """Rows of features that are the main window's: the duration column follows them."""
+        if self.variant == 'raw':
+            return self.frames
         rows = len(self.windows[0].spectral_rows)
         return rows // 2 if self.variant == 'rfft_magnitude' else rows
 
@@ -249,11 +251,9 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
 
     A spec's extra windows play no part: they are the online rows' (:func:`causal_features`).
     """
-    windows = _calibrate(np.array(windows, dtype=float, copy=True), spec)
-    if spec.variant == 'raw':
-        features = windows.reshape(len(windows), -1)
-    else:
-        features = _spectral_features(windows, spec.windows[0])
+    features = _mapped(
+        _calibrate(np.array(windows, dtype=float, copy=True), spec), spec.windows[0]
+    )
     if spec.include_duration:
         features = np.column_stack([features, durations])
     return features
@@ -265,6 +265,13 @@ def _calibrate(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], centres)
     windows[..., _POSITIONS] = (windows[..., _POSITIONS] - position_centres) / position_scales
     return windows
+
+
+def _mapped(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """Feature vectors (n, d) of calibrated windows: raw (one window) or spectral, by variant."""
+    if spec.variant == 'raw':
+        return windows.reshape(len(windows), -1)
+    return _spectral_features(windows, spec)
 
 
 def _spectral_features(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
@@ -321,10 +328,7 @@ def causal_series_features(
         np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1),
         spec,
     )
-    if spec.variant == 'raw':  # a raw spec has no extra windows
-        features = windows.reshape(len(ends), -1)
-    else:
-        features = _spectral_features(windows, spec)
+    features = _mapped(windows, spec)
     if spec.include_duration:
         main = spec.main_rows * windows.shape[-1]
         duration = np.full((len(ends), 1), spec.window_seconds)

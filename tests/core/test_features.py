@@ -221,3 +221,13 @@ def test_extra_windows_add_their_low_coefficients_after_the_main_window_in_order
 def test_an_impossible_extra_window_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         FeatureSpec(**kwargs)
+
+
+def test_a_raw_window_with_duration_puts_the_duration_last_whatever_its_coefficients_say():
+    arms = {
+        'left': _arm(np.arange(0, 20, 0.1), np.sin),
+        'right': _arm(np.arange(0, 20, 0.1), np.cos),
+    }
+    spec = FeatureSpec('raw', frames=10, coefficients=3, window_seconds=2.0, include_duration=True)
+    features = causal_features(arms, np.array([12.0]), spec)
+    assert features.shape == (1, spec.size) and features[0, -1] == 2.0
