@@ -66,6 +66,29 @@ class Segment:
         return replace(self, label=classes.index(self.surgeme))
 
 
+def disjoint_segments(
+    segments: list[Segment], first: float, last: float
+) -> tuple[list[Segment], int]:
+    """Return ``segments`` in time order as an annotation CSV may hold them, and how many moved.
+
+    An overlapped segment ends where the next one starts (frame labels do not change: the later
+    segment already wins there) and every segment is clipped to the recording, ``first`` to
+    ``last``; one left with no time is dropped. DESK's files may overlap; a CSV may not, so
+    both routes train on the same segments.
+    """
+    ordered = sorted(segments, key=lambda s: (s.start, s.end))
+    out, changed = [], 0
+    for i, seg in enumerate(ordered):
+        start, end = max(seg.start, first), min(seg.end, last)
+        if i + 1 < len(ordered):
+            end = min(end, ordered[i + 1].start)
+        if (start, end) != (seg.start, seg.end):
+            changed += 1
+        if end >= start:
+            out.append(replace(seg, start=start, end=end))
+    return out, changed
+
+
 @dataclass
 class LoadReport:
     """What a reader repaired, skipped or found missing, counted by kind."""

@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.stamps import stamp_key
-from desk_ros.core.trial import ARMS, Trial
+from desk_ros.core.trial import ARMS, Trial, disjoint_segments
 from desk_ros.io.annotation_csv import AnnotatedSegment, annotations_text
 from desk_ros.io.bag import JOINTS, POSE, SENSOR_QOS, TYPESTORE, header_at, joint_cdr, pose_cdr
 from desk_ros.io.recordings import annotation_file
@@ -41,28 +41,6 @@ FOREIGN_YUMI = InputMapping(
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
-def writable_segments(trial: Trial, jittered: dict) -> tuple[list, int]:
-    """Return ``trial``'s segments as a person's CSV may hold them, and how many were changed.
-
-    DESK's annotations may overlap and may start before the kinematics; a CSV may not. An
-    overlapped segment ends where the next starts (the frame labels stay the same: the later
-    segment wins there already) and a segment is clipped to the recording.
-    """
-    first = min(float(t[0]) for t in jittered.values())
-    last = max(float(t[-1]) for t in jittered.values())
-    ordered = trial.segments_in_order
-    out, changed = [], 0
-    for i, seg in enumerate(ordered):
-        start, end = max(seg.start, first), min(seg.end, last)
-        if i + 1 < len(ordered):
-            end = min(end, ordered[i + 1].start)
-        if (start, end) != (seg.start, seg.end):
-            changed += 1
-        if end >= start:
-            out.append(replace(seg, start=start, end=end))
-    return out, changed
-
-
 def write_lab_bag(
     trial: Trial,
     path: Path,
@@ -77,7 +55,8 @@ def write_lab_bag(
 
     ``jitter_arm``'s stamps move by up to ``jitter_s`` (uniform, order kept), so that the
     two arms are never stamped alike; receive times trail the stamps by 0.2-2 ms. Returns
-    the CSV and how many segments :func:`writable_segments` changed.
+    the CSV and how many segments :func:`~desk_ros.core.trial.disjoint_segments` changed
+    (none for DESK trials, whose reader trims them alike, unless the stamps are jittered).
     """
     rng = np.random.default_rng(seed)
     span = mapping.gripper_open - mapping.gripper_closed
@@ -108,7 +87,11 @@ def write_lab_bag(
                 )
         for received, topic, raw in entries:
             writer.write(connections[topic], received, raw)
-    segments, changed = writable_segments(trial, stamped)
+    segments, changed = disjoint_segments(
+        trial.segments,
+        min(float(t[0]) for t in stamped.values()),
+        max(float(t[-1]) for t in stamped.values()),
+    )
     csv = annotation_file(path)
     csv.write_text(
         annotations_text([AnnotatedSegment(s, True) for s in segments]), encoding='utf-8'

@@ -33,6 +33,7 @@ def test_yumi_quirks_are_counted(yumi):
     assert counts['glued_fields_split'] == 106885  # every row of every arm file
     assert counts['outcome_typos_repaired'] == 1  # S2_T1 line 9: 'Ture'
     assert counts['overlapping_segments'] == 1  # S2_T1 line 24 starts inside line 23
+    assert counts['segments_trimmed'] == 4  # 3 overlaps in S2_T1, 1 before S6_T5's kinematics
     assert counts['trailing_whitespace'] == 652  # every annotation line
     assert counts['repeated_timestamp_rows_dropped'] == 50
     assert counts['failed_attempts_retried'] > 20

@@ -40,6 +40,20 @@ def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
     assert [s.surgeme for s in read.segments] == [s.surgeme for s in real_trial.segments_in_order]
 
 
+def test_an_unjittered_foreign_bag_holds_the_segments_the_desk_route_trains_on(
+    real_trial, tmp_path
+):
+    """The DESK reader trims overlapping segments as a CSV must: both routes see the same."""
+    assert real_trial.report.counts['segments_trimmed'] == 3  # S2_T1's overlaps
+    bag = tmp_path / 'S2_T1'
+    csv, moved = write_lab_bag(real_trial, bag, FOREIGN_YUMI)
+    assert moved == 0
+    read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
+    assert [(s.surgeme, s.start, s.end, s.passed) for s in read.segments] == [
+        (s.surgeme, s.start, s.end, s.passed) for s in real_trial.segments
+    ]
+
+
 def test_a_bag_lacking_a_mapped_topic_is_refused_naming_it_and_the_topics_it_has(
     real_trial, tmp_path
 ):

@@ -9,7 +9,7 @@ from pathlib import Path
 import re
 from typing import Callable, Optional
 
-from desk_ros.core.trial import ARMS, LoadReport, Trial
+from desk_ros.core.trial import ARMS, LoadReport, Trial, disjoint_segments
 from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError, InputError
 from desk_ros.io.readers import dvrk, taurus, taurus_sim, yumi
@@ -48,7 +48,16 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
             raise DeskFormatError(
                 annotation, None, f'annotations need {frame_times_path.name} beside them'
             )
-        segments = read_segments(annotation, read_frame_times(frame_times_path, report), report)
+        segments, trimmed = disjoint_segments(
+            read_segments(annotation, read_frame_times(frame_times_path, report), report),
+            min(float(a.time[0]) for a in arms.values()),
+            max(float(a.time[-1]) for a in arms.values()),
+        )
+        report.count(
+            'segments_trimmed',
+            trimmed,
+            note=f'{annotation}: segments trimmed to the next start or the recording: {trimmed}',
+        )
         sources += [str(annotation), str(frame_times_path)]
     else:
         report.count('trials_without_annotations')
