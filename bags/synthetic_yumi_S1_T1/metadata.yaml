@@ -3,20 +3,20 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 107447000064
+    nanoseconds: 107360000135
   files:
   - duration:
-      nanoseconds: 107447000064
+      nanoseconds: 107360000135
     message_count: 3675
     path: yumi_S1_T1.mcap
     starting_time:
-      nanoseconds_since_epoch: 1600000000012999936
+      nanoseconds_since_epoch: 1600000000099999903
   message_count: 3675
   relative_file_paths:
   - yumi_S1_T1.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1600000000012999936
+    nanoseconds_since_epoch: 1600000000099999903
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 1

@@ -9,7 +9,10 @@ label and the pose that triggered it match exactly however often they cross the 
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
+
+import numpy as np
 
 NANOSECONDS = 1_000_000_000
 
@@ -33,7 +36,8 @@ def stamp_seconds(stamp: Stamp) -> float:
 
 def stamp_key(seconds: float) -> int:
     """Return the integer nanoseconds of a stamp in seconds: how a label names its pose."""
-    return int(round(seconds * NANOSECONDS))
+    sec, nanosec = sec_nanosec(seconds)
+    return sec * NANOSECONDS + nanosec
 
 
 def time_key(stamp: Stamp) -> int:
@@ -42,5 +46,27 @@ def time_key(stamp: Stamp) -> int:
 
 
 def sec_nanosec(seconds: float) -> tuple[int, int]:
-    """Return the (sec, nanosec) fields of a ``builtin_interfaces/Time`` for ``seconds``."""
-    return divmod(stamp_key(seconds), NANOSECONDS)
+    """Return the (sec, nanosec) fields of a ``builtin_interfaces/Time`` for ``seconds``.
+
+    The fraction is taken apart from the whole seconds (exact in floating point), so that the
+    seconds of the fields (:func:`seconds`) give these fields back: a time that went through
+    a stamp once is the same float however often it crosses the wire or a bag again.
+    """
+    sec = math.floor(seconds)
+    nanosec = round((seconds - sec) * NANOSECONDS)
+    if nanosec == NANOSECONDS:
+        return sec + 1, 0
+    return sec, nanosec
+
+
+def as_stamped(times: np.ndarray) -> np.ndarray:
+    """Return ``times`` (s) as header stamps hold them: :func:`seconds` of :func:`sec_nanosec`.
+
+    For readers of other clocks' files (DESK text files), so that their times are the floats a
+    bag of the same recording gives, to the bit.
+    """
+    times = np.asarray(times, dtype=float)
+    sec = np.floor(times)
+    nanosec = np.round((times - sec) * NANOSECONDS)
+    carry = nanosec == NANOSECONDS
+    return np.where(carry, sec + 1, sec) + np.where(carry, 0.0, nanosec) * 1e-9

@@ -34,7 +34,7 @@ def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
     bag = foreign_bag(real_trial, tmp_path)
     read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
     left, right = read.arms['left'], real_trial.arms['left']
-    np.testing.assert_allclose(left.time, right.time, atol=1e-9)
+    np.testing.assert_array_equal(left.time, right.time)  # header stamps, to the bit
     np.testing.assert_allclose(left.frame, right.frame, atol=1e-9)  # gripper mm -> 0..1 too
     assert len(read.arms['right']) == len(real_trial.arms['right'])
     assert [s.surgeme for s in read.segments] == [s.surgeme for s in real_trial.segments_in_order]
@@ -43,12 +43,14 @@ def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
 def test_an_unjittered_foreign_bag_holds_the_segments_the_desk_route_trains_on(
     real_trial, tmp_path
 ):
-    """The DESK reader trims overlapping segments as a CSV must: both routes see the same."""
+    """Both routes see the same segments (trimmed as a CSV must be) and the same stamps."""
     assert real_trial.report.counts['segments_trimmed'] == 3  # S2_T1's overlaps
     bag = tmp_path / 'S2_T1'
     csv, moved = write_lab_bag(real_trial, bag, FOREIGN_YUMI)
     assert moved == 0
     read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
+    for arm in ('left', 'right'):
+        np.testing.assert_array_equal(read.arms[arm].time, real_trial.arms[arm].time)
     assert [(s.surgeme, s.start, s.end, s.passed) for s in read.segments] == [
         (s.surgeme, s.start, s.end, s.passed) for s in real_trial.segments
     ]

@@ -4,11 +4,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 import re
 from typing import Callable, Optional
 
+from desk_ros.core.stamps import as_stamped
 from desk_ros.core.trial import ARMS, LoadReport, Trial, disjoint_segments
 from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError, InputError
@@ -38,7 +39,9 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
     arms, sources = {}, []
     for arm in ARMS:
         path = fmt.arm_path(folder, subject, trial, arm)
-        arms[arm] = fmt.read_arm(path, report)
+        series = fmt.read_arm(path, report)
+        # the floats a bag of this recording gives (header stamps hold nanoseconds)
+        arms[arm] = replace(series, time=as_stamped(series.time))
         sources.append(str(path))
     segments = []
     annotation = Path(folder) / ANNOTATION_FILE.format(subject=subject, trial=trial)
