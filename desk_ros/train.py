@@ -318,7 +318,13 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='online windows beside the main one, as SECONDS:COEFFICIENTS,... (none: ""; '
         "the model's when nested does not run)",
     )
-    parser.add_argument('--seed', type=int, default=DEFAULTS.seed)
+    parser.add_argument(
+        '--seed',
+        type=int,
+        default=DEFAULTS.seed,
+        help='of the synthetic recordings and of every fit but the random splits (their seeds '
+        'are 0..repeats-1): another seed says how far chance moves the figures',
+    )
     parser.add_argument(
         '--data-note',
         default=DEFAULTS.data_note,
@@ -537,6 +543,7 @@ def plan(
                         protocol,
                         clf,
                         task_models=task_models if protocol == 'sequence' else None,
+                        seed=config.seed,
                     )
                 )
     if 'sequence-nested' in protocols:

@@ -159,8 +159,10 @@ def leave_one_subject_out(
     classifier: str,
     tick: Optional[Callable] = None,
     task_models: Optional[dict[str, TaskModel]] = None,
+    *,
+    seed: int = 0,
 ) -> list[FoldResult]:
-    """Train on all subjects but one, test on that one, for each subject.
+    """Train on all subjects but one, test on that one, for each subject (fits seeded ``seed``).
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
     learned without that subject) and sequence rows, each fold is scored a
@@ -172,7 +174,7 @@ def leave_one_subject_out(
         held = data.subjects == subject
         fold = HeldOutSubject(str(subject))
         train, test = data.subset(~held), data.subset(held)
-        model, n_train = fit(classifier, train, 0)
+        model, n_train = fit(classifier, train, seed)
         proba = class_probabilities(
             model.predict_proba(test.features), model.classes_, len(data.classes)
         )

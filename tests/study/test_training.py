@@ -73,6 +73,9 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     results = leave_one_subject_out(data, 'online', 'extra_trees')
     # measured 0.830 (3 s + 8 s + 0.5 s windows)
     assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
+    # another seed is another forest (train --seed N says how far chance moves the figure)
+    reseeded = leave_one_subject_out(data, 'online', 'extra_trees', seed=1)
+    assert [r.accuracy for r in reseeded] != [r.accuracy for r in results]
 
 
 def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_path, capsys):
