@@ -22,6 +22,10 @@ REPLAY ?= 1
 # the demo's training: one online model, no study (the study is `make study`)
 TRAIN_ARGS ?= --protocols online --classifiers extra_trees
 STUDY_OUT ?= reports/study
+# test processes per leg (pytest-xdist; each test file runs whole in one of them, each process on ROS
+# domains of its own, see tests/domains.py); TEST_WORKERS=1 runs a leg in one process
+TEST_WORKERS ?= 2
+XDIST := $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 # the real ros2 command line (ros2 run/launch/param/topic), from ../shared when it is there
 ROS2_CLI ?= ../shared/ros2-cli
 
@@ -73,11 +77,11 @@ test: test-main test-ubuntu
 
 test-main: $(MAIN_BUILT)
 	mkdir -p $(WORK)/labels
-	$(MAIN_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q --durations=15 tests
+	$(MAIN_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_OUT=$(abspath $(WORK)/labels/main.json) $(MAIN_BIN)/pytest -q $(XDIST) --durations=15 tests
 
 test-ubuntu: $(UBUNTU_BUILT) test-main
 	$(UBUNTU_RUN) DESK_ROS_TEAM_RUN=1 DESK_ROS_LABELS_REFERENCE=$(abspath $(WORK)/labels/main.json) \
-		$(UBUNTU_BIN)/pytest -q --durations=10 -m runtime tests
+		$(UBUNTU_BIN)/pytest -q $(XDIST) --durations=10 -m runtime tests
 
 clean:
 	rm -rf $(WORK) reports

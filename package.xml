@@ -31,6 +31,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- make test runs each leg in two processes (the suite also runs in one) -->
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-yaml</test_depend>
   <!-- the ros2 command line's own dependency; the tests find the node ros2 run starts -->
   <test_depend>python3-psutil</test_depend>

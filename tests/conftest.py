@@ -5,6 +5,7 @@
 import os
 from pathlib import Path
 
+from domains import DEFAULT_DOMAIN
 import pytest
 
 from desk_ros.io.readers import load_folder
@@ -17,6 +18,9 @@ SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', ROOT.parent / 'shared' / 'des
 # in a workspace of one's own) tests that need the files are skipped, saying why
 TEAM_RUN = os.environ.get('DESK_ROS_TEAM_RUN') == '1'
 RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
+# what the tests start (nodes, replays, ros2 commands) talks on a domain of this test process's
+# own unless it names one: never on the machine's default domain, never on another worker's
+os.environ['ROS_DOMAIN_ID'] = str(DEFAULT_DOMAIN)
 
 
 def pytest_ignore_collect(collection_path, config):

@@ -4,11 +4,11 @@
 
 from __future__ import annotations
 
-import itertools
 import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from domains import next_domain_id
 from geometry_msgs.msg import PoseStamped
 import rclpy
 from rclpy.context import Context
@@ -24,16 +24,6 @@ from desk_ros.core.stamps import sec_nanosec
 from desk_ros.ros.node import RecognizerNode
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-# Domain ids above 101 put DDS ports inside Linux's ephemeral range (32768-60999), where any
-# socket of the machine may hold them and discovery fails now and then: 1-89 cycle here,
-# 90-99 are the fixed ids of tests that run the command line (the tutorial's 93, ...)
-DOMAINS = 89
-_DOMAINS = itertools.count(os.getpid() % DOMAINS)
-
-
-def next_domain_id() -> int:
-    """Return a ROS domain id (1-89) that the tests of this run have used least recently."""
-    return 1 + next(_DOMAINS) % DOMAINS
 
 
 class Graph:

@@ -20,9 +20,9 @@ import sys
 import zlib
 
 from conftest import SAMPLE_BAG
+from domains import next_domain_id
 import numpy as np
 import pytest
-from rosgraph import next_domain_id
 
 from desk_ros.core.model import (
     MAX_MANIFEST_BYTES,

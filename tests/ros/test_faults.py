@@ -14,13 +14,14 @@ import subprocess
 import sys
 import time
 
+from domains import next_domain_id
 from geometry_msgs.msg import PoseStamped
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
-from rosgraph import Graph, next_domain_id
+from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
 from desk_ros.core.stamps import sec_nanosec

@@ -11,8 +11,8 @@ import subprocess
 import time
 
 from conftest import TEAM_RUN
+from domains import next_domain_id
 import pytest
-from rosgraph import next_domain_id
 
 from desk_ros.core.model import default_model_path
 

@@ -163,7 +163,7 @@ def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
     import subprocess
     import time
 
-    from rosgraph import next_domain_id
+    from domains import next_domain_id
 
     from desk_ros.ros.live import recognizer_executable
 
