@@ -120,10 +120,10 @@ class FeatureSpec:
             for seconds, coefficients in self.extra_windows
         )
 
-    @property
+    @cached_property
     def history_seconds(self) -> float:
         """How far back an online feature vector looks: the longest of its windows."""
-        return max([self.window_seconds or 0.0] + [seconds for seconds, _ in self.extra_windows])
+        return max(self.window_lengths)
 
     @cached_property
     def windows(self) -> tuple[FeatureSpec, ...]:
@@ -138,6 +138,11 @@ class FeatureSpec:
             )
             for seconds, coefficients in self.extra_windows
         )
+
+    @cached_property
+    def window_lengths(self) -> tuple[float, ...]:
+        """Seconds of each window, the main one first (what spacing limits are kept for)."""
+        return tuple(float(w.window_seconds or 0.0) for w in self.windows)
 
     @cached_property
     def window_offsets(self) -> np.ndarray:

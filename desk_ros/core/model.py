@@ -957,7 +957,7 @@ def model_card(manifest: Manifest, name: str) -> str:
         f'for at most {e.gripper_hold_max_s:.1f} s.',
     ]
     if e.spacing is not None:
-        windows = (m.spec.window_seconds,) + tuple(s for s, _ in m.spec.extra_windows)
+        windows = m.spec.window_lengths
         lines += [
             '',
             'Spacing of the training data (live input beyond it is not labelled): '

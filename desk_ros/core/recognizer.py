@@ -506,15 +506,14 @@ class OnlineRecognizer:
         limits = self.model.manifest.envelope.spacing
         if limits is None:
             return None
-        windows = (self.spec.window_seconds,) + tuple(s for s, _ in self.spec.extra_windows)
         for arm in ARMS:
             buffer = self.buffers[arm]
             problem = beyond_training(
                 buffer.view()[0],
                 stamp,
                 limits,
-                windows,
-                steps_within=buffer.steps_within(stamp - max(windows), stamp),
+                self.spec.window_lengths,
+                steps_within=buffer.steps_within(stamp - self.spec.history_seconds, stamp),
             )
             if problem is not None:
                 counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}

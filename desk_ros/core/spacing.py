@@ -61,10 +61,17 @@ class SpacingProblem:
     text: str
 
 
+def _past(time: np.ndarray, end: float) -> int:
+    """Return the index past the last sample at or before ``end`` (increasing ``time``)."""
+    if len(time) and time[-1] <= end:
+        return len(time)  # the newest sample is not after end: the usual case, no search
+    return int(np.searchsorted(time, end, 'right'))
+
+
 def recent_step(time: np.ndarray, end: float) -> float:
     """Return the median of the last :data:`RECENT_STEPS` steps of samples up to ``end``."""
-    stop = len(time) if len(time) and time[-1] <= end else np.searchsorted(time, end, 'right')
-    recent = time[max(int(stop) - RECENT_STEPS - 1, 0) : int(stop)].tolist()  # a few: in Python
+    stop = _past(time, end)
+    recent = time[max(stop - RECENT_STEPS - 1, 0) : stop].tolist()  # a few: in Python
     steps = [b - a for a, b in zip(recent, recent[1:])]
     return statistics.median(steps) if steps else np.inf
 
@@ -77,8 +84,8 @@ def longest_step(time: np.ndarray, end: float, seconds: float) -> float:
     before the window or has not ended is part of it.
     """
     start = max(int(np.searchsorted(time, end - seconds, side='right')) - 1, 0)
-    stop = len(time) if len(time) and time[-1] <= end else np.searchsorted(time, end, 'right')
-    inside = time[start : int(stop)]
+    stop = _past(time, end)
+    inside = time[start:stop]
     if len(inside) == 0:
         return np.inf
     last = end - float(inside[-1])

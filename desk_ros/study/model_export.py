@@ -92,7 +92,7 @@ def training_spacing(
     return training_limits(
         [[t.arms[a].time for a in ARMS] for t in trials],
         [t.arms[reference_arm].time for t in trials],
-        (spec.window_seconds,) + tuple(seconds for seconds, _ in spec.extra_windows),
+        spec.window_lengths,
     )
 
 
