@@ -146,23 +146,47 @@ class TaskDecoder:
         moved[self.first] += leave[self.last] @ self.model.transitions
         return moved
 
-    def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
-        """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
+    def back(self, dt: float, message: np.ndarray) -> np.ndarray:
+        """Return a backward message ``dt`` seconds earlier: the transpose of :meth:`predict`.
+
+        ``message[i]`` is how likely what follows is from sub-state ``i``; the result says the
+        same of the sub-states ``dt`` before (forward-backward smoothing).
+        """
+        leave = -np.expm1(-self.rate * dt)
+        onward = np.empty_like(message)
+        onward[self.inner] = message[self.inner_next]
+        onward[self.last] = self.model.transitions @ message[self.first]
+        return message + leave * (onward - message)
+
+    def restarts(self, stamp: float) -> bool:
+        """Whether a frame stamped ``stamp`` starts the belief over (first frame, long gap)."""
         dt = stamp - self.stamp
-        if self.belief is None or dt > RESTART_GAP_S or dt < 0:
-            prior = self.start
-        else:
-            prior = self.predict(dt)
+        return self.belief is None or dt > RESTART_GAP_S or dt < 0
+
+    def likelihood(self, probabilities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return (emission score per sub-state, probabilities summing to 1) of a frame.
+
+        Probabilities that are not finite or sum to nothing say nothing: uniform.
+        """
         probabilities = np.asarray(probabilities, dtype=float)
         total = float(probabilities.sum())  # not finite when any probability is not
         if not (math.isfinite(total) and total > 0):
             probabilities, total = np.ones(len(self.model.stages)), len(self.model.stages)
-        likelihood = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
-        belief = prior * likelihood[self.owner]
+        score = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
+        return score[self.owner], probabilities / total
+
+    def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
+        """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
+        prior = self.start if self.restarts(stamp) else self.predict(stamp - self.stamp)
+        emission, raw = self.likelihood(probabilities)
+        belief = prior * emission
         self.belief = belief / belief.sum()
         self.stamp = stamp
-        decoded = np.bincount(self.owner, weights=self.belief, minlength=len(self.model.stages))
-        return blend(decoded, probabilities / total, self.model.blend)
+        return blend(self.surgemes(self.belief), raw, self.model.blend)
+
+    def surgemes(self, belief: np.ndarray) -> np.ndarray:
+        """Return the surgeme probabilities of a sub-state belief."""
+        return np.bincount(self.owner, weights=belief, minlength=len(self.model.stages))
 
 
 def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:
