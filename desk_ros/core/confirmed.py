@@ -40,8 +40,57 @@ class Confirmed:
 class _Pending:
     stamp: float
     forward: np.ndarray  # the causal filter's sub-state belief at the frame
-    emission: np.ndarray  # the frame's emission score per sub-state
     raw: np.ndarray  # the causal classifier's probabilities, summing to 1
+
+
+class _ProductQueue:
+    """Matrices in time order; the product of all of them, oldest on the left, in O(1) each.
+
+    Two stacks: the back one keeps the running product of what was pushed since the last
+    transfer, the front one each element's product through the end of its block. Each matrix
+    is multiplied a bounded number of times, so a frame costs the same at 8 Hz and 1 kHz.
+    Products are rescaled as they grow: only their direction matters (messages are normalised).
+    """
+
+    def __init__(self):
+        self.front: list[np.ndarray] = []  # front[-1]: the oldest element's product onwards
+        self.back: list[np.ndarray] = []
+        self.back_product: Optional[np.ndarray] = None
+
+    def __len__(self) -> int:
+        return len(self.front) + len(self.back)
+
+    def clear(self) -> None:
+        self.front, self.back, self.back_product = [], [], None
+
+    def push(self, matrix: np.ndarray) -> None:
+        self.back.append(matrix)
+        self.back_product = (
+            matrix if self.back_product is None else _scaled(self.back_product @ matrix)
+        )
+
+    def pop(self) -> None:
+        """Drop the oldest matrix."""
+        if not self.front:
+            product = None
+            for matrix in reversed(self.back):
+                product = matrix if product is None else _scaled(matrix @ product)
+                self.front.append(product)
+            self.back, self.back_product = [], None
+        self.front.pop()
+
+    def times_ones(self) -> np.ndarray:
+        """Return the product of every matrix times a vector of ones (ones if empty)."""
+        if self.back_product is None and not self.front:
+            raise IndexError('no matrices')
+        vector = None if self.back_product is None else self.back_product.sum(axis=1)
+        if self.front:
+            vector = self.front[-1].sum(axis=1) if vector is None else self.front[-1] @ vector
+        return vector
+
+
+def _scaled(matrix: np.ndarray) -> np.ndarray:
+    return matrix / matrix.max()
 
 
 class FixedLagSmoother:
@@ -54,12 +103,15 @@ class FixedLagSmoother:
         self.causal = TaskDecoder(model)
         self.lagged = TaskDecoder(model)  # forward over the lagged classifier's probabilities
         self.pending: deque[_Pending] = deque()
+        # the backward step of each pending frame but the oldest: what follows the oldest
+        self.steps = _ProductQueue()
 
     def reset(self) -> None:
         """Forget every frame: nothing pending is confirmed."""
         self.causal.reset()
         self.lagged.reset()
         self.pending.clear()
+        self.steps.clear()
 
     def step(
         self, stamp: float, probabilities: np.ndarray, lagged: Optional[np.ndarray] = None
@@ -74,10 +126,17 @@ class FixedLagSmoother:
             # a long gap: nothing after it speaks of the frames before it, and no lagged
             # classifier saw them; they are confirmed by the frames they had
             done = self._confirm(len(self.pending), self.pending[-1].stamp, None)
+        previous = self.causal.stamp
         self.causal.step(stamp, probabilities)
         emission, raw = self.causal.likelihood(probabilities)
-        self.pending.append(_Pending(stamp, self.causal.belief, emission, raw))
-        due = sum(1 for p in self.pending if p.stamp <= stamp - self.lag_s)
+        if self.pending:
+            self.steps.push(self.causal.back_matrix(stamp - previous, emission))
+        self.pending.append(_Pending(stamp, self.causal.belief, raw))
+        due = 0
+        for frame in self.pending:
+            if frame.stamp > stamp - self.lag_s:
+                break
+            due += 1
         return done + self._confirm(due, stamp, lagged)
 
     def flush(self) -> list[Confirmed]:
@@ -88,26 +147,19 @@ class FixedLagSmoother:
 
     def _confirm(self, due: int, now: float, lagged: Optional[np.ndarray]) -> list[Confirmed]:
         """Smooth and drop the ``due`` oldest pending frames (the newest pending is ``now``)."""
-        if due == 0:
-            return []
-        frames = list(self.pending)
-        message = np.ones_like(frames[-1].forward)
-        backward = [message] * len(frames)
-        for j in range(len(frames) - 1, 0, -1):
-            after, before = frames[j], frames[j - 1]
-            message = self.causal.back(after.stamp - before.stamp, after.emission * message)
-            message = message / message.sum()
-            backward[j - 1] = message
         confirmed = []
-        for frame, message in zip(frames[:due], backward[:due]):
+        for _ in range(due):
+            frame = self.pending.popleft()
             forward = frame.forward
             if lagged is not None:
                 self.lagged.step(frame.stamp, lagged)
                 forward = self.lagged.belief
-            smoothed = forward * message
+            if len(self.steps):
+                smoothed = forward * self.steps.times_ones()
+                self.steps.pop()
+            else:
+                smoothed = forward.copy()
             smoothed /= smoothed.sum()
             published = blend(self.causal.surgemes(smoothed), frame.raw, self.causal.model.blend)
             confirmed.append(Confirmed(frame.stamp, published, now))
-        for _ in range(due):
-            self.pending.popleft()
         return confirmed

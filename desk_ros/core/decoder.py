@@ -129,6 +129,12 @@ class TaskDecoder:
         # stages followed by a stage
         self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
         self.inner_next = self.inner + 1
+        # where a sub-state goes when it is left: the next stage, or the next surgeme's first
+        size = len(self.owner)
+        self.onward = np.zeros((size, size))
+        self.onward[self.inner, self.inner_next] = 1.0
+        self.onward[np.ix_(self.last, self.first)] = model.transitions
+        self.diagonal = np.diag_indices(size)
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
         self.reset()
@@ -146,17 +152,17 @@ class TaskDecoder:
         moved[self.first] += leave[self.last] @ self.model.transitions
         return moved
 
-    def back(self, dt: float, message: np.ndarray) -> np.ndarray:
-        """Return a backward message ``dt`` seconds earlier: the transpose of :meth:`predict`.
+    def back_matrix(self, dt: float, emission: np.ndarray) -> np.ndarray:
+        """Return the backward step of a frame ``dt`` after the previous one, as a matrix.
 
-        ``message[i]`` is how likely what follows is from sub-state ``i``; the result says the
-        same of the sub-states ``dt`` before (forward-backward smoothing).
+        ``B[i, j]``: the chance of moving from sub-state ``i`` to ``j`` in ``dt`` (the
+        transpose of :meth:`predict`) times the frame's ``emission`` score of ``j``; a
+        backward message ``dt`` earlier is ``B @ message`` (forward-backward smoothing).
         """
         leave = -np.expm1(-self.rate * dt)
-        onward = np.empty_like(message)
-        onward[self.inner] = message[self.inner_next]
-        onward[self.last] = self.model.transitions @ message[self.first]
-        return message + leave * (onward - message)
+        step = (leave[:, None] * self.onward) * emission
+        step[self.diagonal] += (1.0 - leave) * emission
+        return step
 
     def restarts(self, stamp: float) -> bool:
         """Whether a frame stamped ``stamp`` starts the belief over (first frame, long gap)."""
