@@ -34,7 +34,7 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.core.confirmed import FixedLagSmoother
-from desk_ros.core.decoder import decoded_probabilities, learn_task_model
+from desk_ros.core.decoder import TaskDecoder, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.model import class_probabilities
 from desk_ros.core.scoring import edit_score, f1_at
@@ -97,10 +97,10 @@ def trial_labels(
         labels['causal'] = causal_labels.copy()
         labels['lagged raw'] = np.where(by >= 0, q[by].argmax(axis=1), -1)
         for method, with_lagged in (('smoothed', False), ('lagged + smoothed', True)):
-            smoother = FixedLagSmoother(task, lag)
+            smoother = FixedLagSmoother(TaskDecoder(task), lag)
             where = {t: i for i, t in enumerate(times)}
             for n, stamp in enumerate(times):
-                for c in smoother.step(stamp, raw[n], q[n] if with_lagged else None):
+                for c in smoother.step(stamp, raw[n], q[n] if with_lagged else None)[1]:
                     labels[method][where[c.stamp]] = int(c.probabilities.argmax())
         confirmed = by >= 0
         out[lag] = {m: np.where(confirmed, v, -1) for m, v in labels.items()}

@@ -6,6 +6,7 @@
     # model: /path/to/online_model.json   (a manifest; its .onnx.gz lies beside it)
     window_seconds: 0.0          # (ro) 0: the model's window; any other value must equal it
     decode: true                 # (ro) task-decoded labels on ~/surgeme when the model has a task model
+    lag: 1.0                     # (ro) s the confirmed labels on ~/surgeme_confirmed wait (needs decoding); 0: off
     trigger: reference           # (ro) 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
     rate_hz: 30.0                # (rw)
     staleness_limit: 0.5         # (rw) s; an input whose newest sample is older stops the labels

@@ -98,6 +98,10 @@ def evaluate_bag(
         result.live = live_run(replayed, segments, classes)
     if mode == 'both':
         result.agreement = compare(result.offline.frames, result.live.result)
+        if result.offline.confirmed_scores is not None:
+            result.confirmed_agreement = compare(
+                result.offline.frames, result.live.result, confirmed=True
+            )
         result.event_agreement = compare_events(
             result.offline.frames.events, result.live.result.events
         )

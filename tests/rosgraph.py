@@ -69,14 +69,25 @@ class Graph:
         self.probe.create_subscription(
             Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable
         )
-        self.estimates = []
+        self.estimates, self.confirmed = [], []
         self.probe.create_subscription(
             JointState, f'/{node_name}/surgeme_estimate', self.estimates.append, reliable
+        )
+        self.probe.create_subscription(
+            JointState, f'/{node_name}/surgeme_confirmed', self.confirmed.append, reliable
         )
         self.probe.create_subscription(
             DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable
         )
         self.nodes = []
+
+    def said(self, key: str, value: str) -> bool:
+        """Return True when some /diagnostics message heard so far holds ``key`` = ``value``."""
+        return any(
+            kv.key == key and kv.value == value
+            for d in self.diagnostics
+            for kv in d.status[0].values
+        )
 
     def add(self, node: Node) -> Node:
         self.nodes.append(node)

@@ -24,7 +24,9 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.core.decoder import TaskDecoder, TaskModel, blend
+from desk_ros.core.decoder import TaskDecoder, blend
+
+DEFAULT_LAG_S = 1.0  # the node's ``lag``; an offline replay confirms alike
 
 
 @dataclass(frozen=True)
@@ -96,12 +98,14 @@ def _scaled(matrix: np.ndarray) -> np.ndarray:
 class FixedLagSmoother:
     """Push frames in order; get back each frame once it is ``lag_s`` seconds old, smoothed."""
 
-    def __init__(self, model: TaskModel, lag_s: float):
+    def __init__(self, decoder: TaskDecoder, lag_s: float):
+        """Smooth behind ``decoder``, the causal filter, which :meth:`step` steps."""
         if not lag_s > 0:
             raise ValueError(f'lag must be positive, got {lag_s!r}')
         self.lag_s = float(lag_s)
-        self.causal = TaskDecoder(model)
-        self.lagged = TaskDecoder(model)  # forward over the lagged classifier's probabilities
+        self.causal = decoder
+        # forward over the lagged classifier's probabilities
+        self.lagged = TaskDecoder(decoder.model)
         self.pending: deque[_Pending] = deque()
         # the backward step of each pending frame but the oldest: what follows the oldest
         self.steps = _ProductQueue()
@@ -115,8 +119,11 @@ class FixedLagSmoother:
 
     def step(
         self, stamp: float, probabilities: np.ndarray, lagged: Optional[np.ndarray] = None
-    ) -> list[Confirmed]:
-        """Push a frame's causal probabilities; return the frames it confirms, oldest first.
+    ) -> tuple[np.ndarray, list[Confirmed]]:
+        """Push a frame's causal probabilities; return the published ones and those confirmed.
+
+        The first are the causal decoder's for this frame; the second the frames this one
+        confirms, oldest first.
 
         ``lagged``: probabilities of the classifier of the label ``lag_s`` back, from this
         frame's window; with them, each frame confirmed here starts from their forward filter.
@@ -127,7 +134,7 @@ class FixedLagSmoother:
             # classifier saw them; they are confirmed by the frames they had
             done = self._confirm(len(self.pending), self.pending[-1].stamp, None)
         previous = self.causal.stamp
-        self.causal.step(stamp, probabilities)
+        published = self.causal.step(stamp, probabilities)
         emission, raw = self.causal.likelihood(probabilities)
         if self.pending:
             self.steps.push(self.causal.back_matrix(stamp - previous, emission))
@@ -137,7 +144,7 @@ class FixedLagSmoother:
             if frame.stamp > stamp - self.lag_s:
                 break
             due += 1
-        return done + self._confirm(due, stamp, lagged)
+        return published, done + self._confirm(due, stamp, lagged)
 
     def flush(self) -> list[Confirmed]:
         """Confirm every pending frame with what followed it so far (the end of a recording)."""

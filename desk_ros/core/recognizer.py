@@ -18,6 +18,7 @@ from typing import Literal, Mapping, Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
+from desk_ros.core.confirmed import Confirmed, FixedLagSmoother
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
 from desk_ros.core.features import causal_series_features
@@ -198,6 +199,8 @@ class Recognition:
     raw_index: int
     raw_probabilities: np.ndarray
     arm_frames: np.ndarray
+    # the earlier frames this one confirms (``lag_s`` old), oldest first; () without a lag
+    confirmed: tuple[Confirmed, ...] = ()
 
 
 class OnlineRecognizer:
@@ -236,6 +239,7 @@ class OnlineRecognizer:
         gripper_range: tuple[float, float] = (0.0, 1.0),
         jump_limit_s: float = JUMP_LIMIT_S,
         gate: bool = False,
+        lag_s: float = 0.0,
     ):
         if decode is None:
             decode = model.task_model is not None
@@ -243,7 +247,13 @@ class OnlineRecognizer:
             raise ValueError(
                 'decoding asked for, but the model carries no task model (retrain it)'
             )
+        if not (math.isfinite(lag_s) and lag_s >= 0):
+            raise ValueError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
         self.decoder = TaskDecoder(model.task_model) if decode else None
+        # confirmed labels smooth behind the task decoder: without decoding there are none
+        self.smoother = (
+            FixedLagSmoother(self.decoder, lag_s) if lag_s > 0 and self.decoder else None
+        )
         if gate and model.manifest.gate_thresholds is None:
             raise ValueError(
                 'the confidence gate asked for, but the model carries no thresholds (retrain it)'
@@ -310,7 +320,9 @@ class OnlineRecognizer:
         """Forget all pose samples; the newest gripper readings stay the arms' state."""
         for arm in ARMS:
             self.buffers[arm].clear()
-        if self.decoder is not None:
+        if self.smoother is not None:
+            self.smoother.reset()  # frames waiting to be confirmed are dropped, not confirmed
+        elif self.decoder is not None:
             self.decoder.reset()
         if self.gate is not None:
             self.gate.reset()
@@ -334,6 +346,9 @@ class OnlineRecognizer:
             {
                 'model_backend': self.model.backend,
                 'task_decoding': _on(self.decoder is not None),
+                'confirmed_labels': (
+                    f'{self.smoother.lag_s:g} s back' if self.smoother is not None else 'off'
+                ),
                 'confidence_gate': _on(self.gate is not None),
                 'outcome_model': _on(self.segments.outcome is not None),
             },
@@ -538,7 +553,15 @@ class OnlineRecognizer:
             [self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec
         )
         raw = self.model.predict_proba(features)[0]
-        published = raw if self.decoder is None else self.decoder.step(stamp, raw)
+        confirmed = ()
+        if self.smoother is not None:
+            published, done = self.smoother.step(stamp, raw)
+            confirmed = tuple(done)
+            self.counts['confirmed'] += len(confirmed)
+        elif self.decoder is not None:
+            published = self.decoder.step(stamp, raw)
+        else:
+            published = raw
         index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
         self.counts['classified'] += 1
         self.last_classified = stamp
@@ -551,6 +574,7 @@ class OnlineRecognizer:
             int(np.argmax(raw)),
             raw,
             np.stack([self.buffers[a].frame_at(stamp) for a in ARMS]),
+            confirmed,
         )
 
     def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:

@@ -20,6 +20,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
+from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.model import load_model
 from desk_ros.core.recognizer import OnlineRecognizer, per_topic
 from desk_ros.core.scoring import (
@@ -55,6 +56,9 @@ class LiveResult:
     returncode: Optional[int] = None
     node_output: str = ''  # what the node printed
     events: list[SegmentEvent] = field(default_factory=list)  # segment events, in order
+    # ~/surgeme_confirmed: each confirmed frame's stamp and class
+    confirmed_stamps: np.ndarray = field(default_factory=lambda: np.empty(0))
+    confirmed_labels: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
     def dropped(self) -> dict[str, int]:
         """Per topic: messages sent that the node never counted as received."""
@@ -78,6 +82,7 @@ class OfflineRun:
     seconds: float
     skipped: dict[str, int]  # windows skipped and samples rejected, by counter
     missing: dict[str, int]  # input samples missing from the bag's stamps, per topic
+    confirmed_scores: Optional[FrameScores] = None  # the confirmed labels, when there are any
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,7 @@ class LiveRun:
     latency_ms: dict[str, float]  # p50, p95, p99
     dropped: dict[str, int]  # per topic: sent, never received
     missing: dict[str, int]  # per topic: what the node counted missing from the stamps
+    confirmed_scores: Optional[FrameScores] = None
 
 
 @dataclass(frozen=True)
@@ -133,6 +139,7 @@ class BagEvaluation:
     live: Optional[LiveRun] = None
     agreement: Optional[Agreement] = None  # both modes
     event_agreement: Optional[EventAgreement] = None  # both modes
+    confirmed_agreement: Optional[Agreement] = None  # both modes, with confirmed labels
 
 
 def duration(contents: BagContents) -> float:
@@ -152,10 +159,14 @@ def offline_run(contents: BagContents, model: Path, segments: list[Segment]) -> 
     recognizer = OnlineRecognizer(
         load_model(model, protocol='online'),
         gripper_range=(mapping.gripper_closed, mapping.gripper_open),
+        lag_s=DEFAULT_LAG_S,  # as the node confirms by default
     )
     classes = recognizer.model.classes
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
+    confirmed = None
+    if recognizer.smoother is not None:
+        confirmed = score(frames.confirmed_stamps, frames.confirmed_labels, segments, classes)
     return OfflineRun(
         frames,
         score(frames.stamps, frames.labels, segments, classes),
@@ -166,6 +177,7 @@ def offline_run(contents: BagContents, model: Path, segments: list[Segment]) -> 
         seconds,
         {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))},
         missing_per_topic(recognizer.counts),
+        confirmed,
     )
 
 
@@ -178,15 +190,27 @@ def live_run(result: LiveResult, segments: list[Segment], classes: tuple[str, ..
         latency_ms(result.latencies_s),
         result.dropped(),
         missing_per_topic(result.node_counts),
+        score(result.confirmed_stamps, result.confirmed_labels, segments, classes)
+        if len(result.confirmed_stamps)
+        else None,
     )
 
 
-def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
-    """Return how often the live node said what the offline replay says at the same stamp."""
-    offline = {stamp_key(s): int(label) for s, label in zip(offline.stamps, offline.labels)}
+def compare(offline: ReplayResult, live: LiveResult, *, confirmed: bool = False) -> Agreement:
+    """Return how often the live node said what the offline replay says at the same stamp.
+
+    ``confirmed``: compare the confirmed labels instead of the causal ones.
+    """
+    if confirmed:
+        offline_labels = zip(offline.confirmed_stamps, offline.confirmed_labels)
+        live_stamps, live_labels = live.confirmed_stamps, live.confirmed_labels
+    else:
+        offline_labels = zip(offline.stamps, offline.labels)
+        live_stamps, live_labels = live.stamps, live.labels
+    offline = {stamp_key(s): int(label) for s, label in offline_labels}
     matched = [
         (offline[stamp_key(s)], int(label))
-        for s, label in zip(live.stamps, live.labels)
+        for s, label in zip(live_stamps, live_labels)
         if stamp_key(s) in offline
     ]
     anomalies = {
@@ -196,7 +220,7 @@ def compare(offline: ReplayResult, live: LiveResult) -> Agreement:
     }
     anomalies.update({f'dropped_{k}': v for k, v in live.dropped().items() if v > 0})
     return Agreement(
-        len(matched), sum(a == b for a, b in matched), len(live.stamps) - len(matched), anomalies
+        len(matched), sum(a == b for a, b in matched), len(live_stamps) - len(matched), anomalies
     )
 
 
@@ -263,8 +287,17 @@ def evaluation_lines(results: list[BagEvaluation]) -> list[str]:
             lines.append(
                 _row(f'{r.bag.name} offline' + (', decoded' if decoded else ''), r.offline.scores)
             )
+            if r.offline.confirmed_scores is not None:
+                lines.append(
+                    _row(
+                        f'{r.bag.name} offline, confirmed {DEFAULT_LAG_S:g} s back',
+                        r.offline.confirmed_scores,
+                    )
+                )
         if r.live is not None:
             lines.append(_row(f'{r.bag.name} live', r.live.scores))
+            if r.live.confirmed_scores is not None:
+                lines.append(_row(f'{r.bag.name} live, confirmed', r.live.confirmed_scores))
     lines += ['']
     for r in results:
         line = f'- `{r.bag.name}`: {r.duration_s:.1f} s of recording'
@@ -289,6 +322,12 @@ def evaluation_lines(results: list[BagEvaluation]) -> list[str]:
                 f'  - offline and live agree on {a.agreeing}/{a.compared} frames '
                 f'({100 * a.share:.2f} %); late, out-of-order or dropped input: '
                 f'{a.input_anomalies or "none"}'
+            )
+        if r.confirmed_agreement is not None:
+            c = r.confirmed_agreement
+            lines.append(
+                f'  - confirmed labels: offline and live agree on {c.agreeing}/{c.compared} '
+                f'frames ({100 * c.share:.2f} %)'
             )
     return lines + segment_event_lines(results)
 
@@ -399,6 +438,16 @@ def timeline_lines(results: list[BagEvaluation], out: Path) -> list[str]:
     return lines
 
 
+def _agreement_record(a: Agreement) -> dict[str, object]:
+    return {
+        'compared': a.compared,
+        'agreeing': a.agreeing,
+        'share': a.share,
+        'live_only': a.live_only,
+        'input_anomalies': a.input_anomalies,
+    }
+
+
 def _record(r: BagEvaluation) -> dict[str, object]:
     """Return one bag's evaluation as JSON values."""
     entry = {'bag': str(r.bag), 'duration_s': r.duration_s}
@@ -422,14 +471,16 @@ def _record(r: BagEvaluation) -> dict[str, object]:
         }
         entry['live_segments'] = _segment_record(r.live.segments)
     if r.agreement is not None:
-        a = r.agreement
-        entry['agreement'] = {
-            'compared': a.compared,
-            'agreeing': a.agreeing,
-            'share': a.share,
-            'live_only': a.live_only,
-            'input_anomalies': a.input_anomalies,
+        entry['agreement'] = _agreement_record(r.agreement)
+    if r.offline is not None and r.offline.confirmed_scores is not None:
+        entry['offline_confirmed'] = {
+            **r.offline.confirmed_scores.to_json(),
+            'lag_s': DEFAULT_LAG_S,
         }
+    if r.live is not None and r.live.confirmed_scores is not None:
+        entry['live_confirmed'] = r.live.confirmed_scores.to_json()
+    if r.confirmed_agreement is not None:
+        entry['confirmed_agreement'] = _agreement_record(r.confirmed_agreement)
     if r.event_agreement is not None:
         entry['event_agreement'] = {
             'offline_events': r.event_agreement.offline,

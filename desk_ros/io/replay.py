@@ -26,6 +26,9 @@ class ReplayResult:
     )  # segment events, as the node publishes them
     # the published class's probability at each frame
     confidence: np.ndarray = field(default_factory=lambda: np.empty(0))
+    # the confirmed labels (a recognizer with a lag): each confirmed frame's stamp and class
+    confirmed_stamps: np.ndarray = field(default_factory=lambda: np.empty(0))
+    confirmed_labels: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
 
 def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]:
@@ -38,7 +41,7 @@ def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]
 
 def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
     """Push every input message of ``contents`` through ``recognizer``."""
-    stamps, labels, raw, events, confidence = [], [], [], [], []
+    stamps, labels, raw, events, confidence, confirmed = [], [], [], [], [], []
     for msg in contents.messages:
         result = push(recognizer, msg)
         if result is not None:
@@ -47,10 +50,13 @@ def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
             raw.append(result.raw_index)
             confidence.append(float(result.probabilities[result.index]))
             events += recognizer.segment_events(result)
+            confirmed += result.confirmed
     return ReplayResult(
         np.asarray(stamps),
         np.asarray(labels, dtype=np.int64),
         np.asarray(raw, dtype=np.int64),
         events,
         np.asarray(confidence),
+        np.asarray([c.stamp for c in confirmed]),
+        np.asarray([int(np.argmax(c.probabilities)) for c in confirmed], dtype=np.int64),
     )

@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from desk_ros.core.segments import parse_segment_event
-from desk_ros.core.stamps import stamp_key, time_key
+from desk_ros.core.stamps import stamp_key, stamp_seconds, time_key
 from desk_ros.io.bag import BagContents
 from desk_ros.io.errors import InputError
 from desk_ros.io.evaluation import LiveResult, uncounted
@@ -123,6 +123,7 @@ def live_replay(
 
 
 LABEL_TOPIC = f'/{NODE_NAME}/surgeme_estimate'
+CONFIRMED_TOPIC = f'/{NODE_NAME}/surgeme_confirmed'
 STATUS_PERIOD_S = 0.25  # how often a replay reports where it is
 DISCOVERY_S = 2.0  # how long a replay listens for another recognizer before starting its own
 
@@ -190,6 +191,8 @@ def _drive(
         JointState, label_topic, lambda m: arrivals.append((time.perf_counter(), m)), reliable
     )
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
+    confirmed = []
+    node.create_subscription(JointState, CONFIRMED_TOPIC, confirmed.append, reliable)
     events = []
     events_topic = f'/{NODE_NAME}/segment_events'
     node.create_subscription(
@@ -335,4 +338,8 @@ def _drive(
         counts,
         unmatched,
         events=events,
+        confirmed_stamps=np.asarray([stamp_seconds(m.header.stamp) for m in confirmed]),
+        confirmed_labels=np.asarray(
+            [int(np.argmax(m.position)) for m in confirmed], dtype=np.int64
+        ),
     )

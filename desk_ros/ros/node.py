@@ -40,6 +40,7 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
+from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.inputs import input_topic
 from desk_ros.core.model import (
@@ -132,6 +133,16 @@ SETTINGS = (
             False,
             "hold ~/surgeme and the segments until another surgeme's probability reaches the "
             "model's per-class threshold (chosen on training folds; the model must carry them)",
+        ),
+        Setting(
+            'lag',
+            DEFAULT_LAG_S,
+            'seconds the confirmed labels wait: ~/surgeme_confirmed carries the frame this '
+            'long back, smoothed under the task model by every frame since (needs decoding; '
+            '0 turns it off)',
+            True,
+            0.0,
+            5.0,
         ),
         Setting(
             'trigger',
@@ -233,8 +244,9 @@ def usage() -> str:
         '',
         "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped)",
         'and gripper (sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate,',
-        '~/surgeme_probabilities, ~/surgeme_raw, ~/segment_events (JSON, README: Segment',
-        'events), ~/surgeme_stamped (deprecated) and /diagnostics.',
+        '~/surgeme_confirmed (the frame lag seconds back), ~/surgeme_probabilities,',
+        '~/surgeme_raw, ~/segment_events (JSON, README: Segment events), ~/surgeme_stamped',
+        '(deprecated) and /diagnostics.',
         'Exit codes: 0 done, 2 bad parameters or model.',
         '',
         'parameters:',
@@ -281,6 +293,7 @@ class RecognizerNode(Node):
             decode=decode,
             gripper_range=(get('gripper_closed'), get('gripper_open')),
             gate=get('confidence_gate'),
+            lag_s=get('lag'),
         )
         self.classes = list(model.classes)
         self.class_layout = [
@@ -304,6 +317,7 @@ class RecognizerNode(Node):
         self.label_pub = self._output(String, '~/surgeme')
         self.proba_pub = self._output(Float32MultiArray, '~/surgeme_probabilities')
         self.estimate_pub = self._output(JointState, '~/surgeme_estimate')
+        self.confirmed_pub = self._output(JointState, '~/surgeme_confirmed')
         self.stamped_pub = self._output(Header, '~/surgeme_stamped')  # deprecated: estimate
         self.raw_pub = self._output(String, '~/surgeme_raw')
         self.segment_pub = self._output(String, '~/segment_events', depth=100)
@@ -513,6 +527,10 @@ class RecognizerNode(Node):
         self.latencies.append(time.perf_counter() - arrived)
         for event in self.core.segment_events(result):
             self.segment_pub.publish(String(data=event.to_json()))
+        for confirmed in result.confirmed:
+            message = JointState(name=self.classes, position=confirmed.probabilities.tolist())
+            message.header.stamp.sec, message.header.stamp.nanosec = sec_nanosec(confirmed.stamp)
+            self.confirmed_pub.publish(message)
 
     def _never_arrived(self, arm: str, kind: str, waited: float) -> str:
         """Say why an input never sent a message: nobody publishes it, or in another type."""

@@ -60,9 +60,9 @@ def surgemes(posterior: np.ndarray) -> np.ndarray:
 
 def test_each_frame_is_confirmed_once_in_order_by_the_first_frame_lag_seconds_after_it():
     stamps, probabilities = frames()
-    smoother, confirmed = FixedLagSmoother(MODEL, 0.5), []
+    smoother, confirmed = FixedLagSmoother(TaskDecoder(MODEL), 0.5), []
     for stamp, p in zip(stamps, probabilities):
-        confirmed += smoother.step(stamp, p)
+        confirmed += smoother.step(stamp, p)[1]
     assert [c.stamp for c in confirmed] == list(stamps[stamps <= stamps[-1] - 0.5])
     for c in confirmed:
         assert c.confirmed_at == stamps[np.argmax(stamps >= c.stamp + 0.5)]
@@ -71,22 +71,24 @@ def test_each_frame_is_confirmed_once_in_order_by_the_first_frame_lag_seconds_af
 
 def test_a_confirmed_frame_is_the_forward_backward_posterior_given_the_frames_until_then():
     stamps, probabilities = frames()
-    smoother = FixedLagSmoother(MODEL, 1.0)
+    smoother = FixedLagSmoother(TaskDecoder(MODEL), 1.0)
     for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
-        for c in smoother.step(stamp, p):
+        for c in smoother.step(stamp, p)[1]:
             k = int(np.flatnonzero(stamps == c.stamp)[0])
             expected = surgemes(forward_backward(stamps, probabilities, n)[k])
             np.testing.assert_allclose(c.probabilities, expected, rtol=1e-9, atol=1e-12)
 
 
-def test_waiting_changes_labels_and_the_causal_filter_is_the_same_as_without_waiting():
+def test_waiting_changes_labels_and_the_causal_label_is_what_it_is_without_waiting():
     stamps, probabilities = frames(200, seed=1)
-    smoother, decoder = FixedLagSmoother(MODEL, 1.0), TaskDecoder(MODEL)
+    smoother, decoder = FixedLagSmoother(TaskDecoder(MODEL), 1.0), TaskDecoder(MODEL)
     causal, confirmed = [], []
     for stamp, p in zip(stamps, probabilities):
-        causal.append(decoder.step(stamp, p).argmax())
-        confirmed += smoother.step(stamp, p)
-        np.testing.assert_array_equal(smoother.causal.belief, decoder.belief)
+        expected = decoder.step(stamp, p)
+        published, now = smoother.step(stamp, p)
+        np.testing.assert_array_equal(published, expected)  # the causal label does not wait
+        causal.append(expected.argmax())
+        confirmed += now
     later = [int(c.probabilities.argmax()) for c in confirmed]
     assert later != causal[: len(later)]  # the frames after a frame speak of it
 
@@ -94,9 +96,9 @@ def test_waiting_changes_labels_and_the_causal_filter_is_the_same_as_without_wai
 def test_a_long_gap_confirms_what_waited_before_it_without_what_follows():
     stamps, probabilities = frames(20)
     stamps[10:] += 30.0  # beyond the decoder's restart gap
-    smoother, confirmed = FixedLagSmoother(MODEL, 2.0), []
+    smoother, confirmed = FixedLagSmoother(TaskDecoder(MODEL), 2.0), []
     for stamp, p in zip(stamps, probabilities):
-        confirmed += smoother.step(stamp, p)
+        confirmed += smoother.step(stamp, p)[1]
     before = [c for c in confirmed if c.stamp < stamps[10]]
     assert [c.stamp for c in before] == list(stamps[:10])
     expected = forward_backward(stamps[:10], probabilities[:10], 9)
@@ -108,15 +110,18 @@ def test_a_long_gap_confirms_what_waited_before_it_without_what_follows():
 def test_lagged_probabilities_start_each_confirmed_frame_from_their_own_forward_filter():
     stamps, probabilities = frames()
     lagged = np.roll(probabilities, -4, axis=0)  # what a classifier of the label 4 back says
-    plain, informed = FixedLagSmoother(MODEL, 0.5), FixedLagSmoother(MODEL, 0.5)
+    plain, informed = (
+        FixedLagSmoother(TaskDecoder(MODEL), 0.5),
+        FixedLagSmoother(TaskDecoder(MODEL), 0.5),
+    )
     a, b = [], []
     for stamp, p, q in zip(stamps, probabilities, lagged):
-        a += plain.step(stamp, p)
-        b += informed.step(stamp, p, q)
+        a += plain.step(stamp, p)[1]
+        b += informed.step(stamp, p, q)[1]
     assert [c.stamp for c in a] == [c.stamp for c in b]
     assert not np.allclose([c.probabilities for c in a], [c.probabilities for c in b])
 
 
 def test_a_lag_must_be_positive():
     with pytest.raises(ValueError, match='lag must be positive'):
-        FixedLagSmoother(MODEL, 0.0)
+        FixedLagSmoother(TaskDecoder(MODEL), 0.0)

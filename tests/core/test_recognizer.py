@@ -453,3 +453,41 @@ def test_a_few_lost_samples_do_not_silence_a_model_trained_on_gapless_data(model
     feed(recognizer, T0 + np.arange(6.2, 7.0, 0.1))
     assert recognizer.counts['skipped_window_gap'] > 0
     assert 'than 10 recent steps (1.10 s)' in recognizer.last_reason
+
+
+def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_labels_stay(
+    real_trial, tmp_path
+):
+    from desk_ros.core.confirmed import FixedLagSmoother
+    from desk_ros.core.decoder import TaskDecoder
+    from desk_ros.core.model import default_model_path, load_model
+
+    write_bag(real_trial, tmp_path / 'bag')
+    contents = read_bag(tmp_path / 'bag')
+    shipped = load_model(default_model_path(), protocol='online')
+    causal = replay(contents, OnlineRecognizer(shipped))
+    lagged = OnlineRecognizer(shipped, lag_s=1.0)
+    waited = replay(contents, lagged)
+    np.testing.assert_array_equal(waited.labels, causal.labels)  # the causal stream does not wait
+    assert len(causal.confirmed_stamps) == 0
+    # every frame but those of the last second, once, in order
+    np.testing.assert_array_equal(
+        waited.confirmed_stamps, causal.stamps[causal.stamps <= causal.stamps[-1] - 1.0]
+    )
+    assert lagged.status().running['confirmed_labels'] == '1 s back'
+    # the smoother over the raw probabilities the recognizer classified, frame by frame
+    smoother, expected = FixedLagSmoother(TaskDecoder(shipped.task_model), 1.0), []
+    recognizer = OnlineRecognizer(shipped)
+    for message in contents.messages:
+        if (r := push(recognizer, message)) is not None:
+            expected += smoother.step(r.stamp, r.raw_probabilities)[1]
+    assert list(waited.confirmed_labels) == [int(np.argmax(c.probabilities)) for c in expected]
+    n = len(waited.confirmed_labels)
+    assert np.any(waited.confirmed_labels != causal.labels[:n])  # what followed changed some
+
+
+def test_a_lag_without_task_decoding_confirms_nothing_and_a_negative_lag_is_refused(model):
+    assert OnlineRecognizer(model, lag_s=1.0).smoother is None  # no task model: nothing to smooth
+    assert OnlineRecognizer(model, lag_s=1.0).status().running['confirmed_labels'] == 'off'
+    with pytest.raises(ValueError, match='lag must be 0'):
+        OnlineRecognizer(model, lag_s=-1.0)

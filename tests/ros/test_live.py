@@ -3,8 +3,10 @@
 """Replay evaluation: the sample bag through the core offline and through the node live."""
 
 from conftest import SAMPLE_BAG
+import numpy as np
 import pytest
 
+from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.errors import DeskError
 from desk_ros.evaluate import evaluate_bag
 from desk_ros.evaluate import main as evaluate_main
@@ -61,6 +63,21 @@ def test_live_and_offline_replay_agree_and_disagreements_have_a_counted_cause(li
     assert abs(offline.scores.frame_accuracy - live.scores.frame_accuracy) <= 0.01
     # the sample bag has no gaps
     assert live.missing == offline.missing == {}
+
+
+def test_the_confirmed_labels_live_are_the_offline_ones_a_second_late(live_evaluation):
+    offline, live = live_evaluation.offline, live_evaluation.live
+    confirmed = live_evaluation.confirmed_agreement
+    # every frame but the last second's, live as offline
+    frames = offline.frames
+    expected = int(np.sum(frames.stamps <= frames.stamps[-1] - DEFAULT_LAG_S))
+    assert len(frames.confirmed_stamps) == expected
+    assert confirmed.compared >= 0.99 * expected and confirmed.live_only == 0
+    assert confirmed.agreeing == confirmed.compared or live_evaluation.agreement.explained
+    assert confirmed.share >= 0.99
+    assert (
+        abs(offline.confirmed_scores.frame_accuracy - live.confirmed_scores.frame_accuracy) <= 0.01
+    )
 
 
 def test_offline_evaluation_reports_the_gaps_of_a_real_bag_as_the_reader_counts_them(

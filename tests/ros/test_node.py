@@ -296,18 +296,35 @@ def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
     assert node.core.decoder is not None
     graph.fill(node, 400.0, node.core.spec.window_seconds + 1.0)
     assert graph.spin_until(lambda: len(raw) == len(graph.labels) > 0)
+    assert graph.spin_until(lambda: graph.said('task_decoding', 'on'))
+    assert graph.said('model_backend', 'onnxruntime')
+
+
+def test_confirmed_labels_carry_each_frame_lag_seconds_later_in_the_estimates_layout(graph):
+    node = graph.start_recognizer(lag=0.5)
+    graph.fill(node, 700.0, node.core.spec.window_seconds + 2.0)
+    seconds = lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # noqa: E731
     assert graph.spin_until(
-        lambda: any(
-            kv.key == 'task_decoding' and kv.value == 'on'
-            for d in graph.diagnostics
-            for kv in d.status[0].values
-        )
+        lambda: graph.estimates
+        and len(graph.confirmed)
+        == sum(seconds(e) <= seconds(graph.estimates[-1]) - 0.5 + 1e-9 for e in graph.estimates)
     )
-    assert any(
-        kv.key == 'model_backend' and kv.value == 'onnxruntime'
-        for d in graph.diagnostics
-        for kv in d.status[0].values
-    )
+    assert len(graph.confirmed) >= 20
+    # every labelled frame, in order, under its own stamp, once lag seconds have followed it
+    stamps = [e.header.stamp for e in graph.estimates]
+    assert [c.header.stamp for c in graph.confirmed] == stamps[: len(graph.confirmed)]
+    for c in graph.confirmed:
+        assert c.name == list(DESK_SURGEMES) and c.header.frame_id == ''
+        assert sum(c.position) == pytest.approx(1.0)
+    assert graph.spin_until(lambda: graph.said('confirmed_labels', '0.5 s back'))
+
+
+def test_a_lag_of_zero_turns_the_confirmed_labels_off(graph):
+    node = graph.start_recognizer(lag=0.0)
+    graph.fill(node, 800.0, node.core.spec.window_seconds + 2.0)
+    assert graph.spin_until(lambda: len(graph.estimates) >= 20)
+    graph.spin_until(lambda: False, 0.3)
+    assert node.core.smoother is None and graph.confirmed == []
 
 
 def test_decoding_can_be_switched_off(graph):
