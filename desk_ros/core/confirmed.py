@@ -82,7 +82,7 @@ class _ProductQueue:
         self.front.pop()
 
     def times_ones(self) -> np.ndarray:
-        """Return the product of every matrix times a vector of ones (ones if empty)."""
+        """Return the product of every matrix times a vector of ones (IndexError if empty)."""
         if self.back_product is None and not self.front:
             raise IndexError('no matrices')
         vector = None if self.back_product is None else self.back_product.sum(axis=1)
