@@ -81,6 +81,22 @@ class Graph:
         )
         self.nodes = []
 
+    def heard(self, predicate, since: int = 0, timeout: float = 10.0):
+        """Return the first recognizer status since ``since`` that ``predicate`` accepts.
+
+        ``since`` is an index into :attr:`diagnostics`; spins up to ``timeout``, else None.
+        A warning about one period is in that period's message only: on a busy machine the
+        next message may already have come by the time a test looks at the newest.
+        """
+        found = []
+
+        def look() -> bool:
+            found[:] = [d.status[0] for d in self.diagnostics[since:] if predicate(d.status[0])]
+            return bool(found)
+
+        self.spin_until(look, timeout)
+        return found[0] if found else None
+
     def said(self, key: str, value: str) -> bool:
         """Return True when some /diagnostics message heard so far holds ``key`` = ``value``."""
         return any(

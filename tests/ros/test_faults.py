@@ -71,6 +71,7 @@ def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(gr
     node = start(graph)
     t = warmed(graph, node)
     missing = missing_total(node)
+    seen = len(graph.diagnostics)
     for arm in ('left', 'right'):
         graph.send(arm, 0.0, core=node.core)
     labelled = len(graph.stamped)
@@ -79,7 +80,7 @@ def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(gr
     counts = node.core.counts
     assert sum(v for k, v in counts.items() if k.startswith('rejected_unset_stamp')) == 4
     assert counts['resets'] == 0 and missing_total(node) == missing
-    assert graph.spin_until(lambda: 'unset_stamp' in graph.diagnostics[-1].status[0].message, 3.0)
+    assert graph.heard(lambda status: 'unset_stamp' in status.message, since=seen)
     # clears next period
     assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == OK, 3.0)
 
@@ -116,14 +117,13 @@ def test_absurd_gripper_readings_are_rejected_and_counted_not_clipped(graph, rea
     node = start(graph)
     t = warmed(graph, node)
     opening = node.core.opening['left']
+    seen = len(graph.diagnostics)
     graph.send('left', t, gripper=(reading,), core=node.core)
     assert (
         node.core.counts[f'rejected_{why}_left_gripper'] == 1
         and node.core.opening['left'] == opening
     )
-    assert graph.spin_until(
-        lambda: f'{why}_left_gripper: 1' in graph.diagnostics[-1].status[0].message, 3.0
-    )
+    assert graph.heard(lambda status: f'{why}_left_gripper: 1' in status.message, since=seen)
 
 
 @pytest.mark.parametrize(

@@ -108,6 +108,7 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     node = graph.start_recognizer(diagnostics_period=0.2)
     t = 200.0 + node.core.spec.window_seconds + 0.5
     graph.fill(node, 200.0, t - 200.0)
+    seen = len(graph.diagnostics)
     graph.send('left', t, position=(float('nan'), 0.0, 0.0), core=node.core)
     graph.send('left', t + 0.05, quaternion=(0.0, 0.0, 0.0, 0.0), core=node.core)
     before = node.core.counts['received_right_gripper']
@@ -117,8 +118,9 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     labelled = len(graph.stamped)
     graph.fill(node, t + 0.1, 0.5)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
-    assert graph.spin_until(lambda: 'rejected' in graph.diagnostics[-1].status[0].message)
-    values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
+    status = graph.heard(lambda status: 'rejected' in status.message, since=seen)
+    assert status is not None
+    values = {kv.key: kv.value for kv in status.values}
     assert (
         values['rejected_nonfinite_left_pose'] == '1'
         and values['rejected_non_unit_quaternion_left_pose'] == '1'
@@ -150,11 +152,10 @@ def test_samples_missing_from_the_input_are_counted_and_warned_about(graph):
     # and left pose still finds the window full
     t = 400.0 + node.core.spec.window_seconds + 0.5
     graph.fill(node, 400.0, t - 400.0)
+    seen = len(graph.diagnostics)
     graph.fill(node, t + 5 / RATE, 1.0)  # the driver lost 5 ticks on all four topics
-    assert graph.spin_until(
-        lambda: 'input samples missing' in graph.diagnostics[-1].status[0].message
-    )
-    status = graph.diagnostics[-1].status[0]
+    status = graph.heard(lambda status: 'input samples missing' in status.message, since=seen)
+    assert status is not None
     assert status.level == b'\x01' and status.message.startswith('classifying; about ')
     # the 20 may fall into one period or two: the warnings of every period add up to them
     graph.spin_until(lambda: False, 0.5)
