@@ -147,11 +147,12 @@ def test_absurd_positions_are_rejected_and_counted(graph, position, why):
 def test_poses_in_another_frame_are_labelled_under_a_warning_that_names_the_channel(graph):
     node = start(graph)
     t = warmed(graph, node, 100.0)
+    seen = len(graph.diagnostics)
     graph.fill(node, t, 1.0, position=(1.3, 0.0, 0.1))  # a metre off the training workspace in x
-    assert graph.spin_until(
-        lambda: 'unlike the training data: left_x' in graph.diagnostics[-1].status[0].message
-        and graph.diagnostics[-1].status[0].level == WARN,
-        3.0,
+    assert graph.heard(
+        lambda status: 'unlike the training data: left_x' in status.message
+        and status.level == WARN,
+        since=seen,
     )
 
 
