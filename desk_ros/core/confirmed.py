@@ -134,8 +134,8 @@ class FixedLagSmoother:
             # classifier saw them; they are confirmed by the frames they had
             done = self._confirm(len(self.pending), self.pending[-1].stamp, None)
         previous = self.causal.stamp
-        published = self.causal.step(stamp, probabilities)
         emission, raw = self.causal.likelihood(probabilities)
+        published = self.causal.update(stamp, emission, raw)
         if self.pending:
             self.steps.push(self.causal.back_matrix(stamp - previous, emission))
         self.pending.append(_Pending(stamp, self.causal.belief, raw))

@@ -183,8 +183,11 @@ class TaskDecoder:
 
     def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
         """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
+        return self.update(stamp, *self.likelihood(probabilities))
+
+    def update(self, stamp: float, emission: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        """Return what :meth:`step` does, from the frame's :meth:`likelihood` already taken."""
         prior = self.start if self.restarts(stamp) else self.predict(stamp - self.stamp)
-        emission, raw = self.likelihood(probabilities)
         belief = prior * emission
         self.belief = belief / belief.sum()
         self.stamp = stamp
