@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field, replace
-from typing import Literal, Optional
+from typing import Iterable, Literal, Optional
 
 import numpy as np
 
@@ -64,6 +64,12 @@ class Segment:
         if self.surgeme not in classes:
             raise ValueError(f'label {self.surgeme!r} is not one of {", ".join(classes)}')
         return replace(self, label=classes.index(self.surgeme))
+
+
+def recorded_span(times: Iterable[np.ndarray]) -> tuple[float, float]:
+    """Return the first and the last stamp over several inputs' increasing ``times``."""
+    times = list(times)
+    return min(float(t[0]) for t in times), max(float(t[-1]) for t in times)
 
 
 def disjoint_segments(

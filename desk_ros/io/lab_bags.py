@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.stamps import stamp_key
-from desk_ros.core.trial import ARMS, Trial, disjoint_segments
+from desk_ros.core.trial import ARMS, Trial, disjoint_segments, recorded_span
 from desk_ros.io.annotation_csv import AnnotatedSegment, annotations_text
 from desk_ros.io.bag import JOINTS, POSE, SENSOR_QOS, TYPESTORE, header_at, joint_cdr, pose_cdr
 from desk_ros.io.recordings import annotation_file
@@ -87,11 +87,7 @@ def write_lab_bag(
                 )
         for received, topic, raw in entries:
             writer.write(connections[topic], received, raw)
-    segments, changed = disjoint_segments(
-        trial.segments,
-        min(float(t[0]) for t in stamped.values()),
-        max(float(t[-1]) for t in stamped.values()),
-    )
+    segments, changed = disjoint_segments(trial.segments, *recorded_span(stamped.values()))
     csv = annotation_file(path)
     csv.write_text(
         annotations_text([AnnotatedSegment(s, True) for s in segments]), encoding='utf-8'

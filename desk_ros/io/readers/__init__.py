@@ -10,7 +10,7 @@ import re
 from typing import Callable, Optional
 
 from desk_ros.core.stamps import as_stamped
-from desk_ros.core.trial import ARMS, LoadReport, Trial, disjoint_segments
+from desk_ros.core.trial import ARMS, LoadReport, Trial, disjoint_segments, recorded_span
 from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError, InputError
 from desk_ros.io.readers import dvrk, taurus, taurus_sim, yumi
@@ -53,8 +53,7 @@ def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Tria
             )
         segments, trimmed = disjoint_segments(
             read_segments(annotation, read_frame_times(frame_times_path, report), report),
-            min(float(a.time[0]) for a in arms.values()),
-            max(float(a.time[-1]) for a in arms.values()),
+            *recorded_span(a.time for a in arms.values()),
         )
         report.count(
             'segments_trimmed',
