@@ -511,13 +511,10 @@ class RecognizerNode(Node):
 
     def _publish(self, result: Recognition, arrived: float) -> None:
         self.label_pub.publish(String(data=result.label))
-        sec, nanosec = sec_nanosec(result.stamp)
         probabilities = result.probabilities.tolist()
-        estimate = JointState(name=self.classes, position=probabilities)
-        estimate.header.stamp.sec, estimate.header.stamp.nanosec = sec, nanosec
+        estimate = self._estimate(result.stamp, probabilities)
         self.estimate_pub.publish(estimate)
-        stamped = Header(frame_id=result.label)
-        stamped.stamp.sec, stamped.stamp.nanosec = sec, nanosec
+        stamped = Header(frame_id=result.label, stamp=estimate.header.stamp)
         self.stamped_pub.publish(stamped)
         proba = Float32MultiArray(data=probabilities)
         proba.layout.dim = self.class_layout
@@ -528,9 +525,15 @@ class RecognizerNode(Node):
         for event in self.core.segment_events(result):
             self.segment_pub.publish(String(data=event.to_json()))
         for confirmed in result.confirmed:
-            message = JointState(name=self.classes, position=confirmed.probabilities.tolist())
-            message.header.stamp.sec, message.header.stamp.nanosec = sec_nanosec(confirmed.stamp)
-            self.confirmed_pub.publish(message)
+            self.confirmed_pub.publish(
+                self._estimate(confirmed.stamp, confirmed.probabilities.tolist())
+            )
+
+    def _estimate(self, stamp: float, probabilities: list[float]) -> JointState:
+        """Return the class probabilities of the frame stamped ``stamp``, classes as names."""
+        estimate = JointState(name=self.classes, position=probabilities)
+        estimate.header.stamp.sec, estimate.header.stamp.nanosec = sec_nanosec(stamp)
+        return estimate
 
     def _never_arrived(self, arm: str, kind: str, waited: float) -> str:
         """Say why an input never sent a message: nobody publishes it, or in another type."""
