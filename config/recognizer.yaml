@@ -7,6 +7,7 @@
     window_seconds: 0.0          # (ro) 0: the model's window; any other value must equal it
     decode: true                 # (ro) task-decoded labels on ~/surgeme when the model has a task model
     lag: 1.0                     # (ro) s the confirmed labels on ~/surgeme_confirmed wait (needs decoding); 0: off
+    segments_from: causal        # (ro) labels ~/segment_events follow: causal (at once) or confirmed (lag s later, surer boundaries)
     trigger: reference           # (ro) 'reference': classify at every left-arm pose; 'rate': the newest window at rate_hz (each window once)
     rate_hz: 30.0                # (rw)
     staleness_limit: 0.5         # (rw) s; an input whose newest sample is older stops the labels

@@ -20,11 +20,12 @@ import platform
 import shlex
 import sys
 import time
-from typing import Callable, Literal, Optional
+from typing import Callable, Literal, Optional, get_args
 
+from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.model import graph_path
+from desk_ros.core.model import graph_path, lagged_graph_path
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
 from desk_ros.errors import NOT_DONE, DeskError
 from desk_ros.io import synthetic
@@ -40,6 +41,12 @@ from desk_ros.study.classifiers import (
     make_estimator,
     single_threaded,
     takes_series,
+)
+from desk_ros.study.confirmed_selection import (
+    CONFIRMED_LAGS,
+    ConfirmedStudy,
+    confirmed_study,
+    study_steps,
 )
 from desk_ros.study.dataset import PROTOCOLS, Dataset, build, fingerprint
 from desk_ros.study.experiments import (
@@ -79,18 +86,17 @@ TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)
 TrainProtocol = Literal[
-    'sequence', 'sequence-nested', 'frame', 'online', 'decoding', 'nested', 'segments', 'transfer'
-]
-PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = (
     'sequence',
     'sequence-nested',
     'frame',
     'online',
     'decoding',
     'nested',
+    'confirmed',
     'segments',
     'transfer',
-)
+]
+PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = get_args(TrainProtocol)
 # the plain forward filter; other weights are reported, not chosen on test subjects
 DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
@@ -165,6 +171,7 @@ class TrainConfig:
     classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
     protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
     nested_families: tuple[str, ...] = NESTED_GRID.families
+    confirmed_lags: tuple[float, ...] = CONFIRMED_LAGS
     jobs: int = -1
     backend: Backend = 'loky'
     repeats: int = 5
@@ -194,6 +201,7 @@ class Experiments:
     folds: list[FoldResult] = field(default_factory=list)
     decoding: list[StudyResult] = field(default_factory=list)
     nested: Optional[NestedResult] = None
+    confirmed: Optional[ConfirmedStudy] = None
     segments: Optional[SegmentStudy] = None
     sequence_nested: Optional[SequenceNested] = None
 
@@ -273,6 +281,8 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='sequence-nested = sequence-wise candidates chosen inside the training subjects; '
         'decoding = the online feature / task-decoding study (leave-one-subject-out); '
         'nested = settings chosen inside the training subjects, scored on the held-out one; '
+        'confirmed = labels confirmed --confirmed-lags seconds back, chosen and scored on the '
+        "nested run's folds (a model confirms 1 s back); "
         'segments = segment events, confidence gate and failure prediction on its outer folds',
     )
     parser.add_argument(
@@ -282,6 +292,14 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         choices=CLASSIFIERS,
         help='classifier families nested selection scores side by side (and the mean of each '
         f'two); a model is written with {", ".join(NESTED_GRID.deployable)} only',
+    )
+    parser.add_argument(
+        '--confirmed-lags',
+        nargs='+',
+        type=float,
+        default=list(DEFAULTS.confirmed_lags),
+        help="lags, s, of the confirmed protocol's accuracy-latency table (0, the causal labels, "
+        f'is always beside them; a model confirms {DEFAULT_LAG_S:g} s back)',
     )
     parser.add_argument(
         '--jobs',
@@ -465,6 +483,7 @@ def train(config: TrainConfig) -> TrainResult:
         nested_grid=config.nested_grid,
         segment_study=found.segments,
         sequence_nested=found.sequence_nested,
+        confirmed=found.confirmed,
     )
     return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
 
@@ -581,6 +600,28 @@ def plan(
             )
 
         stages.append(Stage('nested', config.nested_grid.steps(subjects), nested))
+    if 'confirmed' in protocols:
+
+        def confirmed(tick: Tick, found: Experiments) -> None:
+            base, held_out = None, frozenset(config.model_holdout)
+            if config.model is not None and len(held_out) <= 1:
+                base = model_setting(found.nested, config.nested_grid, subjects, held_out)
+            found.confirmed = confirmed_study(
+                trials,
+                found.nested,
+                config.nested_grid,
+                config.confirmed_lags,
+                stride=config.stride,
+                seed=config.seed,
+                n_jobs=config.jobs,
+                model_base=base,
+                model_held_out=held_out,
+                model_lag=DEFAULT_LAG_S if base is not None else None,
+                tick=tick,
+            )
+
+        steps = study_steps(len(subjects), config.confirmed_lags, config.model is not None)
+        stages.append(Stage('confirmed', steps, confirmed))
     if 'segments' in protocols:
 
         def segments(tick: Tick, found: Experiments) -> None:
@@ -639,6 +680,7 @@ def runnable_protocols(
         dropped['sequence-nested'] = dropped['nested']
     if 'nested' in dropped or 'nested' not in protocols:
         dropped['segments'] = 'the nested protocol in the same run (it scores its outer folds)'
+        dropped['confirmed'] = dropped['segments']
     if len(trials) < 2:
         dropped.update(
             dict.fromkeys(('sequence', 'frame', 'transfer'), 'two trials (held-out splits)')
@@ -726,6 +768,13 @@ def _write_model(
     model = single_threaded(
         make_estimator(families, config.seed).fit(online.features, online.labels)
     )
+    confirmed = found.confirmed.model_setting if found.confirmed is not None else None
+    lagged = None
+    if confirmed is not None and confirmed.source == 'lagged':
+        rows = build(trials, 'online', spec, config.stride, lag=confirmed.lag_s)
+        lagged = single_threaded(
+            make_estimator(families, config.seed, lagged=True).fit(rows.features, rows.labels)
+        )
     table = summarise(
         [
             r
@@ -754,6 +803,15 @@ def _write_model(
             f'({label})'
         )
         metrics['setting'] = f'{chosen.name} (leave-one-subject-out on its training subjects)'
+    if confirmed is not None:
+        decoded = found.confirmed.pooled(confirmed.lag_s)
+        metrics[f'confirmed labels {confirmed.lag_s:g} s back, nested loso'] = (
+            f'frame accuracy {decoded.accuracy:.1f} %, edit score {decoded.edit:.1f}, '
+            f'F1@50 {decoded.f1:.1f}, end-event delay {decoded.delay:.2f} s (median; {label})'
+        )
+        metrics['confirmed setting'] = (
+            f'{confirmed.describe()} (leave-one-subject-out on its training subjects)'
+        )
     if segments is not None:
         metrics.update(segment_metrics(segments, label))
     task = learn_task_model(
@@ -789,11 +847,21 @@ def _write_model(
         measure_memory=True,
         gate_thresholds=gate,
         outcome_model=outcome,
+        confirmed=confirmed,
+        lagged=lagged,
     )
     graph = graph_path(config.model)
+    lagged_text = ''
+    if lagged is not None:
+        lagged_graph = lagged_graph_path(config.model)
+        lagged_text = (
+            f'; lagged classifier `{lagged_graph.name}`, '
+            f'{lagged_graph.stat().st_size / 1e6:.1f} MB'
+        )
     return (
         f'`{config.model}` (trained on all {len(online)} online rows; ONNX graph `{graph.name}`, '
-        f'{graph.stat().st_size / 1e6:.1f} MB), card `{config.model.with_suffix(".md")}`'
+        f'{graph.stat().st_size / 1e6:.1f} MB{lagged_text}), '
+        f'card `{config.model.with_suffix(".md")}`'
     )
 
 

@@ -67,6 +67,16 @@ def taurus(desk_root):
 
 
 @pytest.fixture(scope='session')
+def three_subjects(tmp_path_factory) -> list:
+    """Annotated synthetic YuMi trials of three subjects, two each: nested selection's smallest."""
+    from desk_ros.io import synthetic
+
+    folder = tmp_path_factory.mktemp('three_subjects') / 'yumi'
+    synthetic.generate(folder, 'yumi', subjects=3, trials=2, seed=3)
+    return [t for t in load_folder(folder).trials if t.segments]
+
+
+@pytest.fixture(scope='session')
 def synthetic_model(tmp_path_factory) -> Path:
     """Train an online model on the default synthetic YuMi recordings (seed 0), not the bag's."""
     from desk_ros.train import main as train_main

@@ -42,3 +42,35 @@ def forest_model(
         rows,
         classes=classes_of(trials),
     )
+
+
+def shipped_with_lagged_graph(folder: Path, blend: float = 0.5) -> Path:
+    """Copy the shipped model into ``folder``, its graph named again as a lagged classifier.
+
+    The confirmed setting says: lag 1 s, the lagged source, smoothed share ``blend``. The
+    lagged graph is the causal one, so its probabilities are known: the causal classifier's.
+    """
+    import json
+    import shutil
+
+    from desk_ros.core.model import default_model_path
+
+    shipped = default_model_path()
+    path = folder / shipped.name
+    shutil.copy(shipped, path)
+    graph = shipped.with_name(shipped.name.replace('.json', '.onnx.gz'))
+    shutil.copy(graph, folder / graph.name)
+    lagged = graph.name.replace('.onnx.gz', '.lagged.onnx.gz')
+    shutil.copy(graph, folder / lagged)
+    data = json.loads(path.read_text())
+    data.update(
+        schema_version=7,
+        confirmed={
+            'lag_s': 1.0,
+            'source': 'lagged',
+            'blend': blend,
+            'graph': {**data['graph'], 'file': lagged},
+        },
+    )
+    path.write_text(json.dumps(data))
+    return path

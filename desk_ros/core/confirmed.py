@@ -20,13 +20,35 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
 
 from desk_ros.core.decoder import TaskDecoder, blend
 
 DEFAULT_LAG_S = 1.0  # the node's ``lag``; an offline replay confirms alike
+# what the forward belief at a confirmed frame comes from: the causal classifier's frames, or
+# a lagged classifier's (one that saw ``lag`` seconds past the frame)
+Source = Literal['causal', 'lagged']
+SOURCES: tuple[Source, ...] = ('causal', 'lagged')
+
+
+@dataclass(frozen=True)
+class ConfirmedSetting:
+    """How a model confirms: at which lag, from which classifier, blended how.
+
+    ``blend`` is the share of the smoothed probabilities in the confirmed ones, the rest the
+    source classifier's own (the causal classifier's at the frame, or the lagged classifier's
+    at the confirming frame).
+    """
+
+    lag_s: float
+    source: Source
+    blend: float
+
+    def describe(self) -> str:
+        """Say it in one line (diagnostics, the model card)."""
+        return f'{self.lag_s:g} s back, {self.source} classifier, smoothed share {self.blend:g}'
 
 
 @dataclass(frozen=True)
@@ -34,8 +56,9 @@ class Confirmed:
     """A frame's confirmed probabilities, and the stamp of the frame that confirmed it."""
 
     stamp: float  # the confirmed frame's
-    probabilities: np.ndarray  # published: the model's blend of smoothed and raw
+    probabilities: np.ndarray  # published: the blend of ``smoothed`` and the source's own
     confirmed_at: float
+    smoothed: np.ndarray  # the smoother's surgeme probabilities, before blending
 
 
 @dataclass
@@ -98,11 +121,16 @@ def _scaled(matrix: np.ndarray) -> np.ndarray:
 class FixedLagSmoother:
     """Push frames in order; get back each frame once it is ``lag_s`` seconds old, smoothed."""
 
-    def __init__(self, decoder: TaskDecoder, lag_s: float):
-        """Smooth behind ``decoder``, the causal filter, which :meth:`step` steps."""
+    def __init__(self, decoder: TaskDecoder, lag_s: float, blend: Optional[float] = None):
+        """Smooth behind ``decoder``, the causal filter, which :meth:`step` steps.
+
+        ``blend``: the share of the smoothed probabilities in the confirmed ones (None: the
+        task model's, as the causal labels blend).
+        """
         if not lag_s > 0:
             raise ValueError(f'lag must be positive, got {lag_s!r}')
         self.lag_s = float(lag_s)
+        self.blend = decoder.model.blend if blend is None else float(blend)
         self.causal = decoder
         # forward over the lagged classifier's probabilities
         self.lagged = TaskDecoder(decoder.model)
@@ -157,16 +185,45 @@ class FixedLagSmoother:
         confirmed = []
         for _ in range(due):
             frame = self.pending.popleft()
-            forward = frame.forward
+            forward, raw = frame.forward, frame.raw
             if lagged is not None:
-                self.lagged.step(frame.stamp, lagged)
+                emission, raw = self.lagged.likelihood(lagged)
+                self.lagged.update(frame.stamp, emission, raw)
                 forward = self.lagged.belief
             if len(self.steps):
                 smoothed = forward * self.steps.times_ones()
                 self.steps.pop()
             else:
                 smoothed = forward.copy()
-            smoothed /= smoothed.sum()
-            published = blend(self.causal.surgemes(smoothed), frame.raw, self.causal.model.blend)
-            confirmed.append(Confirmed(frame.stamp, published, now))
+            smoothed = self.causal.surgemes(smoothed / smoothed.sum())
+            published = blend(smoothed, raw, self.blend)
+            confirmed.append(Confirmed(frame.stamp, published, now, smoothed))
         return confirmed
+
+
+def confirmed_frames(
+    decoder: TaskDecoder,
+    stamps: np.ndarray,
+    probabilities: np.ndarray,
+    lag_s: float,
+    lagged: Optional[np.ndarray] = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Confirm one trial's frames in order, as the node does; the offline counterpart.
+
+    Return each frame's smoothed surgeme probabilities (n, k) and the index of the frame that
+    confirmed it (n,); frames no later frame confirms (the last ``lag_s`` seconds) are NaN
+    and -1. ``lagged``: the lagged classifier's probabilities at every frame (n, k).
+    """
+    stamps = np.asarray(stamps, dtype=float)
+    smoothed = np.full((len(stamps), len(decoder.model.stages)), np.nan)
+    by = np.full(len(stamps), -1, dtype=np.int64)
+    smoother = FixedLagSmoother(decoder, lag_s, 1.0)
+    for n, stamp in enumerate(stamps):
+        done = smoother.step(stamp, probabilities[n], None if lagged is None else lagged[n])[1]
+        for confirmed in done:
+            i = int(np.searchsorted(stamps, confirmed.stamp))
+            smoothed[i], by[i] = (
+                confirmed.smoothed,
+                int(np.searchsorted(stamps, confirmed.confirmed_at)),
+            )
+    return smoothed, by

@@ -30,6 +30,7 @@ import zlib
 
 import numpy as np
 
+from desk_ros.core.confirmed import SOURCES, ConfirmedSetting
 from desk_ros.core.decoder import MAX_STAGES, TaskModel
 from desk_ros.core.errors import ModelError
 from desk_ros.core.features import VARIANTS, FeatureSpec
@@ -44,9 +45,10 @@ SCHEMA = 'desk_ros.model'
 # 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
 # duration scale; 4: the confidence gate and the outcome model (segment events); 5: the classes'
 # human names and the input mapping the training data was recorded with; 6: the input envelope's
-# spacing (how densely the training windows were sampled)
-SCHEMA_VERSION = 6
-READABLE_VERSIONS = (2, 3, 4, 5, 6)
+# spacing (how densely the training windows were sampled); 7: the confirmed labels' setting and
+# their lagged classifier's graph
+SCHEMA_VERSION = 7
+READABLE_VERSIONS = (2, 3, 4, 5, 6, 7)
 MANIFEST_SUFFIX = '.json'
 GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
@@ -77,6 +79,14 @@ class GraphFile:
     ]  # the graph's output columns, as indices into the manifest's classes
     input_name: str = 'features'
     output_name: str = 'probabilities'
+
+
+@dataclass(frozen=True)
+class ConfirmedModel:
+    """How the model confirms labels, and the lagged classifier's graph (source ``lagged``)."""
+
+    setting: ConfirmedSetting
+    graph: Optional[GraphFile] = None  # the same features in, class probabilities out
 
 
 @dataclass(frozen=True)
@@ -124,6 +134,7 @@ class Manifest:
     class_names: dict[str, str] = field(default_factory=dict)  # human names of some classes
     # topics and gripper range of the recordings it was trained on (None: DESK's own topics)
     inputs: Optional[InputMapping] = None
+    confirmed: Optional[ConfirmedModel] = None  # None: confirmed labels smooth the causal ones
 
     def class_name(self, label: str) -> str:
         """Return a class's human name (the label itself when it has none)."""
@@ -154,7 +165,6 @@ class Manifest:
             'recent_step_s': spacing.recent_step_s,
             'longest_step_s': list(spacing.longest_step_s),
         }
-        graph = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(self.graph).items()}
         return {
             'schema': SCHEMA,
             'schema_version': SCHEMA_VERSION,
@@ -166,7 +176,7 @@ class Manifest:
             'features': spec,
             'task_model': task,
             'input_envelope': envelope,
-            'graph': graph,
+            'graph': _graph_json(self.graph),
             'metrics': dict(self.metrics),
             'provenance': dict(self.provenance),
             'versions': dict(self.versions),
@@ -178,7 +188,21 @@ class Manifest:
             else _outcome_json(self.outcome_model),
             'class_names': dict(self.class_names),
             'inputs': None if self.inputs is None else _inputs_json(self.inputs),
+            'confirmed': None if self.confirmed is None else _confirmed_json(self.confirmed),
         }
+
+
+def _graph_json(graph: GraphFile) -> dict[str, object]:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(graph).items()}
+
+
+def _confirmed_json(c: ConfirmedModel) -> dict[str, object]:
+    return {
+        'lag_s': c.setting.lag_s,
+        'source': c.setting.source,
+        'blend': c.setting.blend,
+        'graph': None if c.graph is None else _graph_json(c.graph),
+    }
 
 
 def _inputs_json(m: InputMapping) -> dict[str, object]:
@@ -295,6 +319,8 @@ class RecognitionModel:
     manifest: Manifest
     predictor: Predictor
     backend: str = 'onnxruntime'
+    # the confirmed labels' lagged classifier (None: the model confirms from the causal one)
+    lagged: Optional[Predictor] = None
 
     @property
     def spec(self) -> FeatureSpec:
@@ -360,6 +386,12 @@ def graph_path(manifest_path: Path) -> Path:
     )
 
 
+def lagged_graph_path(manifest_path: Path) -> Path:
+    """Return where a manifest's lagged classifier goes: ``<name>.lagged.onnx.gz``."""
+    main = graph_path(manifest_path)
+    return main.with_name(main.name[: -len(GRAPH_SUFFIX)] + '.lagged' + GRAPH_SUFFIX)
+
+
 def load_model(
     path: Path,
     protocol: Optional[str] = None,
@@ -382,15 +414,20 @@ def load_model(
         problems.append(f'channels {list(manifest.channels)}, caller provides {list(channels)}')
     if problems:
         raise ModelError(f'{path}: cannot use this model: ' + '; '.join(problems))
-    onnx = read_graph(path, manifest.graph)
-    predictor = OnnxPredictor(
-        onnx,
-        manifest.graph,
-        manifest.spec.size,
-        len(manifest.classes),
-        str(path.parent / manifest.graph.file),
-    )
-    return RecognitionModel(manifest, predictor)
+    graphs = [manifest.graph]
+    if manifest.confirmed is not None and manifest.confirmed.graph is not None:
+        graphs.append(manifest.confirmed.graph)
+    predictor, *lagged = [
+        OnnxPredictor(
+            read_graph(path, graph),
+            graph,
+            manifest.spec.size,
+            len(manifest.classes),
+            str(path.parent / graph.file),
+        )
+        for graph in graphs
+    ]
+    return RecognitionModel(manifest, predictor, lagged=lagged[0] if lagged else None)
 
 
 def read_manifest(path: Path) -> Manifest:
@@ -491,6 +528,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         }
         | ({'confidence_gate', 'outcome_model'} if version >= 4 else set())
         | ({'class_names', 'inputs'} if version >= 5 else set())
+        | ({'confirmed'} if version >= 7 else set())
     )
     classes = top.strings('classes', 2, 64)
     if len(set(classes)) != len(classes):
@@ -515,6 +553,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     if gate is not None:
         gate.only({'thresholds'})
     outcome = top.object('outcome_model', optional=True) if version >= 4 else None
+    confirmed = top.object('confirmed', optional=True) if version >= 7 else None
     manifest = Manifest(
         protocol=top.string('protocol', choices=PROTOCOLS),
         classifier=top.string('classifier'),
@@ -534,6 +573,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         outcome_model=None if outcome is None else _outcome_model(outcome, k),
         class_names=names,
         inputs=None if inputs is None else _inputs(inputs),
+        confirmed=None if confirmed is None else _confirmed(confirmed, len(classes)),
     )
     if manifest.protocol == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
@@ -695,6 +735,18 @@ def _envelope(
         spacing=spacing,
         **values,
         **gripper,
+    )
+
+
+def _confirmed(c: '_Fields', k: int) -> ConfirmedModel:
+    c.only({'lag_s', 'source', 'blend', 'graph'})
+    source = c.string('source', choices=SOURCES)
+    graph = c.object('graph', optional=True)
+    if (graph is None) != (source == 'causal'):
+        c.fail('graph', f'is needed by the lagged source and only by it (source {source!r})')
+    return ConfirmedModel(
+        ConfirmedSetting(c.number('lag_s', 1e-3, 60.0), source, c.number('blend', 0.0, 1.0)),
+        None if graph is None else _graph(graph, k),
     )
 
 
@@ -922,6 +974,17 @@ def model_card(manifest: Manifest, name: str) -> str:
         ]
     lines += ['', '## Task model (causal decoding)', '']
     lines += m.task_model.describe(m.classes) if m.task_model is not None else ['- none']
+    lines += ['', '## Confirmed labels (`~/surgeme_confirmed`)', '']
+    if m.confirmed is None:
+        lines += ['- the fixed-lag smoother over the causal classifier, blended as the task model']
+    else:
+        c = m.confirmed
+        lines += [
+            f'- {c.setting.describe()}'
+            + ('' if c.graph is None else f'; lagged classifier graph `{c.graph.file}`'),
+            '- at another `lag`: the smoother over the causal classifier, blended as the '
+            'task model',
+        ]
     lines += ['', '## Segment events', '']
     lines += [
         '- confidence gate (optional, parameter `confidence_gate`): '

@@ -9,8 +9,8 @@ builds the online training rows, so training and inference cannot drift.
 
 from __future__ import annotations
 
-from collections import Counter
-from dataclasses import dataclass, field
+from collections import Counter, deque
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 import math
 from typing import Literal, Mapping, Optional, Union
@@ -18,7 +18,7 @@ from typing import Literal, Mapping, Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
-from desk_ros.core.confirmed import Confirmed, FixedLagSmoother
+from desk_ros.core.confirmed import Confirmed, ConfirmedSetting, FixedLagSmoother
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
 from desk_ros.core.features import causal_series_features
@@ -203,6 +203,27 @@ class Recognition:
     confirmed: tuple[Confirmed, ...] = ()
 
 
+# which labels segment events follow: the causal ones (at once) or the confirmed ones (surer, lag
+# seconds later)
+SegmentSource = Literal['causal', 'confirmed']
+SEGMENT_SOURCES: tuple[SegmentSource, ...] = ('causal', 'confirmed')
+
+
+def confirming_setting(model: RecognitionModel, lag_s: float) -> Optional[ConfirmedSetting]:
+    """Return how a recognizer with ``lag_s`` confirms labels under ``model`` (None: it does not).
+
+    At the model's own lag, as the model says (its lagged classifier, its blend); at another,
+    or with a model that says nothing, the smoother over the causal classifier, blended as the
+    task model blends.
+    """
+    if lag_s <= 0:
+        return None
+    own = model.manifest.confirmed
+    if own is not None and math.isclose(own.setting.lag_s, lag_s, abs_tol=1e-9):
+        return replace(own.setting, lag_s=float(lag_s))
+    return ConfirmedSetting(float(lag_s), 'causal', model.task_model.blend)
+
+
 class OnlineRecognizer:
     """Causal windows over both arms, classified by a recognition model.
 
@@ -240,6 +261,7 @@ class OnlineRecognizer:
         jump_limit_s: float = JUMP_LIMIT_S,
         gate: bool = False,
         lag_s: float = 0.0,
+        segments_from: SegmentSource = 'causal',
     ):
         if decode is None:
             decode = model.task_model is not None
@@ -251,14 +273,33 @@ class OnlineRecognizer:
             raise ValueError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
         self.decoder = TaskDecoder(model.task_model) if decode else None
         # confirmed labels smooth behind the task decoder: without decoding there are none
+        self.confirming = confirming_setting(model, lag_s) if self.decoder else None
         self.smoother = (
-            FixedLagSmoother(self.decoder, lag_s) if lag_s > 0 and self.decoder else None
+            FixedLagSmoother(self.decoder, lag_s, self.confirming.blend)
+            if self.confirming is not None
+            else None
+        )
+        self.lagged = (
+            model.lagged
+            if self.confirming is not None and self.confirming.source == 'lagged'
+            else None
         )
         if gate and model.manifest.gate_thresholds is None:
             raise ValueError(
                 'the confidence gate asked for, but the model carries no thresholds (retrain it)'
             )
         self.gate = ConfidenceGate(model.manifest.gate_thresholds) if gate else None
+        if segments_from not in SEGMENT_SOURCES:
+            raise ValueError(
+                f"segments come from 'causal' or 'confirmed' labels, not {segments_from!r}"
+            )
+        if segments_from == 'confirmed' and self.smoother is None:
+            raise ValueError(
+                'segment events from confirmed labels need them: a lag above 0 and decoding'
+            )
+        self.segments_from = segments_from
+        # (stamp, arms' frames) of each labelled frame not yet confirmed, for its segment events
+        self.waiting_frames: deque[tuple[float, np.ndarray]] = deque()
         self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
         if model.spec.window_seconds is None:
             raise ValueError('the model is not an online model (it has no window length)')
@@ -327,6 +368,7 @@ class OnlineRecognizer:
         if self.gate is not None:
             self.gate.reset()
         self.segments.interrupt()
+        self.waiting_frames.clear()
         self.last_classified = -np.inf
         self.counts['resets'] += 1
         self.condition = (Health.WARN, reason)
@@ -347,10 +389,11 @@ class OnlineRecognizer:
                 'model_backend': self.model.backend,
                 'task_decoding': _on(self.decoder is not None),
                 'confirmed_labels': (
-                    f'{self.smoother.lag_s:g} s back' if self.smoother is not None else 'off'
+                    'off' if self.confirming is None else self.confirming.describe()
                 ),
                 'confidence_gate': _on(self.gate is not None),
                 'outcome_model': _on(self.segments.outcome is not None),
+                'segment_events_from': f'{self.segments_from} labels',
             },
             self.last_time_jump_s,
         )
@@ -555,7 +598,8 @@ class OnlineRecognizer:
         raw = self.model.predict_proba(features)[0]
         confirmed = ()
         if self.smoother is not None:
-            published, done = self.smoother.step(stamp, raw)
+            lagged = None if self.lagged is None else self.lagged.predict_proba(features)[0]
+            published, done = self.smoother.step(stamp, raw, lagged)
             confirmed = tuple(done)
             self.counts['confirmed'] += len(confirmed)
         elif self.decoder is not None:
@@ -583,8 +627,24 @@ class OnlineRecognizer:
         Kept apart from :meth:`classify` so that a caller publishes the label first: the frame
         that ends an attempt judges its outcome, a fraction of a millisecond.
         """
-        events = self.segments.push(
-            recognition.stamp, recognition.index, recognition.probabilities, recognition.arm_frames
-        )
+        if self.segments_from == 'causal':
+            events = self.segments.push(
+                recognition.stamp,
+                recognition.index,
+                recognition.probabilities,
+                recognition.arm_frames,
+            )
+        else:
+            # segments of the confirmed labels: each confirmed frame, with its arms' frames
+            self.waiting_frames.append((recognition.stamp, recognition.arm_frames))
+            events = []
+            for confirmed in recognition.confirmed:
+                while self.waiting_frames[0][0] < confirmed.stamp:
+                    self.waiting_frames.popleft()
+                _, frames = self.waiting_frames.popleft()
+                probabilities = confirmed.probabilities
+                events += self.segments.push(
+                    confirmed.stamp, int(np.argmax(probabilities)), probabilities, frames
+                )
         self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
         return events

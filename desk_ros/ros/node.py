@@ -145,6 +145,13 @@ SETTINGS = (
             5.0,
         ),
         Setting(
+            'segments_from',
+            'causal',
+            "which labels ~/segment_events follow: 'causal' (at once) or 'confirmed' (lag "
+            'seconds later, surer boundaries; needs a lag above 0 and decoding)',
+            True,
+        ),
+        Setting(
             'trigger',
             'reference',
             "'reference': classify at every reference-arm pose; 'rate': the newest window "
@@ -294,6 +301,7 @@ class RecognizerNode(Node):
             gripper_range=(get('gripper_closed'), get('gripper_open')),
             gate=get('confidence_gate'),
             lag_s=get('lag'),
+            segments_from=get('segments_from'),
         )
         self.classes = list(model.classes)
         self.class_layout = [

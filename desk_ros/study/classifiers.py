@@ -25,10 +25,22 @@ CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm', *SERIES_CLASSIFIERS)
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}
 EXTRA_TREES = 60
+# A confirmed label's lagged classifier (extra trees) is a second graph in the node: 30 trees
+# with leaves of 8 or more rows hold a fifth of the 60-tree forest's nodes. Fixed before the
+# nested run from a plain leave-one-subject-out look on the YuMi trials at lag 1 s, lagged +
+# smoothed (60 trees / leaf 2: 84.8 %, 30 / 8: 84.8 %, 20 / 16: 84.4 %, 10 / 32: 84.0 %; the
+# same subjects, so the nested table is not independent of this size): docs/results.md
+LAGGED_EXTRA_TREES = {'n_estimators': 30, 'min_samples_leaf': 8}
 
 
-def make_classifier(name: str, seed: int = 0, n_jobs: int = 2) -> ClassifierMixin:
-    """Return a fresh, unfitted classifier; trees use ``n_jobs`` to train."""
+def make_classifier(
+    name: str, seed: int = 0, n_jobs: int = 2, *, lagged: bool = False
+) -> ClassifierMixin:
+    """Return a fresh, unfitted classifier; trees use ``n_jobs`` to train.
+
+    ``lagged``: the size a confirmed label's lagged classifier is trained at (extra trees:
+    :data:`LAGGED_EXTRA_TREES`; the other families as they are).
+    """
     if name == 'rf':
         return RandomForestClassifier(
             n_estimators=100, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
@@ -37,9 +49,10 @@ def make_classifier(name: str, seed: int = 0, n_jobs: int = 2) -> ClassifierMixi
         # 60 trees, not 100: the shipped model's node then stays under 150 MB resident (README,
         # Benchmark); leave-one-subject-out decoded frame accuracy 82.57 % against 82.69 % (mean of
         # three seeds)
-        return ExtraTreesClassifier(
-            n_estimators=EXTRA_TREES, min_samples_leaf=2, n_jobs=n_jobs, random_state=seed
+        size = (
+            LAGGED_EXTRA_TREES if lagged else {'n_estimators': EXTRA_TREES, 'min_samples_leaf': 2}
         )
+        return ExtraTreesClassifier(**size, n_jobs=n_jobs, random_state=seed)
     if name == 'svm':
         # probabilities through calibration (SVC(probability=True) is deprecated in scikit-learn
         # 1.9)
@@ -86,13 +99,15 @@ def takes_series(family: str) -> bool:
     return family in SERIES_CLASSIFIERS
 
 
-def make_estimator(families: tuple[str, ...], seed: int = 0, n_jobs: int = 2) -> ClassifierMixin:
+def make_estimator(
+    families: tuple[str, ...], seed: int = 0, n_jobs: int = 2, *, lagged: bool = False
+) -> ClassifierMixin:
     """Return one family's classifier, or the mean of several families' probabilities."""
     if len(families) == 1:
-        return make_classifier(families[0], seed, n_jobs)
+        return make_classifier(families[0], seed, n_jobs, lagged=lagged)
     from sklearn.ensemble import VotingClassifier
 
-    members = [(name, make_classifier(name, seed, n_jobs)) for name in families]
+    members = [(name, make_classifier(name, seed, n_jobs, lagged=lagged)) for name in families]
     return VotingClassifier(members, voting='soft', flatten_transform=False)
 
 

@@ -6,7 +6,9 @@
 - ``frame``: one row per reference-arm sample, its 14 instantaneous values
   (the study's frame-wise protocol);
 - ``online``: one row per reference-arm sample, the causal window ending
-  there (what the live recognizer computes).
+  there (what the live recognizer computes); with a ``lag``, labelled with the
+  annotation ``lag`` seconds before the window's end (what a confirmed label's
+  lagged classifier learns).
 """
 
 from __future__ import annotations
@@ -78,13 +80,21 @@ def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
     return stamps[stamps - lead >= first]
 
 
-def trial_rows(trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: int = 1) -> Dataset:
-    """One trial's labelled rows under ``protocol``; unlabelled frames are left out."""
+def trial_rows(
+    trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: int = 1, *, lag: float = 0.0
+) -> Dataset:
+    """One trial's labelled rows under ``protocol``; unlabelled frames are left out.
+
+    ``lag`` (online rows only): label each window with the annotation ``lag`` seconds before
+    its end.
+    """
+    if lag and protocol != 'online':
+        raise ValueError(f'a lag labels online rows only, not {protocol} rows')
     if protocol == 'sequence':
         features, labels = segment_features(trial, spec)
     else:
         times = trigger_times(trial, spec)[::stride]
-        labels = label_at(trial.segments, times)
+        labels = label_at(trial.segments, times - lag)
         times, labels = times[labels >= 0], labels[labels >= 0]
         if protocol == 'frame':
             features = window_features(
@@ -105,10 +115,18 @@ def trial_rows(trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: i
 
 
 def build(
-    trials: list[Trial], protocol: RowProtocol, spec: FeatureSpec, stride: int = 1
+    trials: list[Trial],
+    protocol: RowProtocol,
+    spec: FeatureSpec,
+    stride: int = 1,
+    *,
+    lag: float = 0.0,
 ) -> Dataset:
-    """Rows of every trial; trials without annotations contribute nothing."""
-    parts = [trial_rows(t, protocol, spec, stride) for t in trials if t.segments]
+    """Rows of every trial; trials without annotations contribute nothing.
+
+    ``lag``: see :func:`trial_rows`.
+    """
+    parts = [trial_rows(t, protocol, spec, stride, lag=lag) for t in trials if t.segments]
     if not parts:
         raise StudyError('no annotated trials to build a data set from')
     return Dataset.concat(parts)

@@ -77,14 +77,17 @@ CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibratio
 
 
 def fit(
-    classifier: str, train: Dataset, seed: int, n_jobs: int = 2
+    classifier: str, train: Dataset, seed: int, n_jobs: int = 2, *, lagged: bool = False
 ) -> tuple[ClassifierMixin, int]:
-    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says."""
+    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says.
+
+    ``lagged``: at a lagged classifier's size (:func:`make_classifier`).
+    """
     rows = np.arange(len(train))
     cap = MAX_TRAIN_ROWS.get(classifier)
     if cap is not None and len(rows) > cap:
         rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
-    model = make_classifier(classifier, seed, n_jobs)
+    model = make_classifier(classifier, seed, n_jobs, lagged=lagged)
     return model.fit(train.features[rows], train.labels[rows]), len(rows)
 
 

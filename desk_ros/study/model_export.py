@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Optional
 import numpy as np
 from sklearn.base import ClassifierMixin
 
+from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel
 from desk_ros.core.envelope import gripper_shares, longest_hold
 from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
@@ -32,12 +33,15 @@ from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
 from desk_ros.core.inputs import InputMapping
 from desk_ros.core.model import (
     MANIFEST_SUFFIX,
+    ConfirmedModel,
     GraphFile,
     InputEnvelope,
     Manifest,
     ModelError,
+    Predictor,
     RecognitionModel,
     graph_path,
+    lagged_graph_path,
     load_model,
     model_card,
 )
@@ -223,8 +227,14 @@ def write_model(
     measure_memory: bool = False,
     gate_thresholds: Optional[tuple[float, ...]] = None,
     outcome_model: Optional[OutcomeModel] = None,
+    confirmed: Optional[ConfirmedSetting] = None,
+    lagged: Optional[ClassifierMixin] = None,
 ) -> RecognitionModel:
     """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
+
+    ``confirmed``: how the model confirms labels; with the ``lagged`` source, ``lagged`` is the
+    fitted lagged classifier (same features), written as ``<name>.lagged.onnx.gz`` and checked
+    on ``check_rows`` as the main graph is.
 
     ``classes`` are the labels the estimator's class indices index (the training data's
     vocabulary), ``class_names`` their human names, ``inputs`` the topics and gripper range of
@@ -239,27 +249,20 @@ def write_model(
     path = Path(path)
     if not path.name.endswith(MANIFEST_SUFFIX):
         raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
+    if (confirmed is not None and confirmed.source == 'lagged') != (lagged is not None):
+        raise ModelError(f'{path}: a lagged classifier is written with a lagged source only')
     path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        onnx = export_onnx(estimator, spec.size, compact)
-    except Exception as exc:  # skl2onnx raises many types for what it cannot convert
-        raise ModelError(
-            f'{path}: cannot export the {classifier} classifier to ONNX: '
-            f'{type(exc).__name__}: {exc}'
-        ) from exc
-    stored = gzip.compress(onnx, compresslevel=9, mtime=0)
-    graph_file = graph_path(path)
-    graph_file.write_bytes(stored)
-    graph = GraphFile(
-        graph_file.name,
-        hashlib.sha256(stored).hexdigest(),
-        len(stored),
-        hashlib.sha256(onnx).hexdigest(),
-        len(onnx),
-        tuple(int(c) for c in estimator.classes_),
-        INPUT_NAME,
-        OUTPUT_NAME,
-    )
+    graph = _write_graph(path, graph_path(path), estimator, classifier, spec, compact)
+    confirmed_model = None
+    if confirmed is not None:
+        confirmed_model = ConfirmedModel(
+            confirmed,
+            None
+            if lagged is None
+            else _write_graph(
+                path, lagged_graph_path(path), lagged, f'lagged {classifier}', spec, compact
+            ),
+        )
     manifest = Manifest(
         protocol,
         classifier,
@@ -277,25 +280,24 @@ def write_model(
         outcome_model,
         dict(class_names or {}),
         inputs,
+        confirmed_model,
     )
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)
-    expected = estimator.predict_proba(check_rows)
-    # in parts: a graph's intermediate tensors grow with the rows (MiniRocket's, 10 000 x frames)
-    got = np.concatenate(
-        [
-            model.predict_proba(check_rows[i : i + CHECK_BATCH])
-            for i in range(0, len(check_rows), CHECK_BATCH)
-        ]
-    )[:, list(graph.class_indices)]
-    agreement = float(np.mean(expected.argmax(axis=1) == got.argmax(axis=1)))
-    if agreement < AGREEMENT_REQUIRED:
-        for written in (path, graph_file, card_path(path)):
-            written.unlink()
-        raise ModelError(
-            f"{path}: the ONNX graph picks the classifier's class on only {100 * agreement:.2f} % "
-            f'of {len(check_rows)} rows; nothing written'
+    checks = [(estimator, model.predictor, graph, check_rows, 'graph')]
+    if lagged is not None:
+        checks.append(
+            (lagged, model.lagged, confirmed_model.graph, check_rows, 'lagged classifier graph')
         )
+    for fitted, predictor, written_graph, rows, what in checks:
+        agreement = _agreement(fitted, predictor, written_graph, rows)
+        if agreement < AGREEMENT_REQUIRED:
+            for written in (path, graph_path(path), lagged_graph_path(path), card_path(path)):
+                written.unlink(missing_ok=True)
+            raise ModelError(
+                f"{path}: the ONNX {what} picks the classifier's class on only "
+                f'{100 * agreement:.2f} % of {len(rows)} rows; nothing written'
+            )
     if measure_memory:
         manifest.metrics['resident memory of the loaded model'] = (
             f'{resident_memory_mb(path):.0f} MB (measured at export in a fresh process, after '
@@ -305,6 +307,51 @@ def write_model(
         _write_manifest(path, manifest)
         model = load_model(path, protocol=protocol)
     return model
+
+
+def _write_graph(
+    manifest_path: Path,
+    graph_file: Path,
+    estimator: ClassifierMixin,
+    classifier: str,
+    spec: FeatureSpec,
+    compact: bool,
+) -> GraphFile:
+    """Export ``estimator`` to ``graph_file`` (gzip); return the manifest's record of it."""
+    try:
+        onnx = export_onnx(estimator, spec.size, compact)
+    except Exception as exc:  # skl2onnx raises many types for what it cannot convert
+        raise ModelError(
+            f'{manifest_path}: cannot export the {classifier} classifier to ONNX: '
+            f'{type(exc).__name__}: {exc}'
+        ) from exc
+    stored = gzip.compress(onnx, compresslevel=9, mtime=0)
+    graph_file.write_bytes(stored)
+    return GraphFile(
+        graph_file.name,
+        hashlib.sha256(stored).hexdigest(),
+        len(stored),
+        hashlib.sha256(onnx).hexdigest(),
+        len(onnx),
+        tuple(int(c) for c in estimator.classes_),
+        INPUT_NAME,
+        OUTPUT_NAME,
+    )
+
+
+def _agreement(
+    estimator: ClassifierMixin, predictor: Predictor, graph: GraphFile, rows: np.ndarray
+) -> float:
+    """Return the share of ``rows`` on which the written graph picks the estimator's class."""
+    expected = estimator.predict_proba(rows)
+    # in parts: a graph's intermediate tensors grow with the rows (MiniRocket's, 10 000 x frames)
+    got = np.concatenate(
+        [
+            predictor.predict_proba(rows[i : i + CHECK_BATCH])
+            for i in range(0, len(rows), CHECK_BATCH)
+        ]
+    )[:, list(graph.class_indices)]
+    return float(np.mean(expected.argmax(axis=1) == got.argmax(axis=1)))
 
 
 def _write_manifest(path: Path, manifest: Manifest) -> None:

@@ -18,6 +18,8 @@ import numpy as np  # noqa: E402
 from desk_ros.core.scoring import RETRY_WITHIN, SegmentTally  # noqa: E402
 from desk_ros.core.segments import LOOK_AHEAD_S  # noqa: E402
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
+from desk_ros.study.confirmed_report import confirmed_lines
+from desk_ros.study.confirmed_selection import ConfirmedStudy
 from desk_ros.study.experiments import CALIBRATIONS, FoldResult, summarise  # noqa: E402
 from desk_ros.study.online_study import StudyResult, study_table  # noqa: E402
 from desk_ros.study.segment_study import (  # noqa: E402
@@ -169,6 +171,7 @@ class ReportContext:
     nested_grid: Optional[Grid] = None
     segment_study: Optional[SegmentStudy] = None
     sequence_nested: Optional[SequenceNested] = None
+    confirmed: Optional[ConfirmedStudy] = None
 
 
 def headline_lines(results: list[FoldResult], context: ReportContext) -> list[str]:
@@ -294,6 +297,8 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         lines += sequence_nested_lines(context.sequence_nested)
     if context.nested is not None:
         lines += nested_lines(context.nested, context.nested_grid)
+    if context.confirmed is not None:
+        lines += confirmed_lines(context.confirmed)
     if context.segment_study is not None:
         lines += segment_lines(context.segment_study)
     curves = transfer_curves([r for r in results if is_transfer(r.scheme)])

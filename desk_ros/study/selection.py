@@ -296,7 +296,7 @@ def scored_times(trial: Trial, lead: float) -> np.ndarray:
     return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
 
 
-def _fit_predict(
+def fit_predict(
     trials: list[Trial],
     held_out: frozenset,
     features: dict[str, object],
@@ -305,14 +305,20 @@ def _fit_predict(
     stride: int,
     seed: int,
     augmentation: Optional[Augmentation],
+    lag: float = 0.0,
 ) -> tuple[dict, float]:
-    """Train on the trials outside ``held_out``; return held-out trials' probabilities."""
+    """Train on the trials outside ``held_out``; return held-out trials' probabilities.
+
+    ``lag``: train a confirmed label's lagged classifier (at its size) on the label ``lag``
+    seconds before each window's end.
+    """
     started = time.monotonic()
     train = [t for t in trials if t.subject not in held_out]
     spec = FeatureSpec(**features, **domain_calibration(train))
     if augmentation is not None:
         train = augmented(train, augmentation, seed)
-    model, _ = fit(family, build(train, 'online', spec, stride), seed, n_jobs=1)
+    rows = build(train, 'online', spec, stride, lag=lag)
+    model, _ = fit(family, rows, seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
@@ -322,6 +328,31 @@ def _fit_predict(
                 raw, model.classes_, len(trial.classes)
             )
     return probabilities, time.monotonic() - started
+
+
+def fit_job(
+    grid: Grid,
+    trials: list[Trial],
+    held_out: frozenset,
+    candidate: Candidate,
+    *,
+    lead: float,
+    stride: int,
+    seed: int,
+    lag: float = 0.0,
+):
+    """Return the joblib job of :func:`fit_predict` for ``candidate`` of ``grid``."""
+    return delayed(fit_predict)(
+        trials,
+        held_out,
+        grid.features[candidate.features],
+        candidate.family,
+        lead,
+        stride,
+        seed,
+        grid.augmentation,
+        lag,
+    )
 
 
 def _score_side(
@@ -346,7 +377,7 @@ def _score_side(
     tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
     for trial in (t for t in trials if t.subject == side):
         times = scored_times(trial, lead)
-        raw = _member_mean(member_probabilities, trial.name)
+        raw = member_mean(member_probabilities, trial.name)
         truth = label_at(trial.segments, times)
         scored = truth >= 0
         for (w, d), task in tasks.items():
@@ -357,7 +388,7 @@ def _score_side(
     return tallies
 
 
-def _member_mean(member_probabilities: list[dict[str, np.ndarray]], name: str) -> np.ndarray:
+def member_mean(member_probabilities: list[dict[str, np.ndarray]], name: str) -> np.ndarray:
     """Return the mean of the members' probabilities of trial ``name``, rows summing to 1."""
     raw = np.mean([p[name] for p in member_probabilities], axis=0)
     return raw / raw.sum(axis=1, keepdims=True)  # as the decoder normalises what it is given
@@ -385,7 +416,7 @@ def published_probabilities(
         times = scored_times(trial, result.lead)
         out[trial.name] = (
             times,
-            decoded_probabilities(task, times, _member_mean(members, trial.name)),
+            decoded_probabilities(task, times, member_mean(members, trial.name)),
         )
     return out
 
@@ -408,19 +439,7 @@ def nested_loso(
     prepare_backend(backend)
     with parallel_config(backend=backend, n_jobs=n_jobs):
         parallel = Parallel(return_as='generator')
-        jobs = (
-            delayed(_fit_predict)(
-                trials,
-                h,
-                grid.features[c.features],
-                c.family,
-                lead,
-                stride,
-                seed,
-                grid.augmentation,
-            )
-            for h, c in fits
-        )
+        jobs = (fit_job(grid, trials, h, c, lead=lead, stride=stride, seed=seed) for h, c in fits)
         for (h, c), (probabilities, seconds) in zip(fits, parallel(jobs)):
             predictions[h, c] = probabilities
             fit_seconds[c.family] += seconds

@@ -21,6 +21,7 @@ import zlib
 
 from conftest import SAMPLE_BAG
 from domains import next_domain_id
+from model_files import shipped_with_lagged_graph
 import numpy as np
 import pytest
 
@@ -243,6 +244,7 @@ def as_version(version: int, keep: tuple = ()):
         4: [('confidence_gate',), ('outcome_model',)],
         5: [('class_names',), ('inputs',)],
         6: [('input_envelope', 'spacing')],
+        7: [('confirmed',)],
     }
 
     def edit(data):
@@ -250,7 +252,7 @@ def as_version(version: int, keep: tuple = ()):
         for since, fields in newer.items():
             for field in fields:
                 if since > version and field[-1] not in keep:
-                    (data if len(field) == 1 else data[field[0]]).pop(field[-1])
+                    (data if len(field) == 1 else data[field[0]]).pop(field[-1], None)
 
     return edit
 
@@ -269,6 +271,27 @@ def _inputs_in_a_version_4_manifest(path, marker):
 
 def _spacing_in_a_version_5_manifest(path, marker):
     _edit(path, as_version(5, keep=('spacing',)))
+
+
+def _confirmed(source: str, graph=None) -> dict:
+    return {'lag_s': 1.0, 'source': source, 'blend': 0.5, 'graph': graph}
+
+
+def _a_confirmed_setting_in_a_version_6_manifest(path, marker):
+    _edit(path, lambda d: d.update(confirmed=_confirmed('causal')))
+    _edit(path, as_version(6, keep=('confirmed',)))
+
+
+def _a_lagged_source_without_its_graph(path, marker):
+    _edit(path, lambda d: d.update(schema_version=7, confirmed=_confirmed('lagged')))
+
+
+def _a_missing_lagged_graph(path, marker):
+    def named(data):
+        lagged = {**data['graph'], 'file': 'yumi_online.lagged.onnx.gz'}
+        data.update(schema_version=7, confirmed=_confirmed('lagged', lagged))
+
+    _edit(path, named)
 
 
 def _a_spacing_limit_for_each_window_but_one(path, marker):
@@ -351,6 +374,15 @@ BROKEN = {
         _spacing_in_a_version_5_manifest,
         r"'manifest.input_envelope' has unknown fields \['spacing'\]",
     ),
+    'a confirmed setting in a version 6 manifest': (
+        _a_confirmed_setting_in_a_version_6_manifest,
+        r"unknown fields \['confirmed'\]",
+    ),
+    'a lagged source without its graph': (
+        _a_lagged_source_without_its_graph,
+        r"'manifest.confirmed.graph' is needed by the lagged source and only by it",
+    ),
+    'a missing lagged graph': (_a_missing_lagged_graph, r'yumi_online.lagged.onnx.gz: missing'),
     'a spacing limit for each window but one': (
         _a_spacing_limit_for_each_window_but_one,
         r"'manifest.input_envelope.spacing.longest_step_s' has 2 items, expected 3",
@@ -467,3 +499,23 @@ def test_a_version_3_manifest_still_loads_without_gate_and_outcome_model(tmp_pat
     manifest = load_model(path, protocol='online').manifest
     assert manifest.gate_thresholds is None and manifest.outcome_model is None
     assert manifest.task_model.blend == read_manifest(SHIPPED).task_model.blend
+
+
+def test_a_version_6_manifest_still_loads_and_confirms_from_the_causal_classifier(tmp_path):
+    path = _copy(tmp_path)
+
+    _edit(path, as_version(6))
+    model = load_model(path, protocol='online')
+    assert model.manifest.confirmed is None and model.lagged is None
+
+
+def test_a_lagged_classifier_the_manifest_names_loads_beside_the_main_graph(tmp_path):
+    # the main graph under the lagged name stands in for a lagged classifier
+    path = shipped_with_lagged_graph(tmp_path)
+    model = load_model(path, protocol='online')
+    assert model.manifest.confirmed.setting.source == 'lagged'
+    rows = np.random.default_rng(0).normal(size=(5, model.spec.size)).astype(np.float32)
+    np.testing.assert_array_equal(model.lagged.predict_proba(rows), model.predict_proba(rows))
+    assert 'lagged classifier graph `yumi_online.lagged.onnx.gz`' in model_card(
+        model.manifest, path.name
+    )

@@ -474,7 +474,7 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
     np.testing.assert_array_equal(
         waited.confirmed_stamps, causal.stamps[causal.stamps <= causal.stamps[-1] - 1.0]
     )
-    assert lagged.status().running['confirmed_labels'] == '1 s back'
+    assert lagged.status().running['confirmed_labels'].startswith('1 s back')
     # the smoother over the raw probabilities the recognizer classified, frame by frame
     smoother, expected = FixedLagSmoother(TaskDecoder(shipped.task_model), 1.0), []
     recognizer = OnlineRecognizer(shipped)
@@ -491,3 +491,61 @@ def test_a_lag_without_task_decoding_confirms_nothing_and_a_negative_lag_is_refu
     assert OnlineRecognizer(model, lag_s=1.0).status().running['confirmed_labels'] == 'off'
     with pytest.raises(ValueError, match='lag must be 0'):
         OnlineRecognizer(model, lag_s=-1.0)
+
+
+@pytest.fixture(scope='module')
+def lagged_model(tmp_path_factory):
+    from model_files import shipped_with_lagged_graph
+
+    from desk_ros.core.model import load_model
+
+    return load_model(shipped_with_lagged_graph(tmp_path_factory.mktemp('lagged')))
+
+
+def test_at_the_models_lag_each_confirming_frame_brings_the_lagged_classifiers_probabilities(
+    real_trial, tmp_path, lagged_model
+):
+    from desk_ros.core.confirmed import FixedLagSmoother
+    from desk_ros.core.decoder import TaskDecoder
+
+    write_bag(real_trial, tmp_path / 'bag')
+    contents = read_bag(tmp_path / 'bag')
+    recognizer = OnlineRecognizer(lagged_model, lag_s=1.0)
+    assert recognizer.status().running['confirmed_labels'] == (
+        '1 s back, lagged classifier, smoothed share 0.5'
+    )
+    waited = replay(contents, recognizer)
+    # the lagged graph is the causal one here: the smoother fed the raw probabilities twice
+    smoother = FixedLagSmoother(TaskDecoder(lagged_model.task_model), 1.0, 0.5)
+    expected, plain = [], OnlineRecognizer(lagged_model)
+    for message in contents.messages:
+        if (r := push(plain, message)) is not None:
+            expected += smoother.step(r.stamp, r.raw_probabilities, r.raw_probabilities)[1]
+    assert list(waited.confirmed_labels) == [int(np.argmax(c.probabilities)) for c in expected]
+
+
+def test_at_another_lag_the_confirmed_labels_smooth_the_causal_classifier(lagged_model):
+    recognizer = OnlineRecognizer(lagged_model, lag_s=0.5)
+    assert recognizer.lagged is None
+    blend = lagged_model.task_model.blend
+    assert recognizer.status().running['confirmed_labels'] == (
+        f'0.5 s back, causal classifier, smoothed share {blend:g}'
+    )
+
+
+def test_segment_events_can_follow_the_confirmed_labels(real_trial, tmp_path, lagged_model):
+    from desk_ros.core.scoring import runs
+
+    write_bag(real_trial, tmp_path / 'bag')
+    contents = read_bag(tmp_path / 'bag')
+    recognizer = OnlineRecognizer(lagged_model, lag_s=1.0, segments_from='confirmed')
+    assert recognizer.status().running['segment_events_from'] == 'confirmed labels'
+    result = replay(contents, recognizer)
+    starts = [e for e in result.events if e.kind == 'start']
+    confirmed_runs = runs(result.confirmed_labels)
+    assert len(starts) == len(confirmed_runs) > 10
+    for event, (label, first, _) in zip(starts, confirmed_runs):
+        assert event.surgeme == lagged_model.classes[label]
+        assert event.start == result.confirmed_stamps[first]
+    with pytest.raises(ValueError, match='need them: a lag above 0'):
+        OnlineRecognizer(lagged_model, segments_from='confirmed')

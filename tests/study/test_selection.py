@@ -11,8 +11,6 @@ from dataclasses import replace
 import pytest
 
 from desk_ros.core.vocabulary import DESK_SURGEMES
-from desk_ros.io import synthetic
-from desk_ros.io.readers import load_folder
 from desk_ros.study.selection import (
     Candidate,
     Grid,
@@ -35,10 +33,8 @@ GRID = Grid(
 
 
 @pytest.fixture(scope='module')
-def trials(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('nested') / 'yumi'
-    synthetic.generate(folder, 'yumi', subjects=3, trials=2, seed=3)
-    return [t for t in load_folder(folder).trials if t.segments]
+def trials(three_subjects):
+    return three_subjects
 
 
 @pytest.fixture(scope='module')

@@ -246,7 +246,8 @@ def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path
 
 def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(tmp_path):
     out = tmp_path / 'report'
-    args = ['--out', str(out), '--protocols', 'nested', 'segments', '--model', str(out / 'm.json')]
+    args = ['--out', str(out), '--protocols', 'nested', 'confirmed', 'segments']
+    args += ['--model', str(out / 'm.json'), '--confirmed-lags', '1']
     args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
     assert main(args) == 0
     report = (out / 'report.md').read_text()
@@ -266,6 +267,14 @@ def test_nested_selection_heads_the_report_and_chooses_the_written_models_settin
         'every setting chosen inside the training subjects'
         in (manifest.metrics['online nested loso, every frame'])
     )
+    # the confirmed labels: chosen on the same outer folds, the model confirms at 1 s
+    assert '## Confirmed labels: accuracy against waiting (nested)' in report
+    table = report.split('## Confirmed labels')[1]
+    assert '\n| 0 | ' in table and '\n| 1 | ' in table
+    confirmed = manifest.confirmed.setting
+    assert confirmed.lag_s == 1.0 and confirmed.describe() in manifest.metrics['confirmed setting']
+    model = load_model(out / 'm.json', protocol='online')
+    assert (model.lagged is not None) == (confirmed.source == 'lagged')
     # the segment study scores the same outer folds; the model carries what it chose
     assert '## Segment events and their outcome, on unseen operators' in report
     assert all(f'\n| S{i} | ' in report.split('## Segment events')[1] for i in (1, 2, 3))

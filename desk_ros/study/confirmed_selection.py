@@ -1,0 +1,362 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Confirmed labels chosen by nested selection, and what each lag buys.
+
+A confirmed label is the label of the frame ``lag`` seconds back
+(:mod:`desk_ros.core.confirmed`). For each lag and each outer (held-out) subject of a nested
+run (:mod:`desk_ros.study.selection`), the confirmed stream builds on the causal setting that
+subject's inner folds chose (its classifier members, the task model's exponent and expected
+durations): the same members trained on the label ``lag`` back (the lagged classifier), the
+fixed-lag smoother starting from the causal or the lagged classifier (the ``source``), and its
+blend with that classifier's own probabilities. Source and blend are chosen on the same inner
+folds by the causal rules (never worse than the source classifier alone on any inner fold;
+frame accuracy among the settings reaching the edit floor) and scored once on the outer
+subject. Lag 0 is the causal stream itself, the nested run's outer folds.
+
+Scored frames are the nested run's, less the last ``lag`` seconds of each trial (no later frame
+confirms them); at one lag every stream is scored on the same frames. Beside frame accuracy
+and edit score: segment F1@50 and the end-event delay, the time from an annotated end to the
+publication of the first frame of another label (the confirmed stream publishes a frame
+``lag`` after its stamp), median over the segments matched at 50 % IoU.
+
+A written model's confirmed setting is chosen the same way on leave-one-subject-out among its
+training subjects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import time
+from typing import Callable, Optional
+
+from joblib import Parallel, delayed, parallel_config
+import numpy as np
+
+from desk_ros.core.confirmed import SOURCES, ConfirmedSetting, confirmed_frames
+from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
+from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
+from desk_ros.core.trial import Segment, Trial, classes_of, label_at
+from desk_ros.study.selection import (
+    Candidate,
+    Grid,
+    NestedResult,
+    Setting,
+    Tally,
+    fit_job,
+    member_mean,
+    nested_subjects,
+    preference,
+    published_probabilities,
+    scored_times,
+)
+
+# the accuracy-latency table's lags (lag 0, the causal stream, is always beside them)
+CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
+# the share of the smoothed probabilities in the confirmed ones (0: the source classifier alone)
+CONFIRMED_BLENDS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass
+class StreamTally(Tally):
+    """A :class:`Tally` with each trial's segment F1@50 and the end-event delays, s."""
+
+    f1s: list[float] = field(default_factory=list)
+    delays: list[float] = field(default_factory=list)
+
+    @classmethod
+    def of_stream(
+        cls,
+        truth: np.ndarray,
+        predicted: np.ndarray,
+        stamps: np.ndarray,
+        published: np.ndarray,
+        segments: list[Segment],
+    ) -> 'StreamTally':
+        """Tally one trial's scored frames against its annotated ``segments``.
+
+        ``truth``, ``predicted``: labels; ``stamps``: the frames'; ``published``: when each was.
+        """
+        spans, issued = [], []
+        for label, first, end in runs(predicted):
+            spans.append(Span(label, float(stamps[first]), float(stamps[end - 1])))
+            issued.append(float(published[min(end, len(published) - 1)]))
+        events = segment_tally(spans, issued, segments)
+        return cls(
+            len(truth),
+            int(np.sum(predicted == truth)),
+            [edit_score(truth, predicted)],
+            [f1_at(truth, predicted, MATCH_OVERLAP)],
+            events.delays,
+        )
+
+    def __add__(self, other: 'Tally') -> 'StreamTally':
+        return StreamTally(
+            self.frames + other.frames,
+            self.correct + other.correct,
+            [*self.edits, *other.edits],
+            [*self.f1s, *getattr(other, 'f1s', [])],
+            [*self.delays, *getattr(other, 'delays', [])],
+        )
+
+    @property
+    def f1(self) -> float:
+        return float(np.mean(self.f1s)) if self.f1s else float('nan')
+
+    @property
+    def delay(self) -> float:
+        return float(np.median(self.delays)) if self.delays else float('nan')
+
+
+@dataclass(frozen=True)
+class ConfirmedFold:
+    """One outer subject at one lag: the confirmed setting its inner folds chose, scored."""
+
+    subject: str
+    base: Setting  # the causal setting the confirmed stream builds on
+    chosen: ConfirmedSetting
+    decoded: StreamTally  # the chosen setting on the held-out subject
+    raw: StreamTally  # its source classifier alone (blend 0) on the same frames
+
+
+@dataclass
+class ConfirmedStudy:
+    """The accuracy-latency table's outer folds (lag 0: the causal stream), and timings."""
+
+    lags: tuple[float, ...]  # with 0 first
+    folds: dict[float, list[ConfirmedFold]]
+    seconds: float
+    # the setting a model trained on the run's subjects confirms with, at ``model_lag``
+    model_setting: Optional[ConfirmedSetting] = None
+    model_lag: Optional[float] = None
+    # lag -> (source, blend) -> pooled over the outer folds: what one fixed choice gives there
+    # (choosing by it would be choosing on the reporting folds)
+    per_choice: dict[float, SideTallies] = field(default_factory=dict)
+
+    def pooled(self, lag: float, kind: str = 'decoded') -> StreamTally:
+        return sum((getattr(f, kind) for f in self.folds[lag]), StreamTally())
+
+
+# (held-out subjects of the fit, scored subject, causal setting, lag): one scoring job
+SideKey = tuple[frozenset, str, Setting, float]
+# (source, blend) -> what it scored on one side
+SideTallies = dict[tuple[str, float], StreamTally]
+
+
+def score_side(
+    trials: list[Trial],
+    held_out: frozenset,
+    side: str,
+    base: Setting,
+    lag: float,
+    causal: list[dict[str, np.ndarray]],
+    lagged: list[dict[str, np.ndarray]],
+    lead: float,
+    blends: tuple[float, ...] = CONFIRMED_BLENDS,
+) -> SideTallies:
+    """Tally every (source, blend) at ``lag`` on ``side``'s trials.
+
+    ``causal`` and ``lagged``: the members' probabilities (fits without ``held_out``) at every
+    scored frame, by trial name; the task model learns from the trials outside ``held_out``.
+    """
+    train = [t for t in trials if t.subject not in held_out]
+    task = learn_task_model(
+        train, len(classes_of(trials)), base.weight, duration_scale=base.duration_scale
+    )
+    tallies = {(s, b): StreamTally() for s in SOURCES for b in blends}
+    for trial in (t for t in trials if t.subject == side):
+        times = scored_times(trial, lead)
+        raw = {
+            'causal': member_mean(causal, trial.name),
+            'lagged': member_mean(lagged, trial.name),
+        }
+        truth = label_at(trial.segments, times)
+        for source in SOURCES:
+            smoothed, by = confirmed_frames(
+                TaskDecoder(task),
+                times,
+                raw['causal'],
+                lag,
+                raw['lagged'] if source == 'lagged' else None,
+            )
+            scored = (truth >= 0) & (by >= 0)
+            own = raw['causal'][scored] if source == 'causal' else raw['lagged'][by[scored]]
+            for b in blends:
+                predicted = blend(smoothed[scored], own, b).argmax(axis=1)
+                tallies[source, b] += StreamTally.of_stream(
+                    truth[scored], predicted, times[scored], times[by[scored]], trial.segments
+                )
+    return tallies
+
+
+def causal_fold(trials: list[Trial], nested: NestedResult, subject: str) -> ConfirmedFold:
+    """Return the nested run's outer fold of ``subject`` as the table's lag-0 row."""
+    fold = next(f for f in nested.folds if f.subject == subject)
+    alone = frozenset([subject])
+    published = published_probabilities(trials, nested, fold.chosen, alone, subject)
+    members = [nested.predictions[alone, c] for c in fold.chosen.members]
+    tallies = {'decoded': StreamTally(), 'raw': StreamTally()}
+    for trial in (t for t in trials if t.subject == subject and t.segments):
+        times, probabilities = published[trial.name]
+        truth = label_at(trial.segments, times)
+        scored = truth >= 0
+        labels = {
+            'decoded': probabilities.argmax(axis=1),
+            'raw': member_mean(members, trial.name).argmax(axis=1),
+        }
+        for kind, predicted in labels.items():
+            tallies[kind] += StreamTally.of_stream(
+                truth[scored], predicted[scored], times[scored], times[scored], trial.segments
+            )
+    decoded, raw = tallies['decoded'], tallies['raw']
+    return ConfirmedFold(
+        subject, fold.chosen, ConfirmedSetting(0.0, 'causal', fold.chosen.blend), decoded, raw
+    )
+
+
+def _never_worse(sides: dict[str, SideTallies], choice: tuple[str, float]) -> bool:
+    """Whether ``choice`` costs no side frame accuracy against its source classifier alone."""
+    alone = (choice[0], 0.0)
+    return all(t[choice].accuracy >= t[alone].accuracy for t in sides.values())
+
+
+def choose_confirmed(sides: dict[str, SideTallies], lag: float) -> ConfirmedSetting:
+    """Return the (source, blend) ranked first over ``sides`` (inner folds), as settings rank.
+
+    Among the choices never worse than their source classifier alone on any side (blend 0
+    always is); the first of equals in (source, blend) order.
+    """
+    choices = list(next(iter(sides.values())))
+    pooled = {c: sum((t[c] for t in sides.values()), StreamTally()) for c in choices}
+    eligible = [c for c in choices if _never_worse(sides, c)]
+    source, share = max(eligible, key=lambda c: preference(pooled[c]))
+    return ConfirmedSetting(lag, source, share)
+
+
+def confirmed_study(
+    trials: list[Trial],
+    nested: NestedResult,
+    grid: Grid,
+    lags: tuple[float, ...] = CONFIRMED_LAGS,
+    *,
+    stride: int = 4,
+    seed: int = 0,
+    n_jobs: int = 1,
+    model_base: Optional[Setting] = None,
+    model_held_out: frozenset = frozenset(),
+    model_lag: Optional[float] = None,
+    tick: Optional[Callable[[str], None]] = None,
+) -> ConfirmedStudy:
+    """Choose and score the confirmed stream at every lag (see the module docstring).
+
+    ``model_base``: a written model's causal setting, trained without ``model_held_out``;
+    its confirmed setting at ``model_lag`` is chosen on leave-one-subject-out among its
+    training subjects.
+    """
+    started = time.monotonic()
+    trials, subjects = nested_subjects(trials, 'confirmed-label selection')
+    lags = tuple(sorted(set(lags) - {0.0}))
+    chosen = {f.subject: f.chosen for f in nested.folds}
+    scorings: list[SideKey] = []
+    for lag in lags:
+        for outer in subjects:
+            scorings.append((frozenset([outer]), outer, chosen[outer], lag))
+            scorings += [
+                (frozenset([outer, u]), u, chosen[outer], lag) for u in subjects if u != outer
+            ]
+    if model_base is not None and model_lag is not None:
+        scorings += [
+            (model_held_out | {u}, u, model_base, model_lag)
+            for u in subjects
+            if u not in model_held_out
+        ]
+    scorings = list(dict.fromkeys(scorings))
+    fits = list(dict.fromkeys((h, c, lag) for h, _, base, lag in scorings for c in base.members))
+    lagged: dict[tuple[frozenset, Candidate, float], dict] = {}
+    sides: dict[SideKey, SideTallies] = {}
+    with parallel_config(n_jobs=n_jobs):
+        parallel = Parallel(return_as='generator')
+        jobs = (
+            fit_job(grid, trials, h, c, lead=nested.lead, stride=stride, seed=seed, lag=lag)
+            for h, c, lag in fits
+        )
+        for key, (probabilities, _) in zip(fits, parallel(jobs)):
+            lagged[key] = probabilities
+            if tick:
+                tick(f'fit lagged {key[1].name} ({key[2]:g} s) without {"+".join(sorted(key[0]))}')
+        jobs = (
+            delayed(score_side)(
+                trials,
+                h,
+                s,
+                base,
+                lag,
+                [nested.predictions[h, c] for c in base.members],
+                [lagged[h, c, lag] for c in base.members],
+                nested.lead,
+            )
+            for h, s, base, lag in scorings
+        )
+        for key, tallies in zip(scorings, parallel(jobs)):
+            sides[key] = tallies
+            if tick:
+                tick(f'confirm {key[1]} at {key[3]:g} s without {"+".join(sorted(key[0]))}')
+    folds = {0.0: [causal_fold(trials, nested, s) for s in subjects]}
+    for lag in lags:
+        folds[lag] = []
+        for outer in subjects:
+            base = chosen[outer]
+            inner = {u: sides[frozenset([outer, u]), u, base, lag] for u in subjects if u != outer}
+            setting = choose_confirmed(inner, lag)
+            outer_side = sides[frozenset([outer]), outer, base, lag]
+            folds[lag].append(
+                ConfirmedFold(
+                    outer,
+                    base,
+                    setting,
+                    outer_side[setting.source, setting.blend],
+                    outer_side[setting.source, 0.0],
+                )
+            )
+    per_choice = {
+        lag: {
+            c: sum((sides[frozenset([o]), o, chosen[o], lag][c] for o in subjects), StreamTally())
+            for c in sides[frozenset([subjects[0]]), subjects[0], chosen[subjects[0]], lag]
+        }
+        for lag in lags
+    }
+    model_setting = None
+    if model_base is not None and model_lag is not None:
+        model_setting = choose_confirmed(
+            {
+                u: sides[model_held_out | {u}, u, model_base, model_lag]
+                for u in subjects
+                if u not in model_held_out
+            },
+            model_lag,
+        )
+    return ConfirmedStudy(
+        (0.0, *lags), folds, time.monotonic() - started, model_setting, model_lag, per_choice
+    )
+
+
+def study_steps(subjects: int, lags: tuple[float, ...], with_model: bool) -> int:
+    """Return how many jobs :func:`confirmed_study` runs at most (for progress).
+
+    Fewer fits run where outer folds share a choice.
+    """
+    lags = [lag for lag in lags if lag]
+    sides = subjects * subjects * len(lags) + (subjects if with_model else 0)
+    return 2 * sides
+
+
+__all__ = [
+    'CONFIRMED_BLENDS',
+    'CONFIRMED_LAGS',
+    'ConfirmedFold',
+    'ConfirmedStudy',
+    'StreamTally',
+    'choose_confirmed',
+    'confirmed_study',
+    'score_side',
+    'study_steps',
+]
