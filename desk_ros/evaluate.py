@@ -24,6 +24,7 @@ from pathlib import Path
 import sys
 from typing import Callable, Literal, Optional
 
+from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
@@ -62,13 +63,15 @@ def evaluate_bag(
     mapping: Optional[InputMapping] = None,
     launch: bool = False,
     on_status: Optional[Callable[[ReplayStatus], None]] = None,
+    lag_s: float = DEFAULT_LAG_S,
 ) -> BagEvaluation:
     """Score one bag in ``mode``; ``both`` also compares the two runs.
 
     ``mapping``: where the bag's inputs are (default: the model's); the live node is given
     it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
     mapping's robot, as on a robot. ``on_status``: the live replay's view (see
-    :func:`desk_ros.ros.live.live_replay`).
+    :func:`desk_ros.ros.live.live_replay`). ``lag_s``: how far back both runs confirm labels
+    (the node's parameter ``lag``).
     """
     trained = model_mapping(model)
     mapping = mapping or trained
@@ -80,18 +83,21 @@ def evaluate_bag(
             'CSV into it with annotate)'
         )
     segments = contents.labelled(classes, path)
-    result = BagEvaluation(Path(path), segments, classes, duration(contents))
+    result = BagEvaluation(Path(path), segments, classes, duration(contents), lag_s=lag_s)
     if mode in ('offline', 'both'):
-        result.offline = offline_run(contents, model, segments)
+        result.offline = offline_run(contents, model, segments, lag_s=lag_s)
     if mode in ('live', 'both'):
         from desk_ros.ros.live import live_replay  # rclpy: live runs only
 
+        parameters = {} if mapping == trained else mapping.node_parameters()
+        if lag_s != DEFAULT_LAG_S:
+            parameters['lag'] = float(lag_s)
         replayed = live_replay(
             contents,
             model,
             speed=speed,
             domain_id=domain_id,
-            parameters=None if mapping == trained else mapping.node_parameters(),
+            parameters=parameters or None,
             launch_robot=(mapping.robot or None) if launch else None,
             on_status=on_status,
         )
@@ -134,8 +140,16 @@ def main(argv: Optional[list[str]] = None) -> int:
         help='live: start the node with ros2 launch desk_ros recognizer.launch.py robot:=ROBOT '
         'model:=MODEL (needs the ros2 command line) instead of its executable',
     )
+    parser.add_argument(
+        '--lag',
+        type=float,
+        default=DEFAULT_LAG_S,
+        help="s the confirmed labels wait, offline and live (the node's parameter lag; 0: off)",
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
+    if args.lag != DEFAULT_LAG_S and args.launch:
+        parser.error('--lag goes to the executable; the launch file takes robot and model only')
     model = args.model or default_model_path()
     try:
         load_model(model, protocol='online')
@@ -162,6 +176,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                     mapping=mapping,
                     launch=args.launch,
                     on_status=LiveView(bag.name),
+                    lag_s=args.lag,
                 )
             )
         except DeskError as exc:

@@ -644,7 +644,11 @@ class OnlineRecognizer:
                 _, frames = self.waiting_frames.popleft()
                 probabilities = confirmed.probabilities
                 events += self.segments.push(
-                    confirmed.stamp, int(np.argmax(probabilities)), probabilities, frames
+                    confirmed.stamp,
+                    int(np.argmax(probabilities)),
+                    probabilities,
+                    frames,
+                    issued=confirmed.confirmed_at,
                 )
         self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
         return events

@@ -303,14 +303,22 @@ class SegmentTracker:
         self.interrupted = True
 
     def push(
-        self, stamp: float, label: int, probabilities: np.ndarray, frames: np.ndarray
+        self,
+        stamp: float,
+        label: int,
+        probabilities: np.ndarray,
+        frames: np.ndarray,
+        issued: Optional[float] = None,
     ) -> list[SegmentEvent]:
         """Record one frame (its label, published probabilities, arms' frames (arms, 7)).
 
         Return the events it issues, in this order: outcomes now due, the end of the previous
         segment and the start of a new one (when the label changed or the stream paused).
+        ``issued``: when they are issued (default ``stamp``; a confirmed frame's are issued
+        when it is confirmed).
         """
         stamp, frames = float(stamp), np.array(frames, dtype=float)
+        now = stamp if issued is None else float(issued)
         events = []
         waiting = []
         for attempt in self.pending:
@@ -318,7 +326,7 @@ class SegmentTracker:
                 attempt.after_stamps.append(stamp)
                 attempt.after_frames.append(frames)
             if stamp >= attempt.stamps[-1] + LOOK_AHEAD_S:
-                events.append(self.outcome_event(attempt, stamp))
+                events.append(self.outcome_event(attempt, now))
             else:
                 waiting.append(attempt)
         self.pending = waiting
@@ -328,7 +336,7 @@ class SegmentTracker:
             or self.interrupted
             or stamp - current.stamps[-1] > SEGMENT_GAP_S
         ):
-            events.append(self._event('end', current, current.stamps[-1], stamp))
+            events.append(self._event('end', current, current.stamps[-1], now))
             if self.outcome is not None:
                 self.pending.append(current)
             current = self.open = None
@@ -339,7 +347,7 @@ class SegmentTracker:
         current.frames.append(frames)
         current.confidence += float(probabilities[current.label])
         if len(current.stamps) == 1:
-            events.append(self._event('start', current, None, stamp))
+            events.append(self._event('start', current, None, now))
         return events
 
     def flush(self, stamp: float) -> list[SegmentEvent]:

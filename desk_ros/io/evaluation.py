@@ -140,6 +140,7 @@ class BagEvaluation:
     agreement: Optional[Agreement] = None  # both modes
     event_agreement: Optional[EventAgreement] = None  # both modes
     confirmed_agreement: Optional[Agreement] = None  # both modes, with confirmed labels
+    lag_s: float = DEFAULT_LAG_S  # how far back the confirmed labels were, offline and live
 
 
 def duration(contents: BagContents) -> float:
@@ -148,18 +149,20 @@ def duration(contents: BagContents) -> float:
     return (max(stamps) - min(stamps)) if stamps else 0.0
 
 
-def offline_run(contents: BagContents, model: Path, segments: list[Segment]) -> OfflineRun:
+def offline_run(
+    contents: BagContents, model: Path, segments: list[Segment], *, lag_s: float = DEFAULT_LAG_S
+) -> OfflineRun:
     """Push a bag through a fresh recognizer of ``model`` and score it against ``segments``.
 
     ``segments`` index the model's classes; the recognizer reads grippers in the range of
-    the mapping the bag was read with.
+    the mapping the bag was read with and confirms labels ``lag_s`` back (the node's default).
     """
     started = time.perf_counter()
     mapping = contents.mapping
     recognizer = OnlineRecognizer(
         load_model(model, protocol='online'),
         gripper_range=(mapping.gripper_closed, mapping.gripper_open),
-        lag_s=DEFAULT_LAG_S,  # as the node confirms by default
+        lag_s=lag_s,
     )
     classes = recognizer.model.classes
     frames = replay(contents, recognizer)
@@ -290,7 +293,7 @@ def evaluation_lines(results: list[BagEvaluation]) -> list[str]:
             if r.offline.confirmed_scores is not None:
                 lines.append(
                     _row(
-                        f'{r.bag.name} offline, confirmed {DEFAULT_LAG_S:g} s back',
+                        f'{r.bag.name} offline, confirmed {r.lag_s:g} s back',
                         r.offline.confirmed_scores,
                     )
                 )
@@ -475,7 +478,7 @@ def _record(r: BagEvaluation) -> dict[str, object]:
     if r.offline is not None and r.offline.confirmed_scores is not None:
         entry['offline_confirmed'] = {
             **r.offline.confirmed_scores.to_json(),
-            'lag_s': DEFAULT_LAG_S,
+            'lag_s': r.lag_s,
         }
     if r.live is not None and r.live.confirmed_scores is not None:
         entry['live_confirmed'] = r.live.confirmed_scores.to_json()

@@ -124,6 +124,21 @@ def test_evaluate_writes_a_report_with_scores_confusion_and_timeline(
     assert '![timeline of synthetic_yumi_S1_T1](timeline_synthetic_yumi_S1_T1.png)' in text
 
 
+def test_evaluate_lag_sets_how_far_back_both_runs_confirm(synthetic_model, tmp_path):
+    import json
+
+    out = tmp_path / 'half'
+    args = [str(SAMPLE_BAG), '--model', str(synthetic_model), '--speed', '4', '--lag', '0.5']
+    assert evaluate_main([*args, '--out', str(out)]) == 0
+    entry = json.loads((out / 'evaluation.json').read_text())[0]
+    assert entry['offline_confirmed']['lag_s'] == 0.5
+    assert entry['confirmed_agreement']['share'] >= 0.99  # the node was given lag 0.5 too
+    assert 'offline, confirmed 0.5 s back' in (out / 'evaluation.md').read_text()
+    off = tmp_path / 'off'
+    assert evaluate_main([*args[:-1], '0', '--mode', 'offline', '--out', str(off)]) == 0
+    assert 'offline_confirmed' not in json.loads((off / 'evaluation.json').read_text())[0]
+
+
 def test_a_bag_without_annotations_cannot_be_scored(tmp_path, taurus, synthetic_model):
     from desk_ros.io.bag import write_bag
 

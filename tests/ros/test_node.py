@@ -317,7 +317,9 @@ def test_confirmed_labels_carry_each_frame_lag_seconds_later_in_the_estimates_la
     for c in graph.confirmed:
         assert c.name == list(DESK_SURGEMES) and c.header.frame_id == ''
         assert sum(c.position) == pytest.approx(1.0)
-    assert graph.spin_until(lambda: graph.said('confirmed_labels', '0.5 s back'))
+    said = node.core.confirming.describe()
+    assert said.startswith('0.5 s back, causal classifier')  # the model's lagged one is for 1 s
+    assert graph.spin_until(lambda: graph.said('confirmed_labels', said))
 
 
 def test_a_lag_of_zero_turns_the_confirmed_labels_off(graph):
@@ -331,6 +333,31 @@ def test_a_lag_of_zero_turns_the_confirmed_labels_off(graph):
 def test_decoding_can_be_switched_off(graph):
     node = graph.start_recognizer(decode=False)
     assert node.core.decoder is None
+
+
+def test_segment_events_can_follow_the_confirmed_labels_lag_seconds_later(graph):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from desk_ros.core.segments import parse_segment_event
+
+    events = []
+    graph.probe.create_subscription(
+        String,
+        '/recognizer/segment_events',
+        lambda m: events.append(parse_segment_event(m.data)),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
+    node = graph.start_recognizer(lag=0.5, segments_from='confirmed')
+    window = node.core.spec.window_seconds
+    graph.fill(node, 900.0, window + 2.0)
+    assert graph.spin_until(lambda: len(graph.confirmed) >= 20 and events)
+    assert graph.spin_until(lambda: graph.said('segment_events_from', 'confirmed labels'))
+    # the first segment starts at the first confirmed frame, issued when it was confirmed
+    first = graph.confirmed[0].header.stamp
+    assert events[0].kind == 'start'
+    assert events[0].start == pytest.approx(first.sec + first.nanosec * 1e-9, abs=1e-6)
+    assert events[0].stamp >= events[0].start + 0.5 - 1e-6
 
 
 def test_segment_events_come_on_their_topic_as_json_the_parser_reads(graph):
