@@ -335,7 +335,8 @@ def test_decoding_can_be_switched_off(graph):
     assert node.core.decoder is None
 
 
-def test_segment_events_can_follow_the_confirmed_labels_lag_seconds_later(graph):
+def heard_segment_events(graph) -> list:
+    """Return the list the probe fills with every parsed ~/segment_events message."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
@@ -348,6 +349,11 @@ def test_segment_events_can_follow_the_confirmed_labels_lag_seconds_later(graph)
         lambda m: events.append(parse_segment_event(m.data)),
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
     )
+    return events
+
+
+def test_segment_events_can_follow_the_confirmed_labels_lag_seconds_later(graph):
+    events = heard_segment_events(graph)
     node = graph.start_recognizer(lag=0.5, segments_from='confirmed')
     window = node.core.spec.window_seconds
     graph.fill(node, 900.0, window + 2.0)
@@ -361,18 +367,9 @@ def test_segment_events_can_follow_the_confirmed_labels_lag_seconds_later(graph)
 
 
 def test_segment_events_come_on_their_topic_as_json_the_parser_reads(graph):
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from std_msgs.msg import String
+    from desk_ros.core.segments import LOOK_AHEAD_S, SEGMENT_GAP_S
 
-    from desk_ros.core.segments import LOOK_AHEAD_S, SEGMENT_GAP_S, parse_segment_event
-
-    events = []
-    graph.probe.create_subscription(
-        String,
-        '/recognizer/segment_events',
-        lambda m: events.append(parse_segment_event(m.data)),
-        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-    )
+    events = heard_segment_events(graph)
     node = graph.start_recognizer(confidence_gate=True)
     assert node.core.gate is not None and node.core.segments.outcome is not None
     window = node.core.spec.window_seconds
