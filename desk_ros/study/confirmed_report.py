@@ -53,6 +53,20 @@ def confirmed_lines(study: ConfirmedStudy) -> list[str]:
         '',
         'Decoded below raw on: ' + (', '.join(worse) if worse else 'no subject at any lag') + '.',
     ]
+    if study.per_choice:
+        lines += [
+            '',
+            'Chosen on the reporting folds instead (one fixed source and share for every outer '
+            'fold, the best pooled there; optimistic by construction: roughly what choosing '
+            'better could give this family):',
+            '',
+        ]
+        for lag, choices in study.per_choice.items():
+            (source, share), tally = max(choices.items(), key=lambda item: item[1].accuracy)
+            lines.append(
+                f'- {lag:g} s: {source} {share:g}: {tally.accuracy:.1f} %, edit '
+                f'{tally.edit:.1f}, F1@50 {tally.f1:.1f}'
+            )
     if study.model_setting is not None:
         lines += [
             '',

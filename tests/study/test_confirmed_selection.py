@@ -101,3 +101,8 @@ def test_the_report_states_each_lag_pooled_and_per_subject_and_the_models_choice
         assert lag in text
     assert 'The model confirms 1 s back' in text
     assert 'Decoded below raw on:' in text
+    assert 'Chosen on the reporting folds instead' in text
+    # every choice pooled over the outer folds, each outer frame once
+    for lag in LAGS:
+        frames = {t.frames for t in study.per_choice[lag].values()}
+        assert frames == {study.pooled(lag).frames}
