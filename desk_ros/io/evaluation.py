@@ -402,7 +402,7 @@ def silent_spans(stamps: np.ndarray) -> list[tuple[float, float]]:
 
 
 def timeline_lines(results: list[BagEvaluation], out: Path) -> list[str]:
-    """Draw each bag's timeline (annotated, raw, decoded and live labels) beside the report."""
+    """Draw each bag's timeline (annotated, raw, decoded, confirmed, live labels) by the report."""
     from desk_ros.io.plots import plot_timeline
 
     lines = []
@@ -416,6 +416,14 @@ def timeline_lines(results: list[BagEvaluation], out: Path) -> list[str]:
         if frames is not None:
             ribbons += [('raw (offline)', frames.stamps, frames.raw_labels)]
             ribbons += [('published (offline)', frames.stamps, frames.labels)]
+            if len(frames.confirmed_stamps):
+                ribbons += [
+                    (
+                        f'confirmed {r.lag_s:g} s (offline)',
+                        frames.confirmed_stamps,
+                        frames.confirmed_labels,
+                    )
+                ]
         if r.live is not None:
             ribbons += [('published (live)', r.live.result.stamps, r.live.result.labels)]
         events = frames.events if frames is not None else r.live.result.events

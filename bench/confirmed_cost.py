@@ -1,0 +1,124 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""What confirmed labels cost per labelled frame and in memory, beside the causal labels alone.
+
+Real YuMi trials as bags, every labelled frame timed (a ``push_pose`` that labels: readiness,
+spacing, features, model, decoder, and with a lag the smoother and the lagged classifier), the
+variants in turn on the same frames, ``--rounds`` times; medians of the rounds' p50 and p99:
+
+- ``causal``: lag 0 (what the benchmark's per-frame rows time);
+- ``smoothed``: lag 1 s over the causal classifier (the model without its lagged classifier);
+- ``lagged + smoothed``: lag 1 s as the model confirms (its lagged classifier, its blend).
+
+Then the resident memory of a fresh process after start-up (bench/footprint.py) for the model
+and, with ``--compare``, another manifest (e.g. the model before it carried a lagged graph),
+in turn, median of ``--rounds``.
+
+    python bench/confirmed_cost.py --desk ../shared/desk/yumi [--compare old/yumi_online.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+import gc
+import json
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Optional
+
+import numpy as np
+
+from desk_ros.core.model import RecognitionModel, default_model_path, load_model
+from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.io.bag import read_bag, write_bag
+from desk_ros.io.readers import load_folder
+from desk_ros.io.replay import push
+
+HERE = Path(__file__).resolve().parent
+
+
+def variants(model: RecognitionModel) -> dict[str, tuple[RecognitionModel, float]]:
+    """Return name -> (model, lag) of the three ways to run ``model`` (see the docstring)."""
+    alone = replace(model, manifest=replace(model.manifest, confirmed=None), lagged=None)
+    return {'causal': (model, 0.0), 'smoothed': (alone, 1.0), 'lagged + smoothed': (model, 1.0)}
+
+
+def frame_times(bags: list, model: RecognitionModel, lag: float) -> np.ndarray:
+    """Return the ms of every labelling push over ``bags``."""
+    times, clock = [], time.perf_counter
+    for contents in bags:
+        recognizer = OnlineRecognizer(model, lag_s=lag)
+        for msg in contents.messages:
+            started = clock()
+            labelled = push(recognizer, msg) is not None
+            if labelled:
+                times.append(clock() - started)
+    return np.asarray(times) * 1e3
+
+
+def footprint(path: Path) -> float:
+    """Return the RSS, MB, of a fresh process that loaded ``path`` as the node does."""
+    done = subprocess.run(
+        [sys.executable, str(HERE / 'footprint.py'), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    return json.loads(done.stdout.splitlines()[-1])['rss_mb']['freed heap returned']
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--desk', type=Path, default=Path('../shared/desk/yumi'))
+    parser.add_argument('--model', type=Path, default=None, help='default: the shipped model')
+    parser.add_argument('--compare', type=Path, default=None, help='another manifest, memory')
+    parser.add_argument('--trials', type=int, default=8, help='annotated trials, in order')
+    parser.add_argument('--rounds', type=int, default=3)
+    args = parser.parse_args(argv)
+    path = args.model or default_model_path()
+    model = load_model(path, protocol='online')
+    confirmed = model.manifest.confirmed
+    says = 'nothing (smooths the causal classifier)' if confirmed is None else confirmed.setting
+    print(f'model {path}: confirms {says}', flush=True)
+    trials = [t for t in load_folder(args.desk).trials if t.segments][: args.trials]
+    with tempfile.TemporaryDirectory(prefix='desk_confirmed_') as work:
+        bags = []
+        for trial in trials:
+            write_bag(trial, Path(work) / trial.name.replace('/', '_'))
+            bags.append(read_bag(Path(work) / trial.name.replace('/', '_')))
+    gc.collect()
+    gc.freeze()
+    runs = {name: [] for name in variants(model)}
+    for _ in range(args.rounds):
+        for name, (variant, lag) in variants(model).items():
+            t = frame_times(bags, variant, lag)
+            runs[name].append((len(t), np.percentile(t, 50), np.percentile(t, 99)))
+    base = np.median([r[1] for r in runs['causal']]), np.median([r[2] for r in runs['causal']])
+    print(f'\n{len(trials)} real trials, {args.rounds} rounds in turn; ms per labelled frame')
+    print('| variant | frames | p50 | p99 | p50 / causal | p99 / causal |')
+    print('|---|---|---|---|---|---|')
+    for name, rows in runs.items():
+        p50, p99 = np.median([r[1] for r in rows]), np.median([r[2] for r in rows])
+        print(
+            f'| {name} | {rows[0][0]} | {p50:.3f} | {p99:.3f} | {p50 / base[0]:.2f} | '
+            f'{p99 / base[1]:.2f} |'
+        )
+    models = {'model': path, **({'compare': args.compare} if args.compare else {})}
+    memory = {name: [] for name in models}
+    for _ in range(args.rounds):
+        for name, manifest in models.items():
+            memory[name].append(footprint(manifest))
+    print('\n| manifest | RSS after start-up, MB (median) | rounds |')
+    print('|---|---|---|')
+    for name, values in memory.items():
+        print(f'| {name}: {models[name]} | {np.median(values):.1f} | {len(values)} |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
