@@ -27,6 +27,7 @@ from typing import Callable, Literal, Optional
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
+from desk_ros.core.recognizer import SEGMENT_SOURCES, SegmentSource
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.bag import read_bag
 from desk_ros.io.errors import output_folder
@@ -64,6 +65,7 @@ def evaluate_bag(
     launch: bool = False,
     on_status: Optional[Callable[[ReplayStatus], None]] = None,
     lag_s: float = DEFAULT_LAG_S,
+    segments_from: SegmentSource = 'causal',
 ) -> BagEvaluation:
     """Score one bag in ``mode``; ``both`` also compares the two runs.
 
@@ -71,7 +73,8 @@ def evaluate_bag(
     it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
     mapping's robot, as on a robot. ``on_status``: the live replay's view (see
     :func:`desk_ros.ros.live.live_replay`). ``lag_s``: how far back both runs confirm labels
-    (the node's parameter ``lag``).
+    (the node's parameter ``lag``); ``segments_from``: which labels the segment events of both
+    follow (the node's parameter).
     """
     trained = model_mapping(model)
     mapping = mapping or trained
@@ -85,13 +88,17 @@ def evaluate_bag(
     segments = contents.labelled(classes, path)
     result = BagEvaluation(Path(path), segments, classes, duration(contents), lag_s=lag_s)
     if mode in ('offline', 'both'):
-        result.offline = offline_run(contents, model, segments, lag_s=lag_s)
+        result.offline = offline_run(
+            contents, model, segments, lag_s=lag_s, segments_from=segments_from
+        )
     if mode in ('live', 'both'):
         from desk_ros.ros.live import live_replay  # rclpy: live runs only
 
         parameters = {} if mapping == trained else mapping.node_parameters()
         if lag_s != DEFAULT_LAG_S:
             parameters['lag'] = float(lag_s)
+        if segments_from != 'causal':
+            parameters['segments_from'] = segments_from
         replayed = live_replay(
             contents,
             model,
@@ -146,10 +153,19 @@ def main(argv: Optional[list[str]] = None) -> int:
         default=DEFAULT_LAG_S,
         help="s the confirmed labels wait, offline and live (the node's parameter lag; 0: off)",
     )
+    parser.add_argument(
+        '--segments-from',
+        choices=SEGMENT_SOURCES,
+        default='causal',
+        help="which labels the segment events follow, offline and live (the node's parameter)",
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
-    if args.lag != DEFAULT_LAG_S and args.launch:
-        parser.error('--lag goes to the executable; the launch file takes robot and model only')
+    if (args.lag != DEFAULT_LAG_S or args.segments_from != 'causal') and args.launch:
+        parser.error(
+            '--lag and --segments-from go to the executable; the launch file takes robot and '
+            'model only'
+        )
     model = args.model or default_model_path()
     try:
         load_model(model, protocol='online')
@@ -177,6 +193,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                     launch=args.launch,
                     on_status=LiveView(bag.name),
                     lag_s=args.lag,
+                    segments_from=args.segments_from,
                 )
             )
         except DeskError as exc:

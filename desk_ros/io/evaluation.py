@@ -22,7 +22,7 @@ import numpy as np
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.model import load_model
-from desk_ros.core.recognizer import OnlineRecognizer, per_topic
+from desk_ros.core.recognizer import OnlineRecognizer, SegmentSource, per_topic
 from desk_ros.core.scoring import (
     FrameScores,
     JudgedAttempt,
@@ -150,12 +150,18 @@ def duration(contents: BagContents) -> float:
 
 
 def offline_run(
-    contents: BagContents, model: Path, segments: list[Segment], *, lag_s: float = DEFAULT_LAG_S
+    contents: BagContents,
+    model: Path,
+    segments: list[Segment],
+    *,
+    lag_s: float = DEFAULT_LAG_S,
+    segments_from: SegmentSource = 'causal',
 ) -> OfflineRun:
     """Push a bag through a fresh recognizer of ``model`` and score it against ``segments``.
 
     ``segments`` index the model's classes; the recognizer reads grippers in the range of
-    the mapping the bag was read with and confirms labels ``lag_s`` back (the node's default).
+    the mapping the bag was read with, confirms labels ``lag_s`` back (the node's default) and
+    issues segment events from the ``segments_from`` labels (the node's parameter).
     """
     started = time.perf_counter()
     mapping = contents.mapping
@@ -163,6 +169,7 @@ def offline_run(
         load_model(model, protocol='online'),
         gripper_range=(mapping.gripper_closed, mapping.gripper_open),
         lag_s=lag_s,
+        segments_from=segments_from,
     )
     classes = recognizer.model.classes
     frames = replay(contents, recognizer)

@@ -134,6 +134,12 @@ def test_evaluate_lag_sets_how_far_back_both_runs_confirm(synthetic_model, tmp_p
     assert entry['offline_confirmed']['lag_s'] == 0.5
     assert entry['confirmed_agreement']['share'] >= 0.99  # the node was given lag 0.5 too
     assert 'offline, confirmed 0.5 s back' in (out / 'evaluation.md').read_text()
+    events = tmp_path / 'events'
+    confirmed = [*args, '--segments-from', 'confirmed', '--out', str(events)]
+    assert evaluate_main(confirmed) == 0
+    entry = json.loads((events / 'evaluation.json').read_text())[0]
+    agreement = entry['event_agreement']
+    assert agreement['identical_live'] >= 0.95 * agreement['offline_events'] > 0
     off = tmp_path / 'off'
     assert evaluate_main([*args[:-1], '0', '--mode', 'offline', '--out', str(off)]) == 0
     assert 'offline_confirmed' not in json.loads((off / 'evaluation.json').read_text())[0]
