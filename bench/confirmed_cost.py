@@ -4,17 +4,23 @@
 
 Real YuMi trials as bags, every labelled frame timed (a ``push_pose`` that labels: readiness,
 spacing, features, model, decoder, and with a lag the smoother and the lagged classifier), the
-variants in turn on the same frames, ``--rounds`` times; medians of the rounds' p50 and p99:
+variants in turn on the same frames (each round starting with the next), ``--rounds``
+times; medians of the rounds' p50 and p99:
 
 - ``causal``: lag 0 (what the benchmark's per-frame rows time);
 - ``smoothed``: lag 1 s over the causal classifier (the model without its lagged classifier);
 - ``lagged + smoothed``: lag 1 s as the model confirms (its lagged classifier, its blend).
 
-Then the resident memory of a fresh process after start-up (bench/footprint.py) for the model
-and, with ``--compare``, another manifest (e.g. the model before it carried a lagged graph),
-in turn, median of ``--rounds``.
+A model without a lagged classifier (the shipped one confirms from the causal classifier, as
+its training chose) is given one first, ``--lagged-copy``: the lagged classifier fitted as
+``train`` fits it (its families at the lagged size, on every annotated trial's rows labelled
+1 s back, the model's features and calibration), written beside a copy of the model.
 
-    python bench/confirmed_cost.py --desk ../shared/desk/yumi [--compare old/yumi_online.json]
+Then the resident memory of a fresh process after start-up (bench/footprint.py) for the model
+timed and for the one given (``--model``, the shipped one by default), in turn, median of
+``--rounds``.
+
+    python bench/confirmed_cost.py --desk ../shared/desk/yumi --lagged-copy /tmp/lagged
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from dataclasses import replace
 import gc
 import json
 from pathlib import Path
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -72,20 +79,54 @@ def footprint(path: Path) -> float:
     return json.loads(done.stdout.splitlines()[-1])['rss_mb']['freed heap returned']
 
 
+def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
+    """Copy the model at ``path`` into ``folder`` with a lagged classifier (1 s); return it."""
+    from desk_ros.core.confirmed import ConfirmedSetting
+    from desk_ros.core.model import ConfirmedModel, graph_path, lagged_graph_path
+    from desk_ros.study.classifiers import make_estimator, single_threaded
+    from desk_ros.study.dataset import build
+    from desk_ros.study.model_export import write_graph
+
+    manifest = load_model(path, protocol='online').manifest
+    folder.mkdir(parents=True, exist_ok=True)
+    copy = folder / path.name
+    shutil.copy(graph_path(path), graph_path(copy))
+    rows = build(trials, 'online', manifest.spec, 4, lag=1.0)
+    families = tuple(manifest.classifier.split(' + '))
+    estimator = single_threaded(
+        make_estimator(families, seed, lagged=True).fit(rows.features, rows.labels)
+    )
+    graph = write_graph(
+        copy, lagged_graph_path(copy), estimator, manifest.classifier, manifest.spec, True
+    )
+    blend = manifest.task_model.blend
+    confirmed = ConfirmedModel(ConfirmedSetting(1.0, 'lagged', blend), graph)
+    text = json.dumps(replace(manifest, confirmed=confirmed).to_json(), indent=1)
+    copy.write_text(text + '\n', encoding='utf-8')
+    return copy
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--desk', type=Path, default=Path('../shared/desk/yumi'))
     parser.add_argument('--model', type=Path, default=None, help='default: the shipped model')
-    parser.add_argument('--compare', type=Path, default=None, help='another manifest, memory')
+    parser.add_argument(
+        '--lagged-copy',
+        type=Path,
+        default=None,
+        help='a folder: time a copy of the model given a lagged classifier there',
+    )
     parser.add_argument('--trials', type=int, default=8, help='annotated trials, in order')
     parser.add_argument('--rounds', type=int, default=3)
     args = parser.parse_args(argv)
-    path = args.model or default_model_path()
+    given = args.model or default_model_path()
+    annotated = [t for t in load_folder(args.desk).trials if t.segments]
+    path = given if args.lagged_copy is None else lagged_copy(given, annotated, args.lagged_copy)
     model = load_model(path, protocol='online')
     confirmed = model.manifest.confirmed
     says = 'nothing (smooths the causal classifier)' if confirmed is None else confirmed.setting
     print(f'model {path}: confirms {says}', flush=True)
-    trials = [t for t in load_folder(args.desk).trials if t.segments][: args.trials]
+    trials = annotated[: args.trials]
     with tempfile.TemporaryDirectory(prefix='desk_confirmed_') as work:
         bags = []
         for trial in trials:
@@ -94,8 +135,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     gc.collect()
     gc.freeze()
     runs = {name: [] for name in variants(model)}
-    for _ in range(args.rounds):
-        for name, (variant, lag) in variants(model).items():
+    order = list(variants(model).items())
+    for round_ in range(args.rounds):
+        # each round starts with another variant: none always runs first (cold) or last
+        turn = round_ % len(order)
+        for name, (variant, lag) in order[turn:] + order[:turn]:
             t = frame_times(bags, variant, lag)
             runs[name].append((len(t), np.percentile(t, 50), np.percentile(t, 99)))
     base = np.median([r[1] for r in runs['causal']]), np.median([r[2] for r in runs['causal']])
@@ -108,7 +152,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             f'| {name} | {rows[0][0]} | {p50:.3f} | {p99:.3f} | {p50 / base[0]:.2f} | '
             f'{p99 / base[1]:.2f} |'
         )
-    models = {'model': path, **({'compare': args.compare} if args.compare else {})}
+    models = {'timed': path, **({'given': given} if given != path else {})}
     memory = {name: [] for name in models}
     for _ in range(args.rounds):
         for name, manifest in models.items():

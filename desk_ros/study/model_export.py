@@ -252,14 +252,14 @@ def write_model(
     if (confirmed is not None and confirmed.source == 'lagged') != (lagged is not None):
         raise ModelError(f'{path}: a lagged classifier is written with a lagged source only')
     path.parent.mkdir(parents=True, exist_ok=True)
-    graph = _write_graph(path, graph_path(path), estimator, classifier, spec, compact)
+    graph = write_graph(path, graph_path(path), estimator, classifier, spec, compact)
     confirmed_model = None
     if confirmed is not None:
         confirmed_model = ConfirmedModel(
             confirmed,
             None
             if lagged is None
-            else _write_graph(
+            else write_graph(
                 path, lagged_graph_path(path), lagged, f'lagged {classifier}', spec, compact
             ),
         )
@@ -309,7 +309,7 @@ def write_model(
     return model
 
 
-def _write_graph(
+def write_graph(
     manifest_path: Path,
     graph_file: Path,
     estimator: ClassifierMixin,
