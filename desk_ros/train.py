@@ -603,6 +603,13 @@ def plan(
     if 'confirmed' in protocols:
 
         def confirmed(tick: Tick, found: Experiments) -> None:
+            done = 0
+
+            def counted(what: str) -> None:
+                nonlocal done
+                done += 1
+                tick(what)
+
             base, held_out = None, frozenset(config.model_holdout)
             if config.model is not None and len(held_out) <= 1:
                 base = model_setting(found.nested, config.nested_grid, subjects, held_out)
@@ -617,8 +624,10 @@ def plan(
                 model_base=base,
                 model_held_out=held_out,
                 model_lag=DEFAULT_LAG_S if base is not None else None,
-                tick=tick,
+                tick=counted,
             )
+            for _ in range(steps - done):  # the fits outer folds shared ran once
+                tick('')
 
         steps = study_steps(len(subjects), config.confirmed_lags, config.model is not None)
         stages.append(Stage('confirmed', steps, confirmed))

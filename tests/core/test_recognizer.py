@@ -475,8 +475,12 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
         waited.confirmed_stamps, causal.stamps[causal.stamps <= causal.stamps[-1] - 1.0]
     )
     assert lagged.status().running['confirmed_labels'].startswith('1 s back')
-    # the smoother over the raw probabilities the recognizer classified, frame by frame
-    smoother, expected = FixedLagSmoother(TaskDecoder(shipped.task_model), 1.0), []
+    # the smoother over the raw probabilities the recognizer classified, frame by frame, at
+    # the smoothed share the model confirms with (it says: the causal source)
+    own = shipped.manifest.confirmed.setting
+    assert own.source == 'causal' and lagged.confirming == own
+    smoother = FixedLagSmoother(TaskDecoder(shipped.task_model), 1.0, own.blend)
+    expected = []
     recognizer = OnlineRecognizer(shipped)
     for message in contents.messages:
         if (r := push(recognizer, message)) is not None:
