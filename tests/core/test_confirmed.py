@@ -5,7 +5,7 @@
 import numpy as np
 import pytest
 
-from desk_ros.core.confirmed import FixedLagSmoother
+from desk_ros.core.confirmed import FixedLagSmoother, confirmed_frames
 from desk_ros.core.decoder import TaskDecoder, TaskModel
 
 pytestmark = pytest.mark.runtime
@@ -120,6 +120,33 @@ def test_lagged_probabilities_start_each_confirmed_frame_from_their_own_forward_
         b += informed.step(stamp, p, q)[1]
     assert [c.stamp for c in a] == [c.stamp for c in b]
     assert not np.allclose([c.probabilities for c in a], [c.probabilities for c in b])
+
+
+def test_the_confirmed_share_blends_the_smoothed_with_the_source_classifiers_own():
+    stamps, probabilities = frames()
+    lagged = np.roll(probabilities, -4, axis=0)
+    alone = FixedLagSmoother(TaskDecoder(MODEL), 0.5, blend=0.0)
+    half = FixedLagSmoother(TaskDecoder(MODEL), 0.5, blend=0.5)
+    for n, (stamp, p, q) in enumerate(zip(stamps, probabilities, lagged)):
+        for a, h in zip(alone.step(stamp, p, q)[1], half.step(stamp, p, q)[1]):
+            # share 0: the lagged classifier's own probabilities at the confirming frame
+            np.testing.assert_allclose(a.probabilities, q / q.sum())
+            np.testing.assert_allclose(h.probabilities, 0.5 * h.smoothed + 0.5 * q / q.sum())
+            assert a.confirmed_at == stamp
+
+
+def test_offline_confirmation_is_the_smoother_frame_by_frame():
+    stamps, probabilities = frames(120, seed=2)
+    lagged = np.roll(probabilities, -3, axis=0)
+    smoothed, by = confirmed_frames(TaskDecoder(MODEL), stamps, probabilities, 1.0, lagged)
+    smoother, online = FixedLagSmoother(TaskDecoder(MODEL), 1.0, 1.0), []
+    for stamp, p, q in zip(stamps, probabilities, lagged):
+        online += smoother.step(stamp, p, q)[1]
+    confirmed = by >= 0
+    assert int(confirmed.sum()) == len(online) and np.isnan(smoothed[~confirmed]).all()
+    np.testing.assert_array_equal(smoothed[confirmed], [c.smoothed for c in online])
+    np.testing.assert_array_equal(stamps[by[confirmed]], [c.confirmed_at for c in online])
+    assert np.all(stamps[by[confirmed]] >= stamps[confirmed] + 1.0)
 
 
 def test_a_lag_must_be_positive():
