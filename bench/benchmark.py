@@ -366,19 +366,24 @@ def offline_replay(contents, path: Path, models: list, rows: list) -> None:
     )
 
 
+def probe_footprint(path: Path) -> dict:
+    """Run bench/footprint.py on the model at ``path`` in a fresh process; return its JSON."""
+    done = subprocess.run(
+        [sys.executable, str(HERE / 'footprint.py'), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    return json.loads(done.stdout.splitlines()[-1])
+
+
 def footprint(models: dict, rounds: int, rows: list) -> None:
     """RSS of a fresh process after each start-up stage (bench/footprint.py), models in turn."""
     results = {name: [] for name in models}
     for _ in range(rounds):
         for name, path in models.items():
-            done = subprocess.run(
-                [sys.executable, str(HERE / 'footprint.py'), str(path)],
-                capture_output=True,
-                text=True,
-                timeout=300,
-                check=True,
-            )
-            results[name].append(json.loads(done.stdout.splitlines()[-1]))
+            results[name].append(probe_footprint(path))
     for name, runs in results.items():
         stages = list(runs[0]['rss_mb'])
         median = {s: float(np.median([r['rss_mb'][s] for r in runs])) for s in stages}

@@ -31,12 +31,12 @@ import gc
 import json
 from pathlib import Path
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 from typing import Optional
 
+from benchmark import probe_footprint  # bench/, beside this script
 import numpy as np
 
 from desk_ros.core.model import RecognitionModel, default_model_path, load_model
@@ -44,8 +44,6 @@ from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
 from desk_ros.io.replay import push
-
-HERE = Path(__file__).resolve().parent
 
 
 def variants(model: RecognitionModel) -> dict[str, tuple[RecognitionModel, float]]:
@@ -65,18 +63,6 @@ def frame_times(bags: list, model: RecognitionModel, lag: float) -> np.ndarray:
             if labelled:
                 times.append(clock() - started)
     return np.asarray(times) * 1e3
-
-
-def footprint(path: Path) -> float:
-    """Return the RSS, MB, of a fresh process that loaded ``path`` as the node does."""
-    done = subprocess.run(
-        [sys.executable, str(HERE / 'footprint.py'), str(path)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    )
-    return json.loads(done.stdout.splitlines()[-1])['rss_mb']['freed heap returned']
 
 
 def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
@@ -156,7 +142,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     memory = {name: [] for name in models}
     for _ in range(args.rounds):
         for name, manifest in models.items():
-            memory[name].append(footprint(manifest))
+            memory[name].append(probe_footprint(manifest)['rss_mb']['freed heap returned'])
     print('\n| manifest | RSS after start-up, MB (median) | rounds |')
     print('|---|---|---|')
     for name, values in memory.items():
