@@ -301,8 +301,9 @@ def confirmed_study(
             if tick:
                 tick(f'confirm {key[1]} at {key[3]:g} s without {"+".join(sorted(key[0]))}')
     folds = {0.0: [causal_fold(trials, nested, s) for s in subjects]}
+    per_choice: dict[float, SideTallies] = {}
     for lag in lags:
-        folds[lag] = []
+        folds[lag], per_choice[lag] = [], {}
         for outer in subjects:
             base = chosen[outer]
             inner = {u: sides[frozenset([outer, u]), u, base, lag] for u in subjects if u != outer}
@@ -317,13 +318,8 @@ def confirmed_study(
                     outer_side[setting.source, 0.0],
                 )
             )
-    per_choice = {
-        lag: {
-            c: sum((sides[frozenset([o]), o, chosen[o], lag][c] for o in subjects), StreamTally())
-            for c in sides[frozenset([subjects[0]]), subjects[0], chosen[subjects[0]], lag]
-        }
-        for lag in lags
-    }
+            for choice, tally in outer_side.items():
+                per_choice[lag][choice] = per_choice[lag].get(choice, StreamTally()) + tally
     model_setting = None
     if model_base is not None and model_lag is not None:
         model_setting = choose_confirmed(

@@ -284,19 +284,17 @@ def write_model(
     )
     _write_manifest(path, manifest)
     model = load_model(path, protocol=protocol)
-    checks = [(estimator, model.predictor, graph, check_rows, 'graph')]
+    checks = [(estimator, model.predictor, graph, 'graph')]
     if lagged is not None:
-        checks.append(
-            (lagged, model.lagged, confirmed_model.graph, check_rows, 'lagged classifier graph')
-        )
-    for fitted, predictor, written_graph, rows, what in checks:
-        agreement = _agreement(fitted, predictor, written_graph, rows)
+        checks.append((lagged, model.lagged, confirmed_model.graph, 'lagged classifier graph'))
+    for fitted, predictor, written_graph, what in checks:
+        agreement = _agreement(fitted, predictor, written_graph, check_rows)
         if agreement < AGREEMENT_REQUIRED:
             for written in (path, graph_path(path), lagged_graph_path(path), card_path(path)):
                 written.unlink(missing_ok=True)
             raise ModelError(
                 f"{path}: the ONNX {what} picks the classifier's class on only "
-                f'{100 * agreement:.2f} % of {len(rows)} rows; nothing written'
+                f'{100 * agreement:.2f} % of {len(check_rows)} rows; nothing written'
             )
     if measure_memory:
         manifest.metrics['resident memory of the loaded model'] = (
