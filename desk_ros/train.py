@@ -611,7 +611,7 @@ def plan(
                 tick(what)
 
             base, held_out = None, frozenset(config.model_holdout)
-            if config.model is not None and len(held_out) <= 1:
+            if model_lag is not None:
                 base = model_setting(found.nested, config.nested_grid, subjects, held_out)
             found.confirmed = confirmed_study(
                 trials,
@@ -623,13 +623,16 @@ def plan(
                 n_jobs=config.jobs,
                 model_base=base,
                 model_held_out=held_out,
-                model_lag=DEFAULT_LAG_S if base is not None else None,
+                model_lag=model_lag,
                 tick=counted,
             )
             for _ in range(steps - done):  # the fits outer folds shared ran once
                 tick('')
 
-        steps = study_steps(len(subjects), config.confirmed_lags, config.model is not None)
+        # a written model confirms DEFAULT_LAG_S back, chosen here (one subject held out at most)
+        writes = config.model is not None and len(config.model_holdout) <= 1
+        model_lag = DEFAULT_LAG_S if writes else None
+        steps = study_steps(len(subjects), config.confirmed_lags, model_lag)
         stages.append(Stage('confirmed', steps, confirmed))
     if 'segments' in protocols:
 

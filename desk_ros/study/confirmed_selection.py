@@ -250,11 +250,12 @@ def confirmed_study(
 
     ``model_base``: a written model's causal setting, trained without ``model_held_out``;
     its confirmed setting at ``model_lag`` is chosen on leave-one-subject-out among its
-    training subjects.
+    training subjects, and ``model_lag`` joins the table's lags (its nested figure is the
+    model's).
     """
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'confirmed-label selection')
-    lags = tuple(sorted(set(lags) - {0.0}))
+    lags = table_lags(lags, model_lag if model_base is not None else None)
     chosen = {f.subject: f.chosen for f in nested.folds}
     scorings: list[SideKey] = []
     for lag in lags:
@@ -335,14 +336,18 @@ def confirmed_study(
     )
 
 
-def study_steps(subjects: int, lags: tuple[float, ...], with_model: bool) -> int:
+def table_lags(lags: tuple[float, ...], model_lag: Optional[float]) -> tuple[float, ...]:
+    """Return the lags the table scores besides 0, in order: ``lags`` and the model's."""
+    return tuple(sorted((set(lags) | {model_lag}) - {0.0, None}))
+
+
+def study_steps(subjects: int, lags: tuple[float, ...], model_lag: Optional[float]) -> int:
     """Return how many jobs :func:`confirmed_study` runs at most (for progress).
 
     Fewer fits run where outer folds share a choice.
     """
-    lags = [lag for lag in lags if lag]
-    sides = subjects * subjects * len(lags) + (subjects if with_model else 0)
-    return 2 * sides
+    sides = subjects * subjects * len(table_lags(lags, model_lag))
+    return 2 * (sides + (subjects if model_lag is not None else 0))
 
 
 __all__ = [
@@ -355,4 +360,5 @@ __all__ = [
     'confirmed_study',
     'score_side',
     'study_steps',
+    'table_lags',
 ]

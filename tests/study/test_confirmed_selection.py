@@ -16,6 +16,7 @@ from desk_ros.study.confirmed_selection import (
     StreamTally,
     choose_confirmed,
     confirmed_study,
+    table_lags,
 )
 from desk_ros.study.selection import Grid, nested_loso
 
@@ -68,6 +69,16 @@ def test_waiting_a_second_is_not_worse_than_the_causal_labels_on_these_recording
 def test_a_written_models_setting_is_chosen_at_its_lag(study):
     assert study.model_lag == 1.0
     assert study.model_setting is not None and study.model_setting.lag_s == 1.0
+
+
+def test_a_written_models_lag_joins_the_table_so_its_nested_figure_exists(three_subjects, nested):
+    base = nested.folds[0].chosen
+    study = confirmed_study(
+        three_subjects, nested, GRID, (0.5,), stride=8, model_base=base, model_lag=1.0
+    )
+    assert study.lags == (0.0, 0.5, 1.0)
+    assert study.pooled(1.0).frames > 0 and study.model_setting.lag_s == 1.0
+    assert table_lags((2.0, 0.0, 0.5), None) == (0.5, 2.0)
 
 
 def test_a_blend_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
