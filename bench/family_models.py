@@ -27,8 +27,8 @@ from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.dataset import build, fingerprint
+from desk_ros.study.grids import NESTED_GRID
 from desk_ros.study.model_export import input_envelope, write_model
-from desk_ros.train import NESTED_GRID
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'

@@ -20,8 +20,8 @@ import numpy as np
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.io.readers import load_folder
+from desk_ros.study.grids import DEFAULT_ONLINE
 from desk_ros.study.online_study import run_study
-from desk_ros.train import DEFAULT_ONLINE
 
 DEFAULT_DESK = Path(__file__).resolve().parent.parent.parent / 'shared' / 'desk' / 'yumi'
 SEEDS = (0, 1, 2)

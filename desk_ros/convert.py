@@ -9,43 +9,9 @@ from pathlib import Path
 import sys
 from typing import Optional
 
-from desk_ros.core.trial import Trial
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
-from desk_ros.io.bag import ConversionSummary, write_bag
-from desk_ros.io.errors import output_folder
-from desk_ros.io.readers import FORMATS, FolderLoad, load_folder
-from desk_ros.progress import Progress
-
-
-def bag_name(trial: Trial) -> str:
-    """Return the bag folder name of a trial: ``<robot>_<subject>_<trial>``."""
-    return f'{trial.robot}_{trial.subject}_{trial.trial}'
-
-
-def convert_folder(
-    source: Path,
-    output: Path,
-    robot: Optional[str] = None,
-    storage: str = 'mcap',
-    only: Optional[list[str]] = None,
-) -> tuple[FolderLoad, list[ConversionSummary]]:
-    """Convert every trial (or those named in ``only``, e.g. ``S2_T1``) of a DESK folder.
-
-    Returns the reader's load and one :class:`ConversionSummary` per bag.
-    Refuses to overwrite an existing bag.
-    """
-    loaded = load_folder(source, robot)
-    trials = [t for t in loaded.trials if not only or f'{t.subject}_{t.trial}' in only]
-    output_folder(output)
-    progress = Progress(len(trials), f'converting {source}')
-    summaries = []
-    for trial in trials:
-        target = output / bag_name(trial)
-        if target.exists():
-            raise DeskError(f'{target}: already exists; remove it or choose another output folder')
-        summaries.append(write_bag(trial, target, storage))
-        progress.step(trial.name)
-    return loaded, summaries
+from desk_ros.io.conversion import convert_folder
+from desk_ros.io.readers import FORMATS
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -61,7 +27,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     args = parser.parse_args(argv)
     try:
         loaded, summaries = convert_folder(
-            args.input, args.output, args.robot, args.storage, args.trials
+            args.input, args.output, robot=args.robot, storage=args.storage, only=args.trials
         )
     except DeskError as exc:
         print(f'convert: {exc}', file=sys.stderr)

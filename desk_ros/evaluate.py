@@ -22,103 +22,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
-from typing import Callable, Literal, Optional
+from typing import Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
-from desk_ros.core.inputs import ROBOTS, InputMapping
-from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
-from desk_ros.core.recognizer import SEGMENT_SOURCES, SegmentSource
+from desk_ros.core.model import ModelError, default_model_path, load_model
+from desk_ros.core.recognizer import SEGMENT_SOURCES
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
-from desk_ros.io.bag import read_bag
 from desk_ros.io.errors import output_folder
-from desk_ros.io.evaluation import (
-    BagEvaluation,
-    compare,
-    compare_events,
-    duration,
-    live_run,
-    offline_run,
-    write_evaluation,
-)
-from desk_ros.io.replay_status import ReplayStatus
+from desk_ros.io.evaluation import write_evaluation
+from desk_ros.io.progress import LiveView
 from desk_ros.mapping_options import add_mapping_options, mapping_from
-from desk_ros.progress import LiveView
-
-# offline: through the core in this process; live: through the installed node over DDS
-Mode = Literal['offline', 'live', 'both']
-MODES: tuple[Mode, ...] = ('offline', 'live', 'both')
-
-
-def model_mapping(model: Path) -> InputMapping:
-    """Return the input mapping a model was trained with (the node's own topics if none)."""
-    return read_manifest(model).inputs or ROBOTS['desk']
-
-
-def evaluate_bag(
-    path: Path,
-    model: Path,
-    mode: Mode,
-    speed: float = 1.0,
-    domain_id: Optional[int] = None,
-    *,
-    mapping: Optional[InputMapping] = None,
-    launch: bool = False,
-    on_status: Optional[Callable[[ReplayStatus], None]] = None,
-    lag_s: float = DEFAULT_LAG_S,
-    segments_from: SegmentSource = 'causal',
-) -> BagEvaluation:
-    """Score one bag in ``mode``; ``both`` also compares the two runs.
-
-    ``mapping``: where the bag's inputs are (default: the model's); the live node is given
-    it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
-    mapping's robot, as on a robot. ``on_status``: the live replay's view (see
-    :func:`desk_ros.ros.live.live_replay`). ``lag_s``: how far back both runs confirm labels
-    (the node's parameter ``lag``); ``segments_from``: which labels the segment events of both
-    follow (the node's parameter).
-    """
-    trained = model_mapping(model)
-    mapping = mapping or trained
-    contents = read_bag(path, mapping)
-    classes = read_manifest(model).classes
-    if not contents.segments:
-        raise DeskError(
-            f'{path}: the bag has no /desk/annotations messages to score against (write its '
-            'CSV into it with annotate)'
-        )
-    segments = contents.labelled(classes, path)
-    result = BagEvaluation(Path(path), segments, classes, duration(contents), lag_s=lag_s)
-    if mode in ('offline', 'both'):
-        result.offline = offline_run(
-            contents, model, segments, lag_s=lag_s, segments_from=segments_from
-        )
-    if mode in ('live', 'both'):
-        from desk_ros.ros.live import live_replay  # rclpy: live runs only
-
-        parameters = {} if mapping == trained else mapping.node_parameters()
-        if lag_s != DEFAULT_LAG_S:
-            parameters['lag'] = float(lag_s)
-        if segments_from != 'causal':
-            parameters['segments_from'] = segments_from
-        replayed = live_replay(
-            contents,
-            model,
-            speed=speed,
-            domain_id=domain_id,
-            parameters=parameters or None,
-            launch_robot=(mapping.robot or None) if launch else None,
-            on_status=on_status,
-        )
-        result.live = live_run(replayed, segments, classes)
-    if mode == 'both':
-        result.agreement = compare(result.offline.frames, result.live.result)
-        if result.offline.confirmed_scores is not None:
-            result.confirmed_agreement = compare(
-                result.offline.frames, result.live.result, confirmed=True
-            )
-        result.event_agreement = compare_events(
-            result.offline.frames.events, result.live.result.events
-        )
-    return result
+from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -187,8 +101,8 @@ def main(argv: Optional[list[str]] = None) -> int:
                     bag,
                     model,
                     args.mode,
-                    args.speed,
-                    args.domain_id,
+                    speed=args.speed,
+                    domain_id=args.domain_id,
                     mapping=mapping,
                     launch=args.launch,
                     on_status=LiveView(bag.name),

@@ -18,15 +18,15 @@ import shutil
 import sys
 from typing import Optional
 
-from desk_ros.convert import bag_name, convert_folder
 from desk_ros.errors import DONE, NOT_DONE, DeskError
-from desk_ros.evaluate import evaluate_bag
 from desk_ros.io import synthetic
+from desk_ros.io.conversion import bag_name, convert_folder
 from desk_ros.io.evaluation import evaluation_lines, write_evaluation
+from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
-from desk_ros.progress import LiveView
-from desk_ros.train import parse_args as train_config
-from desk_ros.train import synthetic_folder, train
+from desk_ros.ros.bag_evaluation import evaluate_bag
+from desk_ros.study.run import synthetic_folder, train
+from desk_ros.train_options import parse_args as train_config
 
 
 def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
@@ -101,7 +101,12 @@ def run(args: argparse.Namespace) -> Path:
         )
         results.append(
             evaluate_bag(
-                bag, model, 'both', args.speed, args.domain_id, on_status=LiveView(bag.name)
+                bag,
+                model,
+                'both',
+                speed=args.speed,
+                domain_id=args.domain_id,
+                on_status=LiveView(bag.name),
             )
         )
     evaluation = write_evaluation(results, out / 'evaluation', model, args.speed)

@@ -3,6 +3,7 @@
 """The layers import one way: core <- io <- ros, core <- io <- study; the command lines use all."""
 
 import ast
+import re
 from pathlib import Path
 
 from conftest import ROOT
@@ -74,3 +75,26 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
     bad = tmp_path / 'bad.py'
     bad.write_text('def f():\n    from desk_ros.study.dataset import build\n')
     assert desk_imports(bad) == [(2, 'desk_ros.study.dataset')]
+
+
+def commands() -> dict[str, str]:
+    """Return each command's module (``desk_ros.train``) by name, as setup.py installs them."""
+    entries = re.findall(r"'(\w+) = (desk_ros[\w.]*):main'", (ROOT / 'setup.py').read_text())
+    return dict(entries)
+
+
+COMMANDS = commands()
+
+
+def test_setup_py_installs_the_commands_the_rule_below_checks():
+    assert {'train', 'convert', 'evaluate', 'pipeline', 'recognizer'} <= set(COMMANDS)
+
+
+@pytest.mark.parametrize('name', sorted(COMMANDS))
+def test_a_command_imports_no_other_command(name):
+    """What two commands share lives in a layer (or a shared options module), not in either."""
+    module = COMMANDS[name]
+    path = ROOT / (module.replace('.', '/') + '.py')
+    others = set(COMMANDS.values()) - {module}
+    wrong = [f'{module}:{line} imports {m}' for line, m in desk_imports(path) if m in others]
+    assert not wrong, '\n'.join(wrong)

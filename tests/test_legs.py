@@ -22,9 +22,9 @@ import pytest
 from desk_ros.core.model import default_model_path, load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.stamps import stamp_key
-from desk_ros.evaluate import evaluate_bag
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import replay
+from desk_ros.ros.bag_evaluation import evaluate_bag
 
 pytestmark = pytest.mark.runtime
 AGREEMENT_ACROSS_LEGS = 0.999

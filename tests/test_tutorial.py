@@ -88,7 +88,8 @@ def test_the_exported_annotations_are_the_csv_that_went_in(ran_tutorial):
 def loso_pooled(folder: Path, *data: str) -> float:
     """Return the online leave-one-subject-out accuracy (pooled) of ``train`` on ``data``."""
     from desk_ros.study.experiments import summarise
-    from desk_ros.train import parse_args, train
+    from desk_ros.study.run import train
+    from desk_ros.train_options import parse_args
 
     config = parse_args(
         [*data, '--protocols', 'online', '--classifiers', 'extra_trees', '--out', str(folder)]

@@ -52,8 +52,10 @@ RUNTIME_MODULES = (
     'desk_ros.io.bag',
     'desk_ros.io.replay',
     'desk_ros.evaluate',
+    'desk_ros.ros.bag_evaluation',
     'desk_ros.ros.live',
     'desk_ros.convert',
+    'desk_ros.io.conversion',
 )
 
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import yaml
 
-from desk_ros.convert import convert_folder
 from desk_ros.convert import main as convert_main
 from desk_ros.core.frames import matrix_from_quaternion, rpy_from_matrix
 from desk_ros.core.trial import ARMS
 from desk_ros.errors import DeskError
 from desk_ros.generate import main as generate_main
 from desk_ros.io.bag import read_bag, write_bag
+from desk_ros.io.conversion import convert_folder
 
 pytestmark = pytest.mark.runtime
 

@@ -12,11 +12,11 @@ from desk_ros.annotate import main as annotate
 from desk_ros.core.model import read_manifest
 from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.errors import DeskError
-from desk_ros.evaluate import evaluate_bag
 from desk_ros.io.annotation_csv import read_annotations
 from desk_ros.io.bag import write_bag
 from desk_ros.io.lab_bags import FOREIGN_YUMI, FOUR_GESTURES, relabelled, write_lab_bag
 from desk_ros.io.recordings import load_recordings, read_recording
+from desk_ros.ros.bag_evaluation import evaluate_bag
 from desk_ros.train import main as train
 
 

@@ -8,9 +8,9 @@ import pytest
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.errors import DeskError
-from desk_ros.evaluate import evaluate_bag
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.io.bag import read_bag
+from desk_ros.ros.bag_evaluation import evaluate_bag
 
 
 @pytest.fixture(scope='module')
@@ -175,7 +175,7 @@ def test_segment_events_and_outcomes_come_out_of_the_live_node_as_offline(
     result = (
         real_replay
         if bag == 'real'
-        else evaluate_bag(SAMPLE_BAG, default_model_path(), 'both', 4.0)
+        else evaluate_bag(SAMPLE_BAG, default_model_path(), 'both', speed=4.0)
     )
     offline, live = result.offline.frames.events, result.live.result.events
     kinds = {e.kind for e in live}

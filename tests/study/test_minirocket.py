@@ -13,10 +13,10 @@ from desk_ros.io.replay import replay
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import leave_one_subject_out
+from desk_ros.study.grids import DEFAULT_SEQUENCE, NESTED_GRID
 from desk_ros.study.minirocket import KERNELS, MiniRocket, _convolve, _taps
 from desk_ros.study.model_export import input_envelope, write_model
 from desk_ros.study.selection import scored_times
-from desk_ros.train import DEFAULT_SEQUENCE, NESTED_GRID
 
 
 def test_the_84_kernels_weigh_six_positions_minus_one_and_three_two():

@@ -20,6 +20,7 @@ from desk_ros.core.model import load_model
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
+from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
     TransferSplit,
@@ -28,16 +29,10 @@ from desk_ros.study.experiments import (
     summarise,
     transfer_sweep,
 )
-from desk_ros.train import (
-    DEFAULT_ONLINE,
-    DEFAULT_SEQUENCE,
-    DEFAULTS,
-    TrainConfig,
-    extra_windows,
-    main,
-    parse_args,
-    train,
-)
+from desk_ros.study.grids import DEFAULT_ONLINE, DEFAULT_SEQUENCE
+from desk_ros.study.run import train
+from desk_ros.train import main
+from desk_ros.train_options import DEFAULTS, extra_windows, parse_args
 
 
 @pytest.fixture(scope='module')

@@ -8,8 +8,8 @@ import re
 import pytest
 
 from desk_ros.core.trial import Segment
+from desk_ros.io.progress import LiveView, Progress
 from desk_ros.io.replay_status import ReplayStatus, annotation_at
-from desk_ros.progress import LiveView, Progress
 
 pytestmark = pytest.mark.runtime
 

@@ -1,0 +1,67 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""What one training run does, as data: the ``train`` command line's options, typed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal, Optional, get_args
+
+from desk_ros.study.classifiers import STUDY_CLASSIFIERS
+from desk_ros.study.confirmed_selection import CONFIRMED_LAGS
+from desk_ros.study.grids import DEFAULT_ONLINE, NESTED_GRID
+from desk_ros.study.selection import Backend, Grid
+
+TrainProtocol = Literal[
+    'sequence',
+    'sequence-nested',
+    'frame',
+    'online',
+    'decoding',
+    'nested',
+    'confirmed',
+    'segments',
+    'transfer',
+]
+PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = get_args(TrainProtocol)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What one training run does: the ``train`` command line's options as data."""
+
+    data: Optional[Path] = None  # None: write synthetic YuMi recordings under out
+    robot: Optional[str] = None
+    topics: tuple[tuple[str, str], ...] = ()  # (input, topic) of bags, beside --robot's
+    gripper_range: Optional[tuple[float, float]] = None  # of bags: closed, open
+    vocabulary: Optional[Path] = None  # a label[,name] file: the classes in model order
+    sim: Optional[Path] = None
+    out: Path = Path('reports/train')
+    model: Optional[Path] = None
+    model_classifier: str = 'extra_trees'
+    model_holdout: tuple[str, ...] = ()
+    classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
+    protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
+    nested_families: tuple[str, ...] = NESTED_GRID.families
+    confirmed_lags: tuple[float, ...] = CONFIRMED_LAGS
+    jobs: int = -1
+    backend: Backend = 'loky'
+    repeats: int = 5
+    stride: int = 4
+    window: float = DEFAULT_ONLINE['window_seconds']
+    extra_windows: tuple[tuple[float, int], ...] = DEFAULT_ONLINE['extra_windows']
+    seed: int = 0
+    data_note: str = ''
+    synthetic_subjects: int = 4
+    synthetic_trials: int = 3
+    command: str = ''  # the command line that asked for the run ('' when called from Python)
+
+    def provenance(self) -> str:
+        """Return how the run was asked for, for the report and the model card."""
+        return self.command or f'desk_ros.study.run.train({self!r})'
+
+    @property
+    def nested_grid(self) -> Grid:
+        """Return the grid nested selection runs: NESTED_GRID with this run's families."""
+        return replace(NESTED_GRID, families=self.nested_families)

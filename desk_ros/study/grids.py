@@ -1,0 +1,71 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""What the study's experiments choose among and sweep over, fixed before their runs on real data.
+
+The windows a model ships with, the candidates of sequence-wise and online nested selection,
+the decoder weights the decoding study reports, and the sim-to-real sweep's ratios and splits.
+"""
+
+from __future__ import annotations
+
+from desk_ros.study.selection import Grid
+from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid
+
+TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
+# the sweep moves by several points from one real-trial split to another
+TRANSFER_SPLITS = (0, 1, 2)
+# the plain forward filter; other weights are reported, not chosen on test subjects
+DECODER_WEIGHT = 1.0
+STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
+# Measured on unseen YuMi operators (the training report's decoding study and `make extras`): a 3 s
+# window best of 1, 1.5 and 3 s; beside it an 8 s context of 4 coefficients, best of the contexts
+# tried, and a 0.5 s window of 4 coefficients, best of the short windows tried
+DEFAULT_ONLINE = {
+    'variant': 'rfft_phase',
+    'coefficients': 8,
+    'window_seconds': 3.0,
+    'extra_windows': ((8.0, 4), (0.5, 4)),
+}
+DEFAULT_SEQUENCE = {'variant': 'raw'}
+# What sequence-wise nested selection chooses among (fixed before its first run on real data):
+# the study's raw rows, with the segment's duration, or FFT coefficients with it; extra trees,
+# MiniRocket, and the mean of the two
+SEQUENCE_GRID = SequenceGrid(
+    features={
+        'raw': DEFAULT_SEQUENCE,
+        'raw + duration': {**DEFAULT_SEQUENCE, 'include_duration': True},
+        'rfft_phase 8 + duration': {
+            'variant': 'rfft_phase',
+            'coefficients': 8,
+            'include_duration': True,
+        },
+    },
+    candidates=(
+        SequenceCandidate('raw', ('extra_trees',)),
+        SequenceCandidate('raw + duration', ('extra_trees',)),
+        SequenceCandidate('rfft_phase 8 + duration', ('extra_trees',)),
+        SequenceCandidate('raw', ('minirocket',)),
+        SequenceCandidate('raw', ('extra_trees', 'minirocket')),
+    ),
+)
+# What nested selection chooses among (the report's "Nested selection"): the shipped windows and
+# two neighbours, the decoder's exponent, expected durations and blend, with extra trees;
+# LightGBM and its mean with extra trees are compared under the same procedure but not deployed:
+# the mean would take the node past its footprint budget (README, Nested selection). MiniRocket
+# (--nested-families ... minirocket) classifies the raw 8 s window (40 frames: the context the
+# FFT choices carry as their 8 s window); its graph is over the per-frame budget, so it is
+# compared, not deployed. Every candidate is scored after 3 s of history (the shipped main
+# window), a longer window's start held as the extra windows' is.
+NESTED_GRID = Grid(
+    features={
+        '3 s + 8 s + 0.5 s': DEFAULT_ONLINE,
+        '3 s + 8 s': {**DEFAULT_ONLINE, 'extra_windows': ((8.0, 4),)},
+        '1.5 s + 8 s + 0.5 s': {**DEFAULT_ONLINE, 'window_seconds': 1.5},
+        'raw 8 s': {'variant': 'raw', 'window_seconds': 8.0},
+    },
+    families=('extra_trees', 'lightgbm'),
+    blends=(0.0, 0.25, 0.5, 0.75, 1.0),
+    duration_scales=(0.5, 0.7, 1.0),
+    deployable=('extra_trees',),
+    lead=DEFAULT_ONLINE['window_seconds'],
+)

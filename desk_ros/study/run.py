@@ -1,0 +1,252 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""One training run: read the data, run the stages it asks for, write the report and the model.
+
+What the ``train`` command does once it has built its
+:class:`~desk_ros.study.config.TrainConfig`; callable from Python the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import os
+from pathlib import Path
+import platform
+import sys
+import time
+from typing import Optional
+
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.trial import REFERENCE_ARM, Trial
+from desk_ros.errors import DeskError
+from desk_ros.io import synthetic
+from desk_ros.io.progress import Progress, progress_callback
+from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocabulary
+from desk_ros.io.synthetic import is_synthetic
+from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
+from desk_ros.study.config import TrainConfig, TrainProtocol
+from desk_ros.study.dataset import PROTOCOLS, build, fingerprint
+from desk_ros.study.grids import (
+    DECODER_WEIGHT,
+    DEFAULT_ONLINE,
+    DEFAULT_SEQUENCE,
+    TRANSFER_SPLITS,
+)
+from desk_ros.study.report import ReportContext, write_report
+from desk_ros.study.stages import Experiments, plan
+from desk_ros.study.trained_model import write_trained_model
+
+
+@dataclass
+class TrainResult:
+    """What a training run produced."""
+
+    report: Path
+    model: Optional[Path]
+    config: TrainConfig  # as run: the data folder resolved, the protocols that could run
+    experiments: Experiments
+
+
+def train(config: TrainConfig) -> TrainResult:
+    """Run the experiments ``config`` asks for, write their report (and the model); return them."""
+    started = time.monotonic()
+    data = config.data or synthetic_folder(
+        config.out / 'data' / 'yumi',
+        'yumi',
+        config.synthetic_subjects,
+        config.synthetic_trials,
+        config.seed,
+    )
+    loaded = read_data(config, data)
+    for note in loaded.skipped:
+        print(f'train: skipped {note}', file=sys.stderr)
+    trials = [t for t in loaded.trials if t.segments]
+    if not trials:
+        raise DeskError(f'{data}: no annotated trials')
+    protocols, limits = runnable_protocols(config.protocols, trials)
+    limits = _with_series_note(limits, config.classifiers, protocols)
+    if limits:
+        print(f'train: {limits}', file=sys.stderr)
+    config = replace(config, data=data, protocols=tuple(protocols))
+    label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
+    specs = feature_specs(config, domain_calibration(trials))
+    rows = {
+        p: build(trials, p, specs[p], config.stride) for p in PROTOCOLS if p in config.protocols
+    }
+    sim_folder, sim_trials = simulated_domain(config, loaded)
+    stages = plan(config, trials, rows, specs, sim_trials)
+    progress = Progress(sum(stage.steps for stage in stages), 'experiments')
+    found = Experiments()
+    for stage in stages:
+        stage.run(lambda what: progress.step(what, stage=stage.name), found)
+    model_text = ''
+    if config.model is not None:
+        model_text = write_trained_model(
+            config, trials, rows.get('online'), specs['online'], found, label, loaded
+        )
+    context = ReportContext(
+        label=label,
+        data=str(data),
+        robot=loaded.robot,
+        classes=loaded.vocabulary.classes,
+        trials=len(trials),
+        segments=sum(len(t.segments) for t in trials),
+        fingerprint=fingerprint(trials),
+        command=config.provenance(),
+        seconds=time.monotonic() - started,
+        machine=f'{platform.machine()}, {platform.python_version()}, {os.cpu_count()} cores',
+        load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
+        specs={k: v.to_dict() for k, v in specs.items()},
+        notes=f'Frame-level rows use every {config.stride}. reference-arm ({REFERENCE_ARM}) '
+        f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
+        transfer_title=f'sim-to-real, {label}',
+        transfer_note=(
+            transfer_note(config, sim_folder, sim_trials, label) if sim_trials is not None else ''
+        ),
+        model=model_text,
+        decoding=found.decoding,
+        decoder_weight=DECODER_WEIGHT,
+        nested=found.nested,
+        nested_grid=config.nested_grid,
+        segment_study=found.segments,
+        sequence_nested=found.sequence_nested,
+        confirmed=found.confirmed,
+    )
+    return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
+
+
+def _with_series_note(limits: str, classifiers: tuple[str, ...], protocols: list[str]) -> str:
+    """Add to ``limits`` that series classifiers are scored sequence-wise only, when asked more."""
+    series = [c for c in classifiers if takes_series(c)]
+    elsewhere = [p for p in ('frame', 'online') if p in protocols]
+    if not (series and elsewhere):
+        return limits
+    note = (
+        f'{", ".join(series)} scored sequence-wise only, not '
+        f'{" or ".join(elsewhere)} (it classifies raw series, not FFT coefficients; '
+        'nested selection scores it online with --nested-families)'
+    )
+    return f'{limits}; {note}' if limits else note
+
+
+def simulated_domain(
+    config: TrainConfig, loaded: Recordings
+) -> tuple[Optional[Path], Optional[list[Trial]]]:
+    """Return the sim-to-real sweep's simulated folder and annotated trials (or None, None)."""
+    if 'transfer' not in config.protocols:
+        return None, None
+    folder = config.sim or synthetic_folder(
+        config.out / 'data' / f'{loaded.robot}_simulated',
+        loaded.robot,
+        config.synthetic_subjects,
+        config.synthetic_trials,
+        config.seed + 1,
+    )
+    sim = read_data(config, folder, loaded.robot if loaded.inputs is None else None)
+    if sim.vocabulary.classes != loaded.vocabulary.classes:
+        raise DeskError(
+            f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the real '
+            f'domain with {", ".join(loaded.vocabulary.classes)}'
+        )
+    return folder, [t for t in sim.trials if t.segments]
+
+
+def read_data(config: TrainConfig, folder: Path, robot: Optional[str] = None) -> Recordings:
+    """Read the DESK files or bags at ``folder`` as ``config`` maps them."""
+    bags_options = config.topics or config.gripper_range or config.vocabulary
+    robot = robot or config.robot
+    mapping = (
+        input_mapping(robot, dict(config.topics), config.gripper_range) if bags_options else None
+    )
+    vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
+    return load_data(
+        folder, robot, mapping, vocabulary, progress=progress_callback(f'reading {folder}')
+    )
+
+
+def feature_specs(
+    config: TrainConfig, calibration: dict[str, tuple[float, ...]]
+) -> dict[str, FeatureSpec]:
+    """Features of the sequence, frame and online rows (the online windows from ``config``)."""
+    online = {
+        **DEFAULT_ONLINE,
+        'window_seconds': config.window,
+        'extra_windows': config.extra_windows,
+    }
+    return {
+        'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
+        'frame': FeatureSpec('raw', frames=1, **calibration),
+        'online': FeatureSpec(**online, **calibration),
+    }
+
+
+def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed: int) -> Path:
+    """Write a seeded synthetic recording set unless it is already there."""
+    if not is_synthetic(folder):
+        synthetic.generate(folder, robot, subjects, trials, seed)
+    return folder
+
+
+def runnable_protocols(
+    protocols: tuple[TrainProtocol, ...], trials: list[Trial]
+) -> tuple[list[TrainProtocol], str]:
+    """Return the protocols these trials can score, and what was left out and why ('' if nothing).
+
+    Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
+    random splits (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model
+    can be written from any one trial.
+    """
+    subjects = sorted({t.subject for t in trials})
+    dropped = {}
+    if len(subjects) < 2:
+        dropped.update(
+            dict.fromkeys(('online', 'decoding'), 'two subjects (leave-one-subject-out)')
+        )
+    if len(subjects) < 3:
+        dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'
+        dropped['sequence-nested'] = dropped['nested']
+    if 'nested' in dropped or 'nested' not in protocols:
+        dropped['segments'] = 'the nested protocol in the same run (it scores its outer folds)'
+        dropped['confirmed'] = dropped['segments']
+    if len(trials) < 2:
+        dropped.update(
+            dict.fromkeys(('sequence', 'frame', 'transfer'), 'two trials (held-out splits)')
+        )
+    left_out = [p for p in protocols if p in dropped]
+    if not left_out:
+        return list(protocols), ''
+    what = '; '.join(f'{p} needs {dropped[p]}' for p in left_out)
+    scope = (
+        f'{len(trials)} annotated trial{"s" if len(trials) != 1 else ""} of '
+        f'{len(subjects)} subject{"s" if len(subjects) != 1 else ""}'
+    )
+    extra = (
+        ' (sequence and frame are scored on random splits only)'
+        if len(subjects) < 2 <= len(trials)
+        else ''
+    )
+    return [p for p in protocols if p not in dropped], f'{scope}: not run: {what}{extra}'
+
+
+def transfer_note(
+    config: TrainConfig, sim_folder: Path, sim_trials: list[Trial], label: str
+) -> str:
+    """Return the report's paragraph on the sim-to-real sweep: what trained, what was tested."""
+    return (
+        'Sequence-wise for every classifier'
+        + (
+            f', online frame-wise for {config.model_classifier}'
+            if 'online' in config.protocols
+            else ''
+        )
+        + f'. Simulated domain: `{sim_folder}` '
+        f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} '
+        f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Real domain: '
+        f'`{config.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of the real '
+        'trials are held out, by trial; the column is the share of the remaining real trials '
+        'added to the simulated ones; cells are the mean ± standard deviation over the '
+        "splits. `transfer`: each domain's features use their own calibration (angle centres, "
+        "position centre and scale: unsupervised statistics of that domain's kinematics; the "
+        "real domain's from the training pool, never the test trials); `transfer, shared "
+        "calibration`: the simulated trials use the real domain's, for comparison."
+    )

@@ -1,0 +1,252 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The online model a training run writes: its setting, estimators, figures and provenance.
+
+With a nested run the model takes the setting chosen on its own training subjects; with the
+segment study it carries the confidence gate and the outcome model; with the confirmed study,
+how it confirms labels (and the lagged classifier when that source was chosen).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import datetime
+from pathlib import Path
+from typing import Optional
+
+from sklearn.base import ClassifierMixin
+
+from desk_ros.core.confirmed import ConfirmedSetting
+from desk_ros.core.decoder import learn_task_model
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.model import graph_path, lagged_graph_path
+from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
+from desk_ros.errors import DeskError
+from desk_ros.io.sources import Recordings
+from desk_ros.study.classifiers import make_estimator, single_threaded
+from desk_ros.study.config import TrainConfig
+from desk_ros.study.dataset import Dataset, build, fingerprint
+from desk_ros.study.experiments import summarise
+from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID
+from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.segment_study import (
+    fitted_outcome_model,
+    model_gate,
+    outcome_rows,
+    segment_metrics,
+)
+from desk_ros.study.selection import Setting, model_setting
+from desk_ros.study.stages import Experiments
+
+
+@dataclass(frozen=True)
+class ModelChoice:
+    """What the written model is: its classifier, decoder settings and features."""
+
+    classifier: str
+    families: tuple[str, ...]
+    weight: float
+    blend: float
+    duration_scale: float
+    spec: FeatureSpec
+    setting: Optional[Setting] = None  # nested selection's choice, when a nested run chose
+
+
+def write_trained_model(
+    config: TrainConfig,
+    trials: list[Trial],
+    online: Optional[Dataset],
+    spec: FeatureSpec,
+    found: Experiments,
+    label: str,
+    data: Recordings,
+) -> str:
+    """Write the online model ``config.model``; return the report's line on what was written.
+
+    ``online`` are the run's online rows of ``spec`` (None: not built); ``label`` says whether
+    the data are synthetic, for the figures the model card quotes.
+    """
+    holdout = frozenset(config.model_holdout)
+    unknown = holdout - {t.subject for t in trials}
+    if unknown:
+        raise DeskError(
+            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
+        )
+    choice = model_choice(config, trials, spec, found, holdout)
+    gate, outcome = None, None
+    if found.segments is not None:
+        kept = sorted({t.subject for t in trials} - holdout)
+        gate = tuple(model_gate(trials, found.nested, choice.setting, kept, holdout))
+        outcome = fitted_outcome_model(
+            outcome_rows([t for t in trials if t.subject not in holdout])
+        )
+    spec = choice.spec
+    if holdout:
+        trials = [t for t in trials if t.subject not in holdout]
+        spec = replace(spec, **domain_calibration(trials))
+    if online is None or choice.setting is not None or holdout:
+        online = build(trials, 'online', spec, config.stride)
+    model = single_threaded(
+        make_estimator(choice.families, config.seed).fit(online.features, online.labels)
+    )
+    confirmed = found.confirmed.model_setting if found.confirmed is not None else None
+    lagged = _lagged_classifier(config, trials, spec, choice, confirmed)
+    task = learn_task_model(
+        trials,
+        len(classes_of(trials)),
+        choice.weight,
+        blend=choice.blend,
+        duration_scale=choice.duration_scale,
+    )
+    write_model(
+        config.model,
+        model,
+        choice.classifier,
+        'online',
+        spec,
+        REFERENCE_ARM,
+        task,
+        input_envelope(trials, spec),
+        model_metrics(found, choice, spec, confirmed, label),
+        model_provenance(config, trials, holdout, len(online), label),
+        online.features,
+        classes=data.vocabulary.classes,
+        class_names=dict(data.vocabulary.names),
+        inputs=data.inputs,
+        measure_memory=True,
+        gate_thresholds=gate,
+        outcome_model=outcome,
+        confirmed=confirmed,
+        lagged=lagged,
+    )
+    return written_text(config.model, len(online), lagged is not None)
+
+
+def model_choice(
+    config: TrainConfig,
+    trials: list[Trial],
+    spec: FeatureSpec,
+    found: Experiments,
+    holdout: frozenset,
+) -> ModelChoice:
+    """Return the setting chosen on the model's own subjects (``config``'s without nested)."""
+    if found.nested is None:
+        classifier = config.model_classifier
+        return ModelChoice(classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec)
+    subjects = sorted({t.subject for t in trials})
+    try:
+        chosen = model_setting(found.nested, config.nested_grid, subjects, holdout)
+    except ValueError as exc:
+        raise DeskError(f'--model-holdout: {exc}') from None
+    return ModelChoice(
+        chosen.family,
+        tuple(m.family for m in chosen.members),
+        chosen.weight,
+        chosen.blend,
+        chosen.duration_scale,
+        replace(spec, **NESTED_GRID.features[chosen.features]),
+        chosen,
+    )
+
+
+def _lagged_classifier(
+    config: TrainConfig,
+    trials: list[Trial],
+    spec: FeatureSpec,
+    choice: ModelChoice,
+    confirmed: Optional[ConfirmedSetting],
+) -> Optional[ClassifierMixin]:
+    """Return the classifier of the label ``lag`` back when the confirmed setting uses it."""
+    if confirmed is None or confirmed.source != 'lagged':
+        return None
+    rows = build(trials, 'online', spec, config.stride, lag=confirmed.lag_s)
+    return single_threaded(
+        make_estimator(choice.families, config.seed, lagged=True).fit(rows.features, rows.labels)
+    )
+
+
+def model_metrics(
+    found: Experiments,
+    choice: ModelChoice,
+    spec: FeatureSpec,
+    confirmed: Optional[ConfirmedSetting],
+    label: str,
+) -> dict[str, str]:
+    """Return the held-out figures the model card quotes, from the run's experiments."""
+    table = summarise(
+        [
+            r
+            for r in found.folds
+            if r.protocol == 'online' and r.classifier == choice.classifier and r.scheme == 'loso'
+        ]
+    )
+    metrics = {
+        f'online {scheme} accuracy': (
+            f'{100 * v["pooled"]:.1f} % (pooled over held-out rows, {label})'
+        )
+        for (_, _, scheme), v in table.items()
+    }
+    for study in found.decoding:
+        if study.choice == spec.name and study.weight in (None, DECODER_WEIGHT):
+            t = study.totals
+            metrics[f'online loso, every frame, {study.decoding}'] = (
+                f'frame accuracy {t["frame_accuracy"]:.1f} %, edit score {t["edit_score"]:.1f}, '
+                f'F1@10/25/50 {t["f1@10"]:.1f}/{t["f1@25"]:.1f}/{t["f1@50"]:.1f} ({label})'
+            )
+    if found.nested is not None:
+        decoded, raw = found.nested.pooled(), found.nested.pooled('raw')
+        metrics['online nested loso, every frame'] = (
+            f'frame accuracy {decoded.accuracy:.1f} % (classifier alone {raw.accuracy:.1f} %), '
+            f'edit score {decoded.edit:.1f}; every setting chosen inside the training subjects '
+            f'({label})'
+        )
+        metrics['setting'] = (
+            f'{choice.setting.name} (leave-one-subject-out on its training subjects)'
+        )
+    if confirmed is not None:
+        decoded = found.confirmed.pooled(confirmed.lag_s)
+        metrics[f'confirmed labels {confirmed.lag_s:g} s back, nested loso'] = (
+            f'frame accuracy {decoded.accuracy:.1f} %, edit score {decoded.edit:.1f}, '
+            f'F1@50 {decoded.f1:.1f}, end-event delay {decoded.delay:.2f} s (median; {label})'
+        )
+        metrics['confirmed setting'] = (
+            f'{confirmed.describe()} (leave-one-subject-out on its training subjects)'
+        )
+    if found.segments is not None:
+        metrics.update(segment_metrics(found.segments, label))
+    return metrics
+
+
+def model_provenance(
+    config: TrainConfig, trials: list[Trial], holdout: frozenset, rows: int, label: str
+) -> dict[str, str]:
+    """Return where the model's data came from and how it was trained (``trials``: its own)."""
+    return {
+        'data_source': (
+            f'{config.data} ({label}; {len(trials)} trials'
+            + (f'; subjects {", ".join(sorted(holdout))} held out' if holdout else '')
+            + f') {config.data_note}'
+        ).strip(),
+        'data_fingerprint': fingerprint(trials),
+        'training_rows': f'{rows} online rows '
+        f'(every {config.stride}. reference-arm sample), seed {config.seed}',
+        'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
+        'command': config.provenance(),
+    }
+
+
+def written_text(model: Path, rows: int, lagged: bool) -> str:
+    """Return the report's line on the written model: its files and their sizes."""
+    graph = graph_path(model)
+    lagged_text = ''
+    if lagged:
+        lagged_graph = lagged_graph_path(model)
+        lagged_text = (
+            f'; lagged classifier `{lagged_graph.name}`, '
+            f'{lagged_graph.stat().st_size / 1e6:.1f} MB'
+        )
+    return (
+        f'`{model}` (trained on all {rows} online rows; ONNX graph `{graph.name}`, '
+        f'{graph.stat().st_size / 1e6:.1f} MB{lagged_text}), '
+        f'card `{model.with_suffix(".md")}`'
+    )
