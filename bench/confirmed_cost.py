@@ -68,7 +68,8 @@ def frame_times(bags: list, model: RecognitionModel, lag: float) -> np.ndarray:
 def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
     """Copy the model at ``path`` into ``folder`` with a lagged classifier (1 s); return it."""
     from desk_ros.core.confirmed import ConfirmedSetting
-    from desk_ros.core.model import ConfirmedModel, graph_path, lagged_graph_path
+    from desk_ros.core.manifest import ConfirmedModel
+    from desk_ros.core.model import graph_path, lagged_graph_path
     from desk_ros.study.classifiers import make_estimator, single_threaded
     from desk_ros.study.dataset import build
     from desk_ros.study.model_export import write_graph

@@ -36,7 +36,7 @@ import numpy as np
 from desk_ros.core.confirmed import FixedLagSmoother
 from desk_ros.core.decoder import TaskDecoder, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import edit_score, f1_at
 from desk_ros.core.trial import Trial, label_at
 from desk_ros.io.readers import load_folder

@@ -35,7 +35,8 @@ stage('rclpy')
 import onnxruntime  # noqa: E402,F401
 
 stage('onnxruntime')
-from desk_ros.core.model import load_model, return_freed_heap  # noqa: E402
+from desk_ros.core.graph_session import return_freed_heap  # noqa: E402
+from desk_ros.core.model import load_model  # noqa: E402
 import desk_ros.ros.node  # noqa: E402,F401  (everything the node imports)
 
 stage('desk_ros.ros.node')

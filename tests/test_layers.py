@@ -3,8 +3,8 @@
 """The layers import one way: core <- io <- ros, core <- io <- study; the command lines use all."""
 
 import ast
-import re
 from pathlib import Path
+import re
 
 from conftest import ROOT
 import pytest

@@ -35,7 +35,7 @@ import numpy as np
 from desk_ros.core.frames import ANGLE_COLUMNS, wrap_near
 
 if TYPE_CHECKING:
-    from desk_ros.core.model import InputEnvelope
+    from desk_ros.core.manifest import InputEnvelope
 
 RANGE_MARGIN = 0.5  # the training range is widened by this share of its span on each side
 OUTSIDE_SHARE = 0.2  # more than this share of a period's samples outside warns

@@ -13,3 +13,7 @@ class CoreError(DeskError):
 
 class ModelError(CoreError):
     """A model that cannot be used; the message names the file and says why."""
+
+
+class SegmentEventError(CoreError):
+    """A segment event's JSON that cannot be read; the message names the field and why."""

@@ -17,16 +17,21 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 import json
-import math
+import sys
 from typing import Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from desk_ros.core.errors import SegmentEventError
+from desk_ros.core.fields import Fields, refuse_constant, shorten
+
 # a pause between two labelled frames longer than this ends the open segment
 SEGMENT_GAP_S = 2.0
 # an arm slower than this (m/s) dwells
 DWELL_SPEED = 0.01
+# a stamp, start or confidence may be any finite number
+ANY_NUMBER = sys.float_info.max
 EventKind = Literal['start', 'end', 'outcome']
 EVENT_KINDS: tuple[EventKind, ...] = ('start', 'end', 'outcome')
 EVENT_FIELDS = (
@@ -92,56 +97,36 @@ class SegmentEvent:
         return json.dumps(asdict(self), separators=(',', ':'))
 
 
-def parse_segment_event(text: str) -> SegmentEvent:
-    """Read a ``~/segment_events`` payload; ValueError names the field that is wrong."""
+def parse_segment_event(text: str, where: str = 'segment event') -> SegmentEvent:
+    """Read a ``~/segment_events`` payload (``where``: the topic it came on, for messages).
+
+    Raises:
+        SegmentEventError: the text is not JSON, or names the field that is wrong.
+    """
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f'segment event is not JSON: {exc}') from exc
-    if not isinstance(data, dict):
-        raise ValueError(f'segment event must be a JSON object, not {type(data).__name__}')
-    missing = [k for k in EVENT_FIELDS if k not in data]
-    unknown = sorted(set(data) - set(EVENT_FIELDS))
-    if missing or unknown:
-        raise ValueError(f'segment event: missing fields {missing}, unknown fields {unknown}')
-    if data['kind'] not in EVENT_KINDS:
-        raise ValueError(f'segment event: kind must be one of {EVENT_KINDS}, not {data["kind"]!r}')
-    if not isinstance(data['surgeme'], str):
-        raise ValueError('segment event: surgeme must be text')
-
-    def number(key: str, optional: bool = False) -> Optional[float]:
-        value = data[key]
-        if value is None and optional:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f'segment event: {key} must be a number, not {value!r}')
-        if not math.isfinite(value):
-            raise ValueError(f'segment event: {key} must be finite, not {value!r}')
-        return float(value)
-
-    frames = data['frames']
-    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
-        raise ValueError(f'segment event: frames must be a positive whole number, not {frames!r}')
-    end = number('end', optional=True)
-    if (end is None) != (data['kind'] == 'start'):
-        raise ValueError('segment event: a start event has no end stamp, the others one')
-    failure = number('failure_probability', optional=True)
-    failed = data['failed']
-    judged = data['kind'] == 'outcome'
-    if judged != (failure is not None) or judged != isinstance(failed, bool):
-        raise ValueError(
-            'segment event: an outcome event (and only one) has failure_probability and failed'
-        )
+        data = json.loads(text, parse_constant=refuse_constant)
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError
+        raise SegmentEventError(f'{where}: not JSON: {shorten(str(exc))}') from exc
+    event = Fields(data, where, 'event', error=SegmentEventError)
+    event.only(set(EVENT_FIELDS))
+    kind = event.string('kind', choices=EVENT_KINDS)
+    end = event.number('end', -ANY_NUMBER, ANY_NUMBER, optional=True)
+    if (end is None) != (kind == 'start'):
+        event.fail('end', 'is null for a start event and a stamp for the others')
+    failure = event.number('failure_probability', 0.0, 1.0, optional=True)
+    failed = event.get('failed', optional=True)
     if failed is not None and not isinstance(failed, bool):
-        raise ValueError(f'segment event: failed must be true, false or null, not {failed!r}')
+        event.fail('failed', f'expected true, false or null, got {failed!r}')
+    if (kind == 'outcome') != (failure is not None) or (kind == 'outcome') != (failed is not None):
+        event.fail('', 'has failure_probability and failed on an outcome event, and only there')
     return SegmentEvent(
-        data['kind'],
-        data['surgeme'],
-        number('start'),
+        kind,
+        event.string('surgeme'),
+        event.number('start', -ANY_NUMBER, ANY_NUMBER),
         end,
-        number('stamp'),
-        frames,
-        number('confidence'),
+        event.number('stamp', -ANY_NUMBER, ANY_NUMBER),
+        event.integer('frames', 1, 2**63 - 1),
+        event.number('confidence', -ANY_NUMBER, ANY_NUMBER),
         failure,
         failed,
     )

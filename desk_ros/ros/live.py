@@ -196,7 +196,10 @@ def _drive(
     events = []
     events_topic = f'/{NODE_NAME}/segment_events'
     node.create_subscription(
-        String, events_topic, lambda m: events.append(parse_segment_event(m.data)), reliable
+        String,
+        events_topic,
+        lambda m: events.append(parse_segment_event(m.data, events_topic)),
+        reliable,
     )
 
     def node_sees_every_input() -> bool:

@@ -42,14 +42,10 @@ from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.gaps import SequenceGaps
+from desk_ros.core.graph_session import return_freed_heap
 from desk_ros.core.inputs import input_topic
-from desk_ros.core.model import (
-    Manifest,
-    ModelError,
-    default_model_path,
-    load_model,
-    return_freed_heap,
-)
+from desk_ros.core.manifest import Manifest
+from desk_ros.core.model import ModelError, default_model_path, load_model
 from desk_ros.core.recognizer import (
     INPUT_KINDS,
     TRIGGERS,

@@ -14,7 +14,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from desk_ros.core.frames import FEATURE_CHANNELS
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
 # classifiers of resampled series: their rows are raw windows frame by frame (the 'raw' feature

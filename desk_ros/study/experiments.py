@@ -13,7 +13,7 @@ from sklearn.model_selection import train_test_split
 
 from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier
 from desk_ros.study.dataset import Dataset, build

@@ -30,24 +30,26 @@ from desk_ros.core.decoder import TaskModel
 from desk_ros.core.envelope import gripper_shares, longest_hold
 from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
+from desk_ros.core.graph_session import Predictor
 from desk_ros.core.inputs import InputMapping
-from desk_ros.core.model import (
+from desk_ros.core.manifest import (
     MANIFEST_SUFFIX,
     ConfirmedModel,
     GraphFile,
     InputEnvelope,
     Manifest,
+)
+from desk_ros.core.model import (
     ModelError,
-    Predictor,
     RecognitionModel,
     graph_path,
     lagged_graph_path,
     load_model,
-    model_card,
 )
 from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.spacing import SpacingLimits, training_limits
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
+from desk_ros.study.model_card import model_card
 
 if TYPE_CHECKING:
     import onnx
@@ -361,7 +363,8 @@ def resident_memory_mb(path: Path) -> float:
     """MB that loading the model at ``path`` adds to a fresh process's resident memory (/proc)."""
     code = (
         'import sys\n'
-        'from desk_ros.core.model import load_model, return_freed_heap\n'
+        'from desk_ros.core.graph_session import return_freed_heap\n'
+        'from desk_ros.core.model import load_model\n'
         'def rss():\n'
         '    return int(open("/proc/self/statm").read().split()[1]) * '
         '__import__("os").sysconf("SC_PAGE_SIZE")\n'

@@ -19,7 +19,7 @@ import numpy as np
 
 from desk_ros.core.decoder import decode, held_out_task_models
 from desk_ros.core.features import FeatureSpec, causal_features
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import FrameScores, score
 from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.dataset import build, trigger_times

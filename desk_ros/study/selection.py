@@ -40,7 +40,7 @@ import numpy as np
 
 from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import edit_score
 from desk_ros.core.trial import Trial, classes_of, label_at
 from desk_ros.study.augment import Augmentation, augmented

@@ -24,7 +24,7 @@ import numpy as np
 
 from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.model import class_probabilities
+from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
 from desk_ros.study.dataset import build

@@ -25,17 +25,12 @@ from model_files import shipped_with_lagged_graph
 import numpy as np
 import pytest
 
-from desk_ros.core.model import (
-    MAX_MANIFEST_BYTES,
-    ModelError,
-    default_model_path,
-    load_model,
-    model_card,
-    read_manifest,
-)
+from desk_ros.core.manifest import MAX_MANIFEST_BYTES
+from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.ros.live import recognizer_executable
+from desk_ros.study.model_card import model_card
 
 pytestmark = pytest.mark.runtime
 SHIPPED = default_model_path()

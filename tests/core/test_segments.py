@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from desk_ros.core.errors import SegmentEventError
 from desk_ros.core.segments import (
     LOOK_AHEAD_S,
     OUTCOME_FEATURES,
@@ -143,18 +144,24 @@ def test_an_event_survives_its_json_and_the_parser_names_what_is_wrong():
     assert parse_segment_event(start.to_json()) == start
     good = json.loads(event.to_json())
     for change, message in (
-        ({'kind': 'middle'}, 'kind must be one of'),
-        ({'end': None}, 'start event has no end stamp'),
-        ({'failure_probability': None}, 'an outcome event'),
-        ({'frames': 0}, 'frames must be a positive whole number'),
-        ({'stamp': 'soon'}, 'stamp must be a number'),
+        ({'kind': 'middle'}, "'event.kind' is 'middle', expected one of"),
+        ({'end': None}, "'event.end' is null for a start event and a stamp for the others"),
+        ({'failure_probability': None}, 'failure_probability and failed on an outcome event'),
+        ({'failed': 'yes'}, "'event.failed' expected true, false or null"),
+        ({'frames': 0}, "'event.frames' is 0, expected 1 to"),
+        ({'stamp': 'soon'}, "'event.stamp' expected a number, got a string"),
+        ({'confidence': True}, "'event.confidence' expected a number, got a boolean"),
     ):
-        with pytest.raises(ValueError, match=message):
-            parse_segment_event(json.dumps({**good, **change}))
-    with pytest.raises(ValueError, match='missing fields'):
+        with pytest.raises(SegmentEventError, match=message):
+            parse_segment_event(json.dumps({**good, **change}), '/recognizer/segment_events')
+    with pytest.raises(SegmentEventError, match=r"'event' lacks fields \['confidence'\]"):
         parse_segment_event(json.dumps({k: v for k, v in good.items() if k != 'confidence'}))
-    with pytest.raises(ValueError, match='not JSON'):
+    with pytest.raises(SegmentEventError, match='segment event: not JSON'):
         parse_segment_event('{kind: start')
+    with pytest.raises(SegmentEventError, match='NaN is not a JSON number'):
+        parse_segment_event(json.dumps({**good, 'stamp': float('nan')}))
+    with pytest.raises(SegmentEventError, match="^/recognizer/segment_events: field 'event.kind'"):
+        parse_segment_event(json.dumps({**good, 'kind': 'middle'}), '/recognizer/segment_events')
 
 
 def test_the_gate_holds_the_label_until_another_surgeme_is_confident_enough():

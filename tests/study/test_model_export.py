@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.model import ModelError, graph_path, load_model, model_card, read_manifest
+from desk_ros.core.model import ModelError, graph_path, load_model, read_manifest
 from desk_ros.core.trial import classes_of
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
 from desk_ros.study.grids import DEFAULT_ONLINE
+from desk_ros.study.model_card import model_card
 from desk_ros.study.model_export import input_envelope, write_model
 
 
