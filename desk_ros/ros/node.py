@@ -36,11 +36,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
+from desk_ros.core.diagnosis import InputSeen, Period, diagnose
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.graph_session import return_freed_heap
 from desk_ros.core.inputs import input_topic
@@ -52,19 +54,14 @@ from desk_ros.core.recognizer import (
     Health,
     OnlineRecognizer,
     Recognition,
-    time_jump_text,
 )
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS
 from desk_ros.ros.intake import Intake
 from desk_ros.ros.parent import stop_with_ros2_parent
+from desk_ros.ros.stop import StopRequest, spin_until_stopped
 from desk_ros.ros.wire import read_gripper, read_pose
 
-# a node busy in its input callbacks for more than this share of a period is overloaded
-BUSY_SHARE = 0.9
-# an input that has not sent one message this long after start is an error (a wrong topic name
-# or type), not a wait
-NEVER_ARRIVED_S = 10.0
 HEALTH_LOG_QUIET_S = 30.0
 # with two publishers matched on one input, a sequence number that steps back is a second source
 # sending (or one restarting): the input is refused until this long passes without another
@@ -577,130 +574,53 @@ class RecognizerNode(Node):
             log.error(text)
 
     def _publish_diagnostics(self) -> None:
+        """Publish the period's diagnosis (core/diagnosis) and tell the console of changes."""
         status = self.core.status()
         counts = Counter(status.counts)
         now = time.monotonic()
         start, before, busy_before = self._period_start
         self._period_start = (now, counts, self.busy_s)
         elapsed = max(now - start, 1e-9)
-        # what happened in this period only (Counter drops what did not grow)
-        period = counts - before
-        health, problems = status.health, [] if status.reason == 'classifying' else [status.reason]
-        values = {k: str(v) for k, v in sorted(counts.items())}
+        period = Period(
+            counts=counts,
+            grown=counts - before,  # Counter drops what did not grow
+            elapsed_s=elapsed,
+            since_start_s=now - self.started,
+            busy_share=(self.busy_s - busy_before) / elapsed,
+        )
         publishers = self.publishers_seen
-        for arm, kind in self.inputs:
-            values[f'{arm}_{kind}_rate_hz'] = f'{period[f"received_{arm}_{kind}"] / elapsed:.1f}'
-            arrival = self.arrival[arm, kind]
-            values[f'{arm}_{kind}_age_s'] = 'never' if arrival is None else f'{now - arrival:.3f}'
-            values[f'{arm}_{kind}_publishers'] = str(publishers[arm, kind])
-            if arrival is not None and now - arrival > status.staleness_limit_s:
-                health = Health.ERROR
-                problems.append(f'no {arm} {kind} received for {now - arrival:.1f} s')
-            elif arrival is None and now - self.started > NEVER_ARRIVED_S:
-                health = Health.ERROR
-                problems.append(self._never_arrived(arm, kind, now - self.started))
-            if period[f'rejected_interleaved_publishers_{arm}_{kind}']:
-                health = Health.ERROR
-                problems.append(
-                    f'{publishers[arm, kind]} publishers send on '
-                    f'{self.subscriptions_by_input[arm, kind].topic_name}: their samples would '
-                    'mix in the window, the input is refused until one remains'
-                )
-            received = period[f'received_{arm}_{kind}']
-            refused = {
-                k[len('rejected_') : -len(f'_{arm}_{kind}')]: v
-                for k, v in period.items()
-                if k.startswith('rejected_') and k.endswith(f'_{arm}_{kind}')
-            }
-            if received and sum(refused.values()) >= received:
-                # nothing of this input reaches the window: no label can be right, say so
-                health = Health.ERROR
-                problems.append(
-                    f'every {arm} {kind} of the last {elapsed:.1f} s refused ('
-                    + ', '.join(f'{why}: {n}' for why, n in sorted(refused.items()))
-                    + ')'
-                )
-        notes = []
-        rejected = {
-            k[len('rejected_') :]: v for k, v in period.items() if k.startswith('rejected_')
-        }
-        if rejected:
-            notes.append(
-                f'{sum(rejected.values())} input messages rejected in the last {elapsed:.1f} s ('
-                + ', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))
-                + ')'
+        inputs = [
+            InputSeen(
+                arm,
+                kind,
+                self.subscriptions_by_input[arm, kind].topic_name,
+                None if self.arrival[arm, kind] is None else now - self.arrival[arm, kind],
+                publishers[arm, kind],
             )
-
-        def total(prefix: str) -> int:
-            return sum(v for k, v in period.items() if k.startswith(prefix))
-
-        lost, missing = total('lost_'), total('missing_')
-        busy = (self.busy_s - busy_before) / elapsed
-        if lost or busy > BUSY_SHARE:
-            notes.append(
-                f'overloaded: {lost} input messages lost before the node took them (publisher '
-                f'sequence numbers), busy {100 * busy:.0f} % of the last {elapsed:.1f} s'
-            )
-        if missing:
-            notes.append(
-                f'about {missing} input samples missing (estimated from gaps in their stamps) in '
-                f'the last {elapsed:.1f} s'
-            )
-        for key, text in (
-            ('clipped_', 'gripper readings clipped into range'),
-            ('late_', 'samples arrived late'),
-        ):
-            n = total(key)
-            if n:
-                notes.append(f'{n} {text}')
-        grown, full = total('buffer_grown_'), total('buffer_full_')
-        if grown:
-            notes.append(
-                f'input faster than max_rate_hz ({self.core.max_rate_hz:g} Hz): the window '
-                f'buffers grew {grown} times to hold the history (raise max_rate_hz)'
-            )
-        if full:
-            health = Health.ERROR
-            problems.append(
-                f'input too fast for the window buffers ({full} samples pushed out a window '
-                'still held): the labels see less history than the model was trained on'
-            )
-        jumps = total('time_jumps')
-        if jumps:
-            notes.append(
-                time_jump_text(status.last_time_jump_s)
-                + (f' (the last of {jumps} time jumps)' if jumps > 1 else '')
-                + ': window reset'
-            )
-        notes += [f'unlike the training data: {w}' for w in status.unlike_training]
-        if notes:
-            health = max(health, Health.WARN)
-        values['labels_published'] = str(self.published)
-        values.update(status.running)
-        values['busy_share'] = f'{busy:.3f}'
-        if self.latencies:
-            for q in (50, 99):
-                values[f'processing_latency_p{q}_ms'] = (
-                    f'{1e3 * np.percentile(self.latencies, q):.3f}'
-                )
-        reference = status.newest_pose[status.reference_arm]
-        for arm in ARMS:
-            last = status.newest_pose[arm]
-            known = np.isfinite(last)
-            values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
-            values[f'{arm}_window_gap_s'] = (
-                f'{reference - last:.3f}' if known and np.isfinite(reference) else 'none'
-            )
-        message = '; '.join((problems or ['classifying']) + notes)
-        self._log_health(health, problems, message)
-        diagnostic = DiagnosticStatus(
-            level=bytes([int(health)]),
+            for arm, kind in self.inputs
+        ]
+        diagnosis = diagnose(
+            status,
+            period,
+            inputs,
+            max_rate_hz=self.core.max_rate_hz,
+            published=self.published,
+            latencies_ms={q: 1e3 * float(np.percentile(self.latencies, q)) for q in (50, 99)}
+            if self.latencies
+            else {},
+            never_arrived=lambda seen: self._never_arrived(
+                seen.arm, seen.kind, period.since_start_s
+            ),
+        )
+        self._log_health(diagnosis.health, diagnosis.problems, diagnosis.message)
+        published = DiagnosticStatus(
+            level=bytes([int(diagnosis.health)]),
             name=self.diagnostic_name,
             hardware_id=self.hardware_id,
-            message=message,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+            message=diagnosis.message,
+            values=[KeyValue(key=k, value=v) for k, v in diagnosis.values.items()],
         )
-        array = DiagnosticArray(status=[diagnostic])
+        array = DiagnosticArray(status=[published])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)
 
@@ -726,21 +646,23 @@ def main(args: Optional[list[str]] = None) -> int:
             file=sys.stderr,
         )
         return 2
-    node = None
+    node, stop = None, StopRequest()
     try:
-        rclpy.init(args=args)
+        # Ctrl-C and SIGTERM (systemd, docker stop) end the spin between callbacks (ros/stop)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        stop.install()
         stop_with_ros2_parent()  # they do not pass SIGTERM on
         node = RecognizerNode()
         # the model and libraries are loaded: move them out of the cyclic collector's way so that
         # its full passes do not land inside a frame
         gc.collect()
         gc.freeze()
-        rclpy.spin(node)
+        spin_until_stopped(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError as exc:
         if node is not None and not rclpy.ok():
-            # SIGTERM (systemd, docker stop) shut the context down while a callback published
+            # the context was shut down from outside while a callback published
             return 0
         print(f'recognizer: {ros_argument_problem(exc)}', file=sys.stderr)
         return 2

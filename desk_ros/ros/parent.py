@@ -7,7 +7,7 @@ its own), but a SIGTERM sent to them (``kill``, systemd, docker stop) ends them
 alone: ``ros2 run`` does not forward it, and launch says "using SIGTERM can result
 in orphaned processes" and exits. The node would run on, orphaned, still
 publishing. On Linux the node asks the kernel to send it SIGTERM when that parent
-exits; rclpy's handler then shuts it down as for any SIGTERM. Started any other
+exits; it then stops as for any SIGTERM (:mod:`desk_ros.ros.stop`). Started any other
 way (systemd, a shell, a test), nothing changes.
 """
 
@@ -46,7 +46,7 @@ def parent_cmdline(pid: int) -> list[str]:
 def stop_with_ros2_parent() -> bool:
     """Ask for SIGTERM when the ``ros2 run``/``launch`` that started this exits; True if asked.
 
-    Call it once rclpy has installed its signal handlers.
+    Call it once the stop handlers are installed (:class:`desk_ros.ros.stop.StopRequest`).
     """
     if not sys.platform.startswith('linux'):
         return False

@@ -358,9 +358,10 @@ def test_an_input_that_never_arrives_is_an_error_naming_its_topic_and_the_type_i
     from rclpy.context import Context
     from std_msgs.msg import String
 
+    import desk_ros.core.diagnosis as diagnosis_module
     import desk_ros.ros.node as node_module
 
-    monkeypatch.setattr(node_module, 'NEVER_ARRIVED_S', 1.0)
+    monkeypatch.setattr(diagnosis_module, 'NEVER_ARRIVED_S', 1.0)
     elsewhere = Context()  # another participant: the probe publishes poses on that name
     rclpy.init(context=elsewhere, domain_id=graph.domain_id)
     other = Node('wrong_type', context=elsewhere)

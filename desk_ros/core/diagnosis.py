@@ -1,0 +1,200 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The node's health in one diagnostics period: a pure function of what it saw.
+
+:func:`diagnose` takes the recognizer's :class:`~desk_ros.core.recognizer.RecognizerStatus`,
+the counters' growth over the period and what the node saw of each input (age of its newest
+message, publishers matched) and returns the level, the problems and notes of the message, and
+the key-values the node publishes on ``/diagnostics``. No ROS here: the node fills the inputs
+from its subscriptions and publishes what comes back.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+import math
+from typing import Callable, Optional
+
+from desk_ros.core.recognizer import Health, RecognizerStatus, time_jump_text
+from desk_ros.core.trial import ARMS
+
+__all__ = ['BUSY_SHARE', 'NEVER_ARRIVED_S', 'Diagnosis', 'InputSeen', 'Period', 'diagnose']
+
+# a node busy in its input callbacks for more than this share of a period is overloaded
+BUSY_SHARE = 0.9
+# an input that has not sent one message this long after start is an error (a wrong topic name
+# or type), not a wait
+NEVER_ARRIVED_S = 10.0
+
+
+@dataclass(frozen=True)
+class InputSeen:
+    """What the node saw of one input (an arm's pose or gripper topic) when it diagnosed."""
+
+    arm: str
+    kind: str
+    topic: str
+    age_s: Optional[float]  # since its newest message arrived; None: none yet
+    publishers: int  # matched now
+
+
+@dataclass(frozen=True)
+class Period:
+    """The diagnostics period just ended: counters' totals and growth, time, busy share."""
+
+    counts: Counter  # totals now
+    grown: Counter  # what grew during the period (nothing that did not)
+    elapsed_s: float
+    since_start_s: float  # since the node started
+    busy_share: float  # share of the period spent in input callbacks
+
+    def total(self, prefix: str) -> int:
+        """Return how much the counters starting with ``prefix`` grew in the period."""
+        return sum(v for k, v in self.grown.items() if k.startswith(prefix))
+
+
+@dataclass
+class Diagnosis:
+    """The period's verdict: level, what is wrong (problems) and worth knowing (notes), values."""
+
+    health: Health
+    problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    values: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def message(self) -> str:
+        """The status message: the problems (or ``classifying``), then the notes."""
+        return '; '.join((self.problems or ['classifying']) + self.notes)
+
+    def error(self, problem: str) -> None:
+        self.health = Health.ERROR
+        self.problems.append(problem)
+
+
+def diagnose(
+    status: RecognizerStatus,
+    period: Period,
+    inputs: list[InputSeen],
+    *,
+    max_rate_hz: float,
+    published: int,
+    latencies_ms: dict[int, float],
+    never_arrived: Callable[[InputSeen], str],
+) -> Diagnosis:
+    """Return the diagnosis of one period.
+
+    ``latencies_ms``: processing latency percentiles (e.g. ``{50: 1.2, 99: 3.4}``; empty
+    before the first label). ``never_arrived`` says why an input sent nothing since start
+    (the node asks the ROS graph; called only for such an input).
+    """
+    diagnosis = Diagnosis(status.health, [] if status.reason == 'classifying' else [status.reason])
+    diagnosis.values = {k: str(v) for k, v in sorted(period.counts.items())}
+    for seen in inputs:
+        _diagnose_input(diagnosis, seen, status, period, never_arrived)
+    diagnosis.notes = _notes(status, period, max_rate_hz)
+    full = period.total('buffer_full_')
+    if full:
+        diagnosis.error(
+            f'input too fast for the window buffers ({full} samples pushed out a window '
+            'still held): the labels see less history than the model was trained on'
+        )
+    if diagnosis.notes:
+        diagnosis.health = max(diagnosis.health, Health.WARN)
+    values = diagnosis.values
+    values['labels_published'] = str(published)
+    values.update(status.running)
+    values['busy_share'] = f'{period.busy_share:.3f}'
+    values.update({f'processing_latency_p{q}_ms': f'{ms:.3f}' for q, ms in latencies_ms.items()})
+    reference = status.newest_pose[status.reference_arm]
+    for arm in ARMS:
+        last = status.newest_pose[arm]
+        known = math.isfinite(last)
+        values[f'{arm}_newest_stamp'] = f'{last:.3f}' if known else 'none'
+        values[f'{arm}_window_gap_s'] = (
+            f'{reference - last:.3f}' if known and math.isfinite(reference) else 'none'
+        )
+    return diagnosis
+
+
+def _diagnose_input(
+    diagnosis: Diagnosis,
+    seen: InputSeen,
+    status: RecognizerStatus,
+    period: Period,
+    never_arrived: Callable[[InputSeen], str],
+) -> None:
+    """Add one input's values, and its problems: silent, never heard, mixed or all refused."""
+    name = f'{seen.arm}_{seen.kind}'
+    received = period.grown[f'received_{name}']
+    diagnosis.values[f'{name}_rate_hz'] = f'{received / period.elapsed_s:.1f}'
+    diagnosis.values[f'{name}_age_s'] = 'never' if seen.age_s is None else f'{seen.age_s:.3f}'
+    diagnosis.values[f'{name}_publishers'] = str(seen.publishers)
+    if seen.age_s is not None and seen.age_s > status.staleness_limit_s:
+        diagnosis.error(f'no {seen.arm} {seen.kind} received for {seen.age_s:.1f} s')
+    elif seen.age_s is None and period.since_start_s > NEVER_ARRIVED_S:
+        diagnosis.error(never_arrived(seen))
+    if period.grown[f'rejected_interleaved_publishers_{name}']:
+        diagnosis.error(
+            f'{seen.publishers} publishers send on {seen.topic}: their samples would mix in '
+            'the window, the input is refused until one remains'
+        )
+    refused = {
+        k[len('rejected_') : -len(f'_{name}')]: v
+        for k, v in period.grown.items()
+        if k.startswith('rejected_') and k.endswith(f'_{name}')
+    }
+    if received and sum(refused.values()) >= received:
+        # nothing of this input reaches the window: no label can be right, say so
+        diagnosis.error(
+            f'every {seen.arm} {seen.kind} of the last {period.elapsed_s:.1f} s refused ('
+            + ', '.join(f'{why}: {n}' for why, n in sorted(refused.items()))
+            + ')'
+        )
+
+
+def _notes(status: RecognizerStatus, period: Period, max_rate_hz: float) -> list[str]:
+    """Return what is worth knowing but not wrong: rejections, load, gaps, growth, time jumps."""
+    notes, elapsed = [], period.elapsed_s
+    rejected = {
+        k[len('rejected_') :]: v for k, v in period.grown.items() if k.startswith('rejected_')
+    }
+    if rejected:
+        notes.append(
+            f'{sum(rejected.values())} input messages rejected in the last {elapsed:.1f} s ('
+            + ', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))
+            + ')'
+        )
+    lost, missing = period.total('lost_'), period.total('missing_')
+    if lost or period.busy_share > BUSY_SHARE:
+        notes.append(
+            f'overloaded: {lost} input messages lost before the node took them (publisher '
+            f'sequence numbers), busy {100 * period.busy_share:.0f} % of the last {elapsed:.1f} s'
+        )
+    if missing:
+        notes.append(
+            f'about {missing} input samples missing (estimated from gaps in their stamps) in '
+            f'the last {elapsed:.1f} s'
+        )
+    for key, text in (
+        ('clipped_', 'gripper readings clipped into range'),
+        ('late_', 'samples arrived late'),
+    ):
+        if period.total(key):
+            notes.append(f'{period.total(key)} {text}')
+    grown = period.total('buffer_grown_')
+    if grown:
+        notes.append(
+            f'input faster than max_rate_hz ({max_rate_hz:g} Hz): the window '
+            f'buffers grew {grown} times to hold the history (raise max_rate_hz)'
+        )
+    jumps = period.total('time_jumps')
+    if jumps:
+        notes.append(
+            time_jump_text(status.last_time_jump_s)
+            + (f' (the last of {jumps} time jumps)' if jumps > 1 else '')
+            + ': window reset'
+        )
+    notes += [f'unlike the training data: {w}' for w in status.unlike_training]
+    return notes

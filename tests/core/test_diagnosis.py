@@ -1,0 +1,127 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The node's diagnosis of a period, decided without ROS from what it saw."""
+
+from collections import Counter
+
+import pytest
+
+from desk_ros.core.diagnosis import NEVER_ARRIVED_S, InputSeen, Period, diagnose
+from desk_ros.core.recognizer import Health, RecognizerStatus
+
+pytestmark = pytest.mark.runtime
+
+INPUTS = [('left', 'gripper'), ('right', 'gripper'), ('right', 'pose'), ('left', 'pose')]
+
+
+def status(reason: str = 'classifying', health: Health = Health.OK, **counts) -> RecognizerStatus:
+    return RecognizerStatus(
+        health=health,
+        reason=reason,
+        counts=dict(counts),
+        newest_pose={'left': 100.0, 'right': 99.99},
+        newest_gripper={'left': 100.0, 'right': 100.0},
+        running={'backend': 'onnxruntime'},
+    )
+
+
+def period(grown: dict, busy: float = 0.2, since_start: float = 60.0) -> Period:
+    received = {f'received_{a}_{k}': 100 for a, k in INPUTS}
+    grown = Counter({**received, **grown})
+    return Period(grown, grown, elapsed_s=1.0, since_start_s=since_start, busy_share=busy)
+
+
+def seen(age: float = 0.01, publishers: int = 1, **changed) -> list[InputSeen]:
+    inputs = [InputSeen(a, k, f'/desk/{a}/{k}', age, publishers) for a, k in INPUTS]
+    return [changed.get(f'{i.arm}_{i.kind}', i) for i in inputs]
+
+
+def judge(state, this_period, inputs, never_arrived=lambda s: f'never {s.topic}'):
+    return diagnose(
+        state,
+        this_period,
+        inputs,
+        max_rate_hz=1000.0,
+        published=42,
+        latencies_ms={50: 1.5, 99: 3.25},
+        never_arrived=never_arrived,
+    )
+
+
+def test_a_quiet_period_of_live_inputs_is_ok_and_says_what_it_measured():
+    diagnosis = judge(status(classified=7), period({}), seen())
+    assert diagnosis.health == Health.OK and diagnosis.message == 'classifying'
+    values = diagnosis.values
+    assert values['left_pose_rate_hz'] == '100.0' and values['right_gripper_age_s'] == '0.010'
+    assert values['left_pose_publishers'] == '1' and values['labels_published'] == '42'
+    assert values['processing_latency_p99_ms'] == '3.250' and values['busy_share'] == '0.200'
+    assert values['right_window_gap_s'] == '0.010' and values['backend'] == 'onnxruntime'
+
+
+def test_an_input_silent_past_the_staleness_limit_is_an_error_naming_it():
+    late = InputSeen('right', 'pose', '/desk/right/pose', 2.5, 1)
+    diagnosis = judge(status(), period({}), seen(right_pose=late))
+    assert diagnosis.health == Health.ERROR
+    assert diagnosis.problems == ['no right pose received for 2.5 s']
+
+
+def test_an_input_never_heard_is_a_wait_at_first_and_an_error_after_it_says_why():
+    never = InputSeen('left', 'gripper', '/desk/left/griper', None, 0)
+    asked = []
+
+    def why(s):
+        asked.append(s.topic)
+        return f'nobody publishes {s.topic}'
+
+    early = judge(
+        status(), period({}, since_start=NEVER_ARRIVED_S / 2), seen(left_gripper=never), why
+    )
+    assert early.health == Health.OK and early.values['left_gripper_age_s'] == 'never'
+    assert asked == []
+    late = judge(
+        status(), period({}, since_start=NEVER_ARRIVED_S + 1), seen(left_gripper=never), why
+    )
+    assert late.health == Health.ERROR and late.problems == ['nobody publishes /desk/left/griper']
+
+
+def test_an_input_whose_every_message_was_refused_is_an_error_listing_the_reasons():
+    refused = {'rejected_nonfinite_left_pose': 60, 'rejected_out_of_order_left_pose': 40}
+    diagnosis = judge(status(), period(refused), seen())
+    assert diagnosis.health == Health.ERROR
+    assert diagnosis.problems == [
+        'every left pose of the last 1.0 s refused (nonfinite: 60, out_of_order: 40)'
+    ]
+    assert diagnosis.notes[0].startswith('100 input messages rejected in the last 1.0 s')
+
+
+def test_two_publishers_mixing_on_one_input_is_an_error_naming_the_topic():
+    two = InputSeen('right', 'pose', '/desk/right/pose', 0.01, 2)
+    diagnosis = judge(
+        status(), period({'rejected_interleaved_publishers_right_pose': 3}), seen(right_pose=two)
+    )
+    assert diagnosis.health == Health.ERROR
+    assert diagnosis.problems[0].startswith('2 publishers send on /desk/right/pose')
+
+
+@pytest.mark.parametrize(
+    'grown, busy, note',
+    [
+        ({'lost_left_pose': 5}, 0.2, 'overloaded: 5 input messages lost'),
+        ({}, 0.95, 'overloaded: 0 input messages lost'),
+        ({'missing_right_pose': 12}, 0.2, 'about 12 input samples missing'),
+        ({'buffer_grown_left': 1}, 0.2, 'input faster than max_rate_hz (1000 Hz)'),
+        ({'late_left_gripper': 2}, 0.2, '2 samples arrived late'),
+    ],
+)
+def test_what_is_worth_knowing_but_not_wrong_is_a_warning_note(grown, busy, note):
+    diagnosis = judge(status(), period(grown, busy=busy), seen())
+    assert diagnosis.health == Health.WARN and diagnosis.problems == []
+    assert diagnosis.message.startswith('classifying; ' + note)
+
+
+def test_a_full_buffer_is_an_error_and_the_recognizers_own_reason_comes_first():
+    state = status('window not full: the left arm has less than 3 s of samples', Health.WARN)
+    diagnosis = judge(state, period({'buffer_full_left': 4}), seen())
+    assert diagnosis.health == Health.ERROR
+    assert diagnosis.problems[0].startswith('window not full')
+    assert diagnosis.problems[1].startswith('input too fast for the window buffers (4 samples')
