@@ -45,7 +45,7 @@ from desk_ros.io.replay import push, replay
 from desk_ros.ros.live import recognizer_command, stop_node
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -141,17 +141,19 @@ def sklearn_counterpart(
     m = model.manifest
     write_model(
         path,
-        estimator,
-        m.classifier,
-        'online',
-        m.spec,
-        m.reference_arm,
-        m.task_model,
-        m.envelope,
-        {},
-        {'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'},
-        data.features,
-        classes=m.classes,
+        ModelParts(
+            estimator=estimator,
+            classifier=m.classifier,
+            spec=m.spec,
+            reference_arm=m.reference_arm,
+            task_model=m.task_model,
+            envelope=m.envelope,
+            provenance={
+                'data_source': 'benchmark: the shipped recipe retrained, graph not compacted'
+            },
+            classes=m.classes,
+        ),
+        check_rows=data.features,
         compact=False,
     )
     return replace(
@@ -262,17 +264,17 @@ def extra_windows_cost(
     path = work / 'baseline.json'
     baseline = write_model(
         path,
-        estimator,
-        shipped.classifier,
-        'online',
-        spec,
-        shipped.reference_arm,
-        shipped.task_model,
-        input_envelope(trials, spec),
-        {},
-        {'data_source': 'benchmark baseline'},
-        data.features,
-        classes=data.classes,
+        ModelParts(
+            estimator=estimator,
+            classifier=shipped.classifier,
+            spec=spec,
+            reference_arm=shipped.reference_arm,
+            task_model=shipped.task_model,
+            envelope=input_envelope(trials, spec),
+            provenance={'data_source': 'benchmark baseline'},
+            classes=data.classes,
+        ),
+        check_rows=data.features,
     )
     times = timed_in_turn(
         bags,

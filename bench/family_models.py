@@ -28,7 +28,7 @@ from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.grids import NESTED_GRID
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'
@@ -66,23 +66,26 @@ def main(argv: list[str] | None = None) -> int:
         path = args.out / f'{name.replace(" + ", "_and_")}.json'
         write_model(
             path,
-            estimator,
-            name,
-            'online',
-            spec,
-            REFERENCE_ARM,
-            task,
-            input_envelope(trials, spec),
-            {'note': 'benchmark model: what the family costs in the node, not its accuracy'},
-            {
-                'data_source': f'{args.desk} (real YuMi, {len(trials)} trials)',
-                'data_fingerprint': fingerprint(trials),
-                'training_rows': f'{len(rows)} online rows (every {STRIDE}. reference-arm '
-                f'sample), seed {SEED}',
-                'command': 'bench/family_models.py ' + ' '.join(argv or sys.argv[1:]),
-            },
-            rows.features,
-            classes=rows.classes,
+            ModelParts(
+                estimator=estimator,
+                classifier=name,
+                spec=spec,
+                reference_arm=REFERENCE_ARM,
+                task_model=task,
+                envelope=input_envelope(trials, spec),
+                metrics={
+                    'note': 'benchmark model: what the family costs in the node, not its accuracy'
+                },
+                provenance={
+                    'data_source': f'{args.desk} (real YuMi, {len(trials)} trials)',
+                    'data_fingerprint': fingerprint(trials),
+                    'training_rows': f'{len(rows)} online rows (every {STRIDE}. reference-arm '
+                    f'sample), seed {SEED}',
+                    'command': 'bench/family_models.py ' + ' '.join(argv or sys.argv[1:]),
+                },
+                classes=rows.classes,
+            ),
+            check_rows=rows.features,
             measure_memory=True,
         )
         print(f'{name}: {path} ({time.monotonic() - started:.0f} s)', flush=True)

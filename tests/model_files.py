@@ -14,7 +14,7 @@ from desk_ros.core.features import FeatureSpec
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.trial import classes_of
 from desk_ros.study.classifiers import make_classifier, single_threaded
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 
 
 def forest_model(
@@ -30,17 +30,19 @@ def forest_model(
     estimator = single_threaded(make_classifier('extra_trees').fit(rows, np.arange(70) % 7))
     return write_model(
         path,
-        estimator,
-        'extra_trees',
-        protocol,
-        spec,
-        'left',
-        task_model,
-        input_envelope(trials, spec),
-        {'note': 'unit test, random rows'},
-        {'data_source': 'unit test'},
-        rows,
-        classes=classes_of(trials),
+        ModelParts(
+            estimator=estimator,
+            classifier='extra_trees',
+            protocol=protocol,
+            spec=spec,
+            reference_arm='left',
+            task_model=task_model,
+            envelope=input_envelope(trials, spec),
+            metrics={'note': 'unit test, random rows'},
+            provenance={'data_source': 'unit test'},
+            classes=classes_of(trials),
+        ),
+        check_rows=rows,
     )
 
 

@@ -13,6 +13,7 @@ left behind.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import gzip
 import hashlib
 import json
@@ -209,45 +210,58 @@ def drop_zero_leaf_weights(model: onnx.ModelProto) -> int:
     return dropped
 
 
-def write_model(
-    path: Path,
-    estimator: ClassifierMixin,
-    classifier: str,
-    protocol: str,
-    spec: FeatureSpec,
-    reference_arm: str,
-    task_model: Optional[TaskModel],
-    envelope: InputEnvelope,
-    metrics: dict[str, str],
-    provenance: dict[str, str],
-    check_rows: np.ndarray,
-    *,
-    classes: tuple[str, ...],
-    class_names: Optional[dict[str, str]] = None,
-    inputs: Optional[InputMapping] = None,
-    compact: bool = True,
-    measure_memory: bool = False,
-    gate_thresholds: Optional[tuple[float, ...]] = None,
-    outcome_model: Optional[OutcomeModel] = None,
-    confirmed: Optional[ConfirmedSetting] = None,
-    lagged: Optional[ClassifierMixin] = None,
-) -> RecognitionModel:
-    """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` for a fitted classifier; return it loaded.
-
-    ``confirmed``: how the model confirms labels; with the ``lagged`` source, ``lagged`` is the
-    fitted lagged classifier (same features), written as ``<name>.lagged.onnx.gz`` and checked
-    on ``check_rows`` as the main graph is.
+@dataclass(frozen=True)
+class ModelParts:
+    """What a model file is made of: the fitted classifier and what its manifest says of it.
 
     ``classes`` are the labels the estimator's class indices index (the training data's
     vocabulary), ``class_names`` their human names, ``inputs`` the topics and gripper range of
     the recordings it was trained on (None: the node's own topics, gripper 0..1).
-    ``check_rows`` (feature rows, e.g. the training rows) are run through both
-    the estimator and the written graph; a graph that disagrees on more than
-    0.1 % of them is removed again and refused. ``compact=False`` keeps the
-    graph as skl2onnx writes it (the benchmark's baseline). ``measure_memory``
-    adds to the metrics what the loaded model adds to a process's resident
-    memory (a fresh process, a few seconds).
+    ``confirmed``: how the model confirms labels; with the ``lagged`` source, ``lagged`` is
+    the fitted lagged classifier (same features).
     """
+
+    estimator: ClassifierMixin
+    classifier: str
+    spec: FeatureSpec
+    envelope: InputEnvelope
+    classes: tuple[str, ...]
+    protocol: str = 'online'
+    reference_arm: str = REFERENCE_ARM
+    task_model: Optional[TaskModel] = None
+    metrics: dict[str, str] = field(default_factory=dict)
+    provenance: dict[str, str] = field(default_factory=dict)
+    class_names: dict[str, str] = field(default_factory=dict)
+    inputs: Optional[InputMapping] = None
+    gate_thresholds: Optional[tuple[float, ...]] = None
+    outcome_model: Optional[OutcomeModel] = None
+    confirmed: Optional[ConfirmedSetting] = None
+    lagged: Optional[ClassifierMixin] = None
+
+
+def write_model(
+    path: Path,
+    parts: ModelParts,
+    *,
+    check_rows: np.ndarray,
+    compact: bool = True,
+    measure_memory: bool = False,
+) -> RecognitionModel:
+    """Write ``<name>.json``, ``.onnx.gz`` and ``.md`` of ``parts``; return the model loaded.
+
+    ``check_rows`` (feature rows, e.g. the training rows) are run through both the estimator
+    and the written graph (and the lagged classifier and its graph, written as
+    ``<name>.lagged.onnx.gz``). ``compact=False`` keeps the graph as skl2onnx writes it (the
+    benchmark's baseline). ``measure_memory`` adds to the metrics what the loaded model adds to
+    a process's resident memory (a fresh process, a few seconds).
+
+    Raises:
+        ModelError: the path is not a manifest's, the lagged classifier and the confirmed
+            source disagree, the classifier cannot be exported, or a graph disagrees with its
+            classifier on more than 0.1 % of ``check_rows`` (nothing is left written).
+    """
+    estimator, classifier, spec = parts.estimator, parts.classifier, parts.spec
+    confirmed, lagged, protocol = parts.confirmed, parts.lagged, parts.protocol
     path = Path(path)
     if not path.name.endswith(MANIFEST_SUFFIX):
         raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
@@ -268,20 +282,20 @@ def write_model(
     manifest = Manifest(
         protocol,
         classifier,
-        tuple(classes),
+        tuple(parts.classes),
         FEATURE_CHANNELS,
-        reference_arm,
+        parts.reference_arm,
         spec,
-        task_model,
-        envelope,
+        parts.task_model,
+        parts.envelope,
         graph,
-        dict(metrics),
-        dict(provenance),
+        dict(parts.metrics),
+        dict(parts.provenance),
         training_versions(),
-        gate_thresholds,
-        outcome_model,
-        dict(class_names or {}),
-        inputs,
+        parts.gate_thresholds,
+        parts.outcome_model,
+        dict(parts.class_names),
+        parts.inputs,
         confirmed_model,
     )
     _write_manifest(path, manifest)

@@ -28,7 +28,7 @@ from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import Dataset, build, fingerprint
 from desk_ros.study.experiments import summarise
 from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 from desk_ros.study.segment_study import (
     fitted_outcome_model,
     model_gate,
@@ -100,24 +100,25 @@ def write_trained_model(
     )
     write_model(
         config.model,
-        model,
-        choice.classifier,
-        'online',
-        spec,
-        REFERENCE_ARM,
-        task,
-        input_envelope(trials, spec),
-        model_metrics(found, choice, spec, confirmed, label),
-        model_provenance(config, trials, holdout, len(online), label),
-        online.features,
-        classes=data.vocabulary.classes,
-        class_names=dict(data.vocabulary.names),
-        inputs=data.inputs,
+        ModelParts(
+            estimator=model,
+            classifier=choice.classifier,
+            spec=spec,
+            reference_arm=REFERENCE_ARM,
+            task_model=task,
+            envelope=input_envelope(trials, spec),
+            metrics=model_metrics(found, choice, spec, confirmed, label),
+            provenance=model_provenance(config, trials, holdout, len(online), label),
+            classes=data.vocabulary.classes,
+            class_names=dict(data.vocabulary.names),
+            inputs=data.inputs,
+            gate_thresholds=gate,
+            outcome_model=outcome,
+            confirmed=confirmed,
+            lagged=lagged,
+        ),
+        check_rows=online.features,
         measure_memory=True,
-        gate_thresholds=gate,
-        outcome_model=outcome,
-        confirmed=confirmed,
-        lagged=lagged,
     )
     return written_text(config.model, len(online), lagged is not None)
 

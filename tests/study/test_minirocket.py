@@ -15,7 +15,7 @@ from desk_ros.study.dataset import build
 from desk_ros.study.experiments import leave_one_subject_out
 from desk_ros.study.grids import DEFAULT_SEQUENCE, NESTED_GRID
 from desk_ros.study.minirocket import KERNELS, MiniRocket, _convolve, _taps
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 from desk_ros.study.selection import scored_times
 
 
@@ -85,17 +85,16 @@ def online_model(yumi, tmp_path_factory):
     path = tmp_path_factory.mktemp('minirocket') / 'minirocket.json'
     write_model(
         path,
-        estimator,
-        'minirocket',
-        'online',
-        spec,
-        'left',
-        None,
-        input_envelope(train, spec),
-        {},
-        {'data_source': 'S3 of the real YuMi files, every 8th frame'},
-        rows.features,
-        classes=rows.classes,
+        ModelParts(
+            estimator=estimator,
+            classifier='minirocket',
+            spec=spec,
+            reference_arm='left',
+            envelope=input_envelope(train, spec),
+            provenance={'data_source': 'S3 of the real YuMi files, every 8th frame'},
+            classes=rows.classes,
+        ),
+        check_rows=rows.features,
     )
     return path, estimator, spec
 

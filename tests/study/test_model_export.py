@@ -14,7 +14,7 @@ from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single
 from desk_ros.study.dataset import build
 from desk_ros.study.grids import DEFAULT_ONLINE
 from desk_ros.study.model_card import model_card
-from desk_ros.study.model_export import input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 
 
 @pytest.fixture(scope='module')
@@ -28,17 +28,16 @@ def held_out(yumi, tmp_path_factory):
     path = tmp_path_factory.mktemp('model') / 'held_out.json'
     model = write_model(
         path,
-        estimator,
-        'extra_trees',
-        'online',
-        spec,
-        'left',
-        None,
-        input_envelope(train, spec),
-        {},
-        {'data_source': 'S2-S5 of the real YuMi files'},
-        rows.features,
-        classes=rows.classes,
+        ModelParts(
+            estimator=estimator,
+            classifier='extra_trees',
+            spec=spec,
+            reference_arm='left',
+            envelope=input_envelope(train, spec),
+            provenance={'data_source': 'S2-S5 of the real YuMi files'},
+            classes=rows.classes,
+        ),
+        check_rows=rows.features,
     )
     return path, model, estimator, build(test, 'online', spec, stride=1).features
 
@@ -76,22 +75,24 @@ def test_a_model_is_refused_unless_the_caller_computes_its_features(held_out):
         load_model(path, channels=('left_x',))
 
 
+def parts_of(model, estimator) -> ModelParts:
+    """Return the parts of ``model`` (loaded) again, with ``estimator`` as its classifier."""
+    return ModelParts(
+        estimator=estimator,
+        classifier='extra_trees',
+        spec=model.spec,
+        envelope=model.manifest.envelope,
+        classes=model.classes,
+    )
+
+
 def test_a_model_is_written_as_a_json_manifest_only(held_out, tmp_path):
     _, model, estimator, windows = held_out
     with pytest.raises(ModelError, match='written as its manifest'):
         write_model(
             tmp_path / 'm.joblib',
-            estimator,
-            'extra_trees',
-            'online',
-            model.spec,
-            'left',
-            None,
-            model.manifest.envelope,
-            {},
-            {},
-            windows[:10],
-            classes=model.classes,
+            parts_of(model, estimator),
+            check_rows=windows[:10],
         )
     assert list(tmp_path.iterdir()) == []
 
@@ -105,17 +106,15 @@ def test_a_classifier_that_saw_only_some_classes_maps_its_outputs_to_the_right_o
     estimator = make_classifier('extra_trees').fit(rows, labels)
     model = write_model(
         tmp_path / 'm.json',
-        estimator,
-        'extra_trees',
-        'online',
-        spec,
-        'left',
-        None,
-        input_envelope(yumi.trials[:2], spec),
-        {},
-        {},
-        rows,
-        classes=classes_of(yumi.trials),
+        ModelParts(
+            estimator=estimator,
+            classifier='extra_trees',
+            spec=spec,
+            reference_arm='left',
+            envelope=input_envelope(yumi.trials[:2], spec),
+            classes=classes_of(yumi.trials),
+        ),
+        check_rows=rows,
     )
     proba = model.predict_proba(rows[:5])
     assert proba.shape == (5, 7) and np.all(proba[:, [0, 2, 3, 5]] == 0)
@@ -126,17 +125,8 @@ def test_a_compacted_forest_graph_answers_as_the_full_export_and_is_smaller(held
     path, model, estimator, windows = held_out
     full = write_model(
         tmp_path / 'full.json',
-        estimator,
-        'extra_trees',
-        'online',
-        model.spec,
-        'left',
-        None,
-        model.manifest.envelope,
-        {},
-        {},
-        windows[:100],
-        classes=model.classes,
+        parts_of(model, estimator),
+        check_rows=windows[:100],
         compact=False,
     )
     assert full.manifest.graph.onnx_bytes > 1.5 * model.manifest.graph.onnx_bytes
