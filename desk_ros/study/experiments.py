@@ -15,8 +15,9 @@ from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial
-from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier
+from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier, single_threaded
 from desk_ros.study.dataset import Dataset, build
+from desk_ros.study.errors import StudyError
 
 
 @dataclass(frozen=True)
@@ -81,14 +82,17 @@ def fit(
 ) -> tuple[ClassifierMixin, int]:
     """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says.
 
-    ``lagged``: at a lagged classifier's size (:func:`make_classifier`).
+    ``lagged``: at a lagged classifier's size (:func:`make_classifier`). The model trains on
+    ``n_jobs`` and comes back predicting on one thread: a forest's threads add its trees'
+    probabilities in the order they finish, which moved a tie's label between two runs of
+    the same fit (one frame in 1,109 of the synthetic study's rf fold of S4).
     """
     rows = np.arange(len(train))
     cap = MAX_TRAIN_ROWS.get(classifier)
     if cap is not None and len(rows) > cap:
         rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
     model = make_classifier(classifier, seed, n_jobs, lagged=lagged)
-    return model.fit(train.features[rows], train.labels[rows]), len(rows)
+    return single_threaded(model.fit(train.features[rows], train.labels[rows])), len(rows)
 
 
 def _result(
@@ -224,7 +228,7 @@ def transfer_sweep(
     """
     unknown = [c for c in calibrations if c not in CALIBRATIONS]
     if unknown:
-        raise ValueError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
+        raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     names = sorted(t.name for t in real)
     # the simulated trials' own calibration does not depend on the split
     own_sim_rows = (
