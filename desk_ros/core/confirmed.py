@@ -25,6 +25,7 @@ from typing import Literal, Optional
 import numpy as np
 
 from desk_ros.core.decoder import TaskDecoder, blend
+from desk_ros.core.errors import CoreError
 
 DEFAULT_LAG_S = 1.0  # the node's ``lag``; an offline replay confirms alike
 # what the forward belief at a confirmed frame comes from: the causal classifier's frames, or
@@ -128,7 +129,7 @@ class FixedLagSmoother:
         task model's, as the causal labels blend).
         """
         if not lag_s > 0:
-            raise ValueError(f'lag must be positive, got {lag_s!r}')
+            raise CoreError(f'lag must be positive, got {lag_s!r}')
         self.lag_s = float(lag_s)
         self.blend = decoder.model.blend if blend is None else float(blend)
         self.causal = decoder

@@ -20,6 +20,7 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import Trial
 
 MAX_STAGES = 8
@@ -87,7 +88,7 @@ def learn_task_model(
         for a, b in zip(ordered, ordered[1:]):
             counts[a.label, b.label] += 1
     if not any(durations):
-        raise ValueError('no annotated segments to learn a task model from')
+        raise CoreError('no annotated segments to learn a task model from')
     overall = np.concatenate([d for d in durations if d])
     mean = np.array([np.mean(d) if d else overall.mean() for d in durations])
     var = np.array([np.var(d) if len(d) > 1 else mean[i] ** 2 for i, d in enumerate(durations)])

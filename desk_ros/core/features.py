@@ -16,6 +16,7 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.core.errors import CoreError
 from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
 from desk_ros.core.trial import ARMS, Arm, Trial
 
@@ -68,36 +69,36 @@ class FeatureSpec:
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
-            raise ValueError(
+            raise CoreError(
                 f'unknown feature variant {self.variant!r}; known: {", ".join(VARIANTS)}'
             )
         if self.frames < (1 if self.variant == 'raw' else 2):
-            raise ValueError(
+            raise CoreError(
                 f'a {self.variant} window needs at least {1 if self.variant == "raw" else 2} '
                 'frames'
             )
         if len(self.angle_centres) != len(ANGLE_FEATURE_COLUMNS):
-            raise ValueError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
+            raise CoreError(f'angle_centres needs {len(ANGLE_FEATURE_COLUMNS)} values')
         if len(self.position_centres) != len(POSITION_FEATURE_COLUMNS) or len(
             self.position_scales
         ) != len(POSITION_FEATURE_COLUMNS):
-            raise ValueError(
+            raise CoreError(
                 f'position_centres and position_scales need {len(POSITION_FEATURE_COLUMNS)} '
                 'values each'
             )
         if not all(s > 0 for s in self.position_scales):
-            raise ValueError(f'position_scales must be positive, got {self.position_scales}')
+            raise CoreError(f'position_scales must be positive, got {self.position_scales}')
         object.__setattr__(
             self, 'extra_windows', tuple((float(w), int(c)) for w, c in self.extra_windows)
         )
         for seconds, coefficients in self.extra_windows:
             if self.window_seconds is None or not 0 < seconds != self.window_seconds:
-                raise ValueError(
+                raise CoreError(
                     f'an extra window ({seconds:g} s) needs a main online window of another '
                     f'length beside it (window_seconds is {self.window_seconds})'
                 )
             if self.variant == 'raw' or coefficients < 1:
-                raise ValueError(
+                raise CoreError(
                     'an extra window keeps FFT coefficients: it needs an rfft variant '
                     'and at least one coefficient'
                 )

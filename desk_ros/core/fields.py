@@ -177,7 +177,7 @@ def _kind(value: Any) -> str:
 
 def refuse_constant(name: str) -> NoReturn:
     """Refuse JSON's non-standard NaN and Infinity (``json.loads(parse_constant=...)``)."""
-    raise ValueError(f'{name} is not a JSON number')
+    raise CoreError(f'{name} is not a JSON number')
 
 
 def shorten(text: str, limit: int = 300) -> str:

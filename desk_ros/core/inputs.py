@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import math
 from typing import Mapping, Optional
 
+from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import ARMS
 
 KINDS = ('pose', 'gripper')
@@ -47,7 +48,7 @@ class InputMapping:
         missing = [n for n in INPUTS if not self.topics.get(n)]
         unknown = sorted(set(self.topics) - set(INPUTS))
         if missing or unknown:
-            raise ValueError(
+            raise CoreError(
                 'an input mapping names the four inputs '
                 + ', '.join(INPUTS)
                 + (f'; missing {", ".join(missing)}' if missing else '')
@@ -57,7 +58,7 @@ class InputMapping:
             not (math.isfinite(self.gripper_closed) and math.isfinite(self.gripper_open))
             or self.gripper_closed == self.gripper_open
         ):
-            raise ValueError(
+            raise CoreError(
                 f'gripper_closed ({self.gripper_closed}) and gripper_open ({self.gripper_open}) '
                 'must be finite and differ'
             )
@@ -96,7 +97,7 @@ def parse_topic_option(text: str) -> tuple[str, str]:
     """Return (input, topic) of a ``--topic INPUT=TOPIC`` option; ValueError saying the form."""
     name, _, topic = text.partition('=')
     if name not in INPUTS or not topic.strip():
-        raise ValueError(f'{text!r}: expected INPUT=TOPIC with INPUT one of {", ".join(INPUTS)}')
+        raise CoreError(f'{text!r}: expected INPUT=TOPIC with INPUT one of {", ".join(INPUTS)}')
     return name, topic.strip()
 
 

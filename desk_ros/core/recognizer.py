@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from desk_ros.core.confirmed import Confirmed, ConfirmedSetting, FixedLagSmoother
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
+from desk_ros.core.errors import CoreError
 from desk_ros.core.features import causal_series_features
 from desk_ros.core.frames import angle_near, opening_from_reading, rpy_from_quaternion
 from desk_ros.core.gaps import GapDetector
@@ -266,11 +267,9 @@ class OnlineRecognizer:
         if decode is None:
             decode = model.task_model is not None
         if decode and model.task_model is None:
-            raise ValueError(
-                'decoding asked for, but the model carries no task model (retrain it)'
-            )
+            raise CoreError('decoding asked for, but the model carries no task model (retrain it)')
         if not (math.isfinite(lag_s) and lag_s >= 0):
-            raise ValueError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
+            raise CoreError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
         self.decoder = TaskDecoder(model.task_model) if decode else None
         # confirmed labels smooth behind the task decoder: without decoding there are none
         self.confirming = confirming_setting(model, lag_s) if self.decoder else None
@@ -285,16 +284,16 @@ class OnlineRecognizer:
             else None
         )
         if gate and model.manifest.gate_thresholds is None:
-            raise ValueError(
+            raise CoreError(
                 'the confidence gate asked for, but the model carries no thresholds (retrain it)'
             )
         self.gate = ConfidenceGate(model.manifest.gate_thresholds) if gate else None
         if segments_from not in SEGMENT_SOURCES:
-            raise ValueError(
+            raise CoreError(
                 f"segments come from 'causal' or 'confirmed' labels, not {segments_from!r}"
             )
         if segments_from == 'confirmed' and self.smoother is None:
-            raise ValueError(
+            raise CoreError(
                 'segment events from confirmed labels need them: a lag above 0 and decoding'
             )
         self.segments_from = segments_from
@@ -302,9 +301,9 @@ class OnlineRecognizer:
         self.waiting_frames: deque[tuple[float, np.ndarray]] = deque()
         self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
         if model.spec.window_seconds is None:
-            raise ValueError('the model is not an online model (it has no window length)')
+            raise CoreError('the model is not an online model (it has no window length)')
         if trigger not in TRIGGERS:
-            raise ValueError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
+            raise CoreError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
         self.model = model
         self.spec = model.spec
         self.reference_arm = model.reference_arm
@@ -333,7 +332,7 @@ class OnlineRecognizer:
     def set_gripper_range(self, closed: float, open_: float) -> None:
         """Set the raw gripper readings of a closed and an open gripper (they must differ)."""
         if not (np.isfinite(closed) and np.isfinite(open_)) or closed == open_:
-            raise ValueError(
+            raise CoreError(
                 f'gripper_closed ({closed}) and gripper_open ({open_}) must be finite and differ'
             )
         self.gripper_range = (float(closed), float(open_))
@@ -342,7 +341,7 @@ class OnlineRecognizer:
     def set_staleness_limit(self, seconds: float) -> None:
         """Set how old an input's newest sample may be; buffers too small for it restart empty."""
         if not seconds > 0:
-            raise ValueError(f'staleness limit must be positive, not {seconds}')
+            raise CoreError(f'staleness limit must be positive, not {seconds}')
         self.staleness_limit_s = float(seconds)
         capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
         capacity = min(capacity, MAX_BUFFER_SAMPLES)

@@ -16,6 +16,8 @@ from typing import Iterable, Literal, Optional
 
 import numpy as np
 
+from desk_ros.core.errors import CoreError
+
 Arm = Literal['left', 'right']
 ARMS: tuple[Arm, ...] = ('left', 'right')
 # the arm whose poses trigger classification: every training row ends at one of its samples
@@ -36,9 +38,9 @@ class ArmSeries:
 
     def __post_init__(self):
         if self.frame.ndim != 2 or self.frame.shape != (len(self.time), 7):
-            raise ValueError(f'frame must be ({len(self.time)}, 7), got {self.frame.shape}')
+            raise CoreError(f'frame must be ({len(self.time)}, 7), got {self.frame.shape}')
         if len(self.time) > 1 and not np.all(np.diff(self.time) > 0):
-            raise ValueError('arm time stamps must be strictly increasing')
+            raise CoreError('arm time stamps must be strictly increasing')
 
     def __len__(self) -> int:
         return len(self.time)
@@ -62,7 +64,7 @@ class Segment:
     def indexed(self, classes: tuple[str, ...]) -> 'Segment':
         """Return this segment with its label's index in ``classes`` (ValueError if absent)."""
         if self.surgeme not in classes:
-            raise ValueError(f'label {self.surgeme!r} is not one of {", ".join(classes)}')
+            raise CoreError(f'label {self.surgeme!r} is not one of {", ".join(classes)}')
         return replace(self, label=classes.index(self.surgeme))
 
 
@@ -139,7 +141,7 @@ class Trial:
         try:
             segments = [s.indexed(classes) for s in self.segments]
         except ValueError as exc:
-            raise ValueError(f'{self.name}: {exc}') from None
+            raise CoreError(f'{self.name}: {exc}') from None
         return replace(self, segments=segments, classes=tuple(classes))
 
     @property
@@ -164,10 +166,10 @@ class Trial:
 
 
 def classes_of(trials: list[Trial]) -> tuple[str, ...]:
-    """Return the classes every trial's labels index; raise ValueError if they differ."""
+    """Return the classes every trial's labels index; raise CoreError if they differ."""
     found = {t.classes for t in trials}
     if len(found) != 1:
-        raise ValueError(
+        raise CoreError(
             'trials of different vocabularies: ' + ' / '.join(','.join(c) for c in sorted(found))
             if found
             else 'no trials'

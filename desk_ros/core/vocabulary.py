@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import re
 from typing import Iterable, Mapping, Optional
 
+from desk_ros.core.errors import CoreError
+
 DESK_SURGEMES = ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')
 DESK_NAMES = {
     'S1': 'approach peg',
@@ -61,19 +63,19 @@ class Vocabulary:
 
     def __post_init__(self):
         if not 2 <= len(self.classes) <= MAX_CLASSES:
-            raise ValueError(
+            raise CoreError(
                 f'a vocabulary needs 2 to {MAX_CLASSES} classes, got {len(self.classes)}'
                 + (f' ({", ".join(self.classes)})' if self.classes else '')
             )
         for label in self.classes:
             problem = label_problem(label)
             if problem:
-                raise ValueError(problem)
+                raise CoreError(problem)
         if len(set(self.classes)) != len(self.classes):
-            raise ValueError(f'a class is named twice in {list(self.classes)}')
+            raise CoreError(f'a class is named twice in {list(self.classes)}')
         unknown = sorted(set(self.names) - set(self.classes))
         if unknown:
-            raise ValueError(f'names given for labels not in the vocabulary: {unknown}')
+            raise CoreError(f'names given for labels not in the vocabulary: {unknown}')
 
     @classmethod
     def from_labels(
@@ -87,11 +89,11 @@ class Vocabulary:
         return len(self.classes)
 
     def index(self, label: str) -> int:
-        """Return the class index of ``label``; raise ValueError naming the vocabulary."""
+        """Return the class index of ``label``; raise CoreError naming the vocabulary."""
         try:
             return self.classes.index(label)
         except ValueError:
-            raise ValueError(
+            raise CoreError(
                 f'unknown label {label!r} (the vocabulary is {", ".join(self.classes)})'
             ) from None
 

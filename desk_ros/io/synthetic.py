@@ -23,6 +23,7 @@ import numpy as np
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix, rpy_from_matrix
 from desk_ros.core.trial import ARMS
 from desk_ros.core.vocabulary import DESK_SURGEMES
+from desk_ros.io.errors import InputError
 from desk_ros.io.readers import ANNOTATION_FILE, FORMATS, FRAME_TIMES_FILE
 from desk_ros.io.readers.taurus_sim import METRES_PER_INCH
 
@@ -365,7 +366,7 @@ def generate(
 ) -> list[Path]:
     """Write ``subjects`` x ``trials`` synthetic trials of ``robot`` under ``folder``."""
     if robot not in PROFILES:
-        raise ValueError(f'unknown robot {robot!r}; known: {", ".join(PROFILES)}')
+        raise InputError(f'unknown robot {robot!r}; known: {", ".join(PROFILES)}')
     rng = np.random.default_rng([seed, sorted(PROFILES).index(robot)])
     paths = []
     clock = 1.6e9

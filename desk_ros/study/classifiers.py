@@ -15,6 +15,7 @@ from sklearn.svm import SVC
 
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.graph_session import class_probabilities
+from desk_ros.study.errors import StudyError
 
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
 # classifiers of resampled series: their rows are raw windows frame by frame (the 'raw' feature
@@ -91,7 +92,7 @@ def make_classifier(
         from desk_ros.study.minirocket import MiniRocketClassifier
 
         return MiniRocketClassifier(len(FEATURE_CHANNELS), seed)
-    raise ValueError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
+    raise StudyError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
 def takes_series(family: str) -> bool:

@@ -89,7 +89,7 @@ def trial_rows(
     its end.
     """
     if lag and protocol != 'online':
-        raise ValueError(f'a lag labels online rows only, not {protocol} rows')
+        raise StudyError(f'a lag labels online rows only, not {protocol} rows')
     if protocol == 'sequence':
         features, labels = segment_features(trial, spec)
     else:
@@ -103,7 +103,7 @@ def trial_rows(
         elif protocol == 'online':
             features = causal_features(trial.arms, times, spec)
         else:
-            raise ValueError(f'unknown protocol {protocol!r}; known: {", ".join(PROTOCOLS)}')
+            raise StudyError(f'unknown protocol {protocol!r}; known: {", ".join(PROTOCOLS)}')
     n = len(labels)
     return Dataset(
         features.reshape(n, -1),

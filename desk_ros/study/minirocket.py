@@ -23,6 +23,8 @@ from sklearn.linear_model import RidgeClassifierCV
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
+from desk_ros.study.errors import StudyError
+
 if TYPE_CHECKING:
     import onnx
 
@@ -49,7 +51,7 @@ class MiniRocket(TransformerMixin, BaseEstimator):
     def _series(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] % self.channels:
-            raise ValueError(
+            raise StudyError(
                 f'expected rows of length x {self.channels} channels, got shape {x.shape}'
             )
         return x.reshape(len(x), -1, self.channels).swapaxes(1, 2)  # (n, channels, length)
@@ -190,9 +192,9 @@ def onnx_graph(
     channels = rocket.channels
     length = n_features // channels
     if length * channels != n_features:
-        raise ValueError(f'{n_features} features are not whole frames of {channels} channels')
+        raise StudyError(f'{n_features} features are not whole frames of {channels} channels')
     if np.ndim(ridge.coef_) != 2:
-        raise ValueError('the graph is written for three or more classes (one score per class)')
+        raise StudyError('the graph is written for three or more classes (one score per class)')
     nodes, initializers = [], []
 
     def constant(name: str, value: np.ndarray) -> str:

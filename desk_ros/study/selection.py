@@ -124,7 +124,7 @@ class Grid:
 
     def __post_init__(self):
         if 0.0 not in self.blends:
-            raise ValueError('the blends must include 0 (the classifier alone): the raw figures')
+            raise StudyError('the blends must include 0 (the classifier alone): the raw figures')
 
     def candidates(self) -> list[Candidate]:
         """Every family on every feature choice of its kind, feature choices first."""
@@ -553,7 +553,7 @@ def model_setting(
     fits the nested run has); the setting is ranked as inner folds rank them.
     """
     if len(held_out) > 1:
-        raise ValueError(
+        raise StudyError(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
     return best(result.tallies, grid.deployable_settings(), subjects, held_out)

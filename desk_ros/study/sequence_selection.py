@@ -28,6 +28,7 @@ from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
 from desk_ros.study.dataset import build
+from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
 from desk_ros.study.selection import held_out_sets, nested_subjects
 
@@ -54,11 +55,11 @@ class SequenceGrid:
     def __post_init__(self):
         for c in self.candidates:
             if c.features not in self.features:
-                raise ValueError(f'{c.name}: no feature choice {c.features!r}')
+                raise StudyError(f'{c.name}: no feature choice {c.features!r}')
             spec = FeatureSpec(**self.features[c.features])
             if spec.variant != 'raw' or spec.include_duration:
                 if any(takes_series(f) for f in c.families):
-                    raise ValueError(
+                    raise StudyError(
                         f'{c.name}: {", ".join(SERIES_CLASSIFIERS)} take raw rows without duration'
                     )
 
