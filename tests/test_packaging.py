@@ -86,7 +86,7 @@ def test_the_launch_file_offers_each_robot_as_a_choice_a_namespace_and_a_model()
 def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_names():
     from desk_ros.core.inputs import ROBOTS
     from desk_ros.core.inputs import remappings as rules
-    from desk_ros.ros.node import SETTINGS
+    from desk_ros.ros.parameters import PARAMETERS
 
     (built,) = [
         ast.unparse(n.value)
@@ -95,7 +95,7 @@ def test_the_launch_files_remappings_start_from_the_nodes_own_relative_input_nam
     ]
     assert built == '{robot: remappings(mapping) for robot, mapping in ROBOTS.items()}'
     remappings = {robot: rules(mapping) for robot, mapping in ROBOTS.items()}
-    inputs = {s.default for s in SETTINGS if s.name.endswith('_topic')}
+    inputs = {s.default for s in PARAMETERS if s.name.endswith('_topic')}
     assert all(not name.startswith('/') for name in inputs)
     assert remappings['desk'] == [] and {source for source, _ in remappings['dvrk']} == inputs
     # resolved in the namespace

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from collections import Counter, deque
 import copy
-from dataclasses import dataclass
 import functools
 import gc
 import re
@@ -18,10 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
     ParameterDescriptor,
-    ParameterType,
     SetParametersResult,
 )
 import rclpy
@@ -41,15 +37,11 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
-from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.diagnosis import InputSeen, Period, diagnose
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.graph_session import return_freed_heap
-from desk_ros.core.inputs import input_topic
-from desk_ros.core.manifest import Manifest
-from desk_ros.core.model import ModelError, default_model_path, load_model
+from desk_ros.core.model import ModelError, RecognitionModel, load_model
 from desk_ros.core.recognizer import (
-    INPUT_KINDS,
     TRIGGERS,
     Health,
     OnlineRecognizer,
@@ -58,6 +50,7 @@ from desk_ros.core.recognizer import (
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS
 from desk_ros.ros.intake import Intake
+from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
 from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest, spin_until_stopped
 from desk_ros.ros.wire import read_gripper, read_pose
@@ -69,195 +62,7 @@ INTERLEAVED_STEPS = 1
 INTERLEAVED_WINDOW_S = 1.0  # a health told the console is not told again within this
 
 
-@dataclass(frozen=True)
-class Setting:
-    """One parameter: its default, meaning, whether it can change while the node runs, range."""
-
-    name: str
-    default: Any
-    description: str
-    read_only: bool = True
-    low: Optional[float] = None
-    high: Optional[float] = None
-
-    def descriptor(self) -> ParameterDescriptor:
-        text = self.description + (
-            ' (read-only: fixed at start)' if self.read_only else ' (can be set at run time)'
-        )
-        descriptor = ParameterDescriptor(description=text, read_only=self.read_only)
-        if isinstance(self.default, float):
-            descriptor.type = ParameterType.PARAMETER_DOUBLE
-            if self.low is not None:
-                descriptor.floating_point_range = [
-                    FloatingPointRange(from_value=self.low, to_value=self.high)
-                ]
-        elif isinstance(self.default, int) and not isinstance(self.default, bool):
-            descriptor.type = ParameterType.PARAMETER_INTEGER
-            if self.low is not None:
-                descriptor.integer_range = [
-                    IntegerRange(from_value=int(self.low), to_value=int(self.high))
-                ]
-        return descriptor
-
-
-SETTINGS = (
-    (
-        Setting(
-            'model',
-            str(default_model_path()),
-            'manifest (.json) of an online model; its ONNX graph lies beside it',
-        ),
-        Setting(
-            'window_seconds',
-            0.0,
-            "window length; 0 takes the model's, another value must equal it",
-            True,
-            0.0,
-            30.0,
-        ),
-        Setting(
-            'decode',
-            True,
-            'publish task-decoded labels on ~/surgeme when the model has a task model (the '
-            "classifier's own label is always on ~/surgeme_raw)",
-        ),
-        Setting(
-            'confidence_gate',
-            False,
-            "hold ~/surgeme and the segments until another surgeme's probability reaches the "
-            "model's per-class threshold (chosen on training folds; the model must carry them)",
-        ),
-        Setting(
-            'lag',
-            DEFAULT_LAG_S,
-            'seconds the confirmed labels wait: ~/surgeme_confirmed carries the frame this '
-            'long back, smoothed under the task model by every frame since (needs decoding; '
-            '0 turns it off)',
-            True,
-            0.0,
-            5.0,
-        ),
-        Setting(
-            'segments_from',
-            'causal',
-            "which labels ~/segment_events follow: 'causal' (at once) or 'confirmed' (lag "
-            'seconds later, surer boundaries; needs a lag above 0 and decoding)',
-            True,
-        ),
-        Setting(
-            'trigger',
-            'reference',
-            "'reference': classify at every reference-arm pose; 'rate': the newest window "
-            'at rate_hz, once per window',
-        ),
-        Setting('rate_hz', 30.0, 'classification rate when trigger is rate', False, 0.1, 1000.0),
-        Setting(
-            'staleness_limit',
-            0.5,
-            'an input whose newest sample is older than this (s) stops the labels; '
-            'raising it empties the window',
-            False,
-            0.01,
-            10.0,
-        ),
-        Setting(
-            'max_rate_hz',
-            1000.0,
-            'highest input rate the window buffers are sized for',
-            True,
-            1.0,
-            10000.0,
-        ),
-        Setting(
-            'diagnostics_period',
-            1.0,
-            'seconds between /diagnostics messages (warnings count this period)',
-            False,
-            0.1,
-            60.0,
-        ),
-        Setting(
-            'input_depth',
-            50,
-            'queue depth of the four sensor-data subscriptions (50 ms at 1 kHz): a burst beyond '
-            "it is lost (and counted from the publisher's sequence numbers); the node takes "
-            'all that waits at each wake-up, so a deeper queue holds older messages only while '
-            'the node is behind',
-            True,
-            1,
-            1000,
-        ),
-        Setting(
-            'gripper_closed',
-            0.0,
-            "position[0] of a closed gripper (default: the model's recordings', if it has them)",
-            False,
-            -1000.0,
-            1000.0,
-        ),
-        Setting(
-            'gripper_open',
-            1.0,
-            "position[0] of an open gripper (default: the model's recordings', if it has them)",
-            False,
-            -1000.0,
-            1000.0,
-        ),
-    )
-    + tuple(
-        Setting(
-            f'{arm}_{kind}_topic',
-            input_topic(arm, kind),
-            f"{arm} arm {kind} input, resolved in the node's namespace (default: the topic "
-            "the model's recordings had, if it has them; remap it instead, or set it at start)",
-        )
-        for arm in ARMS
-        for kind in INPUT_KINDS
-    )
-    + (
-        Setting(
-            'hardware_id',
-            '',
-            "hardware_id of the node's diagnostics: the robot it watches (default: the node's "
-            "namespace, or 'none' in the root namespace)",
-        ),
-    )
-)
-
-
 InputKey = tuple[str, str]  # (arm, kind)
-
-
-def model_defaults(manifest: Manifest) -> dict[str, object]:
-    """Return the parameter defaults a model sets: the topics and gripper range it was trained on.
-
-    A model trained from a lab's bags records where its inputs were; one trained from DESK
-    files records nothing, and the node's own defaults stand.
-    """
-    return {} if manifest.inputs is None else manifest.inputs.node_parameters()
-
-
-def usage() -> str:
-    """Return what ``recognizer --help`` prints: how to run it and every parameter."""
-    lines = [
-        'usage: ros2 run desk_ros recognizer [--ros-args -p NAME:=VALUE ... -r FROM:=TO ...]',
-        '',
-        "Online surgeme recognition: subscribes to both arms' pose (geometry_msgs/PoseStamped)",
-        'and gripper (sensor_msgs/JointState), publishes ~/surgeme, ~/surgeme_estimate,',
-        '~/surgeme_confirmed (the frame lag seconds back), ~/surgeme_probabilities,',
-        '~/surgeme_raw, ~/segment_events (JSON, README: Segment events), ~/surgeme_stamped',
-        '(deprecated) and /diagnostics.',
-        'Exit codes: 0 done, 2 bad parameters or model.',
-        '',
-        'parameters:',
-    ]
-    for s in SETTINGS:
-        bounds = f' [{s.low:g}, {s.high:g}]' if s.low is not None else ''
-        lines.append(
-            f'  {s.name} (default {s.default!r}{bounds}{", read-only" if s.read_only else ""})'
-        )
-        lines.append(f'      {s.description}')
-    return '\n'.join(lines)
 
 
 class RecognizerNode(Node):
@@ -265,16 +70,45 @@ class RecognizerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('recognizer', **kwargs)
-        model_setting, *others = SETTINGS
+        model, decode = self._load()
+        self._declare_classes(model)
+        self._create_outputs()
+        self._create_inputs(model)
+        self.started = time.monotonic()
+        self.logged_health = (Health.OK, ())  # what the console was last told
+        self.health_said: dict[tuple, float] = {}  # when each health was last told
+        self.latencies = deque(maxlen=2000)
+        self.busy_s = 0.0
+        self.published = 0
+        self._period_start = (time.monotonic(), Counter(), 0.0)
+        self._create_timers()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        return_freed_heap()  # what building the session freed; RSS from here on is the node's own
+        get = self.value
+        self.get_logger().info(
+            f'loaded {get("model")}: {model.classifier} through {model.backend}, '
+            f'{model.spec.name}, '
+            f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}, confidence '
+            f'gate {"on" if get("confidence_gate") else "off"}'
+        )
+
+    def _load(self) -> tuple[RecognitionModel, bool]:
+        """Declare the parameters (the model's defaults in), load the model, build the core.
+
+        Returns the model and whether task decoding is on.
+        """
+        model_parameter, *others = PARAMETERS
         self.declare_parameter(
-            model_setting.name, model_setting.default, model_setting.descriptor()
+            model_parameter.name, model_parameter.default, model_parameter.descriptor()
         )
         get = self.value
         model = load_model(get('model'), protocol='online')
         defaults = model_defaults(model.manifest)
-        for setting in others:
+        for parameter in others:
             self.declare_parameter(
-                setting.name, defaults.get(setting.name, setting.default), setting.descriptor()
+                parameter.name,
+                defaults.get(parameter.name, parameter.default),
+                parameter.descriptor(),
             )
         if get('trigger') not in TRIGGERS:
             raise ValueError(f"trigger must be 'reference' or 'rate', not {get('trigger')!r}")
@@ -296,6 +130,10 @@ class RecognizerNode(Node):
             lag_s=get('lag'),
             segments_from=get('segments_from'),
         )
+        return model, decode
+
+    def _declare_classes(self, model: RecognitionModel) -> None:
+        """Declare the read-only ``classes`` parameter: the model's, in probability order."""
         self.classes = list(model.classes)
         self.class_layout = [
             MultiArrayDimension(
@@ -315,6 +153,10 @@ class RecognizerNode(Node):
                 f"classes is read-only, the model's: {','.join(self.classes)}; the parameters "
                 f'set {",".join(map(str, self.value("classes")))} (remove it from the params file)'
             )
+
+    def _create_outputs(self) -> None:
+        """Create the label, probability, segment-event and diagnostics publishers."""
+        get = self.value
         self.label_pub = self._output(String, '~/surgeme')
         self.proba_pub = self._output(Float32MultiArray, '~/surgeme_probabilities')
         self.estimate_pub = self._output(JointState, '~/surgeme_estimate')
@@ -329,6 +171,10 @@ class RecognizerNode(Node):
             f'{self.get_fully_qualified_name().lstrip("/")}: surgeme recognition'
         )
         self.hardware_id = get('hardware_id') or self.get_namespace().strip('/') or 'none'
+
+    def _create_inputs(self, model: RecognitionModel) -> None:
+        """Subscribe to each arm's pose and gripper (raw bytes, batched by the intake)."""
+        get = self.value
         sensor = copy.copy(qos_profile_sensor_data)
         sensor.depth = get('input_depth')
         self.inputs = [
@@ -365,13 +211,10 @@ class RecognizerNode(Node):
             {key: read_gripper if key[1] == 'gripper' else read_pose for key in self.inputs},
         )
         self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
-        self.started = time.monotonic()
-        self.logged_health = (Health.OK, ())  # what the console was last told
-        self.health_said: dict[tuple, float] = {}  # when each health was last told
-        self.latencies = deque(maxlen=2000)
-        self.busy_s = 0.0
-        self.published = 0
-        self._period_start = (time.monotonic(), Counter(), 0.0)
+
+    def _create_timers(self) -> None:
+        """Create the rate trigger's timer (``trigger: rate``) and the diagnostics timer."""
+        get = self.value
         self.rate_timer = (
             self.create_timer(1.0 / get('rate_hz'), self._on_timer)
             if get('trigger') == 'rate'
@@ -381,14 +224,6 @@ class RecognizerNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.diag_timer = self.create_timer(
             get('diagnostics_period'), self._publish_diagnostics, clock=self.steady
-        )
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        return_freed_heap()  # what building the session freed; RSS from here on is the node's own
-        self.get_logger().info(
-            f'loaded {get("model")}: {model.classifier} through {model.backend}, '
-            f'{model.spec.name}, '
-            f'trigger {get("trigger")}, task decoding {"on" if decode else "off"}, confidence '
-            f'gate {"on" if get("confidence_gate") else "off"}'
         )
 
     def _output(self, msg_type: type, topic: str, depth: int = 10) -> Publisher:
