@@ -29,7 +29,7 @@ from desk_ros.core.model import ModelError, default_model_path, load_model
 from desk_ros.core.recognizer import SEGMENT_SOURCES
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.errors import output_folder
-from desk_ros.io.evaluation import write_evaluation
+from desk_ros.io.evaluation_report import write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping

@@ -21,7 +21,7 @@ from typing import Optional
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.conversion import bag_name, convert_folder
-from desk_ros.io.evaluation import evaluation_lines, write_evaluation
+from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
 from desk_ros.ros.bag_evaluation import evaluate_bag

@@ -43,6 +43,7 @@ RUNTIME_MODULES = (
     'desk_ros.core.segments',
     'desk_ros.core.stamps',
     'desk_ros.io.evaluation',
+    'desk_ros.io.evaluation_report',
     'desk_ros.core.scoring',
     'desk_ros.io.bag',
     'desk_ros.io.replay',

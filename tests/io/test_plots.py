@@ -4,7 +4,7 @@
 
 import numpy as np
 
-from desk_ros.io.evaluation import silent_spans
+from desk_ros.io.evaluation_report import silent_spans
 from desk_ros.io.plots import class_colours, plot_timeline
 
 
