@@ -439,30 +439,35 @@ def nested_loso(
     prepare_backend(backend)
     with parallel_config(backend=backend, n_jobs=n_jobs):
         parallel = Parallel(return_as='generator')
-        jobs = (fit_job(grid, trials, h, c, lead=lead, stride=stride, seed=seed) for h, c in fits)
-        for (h, c), (probabilities, seconds) in zip(fits, parallel(jobs)):
-            predictions[h, c] = probabilities
-            fit_seconds[c.family] += seconds
+        # a fit: one candidate trained without a set of held-out subjects
+        jobs = (
+            fit_job(grid, trials, held_out, candidate, lead=lead, stride=stride, seed=seed)
+            for held_out, candidate in fits
+        )
+        for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs)):
+            predictions[held_out, candidate] = probabilities
+            fit_seconds[candidate.family] += seconds
             if tick:
-                tick(f'fit {c.name} without {"+".join(sorted(h))}')
+                tick(f'fit {candidate.name} without {"+".join(sorted(held_out))}')
+        # a side: one held-out subject scored with the fits of one set of members
         jobs = (
             delayed(_score_side)(
                 trials,
-                h,
-                s,
-                [predictions[h, c] for c in m],
+                held_out,
+                side,
+                [predictions[held_out, member] for member in members],
                 grid.weights,
                 grid.duration_scales,
                 grid.blends,
                 lead,
             )
-            for h, s, m in scored
+            for held_out, side, members in scored
         )
-        for (h, s, m), side_tallies in zip(scored, parallel(jobs)):
-            for (w, d, b), tally in side_tallies.items():
-                tallies[h, s, Setting(m, w, b, d)] = tally
+        for (held_out, side, members), side_tallies in zip(scored, parallel(jobs)):
+            for (weight, duration_scale, blend), tally in side_tallies.items():
+                tallies[held_out, side, Setting(members, weight, blend, duration_scale)] = tally
             if tick:
-                tick(f'decode {s} without {"+".join(sorted(h))}')
+                tick(f'decode {side} without {"+".join(sorted(held_out))}')
     per_setting = loso(tallies, grid.settings(), subjects, frozenset())
     settings = grid.deployable_settings()
     # the outer folds themselves (subjects held out of nothing but their own fit)
