@@ -6,8 +6,9 @@ from model_files import forest_model
 import numpy as np
 import pytest
 
+from desk_ros.core.arm_buffer import ArmBuffer
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
-from desk_ros.core.recognizer import ArmBuffer, Health, OnlineRecognizer
+from desk_ros.core.recognizer import Health, OnlineRecognizer
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import push, replay
 from desk_ros.study.dataset import trigger_times
