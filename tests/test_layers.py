@@ -98,3 +98,14 @@ def test_a_command_imports_no_other_command(name):
     others = set(COMMANDS.values()) - {module}
     wrong = [f'{module}:{line} imports {m}' for line, m in desk_imports(path) if m in others]
     assert not wrong, '\n'.join(wrong)
+
+
+THIN_COMMAND_LINES = 200  # a command parses its line and calls a layer: no more than this
+
+
+@pytest.mark.parametrize('name', sorted(set(COMMANDS) - {'recognizer'}))
+def test_a_command_line_module_stays_thin(name):
+    """Its work is in a layer (the recognizer is the ROS shell's node, not a command line)."""
+    path = ROOT / (COMMANDS[name].replace('.', '/') + '.py')
+    lines = len(path.read_text(encoding='utf-8').splitlines())
+    assert lines <= THIN_COMMAND_LINES, f'{path.name}: {lines} lines'
