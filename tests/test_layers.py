@@ -5,6 +5,7 @@
 import ast
 from pathlib import Path
 import re
+from typing import Optional
 
 from conftest import ROOT
 import pytest
@@ -109,3 +110,50 @@ def test_a_command_line_module_stays_thin(name):
     path = ROOT / (COMMANDS[name].replace('.', '/') + '.py')
     lines = len(path.read_text(encoding='utf-8').splitlines())
     assert lines <= THIN_COMMAND_LINES, f'{path.name}: {lines} lines'
+
+
+def exported(tree: ast.Module) -> Optional[list[str]]:
+    """Return a module's ``__all__`` (None when it has none)."""
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            getattr(t, 'id', None) == '__all__' for t in node.targets
+        ):
+            return list(ast.literal_eval(node.value))
+    return None
+
+
+@pytest.mark.parametrize(
+    'path',
+    [p for p in MODULES if p.name != '__init__.py'],
+    ids=lambda p: str(p.relative_to(PACKAGE)),
+)
+def test_a_layer_module_names_its_public_functions_and_classes_in_all(path):
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    defined = {
+        node.name
+        for node in tree.body
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not node.name.startswith('_')
+    }
+    names = exported(tree)
+    if names is None:
+        assert not defined, f'{path.relative_to(PACKAGE)} has no __all__'
+        return
+    top = {
+        t.id
+        for n in tree.body
+        if isinstance(n, ast.Assign)
+        for t in n.targets
+        if isinstance(t, ast.Name)
+    }
+    top |= {
+        n.target.id
+        for n in tree.body
+        if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)
+    }
+    imported = {
+        (a.asname or a.name) for n in tree.body if isinstance(n, ast.ImportFrom) for a in n.names
+    }
+    assert defined <= set(names), f'not in __all__: {sorted(defined - set(names))}'
+    assert set(names) <= defined | top | imported, (
+        f'unknown: {sorted(set(names) - defined - top - imported)}'
+    )

@@ -27,6 +27,16 @@ import numpy as np
 from desk_ros.core.decoder import TaskDecoder, blend
 from desk_ros.core.errors import CoreError
 
+__all__ = [
+    'Confirmed',
+    'ConfirmedSetting',
+    'DEFAULT_LAG_S',
+    'FixedLagSmoother',
+    'SOURCES',
+    'Source',
+    'confirmed_frames',
+]
+
 DEFAULT_LAG_S = 1.0  # the node's ``lag``; an offline replay confirms alike
 # what the forward belief at a confirmed frame comes from: the causal classifier's frames, or
 # a lagged classifier's (one that saw ``lag`` seconds past the frame)

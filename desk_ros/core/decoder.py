@@ -23,6 +23,20 @@ import numpy as np
 from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import Trial
 
+__all__ = [
+    'MAX_STAGES',
+    'PROBABILITY_FLOOR',
+    'RESTART_GAP_S',
+    'TaskDecoder',
+    'TaskModel',
+    'blend',
+    'decode',
+    'decode_segments',
+    'decoded_probabilities',
+    'held_out_task_models',
+    'learn_task_model',
+]
+
 MAX_STAGES = 8
 PROBABILITY_FLOOR = 1e-3  # a forest's 0 is "no tree voted for it", not "impossible"
 RESTART_GAP_S = 10.0  # a pause longer than this starts the belief over

@@ -34,6 +34,19 @@ import numpy as np
 
 from desk_ros.core.frames import ANGLE_COLUMNS, wrap_near
 
+__all__ = [
+    'CLOSED_BELOW',
+    'EnvelopeMonitor',
+    'GRIPPER_EVIDENCE_S',
+    'LONGEST_STEP_S',
+    'OUTSIDE_SHARE',
+    'RANGE_BATCH',
+    'RANGE_MARGIN',
+    'STUCK_FACTOR',
+    'gripper_shares',
+    'longest_hold',
+]
+
 if TYPE_CHECKING:
     from desk_ros.core.manifest import InputEnvelope
 

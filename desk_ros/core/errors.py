@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from desk_ros.errors import DeskError
 
+__all__ = ['CoreError', 'ModelError', 'SegmentEventError']
+
 
 class CoreError(DeskError):
     """Something the core cannot use; the message names it and says why."""

@@ -20,6 +20,21 @@ from desk_ros.core.errors import CoreError
 from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
 from desk_ros.core.trial import ARMS, Arm, Trial
 
+__all__ = [
+    'ANGLE_FEATURE_COLUMNS',
+    'FeatureSpec',
+    'POSITION_FEATURE_COLUMNS',
+    'VARIANTS',
+    'causal_features',
+    'causal_series_features',
+    'domain_calibration',
+    'interpolate',
+    'sample_arms',
+    'segment_features',
+    'segment_grid',
+    'window_features',
+]
+
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
 ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
 POSITION_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in POSITION_COLUMNS)

@@ -14,6 +14,24 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+__all__ = [
+    'ANGLE_COLUMNS',
+    'FEATURE_CHANNELS',
+    'FRAME_CHANNELS',
+    'POSITION_COLUMNS',
+    'angle_near',
+    'common_frame',
+    'matrix_from_quaternion',
+    'matrix_from_rpy',
+    'normalise_opening',
+    'opening_from_reading',
+    'quaternion_from_matrix',
+    'rpy_from_matrix',
+    'rpy_from_quaternion',
+    'unwrap_angles',
+    'wrap_near',
+]
+
 FRAME_CHANNELS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'gripper')
 POSITION_COLUMNS = (0, 1, 2)
 ANGLE_COLUMNS = (3, 4, 5)

@@ -17,6 +17,16 @@ from typing import Optional
 
 import numpy as np
 
+__all__ = [
+    'GAP_FACTOR',
+    'GapDetector',
+    'RATE_CHANGE_RUN',
+    'SMOOTHING',
+    'SequenceGaps',
+    'WARM_UP_STEPS',
+    'count_gaps',
+]
+
 GAP_FACTOR = 1.75  # a step longer than this many usual steps is a gap (one lost sample makes it 2)
 SMOOTHING = 0.05  # weight of each new ordinary step in the usual step
 RATE_CHANGE_RUN = 3  # this many gaps in a row: the rate itself changed, learn the new step

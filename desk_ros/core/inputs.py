@@ -18,6 +18,17 @@ from typing import Mapping, Optional
 from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import ARMS
 
+__all__ = [
+    'DEFAULT_ROBOT',
+    'INPUTS',
+    'InputMapping',
+    'KINDS',
+    'ROBOTS',
+    'input_topic',
+    'parse_topic_option',
+    'remappings',
+]
+
 KINDS = ('pose', 'gripper')
 # the node's four inputs, as ``<arm>_<kind>`` (its parameters are ``<input>_topic``)
 INPUTS = tuple(f'{arm}_{kind}' for arm in ARMS for kind in KINDS)

@@ -25,6 +25,24 @@ from desk_ros.core.inputs import InputMapping
 from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.core.spacing import SpacingLimits
 
+__all__ = [
+    'ConfirmedModel',
+    'DEFAULT_MODEL',
+    'GRAPH_SUFFIX',
+    'GraphFile',
+    'InputEnvelope',
+    'MANIFEST_SUFFIX',
+    'MAX_GRAPH_BYTES',
+    'MAX_GRAPH_FILE_BYTES',
+    'MAX_MANIFEST_BYTES',
+    'Manifest',
+    'ModelProtocol',
+    'PROTOCOLS',
+    'READABLE_VERSIONS',
+    'SCHEMA',
+    'SCHEMA_VERSION',
+]
+
 SCHEMA = 'desk_ros.model'
 # 2: the input envelope gained the gripper statistics; 3: the task model gained its blend and
 # duration scale; 4: the confidence gate and the outcome model (segment events); 5: the classes'

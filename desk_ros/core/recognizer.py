@@ -32,6 +32,27 @@ from desk_ros.core.spacing import beyond_training
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
+__all__ = [
+    'GRIPPER_TOLERANCE',
+    'Health',
+    'INPUT_KINDS',
+    'InputKind',
+    'MAX_BUFFER_SAMPLES',
+    'NOT_READY_LEVEL',
+    'OnlineRecognizer',
+    'POSITION_LIMIT_M',
+    'QUATERNION_TOLERANCE',
+    'Recognition',
+    'RecognizerStatus',
+    'SEGMENT_SOURCES',
+    'SegmentSource',
+    'TRIGGERS',
+    'Trigger',
+    'confirming_setting',
+    'per_topic',
+    'time_jump_text',
+]
+
 # a tool further than this from the robot's origin on any axis is implausible
 POSITION_LIMIT_M = 10.0
 QUATERNION_TOLERANCE = 0.1  # a quaternion whose norm is off 1 by more than this is refused

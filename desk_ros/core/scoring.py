@@ -13,6 +13,32 @@ from numpy.typing import ArrayLike
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.trial import Segment, label_at
 
+__all__ = [
+    'FrameScores',
+    'JudgedAttempt',
+    'MATCH_OVERLAP',
+    'OVERLAPS',
+    'RETRY_WITHIN',
+    'SEGMENTAL_OVERLAPS',
+    'SegmentTally',
+    'Span',
+    'auroc',
+    'confusion_matrix',
+    'coverage_of',
+    'covered',
+    'edit_score',
+    'end_spans',
+    'events_tally',
+    'f1_at',
+    'f1_per_class',
+    'interval_iou',
+    'judged_attempts',
+    'match_spans',
+    'runs',
+    'score',
+    'segment_tally',
+]
+
 
 def edit_score(truth: np.ndarray, predicted: np.ndarray) -> float:
     """Segmental edit score (0-100): 100 (1 - Levenshtein / longer length) of the run sequences."""

@@ -26,6 +26,25 @@ from numpy.typing import ArrayLike
 from desk_ros.core.errors import SegmentEventError
 from desk_ros.core.fields import Fields, refuse_constant, shorten
 
+__all__ = [
+    'ANY_NUMBER',
+    'ARM_FEATURES',
+    'ConfidenceGate',
+    'DWELL_SPEED',
+    'EVENT_FIELDS',
+    'EVENT_KINDS',
+    'EventKind',
+    'LOOK_AHEAD_S',
+    'OUTCOME_FEATURES',
+    'OutcomeModel',
+    'SEGMENT_GAP_S',
+    'SegmentEvent',
+    'SegmentTracker',
+    'gated',
+    'outcome_features',
+    'parse_segment_event',
+]
+
 # a pause between two labelled frames longer than this ends the open segment
 SEGMENT_GAP_S = 2.0
 # an arm slower than this (m/s) dwells

@@ -26,6 +26,19 @@ from typing import Literal, Optional
 
 import numpy as np
 
+__all__ = [
+    'GAP_TOLERANCE_STEPS',
+    'RECENT_STEPS',
+    'STATISTIC_STEP_S',
+    'SpacingLimits',
+    'SpacingProblem',
+    'TRAINING_QUANTILE',
+    'beyond_training',
+    'longest_step',
+    'recent_step',
+    'training_limits',
+]
+
 RECENT_STEPS = 9  # an arm's rate: the median of this many of its newest steps
 # a window may always hold a step of this many recent-step limits (a few lost samples), however
 # clean the training data was: one lost message must not silence the longest window's length

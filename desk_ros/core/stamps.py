@@ -14,6 +14,17 @@ from typing import Protocol
 
 import numpy as np
 
+__all__ = [
+    'NANOSECONDS',
+    'Stamp',
+    'as_stamped',
+    'sec_nanosec',
+    'seconds',
+    'stamp_key',
+    'stamp_seconds',
+    'time_key',
+]
+
 NANOSECONDS = 1_000_000_000
 
 

@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Hashable, Optional
 
+__all__ = ['JUMP_LIMIT_S', 'Timeline', 'Verdict']
+
 # longer than any gap of a real recording (YuMi files: at most 1.6 s), shorter than a clock step
 JUMP_LIMIT_S = 5.0
 

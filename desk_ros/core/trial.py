@@ -18,6 +18,20 @@ import numpy as np
 
 from desk_ros.core.errors import CoreError
 
+__all__ = [
+    'ARMS',
+    'Arm',
+    'ArmSeries',
+    'LoadReport',
+    'REFERENCE_ARM',
+    'Segment',
+    'Trial',
+    'classes_of',
+    'disjoint_segments',
+    'label_at',
+    'recorded_span',
+]
+
 Arm = Literal['left', 'right']
 ARMS: tuple[Arm, ...] = ('left', 'right')
 # the arm whose poses trigger classification: every training row ends at one of its samples

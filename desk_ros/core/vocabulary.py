@@ -16,6 +16,17 @@ from typing import Iterable, Mapping, Optional
 
 from desk_ros.core.errors import CoreError
 
+__all__ = [
+    'DESK',
+    'DESK_NAMES',
+    'DESK_SURGEMES',
+    'MAX_CLASSES',
+    'MAX_LABEL_LENGTH',
+    'Vocabulary',
+    'label_problem',
+    'natural_key',
+]
+
 DESK_SURGEMES = ('S1', 'S2', 'S3', 'S4', 'S5', 'S6', 'S7')
 DESK_NAMES = {
     'S1': 'approach peg',

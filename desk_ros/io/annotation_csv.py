@@ -23,6 +23,15 @@ from desk_ros.core.trial import Segment
 from desk_ros.core.vocabulary import Vocabulary, label_problem
 from desk_ros.io.errors import DeskFormatError
 
+__all__ = [
+    'AnnotatedSegment',
+    'HEADER',
+    'OUTCOMES',
+    'STAMP_TOLERANCE_S',
+    'annotations_text',
+    'read_annotations',
+]
+
 HEADER = ('start', 'end', 'label', 'outcome')
 # a header stamp holds whole nanoseconds: a time this close to the recording's ends is inside it
 STAMP_TOLERANCE_S = 1e-6

@@ -45,6 +45,32 @@ from desk_ros.errors import DeskError
 from desk_ros.io.annotation_csv import AnnotatedSegment
 from desk_ros.io.errors import InputError
 
+__all__ = [
+    'ANNOTATION_TOPIC',
+    'BagContents',
+    'BagMessage',
+    'CONVERTER_VERSION',
+    'ConversionSummary',
+    'EXPECTED_TYPES',
+    'JOINTS',
+    'LATCHED_QOS',
+    'POSE',
+    'RELIABLE_QOS',
+    'SENSOR_QOS',
+    'STRING',
+    'TRIAL_TOPIC',
+    'TYPESTORE',
+    'gripper_topic',
+    'header_at',
+    'joint_cdr',
+    'pose_cdr',
+    'pose_topic',
+    'read_bag',
+    'trial_metadata',
+    'write_annotated_copy',
+    'write_bag',
+]
+
 CONVERTER_VERSION = '0.1.0'
 ANNOTATION_TOPIC = '/desk/annotations'
 TRIAL_TOPIC = '/desk/trial'

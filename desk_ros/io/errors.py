@@ -9,6 +9,8 @@ from typing import Optional
 
 from desk_ros.errors import DeskError
 
+__all__ = ['DeskFormatError', 'InputError', 'output_folder']
+
 
 class InputError(DeskError):
     """A file, folder or bag that cannot be used; the message names it."""

@@ -34,6 +34,25 @@ from desk_ros.core.trial import Segment
 from desk_ros.io.bag import BagContents
 from desk_ros.io.replay import ReplayResult, replay
 
+__all__ = [
+    'ANOMALY_PREFIXES',
+    'Agreement',
+    'BagEvaluation',
+    'EventAgreement',
+    'LiveResult',
+    'LiveRun',
+    'OfflineRun',
+    'compare',
+    'compare_events',
+    'duration',
+    'event_key',
+    'latency_ms',
+    'live_run',
+    'missing_per_topic',
+    'offline_run',
+    'uncounted',
+]
+
 ANOMALY_PREFIXES = ('late_', 'rejected_out_of_order_')
 
 

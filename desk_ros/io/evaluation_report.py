@@ -27,6 +27,15 @@ from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import Agreement, BagEvaluation
 from desk_ros.io.plots import plot_confusion_matrix
 
+__all__ = [
+    'SILENT_STEPS',
+    'evaluation_lines',
+    'segment_event_lines',
+    'silent_spans',
+    'timeline_lines',
+    'write_evaluation',
+]
+
 
 def _row(name: str, scores: FrameScores) -> str:
     return (

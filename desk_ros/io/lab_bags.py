@@ -26,6 +26,16 @@ from desk_ros.io.annotation_csv import AnnotatedSegment, annotations_text
 from desk_ros.io.bag import JOINTS, POSE, SENSOR_QOS, TYPESTORE, header_at, joint_cdr, pose_cdr
 from desk_ros.io.recordings import annotation_file
 
+__all__ = [
+    'FOREIGN_YUMI',
+    'FOUR_GESTURES',
+    'FOUR_GESTURE_NAMES',
+    'STORAGES',
+    'relabelled',
+    'write_lab_bag',
+    'write_lab_recordings',
+]
+
 # a robot of nobody's table, as another lab records a YuMi: its own topic names, the gripper in
 # millimetres with 0 closed (the tests' and bench/bag_route.py's foreign lab)
 FOREIGN_YUMI = InputMapping(

@@ -11,6 +11,8 @@ import numpy as np
 
 from desk_ros.core.scoring import confusion_matrix
 
+__all__ = ['class_colours', 'plot_confusion_matrix', 'plot_timeline']
+
 
 def plot_confusion_matrix(
     y_true: np.ndarray, y_pred: np.ndarray, classes: tuple[str, ...], title: str, path: Path

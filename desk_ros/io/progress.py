@@ -18,6 +18,8 @@ from tqdm import tqdm
 
 from desk_ros.io.replay_status import ReplayStatus
 
+__all__ = ['LINE_EVERY_S', 'LiveView', 'Progress', 'is_terminal', 'progress_callback', 'screen']
+
 LINE_EVERY_S = 5.0  # without a terminal: at most one line per this many seconds within a stage
 
 

@@ -31,6 +31,18 @@ from desk_ros.io.bag import BagContents, read_bag
 from desk_ros.io.errors import InputError
 from desk_ros.io.readers.common import arm_series
 
+__all__ = [
+    'RecordingsLoad',
+    'WRONG_RANGE_SHARE',
+    'annotation_file',
+    'find_bags',
+    'input_span',
+    'is_bag',
+    'load_recordings',
+    'read_recording',
+    'recording_annotations',
+]
+
 # a gripper range that most readings of a bag fall outside of is the wrong range
 WRONG_RANGE_SHARE = 0.5
 

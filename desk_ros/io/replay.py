@@ -13,6 +13,8 @@ from desk_ros.core.recognizer import OnlineRecognizer, Recognition
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.io.bag import BagContents, BagMessage
 
+__all__ = ['ReplayResult', 'push', 'replay']
+
 
 @dataclass
 class ReplayResult:

@@ -9,6 +9,8 @@ from typing import Optional
 
 from desk_ros.core.trial import Segment
 
+__all__ = ['ReplayStatus', 'annotation_at']
+
 
 @dataclass(frozen=True)
 class ReplayStatus:

@@ -15,6 +15,8 @@ from desk_ros.io.errors import DeskFormatError, InputError
 from desk_ros.io.readers import FORMATS, load_folder
 from desk_ros.io.recordings import find_bags, load_recordings
 
+__all__ = ['Recordings', 'input_mapping', 'is_bag_folder', 'load_data', 'read_vocabulary']
+
 
 @dataclass
 class Recordings:

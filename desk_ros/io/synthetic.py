@@ -27,6 +27,22 @@ from desk_ros.io.errors import InputError
 from desk_ros.io.readers import ANNOTATION_FILE, FORMATS, FRAME_TIMES_FILE
 from desk_ros.io.readers.taurus_sim import METRES_PER_INCH
 
+__all__ = [
+    'BASE_SECONDS',
+    'FAILURE_RETRY',
+    'Keyframe',
+    'PROFILES',
+    'RobotProfile',
+    'SYNTHETIC_MARK',
+    'Subject',
+    'VIDEO_FPS',
+    'WRITERS',
+    'generate',
+    'is_synthetic',
+    'make_subjects',
+    'write_trial',
+]
+
 BASE_SECONDS = {'S1': 3.0, 'S2': 2.5, 'S3': 1.5, 'S4': 4.0, 'S5': 2.5, 'S6': 3.0, 'S7': 3.0}
 FAILURE_RETRY = {'S2': ('S2',), 'S3': ('S2', 'S3'), 'S5': ('S5',), 'S7': ('S7',)}
 VIDEO_FPS = 15.0

@@ -20,6 +20,17 @@ from rclpy.subscription import Subscription
 
 from desk_ros.ros.wire import WireError
 
+__all__ = [
+    'Intake',
+    'Key',
+    'RATE_PERIOD_S',
+    'SLOT_S',
+    'SPACED_ABOVE_HZ',
+    'TAKE_LIMIT',
+    'Taken',
+    'take_waiting',
+]
+
 # at most this many messages taken from one input per wake-up (its queue holds input_depth)
 TAKE_LIMIT = 1000
 # above this many input messages per second (all inputs together), wake-ups are spaced

@@ -40,6 +40,26 @@ from desk_ros.io.errors import InputError
 from desk_ros.io.evaluation import LiveResult, uncounted
 from desk_ros.io.replay_status import ReplayStatus, annotation_at
 
+__all__ = [
+    'CONFIRMED_TOPIC',
+    'DISCOVERY_S',
+    'EVENTS_TOPIC',
+    'LABEL_TOPIC',
+    'MSG_TYPES',
+    'NODE_NAME',
+    'ReplayDriver',
+    'STATUS_PERIOD_S',
+    'busy_domain',
+    'launch_command',
+    'live_replay',
+    'missing_input',
+    'node_counts',
+    'recognizer_command',
+    'recognizer_executable',
+    'refuse_a_busy_domain',
+    'stop_node',
+]
+
 NODE_NAME = 'recognizer'
 MSG_TYPES = {'pose': PoseStamped, 'gripper': JointState}
 

@@ -55,6 +55,16 @@ from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest, spin_until_stopped
 from desk_ros.ros.wire import read_gripper, read_pose
 
+__all__ = [
+    'HEALTH_LOG_QUIET_S',
+    'INTERLEAVED_STEPS',
+    'INTERLEAVED_WINDOW_S',
+    'InputKey',
+    'RecognizerNode',
+    'main',
+    'ros_argument_problem',
+]
+
 HEALTH_LOG_QUIET_S = 30.0
 # with two publishers matched on one input, a sequence number that steps back is a second source
 # sending (or one restarting): the input is refused until this long passes without another

@@ -19,6 +19,14 @@ from pathlib import Path
 import signal
 import sys
 
+__all__ = [
+    'PR_SET_PDEATHSIG',
+    'ROS2_VERBS',
+    'parent_cmdline',
+    'started_by_ros2',
+    'stop_with_ros2_parent',
+]
+
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 

@@ -18,6 +18,8 @@ from typing import NamedTuple, Optional
 
 from desk_ros.core.stamps import seconds
 
+__all__ = ['GripperSample', 'PoseSample', 'WireError', 'read_gripper', 'read_pose']
+
 # the encapsulation header's representation id: plain CDR, big or little endian
 _BYTE_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
 _HEADER = 4  # bytes of the encapsulation header; alignment counts from its end

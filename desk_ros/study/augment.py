@@ -17,6 +17,8 @@ import numpy as np
 
 from desk_ros.core.trial import ArmSeries, Trial
 
+__all__ = ['Augmentation', 'augmented']
+
 X, Y, YAW, GRIPPER = 0, 1, 5, 6
 
 

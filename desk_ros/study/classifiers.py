@@ -17,6 +17,20 @@ from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.study.errors import StudyError
 
+__all__ = [
+    'CLASSIFIERS',
+    'EXTRA_TREES',
+    'LAGGED_EXTRA_TREES',
+    'MAX_TRAIN_ROWS',
+    'SERIES_CLASSIFIERS',
+    'STUDY_CLASSIFIERS',
+    'SklearnPredictor',
+    'make_classifier',
+    'make_estimator',
+    'single_threaded',
+    'takes_series',
+]
+
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
 # classifiers of resampled series: their rows are raw windows frame by frame (the 'raw' feature
 # variant: whole segments, or the causal windows of nested selection), not FFT coefficients

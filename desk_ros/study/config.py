@@ -13,6 +13,8 @@ from desk_ros.study.confirmed_selection import CONFIRMED_LAGS
 from desk_ros.study.grids import DEFAULT_ONLINE, NESTED_GRID
 from desk_ros.study.selection import Backend, Grid
 
+__all__ = ['PROTOCOL_CHOICES', 'TrainConfig', 'TrainProtocol']
+
 TrainProtocol = Literal[
     'sequence',
     'sequence-nested',

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from desk_ros.study.confirmed_selection import CONFIRMED_BLENDS, ConfirmedStudy
 
+__all__ = ['confirmed_lines']
+
 
 def confirmed_lines(study: ConfirmedStudy) -> list[str]:
     """Markdown lines: each lag's outer folds, pooled and per subject, and what each chose."""

@@ -356,6 +356,7 @@ __all__ = [
     'ConfirmedFold',
     'ConfirmedStudy',
     'StreamTally',
+    'causal_fold',
     'choose_confirmed',
     'confirmed_study',
     'score_side',

@@ -30,6 +30,16 @@ from desk_ros.core.features import (
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial, label_at
 from desk_ros.study.errors import StudyError
 
+__all__ = [
+    'Dataset',
+    'PROTOCOLS',
+    'RowProtocol',
+    'build',
+    'fingerprint',
+    'trial_rows',
+    'trigger_times',
+]
+
 RowProtocol = Literal['sequence', 'frame', 'online']
 PROTOCOLS: tuple[RowProtocol, ...] = ('sequence', 'frame', 'online')
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from desk_ros.errors import DeskError
 
+__all__ = ['StudyError']
+
 
 class StudyError(DeskError):
     """An experiment the data cannot support (too few subjects, no annotations, ...)."""

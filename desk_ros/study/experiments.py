@@ -19,6 +19,20 @@ from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier, single_t
 from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.errors import StudyError
 
+__all__ = [
+    'CALIBRATIONS',
+    'Fold',
+    'FoldResult',
+    'HeldOutSubject',
+    'RandomSplit',
+    'TransferSplit',
+    'fit',
+    'leave_one_subject_out',
+    'random_splits',
+    'summarise',
+    'transfer_sweep',
+]
+
 
 @dataclass(frozen=True)
 class RandomSplit:

@@ -11,6 +11,17 @@ from __future__ import annotations
 from desk_ros.study.selection import Grid
 from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid
 
+__all__ = [
+    'DECODER_WEIGHT',
+    'DEFAULT_ONLINE',
+    'DEFAULT_SEQUENCE',
+    'NESTED_GRID',
+    'SEQUENCE_GRID',
+    'STUDY_WEIGHTS',
+    'TRANSFER_RATIOS',
+    'TRANSFER_SPLITS',
+]
+
 TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
 # the sweep moves by several points from one real-trial split to another
 TRANSFER_SPLITS = (0, 1, 2)

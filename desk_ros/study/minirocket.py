@@ -25,6 +25,18 @@ from sklearn.preprocessing import StandardScaler
 
 from desk_ros.study.errors import StudyError
 
+__all__ = [
+    'GOLDEN',
+    'KERNELS',
+    'KERNEL_LENGTH',
+    'MAX_DILATIONS_PER_KERNEL',
+    'MiniRocket',
+    'MiniRocketClassifier',
+    'PREDICT_BATCH',
+    'TIE_MARGIN',
+    'onnx_graph',
+]
+
 if TYPE_CHECKING:
     import onnx
 

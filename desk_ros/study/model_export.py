@@ -52,6 +52,22 @@ from desk_ros.core.spacing import SpacingLimits, training_limits
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
 from desk_ros.study.model_card import model_card
 
+__all__ = [
+    'AGREEMENT_REQUIRED',
+    'CHECK_BATCH',
+    'ModelParts',
+    'OPSETS',
+    'card_path',
+    'drop_zero_leaf_weights',
+    'export_onnx',
+    'input_envelope',
+    'resident_memory_mb',
+    'training_spacing',
+    'training_versions',
+    'write_graph',
+    'write_model',
+]
+
 if TYPE_CHECKING:
     import onnx
 

@@ -7,6 +7,8 @@ from __future__ import annotations
 from desk_ros.study.selection import EDIT_FLOOR, Grid, NestedResult, Tally, choose
 from desk_ros.study.sequence_selection import SequenceNested
 
+__all__ = ['nested_lines', 'sequence_nested_lines']
+
 
 def sequence_nested_lines(result: SequenceNested) -> list[str]:
     """Markdown lines: sequence-wise nested selection's outer folds and its candidates."""

@@ -25,6 +25,15 @@ from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.experiments import fit
 
+__all__ = [
+    'METRICS',
+    'STUDY_WINDOWS',
+    'StudyResult',
+    'default_choices',
+    'run_study',
+    'study_table',
+]
+
 # 1 s measured below both (report of 2026-12-14); dropped to keep the run under 5 min
 STUDY_WINDOWS = (1.5, 3.0)
 METRICS = ('frame_accuracy', 'edit_score', 'f1@10', 'f1@25', 'f1@50')

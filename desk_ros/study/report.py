@@ -28,6 +28,20 @@ from desk_ros.study.segment_study import (  # noqa: E402
 from desk_ros.study.selection import Grid, NestedResult  # noqa: E402
 from desk_ros.study.sequence_selection import SequenceNested  # noqa: E402
 
+__all__ = [
+    'ReportContext',
+    'SCHEME_TITLES',
+    'accuracy_table',
+    'feature_lines',
+    'headline_lines',
+    'is_transfer',
+    'plot_confusion',
+    'plot_transfer',
+    'transfer_curves',
+    'write_csv',
+    'write_report',
+]
+
 SCHEME_TITLES = {
     'random': 'random 80/20 (mean ± std over splits)',
     'loso': 'leave-one-subject-out (pooled over held-out rows)',

@@ -36,6 +36,17 @@ from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.stages import Experiments, plan
 from desk_ros.study.trained_model import write_trained_model
 
+__all__ = [
+    'TrainResult',
+    'feature_specs',
+    'read_data',
+    'runnable_protocols',
+    'simulated_domain',
+    'synthetic_folder',
+    'train',
+    'transfer_note',
+]
+
 
 @dataclass
 class TrainResult:

@@ -15,6 +15,8 @@ from desk_ros.study.segment_study import (
     outcome_auroc,
 )
 
+__all__ = ['segment_lines']
+
 
 def segment_lines(study: SegmentStudy) -> list[str]:
     """Markdown lines: segment events, the confidence gate and failure prediction, by subject."""

@@ -53,6 +53,29 @@ from desk_ros.study.selection import (
     published_probabilities,
 )
 
+__all__ = [
+    'CATCH_SECONDS',
+    'GATE_ACCURACY_MARGIN',
+    'GATE_LEVELS',
+    'GATE_PASSES',
+    'OUTCOME_C',
+    'OutcomeRecord',
+    'OutcomeRows',
+    'SegmentStudy',
+    'SubjectSegments',
+    'attempts',
+    'choose_gate',
+    'fitted_outcome_model',
+    'frames_at',
+    'learn_outcome_model',
+    'model_gate',
+    'outcome_auroc',
+    'outcome_rows',
+    'outcome_threshold',
+    'run_segment_study',
+    'segment_metrics',
+]
+
 GATE_LEVELS = (0.0, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 GATE_ACCURACY_MARGIN = 1.0  # points of inner frame accuracy the gate may cost
 GATE_PASSES = 2

@@ -49,6 +49,35 @@ from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
 
+__all__ = [
+    'BACKENDS',
+    'Backend',
+    'Candidate',
+    'EDIT_FLOOR',
+    'Grid',
+    'NestedResult',
+    'OuterFold',
+    'Published',
+    'Setting',
+    'Tally',
+    'TallyKey',
+    'best',
+    'choose',
+    'fit_job',
+    'fit_predict',
+    'held_out_sets',
+    'loso',
+    'member_mean',
+    'model_setting',
+    'nested_loso',
+    'nested_subjects',
+    'never_worse',
+    'preference',
+    'prepare_backend',
+    'published_probabilities',
+    'scored_times',
+]
+
 # joblib backends: its own, or a cluster's registered by prepare_backend
 Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
 BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')

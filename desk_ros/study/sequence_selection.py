@@ -32,6 +32,14 @@ from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
 from desk_ros.study.selection import held_out_sets, nested_subjects
 
+__all__ = [
+    'SequenceCandidate',
+    'SequenceFold',
+    'SequenceGrid',
+    'SequenceNested',
+    'nested_sequence',
+]
+
 
 @dataclass(frozen=True)
 class SequenceCandidate:

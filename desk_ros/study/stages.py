@@ -37,6 +37,22 @@ from desk_ros.study.segment_study import SegmentStudy, run_segment_study
 from desk_ros.study.selection import NestedResult, model_setting, nested_loso
 from desk_ros.study.sequence_selection import SequenceNested, nested_sequence
 
+__all__ = [
+    'Experiments',
+    'Stage',
+    'Tick',
+    'confirmed_stage',
+    'decoding_stage',
+    'fold_stage',
+    'fold_stages',
+    'nested_stage',
+    'plan',
+    'segments_stage',
+    'sequence_nested_stage',
+    'transfer_stages',
+    'transfer_sweeps',
+]
+
 Tick = Callable[[str], None]
 
 

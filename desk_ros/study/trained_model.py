@@ -38,6 +38,15 @@ from desk_ros.study.segment_study import (
 from desk_ros.study.selection import Setting, model_setting
 from desk_ros.study.stages import Experiments
 
+__all__ = [
+    'ModelChoice',
+    'model_choice',
+    'model_metrics',
+    'model_provenance',
+    'write_trained_model',
+    'written_text',
+]
+
 
 @dataclass(frozen=True)
 class ModelChoice:

@@ -13,6 +13,8 @@ from desk_ros.core.vocabulary import DESK
 from desk_ros.io.errors import DeskFormatError
 from desk_ros.io.readers.common import numbered_lines, split_fields, to_floats
 
+__all__ = ['read_frame_times', 'read_segments']
+
 
 def read_frame_times(path: Path, report: LoadReport) -> np.ndarray:
     """Unix time of each video frame, one per line."""

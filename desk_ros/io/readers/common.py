@@ -14,6 +14,17 @@ from desk_ros.core.gaps import count_gaps
 from desk_ros.core.trial import ArmSeries, LoadReport
 from desk_ros.io.errors import DeskFormatError
 
+__all__ = [
+    'ROTATION_TOLERANCE',
+    'arm_series',
+    'check_rotations',
+    'monotonic_rows',
+    'numbered_lines',
+    'read_table',
+    'split_fields',
+    'to_floats',
+]
+
 _WHITESPACE = re.compile(r'\s+')
 
 

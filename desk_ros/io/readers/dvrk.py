@@ -14,6 +14,8 @@ from desk_ros.io.errors import DeskFormatError
 from desk_ros.io.readers.common import ROTATION_TOLERANCE, arm_series, read_table
 from desk_ros.io.readers.format import RobotFormat
 
+__all__ = ['FORMAT', 'WIDTH', 'read_arm']
+
 WIDTH = 15
 JAW_CLOSED, JAW_OPEN = 0.0, 1.0  # radians; the PSM jaw opens to about 1 rad in peg transfer
 

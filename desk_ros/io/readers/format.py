@@ -10,6 +10,8 @@ from typing import Callable
 
 from desk_ros.core.trial import ArmSeries, LoadReport
 
+__all__ = ['RobotFormat']
+
 
 @dataclass(frozen=True)
 class RobotFormat:

@@ -11,6 +11,8 @@ from desk_ros.core.trial import ArmSeries, LoadReport
 from desk_ros.io.readers.common import arm_series, check_rotations, read_table
 from desk_ros.io.readers.format import RobotFormat
 
+__all__ = ['FORMAT', 'WIDTH', 'read_arm']
+
 WIDTH = 20
 GRIPPER_CLOSED, GRIPPER_OPEN = 30.0, 100.0
 

@@ -12,6 +12,8 @@ from desk_ros.io.readers.common import arm_series, read_table
 from desk_ros.io.readers.format import RobotFormat
 from desk_ros.io.readers.taurus import GRIPPER_CLOSED, GRIPPER_OPEN
 
+__all__ = ['FORMAT', 'METRES_PER_INCH', 'WIDTH', 'read_arm']
+
 WIDTH = 15
 METRES_PER_INCH = 0.0254
 

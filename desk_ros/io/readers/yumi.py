@@ -15,6 +15,8 @@ from desk_ros.io.errors import DeskFormatError
 from desk_ros.io.readers.common import arm_series, check_rotations, read_table
 from desk_ros.io.readers.format import RobotFormat
 
+__all__ = ['FORMAT', 'GLUED_COLUMN', 'WIDTH', 'read_arm', 'split_glued']
+
 WIDTH = 21
 GLUED_COLUMN = 10  # tr_z and rot_00 logged with no comma between them
 _GLUED = re.compile(r'^([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)([-+]\d*\.?\d+(?:[eE][-+]?\d+)?)$')
