@@ -84,7 +84,12 @@ def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
         make_estimator(families, seed, lagged=True).fit(rows.features, rows.labels)
     )
     graph = write_graph(
-        copy, lagged_graph_path(copy), estimator, manifest.classifier, manifest.spec, True
+        copy,
+        lagged_graph_path(copy),
+        estimator,
+        classifier=manifest.classifier,
+        spec=manifest.spec,
+        compact=True,
     )
     blend = manifest.task_model.blend
     confirmed = ConfirmedModel(ConfirmedSetting(1.0, 'lagged', blend), graph)

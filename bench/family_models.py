@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     task = learn_task_model(
         trials,
         len(DESK_SURGEMES),
-        decoder.weight,
+        weight=decoder.weight,
         blend=decoder.blend,
         duration_scale=decoder.duration_scale,
     )

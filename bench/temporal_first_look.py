@@ -90,7 +90,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     started, hits = time.monotonic(), 0
     for subject in np.unique(rows.subjects):
         held = rows.subjects == subject
-        predicted = fit_predict(windows[~held], rows.labels[~held], windows[held], args.seed)
+        predicted = fit_predict(
+            windows[~held], rows.labels[~held], features=windows[held], family=args.seed
+        )
         correct = int(np.sum(predicted == rows.labels[held]))
         hits += correct
         share = 100 * correct / held.sum()

@@ -113,7 +113,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         except DeskError as exc:
             failed[bag] = str(exc)
             print(f'evaluate: {exc}', file=sys.stderr)
-    path = write_evaluation(results, args.out, model, args.speed, failed)
+    path = write_evaluation(results, args.out, model=model, speed=args.speed, failed=failed)
     print(path.read_text())
     if failed:
         print(

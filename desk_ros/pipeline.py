@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> Path:
                 on_status=LiveView(bag.name),
             )
         )
-    evaluation = write_evaluation(results, out / 'evaluation', model, args.speed)
+    evaluation = write_evaluation(results, out / 'evaluation', model=model, speed=args.speed)
 
     lines = [
         f'# desk_ros pipeline — {label}',

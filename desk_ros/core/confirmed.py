@@ -215,6 +215,7 @@ class FixedLagSmoother:
 def confirmed_frames(
     decoder: TaskDecoder,
     stamps: np.ndarray,
+    *,
     probabilities: np.ndarray,
     lag_s: float,
     lagged: Optional[np.ndarray] = None,

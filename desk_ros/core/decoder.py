@@ -81,6 +81,7 @@ class TaskModel:
 def learn_task_model(
     trials: list[Trial],
     n_classes: int,
+    *,
     weight: float = 1.0,
     smoothing: float = 0.1,
     blend: float = 1.0,
@@ -126,7 +127,7 @@ def held_out_task_models(
     """Map each subject to the task model learned from every other subject's trials."""
     subjects = sorted({t.subject for t in trials if t.segments})
     return {
-        s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight)
+        s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight=weight)
         for s in subjects
     }
 

@@ -197,6 +197,7 @@ class OnlineRecognizer:
     def __init__(
         self,
         model: RecognitionModel,
+        *,
         staleness_limit_s: float = 0.5,
         trigger: Trigger = 'reference',
         max_rate_hz: float = 1000.0,

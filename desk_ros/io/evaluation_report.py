@@ -108,6 +108,7 @@ def evaluation_lines(results: list[BagEvaluation]) -> list[str]:
 def write_evaluation(
     results: list[BagEvaluation],
     out: Path,
+    *,
     model: Path,
     speed: float,
     failed: Optional[dict[str, str]] = None,
@@ -135,9 +136,9 @@ def write_evaluation(
                 plot_confusion_matrix(
                     truth,
                     predicted,
-                    results[0].classes,
-                    f'replay ({mode}), {len(pairs)} bags',
-                    out / f'confusion_{mode}.png',
+                    classes=results[0].classes,
+                    title=f'replay ({mode}), {len(pairs)} bags',
+                    path=out / f'confusion_{mode}.png',
                 )
                 lines.append(f'\n![{mode} confusion](confusion_{mode}.png)')
             except ImportError as exc:  # matplotlib is optional at run time

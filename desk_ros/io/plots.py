@@ -15,7 +15,7 @@ __all__ = ['class_colours', 'plot_confusion_matrix', 'plot_timeline']
 
 
 def plot_confusion_matrix(
-    y_true: np.ndarray, y_pred: np.ndarray, classes: tuple[str, ...], title: str, path: Path
+    y_true: np.ndarray, y_pred: np.ndarray, *, classes: tuple[str, ...], title: str, path: Path
 ) -> None:
     """Row-normalised confusion matrix of class indices into ``classes``, as a PNG."""
     import matplotlib

@@ -113,6 +113,7 @@ def _spans(rows: list[AnnotatedSegment]) -> list[tuple]:
 def read_recording(
     bag: Path,
     mapping: InputMapping,
+    *,
     subject: str,
     trial: str,
     robot: str = '',
@@ -227,7 +228,7 @@ def load_recordings(
     trials, report = [], LoadReport()
     for done, bag in enumerate(bags, start=1):
         subject, trial = _identity(Path(folder), bag)
-        loaded = read_recording(bag, mapping, subject, trial, vocabulary=vocabulary)
+        loaded = read_recording(bag, mapping, subject=subject, trial=trial, vocabulary=vocabulary)
         report.merge(loaded.report)
         trials.append(loaded)
         if progress is not None:

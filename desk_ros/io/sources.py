@@ -80,6 +80,7 @@ def is_bag_folder(folder: Path) -> bool:
 def load_data(
     folder: Path,
     robot: Optional[str] = None,
+    *,
     mapping: Optional[InputMapping] = None,
     vocabulary: Optional[Vocabulary] = None,
     progress: Optional[Callable[[int, int, str], None]] = None,

@@ -88,6 +88,7 @@ def launch_command(model: Optional[Path], robot: str) -> list[str]:
 def live_replay(
     contents: BagContents,
     model: Optional[Path] = None,
+    *,
     speed: float = 1.0,
     domain_id: Optional[int] = None,
     parameters: Optional[dict[str, object]] = None,

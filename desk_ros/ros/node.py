@@ -131,9 +131,9 @@ class RecognizerNode(Node):
         decode = get('decode') and model.task_model is not None
         self.core = OnlineRecognizer(
             model,
-            get('staleness_limit'),
-            get('trigger'),
-            get('max_rate_hz'),
+            staleness_limit_s=get('staleness_limit'),
+            trigger=get('trigger'),
+            max_rate_hz=get('max_rate_hz'),
             decode=decode,
             gripper_range=(get('gripper_closed'), get('gripper_open')),
             gate=get('confidence_gate'),

@@ -145,6 +145,7 @@ SideTallies = dict[tuple[str, float], StreamTally]
 def score_side(
     trials: list[Trial],
     held_out: frozenset,
+    *,
     side: str,
     base: Setting,
     lag: float,
@@ -160,7 +161,7 @@ def score_side(
     """
     train = [t for t in trials if t.subject not in held_out]
     task = learn_task_model(
-        train, len(classes_of(trials)), base.weight, duration_scale=base.duration_scale
+        train, len(classes_of(trials)), weight=base.weight, duration_scale=base.duration_scale
     )
     tallies = {(s, b): StreamTally() for s in SOURCES for b in blends}
     for trial in (t for t in trials if t.subject == side):
@@ -174,9 +175,9 @@ def score_side(
             smoothed, by = confirmed_frames(
                 TaskDecoder(task),
                 times,
-                raw['causal'],
-                lag,
-                raw['lagged'] if source == 'lagged' else None,
+                probabilities=raw['causal'],
+                lag_s=lag,
+                lagged=raw['lagged'] if source == 'lagged' else None,
             )
             scored = (truth >= 0) & (by >= 0)
             own = raw['causal'][scored] if source == 'causal' else raw['lagged'][by[scored]]
@@ -288,12 +289,12 @@ def confirmed_study(
             delayed(score_side)(
                 trials,
                 h,
-                s,
-                base,
-                lag,
-                [nested.predictions[h, c] for c in base.members],
-                [lagged[h, c, lag] for c in base.members],
-                nested.lead,
+                side=s,
+                base=base,
+                lag=lag,
+                causal=[nested.predictions[h, c] for c in base.members],
+                lagged=[lagged[h, c, lag] for c in base.members],
+                lead=nested.lead,
             )
             for h, s, base, lag in scorings
         )

@@ -148,6 +148,7 @@ def random_splits(
     data: Dataset,
     protocol: str,
     classifier: str,
+    *,
     repeats: int = 5,
     test_size: float = 0.2,
     tick: Optional[Callable] = None,
@@ -218,6 +219,7 @@ def leave_one_subject_out(
 def transfer_sweep(
     simulated: list[Trial],
     real: list[Trial],
+    *,
     protocol: str,
     classifier: str,
     spec: FeatureSpec,

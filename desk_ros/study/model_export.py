@@ -284,7 +284,9 @@ def write_model(
     if (confirmed is not None and confirmed.source == 'lagged') != (lagged is not None):
         raise ModelError(f'{path}: a lagged classifier is written with a lagged source only')
     path.parent.mkdir(parents=True, exist_ok=True)
-    graph = write_graph(path, graph_path(path), estimator, classifier, spec, compact)
+    graph = write_graph(
+        path, graph_path(path), estimator, classifier=classifier, spec=spec, compact=compact
+    )
     confirmed_model = None
     if confirmed is not None:
         confirmed_model = ConfirmedModel(
@@ -292,7 +294,12 @@ def write_model(
             None
             if lagged is None
             else write_graph(
-                path, lagged_graph_path(path), lagged, f'lagged {classifier}', spec, compact
+                path,
+                lagged_graph_path(path),
+                lagged,
+                classifier=f'lagged {classifier}',
+                spec=spec,
+                compact=compact,
             ),
         )
     manifest = Manifest(
@@ -343,6 +350,7 @@ def write_graph(
     manifest_path: Path,
     graph_file: Path,
     estimator: ClassifierMixin,
+    *,
     classifier: str,
     spec: FeatureSpec,
     compact: bool,

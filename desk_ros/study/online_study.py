@@ -57,6 +57,7 @@ class StudyResult:
 def run_study(
     trials: list[Trial],
     choices: dict[str, FeatureSpec],
+    *,
     classifier: str = 'extra_trees',
     stride: int = 4,
     weights: tuple[float, ...] = (1.0,),

@@ -103,9 +103,9 @@ def plot_confusion(
     plot_confusion_matrix(
         np.concatenate([r.y_true for r in result_group]),
         np.concatenate([r.y_pred for r in result_group]),
-        classes,
-        title,
-        path,
+        classes=classes,
+        title=title,
+        path=path,
     )
 
 

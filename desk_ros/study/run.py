@@ -85,7 +85,7 @@ def train(config: TrainConfig) -> TrainResult:
         p: build(trials, p, specs[p], config.stride) for p in PROTOCOLS if p in config.protocols
     }
     sim_folder, sim_trials = simulated_domain(config, loaded)
-    stages = plan(config, trials, rows, specs, sim_trials)
+    stages = plan(config, trials, rows=rows, specs=specs, sim_trials=sim_trials)
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')
     found = Experiments()
     for stage in stages:
@@ -93,7 +93,13 @@ def train(config: TrainConfig) -> TrainResult:
     model_text = ''
     if config.model is not None:
         model_text = write_trained_model(
-            config, trials, rows.get('online'), specs['online'], found, label, loaded
+            config,
+            trials,
+            online=rows.get('online'),
+            spec=specs['online'],
+            found=found,
+            label=label,
+            data=loaded,
         )
     context = ReportContext(
         label=label,
@@ -171,7 +177,11 @@ def read_data(config: TrainConfig, folder: Path, robot: Optional[str] = None) ->
     )
     vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
     return load_data(
-        folder, robot, mapping, vocabulary, progress=progress_callback(f'reading {folder}')
+        folder,
+        robot,
+        mapping=mapping,
+        vocabulary=vocabulary,
+        progress=progress_callback(f'reading {folder}'),
     )
 
 

@@ -333,6 +333,7 @@ def choose_gate(published: dict[str, Published], trials: dict[str, Trial]) -> np
 def model_gate(
     trials: list[Trial],
     result: NestedResult,
+    *,
     setting: Setting,
     subjects: list[str],
     held_out: frozenset,

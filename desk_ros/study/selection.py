@@ -328,6 +328,7 @@ def scored_times(trial: Trial, lead: float) -> np.ndarray:
 def fit_predict(
     trials: list[Trial],
     held_out: frozenset,
+    *,
     features: dict[str, object],
     family: str,
     lead: float,
@@ -374,13 +375,13 @@ def fit_job(
     return delayed(fit_predict)(
         trials,
         held_out,
-        grid.features[candidate.features],
-        candidate.family,
-        lead,
-        stride,
-        seed,
-        grid.augmentation,
-        lag,
+        features=grid.features[candidate.features],
+        family=candidate.family,
+        lead=lead,
+        stride=stride,
+        seed=seed,
+        augmentation=grid.augmentation,
+        lag=lag,
     )
 
 
@@ -400,7 +401,7 @@ def _score_side(
     """
     train = [t for t in trials if t.subject not in held_out]
     tasks = {
-        (w, d): learn_task_model(train, len(classes_of(trials)), w, duration_scale=d)
+        (w, d): learn_task_model(train, len(classes_of(trials)), weight=w, duration_scale=d)
         for w, d in itertools.product(weights, duration_scales)
     }
     tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
@@ -435,7 +436,7 @@ def published_probabilities(
     task = learn_task_model(
         train,
         len(classes_of(trials)),
-        setting.weight,
+        weight=setting.weight,
         blend=setting.blend,
         duration_scale=setting.duration_scale,
     )
@@ -453,6 +454,7 @@ def published_probabilities(
 def nested_loso(
     trials: list[Trial],
     grid: Grid,
+    *,
     stride: int = 4,
     seed: int = 0,
     n_jobs: int = 1,
@@ -500,7 +502,7 @@ def nested_loso(
     per_setting = loso(tallies, grid.settings(), subjects, frozenset())
     settings = grid.deployable_settings()
     # the outer folds themselves (subjects held out of nothing but their own fit)
-    optimistic = best(tallies, settings, subjects, frozenset())
+    optimistic = best(tallies, settings, subjects=subjects, held_out=frozenset())
     return NestedResult(
         choose(tallies, settings, subjects),
         optimistic,
@@ -539,6 +541,7 @@ def never_worse(
 def best(
     tallies: dict[TallyKey, Tally],
     settings: list[Setting],
+    *,
     subjects: list[str],
     held_out: frozenset,
     guarded: bool = True,
@@ -565,7 +568,7 @@ def choose(
     folds = []
     for outer in subjects:
         alone = frozenset([outer])
-        chosen = best(tallies, settings, subjects, alone, guarded)
+        chosen = best(tallies, settings, subjects=subjects, held_out=alone, guarded=guarded)
         folds.append(
             OuterFold(
                 outer,
@@ -590,7 +593,7 @@ def model_setting(
         raise StudyError(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
-    return best(result.tallies, grid.deployable_settings(), subjects, held_out)
+    return best(result.tallies, grid.deployable_settings(), subjects=subjects, held_out=held_out)
 
 
 def loso(

@@ -80,6 +80,7 @@ class Stage:
 def plan(
     config: TrainConfig,
     trials: list[Trial],
+    *,
     rows: dict[str, Dataset],
     specs: dict[str, FeatureSpec],
     sim_trials: Optional[list[Trial]],
@@ -129,7 +130,7 @@ def fold_stages(
                         rows[protocol],
                         protocol,
                         classifier,
-                        config.repeats,
+                        repeats=config.repeats,
                     )
                 )
             if subjects:
@@ -167,10 +168,10 @@ def decoding_stage(
         found.decoding = run_study(
             trials,
             choices,
-            config.model_classifier,
-            config.stride,
-            STUDY_WEIGHTS,
-            config.seed,
+            classifier=config.model_classifier,
+            stride=config.stride,
+            weights=STUDY_WEIGHTS,
+            seed=config.seed,
             tick=tick,
         )
 
@@ -184,11 +185,11 @@ def nested_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) 
         found.nested = nested_loso(
             trials,
             config.nested_grid,
-            config.stride,
-            config.seed,
-            config.jobs,
-            config.backend,
-            tick,
+            stride=config.stride,
+            seed=config.seed,
+            n_jobs=config.jobs,
+            backend=config.backend,
+            tick=tick,
         )
 
     return Stage('nested', config.nested_grid.steps(subjects), run)
@@ -254,13 +255,13 @@ def transfer_stages(
             transfer_sweep,
             sim_trials,
             trials,
-            protocol,
-            classifier,
-            specs[protocol],
-            TRANSFER_RATIOS,
-            TRANSFER_SPLITS,
-            calibrations,
-            config.stride if protocol == 'online' else 1,
+            protocol=protocol,
+            classifier=classifier,
+            spec=specs[protocol],
+            ratios=TRANSFER_RATIOS,
+            splits=TRANSFER_SPLITS,
+            calibrations=calibrations,
+            stride=config.stride if protocol == 'online' else 1,
         )
         for protocol, classifier, calibrations in transfer_sweeps(config)
     ]

@@ -64,6 +64,7 @@ class ModelChoice:
 def write_trained_model(
     config: TrainConfig,
     trials: list[Trial],
+    *,
     online: Optional[Dataset],
     spec: FeatureSpec,
     found: Experiments,
@@ -85,7 +86,11 @@ def write_trained_model(
     gate, outcome = None, None
     if found.segments is not None:
         kept = sorted({t.subject for t in trials} - holdout)
-        gate = tuple(model_gate(trials, found.nested, choice.setting, kept, holdout))
+        gate = tuple(
+            model_gate(
+                trials, found.nested, setting=choice.setting, subjects=kept, held_out=holdout
+            )
+        )
         outcome = fitted_outcome_model(
             outcome_rows([t for t in trials if t.subject not in holdout])
         )
@@ -103,7 +108,7 @@ def write_trained_model(
     task = learn_task_model(
         trials,
         len(classes_of(trials)),
-        choice.weight,
+        weight=choice.weight,
         blend=choice.blend,
         duration_scale=choice.duration_scale,
     )

@@ -138,7 +138,9 @@ def test_the_confirmed_share_blends_the_smoothed_with_the_source_classifiers_own
 def test_offline_confirmation_is_the_smoother_frame_by_frame():
     stamps, probabilities = frames(120, seed=2)
     lagged = np.roll(probabilities, -3, axis=0)
-    smoothed, by = confirmed_frames(TaskDecoder(MODEL), stamps, probabilities, 1.0, lagged)
+    smoothed, by = confirmed_frames(
+        TaskDecoder(MODEL), stamps, probabilities=probabilities, lag_s=1.0, lagged=lagged
+    )
     smoother, online = FixedLagSmoother(TaskDecoder(MODEL), 1.0, 1.0), []
     for stamp, p, q in zip(stamps, probabilities, lagged):
         online += smoother.step(stamp, p, q)[1]

@@ -50,9 +50,9 @@ def test_yumi_rotations_in_the_files_are_orthonormal_and_match_the_angles(desk_r
     values, _, _ = read_table(
         desk_root / 'yumi/S3/S3_T2_yumi_left.txt',
         ',',
-        WIDTH,
-        LoadReport(),
-        split_glued,
+        width=WIDTH,
+        report=LoadReport(),
+        fix=split_glued,
         text_last=True,
     )
     rot = values[:, 11:20].reshape(-1, 3, 3)
@@ -81,7 +81,7 @@ def test_positions_angles_and_grippers_are_plausible(which, request):
 
 def test_taurus_orientation_matches_its_logged_euler_angles(taurus, desk_root):
     values, _, _ = read_table(
-        desk_root / 'taurus/S4/S4_T1_left_kinematics.txt', None, 20, LoadReport()
+        desk_root / 'taurus/S4/S4_T1_left_kinematics.txt', None, width=20, report=LoadReport()
     )
     rot = values[:, 1:10].reshape(-1, 3, 3) / 1e6
     assert np.abs(rot @ rot.transpose(0, 2, 1) - np.eye(3)).max() < 1e-3

@@ -32,7 +32,7 @@ def test_a_real_trial_read_through_a_foreign_bag_has_the_desk_files_kinematics(
     real_trial, tmp_path
 ):
     bag = foreign_bag(real_trial, tmp_path)
-    read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
+    read = read_recording(bag, FOREIGN_YUMI, subject=real_trial.subject, trial=real_trial.trial)
     left, right = read.arms['left'], real_trial.arms['left']
     np.testing.assert_array_equal(left.time, right.time)  # header stamps, to the bit
     np.testing.assert_allclose(left.frame, right.frame, atol=1e-9)  # gripper mm -> 0..1 too
@@ -48,7 +48,7 @@ def test_an_unjittered_foreign_bag_holds_the_segments_the_desk_route_trains_on(
     bag = tmp_path / 'S2_T1'
     csv, moved = write_lab_bag(real_trial, bag, FOREIGN_YUMI)
     assert moved == 0
-    read = read_recording(bag, FOREIGN_YUMI, real_trial.subject, real_trial.trial)
+    read = read_recording(bag, FOREIGN_YUMI, subject=real_trial.subject, trial=real_trial.trial)
     for arm in ('left', 'right'):
         np.testing.assert_array_equal(read.arms[arm].time, real_trial.arms[arm].time)
     assert [(s.surgeme, s.start, s.end, s.passed) for s in read.segments] == [
@@ -61,7 +61,7 @@ def test_a_bag_lacking_a_mapped_topic_is_refused_naming_it_and_the_topics_it_has
 ):
     write_bag(real_trial, tmp_path / 'desk_topics')
     with pytest.raises(DeskError, match=r'no messages on .*/yumi/left/tool_pose.*the bag has'):
-        read_recording(tmp_path / 'desk_topics', FOREIGN_YUMI, 'S2', 'T1')
+        read_recording(tmp_path / 'desk_topics', FOREIGN_YUMI, subject='S2', trial='T1')
 
 
 def test_a_gripper_range_most_readings_fall_outside_is_refused_as_probably_wrong(
@@ -70,7 +70,7 @@ def test_a_gripper_range_most_readings_fall_outside_is_refused_as_probably_wrong
     bag = foreign_bag(real_trial, tmp_path)
     wrong = replace(FOREIGN_YUMI, gripper_closed=100.0, gripper_open=130.0)
     with pytest.raises(DeskError, match='probably the wrong range'):
-        read_recording(bag, wrong, 'S2', 'T1')
+        read_recording(bag, wrong, subject='S2', trial='T1')
 
 
 @pytest.mark.parametrize(

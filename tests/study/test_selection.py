@@ -141,8 +141,11 @@ def test_a_decoder_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
     subjects, outer = ['a', 'b', 'c'], frozenset({'a'})
     assert not never_worse(tallies, decoded, subjects, outer)
     assert never_worse(tallies, alone, subjects, outer)
-    assert best(tallies, [decoded, alone], subjects, outer, guarded=False) == decoded
-    assert best(tallies, [decoded, alone], subjects, outer) == alone
+    assert (
+        best(tallies, [decoded, alone], subjects=subjects, held_out=outer, guarded=False)
+        == decoded
+    )
+    assert best(tallies, [decoded, alone], subjects=subjects, held_out=outer) == alone
 
 
 def test_every_chosen_setting_cost_its_inner_subjects_no_frame_accuracy(trials, serial):

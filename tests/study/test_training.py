@@ -200,10 +200,23 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     simulated = [t for t in load_folder(tmp_path).trials if t.segments]
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
     per_domain = transfer_sweep(
-        simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1)
+        simulated,
+        trials,
+        protocol='sequence',
+        classifier='extra_trees',
+        spec=spec,
+        ratios=(0.0, 1.0),
+        splits=(0, 1),
     )
     shared = transfer_sweep(
-        simulated, trials, 'sequence', 'extra_trees', spec, (0.0, 1.0), (0, 1), ('shared',)
+        simulated,
+        trials,
+        protocol='sequence',
+        classifier='extra_trees',
+        spec=spec,
+        ratios=(0.0, 1.0),
+        splits=(0, 1),
+        calibrations=('shared',),
     )
     assert [(r.fold, r.scheme) for r in per_domain] == [
         (TransferSplit(0, 0.0), 'transfer'),
@@ -222,7 +235,13 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     assert per_domain[1].accuracy >= 0.9  # with all of the real pool: measured 0.96-0.99
     with pytest.raises(ValueError, match='unknown calibration'):
         transfer_sweep(
-            simulated, trials, 'sequence', 'extra_trees', spec, (0.0,), calibrations=('none',)
+            simulated,
+            trials,
+            protocol='sequence',
+            classifier='extra_trees',
+            spec=spec,
+            ratios=(0.0,),
+            calibrations=('none',),
         )
 
 

@@ -70,6 +70,7 @@ def to_floats(fields: list[str], path: Path, number: int) -> list[float]:
 def read_table(
     path: Path,
     separator: Optional[str],
+    *,
     width: int,
     report: LoadReport,
     fix: Optional[Callable[[list[str], Path, int], list[str]]] = None,

@@ -22,7 +22,7 @@ JAW_CLOSED, JAW_OPEN = 0.0, 1.0  # radians; the PSM jaw opens to about 1 rad in 
 
 def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     """One PSM log in the common frame; the jaw angle is mapped from [0, 1] rad."""
-    values, _, numbers = read_table(path, ',', WIDTH, report)
+    values, _, numbers = read_table(path, ',', width=WIDTH, report=report)
     norms = np.linalg.norm(values[:, 7:11], axis=1)
     bad = np.abs(norms - 1.0) > ROTATION_TOLERANCE
     if bad.any():

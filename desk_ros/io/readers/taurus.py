@@ -23,7 +23,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     Orientation comes from the rotation matrix (the logged Euler angles are
     redundant with it); position from ``x y z`` in microns.
     """
-    values, _, numbers = read_table(path, None, WIDTH, report)
+    values, _, numbers = read_table(path, None, width=WIDTH, report=report)
     opening, outside = normalise_opening(values[:, 19], GRIPPER_CLOSED, GRIPPER_OPEN)
     report.count('gripper_readings_clipped', outside)
     rot = values[:, 1:10].reshape(-1, 3, 3) / 1e6

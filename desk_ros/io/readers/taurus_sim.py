@@ -20,7 +20,7 @@ METRES_PER_INCH = 0.0254
 
 def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     """One simulated arm; ``rx ry rz`` are read as roll, pitch, yaw of our convention."""
-    values, _, _ = read_table(path, None, WIDTH, report)
+    values, _, _ = read_table(path, None, width=WIDTH, report=report)
     opening, outside = normalise_opening(values[:, 14], GRIPPER_CLOSED, GRIPPER_OPEN)
     report.count('gripper_readings_clipped', outside)
     frame = common_frame(

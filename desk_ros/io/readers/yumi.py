@@ -51,7 +51,9 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
             glued.append(number)
         return repaired
 
-    values, gripper, numbers = read_table(path, ',', WIDTH, report, fix, text_last=True)
+    values, gripper, numbers = read_table(
+        path, ',', width=WIDTH, report=report, fix=fix, text_last=True
+    )
     report.count('glued_fields_split', len(glued))
     closed = np.empty(len(gripper))
     for i, state in enumerate(gripper):
