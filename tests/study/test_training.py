@@ -199,25 +199,10 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     synthetic.generate(tmp_path, 'yumi', subjects=2, trials=2, seed=5)
     simulated = [t for t in load_folder(tmp_path).trials if t.segments]
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
-    per_domain = transfer_sweep(
-        simulated,
-        trials,
-        protocol='sequence',
-        classifier='extra_trees',
-        spec=spec,
-        ratios=(0.0, 1.0),
-        splits=(0, 1),
-    )
-    shared = transfer_sweep(
-        simulated,
-        trials,
-        protocol='sequence',
-        classifier='extra_trees',
-        spec=spec,
-        ratios=(0.0, 1.0),
-        splits=(0, 1),
-        calibrations=('shared',),
-    )
+    sweep = {'protocol': 'sequence', 'classifier': 'extra_trees', 'spec': spec}
+    sweep.update(ratios=(0.0, 1.0), splits=(0, 1))
+    per_domain = transfer_sweep(simulated, trials, **sweep)
+    shared = transfer_sweep(simulated, trials, **sweep, calibrations=('shared',))
     assert [(r.fold, r.scheme) for r in per_domain] == [
         (TransferSplit(0, 0.0), 'transfer'),
         (TransferSplit(0, 1.0), 'transfer'),
