@@ -29,6 +29,26 @@ DEFAULTS = TrainConfig()
 def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     """Return the run the ``train`` command line ``argv`` asks for."""
     parser = argparse.ArgumentParser(prog='train', description=DESCRIPTION)
+    _data_options(parser)
+    _outputs_options(parser)
+    _experiments_options(parser)
+    _fits_options(parser)
+    _provenance_options(parser)
+    args = parser.parse_args(argv)
+    if args.model is not None and args.model.suffix != '.json':
+        parser.error(f'--model {args.model}: a model is written as its manifest, a .json file')
+    options = {
+        name: tuple(value) if isinstance(value, list) else value
+        for name, value in vars(args).items()
+    }
+    if args.topics and args.data is None:
+        parser.error('--topic maps the topics of bags given with --data')
+    command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
+    return TrainConfig(**options, command=command)
+
+
+def _data_options(parser: argparse.ArgumentParser) -> None:
+    """Add what to read: DESK files or bags, their mapping and vocabulary, the simulated domain."""
     parser.add_argument(
         '--data',
         type=Path,
@@ -52,6 +72,10 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='simulated-domain folder (DESK files or bags) for the transfer sweep '
         '(default: synthetic recordings of the same robot)',
     )
+
+
+def _outputs_options(parser: argparse.ArgumentParser) -> None:
+    """Add where the report and the model go (and the model's classifier without nested)."""
     parser.add_argument('--out', type=Path, default=DEFAULTS.out, help='report folder')
     parser.add_argument(
         '--model',
@@ -72,6 +96,10 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         metavar='SUBJECT',
         help='subjects left out of the written model (to replay them as unseen operators)',
     )
+
+
+def _experiments_options(parser: argparse.ArgumentParser) -> None:
+    """Add which classifiers and protocols run, what nested and confirmed choose among."""
     parser.add_argument(
         '--classifiers',
         nargs='+',
@@ -108,6 +136,10 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help="lags, s, of the confirmed protocol's accuracy-latency table (0, the causal labels, "
         f'is always beside them; a model confirms {DEFAULT_LAG_S:g} s back)',
     )
+
+
+def _fits_options(parser: argparse.ArgumentParser) -> None:
+    """Add how the fits run: parallel jobs, splits, frame stride, windows and seed."""
     parser.add_argument(
         '--jobs',
         type=int,
@@ -150,6 +182,10 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
         help='of the synthetic recordings and of every fit but the random splits (their seeds '
         'are 0..repeats-1): another seed says how far chance moves the figures',
     )
+
+
+def _provenance_options(parser: argparse.ArgumentParser) -> None:
+    """Add the data's provenance for the model card, and the synthetic default's size."""
     parser.add_argument(
         '--data-note',
         default=DEFAULTS.data_note,
@@ -157,17 +193,6 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     )
     parser.add_argument('--synthetic-subjects', type=int, default=DEFAULTS.synthetic_subjects)
     parser.add_argument('--synthetic-trials', type=int, default=DEFAULTS.synthetic_trials)
-    args = parser.parse_args(argv)
-    if args.model is not None and args.model.suffix != '.json':
-        parser.error(f'--model {args.model}: a model is written as its manifest, a .json file')
-    options = {
-        name: tuple(value) if isinstance(value, list) else value
-        for name, value in vars(args).items()
-    }
-    if args.topics and args.data is None:
-        parser.error('--topic maps the topics of bags given with --data')
-    command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
-    return TrainConfig(**options, command=command)
 
 
 def extra_windows(text: str) -> tuple[tuple[float, int], ...]:
