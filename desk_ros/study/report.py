@@ -32,12 +32,15 @@ __all__ = [
     'ReportContext',
     'SCHEME_TITLES',
     'accuracy_table',
+    'confusion_lines',
+    'decoding_lines',
     'feature_lines',
     'headline_lines',
     'is_transfer',
     'plot_confusion',
     'plot_transfer',
     'transfer_curves',
+    'transfer_lines',
     'write_csv',
     'write_report',
 ]
@@ -265,6 +268,28 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
     ]
     lines += accuracy_table(results)
     lines += ['', '## Features', '', *feature_lines(context.specs)]
+    lines += confusion_lines(results, context, folder)
+    if context.decoding:
+        lines += decoding_lines(context)
+    if context.sequence_nested is not None:
+        lines += sequence_nested_lines(context.sequence_nested)
+    if context.nested is not None:
+        lines += nested_lines(context.nested, context.nested_grid)
+    if context.confirmed is not None:
+        lines += confirmed_lines(context.confirmed)
+    if context.segment_study is not None:
+        lines += segment_lines(context.segment_study)
+    lines += transfer_lines(results, context, folder)
+    if context.model:
+        lines += ['', '## Model written', '', context.model]
+    path = folder / 'report.md'
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path
+
+
+def confusion_lines(results: list[FoldResult], context: ReportContext, folder: Path) -> list[str]:
+    """Draw the best classifier's LOSO confusion per protocol; return the section's lines."""
+    label, lines = context.label, []
     for protocol in sorted({r.protocol for r in results if r.scheme == 'loso'}):
         table = summarise([r for r in results if r.protocol == protocol and r.scheme == 'loso'])
         best = max(table, key=lambda k: table[k]['pooled'])
@@ -279,59 +304,56 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
         lines += ['', f'{protocol}, {best[1]} per held-out subject: {per_subject}']
-    if context.decoding:
-        lines += [
-            '',
-            '## Online recognition on unseen operators: features and task decoding',
-            '',
-            'Leave-one-subject-out: for each held-out subject the classifier and the task model '
-            '(surgeme order, retries, durations) are learned from the other subjects only; every '
-            'reference-arm frame of the held-out trials is then classified in order with causal '
-            'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled '
-            'over frames; edit score and F1@k are averaged over trials. `w` is the exponent on '
-            'the classifier probabilities in the filter; without nested selection a model is '
-            f'written with the plain filter, w = {context.decoder_weight:g}, and the other '
-            'weights are shown for information only (choosing among them here would select on '
-            "the test subjects). The lengths of the shipped model's windows were chosen from this "
-            'table, so these figures are mildly optimistic; nested selection (below, when it '
-            'runs) chooses windows and decoder inside the training subjects.',
-            '',
-        ]
-        lines += study_table(context.decoding)
-        lines += ['', 'Per held-out subject (frame accuracy %):', '']
-        for r in context.decoding:
-            per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
-            lines.append(f'- {r.choice}, {r.decoding}: {per}')
-    if context.sequence_nested is not None:
-        lines += sequence_nested_lines(context.sequence_nested)
-    if context.nested is not None:
-        lines += nested_lines(context.nested, context.nested_grid)
-    if context.confirmed is not None:
-        lines += confirmed_lines(context.confirmed)
-    if context.segment_study is not None:
-        lines += segment_lines(context.segment_study)
+    return lines
+
+
+def decoding_lines(context: ReportContext) -> list[str]:
+    """Return the online feature and task-decoding study's section."""
+    lines = [
+        '',
+        '## Online recognition on unseen operators: features and task decoding',
+        '',
+        'Leave-one-subject-out: for each held-out subject the classifier and the task model '
+        '(surgeme order, retries, durations) are learned from the other subjects only; every '
+        'reference-arm frame of the held-out trials is then classified in order with causal '
+        'windows and decoded causally, as the live recognizer does. Frame accuracy is pooled '
+        'over frames; edit score and F1@k are averaged over trials. `w` is the exponent on '
+        'the classifier probabilities in the filter; without nested selection a model is '
+        f'written with the plain filter, w = {context.decoder_weight:g}, and the other '
+        'weights are shown for information only (choosing among them here would select on '
+        "the test subjects). The lengths of the shipped model's windows were chosen from this "
+        'table, so these figures are mildly optimistic; nested selection (below, when it '
+        'runs) chooses windows and decoder inside the training subjects.',
+        '',
+    ]
+    lines += study_table(context.decoding)
+    lines += ['', 'Per held-out subject (frame accuracy %):', '']
+    for r in context.decoding:
+        per = ', '.join(f'{s} {v["frame_accuracy"]:.1f}' for s, v in r.per_subject.items())
+        lines.append(f'- {r.choice}, {r.decoding}: {per}')
+    return lines
+
+
+def transfer_lines(results: list[FoldResult], context: ReportContext, folder: Path) -> list[str]:
+    """Draw the sim-to-real sweep's curves and return its section (none without a sweep)."""
     curves = transfer_curves([r for r in results if is_transfer(r.scheme)])
-    if curves:
-        plot_transfer(curves, f'{context.transfer_title}', folder / 'transfer_sweep.png')
-        ratios = sorted({x for rows in curves.values() for x, _, _ in rows})
-        lines += [
-            '',
-            '## Domain transfer',
-            '',
-            context.transfer_note,
-            '',
-            '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
-            '|---|' + '---|' * len(ratios),
-        ]
-        for (protocol, clf, scheme), rows in curves.items():
-            lines.append(
-                f'| {protocol}, {clf}, {scheme} | '
-                + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows)
-                + ' |'
-            )
-        lines += ['', '![transfer sweep](transfer_sweep.png)']
-    if context.model:
-        lines += ['', '## Model written', '', context.model]
-    path = folder / 'report.md'
-    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
-    return path
+    if not curves:
+        return []
+    plot_transfer(curves, f'{context.transfer_title}', folder / 'transfer_sweep.png')
+    ratios = sorted({x for rows in curves.values() for x, _, _ in rows})
+    lines = [
+        '',
+        '## Domain transfer',
+        '',
+        context.transfer_note,
+        '',
+        '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
+        '|---|' + '---|' * len(ratios),
+    ]
+    for (protocol, clf, scheme), rows in curves.items():
+        lines.append(
+            f'| {protocol}, {clf}, {scheme} | '
+            + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows)
+            + ' |'
+        )
+    return lines + ['', '![transfer sweep](transfer_sweep.png)']
