@@ -181,8 +181,9 @@ def _notes(status: RecognizerStatus, period: Period, max_rate_hz: float) -> list
         ('clipped_', 'gripper readings clipped into range'),
         ('late_', 'samples arrived late'),
     ):
-        if period.total(key):
-            notes.append(f'{period.total(key)} {text}')
+        counted = period.total(key)
+        if counted:
+            notes.append(f'{counted} {text}')
     grown = period.total('buffer_grown_')
     if grown:
         notes.append(
