@@ -37,6 +37,7 @@ import psutil
 from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.features import causal_series_features
 from desk_ros.core.model import RecognitionModel, default_model_path, load_model
+from desk_ros.core.readiness import spacing_problem
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import read_bag, write_bag
@@ -90,7 +91,12 @@ def stage_profile(bags: list, model: RecognitionModel, min_frames: int, rows: li
             t0 = clock()
             ready = recognizer.why_not_ready(stamp)
             t1 = clock()
-            recognizer._unlike_training_spacing(stamp)
+            spacing_problem(
+                recognizer.buffers,
+                stamp,
+                spec=recognizer.spec,
+                spacing=model.manifest.envelope.spacing,
+            )
             t2 = clock()
             if ready is None:
                 views = [recognizer.buffers[a].view() for a in ARMS]

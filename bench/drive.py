@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from desk_ros.core.inputs import input_topic
-from desk_ros.core.recognizer import per_topic
+from desk_ros.core.recognizer_status import per_topic
 from desk_ros.core.stamps import NANOSECONDS, stamp_key
 
 ARMS = ('left', 'right')

@@ -25,18 +25,20 @@ import sys
 from typing import Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
+from desk_ros.core.inputs import InputMapping
 from desk_ros.core.model import ModelError, default_model_path, load_model
 from desk_ros.core.recognizer import SEGMENT_SOURCES
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.errors import output_folder
+from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping
 
 
-def main(argv: Optional[list[str]] = None) -> int:
-    """Evaluate every bag given and write the evaluation report."""
+def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
+    """Read the command line (``--lag`` and ``--segments-from`` refused with ``--launch``)."""
     parser = argparse.ArgumentParser(prog='evaluate', description=__doc__.splitlines()[0])
     parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders written by `convert`')
     parser.add_argument(
@@ -80,6 +82,12 @@ def main(argv: Optional[list[str]] = None) -> int:
             '--lag and --segments-from go to the executable; the launch file takes robot and '
             'model only'
         )
+    return args
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Evaluate every bag given and write the evaluation report."""
+    args = parse_args(argv)
     model = args.model or default_model_path()
     try:
         load_model(model, protocol='online')
@@ -92,6 +100,22 @@ def main(argv: Optional[list[str]] = None) -> int:
     except DeskError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE
+    results, failed = _evaluate_each(args, model, mapping)
+    path = write_evaluation(results, args.out, model=model, speed=args.speed, failed=failed)
+    print(path.read_text())
+    if failed:
+        print(
+            f'evaluate: {len(failed)} of {len(args.bags)} bags not evaluated (listed in {path})',
+            file=sys.stderr,
+        )
+        return NOT_DONE if not results else PARTLY_DONE
+    return DONE
+
+
+def _evaluate_each(
+    args: argparse.Namespace, model: Path, mapping: InputMapping
+) -> tuple[list[BagEvaluation], dict[Path, str]]:
+    """Evaluate the bags in turn: the results, and why each bag that failed did."""
     results, failed = [], {}
     for i, bag in enumerate(args.bags, start=1):
         print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)
@@ -113,15 +137,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         except DeskError as exc:
             failed[bag] = str(exc)
             print(f'evaluate: {exc}', file=sys.stderr)
-    path = write_evaluation(results, args.out, model=model, speed=args.speed, failed=failed)
-    print(path.read_text())
-    if failed:
-        print(
-            f'evaluate: {len(failed)} of {len(args.bags)} bags not evaluated (listed in {path})',
-            file=sys.stderr,
-        )
-        return NOT_DONE if not results else PARTLY_DONE
-    return DONE
+    return results, failed
 
 
 if __name__ == '__main__':

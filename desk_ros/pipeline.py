@@ -21,6 +21,7 @@ from typing import Optional
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.conversion import bag_name, convert_folder
+from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
@@ -63,17 +64,7 @@ def run(args: argparse.Namespace) -> Path:
     data = args.data
     if data is None:
         data = synthetic_folder(out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0)
-    label = 'SYNTHETIC data' if synthetic.is_synthetic(data) else 'real data'
-    subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
-    if len(subjects) < 2:
-        raise DeskError(
-            f'{data}: the pipeline holds one subject out of training and needs annotated trials '
-            f'of two or more subjects; found {len(subjects)}'
-        )
-    holdout = args.holdout or subjects[-1]
-    if holdout not in subjects:
-        raise DeskError(f'--holdout {holdout}: no annotated trials of that subject in {data}')
-
+    holdout = _held_out_subject(data, args.holdout)
     bags = out / 'bags'
     if bags.exists():
         shutil.rmtree(bags)
@@ -88,14 +79,49 @@ def run(args: argparse.Namespace) -> Path:
         command='pipeline ' + shlex.join(sys.argv[1:]),
     )
     report = train(config).report
-
     replayed = [bags / bag_name(t) for t in loaded.trials if t.subject == holdout and t.segments]
-    if args.replay_trials:
-        replayed = replayed[: args.replay_trials]
+    results = _replay_live(replayed[: args.replay_trials or None], model, args)
+    evaluation = write_evaluation(results, out / 'evaluation', model=model, speed=args.speed)
+    label = 'SYNTHETIC data' if synthetic.is_synthetic(data) else 'real data'
+    lines = [
+        f'# desk_ros pipeline — {label}',
+        '',
+        f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
+        f'- bags: `{bags}` ({len(summaries)} written; '
+        f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the '
+        'reader report)',
+        f'- training report: `{report}`',
+        f'- model: `{model}` (subject {holdout} held out)',
+        f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`',
+        '',
+        *evaluation_lines(results),
+        *_figure_lines(evaluation.parent),
+    ]
+    summary = out / 'SUMMARY.md'
+    summary.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return summary
+
+
+def _held_out_subject(data: Path, holdout: Optional[str]) -> str:
+    """Return the subject to hold out (default: the last), refusing data of fewer than two."""
+    subjects = sorted({t.subject for t in load_folder(data).trials if t.segments})
+    if len(subjects) < 2:
+        raise DeskError(
+            f'{data}: the pipeline holds one subject out of training and needs annotated trials '
+            f'of two or more subjects; found {len(subjects)}'
+        )
+    holdout = holdout or subjects[-1]
+    if holdout not in subjects:
+        raise DeskError(f'--holdout {holdout}: no annotated trials of that subject in {data}')
+    return holdout
+
+
+def _replay_live(bags: list[Path], model: Path, args: argparse.Namespace) -> list[BagEvaluation]:
+    """Replay each bag through the live node (and offline), at ``args.speed``."""
     results = []
-    for i, bag in enumerate(replayed, start=1):
+    for i, bag in enumerate(bags, start=1):
         print(
-            f'live replay [{i}/{len(replayed)}] {bag.name} at {args.speed:g}x',
+            f'live replay [{i}/{len(bags)}] {bag.name} at {args.speed:g}x',
             file=sys.stderr,
             flush=True,
         )
@@ -109,33 +135,20 @@ def run(args: argparse.Namespace) -> Path:
                 on_status=LiveView(bag.name),
             )
         )
-    evaluation = write_evaluation(results, out / 'evaluation', model=model, speed=args.speed)
+    return results
 
+
+def _figure_lines(folder: Path) -> list[str]:
+    """Markdown lines that show the evaluation's timelines and confusion matrices."""
     lines = [
-        f'# desk_ros pipeline — {label}',
-        '',
-        f'- recordings: `{data}` ({label}; {len(loaded.trials)} trials)',
-        f'- bags: `{bags}` ({len(summaries)} written; '
-        f'{sum(sum(s.dropped.values()) for s in summaries)} input rows dropped, reasons in the '
-        'reader report)',
-        f'- training report: `{report}`',
-        f'- model: `{model}` (subject {holdout} held out)',
-        f'- live replay of {holdout} ({len(results)} bags): `{evaluation}`',
-        '',
-    ]
-    lines += evaluation_lines(results)
-    lines += [
         f'\n![timeline of {path.stem[len("timeline_") :]}](evaluation/{path.name})'
-        for path in sorted(evaluation.parent.glob('timeline_*.png'))
+        for path in sorted(folder.glob('timeline_*.png'))
     ]
-    lines += [
+    return lines + [
         f'\n![{mode} confusion](evaluation/confusion_{mode}.png)'
         for mode in ('offline', 'live')
-        if (evaluation.parent / f'confusion_{mode}.png').is_file()
+        if (folder / f'confusion_{mode}.png').is_file()
     ]
-    summary = out / 'SUMMARY.md'
-    summary.write_text('\n'.join(lines) + '\n', encoding='utf-8')
-    return summary
 
 
 def main(argv: Optional[list[str]] = None) -> int:

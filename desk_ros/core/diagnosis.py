@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The node's health in one diagnostics period: a pure function of what it saw.
 
-:func:`diagnose` takes the recognizer's :class:`~desk_ros.core.recognizer.RecognizerStatus`,
+:func:`diagnose` takes the recognizer's :class:`~desk_ros.core.recognizer_status.RecognizerStatus`,
 the counters' growth over the period and what the node saw of each input (age of its newest
 message, publishers matched) and returns the level, the problems and notes of the message, and
 the key-values the node publishes on ``/diagnostics``. No ROS here: the node fills the inputs
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Optional
 
-from desk_ros.core.recognizer import Health, RecognizerStatus, time_jump_text
+from desk_ros.core.recognizer_status import Health, RecognizerStatus, time_jump_text
 from desk_ros.core.trial import ARMS
 
 __all__ = ['BUSY_SHARE', 'NEVER_ARRIVED_S', 'Diagnosis', 'InputSeen', 'Period', 'diagnose']

@@ -46,47 +46,8 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     :class:`ModelError` names the first problem.
     """
     top = Fields(data, where, 'manifest')
-    if top.string('schema') != SCHEMA:
-        top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
-    version = top.integer('schema_version', 1, 10**6)
-    if version not in READABLE_VERSIONS:
-        top.fail(
-            'schema_version',
-            f'{version}; this desk_ros reads versions {", ".join(map(str, READABLE_VERSIONS))}',
-        )
-    top.only(
-        {
-            'schema',
-            'schema_version',
-            'protocol',
-            'classifier',
-            'classes',
-            'channels',
-            'reference_arm',
-            'features',
-            'task_model',
-            'input_envelope',
-            'graph',
-            'metrics',
-            'provenance',
-            'versions',
-        }
-        | ({'confidence_gate', 'outcome_model'} if version >= 4 else set())
-        | ({'class_names', 'inputs'} if version >= 5 else set())
-        | ({'confirmed'} if version >= 7 else set())
-    )
-    classes = top.strings('classes', 2, 64)
-    if len(set(classes)) != len(classes):
-        top.fail('classes', 'names a class twice')
-    for label in classes:
-        if label_problem(label):
-            top.fail('classes', label_problem(label))
-    names = top.text_map('class_names') if version >= 5 else {}
-    if set(names) - set(classes):
-        top.fail(
-            'class_names',
-            f'names labels that are not classes: {sorted(set(names) - set(classes))}',
-        )
+    version = _schema_version(top)
+    classes, names = _classes(top, version)
     inputs = top.object('inputs', optional=True) if version >= 5 else None
     channels = top.strings('channels', 1, 64)
     if channels != FEATURE_CHANNELS:
@@ -123,6 +84,63 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     if manifest.protocol == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
     return manifest
+
+
+# the manifest's keys, and those later schema versions added
+_KEYS = frozenset(
+    {
+        'schema',
+        'schema_version',
+        'protocol',
+        'classifier',
+        'classes',
+        'channels',
+        'reference_arm',
+        'features',
+        'task_model',
+        'input_envelope',
+        'graph',
+        'metrics',
+        'provenance',
+        'versions',
+    }
+)
+_KEYS_SINCE = {
+    4: {'confidence_gate', 'outcome_model'},
+    5: {'class_names', 'inputs'},
+    7: {'confirmed'},
+}
+
+
+def _schema_version(top: Fields) -> int:
+    """Return the manifest's schema version, once its schema and its keys are checked."""
+    if top.string('schema') != SCHEMA:
+        top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
+    version = top.integer('schema_version', 1, 10**6)
+    if version not in READABLE_VERSIONS:
+        top.fail(
+            'schema_version',
+            f'{version}; this desk_ros reads versions {", ".join(map(str, READABLE_VERSIONS))}',
+        )
+    top.only(_KEYS.union(*(keys for since, keys in _KEYS_SINCE.items() if version >= since)))
+    return version
+
+
+def _classes(top: Fields, version: int) -> tuple[tuple[str, ...], dict[str, str]]:
+    """Return the class labels (distinct, each a valid label) and their display names."""
+    classes = top.strings('classes', 2, 64)
+    if len(set(classes)) != len(classes):
+        top.fail('classes', 'names a class twice')
+    for label in classes:
+        if label_problem(label):
+            top.fail('classes', label_problem(label))
+    names = top.text_map('class_names') if version >= 5 else {}
+    if set(names) - set(classes):
+        top.fail(
+            'class_names',
+            f'names labels that are not classes: {sorted(set(names) - set(classes))}',
+        )
+    return classes, names
 
 
 def _feature_spec(f: Fields) -> FeatureSpec:

@@ -10,10 +10,9 @@ builds the online training rows, so training and inference cannot drift.
 from __future__ import annotations
 
 from collections import Counter, deque
-from dataclasses import dataclass, field, replace
-from enum import IntEnum
+from dataclasses import dataclass, replace
 import math
-from typing import Literal, Mapping, Optional, Union
+from typing import Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -27,30 +26,31 @@ from desk_ros.core.features import causal_series_features
 from desk_ros.core.frames import angle_near, opening_from_reading, rpy_from_quaternion
 from desk_ros.core.gaps import GapDetector
 from desk_ros.core.model import RecognitionModel
+from desk_ros.core.readiness import window_problem
+from desk_ros.core.recognizer_status import (
+    INPUT_KINDS,
+    NOT_READY_LEVEL,
+    Health,
+    InputKind,
+    RecognizerStatus,
+    time_jump_text,
+)
 from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
-from desk_ros.core.spacing import beyond_training
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
 __all__ = [
     'GRIPPER_TOLERANCE',
-    'Health',
-    'INPUT_KINDS',
-    'InputKind',
     'MAX_BUFFER_SAMPLES',
-    'NOT_READY_LEVEL',
     'OnlineRecognizer',
     'POSITION_LIMIT_M',
     'QUATERNION_TOLERANCE',
     'Recognition',
-    'RecognizerStatus',
     'SEGMENT_SOURCES',
     'SegmentSource',
     'TRIGGERS',
     'Trigger',
     'confirming_setting',
-    'per_topic',
-    'time_jump_text',
 ]
 
 # a tool further than this from the robot's origin on any axis is implausible
@@ -62,69 +62,13 @@ GRIPPER_TOLERANCE = 0.1
 MAX_BUFFER_SAMPLES = 1 << 18
 
 
-InputKind = Literal['pose', 'gripper']
-INPUT_KINDS: tuple[InputKind, ...] = ('pose', 'gripper')
 # when a window is classified: at every reference-arm pose, or the newest window at a rate
 Trigger = Literal['reference', 'rate']
 TRIGGERS: tuple[Trigger, ...] = ('reference', 'rate')
 
 
-class Health(IntEnum):
-    """How well the recognizer is doing; the values are diagnostic_msgs/DiagnosticStatus levels."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-
-
-# why a window was not classified: counter, and how bad that is
-NOT_READY_LEVEL = {
-    'skipped_window_not_full': Health.WARN,
-    'skipped_stale': Health.ERROR,
-    'skipped_gripper_silent': Health.ERROR,
-    'skipped_clock_skew': Health.ERROR,
-    'skipped_sparse_input': Health.ERROR,  # an arm slower than training: lasts while the rate does
-    'skipped_window_gap': Health.WARN,  # an outage still in the window: passes
-    'waiting_gripper': Health.WARN,
-}
-
-
-@dataclass(frozen=True)
-class RecognizerStatus:
-    """A snapshot of the recognizer for diagnostics: what it does now, what it counted so far."""
-
-    health: Health
-    reason: str
-    counts: dict[str, int]
-    newest_pose: dict[str, float]  # arm -> newest accepted pose stamp (-inf: none)
-    newest_gripper: dict[str, float]  # arm -> newest accepted gripper stamp (-inf: none)
-    unlike_training: list[str] = field(default_factory=list)  # the envelope monitor's findings
-    staleness_limit_s: float = 0.5
-    reference_arm: str = 'left'
-    # what runs: model backend, and 'on'/'off' of task decoding, confidence gate, outcome model
-    running: dict[str, str] = field(default_factory=dict)
-    last_time_jump_s: float = 0.0  # size of the newest time jump (s, signed; 0: none yet)
-
-
-def time_jump_text(seconds: float) -> str:
-    """Say how far time jumped: ``time jumped by +3600.0 s on every input``."""
-    return f'time jumped by {seconds:+.1f} s on every input'
-
-
 def _on(running: bool) -> str:
     return 'on' if running else 'off'
-
-
-def per_topic(counts: Mapping[str, Union[int, str]], prefix: str) -> dict[str, int]:
-    """Key the per-input counters ``<prefix>_<arm>_<kind>`` by ``<arm>/<kind>``.
-
-    The counters are numbers, or their text as a /diagnostics message carries them.
-    """
-    return {
-        f'{arm}/{kind}': int(counts.get(f'{prefix}_{arm}_{kind}', 0))
-        for arm in ARMS
-        for kind in INPUT_KINDS
-    }
 
 
 @dataclass(frozen=True)
@@ -208,6 +152,47 @@ class OnlineRecognizer:
         lag_s: float = 0.0,
         segments_from: SegmentSource = 'causal',
     ):
+        self._set_up_labels(
+            model, decode=decode, lag_s=lag_s, gate=gate, segments_from=segments_from
+        )
+        if model.spec.window_seconds is None:
+            raise CoreError('the model is not an online model (it has no window length)')
+        if trigger not in TRIGGERS:
+            raise CoreError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
+        self.model = model
+        self.spec = model.spec
+        self.reference_arm = model.reference_arm
+        self.trigger = trigger
+        self.max_rate_hz = max_rate_hz
+        self.timeline = Timeline(jump_limit_s)
+        self.monitor = EnvelopeMonitor(
+            model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm
+        )
+        self.opening = dict.fromkeys(ARMS)
+        self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
+        self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
+        self.counts = Counter()
+        self.condition = (Health.WARN, 'no input yet')
+        self.last_classified = -np.inf
+        self.last_time_jump_s = 0.0
+        self.set_gripper_range(*gripper_range)
+        self.buffers = {}
+        self.set_staleness_limit(staleness_limit_s)
+
+    def _set_up_labels(
+        self,
+        model: RecognitionModel,
+        *,
+        decode: Optional[bool],
+        lag_s: float,
+        gate: bool,
+        segments_from: SegmentSource,
+    ) -> None:
+        """Set up what turns a frame's probabilities into labels and segment events.
+
+        The task decoder, the confirmed stream's smoother and lagged classifier, the gate,
+        and the segment tracker with the labels it follows; refuses what the model cannot do.
+        """
         if decode is None:
             decode = model.task_model is not None
         if decode and model.task_model is None:
@@ -244,29 +229,6 @@ class OnlineRecognizer:
         # (stamp, arms' frames) of each labelled frame not yet confirmed, for its segment events
         self.waiting_frames: deque[tuple[float, np.ndarray]] = deque()
         self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
-        if model.spec.window_seconds is None:
-            raise CoreError('the model is not an online model (it has no window length)')
-        if trigger not in TRIGGERS:
-            raise CoreError(f"trigger must be 'reference' or 'rate', not {trigger!r}")
-        self.model = model
-        self.spec = model.spec
-        self.reference_arm = model.reference_arm
-        self.trigger = trigger
-        self.max_rate_hz = max_rate_hz
-        self.timeline = Timeline(jump_limit_s)
-        self.monitor = EnvelopeMonitor(
-            model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm
-        )
-        self.opening = dict.fromkeys(ARMS)
-        self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
-        self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
-        self.counts = Counter()
-        self.condition = (Health.WARN, 'no input yet')
-        self.last_classified = -np.inf
-        self.last_time_jump_s = 0.0
-        self.set_gripper_range(*gripper_range)
-        self.buffers = {}
-        self.set_staleness_limit(staleness_limit_s)
 
     @property
     def last_reason(self) -> str:
@@ -474,52 +436,15 @@ class OnlineRecognizer:
 
     def why_not_ready(self, stamp: float) -> Optional[tuple[str, str]]:
         """Return (counter, reason) of what stops a window ending at ``stamp``; None if nothing."""
-        for arm in ARMS:
-            buffer = self.buffers[arm]
-            if len(buffer) == 0 or buffer.first > stamp - self.spec.window_seconds:
-                return (
-                    'skipped_window_not_full',
-                    f'window not full: the {arm} arm has less than {self.spec.window_seconds:g} '
-                    's of samples',
-                )
-            if buffer.last < stamp - self.staleness_limit_s:
-                return (
-                    'skipped_stale',
-                    f'the {arm} arm is stale: newest pose {stamp - buffer.last:.3f} s old',
-                )
-            if self.gripper_stamp[arm] < stamp - self.staleness_limit_s:
-                return (
-                    'skipped_gripper_silent',
-                    f'the {arm} gripper is silent: newest reading '
-                    f'{stamp - self.gripper_stamp[arm]:.3f} s older than the newest pose',
-                )
-            ahead = max(buffer.last, self.gripper_stamp[arm]) - stamp
-            if ahead > self.staleness_limit_s:
-                return (
-                    'skipped_clock_skew',
-                    f'clocks disagree: the {arm} arm has samples {ahead:.3f} s ahead of '
-                    f"the window's end ({self.reference_arm} pose)",
-                )
-        return self._unlike_training_spacing(stamp)
-
-    def _unlike_training_spacing(self, stamp: float) -> Optional[tuple[str, str]]:
-        """Return (counter, reason) when an arm's window is sampled unlike the training's."""
-        limits = self.model.manifest.envelope.spacing
-        if limits is None:
-            return None
-        for arm in ARMS:
-            buffer = self.buffers[arm]
-            problem = beyond_training(
-                buffer.view()[0],
-                stamp,
-                limits,
-                self.spec.window_lengths,
-                steps_within=buffer.steps_within(stamp - self.spec.history_seconds, stamp),
-            )
-            if problem is not None:
-                counter = {'sparse': 'skipped_sparse_input', 'gap': 'skipped_window_gap'}
-                return counter[problem.kind], f'the {arm} arm {problem.text}'
-        return None
+        return window_problem(
+            self.buffers,
+            self.gripper_stamp,
+            stamp,
+            spec=self.spec,
+            staleness_limit_s=self.staleness_limit_s,
+            reference_arm=self.reference_arm,
+            spacing=self.model.manifest.envelope.spacing,
+        )
 
     def classify(self, stamp: Optional[float] = None) -> Optional[Recognition]:
         """Classify the window ending at ``stamp`` (default: the newest reference stamp)."""

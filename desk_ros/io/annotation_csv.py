@@ -68,7 +68,6 @@ def read_annotations(
     except OSError as exc:
         raise DeskFormatError(path, None, f'cannot read: {exc.strerror or exc}') from exc
     rows, labels = [], []
-    offset = relative_to or 0.0
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith('#'):
@@ -76,46 +75,16 @@ def read_annotations(
         fields = [f.strip() for f in line.split(',')]
         if tuple(f.lower() for f in fields) in (HEADER, HEADER[:3]) and not rows:
             continue
-        if len(fields) not in (3, 4):
-            raise DeskFormatError(
-                path, number, f'expected "start,end,label[,outcome]", found {len(fields)} fields'
-            )
-        start, end = (_seconds(v, path, number, what) for v, what in zip(fields[:2], HEADER))
-        label = fields[2]
-        problem = label_problem(label)
-        if problem:
-            raise DeskFormatError(path, number, problem)
-        if vocabulary is not None and label not in vocabulary.classes:
-            raise DeskFormatError(
-                path,
-                number,
-                f'unknown label {label!r} (the vocabulary is {", ".join(vocabulary.classes)})',
-            )
-        outcome = fields[3].lower() if len(fields) == 4 else ''
-        if outcome and outcome not in OUTCOMES:
-            raise DeskFormatError(
-                path, number, f'outcome must be pass or fail, found {fields[3]!r}'
-            )
-        start, end = start + offset, end + offset
-        if end < start:
-            raise DeskFormatError(path, number, f'ends ({end!r}) before it starts ({start!r})')
-        if recording is not None and (
-            start < recording[0] - STAMP_TOLERANCE_S or end > recording[1] + STAMP_TOLERANCE_S
-        ):
-            first, last = recording
-            raise DeskFormatError(
-                path,
-                number,
-                f'segment {start!r}..{end!r} s lies outside the recording ({first!r}..{last!r} '
-                's of header stamps'
-                + (f', {last - first:.3f} s long' if relative_to is not None else '')
-                + '): seconds on the header-stamp clock expected'
-                + ('' if relative_to is not None else ' (or --relative, from the first message)'),
-            )
-        if label not in labels:
-            labels.append(label)
-        segment = Segment(label, start, end, OUTCOMES.get(outcome, True), number, -1)
-        rows.append(AnnotatedSegment(segment, bool(outcome)))
+        row = _row(
+            fields,
+            at=(path, number),
+            vocabulary=vocabulary,
+            recording=recording,
+            relative_to=relative_to,
+        )
+        if row.segment.surgeme not in labels:
+            labels.append(row.segment.surgeme)
+        rows.append(row)
     rows.sort(key=lambda r: (r.segment.start, r.segment.end))
     for before, after in zip(rows, rows[1:]):
         if after.segment.start < before.segment.end:
@@ -126,6 +95,55 @@ def read_annotations(
                 f'({before.segment.surgeme} until {before.segment.end!r} s)',
             )
     return [AnnotatedSegment(r.segment.indexed(tuple(labels)), r.outcome_given) for r in rows]
+
+
+def _row(
+    fields: list[str],
+    *,
+    at: tuple[Path, int],
+    vocabulary: Optional[Vocabulary],
+    recording: Optional[tuple[float, float]],
+    relative_to: Optional[float],
+) -> AnnotatedSegment:
+    """Return one line's segment (class index -1 until all labels are known), or refuse it."""
+    path, number = at
+    if len(fields) not in (3, 4):
+        raise DeskFormatError(
+            path, number, f'expected "start,end,label[,outcome]", found {len(fields)} fields'
+        )
+    start, end = (_seconds(v, path, number, what) for v, what in zip(fields[:2], HEADER))
+    label = fields[2]
+    problem = label_problem(label)
+    if problem:
+        raise DeskFormatError(path, number, problem)
+    if vocabulary is not None and label not in vocabulary.classes:
+        raise DeskFormatError(
+            path,
+            number,
+            f'unknown label {label!r} (the vocabulary is {", ".join(vocabulary.classes)})',
+        )
+    outcome = fields[3].lower() if len(fields) == 4 else ''
+    if outcome and outcome not in OUTCOMES:
+        raise DeskFormatError(path, number, f'outcome must be pass or fail, found {fields[3]!r}')
+    offset = relative_to or 0.0
+    start, end = start + offset, end + offset
+    if end < start:
+        raise DeskFormatError(path, number, f'ends ({end!r}) before it starts ({start!r})')
+    if recording is not None and (
+        start < recording[0] - STAMP_TOLERANCE_S or end > recording[1] + STAMP_TOLERANCE_S
+    ):
+        first, last = recording
+        raise DeskFormatError(
+            path,
+            number,
+            f'segment {start!r}..{end!r} s lies outside the recording ({first!r}..{last!r} '
+            's of header stamps'
+            + (f', {last - first:.3f} s long' if relative_to is not None else '')
+            + '): seconds on the header-stamp clock expected'
+            + ('' if relative_to is not None else ' (or --relative, from the first message)'),
+        )
+    segment = Segment(label, start, end, OUTCOMES.get(outcome, True), number, -1)
+    return AnnotatedSegment(segment, bool(outcome))
 
 
 def annotations_text(rows: list[AnnotatedSegment], relative_to: Optional[float] = None) -> str:

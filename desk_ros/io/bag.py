@@ -38,7 +38,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
 from desk_ros.core.inputs import KINDS, ROBOTS, InputMapping, input_topic
-from desk_ros.core.recognizer import InputKind
+from desk_ros.core.recognizer_status import InputKind
 from desk_ros.core.stamps import sec_nanosec, stamp_key, stamp_seconds
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial
 from desk_ros.errors import DeskError

@@ -21,7 +21,8 @@ import numpy as np
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.model import load_model
-from desk_ros.core.recognizer import OnlineRecognizer, SegmentSource, per_topic
+from desk_ros.core.recognizer import OnlineRecognizer, SegmentSource
+from desk_ros.core.recognizer_status import per_topic
 from desk_ros.core.scoring import (
     FrameScores,
     SegmentTally,

@@ -203,8 +203,8 @@ def timeline_lines(results: list[BagEvaluation], out: Path) -> list[str]:
             plot_timeline(
                 r.classes,
                 ribbons,
-                f'{r.bag.name}: annotated and recognised labels over time',
-                out / name,
+                title=f'{r.bag.name}: annotated and recognised labels over time',
+                path=out / name,
                 confidence=(frames.stamps, frames.confidence)
                 if frames is not None and len(frames.confidence)
                 else None,

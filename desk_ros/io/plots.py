@@ -60,9 +60,9 @@ def class_colours(n: int) -> list:
 def plot_timeline(
     classes: tuple[str, ...],
     ribbons: list[tuple[str, np.ndarray, np.ndarray]],
+    *,
     title: str,
     path: Path,
-    *,
     confidence: Optional[tuple[np.ndarray, np.ndarray]] = None,
     starts: Sequence[float] = (),
     ends: Sequence[float] = (),
@@ -78,67 +78,30 @@ def plot_timeline(
     import matplotlib
 
     matplotlib.use('Agg')
-    from matplotlib.patches import Patch
     import matplotlib.pyplot as plt
 
     colours = class_colours(len(classes))
     origin = min(float(s[0]) for _, s, _ in ribbons if len(s))
-    rows = len(ribbons) + (1 if confidence is not None else 0)
+    heights = [1] * len(ribbons) + ([2.2] if confidence is not None else [])
     fig, axes = plt.subplots(
-        rows,
+        len(heights),
         1,
         figsize=(12, 0.55 * len(ribbons) + (1.6 if confidence is not None else 0) + 1.4),
         sharex=True,
-        gridspec_kw={
-            'height_ratios': [1] * len(ribbons) + ([2.2] if confidence is not None else [])
-        },
+        gridspec_kw={'height_ratios': heights},
         squeeze=False,
     )
     axes = axes[:, 0]
     for ax, (name, stamps, labels) in zip(axes, ribbons):
-        t = np.asarray(stamps, dtype=float) - origin
-        labels = np.asarray(labels)
-        if len(t):
-            step = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.1))
-            for k in range(len(classes)):
-                mask = labels == k
-                if mask.any():
-                    ax.broken_barh(
-                        list(zip(t[mask], step[mask])), (0, 1), facecolors=[colours[k]], lw=0
-                    )
-        for start, end in silent:
-            ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
-        ax.set_yticks([0.5], [name])
-        ax.set_ylim(0, 1)
-        ax.tick_params(axis='y', length=0)
-        for side in ('top', 'right', 'left'):
-            ax.spines[side].set_visible(False)
+        _draw_ribbon(
+            ax, name, stamps=stamps, labels=labels, colours=colours, origin=origin, silent=silent
+        )
     if confidence is not None:
-        ax = axes[-1]
-        ax.plot(np.asarray(confidence[0]) - origin, confidence[1], color='0.25', lw=0.8)
-        ax.set_ylim(0, 1.05)
-        ax.set_ylabel('top class\nprobability', fontsize=8)
-        for v in starts:
-            ax.axvline(v - origin, color='tab:green', lw=0.6, ls=':')
-        for v in ends:
-            ax.axvline(v - origin, color='tab:blue', lw=0.6, ls='--')
-        for v in alarms:
-            ax.plot([v - origin], [1.02], marker='v', color='tab:red', ms=6)
-        for start, end in silent:
-            ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+        _draw_confidence(
+            axes[-1], confidence, origin=origin, events=(starts, ends, alarms), silent=silent
+        )
     axes[-1].set_xlabel('seconds from the first frame')
-    handles = [Patch(color=colours[k], label=c) for k, c in enumerate(classes)]
-    handles += [
-        Patch(color='0.85', label='no label (window filling, stale or refused input)'),
-    ]
-    if confidence is not None:
-        from matplotlib.lines import Line2D
-
-        handles += [
-            Line2D([], [], color='tab:green', ls=':', label='segment start event'),
-            Line2D([], [], color='tab:blue', ls='--', label='segment end event'),
-            Line2D([], [], color='tab:red', marker='v', ls='', label='failure alarm'),
-        ]
+    handles = _legend(colours, classes, with_events=confidence is not None)
     fig.legend(
         handles=handles,
         loc='lower center',
@@ -151,3 +114,72 @@ def plot_timeline(
     fig.tight_layout(rect=(0, 0.06 + 0.03 * (len(handles) // 6), 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _draw_ribbon(
+    ax,
+    name: str,
+    *,
+    stamps: np.ndarray,
+    labels: np.ndarray,
+    colours: list,
+    origin: float,
+    silent: Sequence[tuple[float, float]],
+) -> None:
+    """Draw one row of labels: a bar per frame in its class's colour, silent spans shaded."""
+    t = np.asarray(stamps, dtype=float) - origin
+    labels = np.asarray(labels)
+    if len(t):
+        step = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.1))
+        for k, colour in enumerate(colours):
+            mask = labels == k
+            if mask.any():
+                ax.broken_barh(list(zip(t[mask], step[mask])), (0, 1), facecolors=[colour], lw=0)
+    for start, end in silent:
+        ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+    ax.set_yticks([0.5], [name])
+    ax.set_ylim(0, 1)
+    ax.tick_params(axis='y', length=0)
+    for side in ('top', 'right', 'left'):
+        ax.spines[side].set_visible(False)
+
+
+def _draw_confidence(
+    ax,
+    confidence: tuple[np.ndarray, np.ndarray],
+    *,
+    origin: float,
+    events: tuple[Sequence[float], Sequence[float], Sequence[float]],
+    silent: Sequence[tuple[float, float]],
+) -> None:
+    """Draw the published class's probability, with the (starts, ends, alarms) ``events``."""
+    starts, ends, alarms = events
+    ax.plot(np.asarray(confidence[0]) - origin, confidence[1], color='0.25', lw=0.8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel('top class\nprobability', fontsize=8)
+    for v in starts:
+        ax.axvline(v - origin, color='tab:green', lw=0.6, ls=':')
+    for v in ends:
+        ax.axvline(v - origin, color='tab:blue', lw=0.6, ls='--')
+    for v in alarms:
+        ax.plot([v - origin], [1.02], marker='v', color='tab:red', ms=6)
+    for start, end in silent:
+        ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+
+
+def _legend(colours: list, classes: tuple[str, ...], *, with_events: bool) -> list:
+    """Return the legend's handles: the classes, the no-label shade, and the events' lines."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=colours[k], label=c) for k, c in enumerate(classes)]
+    handles += [
+        Patch(color='0.85', label='no label (window filling, stale or refused input)'),
+    ]
+    if with_events:
+        handles += [
+            Line2D([], [], color='tab:green', ls=':', label='segment start event'),
+            Line2D([], [], color='tab:blue', ls='--', label='segment end event'),
+            Line2D([], [], color='tab:red', marker='v', ls='', label='failure alarm'),
+        ]
+    return handles

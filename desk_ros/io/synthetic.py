@@ -164,93 +164,92 @@ class _Script:
 def _transfer_script(
     profile: RobotProfile, rng: np.random.Generator, subject: Subject, giver: str
 ) -> _Script:
+    """Script three peg transfers handed from ``giver`` to the other arm, with failed retries."""
     script = _Script(profile, rng, subject)
-    receiver = 'right' if giver == 'left' else 'left'
-    side = {'left': 1.0, 'right': -1.0}
-    centre = np.asarray(profile.centre)
-    up = np.array([0.0, 0.0, 0.35 * profile.scale])
-    zero = np.zeros(3)
     for _ in range(3):
-        peg = centre + [
-            rng.uniform(-0.3, 0.3) * profile.scale,
-            side[giver] * 0.6 * profile.scale,
-            0.0,
-        ]
-        pole = centre + [
-            rng.uniform(-0.3, 0.3) * profile.scale,
-            side[receiver] * 0.6 * profile.scale,
-            0.0,
-        ]
-        meet = centre + [0.0, 0.0, 0.3 * profile.scale]
-        tilt = np.array([0.0, 0.25, 0.0])
-        twist = np.array([0.0, 0.0, 0.45 * side[giver]])
-
-        def run(surgeme: str, passed: bool = True) -> None:
-            if surgeme == 'S1':
-                script.step('S1', {giver: (peg + up + script.jitter(), zero, 1.0)}, passed)
-            elif surgeme == 'S2':
-                script.step(
-                    'S2',
-                    {giver: (peg + script.jitter(0.02), tilt, 0.0 if passed else 1.0)},
-                    passed,
-                )
-            elif surgeme == 'S3':
-                script.step(
-                    'S3', {giver: (peg + 1.3 * up, zero, 1.0 if not passed else 0.0)}, passed
-                )
-            elif surgeme == 'S4':
-                script.step(
-                    'S4',
-                    {
-                        giver: (meet + [0, side[giver] * 0.08 * profile.scale, 0], twist, 0.0),
-                        receiver: (
-                            meet + [0, side[receiver] * 0.08 * profile.scale, 0],
-                            -twist,
-                            1.0,
-                        ),
-                    },
-                    passed,
-                )
-            elif surgeme == 'S5':
-                _, gpos, _, _ = script.pose(giver)
-                _, rpos, _, _ = script.pose(receiver)
-                script.step(
-                    'S5',
-                    {
-                        giver: (
-                            gpos + [0, side[giver] * 0.15 * profile.scale, 0],
-                            zero,
-                            1.0 if passed else 0.0,
-                        ),
-                        receiver: (rpos, -twist, 0.0 if passed else 1.0),
-                    },
-                    passed,
-                )
-            elif surgeme == 'S6':
-                script.step(
-                    'S6',
-                    {
-                        receiver: (pole + up + script.jitter(), zero, 0.0),
-                        giver: (script.home[giver], zero, 1.0),
-                    },
-                    passed,
-                )
-            elif surgeme == 'S7':
-                script.step(
-                    'S7',
-                    {receiver: (pole + script.jitter(0.02), tilt, 1.0 if passed else 0.0)},
-                    passed,
-                )
-
+        transfer = _Transfer.drawn(profile, rng, giver)
         for surgeme in DESK_SURGEMES:
             while surgeme in FAILURE_RETRY and rng.random() < subject.fail_prob:
-                run(surgeme, passed=False)
+                script.step(surgeme, transfer.targets(script, surgeme, False), False)
                 for retry in FAILURE_RETRY[surgeme][:-1]:
-                    run(retry)
-            run(surgeme)
-        script.step('S1', {receiver: (script.home[receiver], zero, 1.0)})
+                    script.step(retry, transfer.targets(script, retry, True), True)
+            script.step(surgeme, transfer.targets(script, surgeme, True), True)
+        receiver = transfer.receiver
+        script.step('S1', {receiver: (script.home[receiver], ZERO3, 1.0)})
         script.segments.pop()  # the return home is not a surgeme
     return script
+
+
+ZERO3 = np.zeros(3)
+_SIDE = {'left': 1.0, 'right': -1.0}
+
+
+@dataclass(frozen=True)
+class _Transfer:
+    """Where one peg transfer's arms go: the peg, the pole, the meeting point, the turns."""
+
+    giver: str
+    receiver: str
+    scale: float
+    peg: np.ndarray
+    pole: np.ndarray
+    meet: np.ndarray
+    up: np.ndarray
+    tilt: np.ndarray
+    twist: np.ndarray
+
+    @classmethod
+    def drawn(cls, profile: RobotProfile, rng: np.random.Generator, giver: str) -> '_Transfer':
+        """Draw a transfer's peg and pole places (two draws of ``rng``, in that order)."""
+        receiver = 'right' if giver == 'left' else 'left'
+        scale, centre = profile.scale, np.asarray(profile.centre)
+        peg = centre + [rng.uniform(-0.3, 0.3) * scale, _SIDE[giver] * 0.6 * scale, 0.0]
+        pole = centre + [rng.uniform(-0.3, 0.3) * scale, _SIDE[receiver] * 0.6 * scale, 0.0]
+        return cls(
+            giver,
+            receiver,
+            scale,
+            peg,
+            pole,
+            meet=centre + [0.0, 0.0, 0.3 * scale],
+            up=np.array([0.0, 0.0, 0.35 * scale]),
+            tilt=np.array([0.0, 0.25, 0.0]),
+            twist=np.array([0.0, 0.0, 0.45 * _SIDE[giver]]),
+        )
+
+    def targets(self, script: _Script, surgeme: str, passed: bool) -> dict[str, tuple]:
+        """Return each moving arm's (position, rpy, opening) at the end of ``surgeme``."""
+        giver, receiver, up, twist = self.giver, self.receiver, self.up, self.twist
+        if surgeme == 'S1':
+            return {giver: (self.peg + up + script.jitter(), ZERO3, 1.0)}
+        if surgeme == 'S2':
+            return {giver: (self.peg + script.jitter(0.02), self.tilt, 0.0 if passed else 1.0)}
+        if surgeme == 'S3':
+            return {giver: (self.peg + 1.3 * up, ZERO3, 1.0 if not passed else 0.0)}
+        if surgeme == 'S4':
+            return {
+                giver: (self.meet + [0, _SIDE[giver] * 0.08 * self.scale, 0], twist, 0.0),
+                receiver: (self.meet + [0, _SIDE[receiver] * 0.08 * self.scale, 0], -twist, 1.0),
+            }
+        if surgeme == 'S5':
+            _, gpos, _, _ = script.pose(giver)
+            _, rpos, _, _ = script.pose(receiver)
+            return {
+                giver: (
+                    gpos + [0, _SIDE[giver] * 0.15 * self.scale, 0],
+                    ZERO3,
+                    1.0 if passed else 0.0,
+                ),
+                receiver: (rpos, -twist, 0.0 if passed else 1.0),
+            }
+        if surgeme == 'S6':
+            return {
+                receiver: (self.pole + up + script.jitter(), ZERO3, 0.0),
+                giver: (script.home[giver], ZERO3, 1.0),
+            }
+        if surgeme == 'S7':
+            return {receiver: (self.pole + script.jitter(0.02), self.tilt, 1.0 if passed else 0.0)}
+        raise InputError(f'no transfer motion for surgeme {surgeme!r}')
 
 
 def _sample(keys: list[Keyframe], times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

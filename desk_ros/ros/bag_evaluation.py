@@ -81,11 +81,9 @@ def evaluate_bag(
     if mode in ('live', 'both'):
         from desk_ros.ros.live import live_replay  # rclpy: live runs only
 
-        parameters = {} if mapping == trained else mapping.node_parameters()
-        if lag_s != DEFAULT_LAG_S:
-            parameters['lag'] = float(lag_s)
-        if segments_from != 'causal':
-            parameters['segments_from'] = segments_from
+        parameters = _node_parameters(
+            mapping, trained=trained, lag_s=lag_s, segments_from=segments_from
+        )
         replayed = live_replay(
             contents,
             model,
@@ -97,12 +95,29 @@ def evaluate_bag(
         )
         result.live = live_run(replayed, segments, classes)
     if mode == 'both':
-        result.agreement = compare(result.offline.frames, result.live.result)
-        if result.offline.confirmed_scores is not None:
-            result.confirmed_agreement = compare(
-                result.offline.frames, result.live.result, confirmed=True
-            )
-        result.event_agreement = compare_events(
-            result.offline.frames.events, result.live.result.events
-        )
+        _compare_runs(result)
     return result
+
+
+def _node_parameters(
+    mapping: InputMapping, *, trained: InputMapping, lag_s: float, segments_from: SegmentSource
+) -> dict[str, object]:
+    """Return the parameters the live node needs beyond its defaults for this evaluation."""
+    parameters = {} if mapping == trained else mapping.node_parameters()
+    if lag_s != DEFAULT_LAG_S:
+        parameters['lag'] = float(lag_s)
+    if segments_from != 'causal':
+        parameters['segments_from'] = segments_from
+    return parameters
+
+
+def _compare_runs(result: BagEvaluation) -> None:
+    """Say how far the offline and the live run agree: labels, confirmed labels, events."""
+    result.agreement = compare(result.offline.frames, result.live.result)
+    if result.offline.confirmed_scores is not None:
+        result.confirmed_agreement = compare(
+            result.offline.frames, result.live.result, confirmed=True
+        )
+    result.event_agreement = compare_events(
+        result.offline.frames.events, result.live.result.events
+    )

@@ -23,7 +23,7 @@ from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import input_topic
 from desk_ros.core.manifest import Manifest
 from desk_ros.core.model import default_model_path
-from desk_ros.core.recognizer import INPUT_KINDS
+from desk_ros.core.recognizer_status import INPUT_KINDS
 from desk_ros.core.trial import ARMS
 
 __all__ = ['PARAMETERS', 'NodeParameter', 'model_defaults', 'usage']

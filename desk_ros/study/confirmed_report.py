@@ -55,6 +55,20 @@ def confirmed_lines(study: ConfirmedStudy) -> list[str]:
         '',
         'Decoded below raw on: ' + (', '.join(worse) if worse else 'no subject at any lag') + '.',
     ]
+    lines += _fixed_choice_lines(study)
+    if study.model_setting is not None:
+        lines += [
+            '',
+            f'The model confirms {study.model_setting.describe()} (chosen by '
+            'leave-one-subject-out on its training subjects).',
+        ]
+    lines += ['', f'Confirmed-label runs: {study.seconds:.0f} s.']
+    return lines
+
+
+def _fixed_choice_lines(study: ConfirmedStudy) -> list[str]:
+    """Markdown lines: the best fixed choice per lag, read off the reporting folds."""
+    lines = []
     if study.per_choice:
         lines += [
             '',
@@ -69,11 +83,4 @@ def confirmed_lines(study: ConfirmedStudy) -> list[str]:
                 f'- {lag:g} s: {source} {share:g}: {tally.accuracy:.1f} %, edit '
                 f'{tally.edit:.1f}, F1@50 {tally.f1:.1f}'
             )
-    if study.model_setting is not None:
-        lines += [
-            '',
-            f'The model confirms {study.model_setting.describe()} (chosen by '
-            'leave-one-subject-out on its training subjects).',
-        ]
-    lines += ['', f'Confirmed-label runs: {study.seconds:.0f} s.']
     return lines

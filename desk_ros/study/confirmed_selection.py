@@ -258,6 +258,48 @@ def confirmed_study(
     trials, subjects = nested_subjects(trials, 'confirmed-label selection')
     lags = table_lags(lags, model_lag if model_base is not None else None)
     chosen = {f.subject: f.chosen for f in nested.folds}
+    model = (model_held_out, model_base, model_lag)
+    if model_base is None or model_lag is None:
+        model = None
+    scorings = _scorings(subjects, chosen, lags=lags, model=model)
+    sides = _score_sides(
+        trials,
+        nested,
+        grid=grid,
+        scorings=scorings,
+        stride=stride,
+        seed=seed,
+        n_jobs=n_jobs,
+        tick=tick,
+    )
+    folds, per_choice = _outer_folds(trials, nested, subjects=subjects, sides=sides, lags=lags)
+    model_setting = None
+    if model is not None:
+        model_setting = choose_confirmed(
+            {
+                u: sides[model_held_out | {u}, u, model_base, model_lag]
+                for u in subjects
+                if u not in model_held_out
+            },
+            model_lag,
+        )
+    return ConfirmedStudy(
+        (0.0, *lags), folds, time.monotonic() - started, model_setting, model_lag, per_choice
+    )
+
+
+def _scorings(
+    subjects: list[str],
+    chosen: dict[str, Setting],
+    *,
+    lags: tuple[float, ...],
+    model: Optional[tuple[frozenset, Setting, float]],
+) -> list[SideKey]:
+    """Return every side to score, once each.
+
+    Each outer subject at each lag and its inner subjects, then (``model``: held out, causal
+    setting, lag) the written model's folds.
+    """
     scorings: list[SideKey] = []
     for lag in lags:
         for outer in subjects:
@@ -265,13 +307,24 @@ def confirmed_study(
             scorings += [
                 (frozenset([outer, u]), u, chosen[outer], lag) for u in subjects if u != outer
             ]
-    if model_base is not None and model_lag is not None:
-        scorings += [
-            (model_held_out | {u}, u, model_base, model_lag)
-            for u in subjects
-            if u not in model_held_out
-        ]
-    scorings = list(dict.fromkeys(scorings))
+    if model is not None:
+        held_out, base, lag = model
+        scorings += [(held_out | {u}, u, base, lag) for u in subjects if u not in held_out]
+    return list(dict.fromkeys(scorings))
+
+
+def _score_sides(
+    trials: list[Trial],
+    nested: NestedResult,
+    *,
+    grid: Grid,
+    scorings: list[SideKey],
+    stride: int,
+    seed: int,
+    n_jobs: int,
+    tick: Optional[Callable[[str], None]],
+) -> dict[SideKey, SideTallies]:
+    """Fit the lagged classifiers the ``scorings`` need (each once), then score every side."""
     fits = list(dict.fromkeys((h, c, lag) for h, _, base, lag in scorings for c in base.members))
     lagged: dict[tuple[frozenset, Candidate, float], dict] = {}
     sides: dict[SideKey, SideTallies] = {}
@@ -302,6 +355,23 @@ def confirmed_study(
             sides[key] = tallies
             if tick:
                 tick(f'confirm {key[1]} at {key[3]:g} s without {"+".join(sorted(key[0]))}')
+    return sides
+
+
+def _outer_folds(
+    trials: list[Trial],
+    nested: NestedResult,
+    *,
+    subjects: list[str],
+    sides: dict[SideKey, SideTallies],
+    lags: tuple[float, ...],
+) -> tuple[dict[float, list[ConfirmedFold]], dict[float, SideTallies]]:
+    """Choose each outer subject's setting on its inner sides and score it on its own.
+
+    Returns the folds by lag (lag 0: the causal stream) and every choice's tally pooled over
+    the outer subjects, by lag (what a fixed choice would have scored: optimistic).
+    """
+    chosen = {f.subject: f.chosen for f in nested.folds}
     folds = {0.0: [causal_fold(trials, nested, s) for s in subjects]}
     per_choice: dict[float, SideTallies] = {}
     for lag in lags:
@@ -322,19 +392,7 @@ def confirmed_study(
             )
             for choice, tally in outer_side.items():
                 per_choice[lag][choice] = per_choice[lag].get(choice, StreamTally()) + tally
-    model_setting = None
-    if model_base is not None and model_lag is not None:
-        model_setting = choose_confirmed(
-            {
-                u: sides[model_held_out | {u}, u, model_base, model_lag]
-                for u in subjects
-                if u not in model_held_out
-            },
-            model_lag,
-        )
-    return ConfirmedStudy(
-        (0.0, *lags), folds, time.monotonic() - started, model_setting, model_lag, per_choice
-    )
+    return folds, per_choice
 
 
 def table_lags(lags: tuple[float, ...], model_lag: Optional[float]) -> tuple[float, ...]:

@@ -245,7 +245,6 @@ def transfer_sweep(
     unknown = [c for c in calibrations if c not in CALIBRATIONS]
     if unknown:
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
-    names = sorted(t.name for t in real)
     # the simulated trials' own calibration does not depend on the split
     own_sim_rows = (
         build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
@@ -254,15 +253,9 @@ def transfer_sweep(
     )
     results = []
     for split in splits:
-        rng = np.random.default_rng(split)
-        test_names = set(
-            rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False)
+        test, pool_rows, pool_names, real_spec = _real_split(
+            real, split=split, protocol=protocol, spec=spec, stride=stride, test_share=test_share
         )
-        pool = [t for t in real if t.name not in test_names]
-        real_spec = replace(spec, **domain_calibration(pool))
-        pool_rows = build(pool, protocol, real_spec, stride)
-        test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
-        pool_names = rng.permutation(sorted(t.name for t in pool))
         for calibration in calibrations:
             sim_rows = (
                 own_sim_rows
@@ -288,6 +281,30 @@ def transfer_sweep(
                 if tick:
                     tick()
     return results
+
+
+def _real_split(
+    real: list[Trial],
+    *,
+    split: int,
+    protocol: str,
+    spec: FeatureSpec,
+    stride: int,
+    test_share: float,
+) -> tuple[Dataset, Dataset, np.ndarray, FeatureSpec]:
+    """Split the real trials by trial with seed ``split``: a test set and a training pool.
+
+    Returns the test rows, the pool's rows, the pool's trial names in the order they join
+    the training data, and the pool's calibration of ``spec`` (both row sets use it).
+    """
+    names = sorted(t.name for t in real)
+    rng = np.random.default_rng(split)
+    test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
+    pool = [t for t in real if t.name not in test_names]
+    real_spec = replace(spec, **domain_calibration(pool))
+    pool_rows = build(pool, protocol, real_spec, stride)
+    test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
+    return test, pool_rows, rng.permutation(sorted(t.name for t in pool)), real_spec
 
 
 def summarise(results: list[FoldResult]) -> dict[tuple[str, str, str], dict[str, float]]:

@@ -14,6 +14,7 @@ left behind.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 import gzip
 import hashlib
 import json
@@ -276,56 +277,22 @@ def write_model(
             source disagree, the classifier cannot be exported, or a graph disagrees with its
             classifier on more than 0.1 % of ``check_rows`` (nothing is left written).
     """
-    estimator, classifier, spec = parts.estimator, parts.classifier, parts.spec
-    confirmed, lagged, protocol = parts.confirmed, parts.lagged, parts.protocol
     path = Path(path)
     if not path.name.endswith(MANIFEST_SUFFIX):
         raise ModelError(f'{path}: a model is written as its manifest, a {MANIFEST_SUFFIX} file')
-    if (confirmed is not None and confirmed.source == 'lagged') != (lagged is not None):
+    if (parts.confirmed is not None and parts.confirmed.source == 'lagged') != (
+        parts.lagged is not None
+    ):
         raise ModelError(f'{path}: a lagged classifier is written with a lagged source only')
     path.parent.mkdir(parents=True, exist_ok=True)
-    graph = write_graph(
-        path, graph_path(path), estimator, classifier=classifier, spec=spec, compact=compact
-    )
-    confirmed_model = None
-    if confirmed is not None:
-        confirmed_model = ConfirmedModel(
-            confirmed,
-            None
-            if lagged is None
-            else write_graph(
-                path,
-                lagged_graph_path(path),
-                lagged,
-                classifier=f'lagged {classifier}',
-                spec=spec,
-                compact=compact,
-            ),
-        )
-    manifest = Manifest(
-        protocol,
-        classifier,
-        tuple(parts.classes),
-        FEATURE_CHANNELS,
-        parts.reference_arm,
-        spec,
-        parts.task_model,
-        parts.envelope,
-        graph,
-        dict(parts.metrics),
-        dict(parts.provenance),
-        training_versions(),
-        parts.gate_thresholds,
-        parts.outcome_model,
-        dict(parts.class_names),
-        parts.inputs,
-        confirmed_model,
-    )
+    manifest = _manifest_of(path, parts, compact=compact)
     _write_manifest(path, manifest)
-    model = load_model(path, protocol=protocol)
-    checks = [(estimator, model.predictor, graph, 'graph')]
-    if lagged is not None:
-        checks.append((lagged, model.lagged, confirmed_model.graph, 'lagged classifier graph'))
+    model = load_model(path, protocol=parts.protocol)
+    checks = [(parts.estimator, model.predictor, manifest.graph, 'graph')]
+    if parts.lagged is not None:
+        checks.append(
+            (parts.lagged, model.lagged, manifest.confirmed.graph, 'lagged classifier graph')
+        )
     for fitted, predictor, written_graph, what in checks:
         agreement = _agreement(fitted, predictor, written_graph, check_rows)
         if agreement < AGREEMENT_REQUIRED:
@@ -342,8 +309,41 @@ def write_model(
             f'{platform.python_version()})'
         )
         _write_manifest(path, manifest)
-        model = load_model(path, protocol=protocol)
+        model = load_model(path, protocol=parts.protocol)
     return model
+
+
+def _manifest_of(path: Path, parts: ModelParts, *, compact: bool) -> Manifest:
+    """Write the graphs of ``parts`` beside ``path``; return the manifest that names them."""
+    write = partial(write_graph, path, spec=parts.spec, compact=compact)
+    graph = write(graph_path(path), parts.estimator, classifier=parts.classifier)
+    confirmed_model = None
+    if parts.confirmed is not None:
+        lagged_graph = None
+        if parts.lagged is not None:
+            lagged_graph = write(
+                lagged_graph_path(path), parts.lagged, classifier=f'lagged {parts.classifier}'
+            )
+        confirmed_model = ConfirmedModel(parts.confirmed, lagged_graph)
+    return Manifest(
+        parts.protocol,
+        parts.classifier,
+        tuple(parts.classes),
+        FEATURE_CHANNELS,
+        parts.reference_arm,
+        parts.spec,
+        parts.task_model,
+        parts.envelope,
+        graph,
+        dict(parts.metrics),
+        dict(parts.provenance),
+        training_versions(),
+        parts.gate_thresholds,
+        parts.outcome_model,
+        dict(parts.class_names),
+        parts.inputs,
+        confirmed_model,
+    )
 
 
 def write_graph(

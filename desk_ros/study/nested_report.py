@@ -52,6 +52,20 @@ def sequence_nested_lines(result: SequenceNested) -> list[str]:
 
 def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
     """Markdown lines: nested selection's outer folds, families side by side, timings."""
+    return (
+        _fold_lines(result, grid)
+        + _guard_lines(result, grid)
+        + _family_lines(result)
+        + [
+            '',
+            f'Nested run: {result.seconds:.0f} s wall clock; fit and predict seconds are summed '
+            "over fits (an ensemble reuses its members' fits).",
+        ]
+    )
+
+
+def _fold_lines(result: NestedResult, grid: Grid) -> list[str]:
+    """Markdown lines: how nested selection chooses, and each outer fold's choice and scores."""
     pooled, raw = result.pooled(), result.pooled('raw')
     features = dict.fromkeys(c.features for c in grid.candidates())
     lines = [
@@ -97,12 +111,17 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
             f"{total.accuracy:.1f} %. S6 annotates another way (the README's online-study "
             'remarks: longer gaps between segments, surgemes starting earlier).',
         ]
+    return lines
+
+
+def _guard_lines(result: NestedResult, grid: Grid) -> list[str]:
+    """Markdown lines: the choice without the eligibility guard, and on the reporting folds."""
     subjects = [f.subject for f in result.folds]
     unguarded = choose(result.tallies, grid.deployable_settings(), subjects, guarded=False)
     decoded_u, raw_u = (
         sum((getattr(f, k) for f in unguarded), Tally()) for k in ('decoded', 'raw')
     )
-    lines += [
+    lines = [
         '',
         'Without the eligibility guard (the ranking alone, on the same tallies): frame accuracy '
         f'{decoded_u.accuracy:.1f} % decoded, {raw_u.accuracy:.1f} % raw, edit score '
@@ -116,6 +135,14 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
         f'Chosen on the reporting folds instead (the best setting on the held-out subjects '
         f'themselves, optimistic by construction): {result.optimistic.name}, frame accuracy '
         f'{best.accuracy:.1f} %, edit score {best.edit:.1f}.',
+    ]
+    return lines
+
+
+def _family_lines(result: NestedResult) -> list[str]:
+    """Markdown lines: each family under the same nested procedure, restricted to its own."""
+    subjects = [f.subject for f in result.folds]
+    lines = [
         '',
         'Families side by side, each under the same nested procedure with the choice '
         'restricted to its settings:',
@@ -137,9 +164,4 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
             f'| {raw.accuracy:.1f} '
             f'| {wins} of {len(folds)} subjects | {seconds:.0f} |'
         )
-    lines += [
-        '',
-        f'Nested run: {result.seconds:.0f} s wall clock; fit and predict seconds are summed over '
-        "fits (an ensemble reuses its members' fits).",
-    ]
     return lines

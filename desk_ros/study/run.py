@@ -68,12 +68,7 @@ def train(config: TrainConfig) -> TrainResult:
         config.synthetic_trials,
         config.seed,
     )
-    loaded = read_data(config, data)
-    for note in loaded.skipped:
-        print(f'train: skipped {note}', file=sys.stderr)
-    trials = [t for t in loaded.trials if t.segments]
-    if not trials:
-        raise DeskError(f'{data}: no annotated trials')
+    loaded, trials = _annotated(config, data)
     protocols, limits = runnable_protocols(config.protocols, trials)
     limits = _with_series_note(limits, config.classifiers, protocols)
     if limits:
@@ -101,7 +96,48 @@ def train(config: TrainConfig) -> TrainResult:
             label=label,
             data=loaded,
         )
-    context = ReportContext(
+    context = _report_context(
+        config,
+        loaded,
+        trials=trials,
+        found=found,
+        specs=specs,
+        limits=limits,
+        simulated=(sim_folder, sim_trials),
+        model_text=model_text,
+        seconds=time.monotonic() - started,
+    )
+    return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
+
+
+def _annotated(config: TrainConfig, data: Path) -> tuple[Recordings, list[Trial]]:
+    """Read ``data`` (saying what was skipped); return it and its annotated trials (some)."""
+    loaded = read_data(config, data)
+    for note in loaded.skipped:
+        print(f'train: skipped {note}', file=sys.stderr)
+    trials = [t for t in loaded.trials if t.segments]
+    if not trials:
+        raise DeskError(f'{data}: no annotated trials')
+    return loaded, trials
+
+
+def _report_context(
+    config: TrainConfig,
+    loaded: Recordings,
+    *,
+    trials: list[Trial],
+    found: Experiments,
+    specs: dict[str, FeatureSpec],
+    limits: str,
+    simulated: tuple[Optional[Path], Optional[list[Trial]]],
+    model_text: str,
+    seconds: float,
+) -> ReportContext:
+    """Return what the report says besides the experiments' folds."""
+    data = config.data
+    label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
+    sim_folder, sim_trials = simulated
+    return ReportContext(
         label=label,
         data=str(data),
         robot=loaded.robot,
@@ -110,7 +146,7 @@ def train(config: TrainConfig) -> TrainResult:
         segments=sum(len(t.segments) for t in trials),
         fingerprint=fingerprint(trials),
         command=config.provenance(),
-        seconds=time.monotonic() - started,
+        seconds=seconds,
         machine=f'{platform.machine()}, {platform.python_version()}, {os.cpu_count()} cores',
         load_report=loaded.report.summary() + (f'\n\n{limits}' if limits else ''),
         specs={k: v.to_dict() for k, v in specs.items()},
@@ -129,7 +165,6 @@ def train(config: TrainConfig) -> TrainResult:
         sequence_nested=found.sequence_nested,
         confirmed=found.confirmed,
     )
-    return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
 
 
 def _with_series_note(limits: str, classifiers: tuple[str, ...], protocols: list[str]) -> str:

@@ -20,6 +20,16 @@ __all__ = ['segment_lines']
 
 def segment_lines(study: SegmentStudy) -> list[str]:
     """Markdown lines: segment events, the confidence gate and failure prediction, by subject."""
+    return (
+        _event_lines(study)
+        + _gate_lines(study)
+        + _outcome_lines(study)
+        + _catch_lines([r for r in study.events if r.failed])
+    )
+
+
+def _event_lines(study: SegmentStudy) -> list[str]:
+    """Markdown lines: the pooled segment scores, ungated and gated, and how they are measured."""
     lines = [
         '',
         '## Segment events and their outcome, on unseen operators',
@@ -47,7 +57,12 @@ def segment_lines(study: SegmentStudy) -> list[str]:
             f'| {s.median(s.start_errors, True):.2f} | {s.median(s.end_errors, True):.2f} '
             f'| {s.median(s.delays):.2f} |'
         )
-    lines += [
+    return lines
+
+
+def _gate_lines(study: SegmentStudy) -> list[str]:
+    """Markdown lines: each held-out subject's gate thresholds and what the gate changes."""
+    lines = [
         '',
         '| held-out subject | gate thresholds (S1..S7) | frame accuracy %, ungated -> gated '
         '| F1@50, ungated -> gated | failure alarm threshold |',
@@ -64,7 +79,12 @@ def segment_lines(study: SegmentStudy) -> list[str]:
     if len(others) < len(study.subjects):
         total = sum((s.segments['ungated'] for s in others), SegmentTally())
         lines += ['', f'Without S6 (its annotation convention), ungated F1@50 {total.f1():.1f}.']
-    lines += [
+    return lines
+
+
+def _outcome_lines(study: SegmentStudy) -> list[str]:
+    """Markdown lines: failure prediction per surgeme, the outcome model against the retry rule."""
+    lines = [
         '',
         'Failure prediction: a logistic model over the kinematics of the attempt and of the '
         f'{LOOK_AHEAD_S:g} s after it (features standardised per surgeme; alarm threshold '
@@ -99,8 +119,12 @@ def segment_lines(study: SegmentStudy) -> list[str]:
         f'| {_auc(e, "probability")} | {_auc(e, "retry")} | {_alarms(e)} '
         f'| {_caught(e, 2.0)} |'
     )
-    failed = [r for r in e if r.failed]
-    lines += [
+    return lines
+
+
+def _catch_lines(failed: list[OutcomeRecord]) -> list[str]:
+    """Markdown lines: the recognised failed attempts each alarm catches, by time after the end."""
+    lines = [
         '',
         'Recognised failed attempts caught by time after the annotated end (learned: outcome '
         'event at or above the threshold; baseline: recognised retry started; either: the '

@@ -27,7 +27,7 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
-from desk_ros.study.dataset import build
+from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
 from desk_ros.study.selection import held_out_sets, nested_subjects
@@ -116,7 +116,51 @@ def nested_sequence(
     """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
-    # (held out, features, family) -> (held-out rows, their class probabilities)
+    predicted = _held_out_predictions(trials, subjects, grid=grid, seed=seed, tick=tick)
+    task_models = held_out_task_models(trials, len(classes_of(trials)))
+
+    def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
+        """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""
+        rows, proba = _probabilities(predicted, frozenset([subject]), c=c, subject=subject)
+        decoded = np.empty(len(rows), dtype=np.int64)
+        for name in np.unique(rows.trials):
+            in_trial = np.flatnonzero(rows.trials == name)  # a trial's segments, in time order
+            decoded[in_trial] = decode_segments(task_models[subject], proba[in_trial])
+        raw = int(np.sum(proba.argmax(axis=1) == rows.labels))
+        return raw, int(np.sum(decoded == rows.labels)), len(rows)
+
+    outer = {(c, u): outer_hits(c, u) for c in grid.candidates for u in subjects}
+    folds = []
+    for u in subjects:
+        inner = {}
+        for c in grid.candidates:
+            counts = [
+                _hits(predicted, frozenset([u, v]), c=c, subject=v) for v in subjects if v != u
+            ]
+            inner[c] = sum(h for h, _ in counts) / sum(n for _, n in counts)
+        chosen = max(grid.candidates, key=lambda c: inner[c])  # ties: the first listed
+        raw, decoded, n = outer[chosen, u]
+        folds.append(SequenceFold(u, chosen, inner[chosen], raw / n, decoded / n, n))
+    per_candidate = {}
+    for c in grid.candidates:
+        raw, decoded, n = (sum(column) for column in zip(*(outer[c, u] for u in subjects)))
+        per_candidate[c] = (raw / n, decoded / n)
+    return SequenceNested(folds, per_candidate, time.monotonic() - started)
+
+
+# (held out, features, family) -> (held-out rows, their class probabilities)
+Predicted = dict[tuple[frozenset, str, str], tuple[Dataset, np.ndarray]]
+
+
+def _held_out_predictions(
+    trials: list[Trial],
+    subjects: list[str],
+    *,
+    grid: SequenceGrid,
+    seed: int,
+    tick: Optional[Callable[[str], None]],
+) -> Predicted:
+    """Fit every family on every feature choice without each held-out set; predict the set."""
     predicted = {}
     for held in held_out_sets(subjects):
         train = [t for t in trials if t.subject not in held]
@@ -135,41 +179,22 @@ def nested_sequence(
                 predicted[held, features, family] = (test_rows, proba)
                 if tick:
                     tick(f'{family}, {features} without {"+".join(sorted(held))}')
+    return predicted
 
-    def probabilities(held: frozenset, c: SequenceCandidate, subject: str):
-        rows, _ = predicted[held, c.features, c.families[0]]
-        mask = rows.subjects == subject
-        mean = np.mean([predicted[held, c.features, f][1][mask] for f in c.families], axis=0)
-        return rows.subset(mask), mean
 
-    def hits(held: frozenset, c: SequenceCandidate, subject: str) -> tuple[int, int]:
-        rows, proba = probabilities(held, c, subject)
-        return int(np.sum(proba.argmax(axis=1) == rows.labels)), len(rows)
+def _probabilities(
+    predicted: Predicted, held: frozenset, *, c: SequenceCandidate, subject: str
+) -> tuple[Dataset, np.ndarray]:
+    """Return ``subject``'s rows and ``c``'s probabilities of them (its families' mean)."""
+    rows, _ = predicted[held, c.features, c.families[0]]
+    mask = rows.subjects == subject
+    mean = np.mean([predicted[held, c.features, f][1][mask] for f in c.families], axis=0)
+    return rows.subset(mask), mean
 
-    task_models = held_out_task_models(trials, len(classes_of(trials)))
 
-    def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
-        """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""
-        rows, proba = probabilities(frozenset([subject]), c, subject)
-        decoded = np.empty(len(rows), dtype=np.int64)
-        for name in np.unique(rows.trials):
-            in_trial = np.flatnonzero(rows.trials == name)  # a trial's segments, in time order
-            decoded[in_trial] = decode_segments(task_models[subject], proba[in_trial])
-        raw = int(np.sum(proba.argmax(axis=1) == rows.labels))
-        return raw, int(np.sum(decoded == rows.labels)), len(rows)
-
-    outer = {(c, u): outer_hits(c, u) for c in grid.candidates for u in subjects}
-    folds = []
-    for u in subjects:
-        inner = {}
-        for c in grid.candidates:
-            counts = [hits(frozenset([u, v]), c, v) for v in subjects if v != u]
-            inner[c] = sum(h for h, _ in counts) / sum(n for _, n in counts)
-        chosen = max(grid.candidates, key=lambda c: inner[c])  # ties: the first listed
-        raw, decoded, n = outer[chosen, u]
-        folds.append(SequenceFold(u, chosen, inner[chosen], raw / n, decoded / n, n))
-    per_candidate = {}
-    for c in grid.candidates:
-        raw, decoded, n = (sum(column) for column in zip(*(outer[c, u] for u in subjects)))
-        per_candidate[c] = (raw / n, decoded / n)
-    return SequenceNested(folds, per_candidate, time.monotonic() - started)
+def _hits(
+    predicted: Predicted, held: frozenset, *, c: SequenceCandidate, subject: str
+) -> tuple[int, int]:
+    """Return how many of ``subject``'s rows ``c`` labels right, and how many there are."""
+    rows, proba = _probabilities(predicted, held, c=c, subject=subject)
+    return int(np.sum(proba.argmax(axis=1) == rows.labels)), len(rows)

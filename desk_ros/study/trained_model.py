@@ -20,6 +20,7 @@ from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import graph_path, lagged_graph_path
+from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
 from desk_ros.errors import DeskError
 from desk_ros.io.sources import Recordings
@@ -76,24 +77,9 @@ def write_trained_model(
     ``online`` are the run's online rows of ``spec`` (None: not built); ``label`` says whether
     the data are synthetic, for the figures the model card quotes.
     """
-    holdout = frozenset(config.model_holdout)
-    unknown = holdout - {t.subject for t in trials}
-    if unknown:
-        raise DeskError(
-            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
-        )
+    holdout = _held_out(config, trials)
     choice = model_choice(config, trials, spec, found, holdout)
-    gate, outcome = None, None
-    if found.segments is not None:
-        kept = sorted({t.subject for t in trials} - holdout)
-        gate = tuple(
-            model_gate(
-                trials, found.nested, setting=choice.setting, subjects=kept, held_out=holdout
-            )
-        )
-        outcome = fitted_outcome_model(
-            outcome_rows([t for t in trials if t.subject not in holdout])
-        )
+    gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
     spec = choice.spec
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
@@ -135,6 +121,34 @@ def write_trained_model(
         measure_memory=True,
     )
     return written_text(config.model, len(online), lagged is not None)
+
+
+def _held_out(config: TrainConfig, trials: list[Trial]) -> frozenset:
+    """Return the subjects the model leaves out, each of whom must have trials."""
+    holdout = frozenset(config.model_holdout)
+    unknown = holdout - {t.subject for t in trials}
+    if unknown:
+        raise DeskError(
+            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
+        )
+    return holdout
+
+
+def _segment_models(
+    trials: list[Trial], found: Experiments, *, choice: ModelChoice, holdout: frozenset
+) -> tuple[Optional[tuple[float, ...]], Optional[OutcomeModel]]:
+    """Return the model's confidence-gate thresholds and outcome model, or None and None.
+
+    Both are learned without the ``holdout`` subjects, and only beside a segment study.
+    """
+    if found.segments is None:
+        return None, None
+    kept = sorted({t.subject for t in trials} - holdout)
+    gate = model_gate(
+        trials, found.nested, setting=choice.setting, subjects=kept, held_out=holdout
+    )
+    outcome = fitted_outcome_model(outcome_rows([t for t in trials if t.subject not in holdout]))
+    return tuple(gate), outcome
 
 
 def model_choice(

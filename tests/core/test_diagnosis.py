@@ -7,7 +7,7 @@ from collections import Counter
 import pytest
 
 from desk_ros.core.diagnosis import NEVER_ARRIVED_S, InputSeen, Period, diagnose
-from desk_ros.core.recognizer import Health, RecognizerStatus
+from desk_ros.core.recognizer_status import Health, RecognizerStatus
 
 pytestmark = pytest.mark.runtime
 

@@ -8,7 +8,8 @@ import pytest
 
 from desk_ros.core.arm_buffer import ArmBuffer
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
-from desk_ros.core.recognizer import Health, OnlineRecognizer
+from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.core.recognizer_status import Health
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import push, replay
 from desk_ros.study.dataset import trigger_times

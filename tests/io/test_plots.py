@@ -28,8 +28,8 @@ def test_the_timeline_draws_ribbons_events_and_alarms_into_a_png(tmp_path):
     plot_timeline(
         ('reach', 'grasp', 'lift'),
         [('annotated', stamps, labels), ('published', stamps, np.roll(labels, 3))],
-        'a test timeline',
-        path,
+        title='a test timeline',
+        path=path,
         confidence=(stamps, np.full(len(stamps), 0.8)),
         starts=[5.0, 10.0],
         ends=[5.0, 10.0],
