@@ -139,7 +139,7 @@ def sklearn_counterpart(
     Also writes the same forest as skl2onnx exports it, with every zero leaf
     weight kept (the shipped graph before it was compacted); returns its path.
     """
-    data = build(trials, 'online', model.spec, STRIDE)
+    data = build(trials, 'online', model.spec, stride=STRIDE)
     estimator = single_threaded(
         make_classifier(model.classifier, SEED).fit(data.features, data.labels)
     )
@@ -263,7 +263,7 @@ def extra_windows_cost(
     if not shipped.spec.extra_windows:
         return None
     spec = replace(shipped.spec, extra_windows=())
-    data = build(trials, 'online', spec, STRIDE)
+    data = build(trials, 'online', spec, stride=STRIDE)
     estimator = single_threaded(
         make_classifier(shipped.classifier, SEED).fit(data.features, data.labels)
     )

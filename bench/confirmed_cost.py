@@ -78,7 +78,7 @@ def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     copy = folder / path.name
     shutil.copy(graph_path(path), graph_path(copy))
-    rows = build(trials, 'online', manifest.spec, 4, lag=1.0)
+    rows = build(trials, 'online', manifest.spec, stride=4, lag=1.0)
     families = tuple(manifest.classifier.split(' + '))
     estimator = single_threaded(
         make_estimator(families, seed, lagged=True).fit(rows.features, rows.labels)

@@ -121,9 +121,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     for subject in subjects:
         train = [t for t in trials if t.subject != subject]
         spec = FeatureSpec(**FEATURES, **domain_calibration(train))
-        causal, _ = fit('extra_trees', build(train, 'online', spec, args.stride), 0)
+        causal, _ = fit('extra_trees', build(train, 'online', spec, stride=args.stride), seed=0)
         lagged = {
-            lag: fit('extra_trees', lagged_rows(train, spec, lag, args.stride), 0)[0]
+            lag: fit('extra_trees', lagged_rows(train, spec, lag, args.stride), seed=0)[0]
             for lag in LAGS
         }
         task = learn_task_model(train, classes, **SETTING)

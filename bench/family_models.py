@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         members, features = FAMILIES[name]
         started = time.monotonic()
         spec = FeatureSpec(**NESTED_GRID.features[features], **domain_calibration(trials))
-        rows = build(trials, 'online', spec, STRIDE)
+        rows = build(trials, 'online', spec, stride=STRIDE)
         estimator = single_threaded(make_estimator(members, SEED).fit(rows.features, rows.labels))
         path = args.out / f'{name.replace(" + ", "_and_")}.json'
         write_model(

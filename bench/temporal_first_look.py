@@ -85,7 +85,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     spec = FeatureSpec(
         'raw', frames=FRAMES, window_seconds=args.window, **domain_calibration(trials)
     )
-    rows = build(trials, 'online', spec, args.stride)
+    rows = build(trials, 'online', spec, stride=args.stride)
     windows = rows.features.reshape(len(rows), FRAMES, len(FEATURE_CHANNELS))
     started, hits = time.monotonic(), 0
     for subject in np.unique(rows.subjects):

@@ -46,8 +46,8 @@ def write(
     span = input_span(contents, bag)
     rows = read_annotations(
         csv,
-        read_vocabulary(vocabulary) if vocabulary else None,
-        span,
+        vocabulary=read_vocabulary(vocabulary) if vocabulary else None,
+        recording=span,
         relative_to=span[0] if relative else None,
     )
     write_annotated_copy(bag, out, rows)

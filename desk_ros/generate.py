@@ -42,9 +42,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         bags = write_lab_recordings(
             args.out,
             args.lab,
-            args.subjects,
-            args.trials,
-            args.seed,
+            subjects=args.subjects,
+            trials=args.trials,
+            seed=args.seed,
             gestures=GESTURE_SETS[args.gestures],
             storage=args.storage,
         )
@@ -59,7 +59,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         return 0
     for robot in args.robots:
         folder = args.out / robot
-        paths = generate(folder, robot, args.subjects, args.trials, args.seed)
+        paths = generate(folder, robot, subjects=args.subjects, trials=args.trials, seed=args.seed)
         print(f'{robot}: {len(paths)} files in {folder}')
     return 0
 

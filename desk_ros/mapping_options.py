@@ -58,4 +58,6 @@ def mapping_from(
     robot = getattr(args, 'robot', None)
     if robot is None and not args.topics and args.gripper_range is None:
         return None
-    return input_mapping(robot, dict(args.topics), args.gripper_range, base)
+    return input_mapping(
+        robot, topics=dict(args.topics), gripper_range=args.gripper_range, base=base
+    )

@@ -92,7 +92,7 @@ def diagnose(
     diagnosis = Diagnosis(status.health, [] if status.reason == 'classifying' else [status.reason])
     diagnosis.values = {k: str(v) for k, v in sorted(period.counts.items())}
     for seen in inputs:
-        _diagnose_input(diagnosis, seen, status, period, never_arrived)
+        _diagnose_input(diagnosis, seen, status=status, period=period, never_arrived=never_arrived)
     diagnosis.notes = _notes(status, period, max_rate_hz)
     full = period.total('buffer_full_')
     if full:
@@ -121,6 +121,7 @@ def diagnose(
 def _diagnose_input(
     diagnosis: Diagnosis,
     seen: InputSeen,
+    *,
     status: RecognizerStatus,
     period: Period,
     never_arrived: Callable[[InputSeen], str],

@@ -90,6 +90,7 @@ class EnvelopeMonitor:
         self,
         envelope: InputEnvelope,
         angle_centres: tuple[float, ...],
+        *,
         arms: tuple[str, ...],
         reference_arm: str,
     ):

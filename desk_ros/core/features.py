@@ -227,7 +227,7 @@ class FeatureSpec:
 
 
 def interpolate(
-    time: np.ndarray, values: np.ndarray, grid: np.ndarray, horizon: Optional[np.ndarray] = None
+    time: np.ndarray, values: np.ndarray, grid: np.ndarray, *, horizon: Optional[np.ndarray] = None
 ) -> np.ndarray:
     """Linear interpolation in time of ``values`` (n, c) at ``grid`` (..., m).
 
@@ -263,7 +263,7 @@ def sample_arms(
 ) -> np.ndarray:
     """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
     return np.concatenate(
-        [interpolate(arms[a].time, arms[a].frame, grid, horizon) for a in ARMS], axis=-1
+        [interpolate(arms[a].time, arms[a].frame, grid, horizon=horizon) for a in ARMS], axis=-1
     )
 
 
@@ -346,7 +346,9 @@ def causal_series_features(
     # one interpolation per arm over every window's grid
     grid = ends[:, None] + spec.window_offsets
     windows = _calibrate(
-        np.concatenate([interpolate(time, frame, grid, ends) for time, frame in series], axis=-1),
+        np.concatenate(
+            [interpolate(time, frame, grid, horizon=ends) for time, frame in series], axis=-1
+        ),
         spec,
     )
     features = _mapped(windows, spec)

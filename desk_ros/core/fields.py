@@ -30,9 +30,9 @@ class Fields:
         self,
         data: Any,
         where: str,
+        *,
         name: str,
         kind: type = dict,
-        *,
         error: type[CoreError] = ModelError,
     ):
         self.data, self.where, self.name, self.error = data, where, name, error
@@ -64,7 +64,7 @@ class Fields:
         return (
             None
             if value is None
-            else Fields(value, self.where, f'{self.name}.{key}', error=self.error)
+            else Fields(value, self.where, name=f'{self.name}.{key}', error=self.error)
         )
 
     def list(self, key: str, shortest: int, longest: int) -> list[object]:
@@ -107,26 +107,33 @@ class Fields:
             self.fail(key, f'expected true or false, got {_kind(value)}')
         return value
 
-    def integer(self, key: str, low: int, high: int, optional: bool = False) -> Optional[int]:
+    def integer(self, key: str, *, low: int, high: int, optional: bool = False) -> Optional[int]:
         value = self.get(key, optional)
-        return None if value is None else whole(value, self, key, low, high)
+        return None if value is None else whole(value, self, key=key, low=low, high=high)
 
-    def number(self, key: str, low: float, high: float, optional: bool = False) -> Optional[float]:
+    def number(
+        self, key: str, *, low: float, high: float, optional: bool = False
+    ) -> Optional[float]:
         value = self.get(key, optional)
-        return None if value is None else finite(value, self, key, low, high)
+        return None if value is None else finite(value, self, key=key, low=low, high=high)
 
-    def numbers(self, key: str, length: int, low: float, high: float) -> tuple[float, ...]:
+    def numbers(self, key: str, length: int, *, low: float, high: float) -> tuple[float, ...]:
         return tuple(
-            finite(v, self, f'{key}[{i}]', low, high)
+            finite(v, self, key=f'{key}[{i}]', low=low, high=high)
             for i, v in enumerate(self.list(key, length, length))
         )
 
-    def matrix(self, key: str, rows: int, cols: int, low: float, high: float) -> np.ndarray:
+    def matrix(self, key: str, *, rows: int, cols: int, low: float, high: float) -> np.ndarray:
         out = []
         for i, row in enumerate(self.list(key, rows, rows)):
             if not isinstance(row, list) or len(row) != cols:
                 self.fail(f'{key}[{i}]', f'expected an array of {cols} numbers')
-            out.append([finite(v, self, f'{key}[{i}][{j}]', low, high) for j, v in enumerate(row)])
+            out.append(
+                [
+                    finite(v, self, key=f'{key}[{i}][{j}]', low=low, high=high)
+                    for j, v in enumerate(row)
+                ]
+            )
         return np.array(out)
 
     def text_map(self, key: str) -> dict[str, str]:
@@ -143,7 +150,7 @@ class Fields:
         return dict(value)
 
 
-def whole(value: Any, fields: Fields, key: str, low: int, high: int) -> int:
+def whole(value: Any, fields: Fields, *, key: str, low: int, high: int) -> int:
     """Return ``value`` (``fields``' item ``key``) as an integer from ``low`` to ``high``."""
     if isinstance(value, bool) or not isinstance(value, int):
         fields.fail(key, f'expected an integer, got {_kind(value)}')
@@ -152,7 +159,7 @@ def whole(value: Any, fields: Fields, key: str, low: int, high: int) -> int:
     return value
 
 
-def finite(value: Any, fields: Fields, key: str, low: float, high: float) -> float:
+def finite(value: Any, fields: Fields, *, key: str, low: float, high: float) -> float:
     """Return ``value`` (``fields``' item ``key``) as a finite float from ``low`` to ``high``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         fields.fail(key, f'expected a number, got {_kind(value)}')

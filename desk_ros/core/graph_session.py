@@ -41,7 +41,9 @@ def class_probabilities(
 class OnnxPredictor:
     """Class probabilities from an ONNX graph, on one thread (per-row calls are slower on more)."""
 
-    def __init__(self, onnx: bytes, graph: GraphFile, n_features: int, n_classes: int, where: str):
+    def __init__(
+        self, onnx: bytes, graph: GraphFile, *, n_features: int, n_classes: int, where: str
+    ):
         try:
             import onnxruntime
         except ImportError as exc:

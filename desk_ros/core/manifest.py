@@ -26,6 +26,8 @@ from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.core.spacing import SpacingLimits
 
 __all__ = [
+    'ROW_KINDS',
+    'RowKind',
     'ConfirmedModel',
     'DEFAULT_MODEL',
     'GRAPH_SUFFIX',
@@ -36,8 +38,6 @@ __all__ = [
     'MAX_GRAPH_FILE_BYTES',
     'MAX_MANIFEST_BYTES',
     'Manifest',
-    'ModelProtocol',
-    'PROTOCOLS',
     'READABLE_VERSIONS',
     'SCHEMA',
     'SCHEMA_VERSION',
@@ -56,8 +56,10 @@ GRAPH_SUFFIX = '.onnx.gz'
 MAX_MANIFEST_BYTES = 1 << 20  # a manifest is a few kB
 MAX_GRAPH_FILE_BYTES = 64 << 20  # the stored (compressed) graph
 MAX_GRAPH_BYTES = 256 << 20  # the graph once decompressed
-ModelProtocol = Literal['online', 'sequence', 'frame']
-PROTOCOLS: tuple[ModelProtocol, ...] = ('online', 'sequence', 'frame')
+# what one row of a model is (the manifest's and the training's "protocol"): an annotated segment
+# (sequence-wise), a frame (frame-wise), or the causal window ending at a frame (online)
+RowKind = Literal['sequence', 'frame', 'online']
+ROW_KINDS: tuple[RowKind, ...] = ('sequence', 'frame', 'online')
 DEFAULT_MODEL = 'yumi_online' + MANIFEST_SUFFIX
 
 
@@ -112,7 +114,7 @@ class InputEnvelope:
 class Manifest:
     """Everything a model file says about itself."""
 
-    protocol: ModelProtocol
+    protocol: RowKind
     classifier: str
     classes: tuple[str, ...]
     channels: tuple[str, ...]

@@ -24,8 +24,8 @@ from desk_ros.core.inputs import INPUTS, InputMapping
 from desk_ros.core.manifest import (
     MAX_GRAPH_BYTES,
     MAX_GRAPH_FILE_BYTES,
-    PROTOCOLS,
     READABLE_VERSIONS,
+    ROW_KINDS,
     SCHEMA,
     ConfirmedModel,
     GraphFile,
@@ -45,7 +45,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
 
     :class:`ModelError` names the first problem.
     """
-    top = Fields(data, where, 'manifest')
+    top = Fields(data, where, name='manifest')
     version = _schema_version(top)
     classes, names = _classes(top, version)
     inputs = top.object('inputs', optional=True) if version >= 5 else None
@@ -61,7 +61,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     outcome = top.object('outcome_model', optional=True) if version >= 4 else None
     confirmed = top.object('confirmed', optional=True) if version >= 7 else None
     manifest = Manifest(
-        protocol=top.string('protocol', choices=PROTOCOLS),
+        protocol=top.string('protocol', choices=ROW_KINDS),
         classifier=top.string('classifier'),
         classes=classes,
         channels=channels,
@@ -69,13 +69,16 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         spec=spec,
         task_model=None if task is None else _task_model(task, len(classes), version),
         envelope=_envelope(
-            top.object('input_envelope'), channels, version, 1 + len(spec.extra_windows)
+            top.object('input_envelope'),
+            channels,
+            version=version,
+            windows=1 + len(spec.extra_windows),
         ),
         graph=_graph(top.object('graph'), len(classes)),
         metrics=top.text_map('metrics'),
         provenance=top.text_map('provenance'),
         versions=top.text_map('versions'),
-        gate_thresholds=None if gate is None else gate.numbers('thresholds', k, 0.0, 1.0),
+        gate_thresholds=None if gate is None else gate.numbers('thresholds', k, low=0.0, high=1.0),
         outcome_model=None if outcome is None else _outcome_model(outcome, k),
         class_names=names,
         inputs=None if inputs is None else _inputs(inputs),
@@ -116,7 +119,7 @@ def _schema_version(top: Fields) -> int:
     """Return the manifest's schema version, once its schema and its keys are checked."""
     if top.string('schema') != SCHEMA:
         top.fail('schema', f'is not {SCHEMA!r}: not a desk_ros model manifest')
-    version = top.integer('schema_version', 1, 10**6)
+    version = top.integer('schema_version', low=1, high=10**6)
     if version not in READABLE_VERSIONS:
         top.fail(
             'schema_version',
@@ -157,27 +160,30 @@ def _feature_spec(f: Fields) -> FeatureSpec:
             'position_scales',
         }
     )
-    frames = f.integer('frames', 1, 10_000)
+    frames = f.integer('frames', low=1, high=10_000)
     extra = f.list('extra_windows', 0, 8)
     windows = []
     for i, item in enumerate(extra):
-        pair = Fields(item, f.where, f'{f.name}.extra_windows[{i}]', kind=list)
+        pair = Fields(item, f.where, name=f'{f.name}.extra_windows[{i}]', kind=list)
         if len(item) != 2:
             pair.fail('', f'expected [seconds, coefficients], got {len(item)} values')
         windows.append(
-            (finite(item[0], pair, '[0]', 1e-3, 600.0), whole(item[1], pair, '[1]', 1, frames))
+            (
+                finite(item[0], pair, key='[0]', low=1e-3, high=600.0),
+                whole(item[1], pair, key='[1]', low=1, high=frames),
+            )
         )
     try:
         return FeatureSpec(
             variant=f.string('variant', choices=VARIANTS),
             frames=frames,
-            coefficients=f.integer('coefficients', 1, frames, optional=True),
-            window_seconds=f.number('window_seconds', 1e-3, 600.0, optional=True),
+            coefficients=f.integer('coefficients', low=1, high=frames, optional=True),
+            window_seconds=f.number('window_seconds', low=1e-3, high=600.0, optional=True),
             include_duration=f.boolean('include_duration'),
-            angle_centres=f.numbers('angle_centres', 6, -2 * math.pi, 2 * math.pi),
+            angle_centres=f.numbers('angle_centres', 6, low=-2 * math.pi, high=2 * math.pi),
             extra_windows=tuple(windows),
-            position_centres=f.numbers('position_centres', 6, -1e3, 1e3),
-            position_scales=f.numbers('position_scales', 6, 1e-9, 1e3),
+            position_centres=f.numbers('position_centres', 6, low=-1e3, high=1e3),
+            position_scales=f.numbers('position_scales', 6, low=1e-9, high=1e3),
         )
     except ValueError as exc:
         raise ModelError(f'{f.where}: {f.name}: {exc}') from exc
@@ -186,22 +192,26 @@ def _feature_spec(f: Fields) -> FeatureSpec:
 def _task_model(t: Fields, k: int, version: int) -> TaskModel:
     keys = {'transitions', 'mean_duration', 'stages', 'occupancy', 'weight', 'segments'}
     t.only(keys | {'blend', 'duration_scale'} if version >= 3 else keys)
-    transitions = t.matrix('transitions', k, k, 0.0, 1.0)
+    transitions = t.matrix('transitions', rows=k, cols=k, low=0.0, high=1.0)
     if not np.allclose(transitions.sum(axis=1), 1.0, atol=1e-6):
         t.fail('transitions', 'rows must each sum to 1')
-    occupancy = np.array(t.numbers('occupancy', k, 0.0, 1.0))
+    occupancy = np.array(t.numbers('occupancy', k, low=0.0, high=1.0))
     if not math.isclose(occupancy.sum(), 1.0, abs_tol=1e-6):
         t.fail('occupancy', 'must sum to 1')
     stages = t.list('stages', k, k)
     return TaskModel(
         transitions,
-        np.array(t.numbers('mean_duration', k, 1e-3, 1e4)),
-        np.array([whole(s, t, f'stages[{i}]', 1, MAX_STAGES) for i, s in enumerate(stages)]),
+        np.array(t.numbers('mean_duration', k, low=1e-3, high=1e4)),
+        np.array(
+            [whole(s, t, key=f'stages[{i}]', low=1, high=MAX_STAGES) for i, s in enumerate(stages)]
+        ),
         occupancy,
-        t.number('weight', 1e-3, 100.0),
-        t.integer('segments', 0, 10**9),
-        t.number('blend', 0.0, 1.0) if version >= 3 else 1.0,  # version 2: the decoder alone
-        t.number('duration_scale', 0.05, 20.0) if version >= 3 else 1.0,
+        t.number('weight', low=1e-3, high=100.0),
+        t.integer('segments', low=0, high=10**9),
+        t.number('blend', low=0.0, high=1.0)
+        if version >= 3
+        else 1.0,  # version 2: the decoder alone
+        t.number('duration_scale', low=0.05, high=20.0) if version >= 3 else 1.0,
     )
 
 
@@ -212,8 +222,8 @@ def _inputs(i: Fields) -> InputMapping:
     try:
         return InputMapping(
             {name: topics.string(name, longest=1000) for name in INPUTS},
-            i.number('gripper_closed', -1e6, 1e6),
-            i.number('gripper_open', -1e6, 1e6),
+            i.number('gripper_closed', low=-1e6, high=1e6),
+            i.number('gripper_open', low=-1e6, high=1e6),
             i.string('robot', longest=100),
         )
     except ValueError as exc:
@@ -240,17 +250,19 @@ def _outcome_model(o: Fields, k: int) -> OutcomeModel:
             f'{o.get("features", False)}; this desk_ros computes {list(OUTCOME_FEATURES)}',
         )
     return OutcomeModel(
-        o.matrix('mean', k, n, -1e6, 1e6),
-        o.matrix('scale', k, n, 1e-9, 1e6),
-        np.array(o.numbers('coefficients', n, -1e3, 1e3)),
-        np.array(o.numbers('surgeme_terms', k, -1e3, 1e3)),
-        o.number('threshold', 0.0, 1.0),
-        o.integer('failures', 0, 10**9),
-        o.integer('segments', 0, 10**9),
+        o.matrix('mean', rows=k, cols=n, low=-1e6, high=1e6),
+        o.matrix('scale', rows=k, cols=n, low=1e-9, high=1e6),
+        np.array(o.numbers('coefficients', n, low=-1e3, high=1e3)),
+        np.array(o.numbers('surgeme_terms', k, low=-1e3, high=1e3)),
+        o.number('threshold', low=0.0, high=1.0),
+        o.integer('failures', low=0, high=10**9),
+        o.integer('segments', low=0, high=10**9),
     )
 
 
-def _envelope(e: Fields, channels: tuple[str, ...], version: int, windows: int) -> InputEnvelope:
+def _envelope(
+    e: Fields, channels: tuple[str, ...], *, version: int, windows: int
+) -> InputEnvelope:
     keys = {
         'channels',
         'minimum',
@@ -269,30 +281,31 @@ def _envelope(e: Fields, channels: tuple[str, ...], version: int, windows: int) 
     if spacing is not None:
         spacing.only({'recent_step_s', 'longest_step_s'})
         spacing = SpacingLimits(
-            spacing.number('recent_step_s', 1e-6, 1e4),
-            spacing.numbers('longest_step_s', windows, 1e-6, 1e4),
+            spacing.number('recent_step_s', low=1e-6, high=1e4),
+            spacing.numbers('longest_step_s', windows, low=1e-6, high=1e4),
         )
     if e.strings('channels', len(channels), len(channels)) != channels:
         e.fail('channels', "are not the manifest's channels")
     n = len(channels)
     values = {
-        key: e.numbers(key, n, -1e6, 1e6) for key in ('minimum', 'maximum', 'low', 'high', 'mean')
+        key: e.numbers(key, n, low=-1e6, high=1e6)
+        for key in ('minimum', 'maximum', 'low', 'high', 'mean')
     }
-    std = e.numbers('std', n, 0.0, 1e6)
+    std = e.numbers('std', n, low=0.0, high=1e6)
     if not all(
         a <= b <= c <= d
         for a, b, c, d in zip(values['minimum'], values['low'], values['high'], values['maximum'])
     ):
         e.fail('', 'needs minimum <= low <= high <= maximum on every channel')
     gripper = {
-        key: e.number(key, 0.0, 1.0)
+        key: e.number(key, low=0.0, high=1.0)
         for key in ('gripper_both_closed_max', 'gripper_both_open_min')
     }
     return InputEnvelope(
         channels,
         std=std,
-        samples=e.integer('samples', 1, 10**12),
-        gripper_hold_max_s=e.number('gripper_hold_max_s', 0.0, 1e6),
+        samples=e.integer('samples', low=1, high=10**12),
+        gripper_hold_max_s=e.number('gripper_hold_max_s', low=0.0, high=1e6),
         spacing=spacing,
         **values,
         **gripper,
@@ -306,7 +319,9 @@ def _confirmed(c: Fields, k: int) -> ConfirmedModel:
     if (graph is None) != (source == 'causal'):
         c.fail('graph', f'is needed by the lagged source and only by it (source {source!r})')
     return ConfirmedModel(
-        ConfirmedSetting(c.number('lag_s', 1e-3, 60.0), source, c.number('blend', 0.0, 1.0)),
+        ConfirmedSetting(
+            c.number('lag_s', low=1e-3, high=60.0), source, c.number('blend', low=0.0, high=1.0)
+        ),
         None if graph is None else _graph(graph, k),
     )
 
@@ -328,15 +343,17 @@ def _graph(g: Fields, k: int) -> GraphFile:
     if Path(name).name != name or name in ('.', '..') or '\\' in name:
         g.fail('file', f'{name!r} must be a plain file name beside the manifest')
     indices = g.list('class_indices', 1, k)
-    indices = tuple(whole(v, g, f'class_indices[{i}]', 0, k - 1) for i, v in enumerate(indices))
+    indices = tuple(
+        whole(v, g, key=f'class_indices[{i}]', low=0, high=k - 1) for i, v in enumerate(indices)
+    )
     if len(set(indices)) != len(indices):
         g.fail('class_indices', 'names a class twice')
     return GraphFile(
         name,
         g.digest('sha256'),
-        g.integer('stored_bytes', 1, MAX_GRAPH_FILE_BYTES),
+        g.integer('stored_bytes', low=1, high=MAX_GRAPH_FILE_BYTES),
         g.digest('onnx_sha256'),
-        g.integer('onnx_bytes', 1, MAX_GRAPH_BYTES),
+        g.integer('onnx_bytes', low=1, high=MAX_GRAPH_BYTES),
         indices,
         g.string('input_name'),
         g.string('output_name'),

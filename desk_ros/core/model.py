@@ -116,6 +116,7 @@ def lagged_graph_path(manifest_path: Path) -> Path:
 
 def load_model(
     path: Path,
+    *,
     protocol: Optional[str] = None,
     variant: Optional[str] = None,
     channels: Optional[tuple[str, ...]] = None,
@@ -143,9 +144,9 @@ def load_model(
         OnnxPredictor(
             read_graph(path, graph),
             graph,
-            manifest.spec.size,
-            len(manifest.classes),
-            str(path.parent / graph.file),
+            n_features=manifest.spec.size,
+            n_classes=len(manifest.classes),
+            where=str(path.parent / graph.file),
         )
         for graph in graphs
     ]

@@ -81,8 +81,8 @@ def spacing_problem(
         problem = beyond_training(
             buffer.view()[0],
             stamp,
-            spacing,
-            spec.window_lengths,
+            limits=spacing,
+            windows=spec.window_lengths,
             steps_within=buffer.steps_within(stamp - spec.history_seconds, stamp),
         )
         if problem is not None:

@@ -166,7 +166,10 @@ class OnlineRecognizer:
         self.max_rate_hz = max_rate_hz
         self.timeline = Timeline(jump_limit_s)
         self.monitor = EnvelopeMonitor(
-            model.manifest.envelope, self.spec.angle_centres, ARMS, self.reference_arm
+            model.manifest.envelope,
+            self.spec.angle_centres,
+            arms=ARMS,
+            reference_arm=self.reference_arm,
         )
         self.opening = dict.fromkeys(ARMS)
         self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
@@ -307,11 +310,11 @@ class OnlineRecognizer:
         """Count a refused sample of one input (also for the caller's checks: an empty message)."""
         self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
 
-    def push_gripper(self, arm: str, stamp: float, reading: float, lost: int = 0) -> bool:
+    def push_gripper(self, arm: str, stamp: float, reading: float, *, lost: int = 0) -> bool:
         """Record an arm's raw gripper reading; False if rejected."""
         reading = float(reading)
         if not self._received(
-            arm, 'gripper', lost, math.isfinite(reading) and math.isfinite(stamp)
+            arm, 'gripper', lost=lost, finite=math.isfinite(reading) and math.isfinite(stamp)
         ):
             return False
         opening = opening_from_reading(reading, *self.gripper_range)
@@ -326,7 +329,7 @@ class OnlineRecognizer:
         if stamp <= self.buffers[arm].last:
             # the pose of this stamp (or a later one) already used the previous opening
             self.counts[f'late_{arm}_gripper'] += 1
-        self._count_gap(arm, 'gripper', stamp, lost)
+        self._count_gap(arm, 'gripper', stamp=stamp, lost=lost)
         self.opening[arm] = opening
         self.gripper_stamp[arm] = max(self.gripper_stamp[arm], stamp)
         self.monitor.push_gripper(arm, stamp, opening)
@@ -338,6 +341,7 @@ class OnlineRecognizer:
         stamp: float,
         position: ArrayLike,
         quaternion_xyzw: ArrayLike,
+        *,
         lost: int = 0,
     ) -> Optional[Recognition]:
         """Record a pose; returns a recognition when this pose triggers one."""
@@ -345,7 +349,10 @@ class OnlineRecognizer:
         x, y, z = (float(v) for v in position)
         qx, qy, qz, qw = (float(v) for v in quaternion_xyzw)
         if not self._received(
-            arm, 'pose', lost, all(map(math.isfinite, (x, y, z, qx, qy, qz, qw, stamp)))
+            arm,
+            'pose',
+            lost=lost,
+            finite=all(map(math.isfinite, (x, y, z, qx, qy, qz, qw, stamp))),
         ):
             return None
         if max(abs(x), abs(y), abs(z)) > POSITION_LIMIT_M:
@@ -367,7 +374,7 @@ class OnlineRecognizer:
         if stamp <= self.last_classified:
             # a window ending at a later stamp was classified without this sample
             self.counts[f'late_{arm}_pose'] += 1
-        self._count_gap(arm, 'pose', stamp, lost)
+        self._count_gap(arm, 'pose', stamp=stamp, lost=lost)
         if len(buffer) == buffer.capacity and buffer.first > stamp - self.history_needed_s:
             buffer = self._grow(arm)
         rpy = rpy_from_quaternion(qx, qy, qz, qw)
@@ -402,7 +409,7 @@ class OnlineRecognizer:
             self.counts[f'buffer_full_{arm}'] += 1
         return buffer
 
-    def _received(self, arm: str, kind: InputKind, lost: int, finite: bool) -> bool:
+    def _received(self, arm: str, kind: InputKind, *, lost: int, finite: bool) -> bool:
         self.counts[f'received_{arm}_{kind}'] += 1
         if lost:
             self.counts[f'lost_{arm}_{kind}'] += lost
@@ -428,7 +435,7 @@ class OnlineRecognizer:
         self.reject(arm, kind, verdict.value)
         return False
 
-    def _count_gap(self, arm: str, kind: InputKind, stamp: float, lost: int) -> None:
+    def _count_gap(self, arm: str, kind: InputKind, *, stamp: float, lost: int) -> None:
         missing = self.gap_detectors[arm, kind].push(stamp, lost)
         if missing:
             self.counts[f'gaps_{arm}_{kind}'] += 1
@@ -499,8 +506,8 @@ class OnlineRecognizer:
             events = self.segments.push(
                 recognition.stamp,
                 recognition.index,
-                recognition.probabilities,
-                recognition.arm_frames,
+                probabilities=recognition.probabilities,
+                frames=recognition.arm_frames,
             )
         else:
             # segments of the confirmed labels: each confirmed frame, with its arms' frames
@@ -514,8 +521,8 @@ class OnlineRecognizer:
                 events += self.segments.push(
                     confirmed.stamp,
                     int(np.argmax(probabilities)),
-                    probabilities,
-                    frames,
+                    probabilities=probabilities,
+                    frames=frames,
                     issued=confirmed.confirmed_at,
                 )
         self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)

@@ -88,7 +88,7 @@ class FrameScores:
 
 
 def score(
-    stamps: np.ndarray, predicted: np.ndarray, segments: list[Segment], classes: tuple[str, ...]
+    stamps: np.ndarray, predicted: np.ndarray, *, segments: list[Segment], classes: tuple[str, ...]
 ) -> FrameScores:
     """Score predictions at ``stamps`` against ``segments``; both index ``classes``."""
     truth = label_at(segments, np.asarray(stamps, dtype=float))
@@ -138,7 +138,7 @@ def f1_at(truth: np.ndarray, predicted: np.ndarray, overlap: float) -> float:
     """Segmental F1@overlap (0-100, Lea et al. 2017) of predicted runs against annotated runs."""
     true_runs = [Span(*r) for r in runs(truth)]
     pred_runs = [Span(*r) for r in runs(predicted)]
-    hits = len(match_spans(pred_runs, true_runs, overlap))
+    hits = len(match_spans(pred_runs, true_runs, overlap=overlap))
     precision = hits / len(pred_runs) if pred_runs else 0.0
     recall = hits / len(true_runs) if true_runs else 0.0
     return float(100 * 2 * precision * recall / (precision + recall)) if hits else 0.0
@@ -191,6 +191,7 @@ def interval_iou(
 def match_spans(
     predicted: list[Span],
     annotated: list[Span],
+    *,
     overlap: float,
     coverage: Optional[list[tuple[float, float]]] = None,
 ) -> list[tuple[int, int]]:
@@ -280,9 +281,9 @@ def segment_tally(
     kept = [predicted[i] for i in inside]
     tally = SegmentTally(len(kept), len(annotated))
     tally.wall_predicted = len(predicted)
-    tally.wall_hits = len(match_spans(predicted, annotated, MATCH_OVERLAP))
+    tally.wall_hits = len(match_spans(predicted, annotated, overlap=MATCH_OVERLAP))
     for overlap in OVERLAPS:
-        pairs = match_spans(kept, annotated, overlap, coverage)
+        pairs = match_spans(kept, annotated, overlap=overlap, coverage=coverage)
         tally.hits[overlap] = len(pairs)
         if overlap == MATCH_OVERLAP:
             for i, j in pairs:
@@ -344,7 +345,10 @@ def judged_attempts(events: list[SegmentEvent], segments: list[Segment]) -> list
     outcomes = {(e.surgeme, e.start): e for e in events if e.kind == 'outcome'}
     attempts = []
     for i, j in match_spans(
-        end_spans(ends, segments), annotated, MATCH_OVERLAP, coverage_of(annotated)
+        end_spans(ends, segments),
+        annotated,
+        overlap=MATCH_OVERLAP,
+        coverage=coverage_of(annotated),
     ):
         end, seg = ends[i], ordered[j]
         retry = next(

@@ -126,13 +126,13 @@ def parse_segment_event(text: str, where: str = 'segment event') -> SegmentEvent
         data = json.loads(text, parse_constant=refuse_constant)
     except (ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError
         raise SegmentEventError(f'{where}: not JSON: {shorten(str(exc))}') from exc
-    event = Fields(data, where, 'event', error=SegmentEventError)
+    event = Fields(data, where, name='event', error=SegmentEventError)
     event.only(set(EVENT_FIELDS))
     kind = event.string('kind', choices=EVENT_KINDS)
-    end = event.number('end', -ANY_NUMBER, ANY_NUMBER, optional=True)
+    end = event.number('end', low=-ANY_NUMBER, high=ANY_NUMBER, optional=True)
     if (end is None) != (kind == 'start'):
         event.fail('end', 'is null for a start event and a stamp for the others')
-    failure = event.number('failure_probability', 0.0, 1.0, optional=True)
+    failure = event.number('failure_probability', low=0.0, high=1.0, optional=True)
     failed = event.get('failed', optional=True)
     if failed is not None and not isinstance(failed, bool):
         event.fail('failed', f'expected true, false or null, got {failed!r}')
@@ -141,11 +141,11 @@ def parse_segment_event(text: str, where: str = 'segment event') -> SegmentEvent
     return SegmentEvent(
         kind,
         event.string('surgeme'),
-        event.number('start', -ANY_NUMBER, ANY_NUMBER),
+        event.number('start', low=-ANY_NUMBER, high=ANY_NUMBER),
         end,
-        event.number('stamp', -ANY_NUMBER, ANY_NUMBER),
-        event.integer('frames', 1, 2**63 - 1),
-        event.number('confidence', -ANY_NUMBER, ANY_NUMBER),
+        event.number('stamp', low=-ANY_NUMBER, high=ANY_NUMBER),
+        event.integer('frames', low=1, high=2**63 - 1),
+        event.number('confidence', low=-ANY_NUMBER, high=ANY_NUMBER),
         failure,
         failed,
     )
@@ -207,7 +207,7 @@ def _arm_features(stamps: np.ndarray, frames: np.ndarray) -> np.ndarray:
 
 
 def outcome_features(
-    stamps: np.ndarray, frames: np.ndarray, after_stamps: np.ndarray, after_frames: np.ndarray
+    stamps: np.ndarray, frames: np.ndarray, *, after_stamps: np.ndarray, after_frames: np.ndarray
 ) -> np.ndarray:
     """Return the OUTCOME_FEATURES of one attempt.
 
@@ -310,6 +310,7 @@ class SegmentTracker:
         self,
         stamp: float,
         label: int,
+        *,
         probabilities: np.ndarray,
         frames: np.ndarray,
         issued: Optional[float] = None,
@@ -340,7 +341,7 @@ class SegmentTracker:
             or self.interrupted
             or stamp - current.stamps[-1] > SEGMENT_GAP_S
         ):
-            events.append(self._event('end', current, current.stamps[-1], now))
+            events.append(self._event('end', current, end=current.stamps[-1], stamp=now))
             if self.outcome is not None:
                 self.pending.append(current)
             current = self.open = None
@@ -351,14 +352,14 @@ class SegmentTracker:
         current.frames.append(frames)
         current.confidence += float(probabilities[current.label])
         if len(current.stamps) == 1:
-            events.append(self._event('start', current, None, now))
+            events.append(self._event('start', current, end=None, stamp=now))
         return events
 
     def flush(self, stamp: float) -> list[SegmentEvent]:
         """End the open segment and issue every waiting outcome at ``stamp`` (the stream ended)."""
         events = []
         if self.open is not None:
-            events.append(self._event('end', self.open, self.open.stamps[-1], stamp))
+            events.append(self._event('end', self.open, end=self.open.stamps[-1], stamp=stamp))
             if self.outcome is not None:
                 self.pending.append(self.open)
             self.open = None
@@ -371,23 +372,24 @@ class SegmentTracker:
         features = outcome_features(
             np.array(attempt.stamps),
             np.array(attempt.frames),
-            np.array(attempt.after_stamps),
-            np.array(attempt.after_frames),
+            after_stamps=np.array(attempt.after_stamps),
+            after_frames=np.array(attempt.after_frames),
         )
         failure = self.outcome.probability(attempt.label, features)
         return self._event(
             'outcome',
             attempt,
-            attempt.stamps[-1],
-            stamp,
-            failure,
-            failure >= self.outcome.threshold,
+            end=attempt.stamps[-1],
+            stamp=stamp,
+            failure=failure,
+            failed=failure >= self.outcome.threshold,
         )
 
     def _event(
         self,
         kind: EventKind,
         attempt: _Attempt,
+        *,
         end: Optional[float],
         stamp: float,
         failure: Optional[float] = None,

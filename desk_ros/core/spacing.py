@@ -136,9 +136,9 @@ def training_limits(
 def beyond_training(
     time: np.ndarray,
     end: float,
+    *,
     limits: SpacingLimits,
     windows: tuple[float, ...],
-    *,
     steps_within: bool = False,
 ) -> Optional[SpacingProblem]:
     """Say how an arm's samples ``time`` go beyond ``limits`` at ``end``; or None.

@@ -48,6 +48,7 @@ class AnnotatedSegment:
 
 def read_annotations(
     path: Path,
+    *,
     vocabulary: Optional[Vocabulary] = None,
     recording: Optional[tuple[float, float]] = None,
     relative_to: Optional[float] = None,
@@ -111,7 +112,9 @@ def _row(
         raise DeskFormatError(
             path, number, f'expected "start,end,label[,outcome]", found {len(fields)} fields'
         )
-    start, end = (_seconds(v, path, number, what) for v, what in zip(fields[:2], HEADER))
+    start, end = (
+        _seconds(v, path=path, number=number, what=what) for v, what in zip(fields[:2], HEADER)
+    )
     label = fields[2]
     problem = label_problem(label)
     if problem:
@@ -163,7 +166,7 @@ def annotations_text(rows: list[AnnotatedSegment], relative_to: Optional[float] 
     return '\n'.join(lines) + '\n'
 
 
-def _seconds(text: str, path: Path, number: int, what: str) -> float:
+def _seconds(text: str, *, path: Path, number: int, what: str) -> float:
     try:
         value = float(text)
     except ValueError:

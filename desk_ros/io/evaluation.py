@@ -190,13 +190,15 @@ def offline_run(
     seconds = time.perf_counter() - started
     confirmed = None
     if recognizer.smoother is not None:
-        confirmed = score(frames.confirmed_stamps, frames.confirmed_labels, segments, classes)
+        confirmed = score(
+            frames.confirmed_stamps, frames.confirmed_labels, segments=segments, classes=classes
+        )
     return OfflineRun(
         frames,
-        score(frames.stamps, frames.labels, segments, classes),
+        score(frames.stamps, frames.labels, segments=segments, classes=classes),
         None
         if recognizer.decoder is None
-        else score(frames.stamps, frames.raw_labels, segments, classes),
+        else score(frames.stamps, frames.raw_labels, segments=segments, classes=classes),
         events_tally(frames.events, segments),
         seconds,
         {k: v for k, v in recognizer.counts.items() if k.startswith(('skipped', 'rejected'))},
@@ -209,12 +211,12 @@ def live_run(result: LiveResult, segments: list[Segment], classes: tuple[str, ..
     """Score what the node said during a live replay against ``segments`` (of ``classes``)."""
     return LiveRun(
         result,
-        score(result.stamps, result.labels, segments, classes),
+        score(result.stamps, result.labels, segments=segments, classes=classes),
         events_tally(result.events, segments),
         latency_ms(result.latencies_s),
         result.dropped(),
         missing_per_topic(result.node_counts),
-        score(result.confirmed_stamps, result.confirmed_labels, segments, classes)
+        score(result.confirmed_stamps, result.confirmed_labels, segments=segments, classes=classes)
         if len(result.confirmed_stamps)
         else None,
     )

@@ -133,10 +133,10 @@ def relabelled(trial: Trial, labels: dict[str, str]) -> Trial:
 def write_lab_recordings(
     folder: Path,
     robot: str,
+    *,
     subjects: int,
     trials: int,
     seed: int,
-    *,
     gestures: Optional[dict[str, str]] = None,
     storage: str = 'mcap',
 ) -> list[Path]:
@@ -151,7 +151,7 @@ def write_lab_recordings(
 
     folder = Path(folder)
     native = folder / 'native'
-    synthetic.generate(native, robot, subjects, trials, seed)
+    synthetic.generate(native, robot, subjects=subjects, trials=trials, seed=seed)
     mapping = ROBOTS[robot] if robot in ROBOTS else ROBOTS['desk']
     written = []
     for k, trial in enumerate(load_folder(native, robot).trials):

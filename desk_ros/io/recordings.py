@@ -97,7 +97,7 @@ def recording_annotations(
                         f'{", ".join(vocabulary.classes)})'
                     )
         return inside
-    rows = read_annotations(csv, vocabulary, input_span(contents, bag))
+    rows = read_annotations(csv, vocabulary=vocabulary, recording=input_span(contents, bag))
     if contents.annotations and _spans(contents.annotations) != _spans(rows):
         raise InputError(
             f'{bag}: its /desk/annotations differ from {csv}: remove one, or write the CSV '
@@ -129,7 +129,7 @@ def read_recording(
     trial = str(contents.metadata.get('trial', trial))
     report = LoadReport()
     try:
-        arms = {arm: _arm(contents, arm, mapping, report) for arm in ARMS}
+        arms = {arm: _arm(contents, arm, mapping=mapping, report=report) for arm in ARMS}
     except InputError as exc:
         raise InputError(f'{bag}: {exc}') from None
     rows = recording_annotations(bag, contents, vocabulary)
@@ -153,7 +153,9 @@ def read_recording(
     return loaded
 
 
-def _arm(contents: BagContents, arm: str, mapping: InputMapping, report: LoadReport) -> ArmSeries:
+def _arm(
+    contents: BagContents, arm: str, *, mapping: InputMapping, report: LoadReport
+) -> ArmSeries:
     """Return one arm's poses in the common frame, each with the gripper reading it held."""
     poses = [m for m in contents.messages if m.arm == arm and m.kind == 'pose']
     grippers = [m for m in contents.messages if m.arm == arm and m.kind == 'gripper']
@@ -202,7 +204,7 @@ def _arm(contents: BagContents, arm: str, mapping: InputMapping, report: LoadRep
     if not len(stamps):
         raise InputError(f'{pose_topic}: no usable pose (with a gripper reading before it)')
     frame = common_frame(values[:, :3], matrix_from_quaternion(values[:, 3:]), opening[held])
-    return arm_series(stamps, frame, None, Path(pose_topic), report)
+    return arm_series(stamps, frame, joints=None, path=Path(pose_topic), report=report)
 
 
 @dataclass
@@ -217,6 +219,7 @@ class RecordingsLoad:
 
 def load_recordings(
     folder: Path,
+    *,
     mapping: InputMapping,
     vocabulary: Optional[Vocabulary] = None,
     progress: Optional[Callable[[int, int, str], None]] = None,

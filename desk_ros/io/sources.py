@@ -32,6 +32,7 @@ class Recordings:
 
 def input_mapping(
     robot: Optional[str] = None,
+    *,
     topics: Optional[Mapping[str, str]] = None,
     gripper_range: Optional[tuple[float, float]] = None,
     base: Optional[InputMapping] = None,
@@ -91,7 +92,7 @@ def load_data(
         raise InputError(f'{folder}: no such folder')
     if is_bag_folder(folder):
         mapping = mapping or input_mapping(robot)
-        loaded = load_recordings(folder, mapping, vocabulary, progress)
+        loaded = load_recordings(folder, mapping=mapping, vocabulary=vocabulary, progress=progress)
         return Recordings(loaded.robot, loaded.trials, loaded.report, loaded.vocabulary, mapping)
     if robot is not None and robot not in FORMATS:
         raise InputError(

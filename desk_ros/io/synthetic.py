@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -162,7 +163,7 @@ class _Script:
 
 
 def _transfer_script(
-    profile: RobotProfile, rng: np.random.Generator, subject: Subject, giver: str
+    profile: RobotProfile, rng: np.random.Generator, *, subject: Subject, giver: str
 ) -> _Script:
     """Script three peg transfers handed from ``giver`` to the other arm, with failed retries."""
     script = _Script(profile, rng, subject)
@@ -263,7 +264,7 @@ def _sample(keys: list[Keyframe], times: np.ndarray) -> tuple[np.ndarray, np.nda
     return out[:, :3], out[:, 3:6], out[:, 6]
 
 
-def _stamps(duration: float, rate: float, rng, offset: float) -> np.ndarray:
+def _stamps(duration: float, rate: float, *, rng, offset: float) -> np.ndarray:
     steps = (1.0 / rate) * rng.uniform(0.85, 1.15, int(duration * rate * 1.2) + 10)
     stamps = offset + np.cumsum(steps)
     return stamps[stamps < duration]
@@ -273,7 +274,20 @@ def _fmt(values: np.ndarray, digits: int = 6) -> list[str]:
     return [f'{v:.{digits}f}' for v in values]
 
 
-def _write_yumi(path, t, pos, rot, opening, joints):
+@dataclass(frozen=True)
+class _ArmMotion:
+    """One arm's simulated samples: stamps, positions (m), rotation matrices, openings, joints."""
+
+    t: np.ndarray
+    pos: np.ndarray
+    rot: np.ndarray
+    opening: np.ndarray
+    joints: Optional[np.ndarray]
+
+
+def _write_yumi(path: Path, motion: _ArmMotion) -> None:
+    """Write the YuMi's text log: joints in degrees, a glued field, the gripper as a flag."""
+    t, pos, rot, opening, joints = motion.t, motion.pos, motion.rot, motion.opening, motion.joints
     with open(path, 'w', encoding='utf-8') as out:
         for i in range(len(t)):
             r = rot[i].reshape(-1)
@@ -285,7 +299,9 @@ def _write_yumi(path, t, pos, rot, opening, joints):
             out.write(','.join(fields) + '\n')
 
 
-def _write_taurus(path, t, pos, rot, opening, joints):
+def _write_taurus(path: Path, motion: _ArmMotion) -> None:
+    """Write the Taurus II's table: rotation and positions in millionths, reversed angles."""
+    t, pos, rot, opening = motion.t, motion.pos, motion.rot, motion.opening
     microns = pos * 1e6
     table = np.column_stack(
         [
@@ -300,15 +316,25 @@ def _write_taurus(path, t, pos, rot, opening, joints):
     np.savetxt(path, table, fmt=['%.6f'] + ['%.1f'] * 18 + ['%.4f'], delimiter=' ')
 
 
-def _write_taurus_sim(path, t, pos, rot, opening, joints):
+def _write_taurus_sim(path: Path, motion: _ArmMotion) -> None:
+    """Write the simulated Taurus's table: inches, angles, joints, the gripper in degrees."""
     table = np.column_stack(
-        [t, pos / METRES_PER_INCH, rpy_from_matrix(rot), joints, 30.0 + 70.0 * opening]
+        [
+            motion.t,
+            motion.pos / METRES_PER_INCH,
+            rpy_from_matrix(motion.rot),
+            motion.joints,
+            30.0 + 70.0 * motion.opening,
+        ]
     )
     np.savetxt(path, table, fmt=['%.6f'] * 14 + ['%.4f'], delimiter=' ')
 
 
-def _write_dvrk(path, t, pos, rot, opening, joints):
-    table = np.column_stack([t, joints, quaternion_from_matrix(rot), pos, opening])
+def _write_dvrk(path: Path, motion: _ArmMotion) -> None:
+    """Write the dVRK's comma table: joints, quaternion, position, jaw."""
+    table = np.column_stack(
+        [motion.t, motion.joints, quaternion_from_matrix(motion.rot), motion.pos, motion.opening]
+    )
     np.savetxt(path, table, fmt='%.6f', delimiter=', ')
 
 
@@ -323,6 +349,7 @@ WRITERS = {
 def write_trial(
     folder: Path,
     robot: str,
+    *,
     subject: Subject,
     trial: str,
     rng: np.random.Generator,
@@ -334,11 +361,11 @@ def write_trial(
     folder = Path(folder) / subject.name
     folder.mkdir(parents=True, exist_ok=True)
     giver = 'left' if rng.random() < 0.5 else 'right'
-    script = _transfer_script(profile, rng, subject, giver)
+    script = _transfer_script(profile, rng, subject=subject, giver=giver)
     duration = script.t + 1.0
     written = []
     for index, arm in enumerate(ARMS):
-        t = _stamps(duration, profile.rate_hz, rng, offset=0.05 * index)
+        t = _stamps(duration, profile.rate_hz, rng=rng, offset=0.05 * index)
         pos, rpy, opening = _sample(script.keys[arm], t)
         tremor = subject.tremor_m * profile.scale / 0.1
         pos = (
@@ -361,8 +388,10 @@ def write_trial(
             if profile.joints
             else None
         )
-        path = fmt.arm_path(folder, subject.name, trial, arm)
-        WRITERS[robot](path, start_time + t, pos, matrix_from_rpy(rpy), opening, joints)
+        path = fmt.arm_path(folder, subject=subject.name, trial=trial, arm=arm)
+        WRITERS[robot](
+            path, _ArmMotion(start_time + t, pos, matrix_from_rpy(rpy), opening, joints)
+        )
         written.append(path)
     frames = start_time + np.arange(0.0, duration, 1.0 / VIDEO_FPS) + rng.uniform(0.0, 0.02)
     ts_path = folder / FRAME_TIMES_FILE.format(subject=subject.name, trial=trial)
@@ -377,7 +406,7 @@ def write_trial(
 
 
 def generate(
-    folder: Path, robot: str, subjects: int = 4, trials: int = 3, seed: int = 0
+    folder: Path, robot: str, *, subjects: int = 4, trials: int = 3, seed: int = 0
 ) -> list[Path]:
     """Write ``subjects`` x ``trials`` synthetic trials of ``robot`` under ``folder``."""
     if robot not in PROFILES:
@@ -387,7 +416,9 @@ def generate(
     clock = 1.6e9
     for subject in make_subjects(subjects, rng):
         for k in range(trials):
-            paths += write_trial(folder, robot, subject, f'T{k + 1}', rng, clock)
+            paths += write_trial(
+                folder, robot, subject=subject, trial=f'T{k + 1}', rng=rng, start_time=clock
+            )
             clock += 600.0
     mark = Path(folder) / SYNTHETIC_MARK
     mark.write_text(

@@ -101,8 +101,8 @@ def live_replay(
         result = drive(
             contents,
             process,
-            output,
-            context,
+            output=output,
+            context=context,
             speed=speed,
             startup_timeout=startup_timeout,
             settle_seconds=settle_seconds,

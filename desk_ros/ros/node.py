@@ -338,10 +338,10 @@ class RecognizerNode(Node):
                 if sample.reading is None:
                     self.core.reject(arm, 'gripper', 'empty')
                 else:
-                    self.core.push_gripper(arm, sample.stamp, sample.reading, lost)
+                    self.core.push_gripper(arm, sample.stamp, sample.reading, lost=lost)
             else:
                 values = sample.values
-                result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost)
+                result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost=lost)
                 if result is not None:
                     self._publish(result, started)
         self.busy_s += time.perf_counter() - started - self.intake.waited_s

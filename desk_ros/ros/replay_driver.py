@@ -293,9 +293,9 @@ class ReplayDriver:
 def drive(
     contents: BagContents,
     process: subprocess.Popen,
+    *,
     output: list[str],
     context: Context,
-    *,
     speed: float,
     startup_timeout: float,
     settle_seconds: float,

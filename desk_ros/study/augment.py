@@ -39,14 +39,14 @@ def augmented(trials: list[Trial], augmentation: Augmentation, seed: int) -> lis
     """Return ``trials`` followed by ``augmentation.copies`` altered copies of each."""
     rng = np.random.default_rng([seed, 7919])
     copies = [
-        _altered(trial, augmentation, rng, k)
+        _altered(trial, augmentation, rng=rng, k=k)
         for k in range(augmentation.copies)
         for trial in trials
     ]
     return [*trials, *copies]
 
 
-def _altered(trial: Trial, a: Augmentation, rng: np.random.Generator, k: int) -> Trial:
+def _altered(trial: Trial, a: Augmentation, *, rng: np.random.Generator, k: int) -> Trial:
     pace = float(np.exp(rng.uniform(np.log(a.pace[0]), np.log(a.pace[1]))))
     turn = rng.uniform(-a.turn_rad, a.turn_rad)
     shift = rng.uniform(-a.shift_m, a.shift_m, size=2)

@@ -8,10 +8,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal, Optional, get_args
 
+from desk_ros.study.choice import Grid
 from desk_ros.study.classifiers import STUDY_CLASSIFIERS
 from desk_ros.study.confirmed_selection import CONFIRMED_LAGS
 from desk_ros.study.grids import DEFAULT_ONLINE, NESTED_GRID
-from desk_ros.study.selection import Backend, Grid
+from desk_ros.study.selection import Backend
 
 __all__ = ['PROTOCOL_CHOICES', 'TrainConfig', 'TrainProtocol']
 

@@ -36,16 +36,12 @@ from desk_ros.core.confirmed import SOURCES, ConfirmedSetting, confirmed_frames
 from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
 from desk_ros.core.trial import Segment, Trial, classes_of, label_at
+from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
 from desk_ros.study.selection import (
-    Candidate,
-    Grid,
     NestedResult,
-    Setting,
-    Tally,
     fit_job,
     member_mean,
     nested_subjects,
-    preference,
     published_probabilities,
     scored_times,
 )
@@ -68,6 +64,7 @@ class StreamTally(Tally):
         cls,
         truth: np.ndarray,
         predicted: np.ndarray,
+        *,
         stamps: np.ndarray,
         published: np.ndarray,
         segments: list[Segment],
@@ -184,7 +181,11 @@ def score_side(
             for b in blends:
                 predicted = blend(smoothed[scored], own, b).argmax(axis=1)
                 tallies[source, b] += StreamTally.of_stream(
-                    truth[scored], predicted, times[scored], times[by[scored]], trial.segments
+                    truth[scored],
+                    predicted,
+                    stamps=times[scored],
+                    published=times[by[scored]],
+                    segments=trial.segments,
                 )
     return tallies
 
@@ -193,7 +194,9 @@ def causal_fold(trials: list[Trial], nested: NestedResult, subject: str) -> Conf
     """Return the nested run's outer fold of ``subject`` as the table's lag-0 row."""
     fold = next(f for f in nested.folds if f.subject == subject)
     alone = frozenset([subject])
-    published = published_probabilities(trials, nested, fold.chosen, alone, subject)
+    published = published_probabilities(
+        trials, nested, setting=fold.chosen, held_out=alone, side=subject
+    )
     members = [nested.predictions[alone, c] for c in fold.chosen.members]
     tallies = {'decoded': StreamTally(), 'raw': StreamTally()}
     for trial in (t for t in trials if t.subject == subject and t.segments):
@@ -206,7 +209,11 @@ def causal_fold(trials: list[Trial], nested: NestedResult, subject: str) -> Conf
         }
         for kind, predicted in labels.items():
             tallies[kind] += StreamTally.of_stream(
-                truth[scored], predicted[scored], times[scored], times[scored], trial.segments
+                truth[scored],
+                predicted[scored],
+                stamps=times[scored],
+                published=times[scored],
+                segments=trial.segments,
             )
     decoded, raw = tallies['decoded'], tallies['raw']
     return ConfirmedFold(
@@ -236,9 +243,9 @@ def choose_confirmed(sides: dict[str, SideTallies], lag: float) -> ConfirmedSett
 def confirmed_study(
     trials: list[Trial],
     nested: NestedResult,
+    *,
     grid: Grid,
     lags: tuple[float, ...] = CONFIRMED_LAGS,
-    *,
     stride: int = 4,
     seed: int = 0,
     n_jobs: int = 1,
@@ -331,7 +338,16 @@ def _score_sides(
     with parallel_config(n_jobs=n_jobs):
         parallel = Parallel(return_as='generator')
         jobs = (
-            fit_job(grid, trials, h, c, lead=nested.lead, stride=stride, seed=seed, lag=lag)
+            fit_job(
+                grid,
+                trials,
+                held_out=h,
+                candidate=c,
+                lead=nested.lead,
+                stride=stride,
+                seed=seed,
+                lag=lag,
+            )
             for h, c, lag in fits
         )
         for key, (probabilities, _) in zip(fits, parallel(jobs)):

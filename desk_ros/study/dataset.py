@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 import hashlib
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 
@@ -27,21 +26,17 @@ from desk_ros.core.features import (
     segment_features,
     window_features,
 )
+from desk_ros.core.manifest import ROW_KINDS, RowKind
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial, label_at
 from desk_ros.study.errors import StudyError
 
 __all__ = [
     'Dataset',
-    'PROTOCOLS',
-    'RowProtocol',
     'build',
     'fingerprint',
     'trial_rows',
     'trigger_times',
 ]
-
-RowProtocol = Literal['sequence', 'frame', 'online']
-PROTOCOLS: tuple[RowProtocol, ...] = ('sequence', 'frame', 'online')
 
 
 @dataclass
@@ -91,7 +86,7 @@ def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
 
 
 def trial_rows(
-    trial: Trial, protocol: RowProtocol, spec: FeatureSpec, stride: int = 1, *, lag: float = 0.0
+    trial: Trial, protocol: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
 ) -> Dataset:
     """One trial's labelled rows under ``protocol``; unlabelled frames are left out.
 
@@ -113,7 +108,7 @@ def trial_rows(
         elif protocol == 'online':
             features = causal_features(trial.arms, times, spec)
         else:
-            raise StudyError(f'unknown protocol {protocol!r}; known: {", ".join(PROTOCOLS)}')
+            raise StudyError(f'unknown protocol {protocol!r}; known: {", ".join(ROW_KINDS)}')
     n = len(labels)
     return Dataset(
         features.reshape(n, -1),
@@ -126,17 +121,17 @@ def trial_rows(
 
 def build(
     trials: list[Trial],
-    protocol: RowProtocol,
+    protocol: RowKind,
     spec: FeatureSpec,
-    stride: int = 1,
     *,
+    stride: int = 1,
     lag: float = 0.0,
 ) -> Dataset:
     """Rows of every trial; trials without annotations contribute nothing.
 
     ``lag``: see :func:`trial_rows`.
     """
-    parts = [trial_rows(t, protocol, spec, stride, lag=lag) for t in trials if t.segments]
+    parts = [trial_rows(t, protocol, spec, stride=stride, lag=lag) for t in trials if t.segments]
     if not parts:
         raise StudyError('no annotated trials to build a data set from')
     return Dataset.concat(parts)

@@ -92,7 +92,7 @@ CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibratio
 
 
 def fit(
-    classifier: str, train: Dataset, seed: int, n_jobs: int = 2, *, lagged: bool = False
+    classifier: str, train: Dataset, *, seed: int, n_jobs: int = 2, lagged: bool = False
 ) -> tuple[ClassifierMixin, int]:
     """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says.
 
@@ -112,6 +112,7 @@ def fit(
 def _result(
     protocol: str,
     classifier: str,
+    *,
     scheme: str,
     fold: Fold,
     n_train: int,
@@ -134,14 +135,23 @@ def _result(
 def _score(
     protocol: str,
     classifier: str,
+    *,
     scheme: str,
     fold: Fold,
     train: Dataset,
     test: Dataset,
     seed: int,
 ) -> FoldResult:
-    model, n_train = fit(classifier, train, seed)
-    return _result(protocol, classifier, scheme, fold, n_train, test, model.predict(test.features))
+    model, n_train = fit(classifier, train, seed=seed)
+    return _result(
+        protocol,
+        classifier,
+        scheme=scheme,
+        fold=fold,
+        n_train=n_train,
+        test=test,
+        predicted=model.predict(test.features),
+    )
 
 
 def random_splits(
@@ -163,11 +173,11 @@ def random_splits(
             _score(
                 protocol,
                 classifier,
-                'random',
-                RandomSplit(seed),
-                data.subset(train_rows),
-                data.subset(test_rows),
-                seed,
+                scheme='random',
+                fold=RandomSplit(seed),
+                train=data.subset(train_rows),
+                test=data.subset(test_rows),
+                seed=seed,
             )
         )
         if tick:
@@ -178,10 +188,10 @@ def random_splits(
 def leave_one_subject_out(
     data: Dataset,
     protocol: str,
+    *,
     classifier: str,
     tick: Optional[Callable] = None,
     task_models: Optional[dict[str, TaskModel]] = None,
-    *,
     seed: int = 0,
 ) -> list[FoldResult]:
     """Train on all subjects but one, test on that one, for each subject (fits seeded ``seed``).
@@ -196,12 +206,20 @@ def leave_one_subject_out(
         held = data.subjects == subject
         fold = HeldOutSubject(str(subject))
         train, test = data.subset(~held), data.subset(held)
-        model, n_train = fit(classifier, train, seed)
+        model, n_train = fit(classifier, train, seed=seed)
         proba = class_probabilities(
             model.predict_proba(test.features), model.classes_, len(data.classes)
         )
         results.append(
-            _result(protocol, classifier, 'loso', fold, n_train, test, proba.argmax(axis=1))
+            _result(
+                protocol,
+                classifier,
+                scheme='loso',
+                fold=fold,
+                n_train=n_train,
+                test=test,
+                predicted=proba.argmax(axis=1),
+            )
         )
         if task_models is not None:
             decoded = np.empty(len(test), dtype=np.int64)
@@ -209,7 +227,15 @@ def leave_one_subject_out(
                 rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
                 decoded[rows] = decode_segments(task_models[subject], proba[rows])
             results.append(
-                _result(protocol, classifier, 'loso, order-decoded', fold, n_train, test, decoded)
+                _result(
+                    protocol,
+                    classifier,
+                    scheme='loso, order-decoded',
+                    fold=fold,
+                    n_train=n_train,
+                    test=test,
+                    predicted=decoded,
+                )
             )
         if tick:
             tick()
@@ -247,7 +273,7 @@ def transfer_sweep(
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     # the simulated trials' own calibration does not depend on the split
     own_sim_rows = (
-        build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride)
+        build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride=stride)
         if 'per-domain' in calibrations
         else None
     )
@@ -260,7 +286,7 @@ def transfer_sweep(
             sim_rows = (
                 own_sim_rows
                 if calibration == 'per-domain'
-                else build(simulated, protocol, real_spec, stride)
+                else build(simulated, protocol, real_spec, stride=stride)
             )
             for ratio in ratios:
                 chosen = pool_names[: int(round(ratio * len(pool_names)))]
@@ -271,11 +297,11 @@ def transfer_sweep(
                     _score(
                         protocol,
                         classifier,
-                        CALIBRATIONS[calibration],
-                        TransferSplit(int(split), float(ratio)),
-                        train,
-                        test,
-                        split,
+                        scheme=CALIBRATIONS[calibration],
+                        fold=TransferSplit(int(split), float(ratio)),
+                        train=train,
+                        test=test,
+                        seed=split,
                     )
                 )
                 if tick:
@@ -302,8 +328,8 @@ def _real_split(
     test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
     pool = [t for t in real if t.name not in test_names]
     real_spec = replace(spec, **domain_calibration(pool))
-    pool_rows = build(pool, protocol, real_spec, stride)
-    test = build([t for t in real if t.name in test_names], protocol, real_spec, stride)
+    pool_rows = build(pool, protocol, real_spec, stride=stride)
+    test = build([t for t in real if t.name in test_names], protocol, real_spec, stride=stride)
     return test, pool_rows, rng.permutation(sorted(t.name for t in pool)), real_spec
 
 

@@ -8,7 +8,7 @@ the decoder weights the decoding study reports, and the sim-to-real sweep's rati
 
 from __future__ import annotations
 
-from desk_ros.study.selection import Grid
+from desk_ros.study.choice import Grid
 from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid
 
 __all__ = [

@@ -185,6 +185,7 @@ class MiniRocketClassifier(ClassifierMixin, BaseEstimator):
 def onnx_graph(
     classifier: MiniRocketClassifier,
     n_features: int,
+    *,
     input_name: str,
     output_name: str,
     opset: int,

@@ -167,7 +167,7 @@ def export_onnx(estimator: ClassifierMixin, n_features: int, compact: bool = Tru
 
     if isinstance(estimator, MiniRocketClassifier):
         return onnx_graph(
-            estimator, n_features, INPUT_NAME, OUTPUT_NAME, OPSETS['']
+            estimator, n_features, input_name=INPUT_NAME, output_name=OUTPUT_NAME, opset=OPSETS['']
         ).SerializeToString()
     from skl2onnx.common.data_types import FloatTensorType
 
@@ -294,7 +294,7 @@ def write_model(
             (parts.lagged, model.lagged, manifest.confirmed.graph, 'lagged classifier graph')
         )
     for fitted, predictor, written_graph, what in checks:
-        agreement = _agreement(fitted, predictor, written_graph, check_rows)
+        agreement = _agreement(fitted, predictor, graph=written_graph, rows=check_rows)
         if agreement < AGREEMENT_REQUIRED:
             for written in (path, graph_path(path), lagged_graph_path(path), card_path(path)):
                 written.unlink(missing_ok=True)
@@ -378,7 +378,7 @@ def write_graph(
 
 
 def _agreement(
-    estimator: ClassifierMixin, predictor: Predictor, graph: GraphFile, rows: np.ndarray
+    estimator: ClassifierMixin, predictor: Predictor, *, graph: GraphFile, rows: np.ndarray
 ) -> float:
     """Return the share of ``rows`` on which the written graph picks the estimator's class."""
     expected = estimator.predict_proba(rows)

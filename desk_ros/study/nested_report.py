@@ -4,7 +4,8 @@
 
 from __future__ import annotations
 
-from desk_ros.study.selection import EDIT_FLOOR, Grid, NestedResult, Tally, choose
+from desk_ros.study.choice import EDIT_FLOOR, Grid, Tally, choose
+from desk_ros.study.selection import NestedResult
 from desk_ros.study.sequence_selection import SequenceNested
 
 __all__ = ['nested_lines', 'sequence_nested_lines']
@@ -117,7 +118,9 @@ def _fold_lines(result: NestedResult, grid: Grid) -> list[str]:
 def _guard_lines(result: NestedResult, grid: Grid) -> list[str]:
     """Markdown lines: the choice without the eligibility guard, and on the reporting folds."""
     subjects = [f.subject for f in result.folds]
-    unguarded = choose(result.tallies, grid.deployable_settings(), subjects, guarded=False)
+    unguarded = choose(
+        result.tallies, grid.deployable_settings(), subjects=subjects, guarded=False
+    )
     decoded_u, raw_u = (
         sum((getattr(f, k) for f in unguarded), Tally()) for k in ('decoded', 'raw')
     )
@@ -154,7 +157,7 @@ def _family_lines(result: NestedResult) -> list[str]:
     for setting in result.per_setting:
         groups.setdefault(tuple(m.family for m in setting.members), []).append(setting)
     for families, settings in groups.items():
-        folds = choose(result.tallies, settings, subjects)
+        folds = choose(result.tallies, settings, subjects=subjects)
         decoded = sum((f.decoded for f in folds), Tally())
         raw = sum((f.raw for f in folds), Tally())
         wins = sum(f.decoded.accuracy >= f.raw.accuracy for f in folds)

@@ -75,7 +75,7 @@ def run_study(
         for subject in subjects:
             train = [t for t in trials if t.subject != subject and t.segments]
             test = [t for t in trials if t.subject == subject and t.segments]
-            model, _ = fit(classifier, build(train, 'online', spec, stride), seed)
+            model, _ = fit(classifier, build(train, 'online', spec, stride=stride), seed=seed)
             for trial in test:
                 times = trigger_times(trial, spec)
                 proba = class_probabilities(
@@ -84,11 +84,18 @@ def run_study(
                     len(classes),
                 )
                 scored[None].append(
-                    (subject, score(times, proba.argmax(axis=1), trial.segments, classes))
+                    (
+                        subject,
+                        score(
+                            times, proba.argmax(axis=1), segments=trial.segments, classes=classes
+                        ),
+                    )
                 )
                 for w, by_subject in tasks.items():
                     decoded = decode(by_subject[subject], times, proba)
-                    scored[w].append((subject, score(times, decoded, trial.segments, classes)))
+                    scored[w].append(
+                        (subject, score(times, decoded, segments=trial.segments, classes=classes))
+                    )
             if tick:
                 tick(f'{name} held out {subject}')
         for weight, per_trial in scored.items():

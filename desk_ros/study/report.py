@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
+from desk_ros.study.choice import Grid
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import ConfirmedStudy
 from desk_ros.study.experiments import CALIBRATIONS, FoldResult, summarise  # noqa: E402
@@ -25,7 +26,7 @@ from desk_ros.study.segment_report import segment_lines
 from desk_ros.study.segment_study import (  # noqa: E402
     SegmentStudy,
 )
-from desk_ros.study.selection import Grid, NestedResult  # noqa: E402
+from desk_ros.study.selection import NestedResult
 from desk_ros.study.sequence_selection import SequenceNested  # noqa: E402
 
 __all__ = [
@@ -100,7 +101,7 @@ def accuracy_table(results: list[FoldResult]) -> list[str]:
 
 
 def plot_confusion(
-    result_group: list[FoldResult], classes: tuple[str, ...], title: str, path: Path
+    result_group: list[FoldResult], classes: tuple[str, ...], *, title: str, path: Path
 ) -> None:
     """Row-normalised confusion matrix pooled over folds."""
     plot_confusion_matrix(
@@ -298,8 +299,8 @@ def confusion_lines(results: list[FoldResult], context: ReportContext, folder: P
         plot_confusion(
             group,
             context.classes,
-            f'{label}: {protocol}, {best[1]}, leave-one-subject-out',
-            folder / name,
+            title=f'{label}: {protocol}, {best[1]}, leave-one-subject-out',
+            path=folder / name,
         )
         lines += ['', f'![{protocol} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)

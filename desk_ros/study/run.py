@@ -17,6 +17,7 @@ import time
 from typing import Optional
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.manifest import ROW_KINDS
 from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
@@ -25,7 +26,7 @@ from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocab
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
 from desk_ros.study.config import TrainConfig, TrainProtocol
-from desk_ros.study.dataset import PROTOCOLS, build, fingerprint
+from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.grids import (
     DECODER_WEIGHT,
     DEFAULT_ONLINE,
@@ -64,9 +65,9 @@ def train(config: TrainConfig) -> TrainResult:
     data = config.data or synthetic_folder(
         config.out / 'data' / 'yumi',
         'yumi',
-        config.synthetic_subjects,
-        config.synthetic_trials,
-        config.seed,
+        subjects=config.synthetic_subjects,
+        trials=config.synthetic_trials,
+        seed=config.seed,
     )
     loaded, trials = _annotated(config, data)
     protocols, limits = runnable_protocols(config.protocols, trials)
@@ -77,7 +78,9 @@ def train(config: TrainConfig) -> TrainResult:
     label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
     specs = feature_specs(config, domain_calibration(trials))
     rows = {
-        p: build(trials, p, specs[p], config.stride) for p in PROTOCOLS if p in config.protocols
+        p: build(trials, p, specs[p], stride=config.stride)
+        for p in ROW_KINDS
+        if p in config.protocols
     }
     sim_folder, sim_trials = simulated_domain(config, loaded)
     stages = plan(config, trials, rows=rows, specs=specs, sim_trials=sim_trials)
@@ -154,7 +157,9 @@ def _report_context(
         f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
         transfer_title=f'sim-to-real, {label}',
         transfer_note=(
-            transfer_note(config, sim_folder, sim_trials, label) if sim_trials is not None else ''
+            transfer_note(config, sim_folder=sim_folder, sim_trials=sim_trials, label=label)
+            if sim_trials is not None
+            else ''
         ),
         model=model_text,
         decoding=found.decoding,
@@ -190,9 +195,9 @@ def simulated_domain(
     folder = config.sim or synthetic_folder(
         config.out / 'data' / f'{loaded.robot}_simulated',
         loaded.robot,
-        config.synthetic_subjects,
-        config.synthetic_trials,
-        config.seed + 1,
+        subjects=config.synthetic_subjects,
+        trials=config.synthetic_trials,
+        seed=config.seed + 1,
     )
     sim = read_data(config, folder, loaded.robot if loaded.inputs is None else None)
     if sim.vocabulary.classes != loaded.vocabulary.classes:
@@ -208,7 +213,9 @@ def read_data(config: TrainConfig, folder: Path, robot: Optional[str] = None) ->
     bags_options = config.topics or config.gripper_range or config.vocabulary
     robot = robot or config.robot
     mapping = (
-        input_mapping(robot, dict(config.topics), config.gripper_range) if bags_options else None
+        input_mapping(robot, topics=dict(config.topics), gripper_range=config.gripper_range)
+        if bags_options
+        else None
     )
     vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
     return load_data(
@@ -236,10 +243,10 @@ def feature_specs(
     }
 
 
-def synthetic_folder(folder: Path, robot: str, subjects: int, trials: int, seed: int) -> Path:
+def synthetic_folder(folder: Path, robot: str, *, subjects: int, trials: int, seed: int) -> Path:
     """Write a seeded synthetic recording set unless it is already there."""
     if not is_synthetic(folder):
-        synthetic.generate(folder, robot, subjects, trials, seed)
+        synthetic.generate(folder, robot, subjects=subjects, trials=trials, seed=seed)
     return folder
 
 
@@ -285,7 +292,7 @@ def runnable_protocols(
 
 
 def transfer_note(
-    config: TrainConfig, sim_folder: Path, sim_trials: list[Trial], label: str
+    config: TrainConfig, *, sim_folder: Path, sim_trials: list[Trial], label: str
 ) -> str:
     """Return the report's paragraph on the sim-to-real sweep: what trained, what was tested."""
     return (

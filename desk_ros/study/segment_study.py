@@ -45,13 +45,8 @@ from desk_ros.core.segments import (
     outcome_features,
 )
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial, classes_of, label_at
-from desk_ros.study.selection import (
-    NestedResult,
-    Published,
-    Setting,
-    Tally,
-    published_probabilities,
-)
+from desk_ros.study.choice import Setting, Tally
+from desk_ros.study.selection import NestedResult, Published, published_probabilities
 
 __all__ = [
     'CATCH_SECONDS',
@@ -150,7 +145,10 @@ def attempts(trial: Trial) -> list[tuple[Segment, np.ndarray, bool]]:
             continue
         after = stamps[(stamps > inside[-1]) & (stamps <= inside[-1] + LOOK_AHEAD_S)]
         features = outcome_features(
-            inside, frames_at(trial, inside), after, frames_at(trial, after)
+            inside,
+            frames_at(trial, inside),
+            after_stamps=after,
+            after_frames=frames_at(trial, after),
         )
         retried = any(s.surgeme == seg.surgeme for s in ordered[i + 1 : i + 1 + RETRY_WITHIN])
         out.append((seg, features, retried))
@@ -264,23 +262,30 @@ def fitted_outcome_model(rows: OutcomeRows) -> OutcomeModel:
     return learn_outcome_model(rows, outcome_threshold(rows))
 
 
-def _events(classes, stamps, labels, probabilities, frames, outcome) -> list[SegmentEvent]:
+def _events(classes, stamps, *, labels, probabilities, frames, outcome) -> list[SegmentEvent]:
     """Every segment event of one trial's labels through a SegmentTracker, flushed at its end."""
     tracker = SegmentTracker(classes, outcome)
     events = []
     for i, stamp in enumerate(stamps):
-        events += tracker.push(stamp, labels[i], probabilities[i], frames[i])
+        events += tracker.push(stamp, labels[i], probabilities=probabilities[i], frames=frames[i])
     return events + tracker.flush(stamps[-1]) if len(stamps) else events
 
 
 def _trial_scores(
-    trial: Trial, times, probabilities, thresholds, arm_frames, outcome
+    trial: Trial, times, *, probabilities, thresholds, arm_frames, outcome
 ) -> tuple[Tally, SegmentTally, list[SegmentEvent]]:
     """Gate one trial's published probabilities; score its labels and segment events."""
     labels = gated(thresholds, probabilities)
     truth = label_at(trial.segments, times)
     scored = truth >= 0
-    events = _events(trial.classes, times, labels, probabilities, arm_frames, outcome)
+    events = _events(
+        trial.classes,
+        times,
+        labels=labels,
+        probabilities=probabilities,
+        frames=arm_frames,
+        outcome=outcome,
+    )
     return (
         Tally.of(truth[scored], labels[scored]),
         events_tally(events, trial.segments),
@@ -296,7 +301,12 @@ def _gate_score(
     for name, (times, probabilities) in published.items():
         no_kinematics = np.broadcast_to(0.0, (len(times), len(ARMS), 7))
         tally, tallied, _ = _trial_scores(
-            trials[name], times, probabilities, thresholds, no_kinematics, None
+            trials[name],
+            times,
+            probabilities=probabilities,
+            thresholds=thresholds,
+            arm_frames=no_kinematics,
+            outcome=None,
         )
         frames += tally
         segments += tallied
@@ -345,7 +355,11 @@ def model_gate(
     """
     published = {}
     for u in subjects:
-        published.update(published_probabilities(trials, result, setting, held_out | {u}, u))
+        published.update(
+            published_probabilities(
+                trials, result, setting=setting, held_out=held_out | {u}, side=u
+            )
+        )
     return choose_gate(published, {t.name: t for t in trials})
 
 
@@ -362,9 +376,15 @@ def run_segment_study(
         subjects = sorted({t.subject for t in trials} - {s})
         inner = {}
         for u in subjects:
-            inner.update(published_probabilities(trials, result, setting, frozenset([s, u]), u))
+            inner.update(
+                published_probabilities(
+                    trials, result, setting=setting, held_out=frozenset([s, u]), side=u
+                )
+            )
         thresholds = choose_gate(inner, by_name)
-        outer = published_probabilities(trials, result, setting, frozenset([s]), s)
+        outer = published_probabilities(
+            trials, result, setting=setting, held_out=frozenset([s]), side=s
+        )
         outcome = fitted_outcome_model(rows.where(rows.subjects != s))
         frames = {'ungated': Tally(), 'gated': Tally()}
         segments = {'ungated': SegmentTally(), 'gated': SegmentTally()}
@@ -373,7 +393,12 @@ def run_segment_study(
             arm_frames = frames_at(trial, times)
             for gate, levels in (('ungated', np.zeros_like(thresholds)), ('gated', thresholds)):
                 tally, tallied, events = _trial_scores(
-                    trial, times, probabilities, levels, arm_frames, outcome
+                    trial,
+                    times,
+                    probabilities=probabilities,
+                    thresholds=levels,
+                    arm_frames=arm_frames,
+                    outcome=outcome,
                 )
                 frames[gate] += tally
                 segments[gate] += tallied

@@ -30,7 +30,7 @@ a full window of the grid's longest main window).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import itertools
 import time
 from typing import Callable, Literal, Optional
@@ -41,10 +41,19 @@ import numpy as np
 from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
-from desk_ros.core.scoring import edit_score
 from desk_ros.core.trial import Trial, classes_of, label_at
 from desk_ros.study.augment import Augmentation, augmented
-from desk_ros.study.classifiers import takes_series
+from desk_ros.study.choice import (
+    Candidate,
+    Grid,
+    OuterFold,
+    Setting,
+    Tally,
+    TallyKey,
+    best,
+    choose,
+    loso,
+)
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
@@ -52,27 +61,14 @@ from desk_ros.study.experiments import fit
 __all__ = [
     'BACKENDS',
     'Backend',
-    'Candidate',
-    'EDIT_FLOOR',
-    'Grid',
     'NestedResult',
-    'OuterFold',
     'Published',
-    'Setting',
-    'Tally',
-    'TallyKey',
-    'best',
-    'choose',
     'fit_job',
     'fit_predict',
-    'held_out_sets',
-    'loso',
     'member_mean',
     'model_setting',
     'nested_loso',
     'nested_subjects',
-    'never_worse',
-    'preference',
     'prepare_backend',
     'published_probabilities',
     'scored_times',
@@ -81,181 +77,10 @@ __all__ = [
 # joblib backends: its own, or a cluster's registered by prepare_backend
 Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
 BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
-# the edit score a setting must reach on the inner folds to be chosen for its frame accuracy:
-# below it the published labels fragment (raw classifier labels score 45-60)
-EDIT_FLOOR = 85.0
 
 
-@dataclass(frozen=True)
-class Candidate:
-    """What one fit needs: a named feature choice and a classifier family."""
-
-    features: str
-    family: str
-
-    @property
-    def name(self) -> str:
-        return f'{self.family}, {self.features}'
-
-
-@dataclass(frozen=True)
-class Setting:
-    """One point of the grid: the mean probabilities of ``members``, decoded and blended.
-
-    ``blend`` is the share of the decoded probabilities in the published ones (0: the
-    classifier alone, 1: the decoder alone); ``weight`` the decoder's exponent on the
-    classifier's probabilities; ``duration_scale`` the share of its annotated mean the decoder
-    expects a surgeme to last.
-    """
-
-    members: tuple[Candidate, ...]
-    weight: float
-    blend: float
-    duration_scale: float = 1.0
-
-    @property
-    def family(self) -> str:
-        """The members' classifier families, as a model's manifest names them."""
-        return ' + '.join(m.family for m in self.members)
-
-    @property
-    def features(self) -> str:
-        """The members' feature choices (one, or one per member where they differ)."""
-        return ' / '.join(dict.fromkeys(m.features for m in self.members))
-
-    @property
-    def name(self) -> str:
-        return (
-            f'{self.family}, {self.features}, w={self.weight:g}, '
-            f'durations x{self.duration_scale:g}, blend={self.blend:g}'
-        )
-
-
-@dataclass(frozen=True)
-class Grid:
-    """The settings nested selection chooses among."""
-
-    # name -> FeatureSpec keyword arguments without calibration; a family is fitted on each
-    # choice of its kind: series classifiers on raw windows, the others on FFT features
-    features: dict[str, dict]
-    families: tuple[str, ...]
-    # also the mean of every two candidates of different families: on the same features, or a
-    # series classifier's beside another's
-    ensembles: bool = True
-    weights: tuple[float, ...] = (0.5, 1.0, 2.0)
-    blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
-    duration_scales: tuple[float, ...] = (1.0,)
-    augmentation: Optional[Augmentation] = None  # added to every fit's training trials
-    # the families a model may be written with (the node's budget); the others are compared
-    deployable: Optional[tuple[str, ...]] = None
-    # history every scored frame has, s (None: the longest main window of the candidates)
-    lead: Optional[float] = None
-
-    def __post_init__(self):
-        if 0.0 not in self.blends:
-            raise StudyError('the blends must include 0 (the classifier alone): the raw figures')
-
-    def candidates(self) -> list[Candidate]:
-        """Every family on every feature choice of its kind, feature choices first."""
-        return [
-            Candidate(f, c)
-            for f, spec in self.features.items()
-            for c in self.families
-            if takes_series(c) == (spec.get('variant') == 'raw')
-        ]
-
-    def member_sets(self) -> list[tuple[Candidate, ...]]:
-        candidates = self.candidates()
-        sets = [(c,) for c in candidates]
-        if self.ensembles:
-            sets += [
-                (a, b)
-                for a, b in itertools.combinations(candidates, 2)
-                if a.family != b.family
-                and (a.features == b.features or takes_series(a.family) != takes_series(b.family))
-            ]
-        return sets
-
-    def settings(self) -> list[Setting]:
-        return [
-            Setting(members, w, b, d)
-            for members in self.member_sets()
-            for w in self.weights
-            for d in self.duration_scales
-            for b in self.blends
-        ]
-
-    def jobs(self, subjects: list[str]) -> tuple[list, list]:
-        """Return the fits (held out, candidate) and the scorings (held out, side, members).
-
-        Every subject and every pair of subjects is held out once; a side is a held-out
-        subject, scored by the fit without it (and without the other one of a pair).
-        """
-        held_outs = held_out_sets(subjects)
-        fits = [(h, c) for c in self.candidates() for h in held_outs]
-        sides = [(h, s) for h in held_outs for s in sorted(h)]
-        return fits, [(h, s, m) for m in self.member_sets() for h, s in sides]
-
-    def steps(self, subjects: list[str]) -> int:
-        """How many jobs :func:`nested_loso` runs for ``subjects`` (for progress)."""
-        fits, scorings = self.jobs(subjects)
-        return len(fits) + len(scorings)
-
-    def deployable_settings(self) -> list[Setting]:
-        """Return the settings of deployable families only: what selection picks among."""
-        allowed = set(self.deployable or self.families)
-        return [s for s in self.settings() if all(m.family in allowed for m in s.members)]
-
-    def lead_seconds(self) -> float:
-        """Return the history every candidate is scored after (see ``lead``)."""
-        if self.lead is not None:
-            return self.lead
-        used = {c.features for c in self.candidates()}
-        return max(self.features[f].get('window_seconds') or 0.0 for f in used)
-
-
-@dataclass
-class Tally:
-    """Frame accuracy pooled over frames and edit score averaged over trials."""
-
-    frames: int = 0
-    correct: int = 0
-    edits: list[float] = field(default_factory=list)
-
-    @classmethod
-    def of(cls, truth: np.ndarray, predicted: np.ndarray) -> 'Tally':
-        """Return the tally of one trial's scored frames: annotated and predicted labels."""
-        return cls(len(truth), int(np.sum(predicted == truth)), [edit_score(truth, predicted)])
-
-    def __add__(self, other: 'Tally') -> 'Tally':
-        return Tally(
-            self.frames + other.frames, self.correct + other.correct, [*self.edits, *other.edits]
-        )
-
-    @property
-    def accuracy(self) -> float:
-        return 100.0 * self.correct / max(self.frames, 1)
-
-    @property
-    def edit(self) -> float:
-        return float(np.mean(self.edits)) if self.edits else float('nan')
-
-
-# (held-out subjects of the fit, scored subject, setting): what a Tally in NestedResult scored
-TallyKey = tuple[frozenset, str, Setting]
 # a trial's scored frame stamps and the probabilities published at them
 Published = tuple[np.ndarray, np.ndarray]
-
-
-def held_out_sets(subjects: list[str]) -> list[frozenset]:
-    """Return every subject and every pair of subjects: what nested selection fits without.
-
-    A fit without {a, b} serves two inner folds (outer a with inner b, outer b with inner a);
-    a fit without {a} scores the outer fold of a.
-    """
-    return [frozenset([s]) for s in subjects] + [
-        frozenset(p) for p in itertools.combinations(subjects, 2)
-    ]
 
 
 def nested_subjects(trials: list[Trial], what: str) -> tuple[list[Trial], list[str]]:
@@ -267,17 +92,6 @@ def nested_subjects(trials: list[Trial], what: str) -> tuple[list[Trial], list[s
             f'{what} needs annotated trials of three or more subjects; found {len(subjects)}'
         )
     return trials, subjects
-
-
-@dataclass
-class OuterFold:
-    """One held-out subject: the setting its inner folds chose and what it scored."""
-
-    subject: str
-    chosen: Setting
-    inner: Tally  # the chosen setting on the inner folds
-    decoded: Tally  # the chosen setting on the held-out subject
-    raw: Tally  # the chosen members without the decoder (blend 0) on the held-out subject
 
 
 @dataclass
@@ -347,8 +161,8 @@ def fit_predict(
     spec = FeatureSpec(**features, **domain_calibration(train))
     if augmentation is not None:
         train = augmented(train, augmentation, seed)
-    rows = build(train, 'online', spec, stride, lag=lag)
-    model, _ = fit(family, rows, seed, n_jobs=1, lagged=lag > 0)
+    rows = build(train, 'online', spec, stride=stride, lag=lag)
+    model, _ = fit(family, rows, seed=seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
@@ -363,9 +177,9 @@ def fit_predict(
 def fit_job(
     grid: Grid,
     trials: list[Trial],
+    *,
     held_out: frozenset,
     candidate: Candidate,
-    *,
     lead: float,
     stride: int,
     seed: int,
@@ -388,6 +202,7 @@ def fit_job(
 def _score_side(
     trials: list[Trial],
     held_out: frozenset,
+    *,
     side: str,
     member_probabilities: list[dict[str, np.ndarray]],
     weights: tuple[float, ...],
@@ -425,7 +240,12 @@ def member_mean(member_probabilities: list[dict[str, np.ndarray]], name: str) ->
 
 
 def published_probabilities(
-    trials: list[Trial], result: 'NestedResult', setting: Setting, held_out: frozenset, side: str
+    trials: list[Trial],
+    result: 'NestedResult',
+    *,
+    setting: Setting,
+    held_out: frozenset,
+    side: str,
 ) -> dict[str, Published]:
     """Map each trial of ``side`` to (frame stamps, published probabilities) under ``setting``.
 
@@ -472,7 +292,15 @@ def nested_loso(
         parallel = Parallel(return_as='generator')
         # a fit: one candidate trained without a set of held-out subjects
         jobs = (
-            fit_job(grid, trials, held_out, candidate, lead=lead, stride=stride, seed=seed)
+            fit_job(
+                grid,
+                trials,
+                held_out=held_out,
+                candidate=candidate,
+                lead=lead,
+                stride=stride,
+                seed=seed,
+            )
             for held_out, candidate in fits
         )
         for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs)):
@@ -485,12 +313,12 @@ def nested_loso(
             delayed(_score_side)(
                 trials,
                 held_out,
-                side,
-                [predictions[held_out, member] for member in members],
-                grid.weights,
-                grid.duration_scales,
-                grid.blends,
-                lead,
+                side=side,
+                member_probabilities=[predictions[held_out, member] for member in members],
+                weights=grid.weights,
+                duration_scales=grid.duration_scales,
+                blends=grid.blends,
+                lead=lead,
             )
             for held_out, side, members in scored
         )
@@ -499,12 +327,12 @@ def nested_loso(
                 tallies[held_out, side, Setting(members, weight, blend, duration_scale)] = tally
             if tick:
                 tick(f'decode {side} without {"+".join(sorted(held_out))}')
-    per_setting = loso(tallies, grid.settings(), subjects, frozenset())
+    per_setting = loso(tallies, grid.settings(), subjects=subjects, held_out=frozenset())
     settings = grid.deployable_settings()
     # the outer folds themselves (subjects held out of nothing but their own fit)
     optimistic = best(tallies, settings, subjects=subjects, held_out=frozenset())
     return NestedResult(
-        choose(tallies, settings, subjects),
+        choose(tallies, settings, subjects=subjects),
         optimistic,
         per_setting[optimistic],
         per_setting,
@@ -516,73 +344,8 @@ def nested_loso(
     )
 
 
-def preference(tally: Tally) -> tuple[float, float]:
-    """Rank a setting: frame accuracy if its edit score reaches EDIT_FLOOR, else edit score."""
-    meets = tally.edit >= EDIT_FLOOR
-    return (meets, tally.accuracy if meets else tally.edit)
-
-
-def never_worse(
-    tallies: dict[TallyKey, Tally], setting: Setting, subjects: list[str], held_out: frozenset
-) -> bool:
-    """Return whether ``setting``'s decoder costs no subject outside ``held_out`` frame accuracy.
-
-    Each subject's fold (the fit without ``held_out`` and it) is compared with the same
-    members' classifier alone (blend 0).
-    """
-    raw = replace(setting, blend=0.0)
-    return all(
-        tallies[held_out | {u}, u, setting].accuracy >= tallies[held_out | {u}, u, raw].accuracy
-        for u in subjects
-        if u not in held_out
-    )
-
-
-def best(
-    tallies: dict[TallyKey, Tally],
-    settings: list[Setting],
-    *,
-    subjects: list[str],
-    held_out: frozenset,
-    guarded: bool = True,
-) -> Setting:
-    """Return the setting ranked first on the leave-one-subject-out folds outside ``held_out``.
-
-    ``guarded``: among the settings whose decoder cost no such fold frame accuracy
-    (:func:`never_worse`; the classifier alone, blend 0, always qualifies); the first of
-    equals in grid order.
-    """
-    pooled = loso(tallies, settings, subjects, held_out)
-    if guarded:
-        settings = [s for s in settings if never_worse(tallies, s, subjects, held_out)]
-    return max(settings, key=lambda s: preference(pooled[s]))
-
-
-def choose(
-    tallies: dict[TallyKey, Tally],
-    settings: list[Setting],
-    subjects: list[str],
-    guarded: bool = True,
-) -> list[OuterFold]:
-    """For each outer subject, the setting its inner folds rank first (:func:`best`), scored."""
-    folds = []
-    for outer in subjects:
-        alone = frozenset([outer])
-        chosen = best(tallies, settings, subjects=subjects, held_out=alone, guarded=guarded)
-        folds.append(
-            OuterFold(
-                outer,
-                chosen,
-                loso(tallies, [chosen], subjects, alone)[chosen],
-                tallies[alone, outer, chosen],
-                tallies[alone, outer, replace(chosen, blend=0.0)],
-            )
-        )
-    return folds
-
-
 def model_setting(
-    result: NestedResult, grid: Grid, subjects: list[str], held_out: frozenset
+    result: NestedResult, grid: Grid, *, subjects: list[str], held_out: frozenset
 ) -> Setting:
     """Choose a written model's setting: leave-one-subject-out among its training subjects.
 
@@ -594,22 +357,3 @@ def model_setting(
             f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
         )
     return best(result.tallies, grid.deployable_settings(), subjects=subjects, held_out=held_out)
-
-
-def loso(
-    tallies: dict[TallyKey, Tally],
-    settings: list[Setting],
-    subjects: list[str],
-    held_out: frozenset,
-) -> dict[Setting, Tally]:
-    """Pool each setting's leave-one-subject-out folds over the subjects outside ``held_out``.
-
-    The fold of subject ``u`` is the fit without ``held_out`` and ``u``, scored on ``u``.
-    """
-    return {
-        setting: sum(
-            (tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out),
-            Tally(),
-        )
-        for setting in settings
-    }

@@ -26,11 +26,12 @@ from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
+from desk_ros.study.choice import held_out_sets
 from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
 from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
-from desk_ros.study.selection import held_out_sets, nested_subjects
+from desk_ros.study.selection import nested_subjects
 
 __all__ = [
     'SequenceCandidate',
@@ -110,6 +111,7 @@ class SequenceNested:
 def nested_sequence(
     trials: list[Trial],
     grid: SequenceGrid,
+    *,
     seed: int = 0,
     tick: Optional[Callable[[str], None]] = None,
 ) -> SequenceNested:
@@ -170,7 +172,7 @@ def _held_out_predictions(
             spec = FeatureSpec(**grid.features[features], **calibration)
             train_rows, test_rows = build(train, 'sequence', spec), build(test, 'sequence', spec)
             for _, family in members:
-                model, _ = fit(family, train_rows, seed, n_jobs=1)  # the same trees anywhere
+                model, _ = fit(family, train_rows, seed=seed, n_jobs=1)  # the same trees anywhere
                 proba = class_probabilities(
                     model.predict_proba(test_rows.features),
                     model.classes_,

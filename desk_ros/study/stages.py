@@ -90,11 +90,11 @@ def plan(
     subjects = sorted({t.subject for t in trials})
     # leave-one-subject-out folds, none with one subject
     subjects = subjects if len(subjects) > 1 else []
-    stages = fold_stages(config, trials, rows, subjects)
+    stages = fold_stages(config, trials, rows=rows, subjects=subjects)
     if 'sequence-nested' in protocols:
         stages.append(sequence_nested_stage(config, trials, subjects))
     if 'decoding' in protocols:
-        stages.append(decoding_stage(config, trials, specs['online'], subjects))
+        stages.append(decoding_stage(config, trials, spec=specs['online'], subjects=subjects))
     if 'nested' in protocols:
         stages.append(nested_stage(config, trials, subjects))
     if 'confirmed' in protocols:
@@ -102,12 +102,12 @@ def plan(
     if 'segments' in protocols:
         stages.append(segments_stage(trials, subjects))
     if sim_trials is not None:
-        stages += transfer_stages(config, trials, specs, sim_trials)
+        stages += transfer_stages(config, trials, specs=specs, sim_trials=sim_trials)
     return stages
 
 
 def fold_stages(
-    config: TrainConfig, trials: list[Trial], rows: dict[str, Dataset], subjects: list[str]
+    config: TrainConfig, trials: list[Trial], *, rows: dict[str, Dataset], subjects: list[str]
 ) -> list[Stage]:
     """Return the random-split and leave-one-subject-out stages of each protocol and classifier."""
     task_models = (
@@ -141,7 +141,7 @@ def fold_stages(
                         leave_one_subject_out,
                         rows[protocol],
                         protocol,
-                        classifier,
+                        classifier=classifier,
                         task_models=task_models if protocol == 'sequence' else None,
                         seed=config.seed,
                     )
@@ -153,13 +153,13 @@ def sequence_nested_stage(config: TrainConfig, trials: list[Trial], subjects: li
     """Return the stage of sequence-wise candidates chosen inside the training subjects."""
 
     def run(tick: Tick, found: Experiments) -> None:
-        found.sequence_nested = nested_sequence(trials, SEQUENCE_GRID, config.seed, tick)
+        found.sequence_nested = nested_sequence(trials, SEQUENCE_GRID, seed=config.seed, tick=tick)
 
     return Stage('sequence nested', SEQUENCE_GRID.steps(subjects), run)
 
 
 def decoding_stage(
-    config: TrainConfig, trials: list[Trial], spec: FeatureSpec, subjects: list[str]
+    config: TrainConfig, trials: list[Trial], *, spec: FeatureSpec, subjects: list[str]
 ) -> Stage:
     """Return the stage of the online feature and task-decoding study, leave-one-subject-out."""
     choices = default_choices(spec)
@@ -212,12 +212,14 @@ def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str
 
         base, held_out = None, frozenset(config.model_holdout)
         if model_lag is not None:
-            base = model_setting(found.nested, config.nested_grid, subjects, held_out)
+            base = model_setting(
+                found.nested, config.nested_grid, subjects=subjects, held_out=held_out
+            )
         found.confirmed = confirmed_study(
             trials,
             found.nested,
-            config.nested_grid,
-            config.confirmed_lags,
+            grid=config.nested_grid,
+            lags=config.confirmed_lags,
             stride=config.stride,
             seed=config.seed,
             n_jobs=config.jobs,
@@ -244,6 +246,7 @@ def segments_stage(trials: list[Trial], subjects: list[str]) -> Stage:
 def transfer_stages(
     config: TrainConfig,
     trials: list[Trial],
+    *,
     specs: dict[str, FeatureSpec],
     sim_trials: list[Trial],
 ) -> list[Stage]:

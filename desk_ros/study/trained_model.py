@@ -24,6 +24,7 @@ from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
 from desk_ros.errors import DeskError
 from desk_ros.io.sources import Recordings
+from desk_ros.study.choice import Setting
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import Dataset, build, fingerprint
@@ -36,7 +37,7 @@ from desk_ros.study.segment_study import (
     outcome_rows,
     segment_metrics,
 )
-from desk_ros.study.selection import Setting, model_setting
+from desk_ros.study.selection import model_setting
 from desk_ros.study.stages import Experiments
 
 __all__ = [
@@ -78,19 +79,19 @@ def write_trained_model(
     the data are synthetic, for the figures the model card quotes.
     """
     holdout = _held_out(config, trials)
-    choice = model_choice(config, trials, spec, found, holdout)
+    choice = model_choice(config, trials, spec=spec, found=found, holdout=holdout)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
     spec = choice.spec
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
     if online is None or choice.setting is not None or holdout:
-        online = build(trials, 'online', spec, config.stride)
+        online = build(trials, 'online', spec, stride=config.stride)
     model = single_threaded(
         make_estimator(choice.families, config.seed).fit(online.features, online.labels)
     )
     confirmed = found.confirmed.model_setting if found.confirmed is not None else None
-    lagged = _lagged_classifier(config, trials, spec, choice, confirmed)
+    lagged = _lagged_classifier(config, trials, spec=spec, choice=choice, confirmed=confirmed)
     task = learn_task_model(
         trials,
         len(classes_of(trials)),
@@ -107,8 +108,10 @@ def write_trained_model(
             reference_arm=REFERENCE_ARM,
             task_model=task,
             envelope=input_envelope(trials, spec),
-            metrics=model_metrics(found, choice, spec, confirmed, label),
-            provenance=model_provenance(config, trials, holdout, len(online), label),
+            metrics=model_metrics(found, choice, spec=spec, confirmed=confirmed, label=label),
+            provenance=model_provenance(
+                config, trials, holdout=holdout, rows=len(online), label=label
+            ),
             classes=data.vocabulary.classes,
             class_names=dict(data.vocabulary.names),
             inputs=data.inputs,
@@ -154,6 +157,7 @@ def _segment_models(
 def model_choice(
     config: TrainConfig,
     trials: list[Trial],
+    *,
     spec: FeatureSpec,
     found: Experiments,
     holdout: frozenset,
@@ -164,7 +168,9 @@ def model_choice(
         return ModelChoice(classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec)
     subjects = sorted({t.subject for t in trials})
     try:
-        chosen = model_setting(found.nested, config.nested_grid, subjects, holdout)
+        chosen = model_setting(
+            found.nested, config.nested_grid, subjects=subjects, held_out=holdout
+        )
     except ValueError as exc:
         raise DeskError(f'--model-holdout: {exc}') from None
     return ModelChoice(
@@ -181,6 +187,7 @@ def model_choice(
 def _lagged_classifier(
     config: TrainConfig,
     trials: list[Trial],
+    *,
     spec: FeatureSpec,
     choice: ModelChoice,
     confirmed: Optional[ConfirmedSetting],
@@ -188,7 +195,7 @@ def _lagged_classifier(
     """Return the classifier of the label ``lag`` back when the confirmed setting uses it."""
     if confirmed is None or confirmed.source != 'lagged':
         return None
-    rows = build(trials, 'online', spec, config.stride, lag=confirmed.lag_s)
+    rows = build(trials, 'online', spec, stride=config.stride, lag=confirmed.lag_s)
     return single_threaded(
         make_estimator(choice.families, config.seed, lagged=True).fit(rows.features, rows.labels)
     )
@@ -197,6 +204,7 @@ def _lagged_classifier(
 def model_metrics(
     found: Experiments,
     choice: ModelChoice,
+    *,
     spec: FeatureSpec,
     confirmed: Optional[ConfirmedSetting],
     label: str,
@@ -247,7 +255,7 @@ def model_metrics(
 
 
 def model_provenance(
-    config: TrainConfig, trials: list[Trial], holdout: frozenset, rows: int, label: str
+    config: TrainConfig, trials: list[Trial], *, holdout: frozenset, rows: int, label: str
 ) -> dict[str, str]:
     """Return where the model's data came from and how it was trained (``trials``: its own)."""
     return {

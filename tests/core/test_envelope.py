@@ -56,7 +56,9 @@ def folds(yumi):
         envelope = input_envelope(train, spec)
         out[subject] = (
             [t for t in yumi.trials if t.subject == subject],
-            lambda e=envelope, s=spec: EnvelopeMonitor(e, s.angle_centres, ARMS, 'left'),
+            lambda e=envelope, s=spec: EnvelopeMonitor(
+                e, s.angle_centres, arms=ARMS, reference_arm='left'
+            ),
         )
     return out
 
@@ -82,7 +84,9 @@ def test_inverted_grippers_are_named_on_every_held_out_subject_from_the_fifth_mi
 def test_another_robots_frame_is_named_by_channel_every_second(taurus):
     manifest = read_manifest(default_model_path())
     periods = watch(
-        EnvelopeMonitor(manifest.envelope, manifest.spec.angle_centres, ARMS, 'left'),
+        EnvelopeMonitor(
+            manifest.envelope, manifest.spec.angle_centres, arms=ARMS, reference_arm='left'
+        ),
         taurus.trials[:1],
     )
     assert all(any(w.startswith('left_roll: 100 %') for w in p) for p in periods)
@@ -90,7 +94,9 @@ def test_another_robots_frame_is_named_by_channel_every_second(taurus):
 
 def test_a_range_warning_clears_in_the_first_period_without_the_cause(yumi):
     manifest = read_manifest(default_model_path())
-    monitor = EnvelopeMonitor(manifest.envelope, manifest.spec.angle_centres, ARMS, 'left')
+    monitor = EnvelopeMonitor(
+        manifest.envelope, manifest.spec.angle_centres, arms=ARMS, reference_arm='left'
+    )
     series = yumi.trials[0].arms['left']
     for i in range(50):
         shifted = series.frame[i] + np.array([1.0, 0, 0, 0, 0, 0, 0])  # a metre off in x
@@ -103,7 +109,9 @@ def test_a_range_warning_clears_in_the_first_period_without_the_cause(yumi):
 
 def test_a_gripper_that_never_changes_is_called_stuck_after_longer_than_any_training_hold(yumi):
     manifest = read_manifest(default_model_path())
-    monitor = EnvelopeMonitor(manifest.envelope, manifest.spec.angle_centres, ARMS, 'left')
+    monitor = EnvelopeMonitor(
+        manifest.envelope, manifest.spec.angle_centres, arms=ARMS, reference_arm='left'
+    )
     limit = 1.5 * manifest.envelope.gripper_hold_max_s
     for stamp in np.arange(0.0, limit + 2.0, 0.5):
         monitor.push_gripper('right', 100 + stamp, 1.0)

@@ -30,7 +30,9 @@ def test_edit_score_counts_segment_edits_not_frames():
 
 def test_frames_outside_every_segment_are_not_scored():
     segments = [Segment('S1', 0.0, 1.0, True, 1, 0), Segment('S2', 2.0, 3.0, True, 2, 1)]
-    result = score(np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments, DESK_SURGEMES)
+    result = score(
+        np.array([0.5, 1.5, 2.5]), np.array([0, 4, 1]), segments=segments, classes=DESK_SURGEMES
+    )
     assert result.frames_scored == 2 and result.frames_unlabelled == 1
     assert result.frame_accuracy == 1.0
     assert result.f1[50] == 100.0

@@ -37,7 +37,9 @@ def one_hot(k: int, p: float = 0.9) -> np.ndarray:
 def run(tracker, stamps, labels, frames=None):
     events = []
     for i, (t, k) in enumerate(zip(stamps, labels)):
-        events += tracker.push(t, k, one_hot(k), STILL if frames is None else frames[i])
+        events += tracker.push(
+            t, k, probabilities=one_hot(k), frames=STILL if frames is None else frames[i]
+        )
     return events
 
 
@@ -112,8 +114,10 @@ def test_the_outcome_features_do_not_depend_on_which_arm_carries_the_peg():
     frames[:, 0, :3] += np.linspace(0, 0.2, 30)[:, None]  # the left arm travels
     after = rng.normal(size=(10, 2, 7)) * 0.01
     after_stamps = stamps[-1] + 0.05 * np.arange(1, 11)
-    left_active = outcome_features(stamps, frames, after_stamps, after)
-    right_active = outcome_features(stamps, frames[:, ::-1], after_stamps, after[:, ::-1])
+    left_active = outcome_features(stamps, frames, after_stamps=after_stamps, after_frames=after)
+    right_active = outcome_features(
+        stamps, frames[:, ::-1], after_stamps=after_stamps, after_frames=after[:, ::-1]
+    )
     assert left_active.shape == (F,)
     assert np.allclose(left_active, right_active)
 
@@ -129,8 +133,8 @@ def test_the_outcome_features_see_a_gripper_that_reopens_after_a_grasp():
     held[:, 1, 6] = reopened[:, 1, 6] = 1.0
     reopened[2:, 0, 6] = 1.0
     names = list(OUTCOME_FEATURES)
-    kept = outcome_features(stamps, frames, after_stamps, held)
-    lost = outcome_features(stamps, frames, after_stamps, reopened)
+    kept = outcome_features(stamps, frames, after_stamps=after_stamps, after_frames=held)
+    lost = outcome_features(stamps, frames, after_stamps=after_stamps, after_frames=reopened)
     i = names.index('after_active_gripper_max')
     assert kept[i] == 0.0 and lost[i] == 1.0
     assert lost[names.index('after_active_gripper_reversals')] == 1

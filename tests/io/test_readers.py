@@ -119,7 +119,7 @@ def test_broken_kinematics_line_names_file_and_line(desk_root, tmp_path, line, p
     lines.insert(99, line)
     path.write_text(''.join(lines))
     with pytest.raises(DeskFormatError) as error:
-        read_trial(FORMATS['yumi'], folder, 'S2', 'T1')
+        read_trial(FORMATS['yumi'], folder, subject='S2', trial='T1')
     assert f'S2_T1_yumi_right.txt:100: {problem}' in str(error.value)
 
 
@@ -130,7 +130,7 @@ def test_annotation_outside_the_video_names_the_line(desk_root, tmp_path):
     with pytest.raises(
         DeskFormatError, match=r'S2_T1_color_annot.txt:33: frames 3690..99999 outside'
     ):
-        read_trial(FORMATS['yumi'], folder, 'S2', 'T1')
+        read_trial(FORMATS['yumi'], folder, subject='S2', trial='T1')
 
 
 def test_unknown_surgeme_is_an_error(desk_root, tmp_path):
@@ -138,7 +138,7 @@ def test_unknown_surgeme_is_an_error(desk_root, tmp_path):
     path = folder / 'S2_T1_color_annot.txt'
     path.write_text('10 20 S9 True\n' + path.read_text())
     with pytest.raises(DeskFormatError, match=r':1: unknown surgeme .S9.'):
-        read_trial(FORMATS['yumi'], folder, 'S2', 'T1')
+        read_trial(FORMATS['yumi'], folder, subject='S2', trial='T1')
 
 
 def test_a_folder_without_desk_files_is_refused(tmp_path):

@@ -90,7 +90,7 @@ def test_a_csv_line_that_cannot_be_used_is_refused_naming_file_and_line(tmp_path
     csv.write_text(f'start,end,label\n1.0,4.0,S1\n{line}\n', encoding='utf-8')
     vocabulary = Vocabulary(('S1', 'S2'))
     with pytest.raises(DeskError, match=f'{csv}:3: .*{problem}'):
-        read_annotations(csv, vocabulary, recording=(0.0, 100.0))
+        read_annotations(csv, vocabulary=vocabulary, recording=(0.0, 100.0))
 
 
 def test_csv_to_bag_to_csv_is_exact_and_a_refused_csv_writes_nothing(real_trial, tmp_path):
@@ -121,7 +121,9 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     vocabulary = tmp_path / 'vocabulary.csv'
     vocabulary.write_text('reach,to the object\ngrasp\nlift\nhandover,to the other arm\n')
     loaded = load_recordings(
-        tmp_path / 'bags', FOREIGN_YUMI, Vocabulary.from_labels(FOUR_GESTURES.values())
+        tmp_path / 'bags',
+        mapping=FOREIGN_YUMI,
+        vocabulary=Vocabulary.from_labels(FOUR_GESTURES.values()),
     )
     assert loaded.vocabulary.classes == ('grasp', 'handover', 'lift', 'reach')
     topics = [f'--topic={k}={v}' for k, v in FOREIGN_YUMI.topics.items()]
@@ -163,8 +165,8 @@ def lab(tmp_path_factory):
     from desk_ros.io.lab_bags import write_lab_recordings
 
     folder = tmp_path_factory.mktemp('lab')
-    write_lab_recordings(folder / 'real', 'dvrk', 2, 2, seed=3)
-    write_lab_recordings(folder / 'sim', 'dvrk', 2, 2, seed=4)
+    write_lab_recordings(folder / 'real', 'dvrk', subjects=2, trials=2, seed=3)
+    write_lab_recordings(folder / 'sim', 'dvrk', subjects=2, trials=2, seed=4)
     return folder
 
 

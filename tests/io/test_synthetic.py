@@ -29,9 +29,15 @@ def test_each_robot_round_trips_through_its_reader(robot, tmp_path):
 
 
 def test_the_generator_is_seeded(tmp_path):
-    first = [p.read_bytes() for p in generate(tmp_path / 'a', 'dvrk', 1, 1, seed=7)]
-    again = [p.read_bytes() for p in generate(tmp_path / 'b', 'dvrk', 1, 1, seed=7)]
-    other = [p.read_bytes() for p in generate(tmp_path / 'c', 'dvrk', 1, 1, seed=8)]
+    first = [
+        p.read_bytes() for p in generate(tmp_path / 'a', 'dvrk', subjects=1, trials=1, seed=7)
+    ]
+    again = [
+        p.read_bytes() for p in generate(tmp_path / 'b', 'dvrk', subjects=1, trials=1, seed=7)
+    ]
+    other = [
+        p.read_bytes() for p in generate(tmp_path / 'c', 'dvrk', subjects=1, trials=1, seed=8)
+    ]
     assert first == again
     assert first[0] != other[0]
 

@@ -11,6 +11,7 @@ import pytest
 
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.trial import Segment
+from desk_ros.study.choice import Grid
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import (
     StreamTally,
@@ -18,7 +19,7 @@ from desk_ros.study.confirmed_selection import (
     confirmed_study,
     table_lags,
 )
-from desk_ros.study.selection import Grid, nested_loso
+from desk_ros.study.selection import nested_loso
 
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
 GRID = Grid({'small': SMALL}, ('extra_trees',), weights=(1.0,), blends=(0.0, 1.0))
@@ -34,7 +35,7 @@ def nested(three_subjects):
 def study(three_subjects, nested):
     base = nested.folds[0].chosen
     return confirmed_study(
-        three_subjects, nested, GRID, LAGS, stride=8, model_base=base, model_lag=1.0
+        three_subjects, nested, grid=GRID, lags=LAGS, stride=8, model_base=base, model_lag=1.0
     )
 
 
@@ -74,7 +75,7 @@ def test_a_written_models_setting_is_chosen_at_its_lag(study):
 def test_a_written_models_lag_joins_the_table_so_its_nested_figure_exists(three_subjects, nested):
     base = nested.folds[0].chosen
     study = confirmed_study(
-        three_subjects, nested, GRID, (0.5,), stride=8, model_base=base, model_lag=1.0
+        three_subjects, nested, grid=GRID, lags=(0.5,), stride=8, model_base=base, model_lag=1.0
     )
     assert study.lags == (0.0, 0.5, 1.0)
     assert study.pooled(1.0).frames > 0 and study.model_setting.lag_s == 1.0
@@ -100,7 +101,9 @@ def test_an_end_event_is_issued_when_the_next_segments_first_frame_is_published(
     predicted = np.array([0] * 6 + [1] * 4)  # the change seen one frame late
     published = stamps + 2.0  # each frame published 2 s after its stamp
     segments = [Segment('S1', 0.0, 4.5, True, 0, 0), Segment('S2', 4.5, 9.0, True, 0, 1)]
-    tally = StreamTally.of_stream(truth, predicted, stamps, published, segments)
+    tally = StreamTally.of_stream(
+        truth, predicted, stamps=stamps, published=published, segments=segments
+    )
     # the first segment (0..5) ends at 4.5 and is followed at frame 6, published at 8
     assert tally.delays[0] == pytest.approx(8.0 - 4.5)
     assert tally.accuracy == 90.0 and tally.f1s == [100.0]

@@ -70,7 +70,7 @@ def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(yumi):
 def test_sequence_only_classifiers_are_scored_by_the_study_protocols(yumi):
     trials = [t for t in yumi.trials if t.subject in ('S2', 'S3')]
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **domain_calibration(trials)))
-    results = leave_one_subject_out(data, 'sequence', 'minirocket')
+    results = leave_one_subject_out(data, 'sequence', classifier='minirocket')
     assert [str(r.fold) for r in results] == ['S2', 'S3']
     assert all(r.accuracy > 0.8 for r in results)
 

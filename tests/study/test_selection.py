@@ -11,17 +11,8 @@ from dataclasses import replace
 import pytest
 
 from desk_ros.core.vocabulary import DESK_SURGEMES
-from desk_ros.study.selection import (
-    Candidate,
-    Grid,
-    Setting,
-    Tally,
-    best,
-    choose,
-    model_setting,
-    nested_loso,
-    never_worse,
-)
+from desk_ros.study.choice import Candidate, Grid, Setting, Tally, best, choose, never_worse
+from desk_ros.study.selection import model_setting, nested_loso
 
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
 GRID = Grid(
@@ -89,18 +80,18 @@ def test_fewer_than_three_subjects_are_refused_with_the_count(trials):
 
 def test_only_deployable_families_are_chosen_while_the_others_are_still_scored(serial):
     grid = replace(GRID, deployable=('rf',))
-    folds = choose(serial.tallies, grid.deployable_settings(), ['S1', 'S2', 'S3'])
+    folds = choose(serial.tallies, grid.deployable_settings(), subjects=['S1', 'S2', 'S3'])
     assert all(m.family == 'rf' for f in folds for m in f.chosen.members)
     assert any(m.family == 'extra_trees' for s in serial.per_setting for m in s.members)
 
 
 def test_a_written_models_setting_is_chosen_without_the_subject_it_leaves_out(serial, relabelled):
     subjects = ['S1', 'S2', 'S3']
-    chosen = model_setting(serial, GRID, subjects, frozenset({'S1'}))
+    chosen = model_setting(serial, GRID, subjects=subjects, held_out=frozenset({'S1'}))
     assert chosen in GRID.deployable_settings()
-    assert model_setting(relabelled, GRID, subjects, frozenset({'S1'})) == chosen
+    assert model_setting(relabelled, GRID, subjects=subjects, held_out=frozenset({'S1'})) == chosen
     with pytest.raises(ValueError, match='can leave out one subject, not 2'):
-        model_setting(serial, GRID, subjects, frozenset({'S2', 'S3'}))
+        model_setting(serial, GRID, subjects=subjects, held_out=frozenset({'S2', 'S3'}))
 
 
 def test_a_series_family_is_fitted_on_raw_windows_only_and_averaged_with_the_others_features():
@@ -139,8 +130,8 @@ def test_a_decoder_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
         (fold('c'), 'c', alone): Tally(100, 75, [50.0]),
     }
     subjects, outer = ['a', 'b', 'c'], frozenset({'a'})
-    assert not never_worse(tallies, decoded, subjects, outer)
-    assert never_worse(tallies, alone, subjects, outer)
+    assert not never_worse(tallies, decoded, subjects=subjects, held_out=outer)
+    assert never_worse(tallies, alone, subjects=subjects, held_out=outer)
     assert (
         best(tallies, [decoded, alone], subjects=subjects, held_out=outer, guarded=False)
         == decoded
@@ -151,4 +142,6 @@ def test_a_decoder_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
 def test_every_chosen_setting_cost_its_inner_subjects_no_frame_accuracy(trials, serial):
     subjects = sorted({t.subject for t in trials})
     for fold in serial.folds:
-        assert never_worse(serial.tallies, fold.chosen, subjects, frozenset([fold.subject]))
+        assert never_worse(
+            serial.tallies, fold.chosen, subjects=subjects, held_out=frozenset([fold.subject])
+        )

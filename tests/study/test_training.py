@@ -49,7 +49,7 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     results += leave_one_subject_out(
         data,
         'sequence',
-        'extra_trees',
+        classifier='extra_trees',
         task_models=held_out_task_models(trials, len(DESK_SURGEMES)),
     )
     table = summarise(results)
@@ -65,11 +65,11 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     trials, calibration = real
     spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     data = build(trials, 'online', spec, stride=4)
-    results = leave_one_subject_out(data, 'online', 'extra_trees')
+    results = leave_one_subject_out(data, 'online', classifier='extra_trees')
     # measured 0.830 (3 s + 8 s + 0.5 s windows)
     assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
     # another seed is another forest (train --seed N says how far chance moves the figure)
-    reseeded = leave_one_subject_out(data, 'online', 'extra_trees', seed=1)
+    reseeded = leave_one_subject_out(data, 'online', classifier='extra_trees', seed=1)
     assert [r.accuracy for r in reseeded] != [r.accuracy for r in results]
 
 

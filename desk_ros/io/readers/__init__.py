@@ -33,12 +33,12 @@ class FolderLoad:
     skipped: list[str] = field(default_factory=list)  # each trial left out, and why
 
 
-def read_trial(fmt: RobotFormat, folder: Path, subject: str, trial: str) -> Trial:
+def read_trial(fmt: RobotFormat, folder: Path, *, subject: str, trial: str) -> Trial:
     """Read one trial's arm files and, where present, its annotations."""
     report = LoadReport()
     arms, sources = {}, []
     for arm in ARMS:
-        path = fmt.arm_path(folder, subject, trial, arm)
+        path = fmt.arm_path(folder, subject=subject, trial=trial, arm=arm)
         series = fmt.read_arm(path, report)
         # the floats a bag of this recording gives (header stamps hold nanoseconds)
         arms[arm] = replace(series, time=as_stamped(series.time))
@@ -116,9 +116,9 @@ def load_folder(
     keys = sorted(candidates, key=lambda k: (str(k[0]), _natural(k[1]), _natural(k[2])))
     for done, (parent, subject, trial) in enumerate(keys, start=1):
         missing = [
-            str(fmt.arm_path(parent, subject, trial, arm))
+            str(fmt.arm_path(parent, subject=subject, trial=trial, arm=arm))
             for arm in ARMS
-            if not fmt.arm_path(parent, subject, trial, arm).exists()
+            if not fmt.arm_path(parent, subject=subject, trial=trial, arm=arm).exists()
         ]
         if missing:
             why = f'{subject}_{trial}: no kinematics ({", ".join(missing)})'
@@ -126,7 +126,7 @@ def load_folder(
             result.skipped.append(why)
         else:
             try:
-                loaded = read_trial(fmt, parent, subject, trial)
+                loaded = read_trial(fmt, parent, subject=subject, trial=trial)
             except DeskFormatError as exc:
                 result.report.count('trials_unreadable', note=f'{subject}_{trial}: {exc}')
                 result.skipped.append(f'{subject}_{trial}: {exc}')

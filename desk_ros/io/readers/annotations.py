@@ -31,7 +31,7 @@ def read_frame_times(path: Path, report: LoadReport) -> np.ndarray:
     return times
 
 
-def _outcome(text: str, path: Path, number: int, report: LoadReport) -> bool:
+def _outcome(text: str, *, path: Path, number: int, report: LoadReport) -> bool:
     if text in ('True', 'False'):
         return text == 'True'
     lowered = text.lower()
@@ -76,7 +76,7 @@ def read_segments(path: Path, frame_times: np.ndarray, report: LoadReport) -> li
                 surgeme,
                 float(frame_times[start - 1]),
                 float(frame_times[end - 1]),
-                _outcome(fields[3], path, number, report),
+                _outcome(fields[3], path=path, number=number, report=report),
                 number,
                 DESK.index(surgeme),
             )

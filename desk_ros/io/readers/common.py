@@ -128,6 +128,7 @@ def monotonic_rows(time: np.ndarray, path: Path, report: LoadReport) -> np.ndarr
 def arm_series(
     time: np.ndarray,
     frame: np.ndarray,
+    *,
     joints: Optional[np.ndarray],
     path: Path,
     report: LoadReport,

@@ -34,7 +34,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     opening, outside = normalise_opening(values[:, 14], JAW_CLOSED, JAW_OPEN)
     report.count('gripper_readings_clipped', outside)
     frame = common_frame(values[:, 11:14], matrix_from_quaternion(values[:, 7:11]), opening)
-    return arm_series(values[:, 0], frame, values[:, 1:7], path, report)
+    return arm_series(values[:, 0], frame, joints=values[:, 1:7], path=path, report=report)
 
 
 FORMAT = RobotFormat(

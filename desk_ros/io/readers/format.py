@@ -28,6 +28,6 @@ class RobotFormat:
     nominal_rate_hz: float
     description: str
 
-    def arm_path(self, folder: Path, subject: str, trial: str, arm: str) -> Path:
+    def arm_path(self, folder: Path, *, subject: str, trial: str, arm: str) -> Path:
         """Where this robot keeps one arm's file of a trial."""
         return Path(folder) / self.arm_files[arm].format(subject=subject, trial=trial)

@@ -29,7 +29,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     rot = values[:, 1:10].reshape(-1, 3, 3) / 1e6
     check_rotations(rot, path, numbers)
     frame = common_frame(values[:, 13:16] / 1e6, rot, opening)
-    return arm_series(values[:, 0], frame, None, path, report)
+    return arm_series(values[:, 0], frame, joints=None, path=path, report=report)
 
 
 FORMAT = RobotFormat(

@@ -26,7 +26,7 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     frame = common_frame(
         values[:, 1:4] * METRES_PER_INCH, matrix_from_rpy(values[:, 4:7]), opening
     )
-    return arm_series(values[:, 0], frame, values[:, 7:14], path, report)
+    return arm_series(values[:, 0], frame, joints=values[:, 7:14], path=path, report=report)
 
 
 FORMAT = RobotFormat(

@@ -65,7 +65,9 @@ def read_arm(path: Path, report: LoadReport) -> ArmSeries:
     rot = values[:, 11:20].reshape(-1, 3, 3)
     check_rotations(rot, path, numbers)
     frame = common_frame(values[:, 8:11], rot, 1.0 - closed)
-    return arm_series(values[:, 0], frame, np.radians(values[:, 1:8]), path, report)
+    return arm_series(
+        values[:, 0], frame, joints=np.radians(values[:, 1:8]), path=path, report=report
+    )
 
 
 FORMAT = RobotFormat(
