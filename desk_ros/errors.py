@@ -4,7 +4,8 @@
 
 Library code raises :class:`DeskError` through its layer's subclass (``desk_ros.core.errors``:
 ``CoreError``, ``ModelError`` for model files; ``desk_ros.io.errors``: ``InputError``,
-``DeskFormatError`` for unreadable files; ``desk_ros.study.errors``: ``StudyError``); each
+``DeskFormatError`` for unreadable files; ``desk_ros.study.errors``: ``StudyError``;
+``desk_ros.ros.errors``: ``NodeError``); each
 command's ``main()`` maps it to an exit code in one place and prints its message, never a
 traceback. Exit codes of every command: 0 done, 1 done in part (some input
 skipped or failed, each named), 2 nothing done (bad input or arguments).

@@ -28,6 +28,7 @@ from rclpy.node import Node
 from desk_ros.io.bag import BagContents
 from desk_ros.io.evaluation import LiveResult
 from desk_ros.io.replay_status import ReplayStatus
+from desk_ros.ros.errors import NodeError
 from desk_ros.ros.replay_driver import DISCOVERY_S, LABEL_TOPIC, NODE_NAME, busy_domain, drive
 
 __all__ = [
@@ -81,9 +82,9 @@ def live_replay(
     publishes, and once when it is done.
     """
     if speed <= 0:
-        raise ValueError('speed must be positive (1.0 is real time)')
+        raise NodeError('speed must be positive (1.0 is real time)')
     if launch_robot is not None and parameters:
-        raise ValueError('parameters go to the executable; the launch file takes robot and model')
+        raise NodeError('parameters go to the executable; the launch file takes robot and model')
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     try:

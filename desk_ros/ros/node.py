@@ -38,6 +38,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from desk_ros.core.diagnosis import InputSeen, Period, diagnose
+from desk_ros.core.errors import CoreError
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.graph_session import return_freed_heap
 from desk_ros.core.model import ModelError, RecognitionModel, load_model
@@ -45,6 +46,8 @@ from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer, Recognition
 from desk_ros.core.recognizer_status import Health
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS
+from desk_ros.errors import DeskError
+from desk_ros.ros.errors import NodeError
 from desk_ros.ros.intake import Intake
 from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
 from desk_ros.ros.parent import stop_with_ros2_parent
@@ -117,7 +120,7 @@ class RecognizerNode(Node):
                 parameter.descriptor(),
             )
         if get('trigger') not in TRIGGERS:
-            raise ValueError(f"trigger must be 'reference' or 'rate', not {get('trigger')!r}")
+            raise NodeError(f"trigger must be 'reference' or 'rate', not {get('trigger')!r}")
         window = get('window_seconds')
         if window and abs(window - model.spec.window_seconds) > 1e-9:
             raise ModelError(
@@ -155,7 +158,7 @@ class RecognizerNode(Node):
             ),
         )
         if list(self.value('classes')) != self.classes:
-            raise ValueError(
+            raise NodeError(
                 f"classes is read-only, the model's: {','.join(self.classes)}; the parameters "
                 f'set {",".join(map(str, self.value("classes")))} (remove it from the params file)'
             )
@@ -264,7 +267,7 @@ class RecognizerNode(Node):
                 self.core.set_gripper_range(closed, open_)
             if 'staleness_limit' in new:
                 self.core.set_staleness_limit(new['staleness_limit'])
-        except ValueError as exc:
+        except CoreError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         if 'rate_hz' in new and self.rate_timer is not None:
             self.destroy_timer(self.rate_timer)
@@ -507,7 +510,7 @@ def main(args: Optional[list[str]] = None) -> int:
             return 0
         print(f'recognizer: {ros_argument_problem(exc)}', file=sys.stderr)
         return 2
-    except (ModelError, ValueError, ParameterException, NameValidationException) as exc:
+    except (DeskError, ParameterException, NameValidationException) as exc:
         print(f'recognizer: {exc}', file=sys.stderr)
         return 2
     finally:

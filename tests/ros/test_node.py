@@ -13,8 +13,10 @@ from rclpy.parameter import Parameter
 from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
+from desk_ros.core.errors import CoreError
 from desk_ros.core.model import ModelError
 from desk_ros.core.vocabulary import DESK_SURGEMES
+from desk_ros.ros.errors import NodeError
 from desk_ros.ros.node import RecognizerNode
 
 CONFIG = ROOT / 'config' / 'recognizer.yaml'
@@ -266,8 +268,8 @@ def test_the_params_file_applies_under_any_namespace_and_node_name(graph, tmp_pa
     [
         ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
         ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
-        ({'trigger': 'sometimes'}, ValueError, "trigger must be 'reference' or 'rate'"),
-        ({'gripper_open': 0.0}, ValueError, 'must be finite and differ'),
+        ({'trigger': 'sometimes'}, NodeError, "trigger must be 'reference' or 'rate'"),
+        ({'gripper_open': 0.0}, CoreError, 'must be finite and differ'),
         (
             {'window_seconds': 2.5},
             ModelError,
@@ -414,5 +416,5 @@ def test_the_confidence_gate_needs_a_model_that_carries_thresholds(graph, tmp_pa
     data['confidence_gate'] = None
     manifest.write_text(json.dumps(data))
     overrides = [Parameter('model', value=str(manifest)), Parameter('confidence_gate', value=True)]
-    with pytest.raises(ValueError, match='carries no thresholds'):
+    with pytest.raises(CoreError, match='carries no thresholds'):
         RecognizerNode(context=graph.context, parameter_overrides=overrides)
