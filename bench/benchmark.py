@@ -43,7 +43,7 @@ from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
 from desk_ros.io.replay import push, replay
-from desk_ros.ros.live import recognizer_command, stop_node
+from desk_ros.ros.live import recognizer_command, stop_node, stoppable
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
 from desk_ros.study.model_export import ModelParts, input_envelope, write_model
@@ -481,7 +481,7 @@ def end_to_end(
     if prefix is not None:
         command[0] = str(prefix / 'lib' / 'desk_ros' / 'recognizer')
     node = subprocess.Popen(
-        command,
+        stoppable(command),
         env=env if prefix is None else dict(env, **install_env(prefix)),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

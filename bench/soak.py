@@ -35,7 +35,7 @@ from std_msgs.msg import Header
 
 from desk_ros.core.inputs import input_topic
 from desk_ros.core.model import default_model_path
-from desk_ros.ros.live import recognizer_command, stop_node
+from desk_ros.ros.live import recognizer_command, stop_node, stoppable
 
 INPUTS = [(arm, kind) for arm in ('left', 'right') for kind in ('pose', 'gripper')]
 
@@ -159,7 +159,7 @@ def main(argv=None) -> int:
         os.environ, ROS_DOMAIN_ID=str(args.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'
     )
     node = subprocess.Popen(
-        recognizer_command(default_model_path(), {'diagnostics_period': 1.0}),
+        stoppable(recognizer_command(default_model_path(), {'diagnostics_period': 1.0})),
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

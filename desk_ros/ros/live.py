@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 import signal
 import subprocess
+import sys
 import threading
 import time
 from typing import Callable, Optional
@@ -38,6 +39,7 @@ __all__ = [
     'recognizer_executable',
     'refuse_a_busy_domain',
     'stop_node',
+    'stoppable',
 ]
 
 
@@ -54,6 +56,26 @@ def recognizer_command(model: Optional[Path], parameters: dict[str, object]) -> 
     for key, value in parameters.items():
         command += ['-p', f'{key}:={value}']
     return command
+
+
+# resets SIGINT to its default, then becomes the command (the same process: its pid, its exit)
+_DEFAULT_SIGINT = (
+    'import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); '
+    'os.execvp(sys.argv[1], sys.argv[1:])'
+)
+
+
+def stoppable(command: list[str]) -> list[str]:
+    """Return ``command`` so that it starts with SIGINT at its default: Ctrl-C can stop it.
+
+    A process started in the background of a shell without job control (``evaluate ... &`` in
+    a script, ``nohup``) ignores SIGINT and its children inherit that; the node keeps a SIGINT
+    it was started ignoring, as POSIX programs do, so :func:`stop_node`'s Ctrl-C would not
+    reach it (it waited 10 s and was killed). Unchanged when this process does not ignore it.
+    """
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        return command
+    return [sys.executable, '-c', _DEFAULT_SIGINT, *command]
 
 
 def launch_command(model: Optional[Path], robot: str) -> list[str]:
@@ -130,7 +152,7 @@ def _start(
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     process = subprocess.Popen(
-        command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        stoppable(command), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
     output: list[str] = []
     reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)

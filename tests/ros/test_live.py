@@ -203,11 +203,11 @@ def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
 
     from domains import next_domain_id
 
-    from desk_ros.ros.live import recognizer_executable
+    from desk_ros.ros.live import recognizer_executable, stoppable
 
     domain = next_domain_id()
     other = subprocess.Popen(
-        [str(recognizer_executable())],
+        stoppable([str(recognizer_executable())]),
         env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

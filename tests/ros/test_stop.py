@@ -14,8 +14,14 @@ from desk_ros.ros.stop import STOP_SIGNALS, StopRequest, spin_until_stopped
 
 @pytest.fixture
 def stop():
-    """Install a StopRequest for the test; restore the process's handlers after."""
+    """Install a StopRequest for the test; restore the process's handlers after.
+
+    The signals start at their defaults, as in a node started from a terminal, even when the
+    suite itself runs in the background of a script (which ignores SIGINT).
+    """
     before = {number: signal.getsignal(number) for number in STOP_SIGNALS}
+    for number in STOP_SIGNALS:
+        signal.signal(number, signal.SIG_DFL)
     request = StopRequest()
     request.install()
     yield request
@@ -26,10 +32,17 @@ def stop():
 @pytest.mark.parametrize('number', STOP_SIGNALS, ids=lambda n: signal.Signals(n).name)
 def test_a_first_signal_is_recorded_and_a_second_stops_at_once(stop, number):
     os.kill(os.getpid(), number)
-    time.sleep(0.01)  # Python runs the handler between bytecodes
-    assert stop.requested and stop.signal == number
+    _wait_until(lambda: stop.requested)  # Python runs the handler between bytecodes
+    assert stop.signal == number
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), number)
+        _wait_until(lambda: False)  # the handler raises in here, however late it runs
+
+
+def _wait_until(done, seconds: float = 5.0) -> None:
+    """Sleep in short steps until ``done()`` or ``seconds`` pass (a busy machine is slow)."""
+    deadline = time.monotonic() + seconds
+    while not done() and time.monotonic() < deadline:
         time.sleep(0.01)
 
 
@@ -60,3 +73,42 @@ def test_a_sigint_ignored_at_start_stays_ignored():
     finally:
         for number, handler in before.items():
             signal.signal(number, handler)
+
+
+def test_a_replay_started_in_the_background_still_stops_its_node_with_ctrl_c():
+    """``evaluate ... &`` in a script ignores SIGINT, and so would the node it starts."""
+    import subprocess
+
+    from domains import next_domain_id
+
+    from desk_ros.ros.live import recognizer_command, stop_node, stoppable
+
+    command = recognizer_command(None, {})
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a background job without job control
+    try:
+        assert stoppable(command) != command
+        nodes = {
+            wrapped: subprocess.Popen(
+                stoppable(command) if wrapped else command,
+                env=dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id())),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for wrapped in (False, True)
+        }
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert stoppable(command) == command
+    try:
+        for node in nodes.values():
+            assert 'loaded' in node.stderr.readline()  # its start-up line: spinning from here
+            node.send_signal(signal.SIGINT)
+        assert nodes[True].wait(timeout=10) == 0  # stopped cleanly, between callbacks
+        time.sleep(2.0)
+        assert nodes[False].poll() is None  # the inherited SIG_IGN: Ctrl-C does not reach it
+    finally:
+        for node in nodes.values():
+            node.terminate()
+            stop_node(node)
