@@ -85,8 +85,10 @@ def test_a_replay_started_in_the_background_still_stops_its_node_with_ctrl_c():
 
     command = recognizer_command(None, {})
     before = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a background job without job control
     try:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        assert stoppable(command) == command  # nothing to undo
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a background job without job control
         assert stoppable(command) != command
         nodes = {
             wrapped: subprocess.Popen(
@@ -100,7 +102,6 @@ def test_a_replay_started_in_the_background_still_stops_its_node_with_ctrl_c():
         }
     finally:
         signal.signal(signal.SIGINT, before)
-    assert stoppable(command) == command
     try:
         for node in nodes.values():
             assert 'loaded' in node.stderr.readline()  # its start-up line: spinning from here
