@@ -77,4 +77,7 @@ def test_two_recognizers_in_two_namespaces_each_hear_only_their_own_robot(graph)
     assert graph.spin_until(
         lambda: expected <= {s.name for d in graph.diagnostics for s in d.status}, 5.0
     )
-    assert {s.hardware_id for d in graph.diagnostics for s in d.status} == {'robot1', 'robot2'}
+    # each node's status names its robot (a status of some other node on the domain is not theirs)
+    assert {
+        s.name: s.hardware_id for d in graph.diagnostics for s in d.status if s.name in expected
+    } == {name: name.split('/')[0] for name in expected}
