@@ -26,8 +26,6 @@ from desk_ros.core.segments import OUTCOME_FEATURES, OutcomeModel
 from desk_ros.core.spacing import SpacingLimits
 
 __all__ = [
-    'ROW_KINDS',
-    'RowKind',
     'ConfirmedModel',
     'DEFAULT_MODEL',
     'GRAPH_SUFFIX',
@@ -39,6 +37,8 @@ __all__ = [
     'MAX_MANIFEST_BYTES',
     'Manifest',
     'READABLE_VERSIONS',
+    'ROW_KINDS',
+    'RowKind',
     'SCHEMA',
     'SCHEMA_VERSION',
 ]

@@ -135,8 +135,7 @@ def _draw_ribbon(
             mask = labels == k
             if mask.any():
                 ax.broken_barh(list(zip(t[mask], step[mask])), (0, 1), facecolors=[colour], lw=0)
-    for start, end in silent:
-        ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
+    _shade(ax, silent, origin)
     ax.set_yticks([0.5], [name])
     ax.set_ylim(0, 1)
     ax.tick_params(axis='y', length=0)
@@ -163,6 +162,11 @@ def _draw_confidence(
         ax.axvline(v - origin, color='tab:blue', lw=0.6, ls='--')
     for v in alarms:
         ax.plot([v - origin], [1.02], marker='v', color='tab:red', ms=6)
+    _shade(ax, silent, origin)
+
+
+def _shade(ax, silent: Sequence[tuple[float, float]], origin: float) -> None:
+    """Shade each (from, to) span without labels, behind what the axes draw."""
     for start, end in silent:
         ax.axvspan(start - origin, end - origin, color='0.85', zorder=0, lw=0)
 

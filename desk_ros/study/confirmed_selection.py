@@ -265,9 +265,11 @@ def confirmed_study(
     trials, subjects = nested_subjects(trials, 'confirmed-label selection')
     lags = table_lags(lags, model_lag if model_base is not None else None)
     chosen = {f.subject: f.chosen for f in nested.folds}
-    model = (model_held_out, model_base, model_lag)
-    if model_base is None or model_lag is None:
-        model = None
+    model = (
+        None
+        if model_base is None or model_lag is None
+        else (model_held_out, model_base, model_lag)
+    )
     scorings = _scorings(subjects, chosen, lags=lags, model=model)
     sides = _score_sides(
         trials,

@@ -102,6 +102,7 @@ def train(config: TrainConfig) -> TrainResult:
     context = _report_context(
         config,
         loaded,
+        label=label,
         trials=trials,
         found=found,
         specs=specs,
@@ -128,6 +129,7 @@ def _report_context(
     config: TrainConfig,
     loaded: Recordings,
     *,
+    label: str,
     trials: list[Trial],
     found: Experiments,
     specs: dict[str, FeatureSpec],
@@ -136,9 +138,8 @@ def _report_context(
     model_text: str,
     seconds: float,
 ) -> ReportContext:
-    """Return what the report says besides the experiments' folds."""
+    """Return what the report says besides the experiments' folds (``label``: the data's)."""
     data = config.data
-    label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
     sim_folder, sim_trials = simulated
     return ReportContext(
         label=label,
