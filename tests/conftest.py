@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from domains import DEFAULT_DOMAIN
+import leftovers
 import pytest
 
 from desk_ros.io.readers import load_folder
@@ -21,6 +22,16 @@ RUNTIME_MARK = 'pytestmark = pytest.mark.runtime'
 # what the tests start (nodes, replays, ros2 commands) talks on a domain of this test process's
 # own unless it names one: never on the machine's default domain, never on another worker's
 os.environ['ROS_DOMAIN_ID'] = str(DEFAULT_DOMAIN)
+SUBREAPER = leftovers.become_subreaper()
+
+
+@pytest.fixture(autouse=True)
+def no_process_outlives_its_test():
+    """Fail a test that leaves a process of its own running (stopped here, after a grace)."""
+    yield
+    left = leftovers.stop_leftovers()
+    if left:
+        pytest.fail(f'the test left {len(left)} process(es) running (killed): ' + '; '.join(left))
 
 
 def pytest_ignore_collect(collection_path, config):
