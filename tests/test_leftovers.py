@@ -16,8 +16,10 @@ pytestmark = pytest.mark.runtime
 def test_a_grandchild_orphaned_by_its_parent_is_found_and_killed():
     # the shell starts a sleep in the background and exits: the sleep's parent is gone
     subprocess.run(['sh', '-c', 'sleep 300 > /dev/null 2>&1 &'], check=True)
-    time.sleep(0.2)
-    assert any(command == 'sleep 300' for command in leftovers.children().values())
+    deadline = time.monotonic() + 20.0  # the fork execs sleep when the machine lets it
+    while 'sleep 300' not in leftovers.children().values() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert 'sleep 300' in leftovers.children().values()
     assert leftovers.stop_leftovers(grace=0.5) == ['sleep 300']
     assert leftovers.children() == {}
 
