@@ -627,12 +627,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     model = args.model or default_model_path()
     try:
-        shipped = load_model(model, protocol='online')
+        shipped = load_model(model, row_kind='online')
         compare = {
             name: Path(path) for name, path in (item.split('=', 1) for item in args.compare_model)
         }
         for path in compare.values():
-            load_model(path, protocol='online')
+            load_model(path, row_kind='online')
     except ValueError as exc:  # a ModelError, or NAME=MANIFEST without its '='
         print(f'benchmark: {exc}', file=sys.stderr)
         return 2

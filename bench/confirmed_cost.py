@@ -74,7 +74,7 @@ def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
     from desk_ros.study.dataset import build
     from desk_ros.study.model_export import write_graph
 
-    manifest = load_model(path, protocol='online').manifest
+    manifest = load_model(path, row_kind='online').manifest
     folder.mkdir(parents=True, exist_ok=True)
     copy = folder / path.name
     shutil.copy(graph_path(path), graph_path(copy))
@@ -114,7 +114,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     given = args.model or default_model_path()
     annotated = [t for t in load_folder(args.desk).trials if t.segments]
     path = given if args.lagged_copy is None else lagged_copy(given, annotated, args.lagged_copy)
-    model = load_model(path, protocol='online')
+    model = load_model(path, row_kind='online')
     confirmed = model.manifest.confirmed
     says = 'nothing (smooths the causal classifier)' if confirmed is None else confirmed.setting
     print(f'model {path}: confirms {says}', flush=True)

@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--families', nargs='+', default=list(FAMILIES), choices=FAMILIES)
     args = parser.parse_args(argv)
     trials = [t for t in load_folder(args.desk).trials if t.segments]
-    decoder = load_model(default_model_path(), protocol='online').task_model
+    decoder = load_model(default_model_path(), row_kind='online').task_model
     task = learn_task_model(
         trials,
         len(DESK_SURGEMES),

@@ -40,7 +40,7 @@ from desk_ros.core.model import load_model  # noqa: E402
 import desk_ros.ros.node  # noqa: E402,F401  (everything the node imports)
 
 stage('desk_ros.ros.node')
-model = load_model(sys.argv[1], protocol='online')  # held, as the node holds it
+model = load_model(sys.argv[1], row_kind='online')  # held, as the node holds it
 stage('model loaded')
 loaded = time.perf_counter() - STARTED
 return_freed_heap()

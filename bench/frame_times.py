@@ -33,7 +33,7 @@ def main() -> int:
     parser.add_argument('--desk', type=Path, required=True, help='real YuMi folder')
     parser.add_argument('--trials', type=int, default=29, help='annotated trials, in order')
     args = parser.parse_args()
-    model = load_model(default_model_path(), protocol='online')
+    model = load_model(default_model_path(), row_kind='online')
     trials = [t for t in load_folder(args.desk).trials if t.segments][: args.trials]
     with tempfile.TemporaryDirectory(prefix='desk_frames_') as work:
         bags = []

@@ -90,7 +90,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     args = parse_args(argv)
     model = args.model or default_model_path()
     try:
-        load_model(model, protocol='online')
+        load_model(model, row_kind='online')
     except ModelError as exc:
         print(f'evaluate: {exc}', file=sys.stderr)
         return NOT_DONE

@@ -22,7 +22,7 @@ def forest_model(
     path: Path,
     trials: list,
     task_model: Optional[TaskModel] = None,
-    protocol: str = 'online',
+    row_kind: str = 'online',
 ) -> RecognitionModel:
     """Fit a real forest over ``spec`` to random rows (labels mean nothing), at ``path``."""
     rng = np.random.default_rng(0)
@@ -33,7 +33,7 @@ def forest_model(
         ModelParts(
             estimator=estimator,
             classifier='extra_trees',
-            protocol=protocol,
+            row_kind=row_kind,
             spec=spec,
             reference_arm='left',
             task_model=task_model,

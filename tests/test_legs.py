@@ -69,7 +69,7 @@ def live_bags(real_trial, tmp_path_factory) -> dict:
 
 
 def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
-    model = load_model(default_model_path(), protocol='online')
+    model = load_model(default_model_path(), row_kind='online')
     labels = {}
     for name, path in bags.items():
         result = replay(read_bag(path), OnlineRecognizer(model))

@@ -114,7 +114,7 @@ class InputEnvelope:
 class Manifest:
     """Everything a model file says about itself."""
 
-    protocol: RowKind
+    row_kind: RowKind
     classifier: str
     classes: tuple[str, ...]
     channels: tuple[str, ...]
@@ -166,7 +166,7 @@ class Manifest:
         return {
             'schema': SCHEMA,
             'schema_version': SCHEMA_VERSION,
-            'protocol': self.protocol,
+            'protocol': self.row_kind,
             'classifier': self.classifier,
             'classes': list(self.classes),
             'channels': list(self.channels),

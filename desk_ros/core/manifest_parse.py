@@ -61,7 +61,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
     outcome = top.object('outcome_model', optional=True) if version >= 4 else None
     confirmed = top.object('confirmed', optional=True) if version >= 7 else None
     manifest = Manifest(
-        protocol=top.string('protocol', choices=ROW_KINDS),
+        row_kind=top.string('protocol', choices=ROW_KINDS),
         classifier=top.string('classifier'),
         classes=classes,
         channels=channels,
@@ -84,7 +84,7 @@ def parse_manifest(data: Any, where: str) -> Manifest:
         inputs=None if inputs is None else _inputs(inputs),
         confirmed=None if confirmed is None else _confirmed(confirmed, len(classes)),
     )
-    if manifest.protocol == 'online' and spec.window_seconds is None:
+    if manifest.row_kind == 'online' and spec.window_seconds is None:
         top.fail('features.window_seconds', 'an online model needs a window length')
     return manifest
 

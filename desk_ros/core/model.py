@@ -32,6 +32,7 @@ from desk_ros.core.manifest import (
     MAX_MANIFEST_BYTES,
     GraphFile,
     Manifest,
+    RowKind,
 )
 from desk_ros.core.manifest_parse import parse_manifest
 
@@ -117,20 +118,20 @@ def lagged_graph_path(manifest_path: Path) -> Path:
 def load_model(
     path: Path,
     *,
-    protocol: Optional[str] = None,
+    row_kind: Optional[RowKind] = None,
     variant: Optional[str] = None,
     channels: Optional[tuple[str, ...]] = None,
 ) -> RecognitionModel:
     """Load and check a model; refuse it, saying why, if it is broken or does not fit the caller.
 
-    ``protocol``, ``variant`` and ``channels``, when given, must equal the
-    manifest's.
+    ``row_kind`` (the manifest's ``protocol``: sequence, frame or online rows), ``variant`` and
+    ``channels``, when given, must equal the manifest's.
     """
     path = Path(path)
     manifest = read_manifest(path)
     problems = []
-    if protocol is not None and manifest.protocol != protocol:
-        problems.append(f'protocol {manifest.protocol!r}, caller needs {protocol!r}')
+    if row_kind is not None and manifest.row_kind != row_kind:
+        problems.append(f'protocol {manifest.row_kind!r}, caller needs {row_kind!r}')
     if variant is not None and manifest.spec.variant != variant:
         problems.append(f'feature variant {manifest.spec.variant!r}, caller computes {variant!r}')
     if channels is not None and tuple(manifest.channels) != tuple(channels):

@@ -180,7 +180,7 @@ def offline_run(
     started = time.perf_counter()
     mapping = contents.mapping
     recognizer = OnlineRecognizer(
-        load_model(model, protocol='online'),
+        load_model(model, row_kind='online'),
         gripper_range=(mapping.gripper_closed, mapping.gripper_open),
         lag_s=lag_s,
         segments_from=segments_from,

@@ -111,7 +111,7 @@ class RecognizerNode(Node):
             model_parameter.name, model_parameter.default, model_parameter.descriptor()
         )
         get = self.value
-        model = load_model(get('model'), protocol='online')
+        model = load_model(get('model'), row_kind='online')
         defaults = model_defaults(model.manifest)
         for parameter in others:
             self.declare_parameter(

@@ -86,29 +86,29 @@ def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
 
 
 def trial_rows(
-    trial: Trial, protocol: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
+    trial: Trial, row_kind: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
 ) -> Dataset:
-    """One trial's labelled rows under ``protocol``; unlabelled frames are left out.
+    """One trial's labelled rows of ``row_kind``; unlabelled frames are left out.
 
     ``lag`` (online rows only): label each window with the annotation ``lag`` seconds before
     its end.
     """
-    if lag and protocol != 'online':
-        raise StudyError(f'a lag labels online rows only, not {protocol} rows')
-    if protocol == 'sequence':
+    if lag and row_kind != 'online':
+        raise StudyError(f'a lag labels online rows only, not {row_kind} rows')
+    if row_kind == 'sequence':
         features, labels = segment_features(trial, spec)
     else:
         times = trigger_times(trial, spec)[::stride]
         labels = label_at(trial.segments, times - lag)
         times, labels = times[labels >= 0], labels[labels >= 0]
-        if protocol == 'frame':
+        if row_kind == 'frame':
             features = window_features(
                 sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
             )
-        elif protocol == 'online':
+        elif row_kind == 'online':
             features = causal_features(trial.arms, times, spec)
         else:
-            raise StudyError(f'unknown protocol {protocol!r}; known: {", ".join(ROW_KINDS)}')
+            raise StudyError(f'unknown protocol {row_kind!r}; known: {", ".join(ROW_KINDS)}')
     n = len(labels)
     return Dataset(
         features.reshape(n, -1),
@@ -121,7 +121,7 @@ def trial_rows(
 
 def build(
     trials: list[Trial],
-    protocol: RowKind,
+    row_kind: RowKind,
     spec: FeatureSpec,
     *,
     stride: int = 1,
@@ -131,7 +131,7 @@ def build(
 
     ``lag``: see :func:`trial_rows`.
     """
-    parts = [trial_rows(t, protocol, spec, stride=stride, lag=lag) for t in trials if t.segments]
+    parts = [trial_rows(t, row_kind, spec, stride=stride, lag=lag) for t in trials if t.segments]
     if not parts:
         raise StudyError('no annotated trials to build a data set from')
     return Dataset.concat(parts)

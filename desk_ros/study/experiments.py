@@ -14,6 +14,7 @@ from sklearn.model_selection import train_test_split
 from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
+from desk_ros.core.manifest import RowKind
 from desk_ros.core.trial import Trial
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier, single_threaded
 from desk_ros.study.dataset import Dataset, build
@@ -72,7 +73,7 @@ Fold = Union[RandomSplit, HeldOutSubject, TransferSplit]
 class FoldResult:
     """The outcome of one train/test split."""
 
-    protocol: str
+    row_kind: RowKind
     classifier: str
     scheme: str  # 'random', 'loso', 'loso, order-decoded' or a CALIBRATIONS scheme
     fold: Fold
@@ -110,7 +111,7 @@ def fit(
 
 
 def _result(
-    protocol: str,
+    row_kind: RowKind,
     classifier: str,
     *,
     scheme: str,
@@ -120,7 +121,7 @@ def _result(
     predicted: np.ndarray,
 ) -> FoldResult:
     return FoldResult(
-        protocol,
+        row_kind,
         classifier,
         scheme,
         fold,
@@ -133,7 +134,7 @@ def _result(
 
 
 def _score(
-    protocol: str,
+    row_kind: RowKind,
     classifier: str,
     *,
     scheme: str,
@@ -144,7 +145,7 @@ def _score(
 ) -> FoldResult:
     model, n_train = fit(classifier, train, seed=seed)
     return _result(
-        protocol,
+        row_kind,
         classifier,
         scheme=scheme,
         fold=fold,
@@ -156,7 +157,7 @@ def _score(
 
 def random_splits(
     data: Dataset,
-    protocol: str,
+    row_kind: RowKind,
     classifier: str,
     *,
     repeats: int = 5,
@@ -171,7 +172,7 @@ def random_splits(
         )
         results.append(
             _score(
-                protocol,
+                row_kind,
                 classifier,
                 scheme='random',
                 fold=RandomSplit(seed),
@@ -187,7 +188,7 @@ def random_splits(
 
 def leave_one_subject_out(
     data: Dataset,
-    protocol: str,
+    row_kind: RowKind,
     *,
     classifier: str,
     tick: Optional[Callable] = None,
@@ -212,7 +213,7 @@ def leave_one_subject_out(
         )
         results.append(
             _result(
-                protocol,
+                row_kind,
                 classifier,
                 scheme='loso',
                 fold=fold,
@@ -228,7 +229,7 @@ def leave_one_subject_out(
                 decoded[rows] = decode_segments(task_models[subject], proba[rows])
             results.append(
                 _result(
-                    protocol,
+                    row_kind,
                     classifier,
                     scheme='loso, order-decoded',
                     fold=fold,
@@ -246,7 +247,7 @@ def transfer_sweep(
     simulated: list[Trial],
     real: list[Trial],
     *,
-    protocol: str,
+    row_kind: RowKind,
     classifier: str,
     spec: FeatureSpec,
     ratios: tuple[float, ...],
@@ -273,20 +274,20 @@ def transfer_sweep(
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     # the simulated trials' own calibration does not depend on the split
     own_sim_rows = (
-        build(simulated, protocol, replace(spec, **domain_calibration(simulated)), stride=stride)
+        build(simulated, row_kind, replace(spec, **domain_calibration(simulated)), stride=stride)
         if 'per-domain' in calibrations
         else None
     )
     results = []
     for split in splits:
         test, pool_rows, pool_names, real_spec = _real_split(
-            real, split=split, protocol=protocol, spec=spec, stride=stride, test_share=test_share
+            real, split=split, row_kind=row_kind, spec=spec, stride=stride, test_share=test_share
         )
         for calibration in calibrations:
             sim_rows = (
                 own_sim_rows
                 if calibration == 'per-domain'
-                else build(simulated, protocol, real_spec, stride=stride)
+                else build(simulated, row_kind, real_spec, stride=stride)
             )
             for ratio in ratios:
                 chosen = pool_names[: int(round(ratio * len(pool_names)))]
@@ -295,7 +296,7 @@ def transfer_sweep(
                 )
                 results.append(
                     _score(
-                        protocol,
+                        row_kind,
                         classifier,
                         scheme=CALIBRATIONS[calibration],
                         fold=TransferSplit(int(split), float(ratio)),
@@ -313,7 +314,7 @@ def _real_split(
     real: list[Trial],
     *,
     split: int,
-    protocol: str,
+    row_kind: RowKind,
     spec: FeatureSpec,
     stride: int,
     test_share: float,
@@ -328,20 +329,20 @@ def _real_split(
     test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
     pool = [t for t in real if t.name not in test_names]
     real_spec = replace(spec, **domain_calibration(pool))
-    pool_rows = build(pool, protocol, real_spec, stride=stride)
-    test = build([t for t in real if t.name in test_names], protocol, real_spec, stride=stride)
+    pool_rows = build(pool, row_kind, real_spec, stride=stride)
+    test = build([t for t in real if t.name in test_names], row_kind, real_spec, stride=stride)
     return test, pool_rows, rng.permutation(sorted(t.name for t in pool)), real_spec
 
 
 def summarise(results: list[FoldResult]) -> dict[tuple[str, str, str], dict[str, float]]:
-    """Mean and standard deviation of accuracy per (protocol, classifier, scheme).
+    """Mean and standard deviation of accuracy per (row kind, classifier, scheme).
 
     LOSO accuracy is pooled over all held-out rows (each subject weighted by
     its rows); random splits report the mean and std over the repeats.
     """
     table = {}
-    for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
-        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
+    for key in sorted({(r.row_kind, r.classifier, r.scheme) for r in results}):
+        group = [r for r in results if (r.row_kind, r.classifier, r.scheme) == key]
         accs = np.array([r.accuracy for r in group])
         pooled = float(np.mean(np.concatenate([r.y_true == r.y_pred for r in group])))
         table[key] = {

@@ -40,7 +40,7 @@ def _heading(m: Manifest, name: str) -> list[str]:
         f'Generated from `{name}` (schema `{SCHEMA}` {SCHEMA_VERSION}); edit nothing here.',
         '',
         f'- classifier: `{m.classifier}`',
-        f'- protocol: `{m.protocol}`',
+        f'- protocol: `{m.row_kind}`',
         *(f'- {key.replace("_", " ")}: {value}' for key, value in p.items() if key != 'command'),
         f'- reproduce with: `{p["command"]}`'
         if p.get('command')

@@ -40,6 +40,7 @@ from desk_ros.core.manifest import (
     GraphFile,
     InputEnvelope,
     Manifest,
+    RowKind,
 )
 from desk_ros.core.model import (
     ModelError,
@@ -243,7 +244,7 @@ class ModelParts:
     spec: FeatureSpec
     envelope: InputEnvelope
     classes: tuple[str, ...]
-    protocol: str = 'online'
+    row_kind: RowKind = 'online'
     reference_arm: str = REFERENCE_ARM
     task_model: Optional[TaskModel] = None
     metrics: dict[str, str] = field(default_factory=dict)
@@ -287,7 +288,7 @@ def write_model(
     path.parent.mkdir(parents=True, exist_ok=True)
     manifest = _manifest_of(path, parts, compact=compact)
     _write_manifest(path, manifest)
-    model = load_model(path, protocol=parts.protocol)
+    model = load_model(path, row_kind=parts.row_kind)
     checks = [(parts.estimator, model.predictor, manifest.graph, 'graph')]
     if parts.lagged is not None:
         checks.append(
@@ -309,7 +310,7 @@ def write_model(
             f'{platform.python_version()})'
         )
         _write_manifest(path, manifest)
-        model = load_model(path, protocol=parts.protocol)
+        model = load_model(path, row_kind=parts.row_kind)
     return model
 
 
@@ -326,7 +327,7 @@ def _manifest_of(path: Path, parts: ModelParts, *, compact: bool) -> Manifest:
             )
         confirmed_model = ConfirmedModel(parts.confirmed, lagged_graph)
     return Manifest(
-        parts.protocol,
+        parts.row_kind,
         parts.classifier,
         tuple(parts.classes),
         FEATURE_CHANNELS,

@@ -62,7 +62,7 @@ def write_csv(results: list[FoldResult], path: Path) -> None:
         for r in results:
             writer.writerow(
                 [
-                    r.protocol,
+                    r.row_kind,
                     r.classifier,
                     r.scheme,
                     r.fold,
@@ -85,8 +85,8 @@ def accuracy_table(results: list[FoldResult]) -> list[str]:
     ]
     for clf in classifiers:
         cells = []
-        for protocol, scheme in columns:
-            entry = table.get((protocol, clf, scheme))
+        for row_kind, scheme in columns:
+            entry = table.get((row_kind, clf, scheme))
             if entry is None:
                 cells.append('–')
             elif scheme == 'random':
@@ -123,8 +123,8 @@ def transfer_curves(
 ) -> dict[tuple[str, str, str], list[tuple[float, float, float]]]:
     """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)] by ratio."""
     curves = {}
-    for key in sorted({(r.protocol, r.classifier, r.scheme) for r in results}):
-        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == key]
+    for key in sorted({(r.row_kind, r.classifier, r.scheme) for r in results}):
+        group = [r for r in results if (r.row_kind, r.classifier, r.scheme) == key]
         ratios = sorted({r.fold.real_share for r in group})
         accs = [np.array([r.accuracy for r in group if r.fold.real_share == x]) for x in ratios]
         curves[key] = [(x, float(a.mean()), float(a.std())) for x, a in zip(ratios, accs)]
@@ -136,15 +136,15 @@ def plot_transfer(
 ) -> None:
     """Held-out real accuracy against the share of real training data added (mean over splits)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for (protocol, clf, scheme), rows in curves.items():
+    for (row_kind, clf, scheme), rows in curves.items():
         ax.errorbar(
             [x for x, _, _ in rows],
             [100 * m for _, m, _ in rows],
             [100 * s for _, _, s in rows],
-            marker='o' if protocol == 'sequence' else 's',
+            marker='o' if row_kind == 'sequence' else 's',
             capsize=2,
             linestyle='-' if scheme == CALIBRATIONS['per-domain'] else ':',
-            label=f'{protocol}, {clf}'
+            label=f'{row_kind}, {clf}'
             + ('' if scheme == CALIBRATIONS['per-domain'] else ', shared calib.'),
         )
     ax.set_xlabel('share of the real training trials added to the simulated ones')
@@ -197,7 +197,7 @@ def headline_lines(results: list[FoldResult], context: ReportContext) -> list[st
             f'training subjects): **{decoded.accuracy:.1f} %** frame accuracy decoded '
             f'({raw.accuracy:.1f} % the classifier alone), edit score {decoded.edit:.1f}'
         )
-    online = summarise([r for r in results if r.protocol == 'online' and r.scheme == 'loso'])
+    online = summarise([r for r in results if r.row_kind == 'online' and r.scheme == 'loso'])
     for (_, classifier, _), row in sorted(online.items()):
         lines.append(
             f'- a new operator (online leave-one-subject-out, {classifier}, the frames '
@@ -215,12 +215,12 @@ def feature_lines(specs: dict[str, dict]) -> list[str]:
         '| rows | variant | frames | window | coefficients | extra windows (s: coefficients) |',
         '|---|---|---|---|---|---|',
     ]
-    for protocol, spec in specs.items():
+    for row_kind, spec in specs.items():
         window = spec.get('window_seconds')
         span = f'{window:g} s' if window else ('one frame' if spec['frames'] == 1 else 'segment')
         extra = ', '.join(f'{w:g}: {c}' for w, c in spec.get('extra_windows') or ()) or '—'
         lines.append(
-            f'| {protocol} | {spec["variant"]}'
+            f'| {row_kind} | {spec["variant"]}'
             + (' + duration' if spec.get('include_duration') else '')
             + f' | {spec["frames"]} | {span} '
             f'| {spec.get("coefficients") or "all"} | {extra} |'
@@ -291,20 +291,20 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
 def confusion_lines(results: list[FoldResult], context: ReportContext, folder: Path) -> list[str]:
     """Draw the best classifier's LOSO confusion per protocol; return the section's lines."""
     label, lines = context.label, []
-    for protocol in sorted({r.protocol for r in results if r.scheme == 'loso'}):
-        table = summarise([r for r in results if r.protocol == protocol and r.scheme == 'loso'])
+    for row_kind in sorted({r.row_kind for r in results if r.scheme == 'loso'}):
+        table = summarise([r for r in results if r.row_kind == row_kind and r.scheme == 'loso'])
         best = max(table, key=lambda k: table[k]['pooled'])
-        group = [r for r in results if (r.protocol, r.classifier, r.scheme) == best]
-        name = f'confusion_{protocol}_{best[1]}_loso.png'
+        group = [r for r in results if (r.row_kind, r.classifier, r.scheme) == best]
+        name = f'confusion_{row_kind}_{best[1]}_loso.png'
         plot_confusion(
             group,
             context.classes,
-            title=f'{label}: {protocol}, {best[1]}, leave-one-subject-out',
+            title=f'{label}: {row_kind}, {best[1]}, leave-one-subject-out',
             path=folder / name,
         )
-        lines += ['', f'![{protocol} confusion]({name})']
+        lines += ['', f'![{row_kind} confusion]({name})']
         per_subject = ', '.join(f'{r.fold} {100 * r.accuracy:.1f}' for r in group)
-        lines += ['', f'{protocol}, {best[1]} per held-out subject: {per_subject}']
+        lines += ['', f'{row_kind}, {best[1]} per held-out subject: {per_subject}']
     return lines
 
 
@@ -351,9 +351,9 @@ def transfer_lines(results: list[FoldResult], context: ReportContext, folder: Pa
         '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
         '|---|' + '---|' * len(ratios),
     ]
-    for (protocol, clf, scheme), rows in curves.items():
+    for (row_kind, clf, scheme), rows in curves.items():
         lines.append(
-            f'| {protocol}, {clf}, {scheme} | '
+            f'| {row_kind}, {clf}, {scheme} | '
             + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows)
             + ' |'
         )

@@ -116,19 +116,19 @@ def fold_stages(
         else None
     )
     stages = []
-    for protocol in rows:
+    for row_kind in rows:
         for classifier in config.classifiers:
-            if takes_series(classifier) and protocol != 'sequence':
+            if takes_series(classifier) and row_kind != 'sequence':
                 continue
-            name = f'{protocol} {classifier}'
-            if protocol != 'online':
+            name = f'{row_kind} {classifier}'
+            if row_kind != 'online':
                 stages.append(
                     fold_stage(
                         name,
                         config.repeats,
                         random_splits,
-                        rows[protocol],
-                        protocol,
+                        rows[row_kind],
+                        row_kind,
                         classifier,
                         repeats=config.repeats,
                     )
@@ -139,10 +139,10 @@ def fold_stages(
                         name,
                         len(subjects),
                         leave_one_subject_out,
-                        rows[protocol],
-                        protocol,
+                        rows[row_kind],
+                        row_kind,
                         classifier=classifier,
-                        task_models=task_models if protocol == 'sequence' else None,
+                        task_models=task_models if row_kind == 'sequence' else None,
                         seed=config.seed,
                     )
                 )
@@ -253,20 +253,20 @@ def transfer_stages(
     """Return the sim-to-real sweeps' stages: simulated trials with shares of the real ones."""
     return [
         fold_stage(
-            f'transfer {protocol} {classifier}',
+            f'transfer {row_kind} {classifier}',
             len(calibrations) * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS),
             transfer_sweep,
             sim_trials,
             trials,
-            protocol=protocol,
+            row_kind=row_kind,
             classifier=classifier,
-            spec=specs[protocol],
+            spec=specs[row_kind],
             ratios=TRANSFER_RATIOS,
             splits=TRANSFER_SPLITS,
             calibrations=calibrations,
-            stride=config.stride if protocol == 'online' else 1,
+            stride=config.stride if row_kind == 'online' else 1,
         )
-        for protocol, classifier, calibrations in transfer_sweeps(config)
+        for row_kind, classifier, calibrations in transfer_sweeps(config)
     ]
 
 
@@ -282,7 +282,7 @@ def fold_stage(
 
 
 def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:
-    """List (protocol, classifier, calibrations) of each sim-to-real sweep.
+    """List (row kind, classifier, calibrations) of each sim-to-real sweep.
 
     Every classifier sequence-wise with per-domain calibration; the model's classifier with both
     calibrations, sequence-wise and online.

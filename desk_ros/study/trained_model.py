@@ -214,7 +214,7 @@ def model_metrics(
         [
             r
             for r in found.folds
-            if r.protocol == 'online' and r.classifier == choice.classifier and r.scheme == 'loso'
+            if r.row_kind == 'online' and r.classifier == choice.classifier and r.scheme == 'loso'
         ]
     )
     metrics = {

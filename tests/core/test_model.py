@@ -66,7 +66,7 @@ class Payload:
 
 
 def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest():
-    model = load_model(SHIPPED, protocol='online')
+    model = load_model(SHIPPED, row_kind='online')
     assert model.backend == 'onnxruntime' and model.classes == DESK_SURGEMES
     assert model.task_model is not None and model.task_model.segments > 500
     assert 'real data' in model.manifest.provenance['data_source']
@@ -430,7 +430,7 @@ def broken(request, tmp_path):
 def test_a_broken_or_crafted_model_is_refused_with_the_reason_and_runs_no_code(broken):
     path, reason, marker = broken
     with pytest.raises(ModelError, match=reason) as refused:
-        load_model(path, protocol='online')
+        load_model(path, row_kind='online')
     assert str(path.parent) in str(refused.value)
     assert not marker.exists()
 
@@ -484,7 +484,7 @@ def test_a_version_2_manifest_still_loads_with_the_decoder_alone_at_the_annotate
     path = _copy(tmp_path)
 
     _edit(path, as_version(2))
-    model = load_model(path, protocol='online')
+    model = load_model(path, row_kind='online')
     task = model.task_model
     assert task.blend == 1.0 and task.duration_scale == 1.0
     assert model.manifest.gate_thresholds is None and model.manifest.outcome_model is None
@@ -494,7 +494,7 @@ def test_a_version_3_manifest_still_loads_without_gate_and_outcome_model(tmp_pat
     path = _copy(tmp_path)
 
     _edit(path, as_version(3))
-    manifest = load_model(path, protocol='online').manifest
+    manifest = load_model(path, row_kind='online').manifest
     assert manifest.gate_thresholds is None and manifest.outcome_model is None
     assert manifest.task_model.blend == read_manifest(SHIPPED).task_model.blend
 
@@ -503,14 +503,14 @@ def test_a_version_6_manifest_still_loads_and_confirms_from_the_causal_classifie
     path = _copy(tmp_path)
 
     _edit(path, as_version(6))
-    model = load_model(path, protocol='online')
+    model = load_model(path, row_kind='online')
     assert model.manifest.confirmed is None and model.lagged is None
 
 
 def test_a_lagged_classifier_the_manifest_names_loads_beside_the_main_graph(tmp_path):
     # the main graph under the lagged name stands in for a lagged classifier
     path = shipped_with_lagged_graph(tmp_path)
-    model = load_model(path, protocol='online')
+    model = load_model(path, row_kind='online')
     assert model.manifest.confirmed.setting.source == 'lagged'
     rows = np.random.default_rng(0).normal(size=(5, model.spec.size)).astype(np.float32)
     np.testing.assert_array_equal(model.lagged.predict_proba(rows), model.predict_proba(rows))

@@ -311,7 +311,7 @@ def test_the_shipped_model_tells_segments_and_their_outcome_on_a_real_trial(real
 
     write_bag(real_trial, tmp_path / 'bag')
     contents = read_bag(tmp_path / 'bag')
-    shipped = load_model(default_model_path(), protocol='online')
+    shipped = load_model(default_model_path(), row_kind='online')
     result = replay(contents, OnlineRecognizer(shipped))
     ends = [e for e in result.events if e.kind == 'end']
     # every end event is one run of the published labels (the last run is still open)
@@ -466,7 +466,7 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
 
     write_bag(real_trial, tmp_path / 'bag')
     contents = read_bag(tmp_path / 'bag')
-    shipped = load_model(default_model_path(), protocol='online')
+    shipped = load_model(default_model_path(), row_kind='online')
     causal = replay(contents, OnlineRecognizer(shipped))
     lagged = OnlineRecognizer(shipped, lag_s=1.0)
     waited = replay(contents, lagged)

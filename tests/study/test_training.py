@@ -109,7 +109,7 @@ def test_train_writes_report_figures_and_a_loadable_model_on_synthetic_data(tmp_
         ',"transfer, shared calibration",' in row for row in rows
     )
     assert '| online, extra_trees, transfer, shared calibration | ' in report
-    model = load_model(out / 'm.json', protocol='online')
+    model = load_model(out / 'm.json', row_kind='online')
     assert 'SYNTHETIC' in model.manifest.provenance['data_source']
     assert 'experiments [' in capsys.readouterr().err
 
@@ -132,7 +132,7 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert result.experiments.nested is None and result.experiments.segments is None
     assert result.model is None
     # sequence: 2 random splits, 2 held-out subjects scored raw and order-decoded; online: 2
-    assert [(r.protocol, r.scheme, str(r.fold)) for r in result.experiments.folds] == [
+    assert [(r.row_kind, r.scheme, str(r.fold)) for r in result.experiments.folds] == [
         ('sequence', 'random', '0'),
         ('sequence', 'random', '1'),
         ('sequence', 'loso', 'S1'),
@@ -160,7 +160,7 @@ def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp
         synthetic_trials=2,
     )
     result = train(config)
-    assert {r.protocol for r in result.experiments.folds} == {'sequence'}
+    assert {r.row_kind for r in result.experiments.folds} == {'sequence'}
     assert 'minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
     assert 'minirocket scored sequence-wise only' in result.report.read_text()
 
@@ -199,7 +199,7 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
     synthetic.generate(tmp_path, 'yumi', subjects=2, trials=2, seed=5)
     simulated = [t for t in load_folder(tmp_path).trials if t.segments]
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
-    sweep = {'protocol': 'sequence', 'classifier': 'extra_trees', 'spec': spec}
+    sweep = {'row_kind': 'sequence', 'classifier': 'extra_trees', 'spec': spec}
     sweep.update(ratios=(0.0, 1.0), splits=(0, 1))
     per_domain = transfer_sweep(simulated, trials, **sweep)
     shared = transfer_sweep(simulated, trials, **sweep, calibrations=('shared',))
@@ -222,7 +222,7 @@ def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, 
         transfer_sweep(
             simulated,
             trials,
-            protocol='sequence',
+            row_kind='sequence',
             classifier='extra_trees',
             spec=spec,
             ratios=(0.0,),
@@ -257,7 +257,7 @@ def test_nested_selection_heads_the_report_and_chooses_the_written_models_settin
     assert '## Nested selection: what a new operator gets (headline)' in report
     assert all(f'\n| S{i} | ' in report for i in (1, 2, 3)) and '| **pooled** |' in report
     assert 'Chosen on the reporting folds instead' in report
-    manifest = load_model(out / 'm.json', protocol='online').manifest
+    manifest = load_model(out / 'm.json', row_kind='online').manifest
     setting = manifest.metrics['setting']
     assert f'blend={manifest.task_model.blend:g}' in setting
     assert f'w={manifest.task_model.weight:g}' in setting
@@ -272,7 +272,7 @@ def test_nested_selection_heads_the_report_and_chooses_the_written_models_settin
     assert '\n| 0 | ' in table and '\n| 1 | ' in table
     confirmed = manifest.confirmed.setting
     assert confirmed.lag_s == 1.0 and confirmed.describe() in manifest.metrics['confirmed setting']
-    model = load_model(out / 'm.json', protocol='online')
+    model = load_model(out / 'm.json', row_kind='online')
     assert (model.lagged is not None) == (confirmed.source == 'lagged')
     # the segment study scores the same outer folds; the model carries what it chose
     assert '## Segment events and their outcome, on unseen operators' in report
