@@ -26,8 +26,8 @@ from typing import Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import InputMapping
+from desk_ros.core.labelling import SEGMENT_SOURCES
 from desk_ros.core.model import ModelError, default_model_path, load_model
-from desk_ros.core.recognizer import SEGMENT_SOURCES
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import BagEvaluation

@@ -9,8 +9,7 @@ builds the online training rows, so training and inference cannot drift.
 
 from __future__ import annotations
 
-from collections import Counter, deque
-from dataclasses import dataclass, replace
+from collections import Counter
 import math
 from typing import Literal, Optional
 
@@ -18,13 +17,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from desk_ros.core.arm_buffer import ArmBuffer
-from desk_ros.core.confirmed import Confirmed, ConfirmedSetting, FixedLagSmoother
-from desk_ros.core.decoder import TaskDecoder
 from desk_ros.core.envelope import EnvelopeMonitor
 from desk_ros.core.errors import CoreError
 from desk_ros.core.features import causal_series_features
 from desk_ros.core.frames import angle_near, opening_from_reading, rpy_from_quaternion
 from desk_ros.core.gaps import GapDetector
+from desk_ros.core.labelling import Labeller, Recognition, SegmentSource
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.readiness import window_problem
 from desk_ros.core.recognizer_status import (
@@ -35,7 +33,7 @@ from desk_ros.core.recognizer_status import (
     RecognizerStatus,
     time_jump_text,
 )
-from desk_ros.core.segments import ConfidenceGate, SegmentEvent, SegmentTracker
+from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
@@ -45,12 +43,8 @@ __all__ = [
     'OnlineRecognizer',
     'POSITION_LIMIT_M',
     'QUATERNION_TOLERANCE',
-    'Recognition',
-    'SEGMENT_SOURCES',
-    'SegmentSource',
     'TRIGGERS',
     'Trigger',
-    'confirming_setting',
 ]
 
 # a tool further than this from the robot's origin on any axis is implausible
@@ -65,51 +59,6 @@ MAX_BUFFER_SAMPLES = 1 << 18
 # when a window is classified: at every reference-arm pose, or the newest window at a rate
 Trigger = Literal['reference', 'rate']
 TRIGGERS: tuple[Trigger, ...] = ('reference', 'rate')
-
-
-def _on(running: bool) -> str:
-    return 'on' if running else 'off'
-
-
-@dataclass(frozen=True)
-class Recognition:
-    """One classified frame: the published surgeme (decoded if decoding is on), the raw one.
-
-    ``index`` is the most probable of ``probabilities`` unless the confidence gate holds the
-    previous label; ``arm_frames`` (arms, 7) are the arms' frames at ``stamp``, what
-    :meth:`OnlineRecognizer.segment_events` judges an attempt by.
-    """
-
-    stamp: float
-    label: str
-    index: int
-    probabilities: np.ndarray
-    raw_index: int
-    raw_probabilities: np.ndarray
-    arm_frames: np.ndarray
-    # the earlier frames this one confirms (``lag_s`` old), oldest first; () without a lag
-    confirmed: tuple[Confirmed, ...] = ()
-
-
-# which labels segment events follow: the causal ones (at once) or the confirmed ones (surer, lag
-# seconds later)
-SegmentSource = Literal['causal', 'confirmed']
-SEGMENT_SOURCES: tuple[SegmentSource, ...] = ('causal', 'confirmed')
-
-
-def confirming_setting(model: RecognitionModel, lag_s: float) -> Optional[ConfirmedSetting]:
-    """Return how a recognizer with ``lag_s`` confirms labels under ``model`` (None: it does not).
-
-    At the model's own lag, as the model says (its lagged classifier, its blend); at another,
-    or with a model that says nothing, the smoother over the causal classifier, blended as the
-    task model blends.
-    """
-    if lag_s <= 0:
-        return None
-    own = model.manifest.confirmed
-    if own is not None and math.isclose(own.setting.lag_s, lag_s, abs_tol=1e-9):
-        return replace(own.setting, lag_s=float(lag_s))
-    return ConfirmedSetting(float(lag_s), 'causal', model.task_model.blend)
 
 
 class OnlineRecognizer:
@@ -152,7 +101,7 @@ class OnlineRecognizer:
         lag_s: float = 0.0,
         segments_from: SegmentSource = 'causal',
     ):
-        self._set_up_labels(
+        self.labels = Labeller(
             model, decode=decode, lag_s=lag_s, gate=gate, segments_from=segments_from
         )
         if model.spec.window_seconds is None:
@@ -181,57 +130,6 @@ class OnlineRecognizer:
         self.set_gripper_range(*gripper_range)
         self.buffers = {}
         self.set_staleness_limit(staleness_limit_s)
-
-    def _set_up_labels(
-        self,
-        model: RecognitionModel,
-        *,
-        decode: Optional[bool],
-        lag_s: float,
-        gate: bool,
-        segments_from: SegmentSource,
-    ) -> None:
-        """Set up what turns a frame's probabilities into labels and segment events.
-
-        The task decoder, the confirmed stream's smoother and lagged classifier, the gate,
-        and the segment tracker with the labels it follows; refuses what the model cannot do.
-        """
-        if decode is None:
-            decode = model.task_model is not None
-        if decode and model.task_model is None:
-            raise CoreError('decoding asked for, but the model carries no task model (retrain it)')
-        if not (math.isfinite(lag_s) and lag_s >= 0):
-            raise CoreError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
-        self.decoder = TaskDecoder(model.task_model) if decode else None
-        # confirmed labels smooth behind the task decoder: without decoding there are none
-        self.confirming = confirming_setting(model, lag_s) if self.decoder else None
-        self.smoother = (
-            FixedLagSmoother(self.decoder, lag_s, self.confirming.blend)
-            if self.confirming is not None
-            else None
-        )
-        self.lagged = (
-            model.lagged
-            if self.confirming is not None and self.confirming.source == 'lagged'
-            else None
-        )
-        if gate and model.manifest.gate_thresholds is None:
-            raise CoreError(
-                'the confidence gate asked for, but the model carries no thresholds (retrain it)'
-            )
-        self.gate = ConfidenceGate(model.manifest.gate_thresholds) if gate else None
-        if segments_from not in SEGMENT_SOURCES:
-            raise CoreError(
-                f"segments come from 'causal' or 'confirmed' labels, not {segments_from!r}"
-            )
-        if segments_from == 'confirmed' and self.smoother is None:
-            raise CoreError(
-                'segment events from confirmed labels need them: a lag above 0 and decoding'
-            )
-        self.segments_from = segments_from
-        # (stamp, arms' frames) of each labelled frame not yet confirmed, for its segment events
-        self.waiting_frames: deque[tuple[float, np.ndarray]] = deque()
-        self.segments = SegmentTracker(model.classes, model.manifest.outcome_model)
 
     @property
     def last_reason(self) -> str:
@@ -269,14 +167,7 @@ class OnlineRecognizer:
         """Forget all pose samples; the newest gripper readings stay the arms' state."""
         for arm in ARMS:
             self.buffers[arm].clear()
-        if self.smoother is not None:
-            self.smoother.reset()  # frames waiting to be confirmed are dropped, not confirmed
-        elif self.decoder is not None:
-            self.decoder.reset()
-        if self.gate is not None:
-            self.gate.reset()
-        self.segments.interrupt()
-        self.waiting_frames.clear()
+        self.labels.reset()  # frames waiting to be confirmed are dropped, not confirmed
         self.last_classified = -np.inf
         self.counts['resets'] += 1
         self.condition = (Health.WARN, reason)
@@ -293,16 +184,7 @@ class OnlineRecognizer:
             self.monitor.warnings(newest if np.isfinite(newest) else None),
             self.staleness_limit_s,
             self.reference_arm,
-            {
-                'model_backend': self.model.backend,
-                'task_decoding': _on(self.decoder is not None),
-                'confirmed_labels': (
-                    'off' if self.confirming is None else self.confirming.describe()
-                ),
-                'confidence_gate': _on(self.gate is not None),
-                'outcome_model': _on(self.segments.outcome is not None),
-                'segment_events_from': f'{self.segments_from} labels',
-            },
+            {'model_backend': self.model.backend, **self.labels.settings()},
             self.last_time_jump_s,
         )
 
@@ -471,17 +353,9 @@ class OnlineRecognizer:
             [self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec
         )
         raw = self.model.predict_proba(features)[0]
-        confirmed = ()
-        if self.smoother is not None:
-            lagged = None if self.lagged is None else self.lagged.predict_proba(features)[0]
-            published, done = self.smoother.step(stamp, raw, lagged)
-            confirmed = tuple(done)
+        published, index, confirmed = self.labels.label(stamp, raw, features)
+        if self.labels.smoother is not None:
             self.counts['confirmed'] += len(confirmed)
-        elif self.decoder is not None:
-            published = self.decoder.step(stamp, raw)
-        else:
-            published = raw
-        index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
         self.counts['classified'] += 1
         self.last_classified = stamp
         self.condition = (Health.OK, 'classifying')
@@ -502,28 +376,6 @@ class OnlineRecognizer:
         Kept apart from :meth:`classify` so that a caller publishes the label first: the frame
         that ends an attempt judges its outcome, a fraction of a millisecond.
         """
-        if self.segments_from == 'causal':
-            events = self.segments.push(
-                recognition.stamp,
-                recognition.index,
-                probabilities=recognition.probabilities,
-                frames=recognition.arm_frames,
-            )
-        else:
-            # segments of the confirmed labels: each confirmed frame, with its arms' frames
-            self.waiting_frames.append((recognition.stamp, recognition.arm_frames))
-            events = []
-            for confirmed in recognition.confirmed:
-                while self.waiting_frames[0][0] < confirmed.stamp:
-                    self.waiting_frames.popleft()
-                _, frames = self.waiting_frames.popleft()
-                probabilities = confirmed.probabilities
-                events += self.segments.push(
-                    confirmed.stamp,
-                    int(np.argmax(probabilities)),
-                    probabilities=probabilities,
-                    frames=frames,
-                    issued=confirmed.confirmed_at,
-                )
+        events = self.labels.segment_events(recognition)
         self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
         return events

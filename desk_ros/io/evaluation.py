@@ -20,8 +20,9 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
+from desk_ros.core.labelling import SegmentSource
 from desk_ros.core.model import load_model
-from desk_ros.core.recognizer import OnlineRecognizer, SegmentSource
+from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.recognizer_status import per_topic
 from desk_ros.core.scoring import (
     FrameScores,
@@ -189,7 +190,7 @@ def offline_run(
     frames = replay(contents, recognizer)
     seconds = time.perf_counter() - started
     confirmed = None
-    if recognizer.smoother is not None:
+    if recognizer.labels.smoother is not None:
         confirmed = score(
             frames.confirmed_stamps, frames.confirmed_labels, segments=segments, classes=classes
         )
@@ -197,7 +198,7 @@ def offline_run(
         frames,
         score(frames.stamps, frames.labels, segments=segments, classes=classes),
         None
-        if recognizer.decoder is None
+        if recognizer.labels.decoder is None
         else score(frames.stamps, frames.raw_labels, segments=segments, classes=classes),
         events_tally(frames.events, segments),
         seconds,

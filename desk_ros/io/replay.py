@@ -9,7 +9,8 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.core.recognizer import OnlineRecognizer, Recognition
+from desk_ros.core.labelling import Recognition
+from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.io.bag import BagContents, BagMessage
 

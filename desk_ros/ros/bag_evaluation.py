@@ -15,8 +15,8 @@ from typing import Callable, Literal, Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import ROBOTS, InputMapping
+from desk_ros.core.labelling import SegmentSource
 from desk_ros.core.model import read_manifest
-from desk_ros.core.recognizer import SegmentSource
 from desk_ros.errors import DeskError
 from desk_ros.io.bag import read_bag
 from desk_ros.io.evaluation import (

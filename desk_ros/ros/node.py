@@ -41,8 +41,9 @@ from desk_ros.core.diagnosis import InputSeen, Period, diagnose
 from desk_ros.core.errors import CoreError
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.graph_session import return_freed_heap
+from desk_ros.core.labelling import Recognition
 from desk_ros.core.model import ModelError, RecognitionModel, load_model
-from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer, Recognition
+from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS

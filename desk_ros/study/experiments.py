@@ -259,15 +259,13 @@ def transfer_sweep(
 ) -> list[FoldResult]:
     """Sim-to-real: train on every simulated trial plus a growing share of real ones.
 
-    For each seed in ``splits`` the real trials are split once, by trial,
-    into a training pool and a held-out test set; ``ratio`` is the share of
-    the pool added to the simulated trials (0: simulated only, 1: all of the
-    pool). Each of ``calibrations`` says whose
-    :func:`~desk_ros.core.features.domain_calibration` each domain's features use:
-    ``per-domain`` (scheme ``transfer``), the simulated trials their own and
-    the real ones the pool's; ``shared`` (scheme ``transfer, shared
-    calibration``), both the pool's. The test trials never enter a
-    calibration, and no calibration reads annotations.
+    For each seed in ``splits`` the real trials are split once, by trial, into a training pool
+    and a held-out test set; ``ratio`` is the share of the pool added to the simulated trials
+    (0: simulated only, 1: all of the pool). Each of ``calibrations`` says whose
+    :func:`~desk_ros.core.features.domain_calibration` each domain's features use: ``per-domain``
+    (scheme ``transfer``), the simulated trials their own and the real ones the pool's;
+    ``shared`` (scheme ``transfer, shared calibration``), both the pool's. The test trials never
+    enter a calibration, and no calibration reads annotations.
     """
     unknown = [c for c in calibrations if c not in CALIBRATIONS]
     if unknown:

@@ -286,47 +286,15 @@ def nested_loso(
     trials, subjects = nested_subjects(trials, 'nested leave-one-subject-out')
     lead = grid.lead_seconds()
     fits, scored = grid.jobs(subjects)
-    predictions, fit_seconds, tallies = {}, dict.fromkeys(grid.families, 0.0), {}
     prepare_backend(backend)
     with parallel_config(backend=backend, n_jobs=n_jobs):
         parallel = Parallel(return_as='generator')
-        # a fit: one candidate trained without a set of held-out subjects
-        jobs = (
-            fit_job(
-                grid,
-                trials,
-                held_out=held_out,
-                candidate=candidate,
-                lead=lead,
-                stride=stride,
-                seed=seed,
-            )
-            for held_out, candidate in fits
+        predictions, fit_seconds = _fit_all(
+            parallel, grid, trials, fits=fits, lead=lead, stride=stride, seed=seed, tick=tick
         )
-        for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs)):
-            predictions[held_out, candidate] = probabilities
-            fit_seconds[candidate.family] += seconds
-            if tick:
-                tick(f'fit {candidate.name} without {"+".join(sorted(held_out))}')
-        # a side: one held-out subject scored with the fits of one set of members
-        jobs = (
-            delayed(_score_side)(
-                trials,
-                held_out,
-                side=side,
-                member_probabilities=[predictions[held_out, member] for member in members],
-                weights=grid.weights,
-                duration_scales=grid.duration_scales,
-                blends=grid.blends,
-                lead=lead,
-            )
-            for held_out, side, members in scored
+        tallies = _score_all(
+            parallel, grid, trials, scored=scored, predictions=predictions, lead=lead, tick=tick
         )
-        for (held_out, side, members), side_tallies in zip(scored, parallel(jobs)):
-            for (weight, duration_scale, blend), tally in side_tallies.items():
-                tallies[held_out, side, Setting(members, weight, blend, duration_scale)] = tally
-            if tick:
-                tick(f'decode {side} without {"+".join(sorted(held_out))}')
     per_setting = loso(tallies, grid.settings(), subjects=subjects, held_out=frozenset())
     settings = grid.deployable_settings()
     # the outer folds themselves (subjects held out of nothing but their own fit)
@@ -342,6 +310,72 @@ def nested_loso(
         predictions,
         lead,
     )
+
+
+def _fit_all(
+    parallel: Parallel,
+    grid: Grid,
+    trials: list[Trial],
+    *,
+    fits: list,
+    lead: float,
+    stride: int,
+    seed: int,
+    tick: Optional[Callable[[str], None]],
+) -> tuple[dict, dict[str, float]]:
+    """Fit each candidate without each set of held-out subjects: (probabilities, seconds)."""
+    predictions, fit_seconds = {}, dict.fromkeys(grid.families, 0.0)
+    jobs = (
+        fit_job(
+            grid,
+            trials,
+            held_out=held_out,
+            candidate=candidate,
+            lead=lead,
+            stride=stride,
+            seed=seed,
+        )
+        for held_out, candidate in fits
+    )
+    for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs)):
+        predictions[held_out, candidate] = probabilities
+        fit_seconds[candidate.family] += seconds
+        if tick:
+            tick(f'fit {candidate.name} without {"+".join(sorted(held_out))}')
+    return predictions, fit_seconds
+
+
+def _score_all(
+    parallel: Parallel,
+    grid: Grid,
+    trials: list[Trial],
+    *,
+    scored: list,
+    predictions: dict,
+    lead: float,
+    tick: Optional[Callable[[str], None]],
+) -> dict:
+    """Score each side: one held-out subject decoded with the fits of one set of members."""
+    tallies = {}
+    jobs = (
+        delayed(_score_side)(
+            trials,
+            held_out,
+            side=side,
+            member_probabilities=[predictions[held_out, member] for member in members],
+            weights=grid.weights,
+            duration_scales=grid.duration_scales,
+            blends=grid.blends,
+            lead=lead,
+        )
+        for held_out, side, members in scored
+    )
+    for (held_out, side, members), side_tallies in zip(scored, parallel(jobs)):
+        for (weight, duration_scale, share), tally in side_tallies.items():
+            tallies[held_out, side, Setting(members, weight, share, duration_scale)] = tally
+        if tick:
+            tick(f'decode {side} without {"+".join(sorted(held_out))}')
+    return tallies
 
 
 def model_setting(

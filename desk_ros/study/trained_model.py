@@ -17,7 +17,7 @@ from typing import Optional
 from sklearn.base import ClassifierMixin
 
 from desk_ros.core.confirmed import ConfirmedSetting
-from desk_ros.core.decoder import learn_task_model
+from desk_ros.core.decoder import TaskModel, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import graph_path, lagged_graph_path
 from desk_ros.core.segments import OutcomeModel
@@ -63,6 +63,17 @@ class ModelChoice:
     setting: Optional[Setting] = None  # nested selection's choice, when a nested run chose
 
 
+def _task_model(trials: list[Trial], choice: ModelChoice) -> TaskModel:
+    """Return the task decoder's model of ``trials`` at the decoder setting ``choice`` names."""
+    return learn_task_model(
+        trials,
+        len(classes_of(trials)),
+        weight=choice.weight,
+        blend=choice.blend,
+        duration_scale=choice.duration_scale,
+    )
+
+
 def write_trained_model(
     config: TrainConfig,
     trials: list[Trial],
@@ -92,13 +103,6 @@ def write_trained_model(
     )
     confirmed = found.confirmed.model_setting if found.confirmed is not None else None
     lagged = _lagged_classifier(config, trials, spec=spec, choice=choice, confirmed=confirmed)
-    task = learn_task_model(
-        trials,
-        len(classes_of(trials)),
-        weight=choice.weight,
-        blend=choice.blend,
-        duration_scale=choice.duration_scale,
-    )
     write_model(
         config.model,
         ModelParts(
@@ -106,7 +110,7 @@ def write_trained_model(
             classifier=choice.classifier,
             spec=spec,
             reference_arm=REFERENCE_ARM,
-            task_model=task,
+            task_model=_task_model(trials, choice),
             envelope=input_envelope(trials, spec),
             metrics=model_metrics(found, choice, spec=spec, confirmed=confirmed, label=label),
             provenance=model_provenance(

@@ -297,7 +297,7 @@ def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_r
         )
     )
     plain = OnlineRecognizer(model)
-    assert decoded.decoder is not None and plain.decoder is None
+    assert decoded.labels.decoder is not None and plain.labels.decoder is None
     a, b = feed(decoded, T0 + np.arange(0, 4.0, 0.1)), feed(plain, T0 + np.arange(0, 4.0, 0.1))
     assert [r.raw_index for r in a] == [r.index for r in b]  # the classifier's own label survives
     assert all(r.probabilities.sum() == pytest.approx(1.0) for r in a)
@@ -480,7 +480,7 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
     # the smoother over the raw probabilities the recognizer classified, frame by frame, at
     # the smoothed share the model confirms with (it says: the causal source)
     own = shipped.manifest.confirmed.setting
-    assert own.source == 'causal' and lagged.confirming == own
+    assert own.source == 'causal' and lagged.labels.confirming == own
     smoother = FixedLagSmoother(TaskDecoder(shipped.task_model), 1.0, own.blend)
     expected = []
     recognizer = OnlineRecognizer(shipped)
@@ -493,7 +493,9 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
 
 
 def test_a_lag_without_task_decoding_confirms_nothing_and_a_negative_lag_is_refused(model):
-    assert OnlineRecognizer(model, lag_s=1.0).smoother is None  # no task model: nothing to smooth
+    assert (
+        OnlineRecognizer(model, lag_s=1.0).labels.smoother is None
+    )  # no task model: nothing to smooth
     assert OnlineRecognizer(model, lag_s=1.0).status().running['confirmed_labels'] == 'off'
     with pytest.raises(ValueError, match='lag must be 0'):
         OnlineRecognizer(model, lag_s=-1.0)
@@ -532,7 +534,7 @@ def test_at_the_models_lag_each_confirming_frame_brings_the_lagged_classifiers_p
 
 def test_at_another_lag_the_confirmed_labels_smooth_the_causal_classifier(lagged_model):
     recognizer = OnlineRecognizer(lagged_model, lag_s=0.5)
-    assert recognizer.lagged is None
+    assert recognizer.labels.lagged is None
     blend = lagged_model.task_model.blend
     assert recognizer.status().running['confirmed_labels'] == (
         f'0.5 s back, causal classifier, smoothed share {blend:g}'

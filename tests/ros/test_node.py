@@ -296,7 +296,7 @@ def test_the_shipped_model_decodes_and_still_publishes_the_raw_label(graph):
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
     )
     node = graph.start_recognizer(diagnostics_period=0.2)
-    assert node.core.decoder is not None
+    assert node.core.labels.decoder is not None
     graph.fill(node, 400.0, node.core.spec.window_seconds + 1.0)
     assert graph.spin_until(lambda: len(raw) == len(graph.labels) > 0)
     assert graph.spin_until(lambda: graph.said('task_decoding', 'on'))
@@ -319,7 +319,7 @@ def test_confirmed_labels_carry_each_frame_lag_seconds_later_in_the_estimates_la
     for c in graph.confirmed:
         assert c.name == list(DESK_SURGEMES) and c.header.frame_id == ''
         assert sum(c.position) == pytest.approx(1.0)
-    said = node.core.confirming.describe()
+    said = node.core.labels.confirming.describe()
     assert said.startswith('0.5 s back, causal classifier')  # the model's lagged one is for 1 s
     assert graph.spin_until(lambda: graph.said('confirmed_labels', said))
 
@@ -329,12 +329,12 @@ def test_a_lag_of_zero_turns_the_confirmed_labels_off(graph):
     graph.fill(node, 800.0, node.core.spec.window_seconds + 2.0)
     assert graph.spin_until(lambda: len(graph.estimates) >= 20)
     graph.spin_until(lambda: False, 0.3)
-    assert node.core.smoother is None and graph.confirmed == []
+    assert node.core.labels.smoother is None and graph.confirmed == []
 
 
 def test_decoding_can_be_switched_off(graph):
     node = graph.start_recognizer(decode=False)
-    assert node.core.decoder is None
+    assert node.core.labels.decoder is None
 
 
 def heard_segment_events(graph) -> list:
@@ -373,7 +373,7 @@ def test_segment_events_come_on_their_topic_as_json_the_parser_reads(graph):
 
     events = heard_segment_events(graph)
     node = graph.start_recognizer(confidence_gate=True)
-    assert node.core.gate is not None and node.core.segments.outcome is not None
+    assert node.core.labels.gate is not None and node.core.labels.segments.outcome is not None
     window = node.core.spec.window_seconds
     last = graph.fill(node, 400.0, window + 1.0) - 1 / RATE
     resume = last + SEGMENT_GAP_S + 1.0
