@@ -28,6 +28,7 @@ SUBREAPER = leftovers.become_subreaper()
 @pytest.fixture(autouse=True)
 def no_process_outlives_its_test():
     """Fail a test that leaves a process of its own running (stopped here, after a grace)."""
+    leftovers.become_subreaper()  # again: a test may have turned it off
     yield
     left = leftovers.stop_leftovers()
     if left:

@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-from conftest import TEAM_RUN
+from conftest import SUBREAPER, TEAM_RUN
 from domains import next_domain_id
 import pytest
 
@@ -142,22 +142,6 @@ def test_two_robots_launch_side_by_side_in_their_namespaces(ros2_env):
         assert '/robot2/desk/left/pose' not in listed
 
 
-PR_SET_CHILD_SUBREAPER = 36  # linux/prctl.h
-
-
-@contextlib.contextmanager
-def reaping_orphans():
-    """Make this process the one orphans of its children are given to, to wait for them."""
-    import ctypes
-
-    libc = ctypes.CDLL(None, use_errno=True)
-    assert libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
-    try:
-        yield
-    finally:
-        libc.prctl(PR_SET_CHILD_SUBREAPER, 0, 0, 0, 0)
-
-
 def exit_code_of_orphan(pid: int, timeout: float):
     """Wait for an orphan handed to this process; its exit code, or None if it runs on."""
     deadline = time.monotonic() + timeout
@@ -206,19 +190,20 @@ def sigterm_to_parent(env: dict, *arguments: str) -> tuple:
     """
     import psutil
 
-    with reaping_orphans():
-        parent = started(env, *arguments)
-        try:
-            parameter(env, '/recognizer', 'model')  # up and answering
-            (node,) = psutil.Process(parent.pid).children()
-            parent.send_signal(signal.SIGTERM)
-            output, _ = parent.communicate(timeout=30)
-            return exit_code_of_orphan(node.pid, timeout=15.0), output
-        finally:
-            with contextlib.suppress(psutil.NoSuchProcess):
-                for child in psutil.Process(parent.pid).children():
-                    child.kill()
-            parent.kill()
+    # conftest made this process the subreaper: the node, orphaned, is handed to it
+    assert SUBREAPER, 'Linux refused PR_SET_CHILD_SUBREAPER'
+    parent = started(env, *arguments)
+    try:
+        parameter(env, '/recognizer', 'model')  # up and answering
+        (node,) = psutil.Process(parent.pid).children()
+        parent.send_signal(signal.SIGTERM)
+        output, _ = parent.communicate(timeout=30)
+        return exit_code_of_orphan(node.pid, timeout=15.0), output
+    finally:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            for child in psutil.Process(parent.pid).children():
+                child.kill()
+        parent.kill()
 
 
 @pytest.mark.parametrize(
