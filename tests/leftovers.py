@@ -11,6 +11,7 @@ heard by the namespaces test under load was one. The test process is made a chil
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 from pathlib import Path
@@ -21,56 +22,38 @@ PR_SET_CHILD_SUBREAPER = 36
 # children a test process keeps on purpose between tests: joblib's worker pool and
 # multiprocessing's resource tracker
 KEPT = ('joblib', 'loky', 'multiprocessing')
+_LIBC = ctypes.CDLL(None, use_errno=True)
 
 
 def become_subreaper() -> bool:
     """Make orphaned descendants of this process its children; False where Linux says no."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    return libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    return _LIBC.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
 
 
-def _command(pid: int) -> str | None:
-    try:
-        raw = Path(f'/proc/{pid}/cmdline').read_bytes()
-    except OSError:
-        return None  # gone
-    return raw.replace(b'\0', b' ').decode(errors='replace').strip()
-
-
-def _state(pid: int) -> str | None:
-    try:
-        stat = Path(f'/proc/{pid}/stat').read_text()
-    except OSError:
-        return None
-    return stat.rsplit(')', 1)[1].split()[0]
-
-
-def children() -> dict[int, str]:
-    """Return this process's children that are not kept on purpose: pid to command line."""
+def _listed() -> dict[int, tuple[str, str]]:
+    """Return this process's children not kept on purpose: pid to (state, command line)."""
     found = {}
     me = str(os.getpid())
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            stat = (entry / 'stat').read_text()
+            # after the command name in parentheses: state, parent pid, ...
+            state, parent = (entry / 'stat').read_text().rsplit(')', 1)[1].split()[:2]
+            if parent != me:
+                continue
+            raw = (entry / 'cmdline').read_bytes()
         except OSError:
-            continue
-        if stat.rsplit(')', 1)[1].split()[1] != me:
-            continue
-        pid = int(entry.name)
-        command = _command(pid) or ''
+            continue  # gone
+        command = raw.replace(b'\0', b' ').decode(errors='replace').strip()
         if not any(kept in command for kept in KEPT):
-            found[pid] = command
+            found[int(entry.name)] = (state, command)
     return found
 
 
-def _reap(pid: int) -> None:
-    """Collect a child that has exited (a zombie no Popen will wait for any more)."""
-    try:
-        os.waitpid(pid, os.WNOHANG)
-    except ChildProcessError:
-        pass
+def children() -> dict[int, str]:
+    """Return this process's children that are not kept on purpose: pid to command line."""
+    return {pid: command for pid, (_, command) in _listed().items()}
 
 
 def stop_leftovers(grace: float = 15.0) -> list[str]:
@@ -82,9 +65,10 @@ def stop_leftovers(grace: float = 15.0) -> list[str]:
     deadline = time.monotonic() + grace
     while True:
         alive = {}
-        for pid, command in children().items():
-            if _state(pid) == 'Z':
-                _reap(pid)
+        for pid, (state, command) in _listed().items():
+            if state == 'Z':  # exited: collected here, no Popen will wait for it any more
+                with contextlib.suppress(ChildProcessError):
+                    os.waitpid(pid, os.WNOHANG)
             else:
                 alive[pid] = command
         if not alive or time.monotonic() > deadline:

@@ -100,7 +100,6 @@ class Labeller:
             raise CoreError('decoding asked for, but the model carries no task model (retrain it)')
         if not (math.isfinite(lag_s) and lag_s >= 0):
             raise CoreError(f'lag must be 0 (off) or a positive number of seconds, not {lag_s}')
-        self.classes = model.classes
         self.decoder = TaskDecoder(model.task_model) if decode else None
         # confirmed labels smooth behind the task decoder: without decoding there are none
         self.confirming = confirming_setting(model, lag_s) if self.decoder else None
