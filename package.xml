@@ -7,6 +7,10 @@
   <maintainer email="desk-ros@example.com">desk_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- desk_ros/core/_windows.c (the windows' interpolation and calibration), compiled by
+       colcon build: Python's headers and a C compiler -->
+  <build_depend>python3-dev</build_depend>
+
   <!-- the node, replay and evaluate: rclpy, the messages, numpy, onnxruntime, rosbags, tqdm -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

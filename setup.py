@@ -3,7 +3,7 @@
 from glob import glob
 import os
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = 'desk_ros'
 
@@ -23,6 +23,15 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['tests', 'tests.*']),
+    # the per-window arithmetic of desk_ros.core.features (interpolation, calibration), value
+    # for value as numpy computed it: no fused multiply-add, so its results are the same to the bit
+    ext_modules=[
+        Extension(
+            'desk_ros.core._windows',
+            ['desk_ros/core/_windows.c'],
+            extra_compile_args=['-O2', '-ffp-contract=off'],
+        )
+    ],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -37,7 +46,7 @@ setup(
     # numpy, scipy, scikit-learn, joblib and rosbags come from rosdep on a
     # ROS install and from requirements.txt in the project's own venv.
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='desk_ros developers',
     maintainer_email='desk-ros@example.com',
     description='Online surgeme recognition from robot kinematics (DESK peg transfer).',

@@ -17,9 +17,17 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.core.errors import CoreError
-from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS, wrap_near
+from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS
 from desk_ros.core.trial import ARMS, Arm, Trial
 
+try:
+    from desk_ros.core import _windows
+except ImportError as exc:  # a source checkout that was not built
+    raise ImportError(
+        "desk_ros's compiled window arithmetic (desk_ros/core/_windows.c) is not built: build "
+        'the package (colcon build), or in a source checkout run '
+        '`python3 setup.py build_ext --inplace`'
+    ) from exc
 __all__ = [
     'ANGLE_FEATURE_COLUMNS',
     'FeatureSpec',
@@ -38,7 +46,8 @@ __all__ = [
 VARIANTS = ('rfft_phase', 'rfft_magnitude', 'raw')
 ANGLE_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in ANGLE_COLUMNS)
 POSITION_FEATURE_COLUMNS = tuple(arm * 7 + c for arm in range(len(ARMS)) for c in POSITION_COLUMNS)
-_ANGLES, _POSITIONS = np.array(ANGLE_FEATURE_COLUMNS), np.array(POSITION_FEATURE_COLUMNS)
+_ANGLES = np.array(ANGLE_FEATURE_COLUMNS, dtype=np.int64)
+_POSITIONS = np.array(POSITION_FEATURE_COLUMNS, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -236,35 +245,45 @@ def interpolate(
     treated as not yet received: the last sample before it is held, exactly
     what a causal receiver holding only the past would compute.
     """
-    grid = np.asarray(grid, dtype=float)
-    n = len(time)
-    if n == 1:
-        return np.broadcast_to(values[0], grid.shape + values.shape[1:]).copy()
-    # in place, take() and np.minimum / np.maximum rather than np.clip and fancy indexing: a
-    # fraction of the calls' overhead, per frame
-    upper = np.searchsorted(time, grid, side='right')
-    np.minimum(np.maximum(upper, 1, out=upper), n - 1, out=upper)
-    lower = upper - 1
-    t0, t1 = time.take(lower), time.take(upper)
-    weight = grid - t0
-    weight /= t1 - t0
-    np.minimum(np.maximum(weight, 0.0, out=weight), 1.0, out=weight)
-    if horizon is not None:
-        weight[t1 > np.asarray(horizon, dtype=float)[..., None]] = 0.0
-    v0, v1 = values.take(lower, axis=0), values.take(upper, axis=0)
-    v1 -= v0
-    v1 *= weight[..., None]
-    v1 += v0
-    return v1
+    return _sampled([(time, values)], grid, horizon)
 
 
 def sample_arms(
     arms: dict[str, Arm], grid: np.ndarray, horizon: Optional[np.ndarray] = None
 ) -> np.ndarray:
     """Both arms' frames at ``grid`` (..., m): an array (..., m, 14), left then right."""
-    return np.concatenate(
-        [interpolate(arms[a].time, arms[a].frame, grid, horizon=horizon) for a in ARMS], axis=-1
+    return _sampled([(arms[a].time, arms[a].frame) for a in ARMS], grid, horizon)
+
+
+def _sampled(
+    series: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarray, horizon: Optional[np.ndarray]
+) -> np.ndarray:
+    """Every series (time (n,), values (n, c)) at ``grid``, side by side: (..., m, sum of c).
+
+    One compiled pass per series (``_windows.interpolate``), written straight into its columns.
+    """
+    grid = np.asarray(grid, dtype=float)
+    rows = np.ascontiguousarray(
+        grid.reshape(-1, grid.shape[-1]) if grid.ndim else grid.reshape(1, 1)
     )
+    if horizon is not None:
+        horizon = np.asarray(horizon, dtype=float)
+        if horizon.shape != grid.shape[:-1]:  # one end time for every row
+            horizon = np.broadcast_to(horizon, grid.shape[:-1])
+        horizon = np.ascontiguousarray(horizon).reshape(-1)
+    series = [
+        (np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(v, dtype=float))
+        for t, v in series
+    ]
+    out = np.empty(grid.shape + (sum(v.shape[1] for _, v in series),))
+    flat = out.reshape(rows.shape + out.shape[-1:])
+    first = 0
+    for time, values in series:
+        if len(time) == 0:
+            raise CoreError('cannot interpolate an arm that has no samples')
+        _windows.interpolate(time, values, rows, horizon, flat, first)
+        first += values.shape[1]
+    return out
 
 
 def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarray) -> np.ndarray:
@@ -281,10 +300,13 @@ def window_features(windows: np.ndarray, spec: FeatureSpec, durations: np.ndarra
 
 
 def _calibrate(windows: np.ndarray, spec: FeatureSpec) -> np.ndarray:
-    """Wrap ``windows``' angles (..., channels) near their centres, scale positions: in place."""
+    """Wrap ``windows``' angles (..., channels) near their centres, scale positions: in place.
+
+    Compiled (``_windows.calibrate``): :func:`~desk_ros.core.frames.wrap_near` of each angle
+    and ``(value - centre) / scale`` of each position, value for value.
+    """
     centres, position_centres, position_scales = spec.calibration
-    windows[..., _ANGLES] = wrap_near(windows[..., _ANGLES], centres)
-    windows[..., _POSITIONS] = (windows[..., _POSITIONS] - position_centres) / position_scales
+    _windows.calibrate(windows, _ANGLES, centres, _POSITIONS, position_centres, position_scales)
     return windows
 
 
@@ -345,12 +367,7 @@ def causal_series_features(
     ends = np.asarray(ends, dtype=float)
     # one interpolation per arm over every window's grid
     grid = ends[:, None] + spec.window_offsets
-    windows = _calibrate(
-        np.concatenate(
-            [interpolate(time, frame, grid, horizon=ends) for time, frame in series], axis=-1
-        ),
-        spec,
-    )
+    windows = _calibrate(_sampled(series, grid, ends), spec)
     features = _mapped(windows, spec)
     if spec.include_duration:
         main = spec.main_rows * windows.shape[-1]

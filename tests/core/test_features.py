@@ -8,7 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from desk_ros.core.errors import CoreError
 from desk_ros.core.features import (
+    ANGLE_FEATURE_COLUMNS,
+    POSITION_FEATURE_COLUMNS,
     FeatureSpec,
     causal_features,
     domain_calibration,
@@ -17,6 +20,7 @@ from desk_ros.core.features import (
     segment_grid,
     window_features,
 )
+from desk_ros.core.frames import wrap_near
 from desk_ros.core.trial import ArmSeries
 
 pytestmark = pytest.mark.runtime
@@ -51,6 +55,57 @@ def test_a_horizon_hides_later_samples_exactly_like_truncating_the_series():
     for row, end in enumerate(ends):
         seen = time <= end
         assert np.allclose(full[row], interpolate(time[seen], values[seen], grid[row]))
+
+
+def numpy_interpolation(time, values, grid, horizon=None):
+    """Interpolate in plain numpy, the way desk_ros did before its compiled kernel."""
+    upper = np.clip(np.searchsorted(time, grid, side='right'), 1, len(time) - 1)
+    t0, t1 = time[upper - 1], time[upper]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        weight = np.clip((grid - t0) / (t1 - t0), 0.0, 1.0)
+    if horizon is not None:
+        weight[t1 > horizon[..., None]] = 0.0
+    v0 = values[upper - 1]
+    return (values[upper] - v0) * weight[..., None] + v0
+
+
+@pytest.mark.parametrize('scale', [1e-3, 1.0, 1e4])
+def test_the_compiled_interpolation_gives_numpys_values_to_the_bit(scale):
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(2, 40))
+        time = np.sort(rng.normal(size=n)) * scale
+        time[1] = time[0]  # a repeated stamp: numpy's 0/0 and x/0 come through as they were
+        values = rng.normal(size=(n, 7)) * 10
+        grid = rng.normal(size=(4, 9)) * scale
+        horizon = rng.normal(size=4) * scale
+        for ends in (None, horizon):
+            expected = numpy_interpolation(time, values, grid, ends)
+            got = interpolate(time, values, grid, horizon=ends)
+            assert np.array_equal(got, expected, equal_nan=True)
+
+
+def test_the_compiled_calibration_wraps_and_scales_as_wrap_near_does():
+    rng = np.random.default_rng(4)
+    spec = FeatureSpec(
+        angle_centres=tuple(rng.uniform(-4, 4, 6)),
+        position_centres=tuple(rng.normal(size=6)),
+        position_scales=tuple(rng.uniform(0.1, 2, 6)),
+    )
+    windows = rng.normal(size=(3, 40, 14)) * 20
+    angles, positions = list(ANGLE_FEATURE_COLUMNS), list(POSITION_FEATURE_COLUMNS)
+    expected = windows.copy()
+    expected[..., angles] = wrap_near(windows[..., angles], np.array(spec.angle_centres))
+    expected[..., positions] = (windows[..., positions] - spec.position_centres) / np.array(
+        spec.position_scales
+    )
+    mapped = window_features(windows, replace(spec, variant='raw'), np.ones(3))
+    assert np.array_equal(mapped, expected.reshape(3, -1))
+
+
+def test_an_arm_without_samples_cannot_be_interpolated():
+    with pytest.raises(CoreError, match='no samples'):
+        interpolate(np.zeros(0), np.zeros((0, 7)), np.array([0.0]))
 
 
 def test_phase_keeping_fft_is_invertible():

@@ -81,14 +81,14 @@ def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest()
     )
 
 
-def test_the_runtime_imports_neither_scikit_learn_nor_scipy_nor_joblib():
+def test_the_runtime_imports_neither_scikit_learn_nor_scipy_nor_joblib(tmp_path):
     code = (
         f'import sys; import {", ".join(RUNTIME_MODULES)}; '
         'loaded = {m.split(".")[0] for m in sys.modules}; '
         'print(sorted(loaded & {"sklearn", "scipy", "joblib", "matplotlib"}))'
     )
-    done = subprocess.run(
-        [sys.executable, '-c', code], capture_output=True, text=True, timeout=120
+    done = subprocess.run(  # outside the checkout: the installed package, not the sources
+        [sys.executable, '-c', code], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == '[]'

@@ -9,11 +9,13 @@ rejection, never a wrong label under an OK status. The table in docs/faults.md
 
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
 import time
 
+from conftest import ROOT
 from domains import next_domain_id
 from geometry_msgs.msg import PoseStamped
 import pytest
@@ -292,14 +294,29 @@ def test_classes_are_the_models_and_a_params_file_that_sets_others_is_refused(tm
     assert 'classes is read-only' in done.stderr and 'S1,S2,S3,S4,S5,S6,S7' in done.stderr
 
 
-def test_the_node_starts_from_a_source_checkout_without_an_ament_index():
-    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+def source_checkout(folder: Path) -> Path:
+    """Copy the checkout's package sources and models into ``folder`` (not built)."""
+    for part in ('desk_ros', 'models', 'resource', 'bags', 'config', 'launch'):
+        shutil.copytree(ROOT / part, folder / part, ignore=shutil.ignore_patterns('*.so'))
+    for part in ('setup.py', 'setup.cfg', 'package.xml'):
+        shutil.copy(ROOT / part, folder / part)
+    return folder
+
+
+def test_the_node_starts_from_a_source_checkout_without_an_ament_index(tmp_path):
+    checkout = source_checkout(tmp_path / 'desk_ros_src')
+    env = {k: v for k, v in os.environ.items() if k not in ('AMENT_PREFIX_PATH', 'PYTHONPATH')}
     code = 'from desk_ros.core.model import default_model_path; print(default_model_path())'
-    done = subprocess.run(
-        [sys.executable, '-c', code], capture_output=True, text=True, env=env, timeout=60
-    )
+    run = {'capture_output': True, 'text': True, 'env': env, 'timeout': 120, 'cwd': checkout}
+    unbuilt = subprocess.run([sys.executable, '-c', code], **run)
+    assert unbuilt.returncode == 1 and 'setup.py build_ext --inplace' in unbuilt.stderr
+
+    # the build step the error names, then the same import finds the checkout's own model
+    build = [sys.executable, 'setup.py', '--quiet', 'build_ext', '--inplace']
+    assert subprocess.run(build, **run).returncode == 0
+    done = subprocess.run([sys.executable, '-c', code], **run)
     assert done.returncode == 0, done.stderr
-    assert Path(done.stdout.strip()).is_file()
+    assert Path(done.stdout.strip()) == checkout / 'models' / 'yumi_online.json'
 
 
 def test_sigterm_under_load_exits_0_without_a_publish_error():
