@@ -18,6 +18,7 @@ from functools import partial
 import gzip
 import hashlib
 import json
+import os
 from pathlib import Path
 import platform
 import subprocess
@@ -27,6 +28,7 @@ from typing import TYPE_CHECKING, Optional
 import numpy as np
 from sklearn.base import ClassifierMixin
 
+import desk_ros
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel
 from desk_ros.core.envelope import gripper_shares, longest_hold
@@ -412,8 +414,17 @@ def resident_memory_mb(path: Path) -> float:
         'return_freed_heap()\n'
         'print((rss() - before) / 1e6)\n'
     )
+    # this process's desk_ros, not whatever the working directory holds (-P: no '' on the path)
+    here = str(Path(desk_ros.__file__).resolve().parents[1])
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join(filter(None, [here, os.getenv('PYTHONPATH')]))
+    )
     done = subprocess.run(
-        [sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=300
+        [sys.executable, '-P', '-c', code, str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
     )
     if done.returncode != 0:
         raise ModelError(

@@ -31,14 +31,16 @@ def test_rpy_round_trips_through_matrices_and_quaternions():
     assert np.allclose(matrix_from_quaternion(quaternion_from_matrix(rot)), rot)
 
 
-def test_the_per_sample_conversions_give_the_vectorised_ones_to_the_bit():
+def test_the_per_sample_conversions_give_the_vectorised_ones_to_the_last_bit():
     rng = np.random.default_rng(5)
     quaternions = np.concatenate(
         [rng.normal(size=(5000, 4)), [0, 0, 0, 1] + 1e-4 * rng.normal(size=(500, 4))]
     )
     vectorised = rpy_from_matrix(matrix_from_quaternion(quaternions))
     one_by_one = np.array([rpy_from_quaternion(*map(float, q)) for q in quaternions])
-    assert np.array_equal(vectorised, one_by_one)
+    # equal to the bit where numpy's arctan2 and arcsin are the C library's; on a CPU where
+    # numpy dispatches them to its own AVX-512 code, 7 % of the angles differ by one ulp
+    np.testing.assert_array_max_ulp(vectorised, one_by_one, maxulp=1)
     angles, references = rng.uniform(-12, 12, 5000), rng.uniform(-4, 4, 5000)
     assert np.array_equal(
         wrap_near(angles, references),
