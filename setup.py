@@ -23,14 +23,16 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['tests', 'tests.*']),
-    # the per-window arithmetic of desk_ros.core.features (interpolation, calibration), value
-    # for value as numpy computed it: no fused multiply-add, so its results are the same to the bit
+    # the per-frame arithmetic (desk_ros/core/compiled.py): the windows' interpolation and
+    # calibration, the task decoder's filter; no fused multiply-add
     ext_modules=[
         Extension(
-            'desk_ros.core._windows',
-            ['desk_ros/core/_windows.c'],
+            f'desk_ros.core.{name}',
+            [f'desk_ros/core/{name}.c'],
+            depends=['desk_ros/core/_buffers.h'],
             extra_compile_args=['-O2', '-ffp-contract=off'],
         )
+        for name in ('_windows', '_task_filter')
     ],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),

@@ -15,11 +15,11 @@ probabilities by forward filtering: it uses the past only.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from typing import Optional
 
 import numpy as np
 
+from desk_ros.core.compiled import _task_filter
 from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import Trial
 
@@ -153,6 +153,14 @@ class TaskDecoder:
         self.diagonal = np.diag_indices(size)
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
+        # what the compiled filter (_task_filter.c) is handed at every frame, in its order
+        self.chain = (
+            np.ascontiguousarray(self.rate, dtype=float),
+            *(np.ascontiguousarray(a, dtype=np.int64) for a in (self.inner, self.inner_next)),
+            *(np.ascontiguousarray(a, dtype=np.int64) for a in (self.first, self.last)),
+            np.ascontiguousarray(model.transitions, dtype=float),
+        )
+        self.owner = np.ascontiguousarray(self.owner, dtype=np.int64)
         self.reset()
 
     def reset(self) -> None:
@@ -162,10 +170,8 @@ class TaskDecoder:
 
     def predict(self, dt: float) -> np.ndarray:
         """Return the belief ``dt`` seconds later, before seeing a frame."""
-        leave = -np.expm1(-self.rate * dt) * self.belief
-        moved = self.belief - leave
-        moved[self.inner_next] += leave[self.inner]
-        moved[self.first] += leave[self.last] @ self.model.transitions
+        moved = np.empty(len(self.owner))
+        _task_filter.predict(self.belief, float(dt), *self.chain, moved)
         return moved
 
     def back_matrix(self, dt: float, emission: np.ndarray) -> np.ndarray:
@@ -190,12 +196,17 @@ class TaskDecoder:
 
         Probabilities that are not finite or sum to nothing say nothing: uniform.
         """
-        probabilities = np.asarray(probabilities, dtype=float)
-        total = float(probabilities.sum())  # not finite when any probability is not
-        if not (math.isfinite(total) and total > 0):
-            probabilities, total = np.ones(len(self.model.stages)), len(self.model.stages)
-        score = (probabilities + PROBABILITY_FLOOR) ** self.model.weight
-        return score[self.owner], probabilities / total
+        probabilities = np.ascontiguousarray(probabilities, dtype=float)
+        emission, normalised = np.empty(len(self.owner)), np.empty(len(probabilities))
+        _task_filter.likelihood(
+            probabilities,
+            PROBABILITY_FLOOR,
+            float(self.model.weight),
+            self.owner,
+            emission,
+            normalised,
+        )
+        return emission, normalised
 
     def step(self, stamp: float, probabilities: np.ndarray) -> np.ndarray:
         """Return the decoded surgeme probabilities after a frame stamped ``stamp``."""
@@ -203,11 +214,21 @@ class TaskDecoder:
 
     def update(self, stamp: float, emission: np.ndarray, raw: np.ndarray) -> np.ndarray:
         """Return what :meth:`step` does, from the frame's :meth:`likelihood` already taken."""
-        prior = self.start if self.restarts(stamp) else self.predict(stamp - self.stamp)
-        belief = prior * emission
-        self.belief = belief / belief.sum()
+        belief, surgemes = np.empty(len(self.owner)), np.empty(len(self.model.stages))
+        restart = self.restarts(stamp)
+        _task_filter.update(
+            None if restart else self.belief,
+            self.start,
+            0.0 if restart else stamp - self.stamp,
+            *self.chain,
+            self.owner,
+            np.ascontiguousarray(emission, dtype=float),
+            belief,
+            surgemes,
+        )
+        self.belief = belief
         self.stamp = stamp
-        return blend(self.surgemes(self.belief), raw, self.model.blend)
+        return blend(surgemes, raw, self.model.blend)
 
     def surgemes(self, belief: np.ndarray) -> np.ndarray:
         """Return the surgeme probabilities of a sub-state belief."""

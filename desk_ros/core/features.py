@@ -16,18 +16,11 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.core.compiled import _windows
 from desk_ros.core.errors import CoreError
 from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS
 from desk_ros.core.trial import ARMS, Arm, Trial
 
-try:
-    from desk_ros.core import _windows
-except ImportError as exc:  # a source checkout that was not built
-    raise ImportError(
-        "desk_ros's compiled window arithmetic (desk_ros/core/_windows.c) is not built: build "
-        'the package (colcon build), or in a source checkout run '
-        '`python3 setup.py build_ext --inplace`'
-    ) from exc
 __all__ = [
     'ANGLE_FEATURE_COLUMNS',
     'FeatureSpec',

@@ -126,3 +126,52 @@ def test_shorter_expected_durations_let_the_decoder_follow_a_change_sooner(task)
         for scale in (0.5, 1.0)
     }
     assert runs[0.5] > runs[1.0]
+
+
+def numpy_filter_step(decoder: TaskDecoder, belief, dt: float, probabilities) -> tuple:
+    """One frame of the forward filter in plain numpy (desk_ros's own code before 2026-12-21)."""
+    p = np.asarray(probabilities, dtype=float)
+    total = p.sum()
+    if not (np.isfinite(total) and total > 0):
+        p, total = np.ones(len(p)), len(p)
+    emission = ((p + 1e-3) ** decoder.model.weight)[decoder.owner]
+    if belief is None:
+        prior = decoder.start
+    else:
+        leave = -np.expm1(-decoder.rate * dt) * belief
+        prior = belief - leave
+        prior[decoder.inner_next] += leave[decoder.inner]
+        prior[decoder.first] += leave[decoder.last] @ decoder.model.transitions
+    posterior = prior * emission
+    posterior /= posterior.sum()
+    return posterior, p / total
+
+
+def test_the_compiled_filter_gives_the_numpy_filter_to_rounding_on_real_task_models(task):
+    model, _ = task
+    rng = np.random.default_rng(7)
+    for weight in (0.5, 1.0, 2.0):
+        decoder = TaskDecoder(replace(model, weight=weight))
+        belief = None
+        stamps = np.cumsum(rng.uniform(0.001, 0.5, 400))
+        stamps[200:] += 20.0  # a pause that restarts the belief
+        probabilities = rng.dirichlet(np.full(len(DESK_SURGEMES), 0.3), 400)
+        probabilities[::37] = 0.0  # a frame that says nothing
+        probabilities[5, 2] = np.nan
+        for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
+            restart = n in (0, 200)
+            expected, raw = numpy_filter_step(
+                decoder, None if restart else belief, stamp - stamps[n - 1], p
+            )
+            published = decoder.step(stamp, p)
+            assert np.allclose(decoder.belief, expected, rtol=1e-12, atol=1e-300)
+            assert np.allclose(
+                published, model.blend * decoder.surgemes(expected) + (1 - model.blend) * raw
+            )
+            belief = expected
+
+
+def test_the_compiled_filter_refuses_arrays_of_the_wrong_size(task):
+    decoder = TaskDecoder(task[0])
+    with pytest.raises(ValueError, match='sizes do not fit'):
+        decoder.likelihood(np.ones(3))

@@ -39,8 +39,9 @@ def test_the_per_sample_conversions_give_the_vectorised_ones_to_the_last_bit():
     vectorised = rpy_from_matrix(matrix_from_quaternion(quaternions))
     one_by_one = np.array([rpy_from_quaternion(*map(float, q)) for q in quaternions])
     # equal to the bit where numpy's arctan2 and arcsin are the C library's; on a CPU where
-    # numpy dispatches them to its own AVX-512 code, 7 % of the angles differ by one ulp
-    np.testing.assert_array_max_ulp(vectorised, one_by_one, maxulp=1)
+    # numpy dispatches them to its own AVX-512 code they are not: on these machines 7 % of the
+    # angles differ by one ulp under numpy 2.4, 28 % by one or two under Ubuntu's numpy 1.26
+    np.testing.assert_array_max_ulp(vectorised, one_by_one, maxulp=2)
     angles, references = rng.uniform(-12, 12, 5000), rng.uniform(-4, 4, 5000)
     assert np.array_equal(
         wrap_near(angles, references),
