@@ -9,12 +9,12 @@ compiles both (setup.py).
 """
 
 try:
-    from desk_ros.core import _task_filter, _windows
+    # re-exported (the `as` says so to the linters)
+    from desk_ros.core import _task_filter as _task_filter
+    from desk_ros.core import _windows as _windows
 except ImportError as exc:  # a source checkout that was not built
     raise ImportError(
         "desk_ros's compiled modules (desk_ros/core/_windows.c, _task_filter.c) are not built: "
         'build the package (colcon build), or in a source checkout run '
         '`python3 setup.py build_ext --inplace`'
     ) from exc
-
-__all__ = ['_task_filter', '_windows']
