@@ -7,8 +7,8 @@
   <maintainer email="desk-ros@example.com">desk_ros developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- desk_ros/core/_windows.c (the windows' interpolation and calibration), compiled by
-       colcon build: Python's headers and a C compiler -->
+  <!-- desk_ros/core/_windows.c and _task_filter.c (the windows' interpolation and calibration,
+       the task decoder's filter), compiled by colcon build: Python's headers and a C compiler -->
   <build_depend>python3-dev</build_depend>
 
   <!-- the node, replay and evaluate: rclpy, the messages, numpy, onnxruntime, rosbags, tqdm -->

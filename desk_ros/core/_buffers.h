@@ -28,9 +28,45 @@ static inline int get_values(PyObject *object, Py_buffer *view, int writable, in
     return 0;
 }
 
-static inline int get_doubles(PyObject *object, Py_buffer *view, int writable, const char *name)
+#define MAX_BUFFERS 16
+
+/* Buffers taken in order from a call's arguments; released together, on success or error. */
+typedef struct {
+    Py_buffer views[MAX_BUFFERS];
+    int count;
+} Buffers;
+
+static inline void release(Buffers *b)
 {
-    return get_values(object, view, writable, 0, name);
+    for (int i = 0; i < b->count; i++)
+        PyBuffer_Release(&b->views[i]);
+    b->count = 0;
+}
+
+/* Take the next buffer: float64 or (integers) int64, writable or not; NULL on error. */
+static inline Py_buffer *take_view(Buffers *b, PyObject *object, int writable, int integers,
+                                   const char *name)
+{
+    if (b->count == MAX_BUFFERS) {
+        PyErr_SetString(PyExc_SystemError, "too many buffers for one call");
+        return NULL;
+    }
+    Py_buffer *view = &b->views[b->count];
+    if (get_values(object, view, writable, integers, name) < 0)
+        return NULL;
+    b->count++;
+    return view;
+}
+
+/* take_view's values, and their count in *length; NULL on error. */
+static inline void *take(Buffers *b, PyObject *object, int writable, int integers,
+                         const char *name, Py_ssize_t *length)
+{
+    Py_buffer *view = take_view(b, object, writable, integers, name);
+    if (view == NULL)
+        return NULL;
+    *length = view->len / 8;
+    return view->buf;
 }
 
 #endif

@@ -13,33 +13,6 @@
 
 #include "_buffers.h"
 
-#define MAX_BUFFERS 12
-
-/* Buffers taken in order from a tuple of objects; released together. */
-typedef struct {
-    Py_buffer views[MAX_BUFFERS];
-    int count;
-} Buffers;
-
-static void release(Buffers *b)
-{
-    for (int i = 0; i < b->count; i++)
-        PyBuffer_Release(&b->views[i]);
-    b->count = 0;
-}
-
-/* Take the next buffer: float64 or (integers) int64, writable or not; NULL on error. */
-static void *take(Buffers *b, PyObject *object, int writable, int integers, const char *name,
-                  Py_ssize_t *length)
-{
-    Py_buffer *view = &b->views[b->count];
-    if (get_values(object, view, writable, integers, name) < 0)
-        return NULL;
-    b->count++;
-    *length = view->len / 8;
-    return view->buf;
-}
-
 static int sizes_fit(int fits, const char *what)
 {
     if (!fits)
@@ -103,6 +76,20 @@ static int take_chain(Buffers *b, PyObject *const objects[6], Chain *c)
                      "task filter");
 }
 
+/* predicted() with its scratch allocated here; 0 (MemoryError set) when there is none. */
+static int predict_into(const double *belief, double dt, const Chain *c, double *out)
+{
+    double *leave = PyMem_Malloc(c->size * sizeof(double));
+    if (leave == NULL) {
+        PyErr_NoMemory();
+        return 0;
+    }
+    predicted(belief, c->size, dt, c->rate, c->inner, c->inner_next, c->n_inner, c->first,
+              c->last, c->classes, c->transitions, leave, out);
+    PyMem_Free(leave);
+    return 1;
+}
+
 PyDoc_STRVAR(predict_doc,
     "predict(belief, dt, rate, inner, inner_next, first, last, transitions, out)\n\n"
     "Write into out (sub-states,) the belief dt seconds later, before a frame is seen.");
@@ -125,15 +112,10 @@ static PyObject *predict(PyObject *self, PyObject *args)
         release(&b);
         return NULL;
     }
-    double *leave = PyMem_Malloc(c.size * sizeof(double));
-    if (leave == NULL) {
-        release(&b);
-        return PyErr_NoMemory();
-    }
-    predicted(belief, c.size, dt, c.rate, c.inner, c.inner_next, c.n_inner, c.first, c.last,
-              c.classes, c.transitions, leave, out);
-    PyMem_Free(leave);
+    int done = predict_into(belief, dt, &c, out);
     release(&b);
+    if (!done)
+        return NULL;
     Py_RETURN_NONE;
 }
 
@@ -177,15 +159,9 @@ static PyObject *update(PyObject *self, PyObject *args)
     if (belief == NULL) {
         for (Py_ssize_t i = 0; i < c.size; i++)
             out[i] = start[i];
-    } else {
-        double *leave = PyMem_Malloc(c.size * sizeof(double));
-        if (leave == NULL) {
-            release(&b);
-            return PyErr_NoMemory();
-        }
-        predicted(belief, c.size, dt, c.rate, c.inner, c.inner_next, c.n_inner, c.first,
-                  c.last, c.classes, c.transitions, leave, out);
-        PyMem_Free(leave);
+    } else if (!predict_into(belief, dt, &c, out)) {
+        release(&b);
+        return NULL;
     }
     double total = 0.0;
     for (Py_ssize_t i = 0; i < c.size; i++) {

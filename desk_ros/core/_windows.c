@@ -39,38 +39,34 @@ PyDoc_STRVAR(interpolate_doc,
 
 static PyObject *interpolate(PyObject *self, PyObject *args)
 {
+    (void)self;
     PyObject *time_o, *values_o, *grid_o, *horizon_o, *out_o;
     Py_ssize_t first;
     if (!PyArg_ParseTuple(args, "OOOOOn", &time_o, &values_o, &grid_o, &horizon_o, &out_o, &first))
         return NULL;
-    Py_buffer tb, vb, gb, hb, ob;
-    int have_horizon = horizon_o != Py_None, got = 0;
-    if (get_doubles(time_o, &tb, 0, "time") < 0) goto fail;
-    got = 1;
-    if (get_doubles(values_o, &vb, 0, "values") < 0) goto fail;
-    got = 2;
-    if (get_doubles(grid_o, &gb, 0, "grid") < 0) goto fail;
-    got = 3;
-    if (have_horizon && get_doubles(horizon_o, &hb, 0, "horizon") < 0) goto fail;
-    got = 4;
-    if (get_doubles(out_o, &ob, 1, "out") < 0) goto fail;
-    got = 5;
-
-    Py_ssize_t n = tb.len / sizeof(double);
-    Py_ssize_t points = gb.len / sizeof(double);
-    if (n < 1 || vb.ndim != 2 || vb.shape[0] != n || ob.ndim != 3 || gb.ndim != 2) {
-        PyErr_SetString(PyExc_ValueError, "interpolate: shapes do not fit");
-        goto fail;
+    Buffers b = {.count = 0};
+    Py_buffer *tb, *vb, *gb, *hb = NULL, *ob;
+    if (!(tb = take_view(&b, time_o, 0, 0, "time")) || !(vb = take_view(&b, values_o, 0, 0, "values"))
+        || !(gb = take_view(&b, grid_o, 0, 0, "grid"))
+        || (horizon_o != Py_None && !(hb = take_view(&b, horizon_o, 0, 0, "horizon")))
+        || !(ob = take_view(&b, out_o, 1, 0, "out"))) {
+        release(&b);
+        return NULL;
     }
-    Py_ssize_t rows = gb.shape[0], m = gb.shape[1], c = vb.shape[1], channels = ob.shape[2];
-    if (ob.shape[0] != rows || ob.shape[1] != m || first < 0 || first + c > channels
-        || (have_horizon && hb.len / (Py_ssize_t)sizeof(double) != rows)) {
+    Py_ssize_t n = tb->len / sizeof(double);
+    Py_ssize_t points = gb->len / sizeof(double);
+    int fits = n >= 1 && vb->ndim == 2 && vb->shape[0] == n && ob->ndim == 3 && gb->ndim == 2;
+    Py_ssize_t rows = fits ? gb->shape[0] : 0, m = fits ? gb->shape[1] : 0;
+    Py_ssize_t c = fits ? vb->shape[1] : 0, channels = fits ? ob->shape[2] : 0;
+    if (!fits || ob->shape[0] != rows || ob->shape[1] != m || first < 0 || first + c > channels
+        || (hb != NULL && hb->len / (Py_ssize_t)sizeof(double) != rows)) {
         PyErr_SetString(PyExc_ValueError, "interpolate: shapes do not fit");
-        goto fail;
+        release(&b);
+        return NULL;
     }
-    const double *time = tb.buf, *values = vb.buf, *grid = gb.buf;
-    const double *horizon = have_horizon ? hb.buf : NULL;
-    double *out = ob.buf;
+    const double *time = tb->buf, *values = vb->buf, *grid = gb->buf;
+    const double *horizon = hb != NULL ? hb->buf : NULL;
+    double *out = ob->buf;
     for (Py_ssize_t p = 0; p < points; p++) {
         double *target = out + p * channels + first;
         if (n == 1) {
@@ -96,19 +92,8 @@ static PyObject *interpolate(PyObject *self, PyObject *args)
             target[k] = v;
         }
     }
-    PyBuffer_Release(&ob);
-    if (have_horizon) PyBuffer_Release(&hb);
-    PyBuffer_Release(&gb);
-    PyBuffer_Release(&vb);
-    PyBuffer_Release(&tb);
+    release(&b);
     Py_RETURN_NONE;
-fail:
-    if (got >= 5) PyBuffer_Release(&ob);
-    if (got >= 4 && have_horizon) PyBuffer_Release(&hb);
-    if (got >= 3) PyBuffer_Release(&gb);
-    if (got >= 2) PyBuffer_Release(&vb);
-    if (got >= 1) PyBuffer_Release(&tb);
-    return NULL;
 }
 
 /* numpy.remainder of doubles (npy_divmod's modulus): fmod, moved to the divisor's sign */
@@ -135,31 +120,42 @@ PyDoc_STRVAR(calibrate_doc,
 
 static PyObject *calibrate(PyObject *self, PyObject *args)
 {
+    (void)self;
     PyObject *objects[6];
     if (!PyArg_ParseTuple(args, "OOOOOO", &objects[0], &objects[1], &objects[2], &objects[3],
                           &objects[4], &objects[5]))
         return NULL;
     static const char *names[6] = {"windows", "angle_columns", "angle_centres",
                                    "position_columns", "position_centres", "position_scales"};
-    Py_buffer b[6];
-    int got = 0;
-    for (; got < 6; got++)
-        if (get_values(objects[got], &b[got], got == 0, got == 1 || got == 3, names[got]) < 0)
-            goto fail;
-    Py_ssize_t channels = b[0].ndim ? b[0].shape[b[0].ndim - 1] : 0;
-    Py_ssize_t angles = b[1].len / sizeof(double), positions = b[3].len / sizeof(double);
-    if (channels == 0 || b[2].len != b[1].len || b[4].len != b[3].len || b[5].len != b[3].len) {
+    Buffers b = {.count = 0};
+    Py_buffer *v[6];
+    for (int i = 0; i < 6; i++)
+        if (!(v[i] = take_view(&b, objects[i], i == 0, i == 1 || i == 3, names[i]))) {
+            release(&b);
+            return NULL;
+        }
+    Py_ssize_t channels = v[0]->ndim ? v[0]->shape[v[0]->ndim - 1] : 0;
+    Py_ssize_t angles = v[1]->len / sizeof(double), positions = v[3]->len / sizeof(double);
+    if (channels == 0 || v[2]->len != v[1]->len || v[4]->len != v[3]->len
+        || v[5]->len != v[3]->len) {
         PyErr_SetString(PyExc_ValueError, "calibrate: shapes do not fit");
-        goto fail;
+        release(&b);
+        return NULL;
     }
-    const long long *angle_columns = b[1].buf, *position_columns = b[3].buf;
+    const long long *angle_columns = v[1]->buf, *position_columns = v[3]->buf;
+    int inside = 1;
     for (Py_ssize_t i = 0; i < angles; i++)
-        if (!(angle_columns[i] >= 0 && angle_columns[i] < channels)) goto bad_column;
+        inside = inside && angle_columns[i] >= 0 && angle_columns[i] < channels;
     for (Py_ssize_t i = 0; i < positions; i++)
-        if (!(position_columns[i] >= 0 && position_columns[i] < channels)) goto bad_column;
-    const double *angle_centres = b[2].buf, *position_centres = b[4].buf, *scales = b[5].buf;
-    double *windows = b[0].buf;
-    Py_ssize_t samples = b[0].len / sizeof(double) / channels;
+        inside = inside && position_columns[i] >= 0 && position_columns[i] < channels;
+    if (!inside) {
+        PyErr_SetString(PyExc_ValueError, "calibrate: a column lies outside the channels");
+        release(&b);
+        return NULL;
+    }
+    const double *angle_centres = v[2]->buf, *position_centres = v[4]->buf, *scales = v[5]->buf;
+    double *windows = v[0]->buf;
+    Py_ssize_t samples = v[0]->len / sizeof(double) / channels;
     const double pi = 3.141592653589793, turn = 2 * 3.141592653589793;
     for (Py_ssize_t s = 0; s < samples; s++) {
         double *row = windows + s * channels;
@@ -174,15 +170,8 @@ static PyObject *calibrate(PyObject *self, PyObject *args)
             *value = (*value - position_centres[i]) / scales[i];
         }
     }
-    for (int i = 0; i < 6; i++)
-        PyBuffer_Release(&b[i]);
+    release(&b);
     Py_RETURN_NONE;
-bad_column:
-    PyErr_SetString(PyExc_ValueError, "calibrate: a column lies outside the channels");
-fail:
-    for (int i = 0; i < got; i++)
-        PyBuffer_Release(&b[i]);
-    return NULL;
 }
 
 static PyMethodDef methods[] = {
