@@ -7,8 +7,10 @@ its own), but a SIGTERM sent to them (``kill``, systemd, docker stop) ends them
 alone: ``ros2 run`` does not forward it, and launch says "using SIGTERM can result
 in orphaned processes" and exits. The node would run on, orphaned, still
 publishing. On Linux the node asks the kernel to send it SIGTERM when that parent
-exits; it then stops as for any SIGTERM (:mod:`desk_ros.ros.stop`). Started any other
-way (systemd, a shell, a test), nothing changes.
+exits; it then stops as for any SIGTERM (:mod:`desk_ros.ros.stop`) and cancels the request:
+the kernel sends the signal again each time the thread the node was handed to exits, and a
+dying parent with several threads hands it from one to the next. Started any other way
+(systemd, a shell, a test), nothing changes.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import sys
 __all__ = [
     'PR_SET_PDEATHSIG',
     'ROS2_VERBS',
+    'forget_parent_death_signal',
     'parent_cmdline',
     'started_by_ros2',
     'stop_with_ros2_parent',
@@ -67,3 +70,12 @@ def stop_with_ros2_parent() -> bool:
     if os.getppid() != parent:  # it exited before the request took hold
         os.kill(os.getpid(), signal.SIGTERM)
     return True
+
+
+def forget_parent_death_signal() -> None:
+    """Cancel :func:`stop_with_ros2_parent`'s request (harmless when none was made).
+
+    Call it once the node is stopping: a repeat of the signal would be read as a second Ctrl-C.
+    """
+    if sys.platform.startswith('linux'):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, 0, 0, 0, 0)

@@ -7,30 +7,41 @@ publishing a label or logging at that moment fails ("publisher's context is inva
 "Failed to publish log message to rosout"), which under load is often. Here a first SIGINT or
 SIGTERM only asks to stop; the spin loop sees it once the running callback has returned, and
 the node is destroyed and rclpy shut down in order. A second signal stops at once
-(KeyboardInterrupt), as a second Ctrl-C does anywhere.
+(KeyboardInterrupt), as a second Ctrl-C does anywhere; one that comes within ``REPEAT_S`` of
+the first is the same request sent twice (``ros2 launch`` passes on the Ctrl-C the terminal
+already sent the node; the kernel can repeat a parent-death signal, :mod:`desk_ros.ros.parent`),
+and a KeyboardInterrupt there would land anywhere in the orderly stop, in a finaliser too.
 """
 
 from __future__ import annotations
 
 import signal
+import time
 from types import FrameType
-from typing import Optional
+from typing import Callable, Optional
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ['STOP_SIGNALS', 'StopRequest', 'spin_until_stopped']
+__all__ = ['REPEAT_S', 'STOP_SIGNALS', 'StopRequest', 'spin_until_stopped']
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # how long the spin waits for work before it looks at a stop request: the most a stop waits
 POLL_S = 0.1
+# a stop signal this soon after the first repeats it; a person's second Ctrl-C comes later
+REPEAT_S = 0.5
 
 
 class StopRequest:
-    """Records a stop signal instead of acting on it; a second one raises KeyboardInterrupt."""
+    """Records a stop signal instead of acting on it; a second one raises KeyboardInterrupt.
 
-    def __init__(self) -> None:
+    ``on_request`` runs once, in the handler of the first signal.
+    """
+
+    def __init__(self, on_request: Callable[[], None] = lambda: None) -> None:
         self.signal: Optional[int] = None  # the first stop signal received
+        self._since = 0.0  # when it came (time.monotonic)
+        self._on_request = on_request
 
     @property
     def requested(self) -> bool:
@@ -46,9 +57,12 @@ class StopRequest:
                 signal.signal(number, self._on_signal)
 
     def _on_signal(self, number: int, frame: Optional[FrameType]) -> None:
-        if self.requested:
+        now = time.monotonic()
+        if not self.requested:
+            self.signal, self._since = number, now
+            self._on_request()
+        elif now - self._since > REPEAT_S:
             raise KeyboardInterrupt
-        self.signal = number
 
 
 def spin_until_stopped(node: Node, stop: StopRequest) -> None:

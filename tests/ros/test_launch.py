@@ -8,6 +8,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 from conftest import SUBREAPER, TEAM_RUN
@@ -163,6 +164,58 @@ def test_only_ros2_run_or_launch_as_the_parent_asks_for_its_signal():
     assert not started_by_ros2(['ros2', 'topic', 'echo', '/diagnostics'])
     assert not started_by_ros2(['/bin/bash']) and not started_by_ros2(['ros2'])
     assert not started_by_ros2([])
+
+
+# a node's stop that takes 2 s, in plain Python: it says how it ended
+_STOPPING_NODE = """
+import os, sys, time
+from desk_ros.ros.parent import forget_parent_death_signal, stop_with_ros2_parent
+from desk_ros.ros.stop import StopRequest
+stop = StopRequest(on_request=forget_parent_death_signal)
+stop.install()
+with open(sys.argv[1], 'a') as said:
+    print(os.getpid(), stop_with_ros2_parent(), file=said, flush=True)
+    try:
+        while not stop.requested:
+            time.sleep(0.01)
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            time.sleep(0.01)
+        print('stopped in order', file=said)
+    except KeyboardInterrupt:
+        print('interrupted', file=said)
+"""
+# a ros2 run whose thread that started the node exits, then, 1 s later, the whole process: the
+# kernel sends the node its parent-death signal at each
+_THREADED_ROS2 = """
+import os, subprocess, sys, threading, time
+def start():
+    subprocess.Popen([sys.executable, '-c', sys.argv[2], sys.argv[3]])
+    while not os.path.getsize(sys.argv[3]):
+        time.sleep(0.01)
+thread = threading.Thread(target=start)
+thread.start()
+thread.join()
+time.sleep(1.0)
+"""
+
+
+def test_a_parent_death_signal_the_kernel_repeats_does_not_interrupt_the_stop(tmp_path):
+    """The kernel signals again for each thread of a dying parent the node is handed to."""
+    from desk_ros.ros.stop import REPEAT_S
+
+    assert REPEAT_S < 1.0  # the repeat comes as late as a second Ctrl-C would
+    assert SUBREAPER, 'Linux refused PR_SET_CHILD_SUBREAPER'
+    said = tmp_path / 'said.txt'
+    said.touch()
+    ros2_run = tmp_path / 'ros2'
+    ros2_run.write_text(_THREADED_ROS2)
+    command = [sys.executable, str(ros2_run), 'run', _STOPPING_NODE, str(said)]
+    subprocess.run(command, cwd=tmp_path, timeout=30, check=True)  # the installed desk_ros
+    pid, asked = said.read_text().split()[:2]
+    assert asked == 'True'  # its parent is a ros2 run
+    assert exit_code_of_orphan(int(pid), timeout=15.0) == 0
+    assert said.read_text().splitlines()[1:] == ['stopped in order']
 
 
 def started(env: dict, *arguments: str, group: bool = False) -> subprocess.Popen:

@@ -1,6 +1,6 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""A stop signal ends the node's spin between callbacks; a second one stops at once."""
+"""A stop signal ends the node's spin between callbacks; a second one, later, stops at once."""
 
 import os
 import signal
@@ -9,7 +9,7 @@ import time
 import pytest
 from rclpy.node import Node
 
-from desk_ros.ros.stop import STOP_SIGNALS, StopRequest, spin_until_stopped
+from desk_ros.ros.stop import REPEAT_S, STOP_SIGNALS, StopRequest, spin_until_stopped
 
 
 @pytest.fixture
@@ -34,9 +34,19 @@ def test_a_first_signal_is_recorded_and_a_second_stops_at_once(stop, number):
     os.kill(os.getpid(), number)
     _wait_until(lambda: stop.requested)  # Python runs the handler between bytecodes
     assert stop.signal == number
+    time.sleep(REPEAT_S)
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), number)
         _wait_until(lambda: False)  # the handler raises in here, however late it runs
+
+
+def test_a_signal_repeated_at_once_is_the_same_request(stop):
+    """ros2 launch passes on the Ctrl-C a terminal sends the whole group, the node included."""
+    os.kill(os.getpid(), signal.SIGINT)
+    _wait_until(lambda: stop.requested)
+    os.kill(os.getpid(), signal.SIGINT)
+    _wait_until(lambda: False, seconds=REPEAT_S / 2)  # no KeyboardInterrupt
+    assert stop.signal == signal.SIGINT
 
 
 def _wait_until(done, seconds: float = 5.0) -> None:
