@@ -3,9 +3,11 @@
  *
  * The task decoder's forward filter (desk_ros.core.decoder.TaskDecoder) per frame in compiled
  * code: a frame's emission scores, the belief's prediction over a time step, and the update
- * by a frame. decoder.py is the only caller and hands over arrays of the right sizes. The
- * arithmetic is numpy's before it, in the same order, but exp and pow are the C library's
- * (numpy may run its own SIMD versions): equal to a few ulp, not to the bit.
+ * by a frame; and the fixed-lag smoother's backward pass (desk_ros.core.confirmed). decoder.py
+ * is the only caller and hands over arrays of the right sizes. The filter's arithmetic is
+ * numpy's before it, in the same order, but exp and pow are the C library's (numpy may run
+ * its own SIMD versions): equal to a few ulp, not to the bit. The backward pass sums only
+ * the nonzero entries of each frame's step: equal to a dense matrix product to rounding.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -90,6 +92,23 @@ static int predict_into(const double *belief, double dt, const Chain *c, double 
     return 1;
 }
 
+/* belief <- belief * by, normalised; its sum per surgeme (owner) into surgemes. */
+static void weigh(double *belief, const double *by, const Chain *c, const long long *owner,
+                  double *surgemes)
+{
+    double total = 0.0;
+    for (Py_ssize_t i = 0; i < c->size; i++) {
+        belief[i] *= by[i];
+        total += belief[i];
+    }
+    for (Py_ssize_t k = 0; k < c->classes; k++)
+        surgemes[k] = 0.0;
+    for (Py_ssize_t i = 0; i < c->size; i++) {
+        belief[i] /= total;
+        surgemes[owner[i]] += belief[i];
+    }
+}
+
 PyDoc_STRVAR(predict_doc,
     "predict(belief, dt, rate, inner, inner_next, first, last, transitions, out)\n\n"
     "Write into out (sub-states,) the belief dt seconds later, before a frame is seen.");
@@ -163,17 +182,7 @@ static PyObject *update(PyObject *self, PyObject *args)
         release(&b);
         return NULL;
     }
-    double total = 0.0;
-    for (Py_ssize_t i = 0; i < c.size; i++) {
-        out[i] *= emission[i];
-        total += out[i];
-    }
-    for (Py_ssize_t k = 0; k < c.classes; k++)
-        surgemes[k] = 0.0;
-    for (Py_ssize_t i = 0; i < c.size; i++) {
-        out[i] /= total;
-        surgemes[owner[i]] += out[i];
-    }
+    weigh(out, emission, &c, owner, surgemes);
     release(&b);
     Py_RETURN_NONE;
 }
@@ -218,16 +227,98 @@ static PyObject *likelihood(PyObject *self, PyObject *args)
     return PyBool_FromLong(informative);
 }
 
+/* The backward message of a frame followed by `steps` frames: from ones, each later frame
+ * from the newest back applies its step, message[i] <- (1 - leave[i]) v[i] + leave[i] * (v at
+ * where i goes when left), v = emission * message: the transpose of predicted(), the frame's
+ * emission scores folded in. Sparse: each sub-state goes to one next stage or, from a
+ * surgeme's last stage, to the surgemes' first. Rescaled to a largest value of 1 at each step
+ * (only its direction matters). */
+static void backward(const double *leave, const double *emission, Py_ssize_t steps,
+                     const Chain *c, double *message, double *v)
+{
+    for (Py_ssize_t i = 0; i < c->size; i++)
+        message[i] = 1.0;
+    for (Py_ssize_t s = steps - 1; s >= 0; s--) {
+        const double *l = leave + s * c->size, *e = emission + s * c->size;
+        for (Py_ssize_t i = 0; i < c->size; i++) {
+            v[i] = e[i] * message[i];
+            message[i] = (1.0 - l[i]) * v[i];
+        }
+        for (Py_ssize_t j = 0; j < c->n_inner; j++)
+            message[c->inner[j]] += l[c->inner[j]] * v[c->inner_next[j]];
+        for (Py_ssize_t from = 0; from < c->classes; from++) {
+            double onward = 0.0;
+            for (Py_ssize_t to = 0; to < c->classes; to++)
+                onward += c->transitions[from * c->classes + to] * v[c->first[to]];
+            message[c->last[from]] += l[c->last[from]] * onward;
+        }
+        double largest = 0.0;
+        for (Py_ssize_t i = 0; i < c->size; i++)
+            largest = message[i] > largest ? message[i] : largest;
+        if (largest > 0.0)
+            for (Py_ssize_t i = 0; i < c->size; i++)
+                message[i] /= largest;
+    }
+}
+
+PyDoc_STRVAR(smooth_doc,
+    "smooth(forward, leave, emission, rate, inner, inner_next, first, last, transitions,\n"
+    "       owner, surgemes)\n\n"
+    "A frame's smoothed surgeme probabilities into surgemes: its forward belief (sub-states,)\n"
+    "times the backward message of the frames after it, oldest first, each given by a row of\n"
+    "leave (the chance each sub-state is left over the frame's time step) and of emission\n"
+    "(its scores), both (frames, sub-states); normalised, summed per surgeme (owner).");
+
+static PyObject *smooth(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *forward_o, *leave_o, *emission_o, *chain_o[6], *owner_o, *surgemes_o;
+    if (!PyArg_ParseTuple(args, "OOOOOOOOOOO", &forward_o, &leave_o, &emission_o, &chain_o[0],
+                          &chain_o[1], &chain_o[2], &chain_o[3], &chain_o[4], &chain_o[5],
+                          &owner_o, &surgemes_o))
+        return NULL;
+    Buffers b = {.count = 0};
+    Chain c;
+    Py_ssize_t n_forward, n_leave, n_emission, n_owner, n_surgemes;
+    const double *forward, *leave, *emission;
+    const long long *owner;
+    double *surgemes;
+    int ok = (forward = take(&b, forward_o, 0, 0, "forward", &n_forward))
+             && (leave = take(&b, leave_o, 0, 0, "leave", &n_leave))
+             && (emission = take(&b, emission_o, 0, 0, "emission", &n_emission))
+             && take_chain(&b, chain_o, &c)
+             && (owner = take(&b, owner_o, 0, 1, "owner", &n_owner))
+             && (surgemes = take(&b, surgemes_o, 1, 0, "surgemes", &n_surgemes))
+             && sizes_fit(n_forward == c.size && n_leave == n_emission
+                              && n_leave % c.size == 0 && n_owner == c.size
+                              && n_surgemes == c.classes && indices_fit(owner, n_owner, c.classes),
+                          "smooth");
+    double *message = ok ? PyMem_Malloc(2 * c.size * sizeof(double)) : NULL;
+    if (ok && message == NULL)
+        PyErr_NoMemory();
+    if (message == NULL) {
+        release(&b);
+        return NULL;
+    }
+    backward(leave, emission, n_leave / c.size, &c, message, message + c.size);
+    weigh(message, forward, &c, owner, surgemes);
+    PyMem_Free(message);
+    release(&b);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"predict", predict, METH_VARARGS, predict_doc},
     {"update", update, METH_VARARGS, update_doc},
     {"likelihood", likelihood, METH_VARARGS, likelihood_doc},
+    {"smooth", smooth, METH_VARARGS, smooth_doc},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_task_filter",
-    "The task decoder's forward filter per frame: emission scores, prediction, update.", -1,
+    "The task decoder per frame: emission scores, prediction, update; the smoother's backward.",
+    -1,
     methods, NULL, NULL, NULL, NULL,
 };
 

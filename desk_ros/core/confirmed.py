@@ -79,58 +79,56 @@ class _Pending:
     raw: np.ndarray  # the causal classifier's probabilities, summing to 1
 
 
-class _ProductQueue:
-    """Matrices in time order; the product of all of them, oldest on the left, in O(1) each.
+class _Steps:
+    """The backward steps of the frames after the oldest pending one, oldest first.
 
-    Two stacks: the back one keeps the running product of what was pushed since the last
-    transfer, the front one each element's product through the end of its block. Each matrix
-    is multiplied a bounded number of times, so a frame costs the same at 8 Hz and 1 kHz.
-    Products are rescaled as they grow: only their direction matters (messages are normalised).
+    Row by row, each frame's chance that a sub-state is left over its time step and its
+    emission scores, kept contiguous for the compiled backward pass: the rows in use slide
+    along two arrays, moved to their start (or into arrays twice as long) when they reach the
+    end, so a frame is copied a bounded number of times.
     """
 
-    def __init__(self):
-        self.front: list[np.ndarray] = []  # front[-1]: the oldest element's product onwards
-        self.back: list[np.ndarray] = []
-        self.back_product: Optional[np.ndarray] = None
+    def __init__(self, size: int):
+        self.leave, self.emission = np.empty((64, size)), np.empty((64, size))
+        self.start = self.end = 0
 
     def __len__(self) -> int:
-        return len(self.front) + len(self.back)
+        return self.end - self.start
 
     def clear(self) -> None:
-        self.front, self.back, self.back_product = [], [], None
+        self.start = self.end = 0
 
-    def push(self, matrix: np.ndarray) -> None:
-        self.back.append(matrix)
-        self.back_product = (
-            matrix if self.back_product is None else _scaled(self.back_product @ matrix)
-        )
+    def push(self, decoder: TaskDecoder, dt: float, emission: np.ndarray) -> None:
+        """Add the step of a frame ``dt`` after the one before it."""
+        if self.end == len(self.leave):
+            used, rows = len(self), len(self.leave)
+            grown = rows * 2 if used * 2 > rows else rows
+            for name in ('leave', 'emission'):
+                kept = getattr(self, name)[self.start : self.end]
+                fresh = np.empty((grown, kept.shape[1])) if grown > rows else getattr(self, name)
+                fresh[:used] = kept  # numpy copies overlapping rows as if through a buffer
+                setattr(self, name, fresh)
+            self.start, self.end = 0, used
+        decoder.leaving(dt, self.leave[self.end])
+        self.emission[self.end] = emission
+        self.end += 1
 
     def pop(self) -> None:
-        """Drop the oldest matrix."""
-        if not self.front:
-            product = None
-            for matrix in reversed(self.back):
-                product = matrix if product is None else _scaled(matrix @ product)
-                self.front.append(product)
-            self.back, self.back_product = [], None
-        self.front.pop()
+        """Drop the oldest step."""
+        self.start += 1
 
-    def times_ones(self) -> np.ndarray:
-        """Return the product of every matrix times a vector of ones (IndexError if empty)."""
-        if self.back_product is None and not self.front:
-            raise IndexError('no matrices')
-        vector = None if self.back_product is None else self.back_product.sum(axis=1)
-        if self.front:
-            vector = self.front[-1].sum(axis=1) if vector is None else self.front[-1] @ vector
-        return vector
-
-
-def _scaled(matrix: np.ndarray) -> np.ndarray:
-    return matrix / matrix.max()
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the steps' leave and emission rows, oldest first."""
+        return self.leave[self.start : self.end], self.emission[self.start : self.end]
 
 
 class FixedLagSmoother:
-    """Push frames in order; get back each frame once it is ``lag_s`` seconds old, smoothed."""
+    """Push frames in order; get back each frame once it is ``lag_s`` seconds old, smoothed.
+
+    Each frame is confirmed by a backward pass over the frames after it, in compiled code and
+    linear in the sub-states (the task model's chains are sparse): a confirmation costs in
+    proportion to the frames ``lag_s`` holds, with no frame paying for others.
+    """
 
     def __init__(self, decoder: TaskDecoder, lag_s: float, blend: Optional[float] = None):
         """Smooth behind ``decoder``, the causal filter, which :meth:`step` steps.
@@ -147,7 +145,7 @@ class FixedLagSmoother:
         self.lagged = TaskDecoder(decoder.model)
         self.pending: deque[_Pending] = deque()
         # the backward step of each pending frame but the oldest: what follows the oldest
-        self.steps = _ProductQueue()
+        self.steps = _Steps(len(decoder.owner))
 
     def reset(self) -> None:
         """Forget every frame: nothing pending is confirmed."""
@@ -176,7 +174,7 @@ class FixedLagSmoother:
         emission, raw = self.causal.likelihood(probabilities)
         published = self.causal.update(stamp, emission, raw)
         if self.pending:
-            self.steps.push(self.causal.back_matrix(stamp - previous, emission))
+            self.steps.push(self.causal, stamp - previous, emission)
         self.pending.append(_Pending(stamp, self.causal.belief, raw))
         due = 0
         for frame in self.pending:
@@ -201,12 +199,9 @@ class FixedLagSmoother:
                 emission, raw = self.lagged.likelihood(lagged)
                 self.lagged.update(frame.stamp, emission, raw)
                 forward = self.lagged.belief
+            smoothed = self.causal.smoothed(forward, *self.steps.rows())
             if len(self.steps):
-                smoothed = forward * self.steps.times_ones()
                 self.steps.pop()
-            else:
-                smoothed = forward.copy()
-            smoothed = self.causal.surgemes(smoothed / smoothed.sum())
             published = blend(smoothed, raw, self.blend)
             confirmed.append(Confirmed(frame.stamp, published, now, smoothed))
         return confirmed

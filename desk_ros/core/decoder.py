@@ -145,12 +145,6 @@ class TaskDecoder:
         # stages followed by a stage
         self.inner = np.setdiff1d(np.arange(len(self.owner)), self.last)
         self.inner_next = self.inner + 1
-        # where a sub-state goes when it is left: the next stage, or the next surgeme's first
-        size = len(self.owner)
-        self.onward = np.zeros((size, size))
-        self.onward[self.inner, self.inner_next] = 1.0
-        self.onward[np.ix_(self.last, self.first)] = model.transitions
-        self.diagonal = np.diag_indices(size)
         start = model.occupancy[self.owner] / stages[self.owner]
         self.start = start / start.sum()
         # what the compiled filter (_task_filter.c) is handed at every frame, in its order
@@ -174,17 +168,22 @@ class TaskDecoder:
         _task_filter.predict(self.belief, float(dt), *self.chain, moved)
         return moved
 
-    def back_matrix(self, dt: float, emission: np.ndarray) -> np.ndarray:
-        """Return the backward step of a frame ``dt`` after the previous one, as a matrix.
+    def leaving(self, dt: float, out: np.ndarray) -> np.ndarray:
+        """Write into ``out`` the chance that each sub-state is left within ``dt``; return it."""
+        np.multiply(self.rate, -dt, out=out)
+        np.expm1(out, out=out)
+        return np.negative(out, out=out)
 
-        ``B[i, j]``: the chance of moving from sub-state ``i`` to ``j`` in ``dt`` (the
-        transpose of :meth:`predict`) times the frame's ``emission`` score of ``j``; a
-        backward message ``dt`` earlier is ``B @ message`` (forward-backward smoothing).
+    def smoothed(self, forward: np.ndarray, leave: np.ndarray, emission: np.ndarray) -> np.ndarray:
+        """Return a frame's surgeme probabilities given the frames after it (forward-backward).
+
+        ``forward``: its forward belief; ``leave`` and ``emission`` (frames, sub-states): each
+        later frame's :meth:`leaving` over its time step and :meth:`likelihood` scores, oldest
+        first. With no later frames, the forward belief's own surgeme probabilities.
         """
-        leave = -np.expm1(-self.rate * dt)
-        step = (leave[:, None] * self.onward) * emission
-        step[self.diagonal] += (1.0 - leave) * emission
-        return step
+        surgemes = np.empty(len(self.model.stages))
+        _task_filter.smooth(forward, leave, emission, *self.chain, self.owner, surgemes)
+        return surgemes
 
     def restarts(self, stamp: float) -> bool:
         """Whether a frame stamped ``stamp`` starts the belief over (first frame, long gap)."""

@@ -79,6 +79,22 @@ def test_a_confirmed_frame_is_the_forward_backward_posterior_given_the_frames_un
             np.testing.assert_allclose(c.probabilities, expected, rtol=1e-9, atol=1e-12)
 
 
+def test_many_frames_waiting_are_confirmed_as_forward_backward_does():
+    """About 80 frames pending at once (40 Hz, lag 2 s): the steps' rows move and grow."""
+    rng = np.random.default_rng(3)
+    stamps = np.cumsum(rng.uniform(0.02, 0.03, 400))
+    probabilities = rng.dirichlet(np.ones(3) * 0.7, 400)
+    smoother, checked = FixedLagSmoother(TaskDecoder(MODEL), 2.0), 0
+    for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
+        for c in smoother.step(stamp, p)[1]:
+            k = int(np.flatnonzero(stamps == c.stamp)[0])
+            if k % 10 == 0:
+                expected = surgemes(forward_backward(stamps, probabilities, n)[k])
+                np.testing.assert_allclose(c.probabilities, expected, rtol=1e-9, atol=1e-12)
+                checked += 1
+    assert len(smoother.pending) > 70 and checked >= 30
+
+
 def test_waiting_changes_labels_and_the_causal_label_is_what_it_is_without_waiting():
     stamps, probabilities = frames(200, seed=1)
     smoother, decoder = FixedLagSmoother(TaskDecoder(MODEL), 1.0), TaskDecoder(MODEL)

@@ -175,3 +175,8 @@ def test_the_compiled_filter_refuses_arrays_of_the_wrong_size(task):
     decoder = TaskDecoder(task[0])
     with pytest.raises(ValueError, match='sizes do not fit'):
         decoder.likelihood(np.ones(3))
+    steps = np.ones((2, len(decoder.owner)))
+    with pytest.raises(ValueError, match='smooth: sizes do not fit'):
+        decoder.smoothed(np.ones(3), steps, steps)
+    with pytest.raises(ValueError, match='smooth: sizes do not fit'):
+        decoder.smoothed(decoder.start, steps, steps[:1])
