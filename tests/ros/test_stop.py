@@ -34,7 +34,7 @@ def test_a_first_signal_is_recorded_and_a_second_stops_at_once(stop, number):
     os.kill(os.getpid(), number)
     _wait_until(lambda: stop.requested)  # Python runs the handler between bytecodes
     assert stop.signal == number
-    time.sleep(REPEAT_S)
+    time.sleep(REPEAT_S + 0.05)  # a person's second Ctrl-C
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), number)
         _wait_until(lambda: False)  # the handler raises in here, however late it runs
