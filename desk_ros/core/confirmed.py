@@ -102,12 +102,9 @@ class _Steps:
         """Add the step of a frame ``dt`` after the one before it."""
         if self.end == len(self.leave):
             used, rows = len(self), len(self.leave)
-            grown = rows * 2 if used * 2 > rows else rows
-            for name in ('leave', 'emission'):
-                kept = getattr(self, name)[self.start : self.end]
-                fresh = np.empty((grown, kept.shape[1])) if grown > rows else getattr(self, name)
-                fresh[:used] = kept  # numpy copies overlapping rows as if through a buffer
-                setattr(self, name, fresh)
+            capacity = 2 * rows if 2 * used > rows else rows
+            self.leave = _to_start(self.leave, self.start, self.end, capacity)
+            self.emission = _to_start(self.emission, self.start, self.end, capacity)
             self.start, self.end = 0, used
         decoder.leaving(dt, self.leave[self.end])
         self.emission[self.end] = emission
@@ -120,6 +117,16 @@ class _Steps:
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the steps' leave and emission rows, oldest first."""
         return self.leave[self.start : self.end], self.emission[self.start : self.end]
+
+
+def _to_start(rows: np.ndarray, start: int, end: int, capacity: int) -> np.ndarray:
+    """Move ``rows[start:end]`` to the start of ``rows``, or of a new array if it is too short.
+
+    The new array holds ``capacity`` rows; ``rows`` is kept when it holds at least as many.
+    """
+    moved = rows if len(rows) >= capacity else np.empty((capacity, rows.shape[1]))
+    moved[: end - start] = rows[start:end]  # numpy copies overlapping rows as through a buffer
+    return moved
 
 
 class FixedLagSmoother:
