@@ -8,6 +8,7 @@ Needs numpy and onnxruntime only; nothing here unpickles.
 from __future__ import annotations
 
 import ctypes
+import threading
 from typing import Protocol
 
 import numpy as np
@@ -100,11 +101,29 @@ class OnnxPredictor:
                 f'{where}: the graph answers {probe.shape[1:]} probabilities per row, the '
                 f'manifest names {len(self.class_indices)} classes'
             )
+        # one row at a time (the recognizer's every frame): the row and its probabilities bound
+        # once to buffers of this predictor, which saves the run() wrapper's work per call
+        self._row = np.zeros((1, n_features), np.float32)
+        self._row_probabilities = np.zeros((1, len(self.class_indices)), np.float32)
+        self._row_values = [
+            onnxruntime.OrtValue.ortvalue_from_numpy(a)  # they share the arrays' memory
+            for a in (self._row, self._row_probabilities)
+        ]
+        self._row_binding = self.session.io_binding()
+        self._row_binding.bind_ortvalue_input(self.input_name, self._row_values[0])
+        self._row_binding.bind_ortvalue_output(self.output, self._row_values[1])
+        self._row_lock = threading.Lock()  # the buffers serve one call at a time
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:
         """Probabilities (n, classes of the manifest) of feature rows (n, d)."""
-        x = np.ascontiguousarray(features, dtype=np.float32)
-        proba = self.session.run([self.output], {self.input_name: x})[0]
+        if np.shape(features) == self._row.shape:
+            with self._row_lock:
+                self._row[...] = features
+                self.session.run_with_iobinding(self._row_binding)
+                proba = self._row_probabilities.copy()
+        else:
+            x = np.ascontiguousarray(features, dtype=np.float32)
+            proba = self.session.run([self.output], {self.input_name: x})[0]
         return (
             proba
             if self.all_classes_in_order

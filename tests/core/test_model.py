@@ -81,6 +81,15 @@ def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest()
     )
 
 
+def test_a_row_alone_gets_the_probabilities_it_gets_among_others_in_a_fresh_array():
+    """One row at a time runs through buffers bound to the graph once (the per-frame path)."""
+    model = load_model(SHIPPED, row_kind='online')
+    rows = np.random.default_rng(1).normal(size=(300, model.spec.size))
+    alone = [model.predict_proba(row[None]) for row in rows]
+    np.testing.assert_array_equal(np.concatenate(alone), model.predict_proba(rows))
+    assert alone[0].shape == (1, len(DESK_SURGEMES)) and not np.shares_memory(alone[0], alone[1])
+
+
 def test_the_runtime_imports_neither_scikit_learn_nor_scipy_nor_joblib(tmp_path):
     code = (
         f'import sys; import {", ".join(RUNTIME_MODULES)}; '
