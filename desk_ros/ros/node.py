@@ -51,7 +51,7 @@ from desk_ros.errors import DeskError
 from desk_ros.ros.errors import NodeError
 from desk_ros.ros.intake import Intake
 from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
-from desk_ros.ros.parent import forget_parent_death_signal, stop_with_ros2_parent
+from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest, spin_until_stopped
 from desk_ros.ros.wire import read_gripper, read_pose
 
@@ -491,12 +491,12 @@ def main(args: Optional[list[str]] = None) -> int:
             file=sys.stderr,
         )
         return 2
-    node, stop = None, StopRequest(on_request=forget_parent_death_signal)
+    node, stop = None, StopRequest()
     try:
         # Ctrl-C and SIGTERM (systemd, docker stop) end the spin between callbacks (ros/stop)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         stop.install()
-        stop_with_ros2_parent()  # they do not pass SIGTERM on
+        stop_with_ros2_parent(stop)  # they do not pass SIGTERM on
         node = RecognizerNode()
         # the model and libraries are loaded: move them out of the cyclic collector's way so that
         # its full passes do not land inside a frame

@@ -21,6 +21,8 @@ from pathlib import Path
 import signal
 import sys
 
+from desk_ros.ros.stop import StopRequest
+
 __all__ = [
     'PR_SET_PDEATHSIG',
     'ROS2_VERBS',
@@ -54,10 +56,11 @@ def parent_cmdline(pid: int) -> list[str]:
     return [word.decode(errors='replace') for word in raw.split(b'\0') if word]
 
 
-def stop_with_ros2_parent() -> bool:
+def stop_with_ros2_parent(stop: StopRequest) -> bool:
     """Ask for SIGTERM when the ``ros2 run``/``launch`` that started this exits; True if asked.
 
-    Call it once the stop handlers are installed (:class:`desk_ros.ros.stop.StopRequest`).
+    Call it once ``stop``'s handlers are installed; its first stop cancels the request
+    (:func:`forget_parent_death_signal`).
     """
     if not sys.platform.startswith('linux'):
         return False
@@ -67,15 +70,16 @@ def stop_with_ros2_parent() -> bool:
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
         return False
+    stop.when_requested(forget_parent_death_signal)
     if os.getppid() != parent:  # it exited before the request took hold
         os.kill(os.getpid(), signal.SIGTERM)
     return True
 
 
 def forget_parent_death_signal() -> None:
-    """Cancel :func:`stop_with_ros2_parent`'s request (harmless when none was made).
+    """Cancel :func:`stop_with_ros2_parent`'s request, once the node is stopping.
 
-    Call it once the node is stopping: a repeat of the signal would be read as a second Ctrl-C.
+    A repeat of the signal would be read as a second Ctrl-C.
     """
     if sys.platform.startswith('linux'):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, 0, 0, 0, 0)

@@ -33,15 +33,16 @@ REPEAT_S = 0.5
 
 
 class StopRequest:
-    """Records a stop signal instead of acting on it; a second one raises KeyboardInterrupt.
+    """Records a stop signal instead of acting on it; a second one raises KeyboardInterrupt."""
 
-    ``on_request`` runs once, in the handler of the first signal.
-    """
-
-    def __init__(self, on_request: Callable[[], None] = lambda: None) -> None:
+    def __init__(self) -> None:
         self.signal: Optional[int] = None  # the first stop signal received
         self._since = 0.0  # when it came (time.monotonic)
-        self._on_request = on_request
+        self._on_request: list[Callable[[], None]] = []
+
+    def when_requested(self, action: Callable[[], None]) -> None:
+        """Run ``action`` once, in the handler of the first stop signal."""
+        self._on_request.append(action)
 
     @property
     def requested(self) -> bool:
@@ -60,7 +61,8 @@ class StopRequest:
         now = time.monotonic()
         if not self.requested:
             self.signal, self._since = number, now
-            self._on_request()
+            for action in self._on_request:
+                action()
         elif now - self._since > REPEAT_S:
             raise KeyboardInterrupt
 

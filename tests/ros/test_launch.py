@@ -169,12 +169,12 @@ def test_only_ros2_run_or_launch_as_the_parent_asks_for_its_signal():
 # a node's stop that takes 2 s, in plain Python: it says how it ended
 _STOPPING_NODE = """
 import os, sys, time
-from desk_ros.ros.parent import forget_parent_death_signal, stop_with_ros2_parent
+from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest
-stop = StopRequest(on_request=forget_parent_death_signal)
+stop = StopRequest()  # as the node's main() sets it up
 stop.install()
 with open(sys.argv[1], 'a') as said:
-    print(os.getpid(), stop_with_ros2_parent(), file=said, flush=True)
+    print(os.getpid(), stop_with_ros2_parent(stop), file=said, flush=True)
     try:
         while not stop.requested:
             time.sleep(0.01)
