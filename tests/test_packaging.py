@@ -25,6 +25,8 @@ ROSDEP_KEYS = {
 # the training side's ONNX export and gradient-boosted trees: pip, as the README says; and the
 # cluster backends of the nested grid, imported only when asked for
 NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm', 'onnxmltools', 'distributed', 'ray'}
+# standard modules of a later Python than this one's (core/digest imports them with a fallback)
+LATER_STDLIB = {'_sha2'}
 
 
 def third_party_imports(files) -> set:
@@ -35,7 +37,7 @@ def third_party_imports(files) -> set:
                 names |= {alias.name.split('.')[0] for alias in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 names.add(node.module.split('.')[0])
-    return {n for n in names if n not in sys.stdlib_module_names and n != 'desk_ros'}
+    return names - sys.stdlib_module_names - LATER_STDLIB - {'desk_ros'}
 
 
 def declared(*tags) -> set:

@@ -12,7 +12,6 @@ manifest (:mod:`desk_ros.core.graph_session`) and refuses anything else with a
 from __future__ import annotations
 
 from dataclasses import dataclass
-import hashlib
 import json
 from pathlib import Path
 from typing import Optional
@@ -21,6 +20,7 @@ import zlib
 import numpy as np
 
 from desk_ros.core.decoder import TaskModel
+from desk_ros.core.digest import sha256_hex
 from desk_ros.core.errors import ModelError
 from desk_ros.core.features import FeatureSpec
 from desk_ros.core.fields import refuse_constant, shorten
@@ -194,7 +194,7 @@ def read_graph(path: Path, graph: GraphFile) -> bytes:
             '(truncated or replaced)'
         )
     stored = file.read_bytes()
-    if hashlib.sha256(stored).hexdigest() != graph.sha256:
+    if sha256_hex(stored) != graph.sha256:
         raise ModelError(
             f'{where}: its SHA-256 is not the one in {Path(path).name} (the files do not belong '
             'together, or the graph was altered)'
@@ -212,7 +212,7 @@ def read_graph(path: Path, graph: GraphFile) -> bytes:
         raise ModelError(
             f'{where}: decompresses to {len(onnx)} bytes, the manifest states {graph.onnx_bytes}'
         )
-    if hashlib.sha256(onnx).hexdigest() != graph.onnx_sha256:
+    if sha256_hex(onnx) != graph.onnx_sha256:
         raise ModelError(
             f'{where}: the SHA-256 of its ONNX bytes is not the one in {Path(path).name}'
         )

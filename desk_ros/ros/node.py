@@ -53,6 +53,7 @@ from desk_ros.ros.intake import Intake
 from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
 from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest, spin_until_stopped
+from desk_ros.ros.type_support import leave_out_message_generator
 from desk_ros.ros.wire import read_gripper, read_pose
 
 __all__ = [
@@ -491,6 +492,7 @@ def main(args: Optional[list[str]] = None) -> int:
             file=sys.stderr,
         )
         return 2
+    leave_out_message_generator()  # ~7 MB that a running node never uses
     node, stop = None, StopRequest()
     try:
         # Ctrl-C and SIGTERM (systemd, docker stop) end the spin between callbacks (ros/stop)

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import partial
 import gzip
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -31,6 +30,7 @@ from sklearn.base import ClassifierMixin
 import desk_ros
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel
+from desk_ros.core.digest import sha256_hex
 from desk_ros.core.envelope import gripper_shares, longest_hold
 from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
 from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
@@ -370,9 +370,9 @@ def write_graph(
     graph_file.write_bytes(stored)
     return GraphFile(
         graph_file.name,
-        hashlib.sha256(stored).hexdigest(),
+        sha256_hex(stored),
         len(stored),
-        hashlib.sha256(onnx).hexdigest(),
+        sha256_hex(onnx),
         len(onnx),
         tuple(int(c) for c in estimator.classes_),
         INPUT_NAME,

@@ -25,6 +25,7 @@ from model_files import shipped_with_lagged_graph
 import numpy as np
 import pytest
 
+from desk_ros.core.digest import sha256_hex
 from desk_ros.core.manifest import MAX_MANIFEST_BYTES
 from desk_ros.core.model import ModelError, default_model_path, load_model, read_manifest
 from desk_ros.core.vocabulary import DESK_SURGEMES
@@ -526,3 +527,10 @@ def test_a_lagged_classifier_the_manifest_names_loads_beside_the_main_graph(tmp_
     assert 'lagged classifier graph `yumi_online.lagged.onnx.gz`' in model_card(
         model.manifest, path.name
     )
+
+
+def test_the_digest_of_a_models_files_is_sha256_as_hashlib_gives_it():
+    rng = np.random.default_rng(5)
+    for size in (0, 1, 55, 56, 64, 1000, 1 << 20):
+        data = rng.bytes(size)
+        assert sha256_hex(data) == hashlib.sha256(data).hexdigest(), size

@@ -4,6 +4,7 @@
 
 import contextlib
 import os
+from pathlib import Path
 import re
 import shutil
 import signal
@@ -286,3 +287,24 @@ def test_ctrl_c_of_ros2_run_stops_the_node_cleanly(ros2_env):
         with contextlib.suppress(ProcessLookupError):
             os.killpg(run.pid, signal.SIGKILL)
     assert run.returncode == 0 and 'Traceback' not in output, output
+
+
+def test_the_running_node_has_neither_the_message_generator_nor_openssl_loaded(ros2_env):
+    """About 7 MB of resident memory a running node does not use (ros/type_support, core/digest).
+
+    The generator's parser imports ``hashlib``, so Python's OpenSSL module would show either.
+    """
+    import psutil
+
+    run = started(ros2_env, 'run', 'desk_ros', 'recognizer', group=True)
+    try:
+        parameter(ros2_env, '/recognizer', 'model')
+        (node,) = psutil.Process(run.pid).children()
+        loaded = {Path(m.path).name for m in node.memory_maps()}
+        os.killpg(run.pid, signal.SIGINT)
+        run.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(run.pid, signal.SIGKILL)
+    assert any(name.startswith('onnxruntime_pybind11_state') for name in loaded), sorted(loaded)
+    assert not [name for name in loaded if name.startswith('_hashlib')]
