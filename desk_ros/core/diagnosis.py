@@ -21,7 +21,7 @@ from desk_ros.core.trial import ARMS
 
 __all__ = ['BUSY_SHARE', 'NEVER_ARRIVED_S', 'Diagnosis', 'InputSeen', 'Period', 'diagnose']
 
-# a node busy in its input callbacks for more than this share of a period is overloaded
+# a node busy taking input and labelling for more than this share of a period is overloaded
 BUSY_SHARE = 0.9
 # an input that has not sent one message this long after start is an error (a wrong topic name
 # or type), not a wait
@@ -47,7 +47,7 @@ class Period:
     grown: Counter  # what grew during the period (nothing that did not)
     elapsed_s: float
     since_start_s: float  # since the node started
-    busy_share: float  # share of the period spent in input callbacks
+    busy_share: float  # share of the period spent taking input and labelling
 
     def total(self, prefix: str) -> int:
         """Return how much the counters starting with ``prefix`` grew in the period."""

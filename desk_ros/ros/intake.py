@@ -8,11 +8,14 @@ wake-up takes every message waiting on the four inputs, and when the input runs 
 (:data:`SPACED_ABOVE_HZ`) wake-ups are spaced :data:`SLOT_S` apart, so that each takes a
 slot's worth of messages. A batch is read from the messages' bytes (:mod:`desk_ros.ros.wire`) and
 sorted by header stamp, ties in the inputs' order, so the recognizer sees the order the robot
-sampled in rather than the order the executor served its queues.
+sampled in rather than the order the executor served its queues. A label timer takes what is
+waiting before it labels (:meth:`Intake.waiting`), so that its wake-ups can be spaced further
+(:data:`TIMER_SLOT_S`) without delaying a label.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Callable, Generic, Hashable, Iterator, NamedTuple, Optional, TypeVar
 
@@ -27,6 +30,7 @@ __all__ = [
     'SLOT_S',
     'SPACED_ABOVE_HZ',
     'TAKE_LIMIT',
+    'TIMER_SLOT_S',
     'Taken',
     'take_waiting',
 ]
@@ -40,6 +44,11 @@ SPACED_ABOVE_HZ = 2000.0
 # rounds): node CPU 0.55/0.57, 0.51/0.53, 0.50/0.50 core; label latency p99 3.6/3.6, 3.5/3.8,
 # 3.9/3.9 ms (docs/benchmark.md)
 SLOT_S = 0.002
+# the spacing when a label timer takes the waiting input itself before labelling (trigger: rate):
+# the newest sample of a label's window is then the timer's take, not a wake-up's, and the
+# slot only bounds how long a message waits to be pushed. At 1 kHz per topic, 2 and 5 ms in
+# turn: see docs/benchmark.md (2026-12-22, later)
+TIMER_SLOT_S = 0.005
 RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
 
 Key = TypeVar('Key', bound=Hashable)
@@ -70,16 +79,23 @@ class Intake(Generic[Key]):
     ``subscriptions`` maps each input's key to its subscription (``raw=True``), in tie-break
     order; ``readers`` each key to the function that reads its bytes into a sample with a
     ``stamp`` (seconds), raising :class:`~desk_ros.ros.wire.WireError` on bytes it cannot read.
+    Above :data:`SPACED_ABOVE_HZ`, batches are taken at least ``slot_s`` apart, and no wait
+    outlasts ``until_due()``: the seconds until the executor has other work (a label timer).
     """
 
     def __init__(
         self,
         subscriptions: dict[Key, Subscription],
         readers: dict[Key, Callable[[bytes], NamedTuple]],
+        *,
+        slot_s: float = SLOT_S,
+        until_due: Callable[[], float] = lambda: math.inf,
         clock: Callable[[], float] = time.perf_counter,
     ):
         self.subscriptions = subscriptions
         self.readers = readers
+        self.slot_s = slot_s
+        self.until_due = until_due
         self.clock = clock
         self.order = {key: i for i, key in enumerate(subscriptions)}
         self.rate_hz = 0.0  # input messages per second over the last full period
@@ -94,10 +110,20 @@ class Intake(Generic[Key]):
         """
         now = self.clock()
         self.waited_s = 0.0
-        if self.rate_hz > SPACED_ABOVE_HZ and now - self._last_take < SLOT_S:
-            self.waited_s = SLOT_S - (now - self._last_take)
-            time.sleep(self.waited_s)
-        taken = [self._read(key, data, info)]
+        if self.rate_hz > SPACED_ABOVE_HZ:
+            wait = min(self.slot_s - (now - self._last_take), self.until_due())
+            if wait > 0.0:
+                self.waited_s = wait
+                time.sleep(wait)
+        return self._in_order([self._read(key, data, info)])
+
+    def waiting(self) -> list[Taken]:
+        """Return every message waiting now, read and ordered as :meth:`batch` orders them."""
+        self.waited_s = 0.0
+        return self._in_order([])
+
+    def _in_order(self, taken: list[tuple[float, int, Taken]]) -> list[Taken]:
+        """Take what waits on every input beside ``taken``; all of it in stamp order."""
         for other, subscription in self.subscriptions.items():
             taken += [self._read(other, d, i) for d, i in take_waiting(subscription)]
         taken.sort(key=lambda item: item[:2])

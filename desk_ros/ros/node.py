@@ -8,6 +8,7 @@ from collections import Counter, deque
 import copy
 import functools
 import gc
+import math
 import re
 import sys
 import time
@@ -49,7 +50,7 @@ from desk_ros.core.stamps import sec_nanosec
 from desk_ros.core.trial import ARMS
 from desk_ros.errors import DeskError
 from desk_ros.ros.errors import NodeError
-from desk_ros.ros.intake import Intake
+from desk_ros.ros.intake import SLOT_S, TIMER_SLOT_S, Intake, Taken
 from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
 from desk_ros.ros.parent import stop_with_ros2_parent
 from desk_ros.ros.stop import StopRequest, spin_until_stopped
@@ -220,6 +221,8 @@ class RecognizerNode(Node):
         self.intake = Intake(
             self.subscriptions_by_input,
             {key: read_gripper if key[1] == 'gripper' else read_pose for key in self.inputs},
+            slot_s=TIMER_SLOT_S if get('trigger') == 'rate' else SLOT_S,  # see _on_timer
+            until_due=self._until_label_due,
         )
         self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
 
@@ -320,7 +323,11 @@ class RecognizerNode(Node):
     def _on_input(self, key: InputKey, data: bytes, info: dict[str, int]) -> None:
         """Push one input message and every other one waiting, in stamp order (ros/intake)."""
         started = time.perf_counter()
-        batch = self.intake.batch(key, data, info)
+        self._push(self.intake.batch(key, data, info), started)
+        self.busy_s += time.perf_counter() - started - self.intake.waited_s
+
+    def _push(self, batch: list[Taken], started: float) -> None:
+        """Push a batch of input messages; publish what a reference pose among them triggers."""
         now = time.monotonic()
         for waiting in {taken.key for taken in batch}:
             self.arrival[waiting] = now
@@ -349,12 +356,20 @@ class RecognizerNode(Node):
                 result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost=lost)
                 if result is not None:
                     self._publish(result, started)
-        self.busy_s += time.perf_counter() - started - self.intake.waited_s
+
+    def _until_label_due(self) -> float:
+        """Seconds until the rate trigger's timer is due (a wait for input must not delay it)."""
+        due_ns = None if self.rate_timer is None else self.rate_timer.time_until_next_call()
+        return math.inf if due_ns is None else due_ns * 1e-9
 
     def _on_timer(self) -> None:
+        """Label the newest window (trigger: rate), with the input waiting now pushed first."""
+        started = time.perf_counter()
+        self._push(self.intake.waiting(), started)
         result = self.core.classify()
         if result is not None:
-            self._publish(result, time.perf_counter())
+            self._publish(result, started)
+        self.busy_s += time.perf_counter() - started
 
     def _publish(self, result: Recognition, arrived: float) -> None:
         self.label_pub.publish(String(data=result.label))

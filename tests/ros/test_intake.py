@@ -90,3 +90,32 @@ def test_fast_input_spaces_the_wake_ups_a_slot_apart_and_says_how_long_it_waited
     intake.batch(('left', 'pose'), data, {})
     assert 0.0 < intake.waited_s <= SLOT_S
     assert time.perf_counter() - started >= intake.waited_s
+
+
+def test_what_waits_can_be_taken_without_a_message_of_the_executors_in_the_same_order(graph):
+    subscriptions = raw_subscriptions(graph)
+    graph.send('right', 10.1)
+    graph.send('left', 10.0)
+    time.sleep(0.5)
+    batch = Intake(subscriptions, readers()).waiting()
+    assert [(t.key, t.sample.stamp) for t in batch] == [
+        (('left', 'gripper'), 10.0),
+        (('left', 'pose'), 10.0),
+        (('right', 'gripper'), 10.1),
+        (('right', 'pose'), 10.1),
+    ]
+    assert Intake(subscriptions, readers()).waiting() == []
+
+
+def test_a_wait_for_the_slot_never_outlasts_the_time_until_other_work_is_due(graph):
+    """The label timer's next call (trigger: rate): a longer wait would delay or drop labels."""
+    subscriptions = raw_subscriptions(graph)
+    intake = Intake(subscriptions, readers(), slot_s=1.0, until_due=lambda: 0.01)
+    data = serialize_message(PoseStamped())
+    intake.rate_hz = 2 * SPACED_ABOVE_HZ
+    intake.batch(('left', 'pose'), data, {})
+    intake.batch(('left', 'pose'), data, {})
+    assert intake.waited_s == pytest.approx(0.01)
+    intake.until_due = lambda: -0.002  # overdue
+    intake.batch(('left', 'pose'), data, {})
+    assert intake.waited_s == 0.0

@@ -231,6 +231,21 @@ def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_inpu
     assert 'no left pose received for' in status.message and status.level == b'\x02'
 
 
+def test_the_rate_triggers_timer_labels_the_input_waiting_when_it_fires(graph):
+    """It takes what waits in the queues first: a label does not wait for the input's wake-up."""
+    node = graph.start_recognizer(trigger='rate', rate_hz=0.5)
+    t = graph.fill(node, 300.0, node.core.spec.window_seconds + 0.5)
+    for i in range(3):  # waiting in the node's queues: nothing spins it
+        for arm in ('left', 'right'):
+            graph.send(arm, t + i / RATE)
+    time.sleep(0.5)
+    labelled = len(graph.stamped)
+    node._on_timer()  # as the executor calls it when the timer is due
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
+    newest = graph.stamped[labelled].stamp
+    assert newest.sec + newest.nanosec * 1e-9 == pytest.approx(t + 2 / RATE, abs=1e-6)
+
+
 def test_the_shipped_params_file_starts_the_node(graph):
     node = graph.add(
         RecognizerNode(
