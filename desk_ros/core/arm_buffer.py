@@ -84,5 +84,7 @@ class ArmBuffer:
 
         What the arm was doing when a window ends, however the inputs' messages interleaved.
         """
+        if self._count and stamp >= self.last:
+            return self.newest_frame  # the usual case: no search
         times, frames = self.view()
-        return frames[max(int(np.searchsorted(times, stamp, side='right')) - 1, 0)]
+        return frames[max(int(times.searchsorted(stamp, side='right')) - 1, 0)]

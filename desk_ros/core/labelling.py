@@ -170,7 +170,7 @@ class Labeller:
             published = self.decoder.step(stamp, raw)
         else:
             published = raw
-        index = int(np.argmax(published)) if self.gate is None else self.gate.step(published)
+        index = int(published.argmax()) if self.gate is None else self.gate.step(published)
         return published, index, confirmed
 
     def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:

@@ -364,9 +364,9 @@ class OnlineRecognizer:
             self.model.classes[index],
             index,
             published,
-            int(np.argmax(raw)),
+            int(raw.argmax()),
             raw,
-            np.stack([self.buffers[a].frame_at(stamp) for a in ARMS]),
+            np.array([self.buffers[a].frame_at(stamp) for a in ARMS]),
             confirmed,
         )
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-import statistics
 from typing import Literal, Optional
 
 import numpy as np
@@ -85,8 +84,11 @@ def recent_step(time: np.ndarray, end: float) -> float:
     """Return the median of the last :data:`RECENT_STEPS` steps of samples up to ``end``."""
     stop = _past(time, end)
     recent = time[max(stop - RECENT_STEPS - 1, 0) : stop].tolist()  # a few: in Python
-    steps = [b - a for a, b in zip(recent, recent[1:])]
-    return statistics.median(steps) if steps else np.inf
+    steps = sorted(b - a for a, b in zip(recent, recent[1:]))
+    if not steps:
+        return np.inf
+    middle = len(steps) // 2  # the median as statistics.median takes it, without its checks
+    return steps[middle] if len(steps) % 2 else (steps[middle - 1] + steps[middle]) / 2
 
 
 def longest_step(time: np.ndarray, end: float, seconds: float) -> float:

@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The ROS-free OnlineRecognizer: what it says, when it stays quiet, and why."""
 
+import statistics
+
 from model_files import forest_model
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from desk_ros.core.arm_buffer import ArmBuffer
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
+from desk_ros.core.spacing import RECENT_STEPS, recent_step
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import push, replay
 from desk_ros.study.dataset import trigger_times
@@ -557,3 +560,13 @@ def test_segment_events_can_follow_the_confirmed_labels(real_trial, tmp_path, la
         assert event.start == result.confirmed_stamps[first]
     with pytest.raises(ValueError, match='need them: a lag above 0'):
         OnlineRecognizer(lagged_model, segments_from='confirmed')
+
+
+def test_the_recent_step_is_the_median_of_the_last_steps_before_the_end():
+    rng = np.random.default_rng(4)
+    time = np.cumsum(rng.uniform(0.005, 0.2, 40))
+    for end_index in range(1, 40):  # 1 to RECENT_STEPS steps, odd and even counts
+        end = float(time[end_index]) + 0.001
+        recent = time[max(end_index - RECENT_STEPS, 0) : end_index + 1]
+        assert recent_step(time, end) == statistics.median(np.diff(recent).tolist())
+    assert recent_step(time[:1], 1.0) == np.inf
