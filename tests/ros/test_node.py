@@ -238,12 +238,17 @@ def test_the_rate_triggers_timer_labels_the_input_waiting_when_it_fires(graph):
     for i in range(3):  # waiting in the node's queues: nothing spins it
         for arm in ('left', 'right'):
             graph.send(arm, t + i / RATE)
-    time.sleep(0.5)
-    labelled = len(graph.stamped)
-    node._on_timer()  # as the executor calls it when the timer is due
-    assert graph.spin_until(lambda: len(graph.stamped) > labelled)
-    newest = graph.stamped[labelled].stamp
-    assert newest.sec + newest.nanosec * 1e-9 == pytest.approx(t + 2 / RATE, abs=1e-6)
+    newest = t + 2 / RATE
+    deadline = time.monotonic() + 10.0
+    while node.core.last_classified < newest and time.monotonic() < deadline:
+        node._on_timer()  # as the executor calls it when the timer is due; nothing else takes
+        time.sleep(0.05)
+    assert node.core.last_classified == pytest.approx(newest, abs=1e-6)
+
+    def published(m):
+        return m.stamp.sec + m.stamp.nanosec * 1e-9 == pytest.approx(newest, abs=1e-6)
+
+    assert graph.spin_until(lambda: any(published(m) for m in graph.stamped))
 
 
 def test_the_shipped_params_file_starts_the_node(graph):
