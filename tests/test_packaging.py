@@ -25,8 +25,8 @@ ROSDEP_KEYS = {
 # the training side's ONNX export and gradient-boosted trees: pip, as the README says; and the
 # cluster backends of the nested grid, imported only when asked for
 NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm', 'onnxmltools', 'distributed', 'ray'}
-# standard modules of a later Python than this one's (core/digest imports them with a fallback)
-LATER_STDLIB = {'_sha2'}
+# CPython's own SHA-256 module of 3.12 and later / of 3.11 (core/digest imports either)
+VERSIONED_STDLIB = {'_sha2', '_sha256'}
 
 
 def third_party_imports(files) -> set:
@@ -37,7 +37,7 @@ def third_party_imports(files) -> set:
                 names |= {alias.name.split('.')[0] for alias in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 names.add(node.module.split('.')[0])
-    return names - sys.stdlib_module_names - LATER_STDLIB - {'desk_ros'}
+    return names - sys.stdlib_module_names - VERSIONED_STDLIB - {'desk_ros'}
 
 
 def declared(*tags) -> set:

@@ -2,9 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """SHA-256 of a model's files, by CPython's own implementation.
 
-``hashlib`` loads OpenSSL (3.6 MB of the node's resident memory) for a digest that start-up
-computes twice; CPython's built-in SHA-256 gives the same digest, about 4 ms per MB slower
-(30 ms for the shipped model's files).
+``hashlib`` loads OpenSSL (3.6 MB of the node's resident memory, where nothing else loaded it:
+numpy 1.26 does) for a digest that start-up computes twice; CPython's built-in SHA-256 gives
+the same digest, about 4 ms per MB slower (30 ms for the shipped model's files).
 """
 
 from __future__ import annotations

@@ -296,6 +296,10 @@ def test_the_running_node_has_neither_the_message_generator_nor_openssl_loaded(r
     """
     import psutil
 
+    runtime = 'import sys, numpy, onnxruntime, rclpy; print("_hashlib" in sys.modules)'
+    if subprocess.check_output([sys.executable, '-c', runtime], text=True).strip() == 'True':
+        # numpy 1.26 (Ubuntu 24.04's) imports numpy.random, whose secrets imports hmac, hashlib
+        pytest.skip('the runtime libraries load OpenSSL themselves here')
     run = started(ros2_env, 'run', 'desk_ros', 'recognizer', group=True)
     try:
         parameter(ros2_env, '/recognizer', 'model')

@@ -11,7 +11,8 @@ import pytest
 
 pytestmark = pytest.mark.runtime
 
-# a node that sends itself one pose over DDS; prints the x it got and what it had imported
+# a node that sends itself one pose over DDS; prints the x it got and whether the generator and
+# its parser's lark were imported
 PROBE = """
 import sys, time
 from desk_ros.ros.type_support import leave_out_message_generator
@@ -30,7 +31,11 @@ deadline = time.monotonic() + 20
 while not got and time.monotonic() < deadline:
     publisher.publish(sent)
     rclpy.spin_once(node, timeout_sec=0.1)
-print(got[0].pose.position.x if got else None, 'lark' in sys.modules, '_hashlib' in sys.modules)
+print(
+    got[0].pose.position.x if got else None,
+    sys.modules.get('rosidl_generator_py.generate_py_impl') is not None,
+    'lark' in sys.modules,
+)
 """
 
 
@@ -47,6 +52,6 @@ def test_a_node_left_without_the_generator_sends_and_receives_messages_without_l
     assert probe('left out') == '1.5 False False'
 
 
-def test_by_default_the_first_message_type_loads_the_generator_and_openssl():
+def test_by_default_the_first_message_type_loads_the_generator():
     """What leave_out_message_generator saves (about 7 MB of resident memory)."""
     assert probe('as rclpy does') == '1.5 True True'
