@@ -110,11 +110,12 @@ class Intake(Generic[Key]):
         """
         now = self.clock()
         self.waited_s = 0.0
-        if self.rate_hz > SPACED_ABOVE_HZ:
-            wait = min(self.slot_s - (now - self._last_take), self.until_due())
-            if wait > 0.0:
-                self.waited_s = wait
-                time.sleep(wait)
+        wait = self.slot_s - (now - self._last_take) if self.rate_hz > SPACED_ABOVE_HZ else 0.0
+        if wait > 0.0:
+            wait = min(wait, self.until_due())  # asked only when the slot has not passed
+        if wait > 0.0:
+            self.waited_s = wait
+            time.sleep(wait)
         return self._in_order([self._read(key, data, info)])
 
     def waiting(self) -> list[Taken]:
