@@ -5,7 +5,9 @@
 Real YuMi trials as bags, every labelled frame timed (a ``push_pose`` that labels: readiness,
 spacing, features, model, decoder, and with a lag the smoother and the lagged classifier), the
 variants in turn on the same frames (each round starting with the next), ``--rounds``
-times; medians of the rounds' p50 and p99:
+times; medians of the rounds' p50 and p99, and the p50 and p99 of each frame's fastest round
+(the same frames in the same order every round: what is left when a frame's slowness was the
+machine's, an interrupt or another process, rather than the code's):
 
 - ``causal``: lag 0 (what the benchmark's per-frame rows time);
 - ``smoothed``: lag 1 s over the causal classifier (the model without its lagged classifier);
@@ -63,6 +65,12 @@ def frame_times(bags: list, model: RecognitionModel, lag: float) -> np.ndarray:
             if labelled:
                 times.append(clock() - started)
     return np.asarray(times) * 1e3
+
+
+def round_percentiles(rounds: list[np.ndarray]) -> tuple[float, float]:
+    """Return the medians over ``rounds`` of each round's p50 and p99."""
+    p50, p99 = np.median([np.percentile(t, [50, 99]) for t in rounds], axis=0)
+    return float(p50), float(p99)
 
 
 def lagged_copy(path: Path, trials: list, folder: Path, seed: int = 0) -> Path:
@@ -132,17 +140,20 @@ def main(argv: Optional[list[str]] = None) -> int:
         # each round starts with another variant: none always runs first (cold) or last
         turn = round_ % len(order)
         for name, (variant, lag) in order[turn:] + order[:turn]:
-            t = frame_times(bags, variant, lag)
-            runs[name].append((len(t), np.percentile(t, 50), np.percentile(t, 99)))
-    base = np.median([r[1] for r in runs['causal']]), np.median([r[2] for r in runs['causal']])
+            runs[name].append(frame_times(bags, variant, lag))
+    base = round_percentiles(runs['causal'])
     print(f'\n{len(trials)} real trials, {args.rounds} rounds in turn; ms per labelled frame')
-    print('| variant | frames | p50 | p99 | p50 / causal | p99 / causal |')
-    print('|---|---|---|---|---|---|')
-    for name, rows in runs.items():
-        p50, p99 = np.median([r[1] for r in rows]), np.median([r[2] for r in rows])
+    print(
+        '| variant | frames | p50 | p99 | p50 / causal | p99 / causal '
+        "| each frame's fastest round: p50, p99 |"
+    )
+    print('|---|---|---|---|---|---|---|')
+    for name, rounds in runs.items():
+        p50, p99 = round_percentiles(rounds)
+        f50, f99 = np.percentile(np.min(rounds, axis=0), [50, 99])
         print(
-            f'| {name} | {rows[0][0]} | {p50:.3f} | {p99:.3f} | {p50 / base[0]:.2f} | '
-            f'{p99 / base[1]:.2f} |'
+            f'| {name} | {len(rounds[0])} | {p50:.3f} | {p99:.3f} | {p50 / base[0]:.2f} | '
+            f'{p99 / base[1]:.2f} | {f50:.3f}, {f99:.3f} |'
         )
     models = {'timed': path, **({'given': given} if given != path else {})}
     memory = {name: [] for name in models}
