@@ -92,6 +92,11 @@ def lagged_rows(
     return Dataset.concat(parts)
 
 
+def fit_lagged(trials: list[Trial], spec: FeatureSpec, lag: float, stride: int, two_window: bool):
+    """Return extra trees fitted on :func:`lagged_rows` (the first look's size, 60 trees)."""
+    return fit('extra_trees', lagged_rows(trials, spec, lag, stride, two_window), seed=0)[0]
+
+
 def confirming(times: np.ndarray, lag: float) -> np.ndarray:
     """Index of the frame that confirms each frame (-1: none, the recording ended first)."""
     index = np.searchsorted(times, times + lag, side='left')
@@ -172,15 +177,14 @@ def main(argv: Optional[list[str]] = None) -> int:
         train = [t for t in trials if t.subject != subject]
         spec = FeatureSpec(**FEATURES, **domain_calibration(train))
         causal, _ = fit('extra_trees', build(train, 'online', spec, stride=args.stride), seed=0)
-        lagged = {}
-        for lag in lags:
-            kinds = {'lagged': False, **({'two-window': True} if args.two_window else {})}
-            lagged[lag] = {
-                kind: fit('extra_trees', lagged_rows(train, spec, lag, args.stride, two), seed=0)[
-                    0
-                ]
-                for kind, two in kinds.items()
+        kinds = {'lagged': False, **({'two-window': True} if args.two_window else {})}
+        lagged = {
+            lag: {
+                kind: fit_lagged(train, spec, lag, args.stride, two_window)
+                for kind, two_window in kinds.items()
             }
+            for lag in lags
+        }
         task = learn_task_model(train, classes, **SETTING)
         for trial in (t for t in trials if t.subject == subject):
             truth, labels, together = trial_labels(trial, spec, causal, lagged, task, classes)
