@@ -117,6 +117,7 @@ def trial_labels(
     raw = class_probabilities(causal.predict_proba(features), causal.classes_, classes)
     causal_labels = decoded_probabilities(task, times, raw).argmax(axis=1)
     truth = label_at(trial.segments, times)
+    where = {t: i for i, t in enumerate(times)}  # a confirmed frame's index, by its stamp
     out, shared, total = {}, 0, 0
     for lag, models in lagged.items():
         by = confirming(times, lag)
@@ -140,7 +141,6 @@ def trial_labels(
             method = 'smoothed' if kind is None else f'{kind} + smoothed'
             labels[method] = np.full(len(times), -1)
             smoother = FixedLagSmoother(TaskDecoder(task), lag)
-            where = {t: i for i, t in enumerate(times)}
             oldest = 0  # the oldest frame not yet confirmed
             for n, stamp in enumerate(times):
                 given = None if kind is None else q[kind][oldest]
