@@ -22,11 +22,11 @@ its own annotation, by:
   older one's probabilities; the run says how often that happened.
 
 Frames of the last ``lag`` seconds of a trial are never confirmed and are left out of every
-method's score alike. Real data; prints a table. ``--lags 1 2 4 8`` asks how far waiting
+method's score alike. Real data; prints a table. ``--lags 0.5 1 2 4 8`` asks how far waiting
 longer goes (what bounds the accuracy at 1 s).
 
     python bench/confirmed_first_look.py --desk ../shared/desk/yumi
-    python bench/confirmed_first_look.py --desk ../shared/desk/yumi --lags 1 2 4 8 --two-window
+    python bench/confirmed_first_look.py --desk ../shared/desk/yumi --lags 0.5 1 2 4 8 --two-window
 """
 
 from __future__ import annotations
