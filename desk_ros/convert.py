@@ -12,6 +12,7 @@ from typing import Optional
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.conversion import convert_folder
 from desk_ros.io.readers import FORMATS
+from desk_ros.io.readers.message_table import MESSAGE_TABLE
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -24,10 +25,21 @@ def main(argv: Optional[list[str]] = None) -> int:
     )
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--trials', nargs='+', help='only these trials, e.g. S2_T1')
+    parser.add_argument(
+        '--message-table',
+        type=Path,
+        help="the DESK authors' message table that labels trials without annotation files "
+        f'(default: {MESSAGE_TABLE!r} in the input folder, if there)',
+    )
     args = parser.parse_args(argv)
     try:
         loaded, summaries = convert_folder(
-            args.input, args.output, robot=args.robot, storage=args.storage, only=args.trials
+            args.input,
+            args.output,
+            robot=args.robot,
+            storage=args.storage,
+            only=args.trials,
+            table=args.message_table,
         )
     except DeskError as exc:
         print(f'convert: {exc}', file=sys.stderr)

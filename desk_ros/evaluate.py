@@ -45,7 +45,8 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
         '--model',
         type=Path,
         default=None,
-        help='online model manifest, .json (default: the shipped one)',
+        help="online model manifest, .json (default: --robot's shipped model where it has one, "
+        'taurus; else the shipped YuMi one)',
     )
     parser.add_argument('--mode', choices=MODES, default='both')
     parser.add_argument(
@@ -88,7 +89,7 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
 def main(argv: Optional[list[str]] = None) -> int:
     """Evaluate every bag given and write the evaluation report."""
     args = parse_args(argv)
-    model = args.model or default_model_path()
+    model = args.model or default_model_path(args.robot)
     try:
         load_model(model, row_kind='online')
     except ModelError as exc:

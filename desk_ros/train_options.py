@@ -16,7 +16,8 @@ from typing import Optional
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.mapping_options import add_mapping_options
 from desk_ros.study.classifiers import CLASSIFIERS, SERIES_CLASSIFIERS
-from desk_ros.study.config import PROTOCOL_CHOICES, TrainConfig
+from desk_ros.study.config import MIRROR_CHOICES, PROTOCOL_CHOICES, TrainConfig
+from desk_ros.study.folds import FOLD_CHOICES
 from desk_ros.study.grids import NESTED_GRID
 from desk_ros.study.selection import BACKENDS
 
@@ -67,10 +68,12 @@ def _data_options(parser: argparse.ArgumentParser) -> None:
         'outside it are refused; default: the labels the annotations use)',
     )
     parser.add_argument(
+        '--source',
         '--sim',
+        dest='sim',
         type=Path,
-        help='simulated-domain folder (DESK files or bags) for the transfer sweep '
-        '(default: synthetic recordings of the same robot)',
+        help="the transfer sweep's source domain: DESK files of any robot, or bags (default: "
+        "synthetic recordings of the robot's simulator, taurus_sim for taurus, else of the robot)",
     )
 
 
@@ -119,6 +122,21 @@ def _experiments_options(parser: argparse.ArgumentParser) -> None:
         'confirmed = labels confirmed --confirmed-lags seconds back, chosen and scored on the '
         "nested run's folds (a model confirms 1 s back); "
         'segments = segment events, confidence gate and failure prediction on its outer folds',
+    )
+    parser.add_argument(
+        '--folds',
+        default=DEFAULTS.folds,
+        choices=FOLD_CHOICES,
+        help='what a held-out fold is: subject (an operator), trial (leave-one-trial-out), or '
+        'auto: trial when the data has one operator, else subject',
+    )
+    parser.add_argument(
+        '--mirror',
+        default=DEFAULTS.mirror,
+        choices=MIRROR_CHOICES,
+        help="train nested selection's fits and the model also on mirrored copies of the "
+        'training trials (the peg passed the other way: arms swapped, y reflected): off, on, or '
+        'choose (the inner folds choose, beside the trials as recorded)',
     )
     parser.add_argument(
         '--nested-families',

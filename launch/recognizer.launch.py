@@ -2,14 +2,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """Launch the recognizer with config/recognizer.yaml, in a namespace, on a robot's topics.
 
-    ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk] [namespace:=robot1] [model:=PATH]
-        [params_file:=YAML]
+    ros2 launch desk_ros recognizer.launch.py [robot:=desk|dvrk|taurus] [namespace:=robot1]
+        [model:=PATH] [params_file:=YAML]
 
 Input names are relative, so ``namespace:=robot1`` moves inputs and outputs
 alike (``/robot1/desk/left/pose`` ... ``/robot1/recognizer/surgeme``). The
 robots are the rows of ``desk_ros.core.inputs.ROBOTS``, the table ``train``
-and ``evaluate`` read bags by. A model trained from a lab's bags names its
-topics and gripper range itself: ``model:=`` alone deploys it.
+and ``evaluate`` read bags by: ``robot:=`` remaps the inputs onto the row's topics and sets
+its gripper range where that is not 0 .. 1 (taurus: 30 closed, 100 open). The model: ``model:=``
+when given; else the robot's own (``ROBOT_MODELS``: taurus runs the shipped Taurus model);
+else the params file's, else the shipped YuMi model. A model trained from a lab's bags names
+its topics and gripper range itself: ``model:=`` alone deploys it.
 """
 
 from launch.actions import DeclareLaunchArgument
@@ -24,7 +27,7 @@ from launch.substitutions import (
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from desk_ros.core.inputs import ROBOTS, remappings
+from desk_ros.core.inputs import ROBOT_MODELS, ROBOTS, launch_gripper_range, remappings
 from launch import LaunchDescription
 
 # Per robot, the node's input names mapped onto that robot's topics (relative: resolved in the
@@ -32,11 +35,24 @@ from launch import LaunchDescription
 REMAPPINGS = {robot: remappings(mapping) for robot, mapping in ROBOTS.items()}
 
 
+def robot_parameters(robot: str, model_given: bool) -> list:
+    """Return the parameters ``robot:=`` sets over the params file's: gripper range, model."""
+    gripper = launch_gripper_range(robot)
+    parameters = [{'gripper_closed': gripper[0], 'gripper_open': gripper[1]}] if gripper else []
+    if model_given:
+        parameters.append({'model': LaunchConfiguration('model')})
+    elif robot in ROBOT_MODELS:
+        share = FindPackageShare('desk_ros')
+        parameters.append({'model': PathJoinSubstitution([share, 'models', ROBOT_MODELS[robot]])})
+    return parameters
+
+
 def recognizer(robot: str, model_given: bool) -> Node:
     """Return the recognizer on ``robot``'s topics, started if robot:= says so.
 
     ``model_given``: the variant started when model:= is given, which sets the model over the
-    params file's; without model:= the params file's model (else the shipped one) stands.
+    params file's; without model:= the robot's own model, else the params file's (else the
+    shipped one), stands.
     """
     model = LaunchConfiguration('model')
     return Node(
@@ -44,8 +60,7 @@ def recognizer(robot: str, model_given: bool) -> Node:
         executable='recognizer',
         name='recognizer',
         namespace=LaunchConfiguration('namespace'),
-        parameters=[LaunchConfiguration('params_file')]
-        + ([{'model': model}] if model_given else []),
+        parameters=[LaunchConfiguration('params_file'), *robot_parameters(robot, model_given)],
         remappings=REMAPPINGS[robot],
         output='screen',
         condition=IfCondition(
@@ -64,8 +79,9 @@ def generate_launch_description() -> LaunchDescription:
                 'robot',
                 default_value='desk',
                 choices=list(REMAPPINGS),
-                description="input topics: 'desk' (desk/<arm>/pose, desk/<arm>/gripper) or "
-                "'dvrk' (PSM2 = left, PSM1 = right)",
+                description="input topics: 'desk' (desk/<arm>/pose, desk/<arm>/gripper), "
+                "'dvrk' (PSM2 = left, PSM1 = right) or 'taurus' (taurus/<arm>/tool_pose, "
+                'taurus/<arm>/gripper 30..100; the shipped Taurus model unless model:= names one)',
             ),
             DeclareLaunchArgument(
                 'namespace',
@@ -75,8 +91,8 @@ def generate_launch_description() -> LaunchDescription:
             DeclareLaunchArgument(
                 'model',
                 default_value='',
-                description="online model manifest (.json); default: the params file's model, "
-                'else the shipped one',
+                description="online model manifest (.json); default: the robot's own model "
+                "(taurus), else the params file's, else the shipped YuMi one",
             ),
             DeclareLaunchArgument(
                 'params_file',

@@ -24,7 +24,9 @@ __all__ = [
     'InputMapping',
     'KINDS',
     'ROBOTS',
+    'ROBOT_MODELS',
     'input_topic',
+    'launch_gripper_range',
     'parse_topic_option',
     'remappings',
 ]
@@ -122,7 +124,9 @@ def remappings(mapping: InputMapping) -> list[tuple[str, str]]:
     ]
 
 
-# DESK's dVRK convention: PSM1 is the right arm, PSM2 the left; the jaw reads radians
+# DESK's dVRK convention: PSM1 is the right arm, PSM2 the left; the jaw reads radians. The SRI
+# Taurus II has no ROS interface of its own: the topics are those of a bridge in the node's
+# namespace, the gripper as its logs read it (gs, 30 closed to 100 open)
 ROBOTS: dict[str, InputMapping] = {
     'desk': InputMapping(
         {f'{a}_{k}': input_topic(a, k) for a in ARMS for k in KINDS}, 0.0, 1.0, 'desk'
@@ -138,5 +142,29 @@ ROBOTS: dict[str, InputMapping] = {
         1.0,
         'dvrk',
     ),
+    'taurus': InputMapping(
+        {
+            'left_pose': 'taurus/left/tool_pose',
+            'left_gripper': 'taurus/left/gripper',
+            'right_pose': 'taurus/right/tool_pose',
+            'right_gripper': 'taurus/right/gripper',
+        },
+        30.0,
+        100.0,
+        'taurus',
+    ),
 }
 DEFAULT_ROBOT = 'desk'
+# The model a robot of the table is deployed with when none is named (a file of the package's
+# models/ folder); a robot without one gets the node's default, the shipped YuMi model
+ROBOT_MODELS: dict[str, str] = {'taurus': 'taurus_online.json'}
+
+
+def launch_gripper_range(robot: str) -> Optional[tuple[float, float]]:
+    """Return the gripper range ``robot:=`` sets on the node: the row's, unless it is 0 .. 1.
+
+    0 .. 1 is the node's own default, which a model trained from bags may replace with its own.
+    """
+    row = ROBOTS[robot]
+    range_ = (float(row.gripper_closed), float(row.gripper_open))
+    return None if range_ == (0.0, 1.0) else range_

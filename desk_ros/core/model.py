@@ -25,6 +25,7 @@ from desk_ros.core.errors import ModelError
 from desk_ros.core.features import FeatureSpec
 from desk_ros.core.fields import refuse_constant, shorten
 from desk_ros.core.graph_session import OnnxPredictor, Predictor
+from desk_ros.core.inputs import ROBOT_MODELS
 from desk_ros.core.manifest import (
     DEFAULT_MODEL,
     GRAPH_SUFFIX,
@@ -83,20 +84,24 @@ class RecognitionModel:
         return self.predictor.predict_proba(features)
 
 
-def default_model_path() -> Path:
-    """Return the shipped YuMi model: share/desk_ros/models of the install, else the source."""
+def default_model_path(robot: Optional[str] = None) -> Path:
+    """Return a shipped model: ``robot``'s default (``ROBOT_MODELS``), else the YuMi one.
+
+    From share/desk_ros/models of the install, else the source checkout's models/.
+    """
+    name = ROBOT_MODELS.get(robot or '', DEFAULT_MODEL)
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
         try:
-            path = Path(get_package_share_directory('desk_ros')) / 'models' / DEFAULT_MODEL
+            path = Path(get_package_share_directory('desk_ros')) / 'models' / name
             if path.is_file():
                 return path
         except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH is not set
             pass
     except ImportError:  # no ament index: running from a source checkout
         pass
-    return Path(__file__).resolve().parents[2] / 'models' / DEFAULT_MODEL
+    return Path(__file__).resolve().parents[2] / 'models' / name
 
 
 def graph_path(manifest_path: Path) -> Path:

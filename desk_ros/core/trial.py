@@ -149,6 +149,8 @@ class Trial:
     classes: tuple[str, ...]  # what the segments' labels index
     source_files: tuple[str, ...]
     report: LoadReport = field(default_factory=LoadReport)
+    outcomes_given: bool = True  # False: the segments' outcomes are unknown (read as passed)
+    derived_labels: str = ''  # where labels not drawn by an annotator came from ('' if drawn)
 
     def with_classes(self, classes: tuple[str, ...]) -> 'Trial':
         """Return this trial with its segments indexed into ``classes``."""

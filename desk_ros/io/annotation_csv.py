@@ -21,7 +21,7 @@ from typing import Optional
 
 from desk_ros.core.trial import Segment
 from desk_ros.core.vocabulary import Vocabulary, label_problem
-from desk_ros.io.errors import DeskFormatError
+from desk_ros.io.errors import DeskFormatError, read_text
 
 __all__ = [
     'AnnotatedSegment',
@@ -62,12 +62,7 @@ def read_annotations(
     :meth:`~desk_ros.core.trial.Segment.indexed`.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8-sig')
-    except UnicodeDecodeError as exc:
-        raise DeskFormatError(path, None, f'not UTF-8 text ({exc})') from exc
-    except OSError as exc:
-        raise DeskFormatError(path, None, f'cannot read: {exc.strerror or exc}') from exc
+    text = read_text(path)
     rows, labels = [], []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()

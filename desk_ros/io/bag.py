@@ -197,6 +197,7 @@ def trial_metadata(trial: Trial) -> dict[str, object]:
         'converter': f'desk_ros {CONVERTER_VERSION}',
         'reference_arm': REFERENCE_ARM,
         'frame': 'x y z m; orientation quaternion; gripper opening 0..1',
+        **({'derived_labels': trial.derived_labels} if trial.derived_labels else {}),
     }
 
 
@@ -216,7 +217,11 @@ def write_bag(trial: Trial, path: Path, storage: str = 'mcap') -> ConversionSumm
         writer.write(info, start_ns, _string(json.dumps(trial_metadata(trial))))
         counts[TRIAL_TOPIC] = 1
         for seg in trial.segments:
-            writer.write(notes, _stamp(seg.start)[1], _annotation(AnnotatedSegment(seg, True)))
+            writer.write(
+                notes,
+                _stamp(seg.start)[1],
+                _annotation(AnnotatedSegment(seg, trial.outcomes_given)),
+            )
         counts[ANNOTATION_TOPIC] = len(trial.segments)
         for arm in ARMS:
             series = trial.arms[arm]

@@ -29,8 +29,12 @@ def convert_folder(
     robot: Optional[str] = None,
     storage: str = 'mcap',
     only: Optional[list[str]] = None,
+    table: Optional[Path] = None,
 ) -> tuple[FolderLoad, list[ConversionSummary]]:
     """Convert every trial (or those named in ``only``, e.g. ``S2_T1``) of a DESK folder.
+
+    ``table``: the authors' message table that labels trials without annotation files (else
+    the one in ``source``, if any); its segments go into the bags like annotations.
 
     Returns the reader's load and one :class:`~desk_ros.io.bag.ConversionSummary` per bag.
 
@@ -38,7 +42,7 @@ def convert_folder(
         DeskError: a bag of the output exists already (nothing is overwritten), or the
             folder cannot be read.
     """
-    loaded = load_folder(source, robot)
+    loaded = load_folder(source, robot, table=table)
     trials = [t for t in loaded.trials if not only or f'{t.subject}_{t.trial}' in only]
     output_folder(output)
     progress = Progress(len(trials), f'converting {source}')

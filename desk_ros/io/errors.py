@@ -9,7 +9,7 @@ from typing import Optional
 
 from desk_ros.errors import DeskError
 
-__all__ = ['DeskFormatError', 'InputError', 'output_folder']
+__all__ = ['DeskFormatError', 'InputError', 'output_folder', 'read_text']
 
 
 class InputError(DeskError):
@@ -37,3 +37,13 @@ class DeskFormatError(InputError):
         self.path = str(path)
         self.line = line
         self.problem = problem
+
+
+def read_text(path: Path) -> str:
+    """Return a text file's contents (a byte-order mark is dropped); refuse it naming it."""
+    try:
+        return Path(path).read_text(encoding='utf-8-sig')
+    except UnicodeDecodeError as exc:
+        raise DeskFormatError(path, None, f'not UTF-8 text ({exc})') from exc
+    except OSError as exc:
+        raise DeskFormatError(path, None, f'cannot read: {exc.strerror or exc}') from exc

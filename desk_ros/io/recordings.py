@@ -147,6 +147,11 @@ def read_recording(
         labels,
         (str(bag),) + ((str(annotation_file(bag)),) if annotation_file(bag).exists() else ()),
         report,
+        outcomes_given=all(r.outcome_given for r in rows),
+        # a CSV beside the bag is a person's: the bag's derived labels are then not used
+        derived_labels=''
+        if annotation_file(bag).exists()
+        else str(contents.metadata.get('derived_labels', '')),
     )
     outside = sum(1 for s in segments if s.end < loaded.start or s.start > loaded.end)
     report.count('segments_outside_kinematics', outside)

@@ -11,7 +11,7 @@ from typing import Callable, Mapping, Optional
 from desk_ros.core.inputs import DEFAULT_ROBOT, ROBOTS, InputMapping
 from desk_ros.core.trial import LoadReport, Trial
 from desk_ros.core.vocabulary import DESK, Vocabulary
-from desk_ros.io.errors import DeskFormatError, InputError
+from desk_ros.io.errors import DeskFormatError, InputError, read_text
 from desk_ros.io.readers import FORMATS, load_folder
 from desk_ros.io.recordings import find_bags, load_recordings
 
@@ -52,10 +52,7 @@ def input_mapping(
 def read_vocabulary(path: Path) -> Vocabulary:
     """Read a vocabulary file: one ``label[,human name]`` per line, in model order."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8-sig')
-    except OSError as exc:
-        raise DeskFormatError(path, None, f'cannot read: {exc.strerror or exc}') from exc
+    text = read_text(path)
     labels, names = [], {}
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()

@@ -81,8 +81,13 @@ def evaluate_bag(
     if mode in ('live', 'both'):
         from desk_ros.ros.live import live_replay  # rclpy: live runs only
 
+        # the launch file sets a robot row's topics and gripper range itself
+        launched = launch and mapping.robot and mapping == ROBOTS.get(mapping.robot)
         parameters = _node_parameters(
-            mapping, trained=trained, lag_s=lag_s, segments_from=segments_from
+            mapping,
+            trained=mapping if launched else trained,
+            lag_s=lag_s,
+            segments_from=segments_from,
         )
         replayed = live_replay(
             contents,

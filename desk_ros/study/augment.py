@@ -5,8 +5,9 @@
 Each copy of a trial is one operator the recordings do not have: faster or slower (its time
 axis and annotations stretched together), the whole workspace turned about the vertical axis
 and shifted, the grippers closing a little earlier or later than the arms move, and sensor
-noise on positions and angles. Only training rows are augmented; calibration and every score
-use the recordings as they are.
+noise on positions and angles. :func:`mirrored` is the same trial in the task's other transfer
+direction (the peg passed right to left instead of left to right): the arms swap roles. Only
+training rows are augmented; calibration and every score use the recordings as they are.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ import numpy as np
 
 from desk_ros.core.trial import ArmSeries, Trial
 
-__all__ = ['Augmentation', 'augmented']
+__all__ = ['Augmentation', 'augmented', 'mirrored']
 
-X, Y, YAW, GRIPPER = 0, 1, 5, 6
+X, Y, ROLL, YAW, GRIPPER = 0, 1, 3, 5, 6
 
 
 @dataclass(frozen=True)
@@ -72,3 +73,23 @@ def _altered(trial: Trial, a: Augmentation, *, rng: np.random.Generator, k: int)
         for seg in trial.segments
     ]
     return replace(trial, trial=f'{trial.trial}~aug{k}', arms=arms, segments=segments)
+
+
+def mirrored(trial: Trial) -> Trial:
+    """Return ``trial`` mirrored in the vertical x-z plane between its arms, arms swapped.
+
+    What the other arm would have done in the other transfer direction: each arm's series
+    becomes the other arm's, y reflected about the middle of the two arms' mean y, and the
+    orientation ``M R M`` (``M`` = diag(1, -1, 1)), which for roll-pitch-yaw about fixed axes
+    negates roll and yaw and keeps pitch.
+    """
+    middle = float(np.mean([arm.frame[:, Y].mean() for arm in trial.arms.values()]))
+    arms = {}
+    for name, other in (('left', 'right'), ('right', 'left')):
+        source = trial.arms[other]
+        frame = source.frame.copy()
+        frame[:, Y] = 2.0 * middle - frame[:, Y]
+        frame[:, ROLL] = -frame[:, ROLL]
+        frame[:, YAW] = -frame[:, YAW]
+        arms[name] = ArmSeries(source.time, frame, source.joints)
+    return replace(trial, trial=f'{trial.trial}~mirrored', arms=arms)

@@ -46,14 +46,19 @@ EDIT_FLOOR = 85.0
 
 @dataclass(frozen=True)
 class Candidate:
-    """What one fit needs: a named feature choice and a classifier family."""
+    """What one fit needs: a named feature choice, a classifier family, its training trials.
+
+    ``mirrored``: the training trials are joined by their mirrored copies (the other transfer
+    direction, :func:`desk_ros.study.augment.mirrored`).
+    """
 
     features: str
     family: str
+    mirrored: bool = False
 
     @property
     def name(self) -> str:
-        return f'{self.family}, {self.features}'
+        return f'{self.family}, {self.features}' + (', mirrored' if self.mirrored else '')
 
 
 @dataclass(frozen=True)
@@ -82,10 +87,16 @@ class Setting:
         return ' / '.join(dict.fromkeys(m.features for m in self.members))
 
     @property
+    def mirrored(self) -> bool:
+        """Whether the members trained with mirrored copies (they all do, or none)."""
+        return self.members[0].mirrored
+
+    @property
     def name(self) -> str:
         return (
-            f'{self.family}, {self.features}, w={self.weight:g}, '
-            f'durations x{self.duration_scale:g}, blend={self.blend:g}'
+            f'{self.family}, {self.features}, '
+            + ('mirrored, ' if self.mirrored else '')
+            + f'w={self.weight:g}, durations x{self.duration_scale:g}, blend={self.blend:g}'
         )
 
 
@@ -104,6 +115,9 @@ class Grid:
     blends: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
     duration_scales: tuple[float, ...] = (1.0,)
     augmentation: Optional[Augmentation] = None  # added to every fit's training trials
+    # each candidate with its training trials as recorded (False) and/or with their mirrored
+    # copies (True): (False, True) lets the inner folds choose
+    mirrored: tuple[bool, ...] = (False,)
     # the families a model may be written with (the node's budget); the others are compared
     deployable: Optional[tuple[str, ...]] = None
     # history every scored frame has, s (None: the longest main window of the candidates)
@@ -116,7 +130,8 @@ class Grid:
     def candidates(self) -> list[Candidate]:
         """Every family on every feature choice of its kind, feature choices first."""
         return [
-            Candidate(f, c)
+            Candidate(f, c, m)
+            for m in self.mirrored
             for f, spec in self.features.items()
             for c in self.families
             if takes_series(c) == (spec.get('variant') == 'raw')
@@ -130,6 +145,7 @@ class Grid:
                 (a, b)
                 for a, b in itertools.combinations(candidates, 2)
                 if a.family != b.family
+                and a.mirrored == b.mirrored
                 and (a.features == b.features or takes_series(a.family) != takes_series(b.family))
             ]
         return sets

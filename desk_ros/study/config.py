@@ -11,10 +11,11 @@ from typing import Literal, Optional, get_args
 from desk_ros.study.choice import Grid
 from desk_ros.study.classifiers import STUDY_CLASSIFIERS
 from desk_ros.study.confirmed_selection import CONFIRMED_LAGS
+from desk_ros.study.folds import FoldUnit
 from desk_ros.study.grids import DEFAULT_ONLINE, NESTED_GRID
 from desk_ros.study.selection import Backend
 
-__all__ = ['PROTOCOL_CHOICES', 'TrainConfig', 'TrainProtocol']
+__all__ = ['MIRROR_CHOICES', 'Mirror', 'PROTOCOL_CHOICES', 'TrainConfig', 'TrainProtocol']
 
 TrainProtocol = Literal[
     'sequence',
@@ -28,6 +29,11 @@ TrainProtocol = Literal[
     'transfer',
 ]
 PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = get_args(TrainProtocol)
+# mirrored copies of the training trials (the other transfer direction): never, always, or as
+# nested selection's inner folds choose
+Mirror = Literal['off', 'on', 'choose']
+MIRROR_CHOICES: tuple[Mirror, ...] = get_args(Mirror)
+_MIRRORED = {'off': (False,), 'on': (True,), 'choose': (False, True)}
 
 
 @dataclass(frozen=True)
@@ -44,6 +50,8 @@ class TrainConfig:
     model: Optional[Path] = None
     model_classifier: str = 'extra_trees'
     model_holdout: tuple[str, ...] = ()
+    folds: FoldUnit = 'auto'  # what a held-out fold is: see desk_ros.study.folds
+    mirror: Mirror = 'off'  # nested selection's fits and the written model (see MIRROR_CHOICES)
     classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
     protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
     nested_families: tuple[str, ...] = NESTED_GRID.families
@@ -67,4 +75,4 @@ class TrainConfig:
     @property
     def nested_grid(self) -> Grid:
         """Return the grid nested selection runs: NESTED_GRID with this run's families."""
-        return replace(NESTED_GRID, families=self.nested_families)
+        return replace(NESTED_GRID, families=self.nested_families, mirrored=_MIRRORED[self.mirror])

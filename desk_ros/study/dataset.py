@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import hashlib
 from pathlib import Path
 
@@ -22,12 +22,14 @@ import numpy as np
 from desk_ros.core.features import (
     FeatureSpec,
     causal_features,
+    domain_calibration,
     sample_arms,
     segment_features,
     window_features,
 )
 from desk_ros.core.manifest import ROW_KINDS, RowKind
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial, label_at
+from desk_ros.study.augment import mirrored
 from desk_ros.study.errors import StudyError
 
 __all__ = [
@@ -126,14 +128,22 @@ def build(
     *,
     stride: int = 1,
     lag: float = 0.0,
+    mirror: bool = False,
 ) -> Dataset:
     """Rows of every trial; trials without annotations contribute nothing.
 
-    ``lag``: see :func:`trial_rows`.
+    ``lag``: see :func:`trial_rows`. ``mirror`` (training rows only): also the rows of the
+    trials' mirrored copies (:func:`desk_ros.study.augment.mirrored`), a domain of their own
+    whose features use their own calibration, as a robot's do in the transfer sweep, so that
+    an arm's angles and positions centre where the recorded trials' do.
     """
     parts = [trial_rows(t, row_kind, spec, stride=stride, lag=lag) for t in trials if t.segments]
     if not parts:
         raise StudyError('no annotated trials to build a data set from')
+    if mirror:
+        copies = [mirrored(t) for t in trials if t.segments]
+        own = replace(spec, **domain_calibration(copies))
+        parts += [trial_rows(t, row_kind, own, stride=stride, lag=lag) for t in copies]
     return Dataset.concat(parts)
 
 

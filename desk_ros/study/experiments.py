@@ -26,10 +26,12 @@ __all__ = [
     'FoldResult',
     'HeldOutSubject',
     'RandomSplit',
-    'TransferSplit',
+    'TARGET_ONLY',
+    'TransferFold',
     'fit',
     'leave_one_subject_out',
     'random_splits',
+    'shared_segments',
     'summarise',
     'transfer_sweep',
 ]
@@ -56,17 +58,21 @@ class HeldOutSubject:
 
 
 @dataclass(frozen=True)
-class TransferSplit:
-    """Sim-to-real: the real trials split by seed ``split``, ``real_share`` of their pool added."""
+class TransferFold:
+    """Domain transfer: target group ``held_out`` tested, ``share`` of the rest's data shared.
 
-    split: int
-    real_share: float
+    ``seed`` drew the order the pool's segments are shared in.
+    """
+
+    held_out: str
+    seed: int
+    share: float
 
     def __str__(self) -> str:
-        return f'{self.real_share:g}'
+        return f'{self.held_out} {self.share:g}'
 
 
-Fold = Union[RandomSplit, HeldOutSubject, TransferSplit]
+Fold = Union[RandomSplit, HeldOutSubject, TransferFold]
 
 
 @dataclass
@@ -85,11 +91,12 @@ class FoldResult:
 
     @property
     def split(self) -> int:
-        """Which real-trial split of a transfer sweep scored this (0 for other folds)."""
-        return self.fold.split if isinstance(self.fold, TransferSplit) else 0
+        """Which seed of a transfer sweep scored this (0 for other folds)."""
+        return self.fold.seed if isinstance(self.fold, TransferFold) else 0
 
 
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
+TARGET_ONLY = 'target only'  # the transfer sweep's baseline: the shared target data alone
 
 
 def fit(
@@ -244,92 +251,104 @@ def leave_one_subject_out(
 
 
 def transfer_sweep(
-    simulated: list[Trial],
-    real: list[Trial],
+    source: list[Trial],
+    target: list[Trial],
     *,
     row_kind: RowKind,
     classifier: str,
     spec: FeatureSpec,
-    ratios: tuple[float, ...],
-    splits: tuple[int, ...] = (0,),
+    shares: tuple[float, ...],
+    seeds: tuple[int, ...] = (0,),
     calibrations: tuple[str, ...] = ('per-domain',),
     stride: int = 1,
-    test_share: float = 0.3,
     tick: Optional[Callable] = None,
 ) -> list[FoldResult]:
-    """Sim-to-real: train on every simulated trial plus a growing share of real ones.
+    """Domain transfer: every source trial with a growing share of the target's annotated data.
 
-    For each seed in ``splits`` the real trials are split once, by trial, into a training pool
-    and a held-out test set; ``ratio`` is the share of the pool added to the simulated trials
-    (0: simulated only, 1: all of the pool). Each of ``calibrations`` says whose
-    :func:`~desk_ros.core.features.domain_calibration` each domain's features use: ``per-domain``
-    (scheme ``transfer``), the simulated trials their own and the real ones the pool's;
-    ``shared`` (scheme ``transfer, shared calibration``), both the pool's. The test trials never
-    enter a calibration, and no calibration reads annotations.
+    Each target group (``Trial.subject``: an operator, or a trial when the study folds by
+    trial) is held out in turn; the other target trials are the pool. ``share`` is the share of
+    the pool's annotated seconds that trains, as whole segments in an order drawn with
+    ``seed`` (0: none, 1: all), as the study's ratio counts data, not trials. Beside each
+    calibration's scheme (``per-domain``: the source trials in their own calibration, the
+    target's in the pool's; ``shared``: both in the pool's), ``target only`` trains on the
+    shared target data alone (from the first share above 0). Neither the held-out trials nor
+    any annotation enter a calibration.
     """
     unknown = [c for c in calibrations if c not in CALIBRATIONS]
     if unknown:
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
-    # the simulated trials' own calibration does not depend on the split
-    own_sim_rows = (
-        build(simulated, row_kind, replace(spec, **domain_calibration(simulated)), stride=stride)
+    own_source = (
+        build(source, row_kind, replace(spec, **domain_calibration(source)), stride=stride)
         if 'per-domain' in calibrations
         else None
     )
     results = []
-    for split in splits:
-        test, pool_rows, pool_names, real_spec = _real_split(
-            real, split=split, row_kind=row_kind, spec=spec, stride=stride, test_share=test_share
-        )
-        for calibration in calibrations:
-            sim_rows = (
-                own_sim_rows
-                if calibration == 'per-domain'
-                else build(simulated, row_kind, real_spec, stride=stride)
-            )
-            for ratio in ratios:
-                chosen = pool_names[: int(round(ratio * len(pool_names)))]
-                train = Dataset.concat(
-                    [sim_rows, pool_rows.subset(np.isin(pool_rows.trials, chosen))]
+    for group in sorted({t.subject for t in target}):
+        pool = [t for t in target if t.subject != group]
+        pool_spec = replace(spec, **domain_calibration(pool))
+        test = build([t for t in target if t.subject == group], row_kind, pool_spec, stride=stride)
+        sources = {
+            CALIBRATIONS[c]: own_source
+            if c == 'per-domain'
+            else build(source, row_kind, pool_spec, stride=stride)
+            for c in calibrations
+        }
+        for seed in seeds:
+            for share in shares:
+                shared = _shared_rows(
+                    pool, share, seed, row_kind=row_kind, spec=pool_spec, stride=stride
                 )
-                results.append(
-                    _score(
-                        row_kind,
-                        classifier,
-                        scheme=CALIBRATIONS[calibration],
-                        fold=TransferSplit(int(split), float(ratio)),
-                        train=train,
-                        test=test,
-                        seed=split,
+                training = {scheme: [rows] for scheme, rows in sources.items()}
+                if share > 0:
+                    training[TARGET_ONLY] = []
+                for scheme, parts in training.items():
+                    train = Dataset.concat(parts + ([shared] if shared is not None else []))
+                    results.append(
+                        _score(
+                            row_kind,
+                            classifier,
+                            scheme=scheme,
+                            fold=TransferFold(group, seed, share),
+                            train=train,
+                            test=test,
+                            seed=seed,
+                        )
                     )
-                )
                 if tick:
                     tick()
     return results
 
 
-def _real_split(
-    real: list[Trial],
+def shared_segments(pool: list[Trial], share: float, seed: int) -> list[Trial]:
+    """Return ``pool`` keeping whole segments for ``share`` of its annotated seconds.
+
+    The segments are taken in an order drawn with ``seed`` until their seconds reach the share
+    (none for 0, all for 1); a trial keeps its kinematics (the windows' history) either way.
+    """
+    keys = [(i, j) for i, t in enumerate(pool) for j in range(len(t.segments))]
+    seconds = np.array([pool[i].segments[j].end - pool[i].segments[j].start for i, j in keys])
+    order = np.random.default_rng([seed, 4099]).permutation(len(keys))
+    reached = np.cumsum(seconds[order]) >= share * seconds.sum() - 1e-9
+    count = 0 if share <= 0 else int(np.argmax(reached)) + 1
+    kept = {keys[k] for k in order[:count]}
+    return [
+        replace(t, segments=[s for j, s in enumerate(t.segments) if (i, j) in kept])
+        for i, t in enumerate(pool)
+    ]
+
+
+def _shared_rows(
+    pool: list[Trial],
+    share: float,
+    seed: int,
     *,
-    split: int,
     row_kind: RowKind,
     spec: FeatureSpec,
     stride: int,
-    test_share: float,
-) -> tuple[Dataset, Dataset, np.ndarray, FeatureSpec]:
-    """Split the real trials by trial with seed ``split``: a test set and a training pool.
-
-    Returns the test rows, the pool's rows, the pool's trial names in the order they join
-    the training data, and the pool's calibration of ``spec`` (both row sets use it).
-    """
-    names = sorted(t.name for t in real)
-    rng = np.random.default_rng(split)
-    test_names = set(rng.choice(names, max(1, int(round(test_share * len(names)))), replace=False))
-    pool = [t for t in real if t.name not in test_names]
-    real_spec = replace(spec, **domain_calibration(pool))
-    pool_rows = build(pool, row_kind, real_spec, stride=stride)
-    test = build([t for t in real if t.name in test_names], row_kind, real_spec, stride=stride)
-    return test, pool_rows, rng.permutation(sorted(t.name for t in pool)), real_spec
+) -> Optional[Dataset]:
+    """Return the rows of the shared segments of ``pool`` (None when no segment is shared)."""
+    kept = [t for t in shared_segments(pool, share, seed) if t.segments]
+    return build(kept, row_kind, spec, stride=stride) if kept else None
 
 
 def summarise(results: list[FoldResult]) -> dict[tuple[str, str, str], dict[str, float]]:

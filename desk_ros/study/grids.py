@@ -18,13 +18,14 @@ __all__ = [
     'NESTED_GRID',
     'SEQUENCE_GRID',
     'STUDY_WEIGHTS',
-    'TRANSFER_RATIOS',
-    'TRANSFER_SPLITS',
+    'TRANSFER_SEEDS',
+    'TRANSFER_SHARES',
 ]
 
-TRANSFER_RATIOS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
-# the sweep moves by several points from one real-trial split to another
-TRANSFER_SPLITS = (0, 1, 2)
+# the transfer sweep's shares of the target's annotated seconds (the study's Figure 3 ratios)
+TRANSFER_SHARES = (0.0, 0.05, 0.1, 0.15, 0.25, 0.5, 1.0)
+# orders the target's segments are shared in: the sweep moves by several points between them
+TRANSFER_SEEDS = (0, 1, 2)
 # the plain forward filter; other weights are reported, not chosen on test subjects
 DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)

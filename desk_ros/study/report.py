@@ -19,7 +19,12 @@ from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
 from desk_ros.study.choice import Grid
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import ConfirmedStudy
-from desk_ros.study.experiments import CALIBRATIONS, FoldResult, summarise  # noqa: E402
+from desk_ros.study.experiments import (  # noqa: E402
+    CALIBRATIONS,
+    TARGET_ONLY,
+    FoldResult,
+    summarise,
+)
 from desk_ros.study.nested_report import nested_lines, sequence_nested_lines
 from desk_ros.study.online_study import StudyResult, study_table  # noqa: E402
 from desk_ros.study.segment_report import segment_lines
@@ -42,6 +47,7 @@ __all__ = [
     'plot_transfer',
     'transfer_curves',
     'transfer_lines',
+    'transfer_verdicts',
     'write_csv',
     'write_report',
 ]
@@ -114,27 +120,38 @@ def plot_confusion(
 
 
 def is_transfer(scheme: str) -> bool:
-    """Whether ``scheme`` is one of the sim-to-real sweep's."""
-    return scheme in CALIBRATIONS.values()
+    """Whether ``scheme`` is one of the transfer sweep's."""
+    return scheme in (*CALIBRATIONS.values(), TARGET_ONLY)
 
 
 def transfer_curves(
     results: list[FoldResult],
 ) -> dict[tuple[str, str, str], list[tuple[float, float, float]]]:
-    """(protocol, classifier, scheme) -> [(ratio, mean accuracy, std over splits)] by ratio."""
+    """(protocol, classifier, scheme) -> [(share, mean accuracy, std over seeds)] by share.
+
+    Each seed's accuracy is pooled over the held-out target groups' rows.
+    """
     curves = {}
     for key in sorted({(r.row_kind, r.classifier, r.scheme) for r in results}):
         group = [r for r in results if (r.row_kind, r.classifier, r.scheme) == key]
-        ratios = sorted({r.fold.real_share for r in group})
-        accs = [np.array([r.accuracy for r in group if r.fold.real_share == x]) for x in ratios]
-        curves[key] = [(x, float(a.mean()), float(a.std())) for x, a in zip(ratios, accs)]
+        rows = []
+        for share in sorted({r.fold.share for r in group}):
+            here = [r for r in group if r.fold.share == share]
+            pooled = [
+                np.mean(
+                    np.concatenate([r.y_true == r.y_pred for r in here if r.fold.seed == seed])
+                )
+                for seed in sorted({r.fold.seed for r in here})
+            ]
+            rows.append((share, float(np.mean(pooled)), float(np.std(pooled))))
+        curves[key] = rows
     return curves
 
 
 def plot_transfer(
     curves: dict[tuple[str, str, str], list[tuple[float, float, float]]], title: str, path: Path
 ) -> None:
-    """Held-out real accuracy against the share of real training data added (mean over splits)."""
+    """Held-out target accuracy against the share of target data in training (mean over seeds)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for (row_kind, clf, scheme), rows in curves.items():
         ax.errorbar(
@@ -143,12 +160,11 @@ def plot_transfer(
             [100 * s for _, _, s in rows],
             marker='o' if row_kind == 'sequence' else 's',
             capsize=2,
-            linestyle='-' if scheme == CALIBRATIONS['per-domain'] else ':',
-            label=f'{row_kind}, {clf}'
-            + ('' if scheme == CALIBRATIONS['per-domain'] else ', shared calib.'),
+            linestyle={CALIBRATIONS['per-domain']: '-', TARGET_ONLY: '--'}.get(scheme, ':'),
+            label=f'{row_kind}, {clf}, {scheme}',
         )
-    ax.set_xlabel('share of the real training trials added to the simulated ones')
-    ax.set_ylabel('accuracy on held-out real trials (%)')
+    ax.set_xlabel("share of the target's annotated seconds in training")
+    ax.set_ylabel('accuracy on held-out target data (%)')
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
@@ -185,25 +201,32 @@ class ReportContext:
     segment_study: Optional[SegmentStudy] = None
     sequence_nested: Optional[SequenceNested] = None
     confirmed: Optional[ConfirmedStudy] = None
+    held_out: str = 'a new operator'  # who a held-out fold stands for
+    folds_note: str = ''  # what the folds are, when not operators
+    derived_labels: list[str] = field(default_factory=list)  # labels no annotator drew
 
 
 def headline_lines(results: list[FoldResult], context: ReportContext) -> list[str]:
     """Return the report's opening: the figure for a new operator and what the model is."""
     lines = ['## Headline', '']
+    if context.folds_note:
+        lines.append(f'- {context.folds_note}')
+    lines += [f'- labels {what}: every figure rests on them' for what in context.derived_labels]
+    opening = len(lines)
     if context.nested is not None:
         decoded, raw = context.nested.pooled(), context.nested.pooled('raw')
         lines.append(
-            f'- a new operator (nested leave-one-subject-out, every setting chosen inside the '
+            f'- {context.held_out} (nested leave-one-subject-out, every setting chosen inside the '
             f'training subjects): **{decoded.accuracy:.1f} %** frame accuracy decoded '
             f'({raw.accuracy:.1f} % the classifier alone), edit score {decoded.edit:.1f}'
         )
     online = summarise([r for r in results if r.row_kind == 'online' and r.scheme == 'loso'])
     for (_, classifier, _), row in sorted(online.items()):
         lines.append(
-            f'- a new operator (online leave-one-subject-out, {classifier}, the frames '
+            f'- {context.held_out} (online leave-one-subject-out, {classifier}, the frames '
             f'classified on their own): {100 * row["pooled"]:.1f} % frame accuracy'
         )
-    if len(lines) == 2:
+    if len(lines) == opening:
         lines.append('- no figure for a new operator: the data has too few subjects (below)')
     lines.append(f'- model written: {context.model}' if context.model else '- no model written')
     return lines + ['']
@@ -336,25 +359,51 @@ def decoding_lines(context: ReportContext) -> list[str]:
 
 
 def transfer_lines(results: list[FoldResult], context: ReportContext, folder: Path) -> list[str]:
-    """Draw the sim-to-real sweep's curves and return its section (none without a sweep)."""
+    """Draw the transfer sweep's curves and return its section (none without a sweep)."""
     curves = transfer_curves([r for r in results if is_transfer(r.scheme)])
     if not curves:
         return []
     plot_transfer(curves, f'{context.transfer_title}', folder / 'transfer_sweep.png')
-    ratios = sorted({x for rows in curves.values() for x, _, _ in rows})
+    shares = sorted({x for rows in curves.values() for x, _, _ in rows})
     lines = [
         '',
         '## Domain transfer',
         '',
         context.transfer_note,
         '',
-        '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in ratios) + ' |',
-        '|---|' + '---|' * len(ratios),
+        '| protocol, classifier, scheme | ' + ' | '.join(f'{x:g}' for x in shares) + ' |',
+        '|---|' + '---|' * len(shares),
     ]
     for (row_kind, clf, scheme), rows in curves.items():
+        cells = {x: f'{100 * m:.1f} ± {100 * s:.1f}' for x, m, s in rows}
         lines.append(
             f'| {row_kind}, {clf}, {scheme} | '
-            + ' | '.join(f'{100 * m:.1f} ± {100 * s:.1f}' for _, m, s in rows)
+            + ' | '.join(cells.get(x, '–') for x in shares)
             + ' |'
         )
-    return lines + ['', '![transfer sweep](transfer_sweep.png)']
+    lines += ['', *transfer_verdicts(curves), '', '![transfer sweep](transfer_sweep.png)']
+    return lines
+
+
+def transfer_verdicts(
+    curves: dict[tuple[str, str, str], list[tuple[float, float, float]]],
+    most: float = 0.25,
+) -> list[str]:
+    """Say per protocol and classifier whether the source beats the target alone up to ``most``."""
+    lines = []
+    for (row_kind, clf, scheme), rows in curves.items():
+        alone = {x: m for x, m, _ in curves.get((row_kind, clf, TARGET_ONLY), [])}
+        if scheme != CALIBRATIONS['per-domain'] or not alone:
+            continue
+        gains = [(x, 100 * (m - alone[x])) for x, m, _ in rows if 0 < x <= most and x in alone]
+        if not gains:
+            continue
+        wins = sum(g > 0 for _, g in gains)
+        verdict = 'better' if wins == len(gains) else 'worse' if not wins else 'mixed'
+        lines.append(
+            f'- {row_kind}, {clf}: with the source domain {verdict} than the target alone at '
+            f'shares up to {most:g} ('
+            + ', '.join(f'{x:g}: {g:+.1f}' for x, g in gains)
+            + ' points)'
+        )
+    return lines

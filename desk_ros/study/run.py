@@ -22,16 +22,24 @@ from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.progress import Progress, progress_callback
-from desk_ros.io.sources import Recordings, input_mapping, load_data, read_vocabulary
+from desk_ros.io.readers import FORMATS
+from desk_ros.io.sources import (
+    Recordings,
+    input_mapping,
+    is_bag_folder,
+    load_data,
+    read_vocabulary,
+)
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
 from desk_ros.study.config import TrainConfig, TrainProtocol
 from desk_ros.study.dataset import build, fingerprint
+from desk_ros.study.folds import Folds, fold_groups
 from desk_ros.study.grids import (
     DECODER_WEIGHT,
     DEFAULT_ONLINE,
     DEFAULT_SEQUENCE,
-    TRANSFER_SPLITS,
+    TRANSFER_SEEDS,
 )
 from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.stages import Experiments, plan
@@ -70,6 +78,10 @@ def train(config: TrainConfig) -> TrainResult:
         seed=config.seed,
     )
     loaded, trials = _annotated(config, data)
+    folds = fold_groups(trials, config.folds)
+    trials = folds.trials
+    if folds.note:
+        print(f'train: {folds.note}', file=sys.stderr)
     protocols, limits = runnable_protocols(config.protocols, trials)
     limits = _with_series_note(limits, config.classifiers, protocols)
     if limits:
@@ -110,6 +122,7 @@ def train(config: TrainConfig) -> TrainResult:
         simulated=(sim_folder, sim_trials),
         model_text=model_text,
         seconds=time.monotonic() - started,
+        folds=folds,
     )
     return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
 
@@ -137,6 +150,7 @@ def _report_context(
     simulated: tuple[Optional[Path], Optional[list[Trial]]],
     model_text: str,
     seconds: float,
+    folds: Folds,
 ) -> ReportContext:
     """Return what the report says besides the experiments' folds (``label``: the data's)."""
     data = config.data
@@ -156,7 +170,7 @@ def _report_context(
         specs={k: v.to_dict() for k, v in specs.items()},
         notes=f'Frame-level rows use every {config.stride}. reference-arm ({REFERENCE_ARM}) '
         f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
-        transfer_title=f'sim-to-real, {label}',
+        transfer_title=f'{sim_folder.name if sim_folder else "source"} -> {loaded.robot}, {label}',
         transfer_note=(
             transfer_note(config, sim_folder=sim_folder, sim_trials=sim_trials, label=label)
             if sim_trials is not None
@@ -170,6 +184,9 @@ def _report_context(
         segment_study=found.segments,
         sequence_nested=found.sequence_nested,
         confirmed=found.confirmed,
+        held_out=folds.held_out,
+        folds_note=folds.note,
+        derived_labels=sorted({t.derived_labels for t in trials if t.derived_labels}),
     )
 
 
@@ -190,29 +207,39 @@ def _with_series_note(limits: str, classifiers: tuple[str, ...], protocols: list
 def simulated_domain(
     config: TrainConfig, loaded: Recordings
 ) -> tuple[Optional[Path], Optional[list[Trial]]]:
-    """Return the sim-to-real sweep's simulated folder and annotated trials (or None, None)."""
+    """Return the transfer sweep's source folder and annotated trials (or None, None).
+
+    The source is ``config.sim`` (DESK files of any robot, or bags read as the target's are),
+    else synthetic recordings of the target robot's simulator where the readers know one
+    (``taurus`` -> ``taurus_sim``), else of the target robot.
+    """
     if 'transfer' not in config.protocols:
         return None, None
+    simulator = f'{loaded.robot}_sim' if f'{loaded.robot}_sim' in FORMATS else loaded.robot
     folder = config.sim or synthetic_folder(
-        config.out / 'data' / f'{loaded.robot}_simulated',
-        loaded.robot,
+        config.out / 'data' / f'{simulator}_synthetic',
+        simulator,
         subjects=config.synthetic_subjects,
         trials=config.synthetic_trials,
         seed=config.seed + 1,
     )
-    sim = read_data(config, folder, loaded.robot if loaded.inputs is None else None)
+    # DESK files say their own robot; bags are read on the target's mapping
+    sim = read_data(config, folder, detect=loaded.inputs is None)
     if sim.vocabulary.classes != loaded.vocabulary.classes:
         raise DeskError(
-            f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the real '
+            f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the target '
             f'domain with {", ".join(loaded.vocabulary.classes)}'
         )
     return folder, [t for t in sim.trials if t.segments]
 
 
-def read_data(config: TrainConfig, folder: Path, robot: Optional[str] = None) -> Recordings:
-    """Read the DESK files or bags at ``folder`` as ``config`` maps them."""
+def read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Recordings:
+    """Read the DESK files or bags at ``folder`` as ``config`` maps them.
+
+    ``detect``: DESK files say their robot by their names (``config.robot`` is the target's).
+    """
     bags_options = config.topics or config.gripper_range or config.vocabulary
-    robot = robot or config.robot
+    robot = None if detect and not is_bag_folder(folder) else config.robot
     mapping = (
         input_mapping(robot, topics=dict(config.topics), gripper_range=config.gripper_range)
         if bags_options
@@ -295,7 +322,7 @@ def runnable_protocols(
 def transfer_note(
     config: TrainConfig, *, sim_folder: Path, sim_trials: list[Trial], label: str
 ) -> str:
-    """Return the report's paragraph on the sim-to-real sweep: what trained, what was tested."""
+    """Return the report's paragraph on the transfer sweep: what trained, what was tested."""
     return (
         'Sequence-wise for every classifier'
         + (
@@ -303,14 +330,17 @@ def transfer_note(
             if 'online' in config.protocols
             else ''
         )
-        + f'. Simulated domain: `{sim_folder}` '
+        + f'. Source domain: `{sim_folder}` '
         f'({"SYNTHETIC" if is_synthetic(sim_folder) else "as given"}, {len(sim_trials)} '
-        f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Real domain: '
-        f'`{config.data}` ({label}). For each of {len(TRANSFER_SPLITS)} seeds, 30 % of the real '
-        'trials are held out, by trial; the column is the share of the remaining real trials '
-        'added to the simulated ones; cells are the mean ± standard deviation over the '
-        "splits. `transfer`: each domain's features use their own calibration (angle centres, "
-        "position centre and scale: unsupervised statistics of that domain's kinematics; the "
-        "real domain's from the training pool, never the test trials); `transfer, shared "
-        "calibration`: the simulated trials use the real domain's, for comparison."
+        f'trials, {sum(len(t.segments) for t in sim_trials)} segments). Target domain: '
+        f'`{config.data}` ({label}). Each target group (a subject, or a trial with one '
+        'operator) is held out in turn and scored; the column is the share of the other target '
+        "trials' annotated seconds that trains (whole segments, in an order drawn by each of "
+        f'{len(TRANSFER_SEEDS)} seeds) beside every source trial; cells are the mean ± '
+        'standard deviation over the seeds of the accuracy pooled over the held-out groups. '
+        "`transfer`: each domain's features use their own calibration (angle centres, position "
+        "centre and scale: unsupervised statistics of that domain's kinematics; the target's "
+        'from its training pool, never the held-out trials); `transfer, shared calibration`: '
+        "the source trials use the target's, for comparison; `target only`: the shared target "
+        'data alone, no source (from the first share above 0).'
     )

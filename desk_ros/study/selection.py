@@ -150,18 +150,20 @@ def fit_predict(
     seed: int,
     augmentation: Optional[Augmentation],
     lag: float = 0.0,
+    mirrored: bool = False,
 ) -> tuple[dict, float]:
     """Train on the trials outside ``held_out``; return held-out trials' probabilities.
 
     ``lag``: train a confirmed label's lagged classifier (at its size) on the label ``lag``
-    seconds before each window's end.
+    seconds before each window's end. ``mirrored``: the training trials with their mirrored
+    copies.
     """
     started = time.monotonic()
     train = [t for t in trials if t.subject not in held_out]
     spec = FeatureSpec(**features, **domain_calibration(train))
     if augmentation is not None:
         train = augmented(train, augmentation, seed)
-    rows = build(train, 'online', spec, stride=stride, lag=lag)
+    rows = build(train, 'online', spec, stride=stride, lag=lag, mirror=mirrored)
     model, _ = fit(family, rows, seed=seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
@@ -196,6 +198,7 @@ def fit_job(
         seed=seed,
         augmentation=grid.augmentation,
         lag=lag,
+        mirrored=candidate.mirrored,
     )
 
 

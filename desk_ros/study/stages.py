@@ -29,8 +29,8 @@ from desk_ros.study.grids import (
     DECODER_WEIGHT,
     SEQUENCE_GRID,
     STUDY_WEIGHTS,
-    TRANSFER_RATIOS,
-    TRANSFER_SPLITS,
+    TRANSFER_SEEDS,
+    TRANSFER_SHARES,
 )
 from desk_ros.study.online_study import StudyResult, default_choices, run_study
 from desk_ros.study.segment_study import SegmentStudy, run_segment_study
@@ -250,19 +250,20 @@ def transfer_stages(
     specs: dict[str, FeatureSpec],
     sim_trials: list[Trial],
 ) -> list[Stage]:
-    """Return the sim-to-real sweeps' stages: simulated trials with shares of the real ones."""
+    """Return the transfer sweeps' stages: source trials with shares of the target's data."""
+    groups = len({t.subject for t in trials})
     return [
         fold_stage(
             f'transfer {row_kind} {classifier}',
-            len(calibrations) * len(TRANSFER_RATIOS) * len(TRANSFER_SPLITS),
+            groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS),
             transfer_sweep,
             sim_trials,
             trials,
             row_kind=row_kind,
             classifier=classifier,
             spec=specs[row_kind],
-            ratios=TRANSFER_RATIOS,
-            splits=TRANSFER_SPLITS,
+            shares=TRANSFER_SHARES,
+            seeds=TRANSFER_SEEDS,
             calibrations=calibrations,
             stride=config.stride if row_kind == 'online' else 1,
         )
@@ -282,7 +283,7 @@ def fold_stage(
 
 
 def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:
-    """List (row kind, classifier, calibrations) of each sim-to-real sweep.
+    """List (row kind, classifier, calibrations) of each transfer sweep.
 
     Every classifier sequence-wise with per-domain calibration; the model's classifier with both
     calibrations, sequence-wise and online.

@@ -61,6 +61,7 @@ class ModelChoice:
     duration_scale: float
     spec: FeatureSpec
     setting: Optional[Setting] = None  # nested selection's choice, when a nested run chose
+    mirrored: bool = False  # trained with the mirrored copies of its trials as well
 
 
 def _task_model(trials: list[Trial], choice: ModelChoice) -> TaskModel:
@@ -96,8 +97,8 @@ def write_trained_model(
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
-    if online is None or choice.setting is not None or holdout:
-        online = build(trials, 'online', spec, stride=config.stride)
+    if online is None or choice.setting is not None or holdout or choice.mirrored:
+        online = build(trials, 'online', spec, stride=config.stride, mirror=choice.mirrored)
     model = single_threaded(
         make_estimator(choice.families, config.seed).fit(online.features, online.labels)
     )
@@ -169,7 +170,10 @@ def model_choice(
     """Return the setting chosen on the model's own subjects (``config``'s without nested)."""
     if found.nested is None:
         classifier = config.model_classifier
-        return ModelChoice(classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec)
+        mirrored = config.mirror == 'on'
+        return ModelChoice(
+            classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec, mirrored=mirrored
+        )
     subjects = sorted({t.subject for t in trials})
     try:
         chosen = model_setting(
@@ -185,6 +189,7 @@ def model_choice(
         chosen.duration_scale,
         replace(spec, **NESTED_GRID.features[chosen.features]),
         chosen,
+        chosen.mirrored,
     )
 
 
@@ -199,7 +204,9 @@ def _lagged_classifier(
     """Return the classifier of the label ``lag`` back when the confirmed setting uses it."""
     if confirmed is None or confirmed.source != 'lagged':
         return None
-    rows = build(trials, 'online', spec, stride=config.stride, lag=confirmed.lag_s)
+    rows = build(
+        trials, 'online', spec, stride=config.stride, lag=confirmed.lag_s, mirror=choice.mirrored
+    )
     return single_threaded(
         make_estimator(choice.families, config.seed, lagged=True).fit(rows.features, rows.labels)
     )

@@ -78,13 +78,17 @@ def test_every_surgeme_is_annotated_with_outcomes(yumi):
     assert all(s.end >= s.start for s in segments)
 
 
-def test_taurus_trial_loads_unannotated_at_250_hz(taurus):
-    assert len(taurus.trials) == 1
-    trial = taurus.trials[0]
-    assert trial.segments == []
-    assert taurus.report.counts['trials_without_annotations'] == 1
-    rate = 1 / np.median(np.diff(trial.arms['left'].time))
-    assert 240 < rate < 260
+def test_taurus_trials_load_at_about_250_hz(taurus):
+    assert [f'{t.subject}_{t.trial}' for t in taurus.trials] == [
+        'S4_T1',
+        'S7_T1',
+        'S7_T3',
+        'S7_T4',
+        'S7_T6',
+    ]
+    for trial in taurus.trials:
+        rate = 1 / np.median(np.diff(trial.arms['left'].time))
+        assert 240 < rate < 260, trial.name
 
 
 def _copy_trial(desk_root, tmp_path):

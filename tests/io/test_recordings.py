@@ -170,14 +170,14 @@ def lab(tmp_path_factory):
     return folder
 
 
-def test_the_sim_to_real_sweep_takes_a_simulator_and_a_robot_as_bags(lab, tmp_path, capsys):
+def test_the_transfer_sweep_takes_a_simulator_and_a_robot_as_bags(lab, tmp_path, capsys):
     argv = ['--data', str(lab / 'real' / 'bags'), '--robot', 'dvrk']
-    argv += ['--sim', str(lab / 'sim' / 'bags'), '--protocols', 'transfer']
+    argv += ['--source', str(lab / 'sim' / 'bags'), '--protocols', 'transfer']
     argv += ['--classifiers', 'extra_trees', '--out', str(tmp_path)]
     assert train(argv) == 0
     report = (tmp_path / 'report.md').read_text()
-    assert f'Simulated domain: `{lab / "sim" / "bags"}`' in report
-    assert 'transfer, shared calibration' in report
+    assert f'Source domain: `{lab / "sim" / "bags"}`' in report
+    assert 'transfer, shared calibration' in report and 'target only' in report
 
 
 def test_train_refuses_bags_it_cannot_use_naming_them_with_exit_code_2(lab, tmp_path, capsys):

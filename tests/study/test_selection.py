@@ -118,6 +118,23 @@ def test_a_series_family_is_fitted_on_raw_windows_only_and_averaged_with_the_oth
     assert replace(grid, families=('extra_trees',), lead=None).lead_seconds() == 1.5
 
 
+def test_mirrored_training_is_a_choice_of_its_own_and_never_averaged_with_the_recorded():
+    grid = Grid({'small': SMALL}, ('extra_trees', 'rf'), mirrored=(False, True), lead=1.5)
+    assert [c.name for c in grid.candidates()] == [
+        'extra_trees, small',
+        'rf, small',
+        'extra_trees, small, mirrored',
+        'rf, small, mirrored',
+    ]
+    pairs = [tuple(c.name for c in s) for s in grid.member_sets() if len(s) == 2]
+    assert pairs == [
+        ('extra_trees, small', 'rf, small'),
+        ('extra_trees, small, mirrored', 'rf, small, mirrored'),
+    ]
+    named = {s.name.split(', w=')[0] for s in grid.settings()}
+    assert 'extra_trees + rf, small, mirrored' in named and 'extra_trees, small' in named
+
+
 def test_a_decoder_that_cost_one_inner_subject_frame_accuracy_is_not_chosen():
     decoded, alone = (Setting((Candidate('f', 'extra_trees'),), 1.0, b) for b in (1.0, 0.0))
     fold = lambda u: frozenset({'a', u})  # noqa: E731

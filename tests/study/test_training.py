@@ -23,9 +23,9 @@ from desk_ros.io.readers import load_folder
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
-    TransferSplit,
     leave_one_subject_out,
     random_splits,
+    shared_segments,
     summarise,
     transfer_sweep,
 )
@@ -194,40 +194,54 @@ def test_installed_executables_are_where_ros2_run_looks():
     assert help_text.returncode == 0 and '--data' in help_text.stdout
 
 
-def test_the_transfer_sweep_repeats_over_splits_and_names_its_calibration(real, tmp_path):
+def test_the_transfer_sweep_holds_each_target_subject_out_beside_the_target_alone(real, tmp_path):
     trials, calibration = real
     synthetic.generate(tmp_path, 'yumi', subjects=2, trials=2, seed=5)
-    simulated = [t for t in load_folder(tmp_path).trials if t.segments]
+    source = [t for t in load_folder(tmp_path).trials if t.segments]
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
     sweep = {'row_kind': 'sequence', 'classifier': 'extra_trees', 'spec': spec}
-    sweep.update(ratios=(0.0, 1.0), splits=(0, 1))
-    per_domain = transfer_sweep(simulated, trials, **sweep)
-    shared = transfer_sweep(simulated, trials, **sweep, calibrations=('shared',))
-    assert [(r.fold, r.scheme) for r in per_domain] == [
-        (TransferSplit(0, 0.0), 'transfer'),
-        (TransferSplit(0, 1.0), 'transfer'),
-        (TransferSplit(1, 0.0), 'transfer'),
-        (TransferSplit(1, 1.0), 'transfer'),
-    ]
-    assert {r.scheme for r in shared} == {'transfer, shared calibration'}
-    # 30 % of the 29 real trials held out, a different set per split; the pool is all of the rest
-    assert not np.array_equal(per_domain[0].y_true, per_domain[2].y_true)
-    segments = sum(len(t.segments) for t in simulated)
-    assert all(
-        r.n_train + r.n_test == segments + 652 for r in per_domain if r.fold.real_share == 1
-    )
-    assert all(r.n_train == segments for r in per_domain if r.fold.real_share == 0)
-    assert per_domain[1].accuracy >= 0.9  # with all of the real pool: measured 0.96-0.99
-    with pytest.raises(ValueError, match='unknown calibration'):
-        transfer_sweep(
-            simulated,
-            trials,
-            row_kind='sequence',
-            classifier='extra_trees',
-            spec=spec,
-            ratios=(0.0,),
-            calibrations=('none',),
+    sweep.update(shares=(0.0, 1.0), seeds=(0, 1), calibrations=('per-domain', 'shared'))
+    results = transfer_sweep(source, trials, **sweep)
+    subjects = ['S2', 'S3', 'S4', 'S5', 'S6']
+    assert {(r.fold.held_out, r.fold.seed, r.fold.share, r.scheme) for r in results} == {
+        (s, seed, share, scheme)
+        for s in subjects
+        for seed in (0, 1)
+        for share, schemes in (
+            (0.0, ('transfer', 'transfer, shared calibration')),
+            (1.0, ('transfer', 'transfer, shared calibration', 'target only')),
         )
+        for scheme in schemes
+    }
+    source_segments = sum(len(t.segments) for t in source)
+    for r in results:
+        held_out = sum(len(t.segments) for t in trials if t.subject == r.fold.held_out)
+        pool = 652 - held_out if r.fold.share == 1 else 0
+        assert r.n_test == held_out
+        assert r.n_train == pool + (source_segments if r.scheme != 'target only' else 0)
+    everything = [r for r in results if r.fold.share == 1 and r.scheme == 'transfer']
+    assert np.mean([r.accuracy for r in everything]) >= 0.85  # measured 0.92
+    with pytest.raises(ValueError, match='unknown calibration'):
+        transfer_sweep(source, trials, **{**sweep, 'calibrations': ('none',)})
+
+
+def test_a_share_of_the_target_is_whole_segments_for_that_share_of_its_seconds(real):
+    trials, _ = real
+    pool = [t for t in trials if t.subject != 'S2']
+    seconds = sum(s.end - s.start for t in pool for s in t.segments)
+    picks = {}
+    for seed in (0, 1):
+        kept = shared_segments(pool, 0.1, seed)
+        ordered = [s for t in kept for s in t.segments]
+        share = sum(s.end - s.start for s in ordered) / seconds
+        assert 0.1 <= share < 0.1 + max(s.end - s.start for s in ordered) / seconds
+        assert all(len(k.arms['left']) == len(t.arms['left']) for k, t in zip(kept, pool))
+        picks[seed] = {(k.name, s.start) for k in kept for s in k.segments}
+    assert picks[0] != picks[1]
+    assert sum(len(t.segments) for t in shared_segments(pool, 0.0, 0)) == 0
+    assert sum(len(t.segments) for t in shared_segments(pool, 1.0, 0)) == sum(
+        len(t.segments) for t in pool
+    )
 
 
 def test_extra_windows_are_given_as_seconds_and_coefficients_pairs():

@@ -12,7 +12,7 @@ import numpy as np
 
 from desk_ros.core.gaps import count_gaps
 from desk_ros.core.trial import ArmSeries, LoadReport
-from desk_ros.io.errors import DeskFormatError
+from desk_ros.io.errors import DeskFormatError, read_text
 
 __all__ = [
     'ROTATION_TOLERANCE',
@@ -33,10 +33,7 @@ def numbered_lines(path: Path, report: LoadReport) -> Iterator[tuple[int, str]]:
 
     Blank lines are skipped and counted; so are lines with trailing spaces.
     """
-    try:
-        text = Path(path).read_text(encoding='utf-8-sig')  # a byte-order mark is no field
-    except UnicodeDecodeError as exc:
-        raise DeskFormatError(path, None, f'not UTF-8 text ({exc})') from exc
+    text = read_text(path)  # a byte-order mark is no field
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line:
