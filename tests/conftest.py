@@ -4,14 +4,31 @@
 
 import os
 from pathlib import Path
-
-from domains import DEFAULT_DOMAIN
-import leftovers
-import pytest
-
-from desk_ros.io.readers import load_folder
+import sys
 
 ROOT = Path(__file__).resolve().parents[1]  # the project
+
+
+def _import_the_installed_package() -> None:
+    """Make ``import desk_ros`` find the installed package, not the sources beside the tests.
+
+    ``colcon test`` runs ``python -m pytest`` in the package's source folder, which puts that
+    folder first on ``sys.path``; its ``desk_ros/`` holds no built extension (colcon builds
+    them into the install), so the package under test is the one on ``PYTHONPATH``. A source
+    checkout built in place (``setup.py build_ext --inplace``) is tested as it is.
+    """
+    if not any(ROOT.glob('desk_ros/core/_windows*.so')):
+        sys.path[:] = [p for p in sys.path if Path(p or '.').resolve() != ROOT]
+
+
+_import_the_installed_package()
+
+from domains import DEFAULT_DOMAIN  # noqa: E402
+import leftovers  # noqa: E402
+import pytest  # noqa: E402
+
+from desk_ros.io.readers import load_folder  # noqa: E402
+
 SAMPLE_BAG = ROOT / 'bags' / 'synthetic_yumi_S1_T1'
 SHARED_DESK = Path(os.environ.get('DESK_ROS_DATA', ROOT.parent / 'shared' / 'desk'))
 # make test and CI set DESK_ROS_TEAM_RUN=1: there the real files must be present (a test that needs

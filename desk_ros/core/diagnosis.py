@@ -19,13 +19,25 @@ from typing import Callable, Optional
 from desk_ros.core.recognizer_status import Health, RecognizerStatus, time_jump_text
 from desk_ros.core.trial import ARMS
 
-__all__ = ['BUSY_SHARE', 'NEVER_ARRIVED_S', 'Diagnosis', 'InputSeen', 'Period', 'diagnose']
+__all__ = [
+    'BUSY_SHARE',
+    'Diagnosis',
+    'InputSeen',
+    'NEVER_ARRIVED_S',
+    'PAUSE_WARN_S',
+    'Period',
+    'diagnose',
+    'paused_for',
+]
 
 # a node busy taking input and labelling for more than this share of a period is overloaded
 BUSY_SHARE = 0.9
 # an input that has not sent one message this long after start is an error (a wrong topic name
 # or type), not a wait
 NEVER_ARRIVED_S = 10.0
+# every input silent together is a pause of the stream (a Taurus's pedal released, a paused
+# recording): said, not an error; this long, it is worth a warning (is the robot still there?)
+PAUSE_WARN_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -91,9 +103,19 @@ def diagnose(
     """
     diagnosis = Diagnosis(status.health, [] if status.reason == 'classifying' else [status.reason])
     diagnosis.values = {k: str(v) for k, v in sorted(period.counts.items())}
+    pause = paused_for(inputs, status.staleness_limit_s)
     for seen in inputs:
-        _diagnose_input(diagnosis, seen, status=status, period=period, never_arrived=never_arrived)
+        _diagnose_input(
+            diagnosis, seen, status=status, period=period, never_arrived=never_arrived, pause=pause
+        )
     diagnosis.notes = _notes(status, period, max_rate_hz)
+    if pause is not None:
+        diagnosis.problems.append(
+            f'paused: no input on any of the {len(inputs)} topics for {pause:.1f} s (a pedal '
+            'released, a paused stream); labels resume with the input'
+        )
+        if pause > PAUSE_WARN_S:
+            diagnosis.health = max(diagnosis.health, Health.WARN)
     full = period.total('buffer_full_')
     if full:
         diagnosis.error(
@@ -118,6 +140,17 @@ def diagnose(
     return diagnosis
 
 
+def paused_for(inputs: list[InputSeen], staleness_limit_s: float) -> Optional[float]:
+    """Return how long every input has been silent together (None: not all are, or never heard).
+
+    All of them stopping at once is the stream pausing, not one input failing.
+    """
+    ages = [seen.age_s for seen in inputs]
+    if not ages or any(age is None or age <= staleness_limit_s for age in ages):
+        return None
+    return min(ages)
+
+
 def _diagnose_input(
     diagnosis: Diagnosis,
     seen: InputSeen,
@@ -125,14 +158,18 @@ def _diagnose_input(
     status: RecognizerStatus,
     period: Period,
     never_arrived: Callable[[InputSeen], str],
+    pause: Optional[float],
 ) -> None:
-    """Add one input's values, and its problems: silent, never heard, mixed or all refused."""
+    """Add one input's values, and its problems: silent, never heard, mixed or all refused.
+
+    ``pause``: every input is silent (see :func:`paused_for`): one input's silence is no fault.
+    """
     name = f'{seen.arm}_{seen.kind}'
     received = period.grown[f'received_{name}']
     diagnosis.values[f'{name}_rate_hz'] = f'{received / period.elapsed_s:.1f}'
     diagnosis.values[f'{name}_age_s'] = 'never' if seen.age_s is None else f'{seen.age_s:.3f}'
     diagnosis.values[f'{name}_publishers'] = str(seen.publishers)
-    if seen.age_s is not None and seen.age_s > status.staleness_limit_s:
+    if pause is None and seen.age_s is not None and seen.age_s > status.staleness_limit_s:
         diagnosis.error(f'no {seen.arm} {seen.kind} received for {seen.age_s:.1f} s')
     elif seen.age_s is None and period.since_start_s > NEVER_ARRIVED_S:
         diagnosis.error(never_arrived(seen))

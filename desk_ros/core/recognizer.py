@@ -318,8 +318,14 @@ class OnlineRecognizer:
         return False
 
     def _count_gap(self, arm: str, kind: InputKind, *, stamp: float, lost: int) -> None:
-        missing = self.gap_detectors[arm, kind].push(stamp, lost)
-        if missing:
+        detector = self.gap_detectors[arm, kind]
+        step = stamp - detector.last if detector.last is not None else 0.0
+        missing = detector.push(stamp, lost)
+        if missing and not lost and step > self.staleness_limit_s:
+            # a silence, reported while it lasted (a pause, a pedal release): not samples that
+            # went missing from a running stream
+            self.counts[f'silences_{arm}_{kind}'] += 1
+        elif missing:
             self.counts[f'gaps_{arm}_{kind}'] += 1
             self.counts[f'missing_{arm}_{kind}'] += missing
 

@@ -74,6 +74,8 @@ class LiveResult:
     # ~/surgeme_confirmed: each confirmed frame's stamp and class
     confirmed_stamps: np.ndarray = field(default_factory=lambda: np.empty(0))
     confirmed_labels: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    # (level 0 OK / 1 WARN / 2 ERROR, message) of each /diagnostics status of the node, in order
+    statuses: list[tuple[int, str]] = field(default_factory=list)
 
     def dropped(self) -> dict[str, int]:
         """Per topic: messages sent that the node never counted as received."""

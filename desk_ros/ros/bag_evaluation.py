@@ -10,6 +10,7 @@ needs no rclpy); both compares the two.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Literal, Optional
 
@@ -27,6 +28,7 @@ from desk_ros.io.evaluation import (
     live_run,
     offline_run,
 )
+from desk_ros.io.recordings import annotation_file, recording_annotations
 from desk_ros.io.replay_status import ReplayStatus
 
 __all__ = ['MODES', 'Mode', 'evaluate_bag', 'model_mapping']
@@ -56,6 +58,9 @@ def evaluate_bag(
 ) -> BagEvaluation:
     """Score one bag in ``mode``; ``both`` also compares the two runs.
 
+    The annotations are the CSV beside the bag (``<bag>.csv``) if there is one, else the bag's
+    own ``/desk/annotations``, as ``train`` reads them.
+
     ``mapping``: where the bag's inputs are (default: the model's); the live node is given
     it unless it is the model's own. ``launch``: start the node with ``ros2 launch`` and the
     mapping's robot, as on a robot. ``on_status``: the live replay's view (see
@@ -66,11 +71,13 @@ def evaluate_bag(
     trained = model_mapping(model)
     mapping = mapping or trained
     contents = read_bag(path, mapping)
+    # the CSV beside the bag, else its own /desk/annotations: what train reads
+    contents = replace(contents, annotations=recording_annotations(path, contents))
     classes = read_manifest(model).classes
     if not contents.segments:
         raise DeskError(
-            f'{path}: the bag has no /desk/annotations messages to score against (write its '
-            'CSV into it with annotate)'
+            f'{path}: nothing to score against: the bag has no /desk/annotations messages and '
+            f'no {annotation_file(path).name} beside it'
         )
     segments = contents.labelled(classes, path)
     result = BagEvaluation(Path(path), segments, classes, duration(contents), lag_s=lag_s)

@@ -287,6 +287,10 @@ class ReplayDriver:
             confirmed_labels=np.asarray(
                 [int(np.argmax(m.position)) for m in confirmed], dtype=np.int64
             ),
+            statuses=[
+                (int.from_bytes(d.status[0].level, 'little'), d.status[0].message)
+                for d in self.diagnostics
+            ],
         )
 
 

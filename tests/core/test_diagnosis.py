@@ -6,7 +6,7 @@ from collections import Counter
 
 import pytest
 
-from desk_ros.core.diagnosis import NEVER_ARRIVED_S, InputSeen, Period, diagnose
+from desk_ros.core.diagnosis import NEVER_ARRIVED_S, PAUSE_WARN_S, InputSeen, Period, diagnose
 from desk_ros.core.recognizer_status import Health, RecognizerStatus
 
 pytestmark = pytest.mark.runtime
@@ -63,6 +63,20 @@ def test_an_input_silent_past_the_staleness_limit_is_an_error_naming_it():
     diagnosis = judge(status(), period({}), seen(right_pose=late))
     assert diagnosis.health == Health.ERROR
     assert diagnosis.problems == ['no right pose received for 2.5 s']
+
+
+def test_every_input_silent_at_once_is_a_pause_said_and_a_warning_only_when_long():
+    brief = judge(status(), period({}), seen(age=1.8))
+    assert brief.health == Health.OK
+    assert brief.message == (
+        'paused: no input on any of the 4 topics for 1.8 s (a pedal released, a paused '
+        'stream); labels resume with the input'
+    )
+    long = judge(status(), period({}), seen(age=PAUSE_WARN_S + 1))
+    assert long.health == Health.WARN and long.message.startswith('paused: ')
+    # one input still arriving: the others' silence is theirs, an error
+    one_left = seen(age=1.8, left_pose=InputSeen('left', 'pose', '/desk/left/pose', 0.01, 1))
+    assert judge(status(), period({}), one_left).health == Health.ERROR
 
 
 def test_an_input_never_heard_is_a_wait_at_first_and_an_error_after_it_says_why():

@@ -10,6 +10,7 @@ import pytest
 
 from desk_ros.core.arm_buffer import ArmBuffer
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
+from desk_ros.core.model import default_model_path, load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
 from desk_ros.core.spacing import RECENT_STEPS, recent_step
@@ -570,3 +571,17 @@ def test_the_recent_step_is_the_median_of_the_last_steps_before_the_end():
         recent = time[max(end_index - RECENT_STEPS, 0) : end_index + 1]
         assert recent_step(time, end) == statistics.median(np.diff(recent).tolist())
     assert recent_step(time[:1], 1.0) == np.inf
+
+
+def test_a_step_over_a_pause_is_a_silence_not_samples_missing():
+    recognizer = OnlineRecognizer(
+        load_model(default_model_path(), row_kind='online'), staleness_limit_s=0.5
+    )
+    recognizer.push_gripper('right', 99.9, 0.5)
+    for k in range(40):
+        recognizer.push_pose('right', 100 + k / 20, (0.3, 0, 0.1), (0, 0, 0, 1))
+    recognizer.push_pose('right', 100 + 39 / 20 + 0.2, (0.3, 0, 0.1), (0, 0, 0, 1))  # 3 missed
+    recognizer.push_pose('right', 100 + 39 / 20 + 2.0, (0.3, 0, 0.1), (0, 0, 0, 1))  # paused
+    counts = recognizer.counts
+    assert counts['gaps_right_pose'] == 1 and counts['missing_right_pose'] == 3
+    assert counts['silences_right_pose'] == 1

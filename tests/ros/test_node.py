@@ -227,8 +227,10 @@ def test_rate_trigger_labels_new_input_on_a_timer_and_falls_silent_when_the_inpu
     graph.spin_until(lambda: False, 0.6)
     assert len(graph.stamped) == count  # no new pose, no new label
     assert node.core.counts['skipped_no_new_input'] >= 20
+    # every input stopped at once: a pause of the stream (OK), not one input failing (ERROR)
     status = graph.diagnostics[-1].status[0]
-    assert 'no left pose received for' in status.message and status.level == b'\x02'
+    assert status.message.startswith('paused: no input on any of the 4 topics for ')
+    assert status.level == b'\x00'
 
 
 def test_the_rate_triggers_timer_labels_the_input_waiting_when_it_fires(graph):
