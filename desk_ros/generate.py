@@ -16,6 +16,8 @@ import sys
 from typing import Optional
 
 from desk_ros.core.inputs import ROBOTS
+from desk_ros.errors import NOT_DONE, DeskError
+from desk_ros.io.errors import output_folder
 from desk_ros.io.lab_bags import FOUR_GESTURE_NAMES, FOUR_GESTURES, write_lab_recordings
 from desk_ros.io.synthetic import PROFILES, generate
 
@@ -38,6 +40,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--trials', type=int, default=3)
     parser.add_argument('--seed', type=int, default=0)
     args = parser.parse_args(argv)
+    try:
+        output_folder(args.out)
+    except DeskError as exc:
+        print(f'generate: {exc}', file=sys.stderr)
+        return NOT_DONE
     if args.lab:
         bags = write_lab_recordings(
             args.out,

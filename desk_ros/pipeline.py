@@ -21,6 +21,7 @@ from typing import Optional
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.conversion import bag_name, convert_folder
+from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
@@ -60,7 +61,7 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace) -> Path:
     """Run every step; returns the summary's path."""
-    out = args.out
+    out = output_folder(args.out)  # before any work: a file in its way is refused now
     data = args.data
     if data is None:
         data = synthetic_folder(out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0)

@@ -6,12 +6,15 @@ An exit code says whether everything, part or nothing was done, and nothing good
 """
 
 import shutil
+import time
 
 from conftest import SAMPLE_BAG
 import pytest
 
 from desk_ros.convert import main as convert_main
 from desk_ros.evaluate import main as evaluate_main
+from desk_ros.generate import main as generate_main
+from desk_ros.pipeline import main as pipeline_main
 from desk_ros.train import main as train_main
 
 SAMPLE_TRIAL = 'S2_T1'
@@ -132,15 +135,30 @@ def test_a_byte_order_mark_is_read_as_text_like_a_crlf_file(folder, tmp_path, ca
     assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 0
 
 
-@pytest.mark.parametrize('tool', ['convert', 'evaluate'])
+OUTPUTS = {
+    'convert': lambda folder, taken: convert_main([str(folder.parent), str(taken)]),
+    'evaluate': lambda _, taken: evaluate_main(
+        [str(SAMPLE_BAG), '--mode', 'offline', '--out', str(taken)]
+    ),
+    'train --out': lambda _, taken: train_main(['--out', str(taken), '--protocols', 'online']),
+    'train --model': lambda _, taken: train_main(
+        ['--out', str(taken.parent / 'report'), '--model', str(taken / 'm.json')]
+    ),
+    'generate': lambda _, taken: generate_main(['--out', str(taken)]),
+    'pipeline': lambda _, taken: pipeline_main(['--out', str(taken)]),
+}
+
+
+@pytest.mark.parametrize('tool', sorted(OUTPUTS))
 def test_an_output_folder_that_is_a_file_is_refused_before_any_work(
     folder, tmp_path, capsys, tool
 ):
     taken = tmp_path / 'taken'
     taken.write_text('a file')
-    if tool == 'convert':
-        code = convert_main([str(folder.parent), str(taken)])
-    else:
-        code = evaluate_main([str(SAMPLE_BAG), '--mode', 'offline', '--out', str(taken)])
+    before = sorted(tmp_path.iterdir())
+    started = time.monotonic()
+    code = OUTPUTS[tool](folder, taken)
     err = capsys.readouterr().err
     assert code == 2 and f'{taken}: is a file' in err and 'Traceback' not in err
+    assert time.monotonic() - started < 5, 'refused before the work, not after it'
+    assert sorted(tmp_path.iterdir()) == before  # nothing written beside it

@@ -23,6 +23,7 @@ from desk_ros.study.errors import StudyError
 __all__ = [
     'CALIBRATIONS',
     'Fold',
+    'MIRRORED',
     'FoldResult',
     'HeldOutSubject',
     'RandomSplit',
@@ -97,6 +98,7 @@ class FoldResult:
 
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
 TARGET_ONLY = 'target only'  # the transfer sweep's baseline: the shared target data alone
+MIRRORED = ', mirrored'  # a scheme whose training rows have their mirrored copies beside them
 
 
 def fit(
@@ -170,20 +172,31 @@ def random_splits(
     repeats: int = 5,
     test_size: float = 0.2,
     tick: Optional[Callable] = None,
+    copies: Optional[Dataset] = None,
 ) -> list[FoldResult]:
-    """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows."""
+    """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows.
+
+    ``copies``: each row's mirrored copy, row for row (sequence rows: a mirrored trial keeps its
+    segments): the training rows' copies join them (scheme ``random, mirrored``); a test row's
+    copy never does.
+    """
+    if copies is not None and not np.array_equal(copies.labels, data.labels):
+        raise StudyError('random splits take mirrored copies row for row (sequence rows)')
     results = []
     for seed in range(repeats):
         train_rows, test_rows = train_test_split(
             np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
         )
+        train = data.subset(train_rows)
+        if copies is not None:
+            train = Dataset.concat([train, copies.subset(train_rows)])
         results.append(
             _score(
                 row_kind,
                 classifier,
-                scheme='random',
+                scheme='random' + (MIRRORED if copies is not None else ''),
                 fold=RandomSplit(seed),
-                train=data.subset(train_rows),
+                train=train,
                 test=data.subset(test_rows),
                 seed=seed,
             )
@@ -201,19 +214,25 @@ def leave_one_subject_out(
     tick: Optional[Callable] = None,
     task_models: Optional[dict[str, TaskModel]] = None,
     seed: int = 0,
+    copies: Optional[Dataset] = None,
 ) -> list[FoldResult]:
     """Train on all subjects but one, test on that one, for each subject (fits seeded ``seed``).
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
     learned without that subject) and sequence rows, each fold is scored a
     second time with the segments of each held-out trial decoded in order
-    (scheme ``loso, order-decoded``), from the same fitted classifier.
+    (scheme ``loso, order-decoded``), from the same fitted classifier. ``copies``: the rows of
+    the trials' mirrored copies; the training subjects' join the training rows (schemes
+    ``… , mirrored``).
     """
+    suffix = MIRRORED if copies is not None else ''
     results = []
     for subject in np.unique(data.subjects):
         held = data.subjects == subject
         fold = HeldOutSubject(str(subject))
         train, test = data.subset(~held), data.subset(held)
+        if copies is not None:
+            train = Dataset.concat([train, copies.subset(copies.subjects != subject)])
         model, n_train = fit(classifier, train, seed=seed)
         proba = class_probabilities(
             model.predict_proba(test.features), model.classes_, len(data.classes)
@@ -222,7 +241,7 @@ def leave_one_subject_out(
             _result(
                 row_kind,
                 classifier,
-                scheme='loso',
+                scheme='loso' + suffix,
                 fold=fold,
                 n_train=n_train,
                 test=test,
@@ -238,7 +257,7 @@ def leave_one_subject_out(
                 _result(
                     row_kind,
                     classifier,
-                    scheme='loso, order-decoded',
+                    scheme='loso, order-decoded' + suffix,
                     fold=fold,
                     n_train=n_train,
                     test=test,

@@ -21,6 +21,7 @@ from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import ConfirmedStudy
 from desk_ros.study.experiments import (  # noqa: E402
     CALIBRATIONS,
+    MIRRORED,
     TARGET_ONLY,
     FoldResult,
     summarise,
@@ -95,7 +96,7 @@ def accuracy_table(results: list[FoldResult]) -> list[str]:
             entry = table.get((row_kind, clf, scheme))
             if entry is None:
                 cells.append('–')
-            elif scheme == 'random':
+            elif scheme.startswith('random'):
                 cells.append(f'{100 * entry["mean"]:.1f} ± {100 * entry["std"]:.1f}')
             else:
                 cells.append(
@@ -220,11 +221,14 @@ def headline_lines(results: list[FoldResult], context: ReportContext) -> list[st
             f'training subjects): **{decoded.accuracy:.1f} %** frame accuracy decoded '
             f'({raw.accuracy:.1f} % the classifier alone), edit score {decoded.edit:.1f}'
         )
-    online = summarise([r for r in results if r.row_kind == 'online' and r.scheme == 'loso'])
-    for (_, classifier, _), row in sorted(online.items()):
+    online = summarise(
+        [r for r in results if r.row_kind == 'online' and r.scheme in ('loso', 'loso' + MIRRORED)]
+    )
+    for (_, classifier, scheme), row in sorted(online.items()):
         lines.append(
-            f'- {context.held_out} (online leave-one-subject-out, {classifier}, the frames '
-            f'classified on their own): {100 * row["pooled"]:.1f} % frame accuracy'
+            f'- {context.held_out} (online leave-one-subject-out, {classifier}'
+            + (', mirrored training copies' if scheme.endswith(MIRRORED) else '')
+            + f', the frames classified on their own): {100 * row["pooled"]:.1f} % frame accuracy'
         )
     if len(lines) == opening:
         lines.append('- no figure for a new operator: the data has too few subjects (below)')

@@ -16,11 +16,14 @@ import sys
 import time
 from typing import Optional
 
+import numpy as np
+
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
 from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
+from desk_ros.io.errors import output_folder
 from desk_ros.io.progress import Progress, progress_callback
 from desk_ros.io.readers import FORMATS
 from desk_ros.io.sources import (
@@ -33,7 +36,7 @@ from desk_ros.io.sources import (
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
 from desk_ros.study.config import TrainConfig, TrainProtocol
-from desk_ros.study.dataset import build, fingerprint
+from desk_ros.study.dataset import Dataset, build, fingerprint
 from desk_ros.study.folds import Folds, fold_groups
 from desk_ros.study.grids import (
     DECODER_WEIGHT,
@@ -48,6 +51,7 @@ from desk_ros.study.trained_model import write_trained_model
 __all__ = [
     'TrainResult',
     'feature_specs',
+    'mirrored_rows',
     'read_data',
     'runnable_protocols',
     'simulated_domain',
@@ -68,8 +72,15 @@ class TrainResult:
 
 
 def train(config: TrainConfig) -> TrainResult:
-    """Run the experiments ``config`` asks for, write their report (and the model); return them."""
+    """Run the experiments ``config`` asks for, write their report (and the model); return them.
+
+    Where the report and the model go is checked first: a file in their way is refused before
+    any work.
+    """
     started = time.monotonic()
+    if config.model is not None:
+        output_folder(config.model.parent)
+    output_folder(config.out)
     data = config.data or synthetic_folder(
         config.out / 'data' / 'yumi',
         'yumi',
@@ -94,8 +105,9 @@ def train(config: TrainConfig) -> TrainResult:
         for p in ROW_KINDS
         if p in config.protocols
     }
+    copies = mirrored_rows(config, trials, rows=rows, specs=specs)
     sim_folder, sim_trials = simulated_domain(config, loaded)
-    stages = plan(config, trials, rows=rows, specs=specs, sim_trials=sim_trials)
+    stages = plan(config, trials, rows=rows, specs=specs, sim_trials=sim_trials, copies=copies)
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')
     found = Experiments()
     for stage in stages:
@@ -125,6 +137,20 @@ def train(config: TrainConfig) -> TrainResult:
         folds=folds,
     )
     return TrainResult(write_report(config.out, found.folds, context), config.model, config, found)
+
+
+def mirrored_rows(
+    config: TrainConfig,
+    trials: list[Trial],
+    *,
+    rows: dict[str, Dataset],
+    specs: dict[str, FeatureSpec],
+) -> dict[str, Dataset]:
+    """Return each row kind's rows of the mirrored copies (none with ``--mirror off``)."""
+    if config.mirror == 'off':
+        return {}
+    both = {p: build(trials, p, specs[p], stride=config.stride, mirror=True) for p in rows}
+    return {p: both[p].subset(np.arange(len(both[p])) >= len(rows[p])) for p in rows}
 
 
 def _annotated(config: TrainConfig, data: Path) -> tuple[Recordings, list[Trial]]:

@@ -20,6 +20,7 @@ from desk_ros.study.config import TrainConfig
 from desk_ros.study.confirmed_selection import ConfirmedStudy, confirmed_study, study_steps
 from desk_ros.study.dataset import Dataset
 from desk_ros.study.experiments import (
+    MIRRORED,
     FoldResult,
     leave_one_subject_out,
     random_splits,
@@ -84,13 +85,20 @@ def plan(
     rows: dict[str, Dataset],
     specs: dict[str, FeatureSpec],
     sim_trials: Optional[list[Trial]],
+    copies: Optional[dict[str, Dataset]] = None,
 ) -> list[Stage]:
-    """Return the stages of a run, in order; the progress total is the sum of their steps."""
+    """Return the stages of a run, in order; the progress total is the sum of their steps.
+
+    ``copies``: each row kind's rows of the trials' mirrored copies (``--mirror`` on or
+    choose): every fold stage runs again with them beside its training rows.
+    """
     protocols = config.protocols
     subjects = sorted({t.subject for t in trials})
     # leave-one-subject-out folds, none with one subject
     subjects = subjects if len(subjects) > 1 else []
     stages = fold_stages(config, trials, rows=rows, subjects=subjects)
+    if copies:
+        stages += fold_stages(config, trials, rows=rows, subjects=subjects, copies=copies)
     if 'sequence-nested' in protocols:
         stages.append(sequence_nested_stage(config, trials, subjects))
     if 'decoding' in protocols:
@@ -107,9 +115,18 @@ def plan(
 
 
 def fold_stages(
-    config: TrainConfig, trials: list[Trial], *, rows: dict[str, Dataset], subjects: list[str]
+    config: TrainConfig,
+    trials: list[Trial],
+    *,
+    rows: dict[str, Dataset],
+    subjects: list[str],
+    copies: Optional[dict[str, Dataset]] = None,
 ) -> list[Stage]:
-    """Return the random-split and leave-one-subject-out stages of each protocol and classifier."""
+    """Return the random-split and leave-one-subject-out stages of each protocol and classifier.
+
+    ``copies``: the mirrored copies' rows join the training rows (random splits: sequence rows
+    only, the ones that pair a copy with its row).
+    """
     task_models = (
         held_out_task_models(trials, len(classes_of(trials)), DECODER_WEIGHT)
         if 'sequence' in config.protocols and subjects
@@ -120,8 +137,9 @@ def fold_stages(
         for classifier in config.classifiers:
             if takes_series(classifier) and row_kind != 'sequence':
                 continue
-            name = f'{row_kind} {classifier}'
-            if row_kind != 'online':
+            name = f'{row_kind} {classifier}' + (MIRRORED if copies else '')
+            mirrored = {'copies': copies[row_kind]} if copies else {}
+            if row_kind != 'online' and (not copies or row_kind == 'sequence'):
                 stages.append(
                     fold_stage(
                         name,
@@ -131,6 +149,7 @@ def fold_stages(
                         row_kind,
                         classifier,
                         repeats=config.repeats,
+                        **mirrored,
                     )
                 )
             if subjects:
@@ -144,6 +163,7 @@ def fold_stages(
                         classifier=classifier,
                         task_models=task_models if row_kind == 'sequence' else None,
                         seed=config.seed,
+                        **mirrored,
                     )
                 )
     return stages
