@@ -79,8 +79,8 @@ def test_colcon_test_runs_the_compiled_core_and_a_node_from_the_workspaces_insta
     totals, output = colcon_test(
         workspace, 'tests/core/test_features.py', 'tests/ros/test_node.py'
     )
+    # they pass only by importing the workspace's install: the sources hold no built extension
+    assert not any((workspace / 'src/desk_ros/desk_ros/core').glob('_windows*.so'))
     assert totals['tests'] > 20 and totals['errors'] == totals['failures'] == 0, output
-    # the package under test is the workspace's install, not the source folder beside the tests
-    assert str(workspace / 'install') in output or 'compiled' not in output
     if totals['skipped']:
         assert 'the real DESK files are not at' in output

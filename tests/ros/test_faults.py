@@ -309,7 +309,14 @@ def test_the_node_starts_from_a_source_checkout_without_an_ament_index(tmp_path)
     code = 'from desk_ros.core.model import default_model_path; print(default_model_path())'
     run = {'capture_output': True, 'text': True, 'env': env, 'timeout': 120, 'cwd': checkout}
     unbuilt = subprocess.run([sys.executable, '-c', code], **run)
-    assert unbuilt.returncode == 1 and 'setup.py build_ext --inplace' in unbuilt.stderr
+    assert unbuilt.returncode == 2 and 'setup.py build_ext --inplace' in unbuilt.stderr
+    assert len(unbuilt.stderr.strip().splitlines()) == 1, unbuilt.stderr  # no traceback
+    # the node itself, from the sources with an explicit model: the same one line
+    node = [sys.executable, '-m', 'desk_ros.ros.node', '--ros-args', '-p', 'model:=x.json']
+    started = subprocess.run(node, **run)
+    assert started.returncode == 2 and started.stderr.strip().splitlines() == [
+        unbuilt.stderr.strip()
+    ]
 
     # the build step the error names, then the same import finds the checkout's own model
     build = [sys.executable, 'setup.py', '--quiet', 'build_ext', '--inplace']
