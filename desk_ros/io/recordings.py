@@ -16,6 +16,7 @@ where ``convert`` wrote it, names them instead. Annotations are the bag's ``/des
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -53,11 +54,24 @@ def is_bag(path: Path) -> bool:
 
 
 def find_bags(folder: Path) -> list[Path]:
-    """Return every bag at or under ``folder``, sorted by path."""
+    """Return every bag at or under ``folder``, sorted by path.
+
+    Symbolic links to folders are followed (a lab's way to pick trials without copying them),
+    each real folder once.
+    """
     folder = Path(folder)
     if is_bag(folder):
         return [folder]
-    return sorted(p.parent for p in folder.rglob('metadata.yaml'))
+    bags, seen = [], set()
+    for parent, children, files in os.walk(folder, followlinks=True):
+        real = os.path.realpath(parent)
+        if real in seen:  # a link back up, or two links to one folder
+            children.clear()
+            continue
+        seen.add(real)
+        if 'metadata.yaml' in files:
+            bags.append(Path(parent))
+    return sorted(bags)
 
 
 def annotation_file(bag: Path) -> Path:

@@ -87,6 +87,11 @@ def load_data(
     folder = Path(folder)
     if not folder.exists():
         raise InputError(f'{folder}: no such folder')
+    if mapping is not None and not mapping.robot and not is_bag_folder(folder):
+        raise InputError(
+            f'{folder}: no rosbag2 bags (folders with a metadata.yaml) at or under it, though '
+            'their topics were named'
+        )
     if is_bag_folder(folder):
         mapping = mapping or input_mapping(robot)
         loaded = load_recordings(folder, mapping=mapping, vocabulary=vocabulary, progress=progress)

@@ -16,6 +16,7 @@ from desk_ros.io.annotation_csv import read_annotations
 from desk_ros.io.bag import write_bag
 from desk_ros.io.lab_bags import FOREIGN_YUMI, FOUR_GESTURES, relabelled, write_lab_bag
 from desk_ros.io.recordings import load_recordings, read_recording
+from desk_ros.io.sources import input_mapping
 from desk_ros.ros.bag_evaluation import evaluate_bag
 from desk_ros.train import main as train
 
@@ -178,6 +179,28 @@ def test_the_transfer_sweep_takes_a_simulator_and_a_robot_as_bags(lab, tmp_path,
     report = (tmp_path / 'report.md').read_text()
     assert f'Source domain: `{lab / "sim" / "bags"}`' in report
     assert 'transfer, shared calibration' in report and 'target only' in report
+
+
+def test_bag_folders_picked_by_symbolic_link_are_read_once_each(lab, tmp_path):
+    picked = tmp_path / 'picked'
+    for operator in sorted((lab / 'real' / 'bags').iterdir()):
+        if operator.is_dir():
+            (picked / operator.name).mkdir(parents=True)
+            first = sorted(p for p in operator.iterdir() if p.is_dir())[0]
+            (picked / operator.name / first.name).symlink_to(first)
+            shutil.copy(first.with_name(first.name + '.csv'), picked / operator.name)
+    (picked / 'loop').symlink_to(picked)  # a link back up is walked once, not forever
+    mapping = input_mapping('dvrk')
+    loaded = load_recordings(picked, mapping=mapping)
+    assert len(loaded.trials) == 2 and len({t.subject for t in loaded.trials}) == 2
+
+
+def test_topics_named_for_a_folder_without_bags_are_refused_naming_it(tmp_path, capsys):
+    (tmp_path / 'empty').mkdir()
+    argv = ['--data', str(tmp_path / 'empty'), '--topic', 'left_pose=/arm_l/pose']
+    assert train([*argv, '--protocols', 'online', '--out', str(tmp_path / 'r')]) == 2
+    err = capsys.readouterr().err
+    assert f'{tmp_path / "empty"}: no rosbag2 bags' in err and 'DESK arm files' not in err
 
 
 def test_train_refuses_bags_it_cannot_use_naming_them_with_exit_code_2(lab, tmp_path, capsys):
