@@ -55,12 +55,17 @@ Key = TypeVar('Key', bound=Hashable)
 
 
 class Taken(NamedTuple):
-    """One input message of a batch: its sample, or why its bytes could not be read."""
+    """One input message of a batch: its sample, or why its bytes could not be read.
+
+    ``arrival`` orders the batch as it was taken, each input's messages in the order its queue
+    received them: where sequence numbers are judged, not in the batch's stamp order.
+    """
 
     key: Hashable
     sample: Optional[NamedTuple]  # None: unreadable, see ``problem``
     info: dict[str, int]  # rmw's message info (sequence numbers)
     problem: str = ''
+    arrival: int = 0
 
 
 def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, int]]]:
@@ -127,6 +132,7 @@ class Intake(Generic[Key]):
         """Take what waits on every input beside ``taken``; all of it in stamp order."""
         for other, subscription in self.subscriptions.items():
             taken += [self._read(other, d, i) for d, i in take_waiting(subscription)]
+        taken = [(s, o, t._replace(arrival=n)) for n, (s, o, t) in enumerate(taken)]
         taken.sort(key=lambda item: item[:2])
         self._last_take = now = self.clock()
         self._count(len(taken), now)

@@ -332,12 +332,17 @@ class RecognizerNode(Node):
         for waiting in {taken.key for taken in batch}:
             self.arrival[waiting] = now
             self._count_publishers(waiting)
+        # sequence numbers in the order each queue received them, not the batch's stamp order:
+        # arrival -> messages lost just before it (absent: refused, publishers interleave)
+        lost = {}
+        for taken in sorted(batch, key=lambda t: t.arrival):
+            if not self._interleaved(taken.key, taken.info, now):
+                lost[taken.arrival] = self._lost(taken.key, taken.info)
         for taken in batch:
             arm, kind = taken.key
-            if self._interleaved(taken.key, taken.info, now):
+            if taken.arrival not in lost:
                 self.core.reject(arm, kind, 'interleaved_publishers')
                 continue
-            lost = self._lost(taken.key, taken.info)
             sample = taken.sample
             if sample is None:
                 self.core.reject(arm, kind, 'undecodable')
@@ -350,10 +355,14 @@ class RecognizerNode(Node):
                 if sample.reading is None:
                     self.core.reject(arm, 'gripper', 'empty')
                 else:
-                    self.core.push_gripper(arm, sample.stamp, sample.reading, lost=lost)
+                    self.core.push_gripper(
+                        arm, sample.stamp, sample.reading, lost=lost[taken.arrival]
+                    )
             else:
                 values = sample.values
-                result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost=lost)
+                result = self.core.push_pose(
+                    arm, sample.stamp, values[:3], values[3:], lost=lost[taken.arrival]
+                )
                 if result is not None:
                     self._publish(result, started)
 

@@ -212,6 +212,28 @@ def test_a_second_publisher_coming_and_going_counts_no_loss_that_did_not_happen(
     assert node.core.counts['lost_left_gripper'] == 0
 
 
+def test_one_sender_out_of_stamp_order_beside_an_idle_publisher_is_neither_lost_nor_two(graph):
+    """Sequence numbers are judged in the order a queue received them, not the batch's stamps."""
+    node = start(graph)
+    t = warmed(graph, node)
+    intruder = graph.add(Node('intruder', context=graph.context))
+    intruder.create_publisher(PoseStamped, '/desk/left/pose', qos_profile_sensor_data)  # idle
+    assert graph.spin_until(lambda: node.publishers_seen['left', 'pose'] == 2, 5.0)
+    sent = 0
+    for i in range(40):  # four ticks a batch: nothing spins the node between them
+        for arm in ('right', 'left'):
+            graph.send(arm, t + i / RATE)
+        graph.send('left', t + i / RATE - 0.05, gripper=None)  # right after it, 50 ms older
+        sent += 1
+        if i % 4 == 3:
+            graph.spin_until(lambda: False, 0.05)
+    graph.spin_until(lambda: False, 0.5)
+    counts = node.core.counts
+    assert counts['rejected_interleaved_publishers_left_pose'] == 0
+    assert sum(v for k, v in counts.items() if k.startswith('lost_')) == 0
+    assert len(graph.stamped) > sent / 2  # labelled all along
+
+
 def test_settable_parameters_take_effect_and_the_others_refuse_with_a_reason(graph):
     node = start(graph)
     results = node.set_parameters(
