@@ -403,11 +403,15 @@ def transfer_verdicts(
         if not gains:
             continue
         wins = sum(g > 0 for _, g in gains)
-        verdict = 'better' if wins == len(gains) else 'worse' if not wins else 'mixed'
+        verdict = (
+            'helps at every share'
+            if wins == len(gains)
+            else 'helps at no share'
+            if not wins
+            else 'helps at some shares, not at others,'
+        )
         lines.append(
-            f'- {row_kind}, {clf}: with the source domain {verdict} than the target alone at '
-            f'shares up to {most:g} ('
-            + ', '.join(f'{x:g}: {g:+.1f}' for x, g in gains)
-            + ' points)'
+            f'- {row_kind}, {clf}: the source domain {verdict} up to {most:g} against the target '
+            'alone (' + ', '.join(f'{x:g}: {g:+.1f}' for x, g in gains) + ' points)'
         )
     return lines

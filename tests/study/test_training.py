@@ -30,6 +30,7 @@ from desk_ros.study.experiments import (
     transfer_sweep,
 )
 from desk_ros.study.grids import DEFAULT_ONLINE, DEFAULT_SEQUENCE
+from desk_ros.study.report import transfer_verdicts
 from desk_ros.study.run import train
 from desk_ros.train import main
 from desk_ros.train_options import DEFAULTS, extra_windows, parse_args
@@ -223,6 +224,26 @@ def test_the_transfer_sweep_holds_each_target_subject_out_beside_the_target_alon
     assert np.mean([r.accuracy for r in everything]) >= 0.85  # measured 0.92
     with pytest.raises(ValueError, match='unknown calibration'):
         transfer_sweep(source, trials, **{**sweep, 'calibrations': ('none',)})
+
+
+def test_the_transfer_verdict_compares_the_source_with_the_target_alone_share_by_share():
+    curves = {
+        ('online', 'et', 'transfer'): [
+            (0.0, 0.2, 0),
+            (0.1, 0.5, 0),
+            (0.25, 0.6, 0),
+            (1.0, 0.8, 0),
+        ],
+        ('online', 'et', 'target only'): [(0.1, 0.4, 0), (0.25, 0.65, 0), (1.0, 0.9, 0)],
+        ('sequence', 'et', 'transfer'): [(0.1, 0.5, 0)],
+        ('sequence', 'et', 'target only'): [(0.1, 0.4, 0)],
+    }
+    assert transfer_verdicts(curves) == [
+        '- online, et: the source domain helps at some shares, not at others, up to 0.25 '
+        'against the target alone (0.1: +10.0, 0.25: -5.0 points)',
+        '- sequence, et: the source domain helps at every share up to 0.25 against the target '
+        'alone (0.1: +10.0 points)',
+    ]
 
 
 def test_a_share_of_the_target_is_whole_segments_for_that_share_of_its_seconds(real):
