@@ -42,6 +42,7 @@ from desk_ros.core.diagnosis import InputSeen, Period, diagnose
 from desk_ros.core.errors import CoreError
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.graph_session import return_freed_heap
+from desk_ros.core.health_log import HealthLog
 from desk_ros.core.labelling import Recognition
 from desk_ros.core.model import ModelError, RecognitionModel, load_model
 from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer
@@ -58,7 +59,6 @@ from desk_ros.ros.type_support import leave_out_message_generator
 from desk_ros.ros.wire import read_gripper, read_pose
 
 __all__ = [
-    'HEALTH_LOG_QUIET_S',
     'INTERLEAVED_STEPS',
     'INTERLEAVED_WINDOW_S',
     'InputKey',
@@ -67,7 +67,6 @@ __all__ = [
     'ros_argument_problem',
 ]
 
-HEALTH_LOG_QUIET_S = 30.0
 # with two publishers matched on one input, a sequence number that steps back is a second source
 # sending (or one restarting): the input is refused until this long passes without another
 INTERLEAVED_STEPS = 1
@@ -87,8 +86,7 @@ class RecognizerNode(Node):
         self._create_outputs()
         self._create_inputs(model)
         self.started = time.monotonic()
-        self.logged_health = (Health.OK, ())  # what the console was last told
-        self.health_said: dict[tuple, float] = {}  # when each health was last told
+        self.health_log = HealthLog()  # what the console was last told, and when
         self.latencies = deque(maxlen=2000)
         self.busy_s = 0.0
         self.published = 0
@@ -426,15 +424,11 @@ class RecognizerNode(Node):
         return f'no {arm} {kind} on {topic} in {waited:.0f} s since start: {why}'
 
     def _log_health(self, health: Health, problems: list[str], message: str) -> None:
-        """Tell the console (and /rosout) when the health or its problems change."""
-        key = (health, tuple(p.split(' for ')[0].split(' in ')[0] for p in problems))
-        now = time.monotonic()
-        last, said = self.logged_health, self.health_said.get(key, -np.inf)
-        if key == last or now - said < HEALTH_LOG_QUIET_S:
-            self.logged_health = key
-            return  # said already, or said lately: a flapping status is not a log flood
-        self.logged_health, self.health_said[key] = key, now
-        log, text = self.get_logger(), f'{health.name}: {message}'
+        """Tell the console (and /rosout) what core/health_log says is new."""
+        text = self.health_log.line(health, problems, message, time.monotonic())
+        if text is None:
+            return
+        log = self.get_logger()
         # one call site per severity: rclpy refuses a call site whose severity changes
         if health == Health.OK:
             log.info(text)

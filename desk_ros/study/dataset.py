@@ -35,6 +35,7 @@ from desk_ros.study.errors import StudyError
 __all__ = [
     'Dataset',
     'build',
+    'build_mirrored',
     'fingerprint',
     'trial_rows',
     'trigger_times',
@@ -132,19 +133,30 @@ def build(
 ) -> Dataset:
     """Rows of every trial; trials without annotations contribute nothing.
 
-    ``lag``: see :func:`trial_rows`. ``mirror`` (training rows only): also the rows of the
-    trials' mirrored copies (:func:`desk_ros.study.augment.mirrored`), a domain of their own
-    whose features use their own calibration, as a robot's do in the transfer sweep, so that
-    an arm's angles and positions centre where the recorded trials' do.
+    ``lag``: see :func:`trial_rows`. ``mirror`` (training rows only): followed by the rows of
+    the trials' mirrored copies (:func:`build_mirrored`).
     """
     parts = [trial_rows(t, row_kind, spec, stride=stride, lag=lag) for t in trials if t.segments]
     if not parts:
         raise StudyError('no annotated trials to build a data set from')
     if mirror:
-        copies = [mirrored(t) for t in trials if t.segments]
-        own = replace(spec, **domain_calibration(copies))
-        parts += [trial_rows(t, row_kind, own, stride=stride, lag=lag) for t in copies]
+        parts.append(build_mirrored(trials, row_kind, spec, stride=stride, lag=lag))
     return Dataset.concat(parts)
+
+
+def build_mirrored(
+    trials: list[Trial], row_kind: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
+) -> Dataset:
+    """Rows of the trials' mirrored copies (:func:`desk_ros.study.augment.mirrored`).
+
+    The copies are a domain of their own: their features use their own calibration, as a
+    robot's do in the transfer sweep, so that an arm's angles and positions centre where the
+    recorded trials' do. Sequence rows follow the trials' own row for row.
+    """
+    copies = [mirrored(t) for t in trials if t.segments]
+    return build(
+        copies, row_kind, replace(spec, **domain_calibration(copies)), stride=stride, lag=lag
+    )
 
 
 def fingerprint(trials: list[Trial]) -> str:

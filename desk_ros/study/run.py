@@ -16,8 +16,6 @@ import sys
 import time
 from typing import Optional
 
-import numpy as np
-
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
 from desk_ros.core.trial import REFERENCE_ARM, Trial
@@ -36,7 +34,7 @@ from desk_ros.io.sources import (
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
 from desk_ros.study.config import TrainConfig, TrainProtocol
-from desk_ros.study.dataset import Dataset, build, fingerprint
+from desk_ros.study.dataset import Dataset, build, build_mirrored, fingerprint
 from desk_ros.study.folds import Folds, fold_groups
 from desk_ros.study.grids import (
     DECODER_WEIGHT,
@@ -149,8 +147,7 @@ def mirrored_rows(
     """Return each row kind's rows of the mirrored copies (none with ``--mirror off``)."""
     if config.mirror == 'off':
         return {}
-    both = {p: build(trials, p, specs[p], stride=config.stride, mirror=True) for p in rows}
-    return {p: both[p].subset(np.arange(len(both[p])) >= len(rows[p])) for p in rows}
+    return {p: build_mirrored(trials, p, specs[p], stride=config.stride) for p in rows}
 
 
 def _annotated(config: TrainConfig, data: Path) -> tuple[Recordings, list[Trial]]:
