@@ -300,13 +300,12 @@ class OnlineRecognizer:
         return bool(finite)
 
     def _accept_time(self, arm: str, kind: InputKind, stamp: float) -> bool:
-        before = self.timeline.base
         verdict = self.timeline.check((arm, kind), stamp)
         if verdict is Verdict.ACCEPT:
             return True
         if verdict is Verdict.REBASE:
             self.counts['time_jumps'] += 1
-            self.last_time_jump_s = self.timeline.base - before
+            self.last_time_jump_s = self.timeline.last_jump_s
             for detector in self.gap_detectors.values():
                 detector.restart()
             # readings of the old timeline say nothing of the new

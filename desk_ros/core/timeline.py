@@ -69,6 +69,7 @@ class Timeline:
         self.rebase_span_s = rebase_span_s
         self.rebase_inputs = rebase_inputs
         self.base: Optional[float] = None  # newest accepted stamp over every input
+        self.last_jump_s = 0.0  # the newest re-base: first stamp after it less newest before it
         self._candidates: Optional[_Candidates] = None
 
     def check(self, source: Hashable, stamp: float) -> Verdict:
@@ -88,6 +89,7 @@ class Timeline:
             len(group.inputs) >= self.rebase_inputs
             and group.newest - group.first >= self.rebase_span_s - 1e-9
         ):
+            self.last_jump_s = group.first - self.base
             self.base, self._candidates = group.newest, None
             return Verdict.REBASE
         return Verdict.OUTLIER

@@ -167,7 +167,9 @@ def test_every_input_jumping_forward_by_hours_is_one_jump_not_a_million_missing_
     assert feed(recognizer, T0 + np.arange(0, 2.0, 0.01))
     assert feed(recognizer, T0 + 3 * 3600 + np.arange(0, 2.0, 0.01))
     counts = recognizer.counts
-    assert counts['time_jumps'] == 1 and 'time jumped by +10798' not in recognizer.last_reason
+    # the step between the last stamp before and the first after (not the evidence's end)
+    assert counts['time_jumps'] == 1
+    assert recognizer.last_time_jump_s == pytest.approx(3 * 3600 - 1.99, abs=1e-6)
     assert sum(v for k, v in counts.items() if k.startswith('missing')) == 0
     # held across the jump: not stuck
     assert not any('stuck' in w for w in recognizer.status().unlike_training)
