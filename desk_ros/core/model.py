@@ -161,6 +161,8 @@ def load_model(
 
 def read_manifest(path: Path) -> Manifest:
     """Return the validated manifest of the model at ``path`` (reads JSON, nothing else)."""
+    if not str(path).strip():
+        raise ModelError('the model path is empty: name a model manifest (.json)')
     path = Path(path)
     if not path.is_file():
         raise ModelError(

@@ -289,6 +289,12 @@ def test_bad_parameters_at_start_exit_2_with_a_message_not_a_traceback(parameter
     assert 'Traceback' not in done.stderr and 'recognizer: ' in done.stderr
 
 
+def test_an_empty_model_path_is_named_as_such():
+    done = run_installed('--ros-args', '-p', "model:=''")
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+    assert 'the model path is empty: name a model manifest (.json)' in done.stderr
+
+
 @pytest.mark.parametrize(
     'arguments, said',
     [
