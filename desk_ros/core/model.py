@@ -132,8 +132,8 @@ def load_model(
     ``row_kind`` (the manifest's ``protocol``: sequence, frame or online rows), ``variant`` and
     ``channels``, when given, must equal the manifest's.
     """
-    path = Path(path)
     manifest = read_manifest(path)
+    path = Path(path)
     problems = []
     if row_kind is not None and manifest.row_kind != row_kind:
         problems.append(f'protocol {manifest.row_kind!r}, caller needs {row_kind!r}')
