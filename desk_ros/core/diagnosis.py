@@ -16,7 +16,12 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Optional
 
-from desk_ros.core.recognizer_status import Health, RecognizerStatus, time_jump_text
+from desk_ros.core.recognizer_status import (
+    NO_INPUT_YET,
+    Health,
+    RecognizerStatus,
+    time_jump_text,
+)
 from desk_ros.core.trial import ARMS
 
 __all__ = [
@@ -101,12 +106,21 @@ def diagnose(
     before the first label). ``never_arrived`` says why an input sent nothing since start
     (the node asks the ROS graph; called only for such an input).
     """
-    diagnosis = Diagnosis(status.health, [] if status.reason == 'classifying' else [status.reason])
+    heard = [seen for seen in inputs if seen.age_s is not None]
+    # 'no input yet' while some input arrives: the inputs not heard yet are named instead
+    quiet = status.reason == 'classifying' or (status.reason == NO_INPUT_YET and heard)
+    diagnosis = Diagnosis(status.health, [] if quiet else [status.reason])
     diagnosis.values = {k: str(v) for k, v in sorted(period.counts.items())}
     pause = paused_for(inputs, status.staleness_limit_s)
     for seen in inputs:
         _diagnose_input(
-            diagnosis, seen, status=status, period=period, never_arrived=never_arrived, pause=pause
+            diagnosis,
+            seen,
+            status=status,
+            period=period,
+            never_arrived=never_arrived,
+            pause=pause,
+            inputs=inputs,
         )
     diagnosis.notes = _notes(status, period, max_rate_hz)
     if pause is not None:
@@ -159,6 +173,7 @@ def _diagnose_input(
     period: Period,
     never_arrived: Callable[[InputSeen], str],
     pause: Optional[float],
+    inputs: list[InputSeen],
 ) -> None:
     """Add one input's values, and its problems: silent, never heard, mixed or all refused.
 
@@ -173,6 +188,14 @@ def _diagnose_input(
         diagnosis.error(f'no {seen.arm} {seen.kind} received for {seen.age_s:.1f} s')
     elif seen.age_s is None and period.since_start_s > NEVER_ARRIVED_S:
         diagnosis.error(never_arrived(seen))
+    elif (
+        seen.age_s is None
+        and status.reason == NO_INPUT_YET
+        and any(other.age_s is not None for other in inputs)
+    ):
+        diagnosis.problems.append(
+            f'no {seen.arm} {seen.kind} on {seen.topic} yet, while the other inputs arrive'
+        )
     if period.grown[f'rejected_interleaved_publishers_{name}']:
         diagnosis.error(
             f'{seen.publishers} publishers send on {seen.topic}: their samples would mix in '

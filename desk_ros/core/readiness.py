@@ -10,6 +10,7 @@ clocks that agree, then sampling like the training data's.
 
 from __future__ import annotations
 
+import math
 from typing import Mapping, Optional
 
 from desk_ros.core.arm_buffer import ArmBuffer
@@ -39,6 +40,8 @@ def window_problem(
     """
     for arm in ARMS:
         buffer = buffers[arm]
+        if gripper_stamps[arm] == -math.inf:  # its poses wait for a first reading
+            return ('skipped_window_not_full', f'window not full: no {arm} gripper reading yet')
         if len(buffer) == 0 or buffer.first > stamp - spec.window_seconds:
             return (
                 'skipped_window_not_full',

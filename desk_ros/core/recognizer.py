@@ -27,6 +27,7 @@ from desk_ros.core.model import RecognitionModel
 from desk_ros.core.readiness import window_problem
 from desk_ros.core.recognizer_status import (
     INPUT_KINDS,
+    NO_INPUT_YET,
     NOT_READY_LEVEL,
     Health,
     InputKind,
@@ -124,7 +125,7 @@ class OnlineRecognizer:
         self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
         self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
-        self.condition = (Health.WARN, 'no input yet')
+        self.condition = (Health.WARN, NO_INPUT_YET)
         self.last_classified = -np.inf
         self.last_time_jump_s = 0.0
         self.set_gripper_range(*gripper_range)

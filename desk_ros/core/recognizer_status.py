@@ -19,6 +19,7 @@ __all__ = [
     'INPUT_KINDS',
     'InputKind',
     'NOT_READY_LEVEL',
+    'NO_INPUT_YET',
     'RecognizerStatus',
     'per_topic',
     'time_jump_text',
@@ -26,6 +27,7 @@ __all__ = [
 
 InputKind = Literal['pose', 'gripper']
 INPUT_KINDS: tuple[InputKind, ...] = ('pose', 'gripper')
+NO_INPUT_YET = 'no input yet'  # the recognizer's reason before its first window
 
 
 class Health(IntEnum):

@@ -65,6 +65,23 @@ def test_an_input_silent_past_the_staleness_limit_is_an_error_naming_it():
     assert diagnosis.problems == ['no right pose received for 2.5 s']
 
 
+def test_an_input_not_heard_yet_while_the_others_arrive_is_named_alone():
+    never = InputSeen('left', 'gripper', '/desk/left/gripper', None, 1)
+    early = judge(
+        status('no input yet', Health.WARN),
+        period({}, since_start=NEVER_ARRIVED_S / 2),
+        seen(left_gripper=never),
+    )
+    assert early.health == Health.WARN
+    assert early.problems == [
+        'no left gripper on /desk/left/gripper yet, while the other inputs arrive'
+    ]
+    # nothing heard at all: the recognizer's own words stand
+    nothing = [InputSeen(a, k, f'/desk/{a}/{k}', None, 1) for a, k in INPUTS]
+    quiet = judge(status('no input yet', Health.WARN), period({}, since_start=1.0), nothing)
+    assert quiet.problems == ['no input yet']
+
+
 def test_every_input_silent_at_once_is_a_pause_said_and_a_warning_only_when_long():
     brief = judge(status(), period({}), seen(age=1.8))
     assert brief.health == Health.OK

@@ -446,6 +446,23 @@ def test_an_input_that_never_arrives_is_an_error_naming_its_topic_and_the_type_i
     assert any('no left gripper on /desk/left/griper' in line for line in console)
 
 
+@pytest.mark.parametrize('arm', ['left', 'right'])
+def test_a_gripper_that_never_arrives_while_its_poses_do_is_named(graph, arm):
+    node = start(graph)
+    for i in range(int(2 * RATE)):
+        for side in ('left', 'right'):
+            graph.send(side, 100.0 + i / RATE, gripper=None if side == arm else (0.5,))
+        graph.spin_until(lambda: False, 0.01)
+    named = (
+        f'window not full: no {arm} gripper reading yet'
+        if arm != node.core.reference_arm  # the reference arm's poses would trigger a window
+        else f'no gripper reading yet for the {arm} arm'
+    )
+    status = graph.heard(lambda s: named in s.message, timeout=5.0)
+    assert status is not None, [d.status[0].message for d in graph.diagnostics[-3:]]
+    assert 'less than' not in status.message and 'no input yet' not in status.message
+
+
 def test_every_reference_pose_refused_is_an_error_not_classifying(graph):
     """Poses in millimetres on the left (reference) arm: nothing triggers a label, and it says so.
 
