@@ -56,12 +56,19 @@ STATUS_PERIOD_S = 0.25  # how often a replay reports where it is
 DISCOVERY_S = 2.0  # how long a replay listens for another recognizer before starting its own
 
 
-def busy_domain(context: Context) -> InputError:
-    """Return the error of a replay on a domain where another recognizer publishes labels."""
-    return InputError(
-        f'another recognizer publishes {LABEL_TOPIC} on ROS domain {context.get_domain_id()}: '
-        "its labels would count as this replay's; replay on a domain of its own (--domain-id)"
+def busy_domain(context: Context, listener: str = '') -> InputError:
+    """Return the error of a replay on a domain where another recognizer publishes labels.
+
+    ``listener``: the input topic another node subscribes to (it would hear the replay).
+    """
+    what = (
+        f'another node subscribes to {listener} on ROS domain {context.get_domain_id()}: it '
+        "would take the replay's input as its own"
+        if listener
+        else f'another recognizer publishes {LABEL_TOPIC} on ROS domain '
+        f"{context.get_domain_id()}: its labels would count as this replay's"
     )
+    return InputError(f'{what}; replay on a domain of its own (--domain-id)')
 
 
 def node_counts(diagnostics: DiagnosticArray) -> dict[str, str]:
@@ -128,6 +135,18 @@ class ReplayDriver:
         """Destroy the replay's node."""
         self.node.destroy_node()
 
+    def refuse_another_listener(self) -> None:
+        """Raise when a second recognizer publishes labels, or a second node takes the input.
+
+        Raises:
+            InputError: what listens, where.
+        """
+        if self.node.count_publishers(LABEL_TOPIC) > 1:
+            raise busy_domain(self.context)
+        for publisher in self.publishers.values():
+            if publisher.get_subscription_count() > 1:
+                raise busy_domain(self.context, publisher.topic_name)
+
     def node_sees_every_input(self) -> bool:
         """Return True when the node's newest diagnostics count a publisher on every input.
 
@@ -167,8 +186,12 @@ class ReplayDriver:
                     f'the recognizer was not discovered within {timeout:g} s:\n' + ''.join(output)
                 )
             self.executor.spin_once(timeout_sec=0.05)
-        if node.count_publishers(LABEL_TOPIC) > 1:  # one discovered only once ours started
-            raise busy_domain(self.context)
+        # another recognizer, or anything else listening to the inputs, discovered only once ours
+        # started: refused before the first message, not after its labels counted
+        settle = time.monotonic() + DISCOVERY_S
+        while time.monotonic() < settle:
+            self.refuse_another_listener()
+            self.executor.spin_once(timeout_sec=0.05)
 
     def status(self, finished: bool = False) -> ReplayStatus:
         """Return where the replay is now: the newest message sent and the newest label."""
@@ -222,8 +245,7 @@ class ReplayDriver:
                 self.executor.spin_once(timeout_sec=0.01)
                 if time.monotonic() >= report_at:
                     # discovery can take seconds here: look again while the replay runs
-                    if self.node.count_publishers(LABEL_TOPIC) > 1:
-                        raise busy_domain(self.context)
+                    self.refuse_another_listener()
                     if on_status is not None:
                         on_status(self.status())
                     report_at = time.monotonic() + STATUS_PERIOD_S

@@ -2,6 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Replay evaluation: the sample bag through the core offline and through the node live."""
 
+import threading
+import time
+
 from conftest import SAMPLE_BAG
 import numpy as np
 import pytest
@@ -230,3 +233,47 @@ def test_a_live_replay_refuses_a_domain_where_another_recognizer_publishes(
     finally:
         other.send_signal(signal.SIGINT)
         other.wait(timeout=20)
+
+
+def test_a_replay_into_a_domain_where_another_node_takes_the_input_sends_it_nothing(
+    synthetic_model,
+):
+    """Refused before its first message: the listener hears none of the replay."""
+    from domains import next_domain_id
+    from geometry_msgs.msg import PoseStamped
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+
+    domain = next_domain_id()
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    heard = []
+    try:
+        listener = Node('listener', context=context)
+        listener.create_subscription(
+            PoseStamped, '/desk/left/pose', heard.append, qos_profile_sensor_data
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(listener)
+        spinning = threading.Event()
+
+        def spin():
+            while not spinning.is_set():
+                executor.spin_once(timeout_sec=0.05)
+
+        thread = threading.Thread(target=spin, daemon=True)
+        thread.start()
+        try:
+            with pytest.raises(DeskError, match='another node subscribes to /desk/left/pose'):
+                evaluate_bag(SAMPLE_BAG, synthetic_model, 'live', domain_id=domain)
+            time.sleep(0.5)
+        finally:
+            spinning.set()
+            thread.join()
+        assert heard == []
+        listener.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
