@@ -105,6 +105,8 @@ def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_m
                 'sequence',
                 'online',
                 'nested',
+                '--folds',
+                'subject',
                 '--model',
                 str(model),
             ]
@@ -115,6 +117,19 @@ def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_m
     assert 'online needs two subjects (leave-one-subject-out)' in err
     assert 'nested needs three subjects' in err
     assert model.is_file()
+
+
+def test_train_on_one_operator_holds_out_each_trial_in_turn_and_says_it_flatters(
+    folder, tmp_path, capsys
+):
+    argv = ['--data', str(folder.parent), '--out', str(tmp_path), '--protocols', 'online']
+    assert train_main([*argv, '--classifiers', 'extra_trees']) == 0
+    err = capsys.readouterr().err
+    assert 'folds: one operator (S2), so each fold holds one trial out' in err
+    assert 'which flatters a new operator' in err
+    report = (tmp_path / 'report.md').read_text()
+    assert '- a new trial of the same operator (online leave-one-subject-out' in report
+    assert 'S2_T1' in report and 'S2_T2' in report  # the folds, by trial
 
 
 def test_a_truncated_file_skips_its_trial_naming_file_and_line_and_converts_the_rest(
