@@ -290,8 +290,9 @@ def transfer_sweep(
     ``seed`` (0: none, 1: all), as the study's ratio counts data, not trials. Beside each
     calibration's scheme (``per-domain``: the source trials in their own calibration, the
     target's in the pool's; ``shared``: both in the pool's), ``target only`` trains on the
-    shared target data alone (from the first share above 0). Neither the held-out trials nor
-    any annotation enter a calibration.
+    shared target data alone (from the first share above 0; left out where those rows are too
+    few for the classifier to train on). Neither the held-out trials nor any annotation enter a
+    calibration.
     """
     unknown = [c for c in calibrations if c not in CALIBRATIONS]
     if unknown:
@@ -322,8 +323,8 @@ def transfer_sweep(
                     training[TARGET_ONLY] = []
                 for scheme, parts in training.items():
                     train = Dataset.concat(parts + ([shared] if shared is not None else []))
-                    results.append(
-                        _score(
+                    try:
+                        scored = _score(
                             row_kind,
                             classifier,
                             scheme=scheme,
@@ -332,7 +333,14 @@ def transfer_sweep(
                             test=test,
                             seed=seed,
                         )
-                    )
+                    except ValueError:
+                        if scheme != TARGET_ONLY:
+                            raise
+                        # a few shared segments can be too little for the classifier to train
+                        # on at all (an MLP's early-stopping split, an SVM's calibration
+                        # folds): that cell of the baseline is left out, not guessed
+                        continue
+                    results.append(scored)
                 if tick:
                     tick()
     return results

@@ -365,5 +365,6 @@ def transfer_note(
         "centre and scale: unsupervised statistics of that domain's kinematics; the target's "
         'from its training pool, never the held-out trials); `transfer, shared calibration`: '
         "the source trials use the target's, for comparison; `target only`: the shared target "
-        'data alone, no source (from the first share above 0).'
+        'data alone, no source (from the first share above 0; a fold is left out where the '
+        'shared rows are too few for the classifier to train on).'
     )

@@ -78,7 +78,11 @@ def test_robot_taurus_launches_the_shipped_taurus_model_on_the_taurus_topics(lau
 def test_live_labels_are_the_offline_ones_on_every_frame_at_the_recorded_rate(launched):
     offline, agreement = launched.offline, launched.agreement
     frames = len(offline.frames.stamps)
-    print(f'live = offline on {agreement.agreeing} of {agreement.compared} ({frames} offline)')
+    print(
+        f'live = offline on {agreement.agreeing} of {agreement.compared} ({frames} offline); '
+        f'latency p50 {launched.live.latency_ms["p50"]:.1f} ms, '
+        f'p99 {launched.live.latency_ms["p99"]:.1f} ms'
+    )
     assert frames > 4000  # ~240 Hz for 24 s, less the first window
     assert agreement.agreeing == agreement.compared  # every frame labelled live is as offline
     # a frame is missing live only where its pose was dropped in transport (counted)
