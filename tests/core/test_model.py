@@ -31,6 +31,8 @@ from desk_ros.core.model import ModelError, default_model_path, load_model, read
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.evaluate import main as evaluate_main
 from desk_ros.ros.live import recognizer_executable
+from desk_ros.study.dataset import fingerprint
+from desk_ros.study.folds import fold_groups
 from desk_ros.study.model_card import model_card
 
 pytestmark = pytest.mark.runtime
@@ -80,6 +82,22 @@ def test_the_shipped_model_loads_names_its_source_and_its_card_is_its_manifest()
     assert model.predict_proba(rng.normal(size=(2, model.spec.size))).sum(axis=1) == pytest.approx(
         [1, 1]
     )
+
+
+def test_the_shipped_taurus_model_is_the_taurus_rows_and_names_its_derived_labels(taurus):
+    path = default_model_path('taurus')
+    assert path.name == 'taurus_online.json' and path.parent == SHIPPED.parent
+    model = load_model(path, row_kind='online')
+    assert model.backend == 'onnxruntime' and model.classes == DESK_SURGEMES
+    provenance = model.manifest.provenance
+    assert 'real data; 4 trials' in provenance['data_source']
+    assert 'derived from the DESK authors' in provenance['data_source']
+    # the four labelled trials as the study folds them, one trial a group: no other data
+    labelled = fold_groups([t for t in taurus.trials if t.segments]).trials
+    assert provenance['data_fingerprint'] == fingerprint(labelled)
+    assert path.with_suffix('.md').read_text() == model_card(model.manifest, path.name)
+    assert model.task_model is not None and model.task_model.segments == 80
+    assert path.stat().st_size + path.with_name('taurus_online.onnx.gz').stat().st_size < 5e6
 
 
 def test_a_row_alone_gets_the_probabilities_it_gets_among_others_in_a_fresh_array():
