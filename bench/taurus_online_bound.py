@@ -18,17 +18,15 @@ pooled over the held-out frames. Every setting fixed before the run; nothing cho
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
 import sys
 import time
 from typing import Optional
 
+from desk_trials import labelled_trials
 import numpy as np
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.trial import Trial
-from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
 from desk_ros.study.folds import fold_groups
@@ -62,12 +60,8 @@ def _line(name: str, trials: list[Trial]) -> None:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--desk', type=Path, default=Path('../shared/desk'))
-    args = parser.parse_args(argv)
     started = time.monotonic()
-    taurus = [t for t in load_folder(args.desk / 'taurus').trials if t.segments]
-    yumi = [t for t in load_folder(args.desk / 'yumi').trials if t.segments]
+    taurus, yumi = labelled_trials(__doc__.splitlines()[0], argv)
     print('| data, folds | trials | raw % (per fold) | with mirrored copies |')
     print('|---|---|---|---|')
     _line('Taurus S7, leave one trial out', fold_groups(taurus, 'trial').trials)

@@ -22,17 +22,15 @@ fixed before the run; nothing is chosen on these splits. Printed, mean ± sd ove
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
 import sys
 import time
 from typing import Optional
 
+from desk_trials import labelled_trials
 import numpy as np
 from sklearn.model_selection import train_test_split
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.io.readers import load_folder
 from desk_ros.study.augment import mirrored
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
@@ -74,12 +72,8 @@ def _line(name: str, n: int, cells: dict[str, tuple[float, float]]) -> str:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--desk', type=Path, default=Path('../shared/desk'))
-    args = parser.parse_args(argv)
     started = time.monotonic()
-    taurus = [t for t in load_folder(args.desk / 'taurus').trials if t.segments]
-    yumi = [t for t in load_folder(args.desk / 'yumi').trials if t.segments]
+    taurus, yumi = labelled_trials(__doc__.splitlines()[0], argv)
     print('| data | segments | ' + ' | '.join(CLASSIFIERS) + ' |')
     print('|---|---|' + '---|' * len(CLASSIFIERS))
     x, y = _rows(taurus)

@@ -16,19 +16,17 @@ every setting fixed before the run. Prints per held-out trial and pooled.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
 import sys
 import time
 from typing import Optional
 
+from desk_trials import labelled_trials
 import numpy as np
 
 from desk_ros.core.decoder import decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import label_at
-from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import Dataset, build, trigger_times
 from desk_ros.study.folds import fold_groups
@@ -61,14 +59,9 @@ def _print_row(held: str, training: str, frames: int, raw: float, decoded: float
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--desk', type=Path, default=Path('../shared/desk'))
-    args = parser.parse_args(argv)
     started = time.monotonic()
-    taurus = fold_groups(
-        [t for t in load_folder(args.desk / 'taurus').trials if t.segments]
-    ).trials
-    yumi = [t for t in load_folder(args.desk / 'yumi').trials if t.segments]
+    taurus, yumi = labelled_trials(__doc__.splitlines()[0], argv)
+    taurus = fold_groups(taurus).trials
     source = build(
         yumi, 'online', FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(yumi)), stride=STRIDE
     )
