@@ -8,19 +8,24 @@ missing: lost in transport (a full input queue), never sent (a stalled
 publisher) or absent from a recording. :class:`GapDetector` learns the
 usual step as the stream goes and counts such gaps; the recognizer runs one
 per input and the readers one per arm file, so both say how much input was
-missing, by the same rule.
+missing, by the same rule. A step longer than ``silence_s`` (the recognizer's staleness
+limit, :data:`SILENCE_S` by default) is a silence instead: the stream paused (a Taurus's pedal
+released, a logger stopped), which the node reports while it lasts; it is counted apart, not
+as samples missing.
 """
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
 __all__ = [
     'GAP_FACTOR',
     'GapDetector',
+    'Gaps',
     'RATE_CHANGE_RUN',
+    'SILENCE_S',
     'SMOOTHING',
     'SequenceGaps',
     'WARM_UP_STEPS',
@@ -32,6 +37,7 @@ SMOOTHING = 0.05  # weight of each new ordinary step in the usual step
 RATE_CHANGE_RUN = 3  # this many gaps in a row: the rate itself changed, learn the new step
 # the usual step starts as the median of this many steps (gaps among them are not counted)
 WARM_UP_STEPS = 8
+SILENCE_S = 0.5  # a longer step is a silence (the node's default staleness limit)
 
 
 class GapDetector:
@@ -42,12 +48,14 @@ class GapDetector:
     looping bag) and the stream starts over, keeping the usual step.
     """
 
-    def __init__(self, jump_back_s: float = 0.5):
+    def __init__(self, jump_back_s: float = 0.5, silence_s: float = SILENCE_S):
         self.jump_back_s = jump_back_s
+        self.silence_s = silence_s
         self.step: Optional[float] = None  # the usual step between stamps, seconds
         self.last: Optional[float] = None
         self.gaps = 0
         self.missing = 0
+        self.silences = 0
         self._run = 0
         self._first_steps = []
 
@@ -72,6 +80,9 @@ class GapDetector:
         if last is None:
             return 0
         step = stamp - last
+        if step > self.silence_s and not lost:
+            self.silences += 1  # a pause of the stream: no sample was due
+            return 0
         if self.step is None:
             self._first_steps.append(step)
             if len(self._first_steps) == WARM_UP_STEPS:
@@ -120,9 +131,17 @@ class SequenceGaps:
         return lost
 
 
-def count_gaps(stamps: np.ndarray) -> tuple[int, int]:
-    """(gaps, samples estimated missing) in a whole series of increasing stamps."""
-    detector = GapDetector()
+class Gaps(NamedTuple):
+    """What a series of stamps lacks: gaps, the samples missing in them, and silences."""
+
+    gaps: int
+    missing: int
+    silences: int
+
+
+def count_gaps(stamps: np.ndarray, silence_s: float = SILENCE_S) -> Gaps:
+    """Return the gaps, samples estimated missing and silences of a series of increasing stamps."""
+    detector = GapDetector(silence_s=silence_s)
     for stamp in np.asarray(stamps, dtype=float):
         detector.push(float(stamp))
-    return detector.gaps, detector.missing
+    return Gaps(detector.gaps, detector.missing, detector.silences)

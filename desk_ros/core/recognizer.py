@@ -151,6 +151,8 @@ class OnlineRecognizer:
         if not seconds > 0:
             raise CoreError(f'staleness limit must be positive, not {seconds}')
         self.staleness_limit_s = float(seconds)
+        for detector in self.gap_detectors.values():  # a longer step is a silence
+            detector.silence_s = self.staleness_limit_s
         capacity = int(np.ceil((self.spec.history_seconds + seconds) * self.max_rate_hz)) + 16
         capacity = min(capacity, MAX_BUFFER_SAMPLES)
         if self.buffers and all(b.capacity >= capacity for b in self.buffers.values()):
@@ -319,11 +321,9 @@ class OnlineRecognizer:
 
     def _count_gap(self, arm: str, kind: InputKind, *, stamp: float, lost: int) -> None:
         detector = self.gap_detectors[arm, kind]
-        step = stamp - detector.last if detector.last is not None else 0.0
+        silences = detector.silences
         missing = detector.push(stamp, lost)
-        if missing and not lost and step > self.staleness_limit_s:
-            # a silence, reported while it lasted (a pause, a pedal release): not samples that
-            # went missing from a running stream
+        if detector.silences > silences:  # reported while it lasted: no samples missing
             self.counts[f'silences_{arm}_{kind}'] += 1
         elif missing:
             self.counts[f'gaps_{arm}_{kind}'] += 1

@@ -104,7 +104,9 @@ def trial_rows(
         times = trigger_times(trial, spec)[::stride]
         labels = label_at(trial.segments, times - lag)
         times, labels = times[labels >= 0], labels[labels >= 0]
-        if row_kind == 'frame':
+        if not len(times):  # no frame labelled: a trial's shared segments may lie before them
+            features = np.empty((0, spec.size))
+        elif row_kind == 'frame':
             features = window_features(
                 sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
             )
@@ -114,7 +116,7 @@ def trial_rows(
             raise StudyError(f'unknown protocol {row_kind!r}; known: {", ".join(ROW_KINDS)}')
     n = len(labels)
     return Dataset(
-        features.reshape(n, -1),
+        features.reshape(n, -1) if n else features,
         np.asarray(labels, dtype=np.int64),
         np.full(n, trial.subject),
         np.full(n, trial.name),

@@ -13,19 +13,24 @@ pytestmark = pytest.mark.runtime
 def test_a_steady_stream_with_jitter_has_no_gaps():
     rng = np.random.default_rng(0)
     stamps = np.arange(2000) * 0.01 + rng.uniform(-0.003, 0.003, 2000)
-    assert count_gaps(stamps) == (0, 0)
+    assert count_gaps(stamps) == (0, 0, 0)
 
 
 def test_each_run_of_lost_samples_is_one_gap_with_its_samples_counted():
     stamps = np.arange(1000) * 0.01
     lost = np.r_[100, 300:303, 700:710]  # 1, 3 and 10 samples in three places
-    assert count_gaps(np.delete(stamps, lost)) == (3, 14)
+    assert count_gaps(np.delete(stamps, lost)) == (3, 14, 0)
 
 
 def test_a_change_of_rate_is_learned_after_a_few_long_steps():
     stamps = np.r_[np.arange(100) * 0.01, 1.0 + np.arange(1, 101) * 0.1]  # 100 Hz, then 10 Hz
-    gaps, _ = count_gaps(stamps)
-    assert gaps == 3
+    assert count_gaps(stamps).gaps == 3
+
+
+def test_a_step_longer_than_the_silence_limit_is_a_silence_not_samples_missing():
+    stamps = np.r_[np.arange(100) * 0.01, 0.99 + 1.84 + np.arange(100) * 0.01]  # a pedal release
+    assert count_gaps(stamps) == (0, 0, 1)
+    assert count_gaps(stamps, silence_s=5.0) == (1, 183, 0)  # with a longer limit: a gap
 
 
 def test_time_jumping_back_starts_the_stream_over_and_a_small_step_back_is_left_out():

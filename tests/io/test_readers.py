@@ -42,8 +42,12 @@ def test_yumi_quirks_are_counted(yumi):
 def test_gaps_in_the_yumi_kinematics_are_counted_not_filled(yumi):
     """The 10 Hz YuMi logs lack samples in places (up to 4 s at once); the reader says how many."""
     counts = yumi.report.counts
-    assert counts['sampling_gaps'] == 1756
-    assert counts['samples_missing_in_gaps'] == 7912  # about 7 % of the 106,835 rows kept
+    assert counts['sampling_gaps'] == 818
+    assert counts['samples_missing_in_gaps'] == 1182  # about 1 % of the 106,835 rows kept
+    # steps longer than the node's default staleness limit (0.5 s): the logger paused, as the
+    # node would say live (silences, not samples missing; before they were counted both ways:
+    # 1,756 gaps, 7,912 missing)
+    assert counts['recording_silences'] == 955
     kept = sum(len(t.arms[arm].time) for t in yumi.trials for arm in ('left', 'right'))
     assert kept == counts['rows_read'] - counts['repeated_timestamp_rows_dropped']
 

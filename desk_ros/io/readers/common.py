@@ -132,14 +132,16 @@ def arm_series(
 ) -> ArmSeries:
     """Build an :class:`ArmSeries` from raw rows, dropping rows whose time does not increase.
 
-    Gaps in the kept stamps (samples the recording lacks) are counted, by
-    the rule the recognizer applies to its live input.
+    Gaps in the kept stamps (samples the recording lacks) and silences (steps longer than the
+    node's default staleness limit: the recording paused) are counted, by the rule the
+    recognizer applies to its live input.
     """
     report.count('rows_read', len(time))
     keep = monotonic_rows(time, path, report)
-    gaps, missing = count_gaps(time[keep])
-    report.count('sampling_gaps', gaps)
-    report.count('samples_missing_in_gaps', missing)
+    gaps = count_gaps(time[keep])
+    report.count('sampling_gaps', gaps.gaps)
+    report.count('samples_missing_in_gaps', gaps.missing)
+    report.count('recording_silences', gaps.silences)
     return ArmSeries(
         time=time[keep], frame=frame[keep], joints=None if joints is None else joints[keep]
     )
