@@ -87,7 +87,7 @@ def test_live_labels_are_the_offline_ones_on_every_frame_at_the_recorded_rate(la
     assert agreement.agreeing == agreement.compared  # every frame labelled live is as offline
     # a frame is missing live only where its pose was dropped in transport (counted)
     assert frames - agreement.compared <= sum(launched.live.dropped.values())
-    assert launched.live.latency_ms['p99'] < 50
+    # latency is printed, not bounded: a timing bound is the benchmark's (bench/benchmark.py)
 
 
 def test_a_pedal_release_is_a_pause_not_an_error_and_labels_resume_after_it(launched, pedal):
