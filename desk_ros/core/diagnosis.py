@@ -106,9 +106,9 @@ def diagnose(
     before the first label). ``never_arrived`` says why an input sent nothing since start
     (the node asks the ROS graph; called only for such an input).
     """
-    heard = [seen for seen in inputs if seen.age_s is not None]
     # 'no input yet' while some input arrives: the inputs not heard yet are named instead
-    quiet = status.reason == 'classifying' or (status.reason == NO_INPUT_YET and heard)
+    unheard_named = status.reason == NO_INPUT_YET and any(s.age_s is not None for s in inputs)
+    quiet = status.reason == 'classifying' or unheard_named
     diagnosis = Diagnosis(status.health, [] if quiet else [status.reason])
     diagnosis.values = {k: str(v) for k, v in sorted(period.counts.items())}
     pause = paused_for(inputs, status.staleness_limit_s)
@@ -120,7 +120,7 @@ def diagnose(
             period=period,
             never_arrived=never_arrived,
             pause=pause,
-            inputs=inputs,
+            unheard_named=unheard_named,
         )
     diagnosis.notes = _notes(status, period, max_rate_hz)
     if pause is not None:
@@ -173,11 +173,13 @@ def _diagnose_input(
     period: Period,
     never_arrived: Callable[[InputSeen], str],
     pause: Optional[float],
-    inputs: list[InputSeen],
+    unheard_named: bool,
 ) -> None:
     """Add one input's values, and its problems: silent, never heard, mixed or all refused.
 
     ``pause``: every input is silent (see :func:`paused_for`): one input's silence is no fault.
+    ``unheard_named``: some input arrives while the recognizer has none yet: an input not heard
+    is named.
     """
     name = f'{seen.arm}_{seen.kind}'
     received = period.grown[f'received_{name}']
@@ -188,11 +190,7 @@ def _diagnose_input(
         diagnosis.error(f'no {seen.arm} {seen.kind} received for {seen.age_s:.1f} s')
     elif seen.age_s is None and period.since_start_s > NEVER_ARRIVED_S:
         diagnosis.error(never_arrived(seen))
-    elif (
-        seen.age_s is None
-        and status.reason == NO_INPUT_YET
-        and any(other.age_s is not None for other in inputs)
-    ):
+    elif seen.age_s is None and unheard_named:
         diagnosis.problems.append(
             f'no {seen.arm} {seen.kind} on {seen.topic} yet, while the other inputs arrive'
         )

@@ -264,9 +264,8 @@ class OutcomeModel:
 
     def describe(self, classes: tuple[str, ...]) -> list[str]:
         """Lines for a model card."""
-        heaviest = np.argsort(-np.abs(self.coefficients), kind='stable')[
-            :5
-        ]  # ties: in feature order, on any numpy
+        # ties in feature order, on any numpy (quicksort orders them differently by version)
+        heaviest = np.argsort(-np.abs(self.coefficients), kind='stable')[:5]
         return [
             f'- learned from {self.segments} annotated segments, {self.failures} of them failed; '
             f'an attempt is called failed from a failure probability of {self.threshold:.2f}',

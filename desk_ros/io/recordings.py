@@ -147,6 +147,8 @@ def read_recording(
     except InputError as exc:
         raise InputError(f'{bag}: {exc}') from None
     rows = recording_annotations(bag, contents, vocabulary)
+    csv = annotation_file(bag)
+    beside = csv.exists()  # a person's CSV: the bag's derived labels are then not used
     labels = tuple(dict.fromkeys(r.segment.surgeme for r in rows))
     segments = [r.segment.indexed(labels) for r in rows]
     report.count('segments', len(segments))
@@ -159,13 +161,10 @@ def read_recording(
         arms,
         segments,
         labels,
-        (str(bag),) + ((str(annotation_file(bag)),) if annotation_file(bag).exists() else ()),
+        (str(bag),) + ((str(csv),) if beside else ()),
         report,
         outcomes_given=all(r.outcome_given for r in rows),
-        # a CSV beside the bag is a person's: the bag's derived labels are then not used
-        derived_labels=''
-        if annotation_file(bag).exists()
-        else str(contents.metadata.get('derived_labels', '')),
+        derived_labels='' if beside else str(contents.metadata.get('derived_labels', '')),
     )
     outside = sum(1 for s in segments if s.end < loaded.start or s.start > loaded.end)
     report.count('segments_outside_kinematics', outside)

@@ -87,12 +87,13 @@ def load_data(
     folder = Path(folder)
     if not folder.exists():
         raise InputError(f'{folder}: no such folder')
-    if mapping is not None and not mapping.robot and not is_bag_folder(folder):
+    bags = is_bag_folder(folder)
+    if mapping is not None and not mapping.robot and not bags:
         raise InputError(
             f'{folder}: no rosbag2 bags (folders with a metadata.yaml) at or under it, though '
             'their topics were named'
         )
-    if is_bag_folder(folder):
+    if bags:
         mapping = mapping or input_mapping(robot)
         loaded = load_recordings(folder, mapping=mapping, vocabulary=vocabulary, progress=progress)
         return Recordings(loaded.robot, loaded.trials, loaded.report, loaded.vocabulary, mapping)

@@ -75,11 +75,12 @@ def read_trial(
         sources.append(str(path))
     key = f'{subject}_{trial}'
     annotation = Path(folder) / ANNOTATION_FILE.format(subject=subject, trial=trial)
-    rows = table.rows.get(key) if table is not None and not annotation.exists() else None
+    annotated = annotation.exists()
+    rows = table.rows.get(key) if table is not None and not annotated else None
     segments, derived = [], ''
-    if annotation.exists() or rows:
+    if annotated or rows:
         frame_times_path = Path(folder) / FRAME_TIMES_FILE.format(subject=subject, trial=trial)
-        labels = annotation if annotation.exists() else table.path
+        labels = annotation if annotated else table.path
         if not frame_times_path.exists():
             raise DeskFormatError(labels, None, f'{key}: labels need {frame_times_path.name}')
         frame_times = read_frame_times(frame_times_path, report)
