@@ -66,8 +66,11 @@ class Graph:
             self.probabilities.append,
             reliable,
         )
+        # (source timestamp ns, message) of every stamped label and diagnostics array, in the
+        # order the node published them: which status was in force when a label went out
+        self.published = []
         self.probe.create_subscription(
-            Header, f'/{node_name}/surgeme_stamped', self.stamped.append, reliable
+            Header, f'/{node_name}/surgeme_stamped', self._heard_label, reliable
         )
         self.estimates, self.confirmed = [], []
         self.probe.create_subscription(
@@ -77,9 +80,31 @@ class Graph:
             JointState, f'/{node_name}/surgeme_confirmed', self.confirmed.append, reliable
         )
         self.probe.create_subscription(
-            DiagnosticArray, '/diagnostics', self.diagnostics.append, reliable
+            DiagnosticArray, '/diagnostics', self._heard_diagnostics, reliable
         )
         self.nodes = []
+
+    def _heard_label(self, msg: Header, info: dict) -> None:
+        self.stamped.append(msg)
+        self.published.append((info['source_timestamp'], msg))
+
+    def _heard_diagnostics(self, msg: DiagnosticArray, info: dict) -> None:
+        self.diagnostics.append(msg)
+        self.published.append((info['source_timestamp'], msg))
+
+    def labels_with_status(self) -> list[tuple[float, str, int]]:
+        """Return (stamp, label, level in force) of every stamped label, in publishing order.
+
+        The level in force is the newest /diagnostics level the node published before the
+        label (by the writers' source timestamps); -1 before the first.
+        """
+        level, labelled = -1, []
+        for _, msg in sorted(self.published, key=lambda item: item[0]):
+            if isinstance(msg, DiagnosticArray):
+                level = msg.status[0].level[0]
+            else:
+                labelled.append((msg.stamp.sec + msg.stamp.nanosec * 1e-9, msg.frame_id, level))
+        return labelled
 
     def heard(self, predicate, since: int = 0, timeout: float = 10.0):
         """Return the first recognizer status since ``since`` that ``predicate`` accepts.

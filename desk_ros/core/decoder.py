@@ -24,6 +24,8 @@ from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import Trial
 
 __all__ = [
+    'FORGOTTEN_SHARE',
+    'Forgetting',
     'MAX_STAGES',
     'PROBABILITY_FLOOR',
     'RESTART_GAP_S',
@@ -40,6 +42,9 @@ __all__ = [
 MAX_STAGES = 8
 PROBABILITY_FLOOR = 1e-3  # a forest's 0 is "no tree voted for it", not "impossible"
 RESTART_GAP_S = 10.0  # a pause longer than this starts the belief over
+# a decoder has forgotten where it started once decoders started in every surgeme publish
+# probabilities within this share of its own (total variation)
+FORGOTTEN_SHARE = 0.02
 
 
 @dataclass(frozen=True)
@@ -232,6 +237,44 @@ class TaskDecoder:
     def surgemes(self, belief: np.ndarray) -> np.ndarray:
         """Return the surgeme probabilities of a sub-state belief."""
         return np.bincount(self.owner, weights=belief, minlength=len(self.model.stages))
+
+
+class Forgetting:
+    """Whether a decoder's belief still depends on the state it was in at one frame.
+
+    Made after the decoder's step at that frame: one decoder starts there in each sub-state
+    (a surgeme's stage) and is fed the frames the decoder is fed. The forward filter is linear
+    before it normalises, so whatever belief the decoder might have held at that frame gives a
+    mixture of those starts' beliefs: once each of them is within :data:`FORGOTTEN_SHARE` of
+    the decoder's (total variation over the sub-states) and picks its surgeme, what it held no
+    longer matters.
+    """
+
+    def __init__(self, decoder: TaskDecoder):
+        self.decoder = decoder
+        self.starts = []
+        for state in range(len(decoder.owner)):
+            start = TaskDecoder(decoder.model)
+            start.belief = np.zeros(len(decoder.owner))
+            start.belief[state], start.stamp = 1.0, decoder.stamp
+            self.starts.append(start)
+
+    def step(self, stamp: float, probabilities: np.ndarray) -> float:
+        """Feed every start the frame the decoder has just stepped over.
+
+        Return how far the starts are from the decoder: the largest total variation, or 1 when
+        one of them picks another surgeme.
+        """
+        decoder = self.decoder
+        emission, raw = decoder.likelihood(probabilities)
+        label = int(np.argmax(decoder.surgemes(decoder.belief)))
+        apart = 0.0
+        for start in self.starts:
+            start.update(stamp, emission, raw)
+            if int(np.argmax(start.surgemes(start.belief))) != label:
+                return 1.0
+            apart = max(apart, 0.5 * float(np.abs(start.belief - decoder.belief).sum()))
+        return apart
 
 
 def blend(decoded: np.ndarray, raw: np.ndarray, share: float) -> np.ndarray:

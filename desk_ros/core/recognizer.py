@@ -24,6 +24,7 @@ from desk_ros.core.frames import angle_near, opening_from_reading, rpy_from_quat
 from desk_ros.core.gaps import GapDetector
 from desk_ros.core.labelling import Labeller, Recognition, SegmentSource
 from desk_ros.core.model import RecognitionModel
+from desk_ros.core.outage import OutageWatch
 from desk_ros.core.readiness import window_problem
 from desk_ros.core.recognizer_status import (
     INPUT_KINDS,
@@ -125,6 +126,14 @@ class OnlineRecognizer:
         self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
         self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
+        smoother, spacing = self.labels.smoother, model.manifest.envelope.spacing
+        self.outage = OutageWatch(
+            tuple(self.gap_detectors),
+            self.spec.history_seconds,
+            self.labels.decoder,
+            lag_s=0.0 if smoother is None else smoother.lag_s,
+            pause_held_s=np.inf if spacing is None else max(spacing.longest_step_s),
+        )
         self.condition = (Health.WARN, NO_INPUT_YET)
         self.last_classified = -np.inf
         self.last_time_jump_s = 0.0
@@ -163,14 +172,19 @@ class OnlineRecognizer:
         self.buffers = {arm: ArmBuffer(capacity, long_step) for arm in ARMS}
         if resized:
             self.reset(
-                f'staleness limit raised to {seconds:g} s: buffers resized, window refilling'
+                f'staleness limit raised to {seconds:g} s: buffers resized, window refilling',
+                self.timeline.base or -np.inf,
             )
 
-    def reset(self, reason: str) -> None:
-        """Forget all pose samples; the newest gripper readings stay the arms' state."""
+    def reset(self, reason: str, stamp: float) -> None:
+        """Forget all pose samples from ``stamp`` on; the newest gripper readings stay.
+
+        Labels until the windows have refilled are labelled over an outage (core/outage).
+        """
         for arm in ARMS:
             self.buffers[arm].clear()
         self.labels.reset()  # frames waiting to be confirmed are dropped, not confirmed
+        self.outage.restarted(reason, stamp)
         self.last_classified = -np.inf
         self.counts['resets'] += 1
         self.condition = (Health.WARN, reason)
@@ -194,6 +208,7 @@ class OnlineRecognizer:
     def reject(self, arm: str, kind: InputKind, why: str) -> None:
         """Count a refused sample of one input (also for the caller's checks: an empty message)."""
         self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
+        self.outage.refused((arm, kind), why)
 
     def push_gripper(self, arm: str, stamp: float, reading: float, *, lost: int = 0) -> bool:
         """Record an arm's raw gripper reading; False if rejected."""
@@ -314,20 +329,28 @@ class OnlineRecognizer:
             # readings of the old timeline say nothing of the new
             self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
             self.monitor.reset_gripper_statistics()
-            self.reset(f'{time_jump_text(self.last_time_jump_s)}: window reset')
+            self.reset(f'{time_jump_text(self.last_time_jump_s)}: window reset', stamp)
             return True
         self.reject(arm, kind, verdict.value)
         return False
 
     def _count_gap(self, arm: str, kind: InputKind, *, stamp: float, lost: int) -> None:
         detector = self.gap_detectors[arm, kind]
-        silences = detector.silences
+        silences, previous = detector.silences, detector.last
         missing = detector.push(stamp, lost)
-        if detector.silences > silences:  # reported while it lasted: no samples missing
+        silent = detector.silences > silences
+        if silent:  # reported while it lasted: no samples missing
             self.counts[f'silences_{arm}_{kind}'] += 1
         elif missing:
             self.counts[f'gaps_{arm}_{kind}'] += 1
             self.counts[f'missing_{arm}_{kind}'] += missing
+        self.outage.accepted(
+            (arm, kind),
+            stamp,
+            lost=lost,
+            silence_s=stamp - previous if silent else None,
+            staleness_limit_s=self.staleness_limit_s,
+        )
 
     def why_not_ready(self, stamp: float) -> Optional[tuple[str, str]]:
         """Return (counter, reason) of what stops a window ending at ``stamp``; None if nothing."""
@@ -364,7 +387,12 @@ class OnlineRecognizer:
             self.counts['confirmed'] += len(confirmed)
         self.counts['classified'] += 1
         self.last_classified = stamp
-        self.condition = (Health.OK, 'classifying')
+        held = self.outage.holds(stamp, raw)
+        if held is None:
+            self.condition = (Health.OK, 'classifying')
+        else:
+            self.counts['labelled_over_outage'] += 1
+            self.condition = (Health.WARN, held)
         return Recognition(
             stamp,
             self.model.classes[index],

@@ -90,6 +90,7 @@ class RecognizerNode(Node):
         self.latencies = deque(maxlen=2000)
         self.busy_s = 0.0
         self.published = 0
+        self.reported = Health.WARN  # the level of the newest /diagnostics message
         self._period_start = (time.monotonic(), Counter(), 0.0)
         self._create_timers()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -379,6 +380,9 @@ class RecognizerNode(Node):
         self.busy_s += time.perf_counter() - started
 
     def _publish(self, result: Recognition, arrived: float) -> None:
+        if self.core.condition[0] > self.reported:
+            # a label worse off than the status in force (an outage in its window): say so first
+            self._publish_diagnostics()
         self.label_pub.publish(String(data=result.label))
         probabilities = result.probabilities.tolist()
         estimate = self._estimate(result.stamp, probabilities)
@@ -487,6 +491,7 @@ class RecognizerNode(Node):
         array = DiagnosticArray(status=[published])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)
+        self.reported = diagnosis.health
 
 
 def ros_argument_problem(exc: Exception) -> str:

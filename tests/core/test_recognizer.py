@@ -122,8 +122,14 @@ def test_a_silent_gripper_silences_the_recognizer_while_its_poses_still_arrive(m
     status = recognizer.status()
     assert status.health == Health.ERROR and 'left gripper is silent' in status.reason
     assert recognizer.counts['skipped_gripper_silent'] == 25
-    # back at once
-    assert feed(recognizer, [T0 + 5.0, T0 + 5.1]) and recognizer.status().health == Health.OK
+    # labelled again at once, under a WARN while the windows still hold the silence
+    assert feed(recognizer, [T0 + 5.0, T0 + 5.1])
+    status = recognizer.status()
+    assert status.health == Health.WARN
+    assert status.reason.startswith(
+        'labelled over an outage (a 3.1 s silence of the left gripper; a 3.1 s silence of the '
+        'right gripper)'
+    )
 
 
 def test_time_jumping_back_on_every_input_resets_the_window_once_the_new_timeline_is_confirmed(

@@ -26,6 +26,7 @@ from rclpy.serialization import serialize_message
 from rosgraph import Graph
 from sensor_msgs.msg import JointState
 
+from desk_ros.core.decoder import RESTART_GAP_S
 from desk_ros.core.stamps import sec_nanosec
 from desk_ros.ros.live import recognizer_executable
 
@@ -63,10 +64,17 @@ def test_both_grippers_silent_while_poses_arrive_stops_the_labels_with_an_error(
         and 'gripper is silent' in graph.diagnostics[-1].status[0].message,
         3.0,
     )
-    graph.fill(node, t, 0.5)  # grippers back: labels back, at once
+    labelled = len(graph.stamped)
+    graph.fill(node, t, 0.5)  # grippers back: labels back at once, under a WARN naming the silence
+    assert graph.spin_until(lambda: len(graph.stamped) > labelled, 3.0)
     assert graph.spin_until(
-        lambda: graph.diagnostics[-1].status[0].message.startswith('classifying'), 3.0
+        lambda: graph.diagnostics[-1].status[0].message.startswith(
+            'labelled over an outage (a 1.5 s silence of the left gripper; a 1.5 s silence of the '
+            'right gripper): the windows hold it'
+        ),
+        3.0,
     )
+    assert graph.diagnostics[-1].status[0].level == WARN
 
 
 def test_a_message_stamped_zero_on_every_topic_is_rejected_and_resets_nothing(graph):
@@ -557,7 +565,13 @@ def test_after_an_outage_labels_resume_once_the_windows_no_longer_hold_it(graph)
     status = graph.diagnostics[-1].status[0]
     assert status.level == WARN and 'the right arm has a 5.0' in status.message
     assert len(graph.stamped) == labelled
-    graph.fill(node, t, 1.0)
+    t = graph.fill(node, t, 1.0)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
     assert min(stamps_of(graph.stamped[labelled:])) >= resumed + longest - 1 / RATE
+    # labelled, under a WARN while the task decoder may remember the outage (at most
+    # RESTART_GAP_S on this unchanging stream) and confirmed labels rest on it
+    assert graph.spin_until(
+        lambda: 'labelled over an outage' in graph.diagnostics[-1].status[0].message
+    )
+    graph.fill(node, t, RESTART_GAP_S + node.core.outage.lag_s + 0.5)
     assert graph.spin_until(lambda: graph.diagnostics[-1].status[0].level == OK)
