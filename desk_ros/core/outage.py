@@ -81,7 +81,7 @@ class OutageWatch:
         self.silent: dict[Hashable, tuple[float, float]] = {}  # input -> its newest silence
 
     def restarted(self, what: str, stamp: float) -> None:
-        """The windows start over empty at ``stamp`` (-inf: before any input): an outage."""
+        """Record that the windows start over empty at ``stamp`` (-inf: before any input)."""
         self.refusing.clear()
         self.newest.clear()
         self.silent.clear()
@@ -163,7 +163,9 @@ class OutageWatch:
             return None
         left = outage.ended + self.history_s - stamp
         if left > 0:
-            return f'labelled over an outage ({outage.what}): the windows hold it {left:.1f} s more'
+            return (
+                f'labelled over an outage ({outage.what}): the windows hold it {left:.1f} s more'
+            )
         remembered = self.decoder is not None and left > -RESTART_GAP_S
         if remembered and not math.isfinite(self.forgotten_at):
             if self.forgetting is None:
@@ -173,8 +175,7 @@ class OutageWatch:
                 apart = self.forgetting.step(stamp, probabilities)
             if apart > FORGOTTEN_SHARE:
                 return (
-                    f'labelled over an outage ({outage.what}): the task decoder still '
-                    'remembers it'
+                    f'labelled over an outage ({outage.what}): the task decoder still remembers it'
                 )
             self.forgotten_at, self.forgetting = stamp, None
         if not math.isfinite(self.forgotten_at):  # remembered past its horizon: let go

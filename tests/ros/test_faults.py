@@ -68,7 +68,9 @@ def test_both_grippers_silent_while_poses_arrive_stops_the_labels_with_an_error(
     graph.fill(node, t, 0.5)  # grippers back: labels back at once, under a WARN naming the silence
     assert graph.spin_until(lambda: len(graph.stamped) > labelled, 3.0)
     assert graph.spin_until(
-        lambda: graph.diagnostics[-1].status[0].message.startswith(
+        lambda: graph.diagnostics[-1]
+        .status[0]
+        .message.startswith(
             'labelled over an outage (a 1.5 s silence of the left gripper; a 1.5 s silence of the '
             'right gripper): the windows hold it'
         ),

@@ -30,7 +30,7 @@ Message = tuple  # (stamp, order, arm, kind, values)
 
 
 def trial_messages(trial) -> list[Message]:
-    """Return the trial as messages (stamp, order, arm, kind, values), in a converted bag's order."""
+    """Return the trial as messages (stamp, order, arm, kind, values), as a bag holds them."""
     messages = []
     # as a converted bag orders them: grippers, then the other arm's pose, the reference arm's
     for a, arm in enumerate(sorted(ARMS, key=lambda arm: arm == REFERENCE_ARM)):
@@ -97,8 +97,10 @@ def core_labels(model, messages: list[Message], lag_s: float) -> dict[float, str
 
 
 def excerpt_with_effect(model, messages, fault, lag_s):
-    """Return (clean excerpt, faulted excerpt, fault start): the first candidate fault start
-    at which the fault changes a label of the core, so that the test can fail."""
+    """Return (clean excerpt, faulted excerpt, fault start) for the first candidate start.
+
+    The first at which the fault changes a label of the core, so that the test can fail.
+    """
     first = messages[0][0]
     for at in CANDIDATES_S:
         start = first + at
@@ -131,7 +133,9 @@ def deliver(graph, node, messages) -> None:
 def test_no_label_that_differs_from_a_clean_nodes_goes_out_under_ok(graph, real_trial, fault):
     node = graph.start_recognizer(diagnostics_period=0.2)
     model, lag_s = node.core.model, node.core.outage.lag_s
-    clean, faulted, start = excerpt_with_effect(model, trial_messages(real_trial), FAULTS[fault], lag_s)
+    clean, faulted, start = excerpt_with_effect(
+        model, trial_messages(real_trial), FAULTS[fault], lag_s
+    )
     expected = core_labels(model, clean, lag_s)
     deliver(graph, node, faulted)
     end = faulted[-1][0]
@@ -141,8 +145,10 @@ def test_no_label_that_differs_from_a_clean_nodes_goes_out_under_ok(graph, real_
     heard = graph.labels_with_status()
     differ = [(s, level) for s, label, level in heard if expected.get(round(s, 6), label) != label]
     under_ok = [round(s - start, 2) for s, level in differ if level == OK]
-    print(f'{fault} from {start - clean[0][0]:.0f} s into the excerpt: {len(heard)} labels, '
-          f'{len(differ)} differ from the clean node\'s, {len(under_ok)} under OK')
+    print(
+        f'{fault} from {start - clean[0][0]:.0f} s into the excerpt: {len(heard)} labels, '
+        f"{len(differ)} differ from the clean node's, {len(under_ok)} under OK"
+    )
     assert differ, 'the fault changed no label of the node'
     assert under_ok == []
     assert node.core.counts['labelled_over_outage'] > 0
