@@ -18,7 +18,7 @@ import math
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import rclpy
@@ -72,7 +72,12 @@ def main() -> int:
         lambda m: arrivals.append((time.perf_counter(), m.stamp.sec, m.stamp.nanosec)),
         reliable,
     )
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, reliable)
+    node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diagnostics.append((time.perf_counter(), m)),
+        reliable,
+    )
     deadline = time.monotonic() + 60
     while not (
         all(p.get_subscription_count() for p in list(poses.values()) + list(grippers.values()))
@@ -138,7 +143,12 @@ def main() -> int:
             labels_measured += 1
         if key in published_at:
             latencies.append(arrived - published_at[key])
-    counts = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+    counts = (
+        {kv.key: kv.value for kv in diagnostics[-1][1].status[0].values} if diagnostics else {}
+    )
+    # what the diagnostics said while driven (after the warm-up, which fills the window)
+    measured = [m.status[0] for t, m in diagnostics if measure_from <= t <= end + 1.0]
+    warnings = sorted({s.message for s in measured if s.level != DiagnosticStatus.OK})
     received = per_topic(counts, 'received')
     lat = np.asarray(latencies)
     half = len(lat) // 2
@@ -161,6 +171,10 @@ def main() -> int:
                 'latency_p50_ms_second_half': float(1e3 * np.median(lat[half:])) if half else None,
                 'node_backend': counts.get('model_backend'),
                 'node_missing': sum(per_topic(counts, 'missing').values()),
+                'diagnostics_periods': len(measured),
+                'periods_not_ok': sum(s.level != DiagnosticStatus.OK for s in measured),
+                'warnings': warnings,
+                'late': {k: v for k, v in per_topic(counts, 'late').items() if v},
             }
         )
     )

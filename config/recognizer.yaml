@@ -14,6 +14,7 @@
     max_rate_hz: 1000.0          # (ro) highest input rate the ring buffers are sized for
     diagnostics_period: 1.0      # (rw) s between /diagnostics messages; warnings are about this period
     input_depth: 50              # (ro) queue depth of the four sensor-data subscriptions (bursts beyond it are lost: lost_* in diagnostics)
+    reorder_allowance: 0.005     # (ro) seconds within which the four inputs are taken in stamp order, not DDS arrival order
     # Where the inputs are and how the grippers read: a model trained from a lab's bags carries
     # them (its manifest's `inputs`) and they are the defaults; otherwise the values below.
     # Set one here only to override the model's.

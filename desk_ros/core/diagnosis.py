@@ -204,10 +204,14 @@ def _diagnose_input(
         for k, v in period.grown.items()
         if k.startswith('rejected_') and k.endswith(f'_{name}')
     }
+    # nothing of this input reaches the window, for the period or as long as the staleness
+    # limit (a refusal that began within the period): no label can be right, say so
+    refused_s = status.refused_for_s.get(name, 0.0)
     if received and sum(refused.values()) >= received:
-        # nothing of this input reaches the window: no label can be right, say so
+        refused_s = max(refused_s, period.elapsed_s)
+    if refused and refused_s >= min(status.staleness_limit_s, period.elapsed_s):
         diagnosis.error(
-            f'every {seen.arm} {seen.kind} of the last {period.elapsed_s:.1f} s refused ('
+            f'every {seen.arm} {seen.kind} of the last {refused_s:.1f} s refused ('
             + ', '.join(f'{why}: {n}' for why, n in sorted(refused.items()))
             + ')'
         )

@@ -126,6 +126,7 @@ class OnlineRecognizer:
         self.gripper_stamp = dict.fromkeys(ARMS, -np.inf)
         self.gap_detectors = {(arm, kind): GapDetector() for arm in ARMS for kind in INPUT_KINDS}
         self.counts = Counter()
+        self.refused_in_a_row = Counter()  # (arm, kind) -> refusals since its last accepted sample
         smoother, spacing = self.labels.smoother, model.manifest.envelope.spacing
         self.outage = OutageWatch(
             tuple(self.gap_detectors),
@@ -203,12 +204,32 @@ class OnlineRecognizer:
             self.reference_arm,
             {'model_backend': self.model.backend, **self.labels.settings()},
             self.last_time_jump_s,
+            self.refused_for_s(),
         )
 
     def reject(self, arm: str, kind: InputKind, why: str) -> None:
         """Count a refused sample of one input (also for the caller's checks: an empty message)."""
         self.counts[f'rejected_{why}_{arm}_{kind}'] += 1
+        self.refused_in_a_row[arm, kind] += 1
         self.outage.refused((arm, kind), why)
+
+    def refused_for_s(self) -> dict[str, float]:
+        """Return how long each input has sent only refused samples (``<arm>_<kind>`` -> s).
+
+        The refusals since its last accepted sample, at its usual step; only inputs refusing now.
+        """
+        return {
+            f'{arm}_{kind}': run * (self.gap_detectors[arm, kind].step or 0.0)
+            for (arm, kind), run in self.refused_in_a_row.items()
+            if run
+        }
+
+    @property
+    def refusing_too_long(self) -> bool:
+        """Whether some input has sent only refused samples for the staleness limit or longer."""
+        return bool(self.refused_in_a_row) and any(
+            seconds >= self.staleness_limit_s for seconds in self.refused_for_s().values()
+        )
 
     def push_gripper(self, arm: str, stamp: float, reading: float, *, lost: int = 0) -> bool:
         """Record an arm's raw gripper reading; False if rejected."""
@@ -335,6 +356,8 @@ class OnlineRecognizer:
         return False
 
     def _count_gap(self, arm: str, kind: InputKind, *, stamp: float, lost: int) -> None:
+        """Count an accepted sample's gap or silence; it ends a run of the input's refusals."""
+        self.refused_in_a_row.pop((arm, kind), None)
         detector = self.gap_detectors[arm, kind]
         silences, previous = detector.silences, detector.last
         missing = detector.push(stamp, lost)

@@ -65,6 +65,8 @@ class RecognizerStatus:
     # what runs: model backend, and 'on'/'off' of task decoding, confidence gate, outcome model
     running: dict[str, str] = field(default_factory=dict)
     last_time_jump_s: float = 0.0  # size of the newest time jump (s, signed; 0: none yet)
+    # ``<arm>_<kind>`` -> seconds it has sent only refused samples (inputs refusing now)
+    refused_for_s: dict[str, float] = field(default_factory=dict)
 
 
 def time_jump_text(seconds: float) -> str:

@@ -24,6 +24,7 @@ from desk_ros.core.labelling import SegmentSource
 from desk_ros.core.model import load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.recognizer_status import per_topic
+from desk_ros.core.reorder import DEFAULT_REORDER_S
 from desk_ros.core.scoring import (
     FrameScores,
     SegmentTally,
@@ -173,12 +174,14 @@ def offline_run(
     *,
     lag_s: float = DEFAULT_LAG_S,
     segments_from: SegmentSource = 'causal',
+    reorder_allowance_s: float = DEFAULT_REORDER_S,
 ) -> OfflineRun:
     """Push a bag through a fresh recognizer of ``model`` and score it against ``segments``.
 
     ``segments`` index the model's classes; the recognizer reads grippers in the range of
-    the mapping the bag was read with, confirms labels ``lag_s`` back (the node's default) and
-    issues segment events from the ``segments_from`` labels (the node's parameter).
+    the mapping the bag was read with, confirms labels ``lag_s`` back (the node's default),
+    issues segment events from the ``segments_from`` labels and takes the messages in stamp
+    order within ``reorder_allowance_s`` (the node's parameters).
     """
     started = time.perf_counter()
     mapping = contents.mapping
@@ -189,7 +192,7 @@ def offline_run(
         segments_from=segments_from,
     )
     classes = recognizer.model.classes
-    frames = replay(contents, recognizer)
+    frames = replay(contents, recognizer, reorder_allowance_s=reorder_allowance_s)
     seconds = time.perf_counter() - started
     confirmed = None
     if recognizer.labels.smoother is not None:

@@ -5,21 +5,22 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Iterable, Iterator, Optional
 
 import numpy as np
 
 from desk_ros.core.labelling import Recognition
 from desk_ros.core.recognizer import OnlineRecognizer
+from desk_ros.core.reorder import DEFAULT_REORDER_S, StampOrder, input_order
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.io.bag import BagContents, BagMessage
 
-__all__ = ['ReplayResult', 'push', 'replay']
+__all__ = ['ReplayResult', 'in_stamp_order', 'push', 'replay']
 
 
 @dataclass
 class ReplayResult:
-    """Every recognition of a replay, in log order."""
+    """Every recognition of a replay, in the order they were made."""
 
     stamps: np.ndarray
     labels: np.ndarray  # published class index (decoded when decoding is on)
@@ -42,10 +43,35 @@ def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]
     return recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
 
 
-def replay(contents: BagContents, recognizer: OnlineRecognizer) -> ReplayResult:
-    """Push every input message of ``contents`` through ``recognizer``."""
+def in_stamp_order(
+    messages: Iterable[BagMessage], reference_arm: str, allowance_s: float
+) -> Iterator[BagMessage]:
+    """Yield a bag's messages in the order the node takes them.
+
+    Within ``allowance_s`` of each other in stamp order, ties in the inputs' order
+    (:mod:`desk_ros.core.reorder`).
+    """
+    tie = {key: i for i, key in enumerate(input_order(reference_arm))}
+    order: StampOrder[BagMessage] = StampOrder(allowance_s, len(tie))
+    for msg in messages:
+        order.add(msg.stamp, tie[msg.arm, msg.kind], msg)
+        yield from order.release()
+    yield from order.flush()
+
+
+def replay(
+    contents: BagContents,
+    recognizer: OnlineRecognizer,
+    *,
+    reorder_allowance_s: float = DEFAULT_REORDER_S,
+) -> ReplayResult:
+    """Push every input message of ``contents`` through ``recognizer``, as the node takes them.
+
+    ``reorder_allowance_s``: the node's ``reorder_allowance`` (:func:`in_stamp_order`).
+    """
     stamps, labels, raw, events, confidence, confirmed = [], [], [], [], [], []
-    for msg in contents.messages:
+    messages = in_stamp_order(contents.messages, recognizer.reference_arm, reorder_allowance_s)
+    for msg in messages:
         result = push(recognizer, msg)
         if result is not None:
             stamps.append(result.stamp)

@@ -18,6 +18,7 @@ from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import ROBOTS, InputMapping
 from desk_ros.core.labelling import SegmentSource
 from desk_ros.core.model import read_manifest
+from desk_ros.core.reorder import DEFAULT_REORDER_S
 from desk_ros.errors import DeskError
 from desk_ros.io.bag import read_bag
 from desk_ros.io.evaluation import (
@@ -55,6 +56,7 @@ def evaluate_bag(
     on_status: Optional[Callable[[ReplayStatus], None]] = None,
     lag_s: float = DEFAULT_LAG_S,
     segments_from: SegmentSource = 'causal',
+    reorder_allowance_s: float = DEFAULT_REORDER_S,
 ) -> BagEvaluation:
     """Score one bag in ``mode``; ``both`` also compares the two runs.
 
@@ -66,7 +68,8 @@ def evaluate_bag(
     mapping's robot, as on a robot. ``on_status``: the live replay's view (see
     :func:`desk_ros.ros.live.live_replay`). ``lag_s``: how far back both runs confirm labels
     (the node's parameter ``lag``); ``segments_from``: which labels the segment events of both
-    follow (the node's parameter).
+    follow (the node's parameter); ``reorder_allowance_s``: within how much both take the
+    messages in stamp order (the node's ``reorder_allowance``).
     """
     trained = model_mapping(model)
     mapping = mapping or trained
@@ -83,7 +86,12 @@ def evaluate_bag(
     result = BagEvaluation(Path(path), segments, classes, duration(contents), lag_s=lag_s)
     if mode in ('offline', 'both'):
         result.offline = offline_run(
-            contents, model, segments, lag_s=lag_s, segments_from=segments_from
+            contents,
+            model,
+            segments,
+            lag_s=lag_s,
+            segments_from=segments_from,
+            reorder_allowance_s=reorder_allowance_s,
         )
     if mode in ('live', 'both'):
         from desk_ros.ros.live import live_replay  # rclpy: live runs only
@@ -95,6 +103,7 @@ def evaluate_bag(
             trained=mapping if launched else trained,
             lag_s=lag_s,
             segments_from=segments_from,
+            reorder_allowance_s=reorder_allowance_s,
         )
         replayed = live_replay(
             contents,
@@ -112,7 +121,12 @@ def evaluate_bag(
 
 
 def _node_parameters(
-    mapping: InputMapping, *, trained: InputMapping, lag_s: float, segments_from: SegmentSource
+    mapping: InputMapping,
+    *,
+    trained: InputMapping,
+    lag_s: float,
+    segments_from: SegmentSource,
+    reorder_allowance_s: float,
 ) -> dict[str, object]:
     """Return the parameters the live node needs beyond its defaults for this evaluation."""
     parameters = {} if mapping == trained else mapping.node_parameters()
@@ -120,6 +134,8 @@ def _node_parameters(
         parameters['lag'] = float(lag_s)
     if segments_from != 'causal':
         parameters['segments_from'] = segments_from
+    if reorder_allowance_s != DEFAULT_REORDER_S:
+        parameters['reorder_allowance'] = float(reorder_allowance_s)
     return parameters
 
 

@@ -1,16 +1,17 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""The node's intake: input messages taken in batches, handed on in stamp order.
+"""The node's intake: input messages taken in batches, read, in the order they were taken.
 
 rclpy's executor wakes once per message and rebuilds its wait set each time: at a kHz per
 topic that cost alone fills a core (a da Vinci's CRTK topics, four inputs at 1 kHz). So a
 wake-up takes every message waiting on the four inputs, and when the input runs fast
 (:data:`SPACED_ABOVE_HZ`) wake-ups are spaced :data:`SLOT_S` apart, so that each takes a
-slot's worth of messages. A batch is read from the messages' bytes (:mod:`desk_ros.ros.wire`) and
-sorted by header stamp, ties in the inputs' order, so the recognizer sees the order the robot
-sampled in rather than the order the executor served its queues. A label timer takes what is
-waiting before it labels (:meth:`Intake.waiting`), so that its wake-ups can be spaced further
-(:data:`TIMER_SLOT_S`) without delaying a label.
+slot's worth of messages. A batch is read from the messages' bytes (:mod:`desk_ros.ros.wire`)
+and handed on in the order taken, each input's messages in the order its queue received them
+(where sequence numbers are judged); the node puts them in stamp order
+(:mod:`desk_ros.core.reorder`). A label timer takes what is waiting before it labels
+(:meth:`Intake.waiting`), so that its wake-ups can be spaced further (:data:`TIMER_SLOT_S`)
+without delaying a label.
 """
 
 from __future__ import annotations
@@ -55,17 +56,17 @@ Key = TypeVar('Key', bound=Hashable)
 
 
 class Taken(NamedTuple):
-    """One input message of a batch: its sample, or why its bytes could not be read.
-
-    ``arrival`` orders the batch as it was taken, each input's messages in the order its queue
-    received them: where sequence numbers are judged, not in the batch's stamp order.
-    """
+    """One input message of a batch: its sample, or why its bytes could not be read."""
 
     key: Hashable
     sample: Optional[NamedTuple]  # None: unreadable, see ``problem``
     info: dict[str, int]  # rmw's message info (sequence numbers)
     problem: str = ''
-    arrival: int = 0
+
+    @property
+    def stamp(self) -> float:
+        """The sample's stamp in seconds; -inf when unreadable (it goes first)."""
+        return -math.inf if self.sample is None else self.sample.stamp
 
 
 def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, int]]]:
@@ -79,11 +80,12 @@ def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, 
 
 
 class Intake(Generic[Key]):
-    """Batches of the messages waiting on several raw subscriptions, read, in stamp order.
+    """Batches of the messages waiting on several raw subscriptions, read, as taken.
 
-    ``subscriptions`` maps each input's key to its subscription (``raw=True``), in tie-break
-    order; ``readers`` each key to the function that reads its bytes into a sample with a
-    ``stamp`` (seconds), raising :class:`~desk_ros.ros.wire.WireError` on bytes it cannot read.
+    ``subscriptions`` maps each input's key to its subscription (``raw=True``), in the order
+    they are taken (:attr:`order`: each key's place, the stamp order's tie-break); ``readers``
+    each key to the function that reads its bytes into a sample with a ``stamp`` (seconds),
+    raising :class:`~desk_ros.ros.wire.WireError` on bytes it cannot read.
     Above :data:`SPACED_ABOVE_HZ`, batches are taken at least ``slot_s`` apart, and no wait
     outlasts ``until_due()``: the seconds until the executor has other work (a label timer).
     """
@@ -109,10 +111,7 @@ class Intake(Generic[Key]):
         self._last_take = -float('inf')
 
     def batch(self, key: Key, data: bytes, info: dict[str, int]) -> list[Taken]:
-        """Return ``data`` (the message the executor took for ``key``) and all waiting, read.
-
-        Unreadable messages come first (they have no stamp), then the rest by stamp.
-        """
+        """Return ``data`` (the message the executor took for ``key``) and all waiting, read."""
         now = self.clock()
         self.waited_s = 0.0
         wait = self.slot_s - (now - self._last_take) if self.rate_hz > SPACED_ABOVE_HZ else 0.0
@@ -121,29 +120,26 @@ class Intake(Generic[Key]):
         if wait > 0.0:
             self.waited_s = wait
             time.sleep(wait)
-        return self._in_order([self._read(key, data, info)])
+        return self._take([self._read(key, data, info)])
 
     def waiting(self) -> list[Taken]:
-        """Return every message waiting now, read and ordered as :meth:`batch` orders them."""
+        """Return every message waiting now, read."""
         self.waited_s = 0.0
-        return self._in_order([])
+        return self._take([])
 
-    def _in_order(self, taken: list[tuple[float, int, Taken]]) -> list[Taken]:
-        """Take what waits on every input beside ``taken``; all of it in stamp order."""
+    def _take(self, taken: list[Taken]) -> list[Taken]:
+        """Take what waits on every input after ``taken``."""
         for other, subscription in self.subscriptions.items():
             taken += [self._read(other, d, i) for d, i in take_waiting(subscription)]
-        taken = [(s, o, t._replace(arrival=n)) for n, (s, o, t) in enumerate(taken)]
-        taken.sort(key=lambda item: item[:2])
         self._last_take = now = self.clock()
         self._count(len(taken), now)
-        return [item[2] for item in taken]
+        return taken
 
-    def _read(self, key: Key, data: bytes, info: dict[str, int]) -> tuple[float, int, Taken]:
+    def _read(self, key: Key, data: bytes, info: dict[str, int]) -> Taken:
         try:
-            sample = self.readers[key](data)
+            return Taken(key, self.readers[key](data), info)
         except WireError as exc:
-            return -float('inf'), self.order[key], Taken(key, None, info, str(exc))
-        return sample.stamp, self.order[key], Taken(key, sample, info)
+            return Taken(key, None, info, str(exc))
 
     def _count(self, messages: int, now: float) -> None:
         start, count = self._period

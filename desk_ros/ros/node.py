@@ -47,8 +47,8 @@ from desk_ros.core.labelling import Recognition
 from desk_ros.core.model import ModelError, RecognitionModel, load_model
 from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
+from desk_ros.core.reorder import StampOrder, input_order
 from desk_ros.core.stamps import sec_nanosec
-from desk_ros.core.trial import ARMS
 from desk_ros.errors import DeskError
 from desk_ros.ros.errors import NodeError
 from desk_ros.ros.intake import SLOT_S, TIMER_SLOT_S, Intake, Taken
@@ -188,13 +188,7 @@ class RecognizerNode(Node):
         get = self.value
         sensor = copy.copy(qos_profile_sensor_data)
         sensor.depth = get('input_depth')
-        self.inputs = [
-            (arm, kind)
-            for kind in ('gripper', 'pose')
-            for arm in (
-                ARMS if kind == 'gripper' else sorted(ARMS, key=lambda a: a == model.reference_arm)
-            )
-        ]
+        self.inputs = list(input_order(model.reference_arm))
         self.sequences = {key: SequenceGaps() for key in self.inputs}
         self.last_sequence: dict[tuple[str, str], Optional[int]] = {}
         self.sequence_steps_back = {key: deque() for key in self.inputs}
@@ -215,8 +209,7 @@ class RecognizerNode(Node):
             )
             for arm, kind in self.inputs
         }
-        # a batch's messages of one stamp go in the inputs' order: grippers first, the reference
-        # arm's pose (which triggers a label) last, as the training rows assume
+        # subscriptions in input_order: the stamp order's tie-break (core/reorder)
         self.intake = Intake(
             self.subscriptions_by_input,
             {key: read_gripper if key[1] == 'gripper' else read_pose for key in self.inputs},
@@ -224,6 +217,10 @@ class RecognizerNode(Node):
             until_due=self._until_label_due,
         )
         self.arrival = dict.fromkeys(self.inputs)  # monotonic time of each input's newest message
+        # what the intake took, held until it can go on in stamp order (ties: inputs' order)
+        self.order: StampOrder[tuple[Taken, Optional[int]]] = StampOrder(
+            get('reorder_allowance'), len(self.inputs)
+        )
 
     def _create_timers(self) -> None:
         """Create the rate trigger's timer (``trigger: rate``) and the diagnostics timer."""
@@ -238,6 +235,11 @@ class RecognizerNode(Node):
         self.diag_timer = self.create_timer(
             get('diagnostics_period'), self._publish_diagnostics, clock=self.steady
         )
+        # held input whose allowance has passed on the wall clock: runs only while input is held
+        self.reorder_timer = self.create_timer(
+            max(get('reorder_allowance'), 1e-3), self._on_reorder_due, clock=self.steady
+        )
+        self.reorder_timer.cancel()
 
     def _output(self, msg_type: type, topic: str, depth: int = 10) -> Publisher:
         """Create a reliable publisher without rclpy's default QoS-mismatch event handlers.
@@ -326,44 +328,55 @@ class RecognizerNode(Node):
         self.busy_s += time.perf_counter() - started - self.intake.waited_s
 
     def _push(self, batch: list[Taken], started: float) -> None:
-        """Push a batch of input messages; publish what a reference pose among them triggers."""
+        """Judge a batch as taken, hold it for stamp order, push what is due (core/reorder)."""
         now = time.monotonic()
         for waiting in {taken.key for taken in batch}:
             self.arrival[waiting] = now
             self._count_publishers(waiting)
-        # sequence numbers in the order each queue received them, not the batch's stamp order:
-        # arrival -> messages lost just before it (absent: refused, publishers interleave)
-        lost = {}
-        for taken in sorted(batch, key=lambda t: t.arrival):
-            if not self._interleaved(taken.key, taken.info, now):
-                lost[taken.arrival] = self._lost(taken.key, taken.info)
+        # sequence numbers in the order each queue received them, not in stamp order
         for taken in batch:
-            arm, kind = taken.key
-            if taken.arrival not in lost:
-                self.core.reject(arm, kind, 'interleaved_publishers')
-                continue
-            sample = taken.sample
-            if sample is None:
-                self.core.reject(arm, kind, 'undecodable')
-                self.get_logger().error(
-                    f'{self.subscriptions_by_input[taken.key].topic_name}: {taken.problem} (the '
-                    'first such message; the diagnostics count them)',
-                    once=True,
-                )
-            elif kind == 'gripper':
-                if sample.reading is None:
-                    self.core.reject(arm, 'gripper', 'empty')
-                else:
-                    self.core.push_gripper(
-                        arm, sample.stamp, sample.reading, lost=lost[taken.arrival]
-                    )
+            key, info = taken.key, taken.info
+            lost = None if self._interleaved(key, info, now) else self._lost(key, info)
+            self.order.add(taken.stamp, self.intake.order[key], (taken, lost), now)
+        for taken, lost in self.order.release(now):
+            self._push_one(taken, lost, started)
+        if self.reported < Health.ERROR and self.core.refusing_too_long:
+            self._publish_diagnostics()  # an input refused for the staleness limit: say so now
+        if self.order and self.reorder_timer.is_canceled():
+            self.reorder_timer.reset()
+
+    def _push_one(self, taken: Taken, lost: Optional[int], started: float) -> None:
+        """Push one input message (``lost``: messages lost before it; None: publishers mix)."""
+        arm, kind = taken.key
+        if lost is None:
+            self.core.reject(arm, kind, 'interleaved_publishers')
+            return
+        sample = taken.sample
+        if sample is None:
+            self.core.reject(arm, kind, 'undecodable')
+            self.get_logger().error(
+                f'{self.subscriptions_by_input[taken.key].topic_name}: {taken.problem} (the '
+                'first such message; the diagnostics count them)',
+                once=True,
+            )
+        elif kind == 'gripper':
+            if sample.reading is None:
+                self.core.reject(arm, 'gripper', 'empty')
             else:
-                values = sample.values
-                result = self.core.push_pose(
-                    arm, sample.stamp, values[:3], values[3:], lost=lost[taken.arrival]
-                )
-                if result is not None:
-                    self._publish(result, started)
+                self.core.push_gripper(arm, sample.stamp, sample.reading, lost=lost)
+        else:
+            values = sample.values
+            result = self.core.push_pose(arm, sample.stamp, values[:3], values[3:], lost=lost)
+            if result is not None:
+                self._publish(result, started)
+
+    def _on_reorder_due(self) -> None:
+        """Push the input held for stamp order that has waited the allowance (none new came)."""
+        started = time.perf_counter()
+        self._push(self.intake.waiting(), started)
+        if not self.order:
+            self.reorder_timer.cancel()
+        self.busy_s += time.perf_counter() - started
 
     def _until_label_due(self) -> float:
         """Seconds until the rate trigger's timer is due (a wait for input must not delay it)."""

@@ -24,6 +24,7 @@ from desk_ros.core.inputs import input_topic
 from desk_ros.core.manifest import Manifest
 from desk_ros.core.model import default_model_path
 from desk_ros.core.recognizer_status import INPUT_KINDS
+from desk_ros.core.reorder import DEFAULT_REORDER_S
 from desk_ros.core.trial import ARMS
 
 __all__ = ['PARAMETERS', 'NodeParameter', 'model_defaults', 'usage']
@@ -148,6 +149,17 @@ PARAMETERS = (
             True,
             1,
             1000,
+        ),
+        NodeParameter(
+            'reorder_allowance',
+            DEFAULT_REORDER_S,
+            'seconds within which messages of the four inputs are put back in stamp order '
+            '(DDS delivers different writers in an order of its own): each is held until a '
+            'message this much newer arrives or it has waited this long; 0 takes them as '
+            'they arrive',
+            True,
+            0.0,
+            0.1,
         ),
         NodeParameter(
             'gripper_closed',

@@ -18,7 +18,19 @@ from typing import NamedTuple, Optional
 
 from desk_ros.core.stamps import seconds
 
-__all__ = ['GripperSample', 'PoseSample', 'WireError', 'read_gripper', 'read_pose']
+__all__ = [
+    'GripperSample',
+    'MAX_JOINT_NAMES',
+    'PoseSample',
+    'WireError',
+    'read_gripper',
+    'read_pose',
+]
+
+# a JointState naming more joints is no gripper's, and is refused unread: its names must be
+# skipped one by one to reach position[0] (100,000 names took 30 ms a message, a node at 100 Hz
+# fell seconds behind and its diagnostics stopped)
+MAX_JOINT_NAMES = 1000
 
 # the encapsulation header's representation id: plain CDR, big or little endian
 _BYTE_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
@@ -80,6 +92,11 @@ def read_gripper(data: bytes) -> GripperSample:
         count = _COUNT[order]
         offset = _aligned(offset, 4)
         (names,) = count.unpack_from(data, _HEADER + offset)
+        if names > MAX_JOINT_NAMES:
+            raise WireError(
+                f'JointState naming {names} joints, more than {MAX_JOINT_NAMES}: not a '
+                "gripper's, not read"
+            )
         offset += 4
         for _ in range(names):  # skip the joint names
             offset = _aligned(offset, 4)

@@ -3,6 +3,7 @@
 """The node's diagnosis of a period, decided without ROS from what it saw."""
 
 from collections import Counter
+from dataclasses import replace
 
 import pytest
 
@@ -123,6 +124,19 @@ def test_an_input_whose_every_message_was_refused_is_an_error_listing_the_reason
         'every left pose of the last 1.0 s refused (nonfinite: 60, out_of_order: 40)'
     ]
     assert diagnosis.notes[0].startswith('100 input messages rejected in the last 1.0 s')
+
+
+def test_a_refusal_that_began_within_the_period_is_an_error_once_it_lasts_the_staleness_limit():
+    """The period held accepted poses before the refusal began: the run decides, not the period."""
+    refused = {'rejected_implausible_position_left_pose': 60}
+    short = replace(status(), refused_for_s={'left_pose': 0.3})
+    assert judge(short, period(refused), seen()).health == Health.WARN  # one bad message, or two
+    long_ = replace(status(), refused_for_s={'left_pose': 0.6})
+    diagnosis = judge(long_, period(refused), seen())
+    assert diagnosis.health == Health.ERROR
+    assert diagnosis.problems == [
+        'every left pose of the last 0.6 s refused (implausible_position: 60)'
+    ]
 
 
 def test_two_publishers_mixing_on_one_input_is_an_error_naming_the_topic():

@@ -16,8 +16,10 @@ import sys
 import time
 
 from conftest import ROOT
+from diagnostic_msgs.msg import DiagnosticArray
 from domains import next_domain_id
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -186,6 +188,24 @@ def test_bytes_that_are_not_the_inputs_type_are_rejected_and_the_labels_go_on(gr
     assert all(status.level == WARN for status in told())
     values = {kv.key: kv.value for kv in graph.diagnostics[-1].status[0].values}
     assert values['rejected_undecodable_left_pose'] == '2'
+
+
+def test_joint_states_of_100000_joints_are_refused_unread_and_diagnostics_keep_their_period(
+    graph,
+):
+    """Before, each took 30 ms to read: at 100 Hz the node fell behind, /diagnostics went quiet."""
+    node = start(graph, diagnostics_period=0.5)
+    warmed(graph, node)
+    huge = serialize_message(JointState(name=['j'] * 100_000, position=[0.5]))
+    sent = time.time_ns()
+    for _ in range(100):  # 1 s of them at 100 Hz on the left gripper
+        graph.gripper_pub['left'].publish(huge)
+        graph.spin_until(lambda: False, 0.01)
+    graph.spin_until(lambda: False, 1.5)
+    heard = sorted(t for t, m in graph.published if isinstance(m, DiagnosticArray) and t > sent)
+    gaps = np.diff([sent, *heard]) * 1e-9
+    assert len(heard) >= 4 and gaps.max() < 1.0, gaps
+    assert node.core.counts['rejected_undecodable_left_gripper'] >= 90
 
 
 def test_a_burst_beyond_the_queue_is_counted_lost_exactly_and_called_overload(graph):
@@ -476,23 +496,36 @@ def test_a_gripper_that_never_arrives_while_its_poses_do_is_named(graph, arm):
 def test_every_reference_pose_refused_is_an_error_not_classifying(graph):
     """Poses in millimetres on the left (reference) arm: nothing triggers a label, and it says so.
 
-    Before, the status stayed WARN "classifying" for good: nothing re-evaluates the window.
+    Before, the status stayed WARN "classifying" for good: nothing re-evaluates the window; and
+    then the first period of the refusal, which held accepted poses too, said WARN. From the
+    staleness limit into the refusal on, every status says ERROR, the first at once.
     """
-    node = graph.start_recognizer(diagnostics_period=0.2)
+    node = graph.start_recognizer()  # a period of 1 s: longer than the staleness limit
     t = graph.fill(node, 300.0, node.core.spec.window_seconds + 0.5)
     assert graph.spin_until(lambda: graph.stamped)
     labelled = len(graph.stamped)
+    began = time.time_ns()
     for i in range(40):  # 2 s of the left arm in millimetres, the right arm as before, in time
         graph.send('left', t + i / graph.RATE, position=(300.0, 0.0, 100.0), core=node.core)
         graph.send('right', t + i / graph.RATE, core=node.core)
         graph.spin_until(lambda: False, 1 / graph.RATE)
-
-    def refused() -> list:
-        return [d.status[0] for d in graph.diagnostics if 'every left pose' in d.status[0].message]
-
-    assert graph.spin_until(lambda: refused())
-    status = refused()[0]
-    assert status.level == b'\x02' and 'implausible_position' in status.message
+    ended = time.time_ns()
+    due = began + (node.core.staleness_limit_s + 0.15) * 1e9  # a message's way, a spin's length
+    during = [
+        msg.status[0]
+        for sent, msg in graph.published
+        if isinstance(msg, DiagnosticArray) and due <= sent <= ended
+    ]
+    assert during, 'no status while the poses were refused'
+    assert all(s.level == b'\x02' for s in during), [s.message for s in during]
+    assert 'every left pose of the last' in during[0].message
+    assert 'implausible_position' in during[0].message
+    first = min(
+        sent
+        for sent, msg in graph.published
+        if isinstance(msg, DiagnosticArray) and sent >= began and msg.status[0].level == b'\x02'
+    )
+    assert (first - began) * 1e-9 < node.core.staleness_limit_s + 0.3  # not at the next period
     assert len(graph.stamped) == labelled  # silent, and saying why
 
 

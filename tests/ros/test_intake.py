@@ -1,7 +1,11 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""One wake-up of the node takes every input message waiting, read and in stamp order."""
+"""One wake-up of the node takes every input message waiting, read, each queue's in its order.
 
+The node then puts them in stamp order (tests/core/test_reorder.py, tests/ros/test_node.py).
+"""
+
+import math
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -41,7 +45,7 @@ def readers() -> dict:
     return {key: read_gripper if key[1] == 'gripper' else read_pose for key in KEYS}
 
 
-def test_a_batch_holds_every_waiting_message_in_stamp_order_ties_in_input_order(graph):
+def test_a_batch_holds_every_waiting_message_each_queues_in_the_order_it_received_them(graph):
     subscriptions = raw_subscriptions(graph)
     graph.send('right', 10.2)  # queued first, stamped last
     graph.send('left', 10.0)
@@ -51,21 +55,21 @@ def test_a_batch_holds_every_waiting_message_in_stamp_order_ties_in_input_order(
     intake = Intake(subscriptions, readers())
     first = next(take_waiting(subscriptions['right', 'pose']))  # what the executor would take
     batch = intake.batch(('right', 'pose'), *first)
-    assert [(t.key, t.sample.stamp) for t in batch] == [
+    assert [(t.key, t.stamp) for t in batch] == [
+        (('right', 'pose'), 10.2),
         (('left', 'gripper'), 10.0),
+        (('left', 'gripper'), 10.1),
+        (('right', 'gripper'), 10.2),
         (('right', 'gripper'), 10.0),
         (('left', 'pose'), 10.0),
-        (('right', 'pose'), 10.0),
-        (('left', 'gripper'), 10.1),
         (('left', 'pose'), 10.1),
-        (('right', 'gripper'), 10.2),
-        (('right', 'pose'), 10.2),
+        (('right', 'pose'), 10.0),
     ]
     assert all('publication_sequence_number' in t.info for t in batch)
     assert all(next(take_waiting(s), None) is None for s in subscriptions.values())  # all taken
 
 
-def test_unreadable_bytes_come_first_with_what_was_wrong_and_the_rest_still_read(graph):
+def test_unreadable_bytes_are_taken_with_what_was_wrong_and_the_rest_still_read(graph):
     subscriptions = raw_subscriptions(graph)
     graph.send('left', 10.0)
     good = serialize_message(PoseStamped())
@@ -74,9 +78,10 @@ def test_unreadable_bytes_come_first_with_what_was_wrong_and_the_rest_still_read
     intake = Intake(subscriptions, readers())
     first = next(take_waiting(subscriptions['left', 'gripper']))
     batch = intake.batch(('left', 'gripper'), *first)
-    assert batch[0].key == ('right', 'pose') and batch[0].sample is None
-    assert 'unknown CDR representation 0007' in batch[0].problem
-    assert [t.key for t in batch[1:]] == [('left', 'gripper'), ('left', 'pose')]
+    assert [t.key for t in batch] == [('left', 'gripper'), ('left', 'pose'), ('right', 'pose')]
+    unreadable = batch[-1]
+    assert unreadable.sample is None and unreadable.stamp == -math.inf  # goes first in stamp order
+    assert 'unknown CDR representation 0007' in unreadable.problem
 
 
 def test_fast_input_spaces_the_wake_ups_a_slot_apart_and_says_how_long_it_waited(graph):
@@ -92,16 +97,16 @@ def test_fast_input_spaces_the_wake_ups_a_slot_apart_and_says_how_long_it_waited
     assert time.perf_counter() - started >= intake.waited_s
 
 
-def test_what_waits_can_be_taken_without_a_message_of_the_executors_in_the_same_order(graph):
+def test_what_waits_can_be_taken_without_a_message_of_the_executors(graph):
     subscriptions = raw_subscriptions(graph)
     graph.send('right', 10.1)
     graph.send('left', 10.0)
     time.sleep(0.5)
     batch = Intake(subscriptions, readers()).waiting()
-    assert [(t.key, t.sample.stamp) for t in batch] == [
+    assert [(t.key, t.stamp) for t in batch] == [
         (('left', 'gripper'), 10.0),
-        (('left', 'pose'), 10.0),
         (('right', 'gripper'), 10.1),
+        (('left', 'pose'), 10.0),
         (('right', 'pose'), 10.1),
     ]
     assert Intake(subscriptions, readers()).waiting() == []

@@ -11,7 +11,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from desk_ros.core.stamps import stamp_seconds
-from desk_ros.ros.wire import WireError, read_gripper, read_pose
+from desk_ros.ros.wire import MAX_JOINT_NAMES, WireError, read_gripper, read_pose
 
 pytestmark = pytest.mark.runtime
 
@@ -66,3 +66,12 @@ def test_bytes_that_are_not_such_a_message_are_refused_with_what_was_wrong():
         read_pose(pose[:30])
     with pytest.raises(WireError, match='frame_id of 1000 bytes runs past'):
         read_gripper(pose[:12] + struct.pack('<I', 1000) + pose[16:])
+
+
+def test_a_joint_state_naming_more_joints_than_any_gripper_is_refused_unread():
+    """Reaching position[0] means skipping every name: 100,000 of them cost 30 ms a message."""
+    many = JointState(name=['j'] * (MAX_JOINT_NAMES + 1), position=[0.5])
+    with pytest.raises(WireError, match=f'naming {MAX_JOINT_NAMES + 1} joints, more than'):
+        read_gripper(serialize_message(many))
+    most = JointState(name=['j'] * MAX_JOINT_NAMES, position=[0.5])
+    assert read_gripper(serialize_message(most)).reading == 0.5
