@@ -174,6 +174,7 @@ def main() -> int:
                 'diagnostics_periods': len(measured),
                 'periods_not_ok': sum(s.level != DiagnosticStatus.OK for s in measured),
                 'warnings': warnings,
+                'periods_naming_late': sum('late' in s.message for s in measured),
                 'late': {k: v for k, v in per_topic(counts, 'late').items() if v},
             }
         )

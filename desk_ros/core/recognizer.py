@@ -137,6 +137,7 @@ class OnlineRecognizer:
         )
         self.condition = (Health.WARN, NO_INPUT_YET)
         self.last_classified = -np.inf
+        self.sparse_since = math.inf  # first stamp of the windows sparser than training, in a row
         self.last_time_jump_s = 0.0
         self.set_gripper_range(*gripper_range)
         self.buffers = {}
@@ -399,8 +400,9 @@ class OnlineRecognizer:
         if not_ready is not None:
             counter, reason = not_ready
             self.counts[counter] += 1
-            self.condition = (NOT_READY_LEVEL[counter], reason)
+            self.condition = (self._not_ready_level(counter, stamp), reason)
             return None
+        self.sparse_since = math.inf
         features = causal_series_features(
             [self.buffers[a].view() for a in ARMS], np.array([stamp]), self.spec
         )
@@ -426,6 +428,21 @@ class OnlineRecognizer:
             np.array([self.buffers[a].frame_at(stamp) for a in ARMS]),
             confirmed,
         )
+
+    def _not_ready_level(self, counter: str, stamp: float) -> Health:
+        """Return the level of a window left unlabelled for ``counter``'s reason.
+
+        An arm sampled sparser than in training is an error once its windows have been for the
+        staleness limit, a warning before: a recording's own few slow steps (0.5 % of the
+        Taurus's windows, by the limit's definition) withhold labels, but no input is wrong.
+        """
+        if counter != 'skipped_sparse_input':
+            self.sparse_since = math.inf
+            return NOT_READY_LEVEL[counter]
+        self.sparse_since = min(self.sparse_since, stamp)
+        if stamp - self.sparse_since >= self.staleness_limit_s:
+            return Health.ERROR
+        return Health.WARN
 
     def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:
         """Return the segment events a recognition issues (call it once per recognition, in order).

@@ -44,7 +44,8 @@ NOT_READY_LEVEL = {
     'skipped_stale': Health.ERROR,
     'skipped_gripper_silent': Health.ERROR,
     'skipped_clock_skew': Health.ERROR,
-    'skipped_sparse_input': Health.ERROR,  # an arm slower than training: lasts while the rate does
+    # an arm slower than training: lasts while the rate does (WARN for its first staleness limit)
+    'skipped_sparse_input': Health.ERROR,
     'skipped_window_gap': Health.WARN,  # an outage still in the window: passes
     'waiting_gripper': Health.WARN,
 }

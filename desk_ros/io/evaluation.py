@@ -77,6 +77,9 @@ class LiveResult:
     confirmed_labels: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
     # (level 0 OK / 1 WARN / 2 ERROR, message) of each /diagnostics status of the node, in order
     statuses: list[tuple[int, str]] = field(default_factory=list)
+    # how long the sender fell behind the bag's clock, in all (its process not scheduled): the
+    # replay went on from there, as a robot does, so the node saw those pauses
+    sender_stalled_s: float = 0.0
 
     def dropped(self) -> dict[str, int]:
         """Per topic: messages sent that the node never counted as received."""

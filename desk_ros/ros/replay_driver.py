@@ -54,6 +54,10 @@ CONFIRMED_TOPIC = f'/{NODE_NAME}/surgeme_confirmed'
 EVENTS_TOPIC = f'/{NODE_NAME}/segment_events'
 STATUS_PERIOD_S = 0.25  # how often a replay reports where it is
 DISCOVERY_S = 2.0  # how long a replay listens for another recognizer before starting its own
+# a sender later than this behind the bag's clock (its process was not scheduled) goes on from
+# where it is, as a robot would, instead of sending what it missed in one burst: a burst longer
+# than the node's queue is lost (under two CPU hogs, 0.37 s: 153 messages of a 240 Hz bag)
+STALL_S = 0.02
 
 
 def busy_domain(context: Context, listener: str = '') -> InputError:
@@ -124,6 +128,7 @@ class ReplayDriver:
             reliable,
         )
         self.sent = dict.fromkeys(self.publishers, 0)
+        self.stalled_s = 0.0  # how far the sender fell behind the bag's clock, in all
         # publication time and stamp of each pose, by its stamp's key
         self.published_at: dict[int, tuple[float, float]] = {}
         messages = contents.messages
@@ -229,6 +234,9 @@ class ReplayDriver:
                 delay = start + (msg.log_ns - self.first_ns) * 1e-9 / speed - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
+                elif delay < -STALL_S:  # the sender stalled: the bag's clock waits for it
+                    start -= delay
+                    self.stalled_s -= delay
                 key = f'{msg.arm}/{msg.kind}'
                 if msg.kind == 'pose':
                     self.published_at[stamp_key(msg.stamp)] = (time.perf_counter(), msg.stamp)
@@ -313,6 +321,7 @@ class ReplayDriver:
                 (int.from_bytes(d.status[0].level, 'little'), d.status[0].message)
                 for d in self.diagnostics
             ],
+            sender_stalled_s=self.stalled_s,
         )
 
 

@@ -417,6 +417,25 @@ def test_an_arm_far_sparser_than_in_training_is_not_labelled_and_says_why(model)
     assert status.reason.startswith('the right arm arrives every 0.200 s (median of its last 9')
 
 
+def test_a_few_steps_sparser_than_in_training_withhold_labels_under_a_warning_not_an_error(model):
+    """A recording's own slow stretch: an error only once it lasts the staleness limit."""
+    recognizer = OnlineRecognizer(model)
+    feed(recognizer, T0 + np.arange(0, 8.0, 0.1))  # both arms at 10 Hz, as in training
+    slow = T0 + 8.0 + np.arange(1, 20) * 0.2  # 5 Hz from here on
+    for stamp in slow:
+        feed(recognizer, [stamp])
+        if recognizer.last_reason.startswith('the left arm arrives every'):
+            break
+    started = stamp
+    assert recognizer.status().health == Health.WARN
+    for stamp in slow[slow > started]:
+        feed(recognizer, [stamp])
+        if stamp - started < recognizer.staleness_limit_s:
+            assert recognizer.status().health == Health.WARN
+    assert recognizer.status().health == Health.ERROR
+    assert recognizer.last_reason.startswith('the left arm arrives every 0.200 s')
+
+
 def test_after_an_outage_labels_wait_until_the_outage_has_left_every_window(extra_windows_model):
     recognizer = OnlineRecognizer(extra_windows_model)
     before = feed(recognizer, T0 + np.arange(0, 8.0, 0.1))

@@ -108,12 +108,14 @@ def test_a_bag_whose_arms_clocks_disagree_by_ms_is_labelled_live_as_offline(jitt
     )
     assert agreement.compared > 0.9 * len(result.offline.frames.stamps)
     assert agreement.share >= 0.995
-    # taken as logged, the right arm's earlier-stamped samples came after the left pose's label
-    # (158 late at 1x, 115 at 4x without the allowance), live and offline alike
-    assert agreement.input_anomalies == {}
+    # taken as logged, the right arm's earlier-stamped samples came after the left pose's label:
+    # 158 of 344 late at 1x, 115 at 4x without the allowance. A sender starved for longer than
+    # the allowance (a loaded machine: 6 under two CPU hogs) still delivers one late, counted
+    late = sum(n for k, n in agreement.input_anomalies.items() if k.startswith('late_'))
+    assert late <= 0.05 * agreement.compared, agreement.input_anomalies
 
 
-def test_a_clean_1_khz_stream_has_no_sample_late_and_no_warning_about_it(tmp_path):
+def test_a_clean_1_khz_stream_has_no_sample_late_and_no_warning_about_it():
     """The benchmark's driver: each tick publishes the reference arm's pose before the other's."""
     env = dict(os.environ)
     node = subprocess.Popen(
@@ -134,7 +136,9 @@ def test_a_clean_1_khz_stream_has_no_sample_late_and_no_warning_about_it(tmp_pat
     finally:
         stop_node(node)
     result = json.loads(driver.stdout.splitlines()[-1])
-    print({k: result[k] for k in ('sent_per_topic', 'warnings', 'late', 'dropped')})
+    print({k: result[k] for k in ('sent_per_topic', 'late', 'periods_naming_late', 'dropped')})
     assert result['sent_per_topic'] > 3000
-    assert result['late'] == {}
-    assert not [w for w in result['warnings'] if 'late' in w]
+    # without the allowance: 322-636 of 92,000 late in 23 s, named in 21 of 22 periods; under two
+    # CPU hogs a starved driver still sends a few of a tick's messages late (4 of 36,000)
+    assert sum(result['late'].values()) <= 0.001 * 4 * result['sent_per_topic'], result['late']
+    assert result['periods_naming_late'] <= 0.1 * result['diagnostics_periods']

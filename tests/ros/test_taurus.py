@@ -71,7 +71,10 @@ def test_robot_taurus_launches_the_shipped_taurus_model_on_the_taurus_topics(lau
     assert set(live.sent) == {'left/gripper', 'left/pose', 'right/gripper', 'right/pose'}
     # best effort at 240 Hz per topic: a busy machine may drop a message now and then; counted
     dropped = sum(launched.live.dropped.values())
-    print(f'dropped {dropped} of {sum(live.sent.values())} messages')
+    print(
+        f'dropped {dropped} of {sum(live.sent.values())} messages; the sender fell behind the '
+        f'bag by {live.sender_stalled_s:.2f} s in all'
+    )
     assert dropped <= 0.001 * sum(live.sent.values())
 
 
@@ -95,7 +98,7 @@ def test_a_pedal_release_is_a_pause_not_an_error_and_labels_resume_after_it(laun
     live = launched.live.result
     paused = [m for level, m in live.statuses if m.startswith('paused: no input on any of')]
     assert paused, 'the pause is said'
-    assert not any(level == 2 for level, _ in live.statuses), live.statuses
+    assert not [m for level, m in live.statuses if level == 2]
     # the pause is no gap of samples missing (it would be ~440 at 240 Hz); the recording's own
     # gaps of a few samples are
     missing = [int(n) for _, m in live.statuses for n in MISSING.findall(m)]
