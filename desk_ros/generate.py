@@ -16,7 +16,7 @@ import sys
 from typing import Optional
 
 from desk_ros.core.inputs import ROBOTS
-from desk_ros.errors import NOT_DONE, DeskError
+from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io.errors import output_folder
 from desk_ros.io.lab_bags import FOUR_GESTURE_NAMES, FOUR_GESTURES, write_lab_recordings
 from desk_ros.io.synthetic import PROFILES, generate
@@ -63,12 +63,12 @@ def main(argv: Optional[list[str]] = None) -> int:
             )
             print(f'{vocabulary}: the four gestures and their names')
         print(f'{args.lab}: {len(bags)} bags with CSV annotations under {args.out / "bags"}')
-        return 0
+        return DONE
     for robot in args.robots:
         folder = args.out / robot
         paths = generate(folder, robot, subjects=args.subjects, trials=args.trials, seed=args.seed)
         print(f'{robot}: {len(paths)} files in {folder}')
-    return 0
+    return DONE
 
 
 if __name__ == '__main__':

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> Path:
         model_holdout=(holdout,),
         command='pipeline ' + shlex.join(sys.argv[1:]),
     )
-    report = train(config).report
+    report = train(config, tell=lambda note: print(f'pipeline: {note}', file=sys.stderr)).report
     replayed = [bags / bag_name(t) for t in loaded.trials if t.subject == holdout and t.segments]
     results = _replay_live(replayed[: args.replay_trials or None], model, args)
     evaluation = write_evaluation(results, out / 'evaluation', model=model, speed=args.speed)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 from typing import Optional
 
-from desk_ros.errors import NOT_DONE, DeskError
+from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.study.run import train
 from desk_ros.train_options import parse_args
 
@@ -29,7 +29,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         return NOT_DONE
     print(f'report: {report}')
     print(report.read_text(encoding='utf-8'))
-    return 0
+    return DONE
 
 
 if __name__ == '__main__':

@@ -157,3 +157,20 @@ def test_a_layer_module_names_its_public_functions_and_classes_in_all(path):
     assert set(names) <= defined | top | imported, (
         f'unknown: {sorted(set(names) - defined - top - imported)}'
     )
+
+
+# an ImportError on purpose: what an import of the unbuilt compiled core raises (and the commands
+# turn into one line naming the build command)
+NOT_DESK_ERRORS = {'NotBuiltError'}
+
+
+def test_every_error_the_package_raises_is_a_desk_error():
+    bases = {}
+    for path in MODULES:
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.ClassDef) and node.name.endswith('Error'):
+                bases[node.name] = [getattr(b, 'id', getattr(b, 'attr', '')) for b in node.bases]
+    desk = {'DeskError'}
+    while grown := {name for name, b in bases.items() if desk & set(b)} - desk:
+        desk |= grown
+    assert set(bases) - desk == NOT_DESK_ERRORS

@@ -134,10 +134,6 @@ class Manifest:
     inputs: Optional[InputMapping] = None
     confirmed: Optional[ConfirmedModel] = None  # None: confirmed labels smooth the causal ones
 
-    def class_name(self, label: str) -> str:
-        """Return a class's human name (the label itself when it has none)."""
-        return self.class_names.get(label, label)
-
     def to_json(self) -> dict[str, object]:
         """Return the manifest as JSON values (what :func:`parse_manifest` reads back)."""
         spec = self.spec.to_dict()

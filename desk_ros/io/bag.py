@@ -78,7 +78,6 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 POSE = 'geometry_msgs/msg/PoseStamped'
 JOINTS = 'sensor_msgs/msg/JointState'
 STRING = 'std_msgs/msg/String'
-_ZERO = QosTime(sec=0, nsec=0)
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)
 
 

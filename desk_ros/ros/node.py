@@ -49,7 +49,7 @@ from desk_ros.core.recognizer import TRIGGERS, OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
 from desk_ros.core.reorder import StampOrder, input_order
 from desk_ros.core.stamps import sec_nanosec
-from desk_ros.errors import DeskError
+from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.ros.errors import NodeError
 from desk_ros.ros.intake import SLOT_S, TIMER_SLOT_S, Intake, Taken
 from desk_ros.ros.parameters import PARAMETERS, model_defaults, usage
@@ -518,16 +518,16 @@ def main(args: Optional[list[str]] = None) -> int:
         own = remove_ros_args(args if args is not None else sys.argv)[1:]
     except RuntimeError as exc:  # rcl's RCLInvalidROSArgsError: a rule, params file or level
         print(f'recognizer: bad ROS arguments: {ros_argument_problem(exc)}', file=sys.stderr)
-        return 2
+        return NOT_DONE
     if any(a in ('-h', '--help') for a in own):
         print(usage())
-        return 0
+        return DONE
     if own:
         print(
             f'recognizer: unexpected arguments {own} (parameters go after --ros-args; see --help)',
             file=sys.stderr,
         )
-        return 2
+        return NOT_DONE
     leave_out_message_generator()  # ~7 MB that a running node never uses
     node, stop = None, StopRequest()
     try:
@@ -546,12 +546,12 @@ def main(args: Optional[list[str]] = None) -> int:
     except RuntimeError as exc:
         if node is not None and not rclpy.ok():
             # the context was shut down from outside while a callback published
-            return 0
+            return DONE
         print(f'recognizer: {ros_argument_problem(exc)}', file=sys.stderr)
-        return 2
+        return NOT_DONE
     except (DeskError, ParameterException, NameValidationException) as exc:
         print(f'recognizer: {exc}', file=sys.stderr)
-        return 2
+        return NOT_DONE
     finally:
         try:
             if node is not None:
@@ -559,7 +559,7 @@ def main(args: Optional[list[str]] = None) -> int:
             rclpy.try_shutdown()
         except KeyboardInterrupt:  # a second Ctrl-C (ros2 launch forwards one) while closing
             pass
-    return 0
+    return DONE
 
 
 if __name__ == '__main__':

@@ -17,6 +17,7 @@ import struct
 from typing import NamedTuple, Optional
 
 from desk_ros.core.stamps import seconds
+from desk_ros.ros.errors import NodeError
 
 __all__ = [
     'GripperSample',
@@ -41,7 +42,7 @@ _POSE = {order: struct.Struct(order + '7d') for order in _BYTE_ORDER.values()}
 _DOUBLE = {order: struct.Struct(order + 'd') for order in _BYTE_ORDER.values()}
 
 
-class WireError(ValueError):
+class WireError(NodeError):
     """Bytes that are not a message of the expected type in a byte order rmw writes."""
 
 

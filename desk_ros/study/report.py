@@ -37,7 +37,6 @@ from desk_ros.study.sequence_selection import SequenceNested  # noqa: E402
 
 __all__ = [
     'ReportContext',
-    'SCHEME_TITLES',
     'accuracy_table',
     'confusion_lines',
     'decoding_lines',
@@ -52,11 +51,6 @@ __all__ = [
     'write_csv',
     'write_report',
 ]
-
-SCHEME_TITLES = {
-    'random': 'random 80/20 (mean ± std over splits)',
-    'loso': 'leave-one-subject-out (pooled over held-out rows)',
-}
 
 
 def write_csv(results: list[FoldResult], path: Path) -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 import platform
 import sys
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
@@ -69,11 +69,16 @@ class TrainResult:
     experiments: Experiments
 
 
-def train(config: TrainConfig) -> TrainResult:
+def _told(note: str) -> None:
+    print(f'train: {note}', file=sys.stderr)
+
+
+def train(config: TrainConfig, *, tell: Callable[[str], None] = _told) -> TrainResult:
     """Run the experiments ``config`` asks for, write their report (and the model); return them.
 
     Where the report and the model go is checked first: a file in their way is refused before
-    any work.
+    any work. ``tell`` says what the run skipped or could not do (default: ``train: ...`` on
+    standard error; a command that runs training names itself).
     """
     started = time.monotonic()
     if config.model is not None:
@@ -86,15 +91,15 @@ def train(config: TrainConfig) -> TrainResult:
         trials=config.synthetic_trials,
         seed=config.seed,
     )
-    loaded, trials = _annotated(config, data)
+    loaded, trials = _annotated(config, data, tell)
     folds = fold_groups(trials, config.folds)
     trials = folds.trials
     if folds.note:
-        print(f'train: {folds.note}', file=sys.stderr)
+        tell(folds.note)
     protocols, limits = runnable_protocols(config.protocols, trials)
     limits = _with_series_note(limits, config.classifiers, protocols)
     if limits:
-        print(f'train: {limits}', file=sys.stderr)
+        tell(limits)
     config = replace(config, data=data, protocols=tuple(protocols))
     label = 'SYNTHETIC data' if is_synthetic(data) else 'real data'
     specs = feature_specs(config, domain_calibration(trials))
@@ -150,11 +155,13 @@ def mirrored_rows(
     return {p: build_mirrored(trials, p, specs[p], stride=config.stride) for p in rows}
 
 
-def _annotated(config: TrainConfig, data: Path) -> tuple[Recordings, list[Trial]]:
+def _annotated(
+    config: TrainConfig, data: Path, tell: Callable[[str], None]
+) -> tuple[Recordings, list[Trial]]:
     """Read ``data`` (saying what was skipped); return it and its annotated trials (some)."""
     loaded = read_data(config, data)
     for note in loaded.skipped:
-        print(f'train: skipped {note}', file=sys.stderr)
+        tell(f'skipped {note}')
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')

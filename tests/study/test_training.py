@@ -151,19 +151,33 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert any(' online ' in line for line in progress) and '[  6/6]' in progress[-1]
 
 
-def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp_path, capsys):
-    config = TrainConfig(
-        out=tmp_path / 'report',
+def series_classifier_config(out) -> TrainConfig:
+    """Return a small run asking a series classifier for frame rows, which it cannot score."""
+    return TrainConfig(
+        out=out,
         classifiers=('minirocket',),
         protocols=('sequence', 'frame'),
         repeats=1,
         synthetic_subjects=2,
         synthetic_trials=2,
     )
+
+
+def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp_path, capsys):
+    config = series_classifier_config(tmp_path / 'report')
     result = train(config)
     assert {r.row_kind for r in result.experiments.folds} == {'sequence'}
-    assert 'minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
+    assert 'train: minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
     assert 'minirocket scored sequence-wise only' in result.report.read_text()
+
+
+def test_a_command_that_runs_training_is_told_what_the_run_could_not_do(tmp_path, capsys):
+    """``pipeline`` names itself: its training notes do not read as a ``train`` run's."""
+    config = series_classifier_config(tmp_path / 'report')
+    told = []
+    train(config, tell=told.append)
+    assert any(note.startswith('minirocket scored sequence-wise only') for note in told)
+    assert 'train:' not in capsys.readouterr().err
 
 
 def test_the_command_line_is_a_train_config():
