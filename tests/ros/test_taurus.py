@@ -88,8 +88,9 @@ def test_live_labels_are_the_offline_ones_on_every_frame_at_the_recorded_rate(la
     )
     assert frames > 4000  # ~240 Hz for 24 s, less the first window
     assert agreement.agreeing == agreement.compared  # every frame labelled live is as offline
-    # a frame is missing live only where its pose was dropped in transport (counted)
-    assert frames - agreement.compared <= sum(launched.live.dropped.values())
+    # a frame is missing live only where input was dropped in transport or came late (counted:
+    # the Ubuntu leg beside two CPU hogs missed 1 of 5,222 frames with 11 right poses late)
+    assert frames - agreement.compared <= sum(agreement.input_anomalies.values())
     # latency is printed, not bounded: a timing bound is the benchmark's (bench/benchmark.py)
 
 
