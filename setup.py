@@ -59,7 +59,7 @@ setup(
             'train = desk_ros.train:main',
             'generate = desk_ros.generate:main',
             'convert = desk_ros.convert:main',
-            'recognizer = desk_ros.ros.node:main',
+            'recognizer = desk_ros.recognizer:main',
             'evaluate = desk_ros.evaluate:main',
             'annotate = desk_ros.annotate:main',
             'pipeline = desk_ros.pipeline:main',

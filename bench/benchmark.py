@@ -42,7 +42,7 @@ from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.trial import ARMS
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
-from desk_ros.io.replay import push, replay
+from desk_ros.io.replay import replay
 from desk_ros.ros.live import recognizer_command, stop_node, stoppable
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
@@ -63,8 +63,8 @@ def timed_replay(contents, model: RecognitionModel) -> tuple[np.ndarray, list]:
     clock = time.perf_counter
     for msg in contents.messages:
         started = clock()
-        result = push(recognizer, msg)  # a gripper reading triggers nothing: not timed
-        if result is not None:
+        result = recognizer.push(msg.arm, msg.kind, msg.stamp, msg.values)
+        if result is not None:  # a gripper reading triggers nothing: not timed
             times.append(clock() - started)
             labels.append(result.raw_index)
     return np.asarray(times), labels
@@ -84,7 +84,7 @@ def stage_profile(bags: list, model: RecognitionModel, min_frames: int, rows: li
         recognizer = OnlineRecognizer(model, trigger='rate')  # pushes only; labels below
         decoder = TaskDecoder(model.task_model) if model.task_model is not None else None
         for msg in contents.messages:
-            push(recognizer, msg)
+            recognizer.push(msg.arm, msg.kind, msg.stamp, msg.values)
             if msg.kind != 'pose' or msg.arm != recognizer.reference_arm:
                 continue
             stamp = msg.stamp
@@ -217,23 +217,28 @@ def per_frame(bags: list, models: list, min_frames: int, rows: list) -> None:
 
 
 def segment_events_cost(bags: list, model: RecognitionModel, min_frames: int, rows: list) -> None:
-    """Time the segment events of each labelled frame of real bags (issued after its label).
+    """Time the segment events of each labelled frame of real bags (the labeller's last step).
 
     The frames that issue an outcome event (the features of a whole attempt) are quoted apart.
     """
     every, judged = [], []
+
+    def timed(own):
+        def segment_events(recognition):
+            started = time.perf_counter()
+            events = own(recognition)
+            every.append(time.perf_counter() - started)
+            if any(e.kind == 'outcome' for e in events):
+                judged.append(every[-1])
+            return events
+
+        return segment_events
+
     for contents in bags:
         recognizer = OnlineRecognizer(model)
+        recognizer.labels.segment_events = timed(recognizer.labels.segment_events)
         for msg in contents.messages:
-            result = push(recognizer, msg)
-            if result is None:
-                continue
-            started = time.perf_counter()
-            events = recognizer.segment_events(result)
-            seconds = time.perf_counter() - started
-            every.append(seconds)
-            if any(e.kind == 'outcome' for e in events):
-                judged.append(seconds)
+            recognizer.push(msg.arm, msg.kind, msg.stamp, msg.values)
         if len(every) >= min_frames:
             break
     for variant, t in (('every frame', every), ('frames issuing an outcome event', judged)):

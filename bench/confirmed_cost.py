@@ -45,7 +45,6 @@ from desk_ros.core.model import RecognitionModel, default_model_path, load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
-from desk_ros.io.replay import push
 
 
 def variants(model: RecognitionModel) -> dict[str, tuple[RecognitionModel, float]]:
@@ -61,7 +60,7 @@ def frame_times(bags: list, model: RecognitionModel, lag: float) -> np.ndarray:
         recognizer = OnlineRecognizer(model, lag_s=lag)
         for msg in contents.messages:
             started = clock()
-            labelled = push(recognizer, msg) is not None
+            labelled = recognizer.push(msg.arm, msg.kind, msg.stamp, msg.values) is not None
             if labelled:
                 times.append(clock() - started)
     return np.asarray(times) * 1e3

@@ -37,9 +37,9 @@ import onnxruntime  # noqa: E402,F401
 stage('onnxruntime')
 from desk_ros.core.graph_session import return_freed_heap  # noqa: E402
 from desk_ros.core.model import load_model  # noqa: E402
-import desk_ros.ros.node  # noqa: E402,F401  (everything the node imports)
+import desk_ros.recognizer  # noqa: E402,F401  (everything the node imports)
 
-stage('desk_ros.ros.node')
+stage('desk_ros.recognizer')
 model = load_model(sys.argv[1], row_kind='online')  # held, as the node holds it
 stage('model loaded')
 loaded = time.perf_counter() - STARTED

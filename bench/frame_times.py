@@ -4,9 +4,9 @@
 
 Run by ``bench/benchmark.py --baseline`` once under today's code and once under a baseline
 install, in turn, so that both are timed on the same frames in one run. Prints one JSON line:
-the frames, p50/p99 of a ``push_pose`` that labels (readiness, spacing, features, model,
-decoder), and a digest of every frame's stamp, published and raw label (equal digests: the
-same label on every frame).
+the frames, p50/p99 of a push that labels (readiness, spacing, features, model, decoder,
+segment events), and a digest of every frame's stamp, published and raw label, confirmed labels
+and segment events (equal digests: the same on every frame).
 """
 
 from __future__ import annotations
@@ -25,7 +25,22 @@ from desk_ros.core.model import default_model_path, load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.readers import load_folder
-from desk_ros.io.replay import push
+
+
+def push(recognizer: OnlineRecognizer, msg):
+    """Push one bag message; return its recognition and the segment events it issues.
+
+    Through today's API or a baseline's (before segment events came with the recognition), so
+    that both are timed on the same work.
+    """
+    if not hasattr(recognizer, 'push'):  # a baseline
+        if msg.kind == 'gripper':
+            recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
+            return None, ()
+        result = recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
+        return result, () if result is None else recognizer.segment_events(result)
+    result = recognizer.push(msg.arm, msg.kind, msg.stamp, msg.values)
+    return result, () if result is None else result.events
 
 
 def main() -> int:
@@ -48,10 +63,15 @@ def main() -> int:
         recognizer = OnlineRecognizer(model)
         for msg in contents.messages:
             started = clock()
-            result = push(recognizer, msg)
+            result, events = push(recognizer, msg)
             if result is not None:
                 times.append(clock() - started)
                 digest.update(f'{result.stamp!r} {result.index} {result.raw_index};'.encode())
+                for confirmed in result.confirmed:
+                    label = int(np.argmax(confirmed.probabilities))
+                    digest.update(f'confirmed {confirmed.stamp!r} {label};'.encode())
+                for event in events:
+                    digest.update(f'{event.to_json()};'.encode())
     t = np.asarray(times) * 1e3
     print(
         json.dumps(

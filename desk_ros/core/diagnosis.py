@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Optional
 
+from desk_ros.core.inputs import INPUT_TYPES
 from desk_ros.core.recognizer_status import (
     NO_INPUT_YET,
     Health,
@@ -32,6 +33,7 @@ __all__ = [
     'PAUSE_WARN_S',
     'Period',
     'diagnose',
+    'never_arrived',
     'paused_for',
 ]
 
@@ -98,13 +100,13 @@ def diagnose(
     max_rate_hz: float,
     published: int,
     latencies_ms: dict[int, float],
-    never_arrived: Callable[[InputSeen], str],
+    published_types: Callable[[str], set[str]],
 ) -> Diagnosis:
     """Return the diagnosis of one period.
 
     ``latencies_ms``: processing latency percentiles (e.g. ``{50: 1.2, 99: 3.4}``; empty
-    before the first label). ``never_arrived`` says why an input sent nothing since start
-    (the node asks the ROS graph; called only for such an input).
+    before the first label). ``published_types(topic)``: the message types the topic's
+    publishers announce (the node asks the ROS graph; only of an input that never sent one).
     """
     # 'no input yet' while some input arrives: the inputs not heard yet are named instead
     unheard_named = status.reason == NO_INPUT_YET and any(s.age_s is not None for s in inputs)
@@ -118,7 +120,7 @@ def diagnose(
             seen,
             status=status,
             period=period,
-            never_arrived=never_arrived,
+            published_types=published_types,
             pause=pause,
             unheard_named=unheard_named,
         )
@@ -165,13 +167,25 @@ def paused_for(inputs: list[InputSeen], staleness_limit_s: float) -> Optional[fl
     return min(ages)
 
 
+def never_arrived(seen: InputSeen, types: set[str], since_start_s: float) -> str:
+    """Say why an input never sent a message: nobody publishes it, or in another type."""
+    wanted = INPUT_TYPES[seen.kind]
+    if types - {wanted}:
+        why = f'it is published as {", ".join(sorted(types - {wanted}))}, the input takes {wanted}'
+    elif types:
+        why = 'its publishers sent nothing the node could take (QoS, or stopped)'
+    else:
+        why = 'nobody publishes it (a topic name or remapping wrong?)'
+    return f'no {seen.arm} {seen.kind} on {seen.topic} in {since_start_s:.0f} s since start: {why}'
+
+
 def _diagnose_input(
     diagnosis: Diagnosis,
     seen: InputSeen,
     *,
     status: RecognizerStatus,
     period: Period,
-    never_arrived: Callable[[InputSeen], str],
+    published_types: Callable[[str], set[str]],
     pause: Optional[float],
     unheard_named: bool,
 ) -> None:
@@ -189,7 +203,7 @@ def _diagnose_input(
     if pause is None and seen.age_s is not None and seen.age_s > status.staleness_limit_s:
         diagnosis.error(f'no {seen.arm} {seen.kind} received for {seen.age_s:.1f} s')
     elif seen.age_s is None and period.since_start_s > NEVER_ARRIVED_S:
-        diagnosis.error(never_arrived(seen))
+        diagnosis.error(never_arrived(seen, published_types(seen.topic), period.since_start_s))
     elif seen.age_s is None and unheard_named:
         diagnosis.problems.append(
             f'no {seen.arm} {seen.kind} on {seen.topic} yet, while the other inputs arrive'

@@ -19,6 +19,7 @@ from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import ARMS
 
 __all__ = [
+    'INPUT_TYPES',
     'DEFAULT_ROBOT',
     'INPUTS',
     'InputMapping',
@@ -32,6 +33,8 @@ __all__ = [
 ]
 
 KINDS = ('pose', 'gripper')
+# the message type each kind of input takes
+INPUT_TYPES = {'pose': 'geometry_msgs/msg/PoseStamped', 'gripper': 'sensor_msgs/msg/JointState'}
 # the node's four inputs, as ``<arm>_<kind>`` (its parameters are ``<input>_topic``)
 INPUTS = tuple(f'{arm}_{kind}' for arm in ARMS for kind in KINDS)
 

@@ -55,6 +55,8 @@ class Recognition:
     arm_frames: np.ndarray
     # the earlier frames this one confirms (``lag_s`` old), oldest first; () without a lag
     confirmed: tuple[Confirmed, ...] = ()
+    # the segment events this frame issues (an attempt started or ended), in order
+    events: tuple[SegmentEvent, ...] = ()
 
 
 def confirming_setting(model: RecognitionModel, lag_s: float) -> Optional[ConfirmedSetting]:

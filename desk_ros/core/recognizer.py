@@ -10,8 +10,9 @@ builds the online training rows, so training and inference cannot drift.
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import replace
 import math
-from typing import Literal, Optional
+from typing import Literal, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,7 +36,6 @@ from desk_ros.core.recognizer_status import (
     RecognizerStatus,
     time_jump_text,
 )
-from desk_ros.core.segments import SegmentEvent
 from desk_ros.core.timeline import JUMP_LIMIT_S, Timeline, Verdict
 from desk_ros.core.trial import ARMS
 
@@ -232,6 +232,21 @@ class OnlineRecognizer:
             seconds >= self.staleness_limit_s for seconds in self.refused_for_s().values()
         )
 
+    def push(
+        self, arm: str, kind: InputKind, stamp: float, values: Sequence[float], *, lost: int = 0
+    ) -> Optional[Recognition]:
+        """Push one input message: a pose's seven values, or a gripper's reading (none: empty).
+
+        Returns the recognition it triggers, if any.
+        """
+        if kind == 'pose':
+            return self.push_pose(arm, stamp, values[:3], values[3:], lost=lost)
+        if len(values):
+            self.push_gripper(arm, stamp, values[0], lost=lost)
+        else:
+            self.reject(arm, 'gripper', 'empty')
+        return None
+
     def push_gripper(self, arm: str, stamp: float, reading: float, *, lost: int = 0) -> bool:
         """Record an arm's raw gripper reading; False if rejected."""
         reading = float(reading)
@@ -418,7 +433,7 @@ class OnlineRecognizer:
         else:
             self.counts['labelled_over_outage'] += 1
             self.condition = (Health.WARN, held)
-        return Recognition(
+        recognition = Recognition(
             stamp,
             self.model.classes[index],
             index,
@@ -428,6 +443,11 @@ class OnlineRecognizer:
             np.array([self.buffers[a].frame_at(stamp) for a in ARMS]),
             confirmed,
         )
+        events = self.labels.segment_events(recognition)
+        if not events:
+            return recognition
+        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
+        return replace(recognition, events=tuple(events))
 
     def _not_ready_level(self, counter: str, stamp: float) -> Health:
         """Return the level of a window left unlabelled for ``counter``'s reason.
@@ -443,13 +463,3 @@ class OnlineRecognizer:
         if stamp - self.sparse_since >= self.staleness_limit_s:
             return Health.ERROR
         return Health.WARN
-
-    def segment_events(self, recognition: Recognition) -> list[SegmentEvent]:
-        """Return the segment events a recognition issues (call it once per recognition, in order).
-
-        Kept apart from :meth:`classify` so that a caller publishes the label first: the frame
-        that ends an attempt judges its outcome, a fraction of a millisecond.
-        """
-        events = self.labels.segment_events(recognition)
-        self.counts['segments_ended'] += sum(e.kind == 'end' for e in events)
-        return events

@@ -55,7 +55,6 @@ class StampOrder(Generic[Item]):
         self.allowance_s = allowance_s
         self._held: list[tuple[float, int, int, float, Item]] = []  # a heap
         self._added = 0
-        self._newest = -math.inf  # the newest stamp added
         self._newest_of = [-math.inf] * inputs  # each input's newest stamp
         self._handed = -math.inf  # the newest stamp handed on
 
@@ -66,14 +65,13 @@ class StampOrder(Generic[Item]):
         """Hold ``item`` (``stamp`` seconds, -inf: no stamp, goes first); ``now``: wall clock."""
         heapq.heappush(self._held, (stamp, tie, self._added, now, item))
         self._added += 1
-        if stamp > self._newest:
-            self._newest = stamp
         if stamp > self._newest_of[tie]:
             self._newest_of[tie] = stamp
 
     def release(self, now: Optional[float] = None) -> list[Item]:
         """Return the items ``allowance_s`` old (``now``: the wall clock; None: stamps only)."""
-        due = max(self._newest - self.allowance_s, min(self._newest_of))
+        newest_of = self._newest_of
+        due = max(max(newest_of) - self.allowance_s, min(newest_of))
         if now is not None:
             waited = [entry[0] for entry in self._held if entry[3] <= now - self.allowance_s]
             due = max([due, *waited])
@@ -82,12 +80,6 @@ class StampOrder(Generic[Item]):
     def flush(self) -> list[Item]:
         """Return every item held, in order."""
         return self._until(math.inf)
-
-    def next_due(self, now: float) -> float:
-        """Seconds of wall clock until the oldest-waiting held item is due (inf: none held)."""
-        if not self._held:
-            return math.inf
-        return max(0.0, min(entry[3] for entry in self._held) + self.allowance_s - now)
 
     def _until(self, stamp: float) -> list[Item]:
         out = []

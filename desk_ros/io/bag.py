@@ -37,7 +37,7 @@ from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from desk_ros.core.frames import matrix_from_rpy, quaternion_from_matrix
-from desk_ros.core.inputs import KINDS, ROBOTS, InputMapping, input_topic
+from desk_ros.core.inputs import INPUT_TYPES, KINDS, ROBOTS, InputMapping, input_topic
 from desk_ros.core.recognizer_status import InputKind
 from desk_ros.core.stamps import sec_nanosec, stamp_key, stamp_seconds
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial
@@ -75,8 +75,8 @@ CONVERTER_VERSION = '0.1.0'
 ANNOTATION_TOPIC = '/desk/annotations'
 TRIAL_TOPIC = '/desk/trial'
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-POSE = 'geometry_msgs/msg/PoseStamped'
-JOINTS = 'sensor_msgs/msg/JointState'
+POSE = INPUT_TYPES['pose']
+JOINTS = INPUT_TYPES['gripper']
 STRING = 'std_msgs/msg/String'
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)
 

@@ -5,17 +5,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable, Iterator, Optional
 
 import numpy as np
 
 from desk_ros.core.labelling import Recognition
+from desk_ros.core.reception import Reception, Sample, Taken
 from desk_ros.core.recognizer import OnlineRecognizer
-from desk_ros.core.reorder import DEFAULT_REORDER_S, StampOrder, input_order
+from desk_ros.core.reorder import DEFAULT_REORDER_S
 from desk_ros.core.segments import SegmentEvent
 from desk_ros.io.bag import BagContents, BagMessage
 
-__all__ = ['ReplayResult', 'in_stamp_order', 'push', 'replay']
+__all__ = ['ReplayResult', 'replay', 'taken']
 
 
 @dataclass
@@ -35,28 +35,9 @@ class ReplayResult:
     confirmed_labels: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
 
-def push(recognizer: OnlineRecognizer, msg: BagMessage) -> Optional[Recognition]:
-    """Push one input message of a bag; return the recognition it triggers, if any."""
-    if msg.kind == 'gripper':
-        recognizer.push_gripper(msg.arm, msg.stamp, msg.values[0])
-        return None
-    return recognizer.push_pose(msg.arm, msg.stamp, msg.values[:3], msg.values[3:])
-
-
-def in_stamp_order(
-    messages: Iterable[BagMessage], reference_arm: str, allowance_s: float
-) -> Iterator[BagMessage]:
-    """Yield a bag's messages in the order the node takes them.
-
-    Within ``allowance_s`` of each other in stamp order, ties in the inputs' order
-    (:mod:`desk_ros.core.reorder`).
-    """
-    tie = {key: i for i, key in enumerate(input_order(reference_arm))}
-    order: StampOrder[BagMessage] = StampOrder(allowance_s, len(tie))
-    for msg in messages:
-        order.add(msg.stamp, tie[msg.arm, msg.kind], msg)
-        yield from order.release()
-    yield from order.flush()
+def taken(msg: BagMessage) -> Taken:
+    """Return a bag's input message as the node takes it (no sequence number: none lost)."""
+    return Taken((msg.arm, msg.kind), Sample(msg.stamp, msg.values))
 
 
 def replay(
@@ -67,19 +48,23 @@ def replay(
 ) -> ReplayResult:
     """Push every input message of ``contents`` through ``recognizer``, as the node takes them.
 
-    ``reorder_allowance_s``: the node's ``reorder_allowance`` (:func:`in_stamp_order`).
+    Through a :class:`~desk_ros.core.reception.Reception`: in stamp order within
+    ``reorder_allowance_s`` (the node's ``reorder_allowance``), ties in the inputs' order.
     """
     stamps, labels, raw, events, confidence, confirmed = [], [], [], [], [], []
-    messages = in_stamp_order(contents.messages, recognizer.reference_arm, reorder_allowance_s)
-    for msg in messages:
-        result = push(recognizer, msg)
-        if result is not None:
-            stamps.append(result.stamp)
-            labels.append(result.index)
-            raw.append(result.raw_index)
-            confidence.append(float(result.probabilities[result.index]))
-            events += recognizer.segment_events(result)
-            confirmed += result.confirmed
+
+    def keep(result: Recognition) -> None:
+        stamps.append(result.stamp)
+        labels.append(result.index)
+        raw.append(result.raw_index)
+        confidence.append(float(result.probabilities[result.index]))
+        events.extend(result.events)
+        confirmed.extend(result.confirmed)
+
+    reception = Reception(recognizer, allowance_s=reorder_allowance_s, on_recognition=keep)
+    for msg in contents.messages:
+        reception.take([taken(msg)])
+    reception.flush()
     return ReplayResult(
         np.asarray(stamps),
         np.asarray(labels, dtype=np.int64),

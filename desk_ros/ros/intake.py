@@ -7,9 +7,9 @@ topic that cost alone fills a core (a da Vinci's CRTK topics, four inputs at 1 k
 wake-up takes every message waiting on the four inputs, and when the input runs fast
 (:data:`SPACED_ABOVE_HZ`) wake-ups are spaced :data:`SLOT_S` apart, so that each takes a
 slot's worth of messages. A batch is read from the messages' bytes (:mod:`desk_ros.ros.wire`)
-and handed on in the order taken, each input's messages in the order its queue received them
-(where sequence numbers are judged); the node puts them in stamp order
-(:mod:`desk_ros.core.reorder`). A label timer takes what is waiting before it labels
+and handed on in the order taken, each input's messages in the order its queue received them,
+to the node's :class:`~desk_ros.core.reception.Reception` (which judges sequence numbers in that
+order, then puts the messages in stamp order). A label timer takes what is waiting before it labels
 (:meth:`Intake.waiting`), so that its wake-ups can be spaced further (:data:`TIMER_SLOT_S`)
 without delaying a label.
 """
@@ -18,21 +18,21 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable, Generic, Hashable, Iterator, NamedTuple, Optional, TypeVar
+from typing import Callable, Iterator
 
 from rclpy.subscription import Subscription
 
-from desk_ros.ros.wire import WireError
+from desk_ros.core.reception import InputKey, Sample, Taken
+from desk_ros.ros.wire import WireError, read_gripper, read_pose
 
 __all__ = [
     'Intake',
-    'Key',
     'RATE_PERIOD_S',
+    'READERS',
     'SLOT_S',
     'SPACED_ABOVE_HZ',
     'TAKE_LIMIT',
     'TIMER_SLOT_S',
-    'Taken',
     'take_waiting',
 ]
 
@@ -51,22 +51,8 @@ SLOT_S = 0.002
 # turn: see docs/benchmark.md (2026-12-22, later)
 TIMER_SLOT_S = 0.005
 RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
-
-Key = TypeVar('Key', bound=Hashable)
-
-
-class Taken(NamedTuple):
-    """One input message of a batch: its sample, or why its bytes could not be read."""
-
-    key: Hashable
-    sample: Optional[NamedTuple]  # None: unreadable, see ``problem``
-    info: dict[str, int]  # rmw's message info (sequence numbers)
-    problem: str = ''
-
-    @property
-    def stamp(self) -> float:
-        """The sample's stamp in seconds; -inf when unreadable (it goes first)."""
-        return -math.inf if self.sample is None else self.sample.stamp
+# each kind of input's reader of its bytes
+READERS: dict[str, Callable[[bytes], Sample]] = {'pose': read_pose, 'gripper': read_gripper}
 
 
 def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, int]]]:
@@ -79,38 +65,34 @@ def take_waiting(subscription: Subscription) -> Iterator[tuple[bytes, dict[str, 
         yield taken
 
 
-class Intake(Generic[Key]):
+class Intake:
     """Batches of the messages waiting on several raw subscriptions, read, as taken.
 
     ``subscriptions`` maps each input's key to its subscription (``raw=True``), in the order
-    they are taken (:attr:`order`: each key's place, the stamp order's tie-break); ``readers``
-    each key to the function that reads its bytes into a sample with a ``stamp`` (seconds),
-    raising :class:`~desk_ros.ros.wire.WireError` on bytes it cannot read.
+    they are taken; each message's bytes are read by its kind's reader (:data:`READERS`) into
+    a :class:`~desk_ros.core.reception.Sample`, or taken with what was wrong with them.
     Above :data:`SPACED_ABOVE_HZ`, batches are taken at least ``slot_s`` apart, and no wait
     outlasts ``until_due()``: the seconds until the executor has other work (a label timer).
     """
 
     def __init__(
         self,
-        subscriptions: dict[Key, Subscription],
-        readers: dict[Key, Callable[[bytes], NamedTuple]],
+        subscriptions: dict[InputKey, Subscription],
         *,
         slot_s: float = SLOT_S,
         until_due: Callable[[], float] = lambda: math.inf,
         clock: Callable[[], float] = time.perf_counter,
     ):
         self.subscriptions = subscriptions
-        self.readers = readers
         self.slot_s = slot_s
         self.until_due = until_due
         self.clock = clock
-        self.order = {key: i for i, key in enumerate(subscriptions)}
         self.rate_hz = 0.0  # input messages per second over the last full period
         self.waited_s = 0.0  # how long the last batch waited for its slot (not work)
         self._period = (clock(), 0)  # (start, messages taken since)
         self._last_take = -float('inf')
 
-    def batch(self, key: Key, data: bytes, info: dict[str, int]) -> list[Taken]:
+    def batch(self, key: InputKey, data: bytes, info: dict[str, int]) -> list[Taken]:
         """Return ``data`` (the message the executor took for ``key``) and all waiting, read."""
         now = self.clock()
         self.waited_s = 0.0
@@ -135,11 +117,12 @@ class Intake(Generic[Key]):
         self._count(len(taken), now)
         return taken
 
-    def _read(self, key: Key, data: bytes, info: dict[str, int]) -> Taken:
+    def _read(self, key: InputKey, data: bytes, info: dict[str, int]) -> Taken:
+        sequence = info.get('publication_sequence_number')
         try:
-            return Taken(key, self.readers[key](data), info)
+            return Taken(key, READERS[key[1]](data), sequence)
         except WireError as exc:
-            return Taken(key, None, info, str(exc))
+            return Taken(key, None, sequence, str(exc))
 
     def _count(self, messages: int, now: float) -> None:
         start, count = self._period

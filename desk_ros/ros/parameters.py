@@ -2,15 +2,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """The recognizer node's parameters: name, default, meaning, range, read-only or settable.
 
-One table (:data:`PARAMETERS`) gives the node its declarations, ``recognizer --help`` its
-text (:func:`usage`) and the docs their list; a model trained from a lab's bags sets the
-defaults of its topics and gripper range (:func:`model_defaults`).
+One table (:data:`PARAMETERS`) gives the node its declarations (:func:`declare_parameters`),
+``recognizer --help`` its text (:func:`usage`) and the docs their list; a model trained from a
+lab's bags sets the defaults of its topics and gripper range (:func:`model_defaults`); the
+recognizer takes them under its own names (:data:`RECOGNIZER_KEYWORDS`, the one place they are
+mapped).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -18,16 +20,26 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     ParameterType,
 )
+from rclpy.node import Node
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import input_topic
 from desk_ros.core.manifest import Manifest
-from desk_ros.core.model import default_model_path
+from desk_ros.core.model import ModelError, RecognitionModel, default_model_path, load_model
 from desk_ros.core.recognizer_status import INPUT_KINDS
 from desk_ros.core.reorder import DEFAULT_REORDER_S
 from desk_ros.core.trial import ARMS
+from desk_ros.ros.errors import NodeError
 
-__all__ = ['PARAMETERS', 'NodeParameter', 'model_defaults', 'usage']
+__all__ = [
+    'PARAMETERS',
+    'RECOGNIZER_KEYWORDS',
+    'NodeParameter',
+    'declare_parameters',
+    'model_defaults',
+    'recognizer_options',
+    'usage',
+]
 
 
 @dataclass(frozen=True)
@@ -197,6 +209,69 @@ PARAMETERS = (
         ),
     )
 )
+
+
+# the parameters the recognizer takes as they are, each under its keyword of
+# core/recognizer.OnlineRecognizer (the gripper range and decoding below)
+RECOGNIZER_KEYWORDS = {
+    'staleness_limit': 'staleness_limit_s',
+    'trigger': 'trigger',
+    'max_rate_hz': 'max_rate_hz',
+    'confidence_gate': 'gate',
+    'lag': 'lag_s',
+    'segments_from': 'segments_from',
+}
+
+
+def recognizer_options(value: Callable[[str], Any]) -> dict[str, Any]:
+    """Return the OnlineRecognizer's keyword arguments from the parameters' ``value(name)``."""
+    options = {keyword: value(name) for name, keyword in RECOGNIZER_KEYWORDS.items()}
+    options['gripper_range'] = (value('gripper_closed'), value('gripper_open'))
+    # decode: whenever the model has a task model
+    options['decode'] = None if value('decode') else False
+    return options
+
+
+def declare_parameters(node: Node) -> RecognitionModel:
+    """Declare every parameter on ``node`` (the model's defaults in) and load the model.
+
+    Raises:
+        ModelError: no such model, or one of other windows than ``window_seconds`` asks for.
+        NodeError: the read-only ``classes`` set to other than the model's.
+    """
+
+    def value(name: str) -> Any:
+        return node.get_parameter(name).value
+
+    model_parameter, *others = PARAMETERS
+    node.declare_parameter(
+        model_parameter.name, model_parameter.default, model_parameter.descriptor()
+    )
+    model = load_model(value('model'), row_kind='online')
+    defaults = model_defaults(model.manifest)
+    for parameter in others:
+        node.declare_parameter(
+            parameter.name,
+            defaults.get(parameter.name, parameter.default),
+            parameter.descriptor(),
+        )
+    window = value('window_seconds')
+    if window and abs(window - model.spec.window_seconds) > 1e-9:
+        raise ModelError(
+            f'{value("model")}: the model was trained on {model.spec.window_seconds:g} '
+            f's windows, window_seconds asks for {window:g} s'
+        )
+    classes = list(model.classes)
+    description = "class order of ~/surgeme_probabilities (the model's)"
+    node.declare_parameter(
+        'classes', classes, ParameterDescriptor(description=description, read_only=True)
+    )
+    if list(value('classes')) != classes:
+        raise NodeError(
+            f"classes is read-only, the model's: {','.join(classes)}; the parameters "
+            f'set {",".join(map(str, value("classes")))} (remove it from the params file)'
+        )
+    return model
 
 
 def model_defaults(manifest: Manifest) -> dict[str, object]:

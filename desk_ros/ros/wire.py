@@ -14,15 +14,13 @@ that header. Equality with rclpy's deserialisation is tested on both byte orders
 from __future__ import annotations
 
 import struct
-from typing import NamedTuple, Optional
 
+from desk_ros.core.reception import Sample
 from desk_ros.core.stamps import seconds
 from desk_ros.ros.errors import NodeError
 
 __all__ = [
-    'GripperSample',
     'MAX_JOINT_NAMES',
-    'PoseSample',
     'WireError',
     'read_gripper',
     'read_pose',
@@ -46,20 +44,6 @@ class WireError(NodeError):
     """Bytes that are not a message of the expected type in a byte order rmw writes."""
 
 
-class PoseSample(NamedTuple):
-    """A geometry_msgs/PoseStamped's stamp (s) and x y z, quaternion x y z w."""
-
-    stamp: float
-    values: tuple[float, float, float, float, float, float, float]
-
-
-class GripperSample(NamedTuple):
-    """A sensor_msgs/JointState's stamp (s) and ``position[0]`` (None: no positions)."""
-
-    stamp: float
-    reading: Optional[float]
-
-
 def _aligned(offset: int, size: int) -> int:
     return offset + (-offset) % size
 
@@ -76,18 +60,18 @@ def _header(data: bytes) -> tuple[str, float, int]:
     return order, seconds(sec, nanosec), end
 
 
-def read_pose(data: bytes) -> PoseSample:
-    """Read a serialized geometry_msgs/msg/PoseStamped."""
+def read_pose(data: bytes) -> Sample:
+    """Read a serialized geometry_msgs/msg/PoseStamped: its stamp, x y z, quaternion x y z w."""
     try:
         order, stamp, offset = _header(data)
         values = _POSE[order].unpack_from(data, _HEADER + _aligned(offset, 8))
     except struct.error as exc:
         raise WireError(f'PoseStamped of {len(data)} bytes too short: {exc}') from None
-    return PoseSample(stamp, values)
+    return Sample(stamp, values)
 
 
-def read_gripper(data: bytes) -> GripperSample:
-    """Read a serialized sensor_msgs/msg/JointState's stamp and first position."""
+def read_gripper(data: bytes) -> Sample:
+    """Read a serialized sensor_msgs/msg/JointState's stamp and first position (if any)."""
     try:
         order, stamp, offset = _header(data)
         count = _COUNT[order]
@@ -106,8 +90,8 @@ def read_gripper(data: bytes) -> GripperSample:
         offset = _aligned(offset, 4)
         (positions,) = count.unpack_from(data, _HEADER + offset)
         if positions == 0:
-            return GripperSample(stamp, None)
+            return Sample(stamp, ())
         (reading,) = _DOUBLE[order].unpack_from(data, _HEADER + _aligned(offset + 4, 8))
     except struct.error as exc:
         raise WireError(f'JointState of {len(data)} bytes too short: {exc}') from None
-    return GripperSample(stamp, reading)
+    return Sample(stamp, (reading,))

@@ -37,7 +37,7 @@ def seen(age: float = 0.01, publishers: int = 1, **changed) -> list[InputSeen]:
     return [changed.get(f'{i.arm}_{i.kind}', i) for i in inputs]
 
 
-def judge(state, this_period, inputs, never_arrived=lambda s: f'never {s.topic}'):
+def judge(state, this_period, inputs, published_types=lambda topic: set()):
     return diagnose(
         state,
         this_period,
@@ -45,7 +45,7 @@ def judge(state, this_period, inputs, never_arrived=lambda s: f'never {s.topic}'
         max_rate_hz=1000.0,
         published=42,
         latencies_ms={50: 1.5, 99: 3.25},
-        never_arrived=never_arrived,
+        published_types=published_types,
     )
 
 
@@ -101,9 +101,9 @@ def test_an_input_never_heard_is_a_wait_at_first_and_an_error_after_it_says_why(
     never = InputSeen('left', 'gripper', '/desk/left/griper', None, 0)
     asked = []
 
-    def why(s):
-        asked.append(s.topic)
-        return f'nobody publishes {s.topic}'
+    def why(topic):
+        asked.append(topic)
+        return set()
 
     early = judge(
         status(), period({}, since_start=NEVER_ARRIVED_S / 2), seen(left_gripper=never), why
@@ -113,7 +113,12 @@ def test_an_input_never_heard_is_a_wait_at_first_and_an_error_after_it_says_why(
     late = judge(
         status(), period({}, since_start=NEVER_ARRIVED_S + 1), seen(left_gripper=never), why
     )
-    assert late.health == Health.ERROR and late.problems == ['nobody publishes /desk/left/griper']
+    assert late.health == Health.ERROR
+    assert late.problems == [
+        f'no left gripper on /desk/left/griper in {NEVER_ARRIVED_S + 1:.0f} s since start: '
+        'nobody publishes it (a topic name or remapping wrong?)'
+    ]
+    assert asked == ['/desk/left/griper']
 
 
 def test_an_input_whose_every_message_was_refused_is_an_error_listing_the_reasons():

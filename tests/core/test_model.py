@@ -38,6 +38,7 @@ from desk_ros.study.model_card import model_card
 pytestmark = pytest.mark.runtime
 SHIPPED = default_model_path()
 RUNTIME_MODULES = (
+    'desk_ros.recognizer',
     'desk_ros.ros.node',
     'desk_ros.core.recognizer',
     'desk_ros.core.model',

@@ -15,7 +15,7 @@ from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.core.recognizer_status import Health
 from desk_ros.core.spacing import RECENT_STEPS, recent_step
 from desk_ros.io.bag import read_bag, write_bag
-from desk_ros.io.replay import push, replay
+from desk_ros.io.replay import replay
 from desk_ros.study.dataset import trigger_times
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
@@ -348,7 +348,9 @@ def test_the_shipped_model_tells_segments_and_their_outcome_on_a_real_trial(real
     gated_run = replay(contents, OnlineRecognizer(shipped, gate=True))
     ungated, published = OnlineRecognizer(shipped), []
     for message in contents.messages:
-        if (r := push(ungated, message)) is not None:
+        if (
+            r := ungated.push(message.arm, message.kind, message.stamp, message.values)
+        ) is not None:
             published.append(r.probabilities)
     thresholds = shipped.manifest.gate_thresholds
     assert list(gated_run.labels) == list(gated(thresholds, np.array(published)))
@@ -516,7 +518,9 @@ def test_with_a_lag_every_frame_is_confirmed_lag_seconds_later_and_the_causal_la
     expected = []
     recognizer = OnlineRecognizer(shipped)
     for message in contents.messages:
-        if (r := push(recognizer, message)) is not None:
+        if (
+            r := recognizer.push(message.arm, message.kind, message.stamp, message.values)
+        ) is not None:
             expected += smoother.step(r.stamp, r.raw_probabilities)[1]
     assert list(waited.confirmed_labels) == [int(np.argmax(c.probabilities)) for c in expected]
     n = len(waited.confirmed_labels)
@@ -558,7 +562,7 @@ def test_at_the_models_lag_each_confirming_frame_brings_the_lagged_classifiers_p
     smoother = FixedLagSmoother(TaskDecoder(lagged_model.task_model), 1.0, 0.5)
     expected, plain = [], OnlineRecognizer(lagged_model)
     for message in contents.messages:
-        if (r := push(plain, message)) is not None:
+        if (r := plain.push(message.arm, message.kind, message.stamp, message.values)) is not None:
             expected += smoother.step(r.stamp, r.raw_probabilities, r.raw_probabilities)[1]
     assert list(waited.confirmed_labels) == [int(np.argmax(c.probabilities)) for c in expected]
 

@@ -4,7 +4,11 @@
 
 import math
 
+import pytest
+
 from desk_ros.core.reorder import StampOrder, input_order
+
+pytestmark = pytest.mark.runtime
 
 
 def test_a_message_waits_until_one_the_allowance_newer_arrives_then_all_go_in_stamp_order():
@@ -51,9 +55,8 @@ def test_a_message_that_waited_the_allowance_on_the_wall_clock_goes_without_a_ne
     order.add(1.0, 0, 'a', now=50.0)
     order.add(1.0, 1, 'b', now=50.001)
     assert order.release(now=50.004) == []
-    assert math.isclose(order.next_due(now=50.004), 0.001)
     assert order.release(now=50.0051) == ['a', 'b']  # 'b' is no newer than 'a', which is due
-    assert order.next_due(now=51.0) == math.inf
+    assert len(order) == 0
 
 
 def test_a_message_older_than_one_handed_on_goes_on_at_once_for_the_recognizer_to_judge():

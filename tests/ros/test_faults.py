@@ -234,10 +234,14 @@ def test_a_second_publisher_coming_and_going_counts_no_loss_that_did_not_happen(
     t = warmed(graph, node)  # one publisher per topic: its sequence numbers count losses
     intruder = graph.add(Node('intruder', context=graph.context))
     extra = intruder.create_publisher(JointState, '/desk/left/gripper', qos_profile_sensor_data)
-    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 2, 5.0)
+    assert graph.spin_until(
+        lambda: node.subscriptions_by_input['left', 'gripper'].get_publisher_count() == 2, 5.0
+    )
     t = graph.fill(node, t, 2.0)  # the probe goes on alone while the intruder is matched
     intruder.destroy_publisher(extra)
-    assert graph.spin_until(lambda: node.publishers_seen['left', 'gripper'] == 1, 5.0)
+    assert graph.spin_until(
+        lambda: node.subscriptions_by_input['left', 'gripper'].get_publisher_count() == 1, 5.0
+    )
     graph.fill(node, t, 0.5)
     assert node.core.counts['lost_left_gripper'] == 0
 
@@ -248,7 +252,9 @@ def test_one_sender_out_of_stamp_order_beside_an_idle_publisher_is_neither_lost_
     t = warmed(graph, node)
     intruder = graph.add(Node('intruder', context=graph.context))
     intruder.create_publisher(PoseStamped, '/desk/left/pose', qos_profile_sensor_data)  # idle
-    assert graph.spin_until(lambda: node.publishers_seen['left', 'pose'] == 2, 5.0)
+    assert graph.spin_until(
+        lambda: node.subscriptions_by_input['left', 'pose'].get_publisher_count() == 2, 5.0
+    )
     sent = 0
     for i in range(40):  # four ticks a batch: nothing spins the node between them
         for arm in ('right', 'left'):
@@ -370,7 +376,7 @@ def test_the_node_starts_from_a_source_checkout_without_an_ament_index(tmp_path)
     assert unbuilt.returncode == 2 and 'setup.py build_ext --inplace' in unbuilt.stderr
     assert len(unbuilt.stderr.strip().splitlines()) == 1, unbuilt.stderr  # no traceback
     # the node itself, from the sources with an explicit model: the same one line
-    node = [sys.executable, '-m', 'desk_ros.ros.node', '--ros-args', '-p', 'model:=x.json']
+    node = [sys.executable, '-m', 'desk_ros.recognizer', '--ros-args', '-p', 'model:=x.json']
     started = subprocess.run(node, **run)
     assert started.returncode == 2 and started.stderr.strip().splitlines() == [
         unbuilt.stderr.strip()
@@ -536,7 +542,9 @@ def test_two_publishers_sending_on_one_input_stop_the_labels_and_say_so(graph):
     labelled = len(graph.stamped)
     twin = graph.add(Node('twin', context=graph.context))
     second = twin.create_publisher(PoseStamped, '/desk/left/pose', qos_profile_sensor_data)
-    assert graph.spin_until(lambda: node.publishers_seen['left', 'pose'] == 2, 5.0)
+    assert graph.spin_until(
+        lambda: node.subscriptions_by_input['left', 'pose'].get_publisher_count() == 2, 5.0
+    )
     for i in range(40):
         stamp = t + i / graph.RATE
         graph.send('right', stamp)

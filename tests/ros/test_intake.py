@@ -17,7 +17,6 @@ from sensor_msgs.msg import JointState
 
 from desk_ros.core.inputs import input_topic
 from desk_ros.ros.intake import SLOT_S, SPACED_ABOVE_HZ, Intake, take_waiting
-from desk_ros.ros.wire import read_gripper, read_pose
 
 pytestmark = pytest.mark.runtime
 KEYS = (('left', 'gripper'), ('right', 'gripper'), ('left', 'pose'), ('right', 'pose'))
@@ -41,10 +40,6 @@ def raw_subscriptions(graph) -> dict:
     return subscriptions
 
 
-def readers() -> dict:
-    return {key: read_gripper if key[1] == 'gripper' else read_pose for key in KEYS}
-
-
 def test_a_batch_holds_every_waiting_message_each_queues_in_the_order_it_received_them(graph):
     subscriptions = raw_subscriptions(graph)
     graph.send('right', 10.2)  # queued first, stamped last
@@ -52,7 +47,7 @@ def test_a_batch_holds_every_waiting_message_each_queues_in_the_order_it_receive
     graph.send('right', 10.0)
     graph.send('left', 10.1)
     time.sleep(0.5)  # delivered into the queues, not taken
-    intake = Intake(subscriptions, readers())
+    intake = Intake(subscriptions)
     first = next(take_waiting(subscriptions['right', 'pose']))  # what the executor would take
     batch = intake.batch(('right', 'pose'), *first)
     assert [(t.key, t.stamp) for t in batch] == [
@@ -65,7 +60,7 @@ def test_a_batch_holds_every_waiting_message_each_queues_in_the_order_it_receive
         (('left', 'pose'), 10.1),
         (('right', 'pose'), 10.0),
     ]
-    assert all('publication_sequence_number' in t.info for t in batch)
+    assert all(t.sequence for t in batch)  # the publisher's sequence numbers, to judge losses by
     assert all(next(take_waiting(s), None) is None for s in subscriptions.values())  # all taken
 
 
@@ -75,7 +70,7 @@ def test_unreadable_bytes_are_taken_with_what_was_wrong_and_the_rest_still_read(
     good = serialize_message(PoseStamped())
     graph.pose_pub['right'].publish(b'\x00\x07' + good[2:])  # bytes, as a raw publisher sends
     time.sleep(0.5)
-    intake = Intake(subscriptions, readers())
+    intake = Intake(subscriptions)
     first = next(take_waiting(subscriptions['left', 'gripper']))
     batch = intake.batch(('left', 'gripper'), *first)
     assert [t.key for t in batch] == [('left', 'gripper'), ('left', 'pose'), ('right', 'pose')]
@@ -86,7 +81,7 @@ def test_unreadable_bytes_are_taken_with_what_was_wrong_and_the_rest_still_read(
 
 def test_fast_input_spaces_the_wake_ups_a_slot_apart_and_says_how_long_it_waited(graph):
     subscriptions = raw_subscriptions(graph)
-    intake = Intake(subscriptions, readers())
+    intake = Intake(subscriptions)
     data = serialize_message(PoseStamped())
     intake.batch(('left', 'pose'), data, {})
     assert intake.waited_s == 0.0  # the input rate is not known to be high yet
@@ -102,20 +97,20 @@ def test_what_waits_can_be_taken_without_a_message_of_the_executors(graph):
     graph.send('right', 10.1)
     graph.send('left', 10.0)
     time.sleep(0.5)
-    batch = Intake(subscriptions, readers()).waiting()
+    batch = Intake(subscriptions).waiting()
     assert [(t.key, t.stamp) for t in batch] == [
         (('left', 'gripper'), 10.0),
         (('right', 'gripper'), 10.1),
         (('left', 'pose'), 10.0),
         (('right', 'pose'), 10.1),
     ]
-    assert Intake(subscriptions, readers()).waiting() == []
+    assert Intake(subscriptions).waiting() == []
 
 
 def test_a_wait_for_the_slot_never_outlasts_the_time_until_other_work_is_due(graph):
     """The label timer's next call (trigger: rate): a longer wait would delay or drop labels."""
     subscriptions = raw_subscriptions(graph)
-    intake = Intake(subscriptions, readers(), slot_s=1.0, until_due=lambda: 0.01)
+    intake = Intake(subscriptions, slot_s=1.0, until_due=lambda: 0.01)
     data = serialize_message(PoseStamped())
     intake.rate_hz = 2 * SPACED_ABOVE_HZ
     intake.batch(('left', 'pose'), data, {})

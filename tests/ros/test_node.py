@@ -16,7 +16,6 @@ from sensor_msgs.msg import JointState
 from desk_ros.core.errors import CoreError
 from desk_ros.core.model import ModelError
 from desk_ros.core.vocabulary import DESK_SURGEMES
-from desk_ros.ros.errors import NodeError
 from desk_ros.ros.node import RecognizerNode
 
 CONFIG = ROOT / 'config' / 'recognizer.yaml'
@@ -290,7 +289,7 @@ def test_the_params_file_applies_under_any_namespace_and_node_name(graph, tmp_pa
     [
         ({'staleness_limit': -1.0}, InvalidParameterValueException, 'staleness_limit'),
         ({'input_depth': 0}, InvalidParameterValueException, 'input_depth'),
-        ({'trigger': 'sometimes'}, NodeError, "trigger must be 'reference' or 'rate'"),
+        ({'trigger': 'sometimes'}, CoreError, "trigger must be 'reference' or 'rate'"),
         ({'gripper_open': 0.0}, CoreError, 'must be finite and differ'),
         (
             {'window_seconds': 2.5},

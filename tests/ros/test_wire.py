@@ -44,7 +44,7 @@ def test_grippers_read_from_their_bytes_give_the_first_position_after_any_names(
         joint.velocity = [1.0] * rng.randint(0, 2)
         sample = read_gripper(serialize_message(joint))
         assert sample.stamp == stamp_seconds(joint.header.stamp), case
-        assert sample.reading == (joint.position[0] if len(joint.position) else None), case
+        assert sample.values == tuple(joint.position[:1]), case  # () without positions
 
 
 def test_big_endian_bytes_read_the_same():
@@ -55,7 +55,7 @@ def test_big_endian_bytes_read_the_same():
     assert read_pose(pose) == (7.25, (0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0))
     names = struct.pack('>I', 1) + struct.pack('>I', 2) + b'j\x00'
     positions = b'\x00\x00' + struct.pack('>I', 1) + struct.pack('>d', 0.75)  # 8-aligned
-    assert read_gripper(header + names + positions) == (7.25, 0.75)
+    assert read_gripper(header + names + positions) == (7.25, (0.75,))
 
 
 def test_bytes_that_are_not_such_a_message_are_refused_with_what_was_wrong():
@@ -74,4 +74,4 @@ def test_a_joint_state_naming_more_joints_than_any_gripper_is_refused_unread():
     with pytest.raises(WireError, match=f'naming {MAX_JOINT_NAMES + 1} joints, more than'):
         read_gripper(serialize_message(many))
     most = JointState(name=['j'] * MAX_JOINT_NAMES, position=[0.5])
-    assert read_gripper(serialize_message(most)).reading == 0.5
+    assert read_gripper(serialize_message(most)).values == (0.5,)
