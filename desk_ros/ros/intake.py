@@ -43,12 +43,12 @@ SPACED_ABOVE_HZ = 2000.0
 # the spacing: a wake-up at most this long after the previous takes place this long after it,
 # so the latency it adds is at most this. At 1 kHz per topic, 1, 1.5 and 2 ms in turn (two
 # rounds): node CPU 0.55/0.57, 0.51/0.53, 0.50/0.50 core; label latency p99 3.6/3.6, 3.5/3.8,
-# 3.9/3.9 ms (docs/benchmark.md)
+# 3.9/3.9 ms (docs/results/history/benchmark_2026-12-18.md)
 SLOT_S = 0.002
 # the spacing when a label timer takes the waiting input itself before labelling (trigger: rate):
 # the newest sample of a label's window is then the timer's take, not a wake-up's, and the
 # slot only bounds how long a message waits to be pushed. At 1 kHz per topic, 2 and 5 ms in
-# turn: see docs/benchmark.md (2026-12-22, later)
+# turn: see docs/results/history/benchmark_2026-12-22.md (later)
 TIMER_SLOT_S = 0.005
 RATE_PERIOD_S = 0.1  # the input rate is counted over periods this long
 # each kind of input's reader of its bytes

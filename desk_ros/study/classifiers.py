@@ -44,7 +44,8 @@ EXTRA_TREES = 60
 # with leaves of 8 or more rows hold a fifth of the 60-tree forest's nodes. Fixed before the
 # nested run from a plain leave-one-subject-out look on the YuMi trials at lag 1 s, lagged +
 # smoothed (60 trees / leaf 2: 84.8 %, 30 / 8: 84.8 %, 20 / 16: 84.4 %, 10 / 32: 84.0 %; the
-# same subjects, so the nested table is not independent of this size): docs/results.md
+# same subjects, so the nested table is not independent of this size):
+# docs/results/history/results_confirmed.md
 LAGGED_EXTRA_TREES = {'n_estimators': 30, 'min_samples_leaf': 8}
 
 
