@@ -20,7 +20,7 @@ import numpy as np
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.io.readers import load_folder
-from desk_ros.study.grids import DEFAULT_ONLINE
+from desk_ros.study.names import DEFAULT_ONLINE
 from desk_ros.study.online_study import run_study
 
 DEFAULT_DESK = Path(__file__).resolve().parent.parent.parent / 'shared' / 'desk' / 'yumi'

@@ -30,7 +30,7 @@ from desk_ros.core.trial import label_at
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import Dataset, build, trigger_times
 from desk_ros.study.folds import fold_groups
-from desk_ros.study.grids import DEFAULT_ONLINE
+from desk_ros.study.names import DEFAULT_ONLINE
 
 STRIDE = 4
 

@@ -16,14 +16,16 @@ import sys
 from typing import Optional
 
 from desk_ros.errors import DONE, NOT_DONE, DeskError
-from desk_ros.study.run import train
 from desk_ros.train_options import parse_args
 
 
 def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``train`` executable."""
+    config = parse_args(argv)  # plain data: ``--help`` and a bad option import no study
+    from desk_ros.study.run import train  # scikit-learn and joblib, once there is a run
+
     try:
-        report = train(parse_args(argv)).report
+        report = train(config).report
     except DeskError as exc:
         print(f'train: {exc}', file=sys.stderr)
         return NOT_DONE

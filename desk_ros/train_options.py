@@ -15,11 +15,9 @@ from typing import Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.mapping_options import add_mapping_options
-from desk_ros.study.classifiers import CLASSIFIERS, SERIES_CLASSIFIERS
 from desk_ros.study.config import MIRROR_CHOICES, PROTOCOL_CHOICES, TrainConfig
 from desk_ros.study.folds import FOLD_CHOICES
-from desk_ros.study.grids import NESTED_GRID
-from desk_ros.study.selection import BACKENDS
+from desk_ros.study.names import BACKENDS, CLASSIFIERS, DEPLOYABLE_FAMILIES, SERIES_CLASSIFIERS
 
 DESCRIPTION = (
     "``ros2 run desk_ros train``: the study's experiments, a report, and the online model."
@@ -38,14 +36,37 @@ def parse_args(argv: Optional[list[str]] = None) -> TrainConfig:
     args = parser.parse_args(argv)
     if args.model is not None and args.model.suffix != '.json':
         parser.error(f'--model {args.model}: a model is written as its manifest, a .json file')
-    options = {
-        name: tuple(value) if isinstance(value, list) else value
-        for name, value in vars(args).items()
-    }
     if args.topics and args.data is None:
         parser.error('--topic maps the topics of bags given with --data')
-    command = 'train ' + shlex.join(sys.argv[1:] if argv is None else argv)
-    return TrainConfig(**options, command=command)
+    return TrainConfig(
+        data=args.data,
+        robot=args.robot,
+        topics=tuple(args.topics),
+        gripper_range=None if args.gripper_range is None else tuple(args.gripper_range),
+        vocabulary=args.vocabulary,
+        sim=args.sim,
+        out=args.out,
+        model=args.model,
+        model_classifier=args.model_classifier,
+        model_holdout=tuple(args.model_holdout),
+        folds=args.folds,
+        mirror=args.mirror,
+        classifiers=tuple(args.classifiers),
+        protocols=tuple(args.protocols),
+        nested_families=tuple(args.nested_families),
+        confirmed_lags=tuple(args.confirmed_lags),
+        jobs=args.jobs,
+        backend=args.backend,
+        repeats=args.repeats,
+        stride=args.stride,
+        window=args.window,
+        extra_windows=tuple(args.extra_windows),
+        seed=args.seed,
+        data_note=args.data_note,
+        synthetic_subjects=args.synthetic_subjects,
+        synthetic_trials=args.synthetic_trials,
+        command='train ' + shlex.join(sys.argv[1:] if argv is None else argv),
+    )
 
 
 def _data_options(parser: argparse.ArgumentParser) -> None:
@@ -144,7 +165,7 @@ def _experiments_options(parser: argparse.ArgumentParser) -> None:
         default=list(DEFAULTS.nested_families),
         choices=CLASSIFIERS,
         help='classifier families nested selection scores side by side (and the mean of each '
-        f'two); a model is written with {", ".join(NESTED_GRID.deployable)} only',
+        f'two); a model is written with {", ".join(DEPLOYABLE_FAMILIES)} only',
     )
     parser.add_argument(
         '--confirmed-lags',

@@ -16,14 +16,12 @@ from sklearn.svm import SVC
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.study.errors import StudyError
+from desk_ros.study.names import CLASSIFIERS, SERIES_CLASSIFIERS
 
 __all__ = [
-    'CLASSIFIERS',
     'EXTRA_TREES',
     'LAGGED_EXTRA_TREES',
     'MAX_TRAIN_ROWS',
-    'SERIES_CLASSIFIERS',
-    'STUDY_CLASSIFIERS',
     'SklearnPredictor',
     'make_classifier',
     'make_estimator',
@@ -31,11 +29,6 @@ __all__ = [
     'takes_series',
 ]
 
-STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
-# classifiers of resampled series: their rows are raw windows frame by frame (the 'raw' feature
-# variant: whole segments, or the causal windows of nested selection), not FFT coefficients
-SERIES_CLASSIFIERS = ('minirocket',)
-CLASSIFIERS = (*STUDY_CLASSIFIERS, 'lightgbm', *SERIES_CLASSIFIERS)
 # SVM training grows with the square of the rows: frame-level data sets are
 # subsampled to this many rows for it (said in the report).
 MAX_TRAIN_ROWS = {'svm': 4000}

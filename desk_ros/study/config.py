@@ -1,21 +1,34 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""What one training run does, as data: the ``train`` command line's options, typed."""
+"""What one training run does, as data: the ``train`` command line's options, typed.
+
+Plain data: building or reading a :class:`TrainConfig` imports no scikit-learn, joblib or onnx
+(its choices are named in :mod:`desk_ros.study.names`).
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional, get_args
 
-from desk_ros.study.choice import Grid
-from desk_ros.study.classifiers import STUDY_CLASSIFIERS
-from desk_ros.study.confirmed_selection import CONFIRMED_LAGS
 from desk_ros.study.folds import FoldUnit
-from desk_ros.study.grids import DEFAULT_ONLINE, NESTED_GRID
-from desk_ros.study.selection import Backend
+from desk_ros.study.names import (
+    CONFIRMED_LAGS,
+    DEFAULT_ONLINE,
+    NESTED_FAMILIES,
+    STUDY_CLASSIFIERS,
+    Backend,
+)
 
-__all__ = ['MIRROR_CHOICES', 'Mirror', 'PROTOCOL_CHOICES', 'TrainConfig', 'TrainProtocol']
+__all__ = [
+    'MIRRORED',
+    'MIRROR_CHOICES',
+    'Mirror',
+    'PROTOCOL_CHOICES',
+    'TrainConfig',
+    'TrainProtocol',
+]
 
 TrainProtocol = Literal[
     'sequence',
@@ -33,7 +46,8 @@ PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = get_args(TrainProtocol)
 # nested selection's inner folds choose
 Mirror = Literal['off', 'on', 'choose']
 MIRROR_CHOICES: tuple[Mirror, ...] = get_args(Mirror)
-_MIRRORED = {'off': (False,), 'on': (True,), 'choose': (False, True)}
+# whether nested selection's fits have the mirrored copies: each setting of --mirror
+MIRRORED = {'off': (False,), 'on': (True,), 'choose': (False, True)}
 
 
 @dataclass(frozen=True)
@@ -54,7 +68,7 @@ class TrainConfig:
     mirror: Mirror = 'off'  # nested selection's fits and the written model (see MIRROR_CHOICES)
     classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
     protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
-    nested_families: tuple[str, ...] = NESTED_GRID.families
+    nested_families: tuple[str, ...] = NESTED_FAMILIES
     confirmed_lags: tuple[float, ...] = CONFIRMED_LAGS
     jobs: int = -1
     backend: Backend = 'loky'
@@ -71,8 +85,3 @@ class TrainConfig:
     def provenance(self) -> str:
         """Return how the run was asked for, for the report and the model card."""
         return self.command or f'desk_ros.study.run.train({self!r})'
-
-    @property
-    def nested_grid(self) -> Grid:
-        """Return the grid nested selection runs: NESTED_GRID with this run's families."""
-        return replace(NESTED_GRID, families=self.nested_families, mirrored=_MIRRORED[self.mirror])

@@ -37,6 +37,7 @@ from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
 from desk_ros.core.trial import Segment, Trial, classes_of, label_at
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
+from desk_ros.study.names import CONFIRMED_LAGS
 from desk_ros.study.selection import (
     NestedResult,
     fit_job,
@@ -46,8 +47,6 @@ from desk_ros.study.selection import (
     scored_times,
 )
 
-# the accuracy-latency table's lags (lag 0, the causal stream, is always beside them)
-CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
 # the share of the smoothed probabilities in the confirmed ones (0: the source classifier alone)
 CONFIRMED_BLENDS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
@@ -429,7 +428,6 @@ def study_steps(subjects: int, lags: tuple[float, ...], model_lag: Optional[floa
 
 __all__ = [
     'CONFIRMED_BLENDS',
-    'CONFIRMED_LAGS',
     'ConfirmedFold',
     'ConfirmedStudy',
     'StreamTally',

@@ -8,12 +8,16 @@ the decoder weights the decoding study reports, and the sim-to-real sweep's rati
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from desk_ros.study.choice import Grid
+from desk_ros.study.config import MIRRORED, TrainConfig
+from desk_ros.study.names import DEFAULT_ONLINE, DEPLOYABLE_FAMILIES, NESTED_FAMILIES
 from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid
 
 __all__ = [
+    'nested_grid',
     'DECODER_WEIGHT',
-    'DEFAULT_ONLINE',
     'DEFAULT_SEQUENCE',
     'NESTED_GRID',
     'SEQUENCE_GRID',
@@ -29,15 +33,6 @@ TRANSFER_SEEDS = (0, 1, 2)
 # the plain forward filter; other weights are reported, not chosen on test subjects
 DECODER_WEIGHT = 1.0
 STUDY_WEIGHTS = (0.5, DECODER_WEIGHT, 2.0)
-# Measured on unseen YuMi operators (the training report's decoding study and `make extras`): a 3 s
-# window best of 1, 1.5 and 3 s; beside it an 8 s context of 4 coefficients, best of the contexts
-# tried, and a 0.5 s window of 4 coefficients, best of the short windows tried
-DEFAULT_ONLINE = {
-    'variant': 'rfft_phase',
-    'coefficients': 8,
-    'window_seconds': 3.0,
-    'extra_windows': ((8.0, 4), (0.5, 4)),
-}
 DEFAULT_SEQUENCE = {'variant': 'raw'}
 # What sequence-wise nested selection chooses among (fixed before its first run on real data):
 # the study's raw rows, with the segment's duration, or FFT coefficients with it; extra trees,
@@ -75,9 +70,14 @@ NESTED_GRID = Grid(
         '1.5 s + 8 s + 0.5 s': {**DEFAULT_ONLINE, 'window_seconds': 1.5},
         'raw 8 s': {'variant': 'raw', 'window_seconds': 8.0},
     },
-    families=('extra_trees', 'lightgbm'),
+    families=NESTED_FAMILIES,
     blends=(0.0, 0.25, 0.5, 0.75, 1.0),
     duration_scales=(0.5, 0.7, 1.0),
-    deployable=('extra_trees',),
+    deployable=DEPLOYABLE_FAMILIES,
     lead=DEFAULT_ONLINE['window_seconds'],
 )
+
+
+def nested_grid(config: TrainConfig) -> Grid:
+    """Return the grid nested selection runs for ``config``: its families, its mirroring."""
+    return replace(NESTED_GRID, families=config.nested_families, mirrored=MIRRORED[config.mirror])

@@ -36,12 +36,8 @@ from desk_ros.study.classifiers import MAX_TRAIN_ROWS, takes_series
 from desk_ros.study.config import TrainConfig, TrainProtocol
 from desk_ros.study.dataset import Dataset, build, build_mirrored, fingerprint
 from desk_ros.study.folds import Folds, fold_groups
-from desk_ros.study.grids import (
-    DECODER_WEIGHT,
-    DEFAULT_ONLINE,
-    DEFAULT_SEQUENCE,
-    TRANSFER_SEEDS,
-)
+from desk_ros.study.grids import DECODER_WEIGHT, DEFAULT_SEQUENCE, TRANSFER_SEEDS, nested_grid
+from desk_ros.study.names import DEFAULT_ONLINE
 from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.stages import Experiments, plan
 from desk_ros.study.trained_model import write_trained_model
@@ -210,7 +206,7 @@ def _report_context(
         decoding=found.decoding,
         decoder_weight=DECODER_WEIGHT,
         nested=found.nested,
-        nested_grid=config.nested_grid,
+        nested_grid=nested_grid(config),
         segment_study=found.segments,
         sequence_nested=found.sequence_nested,
         confirmed=found.confirmed,

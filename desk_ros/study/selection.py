@@ -57,10 +57,9 @@ from desk_ros.study.choice import (
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
+from desk_ros.study.names import Backend
 
 __all__ = [
-    'BACKENDS',
-    'Backend',
     'NestedResult',
     'Published',
     'fit_job',
@@ -73,10 +72,6 @@ __all__ = [
     'published_probabilities',
     'scored_times',
 ]
-
-# joblib backends: its own, or a cluster's registered by prepare_backend
-Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
-BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
 
 
 # a trial's scored frame stamps and the probabilities published at them

@@ -27,10 +27,11 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
 from desk_ros.study.choice import held_out_sets
-from desk_ros.study.classifiers import SERIES_CLASSIFIERS, takes_series
+from desk_ros.study.classifiers import takes_series
 from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.errors import StudyError
 from desk_ros.study.experiments import fit
+from desk_ros.study.names import SERIES_CLASSIFIERS
 from desk_ros.study.selection import nested_subjects
 
 __all__ = [

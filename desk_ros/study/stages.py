@@ -32,6 +32,7 @@ from desk_ros.study.grids import (
     STUDY_WEIGHTS,
     TRANSFER_SEEDS,
     TRANSFER_SHARES,
+    nested_grid,
 )
 from desk_ros.study.online_study import StudyResult, default_choices, run_study
 from desk_ros.study.segment_study import SegmentStudy, run_segment_study
@@ -204,7 +205,7 @@ def nested_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) 
     def run(tick: Tick, found: Experiments) -> None:
         found.nested = nested_loso(
             trials,
-            config.nested_grid,
+            nested_grid(config),
             stride=config.stride,
             seed=config.seed,
             n_jobs=config.jobs,
@@ -212,7 +213,7 @@ def nested_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) 
             tick=tick,
         )
 
-    return Stage('nested', config.nested_grid.steps(subjects), run)
+    return Stage('nested', nested_grid(config).steps(subjects), run)
 
 
 def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) -> Stage:
@@ -233,12 +234,12 @@ def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str
         base, held_out = None, frozenset(config.model_holdout)
         if model_lag is not None:
             base = model_setting(
-                found.nested, config.nested_grid, subjects=subjects, held_out=held_out
+                found.nested, nested_grid(config), subjects=subjects, held_out=held_out
             )
         found.confirmed = confirmed_study(
             trials,
             found.nested,
-            grid=config.nested_grid,
+            grid=nested_grid(config),
             lags=config.confirmed_lags,
             stride=config.stride,
             seed=config.seed,

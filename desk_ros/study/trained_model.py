@@ -29,7 +29,7 @@ from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import Dataset, build, fingerprint
 from desk_ros.study.experiments import summarise
-from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID
+from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID, nested_grid
 from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 from desk_ros.study.segment_study import (
     fitted_outcome_model,
@@ -177,7 +177,7 @@ def model_choice(
     subjects = sorted({t.subject for t in trials})
     try:
         chosen = model_setting(
-            found.nested, config.nested_grid, subjects=subjects, held_out=holdout
+            found.nested, nested_grid(config), subjects=subjects, held_out=holdout
         )
     except ValueError as exc:
         raise DeskError(f'--model-holdout: {exc}') from None

@@ -12,9 +12,9 @@ from desk_ros.core.trial import classes_of
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
-from desk_ros.study.grids import DEFAULT_ONLINE
 from desk_ros.study.model_card import model_card
 from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.names import DEFAULT_ONLINE
 
 
 @pytest.fixture(scope='module')

@@ -29,7 +29,8 @@ from desk_ros.study.experiments import (
     summarise,
     transfer_sweep,
 )
-from desk_ros.study.grids import DEFAULT_ONLINE, DEFAULT_SEQUENCE
+from desk_ros.study.grids import DEFAULT_SEQUENCE, nested_grid
+from desk_ros.study.names import DEFAULT_ONLINE
 from desk_ros.study.report import transfer_verdicts
 from desk_ros.study.run import train
 from desk_ros.train import main
@@ -189,9 +190,29 @@ def test_the_command_line_is_a_train_config():
     )
 
 
+def test_a_runs_settings_are_plain_data_and_train_help_loads_no_learning_library(tmp_path):
+    """Python -X importtime of ``train --help`` before this: joblib, scipy and scikit-learn."""
+    code = (
+        'import sys\n'
+        'from desk_ros.train_options import parse_args\n'
+        "parse_args(['--protocols', 'online', '--jobs', '2'])\n"
+        'from desk_ros.train import main\n'
+        'try:\n'
+        "    main(['--help'])\n"
+        'except SystemExit:\n'
+        '    pass\n'
+        "libraries = ('sklearn', 'joblib', 'scipy', 'onnx', 'onnxruntime', 'skl2onnx')\n"
+        'print(sorted(set(libraries) & {name.split(".")[0] for name in sys.modules}))\n'
+    )
+    run = subprocess.run(
+        [sys.executable, '-c', code], capture_output=True, text=True, cwd=tmp_path, check=True
+    )
+    assert run.stdout.strip().splitlines()[-1] == '[]'
+
+
 def test_nested_families_choose_the_grid_and_a_series_family_takes_the_raw_window():
-    assert DEFAULTS.nested_grid.families == ('extra_trees', 'lightgbm')
-    grid = parse_args(['--nested-families', 'extra_trees', 'minirocket']).nested_grid
+    assert nested_grid(DEFAULTS).families == ('extra_trees', 'lightgbm')
+    grid = nested_grid(parse_args(['--nested-families', 'extra_trees', 'minirocket']))
     assert [c.name for c in grid.candidates()][-1] == 'minirocket, raw 8 s'
     assert grid.lead_seconds() == 3.0 and grid.deployable == ('extra_trees',)
 
