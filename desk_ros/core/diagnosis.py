@@ -170,8 +170,9 @@ def paused_for(inputs: list[InputSeen], staleness_limit_s: float) -> Optional[fl
 def never_arrived(seen: InputSeen, types: set[str], since_start_s: float) -> str:
     """Say why an input never sent a message: nobody publishes it, or in another type."""
     wanted = INPUT_TYPES[seen.kind]
-    if types - {wanted}:
-        why = f'it is published as {", ".join(sorted(types - {wanted}))}, the input takes {wanted}'
+    others = types - {wanted}
+    if others:
+        why = f'it is published as {", ".join(sorted(others))}, the input takes {wanted}'
     elif types:
         why = 'its publishers sent nothing the node could take (QoS, or stopped)'
     else:

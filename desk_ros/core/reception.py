@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections import deque
 import math
-from typing import Callable, Iterable, NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional, Sequence
 
 from desk_ros.core.gaps import SequenceGaps
 from desk_ros.core.labelling import Recognition
@@ -131,7 +131,7 @@ class Reception:
 
     def take(
         self,
-        batch: Iterable[Taken],
+        batch: Sequence[Taken],
         *,
         now: Optional[float] = None,
         publishers: Callable[[InputKey], int] = lambda key: 1,
@@ -141,7 +141,6 @@ class Reception:
         ``now``: the monotonic clock, live (a message also goes on once it has waited the
         allowance); None offline (stamps alone). ``publishers(key)``: publishers matched now.
         """
-        batch = list(batch)
         clock = -math.inf if now is None else now
         for key in {taken.key for taken in batch}:
             self.arrival[key] = now
