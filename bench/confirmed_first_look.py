@@ -46,8 +46,8 @@ from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import edit_score, f1_at
 from desk_ros.core.trial import Trial, label_at
 from desk_ros.io.readers import load_folder
+from desk_ros.study.classifiers import fit
 from desk_ros.study.dataset import Dataset, build, trigger_times
-from desk_ros.study.experiments import fit
 
 FEATURES = {
     'variant': 'rfft_phase',

@@ -20,6 +20,7 @@ import numpy as np
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.io.readers import load_folder
+from desk_ros.study.config import FitSettings
 from desk_ros.study.names import DEFAULT_ONLINE
 from desk_ros.study.online_study import run_study
 
@@ -34,7 +35,7 @@ GAP_S = 0.1
 
 def decoded_accuracy(trials: list, spec: FeatureSpec, seed: int = 0) -> float:
     """Pooled decoded frame accuracy (%) of ``spec``, leave-one-subject-out."""
-    results = run_study(trials, {spec.name: spec}, seed=seed)
+    results = run_study(trials, {spec.name: spec}, settings=FitSettings(seed=seed))
     return next(r.totals['frame_accuracy'] for r in results if r.weight == 1.0)
 
 

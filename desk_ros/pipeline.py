@@ -27,7 +27,8 @@ from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
 from desk_ros.ros.bag_evaluation import evaluate_bag
-from desk_ros.study.run import synthetic_folder, train
+from desk_ros.study.context import synthetic_folder
+from desk_ros.study.run import train
 from desk_ros.train_options import parse_args as train_config
 
 

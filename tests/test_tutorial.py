@@ -94,7 +94,7 @@ def loso_pooled(folder: Path, *data: str) -> float:
     config = parse_args(
         [*data, '--protocols', 'online', '--classifiers', 'extra_trees', '--out', str(folder)]
     )
-    table = summarise(train(config).experiments.folds)
+    table = summarise(train(config).findings.folds)
     return table['online', 'extra_trees', 'loso']['pooled']
 
 

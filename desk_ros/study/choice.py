@@ -18,16 +18,19 @@ from typing import Optional
 
 import numpy as np
 
+from desk_ros.core.features import FeatureSpec
 from desk_ros.core.scoring import edit_score
 from desk_ros.study.augment import Augmentation
-from desk_ros.study.classifiers import takes_series
 from desk_ros.study.errors import StudyError
+from desk_ros.study.names import SERIES_CLASSIFIERS, takes_series
 
 __all__ = [
     'Candidate',
     'EDIT_FLOOR',
     'Grid',
     'OuterFold',
+    'SequenceCandidate',
+    'SequenceGrid',
     'Setting',
     'Tally',
     'TallyKey',
@@ -327,3 +330,42 @@ def loso(
         )
         for setting in settings
     }
+
+
+@dataclass(frozen=True)
+class SequenceCandidate:
+    """A feature choice (a key of the features dict) and the families whose mean is taken."""
+
+    features: str
+    families: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        return f'{" + ".join(self.families)}, {self.features}'
+
+
+@dataclass(frozen=True)
+class SequenceGrid:
+    """What sequence-wise nested selection chooses among."""
+
+    features: dict[str, dict]  # name -> FeatureSpec keyword arguments without calibration
+    candidates: tuple[SequenceCandidate, ...]
+
+    def __post_init__(self):
+        for c in self.candidates:
+            if c.features not in self.features:
+                raise StudyError(f'{c.name}: no feature choice {c.features!r}')
+            spec = FeatureSpec(**self.features[c.features])
+            if spec.variant != 'raw' or spec.include_duration:
+                if any(takes_series(f) for f in c.families):
+                    raise StudyError(
+                        f'{c.name}: {", ".join(SERIES_CLASSIFIERS)} take raw rows without duration'
+                    )
+
+    def members(self) -> list[tuple[str, str]]:
+        """Return each (features, family) that some candidate needs a fit of."""
+        return sorted({(c.features, f) for c in self.candidates for f in c.families})
+
+    def steps(self, subjects: list[str]) -> int:
+        """How many fits :func:`nested_sequence` runs for ``subjects`` (for progress)."""
+        return len(held_out_sets(subjects)) * len(self.members())

@@ -1,6 +1,6 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""The classifiers the study compares, with the settings this project uses."""
+"""The classifiers the study compares, with the settings this project uses, and their fit."""
 
 from __future__ import annotations
 
@@ -15,18 +15,19 @@ from sklearn.svm import SVC
 
 from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.graph_session import class_probabilities
+from desk_ros.study.dataset import Dataset
 from desk_ros.study.errors import StudyError
-from desk_ros.study.names import CLASSIFIERS, SERIES_CLASSIFIERS
+from desk_ros.study.names import CLASSIFIERS
 
 __all__ = [
     'EXTRA_TREES',
     'LAGGED_EXTRA_TREES',
     'MAX_TRAIN_ROWS',
     'SklearnPredictor',
+    'fit',
     'make_classifier',
     'make_estimator',
     'single_threaded',
-    'takes_series',
 ]
 
 # SVM training grows with the square of the rows: frame-level data sets are
@@ -103,11 +104,6 @@ def make_classifier(
     raise StudyError(f'unknown classifier {name!r}; known: {", ".join(CLASSIFIERS)}')
 
 
-def takes_series(family: str) -> bool:
-    """Return whether ``family`` classifies raw series (see SERIES_CLASSIFIERS)."""
-    return family in SERIES_CLASSIFIERS
-
-
 def make_estimator(
     families: tuple[str, ...], seed: int = 0, n_jobs: int = 2, *, lagged: bool = False
 ) -> ClassifierMixin:
@@ -126,6 +122,24 @@ def single_threaded(model: ClassifierMixin) -> ClassifierMixin:
         if hasattr(estimator, 'n_jobs'):
             estimator.set_params(n_jobs=1)
     return model
+
+
+def fit(
+    classifier: str, train: Dataset, *, seed: int, n_jobs: int = 2, lagged: bool = False
+) -> tuple[ClassifierMixin, int]:
+    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says.
+
+    ``lagged``: at a lagged classifier's size (:func:`make_classifier`). The model trains on
+    ``n_jobs`` and comes back predicting on one thread: a forest's threads add its trees'
+    probabilities in the order they finish, which moved a tie's label between two runs of
+    the same fit (one frame in 1,109 of the synthetic study's rf fold of S4).
+    """
+    rows = np.arange(len(train))
+    cap = MAX_TRAIN_ROWS.get(classifier)
+    if cap is not None and len(rows) > cap:
+        rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
+    model = make_classifier(classifier, seed, n_jobs, lagged=lagged)
+    return single_threaded(model.fit(train.features[rows], train.labels[rows])), len(rows)
 
 
 class SklearnPredictor:

@@ -22,6 +22,7 @@ from desk_ros.study.names import (
 )
 
 __all__ = [
+    'FitSettings',
     'MIRRORED',
     'MIRROR_CHOICES',
     'Mirror',
@@ -48,6 +49,16 @@ Mirror = Literal['off', 'on', 'choose']
 MIRROR_CHOICES: tuple[Mirror, ...] = get_args(Mirror)
 # whether nested selection's fits have the mirrored copies: each setting of --mirror
 MIRRORED = {'off': (False,), 'on': (True,), 'choose': (False, True)}
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """How every fit of a run is made: which frames are rows, the seed, the parallel work."""
+
+    stride: int = 4  # frame-level rows use every stride-th reference-arm sample
+    seed: int = 0
+    jobs: int = 1  # joblib's n_jobs for the run's parallel fits (-1: every core)
+    backend: Backend = 'loky'
 
 
 @dataclass(frozen=True)
@@ -81,6 +92,11 @@ class TrainConfig:
     synthetic_subjects: int = 4
     synthetic_trials: int = 3
     command: str = ''  # the command line that asked for the run ('' when called from Python)
+
+    @property
+    def fit_settings(self) -> FitSettings:
+        """Return the run's fit settings."""
+        return FitSettings(self.stride, self.seed, self.jobs, self.backend)
 
     def provenance(self) -> str:
         """Return how the run was asked for, for the report and the model card."""

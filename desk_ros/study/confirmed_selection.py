@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import time
 from typing import Callable, Optional
 
-from joblib import Parallel, delayed, parallel_config
+from joblib import delayed
 import numpy as np
 
 from desk_ros.core.confirmed import SOURCES, ConfirmedSetting, confirmed_frames
@@ -37,12 +37,14 @@ from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
 from desk_ros.core.trial import Segment, Trial, classes_of, label_at
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
+from desk_ros.study.config import FitSettings
 from desk_ros.study.names import CONFIRMED_LAGS
 from desk_ros.study.selection import (
     NestedResult,
     fit_job,
     member_mean,
     nested_subjects,
+    parallel_work,
     published_probabilities,
     scored_times,
 )
@@ -245,9 +247,7 @@ def confirmed_study(
     *,
     grid: Grid,
     lags: tuple[float, ...] = CONFIRMED_LAGS,
-    stride: int = 4,
-    seed: int = 0,
-    n_jobs: int = 1,
+    settings: FitSettings = FitSettings(),
     model_base: Optional[Setting] = None,
     model_held_out: frozenset = frozenset(),
     model_lag: Optional[float] = None,
@@ -275,9 +275,7 @@ def confirmed_study(
         nested,
         grid=grid,
         scorings=scorings,
-        stride=stride,
-        seed=seed,
-        n_jobs=n_jobs,
+        settings=settings,
         tick=tick,
     )
     folds, per_choice = _outer_folds(trials, nested, subjects=subjects, sides=sides, lags=lags)
@@ -327,17 +325,14 @@ def _score_sides(
     *,
     grid: Grid,
     scorings: list[SideKey],
-    stride: int,
-    seed: int,
-    n_jobs: int,
+    settings: FitSettings,
     tick: Optional[Callable[[str], None]],
 ) -> dict[SideKey, SideTallies]:
     """Fit the lagged classifiers the ``scorings`` need (each once), then score every side."""
     fits = list(dict.fromkeys((h, c, lag) for h, _, base, lag in scorings for c in base.members))
     lagged: dict[tuple[frozenset, Candidate, float], dict] = {}
     sides: dict[SideKey, SideTallies] = {}
-    with parallel_config(n_jobs=n_jobs):
-        parallel = Parallel(return_as='generator')
+    with parallel_work(settings) as parallel:
         jobs = (
             fit_job(
                 grid,
@@ -345,8 +340,7 @@ def _score_sides(
                 held_out=h,
                 candidate=c,
                 lead=nested.lead,
-                stride=stride,
-                seed=seed,
+                settings=settings,
                 lag=lag,
             )
             for h, c, lag in fits

@@ -8,7 +8,6 @@ from dataclasses import dataclass, replace
 from typing import Callable, Optional, Union
 
 import numpy as np
-from sklearn.base import ClassifierMixin
 from sklearn.model_selection import train_test_split
 
 from desk_ros.core.decoder import TaskModel, decode_segments
@@ -16,7 +15,7 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.manifest import RowKind
 from desk_ros.core.trial import Trial
-from desk_ros.study.classifiers import MAX_TRAIN_ROWS, make_classifier, single_threaded
+from desk_ros.study.classifiers import fit
 from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.errors import StudyError
 
@@ -99,24 +98,6 @@ class FoldResult:
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
 TARGET_ONLY = 'target only'  # the transfer sweep's baseline: the shared target data alone
 MIRRORED = ', mirrored'  # a scheme whose training rows have their mirrored copies beside them
-
-
-def fit(
-    classifier: str, train: Dataset, *, seed: int, n_jobs: int = 2, lagged: bool = False
-) -> tuple[ClassifierMixin, int]:
-    """Fit ``classifier`` on ``train``, subsampled where :data:`MAX_TRAIN_ROWS` says.
-
-    ``lagged``: at a lagged classifier's size (:func:`make_classifier`). The model trains on
-    ``n_jobs`` and comes back predicting on one thread: a forest's threads add its trees'
-    probabilities in the order they finish, which moved a tie's label between two runs of
-    the same fit (one frame in 1,109 of the synthetic study's rf fold of S4).
-    """
-    rows = np.arange(len(train))
-    cap = MAX_TRAIN_ROWS.get(classifier)
-    if cap is not None and len(rows) > cap:
-        rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
-    model = make_classifier(classifier, seed, n_jobs, lagged=lagged)
-    return single_threaded(model.fit(train.features[rows], train.labels[rows])), len(rows)
 
 
 def _result(

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from desk_ros.study.choice import Grid
+from desk_ros.study.choice import Grid, SequenceCandidate, SequenceGrid
 from desk_ros.study.config import MIRRORED, TrainConfig
 from desk_ros.study.names import DEFAULT_ONLINE, DEPLOYABLE_FAMILIES, NESTED_FAMILIES
-from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid
 
 __all__ = [
     'nested_grid',

@@ -21,6 +21,7 @@ __all__ = [
     'NESTED_FAMILIES',
     'SERIES_CLASSIFIERS',
     'STUDY_CLASSIFIERS',
+    'takes_series',
 ]
 
 STUDY_CLASSIFIERS = ('rf', 'extra_trees', 'svm', 'mlp')  # the four the DESK study compares
@@ -49,3 +50,8 @@ CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
 # joblib backends: its own, or a cluster's registered by study/selection.prepare_backend
 Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
 BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
+
+
+def takes_series(family: str) -> bool:
+    """Return whether ``family`` classifies raw series (see SERIES_CLASSIFIERS)."""
+    return family in SERIES_CLASSIFIERS

@@ -22,8 +22,9 @@ from desk_ros.core.features import FeatureSpec, causal_features
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import FrameScores, score
 from desk_ros.core.trial import Trial, classes_of
+from desk_ros.study.classifiers import fit
+from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import build, trigger_times
-from desk_ros.study.experiments import fit
 
 __all__ = [
     'METRICS',
@@ -59,9 +60,8 @@ def run_study(
     choices: dict[str, FeatureSpec],
     *,
     classifier: str = 'extra_trees',
-    stride: int = 4,
+    settings: FitSettings = FitSettings(),
     weights: tuple[float, ...] = (1.0,),
-    seed: int = 0,
     tick: Optional[Callable] = None,
 ) -> list[StudyResult]:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
@@ -75,7 +75,8 @@ def run_study(
         for subject in subjects:
             train = [t for t in trials if t.subject != subject and t.segments]
             test = [t for t in trials if t.subject == subject and t.segments]
-            model, _ = fit(classifier, build(train, 'online', spec, stride=stride), seed=seed)
+            rows = build(train, 'online', spec, stride=settings.stride)
+            model, _ = fit(classifier, rows, seed=settings.seed)
             for trial in test:
                 times = trigger_times(trial, spec)
                 proba = class_probabilities(

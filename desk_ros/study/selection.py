@@ -19,9 +19,9 @@ them the ranking is frame accuracy among the settings reaching the edit floor, e
 
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
-subject. Fits and decodings run through joblib (``n_jobs``, ``backend``: loky here, dask or
-ray where a lab has a cluster); every fit is seeded and single-threaded, so the result does
-not depend on how the work is scheduled.
+subject. Fits and decodings run through joblib (:func:`parallel_work`: the run's jobs and
+backend, loky here, dask or ray where a lab has a cluster); every fit is seeded and
+single-threaded, so the result does not depend on how the work is scheduled.
 
 Calibration (angle centres, position centres and scales) comes from each fit's training
 trials, as a shipped model's does; every candidate is scored at the same frames (those with
@@ -30,10 +30,11 @@ a full window of the grid's longest main window).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 import itertools
 import time
-from typing import Callable, Literal, Optional
+from typing import Callable, Iterator, Literal, Optional
 
 from joblib import Parallel, delayed, parallel_config
 import numpy as np
@@ -54,9 +55,10 @@ from desk_ros.study.choice import (
     choose,
     loso,
 )
+from desk_ros.study.classifiers import fit
+from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import build, trigger_times
 from desk_ros.study.errors import StudyError
-from desk_ros.study.experiments import fit
 from desk_ros.study.names import Backend
 
 __all__ = [
@@ -68,6 +70,7 @@ __all__ = [
     'model_setting',
     'nested_loso',
     'nested_subjects',
+    'parallel_work',
     'prepare_backend',
     'published_probabilities',
     'scored_times',
@@ -129,6 +132,14 @@ def prepare_backend(name: Backend) -> None:
         register_ray()
 
 
+@contextmanager
+def parallel_work(settings: FitSettings) -> Iterator[Parallel]:
+    """Yield joblib's runner of the run's parallel work: its jobs on its backend, in order."""
+    prepare_backend(settings.backend)
+    with parallel_config(backend=settings.backend, n_jobs=settings.jobs):
+        yield Parallel(return_as='generator')
+
+
 def scored_times(trial: Trial, lead: float) -> np.ndarray:
     """Return the frames every candidate is scored at: ``lead`` seconds of both arms before."""
     return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
@@ -141,8 +152,7 @@ def fit_predict(
     features: dict[str, object],
     family: str,
     lead: float,
-    stride: int,
-    seed: int,
+    settings: FitSettings,
     augmentation: Optional[Augmentation],
     lag: float = 0.0,
     mirrored: bool = False,
@@ -157,9 +167,9 @@ def fit_predict(
     train = [t for t in trials if t.subject not in held_out]
     spec = FeatureSpec(**features, **domain_calibration(train))
     if augmentation is not None:
-        train = augmented(train, augmentation, seed)
-    rows = build(train, 'online', spec, stride=stride, lag=lag, mirror=mirrored)
-    model, _ = fit(family, rows, seed=seed, n_jobs=1, lagged=lag > 0)
+        train = augmented(train, augmentation, settings.seed)
+    rows = build(train, 'online', spec, stride=settings.stride, lag=lag, mirror=mirrored)
+    model, _ = fit(family, rows, seed=settings.seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
@@ -178,8 +188,7 @@ def fit_job(
     held_out: frozenset,
     candidate: Candidate,
     lead: float,
-    stride: int,
-    seed: int,
+    settings: FitSettings,
     lag: float = 0.0,
 ):
     """Return the joblib job of :func:`fit_predict` for ``candidate`` of ``grid``."""
@@ -189,8 +198,7 @@ def fit_job(
         features=grid.features[candidate.features],
         family=candidate.family,
         lead=lead,
-        stride=stride,
-        seed=seed,
+        settings=settings,
         augmentation=grid.augmentation,
         lag=lag,
         mirrored=candidate.mirrored,
@@ -273,10 +281,7 @@ def nested_loso(
     trials: list[Trial],
     grid: Grid,
     *,
-    stride: int = 4,
-    seed: int = 0,
-    n_jobs: int = 1,
-    backend: Backend = 'loky',
+    settings: FitSettings = FitSettings(),
     tick: Optional[Callable[[str], None]] = None,
 ) -> NestedResult:
     """Run nested leave-one-subject-out selection over ``grid`` (see the module docstring)."""
@@ -284,11 +289,9 @@ def nested_loso(
     trials, subjects = nested_subjects(trials, 'nested leave-one-subject-out')
     lead = grid.lead_seconds()
     fits, scored = grid.jobs(subjects)
-    prepare_backend(backend)
-    with parallel_config(backend=backend, n_jobs=n_jobs):
-        parallel = Parallel(return_as='generator')
+    with parallel_work(settings) as parallel:
         predictions, fit_seconds = _fit_all(
-            parallel, grid, trials, fits=fits, lead=lead, stride=stride, seed=seed, tick=tick
+            parallel, grid, trials, fits=fits, lead=lead, settings=settings, tick=tick
         )
         tallies = _score_all(
             parallel, grid, trials, scored=scored, predictions=predictions, lead=lead, tick=tick
@@ -317,8 +320,7 @@ def _fit_all(
     *,
     fits: list,
     lead: float,
-    stride: int,
-    seed: int,
+    settings: FitSettings,
     tick: Optional[Callable[[str], None]],
 ) -> tuple[dict, dict[str, float]]:
     """Fit each candidate without each set of held-out subjects: (probabilities, seconds)."""
@@ -330,8 +332,7 @@ def _fit_all(
             held_out=held_out,
             candidate=candidate,
             lead=lead,
-            stride=stride,
-            seed=seed,
+            settings=settings,
         )
         for held_out, candidate in fits
     )

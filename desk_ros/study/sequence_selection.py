@@ -26,60 +26,17 @@ from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, classes_of
-from desk_ros.study.choice import held_out_sets
-from desk_ros.study.classifiers import takes_series
+from desk_ros.study.choice import SequenceCandidate, SequenceGrid, held_out_sets
+from desk_ros.study.classifiers import fit
+from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
-from desk_ros.study.errors import StudyError
-from desk_ros.study.experiments import fit
-from desk_ros.study.names import SERIES_CLASSIFIERS
 from desk_ros.study.selection import nested_subjects
 
 __all__ = [
-    'SequenceCandidate',
     'SequenceFold',
-    'SequenceGrid',
     'SequenceNested',
     'nested_sequence',
 ]
-
-
-@dataclass(frozen=True)
-class SequenceCandidate:
-    """A feature choice (a key of the features dict) and the families whose mean is taken."""
-
-    features: str
-    families: tuple[str, ...]
-
-    @property
-    def name(self) -> str:
-        return f'{" + ".join(self.families)}, {self.features}'
-
-
-@dataclass(frozen=True)
-class SequenceGrid:
-    """What sequence-wise nested selection chooses among."""
-
-    features: dict[str, dict]  # name -> FeatureSpec keyword arguments without calibration
-    candidates: tuple[SequenceCandidate, ...]
-
-    def __post_init__(self):
-        for c in self.candidates:
-            if c.features not in self.features:
-                raise StudyError(f'{c.name}: no feature choice {c.features!r}')
-            spec = FeatureSpec(**self.features[c.features])
-            if spec.variant != 'raw' or spec.include_duration:
-                if any(takes_series(f) for f in c.families):
-                    raise StudyError(
-                        f'{c.name}: {", ".join(SERIES_CLASSIFIERS)} take raw rows without duration'
-                    )
-
-    def members(self) -> list[tuple[str, str]]:
-        """Return each (features, family) that some candidate needs a fit of."""
-        return sorted({(c.features, f) for c in self.candidates for f in c.families})
-
-    def steps(self, subjects: list[str]) -> int:
-        """How many fits :func:`nested_sequence` runs for ``subjects`` (for progress)."""
-        return len(held_out_sets(subjects)) * len(self.members())
 
 
 @dataclass
@@ -113,13 +70,13 @@ def nested_sequence(
     trials: list[Trial],
     grid: SequenceGrid,
     *,
-    seed: int = 0,
+    settings: FitSettings = FitSettings(),
     tick: Optional[Callable[[str], None]] = None,
 ) -> SequenceNested:
     """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
-    predicted = _held_out_predictions(trials, subjects, grid=grid, seed=seed, tick=tick)
+    predicted = _held_out_predictions(trials, subjects, grid=grid, seed=settings.seed, tick=tick)
     task_models = held_out_task_models(trials, len(classes_of(trials)))
 
     def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:

@@ -2,22 +2,21 @@
 # SPDX-License-Identifier: Apache-2.0
 """The stages of a training run: each experiment the run asks for, its progress steps, its result.
 
-:func:`plan` turns a :class:`~desk_ros.study.config.TrainConfig` and the rows it reads into
-:class:`Stage` objects in run order; running a stage fills its part of :class:`Experiments`.
+:func:`plan` turns a run's :class:`~desk_ros.study.context.RunContext` into :class:`Stage`
+objects in run order; running a stage fills its part of
+:class:`~desk_ros.study.findings.Findings`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models
-from desk_ros.core.features import FeatureSpec
-from desk_ros.core.trial import Trial, classes_of
-from desk_ros.study.classifiers import takes_series
 from desk_ros.study.config import TrainConfig
-from desk_ros.study.confirmed_selection import ConfirmedStudy, confirmed_study, study_steps
+from desk_ros.study.confirmed_selection import confirmed_study, study_steps
+from desk_ros.study.context import RunContext
 from desk_ros.study.dataset import Dataset
 from desk_ros.study.experiments import (
     MIRRORED,
@@ -26,21 +25,21 @@ from desk_ros.study.experiments import (
     random_splits,
     transfer_sweep,
 )
+from desk_ros.study.findings import Findings
 from desk_ros.study.grids import (
     DECODER_WEIGHT,
     SEQUENCE_GRID,
     STUDY_WEIGHTS,
     TRANSFER_SEEDS,
     TRANSFER_SHARES,
-    nested_grid,
 )
-from desk_ros.study.online_study import StudyResult, default_choices, run_study
-from desk_ros.study.segment_study import SegmentStudy, run_segment_study
-from desk_ros.study.selection import NestedResult, model_setting, nested_loso
-from desk_ros.study.sequence_selection import SequenceNested, nested_sequence
+from desk_ros.study.names import takes_series
+from desk_ros.study.online_study import default_choices, run_study
+from desk_ros.study.segment_study import run_segment_study
+from desk_ros.study.selection import model_setting, nested_loso
+from desk_ros.study.sequence_selection import nested_sequence
 
 __all__ = [
-    'Experiments',
     'Stage',
     'Tick',
     'confirmed_stage',
@@ -58,78 +57,51 @@ __all__ = [
 Tick = Callable[[str], None]
 
 
-@dataclass
-class Experiments:
-    """What the stages of a run found, each stage filling its part."""
-
-    folds: list[FoldResult] = field(default_factory=list)
-    decoding: list[StudyResult] = field(default_factory=list)
-    nested: Optional[NestedResult] = None
-    confirmed: Optional[ConfirmedStudy] = None
-    segments: Optional[SegmentStudy] = None
-    sequence_nested: Optional[SequenceNested] = None
-
-
 @dataclass(frozen=True)
 class Stage:
     """One experiment of a run: its name, its progress steps and what runs it."""
 
     name: str
     steps: int
-    run: Callable[[Tick, Experiments], None]
+    run: Callable[[Tick, Findings], None]
 
 
-def plan(
-    config: TrainConfig,
-    trials: list[Trial],
-    *,
-    rows: dict[str, Dataset],
-    specs: dict[str, FeatureSpec],
-    sim_trials: Optional[list[Trial]],
-    copies: Optional[dict[str, Dataset]] = None,
-) -> list[Stage]:
+def plan(context: RunContext) -> list[Stage]:
     """Return the stages of a run, in order; the progress total is the sum of their steps.
 
-    ``copies``: each row kind's rows of the trials' mirrored copies (``--mirror`` on or
-    choose): every fold stage runs again with them beside its training rows.
+    With mirrored copies (``--mirror`` on or choose) every fold stage runs again with them
+    beside its training rows.
     """
-    protocols = config.protocols
-    subjects = sorted({t.subject for t in trials})
-    # leave-one-subject-out folds, none with one subject
-    subjects = subjects if len(subjects) > 1 else []
-    stages = fold_stages(config, trials, rows=rows, subjects=subjects)
-    if copies:
-        stages += fold_stages(config, trials, rows=rows, subjects=subjects, copies=copies)
+    protocols = context.config.protocols
+    stages = fold_stages(context)
+    if context.copies:
+        stages += fold_stages(context, copies=context.copies)
     if 'sequence-nested' in protocols:
-        stages.append(sequence_nested_stage(config, trials, subjects))
+        stages.append(sequence_nested_stage(context))
     if 'decoding' in protocols:
-        stages.append(decoding_stage(config, trials, spec=specs['online'], subjects=subjects))
+        stages.append(decoding_stage(context))
     if 'nested' in protocols:
-        stages.append(nested_stage(config, trials, subjects))
+        stages.append(nested_stage(context))
     if 'confirmed' in protocols:
-        stages.append(confirmed_stage(config, trials, subjects))
+        stages.append(confirmed_stage(context))
     if 'segments' in protocols:
-        stages.append(segments_stage(trials, subjects))
-    if sim_trials is not None:
-        stages += transfer_stages(config, trials, specs=specs, sim_trials=sim_trials)
+        stages.append(segments_stage(context))
+    if context.source is not None:
+        stages += transfer_stages(context)
     return stages
 
 
 def fold_stages(
-    config: TrainConfig,
-    trials: list[Trial],
-    *,
-    rows: dict[str, Dataset],
-    subjects: list[str],
-    copies: Optional[dict[str, Dataset]] = None,
+    context: RunContext, *, copies: Optional[dict[str, Dataset]] = None
 ) -> list[Stage]:
     """Return the random-split and leave-one-subject-out stages of each protocol and classifier.
 
     ``copies``: the mirrored copies' rows join the training rows (random splits: sequence rows
     only, the ones that pair a copy with its row).
     """
+    config, rows, subjects = context.config, context.rows, context.subjects
     task_models = (
-        held_out_task_models(trials, len(classes_of(trials)), DECODER_WEIGHT)
+        held_out_task_models(context.trials, context.n_classes, DECODER_WEIGHT)
         if 'sequence' in config.protocols and subjects
         else None
     )
@@ -163,67 +135,61 @@ def fold_stages(
                         row_kind,
                         classifier=classifier,
                         task_models=task_models if row_kind == 'sequence' else None,
-                        seed=config.seed,
+                        seed=context.fit_settings.seed,
                         **mirrored,
                     )
                 )
     return stages
 
 
-def sequence_nested_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) -> Stage:
+def sequence_nested_stage(context: RunContext) -> Stage:
     """Return the stage of sequence-wise candidates chosen inside the training subjects."""
 
-    def run(tick: Tick, found: Experiments) -> None:
-        found.sequence_nested = nested_sequence(trials, SEQUENCE_GRID, seed=config.seed, tick=tick)
+    def run(tick: Tick, found: Findings) -> None:
+        found.sequence_nested = nested_sequence(
+            context.trials, SEQUENCE_GRID, settings=context.fit_settings, tick=tick
+        )
 
-    return Stage('sequence nested', SEQUENCE_GRID.steps(subjects), run)
+    return Stage('sequence nested', SEQUENCE_GRID.steps(context.subjects), run)
 
 
-def decoding_stage(
-    config: TrainConfig, trials: list[Trial], *, spec: FeatureSpec, subjects: list[str]
-) -> Stage:
+def decoding_stage(context: RunContext) -> Stage:
     """Return the stage of the online feature and task-decoding study, leave-one-subject-out."""
-    choices = default_choices(spec)
+    choices = default_choices(context.specs['online'])
 
-    def run(tick: Tick, found: Experiments) -> None:
+    def run(tick: Tick, found: Findings) -> None:
         found.decoding = run_study(
-            trials,
+            context.trials,
             choices,
-            classifier=config.model_classifier,
-            stride=config.stride,
+            classifier=context.config.model_classifier,
+            settings=context.fit_settings,
             weights=STUDY_WEIGHTS,
-            seed=config.seed,
             tick=tick,
         )
 
-    return Stage('decoding', len(choices) * len(subjects), run)
+    return Stage('decoding', len(choices) * len(context.subjects), run)
 
 
-def nested_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) -> Stage:
+def nested_stage(context: RunContext) -> Stage:
     """Return the stage of online settings chosen inside the training subjects (nested)."""
 
-    def run(tick: Tick, found: Experiments) -> None:
+    def run(tick: Tick, found: Findings) -> None:
         found.nested = nested_loso(
-            trials,
-            nested_grid(config),
-            stride=config.stride,
-            seed=config.seed,
-            n_jobs=config.jobs,
-            backend=config.backend,
-            tick=tick,
+            context.trials, context.grid, settings=context.fit_settings, tick=tick
         )
 
-    return Stage('nested', nested_grid(config).steps(subjects), run)
+    return Stage('nested', context.grid.steps(context.subjects), run)
 
 
-def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str]) -> Stage:
+def confirmed_stage(context: RunContext) -> Stage:
     """Return the stage of confirmed labels at each lag on the nested folds (and a model's)."""
+    config, subjects = context.config, context.subjects
     # a written model confirms DEFAULT_LAG_S back, chosen here (one subject held out at most)
     writes = config.model is not None and len(config.model_holdout) <= 1
     model_lag = DEFAULT_LAG_S if writes else None
     steps = study_steps(len(subjects), config.confirmed_lags, model_lag)
 
-    def run(tick: Tick, found: Experiments) -> None:
+    def run(tick: Tick, found: Findings) -> None:
         done = 0
 
         def counted(what: str) -> None:
@@ -233,17 +199,13 @@ def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str
 
         base, held_out = None, frozenset(config.model_holdout)
         if model_lag is not None:
-            base = model_setting(
-                found.nested, nested_grid(config), subjects=subjects, held_out=held_out
-            )
+            base = model_setting(found.nested, context.grid, subjects=subjects, held_out=held_out)
         found.confirmed = confirmed_study(
-            trials,
+            context.trials,
             found.nested,
-            grid=nested_grid(config),
+            grid=context.grid,
             lags=config.confirmed_lags,
-            stride=config.stride,
-            seed=config.seed,
-            n_jobs=config.jobs,
+            settings=context.fit_settings,
             model_base=base,
             model_held_out=held_out,
             model_lag=model_lag,
@@ -255,40 +217,35 @@ def confirmed_stage(config: TrainConfig, trials: list[Trial], subjects: list[str
     return Stage('confirmed', steps, run)
 
 
-def segments_stage(trials: list[Trial], subjects: list[str]) -> Stage:
+def segments_stage(context: RunContext) -> Stage:
     """Return the stage of segment events, gate and failure prediction on the nested folds."""
 
-    def run(tick: Tick, found: Experiments) -> None:
-        found.segments = run_segment_study(trials, found.nested, tick=tick)
+    def run(tick: Tick, found: Findings) -> None:
+        found.segments = run_segment_study(context.trials, found.nested, tick=tick)
 
-    return Stage('', len(subjects), run)
+    return Stage('', len(context.subjects), run)
 
 
-def transfer_stages(
-    config: TrainConfig,
-    trials: list[Trial],
-    *,
-    specs: dict[str, FeatureSpec],
-    sim_trials: list[Trial],
-) -> list[Stage]:
+def transfer_stages(context: RunContext) -> list[Stage]:
     """Return the transfer sweeps' stages: source trials with shares of the target's data."""
-    groups = len({t.subject for t in trials})
+    _, source = context.source
+    groups = len({t.subject for t in context.trials})
     return [
         fold_stage(
             f'transfer {row_kind} {classifier}',
             groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS),
             transfer_sweep,
-            sim_trials,
-            trials,
+            source,
+            context.trials,
             row_kind=row_kind,
             classifier=classifier,
-            spec=specs[row_kind],
+            spec=context.specs[row_kind],
             shares=TRANSFER_SHARES,
             seeds=TRANSFER_SEEDS,
             calibrations=calibrations,
-            stride=config.stride if row_kind == 'online' else 1,
+            stride=context.fit_settings.stride if row_kind == 'online' else 1,
         )
-        for row_kind, classifier, calibrations in transfer_sweeps(config)
+        for row_kind, classifier, calibrations in transfer_sweeps(context.config)
     ]
 
 
@@ -297,7 +254,7 @@ def fold_stage(
 ) -> Stage:
     """Return a stage of ``experiment(*args, **kwargs)``, which ticks ``steps`` times."""
 
-    def run(tick: Tick, found: Experiments) -> None:
+    def run(tick: Tick, found: Findings) -> None:
         found.folds.extend(experiment(*args, tick=lambda: tick(''), **kwargs))
 
     return Stage(name, steps, run)

@@ -23,13 +23,14 @@ from desk_ros.core.model import graph_path, lagged_graph_path
 from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
 from desk_ros.errors import DeskError
-from desk_ros.io.sources import Recordings
 from desk_ros.study.choice import Setting
 from desk_ros.study.classifiers import make_estimator, single_threaded
-from desk_ros.study.config import TrainConfig
-from desk_ros.study.dataset import Dataset, build, fingerprint
+from desk_ros.study.config import FitSettings, TrainConfig
+from desk_ros.study.context import RunContext
+from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import summarise
-from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID, nested_grid
+from desk_ros.study.findings import Findings
+from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID
 from desk_ros.study.model_export import ModelParts, input_envelope, write_model
 from desk_ros.study.segment_study import (
     fitted_outcome_model,
@@ -38,7 +39,6 @@ from desk_ros.study.segment_study import (
     segment_metrics,
 )
 from desk_ros.study.selection import model_setting
-from desk_ros.study.stages import Experiments
 
 __all__ = [
     'ModelChoice',
@@ -75,35 +75,30 @@ def _task_model(trials: list[Trial], choice: ModelChoice) -> TaskModel:
     )
 
 
-def write_trained_model(
-    config: TrainConfig,
-    trials: list[Trial],
-    *,
-    online: Optional[Dataset],
-    spec: FeatureSpec,
-    found: Experiments,
-    label: str,
-    data: Recordings,
-) -> str:
-    """Write the online model ``config.model``; return the report's line on what was written.
+def write_trained_model(context: RunContext, found: Findings) -> str:
+    """Write the run's online model (``config.model``); return the report's line on it.
 
-    ``online`` are the run's online rows of ``spec`` (None: not built); ``label`` says whether
-    the data are synthetic, for the figures the model card quotes.
+    The model trains on the run's online rows where its setting is theirs, else on rows of its
+    own; its card quotes the run's held-out figures, labelled as the data are (synthetic or not).
     """
+    config, trials, label = context.config, context.trials, context.label
     holdout = _held_out(config, trials)
-    choice = model_choice(config, trials, spec=spec, found=found, holdout=holdout)
+    choice = model_choice(context, found, holdout=holdout)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
     spec = choice.spec
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
         spec = replace(spec, **domain_calibration(trials))
+    online = context.rows.get('online')
     if online is None or choice.setting is not None or holdout or choice.mirrored:
         online = build(trials, 'online', spec, stride=config.stride, mirror=choice.mirrored)
     model = single_threaded(
         make_estimator(choice.families, config.seed).fit(online.features, online.labels)
     )
     confirmed = found.confirmed.model_setting if found.confirmed is not None else None
-    lagged = _lagged_classifier(config, trials, spec=spec, choice=choice, confirmed=confirmed)
+    lagged = _lagged_classifier(
+        context.fit_settings, trials, spec=spec, choice=choice, confirmed=confirmed
+    )
     write_model(
         config.model,
         ModelParts(
@@ -117,9 +112,9 @@ def write_trained_model(
             provenance=model_provenance(
                 config, trials, holdout=holdout, rows=len(online), label=label
             ),
-            classes=data.vocabulary.classes,
-            class_names=dict(data.vocabulary.names),
-            inputs=data.inputs,
+            classes=context.recordings.vocabulary.classes,
+            class_names=dict(context.recordings.vocabulary.names),
+            inputs=context.recordings.inputs,
             gate_thresholds=gate,
             outcome_model=outcome,
             confirmed=confirmed,
@@ -143,7 +138,7 @@ def _held_out(config: TrainConfig, trials: list[Trial]) -> frozenset:
 
 
 def _segment_models(
-    trials: list[Trial], found: Experiments, *, choice: ModelChoice, holdout: frozenset
+    trials: list[Trial], found: Findings, *, choice: ModelChoice, holdout: frozenset
 ) -> tuple[Optional[tuple[float, ...]], Optional[OutcomeModel]]:
     """Return the model's confidence-gate thresholds and outcome model, or None and None.
 
@@ -159,26 +154,18 @@ def _segment_models(
     return tuple(gate), outcome
 
 
-def model_choice(
-    config: TrainConfig,
-    trials: list[Trial],
-    *,
-    spec: FeatureSpec,
-    found: Experiments,
-    holdout: frozenset,
-) -> ModelChoice:
-    """Return the setting chosen on the model's own subjects (``config``'s without nested)."""
+def model_choice(context: RunContext, found: Findings, *, holdout: frozenset) -> ModelChoice:
+    """Return the setting chosen on the model's own subjects (the options' without nested)."""
+    config, spec = context.config, context.specs['online']
     if found.nested is None:
         classifier = config.model_classifier
         mirrored = config.mirror == 'on'
         return ModelChoice(
             classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec, mirrored=mirrored
         )
-    subjects = sorted({t.subject for t in trials})
+    subjects = sorted({t.subject for t in context.trials})
     try:
-        chosen = model_setting(
-            found.nested, nested_grid(config), subjects=subjects, held_out=holdout
-        )
+        chosen = model_setting(found.nested, context.grid, subjects=subjects, held_out=holdout)
     except ValueError as exc:
         raise DeskError(f'--model-holdout: {exc}') from None
     return ModelChoice(
@@ -194,7 +181,7 @@ def model_choice(
 
 
 def _lagged_classifier(
-    config: TrainConfig,
+    settings: FitSettings,
     trials: list[Trial],
     *,
     spec: FeatureSpec,
@@ -205,15 +192,14 @@ def _lagged_classifier(
     if confirmed is None or confirmed.source != 'lagged':
         return None
     rows = build(
-        trials, 'online', spec, stride=config.stride, lag=confirmed.lag_s, mirror=choice.mirrored
+        trials, 'online', spec, stride=settings.stride, lag=confirmed.lag_s, mirror=choice.mirrored
     )
-    return single_threaded(
-        make_estimator(choice.families, config.seed, lagged=True).fit(rows.features, rows.labels)
-    )
+    model = make_estimator(choice.families, settings.seed, lagged=True)
+    return single_threaded(model.fit(rows.features, rows.labels))
 
 
 def model_metrics(
-    found: Experiments,
+    found: Findings,
     choice: ModelChoice,
     *,
     spec: FeatureSpec,

@@ -12,6 +12,7 @@ import pytest
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.trial import Segment
 from desk_ros.study.choice import Grid
+from desk_ros.study.config import FitSettings
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import (
     StreamTally,
@@ -21,6 +22,7 @@ from desk_ros.study.confirmed_selection import (
 )
 from desk_ros.study.selection import nested_loso
 
+EVERY_8TH = FitSettings(stride=8)  # frames of every 8th sample: quicker fits
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
 GRID = Grid({'small': SMALL}, ('extra_trees',), weights=(1.0,), blends=(0.0, 1.0))
 LAGS = (0.5, 1.0)
@@ -28,14 +30,20 @@ LAGS = (0.5, 1.0)
 
 @pytest.fixture(scope='module')
 def nested(three_subjects):
-    return nested_loso(three_subjects, GRID, stride=8)
+    return nested_loso(three_subjects, GRID, settings=EVERY_8TH)
 
 
 @pytest.fixture(scope='module')
 def study(three_subjects, nested):
     base = nested.folds[0].chosen
     return confirmed_study(
-        three_subjects, nested, grid=GRID, lags=LAGS, stride=8, model_base=base, model_lag=1.0
+        three_subjects,
+        nested,
+        grid=GRID,
+        lags=LAGS,
+        settings=EVERY_8TH,
+        model_base=base,
+        model_lag=1.0,
     )
 
 
@@ -75,7 +83,13 @@ def test_a_written_models_setting_is_chosen_at_its_lag(study):
 def test_a_written_models_lag_joins_the_table_so_its_nested_figure_exists(three_subjects, nested):
     base = nested.folds[0].chosen
     study = confirmed_study(
-        three_subjects, nested, grid=GRID, lags=(0.5,), stride=8, model_base=base, model_lag=1.0
+        three_subjects,
+        nested,
+        grid=GRID,
+        lags=(0.5,),
+        settings=EVERY_8TH,
+        model_base=base,
+        model_lag=1.0,
     )
     assert study.lags == (0.0, 0.5, 1.0)
     assert study.pooled(1.0).frames > 0 and study.model_setting.lag_s == 1.0

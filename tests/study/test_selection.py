@@ -12,8 +12,10 @@ import pytest
 
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, best, choose, never_worse
+from desk_ros.study.config import FitSettings
 from desk_ros.study.selection import model_setting, nested_loso
 
+EVERY_8TH = FitSettings(stride=8)  # frames of every 8th sample: quicker fits
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
 GRID = Grid(
     {'small': SMALL, 'small+4s': {**SMALL, 'extra_windows': ((4.0, 2),)}},
@@ -30,11 +32,11 @@ def trials(three_subjects):
 
 @pytest.fixture(scope='module')
 def serial(trials):
-    return nested_loso(trials, GRID, stride=8)
+    return nested_loso(trials, GRID, settings=EVERY_8TH)
 
 
 def test_a_parallel_run_gives_exactly_the_serial_result(trials, serial):
-    parallel = nested_loso(trials, GRID, stride=8, n_jobs=2, backend='loky')
+    parallel = nested_loso(trials, GRID, settings=FitSettings(stride=8, jobs=2, backend='loky'))
     assert parallel.tallies == serial.tallies
     assert [f.chosen for f in parallel.folds] == [f.chosen for f in serial.folds]
 
@@ -63,7 +65,7 @@ def relabelled(trials):
         ).with_classes(t.classes)
         for t in trials
     ]
-    return nested_loso(changed, GRID, stride=8)
+    return nested_loso(changed, GRID, settings=EVERY_8TH)
 
 
 def test_the_held_out_subjects_annotations_never_reach_its_choice(serial, relabelled):

@@ -7,8 +7,9 @@ from dataclasses import replace
 import pytest
 
 from desk_ros.core.vocabulary import DESK_SURGEMES
+from desk_ros.study.choice import SequenceCandidate, SequenceGrid
 from desk_ros.study.errors import StudyError
-from desk_ros.study.sequence_selection import SequenceCandidate, SequenceGrid, nested_sequence
+from desk_ros.study.sequence_selection import nested_sequence
 
 GRID = SequenceGrid(
     features={

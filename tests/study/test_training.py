@@ -131,10 +131,10 @@ def test_train_returns_what_it_ran_and_counts_progress_by_its_stages(tmp_path, c
     assert result.config.protocols == ('sequence', 'online')
     assert 'nested needs three subjects' in err
     assert result.config.data == tmp_path / 'report' / 'data' / 'yumi'
-    assert result.experiments.nested is None and result.experiments.segments is None
+    assert result.findings.nested is None and result.findings.segments is None
     assert result.model is None
     # sequence: 2 random splits, 2 held-out subjects scored raw and order-decoded; online: 2
-    assert [(r.row_kind, r.scheme, str(r.fold)) for r in result.experiments.folds] == [
+    assert [(r.row_kind, r.scheme, str(r.fold)) for r in result.findings.folds] == [
         ('sequence', 'random', '0'),
         ('sequence', 'random', '1'),
         ('sequence', 'loso', 'S1'),
@@ -167,7 +167,7 @@ def series_classifier_config(out) -> TrainConfig:
 def test_a_series_classifier_is_left_out_of_the_study_frame_rows_and_says_so(tmp_path, capsys):
     config = series_classifier_config(tmp_path / 'report')
     result = train(config)
-    assert {r.row_kind for r in result.experiments.folds} == {'sequence'}
+    assert {r.row_kind for r in result.findings.folds} == {'sequence'}
     assert 'train: minirocket scored sequence-wise only, not frame' in capsys.readouterr().err
     assert 'minirocket scored sequence-wise only' in result.report.read_text()
 

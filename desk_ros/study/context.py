@@ -1,0 +1,278 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""What every stage of a training run shares, built once: the settings, the data and its rows.
+
+:func:`run_context` reads a run's data as its :class:`~desk_ros.study.config.TrainConfig`
+says, groups the folds, keeps the protocols the trials can score, and builds the feature specs,
+the rows of each row kind (and of the mirrored copies), the transfer sweep's source domain and
+the nested grid. The stages, the written model and the report take the frozen
+:class:`RunContext` instead of each part handed on by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable, Optional
+
+from desk_ros.core.features import FeatureSpec, domain_calibration
+from desk_ros.core.manifest import ROW_KINDS
+from desk_ros.core.trial import Trial, classes_of
+from desk_ros.errors import DeskError
+from desk_ros.io import synthetic
+from desk_ros.io.progress import progress_callback
+from desk_ros.io.readers import FORMATS
+from desk_ros.io.sources import (
+    Recordings,
+    input_mapping,
+    is_bag_folder,
+    load_data,
+    read_vocabulary,
+)
+from desk_ros.io.synthetic import is_synthetic
+from desk_ros.study.choice import Grid
+from desk_ros.study.config import FitSettings, TrainConfig, TrainProtocol
+from desk_ros.study.dataset import Dataset, build, build_mirrored
+from desk_ros.study.folds import Folds, fold_groups
+from desk_ros.study.grids import DEFAULT_SEQUENCE, nested_grid
+from desk_ros.study.names import DEFAULT_ONLINE, takes_series
+
+__all__ = [
+    'RunContext',
+    'feature_specs',
+    'read_data',
+    'run_context',
+    'runnable_protocols',
+    'synthetic_folder',
+]
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """One training run's settings and data, as every stage, the model and the report see them."""
+
+    config: TrainConfig  # as run: the data folder resolved, the protocols the trials can score
+    recordings: Recordings  # what was read: robot, vocabulary, inputs, load report
+    folds: Folds  # the annotated trials as the folds group them
+    specs: dict[str, FeatureSpec]  # of each row kind, calibrated on every trial
+    rows: dict[str, Dataset]  # of each row kind a protocol of the run scores
+    copies: dict[str, Dataset]  # the mirrored copies' rows (none with --mirror off)
+    source: Optional[tuple[Path, list[Trial]]]  # the transfer sweep's folder and trials
+    grid: Grid  # what nested selection chooses among
+    label: str  # 'SYNTHETIC data' or 'real data'
+    limits: str  # what the trials could not score, and why ('' if nothing)
+
+    @property
+    def trials(self) -> list[Trial]:
+        """The annotated trials, grouped as the folds hold them out."""
+        return self.folds.trials
+
+    @property
+    def fit_settings(self) -> FitSettings:
+        """How every fit of the run is made."""
+        return self.config.fit_settings
+
+    @property
+    def n_classes(self) -> int:
+        """How many classes the trials' labels index."""
+        return len(classes_of(self.trials))
+
+    @property
+    def subjects(self) -> list[str]:
+        """The leave-one-subject-out folds' subjects (none when there is one)."""
+        subjects = sorted({t.subject for t in self.trials})
+        return subjects if len(subjects) > 1 else []
+
+
+def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunContext:
+    """Read ``config``'s data and build what the run's stages share; ``tell`` what was left out.
+
+    Without ``config.data`` the run writes seeded synthetic YuMi recordings under ``config.out``.
+    """
+    data = config.data or synthetic_folder(
+        config.out / 'data' / 'yumi',
+        'yumi',
+        subjects=config.synthetic_subjects,
+        trials=config.synthetic_trials,
+        seed=config.seed,
+    )
+    recordings, trials = _annotated(config, data, tell)
+    folds = fold_groups(trials, config.folds)
+    if folds.note:
+        tell(folds.note)
+    protocols, limits = runnable_protocols(config.protocols, folds.trials)
+    limits = _with_series_note(limits, config.classifiers, protocols)
+    if limits:
+        tell(limits)
+    config = replace(config, data=data, protocols=tuple(protocols))
+    specs = feature_specs(config, domain_calibration(folds.trials))
+    rows = {
+        p: build(folds.trials, p, specs[p], stride=config.stride)
+        for p in ROW_KINDS
+        if p in config.protocols
+    }
+    return RunContext(
+        config=config,
+        recordings=recordings,
+        folds=folds,
+        specs=specs,
+        rows=rows,
+        copies=_mirrored_rows(config, folds.trials, rows=rows, specs=specs),
+        source=_source_domain(config, recordings),
+        grid=nested_grid(config),
+        label='SYNTHETIC data' if is_synthetic(data) else 'real data',
+        limits=limits,
+    )
+
+
+def _mirrored_rows(
+    config: TrainConfig,
+    trials: list[Trial],
+    *,
+    rows: dict[str, Dataset],
+    specs: dict[str, FeatureSpec],
+) -> dict[str, Dataset]:
+    """Return each row kind's rows of the mirrored copies (none with ``--mirror off``)."""
+    if config.mirror == 'off':
+        return {}
+    return {p: build_mirrored(trials, p, specs[p], stride=config.stride) for p in rows}
+
+
+def _annotated(
+    config: TrainConfig, data: Path, tell: Callable[[str], None]
+) -> tuple[Recordings, list[Trial]]:
+    """Read ``data`` (saying what was skipped); return it and its annotated trials (some)."""
+    loaded = read_data(config, data)
+    for note in loaded.skipped:
+        tell(f'skipped {note}')
+    trials = [t for t in loaded.trials if t.segments]
+    if not trials:
+        raise DeskError(f'{data}: no annotated trials')
+    return loaded, trials
+
+
+def _with_series_note(limits: str, classifiers: tuple[str, ...], protocols: list[str]) -> str:
+    """Add to ``limits`` that series classifiers are scored sequence-wise only, when asked more."""
+    series = [c for c in classifiers if takes_series(c)]
+    elsewhere = [p for p in ('frame', 'online') if p in protocols]
+    if not (series and elsewhere):
+        return limits
+    note = (
+        f'{", ".join(series)} scored sequence-wise only, not '
+        f'{" or ".join(elsewhere)} (it classifies raw series, not FFT coefficients; '
+        'nested selection scores it online with --nested-families)'
+    )
+    return f'{limits}; {note}' if limits else note
+
+
+def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Path, list[Trial]]]:
+    """Return the transfer sweep's source folder and annotated trials (None: no sweep).
+
+    The source is ``config.sim`` (DESK files of any robot, or bags read as the target's are),
+    else synthetic recordings of the target robot's simulator where the readers know one
+    (``taurus`` -> ``taurus_sim``), else of the target robot.
+    """
+    if 'transfer' not in config.protocols:
+        return None
+    simulator = f'{loaded.robot}_sim' if f'{loaded.robot}_sim' in FORMATS else loaded.robot
+    folder = config.sim or synthetic_folder(
+        config.out / 'data' / f'{simulator}_synthetic',
+        simulator,
+        subjects=config.synthetic_subjects,
+        trials=config.synthetic_trials,
+        seed=config.seed + 1,
+    )
+    # DESK files say their own robot; bags are read on the target's mapping
+    sim = read_data(config, folder, detect=loaded.inputs is None)
+    if sim.vocabulary.classes != loaded.vocabulary.classes:
+        raise DeskError(
+            f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the target '
+            f'domain with {", ".join(loaded.vocabulary.classes)}'
+        )
+    return folder, [t for t in sim.trials if t.segments]
+
+
+def read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Recordings:
+    """Read the DESK files or bags at ``folder`` as ``config`` maps them.
+
+    ``detect``: DESK files say their robot by their names (``config.robot`` is the target's).
+    """
+    bags_options = config.topics or config.gripper_range or config.vocabulary
+    robot = None if detect and not is_bag_folder(folder) else config.robot
+    mapping = (
+        input_mapping(robot, topics=dict(config.topics), gripper_range=config.gripper_range)
+        if bags_options
+        else None
+    )
+    vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
+    return load_data(
+        folder,
+        robot,
+        mapping=mapping,
+        vocabulary=vocabulary,
+        progress=progress_callback(f'reading {folder}'),
+    )
+
+
+def feature_specs(
+    config: TrainConfig, calibration: dict[str, tuple[float, ...]]
+) -> dict[str, FeatureSpec]:
+    """Features of the sequence, frame and online rows (the online windows from ``config``)."""
+    online = {
+        **DEFAULT_ONLINE,
+        'window_seconds': config.window,
+        'extra_windows': config.extra_windows,
+    }
+    return {
+        'sequence': FeatureSpec(**DEFAULT_SEQUENCE, **calibration),
+        'frame': FeatureSpec('raw', frames=1, **calibration),
+        'online': FeatureSpec(**online, **calibration),
+    }
+
+
+def synthetic_folder(folder: Path, robot: str, *, subjects: int, trials: int, seed: int) -> Path:
+    """Write a seeded synthetic recording set unless it is already there."""
+    if not is_synthetic(folder):
+        synthetic.generate(folder, robot, subjects=subjects, trials=trials, seed=seed)
+    return folder
+
+
+def runnable_protocols(
+    protocols: tuple[TrainProtocol, ...], trials: list[Trial]
+) -> tuple[list[TrainProtocol], str]:
+    """Return the protocols these trials can score, and what was left out and why ('' if nothing).
+
+    Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
+    random splits (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model
+    can be written from any one trial.
+    """
+    subjects = sorted({t.subject for t in trials})
+    dropped = {}
+    if len(subjects) < 2:
+        dropped.update(
+            dict.fromkeys(('online', 'decoding'), 'two subjects (leave-one-subject-out)')
+        )
+    if len(subjects) < 3:
+        dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'
+        dropped['sequence-nested'] = dropped['nested']
+    if 'nested' in dropped or 'nested' not in protocols:
+        dropped['segments'] = 'the nested protocol in the same run (it scores its outer folds)'
+        dropped['confirmed'] = dropped['segments']
+    if len(trials) < 2:
+        dropped.update(
+            dict.fromkeys(('sequence', 'frame', 'transfer'), 'two trials (held-out splits)')
+        )
+    left_out = [p for p in protocols if p in dropped]
+    if not left_out:
+        return list(protocols), ''
+    what = '; '.join(f'{p} needs {dropped[p]}' for p in left_out)
+    scope = (
+        f'{len(trials)} annotated trial{"s" if len(trials) != 1 else ""} of '
+        f'{len(subjects)} subject{"s" if len(subjects) != 1 else ""}'
+    )
+    extra = (
+        ' (sequence and frame are scored on random splits only)'
+        if len(subjects) < 2 <= len(trials)
+        else ''
+    )
+    return [p for p in protocols if p not in dropped], f'{scope}: not run: {what}{extra}'
