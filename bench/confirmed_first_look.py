@@ -185,7 +185,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             }
             for lag in lags
         }
-        task = learn_task_model(train, classes, **SETTING)
+        task = learn_task_model(train, **SETTING)
         for trial in (t for t in trials if t.subject == subject):
             truth, labels, together = trial_labels(trial, spec, causal, lagged, task, classes)
             shared += together

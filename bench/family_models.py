@@ -23,7 +23,6 @@ from desk_ros.core.decoder import learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import default_model_path, load_model
 from desk_ros.core.trial import REFERENCE_ARM
-from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.dataset import build, fingerprint
@@ -51,7 +50,6 @@ def main(argv: list[str] | None = None) -> int:
     decoder = load_model(default_model_path(), row_kind='online').task_model
     task = learn_task_model(
         trials,
-        len(DESK_SURGEMES),
         weight=decoder.weight,
         blend=decoder.blend,
         duration_scale=decoder.duration_scale,

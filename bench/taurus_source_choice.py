@@ -72,7 +72,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         train = [t for t in taurus if t is not held]
         spec = FeatureSpec(**DEFAULT_ONLINE, **domain_calibration(train))
         rows = build(train, 'online', spec, stride=STRIDE, mirror=True)
-        task = learn_task_model(train, len(held.classes))
+        task = learn_task_model(train)
         for name, data in (
             ('Taurus (mirrored)', rows),
             ('Taurus (mirrored) + YuMi', Dataset.concat([rows, source])),

@@ -21,7 +21,7 @@ import numpy as np
 
 from desk_ros.core.compiled import _task_filter
 from desk_ros.core.errors import CoreError
-from desk_ros.core.trial import Trial
+from desk_ros.core.trial import Trial, classes_of
 
 __all__ = [
     'FORGOTTEN_SHARE',
@@ -85,7 +85,6 @@ class TaskModel:
 
 def learn_task_model(
     trials: list[Trial],
-    n_classes: int,
     *,
     weight: float = 1.0,
     smoothing: float = 0.1,
@@ -94,11 +93,14 @@ def learn_task_model(
 ) -> TaskModel:
     """Transitions, durations and occupancy from the annotated segments of ``trials``.
 
+    The model has a stage chain for every class of the trials' vocabulary, annotated or not.
+
     The classifier's probabilities serve as emission scores as they are:
     dividing them by the training class shares (the textbook scaled
     likelihood) cost about four points of frame accuracy on unseen YuMi
     operators, without gaining edit score.
     """
+    n_classes = len(classes_of(trials))
     counts = np.full((n_classes, n_classes), smoothing)
     durations = [[] for _ in range(n_classes)]
     for trial in trials:
@@ -126,14 +128,11 @@ def learn_task_model(
     )
 
 
-def held_out_task_models(
-    trials: list[Trial], n_classes: int, weight: float = 1.0
-) -> dict[str, TaskModel]:
+def held_out_task_models(trials: list[Trial], weight: float = 1.0) -> dict[str, TaskModel]:
     """Map each subject to the task model learned from every other subject's trials."""
     subjects = sorted({t.subject for t in trials if t.segments})
     return {
-        s: learn_task_model([t for t in trials if t.subject != s], n_classes, weight=weight)
-        for s in subjects
+        s: learn_task_model([t for t in trials if t.subject != s], weight=weight) for s in subjects
     }
 
 

@@ -35,7 +35,7 @@ import numpy as np
 from desk_ros.core.confirmed import SOURCES, ConfirmedSetting, confirmed_frames
 from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
-from desk_ros.core.trial import Segment, Trial, classes_of, label_at
+from desk_ros.core.trial import Segment, Trial, label_at
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
 from desk_ros.study.config import FitSettings
 from desk_ros.study.names import CONFIRMED_LAGS
@@ -158,9 +158,7 @@ def score_side(
     scored frame, by trial name; the task model learns from the trials outside ``held_out``.
     """
     train = [t for t in trials if t.subject not in held_out]
-    task = learn_task_model(
-        train, len(classes_of(trials)), weight=base.weight, duration_scale=base.duration_scale
-    )
+    task = learn_task_model(train, weight=base.weight, duration_scale=base.duration_scale)
     tallies = {(s, b): StreamTally() for s in SOURCES for b in blends}
     for trial in (t for t in trials if t.subject == side):
         times = scored_times(trial, lead)

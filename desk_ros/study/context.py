@@ -17,7 +17,7 @@ from typing import Callable, Optional
 
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
-from desk_ros.core.trial import Trial, classes_of
+from desk_ros.core.trial import Trial
 from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
 from desk_ros.io.progress import progress_callback
@@ -71,11 +71,6 @@ class RunContext:
     def fit_settings(self) -> FitSettings:
         """How every fit of the run is made."""
         return self.config.fit_settings
-
-    @property
-    def n_classes(self) -> int:
-        """How many classes the trials' labels index."""
-        return len(classes_of(self.trials))
 
     @property
     def subjects(self) -> list[str]:

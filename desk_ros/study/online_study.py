@@ -67,7 +67,7 @@ def run_study(
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
     subjects = sorted({t.subject for t in trials if t.segments})
     classes = classes_of(trials)
-    tasks = {w: held_out_task_models(trials, len(classes), w) for w in weights}
+    tasks = {w: held_out_task_models(trials, w) for w in weights}
     results = []
     for name, spec in choices.items():
         scored = {None: []}

@@ -42,7 +42,7 @@ import numpy as np
 from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
-from desk_ros.core.trial import Trial, classes_of, label_at
+from desk_ros.core.trial import Trial, label_at
 from desk_ros.study.augment import Augmentation, augmented
 from desk_ros.study.choice import (
     Candidate,
@@ -222,7 +222,7 @@ def _score_side(
     """
     train = [t for t in trials if t.subject not in held_out]
     tasks = {
-        (w, d): learn_task_model(train, len(classes_of(trials)), weight=w, duration_scale=d)
+        (w, d): learn_task_model(train, weight=w, duration_scale=d)
         for w, d in itertools.product(weights, duration_scales)
     }
     tallies = {(w, d, b): Tally() for w, d in tasks for b in blends}
@@ -261,7 +261,6 @@ def published_probabilities(
     train = [t for t in trials if t.subject not in held_out and t.segments]
     task = learn_task_model(
         train,
-        len(classes_of(trials)),
         weight=setting.weight,
         blend=setting.blend,
         duration_scale=setting.duration_scale,

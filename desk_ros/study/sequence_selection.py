@@ -25,7 +25,7 @@ import numpy as np
 from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
-from desk_ros.core.trial import Trial, classes_of
+from desk_ros.core.trial import Trial
 from desk_ros.study.choice import SequenceCandidate, SequenceGrid, held_out_sets
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
@@ -77,7 +77,7 @@ def nested_sequence(
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
     predicted = _held_out_predictions(trials, subjects, grid=grid, seed=settings.seed, tick=tick)
-    task_models = held_out_task_models(trials, len(classes_of(trials)))
+    task_models = held_out_task_models(trials)
 
     def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
         """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""

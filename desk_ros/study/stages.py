@@ -101,7 +101,7 @@ def fold_stages(
     """
     config, rows, subjects = context.config, context.rows, context.subjects
     task_models = (
-        held_out_task_models(context.trials, context.n_classes, DECODER_WEIGHT)
+        held_out_task_models(context.trials, DECODER_WEIGHT)
         if 'sequence' in config.protocols and subjects
         else None
     )
@@ -243,7 +243,7 @@ def transfer_stages(context: RunContext) -> list[Stage]:
             shares=TRANSFER_SHARES,
             seeds=TRANSFER_SEEDS,
             calibrations=calibrations,
-            stride=context.fit_settings.stride if row_kind == 'online' else 1,
+            stride=context.fit_settings.stride,  # sequence rows are one per segment: no stride
         )
         for row_kind, classifier, calibrations in transfer_sweeps(context.config)
     ]

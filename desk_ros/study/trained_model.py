@@ -21,7 +21,7 @@ from desk_ros.core.decoder import TaskModel, learn_task_model
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import graph_path, lagged_graph_path
 from desk_ros.core.segments import OutcomeModel
-from desk_ros.core.trial import REFERENCE_ARM, Trial, classes_of
+from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.errors import DeskError
 from desk_ros.study.choice import Setting
 from desk_ros.study.classifiers import make_estimator, single_threaded
@@ -68,7 +68,6 @@ def _task_model(trials: list[Trial], choice: ModelChoice) -> TaskModel:
     """Return the task decoder's model of ``trials`` at the decoder setting ``choice`` names."""
     return learn_task_model(
         trials,
-        len(classes_of(trials)),
         weight=choice.weight,
         blend=choice.blend,
         duration_scale=choice.duration_scale,
@@ -81,7 +80,12 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
     The model trains on the run's online rows where its setting is theirs, else on rows of its
     own; its card quotes the run's held-out figures, labelled as the data are (synthetic or not).
     """
-    config, trials, label = context.config, context.trials, context.label
+    config, trials, label, settings = (
+        context.config,
+        context.trials,
+        context.label,
+        context.fit_settings,
+    )
     holdout = _held_out(config, trials)
     choice = model_choice(context, found, holdout=holdout)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
@@ -91,14 +95,12 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         spec = replace(spec, **domain_calibration(trials))
     online = context.rows.get('online')
     if online is None or choice.setting is not None or holdout or choice.mirrored:
-        online = build(trials, 'online', spec, stride=config.stride, mirror=choice.mirrored)
+        online = build(trials, 'online', spec, stride=settings.stride, mirror=choice.mirrored)
     model = single_threaded(
-        make_estimator(choice.families, config.seed).fit(online.features, online.labels)
+        make_estimator(choice.families, settings.seed).fit(online.features, online.labels)
     )
     confirmed = found.confirmed.model_setting if found.confirmed is not None else None
-    lagged = _lagged_classifier(
-        context.fit_settings, trials, spec=spec, choice=choice, confirmed=confirmed
-    )
+    lagged = _lagged_classifier(settings, trials, spec=spec, choice=choice, confirmed=confirmed)
     write_model(
         config.model,
         ModelParts(

@@ -20,7 +20,7 @@ S = {name: i for i, name in enumerate(DESK_SURGEMES)}
 @pytest.fixture(scope='module')
 def task(yumi):
     trials = [t for t in yumi.trials if t.segments]
-    return learn_task_model(trials, len(DESK_SURGEMES)), trials
+    return learn_task_model(trials), trials
 
 
 def test_the_peg_transfer_order_and_retries_are_learned_from_the_real_annotations(task):

@@ -305,7 +305,7 @@ def test_task_decoding_is_on_when_the_model_carries_a_task_model_and_keeps_the_r
         OnlineRecognizer(model, decode=True)
     decoded = OnlineRecognizer(
         with_field(
-            model, manifest=with_field(model.manifest, task_model=learn_task_model(yumi.trials, 7))
+            model, manifest=with_field(model.manifest, task_model=learn_task_model(yumi.trials))
         )
     )
     plain = OnlineRecognizer(model)

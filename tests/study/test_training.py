@@ -17,7 +17,6 @@ import pytest
 from desk_ros.core.decoder import held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import load_model
-from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
 from desk_ros.study.config import TrainConfig
@@ -52,7 +51,7 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
         data,
         'sequence',
         classifier='extra_trees',
-        task_models=held_out_task_models(trials, len(DESK_SURGEMES)),
+        task_models=held_out_task_models(trials),
     )
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
