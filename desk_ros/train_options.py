@@ -183,14 +183,16 @@ def _fits_options(parser: argparse.ArgumentParser) -> None:
         '--jobs',
         type=int,
         default=DEFAULTS.jobs,
-        help='parallel jobs of the nested grid (joblib n_jobs; -1: every core)',
+        help='parallel jobs of the nested grid and the confirmed study (joblib n_jobs; -1: every '
+        'core)',
     )
     parser.add_argument(
         '--backend',
         default=DEFAULTS.backend,
         choices=BACKENDS,
-        help='joblib backend of the nested grid: loky (processes, the default), threading, '
-        'multiprocessing, or one registered for a cluster (dask, ray)',
+        help='joblib backend of the parallel jobs: loky (processes, the default), threading, '
+        'multiprocessing, or dask (the scheduler DASK_SCHEDULER_ADDRESS names, else a local '
+        'cluster; docs/cluster.md)',
     )
     parser.add_argument(
         '--repeats', type=int, default=DEFAULTS.repeats, help='random 80/20 splits per classifier'

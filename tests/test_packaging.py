@@ -22,9 +22,9 @@ ROSDEP_KEYS = {
     'pytest': 'python3-pytest',
     'tqdm': 'python3-tqdm',
 }
-# the training side's ONNX export and gradient-boosted trees: pip, as the README says; and the
-# cluster backends of the nested grid, imported only when asked for
-NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm', 'onnxmltools', 'distributed', 'ray'}
+# the training side's ONNX export and gradient-boosted trees: pip, as the README says; and Dask's
+# cluster backend (train --backend dask), imported only when asked for
+NO_ROSDEP_KEY = {'skl2onnx', 'onnx', 'lightgbm', 'onnxmltools', 'distributed'}
 # CPython's own SHA-256 module of 3.12 and later / of 3.11 (core/digest imports either)
 VERSIONED_STDLIB = {'_sha2', '_sha256'}
 

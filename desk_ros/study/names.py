@@ -47,9 +47,10 @@ DEFAULT_ONLINE = {
 # the accuracy-latency table's lags (lag 0, the causal stream, is always beside them)
 CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
 
-# joblib backends: its own, or a cluster's registered by study/selection.prepare_backend
-Backend = Literal['loky', 'threading', 'multiprocessing', 'dask', 'ray']
-BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask', 'ray')
+# joblib backends: its own, or Dask's cluster (study/selection.prepare_backend; docs/cluster.md).
+# Ray's is left out until a test runs it (tests/study/test_cluster.py runs Dask's)
+Backend = Literal['loky', 'threading', 'multiprocessing', 'dask']
+BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask')
 
 
 def takes_series(family: str) -> bool:

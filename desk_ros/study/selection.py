@@ -20,7 +20,7 @@ them the ranking is frame accuracy among the settings reaching the edit floor, e
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
 subject. Fits and decodings run through joblib (:func:`parallel_work`: the run's jobs and
-backend, loky here, dask or ray where a lab has a cluster); every fit is seeded and
+backend, loky here, dask where a lab has a cluster); every fit is seeded and
 single-threaded, so the result does not depend on how the work is scheduled.
 
 Calibration (angle centres, position centres and scales) comes from each fit's training
@@ -116,20 +116,22 @@ class NestedResult:
 def prepare_backend(name: Backend) -> None:
     """Make a cluster backend ready for joblib; its own (loky, threading, ...) need nothing.
 
-    ``dask`` uses the running distributed client, else starts one (``DASK_SCHEDULER_ADDRESS``
-    names a cluster's scheduler, without it a local cluster); ``ray`` registers Ray's backend.
+    ``dask`` uses the running distributed client, else starts one: on the scheduler that
+    ``DASK_SCHEDULER_ADDRESS`` names (a lab's cluster), without it on a local cluster.
     """
-    if name == 'dask':
+    if name != 'dask':
+        return
+    try:
         from distributed import Client, get_client
-
-        try:
-            get_client()
-        except ValueError:
-            Client()
-    elif name == 'ray':
-        from ray.util.joblib import register_ray
-
-        register_ray()
+    except ImportError:
+        raise StudyError(
+            "--backend dask needs Dask's distributed package (pip install "
+            "'distributed==2026.8.0', as requirements.txt pins it): see docs/cluster.md"
+        ) from None
+    try:
+        get_client()
+    except ValueError:
+        Client()
 
 
 @contextmanager
@@ -169,7 +171,10 @@ def fit_predict(
     if augmentation is not None:
         train = augmented(train, augmentation, settings.seed)
     rows = build(train, 'online', spec, stride=settings.stride, lag=lag, mirror=mirrored)
-    model, _ = fit(family, rows, seed=settings.seed, n_jobs=1, lagged=lag > 0)
+    # the job is the unit of parallel work: its fit's trees grow here, not as tasks of their own
+    # (on a Dask worker joblib would otherwise send each batch of trees to the cluster)
+    with parallel_config(backend='sequential'):
+        model, _ = fit(family, rows, seed=settings.seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:

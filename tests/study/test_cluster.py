@@ -1,0 +1,91 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""A run's parallel work on a real Dask cluster gives what loky gives, byte for byte.
+
+The cluster is ``distributed.LocalCluster`` with two worker processes; ``train`` reaches it as
+a lab reaches its own scheduler, through ``DASK_SCHEDULER_ADDRESS`` (docs/cluster.md).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+from ament_index_python.packages import get_package_prefix
+from conftest import TEAM_RUN
+import pytest
+
+try:
+    from distributed import Client, LocalCluster
+except ImportError:  # a workspace of one's own, without the cluster backend's packages
+    if TEAM_RUN:
+        raise
+    pytest.skip(
+        "Dask's distributed is not installed (requirements.txt pins it)", allow_module_level=True
+    )
+
+from desk_ros.io import synthetic
+from desk_ros.study.errors import StudyError
+from desk_ros.study.selection import prepare_backend
+
+# a small nested study: three operators, the nested grid's extra trees, every 8th frame; the
+# confirmed study's lagged fits and the written model beside it
+RUN = [
+    '--protocols', 'online', 'nested', 'confirmed',
+    '--classifiers', 'extra_trees',
+    '--nested-families', 'extra_trees',
+    '--confirmed-lags', '1',
+    '--stride', '8',
+    '--jobs', '2',
+]  # fmt: skip
+
+
+def _train(data: Path, out: Path, backend: str, **env: str) -> None:
+    train = Path(get_package_prefix('desk_ros')) / 'lib' / 'desk_ros' / 'train'
+    command = [str(train), '--data', str(data), '--out', str(out), '--model', str(out / 'm.json')]
+    done = subprocess.run(
+        [*command, *RUN, '--backend', backend],
+        env=dict(os.environ, **env),
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
+@pytest.fixture(scope='module')
+def data(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp('recordings')
+    synthetic.generate(folder, 'yumi', subjects=3, trials=1, seed=3)
+    return folder
+
+
+def test_a_nested_study_on_a_cluster_of_two_worker_processes_gives_lokys_results(data, tmp_path):
+    _train(data, tmp_path / 'loky', 'loky')
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        _train(data, tmp_path / 'dask', 'dask', DASK_SCHEDULER_ADDRESS=cluster.scheduler_address)
+        executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
+        prefixes = set(cluster.scheduler.task_prefixes)
+    assert len(executed) == 2 and all(count > 0 for count in executed.values())
+    # the nested grid's fits and decodings, and the confirmed study's, ran on the workers
+    for job in ('fit_predict', '_score_side', 'score_side'):
+        assert any(f'batch_of_{job}_' in p for p in prefixes), (job, prefixes)
+    # each job grows its trees itself: none are sent to the cluster as tasks of their own
+    assert not any('_parallel_build_trees' in p for p in prefixes), prefixes
+    for name in ('results.csv', 'm.onnx.gz', 'm.lagged.onnx.gz'):
+        loky, dask = tmp_path / 'loky' / name, tmp_path / 'dask' / name
+        assert loky.is_file() == dask.is_file() and (
+            not loky.is_file() or loky.read_bytes() == dask.read_bytes()
+        ), name
+
+
+def test_a_dask_backend_without_dasks_distributed_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, 'distributed', None)  # as if not installed
+    with pytest.raises(StudyError, match=r"--backend dask needs Dask's distributed package"):
+        prepare_backend('dask')
