@@ -4,6 +4,9 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+
+from joblib import parallel_config
 import numpy as np
 from sklearn.base import ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
@@ -139,7 +142,11 @@ def fit(
     if cap is not None and len(rows) > cap:
         rows = np.random.default_rng(seed).choice(rows, cap, replace=False)
     model = make_classifier(classifier, seed, n_jobs, lagged=lagged)
-    return single_threaded(model.fit(train.features[rows], train.labels[rows])), len(rows)
+    # n_jobs 1: the trees grow here, also where joblib would hand them on (a Dask worker's
+    # nested calls go back to the cluster)
+    with parallel_config(backend='sequential') if n_jobs == 1 else nullcontext():
+        model.fit(train.features[rows], train.labels[rows])
+    return single_threaded(model), len(rows)
 
 
 class SklearnPredictor:

@@ -38,13 +38,13 @@ from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, 
 from desk_ros.core.trial import Segment, Trial, label_at
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
 from desk_ros.study.config import FitSettings
+from desk_ros.study.engine import parallel_work
 from desk_ros.study.names import CONFIRMED_LAGS
 from desk_ros.study.selection import (
     NestedResult,
     fit_job,
     member_mean,
     nested_subjects,
-    parallel_work,
     published_probabilities,
     scored_times,
 )
@@ -330,7 +330,7 @@ def _score_sides(
     fits = list(dict.fromkeys((h, c, lag) for h, _, base, lag in scorings for c in base.members))
     lagged: dict[tuple[frozenset, Candidate, float], dict] = {}
     sides: dict[SideKey, SideTallies] = {}
-    with parallel_work(settings) as parallel:
+    with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
         jobs = (
             fit_job(
                 grid,

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Callable, Optional, Union
 
+from joblib import delayed
 import numpy as np
 from sklearn.model_selection import train_test_split
 
@@ -16,7 +17,9 @@ from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.manifest import RowKind
 from desk_ros.core.trial import Trial
 from desk_ros.study.classifiers import fit
+from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
+from desk_ros.study.engine import parallel_work
 from desk_ros.study.errors import StudyError
 
 __all__ = [
@@ -133,7 +136,7 @@ def _score(
     test: Dataset,
     seed: int,
 ) -> FoldResult:
-    model, n_train = fit(classifier, train, seed=seed)
+    model, n_train = fit(classifier, train, seed=seed, n_jobs=1)  # a job of the run's engine
     return _result(
         row_kind,
         classifier,
@@ -152,39 +155,59 @@ def random_splits(
     *,
     repeats: int = 5,
     test_size: float = 0.2,
+    settings: FitSettings = FitSettings(),
     tick: Optional[Callable] = None,
     copies: Optional[Dataset] = None,
 ) -> list[FoldResult]:
     """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows.
 
-    ``copies``: each row's mirrored copy, row for row (sequence rows: a mirrored trial keeps its
-    segments): the training rows' copies join them (scheme ``random, mirrored``); a test row's
-    copy never does.
+    Each split is drawn and its fit seeded with the split's number, and is one job of the run's
+    engine (``settings``' jobs and backend). ``copies``: each row's mirrored copy, row for row
+    (sequence rows: a mirrored trial keeps its segments): the training rows' copies join them
+    (scheme ``random, mirrored``); a test row's copy never does.
     """
     if copies is not None and not np.array_equal(copies.labels, data.labels):
         raise StudyError('random splits take mirrored copies row for row (sequence rows)')
     results = []
-    for seed in range(repeats):
-        train_rows, test_rows = train_test_split(
-            np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
+    jobs = (
+        delayed(_random_split)(
+            data, row_kind, classifier, seed=seed, test_size=test_size, copies=copies
         )
-        train = data.subset(train_rows)
-        if copies is not None:
-            train = Dataset.concat([train, copies.subset(train_rows)])
-        results.append(
-            _score(
-                row_kind,
-                classifier,
-                scheme='random' + (MIRRORED if copies is not None else ''),
-                fold=RandomSplit(seed),
-                train=train,
-                test=data.subset(test_rows),
-                seed=seed,
-            )
-        )
-        if tick:
-            tick()
+        for seed in range(repeats)
+    )
+    with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
+        for result in parallel(jobs):
+            results.append(result)
+            if tick:
+                tick()
     return results
+
+
+def _random_split(
+    data: Dataset,
+    row_kind: RowKind,
+    classifier: str,
+    *,
+    seed: int,
+    test_size: float,
+    copies: Optional[Dataset],
+) -> FoldResult:
+    """Score one stratified random split of the rows, drawn and fitted with ``seed``."""
+    train_rows, test_rows = train_test_split(
+        np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
+    )
+    train = data.subset(train_rows)
+    if copies is not None:
+        train = Dataset.concat([train, copies.subset(train_rows)])
+    return _score(
+        row_kind,
+        classifier,
+        scheme='random' + (MIRRORED if copies is not None else ''),
+        fold=RandomSplit(seed),
+        train=train,
+        test=data.subset(test_rows),
+        seed=seed,
+    )
 
 
 def leave_one_subject_out(
@@ -194,10 +217,13 @@ def leave_one_subject_out(
     classifier: str,
     tick: Optional[Callable] = None,
     task_models: Optional[dict[str, TaskModel]] = None,
-    seed: int = 0,
+    settings: FitSettings = FitSettings(),
     copies: Optional[Dataset] = None,
 ) -> list[FoldResult]:
-    """Train on all subjects but one, test on that one, for each subject (fits seeded ``seed``).
+    """Train on all subjects but one, test on that one, for each subject.
+
+    Each held-out subject is one job of the run's engine (``settings``: its jobs and backend,
+    and the seed of every fit).
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
     learned without that subject) and sequence rows, each fold is scored a
@@ -206,47 +232,75 @@ def leave_one_subject_out(
     the trials' mirrored copies; the training subjects' join the training rows (schemes
     ``… , mirrored``).
     """
-    suffix = MIRRORED if copies is not None else ''
     results = []
-    for subject in np.unique(data.subjects):
-        held = data.subjects == subject
-        fold = HeldOutSubject(str(subject))
-        train, test = data.subset(~held), data.subset(held)
-        if copies is not None:
-            train = Dataset.concat([train, copies.subset(copies.subjects != subject)])
-        model, n_train = fit(classifier, train, seed=seed)
-        proba = class_probabilities(
-            model.predict_proba(test.features), model.classes_, len(data.classes)
+    jobs = (
+        delayed(_held_out_subject)(
+            data,
+            row_kind,
+            str(subject),
+            classifier=classifier,
+            seed=settings.seed,
+            task_model=task_models[subject] if task_models is not None else None,
+            copies=copies,
         )
+        for subject in np.unique(data.subjects)
+    )
+    with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
+        for fold_results in parallel(jobs):
+            results.extend(fold_results)
+            if tick:
+                tick()
+    return results
+
+
+def _held_out_subject(
+    data: Dataset,
+    row_kind: RowKind,
+    subject: str,
+    *,
+    classifier: str,
+    seed: int,
+    task_model: Optional[TaskModel],
+    copies: Optional[Dataset],
+) -> list[FoldResult]:
+    """Score the fold that holds ``subject`` out (and its segments decoded in order)."""
+    suffix = MIRRORED if copies is not None else ''
+    held = data.subjects == subject
+    fold = HeldOutSubject(subject)
+    train, test = data.subset(~held), data.subset(held)
+    if copies is not None:
+        train = Dataset.concat([train, copies.subset(copies.subjects != subject)])
+    model, n_train = fit(classifier, train, seed=seed, n_jobs=1)  # a job of the run's engine
+    proba = class_probabilities(
+        model.predict_proba(test.features), model.classes_, len(data.classes)
+    )
+    results = [
+        _result(
+            row_kind,
+            classifier,
+            scheme='loso' + suffix,
+            fold=fold,
+            n_train=n_train,
+            test=test,
+            predicted=proba.argmax(axis=1),
+        )
+    ]
+    if task_model is not None:
+        decoded = np.empty(len(test), dtype=np.int64)
+        for name in np.unique(test.trials):
+            rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
+            decoded[rows] = decode_segments(task_model, proba[rows])
         results.append(
             _result(
                 row_kind,
                 classifier,
-                scheme='loso' + suffix,
+                scheme='loso, order-decoded' + suffix,
                 fold=fold,
                 n_train=n_train,
                 test=test,
-                predicted=proba.argmax(axis=1),
+                predicted=decoded,
             )
         )
-        if task_models is not None:
-            decoded = np.empty(len(test), dtype=np.int64)
-            for name in np.unique(test.trials):
-                rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
-                decoded[rows] = decode_segments(task_models[subject], proba[rows])
-            results.append(
-                _result(
-                    row_kind,
-                    classifier,
-                    scheme='loso, order-decoded' + suffix,
-                    fold=fold,
-                    n_train=n_train,
-                    test=test,
-                    predicted=decoded,
-                )
-            )
-        if tick:
-            tick()
     return results
 
 

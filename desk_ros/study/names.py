@@ -47,7 +47,7 @@ DEFAULT_ONLINE = {
 # the accuracy-latency table's lags (lag 0, the causal stream, is always beside them)
 CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
 
-# joblib backends: its own, or Dask's cluster (study/selection.prepare_backend; docs/cluster.md).
+# joblib backends: its own, or Dask's cluster (study/engine.prepare_backend; docs/cluster.md).
 # Ray's is left out until a test runs it (tests/study/test_cluster.py runs Dask's)
 Backend = Literal['loky', 'threading', 'multiprocessing', 'dask']
 BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask')

@@ -19,9 +19,8 @@ them the ranking is frame accuracy among the settings reaching the edit floor, e
 
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
-subject. Fits and decodings run through joblib (:func:`parallel_work`: the run's jobs and
-backend, loky here, dask where a lab has a cluster); every fit is seeded and
-single-threaded, so the result does not depend on how the work is scheduled.
+subject. Fits and decodings are jobs of the run's engine (:mod:`desk_ros.study.engine`); every
+fit is seeded and single-threaded, so the result does not depend on how they are scheduled.
 
 Calibration (angle centres, position centres and scales) comes from each fit's training
 trials, as a shipped model's does; every candidate is scored at the same frames (those with
@@ -30,13 +29,12 @@ a full window of the grid's longest main window).
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 import itertools
 import time
-from typing import Callable, Iterator, Literal, Optional
+from typing import Callable, Literal, Optional
 
-from joblib import Parallel, delayed, parallel_config
+from joblib import Parallel, delayed
 import numpy as np
 
 from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
@@ -58,8 +56,8 @@ from desk_ros.study.choice import (
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import build, trigger_times
+from desk_ros.study.engine import parallel_work
 from desk_ros.study.errors import StudyError
-from desk_ros.study.names import Backend
 
 __all__ = [
     'NestedResult',
@@ -70,8 +68,6 @@ __all__ = [
     'model_setting',
     'nested_loso',
     'nested_subjects',
-    'parallel_work',
-    'prepare_backend',
     'published_probabilities',
     'scored_times',
 ]
@@ -113,35 +109,6 @@ class NestedResult:
         return sum((getattr(fold, kind) for fold in self.folds), Tally())
 
 
-def prepare_backend(name: Backend) -> None:
-    """Make a cluster backend ready for joblib; its own (loky, threading, ...) need nothing.
-
-    ``dask`` uses the running distributed client, else starts one: on the scheduler that
-    ``DASK_SCHEDULER_ADDRESS`` names (a lab's cluster), without it on a local cluster.
-    """
-    if name != 'dask':
-        return
-    try:
-        from distributed import Client, get_client
-    except ImportError:
-        raise StudyError(
-            "--backend dask needs Dask's distributed package (pip install "
-            "'distributed==2026.8.0', as requirements.txt pins it): see docs/cluster.md"
-        ) from None
-    try:
-        get_client()
-    except ValueError:
-        Client()
-
-
-@contextmanager
-def parallel_work(settings: FitSettings) -> Iterator[Parallel]:
-    """Yield joblib's runner of the run's parallel work: its jobs on its backend, in order."""
-    prepare_backend(settings.backend)
-    with parallel_config(backend=settings.backend, n_jobs=settings.jobs):
-        yield Parallel(return_as='generator')
-
-
 def scored_times(trial: Trial, lead: float) -> np.ndarray:
     """Return the frames every candidate is scored at: ``lead`` seconds of both arms before."""
     return trigger_times(trial, FeatureSpec('raw', window_seconds=lead))
@@ -171,10 +138,7 @@ def fit_predict(
     if augmentation is not None:
         train = augmented(train, augmentation, settings.seed)
     rows = build(train, 'online', spec, stride=settings.stride, lag=lag, mirror=mirrored)
-    # the job is the unit of parallel work: its fit's trees grow here, not as tasks of their own
-    # (on a Dask worker joblib would otherwise send each batch of trees to the cluster)
-    with parallel_config(backend='sequential'):
-        model, _ = fit(family, rows, seed=settings.seed, n_jobs=1, lagged=lag > 0)
+    model, _ = fit(family, rows, seed=settings.seed, n_jobs=1, lagged=lag > 0)
     probabilities = {}
     for trial in trials:
         if trial.subject in held_out:
@@ -293,7 +257,7 @@ def nested_loso(
     trials, subjects = nested_subjects(trials, 'nested leave-one-subject-out')
     lead = grid.lead_seconds()
     fits, scored = grid.jobs(subjects)
-    with parallel_work(settings) as parallel:
+    with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
         predictions, fit_seconds = _fit_all(
             parallel, grid, trials, fits=fits, lead=lead, settings=settings, tick=tick
         )

@@ -122,6 +122,7 @@ def fold_stages(
                         row_kind,
                         classifier,
                         repeats=config.repeats,
+                        settings=context.fit_settings,
                         **mirrored,
                     )
                 )
@@ -135,7 +136,7 @@ def fold_stages(
                         row_kind,
                         classifier=classifier,
                         task_models=task_models if row_kind == 'sequence' else None,
-                        seed=context.fit_settings.seed,
+                        settings=context.fit_settings,
                         **mirrored,
                     )
                 )

@@ -27,8 +27,8 @@ except ImportError:  # a workspace of one's own, without the cluster backend's p
     )
 
 from desk_ros.io import synthetic
+from desk_ros.study.engine import prepare_backend
 from desk_ros.study.errors import StudyError
-from desk_ros.study.selection import prepare_backend
 
 # a small nested study: three operators, the nested grid's extra trees, every 8th frame; the
 # confirmed study's lagged fits and the written model beside it
@@ -73,8 +73,8 @@ def test_a_nested_study_on_a_cluster_of_two_worker_processes_gives_lokys_results
         executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
         prefixes = set(cluster.scheduler.task_prefixes)
     assert len(executed) == 2 and all(count > 0 for count in executed.values())
-    # the nested grid's fits and decodings, and the confirmed study's, ran on the workers
-    for job in ('fit_predict', '_score_side', 'score_side'):
+    # the online folds, the nested grid's fits and decodings, the confirmed study's: on the workers
+    for job in ('_held_out_subject', 'fit_predict', '_score_side', 'score_side'):
         assert any(f'batch_of_{job}_' in p for p in prefixes), (job, prefixes)
     # each job grows its trees itself: none are sent to the cluster as tasks of their own
     assert not any('_parallel_build_trees' in p for p in prefixes), prefixes

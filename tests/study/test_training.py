@@ -19,7 +19,7 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import load_model
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
-from desk_ros.study.config import TrainConfig
+from desk_ros.study.config import FitSettings, TrainConfig
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
     leave_one_subject_out,
@@ -70,7 +70,9 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     # measured 0.830 (3 s + 8 s + 0.5 s windows)
     assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
     # another seed is another forest (train --seed N says how far chance moves the figure)
-    reseeded = leave_one_subject_out(data, 'online', classifier='extra_trees', seed=1)
+    reseeded = leave_one_subject_out(
+        data, 'online', classifier='extra_trees', settings=FitSettings(seed=1)
+    )
     assert [r.accuracy for r in reseeded] != [r.accuracy for r in results]
 
 

@@ -1,0 +1,183 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""How training's cost grows with the data: wall time, peak memory and rows against trials.
+
+Writes seeded synthetic YuMi recordings of a fixed number of operators and a growing number of
+trials each (SYNTHETIC: the generator's kinematics, not a robot's), runs the same ``train``
+command on each, and prints one row per size: trials, rows built, wall time, peak RSS of the
+whole process tree (``train`` and every worker it starts, summed, sampled every 0.2 s), and
+last the growth exponent of each figure (the slope of log figure on log trials, least
+squares). The real YuMi trials run beside them for reference (not in the fit).
+
+    python bench/scale.py --trials 3 10 30 --protocols online       # 30, 100, 300 trials
+    python bench/scale.py --trials 3 10 --protocols all --jobs 2     # the full default study
+
+Needs the installed package (``make build``; the commands as ``ros2 run`` would start them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from dataclasses import dataclass
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+import psutil
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_DESK = ROOT.parent / 'shared' / 'desk' / 'yumi'
+
+
+@dataclass(frozen=True)
+class Run:
+    """One timed command: what it read, what it built, what it cost."""
+
+    name: str
+    trials: int
+    rows: int
+    seconds: float
+    peak_mb: float
+
+
+def tree_rss(process: psutil.Process) -> int:
+    """Return the resident memory of ``process`` and all its descendants, bytes."""
+    total = 0
+    for p in [process, *process.children(recursive=True)]:
+        try:
+            total += p.memory_info().rss
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def timed(command: list[str], log: Path) -> tuple[float, float]:
+    """Run ``command``; return its wall seconds and the peak RSS of its process tree, MB."""
+    started = time.monotonic()
+    with log.open('w') as out:
+        child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT)
+        process, peak = psutil.Process(child.pid), 0
+        while child.poll() is None:
+            try:
+                peak = max(peak, tree_rss(process))
+            except psutil.NoSuchProcess:
+                break
+            time.sleep(0.2)
+    seconds = time.monotonic() - started
+    if child.returncode != 0:
+        sys.exit(f'{" ".join(command)} failed ({child.returncode}); see {log}')
+    return seconds, peak / 1e6
+
+
+def rows_built(results: Path) -> int:
+    """Return the rows of the largest row kind a run built (train + test of one fold)."""
+    by_kind: dict[str, int] = {}
+    with results.open() as f:
+        for row in csv.DictReader(f):
+            if row['scheme'] == 'loso':
+                n = int(row['n_train']) + int(row['n_test'])
+                by_kind[row['protocol']] = max(by_kind.get(row['protocol'], 0), n)
+    return max(by_kind.values(), default=0)
+
+
+def trials_read(report: Path) -> int:
+    """Return how many annotated trials a run's report says it read."""
+    found = re.search(r'\(\w+, (\d+) trials,', report.read_text())
+    return int(found.group(1)) if found else 0
+
+
+def train_run(name: str, data: Path, out: Path, *, options: list[str], bin_dir: Path) -> Run:
+    """Time ``train`` on ``data`` with ``options``; return its figures."""
+    command = [str(bin_dir / 'train'), '--data', str(data), '--out', str(out), *options]
+    out.mkdir(parents=True, exist_ok=True)
+    seconds, peak = timed(command, out / 'train.log')
+    trials = trials_read(out / 'report.md')
+    return Run(name, trials, rows_built(out / 'results.csv'), seconds, peak)
+
+
+def exponent(runs: list[Run], figure: str) -> float:
+    """Return the least-squares slope of log ``figure`` on log trials."""
+    x = np.log([r.trials for r in runs])
+    y = np.log([getattr(r, figure) for r in runs])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def table(runs: list[Run], reference: Optional[Run]) -> list[str]:
+    """Return the cost table and the exponents, as markdown lines."""
+    lines = ['| data | trials | rows | wall, s | peak RSS, MB |', '|---|---|---|---|---|']
+    for r in [*runs, *([reference] if reference else [])]:
+        lines.append(f'| {r.name} | {r.trials} | {r.rows} | {r.seconds:.1f} | {r.peak_mb:.0f} |')
+    if len(runs) > 1:
+        lines.append(
+            f'| growth exponent (synthetic) | 1 | {exponent(runs, "rows"):.2f} | '
+            f'{exponent(runs, "seconds"):.2f} | {exponent(runs, "peak_mb"):.2f} |'
+        )
+    return lines
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--subjects', type=int, default=10, help='synthetic operators')
+    parser.add_argument(
+        '--trials', type=int, nargs='+', default=[3, 10, 30], help='synthetic trials per operator'
+    )
+    parser.add_argument(
+        '--protocols',
+        nargs='+',
+        default=['online'],
+        help="train's --protocols ('all': the full default study)",
+    )
+    parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--desk', type=Path, default=DEFAULT_DESK, help='real YuMi folder')
+    parser.add_argument('--out', type=Path, default=ROOT / 'reports' / 'bench' / 'scale')
+    parser.add_argument('--prefix', type=Path, help='install prefix (default: the ament index)')
+    args = parser.parse_args(argv)
+    if args.prefix is None:
+        from ament_index_python.packages import get_package_prefix
+
+        args.prefix = Path(get_package_prefix('desk_ros'))
+    bin_dir = args.prefix / 'lib' / 'desk_ros'
+    protocols = [] if args.protocols == ['all'] else ['--protocols', *args.protocols]
+    options = [*protocols, '--jobs', str(args.jobs)]
+    print(f'train {" ".join(options)}; {os.cpu_count()} cores', flush=True)
+    runs = []
+    for per_subject in args.trials:
+        n = args.subjects * per_subject
+        data = args.out / 'data' / f'{n}_trials'
+        if not (data / 'yumi').is_dir():
+            subprocess.run(
+                [str(bin_dir / 'generate'), '--out', str(data), '--robots', 'yumi']
+                + ['--subjects', str(args.subjects), '--trials', str(per_subject), '--seed', '0'],
+                check=True,
+                capture_output=True,
+            )
+        run = train_run(
+            f'synthetic, {args.subjects} operators',
+            data / 'yumi',
+            args.out / f'train_{n}',
+            options=options,
+            bin_dir=bin_dir,
+        )
+        print(f'{run.trials} trials: {run.seconds:.1f} s, {run.peak_mb:.0f} MB', flush=True)
+        runs.append(run)
+    reference = None
+    if args.desk.is_dir():
+        reference = train_run(
+            'real YuMi',
+            args.desk,
+            args.out / 'train_real',
+            options=options,
+            bin_dir=bin_dir,
+        )
+    print('\n'.join(table(runs, reference)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
