@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable, Optional, Union
+from typing import Callable, Iterable, Optional, Union
 
 from joblib import delayed
 import numpy as np
@@ -168,19 +168,13 @@ def random_splits(
     """
     if copies is not None and not np.array_equal(copies.labels, data.labels):
         raise StudyError('random splits take mirrored copies row for row (sequence rows)')
-    results = []
     jobs = (
         delayed(_random_split)(
             data, row_kind, classifier, seed=seed, test_size=test_size, copies=copies
         )
         for seed in range(repeats)
     )
-    with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
-        for result in parallel(jobs):
-            results.append(result)
-            if tick:
-                tick()
-    return results
+    return _folds(jobs, settings, tick)
 
 
 def _random_split(
@@ -191,7 +185,7 @@ def _random_split(
     seed: int,
     test_size: float,
     copies: Optional[Dataset],
-) -> FoldResult:
+) -> list[FoldResult]:
     """Score one stratified random split of the rows, drawn and fitted with ``seed``."""
     train_rows, test_rows = train_test_split(
         np.arange(len(data)), test_size=test_size, random_state=seed, stratify=data.labels
@@ -199,7 +193,7 @@ def _random_split(
     train = data.subset(train_rows)
     if copies is not None:
         train = Dataset.concat([train, copies.subset(train_rows)])
-    return _score(
+    result = _score(
         row_kind,
         classifier,
         scheme='random' + (MIRRORED if copies is not None else ''),
@@ -208,6 +202,7 @@ def _random_split(
         test=data.subset(test_rows),
         seed=seed,
     )
+    return [result]
 
 
 def leave_one_subject_out(
@@ -232,7 +227,6 @@ def leave_one_subject_out(
     the trials' mirrored copies; the training subjects' join the training rows (schemes
     ``… , mirrored``).
     """
-    results = []
     jobs = (
         delayed(_held_out_subject)(
             data,
@@ -245,6 +239,12 @@ def leave_one_subject_out(
         )
         for subject in np.unique(data.subjects)
     )
+    return _folds(jobs, settings, tick)
+
+
+def _folds(jobs: Iterable, settings: FitSettings, tick: Optional[Callable]) -> list[FoldResult]:
+    """Run each fold's job on the run's engine; return their results in order, ticking each."""
+    results = []
     with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
         for fold_results in parallel(jobs):
             results.extend(fold_results)
