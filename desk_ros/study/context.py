@@ -39,10 +39,7 @@ from desk_ros.study.names import DEFAULT_ONLINE, takes_series
 
 __all__ = [
     'RunContext',
-    'feature_specs',
-    'read_data',
     'run_context',
-    'runnable_protocols',
     'synthetic_folder',
 ]
 
@@ -95,12 +92,12 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
     folds = fold_groups(trials, config.folds)
     if folds.note:
         tell(folds.note)
-    protocols, limits = runnable_protocols(config.protocols, folds.trials)
+    protocols, limits = _runnable_protocols(config.protocols, folds.trials)
     limits = _with_series_note(limits, config.classifiers, protocols)
     if limits:
         tell(limits)
     config = replace(config, data=data, protocols=tuple(protocols))
-    specs = feature_specs(config, domain_calibration(folds.trials))
+    specs = _feature_specs(config, domain_calibration(folds.trials))
     rows = {
         p: build(folds.trials, p, specs[p], stride=config.stride)
         for p in ROW_KINDS
@@ -137,7 +134,7 @@ def _annotated(
     config: TrainConfig, data: Path, tell: Callable[[str], None]
 ) -> tuple[Recordings, list[Trial]]:
     """Read ``data`` (saying what was skipped); return it and its annotated trials (some)."""
-    loaded = read_data(config, data)
+    loaded = _read_data(config, data)
     for note in loaded.skipped:
         tell(f'skipped {note}')
     trials = [t for t in loaded.trials if t.segments]
@@ -178,7 +175,7 @@ def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Pa
         seed=config.seed + 1,
     )
     # DESK files say their own robot; bags are read on the target's mapping
-    sim = read_data(config, folder, detect=loaded.inputs is None)
+    sim = _read_data(config, folder, detect=loaded.inputs is None)
     if sim.vocabulary.classes != loaded.vocabulary.classes:
         raise DeskError(
             f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the target '
@@ -187,7 +184,7 @@ def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Pa
     return folder, [t for t in sim.trials if t.segments]
 
 
-def read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Recordings:
+def _read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Recordings:
     """Read the DESK files or bags at ``folder`` as ``config`` maps them.
 
     ``detect``: DESK files say their robot by their names (``config.robot`` is the target's).
@@ -209,7 +206,7 @@ def read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Rec
     )
 
 
-def feature_specs(
+def _feature_specs(
     config: TrainConfig, calibration: dict[str, tuple[float, ...]]
 ) -> dict[str, FeatureSpec]:
     """Features of the sequence, frame and online rows (the online windows from ``config``)."""
@@ -232,7 +229,7 @@ def synthetic_folder(folder: Path, robot: str, *, subjects: int, trials: int, se
     return folder
 
 
-def runnable_protocols(
+def _runnable_protocols(
     protocols: tuple[TrainProtocol, ...], trials: list[Trial]
 ) -> tuple[list[TrainProtocol], str]:
     """Return the protocols these trials can score, and what was left out and why ('' if nothing).

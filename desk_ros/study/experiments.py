@@ -242,13 +242,18 @@ def leave_one_subject_out(
     return _folds(jobs, settings, tick)
 
 
-def _folds(jobs: Iterable, settings: FitSettings, tick: Optional[Callable]) -> list[FoldResult]:
-    """Run each fold's job on the run's engine; return their results in order, ticking each."""
+def _folds(
+    jobs: Iterable, settings: FitSettings, tick: Optional[Callable], *, steps: int = 1
+) -> list[FoldResult]:
+    """Run the folds' jobs on the run's engine; return their results in order.
+
+    ``tick`` is called ``steps`` times as each job's results come back (its folds' progress).
+    """
     results = []
     with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
         for fold_results in parallel(jobs):
             results.extend(fold_results)
-            if tick:
+            for _ in range(steps if tick else 0):
                 tick()
     return results
 
@@ -314,7 +319,7 @@ def transfer_sweep(
     shares: tuple[float, ...],
     seeds: tuple[int, ...] = (0,),
     calibrations: tuple[str, ...] = ('per-domain',),
-    stride: int = 1,
+    settings: FitSettings = FitSettings(),
     tick: Optional[Callable] = None,
 ) -> list[FoldResult]:
     """Domain transfer: every source trial with a growing share of the target's annotated data.
@@ -333,51 +338,84 @@ def transfer_sweep(
     if unknown:
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     own_source = (
-        build(source, row_kind, replace(spec, **domain_calibration(source)), stride=stride)
+        build(
+            source, row_kind, replace(spec, **domain_calibration(source)), stride=settings.stride
+        )
         if 'per-domain' in calibrations
         else None
     )
+    jobs = (
+        delayed(_transfer_group)(
+            source,
+            target,
+            group,
+            own_source=own_source,
+            row_kind=row_kind,
+            classifier=classifier,
+            spec=spec,
+            shares=shares,
+            seeds=seeds,
+            calibrations=calibrations,
+            stride=settings.stride,
+        )
+        for group in sorted({t.subject for t in target})
+    )
+    return _folds(jobs, settings, tick, steps=len(seeds) * len(shares))
+
+
+def _transfer_group(
+    source: list[Trial],
+    target: list[Trial],
+    group: str,
+    *,
+    own_source: Optional[Dataset],
+    row_kind: RowKind,
+    classifier: str,
+    spec: FeatureSpec,
+    shares: tuple[float, ...],
+    seeds: tuple[int, ...],
+    calibrations: tuple[str, ...],
+    stride: int,
+) -> list[FoldResult]:
+    """Score ``group`` held out of the target at every seed and share (one engine job)."""
+    pool = [t for t in target if t.subject != group]
+    pool_spec = replace(spec, **domain_calibration(pool))
+    test = build([t for t in target if t.subject == group], row_kind, pool_spec, stride=stride)
+    sources = {
+        CALIBRATIONS[c]: own_source
+        if c == 'per-domain'
+        else build(source, row_kind, pool_spec, stride=stride)
+        for c in calibrations
+    }
     results = []
-    for group in sorted({t.subject for t in target}):
-        pool = [t for t in target if t.subject != group]
-        pool_spec = replace(spec, **domain_calibration(pool))
-        test = build([t for t in target if t.subject == group], row_kind, pool_spec, stride=stride)
-        sources = {
-            CALIBRATIONS[c]: own_source
-            if c == 'per-domain'
-            else build(source, row_kind, pool_spec, stride=stride)
-            for c in calibrations
-        }
-        for seed in seeds:
-            for share in shares:
-                shared = _shared_rows(
-                    pool, share, seed, row_kind=row_kind, spec=pool_spec, stride=stride
-                )
-                training = {scheme: [rows] for scheme, rows in sources.items()}
-                if share > 0:
-                    training[TARGET_ONLY] = []
-                for scheme, parts in training.items():
-                    train = Dataset.concat(parts + ([shared] if shared is not None else []))
-                    try:
-                        scored = _score(
-                            row_kind,
-                            classifier,
-                            scheme=scheme,
-                            fold=TransferFold(group, seed, share),
-                            train=train,
-                            test=test,
-                            seed=seed,
-                        )
-                    except ValueError:
-                        if scheme != TARGET_ONLY:
-                            raise
-                        # a few shared segments can be too little for the classifier to train
-                        # on at all (an MLP's early-stopping split, an SVM's calibration
-                        # folds): that cell of the baseline is left out, not guessed
-                        continue
-                    results.append(scored)
-                if tick:
-                    tick()
+    for seed in seeds:
+        for share in shares:
+            shared = _shared_rows(
+                pool, share, seed, row_kind=row_kind, spec=pool_spec, stride=stride
+            )
+            training = {scheme: [rows] for scheme, rows in sources.items()}
+            if share > 0:
+                training[TARGET_ONLY] = []
+            for scheme, parts in training.items():
+                train = Dataset.concat(parts + ([shared] if shared is not None else []))
+                try:
+                    scored = _score(
+                        row_kind,
+                        classifier,
+                        scheme=scheme,
+                        fold=TransferFold(group, seed, share),
+                        train=train,
+                        test=test,
+                        seed=seed,
+                    )
+                except ValueError:
+                    if scheme != TARGET_ONLY:
+                        raise
+                    # a few shared segments can be too little for the classifier to train on at
+                    # all (an MLP's early-stopping split, an SVM's calibration folds): that cell
+                    # of the baseline is left out, not guessed
+                    continue
+                results.append(scored)
     return results
 
 

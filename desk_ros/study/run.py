@@ -30,7 +30,7 @@ from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.stages import plan
 from desk_ros.study.trained_model import write_trained_model
 
-__all__ = ['TrainResult', 'train', 'transfer_note']
+__all__ = ['TrainResult', 'train']
 
 
 @dataclass
@@ -99,7 +99,7 @@ def _report_context(
         f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
         transfer_title=f'{sim_folder.name if sim_folder else "source"} -> {loaded.robot}, {label}',
         transfer_note=(
-            transfer_note(config, sim_folder=sim_folder, sim_trials=sim_trials, label=label)
+            _transfer_note(config, sim_folder=sim_folder, sim_trials=sim_trials, label=label)
             if sim_trials is not None
             else ''
         ),
@@ -117,7 +117,7 @@ def _report_context(
     )
 
 
-def transfer_note(
+def _transfer_note(
     config: TrainConfig, *, sim_folder: Path, sim_trials: list[Trial], label: str
 ) -> str:
     """Return the report's paragraph on the transfer sweep: what trained, what was tested."""

@@ -244,7 +244,7 @@ def transfer_stages(context: RunContext) -> list[Stage]:
             shares=TRANSFER_SHARES,
             seeds=TRANSFER_SEEDS,
             calibrations=calibrations,
-            stride=context.fit_settings.stride,  # sequence rows are one per segment: no stride
+            settings=context.fit_settings,
         )
         for row_kind, classifier, calibrations in transfer_sweeps(context.config)
     ]
