@@ -183,8 +183,8 @@ def _fits_options(parser: argparse.ArgumentParser) -> None:
         '--jobs',
         type=int,
         default=DEFAULTS.jobs,
-        help='parallel jobs of the nested grid and the confirmed study (joblib n_jobs; -1: every '
-        'core)',
+        help='parallel jobs of the run: the folds, the transfer groups, the nested grid and the '
+        'confirmed study (joblib n_jobs; -1: every core)',
     )
     parser.add_argument(
         '--backend',

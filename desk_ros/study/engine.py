@@ -2,11 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one engine of a training run's parallel work: joblib, on the backend the run names.
 
-Every parallel piece of a run (the leave-one-subject-out and random-split folds, the nested
-grid's fits and decodings, the confirmed study's) runs through :func:`parallel_work` with the
-run's ``--jobs`` and ``--backend``; each piece is seeded and fits on one thread where it runs,
-and joblib returns the results in order, so a run's results do not depend on the backend or
-the number of workers (docs/cluster.md).
+Every parallel piece of a run (the leave-one-subject-out and random-split folds, the transfer
+sweeps' held-out groups, the nested grid's fits and decodings, the confirmed study's) runs
+through :func:`parallel_work` with the run's ``--jobs`` and ``--backend``; each piece is seeded
+and fits on one thread where it runs, and joblib returns the results in order, so a run's
+results do not depend on the backend or the number of workers (docs/cluster.md).
 """
 
 from __future__ import annotations
