@@ -67,10 +67,15 @@ def natural_key(label: str) -> tuple:
 
 @dataclass(frozen=True)
 class Vocabulary:
-    """Class labels in model order, and their human names (a label is its own name if unnamed)."""
+    """Class labels in model order, and their human names (a label is its own name if unnamed).
+
+    ``gripper_ends``: labels whose segments end with a gripper event, ``grasp`` or ``release``
+    (``annotate check`` times the annotations against them; learned from the data if none).
+    """
 
     classes: tuple[str, ...]
     names: Mapping[str, str] = field(default_factory=dict)
+    gripper_ends: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         if not 2 <= len(self.classes) <= MAX_CLASSES:
@@ -87,6 +92,12 @@ class Vocabulary:
         unknown = sorted(set(self.names) - set(self.classes))
         if unknown:
             raise CoreError(f'names given for labels not in the vocabulary: {unknown}')
+        unknown = sorted(set(self.gripper_ends) - set(self.classes))
+        if unknown:
+            raise CoreError(f'gripper events given for labels not in the vocabulary: {unknown}')
+        odd = sorted(set(self.gripper_ends.values()) - {'grasp', 'release'})
+        if odd:
+            raise CoreError(f'a gripper event is grasp or release, not {", ".join(odd)}')
 
     @classmethod
     def from_labels(

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import json
 from pathlib import Path
 import shutil
+from typing import Mapping, Optional
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
@@ -364,18 +365,26 @@ def _read_bag(path: Path, mapping: InputMapping) -> BagContents:
     return BagContents(messages, indexed, metadata, mapping, topics)
 
 
-def write_annotated_copy(source: Path, target: Path, rows: list[AnnotatedSegment]) -> int:
+def write_annotated_copy(
+    source: Path,
+    target: Path,
+    rows: list[AnnotatedSegment],
+    *,
+    provenance: Optional[Mapping[str, object]] = None,
+) -> int:
     """Copy the bag ``source`` to ``target`` with ``rows`` as its /desk/annotations.
 
     Every other topic is copied message for message (raw bytes, log times, QoS); annotations
-    the source had are replaced. The copy keeps the source's storage format. Returns the
-    messages copied. Nothing is left at ``target`` if the copy fails.
+    the source had are replaced. ``provenance`` (where the annotations came from) joins the
+    /desk/trial metadata, a message of its own where the source has none. The copy keeps the
+    source's storage format. Returns the messages copied. Nothing is left at ``target`` if
+    the copy fails.
     """
     source, target = Path(source), Path(target)
     if target.exists():
         raise InputError(f'{target}: already exists; remove it or choose another name')
     try:
-        copied = _copy_with_annotations(source, target, rows)
+        copied = _copy_with_annotations(source, target, rows, dict(provenance or {}))
     except BaseException as exc:
         if target.exists():
             shutil.rmtree(target)
@@ -387,11 +396,20 @@ def write_annotated_copy(source: Path, target: Path, rows: list[AnnotatedSegment
     return copied
 
 
-def _copy_with_annotations(source: Path, target: Path, rows: list[AnnotatedSegment]) -> int:
+def _copy_with_annotations(
+    source: Path, target: Path, rows: list[AnnotatedSegment], provenance: dict[str, object]
+) -> int:
     with AnyReader([source], default_typestore=TYPESTORE) as reader:
         storage = _storage_of(source)
         with Writer(target, version=9, storage_plugin=storage) as writer:
             added = {}
+            has_trial = any(c.topic == TRIAL_TOPIC for c in reader.connections)
+            if provenance and not has_trial:
+                info = writer.add_connection(
+                    TRIAL_TOPIC, STRING, typestore=TYPESTORE, offered_qos_profiles=[LATCHED_QOS]
+                )
+                first = min((r.segment.start for r in rows), default=0.0)
+                writer.write(info, _stamp(first)[1], _string(json.dumps(provenance)))
             for conn in reader.connections:
                 if conn.topic == ANNOTATION_TOPIC:
                     continue
@@ -411,6 +429,9 @@ def _copy_with_annotations(source: Path, target: Path, rows: list[AnnotatedSegme
             copied = 0
             for conn, log_ns, raw in reader.messages():
                 if conn.id in added:
+                    if provenance and conn.topic == TRIAL_TOPIC:
+                        metadata = json.loads(reader.deserialize(raw, conn.msgtype).data)
+                        raw = _string(json.dumps({**metadata, **provenance}))
                     writer.write(added[conn.id], log_ns, raw)
                     copied += 1
             for row in rows:

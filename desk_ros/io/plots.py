@@ -11,7 +11,7 @@ import numpy as np
 
 from desk_ros.core.scoring import confusion_matrix
 
-__all__ = ['class_colours', 'plot_confusion_matrix', 'plot_timeline']
+__all__ = ['class_colours', 'plot_confusion_matrix', 'plot_offsets', 'plot_timeline']
 
 
 def plot_confusion_matrix(
@@ -187,3 +187,34 @@ def _legend(colours: list, classes: tuple[str, ...], *, with_events: bool) -> li
             Line2D([], [], color='tab:red', marker='v', ls='', label='failure alarm'),
         ]
     return handles
+
+
+def plot_offsets(trials: Sequence, operator, path: Path) -> None:
+    """One operator's boundary offsets, a row per trial, as a PNG.
+
+    ``trials`` and ``operator`` are :class:`~desk_ros.core.alignment.OffsetEstimate`: each
+    boundary a dot, each trial's median a bar, the operator's median a dashed line.
+    """
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 1.2 + 0.35 * max(len(trials), 1)))
+    for row, trial in enumerate(trials):
+        ax.plot(trial.offsets, [row] * len(trial.offsets), 'o', color='tab:blue', alpha=0.6)
+        if trial.offset is not None:
+            ax.plot([trial.offset] * 2, [row - 0.3, row + 0.3], color='black', lw=2)
+    ax.axvline(0.0, color='grey', lw=0.8)
+    if operator.offset is not None:
+        ax.axvline(operator.offset, color='tab:red', ls='--', lw=1)
+    ax.set_yticks(range(len(trials)), [t.name for t in trials], fontsize=7)
+    ax.set_xlabel('gripper event - annotated end (s); negative: the annotation trails')
+    shown = 'n/a' if operator.offset is None else f'{operator.offset:+.2f} s'
+    ax.set_title(
+        f'operator {operator.subject}: median {shown} over {operator.boundaries} boundaries',
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -50,22 +50,32 @@ def input_mapping(
 
 
 def read_vocabulary(path: Path) -> Vocabulary:
-    """Read a vocabulary file: one ``label[,human name]`` per line, in model order."""
+    """Read a vocabulary file: one ``label[,human name[,grasp|release]]`` per line, in model order.
+
+    The third field says that the label's segments end with that gripper event.
+    """
     path = Path(path)
     text = read_text(path)
-    labels, names = [], {}
+    labels, names, ends = [], {}, {}
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith('#'):
             continue
-        label, _, name = (part.strip() for part in line.partition(','))
+        label, _, rest = (part.strip() for part in line.partition(','))
+        name, _, event = (part.strip() for part in rest.partition(','))
         if label in labels:
             raise DeskFormatError(path, number, f'label {label!r} given twice')
+        if event not in ('', 'grasp', 'release'):
+            raise DeskFormatError(
+                path, number, f'the third field is a gripper event (grasp, release), not {event!r}'
+            )
         labels.append(label)
         if name:
             names[label] = name
+        if event:
+            ends[label] = event
     try:
-        return Vocabulary(tuple(labels), names)
+        return Vocabulary(tuple(labels), names, ends)
     except ValueError as exc:
         raise DeskFormatError(path, None, str(exc)) from None
 
