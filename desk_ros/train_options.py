@@ -142,7 +142,9 @@ def _experiments_options(parser: argparse.ArgumentParser) -> None:
         'nested = settings chosen inside the training subjects, scored on the held-out one; '
         'confirmed = labels confirmed --confirmed-lags seconds back, chosen and scored on the '
         "nested run's folds (a model confirms 1 s back); "
-        'segments = segment events, confidence gate and failure prediction on its outer folds',
+        'segments = segment events, confidence gate and failure prediction on its outer folds; '
+        'alignment (not run unless named) = training labels aligned to the gripper against as '
+        'annotated, leave-one-subject-out, each scored as annotated and aligned',
     )
     parser.add_argument(
         '--folds',

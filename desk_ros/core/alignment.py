@@ -45,6 +45,7 @@ __all__ = [
     'learn_markers',
     'marker_fits',
     'markers_of',
+    'mis_sync_note',
     'mis_synced',
     'moved_segments',
     'operator_estimates',
@@ -331,6 +332,15 @@ def moved_segments(
         clipped += (start, end) != (s.start + offset, s.end + offset)
         moved.append(replace(s, start=start, end=end))
     return moved, clipped
+
+
+def mis_sync_note(trial: OffsetEstimate, operator: float) -> str:
+    """Say that ``trial`` sits more than a second off its ``operator``'s median offset."""
+    return (
+        f'{trial.name}: its annotations sit {trial.offset:+.2f} s from its gripper events, '
+        f"its operator {trial.subject}'s {operator:+.2f} s: more than {MIS_SYNC_S:g} s apart, "
+        'probably a mis-synced recording'
+    )
 
 
 def shifted(trial: Trial, offset: float) -> tuple[Trial, int]:

@@ -25,6 +25,7 @@ from desk_ros.core.alignment import (
     estimate,
     learn_markers,
     markers_of,
+    mis_sync_note,
     moved_segments,
 )
 from desk_ros.core.inputs import InputMapping
@@ -115,11 +116,7 @@ def offsets_text(check: OffsetCheck) -> str:
     header = ['| {} | offset s | MAD s | boundaries | missed | |', '|---|---|---|---|---|---|']
     lines += [header[0].format('trial'), header[1], *_rows(check.trials, flagged), '']
     lines += [header[0].format('operator'), header[1], *_rows(check.operators, set()), '']
-    for trial, operator in check.mis_synced:
-        lines.append(
-            f'{trial.name}: offset {trial.offset:+.2f} s, its operator {trial.subject} '
-            f'{operator:+.2f} s: more than a second apart, probably a mis-synced recording'
-        )
+    lines += [mis_sync_note(trial, operator) for trial, operator in check.mis_synced]
     return '\n'.join(lines).rstrip() + '\n'
 
 

@@ -22,6 +22,7 @@ from desk_ros.study.names import (
 )
 
 __all__ = [
+    'DEFAULT_PROTOCOLS',
     'FitSettings',
     'MIRRORED',
     'MIRROR_CHOICES',
@@ -41,8 +42,13 @@ TrainProtocol = Literal[
     'confirmed',
     'segments',
     'transfer',
+    'alignment',
 ]
 PROTOCOL_CHOICES: tuple[TrainProtocol, ...] = get_args(TrainProtocol)
+# the study a run does unless told: every protocol but the alignment experiment (opt-in)
+DEFAULT_PROTOCOLS: tuple[TrainProtocol, ...] = tuple(
+    p for p in PROTOCOL_CHOICES if p != 'alignment'
+)
 # mirrored copies of the training trials (the other transfer direction): never, always, or as
 # nested selection's inner folds choose
 Mirror = Literal['off', 'on', 'choose']
@@ -78,7 +84,7 @@ class TrainConfig:
     folds: FoldUnit = 'auto'  # what a held-out fold is: see desk_ros.study.folds
     mirror: Mirror = 'off'  # nested selection's fits and the written model (see MIRROR_CHOICES)
     classifiers: tuple[str, ...] = STUDY_CLASSIFIERS
-    protocols: tuple[TrainProtocol, ...] = PROTOCOL_CHOICES
+    protocols: tuple[TrainProtocol, ...] = DEFAULT_PROTOCOLS
     nested_families: tuple[str, ...] = NESTED_FAMILIES
     confirmed_lags: tuple[float, ...] = CONFIRMED_LAGS
     jobs: int = -1

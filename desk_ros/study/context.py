@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Optional
 
+from desk_ros.core.alignment import check_offsets, markers_of, mis_sync_note
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
 from desk_ros.core.trial import Trial
@@ -133,13 +134,20 @@ def _mirrored_rows(
 def _annotated(
     config: TrainConfig, data: Path, tell: Callable[[str], None]
 ) -> tuple[Recordings, list[Trial]]:
-    """Read ``data`` (saying what was skipped); return it and its annotated trials (some)."""
+    """Read ``data``; return it and its annotated trials (some).
+
+    Says what was skipped, and warns of each trial whose annotations sit more than a second off
+    its operator's against the gripper (:mod:`desk_ros.core.alignment`).
+    """
     loaded = _read_data(config, data)
     for note in loaded.skipped:
         tell(f'skipped {note}')
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
+    given = markers_of(dict(loaded.vocabulary.gripper_ends))
+    for trial, operator in check_offsets(trials, markers=given or None).mis_synced:
+        tell(f'warning: {mis_sync_note(trial, operator)} (annotate check {data})')
     return loaded, trials
 
 
@@ -234,15 +242,17 @@ def _runnable_protocols(
 ) -> tuple[list[TrainProtocol], str]:
     """Return the protocols these trials can score, and what was left out and why ('' if nothing).
 
-    Leave-one-subject-out (``online``, ``decoding``) needs two subjects, ``nested`` three;
-    random splits (``sequence``, ``frame``) and the sim-to-real sweep need two trials. A model
-    can be written from any one trial.
+    Leave-one-subject-out (``online``, ``decoding``, ``alignment``) needs two subjects,
+    ``nested`` three; random splits (``sequence``, ``frame``) and the sim-to-real sweep need two
+    trials. A model can be written from any one trial.
     """
     subjects = sorted({t.subject for t in trials})
     dropped = {}
     if len(subjects) < 2:
         dropped.update(
-            dict.fromkeys(('online', 'decoding'), 'two subjects (leave-one-subject-out)')
+            dict.fromkeys(
+                ('online', 'decoding', 'alignment'), 'two subjects (leave-one-subject-out)'
+            )
         )
     if len(subjects) < 3:
         dropped['nested'] = 'three subjects (leave-one-subject-out inside leave-one-subject-out)'

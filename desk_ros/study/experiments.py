@@ -32,8 +32,10 @@ __all__ = [
     'TARGET_ONLY',
     'TransferFold',
     'fit',
+    'fold_result',
     'leave_one_subject_out',
     'random_splits',
+    'run_folds',
     'shared_segments',
     'summarise',
     'transfer_sweep',
@@ -103,7 +105,7 @@ TARGET_ONLY = 'target only'  # the transfer sweep's baseline: the shared target 
 MIRRORED = ', mirrored'  # a scheme whose training rows have their mirrored copies beside them
 
 
-def _result(
+def fold_result(
     row_kind: RowKind,
     classifier: str,
     *,
@@ -113,6 +115,7 @@ def _result(
     test: Dataset,
     predicted: np.ndarray,
 ) -> FoldResult:
+    """Return the result of one fold: ``predicted`` class indices against ``test``'s labels."""
     return FoldResult(
         row_kind,
         classifier,
@@ -137,7 +140,7 @@ def _score(
     seed: int,
 ) -> FoldResult:
     model, n_train = fit(classifier, train, seed=seed, n_jobs=1)  # a job of the run's engine
-    return _result(
+    return fold_result(
         row_kind,
         classifier,
         scheme=scheme,
@@ -174,7 +177,7 @@ def random_splits(
         )
         for seed in range(repeats)
     )
-    return _folds(jobs, settings, tick)
+    return run_folds(jobs, settings, tick)
 
 
 def _random_split(
@@ -239,10 +242,10 @@ def leave_one_subject_out(
         )
         for subject in np.unique(data.subjects)
     )
-    return _folds(jobs, settings, tick)
+    return run_folds(jobs, settings, tick)
 
 
-def _folds(
+def run_folds(
     jobs: Iterable, settings: FitSettings, tick: Optional[Callable], *, steps: int = 1
 ) -> list[FoldResult]:
     """Run the folds' jobs on the run's engine; return their results in order.
@@ -280,7 +283,7 @@ def _held_out_subject(
         model.predict_proba(test.features), model.classes_, len(data.classes)
     )
     results = [
-        _result(
+        fold_result(
             row_kind,
             classifier,
             scheme='loso' + suffix,
@@ -296,7 +299,7 @@ def _held_out_subject(
             rows = np.flatnonzero(test.trials == name)  # a trial's segments, in time order
             decoded[rows] = decode_segments(task_model, proba[rows])
         results.append(
-            _result(
+            fold_result(
                 row_kind,
                 classifier,
                 scheme='loso, order-decoded' + suffix,
@@ -360,7 +363,7 @@ def transfer_sweep(
         )
         for group in sorted({t.subject for t in target})
     )
-    return _folds(jobs, settings, tick, steps=len(seeds) * len(shares))
+    return run_folds(jobs, settings, tick, steps=len(seeds) * len(shares))
 
 
 def _transfer_group(

@@ -16,6 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
+from desk_ros.study.alignment_report import alignment_lines
+from desk_ros.study.alignment_study import AlignmentFold, is_alignment
 from desk_ros.study.choice import Grid
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import ConfirmedStudy
@@ -78,7 +80,7 @@ def write_csv(results: list[FoldResult], path: Path) -> None:
 def accuracy_table(results: list[FoldResult]) -> list[str]:
     """Markdown lines: classifiers down, protocol and scheme across (the study's Table 1)."""
     table = summarise(results)
-    columns = sorted({(p, s) for p, _, s in table if not is_transfer(s)})
+    columns = sorted({(p, s) for p, _, s in table if not (is_transfer(s) or is_alignment(s))})
     classifiers = sorted({c for _, c, _ in table})
     lines = [
         '| classifier | ' + ' | '.join(f'{p}, {s}' for p, s in columns) + ' |',
@@ -199,6 +201,7 @@ class ReportContext:
     held_out: str = 'a new operator'  # who a held-out fold stands for
     folds_note: str = ''  # what the folds are, when not operators
     derived_labels: list[str] = field(default_factory=list)  # labels no annotator drew
+    alignment: list[AlignmentFold] = field(default_factory=list)  # the alignment study's folds
 
 
 def headline_lines(results: list[FoldResult], context: ReportContext) -> list[str]:
@@ -301,6 +304,8 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         lines += confirmed_lines(context.confirmed)
     if context.segment_study is not None:
         lines += segment_lines(context.segment_study)
+    if context.alignment:
+        lines += alignment_lines([r for r in results if is_alignment(r.scheme)], context.alignment)
     lines += transfer_lines(results, context, folder)
     if context.model:
         lines += ['', '## Model written', '', context.model]

@@ -114,6 +114,7 @@ def _report_context(
         held_out=context.folds.held_out,
         folds_note=context.folds.note,
         derived_labels=sorted({t.derived_labels for t in trials if t.derived_labels}),
+        alignment=found.alignment,
     )
 
 

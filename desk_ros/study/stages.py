@@ -12,8 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Optional
 
+from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models
+from desk_ros.study.alignment_study import alignment_study
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.confirmed_selection import confirmed_study, study_steps
 from desk_ros.study.context import RunContext
@@ -41,6 +43,7 @@ from desk_ros.study.sequence_selection import nested_sequence
 
 __all__ = [
     'Stage',
+    'alignment_stage',
     'Tick',
     'confirmed_stage',
     'decoding_stage',
@@ -86,6 +89,8 @@ def plan(context: RunContext) -> list[Stage]:
         stages.append(confirmed_stage(context))
     if 'segments' in protocols:
         stages.append(segments_stage(context))
+    if 'alignment' in protocols:
+        stages.append(alignment_stage(context))
     if context.source is not None:
         stages += transfer_stages(context)
     return stages
@@ -225,6 +230,26 @@ def segments_stage(context: RunContext) -> Stage:
         found.segments = run_segment_study(context.trials, found.nested, tick=tick)
 
     return Stage('', len(context.subjects), run)
+
+
+def alignment_stage(context: RunContext) -> Stage:
+    """Return the stage of training labels aligned to the gripper against as annotated."""
+    classifiers = tuple(c for c in context.config.classifiers if not takes_series(c))
+    given = markers_of(dict(context.recordings.vocabulary.gripper_ends))
+
+    def run(tick: Tick, found: Findings) -> None:
+        results, found.alignment = alignment_study(
+            context.trials,
+            spec=context.specs['online'],
+            classifiers=classifiers,
+            settings=context.fit_settings,
+            given=given,
+            annotated=context.rows.get('online'),
+            tick=lambda: tick(''),
+        )
+        found.folds.extend(results)
+
+    return Stage('alignment', len(classifiers) * len(context.subjects), run)
 
 
 def transfer_stages(context: RunContext) -> list[Stage]:

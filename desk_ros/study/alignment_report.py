@@ -1,0 +1,71 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""The report's section on training labels aligned to the gripper: per operator and pooled."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from desk_ros.study.alignment_study import ALIGNED, ANNOTATED, SCHEMES, AlignmentFold
+from desk_ros.study.experiments import FoldResult
+
+__all__ = ['alignment_lines']
+
+# the table's columns, in reading order: the baseline, then what aligning the training does
+COLUMNS = (
+    (ANNOTATED, ANNOTATED),
+    (ALIGNED, ANNOTATED),
+    (ANNOTATED, ALIGNED),
+    (ALIGNED, ALIGNED),
+)
+
+
+def _pooled(results: list[FoldResult]) -> str:
+    if not results:
+        return '–'
+    hits = np.concatenate([r.y_true == r.y_pred for r in results])
+    return f'{100 * float(np.mean(hits)):.1f}'
+
+
+def alignment_lines(results: list[FoldResult], folds: list[AlignmentFold]) -> list[str]:
+    """Markdown lines: each classifier's table, operators down, the four schemes across."""
+    lines = [
+        '',
+        '## Training labels aligned to the gripper (alignment)',
+        '',
+        'Leave-one-subject-out, online rows. For each held-out operator the markers (annotated '
+        'ends a gripper event marks) are learned from the training operators alone; every '
+        "trial's offset is the median over its marked ends of gripper event − annotated end, "
+        'from its own annotations and kinematics, never from a prediction. `trained aligned`: '
+        "the training operators' segments moved by their trials' offsets; `scored as "
+        "annotated`: the held-out operator's labels as drawn (what a new operator's annotated "
+        'data measures); `scored aligned`: moved to its own gripper events. Accuracy (%), '
+        "pooled over the held-out frames; the offset is the held-out operator's median trial "
+        'offset (s).',
+        '',
+    ]
+    by_subject = {f.subject: f for f in folds}
+    for classifier in sorted({r.classifier for r in results}):
+        mine = [r for r in results if r.classifier == classifier]
+        lines += [
+            f'{classifier}:',
+            '',
+            '| held-out operator | offset s | markers | '
+            + ' | '.join(f'trained {t}, scored {s}' for t, s in COLUMNS)
+            + ' |',
+            '|---|---|---|' + '---|' * len(COLUMNS),
+        ]
+        for subject in sorted({str(r.fold) for r in mine}):
+            fold = by_subject[subject]
+            offset = fold.held_out_offset
+            cells = [
+                _pooled([r for r in mine if str(r.fold) == subject and r.scheme == SCHEMES[c]])
+                for c in COLUMNS
+            ]
+            lines.append(
+                f'| {subject} | {"n/a" if offset is None else f"{offset:+.2f}"} | '
+                f'{", ".join(map(str, fold.markers)) or "none"} | ' + ' | '.join(cells) + ' |'
+            )
+        pooled = [_pooled([r for r in mine if r.scheme == SCHEMES[c]]) for c in COLUMNS]
+        lines += ['| pooled | | | ' + ' | '.join(pooled) + ' |', '']
+    return lines
