@@ -6,10 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from desk_ros.study.alignment_study import ALIGNED, ANNOTATED, SCHEMES, AlignmentFold
+from desk_ros.study.alignment_study import (
+    ALIGNED,
+    ANNOTATED,
+    NESTED_SCHEMES,
+    SCHEMES,
+    AlignmentStudy,
+)
 from desk_ros.study.experiments import FoldResult
 
-__all__ = ['alignment_lines']
+__all__ = ['COLUMNS', 'alignment_lines', 'nested_lines']
 
 # the table's columns, in reading order: the baseline, then what aligning the training does
 COLUMNS = (
@@ -27,8 +33,8 @@ def _pooled(results: list[FoldResult]) -> str:
     return f'{100 * float(np.mean(hits)):.1f}'
 
 
-def alignment_lines(results: list[FoldResult], folds: list[AlignmentFold]) -> list[str]:
-    """Markdown lines: each classifier's table, operators down, the four schemes across."""
+def alignment_lines(results: list[FoldResult], study: AlignmentStudy) -> list[str]:
+    """Markdown lines: each classifier's table, operators down, the four schemes across; nested."""
     lines = [
         '',
         '## Training labels aligned to the gripper (alignment)',
@@ -44,7 +50,7 @@ def alignment_lines(results: list[FoldResult], folds: list[AlignmentFold]) -> li
         'offset (s).',
         '',
     ]
-    by_subject = {f.subject: f for f in folds}
+    by_subject = {f.subject: f for f in study.folds}
     for classifier in sorted({r.classifier for r in results}):
         mine = [r for r in results if r.classifier == classifier]
         lines += [
@@ -68,4 +74,38 @@ def alignment_lines(results: list[FoldResult], folds: list[AlignmentFold]) -> li
             )
         pooled = [_pooled([r for r in mine if r.scheme == SCHEMES[c]]) for c in COLUMNS]
         lines += ['| pooled | | | ' + ' | '.join(pooled) + ' |', '']
-    return lines
+    return lines + nested_lines(results, study)
+
+
+def nested_lines(results: list[FoldResult], study: AlignmentStudy) -> list[str]:
+    """Markdown lines: per outer operator, the inner figures, the choice and its outer scores."""
+    nested = [r for r in results if r.scheme in NESTED_SCHEMES.values()]
+    lines = [
+        f'Nested ({study.nested_classifier}): for each held-out operator, whether to align is '
+        'chosen by leave-one-subject-out among its training operators, scored as annotated '
+        "(each inner fold's markers learned without its held-out operator; a tie keeps the "
+        'labels as annotated); the choice is then scored on the held-out operator.',
+        '',
+        '| held-out operator | inner, trained as annotated | inner, trained aligned | chosen | '
+        'scored as annotated | scored aligned |',
+        '|---|---|---|---|---|---|',
+    ]
+    for fold in study.folds:
+        subject = fold.subject
+        inner = [f'{100 * study.inner[subject, t]:.1f}' for t in (ANNOTATED, ALIGNED)]
+        mine = [r for r in nested if str(r.fold) == subject]
+        outer = [
+            _pooled([r for r in mine if r.scheme == NESTED_SCHEMES[s]])
+            for s in (ANNOTATED, ALIGNED)
+        ]
+        lines.append(
+            f'| {subject} | '
+            + ' | '.join(inner)
+            + f' | {study.chosen[subject]} | '
+            + ' | '.join(outer)
+            + ' |'
+        )
+    pooled = [
+        _pooled([r for r in nested if r.scheme == NESTED_SCHEMES[s]]) for s in (ANNOTATED, ALIGNED)
+    ]
+    return lines + ['| pooled | | | | ' + ' | '.join(pooled) + ' |', '']

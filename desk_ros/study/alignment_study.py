@@ -10,11 +10,15 @@ classifier is fitted on the training operators' rows of each, and each fit is sc
 held-out operator's rows of each: four schemes, :data:`SCHEMES`, named for what trained and
 what scored. ``scored as annotated`` is the figure a new operator's annotated data gives;
 ``scored aligned`` is against labels moved to the held-out operator's own gripper events.
+
+Nested (:data:`NESTED_SCHEMES`, one classifier): whether to align is chosen inside the training
+operators, by leave-one-subject-out among them scored as annotated (each inner fold's markers
+learned without its own held-out operator), and the choice is scored on the outer one.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Optional
 
 from joblib import delayed
@@ -39,11 +43,15 @@ __all__ = [
     'ALIGNED',
     'ANNOTATED',
     'AlignmentFold',
+    'AlignmentStudy',
+    'InnerSubject',
+    'NESTED_SCHEMES',
     'SCHEMES',
     'aligned_trials',
     'alignment_folds',
     'alignment_study',
     'is_alignment',
+    'study_steps',
 ]
 
 ANNOTATED = 'as annotated'  # the labels as the annotator drew them
@@ -56,18 +64,28 @@ SCHEMES = {
 }
 
 
+# scored labels -> scheme of the nested study (the training labels chosen inside the training)
+NESTED_SCHEMES = {
+    scored: f'nested, training labels chosen, scored {scored}' for scored in (ANNOTATED, ALIGNED)
+}
+
+
 def is_alignment(scheme: str) -> bool:
     """Whether ``scheme`` is one of the alignment study's."""
-    return scheme in SCHEMES.values()
+    return scheme in (*SCHEMES.values(), *NESTED_SCHEMES.values())
 
 
 @dataclass(frozen=True)
 class AlignmentFold:
-    """One held-out operator: the markers its training operators gave, every trial's offset."""
+    """One held-out operator: the markers the fold's training trials gave, every trial's offset.
+
+    ``outside``: an inner fold's outer operator, held out of its fits too ('' for an outer fold).
+    """
 
     subject: str
     markers: tuple[Marker, ...]
     offsets: tuple[OffsetEstimate, ...]  # of every trial, by these markers
+    outside: str = ''
 
     @property
     def held_out_offset(self) -> Optional[float]:
@@ -77,13 +95,29 @@ class AlignmentFold:
         return float(np.median(found)) if found else None
 
 
-def alignment_folds(trials: list[Trial], *, given: tuple[Marker, ...] = ()) -> list[AlignmentFold]:
-    """Return each held-out operator's markers (``given``, else learned without it) and offsets."""
+@dataclass(frozen=True)
+class AlignmentStudy:
+    """The outer folds, and what the nested study chose for each and on what grounds."""
+
+    folds: list[AlignmentFold]
+    nested_classifier: str
+    inner: dict[tuple[str, str], float]  # (outer operator, training labels) -> inner accuracy
+    chosen: dict[str, str]  # outer operator -> the training labels chosen inside its training
+
+
+def alignment_folds(
+    trials: list[Trial], *, given: tuple[Marker, ...] = (), outside: str = ''
+) -> list[AlignmentFold]:
+    """Return each held-out operator's markers (``given``, else learned without it) and offsets.
+
+    ``outside``: an outer fold's operator, neither held out nor learned from (inner folds).
+    """
     folds = []
-    for subject in sorted({t.subject for t in trials}):
-        training = [t for t in trials if t.subject != subject]
+    for subject in sorted({t.subject for t in trials} - {outside}):
+        training = [t for t in trials if t.subject not in (subject, outside)]
         markers = given or learn_markers(training)
-        folds.append(AlignmentFold(subject, markers, tuple(trial_estimates(trials, markers))))
+        offsets = tuple(trial_estimates(trials, markers))
+        folds.append(AlignmentFold(subject, markers, offsets, outside))
     return folds
 
 
@@ -95,65 +129,135 @@ def aligned_trials(trials: list[Trial], offsets: tuple[OffsetEstimate, ...]) -> 
     ]
 
 
+def study_steps(subjects: int, classifiers: int) -> int:
+    """Return the jobs of a study: each classifier's outer folds, the nested one's inner folds."""
+    return classifiers * subjects + subjects * (subjects - 1)
+
+
 def alignment_study(
     trials: list[Trial],
     *,
     spec: FeatureSpec,
     classifiers: tuple[str, ...],
+    nested_classifier: str,
     settings: FitSettings = FitSettings(),
     given: tuple[Marker, ...] = (),
     annotated: Optional[Dataset] = None,
     tick: Optional[Callable] = None,
-) -> tuple[list[FoldResult], list[AlignmentFold]]:
+) -> tuple[list[FoldResult], AlignmentStudy]:
     """Score each classifier on every held-out operator, trained and scored on both label sets.
 
-    ``annotated``: the trials' online rows as annotated, when the run has them already. Rows of
-    the aligned labels are built once per set of markers the folds learned. Each (classifier,
-    held-out operator) is one job of the run's engine.
+    ``nested_classifier`` (one of ``classifiers``) is also scored nested. ``annotated``: the
+    trials' online rows as annotated, when the run has them already. Rows of the aligned labels
+    are built once per set of markers the folds learned. Each (classifier, held-out operator)
+    and each inner fold is one job of the run's engine.
     """
     if annotated is None:
         annotated = build(trials, 'online', spec, stride=settings.stride)
-    folds = alignment_folds(trials, given=given)
-    rows: dict[tuple[Marker, ...], Dataset] = {}
-    for fold in folds:
-        if fold.markers not in rows:
+    aligned: dict[tuple[Marker, ...], Dataset] = {}
+
+    def label_sets(fold: AlignmentFold) -> dict[str, Dataset]:
+        if fold.markers not in aligned:
             moved = aligned_trials(trials, fold.offsets)
-            rows[fold.markers] = build(moved, 'online', spec, stride=settings.stride)
-    jobs = (
-        delayed(_held_out)(
-            {ANNOTATED: annotated, ALIGNED: rows[fold.markers]},
-            fold.subject,
-            classifier=classifier,
-            seed=settings.seed,
-        )
-        for classifier in classifiers
+            aligned[fold.markers] = build(moved, 'online', spec, stride=settings.stride)
+        return {ANNOTATED: annotated, ALIGNED: aligned[fold.markers]}
+
+    folds = alignment_folds(trials, given=given)
+    outer = (
+        delayed(_held_out)(label_sets(fold), fold.subject, classifier=c, seed=settings.seed)
+        for c in classifiers
         for fold in folds
     )
-    return run_folds(jobs, settings, tick), folds
+    results = run_folds(outer, settings, tick)
+    inner_folds = [
+        inner for o in folds for inner in alignment_folds(trials, given=given, outside=o.subject)
+    ]
+    inner = (
+        delayed(_held_out)(
+            label_sets(fold),
+            fold.subject,
+            classifier=nested_classifier,
+            seed=settings.seed,
+            outside=fold.outside,
+        )
+        for fold in inner_folds
+    )
+    inner_results = run_folds(inner, settings, tick)
+    study = _nested_choice(folds, inner_results, nested_classifier)
+    return results + _nested_results(results, study), study
+
+
+def _nested_choice(
+    folds: list[AlignmentFold],
+    inner_results: list[FoldResult],
+    classifier: str,
+) -> AlignmentStudy:
+    """Return each outer operator's choice: the training labels scoring best as annotated inside.
+
+    An inner fold's figure is pooled over its held-out frames; ties keep the labels as annotated.
+    """
+    inner, chosen = {}, {}
+    for fold in folds:
+        for trained in (ANNOTATED, ALIGNED):
+            scheme = SCHEMES[trained, ANNOTATED]
+            mine = [
+                r for r in inner_results if r.scheme == scheme and r.fold.outer == fold.subject
+            ]
+            hits = np.concatenate([r.y_true == r.y_pred for r in mine])
+            inner[fold.subject, trained] = float(np.mean(hits))
+        better = inner[fold.subject, ALIGNED] > inner[fold.subject, ANNOTATED]
+        chosen[fold.subject] = ALIGNED if better else ANNOTATED
+    return AlignmentStudy(folds, classifier, inner, chosen)
+
+
+def _nested_results(results: list[FoldResult], study: AlignmentStudy) -> list[FoldResult]:
+    """Return the nested schemes' results: each outer fold's, from the training labels chosen."""
+    return [
+        replace(r, scheme=NESTED_SCHEMES[scored])
+        for r in results
+        if r.classifier == study.nested_classifier
+        for scored in (ANNOTATED, ALIGNED)
+        if r.scheme == SCHEMES[study.chosen[str(r.fold)], scored]
+    ]
+
+
+@dataclass(frozen=True)
+class InnerSubject:
+    """An inner fold: ``subject`` held out of the training operators of outer fold ``outer``."""
+
+    outer: str
+    subject: str
+
+    def __str__(self) -> str:
+        return f'{self.outer}/{self.subject}'
 
 
 def _held_out(
-    rows: dict[str, Dataset], subject: str, *, classifier: str, seed: int
+    rows: dict[str, Dataset], subject: str, *, classifier: str, seed: int, outside: str = ''
 ) -> list[FoldResult]:
-    """Fit on each label set's training rows; score each fit on both of the held-out's sets."""
+    """Fit on each label set's training rows; score each fit on both of the held-out's sets.
+
+    ``outside``: an inner fold's outer operator, left out of the training rows too.
+    """
+    fold = InnerSubject(outside, subject) if outside else HeldOutSubject(subject)
     results = []
     for trained, data in rows.items():
-        train = data.subset(data.subjects != subject)
+        train = data.subset((data.subjects != subject) & (data.subjects != outside))
         model, n_train = fit(classifier, train, seed=seed, n_jobs=1)  # a job of the engine
         for scored, test_rows in rows.items():
             test = test_rows.subset(test_rows.subjects == subject)
-            proba = model.predict_proba(test.features)
+            proba = class_probabilities(
+                model.predict_proba(test.features), model.classes_, len(data.classes)
+            )
             results.append(
                 fold_result(
                     'online',
                     classifier,
                     scheme=SCHEMES[trained, scored],
-                    fold=HeldOutSubject(subject),
+                    fold=fold,
                     n_train=n_train,
                     test=test,
-                    predicted=class_probabilities(proba, model.classes_, len(data.classes)).argmax(
-                        axis=1
-                    ),
+                    predicted=proba.argmax(axis=1),
                 )
             )
     return results

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-from desk_ros.study.alignment_study import AlignmentFold
+from desk_ros.study.alignment_study import AlignmentStudy
 from desk_ros.study.confirmed_selection import ConfirmedStudy
 from desk_ros.study.experiments import FoldResult
 from desk_ros.study.online_study import StudyResult
@@ -28,4 +28,4 @@ class Findings:
     confirmed: Optional[ConfirmedStudy] = None
     segments: Optional[SegmentStudy] = None
     sequence_nested: Optional[SequenceNested] = None
-    alignment: list[AlignmentFold] = field(default_factory=list)  # its results are in folds
+    alignment: Optional[AlignmentStudy] = None  # its results are in folds

@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from desk_ros.io.plots import plot_confusion_matrix  # noqa: E402
 from desk_ros.study.alignment_report import alignment_lines
-from desk_ros.study.alignment_study import AlignmentFold, is_alignment
+from desk_ros.study.alignment_study import AlignmentStudy, is_alignment
 from desk_ros.study.choice import Grid
 from desk_ros.study.confirmed_report import confirmed_lines
 from desk_ros.study.confirmed_selection import ConfirmedStudy
@@ -201,7 +201,7 @@ class ReportContext:
     held_out: str = 'a new operator'  # who a held-out fold stands for
     folds_note: str = ''  # what the folds are, when not operators
     derived_labels: list[str] = field(default_factory=list)  # labels no annotator drew
-    alignment: list[AlignmentFold] = field(default_factory=list)  # the alignment study's folds
+    alignment: Optional[AlignmentStudy] = None  # the alignment study's folds and choices
 
 
 def headline_lines(results: list[FoldResult], context: ReportContext) -> list[str]:
@@ -304,7 +304,7 @@ def write_report(folder: Path, results: list[FoldResult], context: ReportContext
         lines += confirmed_lines(context.confirmed)
     if context.segment_study is not None:
         lines += segment_lines(context.segment_study)
-    if context.alignment:
+    if context.alignment is not None:
         lines += alignment_lines([r for r in results if is_alignment(r.scheme)], context.alignment)
     lines += transfer_lines(results, context, folder)
     if context.model:

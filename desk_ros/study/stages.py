@@ -16,6 +16,7 @@ from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models
 from desk_ros.study.alignment_study import alignment_study
+from desk_ros.study.alignment_study import study_steps as alignment_steps
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.confirmed_selection import confirmed_study, study_steps
 from desk_ros.study.context import RunContext
@@ -234,7 +235,9 @@ def segments_stage(context: RunContext) -> Stage:
 
 def alignment_stage(context: RunContext) -> Stage:
     """Return the stage of training labels aligned to the gripper against as annotated."""
-    classifiers = tuple(c for c in context.config.classifiers if not takes_series(c))
+    config = context.config
+    scored = [c for c in config.classifiers if not takes_series(c)]
+    classifiers = tuple(dict.fromkeys([*scored, config.model_classifier]))  # it is nested too
     given = markers_of(dict(context.recordings.vocabulary.gripper_ends))
 
     def run(tick: Tick, found: Findings) -> None:
@@ -242,6 +245,7 @@ def alignment_stage(context: RunContext) -> Stage:
             context.trials,
             spec=context.specs['online'],
             classifiers=classifiers,
+            nested_classifier=config.model_classifier,
             settings=context.fit_settings,
             given=given,
             annotated=context.rows.get('online'),
@@ -249,7 +253,7 @@ def alignment_stage(context: RunContext) -> Stage:
         )
         found.folds.extend(results)
 
-    return Stage('alignment', len(classifiers) * len(context.subjects), run)
+    return Stage('alignment', alignment_steps(len(context.subjects), len(classifiers)), run)
 
 
 def transfer_stages(context: RunContext) -> list[Stage]:

@@ -8,7 +8,12 @@ import pytest
 from desk_ros.annotate import main as annotate
 from desk_ros.core.alignment import learn_markers, trial_estimates
 from desk_ros.io.bag import write_bag
-from desk_ros.study.alignment_study import SCHEMES, aligned_trials, alignment_folds
+from desk_ros.study.alignment_study import (
+    NESTED_SCHEMES,
+    SCHEMES,
+    aligned_trials,
+    alignment_folds,
+)
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.run import train
 
@@ -49,12 +54,34 @@ def test_every_operator_is_scored_in_all_four_schemes_and_the_report_shows_them(
     assert 'aligned' not in first_table  # the study's own table keeps to its protocols
 
 
+def test_nested_chooses_the_training_labels_inside_and_scores_the_choice_outside(aligned_run):
+    study = aligned_run.findings.alignment
+    assert study.nested_classifier == 'extra_trees'
+    folds = aligned_run.findings.folds
+    for subject, chosen in study.chosen.items():
+        inside = {t: study.inner[subject, t] for t in ('as annotated', 'aligned')}
+        assert chosen == (
+            'aligned' if inside['aligned'] > inside['as annotated'] else 'as annotated'
+        )
+        for scored in ('as annotated', 'aligned'):
+            (nested,) = [
+                r for r in folds if str(r.fold) == subject and r.scheme == NESTED_SCHEMES[scored]
+            ]
+            (picked,) = [
+                r for r in folds if str(r.fold) == subject and r.scheme == SCHEMES[chosen, scored]
+            ]
+            np.testing.assert_array_equal(nested.y_pred, picked.y_pred)
+
+
 def test_each_folds_markers_are_learned_without_the_held_out_operator(yumi):
     trials = [t for t in yumi.trials if t.segments]
     for fold in alignment_folds(trials):
         others = [t for t in trials if t.subject != fold.subject]
         assert fold.markers == learn_markers(others)
         assert list(fold.offsets) == trial_estimates(trials, fold.markers)
+    for inner in alignment_folds(trials, outside='S6'):
+        others = [t for t in trials if t.subject not in (inner.subject, 'S6')]
+        assert inner.subject != 'S6' and inner.markers == learn_markers(others)
 
 
 def test_an_aligned_trial_moves_by_its_own_offset_and_keeps_its_kinematics(yumi):
@@ -98,4 +125,4 @@ def test_one_operator_cannot_hold_one_out_and_the_run_says_so(desk_root, tmp_pat
     )
     result = train(config, tell=told.append)
     assert any('alignment needs two subjects' in note for note in told)
-    assert not result.findings.alignment
+    assert result.findings.alignment is None
