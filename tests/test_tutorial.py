@@ -24,7 +24,8 @@ def tutorial_commands() -> list[str]:
 
 def test_the_tutorial_has_a_command_for_each_step():
     commands = ' '.join(tutorial_commands())
-    for verb in ('generate --lab', 'annotate write', 'annotate export', 'train', 'evaluate'):
+    verbs = ('generate --lab', 'annotate write', 'annotate export', 'annotate check')
+    for verb in (*verbs, 'annotate shift', 'train', 'evaluate'):
         assert f'ros2 run desk_ros {verb}' in commands
     assert '--launch' in commands  # the node deployed through the launch file
 
@@ -83,6 +84,20 @@ def test_the_exported_annotations_are_the_csv_that_went_in(ran_tutorial):
     exported = (ran_tutorial / 'lab' / 'S3_T2_exported.csv').read_bytes()
     assert exported == (ran_tutorial / 'lab' / 'bags' / 'S3' / 'S3_T2.csv').read_bytes()
     assert Path(ran_tutorial / 'lab' / 'annotated' / 'S3_T2' / 'metadata.yaml').is_file()
+
+
+def test_the_annotation_check_times_every_trial_and_the_shift_says_by_how_much(ran_tutorial):
+    check = ran_tutorial / 'reports' / 'annotation_check'
+    rows = [line.split(',') for line in (check / 'offsets.csv').read_text().splitlines()[1:]]
+    trials = [r for r in rows if r[0] == 'trial']
+    assert len(trials) == 6 and all(r[3] and int(r[5]) >= 3 for r in trials)
+    assert sorted(p.name for p in check.glob('*.png')) == [f'offsets_S{i}.png' for i in (1, 2, 3)]
+    (own,) = [r for r in trials if r[1].endswith('S3_T2')]
+    aligned = (ran_tutorial / 'lab' / 'S3_T2_aligned.csv').read_text().splitlines()
+    assert aligned[0].startswith('# lab/bags/S3/S3_T2: ')
+    by = re.search(r'shifted by ([-+][0-9.]+) s, estimated from [0-9]+ gripper events', aligned[0])
+    # markers learned from the one bag: the same offset as the check's, near enough
+    assert by and abs(float(by.group(1)) - float(own[3])) < 0.05
 
 
 def loso_pooled(folder: Path, *data: str) -> float:
