@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
-from typing import Optional
+from typing import Iterator, Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.inputs import InputMapping
@@ -35,6 +35,7 @@ from desk_ros.io.evaluation_report import write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping
+from desk_ros.study.names import BACKENDS
 
 
 def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
@@ -76,8 +77,22 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
         default='causal',
         help="which labels the segment events follow, offline and live (the node's parameter)",
     )
+    parser.add_argument(
+        '--jobs',
+        type=int,
+        default=1,
+        help='offline: bags evaluated side by side (-1: every core); live replays run in turn',
+    )
+    parser.add_argument(
+        '--backend',
+        choices=BACKENDS,
+        default='loky',
+        help="joblib's backend for --jobs, as train's (dask: docs/cluster.md)",
+    )
     parser.add_argument('--out', type=Path, default=Path('reports/evaluation'))
     args = parser.parse_args(argv)
+    if args.jobs != 1 and args.mode != 'offline':
+        parser.error('--jobs evaluates bags side by side offline only; live replays run in turn')
     if (args.lag != DEFAULT_LAG_S or args.segments_from != 'causal') and args.launch:
         parser.error(
             '--lag and --segments-from go to the executable; the launch file takes robot and '
@@ -116,29 +131,55 @@ def main(argv: Optional[list[str]] = None) -> int:
 def _evaluate_each(
     args: argparse.Namespace, model: Path, mapping: InputMapping
 ) -> tuple[list[BagEvaluation], dict[Path, str]]:
-    """Evaluate the bags in turn: the results, and why each bag that failed did."""
+    """Evaluate the bags (offline with ``--jobs``: side by side, on the run's engine), in order.
+
+    Returns the results, and why each bag that failed did.
+    """
     results, failed = [], {}
-    for i, bag in enumerate(args.bags, start=1):
+    for i, (bag, result, error) in enumerate(_evaluations(args, model, mapping), start=1):
         print(f'[{i}/{len(args.bags)}] {bag} ({args.mode})', file=sys.stderr, flush=True)
-        try:
-            results.append(
-                evaluate_bag(
-                    bag,
-                    model,
-                    args.mode,
-                    speed=args.speed,
-                    domain_id=args.domain_id,
-                    mapping=mapping,
-                    launch=args.launch,
-                    on_status=LiveView(bag.name),
-                    lag_s=args.lag,
-                    segments_from=args.segments_from,
-                )
-            )
-        except DeskError as exc:
-            failed[bag] = str(exc)
-            print(f'evaluate: {exc}', file=sys.stderr)
+        if result is not None:
+            results.append(result)
+        else:
+            failed[bag] = error
+            print(f'evaluate: {error}', file=sys.stderr)
     return results, failed
+
+
+def _evaluations(
+    args: argparse.Namespace, model: Path, mapping: InputMapping
+) -> Iterator[tuple[Path, Optional[BagEvaluation], str]]:
+    """Yield each bag's evaluation, or why it failed, in the bags' order."""
+    options = {
+        'speed': args.speed,
+        'domain_id': args.domain_id,
+        'mapping': mapping,
+        'launch': args.launch,
+        'lag_s': args.lag,
+        'segments_from': args.segments_from,
+    }
+    if args.jobs == 1:
+        for bag in args.bags:
+            yield _evaluated(bag, model, args.mode, on_status=LiveView(bag.name), **options)
+        return
+    from joblib import delayed
+
+    from desk_ros.study.engine import parallel_work  # joblib: side by side only
+
+    with parallel_work(jobs=args.jobs, backend=args.backend) as parallel:
+        yield from parallel(
+            delayed(_evaluated)(bag, model, args.mode, **options) for bag in args.bags
+        )
+
+
+def _evaluated(
+    bag: Path, model: Path, mode: str, **options: object
+) -> tuple[Path, Optional[BagEvaluation], str]:
+    """Return one bag's evaluation (else None and why not): a job of the engine, or a turn."""
+    try:
+        return bag, evaluate_bag(bag, model, mode, **options), ''
+    except DeskError as exc:
+        return bag, None, str(exc)
 
 
 if __name__ == '__main__':

@@ -5,6 +5,8 @@
 An exit code says whether everything, part or nothing was done, and nothing good is lost.
 """
 
+import json
+from pathlib import Path
 import shutil
 import time
 
@@ -86,6 +88,34 @@ def test_evaluate_scores_every_good_bag_and_names_each_bad_one(folder, tmp_path,
     )
     report = (out / 'evaluation.md').read_text()
     assert '| yumi_S2_T1 offline' in report and '## Bags not evaluated (2)' in report
+
+
+def test_evaluate_side_by_side_scores_each_bag_as_in_turn_and_names_the_bad_one(
+    folder, tmp_path, capsys
+):
+    assert convert_main([str(folder.parent), str(tmp_path / 'bags')]) == 0
+    good = tmp_path / 'bags' / 'yumi_S2_T1'
+    truncated = tmp_path / 'bags' / 'truncated'
+    shutil.copytree(good, truncated)
+    mcap = next(truncated.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: len(mcap.read_bytes()) // 2])
+    bags = [str(p) for p in (good, truncated, tmp_path / 'bags' / 'yumi_S2_T2')]
+    reports = {}
+    for jobs in ('1', '2'):
+        out = tmp_path / f'jobs_{jobs}'
+        assert evaluate_main([*bags, '--mode', 'offline', '--jobs', jobs, '--out', str(out)]) == 1
+        assert f'{truncated}: cannot read the bag' in capsys.readouterr().err
+        evaluated = json.loads((out / 'evaluation.json').read_text())
+        for bag in evaluated:
+            bag.pop('offline_real_time_factor', None)  # how fast this machine ran it, not a score
+        reports[jobs] = evaluated
+    assert reports['1'] == reports['2']
+    # the good bags in the order given, then the one not evaluated, named with its reason
+    assert [Path(b['bag']).name for b in reports['2']] == ['yumi_S2_T1', 'yumi_S2_T2', 'truncated']
+    with pytest.raises(SystemExit) as refused:
+        evaluate_main([*bags, '--mode', 'both', '--jobs', '2'])
+    assert refused.value.code == 2
+    assert '--jobs evaluates bags side by side offline only' in capsys.readouterr().err
 
 
 def test_train_on_one_subject_says_what_needs_more_subjects_and_still_writes_a_model(

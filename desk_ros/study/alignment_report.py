@@ -39,7 +39,8 @@ def alignment_lines(results: list[FoldResult], study: AlignmentStudy) -> list[st
         '',
         '## Training labels aligned to the gripper (alignment)',
         '',
-        'Leave-one-subject-out, online rows. For each held-out operator the markers (annotated '
+        'Leave-one-subject-out (a fold holds out an operator, or a trial where the data has '
+        'one operator), online rows. For each held-out operator the markers (annotated '
         'ends a gripper event marks) are learned from the training operators alone; every '
         "trial's offset is the median over its marked ends of gripper event − annotated end, "
         'from its own annotations and kinematics, never from a prediction. `trained aligned`: '
@@ -56,7 +57,7 @@ def alignment_lines(results: list[FoldResult], study: AlignmentStudy) -> list[st
         lines += [
             f'{classifier}:',
             '',
-            '| held-out operator | offset s | markers | '
+            '| held out | offset s | markers | '
             + ' | '.join(f'trained {t}, scored {s}' for t, s in COLUMNS)
             + ' |',
             '|---|---|---|' + '---|' * len(COLUMNS),
@@ -86,7 +87,7 @@ def nested_lines(results: list[FoldResult], study: AlignmentStudy) -> list[str]:
         "(each inner fold's markers learned without its held-out operator; a tie keeps the "
         'labels as annotated); the choice is then scored on the held-out operator.',
         '',
-        '| held-out operator | inner, trained as annotated | inner, trained aligned | chosen | '
+        '| held out | inner, trained as annotated | inner, trained aligned | chosen | '
         'scored as annotated | scored aligned |',
         '|---|---|---|---|---|---|',
     ]
