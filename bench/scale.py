@@ -11,6 +11,11 @@ squares). The real YuMi trials run beside them for reference (not in the fit).
 
     python bench/scale.py --trials 3 10 30 --protocols online       # 30, 100, 300 trials
     python bench/scale.py --trials 3 10 --protocols all --jobs 2     # the full default study
+    python bench/scale.py --trials --evaluate 10                     # evaluate of 100 bags
+
+``--evaluate N``: ``convert`` the synthetic recordings of N trials per operator to bags and
+time ``evaluate BAGS --mode offline`` with the shipped YuMi model, ``--jobs 1`` and the given
+``--jobs`` side by side (each bag's figures identical between the two, checked).
 
 Needs the installed package (``make build``; the commands as ``ros2 run`` would start them).
 """
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import csv
 from dataclasses import dataclass
+import json
 import os
 from pathlib import Path
 import re
@@ -125,7 +131,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--subjects', type=int, default=10, help='synthetic operators')
     parser.add_argument(
-        '--trials', type=int, nargs='+', default=[3, 10, 30], help='synthetic trials per operator'
+        '--trials',
+        type=int,
+        nargs='*',
+        default=[3, 10, 30],
+        help='synthetic trials per operator of each train run (none: no train run)',
     )
     parser.add_argument(
         '--protocols',
@@ -137,6 +147,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--desk', type=Path, default=DEFAULT_DESK, help='real YuMi folder')
     parser.add_argument('--out', type=Path, default=ROOT / 'reports' / 'bench' / 'scale')
     parser.add_argument('--prefix', type=Path, help='install prefix (default: the ament index)')
+    parser.add_argument(
+        '--evaluate', type=int, metavar='N', help='also evaluate N trials per operator as bags'
+    )
     args = parser.parse_args(argv)
     if args.prefix is None:
         from ament_index_python.packages import get_package_prefix
@@ -149,17 +162,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     runs = []
     for per_subject in args.trials:
         n = args.subjects * per_subject
-        data = args.out / 'data' / f'{n}_trials'
-        if not (data / 'yumi').is_dir():
-            subprocess.run(
-                [str(bin_dir / 'generate'), '--out', str(data), '--robots', 'yumi']
-                + ['--subjects', str(args.subjects), '--trials', str(per_subject), '--seed', '0'],
-                check=True,
-                capture_output=True,
-            )
+        data = synthetic(args.out, args.subjects, per_subject, bin_dir=bin_dir)
         run = train_run(
             f'synthetic, {args.subjects} operators',
-            data / 'yumi',
+            data,
             args.out / f'train_{n}',
             options=options,
             bin_dir=bin_dir,
@@ -167,7 +173,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         print(f'{run.trials} trials: {run.seconds:.1f} s, {run.peak_mb:.0f} MB', flush=True)
         runs.append(run)
     reference = None
-    if args.desk.is_dir():
+    if runs and args.desk.is_dir():
         reference = train_run(
             'real YuMi',
             args.desk,
@@ -175,8 +181,55 @@ def main(argv: Optional[list[str]] = None) -> int:
             options=options,
             bin_dir=bin_dir,
         )
-    print('\n'.join(table(runs, reference)))
+    if runs:
+        print('\n'.join(table(runs, reference)))
+    if args.evaluate:
+        data = synthetic(args.out, args.subjects, args.evaluate, bin_dir=bin_dir)
+        print('\n'.join(evaluate_runs(data, args.out, jobs=args.jobs, bin_dir=bin_dir)))
     return 0
+
+
+def synthetic(out: Path, subjects: int, per_subject: int, *, bin_dir: Path) -> Path:
+    """Return a folder of seeded synthetic YuMi recordings (written unless there already)."""
+    data = out / 'data' / f'{subjects * per_subject}_trials'
+    if not (data / 'yumi').is_dir():
+        subprocess.run(
+            [str(bin_dir / 'generate'), '--out', str(data), '--robots', 'yumi']
+            + ['--subjects', str(subjects), '--trials', str(per_subject), '--seed', '0'],
+            check=True,
+            capture_output=True,
+        )
+    return data / 'yumi'
+
+
+def evaluate_runs(data: Path, out: Path, *, jobs: int, bin_dir: Path) -> list[str]:
+    """Time ``evaluate --mode offline`` of every trial of ``data`` as a bag; markdown lines."""
+    bags = out / 'data' / f'{data.parent.name}_bags'
+    if not bags.is_dir():
+        subprocess.run(
+            [str(bin_dir / 'convert'), str(data), str(bags)], check=True, capture_output=True
+        )
+    every = sorted(p.parent for p in bags.glob('*/metadata.yaml'))
+    lines = [
+        f'evaluate of {len(every)} bags (SYNTHETIC), offline, the shipped YuMi model',
+        '| jobs | wall, s | s per bag | peak RSS, MB |',
+        '|---|---|---|---|',
+    ]
+    figures = {}
+    for n in sorted({1, jobs}):
+        report = out / f'evaluate_{len(every)}_jobs_{n}'
+        command = [str(bin_dir / 'evaluate'), *map(str, every), '--mode', 'offline']
+        seconds, peak = timed(
+            [*command, '--jobs', str(n), '--out', str(report)], report.with_suffix('.log')
+        )
+        evaluated = json.loads((report / 'evaluation.json').read_text())
+        for bag in evaluated:
+            bag.pop('offline_real_time_factor', None)  # how fast it ran, not what it scored
+        figures[n] = evaluated
+        lines.append(f'| {n} | {seconds:.1f} | {seconds / len(every):.2f} | {peak:.0f} |')
+    same = all(figures[n] == figures[1] for n in figures)
+    lines.append(f'every bag scored alike at each --jobs: {"yes" if same else "NO"}')
+    return lines
 
 
 if __name__ == '__main__':

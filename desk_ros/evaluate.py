@@ -20,6 +20,7 @@ same mapping, started directly or (``--launch``) through the launch file.
 from __future__ import annotations
 
 import argparse
+from functools import partial
 from pathlib import Path
 import sys
 from typing import Iterator, Optional
@@ -29,13 +30,13 @@ from desk_ros.core.inputs import InputMapping
 from desk_ros.core.labelling import SEGMENT_SOURCES
 from desk_ros.core.model import ModelError, default_model_path, load_model
 from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
+from desk_ros.io.engine import BACKENDS, in_order
 from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping
-from desk_ros.study.names import BACKENDS
 
 
 def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
@@ -158,26 +159,22 @@ def _evaluations(
         'lag_s': args.lag,
         'segments_from': args.segments_from,
     }
-    if args.jobs == 1:
-        for bag in args.bags:
-            yield _evaluated(bag, model, args.mode, on_status=LiveView(bag.name), **options)
-        return
-    from joblib import delayed
-
-    from desk_ros.study.engine import parallel_work  # joblib: side by side only
-
-    with parallel_work(jobs=args.jobs, backend=args.backend) as parallel:
-        yield from parallel(
-            delayed(_evaluated)(bag, model, args.mode, **options) for bag in args.bags
-        )
+    if args.jobs == 1:  # in turn, each live replay with its view of the replay
+        options['on_status'] = LiveView
+    work = partial(_evaluated, model=model, mode=args.mode, **options)
+    yield from in_order(work, args.bags, jobs=args.jobs, backend=args.backend)
 
 
 def _evaluated(
-    bag: Path, model: Path, mode: str, **options: object
+    bag: Path, *, model: Path, mode: str, on_status: Optional[type] = None, **options: object
 ) -> tuple[Path, Optional[BagEvaluation], str]:
-    """Return one bag's evaluation (else None and why not): a job of the engine, or a turn."""
+    """Return one bag's evaluation (else None and why not): a job of the engine, or a turn.
+
+    ``on_status``: the class of the live replay's view, made for this bag.
+    """
+    view = {'on_status': on_status(bag.name)} if on_status is not None else {}
     try:
-        return bag, evaluate_bag(bag, model, mode, **options), ''
+        return bag, evaluate_bag(bag, model, mode, **options, **view), ''
     except DeskError as exc:
         return bag, None, str(exc)
 

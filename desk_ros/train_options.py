@@ -14,10 +14,11 @@ import sys
 from typing import Optional
 
 from desk_ros.core.confirmed import DEFAULT_LAG_S
+from desk_ros.io.engine import BACKENDS
 from desk_ros.mapping_options import add_mapping_options
 from desk_ros.study.config import MIRROR_CHOICES, PROTOCOL_CHOICES, TrainConfig
 from desk_ros.study.folds import FOLD_CHOICES
-from desk_ros.study.names import BACKENDS, CLASSIFIERS, DEPLOYABLE_FAMILIES, SERIES_CLASSIFIERS
+from desk_ros.study.names import CLASSIFIERS, DEPLOYABLE_FAMILIES, SERIES_CLASSIFIERS
 
 DESCRIPTION = (
     "``ros2 run desk_ros train``: the study's experiments, a report, and the online model."

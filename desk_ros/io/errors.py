@@ -38,6 +38,10 @@ class DeskFormatError(InputError):
         self.line = line
         self.problem = problem
 
+    def __reduce__(self):
+        """Pickle as its parts: an error raised in a worker of the engine comes back whole."""
+        return type(self), (self.path, self.line, self.problem)
+
 
 def read_text(path: Path) -> str:
     """Return a text file's contents (a byte-order mark is dropped); refuse it naming it."""

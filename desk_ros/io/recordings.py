@@ -16,6 +16,7 @@ where ``convert`` wrote it, names them instead. Annotations are the bag's ``/des
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 import os
 from pathlib import Path
 from typing import Callable, Optional
@@ -29,6 +30,7 @@ from desk_ros.core.trial import ARMS, ArmSeries, LoadReport, Trial
 from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.io.annotation_csv import AnnotatedSegment, read_annotations
 from desk_ros.io.bag import BagContents, read_bag
+from desk_ros.io.engine import Backend, in_order
 from desk_ros.io.errors import InputError
 from desk_ros.io.readers.common import arm_series
 
@@ -241,15 +243,22 @@ def load_recordings(
     mapping: InputMapping,
     vocabulary: Optional[Vocabulary] = None,
     progress: Optional[Callable[[int, int, str], None]] = None,
+    jobs: int = 1,
+    backend: Backend = 'loky',
 ) -> RecordingsLoad:
-    """Read every bag under ``folder``; classes are ``vocabulary``'s, else the labels used."""
+    """Read every bag under ``folder``; classes are ``vocabulary``'s, else the labels used.
+
+    Each bag is read and turned into a trial on its own (its messages are let go before the
+    next), ``jobs`` at a time on the engine's ``backend`` (:mod:`desk_ros.io.engine`), in order.
+    """
     bags = find_bags(folder)
     if not bags:
         raise InputError(f'{folder}: no rosbag2 bags (folders with a metadata.yaml) under it')
     trials, report = [], LoadReport()
-    for done, bag in enumerate(bags, start=1):
-        subject, trial = _identity(Path(folder), bag)
-        loaded = read_recording(bag, mapping, subject=subject, trial=trial, vocabulary=vocabulary)
+    work = partial(_read_in_folder, folder=Path(folder), mapping=mapping, vocabulary=vocabulary)
+    for done, (bag, loaded) in enumerate(
+        zip(bags, in_order(work, bags, jobs=jobs, backend=backend)), start=1
+    ):
         report.merge(loaded.report)
         trials.append(loaded)
         if progress is not None:
@@ -272,6 +281,14 @@ def load_recordings(
         [t.with_classes(vocabulary.classes) for t in trials],
         report,
     )
+
+
+def _read_in_folder(
+    bag: Path, *, folder: Path, mapping: InputMapping, vocabulary: Optional[Vocabulary]
+) -> Trial:
+    """Read one bag of ``folder`` as a trial, named by its place unless its metadata names it."""
+    subject, trial = _identity(folder, bag)
+    return read_recording(bag, mapping, subject=subject, trial=trial, vocabulary=vocabulary)
 
 
 def _identity(folder: Path, bag: Path) -> tuple[str, str]:

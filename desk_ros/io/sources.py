@@ -11,6 +11,7 @@ from typing import Callable, Mapping, Optional
 from desk_ros.core.inputs import DEFAULT_ROBOT, ROBOTS, InputMapping
 from desk_ros.core.trial import LoadReport, Trial
 from desk_ros.core.vocabulary import DESK, Vocabulary
+from desk_ros.io.engine import Backend
 from desk_ros.io.errors import DeskFormatError, InputError, read_text
 from desk_ros.io.readers import FORMATS, load_folder
 from desk_ros.io.recordings import find_bags, load_recordings
@@ -92,8 +93,13 @@ def load_data(
     mapping: Optional[InputMapping] = None,
     vocabulary: Optional[Vocabulary] = None,
     progress: Optional[Callable[[int, int, str], None]] = None,
+    jobs: int = 1,
+    backend: Backend = 'loky',
 ) -> Recordings:
-    """Read a DESK folder (``robot`` one of its formats) or bags (``mapping``'s topics)."""
+    """Read a DESK folder (``robot`` one of its formats) or bags (``mapping``'s topics).
+
+    Bags are read ``jobs`` at a time on the engine's ``backend``; DESK files one after another.
+    """
     folder = Path(folder)
     if not folder.exists():
         raise InputError(f'{folder}: no such folder')
@@ -105,7 +111,14 @@ def load_data(
         )
     if bags:
         mapping = mapping or input_mapping(robot)
-        loaded = load_recordings(folder, mapping=mapping, vocabulary=vocabulary, progress=progress)
+        loaded = load_recordings(
+            folder,
+            mapping=mapping,
+            vocabulary=vocabulary,
+            progress=progress,
+            jobs=jobs,
+            backend=backend,
+        )
         return Recordings(loaded.robot, loaded.trials, loaded.report, loaded.vocabulary, mapping)
     if robot is not None and robot not in FORMATS:
         raise InputError(

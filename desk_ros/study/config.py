@@ -12,13 +12,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional, get_args
 
+from desk_ros.io.engine import Backend
 from desk_ros.study.folds import FoldUnit
 from desk_ros.study.names import (
     CONFIRMED_LAGS,
     DEFAULT_ONLINE,
     NESTED_FAMILIES,
     STUDY_CLASSIFIERS,
-    Backend,
 )
 
 __all__ = [

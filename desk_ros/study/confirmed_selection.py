@@ -36,9 +36,9 @@ from desk_ros.core.confirmed import SOURCES, ConfirmedSetting, confirmed_frames
 from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
 from desk_ros.core.trial import Segment, Trial, label_at
+from desk_ros.io.engine import parallel_work
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
 from desk_ros.study.config import FitSettings
-from desk_ros.study.engine import parallel_work
 from desk_ros.study.names import CONFIRMED_LAGS
 from desk_ros.study.selection import (
     NestedResult,

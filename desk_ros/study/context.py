@@ -100,7 +100,7 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
     config = replace(config, data=data, protocols=tuple(protocols))
     specs = _feature_specs(config, domain_calibration(folds.trials))
     rows = {
-        p: build(folds.trials, p, specs[p], stride=config.stride)
+        p: build(folds.trials, p, specs[p], **_row_work(config))
         for p in ROW_KINDS
         if p in config.protocols
     }
@@ -128,7 +128,12 @@ def _mirrored_rows(
     """Return each row kind's rows of the mirrored copies (none with ``--mirror off``)."""
     if config.mirror == 'off':
         return {}
-    return {p: build_mirrored(trials, p, specs[p], stride=config.stride) for p in rows}
+    return {p: build_mirrored(trials, p, specs[p], **_row_work(config)) for p in rows}
+
+
+def _row_work(config: TrainConfig) -> dict[str, object]:
+    """How the run's rows are built: every ``stride``-th frame, ``jobs`` trials at a time."""
+    return {'stride': config.stride, 'jobs': config.jobs, 'backend': config.backend}
 
 
 def _annotated(
@@ -211,6 +216,8 @@ def _read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Re
         mapping=mapping,
         vocabulary=vocabulary,
         progress=progress_callback(f'reading {folder}'),
+        jobs=config.jobs,
+        backend=config.backend,
     )
 
 

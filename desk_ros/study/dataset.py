@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import partial
 import hashlib
 from pathlib import Path
 
@@ -29,11 +30,13 @@ from desk_ros.core.features import (
 )
 from desk_ros.core.manifest import ROW_KINDS, RowKind
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial, label_at
+from desk_ros.io.engine import Backend, in_order
 from desk_ros.study.augment import mirrored
 from desk_ros.study.errors import StudyError
 
 __all__ = [
     'Dataset',
+    'ONLINE_DTYPE',
     'build',
     'build_mirrored',
     'fingerprint',
@@ -88,13 +91,18 @@ def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
     return stamps[stamps - lead >= first]
 
 
+# online rows are kept as the graph takes them, float32: half a float64 row's memory, the same
+# forests (scikit-learn's trees compare float32 thresholds), the values the node classifies
+ONLINE_DTYPE = np.float32
+
+
 def trial_rows(
     trial: Trial, row_kind: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
 ) -> Dataset:
     """One trial's labelled rows of ``row_kind``; unlabelled frames are left out.
 
     ``lag`` (online rows only): label each window with the annotation ``lag`` seconds before
-    its end.
+    its end. Online rows are :data:`ONLINE_DTYPE`, the others float64.
     """
     if lag and row_kind != 'online':
         raise StudyError(f'a lag labels online rows only, not {row_kind} rows')
@@ -105,13 +113,13 @@ def trial_rows(
         labels = label_at(trial.segments, times - lag)
         times, labels = times[labels >= 0], labels[labels >= 0]
         if not len(times):  # no frame labelled: a trial's shared segments may lie before them
-            features = np.empty((0, spec.size))
+            features = np.empty((0, spec.size), ONLINE_DTYPE if row_kind == 'online' else float)
         elif row_kind == 'frame':
             features = window_features(
                 sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
             )
         elif row_kind == 'online':
-            features = causal_features(trial.arms, times, spec)
+            features = causal_features(trial.arms, times, spec).astype(ONLINE_DTYPE)
         else:
             raise StudyError(f'unknown protocol {row_kind!r}; known: {", ".join(ROW_KINDS)}')
     n = len(labels)
@@ -132,22 +140,38 @@ def build(
     stride: int = 1,
     lag: float = 0.0,
     mirror: bool = False,
+    jobs: int = 1,
+    backend: Backend = 'loky',
 ) -> Dataset:
     """Rows of every trial; trials without annotations contribute nothing.
 
     ``lag``: see :func:`trial_rows`. ``mirror`` (training rows only): followed by the rows of
-    the trials' mirrored copies (:func:`build_mirrored`).
+    the trials' mirrored copies (:func:`build_mirrored`). Each trial's rows are built on their
+    own, ``jobs`` trials at a time on the engine's ``backend``, in order.
     """
-    parts = [trial_rows(t, row_kind, spec, stride=stride, lag=lag) for t in trials if t.segments]
-    if not parts:
+    annotated = [t for t in trials if t.segments]
+    if not annotated:
         raise StudyError('no annotated trials to build a data set from')
+    work = partial(trial_rows, row_kind=row_kind, spec=spec, stride=stride, lag=lag)
+    parts = list(in_order(work, annotated, jobs=jobs, backend=backend))
     if mirror:
-        parts.append(build_mirrored(trials, row_kind, spec, stride=stride, lag=lag))
+        parts.append(
+            build_mirrored(
+                trials, row_kind, spec, stride=stride, lag=lag, jobs=jobs, backend=backend
+            )
+        )
     return Dataset.concat(parts)
 
 
 def build_mirrored(
-    trials: list[Trial], row_kind: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
+    trials: list[Trial],
+    row_kind: RowKind,
+    spec: FeatureSpec,
+    *,
+    stride: int = 1,
+    lag: float = 0.0,
+    jobs: int = 1,
+    backend: Backend = 'loky',
 ) -> Dataset:
     """Rows of the trials' mirrored copies (:func:`desk_ros.study.augment.mirrored`).
 
@@ -156,9 +180,8 @@ def build_mirrored(
     recorded trials' do. Sequence rows follow the trials' own row for row.
     """
     copies = [mirrored(t) for t in trials if t.segments]
-    return build(
-        copies, row_kind, replace(spec, **domain_calibration(copies)), stride=stride, lag=lag
-    )
+    calibrated = replace(spec, **domain_calibration(copies))
+    return build(copies, row_kind, calibrated, stride=stride, lag=lag, jobs=jobs, backend=backend)
 
 
 def fingerprint(trials: list[Trial]) -> str:

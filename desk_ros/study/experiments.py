@@ -16,10 +16,10 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.manifest import RowKind
 from desk_ros.core.trial import Trial
+from desk_ros.io.engine import parallel_work
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
-from desk_ros.study.engine import parallel_work
 from desk_ros.study.errors import StudyError
 
 __all__ = [

@@ -9,11 +9,7 @@ scikit-learn, joblib or onnx; the modules that act on a choice import its name f
 
 from __future__ import annotations
 
-from typing import Literal
-
 __all__ = [
-    'BACKENDS',
-    'Backend',
     'CLASSIFIERS',
     'CONFIRMED_LAGS',
     'DEFAULT_ONLINE',
@@ -46,11 +42,6 @@ DEFAULT_ONLINE = {
 
 # the accuracy-latency table's lags (lag 0, the causal stream, is always beside them)
 CONFIRMED_LAGS = (0.25, 0.5, 1.0, 2.0)
-
-# joblib backends: its own, or Dask's cluster (study/engine.prepare_backend; docs/cluster.md).
-# Ray's is left out until a test runs it (tests/study/test_cluster.py runs Dask's)
-Backend = Literal['loky', 'threading', 'multiprocessing', 'dask']
-BACKENDS: tuple[Backend, ...] = ('loky', 'threading', 'multiprocessing', 'dask')
 
 
 def takes_series(family: str) -> bool:

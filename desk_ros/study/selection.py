@@ -19,7 +19,7 @@ them the ranking is frame accuracy among the settings reaching the edit floor, e
 
 A fit trained without subjects {a, b} serves two inner folds (outer a with inner b, outer b
 with inner a), so the grid costs one fit per candidate and pair of subjects plus one per
-subject. Fits and decodings are jobs of the run's engine (:mod:`desk_ros.study.engine`); every
+subject. Fits and decodings are jobs of the run's engine (:mod:`desk_ros.io.engine`); every
 fit is seeded and single-threaded, so the result does not depend on how they are scheduled.
 
 Calibration (angle centres, position centres and scales) comes from each fit's training
@@ -41,6 +41,7 @@ from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, label_at
+from desk_ros.io.engine import parallel_work
 from desk_ros.study.augment import Augmentation, augmented
 from desk_ros.study.choice import (
     Candidate,
@@ -56,7 +57,6 @@ from desk_ros.study.choice import (
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import build, trigger_times
-from desk_ros.study.engine import parallel_work
 from desk_ros.study.errors import StudyError
 
 __all__ = [

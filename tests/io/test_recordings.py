@@ -195,6 +195,26 @@ def test_bag_folders_picked_by_symbolic_link_are_read_once_each(lab, tmp_path):
     assert len(loaded.trials) == 2 and len({t.subject for t in loaded.trials}) == 2
 
 
+def test_bags_read_side_by_side_are_the_trials_read_in_turn_and_a_bad_line_comes_back_whole(
+    lab, tmp_path
+):
+    mapping = input_mapping('dvrk')
+    folder = lab / 'real' / 'bags'
+    in_turn = load_recordings(folder, mapping=mapping)
+    side_by_side = load_recordings(folder, mapping=mapping, jobs=2)
+    assert [t.name for t in side_by_side.trials] == [t.name for t in in_turn.trials]
+    for a, b in zip(in_turn.trials, side_by_side.trials):
+        assert a.segments == b.segments and a.report.counts == b.report.counts
+        for arm in ('left', 'right'):
+            np.testing.assert_array_equal(a.arms[arm].frame, b.arms[arm].frame)
+    broken = tmp_path / 'broken'
+    shutil.copytree(folder, broken)
+    csv = sorted(broken.rglob('*.csv'))[1]
+    csv.write_text(csv.read_text() + '1,0,S1\n')
+    with pytest.raises(DeskError, match=rf'{csv}:\d+: ends \(0\.0\) before it starts'):
+        load_recordings(broken, mapping=mapping, jobs=2)
+
+
 def test_topics_named_for_a_folder_without_bags_are_refused_naming_it(tmp_path, capsys):
     (tmp_path / 'empty').mkdir()
     argv = ['--data', str(tmp_path / 'empty'), '--topic', 'left_pose=/arm_l/pose']

@@ -26,9 +26,9 @@ except ImportError:  # a workspace of one's own, without the cluster backend's p
         "Dask's distributed is not installed (requirements.txt pins it)", allow_module_level=True
     )
 
+from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
-from desk_ros.study.engine import prepare_backend
-from desk_ros.study.errors import StudyError
+from desk_ros.io.engine import prepare_backend
 
 # a small nested study: three operators, the nested grid's extra trees, every 8th frame; the
 # confirmed study's lagged fits and the written model beside it
@@ -87,5 +87,5 @@ def test_a_nested_study_on_a_cluster_of_two_worker_processes_gives_lokys_results
 
 def test_a_dask_backend_without_dasks_distributed_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, 'distributed', None)  # as if not installed
-    with pytest.raises(StudyError, match=r"--backend dask needs Dask's distributed package"):
+    with pytest.raises(DeskError, match=r"--backend dask needs Dask's distributed package"):
         prepare_backend('dask')
