@@ -34,6 +34,7 @@ import sys
 import time
 from typing import Optional
 
+from benchmark import install_env  # bench/, beside this script
 import numpy as np
 import psutil
 
@@ -63,11 +64,15 @@ def tree_rss(process: psutil.Process) -> int:
     return total
 
 
-def timed(command: list[str], log: Path) -> tuple[float, float]:
-    """Run ``command``; return its wall seconds and the peak RSS of its process tree, MB."""
+def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float]:
+    """Run ``command`` of the install at ``prefix`` (its own modules, not the environment's).
+
+    Returns its wall seconds and the peak RSS of its process tree, MB.
+    """
     started = time.monotonic()
     with log.open('w') as out:
-        child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT)
+        env = {**os.environ, **install_env(prefix)}
+        child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env)
         process, peak = psutil.Process(child.pid), 0
         while child.poll() is None:
             try:
@@ -102,7 +107,7 @@ def train_run(name: str, data: Path, out: Path, *, options: list[str], bin_dir: 
     """Time ``train`` on ``data`` with ``options``; return its figures."""
     command = [str(bin_dir / 'train'), '--data', str(data), '--out', str(out), *options]
     out.mkdir(parents=True, exist_ok=True)
-    seconds, peak = timed(command, out / 'train.log')
+    seconds, peak = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
     trials = trials_read(out / 'report.md')
     return Run(name, trials, rows_built(out / 'results.csv'), seconds, peak)
 
@@ -220,7 +225,9 @@ def evaluate_runs(data: Path, out: Path, *, jobs: int, bin_dir: Path) -> list[st
         report = out / f'evaluate_{len(every)}_jobs_{n}'
         command = [str(bin_dir / 'evaluate'), *map(str, every), '--mode', 'offline']
         seconds, peak = timed(
-            [*command, '--jobs', str(n), '--out', str(report)], report.with_suffix('.log')
+            [*command, '--jobs', str(n), '--out', str(report)],
+            report.with_suffix('.log'),
+            prefix=bin_dir.parents[1],
         )
         evaluated = json.loads((report / 'evaluation.json').read_text())
         for bag in evaluated:

@@ -36,7 +36,6 @@ from desk_ros.study.errors import StudyError
 
 __all__ = [
     'Dataset',
-    'ONLINE_DTYPE',
     'build',
     'build_mirrored',
     'fingerprint',
@@ -91,18 +90,15 @@ def trigger_times(trial: Trial, spec: FeatureSpec) -> np.ndarray:
     return stamps[stamps - lead >= first]
 
 
-# online rows are kept as the graph takes them, float32: half a float64 row's memory, the same
-# forests (scikit-learn's trees compare float32 thresholds), the values the node classifies
-ONLINE_DTYPE = np.float32
-
-
 def trial_rows(
     trial: Trial, row_kind: RowKind, spec: FeatureSpec, *, stride: int = 1, lag: float = 0.0
 ) -> Dataset:
     """One trial's labelled rows of ``row_kind``; unlabelled frames are left out.
 
     ``lag`` (online rows only): label each window with the annotation ``lag`` seconds before
-    its end. Online rows are :data:`ONLINE_DTYPE`, the others float64.
+    its end. Rows are float64: float32 rows make an MLP's fit depend on how many BLAS threads
+    run it (5 of S3's 1,992 real held-out frames moved between one and two), so a run's results
+    would depend on its --jobs.
     """
     if lag and row_kind != 'online':
         raise StudyError(f'a lag labels online rows only, not {row_kind} rows')
@@ -113,13 +109,13 @@ def trial_rows(
         labels = label_at(trial.segments, times - lag)
         times, labels = times[labels >= 0], labels[labels >= 0]
         if not len(times):  # no frame labelled: a trial's shared segments may lie before them
-            features = np.empty((0, spec.size), ONLINE_DTYPE if row_kind == 'online' else float)
+            features = np.empty((0, spec.size))
         elif row_kind == 'frame':
             features = window_features(
                 sample_arms(trial.arms, times[:, None]), spec, np.zeros(len(times))
             )
         elif row_kind == 'online':
-            features = causal_features(trial.arms, times, spec).astype(ONLINE_DTYPE)
+            features = causal_features(trial.arms, times, spec)
         else:
             raise StudyError(f'unknown protocol {row_kind!r}; known: {", ".join(ROW_KINDS)}')
     n = len(labels)

@@ -19,7 +19,6 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import load_model
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
-from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings, TrainConfig
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
@@ -63,23 +62,13 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     assert all(r.n_train + r.n_test == 652 for r in results if r.scheme.startswith('loso'))
 
 
-def test_online_rows_are_float32_built_alike_side_by_side_and_fit_forests_as_float64(real):
-    """The graph takes float32; a forest's thresholds compare float32 either way."""
+def test_rows_built_side_by_side_are_the_rows_built_in_turn(real):
     trials, calibration = real
     spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     rows = build(trials[:6], 'online', spec, stride=8)
-    assert rows.features.dtype == np.float32
     side_by_side = build(trials[:6], 'online', spec, stride=8, jobs=2)
     np.testing.assert_array_equal(side_by_side.features, rows.features)
     np.testing.assert_array_equal(side_by_side.trials, rows.trials)
-    train, test = rows.subset(rows.subjects == 'S2'), rows.subset(rows.subjects != 'S2')
-    wide = replace(train, features=train.features.astype(np.float64))
-    for classifier in ('extra_trees', 'rf'):
-        narrow_model, _ = fit(classifier, train, seed=0, n_jobs=1)
-        wide_model, _ = fit(classifier, wide, seed=0, n_jobs=1)
-        np.testing.assert_array_equal(
-            narrow_model.predict_proba(test.features), wide_model.predict_proba(test.features)
-        )
 
 
 def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
