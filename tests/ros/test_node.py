@@ -119,8 +119,10 @@ def test_malformed_input_is_rejected_counted_and_survived(graph):
     labelled = len(graph.stamped)
     graph.fill(node, t + 0.1, 0.5)
     assert graph.spin_until(lambda: len(graph.stamped) > labelled)
-    status = graph.heard(lambda status: 'rejected' in status.message, since=seen)
-    assert status is not None
+    # a status may come between the two poses' rejections: wait for one that has counted both
+    counted = {'rejected_nonfinite_left_pose', 'rejected_non_unit_quaternion_left_pose'}
+    status = graph.heard(lambda status: counted <= {kv.key for kv in status.values}, since=seen)
+    assert status is not None and 'rejected' in status.message
     values = {kv.key: kv.value for kv in status.values}
     assert (
         values['rejected_nonfinite_left_pose'] == '1'
