@@ -23,6 +23,7 @@ import sys
 from typing import Optional
 
 from desk_ros.core.inputs import ROBOTS, InputMapping
+from desk_ros.core.vocabulary import Vocabulary
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io.annotation_csv import annotations_text, read_annotations
 from desk_ros.io.annotation_offsets import check_files, offsets_text, shift_bag, write_offsets
@@ -38,7 +39,7 @@ def write(
     out: Path,
     *,
     mapping: Optional[InputMapping] = None,
-    vocabulary: Optional[Path] = None,
+    vocabulary: Optional[Vocabulary] = None,
     relative: bool = False,
 ) -> int:
     """Copy ``bag`` to ``out`` with ``csv``'s segments; return how many were written.
@@ -50,7 +51,7 @@ def write(
     span = input_span(contents, bag)
     rows = read_annotations(
         csv,
-        vocabulary=read_vocabulary(vocabulary) if vocabulary else None,
+        vocabulary=vocabulary,
         recording=span,
         relative_to=span[0] if relative else None,
     )
@@ -130,7 +131,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                 args.csv,
                 args.out,
                 mapping=mapping,
-                vocabulary=args.vocabulary,
+                vocabulary=vocabulary,
                 relative=args.relative,
             )
             print(f'{args.out}: a copy of {args.bag} with {n} annotated segments from {args.csv}')

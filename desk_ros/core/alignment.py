@@ -40,6 +40,7 @@ __all__ = [
     'OffsetEstimate',
     'boundary_offsets',
     'check_offsets',
+    'consistent_markers',
     'estimate',
     'gripper_events',
     'learn_markers',
@@ -158,22 +159,27 @@ class OffsetEstimate:
 def gripper_events(trial: Trial) -> list[GripperEvent]:
     """Return every gripper closing and opening of both arms, by time.
 
-    A transition is timed midway between the last sample before it and the first after; one
-    across a silence longer than :data:`LONGEST_STEP_S` is left out (its time is unknown).
+    The gripper is closed below :data:`CLOSED_BELOW` and open above :data:`OPEN_ABOVE`; between
+    the two it keeps its last state. A transition is timed midway between the last sample
+    before it and the first after; one across a silence longer than :data:`LONGEST_STEP_S` is
+    left out (its time is unknown).
     """
     events = []
     for arm in ARMS:
         series = trial.arms[arm]
-        opening = series.frame[:, 6]
-        closed: Optional[bool] = None
-        for i, value in enumerate(opening):
-            now = True if value < CLOSED_BELOW else False if value > OPEN_ABOVE else closed
-            if closed is not None and now is not None and now != closed and i:
-                step = series.time[i] - series.time[i - 1]
-                if step <= LONGEST_STEP_S:
-                    when = float(series.time[i - 1] + series.time[i]) / 2
-                    events.append(GripperEvent(when, GRASP if now else RELEASE, arm))
-            closed = now if now is not None else closed
+        opening, times = series.frame[:, 6], series.time
+        # 1 closed, 0 open, -1 in between (the last state holds)
+        state = np.where(opening < CLOSED_BELOW, 1, np.where(opening > OPEN_ABOVE, 0, -1))
+        judged = np.maximum.accumulate(np.where(state >= 0, np.arange(len(state)), 0))
+        held = np.where(state[judged] >= 0, state[judged], -1)  # -1: no state judged yet
+        turns = np.flatnonzero((held[:-1] >= 0) & (held[1:] != held[:-1])) + 1
+        turns = turns[times[turns] - times[turns - 1] <= LONGEST_STEP_S]
+        events += [
+            GripperEvent(
+                float(times[i - 1] + times[i]) / 2, GRASP if held[i] == 1 else RELEASE, arm
+            )
+            for i in turns
+        ]
     return sorted(events, key=lambda e: (e.time, e.arm))
 
 
@@ -229,8 +235,13 @@ def learn_markers(trials: list[Trial]) -> tuple[Marker, ...]:
     :data:`MAX_LAG_S` after the end; of a label's two events the more consistent (smaller
     deviation) is kept.
     """
+    return consistent_markers(marker_fits(trials))
+
+
+def consistent_markers(fits: Iterable[MarkerFit]) -> tuple[Marker, ...]:
+    """Return the markers :func:`learn_markers` keeps among candidates' ``fits``."""
     best: dict[str, MarkerFit] = {}
-    for fit in marker_fits(trials):
+    for fit in fits:
         label = fit.marker.label
         if fit.consistent and (label not in best or fit.spread < best[label].spread):
             best[label] = fit
@@ -296,12 +307,13 @@ def check_offsets(
 ) -> OffsetCheck:
     """Return the offsets of the annotated ``trials`` by ``markers`` (default: learned)."""
     annotated = [t for t in trials if t.segments]
-    chosen = markers if markers else learn_markers(annotated)
+    fits = marker_fits(annotated)
+    chosen = markers if markers else consistent_markers(fits)
     per_trial = trial_estimates(annotated, chosen)
     return OffsetCheck(
         tuple(chosen),
         not markers,
-        marker_fits(annotated),
+        fits,
         per_trial,
         operator_estimates(per_trial),
         mis_synced(per_trial),

@@ -3,11 +3,12 @@
 """The one engine of a run's parallel work: joblib, on the backend the run names.
 
 Every parallel piece of ``train`` (reading the bags, building each trial's rows, the
-leave-one-subject-out and random-split folds, the transfer sweeps' held-out groups, the nested
-grid's fits and decodings, the confirmed and alignment studies') and ``evaluate``'s offline bags
-run through :func:`parallel_work` with the run's ``--jobs`` and ``--backend``; each piece is
-seeded and fits on one thread where it runs, and joblib returns the results in order, so a
-run's results do not depend on the backend or the number of workers (docs/cluster.md).
+leave-one-subject-out and random-split folds, the sequence-wise nested and decoding studies'
+fits, the nested grid's fits and decodings, the confirmed, segment and alignment studies', the
+transfer sweeps' held-out groups) and ``evaluate``'s offline bags run through
+:func:`parallel_work` with the run's ``--jobs`` and ``--backend``; each piece is seeded and
+fits on one thread where it runs, and joblib returns the results in order, so a run's results
+do not depend on the backend or the number of workers (docs/cluster.md).
 joblib is imported only when work runs in parallel: the backend names are plain data.
 """
 

@@ -4,8 +4,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from desk_ros.study.alignment_study import (
     ALIGNED,
     ANNOTATED,
@@ -13,7 +11,7 @@ from desk_ros.study.alignment_study import (
     SCHEMES,
     AlignmentStudy,
 )
-from desk_ros.study.experiments import FoldResult
+from desk_ros.study.experiments import FoldResult, pooled_accuracy
 
 __all__ = ['COLUMNS', 'alignment_lines', 'nested_lines']
 
@@ -29,8 +27,7 @@ COLUMNS = (
 def _pooled(results: list[FoldResult]) -> str:
     if not results:
         return '–'
-    hits = np.concatenate([r.y_true == r.y_pred for r in results])
-    return f'{100 * float(np.mean(hits)):.1f}'
+    return f'{100 * pooled_accuracy(results):.1f}'
 
 
 def alignment_lines(results: list[FoldResult], study: AlignmentStudy) -> list[str]:

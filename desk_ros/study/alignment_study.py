@@ -37,7 +37,13 @@ from desk_ros.core.trial import Trial
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
-from desk_ros.study.experiments import FoldResult, HeldOutSubject, fold_result, run_folds
+from desk_ros.study.experiments import (
+    FoldResult,
+    HeldOutSubject,
+    fold_result,
+    pooled_accuracy,
+    run_folds,
+)
 
 __all__ = [
     'ALIGNED',
@@ -203,8 +209,7 @@ def _nested_choice(
             mine = [
                 r for r in inner_results if r.scheme == scheme and r.fold.outer == fold.subject
             ]
-            hits = np.concatenate([r.y_true == r.y_pred for r in mine])
-            inner[fold.subject, trained] = float(np.mean(hits))
+            inner[fold.subject, trained] = pooled_accuracy(mine)
         better = inner[fold.subject, ALIGNED] > inner[fold.subject, ANNOTATED]
         chosen[fold.subject] = ALIGNED if better else ANNOTATED
     return AlignmentStudy(folds, classifier, inner, chosen)

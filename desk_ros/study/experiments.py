@@ -33,6 +33,7 @@ __all__ = [
     'TransferFold',
     'fit',
     'fold_result',
+    'pooled_accuracy',
     'leave_one_subject_out',
     'random_splits',
     'run_folds',
@@ -98,6 +99,11 @@ class FoldResult:
     def split(self) -> int:
         """Which seed of a transfer sweep scored this (0 for other folds)."""
         return self.fold.seed if isinstance(self.fold, TransferFold) else 0
+
+
+def pooled_accuracy(results: Iterable[FoldResult]) -> float:
+    """Return the share of every held-out row of ``results`` labelled right (rows weigh alike)."""
+    return float(np.mean(np.concatenate([r.y_true == r.y_pred for r in results])))
 
 
 CALIBRATIONS = {'per-domain': 'transfer', 'shared': 'transfer, shared calibration'}  # -> scheme
@@ -357,13 +363,14 @@ def transfer_sweep(
             classifier=classifier,
             spec=spec,
             shares=shares,
-            seeds=seeds,
+            seed=seed,
             calibrations=calibrations,
             stride=settings.stride,
         )
         for group in sorted({t.subject for t in target})
+        for seed in seeds
     )
-    return run_folds(jobs, settings, tick, steps=len(seeds) * len(shares))
+    return run_folds(jobs, settings, tick, steps=len(shares))
 
 
 def _transfer_group(
@@ -376,11 +383,11 @@ def _transfer_group(
     classifier: str,
     spec: FeatureSpec,
     shares: tuple[float, ...],
-    seeds: tuple[int, ...],
+    seed: int,
     calibrations: tuple[str, ...],
     stride: int,
 ) -> list[FoldResult]:
-    """Score ``group`` held out of the target at every seed and share (one engine job)."""
+    """Score ``group`` held out of the target at every share drawn with ``seed`` (a job)."""
     pool = [t for t in target if t.subject != group]
     pool_spec = replace(spec, **domain_calibration(pool))
     test = build([t for t in target if t.subject == group], row_kind, pool_spec, stride=stride)
@@ -391,34 +398,31 @@ def _transfer_group(
         for c in calibrations
     }
     results = []
-    for seed in seeds:
-        for share in shares:
-            shared = _shared_rows(
-                pool, share, seed, row_kind=row_kind, spec=pool_spec, stride=stride
-            )
-            training = {scheme: [rows] for scheme, rows in sources.items()}
-            if share > 0:
-                training[TARGET_ONLY] = []
-            for scheme, parts in training.items():
-                train = Dataset.concat(parts + ([shared] if shared is not None else []))
-                try:
-                    scored = _score(
-                        row_kind,
-                        classifier,
-                        scheme=scheme,
-                        fold=TransferFold(group, seed, share),
-                        train=train,
-                        test=test,
-                        seed=seed,
-                    )
-                except ValueError:
-                    if scheme != TARGET_ONLY:
-                        raise
-                    # a few shared segments can be too little for the classifier to train on at
-                    # all (an MLP's early-stopping split, an SVM's calibration folds): that cell
-                    # of the baseline is left out, not guessed
-                    continue
-                results.append(scored)
+    for share in shares:
+        shared = _shared_rows(pool, share, seed, row_kind=row_kind, spec=pool_spec, stride=stride)
+        training = {scheme: [rows] for scheme, rows in sources.items()}
+        if share > 0:
+            training[TARGET_ONLY] = []
+        for scheme, parts in training.items():
+            train = Dataset.concat(parts + ([shared] if shared is not None else []))
+            try:
+                scored = _score(
+                    row_kind,
+                    classifier,
+                    scheme=scheme,
+                    fold=TransferFold(group, seed, share),
+                    train=train,
+                    test=test,
+                    seed=seed,
+                )
+            except ValueError:
+                if scheme != TARGET_ONLY:
+                    raise
+                # a few shared segments can be too little for the classifier to train on at
+                # all (an MLP's early-stopping split, an SVM's calibration folds): that cell
+                # of the baseline is left out, not guessed
+                continue
+            results.append(scored)
     return results
 
 
@@ -464,11 +468,10 @@ def summarise(results: list[FoldResult]) -> dict[tuple[str, str, str], dict[str,
     for key in sorted({(r.row_kind, r.classifier, r.scheme) for r in results}):
         group = [r for r in results if (r.row_kind, r.classifier, r.scheme) == key]
         accs = np.array([r.accuracy for r in group])
-        pooled = float(np.mean(np.concatenate([r.y_true == r.y_pred for r in group])))
         table[key] = {
             'mean': float(accs.mean()),
             'std': float(accs.std()),
-            'pooled': pooled,
+            'pooled': pooled_accuracy(group),
             'folds': len(group),
         }
     return table

@@ -13,6 +13,7 @@ score and F1@{10,25,50}, raw and decoded.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Callable, Optional
 
 import numpy as np
@@ -22,6 +23,7 @@ from desk_ros.core.features import FeatureSpec, causal_features
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import FrameScores, score
 from desk_ros.core.trial import Trial, classes_of
+from desk_ros.io.engine import in_order
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import build, trigger_times
@@ -64,44 +66,67 @@ def run_study(
     weights: tuple[float, ...] = (1.0,),
     tick: Optional[Callable] = None,
 ) -> list[StudyResult]:
-    """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight."""
+    """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight.
+
+    Each (choice, held-out subject) is one job of the run's engine, fitted on one thread; the
+    jobs come back in order, so the figures do not depend on the engine.
+    """
     subjects = sorted({t.subject for t in trials if t.segments})
-    classes = classes_of(trials)
     tasks = {w: held_out_task_models(trials, w) for w in weights}
-    results = []
-    for name, spec in choices.items():
-        scored = {None: []}
-        scored.update({w: [] for w in weights})
-        for subject in subjects:
-            train = [t for t in trials if t.subject != subject and t.segments]
-            test = [t for t in trials if t.subject == subject and t.segments]
-            rows = build(train, 'online', spec, stride=settings.stride)
-            model, _ = fit(classifier, rows, seed=settings.seed)
-            for trial in test:
-                times = trigger_times(trial, spec)
-                proba = class_probabilities(
-                    model.predict_proba(causal_features(trial.arms, times, spec)),
-                    model.classes_,
-                    len(classes),
-                )
-                scored[None].append(
-                    (
-                        subject,
-                        score(
-                            times, proba.argmax(axis=1), segments=trial.segments, classes=classes
-                        ),
-                    )
-                )
-                for w, by_subject in tasks.items():
-                    decoded = decode(by_subject[subject], times, proba)
-                    scored[w].append(
-                        (subject, score(times, decoded, segments=trial.segments, classes=classes))
-                    )
-            if tick:
-                tick(f'{name} held out {subject}')
-        for weight, per_trial in scored.items():
-            results.append(_pool(name, weight, per_trial))
-    return results
+    folds = [(name, subject) for name in choices for subject in subjects]
+    work = partial(
+        _held_out_scores,
+        trials,
+        choices,
+        classifier=classifier,
+        settings=settings,
+        tasks=tasks,
+    )
+    scored = {name: {w: [] for w in (None, *weights)} for name in choices}
+    for (name, subject), by_weight in zip(
+        folds, in_order(work, folds, jobs=settings.jobs, backend=settings.backend)
+    ):
+        for weight, per_trial in by_weight.items():
+            scored[name][weight] += [(subject, s) for s in per_trial]
+        if tick:
+            tick(f'{name} held out {subject}')
+    return [
+        _pool(name, weight, per_trial)
+        for name, by_weight in scored.items()
+        for weight, per_trial in by_weight.items()
+    ]
+
+
+def _held_out_scores(
+    trials: list[Trial],
+    choices: dict[str, FeatureSpec],
+    fold: tuple[str, str],
+    *,
+    classifier: str,
+    settings: FitSettings,
+    tasks: dict[float, dict],
+) -> dict[Optional[float], list[FrameScores]]:
+    """Score each trial of the held-out subject of ``fold`` (choice, subject), raw and decoded."""
+    name, subject = fold
+    spec, classes = choices[name], classes_of(trials)
+    train = [t for t in trials if t.subject != subject and t.segments]
+    rows = build(train, 'online', spec, stride=settings.stride)
+    model, _ = fit(classifier, rows, seed=settings.seed, n_jobs=1)  # a job of the engine
+    scored = {w: [] for w in (None, *tasks)}
+    for trial in (t for t in trials if t.subject == subject and t.segments):
+        times = trigger_times(trial, spec)
+        proba = class_probabilities(
+            model.predict_proba(causal_features(trial.arms, times, spec)),
+            model.classes_,
+            len(classes),
+        )
+        scored[None].append(
+            score(times, proba.argmax(axis=1), segments=trial.segments, classes=classes)
+        )
+        for w, by_subject in tasks.items():
+            decoded = decode(by_subject[subject], times, proba)
+            scored[w].append(score(times, decoded, segments=trial.segments, classes=classes))
+    return scored
 
 
 def _segmental(scores: FrameScores, metric: str) -> float:

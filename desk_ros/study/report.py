@@ -26,6 +26,7 @@ from desk_ros.study.experiments import (  # noqa: E402
     MIRRORED,
     TARGET_ONLY,
     FoldResult,
+    pooled_accuracy,
     summarise,
 )
 from desk_ros.study.nested_report import nested_lines, sequence_nested_lines
@@ -135,9 +136,7 @@ def transfer_curves(
         for share in sorted({r.fold.share for r in group}):
             here = [r for r in group if r.fold.share == share]
             pooled = [
-                np.mean(
-                    np.concatenate([r.y_true == r.y_pred for r in here if r.fold.seed == seed])
-                )
+                pooled_accuracy(r for r in here if r.fold.seed == seed)
                 for seed in sorted({r.fold.seed for r in here})
             ]
             rows.append((share, float(np.mean(pooled)), float(np.std(pooled))))

@@ -23,6 +23,7 @@ setting its inner folds chose publishes probabilities from the fits without it. 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Callable, Optional
 
 import numpy as np
@@ -45,7 +46,9 @@ from desk_ros.core.segments import (
     outcome_features,
 )
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial, classes_of, label_at
-from desk_ros.study.choice import Setting, Tally
+from desk_ros.io.engine import in_order
+from desk_ros.study.choice import OuterFold, Setting, Tally
+from desk_ros.study.config import FitSettings
 from desk_ros.study.selection import NestedResult, Published, published_probabilities
 
 __all__ = [
@@ -364,58 +367,76 @@ def model_gate(
 
 
 def run_segment_study(
-    trials: list[Trial], result: NestedResult, tick: Optional[Callable[[str], None]] = None
+    trials: list[Trial],
+    result: NestedResult,
+    *,
+    settings: FitSettings = FitSettings(),
+    tick: Optional[Callable[[str], None]] = None,
 ) -> SegmentStudy:
-    """Run the study of the module docstring on the outer folds of ``result``."""
+    """Run the study of the module docstring on the outer folds of ``result``.
+
+    Each outer subject is one job of the run's engine (``settings.jobs`` / ``backend``); the
+    subjects come back in the nested run's order, so the study does not depend on the engine.
+    """
     trials = [t for t in trials if t.segments]
-    by_name = {t.name: t for t in trials}
-    rows = outcome_rows(trials)
     study = SegmentStudy(classes_of(trials))
-    for fold in result.folds:
-        s, setting = fold.subject, fold.chosen
-        subjects = sorted({t.subject for t in trials} - {s})
-        inner = {}
-        for u in subjects:
-            inner.update(
-                published_probabilities(
-                    trials, result, setting=setting, held_out=frozenset([s, u]), side=u
-                )
-            )
-        thresholds = choose_gate(inner, by_name)
-        outer = published_probabilities(
-            trials, result, setting=setting, held_out=frozenset([s]), side=s
-        )
-        outcome = fitted_outcome_model(rows.where(rows.subjects != s))
-        frames = {'ungated': Tally(), 'gated': Tally()}
-        segments = {'ungated': SegmentTally(), 'gated': SegmentTally()}
-        for name, (times, probabilities) in outer.items():
-            trial = by_name[name]
-            arm_frames = frames_at(trial, times)
-            for gate, levels in (('ungated', np.zeros_like(thresholds)), ('gated', thresholds)):
-                tally, tallied, events = _trial_scores(
-                    trial,
-                    times,
-                    probabilities=probabilities,
-                    thresholds=levels,
-                    arm_frames=arm_frames,
-                    outcome=outcome,
-                )
-                frames[gate] += tally
-                segments[gate] += tallied
-                if gate == 'ungated':
-                    study.events += _event_records(s, events, trial)
-        mine = rows.where(rows.subjects == s)
-        probabilities = [outcome.probability(k, x) for x, k in zip(mine.features, mine.kinds)]
-        study.annotated += [
-            OutcomeRecord(s, k, bool(f), p, p >= outcome.threshold, bool(r))
-            for p, k, f, r in zip(probabilities, mine.kinds, mine.failed, mine.retried)
-        ]
-        study.subjects.append(
-            SubjectSegments(s, setting, thresholds, frames, segments, outcome.threshold)
-        )
+    work = partial(_outer_subject, trials, result, outcome_rows(trials))
+    for subject, events, annotated in in_order(
+        work, result.folds, jobs=settings.jobs, backend=settings.backend
+    ):
+        study.subjects.append(subject)
+        study.events += events
+        study.annotated += annotated
         if tick:
-            tick(f'segments of {s}')
+            tick(f'segments of {subject.subject}')
     return study
+
+
+def _outer_subject(
+    trials: list[Trial], result: NestedResult, rows: OutcomeRows, fold: OuterFold
+) -> tuple[SubjectSegments, list[OutcomeRecord], list[OutcomeRecord]]:
+    """Score one outer fold: its subject's figures, end-event and annotated outcome records."""
+    by_name = {t.name: t for t in trials}
+    s, setting = fold.subject, fold.chosen
+    inner = {}
+    for u in sorted({t.subject for t in trials} - {s}):
+        inner.update(
+            published_probabilities(
+                trials, result, setting=setting, held_out=frozenset([s, u]), side=u
+            )
+        )
+    thresholds = choose_gate(inner, by_name)
+    outer = published_probabilities(
+        trials, result, setting=setting, held_out=frozenset([s]), side=s
+    )
+    outcome = fitted_outcome_model(rows.where(rows.subjects != s))
+    frames = {'ungated': Tally(), 'gated': Tally()}
+    segments = {'ungated': SegmentTally(), 'gated': SegmentTally()}
+    events = []
+    for name, (times, probabilities) in outer.items():
+        trial = by_name[name]
+        arm_frames = frames_at(trial, times)
+        for gate, levels in (('ungated', np.zeros_like(thresholds)), ('gated', thresholds)):
+            tally, tallied, found = _trial_scores(
+                trial,
+                times,
+                probabilities=probabilities,
+                thresholds=levels,
+                arm_frames=arm_frames,
+                outcome=outcome,
+            )
+            frames[gate] += tally
+            segments[gate] += tallied
+            if gate == 'ungated':
+                events += _event_records(s, found, trial)
+    mine = rows.where(rows.subjects == s)
+    probabilities = [outcome.probability(k, x) for x, k in zip(mine.features, mine.kinds)]
+    annotated = [
+        OutcomeRecord(s, k, bool(f), p, p >= outcome.threshold, bool(r))
+        for p, k, f, r in zip(probabilities, mine.kinds, mine.failed, mine.retried)
+    ]
+    subject = SubjectSegments(s, setting, thresholds, frames, segments, outcome.threshold)
+    return subject, events, annotated
 
 
 def _event_records(subject: str, events: list[SegmentEvent], trial: Trial) -> list[OutcomeRecord]:

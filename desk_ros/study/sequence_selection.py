@@ -16,6 +16,7 @@ training trials. A fit without subjects {a, b} serves two inner folds, as in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 import itertools
 import time
 from typing import Callable, Optional
@@ -26,6 +27,7 @@ from desk_ros.core.decoder import decode_segments, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial
+from desk_ros.io.engine import in_order
 from desk_ros.study.choice import SequenceCandidate, SequenceGrid, held_out_sets
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
@@ -76,7 +78,7 @@ def nested_sequence(
     """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
-    predicted = _held_out_predictions(trials, subjects, grid=grid, seed=settings.seed, tick=tick)
+    predicted = _held_out_predictions(trials, subjects, grid=grid, settings=settings, tick=tick)
     task_models = held_out_task_models(trials)
 
     def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
@@ -117,29 +119,45 @@ def _held_out_predictions(
     subjects: list[str],
     *,
     grid: SequenceGrid,
-    seed: int,
+    settings: FitSettings,
     tick: Optional[Callable[[str], None]],
 ) -> Predicted:
-    """Fit every family on every feature choice without each held-out set; predict the set."""
+    """Fit every family on every feature choice without each held-out set; predict the set.
+
+    Each held-out set is one job of the run's engine; the sets come back in order.
+    """
+    sets = held_out_sets(subjects)
+    work = partial(_predictions_without, trials, grid=grid, seed=settings.seed)
     predicted = {}
-    for held in held_out_sets(subjects):
-        train = [t for t in trials if t.subject not in held]
-        test = [t for t in trials if t.subject in held]
-        calibration = domain_calibration(train)
-        for features, members in itertools.groupby(grid.members(), key=lambda m: m[0]):
-            spec = FeatureSpec(**grid.features[features], **calibration)
-            train_rows, test_rows = build(train, 'sequence', spec), build(test, 'sequence', spec)
-            for _, family in members:
-                model, _ = fit(family, train_rows, seed=seed, n_jobs=1)  # the same trees anywhere
-                proba = class_probabilities(
-                    model.predict_proba(test_rows.features),
-                    model.classes_,
-                    len(train_rows.classes),
-                )
-                predicted[held, features, family] = (test_rows, proba)
-                if tick:
-                    tick(f'{family}, {features} without {"+".join(sorted(held))}')
+    found_by_set = in_order(work, sets, jobs=settings.jobs, backend=settings.backend)
+    for held, found in zip(sets, found_by_set):
+        for (features, family), prediction in found.items():
+            predicted[held, features, family] = prediction
+            if tick:
+                tick(f'{family}, {features} without {"+".join(sorted(held))}')
     return predicted
+
+
+def _predictions_without(
+    trials: list[Trial], held: frozenset, *, grid: SequenceGrid, seed: int
+) -> dict[tuple[str, str], tuple[Dataset, np.ndarray]]:
+    """Map (features, family) to the rows of ``held`` and the fit without them's probabilities."""
+    train = [t for t in trials if t.subject not in held]
+    test = [t for t in trials if t.subject in held]
+    calibration = domain_calibration(train)
+    found = {}
+    for features, members in itertools.groupby(grid.members(), key=lambda m: m[0]):
+        spec = FeatureSpec(**grid.features[features], **calibration)
+        train_rows, test_rows = build(train, 'sequence', spec), build(test, 'sequence', spec)
+        for _, family in members:
+            model, _ = fit(family, train_rows, seed=seed, n_jobs=1)  # the same trees anywhere
+            proba = class_probabilities(
+                model.predict_proba(test_rows.features),
+                model.classes_,
+                len(train_rows.classes),
+            )
+            found[features, family] = (test_rows, proba)
+    return found
 
 
 def _probabilities(

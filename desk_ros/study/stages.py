@@ -228,7 +228,9 @@ def segments_stage(context: RunContext) -> Stage:
     """Return the stage of segment events, gate and failure prediction on the nested folds."""
 
     def run(tick: Tick, found: Findings) -> None:
-        found.segments = run_segment_study(context.trials, found.nested, tick=tick)
+        found.segments = run_segment_study(
+            context.trials, found.nested, settings=context.fit_settings, tick=tick
+        )
 
     return Stage('', len(context.subjects), run)
 

@@ -31,9 +31,9 @@ from desk_ros.io import synthetic
 from desk_ros.io.engine import prepare_backend
 
 # a small nested study: three operators, the nested grid's extra trees, every 8th frame; the
-# confirmed study's lagged fits and the written model beside it
+# sequence-wise nested, decoding, confirmed and segment studies and the written model beside it
 RUN = [
-    '--protocols', 'online', 'nested', 'confirmed',
+    '--protocols', 'online', 'sequence-nested', 'decoding', 'nested', 'confirmed', 'segments',
     '--classifiers', 'extra_trees',
     '--nested-families', 'extra_trees',
     '--confirmed-lags', '1',
@@ -73,8 +73,10 @@ def test_a_nested_study_on_a_cluster_of_two_worker_processes_gives_lokys_results
         executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
         prefixes = set(cluster.scheduler.task_prefixes)
     assert len(executed) == 2 and all(count > 0 for count in executed.values())
-    # the online folds, the nested grid's fits and decodings, the confirmed study's: on the workers
-    for job in ('_held_out_subject', 'fit_predict', '_score_side', 'score_side'):
+    # the online folds, the sequence-wise nested fits, the decoding study's folds, the nested
+    # grid's fits and decodings, the confirmed and the segment studies': on the workers
+    jobs = ('_held_out_subject', '_predictions_without', '_held_out_scores', 'fit_predict')
+    for job in (*jobs, '_score_side', 'score_side', '_outer_subject'):
         assert any(f'batch_of_{job}_' in p for p in prefixes), (job, prefixes)
     # each job grows its trees itself: none are sent to the cluster as tasks of their own
     assert not any('_parallel_build_trees' in p for p in prefixes), prefixes
@@ -83,6 +85,22 @@ def test_a_nested_study_on_a_cluster_of_two_worker_processes_gives_lokys_results
         assert loky.is_file() == dask.is_file() and (
             not loky.is_file() or loky.read_bytes() == dask.read_bytes()
         ), name
+    for title in STUDIES_IN_THE_REPORT:
+        assert _section(tmp_path / 'loky', title) == _section(tmp_path / 'dask', title), title
+
+
+# the report's sections of the studies whose figures results.csv does not hold
+STUDIES_IN_THE_REPORT = (
+    'Sequence-wise nested selection',
+    'Online recognition on unseen operators',
+    'Segment events and their outcome',
+)
+
+
+def _section(out: Path, title: str) -> list[str]:
+    """Return the lines of the report's section ``title``, without its wall-clock line."""
+    (section,) = [s for s in (out / 'report.md').read_text().split('\n## ') if s.startswith(title)]
+    return [line for line in section.splitlines() if 'nested run:' not in line]
 
 
 def test_a_dask_backend_without_dasks_distributed_says_how_to_install_it(monkeypatch):

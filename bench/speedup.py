@@ -1,0 +1,124 @@
+# Copyright 2026 The desk_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""Parallel speed-up of the default study: ``--jobs 1`` against two workers, same results.
+
+Runs the same ``train`` command (every default protocol, by default on the real YuMi trials)
+in turn with ``--jobs 1``, ``--jobs 2`` (loky) and ``--jobs 2 --backend dask`` on a
+``distributed.LocalCluster`` of two single-threaded worker processes that this script starts
+(its start is not timed; ``train`` reaches it through ``DASK_SCHEDULER_ADDRESS``). Prints one
+row per setting: wall time, speed-up over ``--jobs 1``, peak RSS of the process tree (the
+Dask workers are not ``train``'s children and are not in it), and whether ``results.csv`` is
+byte for byte the one of ``--jobs 1``; then where the time went, stage by stage, from the
+runs' progress lines.
+
+    python bench/speedup.py                       # the 29 real YuMi trials (about 45 min)
+    python bench/speedup.py --data DIR --settings 1 2
+
+Needs the installed package (``make build``) and, for the dask row, ``distributed``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from contextlib import ExitStack, contextmanager
+import os
+from pathlib import Path
+import re
+from typing import Iterator, Optional
+
+from scale import DEFAULT_DESK, ROOT, timed  # bench/, beside this script
+
+SETTINGS = {
+    '1': ['--jobs', '1'],
+    '2': ['--jobs', '2'],
+    'dask': ['--jobs', '2', '--backend', 'dask'],
+}
+# a progress line: "experiments [ 81/1225]   50.9s online rf"
+PROGRESS = re.compile(r'^experiments \[\s*\d+/\d+\]\s+([\d.]+)s\s+(.*)$')
+
+
+def stage_of(label: str) -> str:
+    """Return the stage a progress label belongs to (its leading words)."""
+    words = label.split()
+    if not words:
+        return 'other'
+    if words[0] in ('sequence', 'frame', 'online'):
+        return 'sequence-wise nested' if words[1:2] == ['nested'] else 'folds and splits'
+    return words[0]
+
+
+def stage_seconds(log: Path) -> dict[str, float]:
+    """Return the seconds of each stage of a ``train`` log, in the order they ran."""
+    ends: dict[str, float] = {}
+    for line in log.read_text(errors='replace').splitlines():
+        found = PROGRESS.match(line.split('\r')[-1])
+        if found:
+            ends[stage_of(found.group(2))] = float(found.group(1))
+    seconds, before = {}, 0.0
+    for stage, end in ends.items():
+        seconds[stage], before = end - before, end
+    return seconds
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--data', type=Path, default=DEFAULT_DESK)
+    parser.add_argument('--settings', nargs='+', choices=list(SETTINGS), default=list(SETTINGS))
+    parser.add_argument('--out', type=Path, default=ROOT / 'reports' / 'bench' / 'speedup')
+    parser.add_argument('--prefix', type=Path, help='install prefix (default: the ament index)')
+    parser.add_argument('train_options', nargs='*', help="more options of train's, after --")
+    args = parser.parse_args(argv)
+    if args.prefix is None:
+        from ament_index_python.packages import get_package_prefix
+
+        args.prefix = Path(get_package_prefix('desk_ros'))
+    train = args.prefix / 'lib' / 'desk_ros' / 'train'
+    print(f'train --data {args.data} {" ".join(args.train_options)}; {os.cpu_count()} cores')
+    rows, stages, first = [], {}, None
+    for setting in args.settings:
+        out = args.out / f'jobs_{setting}'
+        out.mkdir(parents=True, exist_ok=True)
+        command = [str(train), '--data', str(args.data), '--out', str(out)]
+        with ExitStack() as stack:
+            if setting == 'dask':
+                os.environ['DASK_SCHEDULER_ADDRESS'] = stack.enter_context(local_cluster())
+                stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
+            log = out / 'train.log'
+            seconds, peak = timed(
+                [*command, *SETTINGS[setting], *args.train_options], log, prefix=args.prefix
+            )
+        results = (out / 'results.csv').read_bytes()
+        first = first or (setting, seconds, results)
+        same = 'yes' if results == first[2] else 'NO'
+        speedup = first[1] / seconds
+        rows.append(f'| {setting} | {seconds:.1f} | {speedup:.2f} | {peak:.0f} | {same} |')
+        stages[setting] = stage_seconds(log)
+        print(f'{setting}: {seconds:.1f} s', flush=True)
+    print(f'\n| --jobs | wall, s | speed-up over {first[0]} | peak RSS, MB | same results.csv |')
+    print('|---|---|---|---|---|')
+    print('\n'.join(rows))
+    names = list(dict.fromkeys(s for by_stage in stages.values() for s in by_stage))
+    print('\n| stage | ' + ' | '.join(f'{s}, s' for s in stages) + ' |')
+    print('|---|' + '---|' * len(stages))
+    for name in names:
+        cells = [f'{by_stage.get(name, 0.0):.0f}' for by_stage in stages.values()]
+        print(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return 0
+
+
+@contextmanager
+def local_cluster() -> Iterator[str]:
+    """Yield the scheduler address of a LocalCluster of two single-threaded worker processes.
+
+    The workers run this interpreter's environment (its ``desk_ros``), not ``--prefix``'s.
+    """
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as local:
+        yield local.scheduler_address
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
