@@ -35,6 +35,7 @@ import numpy as np
 import psutil
 
 from desk_ros.core.decoder import TaskDecoder
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import causal_series_features
 from desk_ros.core.model import RecognitionModel, default_model_path, load_model
 from desk_ros.core.readiness import spacing_problem
@@ -46,7 +47,7 @@ from desk_ros.io.replay import replay
 from desk_ros.ros.live import recognizer_command, stop_node, stoppable
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'

@@ -20,6 +20,7 @@ import sys
 import time
 
 from desk_ros.core.decoder import learn_task_model
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import default_model_path, load_model
 from desk_ros.core.trial import REFERENCE_ARM
@@ -27,7 +28,7 @@ from desk_ros.io.readers import load_folder
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.grids import NESTED_GRID
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DESK = HERE.parent.parent / 'shared' / 'desk' / 'yumi'

@@ -93,7 +93,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         speedup = first[1] / seconds
         rows.append(f'| {setting} | {seconds:.1f} | {speedup:.2f} | {peak:.0f} | {same} |')
         stages[setting] = stage_seconds(log)
-        print(f'{setting}: {seconds:.1f} s', flush=True)
+        print(rows[-1], flush=True)  # each as it comes: a later setting may fail
     print(f'\n| --jobs | wall, s | speed-up over {first[0]} | peak RSS, MB | same results.csv |')
     print('|---|---|---|---|---|')
     print('\n'.join(rows))

@@ -186,8 +186,8 @@ def _fits_options(parser: argparse.ArgumentParser) -> None:
         '--jobs',
         type=int,
         default=DEFAULTS.jobs,
-        help='parallel jobs of the run: the folds, the transfer groups, the nested grid and the '
-        'confirmed study (joblib n_jobs; -1: every core)',
+        help='parallel jobs of the run (joblib n_jobs; -1: every core): reading the bags, the '
+        "rows, every study's folds and fits, each job on one thread (docs/cluster.md)",
     )
     parser.add_argument(
         '--backend',

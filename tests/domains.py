@@ -9,8 +9,8 @@ developer's run) do not hear each other: a lock file per id under the temporary 
 held with ``flock`` for the life of the process (the kernel drops it when the process ends,
 however it ends). A process holds one default domain of 80-89 (``ROS_DOMAIN_ID``, set by
 conftest.py for everything it starts) and, once a test asks, :data:`SHARE` ids of 1-79 that
-it cycles through (a share of 1-79 by worker when every id is held). 90-99 are the fixed ids
-of tests that run the command line (the tutorial's 93, ...), not reserved.
+it cycles through (a share of 1-79 by worker when every id is held), which the tests that
+start nodes or run the command line (the tutorial, a live replay) take.
 """
 
 import fcntl

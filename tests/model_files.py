@@ -10,11 +10,12 @@ from typing import Optional
 import numpy as np
 
 from desk_ros.core.decoder import TaskModel
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec
 from desk_ros.core.model import RecognitionModel
 from desk_ros.core.trial import classes_of
 from desk_ros.study.classifiers import make_classifier, single_threaded
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 
 
 def forest_model(

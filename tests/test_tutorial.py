@@ -10,10 +10,10 @@ import shutil
 import subprocess
 
 from conftest import ROOT, TEAM_RUN
+from domains import next_domain_id
 import pytest
 
 TUTORIAL = ROOT / 'docs' / 'your-robot.md'
-DOMAIN_ID = 93
 
 
 def tutorial_commands() -> list[str]:
@@ -39,7 +39,9 @@ def ran_tutorial(tmp_path_factory):
             pytest.fail(reason + '; make test installs it')
         pytest.skip(reason)
     folder = tmp_path_factory.mktemp('tutorial')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    # a domain this process holds: two test processes may each run the tutorial at once
+    domain = str(next_domain_id())
+    env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     for command in tutorial_commands():
         done = subprocess.run(
             ['bash', '-c', command],

@@ -3,7 +3,8 @@
 """Is the live input like the training data? Checks against a model's input envelope.
 
 A model's manifest carries its training data's envelope
-(:class:`desk_ros.core.model.InputEnvelope`). :class:`EnvelopeMonitor` watches
+(:class:`desk_ros.core.manifest.InputEnvelope`), which :func:`input_envelope` learns from the
+training trials when the model is written. :class:`EnvelopeMonitor` watches
 the common frames the recognizer builds and says, in plain words, what
 looks unlike that data:
 
@@ -28,11 +29,15 @@ impossible is rejected before it gets here, see the recognizer).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Optional
+from typing import Optional
 
 import numpy as np
 
-from desk_ros.core.frames import ANGLE_COLUMNS, wrap_near
+from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
+from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, wrap_near
+from desk_ros.core.manifest import InputEnvelope
+from desk_ros.core.spacing import SpacingLimits, training_limits
+from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
 
 __all__ = [
     'CLOSED_BELOW',
@@ -44,11 +49,10 @@ __all__ = [
     'RANGE_MARGIN',
     'STUCK_FACTOR',
     'gripper_shares',
+    'input_envelope',
     'longest_hold',
+    'training_spacing',
 ]
-
-if TYPE_CHECKING:
-    from desk_ros.core.manifest import InputEnvelope
 
 RANGE_MARGIN = 0.5  # the training range is widened by this share of its span on each side
 OUTSIDE_SHARE = 0.2  # more than this share of a period's samples outside warns
@@ -76,6 +80,64 @@ def longest_hold(time: np.ndarray, opening: np.ndarray) -> float:
     changes = np.flatnonzero(np.diff(opening) != 0) + 1
     edges = np.concatenate([[time[0]], time[changes], [time[-1]]])
     return float(np.max(np.diff(edges))) if len(edges) > 1 else 0.0
+
+
+def input_envelope(
+    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
+) -> InputEnvelope:
+    """Per-channel statistics of every common frame of ``trials`` (left arm's channels first).
+
+    Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
+    The gripper statistics pair each reference-arm sample with the other
+    arm's newest reading, as the live recognizer sees them.
+    """
+    columns = [
+        np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)
+    ]
+    for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
+        columns[column] = wrap_near(columns[column], spec.angle_centres[i])
+    stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
+    return InputEnvelope(
+        FEATURE_CHANNELS,
+        minimum=stat(np.min),
+        maximum=stat(np.max),
+        low=stat(lambda c: np.percentile(c, 0.1)),
+        high=stat(lambda c: np.percentile(c, 99.9)),
+        mean=stat(np.mean),
+        std=stat(np.std),
+        samples=int(min(len(c) for c in columns)),
+        **_gripper_statistics(trials, reference_arm),
+        spacing=training_spacing(trials, spec, reference_arm),
+    )
+
+
+def training_spacing(
+    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
+) -> Optional[SpacingLimits]:
+    """Return what the windows of ``spec`` held in ``trials`` (None for a model without any)."""
+    if spec.window_seconds is None:
+        return None
+    return training_limits(
+        [[t.arms[a].time for a in ARMS] for t in trials],
+        [t.arms[reference_arm].time for t in trials],
+        spec.window_lengths,
+    )
+
+
+def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict[str, float]:
+    shares, holds = [], []
+    for trial in trials:
+        reference = trial.arms[reference_arm]
+        (other,) = [trial.arms[a] for a in ARMS if a != reference_arm]
+        newest = np.searchsorted(other.time, reference.time, side='right') - 1
+        paired = newest >= 0
+        shares.append(gripper_shares(reference.frame[paired, 6], other.frame[newest[paired], 6]))
+        holds += [longest_hold(trial.arms[a].time, trial.arms[a].frame[:, 6]) for a in ARMS]
+    return {
+        'gripper_both_closed_max': max(s[0] for s in shares),
+        'gripper_both_open_min': min(s[1] for s in shares),
+        'gripper_hold_max_s': max(holds),
+    }
 
 
 class EnvelopeMonitor:

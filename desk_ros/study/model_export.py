@@ -31,9 +31,8 @@ import desk_ros
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel
 from desk_ros.core.digest import sha256_hex
-from desk_ros.core.envelope import gripper_shares, longest_hold
-from desk_ros.core.features import ANGLE_FEATURE_COLUMNS, FeatureSpec
-from desk_ros.core.frames import FEATURE_CHANNELS, wrap_near
+from desk_ros.core.features import FeatureSpec
+from desk_ros.core.frames import FEATURE_CHANNELS
 from desk_ros.core.graph_session import Predictor
 from desk_ros.core.inputs import InputMapping
 from desk_ros.core.manifest import (
@@ -52,8 +51,7 @@ from desk_ros.core.model import (
     load_model,
 )
 from desk_ros.core.segments import OutcomeModel
-from desk_ros.core.spacing import SpacingLimits, training_limits
-from desk_ros.core.trial import ARMS, REFERENCE_ARM, Trial
+from desk_ros.core.trial import REFERENCE_ARM
 from desk_ros.study.model_card import model_card
 
 __all__ = [
@@ -64,9 +62,7 @@ __all__ = [
     'card_path',
     'drop_zero_leaf_weights',
     'export_onnx',
-    'input_envelope',
     'resident_memory_mb',
-    'training_spacing',
     'training_versions',
     'write_graph',
     'write_model',
@@ -79,64 +75,6 @@ OPSETS = {'': 17, 'ai.onnx.ml': 3}
 INPUT_NAME, OUTPUT_NAME = 'features', 'probabilities'
 AGREEMENT_REQUIRED = 0.999  # share of rows on which the ONNX graph must pick the estimator's class
 CHECK_BATCH = 256  # rows per call of the written graph when it is checked
-
-
-def input_envelope(
-    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
-) -> InputEnvelope:
-    """Per-channel statistics of every common frame of ``trials`` (left arm's channels first).
-
-    Angles are wrapped into centre +- pi around ``spec``'s angle centres, as the features see them.
-    The gripper statistics pair each reference-arm sample with the other
-    arm's newest reading, as the live recognizer sees them.
-    """
-    columns = [
-        np.concatenate([t.arms[arm].frame[:, c] for t in trials]) for arm in ARMS for c in range(7)
-    ]
-    for i, column in enumerate(ANGLE_FEATURE_COLUMNS):
-        columns[column] = wrap_near(columns[column], spec.angle_centres[i])
-    stat = lambda f: tuple(float(f(c)) for c in columns)  # noqa: E731
-    return InputEnvelope(
-        FEATURE_CHANNELS,
-        minimum=stat(np.min),
-        maximum=stat(np.max),
-        low=stat(lambda c: np.percentile(c, 0.1)),
-        high=stat(lambda c: np.percentile(c, 99.9)),
-        mean=stat(np.mean),
-        std=stat(np.std),
-        samples=int(min(len(c) for c in columns)),
-        **_gripper_statistics(trials, reference_arm),
-        spacing=training_spacing(trials, spec, reference_arm),
-    )
-
-
-def training_spacing(
-    trials: list[Trial], spec: FeatureSpec, reference_arm: str = REFERENCE_ARM
-) -> Optional[SpacingLimits]:
-    """Return what the windows of ``spec`` held in ``trials`` (None for a model without any)."""
-    if spec.window_seconds is None:
-        return None
-    return training_limits(
-        [[t.arms[a].time for a in ARMS] for t in trials],
-        [t.arms[reference_arm].time for t in trials],
-        spec.window_lengths,
-    )
-
-
-def _gripper_statistics(trials: list[Trial], reference_arm: str) -> dict[str, float]:
-    shares, holds = [], []
-    for trial in trials:
-        reference = trial.arms[reference_arm]
-        (other,) = [trial.arms[a] for a in ARMS if a != reference_arm]
-        newest = np.searchsorted(other.time, reference.time, side='right') - 1
-        paired = newest >= 0
-        shares.append(gripper_shares(reference.frame[paired, 6], other.frame[newest[paired], 6]))
-        holds += [longest_hold(trial.arms[a].time, trial.arms[a].frame[:, 6]) for a in ARMS]
-    return {
-        'gripper_both_closed_max': max(s[0] for s in shares),
-        'gripper_both_open_min': min(s[1] for s in shares),
-        'gripper_hold_max_s': max(holds),
-    }
 
 
 def training_versions() -> dict[str, str]:

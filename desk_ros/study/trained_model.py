@@ -18,6 +18,7 @@ from sklearn.base import ClassifierMixin
 
 from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel, learn_task_model
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import graph_path, lagged_graph_path
 from desk_ros.core.segments import OutcomeModel
@@ -31,7 +32,7 @@ from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import summarise
 from desk_ros.study.findings import Findings
 from desk_ros.study.grids import DECODER_WEIGHT, NESTED_GRID
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 from desk_ros.study.segment_study import (
     fitted_outcome_model,
     model_gate,
@@ -101,30 +102,26 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
     )
     confirmed = found.confirmed.model_setting if found.confirmed is not None else None
     lagged = _lagged_classifier(settings, trials, spec=spec, choice=choice, confirmed=confirmed)
-    write_model(
-        config.model,
-        ModelParts(
-            estimator=model,
-            classifier=choice.classifier,
-            spec=spec,
-            reference_arm=REFERENCE_ARM,
-            task_model=_task_model(trials, choice),
-            envelope=input_envelope(trials, spec),
-            metrics=model_metrics(found, choice, spec=spec, confirmed=confirmed, label=label),
-            provenance=model_provenance(
-                config, trials, holdout=holdout, rows=len(online), label=label
-            ),
-            classes=context.recordings.vocabulary.classes,
-            class_names=dict(context.recordings.vocabulary.names),
-            inputs=context.recordings.inputs,
-            gate_thresholds=gate,
-            outcome_model=outcome,
-            confirmed=confirmed,
-            lagged=lagged,
+    parts = ModelParts(
+        estimator=model,
+        classifier=choice.classifier,
+        spec=spec,
+        reference_arm=REFERENCE_ARM,
+        task_model=_task_model(trials, choice),
+        envelope=input_envelope(trials, spec),
+        metrics=model_metrics(found, choice, spec=spec, confirmed=confirmed, label=label),
+        provenance=model_provenance(
+            config, trials, holdout=holdout, rows=len(online), label=label
         ),
-        check_rows=online.features,
-        measure_memory=True,
+        classes=context.recordings.vocabulary.classes,
+        class_names=dict(context.recordings.vocabulary.names),
+        inputs=context.recordings.inputs,
+        gate_thresholds=gate,
+        outcome_model=outcome,
+        confirmed=confirmed,
+        lagged=lagged,
     )
+    write_model(config.model, parts, check_rows=online.features, measure_memory=True)
     return written_text(config.model, len(online), lagged is not None)
 
 

@@ -5,11 +5,10 @@
 import numpy as np
 import pytest
 
-from desk_ros.core.envelope import EnvelopeMonitor
+from desk_ros.core.envelope import EnvelopeMonitor, input_envelope
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import default_model_path, read_manifest
 from desk_ros.core.trial import ARMS
-from desk_ros.study.model_export import input_envelope
 
 
 def watch(monitor, trials, invert=False, period_s=1.0):

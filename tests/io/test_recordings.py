@@ -5,6 +5,7 @@
 from dataclasses import replace
 import shutil
 
+from domains import next_domain_id
 import numpy as np
 import pytest
 
@@ -150,7 +151,7 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     held_out = held_out if held_out.is_dir() else held_out.with_suffix('')
     annotated = tmp_path / 'annotated'
     assert annotate(['write', str(held_out), str(held_out) + '.csv', str(annotated), *topics]) == 0
-    result = evaluate_bag(annotated, model, 'both', speed=4.0, domain_id=94)
+    result = evaluate_bag(annotated, model, 'both', speed=4.0, domain_id=next_domain_id())
     for run in (result.offline, result.live):
         assert set(run.scores.per_class_f1) == {'reach', 'grasp', 'lift', 'handover'}
         assert run.scores.confusion.shape == (4, 4)

@@ -5,6 +5,7 @@
 import numpy as np
 import pytest
 
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.model import load_model
 from desk_ros.core.recognizer import OnlineRecognizer
@@ -15,7 +16,7 @@ from desk_ros.study.dataset import build
 from desk_ros.study.experiments import leave_one_subject_out
 from desk_ros.study.grids import DEFAULT_SEQUENCE, NESTED_GRID
 from desk_ros.study.minirocket import KERNELS, MiniRocket, _convolve, _taps
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 from desk_ros.study.selection import scored_times
 
 

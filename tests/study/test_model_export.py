@@ -6,6 +6,7 @@ from conftest import ROOT
 import numpy as np
 import pytest
 
+from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import ModelError, graph_path, load_model, read_manifest
 from desk_ros.core.trial import classes_of
@@ -13,7 +14,7 @@ from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.classifiers import SklearnPredictor, make_classifier, single_threaded
 from desk_ros.study.dataset import build
 from desk_ros.study.model_card import model_card
-from desk_ros.study.model_export import ModelParts, input_envelope, write_model
+from desk_ros.study.model_export import ModelParts, write_model
 from desk_ros.study.names import DEFAULT_ONLINE
 
 
