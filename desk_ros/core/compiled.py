@@ -13,7 +13,9 @@ compiles both (setup.py). In a source checkout that was not built, importing the
 import os
 import sys
 
-__all__ = ['NotBuiltError']
+import numpy as np
+
+__all__ = ['NotBuiltError', 'c_array']
 
 NOT_BUILT_EXIT = 2  # desk_ros.errors.NOT_DONE: nothing done
 
@@ -31,6 +33,18 @@ def _say_how_to_build(kind, value, traceback, previous=sys.excepthook) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(NOT_BUILT_EXIT)  # an excepthook cannot choose the exit status otherwise
+
+
+def c_array(values, dtype: type = np.float64) -> np.ndarray:
+    """``values`` as the compiled modules take them: of ``dtype``, C-contiguous and aligned.
+
+    Copied only when they are not. An array read from a buffer at an odd offset (as a Dask
+    worker hands one over) is unaligned; the compiled modules refuse it rather than misread it.
+    """
+    array = np.asarray(values, dtype=dtype)
+    if array.ndim and array.flags.c_contiguous and array.flags.aligned:
+        return array
+    return np.require(np.atleast_1d(array), dtype, ('C', 'A'))
 
 
 try:

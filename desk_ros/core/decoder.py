@@ -19,7 +19,7 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.core.compiled import _task_filter
+from desk_ros.core.compiled import _task_filter, c_array
 from desk_ros.core.errors import CoreError
 from desk_ros.core.trial import Trial, classes_of
 
@@ -153,12 +153,12 @@ class TaskDecoder:
         self.start = start / start.sum()
         # what the compiled filter (_task_filter.c) is handed at every frame, in its order
         self.chain = (
-            np.ascontiguousarray(self.rate, dtype=float),
-            *(np.ascontiguousarray(a, dtype=np.int64) for a in (self.inner, self.inner_next)),
-            *(np.ascontiguousarray(a, dtype=np.int64) for a in (self.first, self.last)),
-            np.ascontiguousarray(model.transitions, dtype=float),
+            c_array(self.rate),
+            *(c_array(a, dtype=np.int64) for a in (self.inner, self.inner_next)),
+            *(c_array(a, dtype=np.int64) for a in (self.first, self.last)),
+            c_array(model.transitions),
         )
-        self.owner = np.ascontiguousarray(self.owner, dtype=np.int64)
+        self.owner = c_array(self.owner, dtype=np.int64)
         self.reset()
 
     def reset(self) -> None:
@@ -186,7 +186,8 @@ class TaskDecoder:
         first. With no later frames, the forward belief's own surgeme probabilities.
         """
         surgemes = np.empty(len(self.model.stages))
-        _task_filter.smooth(forward, leave, emission, *self.chain, self.owner, surgemes)
+        later = (c_array(a) for a in (forward, leave, emission))
+        _task_filter.smooth(*later, *self.chain, self.owner, surgemes)
         return surgemes
 
     def restarts(self, stamp: float) -> bool:
@@ -199,7 +200,7 @@ class TaskDecoder:
 
         Probabilities that are not finite or sum to nothing say nothing: uniform.
         """
-        probabilities = np.ascontiguousarray(probabilities, dtype=float)
+        probabilities = c_array(probabilities)
         emission, normalised = np.empty(len(self.owner)), np.empty(len(probabilities))
         _task_filter.likelihood(
             probabilities,
@@ -225,7 +226,7 @@ class TaskDecoder:
             0.0 if restart else stamp - self.stamp,
             *self.chain,
             self.owner,
-            np.ascontiguousarray(emission, dtype=float),
+            c_array(emission),
             belief,
             surgemes,
         )

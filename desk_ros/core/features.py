@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from desk_ros.core.compiled import _windows
+from desk_ros.core.compiled import _windows, c_array
 from desk_ros.core.errors import CoreError
 from desk_ros.core.frames import ANGLE_COLUMNS, FEATURE_CHANNELS, POSITION_COLUMNS
 from desk_ros.core.trial import ARMS, Arm, Trial
@@ -213,7 +213,7 @@ class FeatureSpec:
     def calibration(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(angle centres, position centres, position scales) as arrays."""
         return tuple(
-            np.asarray(values, dtype=float)
+            c_array(values)
             for values in (self.angle_centres, self.position_centres, self.position_scales)
         )
 
@@ -256,18 +256,13 @@ def _sampled(
     One compiled pass per series (``_windows.interpolate``), written straight into its columns.
     """
     grid = np.asarray(grid, dtype=float)
-    rows = np.ascontiguousarray(
-        grid.reshape(-1, grid.shape[-1]) if grid.ndim else grid.reshape(1, 1)
-    )
+    rows = c_array(grid.reshape(-1, grid.shape[-1]) if grid.ndim else grid.reshape(1, 1))
     if horizon is not None:
         horizon = np.asarray(horizon, dtype=float)
         if horizon.shape != grid.shape[:-1]:  # one end time for every row
             horizon = np.broadcast_to(horizon, grid.shape[:-1])
-        horizon = np.ascontiguousarray(horizon).reshape(-1)
-    series = [
-        (np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(v, dtype=float))
-        for t, v in series
-    ]
+        horizon = c_array(horizon).reshape(-1)
+    series = [(c_array(t), c_array(v)) for t, v in series]
     out = np.empty(grid.shape + (sum(v.shape[1] for _, v in series),))
     flat = out.reshape(rows.shape + out.shape[-1:])
     first = 0

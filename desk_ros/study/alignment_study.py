@@ -38,6 +38,7 @@ from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
 from desk_ros.study.experiments import (
+    FoldJob,
     FoldResult,
     HeldOutSubject,
     fold_result,
@@ -149,7 +150,7 @@ def alignment_study(
     settings: FitSettings = FitSettings(),
     given: tuple[Marker, ...] = (),
     annotated: Optional[Dataset] = None,
-    tick: Optional[Callable] = None,
+    tick: Optional[Callable[[str], None]] = None,
 ) -> tuple[list[FoldResult], AlignmentStudy]:
     """Score each classifier on every held-out operator, trained and scored on both label sets.
 
@@ -170,7 +171,9 @@ def alignment_study(
 
     folds = alignment_folds(trials, given=given)
     outer = (
-        delayed(_held_out)(label_sets(fold), fold.subject, classifier=c, seed=settings.seed)
+        FoldJob(
+            delayed(_held_out)(label_sets(fold), fold.subject, classifier=c, seed=settings.seed)
+        )
         for c in classifiers
         for fold in folds
     )
@@ -179,12 +182,14 @@ def alignment_study(
         inner for o in folds for inner in alignment_folds(trials, given=given, outside=o.subject)
     ]
     inner = (
-        delayed(_held_out)(
-            label_sets(fold),
-            fold.subject,
-            classifier=nested_classifier,
-            seed=settings.seed,
-            outside=fold.outside,
+        FoldJob(
+            delayed(_held_out)(
+                label_sets(fold),
+                fold.subject,
+                classifier=nested_classifier,
+                seed=settings.seed,
+                outside=fold.outside,
+            )
         )
         for fold in inner_folds
     )

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable, Optional, Union
+from typing import Any, Callable, Iterable, Optional, Union
 
 from joblib import delayed
 import numpy as np
@@ -25,6 +25,7 @@ from desk_ros.study.errors import StudyError
 __all__ = [
     'CALIBRATIONS',
     'Fold',
+    'FoldJob',
     'MIRRORED',
     'FoldResult',
     'HeldOutSubject',
@@ -101,6 +102,19 @@ class FoldResult:
         return self.fold.seed if isinstance(self.fold, TransferFold) else 0
 
 
+@dataclass(frozen=True)
+class FoldJob:
+    """One job of the run's engine that scores folds: its call, and its progress.
+
+    ``call`` is a joblib delayed call returning a list of :class:`FoldResult`; ``steps`` is how
+    many progress steps it counts for, under ``name``.
+    """
+
+    call: Any
+    name: str = ''
+    steps: int = 1
+
+
 def pooled_accuracy(results: Iterable[FoldResult]) -> float:
     """Return the share of every held-out row of ``results`` labelled right (rows weigh alike)."""
     return float(np.mean(np.concatenate([r.y_true == r.y_pred for r in results])))
@@ -164,26 +178,27 @@ def random_splits(
     *,
     repeats: int = 5,
     test_size: float = 0.2,
-    settings: FitSettings = FitSettings(),
-    tick: Optional[Callable] = None,
     copies: Optional[Dataset] = None,
-) -> list[FoldResult]:
-    """Score the study's protocol: ``repeats`` stratified random 80/20 splits of the rows.
+) -> list[FoldJob]:
+    """Return the jobs of the study's protocol: ``repeats`` stratified random 80/20 splits.
 
     Each split is drawn and its fit seeded with the split's number, and is one job of the run's
-    engine (``settings``' jobs and backend). ``copies``: each row's mirrored copy, row for row
-    (sequence rows: a mirrored trial keeps its segments): the training rows' copies join them
-    (scheme ``random, mirrored``); a test row's copy never does.
+    engine (:func:`run_folds`). ``copies``: each row's mirrored copy, row for row (sequence
+    rows: a mirrored trial keeps its segments): the training rows' copies join them (scheme
+    ``random, mirrored``); a test row's copy never does.
     """
     if copies is not None and not np.array_equal(copies.labels, data.labels):
         raise StudyError('random splits take mirrored copies row for row (sequence rows)')
-    jobs = (
-        delayed(_random_split)(
-            data, row_kind, classifier, seed=seed, test_size=test_size, copies=copies
+    name = f'{row_kind} {classifier}' + (MIRRORED if copies is not None else '')
+    return [
+        FoldJob(
+            delayed(_random_split)(
+                data, row_kind, classifier, seed=seed, test_size=test_size, copies=copies
+            ),
+            name,
         )
         for seed in range(repeats)
-    )
-    return run_folds(jobs, settings, tick)
+    ]
 
 
 def _random_split(
@@ -219,15 +234,14 @@ def leave_one_subject_out(
     row_kind: RowKind,
     *,
     classifier: str,
-    tick: Optional[Callable] = None,
     task_models: Optional[dict[str, TaskModel]] = None,
-    settings: FitSettings = FitSettings(),
+    seed: int = 0,
     copies: Optional[Dataset] = None,
-) -> list[FoldResult]:
-    """Train on all subjects but one, test on that one, for each subject.
+) -> list[FoldJob]:
+    """Return the jobs that train on all subjects but one and test on that one, for each subject.
 
-    Each held-out subject is one job of the run's engine (``settings``: its jobs and backend,
-    and the seed of every fit).
+    Each held-out subject is one job of the run's engine (:func:`run_folds`); every fit is
+    seeded with ``seed``.
 
     With ``task_models`` (held-out subject -> :class:`~desk_ros.core.decoder.TaskModel`
     learned without that subject) and sequence rows, each fold is scored a
@@ -236,34 +250,41 @@ def leave_one_subject_out(
     the trials' mirrored copies; the training subjects' join the training rows (schemes
     ``… , mirrored``).
     """
-    jobs = (
-        delayed(_held_out_subject)(
-            data,
-            row_kind,
-            str(subject),
-            classifier=classifier,
-            seed=settings.seed,
-            task_model=task_models[subject] if task_models is not None else None,
-            copies=copies,
+    name = f'{row_kind} {classifier}' + (MIRRORED if copies is not None else '')
+    return [
+        FoldJob(
+            delayed(_held_out_subject)(
+                data,
+                row_kind,
+                str(subject),
+                classifier=classifier,
+                seed=seed,
+                task_model=task_models[subject] if task_models is not None else None,
+                copies=copies,
+            ),
+            name,
         )
         for subject in np.unique(data.subjects)
-    )
-    return run_folds(jobs, settings, tick)
+    ]
 
 
 def run_folds(
-    jobs: Iterable, settings: FitSettings, tick: Optional[Callable], *, steps: int = 1
+    jobs: Iterable[FoldJob],
+    settings: FitSettings = FitSettings(),
+    tick: Optional[Callable[[str], None]] = None,
 ) -> list[FoldResult]:
-    """Run the folds' jobs on the run's engine; return their results in order.
+    """Run ``jobs`` on the run's engine, all at once; return their results in order.
 
-    ``tick`` is called ``steps`` times as each job's results come back (its folds' progress).
+    ``tick(name)`` is called a job's ``steps`` times as its results come back (its progress).
+    One call for all of a run's folds keeps every worker busy to the end: a protocol's five
+    subjects on two workers would leave one idle for the last.
     """
-    results = []
+    jobs, results = list(jobs), []
     with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
-        for fold_results in parallel(jobs):
+        for job, fold_results in zip(jobs, parallel(job.call for job in jobs)):
             results.extend(fold_results)
-            for _ in range(steps if tick else 0):
-                tick()
+            for _ in range(job.steps if tick else 0):
+                tick(job.name)
     return results
 
 
@@ -328,10 +349,9 @@ def transfer_sweep(
     shares: tuple[float, ...],
     seeds: tuple[int, ...] = (0,),
     calibrations: tuple[str, ...] = ('per-domain',),
-    settings: FitSettings = FitSettings(),
-    tick: Optional[Callable] = None,
-) -> list[FoldResult]:
-    """Domain transfer: every source trial with a growing share of the target's annotated data.
+    stride: int = 4,
+) -> list[FoldJob]:
+    """Return the jobs of domain transfer: every source trial with growing shares of the target's.
 
     Each target group (``Trial.subject``: an operator, or a trial when the study folds by
     trial) is held out in turn; the other target trials are the pool. ``share`` is the share of
@@ -347,30 +367,31 @@ def transfer_sweep(
     if unknown:
         raise StudyError(f'unknown calibration {unknown[0]!r}; known: {", ".join(CALIBRATIONS)}')
     own_source = (
-        build(
-            source, row_kind, replace(spec, **domain_calibration(source)), stride=settings.stride
-        )
+        build(source, row_kind, replace(spec, **domain_calibration(source)), stride=stride)
         if 'per-domain' in calibrations
         else None
     )
-    jobs = (
-        delayed(_transfer_group)(
-            source,
-            target,
-            group,
-            own_source=own_source,
-            row_kind=row_kind,
-            classifier=classifier,
-            spec=spec,
-            shares=shares,
-            seed=seed,
-            calibrations=calibrations,
-            stride=settings.stride,
+    return [
+        FoldJob(
+            delayed(_transfer_group)(
+                source,
+                target,
+                group,
+                own_source=own_source,
+                row_kind=row_kind,
+                classifier=classifier,
+                spec=spec,
+                shares=shares,
+                seed=seed,
+                calibrations=calibrations,
+                stride=stride,
+            ),
+            f'transfer {row_kind} {classifier}',
+            steps=len(shares),
         )
         for group in sorted({t.subject for t in target})
         for seed in seeds
-    )
-    return run_folds(jobs, settings, tick, steps=len(shares))
+    ]
 
 
 def _transfer_group(

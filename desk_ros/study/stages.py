@@ -15,6 +15,7 @@ from typing import Callable, Optional
 from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models
+from desk_ros.core.manifest import RowKind
 from desk_ros.study.alignment_study import alignment_study
 from desk_ros.study.alignment_study import study_steps as alignment_steps
 from desk_ros.study.config import TrainConfig
@@ -22,10 +23,10 @@ from desk_ros.study.confirmed_selection import confirmed_study, study_steps
 from desk_ros.study.context import RunContext
 from desk_ros.study.dataset import Dataset
 from desk_ros.study.experiments import (
-    MIRRORED,
-    FoldResult,
+    FoldJob,
     leave_one_subject_out,
     random_splits,
+    run_folds,
     transfer_sweep,
 )
 from desk_ros.study.findings import Findings
@@ -44,17 +45,17 @@ from desk_ros.study.sequence_selection import nested_sequence
 
 __all__ = [
     'Stage',
-    'alignment_stage',
     'Tick',
+    'alignment_stage',
     'confirmed_stage',
     'decoding_stage',
-    'fold_stage',
-    'fold_stages',
+    'fold_jobs',
+    'folds_stage',
     'nested_stage',
     'plan',
     'segments_stage',
     'sequence_nested_stage',
-    'transfer_stages',
+    'transfer_stage',
     'transfer_sweeps',
 ]
 
@@ -71,15 +72,9 @@ class Stage:
 
 
 def plan(context: RunContext) -> list[Stage]:
-    """Return the stages of a run, in order; the progress total is the sum of their steps.
-
-    With mirrored copies (``--mirror`` on or choose) every fold stage runs again with them
-    beside its training rows.
-    """
+    """Return the stages of a run, in order; the progress total is the sum of their steps."""
     protocols = context.config.protocols
-    stages = fold_stages(context)
-    if context.copies:
-        stages += fold_stages(context, copies=context.copies)
+    stages = [folds_stage(context)]
     if 'sequence-nested' in protocols:
         stages.append(sequence_nested_stage(context))
     if 'decoding' in protocols:
@@ -93,14 +88,32 @@ def plan(context: RunContext) -> list[Stage]:
     if 'alignment' in protocols:
         stages.append(alignment_stage(context))
     if context.source is not None:
-        stages += transfer_stages(context)
+        stages.append(transfer_stage(context))
     return stages
 
 
-def fold_stages(
+def folds_stage(context: RunContext) -> Stage:
+    """Return the stage of every protocol's random splits and leave-one-subject-out folds.
+
+    Their jobs run on the engine at once, in the order of :func:`fold_jobs`. With mirrored
+    copies (``--mirror`` on or choose) every protocol runs again with them beside its training
+    rows.
+    """
+    copies = [None, context.copies] if context.copies else [None]
+    # the steps are counted without building any job (the task models, say)
+    steps = sum(_fold_steps(context, mirrored=c is not None) for c in copies)
+
+    def run(tick: Tick, found: Findings) -> None:
+        jobs = [job for c in copies for job in fold_jobs(context, copies=c)]
+        found.folds.extend(run_folds(jobs, context.fit_settings, tick))
+
+    return Stage('', steps, run)
+
+
+def fold_jobs(
     context: RunContext, *, copies: Optional[dict[str, Dataset]] = None
-) -> list[Stage]:
-    """Return the random-split and leave-one-subject-out stages of each protocol and classifier.
+) -> list[FoldJob]:
+    """Return the random-split and leave-one-subject-out jobs of each protocol and classifier.
 
     ``copies``: the mirrored copies' rows join the training rows (random splits: sequence rows
     only, the ones that pair a copy with its row).
@@ -111,42 +124,47 @@ def fold_stages(
         if 'sequence' in config.protocols and subjects
         else None
     )
-    stages = []
-    for row_kind in rows:
-        for classifier in config.classifiers:
-            if takes_series(classifier) and row_kind != 'sequence':
-                continue
-            name = f'{row_kind} {classifier}' + (MIRRORED if copies else '')
-            mirrored = {'copies': copies[row_kind]} if copies else {}
-            if row_kind != 'online' and (not copies or row_kind == 'sequence'):
-                stages.append(
-                    fold_stage(
-                        name,
-                        config.repeats,
-                        random_splits,
-                        rows[row_kind],
-                        row_kind,
-                        classifier,
-                        repeats=config.repeats,
-                        settings=context.fit_settings,
-                        **mirrored,
-                    )
-                )
-            if subjects:
-                stages.append(
-                    fold_stage(
-                        name,
-                        len(subjects),
-                        leave_one_subject_out,
-                        rows[row_kind],
-                        row_kind,
-                        classifier=classifier,
-                        task_models=task_models if row_kind == 'sequence' else None,
-                        settings=context.fit_settings,
-                        **mirrored,
-                    )
-                )
-    return stages
+    jobs = []
+    for row_kind, classifier in _fold_protocols(context):
+        mirrored = {'copies': copies[row_kind]} if copies else {}
+        if _has_random_splits(row_kind, mirrored=bool(copies)):
+            jobs += random_splits(
+                rows[row_kind], row_kind, classifier, repeats=config.repeats, **mirrored
+            )
+        if subjects:
+            jobs += leave_one_subject_out(
+                rows[row_kind],
+                row_kind,
+                classifier=classifier,
+                task_models=task_models if row_kind == 'sequence' else None,
+                seed=context.fit_settings.seed,
+                **mirrored,
+            )
+    return jobs
+
+
+def _fold_protocols(context: RunContext) -> list[tuple[RowKind, str]]:
+    """List the (row kind, classifier) pairs the fold stage scores."""
+    return [
+        (row_kind, classifier)
+        for row_kind in context.rows
+        for classifier in context.config.classifiers
+        if row_kind == 'sequence' or not takes_series(classifier)
+    ]
+
+
+def _has_random_splits(row_kind: RowKind, *, mirrored: bool) -> bool:
+    """Whether ``row_kind`` is scored on random splits (with copies: sequence rows only)."""
+    return row_kind != 'online' and (not mirrored or row_kind == 'sequence')
+
+
+def _fold_steps(context: RunContext, *, mirrored: bool) -> int:
+    """Count the progress steps of :func:`fold_jobs`: one per split and held-out subject."""
+    return sum(
+        context.config.repeats * _has_random_splits(row_kind, mirrored=mirrored)
+        + len(context.subjects)
+        for row_kind, _ in _fold_protocols(context)
+    )
 
 
 def sequence_nested_stage(context: RunContext) -> Stage:
@@ -251,45 +269,41 @@ def alignment_stage(context: RunContext) -> Stage:
             settings=context.fit_settings,
             given=given,
             annotated=context.rows.get('online'),
-            tick=lambda: tick(''),
+            tick=tick,
         )
         found.folds.extend(results)
 
     return Stage('alignment', alignment_steps(len(context.subjects), len(classifiers)), run)
 
 
-def transfer_stages(context: RunContext) -> list[Stage]:
-    """Return the transfer sweeps' stages: source trials with shares of the target's data."""
+def transfer_stage(context: RunContext) -> Stage:
+    """Return the transfer sweeps' stage: source trials with shares of the target's data.
+
+    Every sweep's jobs run on the engine at once.
+    """
     _, source = context.source
+    sweeps = transfer_sweeps(context.config)
     groups = len({t.subject for t in context.trials})
-    return [
-        fold_stage(
-            f'transfer {row_kind} {classifier}',
-            groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS),
-            transfer_sweep,
-            source,
-            context.trials,
-            row_kind=row_kind,
-            classifier=classifier,
-            spec=context.specs[row_kind],
-            shares=TRANSFER_SHARES,
-            seeds=TRANSFER_SEEDS,
-            calibrations=calibrations,
-            settings=context.fit_settings,
-        )
-        for row_kind, classifier, calibrations in transfer_sweeps(context.config)
-    ]
-
-
-def fold_stage(
-    name: str, steps: int, experiment: Callable[..., list[FoldResult]], *args, **kwargs
-) -> Stage:
-    """Return a stage of ``experiment(*args, **kwargs)``, which ticks ``steps`` times."""
 
     def run(tick: Tick, found: Findings) -> None:
-        found.folds.extend(experiment(*args, tick=lambda: tick(''), **kwargs))
+        jobs = [
+            job
+            for row_kind, classifier, calibrations in sweeps
+            for job in transfer_sweep(
+                source,
+                context.trials,
+                row_kind=row_kind,
+                classifier=classifier,
+                spec=context.specs[row_kind],
+                shares=TRANSFER_SHARES,
+                seeds=TRANSFER_SEEDS,
+                calibrations=calibrations,
+                stride=context.fit_settings.stride,
+            )
+        ]
+        found.folds.extend(run_folds(jobs, context.fit_settings, tick))
 
-    return Stage(name, steps, run)
+    return Stage('', len(sweeps) * groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS), run)
 
 
 def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:

@@ -4,6 +4,7 @@
 
 from dataclasses import replace
 
+from buffers import unaligned
 import numpy as np
 import pytest
 
@@ -180,3 +181,20 @@ def test_the_compiled_filter_refuses_arrays_of_the_wrong_size(task):
         decoder.smoothed(np.ones(3), steps, steps)
     with pytest.raises(ValueError, match='smooth: sizes do not fit'):
         decoder.smoothed(decoder.start, steps, steps[:1])
+
+
+def test_a_task_model_and_frames_from_unaligned_buffers_decode_as_the_aligned_ones(task):
+    model, _ = task
+    rng = np.random.default_rng(3)
+    times = np.cumsum(rng.uniform(0.01, 0.2, 200))
+    proba = rng.dirichlet(np.ones(len(DESK_SURGEMES)), size=len(times))
+    moved = replace(model, transitions=unaligned(model.transitions))
+    np.testing.assert_array_equal(
+        decode(moved, times, unaligned(proba)), decode(model, times, proba)
+    )
+    decoder = TaskDecoder(model)
+    steps = rng.uniform(0, 1, (3, len(decoder.owner)))
+    np.testing.assert_array_equal(
+        decoder.smoothed(unaligned(decoder.start), unaligned(steps), unaligned(steps)),
+        decoder.smoothed(decoder.start, steps, steps),
+    )

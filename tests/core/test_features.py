@@ -5,6 +5,7 @@
 from dataclasses import replace
 from types import SimpleNamespace
 
+from buffers import unaligned
 import numpy as np
 import pytest
 
@@ -101,6 +102,17 @@ def test_the_compiled_calibration_wraps_and_scales_as_wrap_near_does():
     )
     mapped = window_features(windows, replace(spec, variant='raw'), np.ones(3))
     assert np.array_equal(mapped, expected.reshape(3, -1))
+
+
+def test_samples_from_unaligned_buffers_interpolate_as_the_aligned_ones():
+    rng = np.random.default_rng(5)
+    time, values = np.cumsum(rng.uniform(0.01, 0.1, 50)), rng.normal(size=(50, 7))
+    grid, horizon = rng.uniform(0, 3, (4, 9)), rng.uniform(1, 3, 4)
+    expected = interpolate(time, values, grid, horizon=horizon)
+    moved = interpolate(
+        unaligned(time), unaligned(values), unaligned(grid), horizon=unaligned(horizon)
+    )
+    assert np.array_equal(moved, expected)
 
 
 def test_an_arm_without_samples_cannot_be_interpolated():

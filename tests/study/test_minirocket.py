@@ -13,7 +13,7 @@ from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import replay
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
-from desk_ros.study.experiments import leave_one_subject_out
+from desk_ros.study.experiments import leave_one_subject_out, run_folds
 from desk_ros.study.grids import DEFAULT_SEQUENCE, NESTED_GRID
 from desk_ros.study.minirocket import KERNELS, MiniRocket, _convolve, _taps
 from desk_ros.study.model_export import ModelParts, write_model
@@ -71,7 +71,7 @@ def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(yumi):
 def test_sequence_only_classifiers_are_scored_by_the_study_protocols(yumi):
     trials = [t for t in yumi.trials if t.subject in ('S2', 'S3')]
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **domain_calibration(trials)))
-    results = leave_one_subject_out(data, 'sequence', classifier='minirocket')
+    results = run_folds(leave_one_subject_out(data, 'sequence', classifier='minirocket'))
     assert [str(r.fold) for r in results] == ['S2', 'S3']
     assert all(r.accuracy > 0.8 for r in results)
 

@@ -19,11 +19,12 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.model import load_model
 from desk_ros.io import synthetic
 from desk_ros.io.readers import load_folder
-from desk_ros.study.config import FitSettings, TrainConfig
+from desk_ros.study.config import TrainConfig
 from desk_ros.study.dataset import build, fingerprint
 from desk_ros.study.experiments import (
     leave_one_subject_out,
     random_splits,
+    run_folds,
     shared_segments,
     summarise,
     transfer_sweep,
@@ -46,13 +47,14 @@ def test_sequence_wise_accuracy_on_real_yumi_clears_the_floors(real):
     trials, calibration = real
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **calibration))
     assert len(data) == 652
-    results = random_splits(data, 'sequence', 'extra_trees', repeats=2)
-    results += leave_one_subject_out(
+    jobs = random_splits(data, 'sequence', 'extra_trees', repeats=2)
+    jobs += leave_one_subject_out(
         data,
         'sequence',
         classifier='extra_trees',
         task_models=held_out_task_models(trials),
     )
+    results = run_folds(jobs)
     table = summarise(results)
     assert table[('sequence', 'extra_trees', 'random')]['mean'] >= 0.95
     assert table[('sequence', 'extra_trees', 'loso')]['pooled'] >= 0.93  # measured 0.951
@@ -75,13 +77,11 @@ def test_online_accuracy_on_unseen_subjects_clears_the_floor(real):
     trials, calibration = real
     spec = FeatureSpec(**DEFAULT_ONLINE, **calibration)
     data = build(trials, 'online', spec, stride=4)
-    results = leave_one_subject_out(data, 'online', classifier='extra_trees')
+    results = run_folds(leave_one_subject_out(data, 'online', classifier='extra_trees'))
     # measured 0.830 (3 s + 8 s + 0.5 s windows)
     assert summarise(results)[('online', 'extra_trees', 'loso')]['pooled'] >= 0.80
     # another seed is another forest (train --seed N says how far chance moves the figure)
-    reseeded = leave_one_subject_out(
-        data, 'online', classifier='extra_trees', settings=FitSettings(seed=1)
-    )
+    reseeded = run_folds(leave_one_subject_out(data, 'online', classifier='extra_trees', seed=1))
     assert [r.accuracy for r in reseeded] != [r.accuracy for r in results]
 
 
@@ -247,7 +247,7 @@ def test_the_transfer_sweep_holds_each_target_subject_out_beside_the_target_alon
     spec = FeatureSpec(**DEFAULT_SEQUENCE, **calibration)
     sweep = {'row_kind': 'sequence', 'classifier': 'extra_trees', 'spec': spec}
     sweep.update(shares=(0.0, 1.0), seeds=(0, 1), calibrations=('per-domain', 'shared'))
-    results = transfer_sweep(source, trials, **sweep)
+    results = run_folds(transfer_sweep(source, trials, **sweep))
     subjects = ['S2', 'S3', 'S4', 'S5', 'S6']
     assert {(r.fold.held_out, r.fold.seed, r.fold.share, r.scheme) for r in results} == {
         (s, seed, share, scheme)
