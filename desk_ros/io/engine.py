@@ -15,8 +15,7 @@ joblib is imported only when work runs in parallel: the backend names are plain 
 from __future__ import annotations
 
 from contextlib import contextmanager
-from functools import partial
-from typing import Callable, Iterable, Iterator, Literal, Sequence, TypeVar
+from typing import Callable, Iterable, Iterator, Literal, TypeVar
 
 from desk_ros.errors import DeskError
 
@@ -52,37 +51,23 @@ def prepare_backend(name: Backend) -> None:
 
 
 @contextmanager
-def parallel_work(*, jobs: int, backend: Backend, shared: Sequence[object] = ()) -> Iterator:
-    """Yield joblib's runner of ``jobs`` parallel jobs on ``backend``; results come in order.
-
-    ``shared``: arguments that every job takes. A Dask cluster gets them once, on every worker,
-    and its jobs refer to them (joblib's own backends need no such step). Dask sends other large
-    arguments once a run too, as joblib sizes them (``__sizeof__``).
-    """
+def parallel_work(*, jobs: int, backend: Backend) -> Iterator:
+    """Yield joblib's runner of ``jobs`` parallel jobs on ``backend``; results come in order."""
     from joblib import Parallel, parallel_config
 
     prepare_backend(backend)
-    options = {'scatter': list(shared)} if backend == 'dask' and shared else {}
-    with parallel_config(backend=backend, n_jobs=jobs, **options):
+    with parallel_config(backend=backend, n_jobs=jobs):
         yield Parallel(return_as='generator')
 
 
 def in_order(
     work: Callable[[Item], Result], items: Iterable[Item], *, jobs: int, backend: Backend
 ) -> Iterator[Result]:
-    """Yield ``work(item)`` for each item, in order: in turn with one job, else on the engine.
-
-    A ``partial``'s bound arguments are what every job shares (:func:`parallel_work`).
-    """
+    """Yield ``work(item)`` for each item, in order: in turn with one job, else on the engine."""
     if jobs == 1:
         yield from map(work, items)
         return
     from joblib import delayed
 
-    if not isinstance(work, partial):
-        work = partial(work)
-    shared = (*work.args, *work.keywords.values())
-    with parallel_work(jobs=jobs, backend=backend, shared=shared) as parallel:
-        yield from parallel(
-            delayed(work.func)(*work.args, item, **work.keywords) for item in items
-        )
+    with parallel_work(jobs=jobs, backend=backend) as parallel:
+        yield from parallel(delayed(work)(item) for item in items)

@@ -57,11 +57,6 @@ class Dataset:
     def __len__(self) -> int:
         return len(self.labels)
 
-    def __sizeof__(self) -> int:
-        """Bytes held, the arrays' included: a Dask cluster sends a large one once a run."""
-        arrays = (self.features, self.labels, self.subjects, self.trials)
-        return object.__sizeof__(self) + sum(a.nbytes for a in arrays)
-
     def subset(self, mask: np.ndarray) -> 'Dataset':
         """Return the rows where ``mask`` holds."""
         return Dataset(

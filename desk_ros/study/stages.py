@@ -10,12 +10,12 @@ objects in run order; running a stage fills its part of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import product
 from typing import Callable, Optional
 
 from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.core.decoder import held_out_task_models
-from desk_ros.core.manifest import RowKind
 from desk_ros.study.alignment_study import alignment_study
 from desk_ros.study.alignment_study import study_steps as alignment_steps
 from desk_ros.study.config import TrainConfig
@@ -100,14 +100,12 @@ def folds_stage(context: RunContext) -> Stage:
     rows.
     """
     copies = [None, context.copies] if context.copies else [None]
-    # the steps are counted without building any job (the task models, say)
-    steps = sum(_fold_steps(context, mirrored=c is not None) for c in copies)
+    jobs = [job for c in copies for job in fold_jobs(context, copies=c)]
 
     def run(tick: Tick, found: Findings) -> None:
-        jobs = [job for c in copies for job in fold_jobs(context, copies=c)]
         found.folds.extend(run_folds(jobs, context.fit_settings, tick))
 
-    return Stage('', steps, run)
+    return Stage('', sum(job.steps for job in jobs), run)
 
 
 def fold_jobs(
@@ -125,9 +123,11 @@ def fold_jobs(
         else None
     )
     jobs = []
-    for row_kind, classifier in _fold_protocols(context):
+    for row_kind, classifier in product(rows, config.classifiers):
+        if takes_series(classifier) and row_kind != 'sequence':
+            continue
         mirrored = {'copies': copies[row_kind]} if copies else {}
-        if _has_random_splits(row_kind, mirrored=bool(copies)):
+        if row_kind != 'online' and (not copies or row_kind == 'sequence'):
             jobs += random_splits(
                 rows[row_kind], row_kind, classifier, repeats=config.repeats, **mirrored
             )
@@ -141,30 +141,6 @@ def fold_jobs(
                 **mirrored,
             )
     return jobs
-
-
-def _fold_protocols(context: RunContext) -> list[tuple[RowKind, str]]:
-    """List the (row kind, classifier) pairs the fold stage scores."""
-    return [
-        (row_kind, classifier)
-        for row_kind in context.rows
-        for classifier in context.config.classifiers
-        if row_kind == 'sequence' or not takes_series(classifier)
-    ]
-
-
-def _has_random_splits(row_kind: RowKind, *, mirrored: bool) -> bool:
-    """Whether ``row_kind`` is scored on random splits (with copies: sequence rows only)."""
-    return row_kind != 'online' and (not mirrored or row_kind == 'sequence')
-
-
-def _fold_steps(context: RunContext, *, mirrored: bool) -> int:
-    """Count the progress steps of :func:`fold_jobs`: one per split and held-out subject."""
-    return sum(
-        context.config.repeats * _has_random_splits(row_kind, mirrored=mirrored)
-        + len(context.subjects)
-        for row_kind, _ in _fold_protocols(context)
-    )
 
 
 def sequence_nested_stage(context: RunContext) -> Stage:
