@@ -189,16 +189,20 @@ def random_splits(
     """
     if copies is not None and not np.array_equal(copies.labels, data.labels):
         raise StudyError('random splits take mirrored copies row for row (sequence rows)')
-    name = f'{row_kind} {classifier}' + (MIRRORED if copies is not None else '')
     return [
         FoldJob(
             delayed(_random_split)(
                 data, row_kind, classifier, seed=seed, test_size=test_size, copies=copies
             ),
-            name,
+            _protocol_name(row_kind, classifier, copies),
         )
         for seed in range(repeats)
     ]
+
+
+def _protocol_name(row_kind: RowKind, classifier: str, copies: Optional[Dataset]) -> str:
+    """Name a protocol's jobs in the run's progress: row kind, classifier, mirrored or not."""
+    return f'{row_kind} {classifier}' + (MIRRORED if copies is not None else '')
 
 
 def _random_split(
@@ -250,7 +254,6 @@ def leave_one_subject_out(
     the trials' mirrored copies; the training subjects' join the training rows (schemes
     ``… , mirrored``).
     """
-    name = f'{row_kind} {classifier}' + (MIRRORED if copies is not None else '')
     return [
         FoldJob(
             delayed(_held_out_subject)(
@@ -262,7 +265,7 @@ def leave_one_subject_out(
                 task_model=task_models[subject] if task_models is not None else None,
                 copies=copies,
             ),
-            name,
+            _protocol_name(row_kind, classifier, copies),
         )
         for subject in np.unique(data.subjects)
     ]
@@ -349,7 +352,7 @@ def transfer_sweep(
     shares: tuple[float, ...],
     seeds: tuple[int, ...] = (0,),
     calibrations: tuple[str, ...] = ('per-domain',),
-    stride: int = 4,
+    stride: int = FitSettings.stride,
 ) -> list[FoldJob]:
     """Return the jobs of domain transfer: every source trial with growing shares of the target's.
 
