@@ -13,6 +13,11 @@ runs' progress lines.
 
     python bench/speedup.py                       # the 29 real YuMi trials (about 45 min)
     python bench/speedup.py --data DIR --settings 1 2
+    python bench/speedup.py --worker-profile on   # Dask's default: sample every worker's stack
+
+The cluster's workers run with Dask's statistical profiler off by default
+(``distributed.worker.profile.enabled``): it samples each worker's threads every 10 ms, which
+costs CPU-bound fits a few per cent, and a training run does not read its profiles.
 
 Needs the installed package (``make build``) and, for the dask row, ``distributed``.
 """
@@ -66,6 +71,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--settings', nargs='+', choices=list(SETTINGS), default=list(SETTINGS))
     parser.add_argument('--out', type=Path, default=ROOT / 'reports' / 'bench' / 'speedup')
     parser.add_argument('--prefix', type=Path, help='install prefix (default: the ament index)')
+    parser.add_argument(
+        '--worker-profile',
+        choices=('on', 'off'),
+        default='off',
+        help="the Dask workers' statistical profiler (default: off)",
+    )
     parser.add_argument('train_options', nargs='*', help="more options of train's, after --")
     args = parser.parse_args(argv)
     if args.prefix is None:
@@ -74,6 +85,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         args.prefix = Path(get_package_prefix('desk_ros'))
     train = args.prefix / 'lib' / 'desk_ros' / 'train'
     print(f'train --data {args.data} {" ".join(args.train_options)}; {os.cpu_count()} cores')
+    if 'dask' in args.settings:
+        print(f'Dask workers: 2 processes of 1 thread, profiler {args.worker_profile}')
     rows, stages, first = [], {}, None
     for setting in args.settings:
         out = args.out / f'jobs_{setting}'
@@ -81,7 +94,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         command = [str(train), '--data', str(args.data), '--out', str(out)]
         with ExitStack() as stack:
             if setting == 'dask':
-                os.environ['DASK_SCHEDULER_ADDRESS'] = stack.enter_context(local_cluster())
+                os.environ['DASK_SCHEDULER_ADDRESS'] = stack.enter_context(
+                    local_cluster(profile=args.worker_profile == 'on')
+                )
                 stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
             log = out / 'train.log'
             seconds, peak = timed(
@@ -107,16 +122,21 @@ def main(argv: Optional[list[str]] = None) -> int:
 
 
 @contextmanager
-def local_cluster() -> Iterator[str]:
+def local_cluster(*, profile: bool) -> Iterator[str]:
     """Yield the scheduler address of a LocalCluster of two single-threaded worker processes.
 
-    The workers run this interpreter's environment (its ``desk_ros``), not ``--prefix``'s.
+    ``profile``: the workers sample their stacks (Dask's default). The workers run this
+    interpreter's environment (its ``desk_ros``), not ``--prefix``'s.
     """
+    import dask
     from distributed import LocalCluster
 
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as local:
+    with (
+        dask.config.set({'distributed.worker.profile.enabled': profile}),
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as local,
+    ):
         yield local.scheduler_address
 
 
