@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 
+from desk_ros.core.decoder import held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.io.readers import load_folder
 from desk_ros.study.config import FitSettings
@@ -35,7 +36,8 @@ GAP_S = 0.1
 
 def decoded_accuracy(trials: list, spec: FeatureSpec, seed: int = 0) -> float:
     """Pooled decoded frame accuracy (%) of ``spec``, leave-one-subject-out."""
-    results = run_study(trials, {spec.name: spec}, settings=FitSettings(seed=seed))
+    tasks = {1.0: held_out_task_models(trials)}
+    results = run_study(trials, {spec.name: spec}, settings=FitSettings(seed=seed), tasks=tasks)
     return next(r.totals['frame_accuracy'] for r in results if r.weight == 1.0)
 
 

@@ -27,7 +27,6 @@ from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
 from desk_ros.ros.bag_evaluation import evaluate_bag
-from desk_ros.study.context import synthetic_folder
 from desk_ros.study.run import train
 from desk_ros.train_options import parse_args as train_config
 
@@ -65,7 +64,9 @@ def run(args: argparse.Namespace) -> Path:
     out = output_folder(args.out)  # before any work: a file in its way is refused now
     data = args.data
     if data is None:
-        data = synthetic_folder(out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0)
+        data = synthetic.generated_folder(
+            out / 'recordings' / 'yumi', 'yumi', subjects=4, trials=3, seed=0
+        )
     holdout = _held_out_subject(data, args.holdout)
     bags = out / 'bags'
     if bags.exists():

@@ -4,19 +4,28 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Mapping, Optional
 
+from desk_ros.core.alignment import check_offsets, markers_of, mis_sync_note
 from desk_ros.core.inputs import DEFAULT_ROBOT, ROBOTS, InputMapping
 from desk_ros.core.trial import LoadReport, Trial
 from desk_ros.core.vocabulary import DESK, Vocabulary
 from desk_ros.io.engine import Backend
 from desk_ros.io.errors import DeskFormatError, InputError, read_text
+from desk_ros.io.progress import progress_callback
 from desk_ros.io.readers import FORMATS, load_folder
 from desk_ros.io.recordings import find_bags, load_recordings
 
-__all__ = ['Recordings', 'input_mapping', 'is_bag_folder', 'load_data', 'read_vocabulary']
+__all__ = [
+    'Recordings',
+    'input_mapping',
+    'is_bag_folder',
+    'load_data',
+    'read_training_data',
+    'read_vocabulary',
+]
 
 
 @dataclass
@@ -29,6 +38,7 @@ class Recordings:
     vocabulary: Vocabulary
     inputs: Optional[InputMapping]
     skipped: list[str] = field(default_factory=list)  # trials left out, and why
+    warnings: list[str] = field(default_factory=list)  # what looks wrong in the trials read
 
 
 def input_mapping(
@@ -129,3 +139,49 @@ def load_data(
     if vocabulary is not None and vocabulary.classes != DESK.classes:
         raise InputError(f'{folder}: DESK files are annotated with {", ".join(DESK.classes)}')
     return Recordings(loaded.robot, loaded.trials, loaded.report, DESK, None, loaded.skipped)
+
+
+def read_training_data(
+    folder: Path,
+    robot: Optional[str] = None,
+    *,
+    topics: Mapping[str, str],
+    gripper_range: Optional[tuple[float, float]],
+    vocabulary: Optional[Path],
+    detect: bool = False,
+    jobs: int = 1,
+    backend: Backend = 'loky',
+) -> Recordings:
+    """Read the DESK files or bags at ``folder`` as ``train``'s options map them, saying progress.
+
+    ``topics``, ``gripper_range`` or a ``vocabulary`` file map bags (none given: ``robot``'s row
+    of the robot table). ``detect``: DESK files say their robot by their names (``robot`` is then
+    another folder's, for its bags). The recordings' warnings name each annotated trial whose
+    annotations sit more than a second off its operator's against the gripper
+    (:mod:`desk_ros.core.alignment`).
+    """
+    bags_options = topics or gripper_range or vocabulary
+    if detect and not is_bag_folder(folder):
+        robot = None
+    loaded = load_data(
+        folder,
+        robot,
+        mapping=(
+            input_mapping(robot, topics=dict(topics), gripper_range=gripper_range)
+            if bags_options
+            else None
+        ),
+        vocabulary=read_vocabulary(vocabulary) if vocabulary else None,
+        progress=progress_callback(f'reading {folder}'),
+        jobs=jobs,
+        backend=backend,
+    )
+    annotated = [t for t in loaded.trials if t.segments]
+    if not annotated:
+        return loaded
+    given = markers_of(dict(loaded.vocabulary.gripper_ends)) or None
+    notes = [
+        f'{mis_sync_note(trial, operator)} (annotate check {folder})'
+        for trial, operator in check_offsets(annotated, markers=given).mis_synced
+    ]
+    return replace(loaded, warnings=notes)

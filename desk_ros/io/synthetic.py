@@ -39,6 +39,7 @@ __all__ = [
     'VIDEO_FPS',
     'WRITERS',
     'generate',
+    'generated_folder',
     'is_synthetic',
     'make_subjects',
     'write_trial',
@@ -427,6 +428,13 @@ def generate(
         encoding='utf-8',
     )
     return paths + [mark]
+
+
+def generated_folder(folder: Path, robot: str, *, subjects: int, trials: int, seed: int) -> Path:
+    """Return ``folder``, first writing a seeded synthetic recording set there if there is none."""
+    if not is_synthetic(folder):
+        generate(folder, robot, subjects=subjects, trials=trials, seed=seed)
+    return folder
 
 
 def is_synthetic(folder: Path) -> bool:

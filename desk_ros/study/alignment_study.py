@@ -157,7 +157,7 @@ def alignment_study(
     ``nested_classifier`` (one of ``classifiers``) is also scored nested. ``annotated``: the
     trials' online rows as annotated, when the run has them already. Rows of the aligned labels
     are built once per set of markers the folds learned. Each (classifier, held-out operator)
-    and each inner fold is one job of the run's engine.
+    and each inner fold is one job of the run's engine, all run at once.
     """
     if annotated is None:
         annotated = build(trials, 'online', spec, stride=settings.stride)
@@ -177,7 +177,6 @@ def alignment_study(
         for c in classifiers
         for fold in folds
     )
-    results = run_folds(outer, settings, tick)
     inner_folds = [
         inner for o in folds for inner in alignment_folds(trials, given=given, outside=o.subject)
     ]
@@ -193,7 +192,9 @@ def alignment_study(
         )
         for fold in inner_folds
     )
-    inner_results = run_folds(inner, settings, tick)
+    every = run_folds([*outer, *inner], settings, tick)  # at once: no worker waits between them
+    results = [r for r in every if not isinstance(r.fold, InnerSubject)]
+    inner_results = [r for r in every if isinstance(r.fold, InnerSubject)]
     study = _nested_choice(folds, inner_results, nested_classifier)
     return results + _nested_results(results, study), study
 

@@ -15,21 +15,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Optional
 
-from desk_ros.core.alignment import check_offsets, markers_of, mis_sync_note
+from desk_ros.core.decoder import TaskModel, held_out_task_models
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import ROW_KINDS
 from desk_ros.core.trial import Trial
 from desk_ros.errors import DeskError
 from desk_ros.io import synthetic
-from desk_ros.io.progress import progress_callback
+from desk_ros.io.errors import output_folder
 from desk_ros.io.readers import FORMATS
-from desk_ros.io.sources import (
-    Recordings,
-    input_mapping,
-    is_bag_folder,
-    load_data,
-    read_vocabulary,
-)
+from desk_ros.io.sources import Recordings, read_training_data
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.choice import Grid
 from desk_ros.study.config import FitSettings, TrainConfig, TrainProtocol
@@ -41,7 +35,6 @@ from desk_ros.study.names import DEFAULT_ONLINE, takes_series
 __all__ = [
     'RunContext',
     'run_context',
-    'synthetic_folder',
 ]
 
 
@@ -53,6 +46,7 @@ class RunContext:
     recordings: Recordings  # what was read: robot, vocabulary, inputs, load report
     folds: Folds  # the annotated trials as the folds group them
     specs: dict[str, FeatureSpec]  # of each row kind, calibrated on every trial
+    task_models: dict[str, TaskModel]  # each subject's, learned without it (none: one subject)
     rows: dict[str, Dataset]  # of each row kind a protocol of the run scores
     copies: dict[str, Dataset]  # the mirrored copies' rows (none with --mirror off)
     source: Optional[tuple[Path, list[Trial]]]  # the transfer sweep's folder and trials
@@ -70,6 +64,10 @@ class RunContext:
         """How every fit of the run is made."""
         return self.config.fit_settings
 
+    def task_models_at(self, weight: float) -> dict[str, TaskModel]:
+        """Return each subject's held-out task model with ``weight`` on the classifier."""
+        return {s: replace(m, weight=float(weight)) for s, m in self.task_models.items()}
+
     @property
     def subjects(self) -> list[str]:
         """The leave-one-subject-out folds' subjects (none when there is one)."""
@@ -80,16 +78,16 @@ class RunContext:
 def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunContext:
     """Read ``config``'s data and build what the run's stages share; ``tell`` what was left out.
 
-    Without ``config.data`` the run writes seeded synthetic YuMi recordings under ``config.out``.
+    Where the report and the model go is checked first: a file in their way is refused before
+    any work. Without ``config.data`` the run writes seeded synthetic YuMi recordings under
+    ``config.out``.
     """
-    data = config.data or synthetic_folder(
-        config.out / 'data' / 'yumi',
-        'yumi',
-        subjects=config.synthetic_subjects,
-        trials=config.synthetic_trials,
-        seed=config.seed,
-    )
-    recordings, trials = _annotated(config, data, tell)
+    if config.model is not None:
+        output_folder(config.model.parent)
+    output_folder(config.out)
+    data = config.data or _synthetic(config, 'yumi', 'yumi', seed=config.seed)
+    loaded = read_training_data(data, **_reading(config))
+    recordings, trials = _annotated(loaded, data, tell)
     folds = fold_groups(trials, config.folds)
     if folds.note:
         tell(folds.note)
@@ -99,6 +97,8 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
         tell(limits)
     config = replace(config, data=data, protocols=tuple(protocols))
     specs = _feature_specs(config, domain_calibration(folds.trials))
+    several = len({t.subject for t in folds.trials}) > 1
+    task_models = held_out_task_models(folds.trials) if several else {}
     rows = {
         p: build(folds.trials, p, specs[p], **_row_work(config))
         for p in ROW_KINDS
@@ -109,10 +109,11 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
         recordings=recordings,
         folds=folds,
         specs=specs,
+        task_models=task_models,
         rows=rows,
         copies=_mirrored_rows(config, folds.trials, rows=rows, specs=specs),
-        source=_source_domain(config, recordings),
         grid=nested_grid(config),
+        source=_source_domain(config, recordings),
         label='SYNTHETIC data' if is_synthetic(data) else 'real data',
         limits=limits,
     )
@@ -137,22 +138,16 @@ def _row_work(config: TrainConfig) -> dict[str, object]:
 
 
 def _annotated(
-    config: TrainConfig, data: Path, tell: Callable[[str], None]
+    loaded: Recordings, data: Path, tell: Callable[[str], None]
 ) -> tuple[Recordings, list[Trial]]:
-    """Read ``data``; return it and its annotated trials (some).
-
-    Says what was skipped, and warns of each trial whose annotations sit more than a second off
-    its operator's against the gripper (:mod:`desk_ros.core.alignment`).
-    """
-    loaded = _read_data(config, data)
+    """Return what was read at ``data`` and its annotated trials (some); tell what it noticed."""
     for note in loaded.skipped:
         tell(f'skipped {note}')
+    for note in loaded.warnings:
+        tell(f'warning: {note}')
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
-    given = markers_of(dict(loaded.vocabulary.gripper_ends))
-    for trial, operator in check_offsets(trials, markers=given or None).mis_synced:
-        tell(f'warning: {mis_sync_note(trial, operator)} (annotate check {data})')
     return loaded, trials
 
 
@@ -180,15 +175,11 @@ def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Pa
     if 'transfer' not in config.protocols:
         return None
     simulator = f'{loaded.robot}_sim' if f'{loaded.robot}_sim' in FORMATS else loaded.robot
-    folder = config.sim or synthetic_folder(
-        config.out / 'data' / f'{simulator}_synthetic',
-        simulator,
-        subjects=config.synthetic_subjects,
-        trials=config.synthetic_trials,
-        seed=config.seed + 1,
+    folder = config.sim or _synthetic(
+        config, f'{simulator}_synthetic', simulator, seed=config.seed + 1
     )
     # DESK files say their own robot; bags are read on the target's mapping
-    sim = _read_data(config, folder, detect=loaded.inputs is None)
+    sim = read_training_data(folder, **_reading(config), detect=loaded.inputs is None)
     if sim.vocabulary.classes != loaded.vocabulary.classes:
         raise DeskError(
             f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the target '
@@ -197,28 +188,16 @@ def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Pa
     return folder, [t for t in sim.trials if t.segments]
 
 
-def _read_data(config: TrainConfig, folder: Path, *, detect: bool = False) -> Recordings:
-    """Read the DESK files or bags at ``folder`` as ``config`` maps them.
-
-    ``detect``: DESK files say their robot by their names (``config.robot`` is the target's).
-    """
-    bags_options = config.topics or config.gripper_range or config.vocabulary
-    robot = None if detect and not is_bag_folder(folder) else config.robot
-    mapping = (
-        input_mapping(robot, topics=dict(config.topics), gripper_range=config.gripper_range)
-        if bags_options
-        else None
-    )
-    vocabulary = read_vocabulary(config.vocabulary) if config.vocabulary else None
-    return load_data(
-        folder,
-        robot,
-        mapping=mapping,
-        vocabulary=vocabulary,
-        progress=progress_callback(f'reading {folder}'),
-        jobs=config.jobs,
-        backend=config.backend,
-    )
+def _reading(config: TrainConfig) -> dict[str, object]:
+    """How the run's recordings are read: its robot, bag mapping and workers."""
+    return {
+        'robot': config.robot,
+        'topics': dict(config.topics),
+        'gripper_range': config.gripper_range,
+        'vocabulary': config.vocabulary,
+        'jobs': config.jobs,
+        'backend': config.backend,
+    }
 
 
 def _feature_specs(
@@ -237,11 +216,15 @@ def _feature_specs(
     }
 
 
-def synthetic_folder(folder: Path, robot: str, *, subjects: int, trials: int, seed: int) -> Path:
-    """Write a seeded synthetic recording set unless it is already there."""
-    if not is_synthetic(folder):
-        synthetic.generate(folder, robot, subjects=subjects, trials=trials, seed=seed)
-    return folder
+def _synthetic(config: TrainConfig, name: str, robot: str, *, seed: int) -> Path:
+    """Return the run's seeded synthetic recordings of ``robot``, ``--out``'s data/``name``."""
+    return synthetic.generated_folder(
+        config.out / 'data' / name,
+        robot,
+        subjects=config.synthetic_subjects,
+        trials=config.synthetic_trials,
+        seed=seed,
+    )
 
 
 def _runnable_protocols(

@@ -334,8 +334,9 @@ def _agreement(
 
 
 def _write_manifest(path: Path, manifest: Manifest) -> None:
-    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
+    """Write the model card of ``manifest`` and the manifest itself at ``path``."""
     card_path(path).write_text(model_card(manifest, path.name), encoding='utf-8')
+    path.write_text(json.dumps(manifest.to_json(), indent=1) + '\n', encoding='utf-8')
 
 
 def resident_memory_mb(path: Path) -> float:

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import partial
-from typing import Callable, Optional
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 
-from desk_ros.core.decoder import decode, held_out_task_models
+from desk_ros.core.decoder import TaskModel, decode
 from desk_ros.core.features import FeatureSpec, causal_features
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.scoring import FrameScores, score
@@ -63,16 +63,17 @@ def run_study(
     *,
     classifier: str = 'extra_trees',
     settings: FitSettings = FitSettings(),
-    weights: tuple[float, ...] = (1.0,),
+    tasks: Mapping[float, Mapping[str, TaskModel]],
     tick: Optional[Callable] = None,
 ) -> list[StudyResult]:
     """LOSO figures for each named FeatureSpec in ``choices``, raw and decoded at each weight.
+
+    ``tasks``: by weight, each subject's task model learned without it.
 
     Each (choice, held-out subject) is one job of the run's engine, fitted on one thread; the
     jobs come back in order, so the figures do not depend on the engine.
     """
     subjects = sorted({t.subject for t in trials if t.segments})
-    tasks = {w: held_out_task_models(trials, w) for w in weights}
     folds = [(name, subject) for name in choices for subject in subjects]
     work = partial(
         _held_out_scores,
@@ -82,7 +83,7 @@ def run_study(
         settings=settings,
         tasks=tasks,
     )
-    scored = {name: {w: [] for w in (None, *weights)} for name in choices}
+    scored = {name: {w: [] for w in (None, *tasks)} for name in choices}
     for (name, subject), by_weight in zip(
         folds, in_order(work, folds, jobs=settings.jobs, backend=settings.backend)
     ):

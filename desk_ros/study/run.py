@@ -17,7 +17,6 @@ import time
 from typing import Callable, Optional
 
 from desk_ros.core.trial import REFERENCE_ARM, Trial
-from desk_ros.io.errors import output_folder
 from desk_ros.io.progress import Progress
 from desk_ros.io.synthetic import is_synthetic
 from desk_ros.study.classifiers import MAX_TRAIN_ROWS
@@ -50,14 +49,11 @@ def _told(note: str) -> None:
 def train(config: TrainConfig, *, tell: Callable[[str], None] = _told) -> TrainResult:
     """Run the experiments ``config`` asks for, write their report (and the model); return them.
 
-    Where the report and the model go is checked first: a file in their way is refused before
-    any work. ``tell`` says what the run skipped or could not do (default: ``train: ...`` on
-    standard error; a command that runs training names itself).
+    Where the report and the model go is checked first (:func:`run_context`). ``tell`` says
+    what the run skipped or could not do (default: ``train: ...`` on standard error; a command
+    that runs training names itself).
     """
     started = time.monotonic()
-    if config.model is not None:
-        output_folder(config.model.parent)
-    output_folder(config.out)
     context = run_context(config, tell=tell)
     stages = plan(context)
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')

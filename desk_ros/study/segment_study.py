@@ -176,12 +176,12 @@ class OutcomeRows:
 
 def outcome_rows(trials: list[Trial]) -> OutcomeRows:
     """Return the failure-model rows of every annotated attempt of ``trials``."""
+    classes = classes_of(trials)
     rows = [
         (features, seg.label, not seg.passed, t.subject, retried)
         for t in trials
         for seg, features, retried in attempts(t)
     ]
-    classes = classes_of(trials)
     if not rows:
         empty = np.empty(0)
         features = np.empty((0, len(OUTCOME_FEATURES)))
@@ -379,8 +379,9 @@ def run_segment_study(
     subjects come back in the nested run's order, so the study does not depend on the engine.
     """
     trials = [t for t in trials if t.segments]
-    study = SegmentStudy(classes_of(trials))
-    work = partial(_outer_subject, trials, result, outcome_rows(trials))
+    rows = outcome_rows(trials)
+    study = SegmentStudy(rows.classes)
+    work = partial(_outer_subject, trials, result, rows)
     for subject, events, annotated in in_order(
         work, result.folds, jobs=settings.jobs, backend=settings.backend
     ):

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 from functools import partial
 import itertools
 import time
-from typing import Callable, Optional
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 
-from desk_ros.core.decoder import decode_segments, held_out_task_models
+from desk_ros.core.decoder import TaskModel, decode_segments
 from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial
@@ -72,14 +72,18 @@ def nested_sequence(
     trials: list[Trial],
     grid: SequenceGrid,
     *,
+    task_models: Mapping[str, TaskModel],
     settings: FitSettings = FitSettings(),
     tick: Optional[Callable[[str], None]] = None,
 ) -> SequenceNested:
-    """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring)."""
+    """Run sequence-wise nested leave-one-subject-out over ``grid`` (see the module docstring).
+
+    ``task_models``: each subject's task model, learned without it (it decodes that subject's
+    held-out segments).
+    """
     started = time.monotonic()
     trials, subjects = nested_subjects(trials, 'sequence-wise nested leave-one-subject-out')
     predicted = _held_out_predictions(trials, subjects, grid=grid, settings=settings, tick=tick)
-    task_models = held_out_task_models(trials)
 
     def outer_hits(c: SequenceCandidate, subject: str) -> tuple[int, int, int]:
         """Return raw hits, order-decoded hits and rows of ``c``'s fit without ``subject``."""

@@ -15,7 +15,6 @@ from typing import Callable, Optional
 
 from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
-from desk_ros.core.decoder import held_out_task_models
 from desk_ros.study.alignment_study import alignment_study
 from desk_ros.study.alignment_study import study_steps as alignment_steps
 from desk_ros.study.config import TrainConfig
@@ -117,11 +116,7 @@ def fold_jobs(
     only, the ones that pair a copy with its row).
     """
     config, rows, subjects = context.config, context.rows, context.subjects
-    task_models = (
-        held_out_task_models(context.trials, DECODER_WEIGHT)
-        if 'sequence' in config.protocols and subjects
-        else None
-    )
+    task_models = context.task_models_at(DECODER_WEIGHT) if subjects else None
     jobs = []
     for row_kind, classifier in product(rows, config.classifiers):
         if takes_series(classifier) and row_kind != 'sequence':
@@ -148,7 +143,11 @@ def sequence_nested_stage(context: RunContext) -> Stage:
 
     def run(tick: Tick, found: Findings) -> None:
         found.sequence_nested = nested_sequence(
-            context.trials, SEQUENCE_GRID, settings=context.fit_settings, tick=tick
+            context.trials,
+            SEQUENCE_GRID,
+            task_models=context.task_models,
+            settings=context.fit_settings,
+            tick=tick,
         )
 
     return Stage('sequence nested', SEQUENCE_GRID.steps(context.subjects), run)
@@ -164,7 +163,7 @@ def decoding_stage(context: RunContext) -> Stage:
             choices,
             classifier=context.config.model_classifier,
             settings=context.fit_settings,
-            weights=STUDY_WEIGHTS,
+            tasks={w: context.task_models_at(w) for w in STUDY_WEIGHTS},
             tick=tick,
         )
 

@@ -20,7 +20,7 @@ from desk_ros.core.confirmed import ConfirmedSetting
 from desk_ros.core.decoder import TaskModel, learn_task_model
 from desk_ros.core.envelope import input_envelope
 from desk_ros.core.features import FeatureSpec, domain_calibration
-from desk_ros.core.model import graph_path, lagged_graph_path
+from desk_ros.core.manifest import InputEnvelope, Manifest
 from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.errors import DeskError
@@ -65,14 +65,22 @@ class ModelChoice:
     mirrored: bool = False  # trained with the mirrored copies of its trials as well
 
 
-def _task_model(trials: list[Trial], choice: ModelChoice) -> TaskModel:
-    """Return the task decoder's model of ``trials`` at the decoder setting ``choice`` names."""
-    return learn_task_model(
+def _trial_models(
+    trials: list[Trial], choice: ModelChoice, *, recalibrate: bool
+) -> tuple[FeatureSpec, TaskModel, InputEnvelope]:
+    """Return what the model learns from ``trials`` besides its classifiers.
+
+    That is its features (calibrated on ``trials`` when ``recalibrate``, else as chosen), the
+    task decoder's model at the decoder setting ``choice`` names, and the input envelope.
+    """
+    spec = replace(choice.spec, **domain_calibration(trials)) if recalibrate else choice.spec
+    task_model = learn_task_model(
         trials,
         weight=choice.weight,
         blend=choice.blend,
         duration_scale=choice.duration_scale,
     )
+    return spec, task_model, input_envelope(trials, spec)
 
 
 def write_trained_model(context: RunContext, found: Findings) -> str:
@@ -90,10 +98,9 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
     holdout = _held_out(config, trials)
     choice = model_choice(context, found, holdout=holdout)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
-    spec = choice.spec
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
-        spec = replace(spec, **domain_calibration(trials))
+    spec, task_model, envelope = _trial_models(trials, choice, recalibrate=bool(holdout))
     online = context.rows.get('online')
     if online is None or choice.setting is not None or holdout or choice.mirrored:
         online = build(trials, 'online', spec, stride=settings.stride, mirror=choice.mirrored)
@@ -107,8 +114,8 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         classifier=choice.classifier,
         spec=spec,
         reference_arm=REFERENCE_ARM,
-        task_model=_task_model(trials, choice),
-        envelope=input_envelope(trials, spec),
+        task_model=task_model,
+        envelope=envelope,
         metrics=model_metrics(found, choice, spec=spec, confirmed=confirmed, label=label),
         provenance=model_provenance(
             config, trials, holdout=holdout, rows=len(online), label=label
@@ -121,8 +128,8 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         confirmed=confirmed,
         lagged=lagged,
     )
-    write_model(config.model, parts, check_rows=online.features, measure_memory=True)
-    return written_text(config.model, len(online), lagged is not None)
+    written = write_model(config.model, parts, check_rows=online.features, measure_memory=True)
+    return written_text(config.model, written.manifest, rows=len(online))
 
 
 def _held_out(config: TrainConfig, trials: list[Trial]) -> frozenset:
@@ -246,7 +253,7 @@ def model_metrics(
             f'{confirmed.describe()} (leave-one-subject-out on its training subjects)'
         )
     if found.segments is not None:
-        metrics.update(segment_metrics(found.segments, label))
+        metrics |= segment_metrics(found.segments, label)
     return metrics
 
 
@@ -268,18 +275,17 @@ def model_provenance(
     }
 
 
-def written_text(model: Path, rows: int, lagged: bool) -> str:
-    """Return the report's line on the written model: its files and their sizes."""
-    graph = graph_path(model)
-    lagged_text = ''
-    if lagged:
-        lagged_graph = lagged_graph_path(model)
-        lagged_text = (
-            f'; lagged classifier `{lagged_graph.name}`, '
-            f'{lagged_graph.stat().st_size / 1e6:.1f} MB'
-        )
+def written_text(path: Path, manifest: Manifest, *, rows: int) -> str:
+    """Return the report's line on the model written at ``path``: its files and their sizes."""
+    graph = manifest.graph
+    lagged = manifest.confirmed.graph if manifest.confirmed is not None else None
+    lagged_text = (
+        f'; lagged classifier `{lagged.file}`, {lagged.stored_bytes / 1e6:.1f} MB'
+        if lagged is not None
+        else ''
+    )
     return (
-        f'`{model}` (trained on all {rows} online rows; ONNX graph `{graph.name}`, '
-        f'{graph.stat().st_size / 1e6:.1f} MB{lagged_text}), '
-        f'card `{model.with_suffix(".md")}`'
+        f'`{path}` (trained on all {rows} online rows; ONNX graph `{graph.file}`, '
+        f'{graph.stored_bytes / 1e6:.1f} MB{lagged_text}), '
+        f'card `{path.with_suffix(".md")}`'
     )

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import pytest
 
+from desk_ros.core.decoder import held_out_task_models
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.choice import SequenceCandidate, SequenceGrid
 from desk_ros.study.errors import StudyError
@@ -50,13 +51,19 @@ def relabelled(trials, subject):
 
 def test_the_held_out_subjects_labels_do_not_change_what_is_chosen_for_it(four_subjects):
     ticks = []
-    result = nested_sequence(four_subjects, GRID, tick=ticks.append)
+    result = nested_sequence(
+        four_subjects,
+        GRID,
+        task_models=held_out_task_models(four_subjects),
+        tick=ticks.append,
+    )
     assert len(ticks) == GRID.steps(['S2', 'S3', 'S4', 'S5']) == (4 + 6) * 2
     assert [f.subject for f in result.folds] == ['S2', 'S3', 'S4', 'S5']
     assert all(f.accuracy > 0.85 for f in result.folds)  # measured 0.95-0.99
     # S2's labels wrong: every other fold is hurt through its inner folds or its fit, S2's own
     # choice is not (its inner folds never read S2), and its outer score collapses
-    wrong = nested_sequence(relabelled(four_subjects, 'S2'), GRID)
+    wrong_labels = relabelled(four_subjects, 'S2')
+    wrong = nested_sequence(wrong_labels, GRID, task_models=held_out_task_models(wrong_labels))
     assert (wrong.folds[0].chosen, wrong.folds[0].inner) == (
         result.folds[0].chosen,
         result.folds[0].inner,
@@ -76,5 +83,6 @@ def test_candidates_it_cannot_fit_are_refused_when_the_grid_is_made():
 
 
 def test_two_subjects_are_too_few(four_subjects):
+    two = [t for t in four_subjects if t.subject in ('S2', 'S3')]
     with pytest.raises(StudyError, match='three or more subjects; found 2'):
-        nested_sequence([t for t in four_subjects if t.subject in ('S2', 'S3')], GRID)
+        nested_sequence(two, GRID, task_models=held_out_task_models(two))
