@@ -7,7 +7,8 @@ trials each (SYNTHETIC: the generator's kinematics, not a robot's), runs the sam
 command on each, and prints one row per size: trials, rows built, wall time, peak RSS of the
 whole process tree (``train`` and every worker it starts, summed, sampled every 0.2 s), and
 last the growth exponent of each figure (the slope of log figure on log trials, least
-squares). The real YuMi trials run beside them for reference (not in the fit).
+squares); then each run's seconds per stage of ``train``'s, read from its progress lines. The
+real YuMi trials run beside them for reference (not in the fit).
 
     python bench/scale.py --trials 3 10 30 --protocols online       # 30, 100, 300 trials
     python bench/scale.py --trials 3 10 --protocols all --jobs 2     # the full default study
@@ -51,6 +52,7 @@ class Run:
     rows: int
     seconds: float
     peak_mb: float
+    stages: dict[str, float]  # seconds of each stage of train's, from its progress lines
 
 
 def tree_rss(process: psutil.Process) -> int:
@@ -97,6 +99,44 @@ def rows_built(results: Path) -> int:
     return max(by_kind.values(), default=0)
 
 
+# a progress line: "experiments [ 81/1225]   50.9s online rf"
+PROGRESS = re.compile(r'^experiments \[\s*\d+/\d+\]\s+([\d.]+)s\s+(.*)$')
+
+
+def stage_of(label: str) -> str:
+    """Return the stage a progress label belongs to (its leading words)."""
+    words = label.split()
+    if not words:
+        return 'other'
+    if words[0] in ('sequence', 'frame', 'online'):
+        return 'sequence-wise nested' if words[1:2] == ['nested'] else 'folds and splits'
+    return words[0]
+
+
+def stage_seconds(log: Path) -> dict[str, float]:
+    """Return the seconds of each stage of a ``train`` log, in the order they ran."""
+    ends: dict[str, float] = {}
+    for line in log.read_text(errors='replace').splitlines():
+        found = PROGRESS.match(line.split('\r')[-1])
+        if found:
+            ends[stage_of(found.group(2))] = float(found.group(1))
+    seconds, before = {}, 0.0
+    for stage, end in ends.items():
+        seconds[stage], before = end - before, end
+    return seconds
+
+
+def stage_table(stages: dict[str, dict[str, float]]) -> list[str]:
+    """Return markdown lines: a row per stage, a column per run (``stages``: run -> seconds)."""
+    names = list(dict.fromkeys(s for by_stage in stages.values() for s in by_stage))
+    lines = ['| stage | ' + ' | '.join(f'{run}, s' for run in stages) + ' |']
+    lines.append('|---|' + '---|' * len(stages))
+    for name in names:
+        cells = [f'{by_stage.get(name, 0.0):.0f}' for by_stage in stages.values()]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
 def trials_read(report: Path) -> int:
     """Return how many annotated trials a run's report says it read."""
     found = re.search(r'\(\w+, (\d+) trials,', report.read_text())
@@ -109,7 +149,13 @@ def train_run(name: str, data: Path, out: Path, *, options: list[str], bin_dir: 
     out.mkdir(parents=True, exist_ok=True)
     seconds, peak = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
     trials = trials_read(out / 'report.md')
-    return Run(name, trials, rows_built(out / 'results.csv'), seconds, peak)
+    stages = stage_seconds(out / 'train.log')
+    return Run(name, trials, rows_built(out / 'results.csv'), seconds, peak, stages)
+
+
+def run_label(run: Run) -> str:
+    """Return a run's column name in the stage table."""
+    return f'{run.trials} trials' if run.name.startswith('synthetic') else run.name
 
 
 def exponent(runs: list[Run], figure: str) -> float:
@@ -188,6 +234,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         )
     if runs:
         print('\n'.join(table(runs, reference)))
+        timed_runs = [*runs, *([reference] if reference else [])]
+        print('\n' + '\n'.join(stage_table({run_label(r): r.stages for r in timed_runs})))
     if args.evaluate:
         data = synthetic(args.out, args.subjects, args.evaluate, bin_dir=bin_dir)
         print('\n'.join(evaluate_runs(data, args.out, jobs=args.jobs, bin_dir=bin_dir)))

@@ -28,41 +28,15 @@ import argparse
 from contextlib import ExitStack, contextmanager
 import os
 from pathlib import Path
-import re
 from typing import Iterator, Optional
 
-from scale import DEFAULT_DESK, ROOT, timed  # bench/, beside this script
+from scale import DEFAULT_DESK, ROOT, stage_seconds, stage_table, timed  # bench/
 
 SETTINGS = {
     '1': ['--jobs', '1'],
     '2': ['--jobs', '2'],
     'dask': ['--jobs', '2', '--backend', 'dask'],
 }
-# a progress line: "experiments [ 81/1225]   50.9s online rf"
-PROGRESS = re.compile(r'^experiments \[\s*\d+/\d+\]\s+([\d.]+)s\s+(.*)$')
-
-
-def stage_of(label: str) -> str:
-    """Return the stage a progress label belongs to (its leading words)."""
-    words = label.split()
-    if not words:
-        return 'other'
-    if words[0] in ('sequence', 'frame', 'online'):
-        return 'sequence-wise nested' if words[1:2] == ['nested'] else 'folds and splits'
-    return words[0]
-
-
-def stage_seconds(log: Path) -> dict[str, float]:
-    """Return the seconds of each stage of a ``train`` log, in the order they ran."""
-    ends: dict[str, float] = {}
-    for line in log.read_text(errors='replace').splitlines():
-        found = PROGRESS.match(line.split('\r')[-1])
-        if found:
-            ends[stage_of(found.group(2))] = float(found.group(1))
-    seconds, before = {}, 0.0
-    for stage, end in ends.items():
-        seconds[stage], before = end - before, end
-    return seconds
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -112,12 +86,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     print(f'\n| --jobs | wall, s | speed-up over {first[0]} | peak RSS, MB | same results.csv |')
     print('|---|---|---|---|---|')
     print('\n'.join(rows))
-    names = list(dict.fromkeys(s for by_stage in stages.values() for s in by_stage))
-    print('\n| stage | ' + ' | '.join(f'{s}, s' for s in stages) + ' |')
-    print('|---|' + '---|' * len(stages))
-    for name in names:
-        cells = [f'{by_stage.get(name, 0.0):.0f}' for by_stage in stages.values()]
-        print(f'| {name} | ' + ' | '.join(cells) + ' |')
+    print('\n' + '\n'.join(stage_table(stages)))
     return 0
 
 
