@@ -71,8 +71,7 @@ class RunContext:
     @property
     def subjects(self) -> list[str]:
         """The leave-one-subject-out folds' subjects (none when there is one)."""
-        subjects = sorted({t.subject for t in self.trials})
-        return subjects if len(subjects) > 1 else []
+        return self.folds.subjects
 
 
 def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunContext:
@@ -97,8 +96,7 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
         tell(limits)
     config = replace(config, data=data, protocols=tuple(protocols))
     specs = _feature_specs(config, domain_calibration(folds.trials))
-    several = len({t.subject for t in folds.trials}) > 1
-    task_models = held_out_task_models(folds.trials) if several else {}
+    task_models = held_out_task_models(folds.trials) if folds.subjects else {}
     rows = {
         p: build(folds.trials, p, specs[p], **_row_work(config))
         for p in ROW_KINDS
@@ -113,7 +111,7 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
         rows=rows,
         copies=_mirrored_rows(config, folds.trials, rows=rows, specs=specs),
         grid=nested_grid(config),
-        source=_source_domain(config, recordings),
+        source=_source_domain(config, recordings, tell),
         label='SYNTHETIC data' if is_synthetic(data) else 'real data',
         limits=limits,
     )
@@ -138,13 +136,16 @@ def _row_work(config: TrainConfig) -> dict[str, object]:
 
 
 def _annotated(
-    loaded: Recordings, data: Path, tell: Callable[[str], None]
+    loaded: Recordings, data: Path, tell: Callable[[str], None], *, role: str = ''
 ) -> tuple[Recordings, list[Trial]]:
-    """Return what was read at ``data`` and its annotated trials (some); tell what it noticed."""
+    """Return what was read at ``data`` and its annotated trials (some); tell what it noticed.
+
+    ``role`` leads each note, as ``'transfer source: '`` does the source domain's.
+    """
     for note in loaded.skipped:
-        tell(f'skipped {note}')
+        tell(f'skipped {role}{note}')
     for note in loaded.warnings:
-        tell(f'warning: {note}')
+        tell(f'warning: {role}{note}')
     trials = [t for t in loaded.trials if t.segments]
     if not trials:
         raise DeskError(f'{data}: no annotated trials')
@@ -165,12 +166,15 @@ def _with_series_note(limits: str, classifiers: tuple[str, ...], protocols: list
     return f'{limits}; {note}' if limits else note
 
 
-def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Path, list[Trial]]]:
+def _source_domain(
+    config: TrainConfig, loaded: Recordings, tell: Callable[[str], None]
+) -> Optional[tuple[Path, list[Trial]]]:
     """Return the transfer sweep's source folder and annotated trials (None: no sweep).
 
     The source is ``config.sim`` (DESK files of any robot, or bags read as the target's are),
     else synthetic recordings of the target robot's simulator where the readers know one
-    (``taurus`` -> ``taurus_sim``), else of the target robot.
+    (``taurus`` -> ``taurus_sim``), else of the target robot. What its reading skipped or
+    noticed is told as the target's is.
     """
     if 'transfer' not in config.protocols:
         return None
@@ -185,7 +189,8 @@ def _source_domain(config: TrainConfig, loaded: Recordings) -> Optional[tuple[Pa
             f'{folder}: annotated with {", ".join(sim.vocabulary.classes)}, the target '
             f'domain with {", ".join(loaded.vocabulary.classes)}'
         )
-    return folder, [t for t in sim.trials if t.segments]
+    _, trials = _annotated(sim, folder, tell, role='transfer source: ')
+    return folder, trials
 
 
 def _reading(config: TrainConfig) -> dict[str, object]:

@@ -31,6 +31,12 @@ class Folds:
     note: str  # what the folds are, in a sentence for the report ('' for operators)
 
     @property
+    def subjects(self) -> list[str]:
+        """The held-out groups, sorted (none when there is one: nothing to hold out)."""
+        subjects = sorted({t.subject for t in self.trials})
+        return subjects if len(subjects) > 1 else []
+
+    @property
     def held_out(self) -> str:
         """Who a held-out figure stands for."""
         return 'a new operator' if self.unit == 'subject' else 'a new trial of the same operator'

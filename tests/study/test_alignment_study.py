@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Training labels aligned to the gripper against as annotated, on the real YuMi trials."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -93,16 +95,22 @@ def test_an_aligned_trial_moves_by_its_own_offset_and_keeps_its_kinematics(yumi)
         assert after.segments[3].end == pytest.approx(before.segments[3].end + found.offset)
 
 
-def test_train_warns_of_a_trial_a_second_off_its_operator_naming_it(yumi, tmp_path):
-    bags = tmp_path / 'bags'
+def _bags_with_a_late_trial(yumi, folder: Path) -> Path:
+    """Write S3's and S4's trials as bags under ``folder``, S4_T3's annotations 1.6 s late."""
+    bags = folder / 'bags'
     for trial in (t for t in yumi.trials if t.subject in ('S3', 'S4')):
         write_bag(trial, bags / trial.subject / f'{trial.subject}_{trial.trial}')
     late = bags / 'S4' / 'S4_T3'
-    assert annotate(['shift', str(late), str(tmp_path / 'S4_T3'), '--by', '1.6']) == 0
+    assert annotate(['shift', str(late), str(folder / 'S4_T3'), '--by', '1.6']) == 0
     for part in late.iterdir():
         part.unlink()
     late.rmdir()
-    (tmp_path / 'S4_T3').rename(late)
+    (folder / 'S4_T3').rename(late)
+    return bags
+
+
+def test_train_warns_of_a_trial_a_second_off_its_operator_naming_it(yumi, tmp_path):
+    bags = _bags_with_a_late_trial(yumi, tmp_path)
     told = []
     config = TrainConfig(
         data=bags, out=tmp_path / 'run', classifiers=('extra_trees',), protocols=('online',)
@@ -111,6 +119,25 @@ def test_train_warns_of_a_trial_a_second_off_its_operator_naming_it(yumi, tmp_pa
     (warning,) = [note for note in told if note.startswith('warning:')]
     assert 'desk/S4_T3: its annotations sit -2.' in warning  # its operator's about -0.6
     assert 'probably a mis-synced recording' in warning and f'annotate check {bags}' in warning
+
+
+def test_train_warns_of_a_mis_synced_trial_of_the_transfer_source_too(yumi, tmp_path):
+    bags = _bags_with_a_late_trial(yumi, tmp_path)
+    told = []
+    config = TrainConfig(
+        data=bags,
+        sim=bags,
+        out=tmp_path / 'run',
+        classifiers=('extra_trees',),
+        model_classifier='extra_trees',
+        protocols=('transfer',),
+    )
+    train(config, tell=told.append)
+    warnings = [note for note in told if note.startswith('warning:')]
+    (target,) = [note for note in warnings if 'transfer source' not in note]
+    (source,) = [note for note in warnings if note.startswith('warning: transfer source: ')]
+    assert source == target.replace('warning: ', 'warning: transfer source: ', 1)
+    assert 'desk/S4_T3: its annotations sit -2.' in source and f'annotate check {bags}' in source
 
 
 def test_one_operator_cannot_hold_one_out_and_the_run_says_so(desk_root, tmp_path):
