@@ -4,7 +4,7 @@
 
 from __future__ import annotations
 
-from desk_ros.study.choice import EDIT_FLOOR, Grid, Tally, choose
+from desk_ros.study.choice import EDIT_FLOOR, Grid, Tally
 from desk_ros.study.selection import NestedResult
 from desk_ros.study.sequence_selection import SequenceNested
 
@@ -55,7 +55,7 @@ def nested_lines(result: NestedResult, grid: Grid) -> list[str]:
     """Markdown lines: nested selection's outer folds, families side by side, timings."""
     return (
         _fold_lines(result, grid)
-        + _guard_lines(result, grid)
+        + _guard_lines(result)
         + _family_lines(result)
         + [
             '',
@@ -115,12 +115,9 @@ def _fold_lines(result: NestedResult, grid: Grid) -> list[str]:
     return lines
 
 
-def _guard_lines(result: NestedResult, grid: Grid) -> list[str]:
+def _guard_lines(result: NestedResult) -> list[str]:
     """Markdown lines: the choice without the eligibility guard, and on the reporting folds."""
-    subjects = [f.subject for f in result.folds]
-    unguarded = choose(
-        result.tallies, grid.deployable_settings(), subjects=subjects, guarded=False
-    )
+    unguarded = result.unguarded
     decoded_u, raw_u = (
         sum((getattr(f, k) for f in unguarded), Tally()) for k in ('decoded', 'raw')
     )
@@ -144,7 +141,6 @@ def _guard_lines(result: NestedResult, grid: Grid) -> list[str]:
 
 def _family_lines(result: NestedResult) -> list[str]:
     """Markdown lines: each family under the same nested procedure, restricted to its own."""
-    subjects = [f.subject for f in result.folds]
     lines = [
         '',
         'Families side by side, each under the same nested procedure with the choice '
@@ -153,17 +149,13 @@ def _family_lines(result: NestedResult) -> list[str]:
         '| family | decoded % | edit score | raw % | decoded >= raw on | fit and predict, s |',
         '|---|---|---|---|---|---|',
     ]
-    groups = {}
-    for setting in result.per_setting:
-        groups.setdefault(tuple(m.family for m in setting.members), []).append(setting)
-    for families, settings in groups.items():
-        folds = choose(result.tallies, settings, subjects=subjects)
+    for families, folds in result.by_family.items():
         decoded = sum((f.decoded for f in folds), Tally())
         raw = sum((f.raw for f in folds), Tally())
         wins = sum(f.decoded.accuracy >= f.raw.accuracy for f in folds)
         seconds = sum(result.fit_seconds[name] for name in families)
         lines.append(
-            f'| {settings[0].family} | {decoded.accuracy:.1f} | {decoded.edit:.1f} '
+            f'| {" + ".join(families)} | {decoded.accuracy:.1f} | {decoded.edit:.1f} '
             f'| {raw.accuracy:.1f} '
             f'| {wins} of {len(folds)} subjects | {seconds:.0f} |'
         )

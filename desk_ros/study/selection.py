@@ -92,7 +92,10 @@ def nested_subjects(trials: list[Trial], what: str) -> tuple[list[Trial], list[s
 class NestedResult:
     """Outer folds of nested selection, the reporting-fold choice beside them, and timings."""
 
-    folds: list[OuterFold]
+    folds: list[OuterFold]  # each outer subject's guarded choice among deployable settings
+    unguarded: list[OuterFold]  # the same by the ranking alone, without the eligibility guard
+    # members' families -> the choice restricted to the settings of those members
+    by_family: dict[tuple[str, ...], list[OuterFold]]
     optimistic: Setting  # the setting best on the outer folds themselves
     optimistic_tally: Tally
     per_setting: dict[Setting, Tally]  # pooled over the outer folds (what a fixed choice gives)
@@ -265,19 +268,24 @@ def nested_loso(
             parallel, grid, trials, scored=scored, predictions=predictions, lead=lead, tick=tick
         )
     per_setting = loso(tallies, grid.settings(), subjects=subjects, held_out=frozenset())
-    settings = grid.deployable_settings()
+    deployable = grid.deployable_settings()
     # the outer folds themselves (subjects held out of nothing but their own fit)
-    optimistic = best(tallies, settings, subjects=subjects, held_out=frozenset())
+    optimistic = best(tallies, deployable, subjects=subjects, held_out=frozenset())
+    by_family: dict[tuple[str, ...], list[Setting]] = {}
+    for setting in per_setting:
+        by_family.setdefault(tuple(m.family for m in setting.members), []).append(setting)
     return NestedResult(
-        choose(tallies, settings, subjects=subjects),
-        optimistic,
-        per_setting[optimistic],
-        per_setting,
-        fit_seconds,
-        time.monotonic() - started,
-        tallies,
-        predictions,
-        lead,
+        folds=choose(tallies, deployable, subjects=subjects),
+        unguarded=choose(tallies, deployable, subjects=subjects, guarded=False),
+        by_family={f: choose(tallies, s, subjects=subjects) for f, s in by_family.items()},
+        optimistic=optimistic,
+        optimistic_tally=per_setting[optimistic],
+        per_setting=per_setting,
+        fit_seconds=fit_seconds,
+        seconds=time.monotonic() - started,
+        tallies=tallies,
+        predictions=predictions,
+        lead=lead,
     )
 
 
