@@ -11,7 +11,7 @@ squares); then each run's seconds per stage of ``train``'s, read from its progre
 real YuMi trials run beside them for reference (not in the fit).
 
     python bench/scale.py --trials 3 10 30 --protocols online       # 30, 100, 300 trials
-    python bench/scale.py --trials 3 10 --protocols all --jobs 2     # the full default study
+    python bench/scale.py --trials 3 10 30 --protocols all --jobs 2  # the full default study
     python bench/scale.py --trials --evaluate 10                     # evaluate of 100 bags
 
 ``--evaluate N``: ``convert`` the synthetic recordings of N trials per operator to bags and
