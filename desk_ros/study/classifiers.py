@@ -27,15 +27,18 @@ __all__ = [
     'LAGGED_EXTRA_TREES',
     'MAX_TRAIN_ROWS',
     'SklearnPredictor',
+    'capped_fits',
     'fit',
     'make_classifier',
     'make_estimator',
     'single_threaded',
 ]
 
-# SVM training grows with the square of the rows: frame-level data sets are
-# subsampled to this many rows for it (said in the report).
-MAX_TRAIN_ROWS = {'svm': 4000}
+# Fits whose cost grows with the square of the rows train on at most this many random rows
+# (said in the report): SVM's kernel, and MiniRocket's leave-one-out ridge over 10,000 features
+# (with fewer rows than features it solves on the rows' Gram matrix; at 5,300 rows one fit took
+# 55 s and 2 GB, at 1,800 rows 8 s: docs/benchmark.md).
+MAX_TRAIN_ROWS = {'svm': 4000, 'minirocket': 4000}
 EXTRA_TREES = 60
 # A confirmed label's lagged classifier (extra trees) is a second graph in the node: 30 trees
 # with leaves of 8 or more rows hold a fifth of the 60-tree forest's nodes. Fixed before the
@@ -44,6 +47,13 @@ EXTRA_TREES = 60
 # same subjects, so the nested table is not independent of this size):
 # docs/results/history/results_confirmed.md
 LAGGED_EXTRA_TREES = {'n_estimators': 30, 'min_samples_leaf': 8}
+
+
+def capped_fits() -> str:
+    """Return the report's words for :data:`MAX_TRAIN_ROWS` ('svm trains on at most ...')."""
+    return '; '.join(
+        f'{name} trains on at most {cap} random rows' for name, cap in MAX_TRAIN_ROWS.items()
+    )
 
 
 def make_classifier(

@@ -19,7 +19,7 @@ from typing import Callable, Optional
 from desk_ros.core.trial import REFERENCE_ARM, Trial
 from desk_ros.io.progress import Progress
 from desk_ros.io.synthetic import is_synthetic
-from desk_ros.study.classifiers import MAX_TRAIN_ROWS
+from desk_ros.study.classifiers import capped_fits
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.context import RunContext, run_context
 from desk_ros.study.dataset import fingerprint
@@ -92,7 +92,7 @@ def _report_context(
         load_report=loaded.report.summary() + (f'\n\n{context.limits}' if context.limits else ''),
         specs={k: v.to_dict() for k, v in context.specs.items()},
         notes=f'Frame-level rows use every {config.stride}. reference-arm ({REFERENCE_ARM}) '
-        f'sample; SVM trains on at most {MAX_TRAIN_ROWS["svm"]} random rows.',
+        f'sample; {capped_fits()}.',
         transfer_title=f'{sim_folder.name if sim_folder else "source"} -> {loaded.robot}, {label}',
         transfer_note=(
             _transfer_note(config, sim_folder=sim_folder, sim_trials=sim_trials, label=label)

@@ -11,6 +11,7 @@ from desk_ros.core.model import load_model
 from desk_ros.core.recognizer import OnlineRecognizer
 from desk_ros.io.bag import read_bag, write_bag
 from desk_ros.io.replay import replay
+from desk_ros.study import classifiers
 from desk_ros.study.classifiers import make_classifier
 from desk_ros.study.dataset import build
 from desk_ros.study.experiments import leave_one_subject_out, run_folds
@@ -52,11 +53,17 @@ def test_a_row_that_is_not_whole_frames_is_refused_with_its_shape():
         MiniRocket(14).fit(np.zeros((3, 50)))
 
 
-def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(yumi):
+@pytest.fixture(scope='module')
+def segments_of_s2_apart(yumi):
+    """Return the real YuMi's segment rows: the other subjects' (to train on), and S2's."""
     trials = yumi.trials
     data = build(trials, 'sequence', FeatureSpec(**DEFAULT_SEQUENCE, **domain_calibration(trials)))
     held = data.subjects == 'S2'
-    train, test = data.subset(~held), data.subset(held)
+    return data.subset(~held), data.subset(held)
+
+
+def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(segments_of_s2_apart):
+    train, test = segments_of_s2_apart
     model = make_classifier('minirocket').fit(train.features, train.labels)
     proba = model.predict_proba(test.features)
     np.testing.assert_allclose(proba.sum(axis=1), 1.0)
@@ -66,6 +73,22 @@ def test_minirocket_recognises_segments_of_an_unseen_yumi_operator(yumi):
     )
     # measured 0.975 on S2 (0.929 pooled over five held-out subjects, docs/results.md)
     assert np.mean(model.predict(test.features) == test.labels) >= 0.93
+
+
+def test_minirocket_beyond_its_row_cap_trains_on_that_many_random_rows_fixed_by_the_seed(
+    segments_of_s2_apart, monkeypatch
+):
+    # its leave-one-out ridge costs the rows squared (docs/benchmark.md); the real cap, 4000, is
+    # above the real YuMi's 652 segments, so a smaller one here shows the rule
+    assert classifiers.MAX_TRAIN_ROWS['minirocket'] == 4000
+    monkeypatch.setitem(classifiers.MAX_TRAIN_ROWS, 'minirocket', 300)
+    train, test = segments_of_s2_apart
+    model, n_train = classifiers.fit('minirocket', train, seed=0, n_jobs=1)
+    again, _ = classifiers.fit('minirocket', train, seed=0, n_jobs=1)
+    assert n_train == 300 < len(train)
+    np.testing.assert_array_equal(model.predict(test.features), again.predict(test.features))
+    # measured 0.983 on S2 (seeds 1 and 2: 0.950, 0.942; on all 531 rows 0.95 to 0.98)
+    assert np.mean(model.predict(test.features) == test.labels) >= 0.9
 
 
 def test_sequence_only_classifiers_are_scored_by_the_study_protocols(yumi):
