@@ -14,6 +14,10 @@ real YuMi trials run beside them for reference (not in the fit).
     python bench/scale.py --trials 3 10 30 --protocols all --jobs 2  # the full default study
     python bench/scale.py --trials --evaluate 10                     # evaluate of 100 bags
 
+``--baseline PREFIX`` (another commit's install: ``bash bench/baseline.sh REV`` prints it): every
+``train`` run runs on the baseline too, in turn on the same data, and a last table sets the two
+side by side (time and memory ratios; which result tables differ, their rows printed).
+
 ``--evaluate N``: ``convert`` the synthetic recordings of N trials per operator to bags and
 time ``evaluate BAGS --mode offline`` with the shipped YuMi model, ``--jobs 1`` and the given
 ``--jobs`` side by side (each bag's figures identical between the two, checked).
@@ -53,6 +57,8 @@ class Run:
     seconds: float
     peak_mb: float
     stages: dict[str, float]  # seconds of each stage of train's, from its progress lines
+    out: Path  # where it wrote its results
+    code: str  # 'today' or 'baseline' (another commit's install)
 
 
 def tree_rss(process: psutil.Process) -> int:
@@ -88,15 +94,22 @@ def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float]
     return seconds, peak / 1e6
 
 
-def rows_built(results: Path) -> int:
-    """Return the rows of the largest row kind a run built (train + test of one fold)."""
+def rows_built(out: Path) -> int:
+    """Return the rows of the largest row kind a run built (train + test of one fold).
+
+    A run without leave-one-subject-out rows (``--protocols sequence-nested``) built a row per
+    segment: the report's count.
+    """
     by_kind: dict[str, int] = {}
-    with results.open() as f:
+    with (out / 'results.csv').open() as f:
         for row in csv.DictReader(f):
             if row['scheme'] == 'loso':
                 n = int(row['n_train']) + int(row['n_test'])
                 by_kind[row['protocol']] = max(by_kind.get(row['protocol'], 0), n)
-    return max(by_kind.values(), default=0)
+    if by_kind:
+        return max(by_kind.values())
+    found = re.search(r', (\d+) segments,', (out / 'report.md').read_text())
+    return int(found.group(1)) if found else 0
 
 
 # a progress line: "experiments [ 81/1225]   50.9s online rf"
@@ -143,19 +156,55 @@ def trials_read(report: Path) -> int:
     return int(found.group(1)) if found else 0
 
 
-def train_run(name: str, data: Path, out: Path, *, options: list[str], bin_dir: Path) -> Run:
-    """Time ``train`` on ``data`` with ``options``; return its figures."""
+def train_run(
+    name: str, data: Path, bin_dir: Path, *, options: list[str], out: Path, code: str
+) -> Run:
+    """Time ``train`` of ``bin_dir`` (``code``: today's or the baseline) on ``data``."""
     command = [str(bin_dir / 'train'), '--data', str(data), '--out', str(out), *options]
     out.mkdir(parents=True, exist_ok=True)
     seconds, peak = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
     trials = trials_read(out / 'report.md')
     stages = stage_seconds(out / 'train.log')
-    return Run(name, trials, rows_built(out / 'results.csv'), seconds, peak, stages)
+    return Run(name, trials, rows_built(out), seconds, peak, stages, out, code)
+
+
+def result_rows(out: Path) -> list[str]:
+    """Return what a run found: its results.csv lines and its report's table rows."""
+    report = [
+        line for line in (out / 'report.md').read_text().splitlines() if line.startswith('|')
+    ]
+    return [*(out / 'results.csv').read_text().splitlines(), *report]
+
+
+def versus(pairs: list[tuple[Run, Run]]) -> list[str]:
+    """Return markdown lines: each run beside its baseline's, then the result rows that differ."""
+    lines = [
+        '| data | trials | wall, s | baseline, s | ratio | peak RSS, MB | baseline, MB | ratio '
+        '| result rows differing |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
+    differing = []
+    for today, base in pairs:
+        ours, theirs = result_rows(today.out), result_rows(base.out)
+        changed = [(b, t) for b, t in zip(theirs, ours) if b != t]
+        n = len(changed) + abs(len(ours) - len(theirs))
+        lines.append(
+            f'| {today.name} | {today.trials} | {today.seconds:.1f} | {base.seconds:.1f} | '
+            f'{today.seconds / base.seconds:.2f} | {today.peak_mb:.0f} | {base.peak_mb:.0f} | '
+            f'{today.peak_mb / base.peak_mb:.2f} | {n} of {len(theirs)} |'
+        )
+        for b, t in changed:
+            differing += [
+                f'{run_label(today)}, baseline: {b}',
+                f'{run_label(today)}, today:    {t}',
+            ]
+    return [*lines, *([''] + differing if differing else [])]
 
 
 def run_label(run: Run) -> str:
-    """Return a run's column name in the stage table."""
-    return f'{run.trials} trials' if run.name.startswith('synthetic') else run.name
+    """Return a run's name in the progress lines and the stage table."""
+    label = f'{run.trials} trials' if run.name.startswith('synthetic') else run.name
+    return label if run.code == 'today' else f'{label} ({run.code})'
 
 
 def exponent(runs: list[Run], figure: str) -> float:
@@ -165,10 +214,10 @@ def exponent(runs: list[Run], figure: str) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def table(runs: list[Run], reference: Optional[Run]) -> list[str]:
-    """Return the cost table and the exponents, as markdown lines."""
+def table(runs: list[Run], every: list[Run]) -> list[str]:
+    """Return the cost table of ``every`` run and the exponents of the synthetic ``runs``."""
     lines = ['| data | trials | rows | wall, s | peak RSS, MB |', '|---|---|---|---|---|']
-    for r in [*runs, *([reference] if reference else [])]:
+    for r in every:
         lines.append(f'| {r.name} | {r.trials} | {r.rows} | {r.seconds:.1f} | {r.peak_mb:.0f} |')
     if len(runs) > 1:
         lines.append(
@@ -199,6 +248,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--out', type=Path, default=ROOT / 'reports' / 'bench' / 'scale')
     parser.add_argument('--prefix', type=Path, help='install prefix (default: the ament index)')
     parser.add_argument(
+        '--baseline',
+        type=Path,
+        metavar='PREFIX',
+        help="another commit's install (bash bench/baseline.sh REV): each train run on it too",
+    )
+    parser.add_argument(
         '--evaluate', type=int, metavar='N', help='also evaluate N trials per operator as bags'
     )
     args = parser.parse_args(argv)
@@ -207,35 +262,35 @@ def main(argv: Optional[list[str]] = None) -> int:
 
         args.prefix = Path(get_package_prefix('desk_ros'))
     bin_dir = args.prefix / 'lib' / 'desk_ros'
+    codes = {'today': bin_dir}
+    if args.baseline:
+        codes['baseline'] = args.baseline / 'lib' / 'desk_ros'
+    work = {code: args.out if code == 'today' else args.out / code for code in codes}
     protocols = [] if args.protocols == ['all'] else ['--protocols', *args.protocols]
     options = [*protocols, '--jobs', str(args.jobs)]
     print(f'train {" ".join(options)}; {os.cpu_count()} cores', flush=True)
-    runs = []
+    runs: dict[str, list[Run]] = {code: [] for code in codes}  # the synthetic sizes, by code
+    references: dict[str, list[Run]] = {code: [] for code in codes}  # the real trials, by code
     for per_subject in args.trials:
         n = args.subjects * per_subject
         data = synthetic(args.out, args.subjects, per_subject, bin_dir=bin_dir)
-        run = train_run(
-            f'synthetic, {args.subjects} operators',
-            data,
-            args.out / f'train_{n}',
-            options=options,
-            bin_dir=bin_dir,
-        )
-        print(f'{run.trials} trials: {run.seconds:.1f} s, {run.peak_mb:.0f} MB', flush=True)
-        runs.append(run)
-    reference = None
-    if runs and args.desk.is_dir():
-        reference = train_run(
-            'real YuMi',
-            args.desk,
-            args.out / 'train_real',
-            options=options,
-            bin_dir=bin_dir,
-        )
-    if runs:
-        print('\n'.join(table(runs, reference)))
-        timed_runs = [*runs, *([reference] if reference else [])]
-        print('\n' + '\n'.join(stage_table({run_label(r): r.stages for r in timed_runs})))
+        for code, code_bin in codes.items():  # in turn, on the same data
+            name, out = f'synthetic, {args.subjects} operators', work[code] / f'train_{n}'
+            run = train_run(name, data, code_bin, options=options, out=out, code=code)
+            print(f'{run_label(run)}: {run.seconds:.1f} s, {run.peak_mb:.0f} MB', flush=True)
+            runs[code].append(run)
+    if args.trials and args.desk.is_dir():
+        for code, code_bin in codes.items():
+            out = work[code] / 'train_real'
+            run = train_run('real YuMi', args.desk, code_bin, options=options, out=out, code=code)
+            references[code].append(run)
+    if args.trials:
+        every = {code: [*runs[code], *references[code]] for code in codes}
+        for code in codes:
+            print(f'{code}:\n' + '\n'.join(table(runs[code], every[code])) + '\n')
+        print('\n'.join(stage_table({run_label(r): r.stages for c in codes for r in every[c]})))
+        if args.baseline:
+            print('\n' + '\n'.join(versus(list(zip(every['today'], every['baseline'])))))
     if args.evaluate:
         data = synthetic(args.out, args.subjects, args.evaluate, bin_dir=bin_dir)
         print('\n'.join(evaluate_runs(data, args.out, jobs=args.jobs, bin_dir=bin_dir)))
