@@ -257,7 +257,7 @@ def load_recordings(
     trials, report = [], LoadReport()
     work = partial(_read_in_folder, folder=Path(folder), mapping=mapping, vocabulary=vocabulary)
     for done, (bag, loaded) in enumerate(
-        zip(bags, in_order(work, bags, jobs=jobs, backend=backend)), start=1
+        zip(bags, in_order(work, bags, jobs=jobs, backend=backend), strict=True), start=1
     ):
         report.merge(loaded.report)
         trials.append(loaded)

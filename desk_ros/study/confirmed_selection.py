@@ -343,7 +343,7 @@ def _score_sides(
             )
             for h, c, lag in fits
         )
-        for key, (probabilities, _) in zip(fits, parallel(jobs)):
+        for key, (probabilities, _) in zip(fits, parallel(jobs), strict=True):
             lagged[key] = probabilities
             if tick:
                 tick(f'fit lagged {key[1].name} ({key[2]:g} s) without {"+".join(sorted(key[0]))}')
@@ -360,7 +360,7 @@ def _score_sides(
             )
             for h, s, base, lag in scorings
         )
-        for key, tallies in zip(scorings, parallel(jobs)):
+        for key, tallies in zip(scorings, parallel(jobs), strict=True):
             sides[key] = tallies
             if tick:
                 tick(f'confirm {key[1]} at {key[3]:g} s without {"+".join(sorted(key[0]))}')

@@ -284,7 +284,7 @@ def run_folds(
     """
     jobs, results = list(jobs), []
     with parallel_work(jobs=settings.jobs, backend=settings.backend) as parallel:
-        for job, fold_results in zip(jobs, parallel(job.call for job in jobs)):
+        for job, fold_results in zip(jobs, parallel(job.call for job in jobs), strict=True):
             results.extend(fold_results)
             for _ in range(job.steps if tick else 0):
                 tick(job.name)

@@ -85,7 +85,7 @@ def run_study(
     )
     scored = {name: {w: [] for w in (None, *tasks)} for name in choices}
     for (name, subject), by_weight in zip(
-        folds, in_order(work, folds, jobs=settings.jobs, backend=settings.backend)
+        folds, in_order(work, folds, jobs=settings.jobs, backend=settings.backend), strict=True
     ):
         for weight, per_trial in by_weight.items():
             scored[name][weight] += [(subject, s) for s in per_trial]

@@ -312,7 +312,7 @@ def _fit_all(
         )
         for held_out, candidate in fits
     )
-    for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs)):
+    for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs), strict=True):
         predictions[held_out, candidate] = probabilities
         fit_seconds[candidate.family] += seconds
         if tick:
@@ -345,7 +345,7 @@ def _score_all(
         )
         for held_out, side, members in scored
     )
-    for (held_out, side, members), side_tallies in zip(scored, parallel(jobs)):
+    for (held_out, side, members), side_tallies in zip(scored, parallel(jobs), strict=True):
         for (weight, duration_scale, share), tally in side_tallies.items():
             tallies[held_out, side, Setting(members, weight, share, duration_scale)] = tally
         if tick:

@@ -134,7 +134,7 @@ def _held_out_predictions(
     work = partial(_predictions_without, trials, grid=grid, seed=settings.seed)
     predicted = {}
     found_by_set = in_order(work, sets, jobs=settings.jobs, backend=settings.backend)
-    for held, found in zip(sets, found_by_set):
+    for held, found in zip(sets, found_by_set, strict=True):
         for (features, family), prediction in found.items():
             predicted[held, features, family] = prediction
             if tick:

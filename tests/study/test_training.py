@@ -323,12 +323,17 @@ def test_train_refuses_to_write_a_model_as_anything_but_a_json_manifest(tmp_path
     assert refused.value.code == 2 and 'a .json file' in capsys.readouterr().err
 
 
-def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(tmp_path):
+def test_nested_selection_heads_the_report_and_chooses_the_written_models_setting(
+    tmp_path, recwarn
+):
     out = tmp_path / 'report'
     args = ['--out', str(out), '--protocols', 'nested', 'confirmed', 'segments']
     args += ['--model', str(out / 'm.json'), '--confirmed-lags', '1']
     args += ['--synthetic-subjects', '3', '--synthetic-trials', '2', '--jobs', '2']
     assert main(args) == 0
+    # every parallel stage takes all its jobs' results, also a stage with none (no fold
+    # protocol here): joblib has no unfinished work to warn of
+    assert [str(w.message) for w in recwarn if w.category is UserWarning] == []
     report = (out / 'report.md').read_text()
     opening = report.split('## Reader report')[0]  # what a reader sees first
     assert '## Headline' in opening and 'nested leave-one-subject-out' in opening
