@@ -49,7 +49,12 @@ from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial, classes_of,
 from desk_ros.io.engine import in_order
 from desk_ros.study.choice import OuterFold, Setting, Tally
 from desk_ros.study.config import FitSettings
-from desk_ros.study.selection import NestedResult, Published, published_probabilities
+from desk_ros.study.selection import (
+    NestedResult,
+    Published,
+    outer_fold_keys,
+    published_probabilities,
+)
 
 __all__ = [
     'CATCH_SECONDS',
@@ -381,9 +386,12 @@ def run_segment_study(
     trials = [t for t in trials if t.segments]
     rows = outcome_rows(trials)
     study = SegmentStudy(rows.classes)
-    work = partial(_outer_subject, trials, result, rows)
+    subjects = sorted({t.subject for t in trials})
+    # each job is sent its fold's predictions only
+    jobs = ((f, result.keeping(outer_fold_keys(f, subjects))) for f in result.folds)
+    work = partial(_outer_subject, trials, rows)
     for subject, events, annotated in in_order(
-        work, result.folds, jobs=settings.jobs, backend=settings.backend
+        work, jobs, jobs=settings.jobs, backend=settings.backend
     ):
         study.subjects.append(subject)
         study.events += events
@@ -394,9 +402,13 @@ def run_segment_study(
 
 
 def _outer_subject(
-    trials: list[Trial], result: NestedResult, rows: OutcomeRows, fold: OuterFold
+    trials: list[Trial], rows: OutcomeRows, job: tuple[OuterFold, NestedResult]
 ) -> tuple[SubjectSegments, list[OutcomeRecord], list[OutcomeRecord]]:
-    """Score one outer fold: its subject's figures, end-event and annotated outcome records."""
+    """Score one outer fold: its subject's figures, end-event and annotated outcome records.
+
+    ``job``: the fold and the nested result holding its predictions.
+    """
+    fold, result = job
     by_name = {t.name: t for t in trials}
     s, setting = fold.subject, fold.chosen
     inner = {}

@@ -29,7 +29,8 @@ a full window of the grid's longest main window).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Collection, Iterable
+from dataclasses import dataclass, field, replace
 import itertools
 import time
 from typing import Callable, Literal, Optional
@@ -61,6 +62,7 @@ from desk_ros.study.errors import StudyError
 
 __all__ = [
     'NestedResult',
+    'PredictionKey',
     'Published',
     'fit_job',
     'fit_predict',
@@ -68,6 +70,8 @@ __all__ = [
     'model_setting',
     'nested_loso',
     'nested_subjects',
+    'outer_fold_keys',
+    'published_keys',
     'published_probabilities',
     'scored_times',
 ]
@@ -75,6 +79,8 @@ __all__ = [
 
 # a trial's scored frame stamps and the probabilities published at them
 Published = tuple[np.ndarray, np.ndarray]
+# a nested fit: the subjects it was trained without and its candidate
+PredictionKey = tuple[frozenset, Candidate]
 
 
 def nested_subjects(trials: list[Trial], what: str) -> tuple[list[Trial], list[str]]:
@@ -103,13 +109,45 @@ class NestedResult:
     seconds: float
     tallies: dict[TallyKey, Tally] = field(default_factory=dict)
     # (held out, Candidate) -> {trial name: class probabilities at its scored frames}
-    predictions: dict[tuple[frozenset, Candidate], dict[str, np.ndarray]] = field(
-        default_factory=dict
-    )
+    predictions: dict[PredictionKey, dict[str, np.ndarray]] = field(default_factory=dict)
     lead: float = 0.0  # the grid's longest main window: the scored frames have it
 
     def pooled(self, kind: Literal['decoded', 'raw'] = 'decoded') -> Tally:
         return sum((getattr(fold, kind) for fold in self.folds), Tally())
+
+    def keeping(self, keys: Collection[PredictionKey]) -> NestedResult:
+        """Return the result with the predictions of ``keys`` only (what is published from).
+
+        Every fit's held-out probabilities grow with the data; the stages after selection
+        publish from a few of them (docs/benchmark.md).
+        """
+        missing = set(keys) - self.predictions.keys()
+        if missing:
+            raise StudyError(f'no nested fit {_fit_name(min(missing, key=_fit_name))}')
+        kept = {k: v for k, v in self.predictions.items() if k in keys}
+        return replace(self, predictions=kept)
+
+
+def _fit_name(key: PredictionKey) -> str:
+    held_out, candidate = key
+    return f'{candidate.name} without {"+".join(sorted(held_out))}'
+
+
+def published_keys(setting: Setting, held_out: Iterable[frozenset]) -> set[PredictionKey]:
+    """Return the fits ``setting`` publishes from, trained without each of ``held_out``."""
+    return {(h, member) for h in held_out for member in setting.members}
+
+
+def outer_fold_keys(fold: OuterFold, subjects: Iterable[str]) -> set[PredictionKey]:
+    """Return the fits an outer fold's setting publishes from.
+
+    Those trained without its subject, and without its subject and each other one (its inner
+    folds, on which the confirmed label and the gate are chosen).
+    """
+    alone = frozenset([fold.subject])
+    return published_keys(
+        fold.chosen, [alone, *(alone | {u} for u in subjects if u != fold.subject)]
+    )
 
 
 def scored_times(trial: Trial, lead: float) -> np.ndarray:
@@ -312,11 +350,11 @@ def _fit_all(
         )
         for held_out, candidate in fits
     )
-    for (held_out, candidate), (probabilities, seconds) in zip(fits, parallel(jobs), strict=True):
-        predictions[held_out, candidate] = probabilities
-        fit_seconds[candidate.family] += seconds
+    for key, (probabilities, seconds) in zip(fits, parallel(jobs), strict=True):
+        predictions[key] = probabilities
+        fit_seconds[key[1].family] += seconds
         if tick:
-            tick(f'fit {candidate.name} without {"+".join(sorted(held_out))}')
+            tick(f'fit {_fit_name(key)}')
     return predictions, fit_seconds
 
 

@@ -39,7 +39,12 @@ from desk_ros.study.grids import (
 from desk_ros.study.names import takes_series
 from desk_ros.study.online_study import default_choices, run_study
 from desk_ros.study.segment_study import run_segment_study
-from desk_ros.study.selection import model_setting, nested_loso
+from desk_ros.study.selection import (
+    model_setting,
+    nested_loso,
+    outer_fold_keys,
+    published_keys,
+)
 from desk_ros.study.sequence_selection import nested_sequence
 
 __all__ = [
@@ -56,6 +61,7 @@ __all__ = [
     'sequence_nested_stage',
     'transfer_stage',
     'transfer_sweeps',
+    'written_model_held_out',
 ]
 
 Tick = Callable[[str], None]
@@ -171,22 +177,33 @@ def decoding_stage(context: RunContext) -> Stage:
 
 
 def nested_stage(context: RunContext) -> Stage:
-    """Return the stage of online settings chosen inside the training subjects (nested)."""
+    """Return the stage of online settings chosen inside the training subjects (nested).
+
+    Of the fits' held-out probabilities it keeps those the later stages publish from: each
+    outer fold's chosen setting's (confirmed labels, segments) and a written model's.
+    """
+    subjects, model_held_out = context.subjects, written_model_held_out(context.config)
 
     def run(tick: Tick, found: Findings) -> None:
-        found.nested = nested_loso(
+        result = nested_loso(
             context.trials, context.grid, settings=context.fit_settings, tick=tick
         )
+        kept = set().union(*(outer_fold_keys(fold, subjects) for fold in result.folds))
+        if model_held_out is not None:
+            base = model_setting(result, context.grid, subjects=subjects, held_out=model_held_out)
+            trained_without = [model_held_out | {u} for u in subjects if u not in model_held_out]
+            kept |= published_keys(base, trained_without)
+        found.nested = result.keeping(kept)
 
-    return Stage('nested', context.grid.steps(context.subjects), run)
+    return Stage('nested', context.grid.steps(subjects), run)
 
 
 def confirmed_stage(context: RunContext) -> Stage:
     """Return the stage of confirmed labels at each lag on the nested folds (and a model's)."""
     config, subjects = context.config, context.subjects
-    # a written model confirms DEFAULT_LAG_S back, chosen here (one subject held out at most)
-    writes = config.model is not None and len(config.model_holdout) <= 1
-    model_lag = DEFAULT_LAG_S if writes else None
+    # a written model confirms DEFAULT_LAG_S back, chosen here
+    held_out = written_model_held_out(config)
+    model_lag = DEFAULT_LAG_S if held_out is not None else None
     steps = study_steps(len(subjects), config.confirmed_lags, model_lag)
 
     def run(tick: Tick, found: Findings) -> None:
@@ -197,8 +214,8 @@ def confirmed_stage(context: RunContext) -> Stage:
             done += 1
             tick(what)
 
-        base, held_out = None, frozenset(config.model_holdout)
-        if model_lag is not None:
+        base = None
+        if held_out is not None:
             base = model_setting(found.nested, context.grid, subjects=subjects, held_out=held_out)
         found.confirmed = confirmed_study(
             context.trials,
@@ -207,7 +224,7 @@ def confirmed_stage(context: RunContext) -> Stage:
             lags=config.confirmed_lags,
             settings=context.fit_settings,
             model_base=base,
-            model_held_out=held_out,
+            model_held_out=held_out or frozenset(),
             model_lag=model_lag,
             tick=counted,
         )
@@ -279,6 +296,15 @@ def transfer_stage(context: RunContext) -> Stage:
         found.folds.extend(run_folds(jobs, context.fit_settings, tick))
 
     return Stage('', len(sweeps) * groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS), run)
+
+
+def written_model_held_out(config: TrainConfig) -> Optional[frozenset]:
+    """Return the subjects a written model leaves out, or None if nested selection chooses none.
+
+    It chooses the setting of a model that leaves out one subject at most.
+    """
+    held_out = frozenset(config.model_holdout)
+    return held_out if config.model is not None and len(held_out) <= 1 else None
 
 
 def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:

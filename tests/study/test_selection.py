@@ -7,13 +7,23 @@ figures are in the training report.
 """
 
 from dataclasses import replace
+import re
 
+import numpy as np
 import pytest
 
 from desk_ros.core.vocabulary import DESK_SURGEMES
 from desk_ros.study.choice import Candidate, Grid, Setting, Tally, best, choose, never_worse
 from desk_ros.study.config import FitSettings
-from desk_ros.study.selection import model_setting, nested_loso
+from desk_ros.study.segment_report import segment_lines
+from desk_ros.study.segment_study import run_segment_study
+from desk_ros.study.selection import (
+    model_setting,
+    nested_loso,
+    outer_fold_keys,
+    published_keys,
+    published_probabilities,
+)
 
 EVERY_8TH = FitSettings(stride=8)  # frames of every 8th sample: quicker fits
 SMALL = {'variant': 'rfft_phase', 'coefficients': 4, 'window_seconds': 1.5, 'frames': 20}
@@ -164,3 +174,42 @@ def test_every_chosen_setting_cost_its_inner_subjects_no_frame_accuracy(trials, 
         assert never_worse(
             serial.tallies, fold.chosen, subjects=subjects, held_out=frozenset([fold.subject])
         )
+
+
+def test_the_outer_folds_predictions_alone_publish_and_score_segments_as_every_fits_do(
+    trials, serial
+):
+    subjects = ['S1', 'S2', 'S3']
+    kept = serial.keeping(set().union(*(outer_fold_keys(f, subjects) for f in serial.folds)))
+    assert 0 < len(kept.predictions) < len(serial.predictions)
+    for fold in serial.folds:
+        for u in subjects:
+            held_out = frozenset({fold.subject, u})
+            published = [
+                published_probabilities(trials, r, setting=fold.chosen, held_out=held_out, side=u)
+                for r in (kept, serial)
+            ]
+            assert published[0].keys() == published[1].keys() and published[0]
+            for name, (times, probabilities) in published[0].items():
+                np.testing.assert_array_equal(times, published[1][name][0])
+                np.testing.assert_array_equal(probabilities, published[1][name][1])
+    report = [
+        segment_lines(run_segment_study(trials, r, settings=EVERY_8TH)) for r in (kept, serial)
+    ]
+    assert report[0] == report[1]
+
+
+def test_a_written_models_fits_are_kept_by_its_setting_and_the_subjects_it_is_trained_without(
+    serial,
+):
+    chosen = model_setting(serial, GRID, subjects=['S1', 'S2', 'S3'], held_out=frozenset({'S1'}))
+    keys = published_keys(chosen, [frozenset({'S1', 'S2'}), frozenset({'S1', 'S3'})])
+    assert len(keys) == 2 * len(chosen.members)
+    assert serial.keeping(keys).predictions.keys() == keys
+
+
+def test_keeping_a_fit_the_nested_run_never_made_is_refused_naming_it(serial):
+    candidate = serial.folds[0].chosen.members[0]
+    expected = re.escape(f'no nested fit {candidate.name} without S1+S9')
+    with pytest.raises(ValueError, match=f'^{expected}$'):
+        serial.keeping({(frozenset({'S1', 'S9'}), candidate)})
