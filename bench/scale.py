@@ -5,10 +5,10 @@
 Writes seeded synthetic YuMi recordings of a fixed number of operators and a growing number of
 trials each (SYNTHETIC: the generator's kinematics, not a robot's), runs the same ``train``
 command on each, and prints one row per size: trials, rows built, wall time, peak RSS of the
-whole process tree (``train`` and every worker it starts, summed, sampled every 0.2 s), and
-last the growth exponent of each figure (the slope of log figure on log trials, least
-squares); then each run's seconds per stage of ``train``'s, read from its progress lines. The
-real YuMi trials run beside them for reference (not in the fit).
+whole process tree (``train`` and every worker it starts, summed, sampled every 0.2 s) and of
+``train``'s own process, and last the growth exponent of each figure (the slope of log figure
+on log trials, least squares); then each run's seconds per stage of ``train``'s, read from its
+progress lines. The real YuMi trials run beside them for reference (not in the fit).
 
     python bench/scale.py --trials 3 10 30 --protocols online       # 30, 100, 300 trials
     python bench/scale.py --trials 3 10 30 --protocols all --jobs 2  # the full default study
@@ -55,7 +55,8 @@ class Run:
     trials: int
     rows: int
     seconds: float
-    peak_mb: float
+    peak_mb: float  # the process tree's
+    parent_mb: float  # train's own process (what it keeps between stages)
     stages: dict[str, float]  # seconds of each stage of train's, from its progress lines
     out: Path  # where it wrote its results
     code: str  # 'today' or 'baseline' (another commit's install)
@@ -72,18 +73,19 @@ def tree_rss(process: psutil.Process) -> int:
     return total
 
 
-def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float]:
+def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float, float]:
     """Run ``command`` of the install at ``prefix`` (its own modules, not the environment's).
 
-    Returns its wall seconds and the peak RSS of its process tree, MB.
+    Returns its wall seconds, the peak RSS of its process tree and that of its own process, MB.
     """
     started = time.monotonic()
     with log.open('w') as out:
         env = {**os.environ, **install_env(prefix)}
         child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env)
-        process, peak = psutil.Process(child.pid), 0
+        process, peak, own = psutil.Process(child.pid), 0, 0
         while child.poll() is None:
             try:
+                own = max(own, process.memory_info().rss)
                 peak = max(peak, tree_rss(process))
             except psutil.NoSuchProcess:
                 break
@@ -91,7 +93,7 @@ def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float]
     seconds = time.monotonic() - started
     if child.returncode != 0:
         sys.exit(f'{" ".join(command)} failed ({child.returncode}); see {log}')
-    return seconds, peak / 1e6
+    return seconds, peak / 1e6, own / 1e6
 
 
 def rows_built(out: Path) -> int:
@@ -162,10 +164,10 @@ def train_run(
     """Time ``train`` of ``bin_dir`` (``code``: today's or the baseline) on ``data``."""
     command = [str(bin_dir / 'train'), '--data', str(data), '--out', str(out), *options]
     out.mkdir(parents=True, exist_ok=True)
-    seconds, peak = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
+    seconds, peak, own = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
     trials = trials_read(out / 'report.md')
     stages = stage_seconds(out / 'train.log')
-    return Run(name, trials, rows_built(out), seconds, peak, stages, out, code)
+    return Run(name, trials, rows_built(out), seconds, peak, own, stages, out, code)
 
 
 def result_rows(out: Path) -> list[str]:
@@ -180,8 +182,8 @@ def versus(pairs: list[tuple[Run, Run]]) -> list[str]:
     """Return markdown lines: each run beside its baseline's, then the result rows that differ."""
     lines = [
         '| data | trials | wall, s | baseline, s | ratio | peak RSS, MB | baseline, MB | ratio '
-        '| result rows differing |',
-        '|---|---|---|---|---|---|---|---|---|',
+        '| parent, MB | baseline, MB | ratio | result rows differing |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     differing = []
     for today, base in pairs:
@@ -191,7 +193,8 @@ def versus(pairs: list[tuple[Run, Run]]) -> list[str]:
         lines.append(
             f'| {today.name} | {today.trials} | {today.seconds:.1f} | {base.seconds:.1f} | '
             f'{today.seconds / base.seconds:.2f} | {today.peak_mb:.0f} | {base.peak_mb:.0f} | '
-            f'{today.peak_mb / base.peak_mb:.2f} | {n} of {len(theirs)} |'
+            f'{today.peak_mb / base.peak_mb:.2f} | {today.parent_mb:.0f} | {base.parent_mb:.0f} | '
+            f'{today.parent_mb / base.parent_mb:.2f} | {n} of {len(theirs)} |'
         )
         for b, t in changed:
             differing += [
@@ -216,14 +219,17 @@ def exponent(runs: list[Run], figure: str) -> float:
 
 def table(runs: list[Run], every: list[Run]) -> list[str]:
     """Return the cost table of ``every`` run and the exponents of the synthetic ``runs``."""
-    lines = ['| data | trials | rows | wall, s | peak RSS, MB |', '|---|---|---|---|---|']
+    lines = ['| data | trials | rows | wall, s | peak RSS, MB | parent, MB |']
+    lines.append('|---|---|---|---|---|---|')
     for r in every:
-        lines.append(f'| {r.name} | {r.trials} | {r.rows} | {r.seconds:.1f} | {r.peak_mb:.0f} |')
-    if len(runs) > 1:
         lines.append(
-            f'| growth exponent (synthetic) | 1 | {exponent(runs, "rows"):.2f} | '
-            f'{exponent(runs, "seconds"):.2f} | {exponent(runs, "peak_mb"):.2f} |'
+            f'| {r.name} | {r.trials} | {r.rows} | {r.seconds:.1f} | {r.peak_mb:.0f} | '
+            f'{r.parent_mb:.0f} |'
         )
+    if len(runs) > 1:
+        figures = ('rows', 'seconds', 'peak_mb', 'parent_mb')
+        slopes = ' | '.join(f'{exponent(runs, f):.2f}' for f in figures)
+        lines.append(f'| growth exponent (synthetic) | 1 | {slopes} |')
     return lines
 
 
@@ -327,7 +333,7 @@ def evaluate_runs(data: Path, out: Path, *, jobs: int, bin_dir: Path) -> list[st
     for n in sorted({1, jobs}):
         report = out / f'evaluate_{len(every)}_jobs_{n}'
         command = [str(bin_dir / 'evaluate'), *map(str, every), '--mode', 'offline']
-        seconds, peak = timed(
+        seconds, peak, _ = timed(
             [*command, '--jobs', str(n), '--out', str(report)],
             report.with_suffix('.log'),
             prefix=bin_dir.parents[1],
