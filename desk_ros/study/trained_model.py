@@ -44,6 +44,7 @@ from desk_ros.study.selection import model_setting
 __all__ = [
     'ModelChoice',
     'model_choice',
+    'model_holdout',
     'model_metrics',
     'model_provenance',
     'write_trained_model',
@@ -95,7 +96,7 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         context.label,
         context.fit_settings,
     )
-    holdout = _held_out(config, trials)
+    holdout = model_holdout(config, trials)
     choice = model_choice(context, found, holdout=holdout)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
     if holdout:
@@ -132,13 +133,22 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
     return written_text(config.model, written.manifest, rows=len(online))
 
 
-def _held_out(config: TrainConfig, trials: list[Trial]) -> frozenset:
-    """Return the subjects the model leaves out, each of whom must have trials."""
+def model_holdout(config: TrainConfig, trials: list[Trial]) -> frozenset:
+    """Return the subjects the model leaves out, each of whom must have trials.
+
+    A run checks them before its first experiment; where nested selection chooses the
+    model's setting, it can leave out one subject at most.
+    """
     holdout = frozenset(config.model_holdout)
     unknown = holdout - {t.subject for t in trials}
     if unknown:
         raise DeskError(
             f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
+        )
+    if len(holdout) > 1 and 'nested' in config.protocols:
+        raise DeskError(
+            f'--model-holdout: a model chosen by nested selection can leave out one subject, '
+            f'not {len(holdout)}'
         )
     return holdout
 

@@ -378,6 +378,25 @@ def test_the_segment_study_needs_nested_selection_in_the_same_run(tmp_path, caps
     assert '## Segment events' not in (out / 'report.md').read_text()
 
 
+@pytest.mark.parametrize(
+    ('holdout', 'reason'),
+    [
+        (['S9'], 'no trials of S9 in'),
+        (['S1', 'S2'], 'a model chosen by nested selection can leave out one subject, not 2'),
+    ],
+)
+def test_a_model_holdout_the_run_cannot_honour_is_refused_before_any_experiment(
+    tmp_path, capsys, holdout, reason
+):
+    out = tmp_path / 'report'
+    args = ['--out', str(out), '--protocols', 'nested', '--model', str(out / 'm.json')]
+    args += ['--model-holdout', *holdout, '--synthetic-subjects', '3', '--synthetic-trials', '1']
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f'--model-holdout: {reason}' in err and 'experiments [' not in err
+    assert not (out / 'report.md').exists()
+
+
 def test_the_data_fingerprint_hashes_the_files_read_not_the_floats_computed(tmp_path):
     synthetic.generate(tmp_path / 'a', 'yumi', subjects=1, trials=2, seed=7)
     shutil.copytree(tmp_path / 'a', tmp_path / 'b')
