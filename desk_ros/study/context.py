@@ -53,6 +53,7 @@ class RunContext:
     grid: Grid  # what nested selection chooses among
     label: str  # 'SYNTHETIC data' or 'real data'
     limits: str  # what the trials could not score, and why ('' if nothing)
+    model_holdout: Optional[frozenset]  # the subjects a written model leaves out (None: no model)
 
     @property
     def trials(self) -> list[Trial]:
@@ -78,8 +79,8 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
     """Read ``config``'s data and build what the run's stages share; ``tell`` what was left out.
 
     Where the report and the model go is checked first: a file in their way is refused before
-    any work. Without ``config.data`` the run writes seeded synthetic YuMi recordings under
-    ``config.out``.
+    any work; the subjects the model leaves out, before any rows are built. Without
+    ``config.data`` the run writes seeded synthetic YuMi recordings under ``config.out``.
     """
     if config.model is not None:
         output_folder(config.model.parent)
@@ -95,6 +96,7 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
     if limits:
         tell(limits)
     config = replace(config, data=data, protocols=tuple(protocols))
+    holdout = None if config.model is None else _model_holdout(config, folds.trials)
     specs = _feature_specs(config, domain_calibration(folds.trials))
     task_models = held_out_task_models(folds.trials) if folds.subjects else {}
     rows = {
@@ -114,7 +116,27 @@ def run_context(config: TrainConfig, *, tell: Callable[[str], None]) -> RunConte
         source=_source_domain(config, recordings, tell),
         label='SYNTHETIC data' if is_synthetic(data) else 'real data',
         limits=limits,
+        model_holdout=holdout,
     )
+
+
+def _model_holdout(config: TrainConfig, trials: list[Trial]) -> frozenset:
+    """Return the subjects the written model leaves out, each of whom must have trials.
+
+    Where nested selection chooses the model's setting, it can leave out one subject at most.
+    """
+    holdout = frozenset(config.model_holdout)
+    unknown = holdout - {t.subject for t in trials}
+    if unknown:
+        raise DeskError(
+            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
+        )
+    if len(holdout) > 1 and 'nested' in config.protocols:
+        raise DeskError(
+            f'--model-holdout: a model chosen by nested selection can leave out one subject, '
+            f'not {len(holdout)}'
+        )
+    return holdout
 
 
 def _mirrored_rows(

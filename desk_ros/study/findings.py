@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from desk_ros.study.alignment_study import AlignmentStudy
+from desk_ros.study.choice import Setting
 from desk_ros.study.confirmed_selection import ConfirmedStudy
 from desk_ros.study.experiments import FoldResult
 from desk_ros.study.online_study import StudyResult
@@ -25,6 +26,7 @@ class Findings:
     folds: list[FoldResult] = field(default_factory=list)
     decoding: list[StudyResult] = field(default_factory=list)
     nested: Optional[NestedResult] = None
+    model_base: Optional[Setting] = None  # a written model's nested setting, on its subjects
     confirmed: Optional[ConfirmedStudy] = None
     segments: Optional[SegmentStudy] = None
     sequence_nested: Optional[SequenceNested] = None

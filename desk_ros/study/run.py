@@ -27,7 +27,7 @@ from desk_ros.study.findings import Findings
 from desk_ros.study.grids import DECODER_WEIGHT, TRANSFER_SEEDS
 from desk_ros.study.report import ReportContext, write_report
 from desk_ros.study.stages import plan
-from desk_ros.study.trained_model import model_holdout, write_trained_model
+from desk_ros.study.trained_model import write_trained_model
 
 __all__ = ['TrainResult', 'train']
 
@@ -50,14 +50,12 @@ def train(config: TrainConfig, *, tell: Callable[[str], None] = _told) -> TrainR
     """Run the experiments ``config`` asks for, write their report (and the model); return them.
 
     Where the report and the model go, and the subjects the model leaves out, are checked
-    first (:func:`run_context`, :func:`~desk_ros.study.trained_model.model_holdout`). ``tell``
-    says what the run skipped or could not do (default: ``train: ...`` on standard error; a
-    command that runs training names itself).
+    first (:func:`~desk_ros.study.context.run_context`). ``tell`` says what the run skipped or
+    could not do (default: ``train: ...`` on standard error; a command that runs training names
+    itself).
     """
     started = time.monotonic()
     context = run_context(config, tell=tell)
-    if config.model is not None:
-        model_holdout(context.config, context.trials)
     stages = plan(context)
     progress = Progress(sum(stage.steps for stage in stages), 'experiments')
     found = Findings()

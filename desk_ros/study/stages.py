@@ -61,7 +61,6 @@ __all__ = [
     'sequence_nested_stage',
     'transfer_stage',
     'transfer_sweeps',
-    'written_model_held_out',
 ]
 
 Tick = Callable[[str], None]
@@ -182,7 +181,7 @@ def nested_stage(context: RunContext) -> Stage:
     Of the fits' held-out probabilities it keeps those the later stages publish from: each
     outer fold's chosen setting's (confirmed labels, segments) and a written model's.
     """
-    subjects, model_held_out = context.subjects, written_model_held_out(context.config)
+    subjects, model_held_out = context.subjects, context.model_holdout
 
     def run(tick: Tick, found: Findings) -> None:
         result = nested_loso(
@@ -193,6 +192,7 @@ def nested_stage(context: RunContext) -> Stage:
             base = model_setting(result, context.grid, subjects=subjects, held_out=model_held_out)
             trained_without = [model_held_out | {u} for u in subjects if u not in model_held_out]
             kept |= published_keys(base, trained_without)
+            found.model_base = base
         found.nested = result.keeping(kept)
 
     return Stage('nested', context.grid.steps(subjects), run)
@@ -202,7 +202,7 @@ def confirmed_stage(context: RunContext) -> Stage:
     """Return the stage of confirmed labels at each lag on the nested folds (and a model's)."""
     config, subjects = context.config, context.subjects
     # a written model confirms DEFAULT_LAG_S back, chosen here
-    held_out = written_model_held_out(config)
+    held_out = context.model_holdout
     model_lag = DEFAULT_LAG_S if held_out is not None else None
     steps = study_steps(len(subjects), config.confirmed_lags, model_lag)
 
@@ -214,16 +214,13 @@ def confirmed_stage(context: RunContext) -> Stage:
             done += 1
             tick(what)
 
-        base = None
-        if held_out is not None:
-            base = model_setting(found.nested, context.grid, subjects=subjects, held_out=held_out)
         found.confirmed = confirmed_study(
             context.trials,
             found.nested,
             grid=context.grid,
             lags=config.confirmed_lags,
             settings=context.fit_settings,
-            model_base=base,
+            model_base=found.model_base,
             model_held_out=held_out or frozenset(),
             model_lag=model_lag,
             tick=counted,
@@ -296,15 +293,6 @@ def transfer_stage(context: RunContext) -> Stage:
         found.folds.extend(run_folds(jobs, context.fit_settings, tick))
 
     return Stage('', len(sweeps) * groups * len(TRANSFER_SHARES) * len(TRANSFER_SEEDS), run)
-
-
-def written_model_held_out(config: TrainConfig) -> Optional[frozenset]:
-    """Return the subjects a written model leaves out, or None if nested selection chooses none.
-
-    It chooses the setting of a model that leaves out one subject at most.
-    """
-    held_out = frozenset(config.model_holdout)
-    return held_out if config.model is not None and len(held_out) <= 1 else None
 
 
 def transfer_sweeps(config: TrainConfig) -> list[tuple[str, str, tuple[str, ...]]]:

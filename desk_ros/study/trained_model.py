@@ -23,7 +23,6 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.manifest import InputEnvelope, Manifest
 from desk_ros.core.segments import OutcomeModel
 from desk_ros.core.trial import REFERENCE_ARM, Trial
-from desk_ros.errors import DeskError
 from desk_ros.study.choice import Setting
 from desk_ros.study.classifiers import make_estimator, single_threaded
 from desk_ros.study.config import FitSettings, TrainConfig
@@ -39,12 +38,10 @@ from desk_ros.study.segment_study import (
     outcome_rows,
     segment_metrics,
 )
-from desk_ros.study.selection import model_setting
 
 __all__ = [
     'ModelChoice',
     'model_choice',
-    'model_holdout',
     'model_metrics',
     'model_provenance',
     'write_trained_model',
@@ -96,8 +93,8 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         context.label,
         context.fit_settings,
     )
-    holdout = model_holdout(config, trials)
-    choice = model_choice(context, found, holdout=holdout)
+    holdout = context.model_holdout or frozenset()
+    choice = model_choice(context, found)
     gate, outcome = _segment_models(trials, found, choice=choice, holdout=holdout)
     if holdout:
         trials = [t for t in trials if t.subject not in holdout]
@@ -133,26 +130,6 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
     return written_text(config.model, written.manifest, rows=len(online))
 
 
-def model_holdout(config: TrainConfig, trials: list[Trial]) -> frozenset:
-    """Return the subjects the model leaves out, each of whom must have trials.
-
-    A run checks them before its first experiment; where nested selection chooses the
-    model's setting, it can leave out one subject at most.
-    """
-    holdout = frozenset(config.model_holdout)
-    unknown = holdout - {t.subject for t in trials}
-    if unknown:
-        raise DeskError(
-            f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
-        )
-    if len(holdout) > 1 and 'nested' in config.protocols:
-        raise DeskError(
-            f'--model-holdout: a model chosen by nested selection can leave out one subject, '
-            f'not {len(holdout)}'
-        )
-    return holdout
-
-
 def _segment_models(
     trials: list[Trial], found: Findings, *, choice: ModelChoice, holdout: frozenset
 ) -> tuple[Optional[tuple[float, ...]], Optional[OutcomeModel]]:
@@ -170,20 +147,15 @@ def _segment_models(
     return tuple(gate), outcome
 
 
-def model_choice(context: RunContext, found: Findings, *, holdout: frozenset) -> ModelChoice:
+def model_choice(context: RunContext, found: Findings) -> ModelChoice:
     """Return the setting chosen on the model's own subjects (the options' without nested)."""
-    config, spec = context.config, context.specs['online']
-    if found.nested is None:
+    config, spec, chosen = context.config, context.specs['online'], found.model_base
+    if chosen is None:
         classifier = config.model_classifier
         mirrored = config.mirror == 'on'
         return ModelChoice(
             classifier, (classifier,), DECODER_WEIGHT, 1.0, 1.0, spec, mirrored=mirrored
         )
-    subjects = sorted({t.subject for t in context.trials})
-    try:
-        chosen = model_setting(found.nested, context.grid, subjects=subjects, held_out=holdout)
-    except ValueError as exc:
-        raise DeskError(f'--model-holdout: {exc}') from None
     return ModelChoice(
         chosen.family,
         tuple(m.family for m in chosen.members),
