@@ -127,7 +127,7 @@ def write_trained_model(context: RunContext, found: Findings) -> str:
         lagged=lagged,
     )
     written = write_model(config.model, parts, check_rows=online.features, measure_memory=True)
-    return written_text(config.model, written.manifest, rows=len(online))
+    return written_text(config.model, written.manifest, rows=len(online), holdout=holdout)
 
 
 def _segment_models(
@@ -257,8 +257,8 @@ def model_provenance(
     }
 
 
-def written_text(path: Path, manifest: Manifest, *, rows: int) -> str:
-    """Return the report's line on the model written at ``path``: its files and their sizes."""
+def written_text(path: Path, manifest: Manifest, *, rows: int, holdout: frozenset) -> str:
+    """Return the report's line on the model written at ``path``: its rows, files and sizes."""
     graph = manifest.graph
     lagged = manifest.confirmed.graph if manifest.confirmed is not None else None
     lagged_text = (
@@ -266,8 +266,13 @@ def written_text(path: Path, manifest: Manifest, *, rows: int) -> str:
         if lagged is not None
         else ''
     )
+    trained = (
+        f'{rows} online rows, {", ".join(sorted(holdout))} held out'
+        if holdout
+        else f'all {rows} online rows'
+    )
     return (
-        f'`{path}` (trained on all {rows} online rows; ONNX graph `{graph.file}`, '
+        f'`{path}` (trained on {trained}; ONNX graph `{graph.file}`, '
         f'{graph.stored_bytes / 1e6:.1f} MB{lagged_text}), '
         f'card `{path.with_suffix(".md")}`'
     )

@@ -3,6 +3,7 @@
 """A lab's own bags as training data: any topics, its gripper units, CSV annotations."""
 
 from dataclasses import replace
+import re
 import shutil
 
 from domains import next_domain_id
@@ -142,6 +143,8 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
         str(tmp_path / 'r'),
     ]
     assert train(argv) == 0
+    written = (tmp_path / 'r' / 'report.md').read_text()
+    assert re.search(r'trained on \d+ online rows, S3 held out;', written), written
     manifest = read_manifest(model)
     assert manifest.classes == ('reach', 'grasp', 'lift', 'handover')
     assert manifest.class_names['reach'] == 'to the object' and 'grasp' not in manifest.class_names
