@@ -16,7 +16,8 @@ progress lines. The real YuMi trials run beside them for reference (not in the f
 
 ``--baseline PREFIX`` (another commit's install: ``bash bench/baseline.sh REV`` prints it): every
 ``train`` run runs on the baseline too, in turn on the same data, and a last table sets the two
-side by side (time and memory ratios; which result tables differ, their rows printed).
+side by side (time and memory ratios; which result rows differ, timing columns left out, each
+printed).
 
 ``--evaluate N``: ``convert`` the synthetic recordings of N trials per operator to bags and
 time ``evaluate BAGS --mode offline`` with the shipped YuMi model, ``--jobs 1`` and the given
@@ -170,12 +171,28 @@ def train_run(
     return Run(name, trials, rows_built(out), seconds, peak, own, stages, out, code)
 
 
+# the report's columns of how long something took (not what it found): left out of comparisons
+TIMING_COLUMNS = ('fit and predict, s',)
+
+
 def result_rows(out: Path) -> list[str]:
-    """Return what a run found: its results.csv lines and its report's table rows."""
-    report = [
-        line for line in (out / 'report.md').read_text().splitlines() if line.startswith('|')
-    ]
-    return [*(out / 'results.csv').read_text().splitlines(), *report]
+    """Return what a run found: its results.csv lines and its report's table rows.
+
+    The report's timing columns (:data:`TIMING_COLUMNS`) are left out.
+    """
+    rows: list[str] = []
+    timing: set[int] = set()  # the current table's timing columns
+    previous = ''
+    for line in (out / 'report.md').read_text().splitlines():
+        if not line.startswith('|'):
+            previous = line
+            continue
+        cells = line.split('|')
+        if not previous.startswith('|'):  # a table's header
+            timing = {i for i, cell in enumerate(cells) if cell.strip() in TIMING_COLUMNS}
+        rows.append('|'.join(c for i, c in enumerate(cells) if i not in timing))
+        previous = line
+    return [*(out / 'results.csv').read_text().splitlines(), *rows]
 
 
 def versus(pairs: list[tuple[Run, Run]]) -> list[str]:
