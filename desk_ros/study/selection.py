@@ -29,7 +29,7 @@ a full window of the grid's longest main window).
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 import itertools
 import time
@@ -43,6 +43,7 @@ from desk_ros.core.features import FeatureSpec, causal_features, domain_calibrat
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, label_at
 from desk_ros.io.engine import parallel_work
+from desk_ros.io.spilled import SpilledArrays
 from desk_ros.study.augment import Augmentation, augmented
 from desk_ros.study.choice import (
     Candidate,
@@ -108,8 +109,9 @@ class NestedResult:
     fit_seconds: dict[str, float]  # family -> seconds of fitting and predicting, summed
     seconds: float
     tallies: dict[TallyKey, Tally] = field(default_factory=dict)
-    # (held out, Candidate) -> {trial name: class probabilities at its scored frames}
-    predictions: dict[PredictionKey, dict[str, np.ndarray]] = field(default_factory=dict)
+    # (held out, Candidate) -> {trial name: class probabilities at its scored frames}; every
+    # fit's on disk as nested_loso returns them (SpilledArrays), those kept in memory
+    predictions: Mapping[PredictionKey, dict[str, np.ndarray]] = field(default_factory=dict)
     lead: float = 0.0  # the grid's longest main window: the scored frames have it
 
     def pooled(self, kind: Literal['decoded', 'raw'] = 'decoded') -> Tally:
@@ -119,12 +121,12 @@ class NestedResult:
         """Return the result with the predictions of ``keys`` only (what is published from).
 
         Every fit's held-out probabilities grow with the data; the stages after selection
-        publish from a few of them (docs/benchmark.md).
+        publish from a few of them, read into memory here (docs/benchmark.md).
         """
         missing = set(keys) - self.predictions.keys()
         if missing:
             raise StudyError(f'no nested fit {_fit_name(min(missing, key=_fit_name))}')
-        kept = {k: v for k, v in self.predictions.items() if k in keys}
+        kept = {k: self.predictions[k] for k in self.predictions if k in keys}
         return replace(self, predictions=kept)
 
 
@@ -336,9 +338,12 @@ def _fit_all(
     lead: float,
     settings: FitSettings,
     tick: Optional[Callable[[str], None]],
-) -> tuple[dict, dict[str, float]]:
-    """Fit each candidate without each set of held-out subjects: (probabilities, seconds)."""
-    predictions, fit_seconds = {}, dict.fromkeys(grid.families, 0.0)
+) -> tuple[SpilledArrays, dict[str, float]]:
+    """Fit each candidate without each set of held-out subjects: (probabilities, seconds).
+
+    Each fit's probabilities go to disk as they come; the decodings read them back.
+    """
+    predictions, fit_seconds = SpilledArrays('desk_ros_nested_'), dict.fromkeys(grid.families, 0.0)
     jobs = (
         fit_job(
             grid,
@@ -351,7 +356,7 @@ def _fit_all(
         for held_out, candidate in fits
     )
     for key, (probabilities, seconds) in zip(fits, parallel(jobs), strict=True):
-        predictions[key] = probabilities
+        predictions.put(key, probabilities)
         fit_seconds[key[1].family] += seconds
         if tick:
             tick(f'fit {_fit_name(key)}')
@@ -364,7 +369,7 @@ def _score_all(
     trials: list[Trial],
     *,
     scored: list,
-    predictions: dict,
+    predictions: Mapping[PredictionKey, dict[str, np.ndarray]],
     lead: float,
     tick: Optional[Callable[[str], None]],
 ) -> dict:
