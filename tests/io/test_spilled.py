@@ -1,9 +1,12 @@
 # Copyright 2026 The desk_ros authors
 # SPDX-License-Identifier: Apache-2.0
 import gc
+import shutil
 
 import numpy as np
+import pytest
 
+from desk_ros.io.errors import InputError
 from desk_ros.io.spilled import SpilledArrays
 
 
@@ -43,3 +46,19 @@ def test_a_key_put_again_is_replaced_and_the_others_stay():
     spilled.put(0, {'t': np.full(2, 9.0)})
     spilled.put(3, {'t': np.full(2, 3.0)})
     assert [spilled[k]['t'][0] for k in range(4)] == [9.0, 1.0, 2.0, 3.0]
+
+
+def test_a_temporary_folder_that_cannot_be_made_is_refused_by_name(tmp_path):
+    with pytest.raises(InputError, match=r'missing: cannot make a temporary folder \(TMPDIR\)'):
+        SpilledArrays(parent=tmp_path / 'missing')
+
+
+def test_a_folder_removed_while_in_use_names_the_file_it_cannot_read_back_or_write():
+    spilled = SpilledArrays()
+    spilled.put('a', _probabilities(1))
+    shutil.rmtree(spilled.folder)  # a cleaner of /tmp ran
+    with pytest.raises(InputError, match=r'0\.npz: cannot read back: No such file'):
+        spilled['a']
+    with pytest.raises(InputError, match=r'1\.npz: cannot write: No such file'):
+        spilled.put('b', _probabilities(2))
+    assert list(spilled) == ['a']  # what was accepted is still named
