@@ -583,9 +583,13 @@ def test_an_arm_far_slower_than_in_training_stops_the_labels_with_an_error(graph
     # labels stop once most of the right arm's last 9 steps are 5 Hz ones: within a second
     assert max(stamps_of(graph.stamped[labelled:])) < t + 1.0
     assert node.core.counts['skipped_sparse_input'] >= 2.0 * RATE
-    assert graph.spin_until(lambda: 'arrives every' in graph.diagnostics[-1].status[0].message)
+    # a warning while the sparse windows last less than the staleness limit, then an error (the
+    # node may publish the warning first when it takes the burst later than it was sent)
+    assert graph.spin_until(
+        lambda: graph.diagnostics[-1].status[0].level == ERROR
+        and 'arrives every' in graph.diagnostics[-1].status[0].message
+    )
     status = graph.diagnostics[-1].status[0]
-    assert status.level == ERROR
     assert status.message.startswith('the right arm arrives every 0.200 s (median of its last 9')
 
 
