@@ -12,6 +12,7 @@ frame accuracy among the settings reaching :data:`EDIT_FLOOR`, else edit score
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 import itertools
 from typing import Optional
@@ -35,8 +36,10 @@ __all__ = [
     'Tally',
     'TallyKey',
     'best',
+    'check_model_holdout',
     'choose',
     'held_out_sets',
+    'inner_folds',
     'loso',
     'never_worse',
     'preference',
@@ -233,6 +236,27 @@ def held_out_sets(subjects: list[str]) -> list[frozenset]:
     ]
 
 
+def inner_folds(subjects: Iterable[str], held_out: frozenset) -> list[tuple[frozenset, str]]:
+    """Return the leave-one-subject-out folds among the subjects outside ``held_out``.
+
+    Each is (the fit's held-out subjects, the subject it scores): the fold of ``u`` is the fit
+    without ``held_out`` and ``u``, scored on ``u``.
+    """
+    return [(held_out | {u}, u) for u in subjects if u not in held_out]
+
+
+def check_model_holdout(held_out: frozenset) -> None:
+    """Refuse a model whose setting nested selection chooses if it leaves out two subjects.
+
+    The setting is ranked on fits without the held-out subject and one more (pairs at most,
+    :func:`held_out_sets`), so one subject is the most it can leave out.
+    """
+    if len(held_out) > 1:
+        raise StudyError(
+            f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
+        )
+
+
 @dataclass
 class OuterFold:
     """One held-out subject: the setting its inner folds chose and what it scored."""
@@ -260,9 +284,8 @@ def never_worse(
     """
     raw = replace(setting, blend=0.0)
     return all(
-        tallies[held_out | {u}, u, setting].accuracy >= tallies[held_out | {u}, u, raw].accuracy
-        for u in subjects
-        if u not in held_out
+        tallies[without, u, setting].accuracy >= tallies[without, u, raw].accuracy
+        for without, u in inner_folds(subjects, held_out)
     )
 
 
@@ -325,7 +348,7 @@ def loso(
     """
     return {
         setting: sum(
-            (tallies[held_out | {u}, u, setting] for u in subjects if u not in held_out),
+            (tallies[without, u, setting] for without, u in inner_folds(subjects, held_out)),
             Tally(),
         )
         for setting in settings

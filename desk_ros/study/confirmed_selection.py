@@ -37,7 +37,7 @@ from desk_ros.core.decoder import TaskDecoder, blend, learn_task_model
 from desk_ros.core.scoring import MATCH_OVERLAP, Span, edit_score, f1_at, runs, segment_tally
 from desk_ros.core.trial import Segment, Trial, label_at
 from desk_ros.io.engine import parallel_work
-from desk_ros.study.choice import Candidate, Grid, Setting, Tally, preference
+from desk_ros.study.choice import Candidate, Grid, Setting, Tally, inner_folds, preference
 from desk_ros.study.config import FitSettings
 from desk_ros.study.names import CONFIRMED_LAGS
 from desk_ros.study.selection import (
@@ -281,9 +281,8 @@ def confirmed_study(
     if model is not None:
         model_setting = choose_confirmed(
             {
-                u: sides[model_held_out | {u}, u, model_base, model_lag]
-                for u in subjects
-                if u not in model_held_out
+                u: sides[without, u, model_base, model_lag]
+                for without, u in inner_folds(subjects, model_held_out)
             },
             model_lag,
         )
@@ -307,13 +306,14 @@ def _scorings(
     scorings: list[SideKey] = []
     for lag in lags:
         for outer in subjects:
-            scorings.append((frozenset([outer]), outer, chosen[outer], lag))
+            alone = frozenset([outer])
+            scorings.append((alone, outer, chosen[outer], lag))
             scorings += [
-                (frozenset([outer, u]), u, chosen[outer], lag) for u in subjects if u != outer
+                (without, u, chosen[outer], lag) for without, u in inner_folds(subjects, alone)
             ]
     if model is not None:
         held_out, base, lag = model
-        scorings += [(held_out | {u}, u, base, lag) for u in subjects if u not in held_out]
+        scorings += [(without, u, base, lag) for without, u in inner_folds(subjects, held_out)]
     return list(dict.fromkeys(scorings))
 
 
@@ -387,9 +387,12 @@ def _outer_folds(
         folds[lag], per_choice[lag] = [], {}
         for outer in subjects:
             base = chosen[outer]
-            inner = {u: sides[frozenset([outer, u]), u, base, lag] for u in subjects if u != outer}
+            alone = frozenset([outer])
+            inner = {
+                u: sides[without, u, base, lag] for without, u in inner_folds(subjects, alone)
+            }
             setting = choose_confirmed(inner, lag)
-            outer_side = sides[frozenset([outer]), outer, base, lag]
+            outer_side = sides[alone, outer, base, lag]
             folds[lag].append(
                 ConfirmedFold(
                     outer,

@@ -25,9 +25,10 @@ from desk_ros.io.errors import output_folder
 from desk_ros.io.readers import FORMATS
 from desk_ros.io.sources import Recordings, read_training_data
 from desk_ros.io.synthetic import is_synthetic
-from desk_ros.study.choice import Grid
+from desk_ros.study.choice import Grid, check_model_holdout
 from desk_ros.study.config import FitSettings, TrainConfig, TrainProtocol
 from desk_ros.study.dataset import Dataset, build, build_mirrored
+from desk_ros.study.errors import StudyError
 from desk_ros.study.folds import Folds, fold_groups
 from desk_ros.study.grids import DEFAULT_SEQUENCE, nested_grid
 from desk_ros.study.names import DEFAULT_ONLINE, takes_series
@@ -131,11 +132,11 @@ def _model_holdout(config: TrainConfig, trials: list[Trial]) -> frozenset:
         raise DeskError(
             f'--model-holdout: no trials of {", ".join(sorted(unknown))} in {config.data}'
         )
-    if len(holdout) > 1 and 'nested' in config.protocols:
-        raise DeskError(
-            f'--model-holdout: a model chosen by nested selection can leave out one subject, '
-            f'not {len(holdout)}'
-        )
+    if 'nested' in config.protocols:
+        try:
+            check_model_holdout(holdout)
+        except StudyError as error:
+            raise DeskError(f'--model-holdout: {error}') from error
     return holdout
 
 

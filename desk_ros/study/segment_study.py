@@ -47,7 +47,7 @@ from desk_ros.core.segments import (
 )
 from desk_ros.core.trial import ARMS, REFERENCE_ARM, Segment, Trial, classes_of, label_at
 from desk_ros.io.engine import in_order
-from desk_ros.study.choice import OuterFold, Setting, Tally
+from desk_ros.study.choice import OuterFold, Setting, Tally, inner_folds
 from desk_ros.study.config import FitSettings
 from desk_ros.study.selection import (
     NestedResult,
@@ -191,7 +191,7 @@ def outcome_rows(trials: list[Trial]) -> OutcomeRows:
         empty = np.empty(0)
         features = np.empty((0, len(OUTCOME_FEATURES)))
         return OutcomeRows(features, empty, empty, empty, empty, classes)
-    columns = list(zip(*rows))
+    columns = list(zip(*rows, strict=True))
     return OutcomeRows(
         np.array(columns[0]),
         np.array(columns[1], dtype=int),
@@ -253,7 +253,8 @@ def outcome_threshold(rows: OutcomeRows) -> float:
         test = rows.subjects == s
         model = learn_outcome_model(rows.where(~test))
         probability[test] = [
-            model.probability(k, f) for k, f in zip(rows.kinds[test], rows.features[test])
+            model.probability(k, f)
+            for k, f in zip(rows.kinds[test], rows.features[test], strict=True)
         ]
     best, best_f1 = 0.5, -1.0
     for threshold in np.unique(np.round(probability, 3)):
@@ -362,11 +363,9 @@ def model_gate(
     has); the fold of subject ``u`` is the fit without ``held_out`` and ``u``.
     """
     published = {}
-    for u in subjects:
+    for without, u in inner_folds(subjects, held_out):
         published.update(
-            published_probabilities(
-                trials, result, setting=setting, held_out=held_out | {u}, side=u
-            )
+            published_probabilities(trials, result, setting=setting, held_out=without, side=u)
         )
     return choose_gate(published, {t.name: t for t in trials})
 
@@ -412,11 +411,9 @@ def _outer_subject(
     by_name = {t.name: t for t in trials}
     s, setting = fold.subject, fold.chosen
     inner = {}
-    for u in sorted({t.subject for t in trials} - {s}):
+    for without, u in inner_folds(sorted({t.subject for t in trials}), frozenset([s])):
         inner.update(
-            published_probabilities(
-                trials, result, setting=setting, held_out=frozenset([s, u]), side=u
-            )
+            published_probabilities(trials, result, setting=setting, held_out=without, side=u)
         )
     thresholds = choose_gate(inner, by_name)
     outer = published_probabilities(
@@ -443,10 +440,12 @@ def _outer_subject(
             if gate == 'ungated':
                 events += _event_records(s, found, trial)
     mine = rows.where(rows.subjects == s)
-    probabilities = [outcome.probability(k, x) for x, k in zip(mine.features, mine.kinds)]
+    probabilities = [
+        outcome.probability(k, x) for x, k in zip(mine.features, mine.kinds, strict=True)
+    ]
     annotated = [
         OutcomeRecord(s, k, bool(f), p, p >= outcome.threshold, bool(r))
-        for p, k, f, r in zip(probabilities, mine.kinds, mine.failed, mine.retried)
+        for p, k, f, r in zip(probabilities, mine.kinds, mine.failed, mine.retried, strict=True)
     ]
     subject = SubjectSegments(s, setting, thresholds, frames, segments, outcome.threshold)
     return subject, events, annotated

@@ -53,7 +53,9 @@ from desk_ros.study.choice import (
     Tally,
     TallyKey,
     best,
+    check_model_holdout,
     choose,
+    inner_folds,
     loso,
 )
 from desk_ros.study.classifiers import fit
@@ -147,9 +149,8 @@ def outer_fold_keys(fold: OuterFold, subjects: Iterable[str]) -> set[PredictionK
     folds, on which the confirmed label and the gate are chosen).
     """
     alone = frozenset([fold.subject])
-    return published_keys(
-        fold.chosen, [alone, *(alone | {u} for u in subjects if u != fold.subject)]
-    )
+    inner = [without for without, _ in inner_folds(subjects, alone)]
+    return published_keys(fold.chosen, [alone, *inner])
 
 
 def scored_times(trial: Trial, lead: float) -> np.ndarray:
@@ -404,8 +405,5 @@ def model_setting(
     The model is trained on ``subjects`` outside ``held_out`` (at most one subject, whose pair
     fits the nested run has); the setting is ranked as inner folds rank them.
     """
-    if len(held_out) > 1:
-        raise StudyError(
-            f'a model chosen by nested selection can leave out one subject, not {len(held_out)}'
-        )
+    check_model_holdout(held_out)
     return best(result.tallies, grid.deployable_settings(), subjects=subjects, held_out=held_out)

@@ -28,7 +28,7 @@ from desk_ros.core.features import FeatureSpec, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial
 from desk_ros.io.engine import in_order
-from desk_ros.study.choice import SequenceCandidate, SequenceGrid, held_out_sets
+from desk_ros.study.choice import SequenceCandidate, SequenceGrid, held_out_sets, inner_folds
 from desk_ros.study.classifiers import fit
 from desk_ros.study.config import FitSettings
 from desk_ros.study.dataset import Dataset, build
@@ -101,7 +101,8 @@ def nested_sequence(
         inner = {}
         for c in grid.candidates:
             counts = [
-                _hits(predicted, frozenset([u, v]), c=c, subject=v) for v in subjects if v != u
+                _hits(predicted, without, c=c, subject=v)
+                for without, v in inner_folds(subjects, frozenset([u]))
             ]
             inner[c] = sum(h for h, _ in counts) / sum(n for _, n in counts)
         chosen = max(grid.candidates, key=lambda c: inner[c])  # ties: the first listed
@@ -109,7 +110,9 @@ def nested_sequence(
         folds.append(SequenceFold(u, chosen, inner[chosen], raw / n, decoded / n, n))
     per_candidate = {}
     for c in grid.candidates:
-        raw, decoded, n = (sum(column) for column in zip(*(outer[c, u] for u in subjects)))
+        raw, decoded, n = (
+            sum(column) for column in zip(*(outer[c, u] for u in subjects), strict=True)
+        )
         per_candidate[c] = (raw / n, decoded / n)
     return SequenceNested(folds, per_candidate, time.monotonic() - started)
 

@@ -17,6 +17,7 @@ from desk_ros.core.alignment import markers_of
 from desk_ros.core.confirmed import DEFAULT_LAG_S
 from desk_ros.study.alignment_study import alignment_study
 from desk_ros.study.alignment_study import study_steps as alignment_steps
+from desk_ros.study.choice import inner_folds
 from desk_ros.study.config import TrainConfig
 from desk_ros.study.confirmed_selection import confirmed_study, study_steps
 from desk_ros.study.context import RunContext
@@ -190,7 +191,7 @@ def nested_stage(context: RunContext) -> Stage:
         kept = set().union(*(outer_fold_keys(fold, subjects) for fold in result.folds))
         if model_held_out is not None:
             base = model_setting(result, context.grid, subjects=subjects, held_out=model_held_out)
-            trained_without = [model_held_out | {u} for u in subjects if u not in model_held_out]
+            trained_without = [without for without, _ in inner_folds(subjects, model_held_out)]
             kept |= published_keys(base, trained_without)
             found.model_base = base
         found.nested = result.keeping(kept)
