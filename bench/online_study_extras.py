@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from itertools import pairwise
 from pathlib import Path
 import sys
 
@@ -47,13 +48,13 @@ def annotation_style(trials: list, subject: str) -> dict:
     durations = {}
     for trial in (t for t in trials if t.subject == subject):
         ordered = trial.segments_in_order
-        gaps += [b.start - a.end for a, b in zip(ordered, ordered[1:])]
+        gaps += [b.start - a.end for a, b in pairwise(ordered)]
         span = ordered[-1].end - ordered[0].start
         unannotated.append(1 - sum(s.end - s.start for s in ordered) / span)
         for seg in ordered:
             durations.setdefault(seg.surgeme, []).append(seg.end - seg.start)
         closes = np.concatenate([_gripper_closes(trial.arms[arm]) for arm in trial.arms])
-        for a, b in zip(ordered, ordered[1:]):
+        for a, b in pairwise(ordered):
             if (a.surgeme, b.surgeme) == ('S2', 'S3') and len(closes):
                 close_offsets.append(closes[np.argmin(np.abs(closes - b.start))] - b.start)
     return {

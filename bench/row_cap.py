@@ -81,7 +81,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     found = Parallel(n_jobs=args.jobs)(
         delayed(held_out_fold)(trials, s, classifier=args.classifier, cap=c) for s, c in work
     )
-    by = dict(zip(work, found))
+    by = dict(zip(work, found, strict=True))
     print(
         f'{args.classifier} on the real YuMi online rows (every {STRIDE}th frame, '
         f'{FEATURES[args.classifier][0]}), leave-one-subject-out; fit CPU seconds'

@@ -205,7 +205,7 @@ def versus(pairs: list[tuple[Run, Run]]) -> list[str]:
     differing = []
     for today, base in pairs:
         ours, theirs = result_rows(today.out), result_rows(base.out)
-        changed = [(b, t) for b, t in zip(theirs, ours) if b != t]
+        changed = [(b, t) for b, t in zip(theirs, ours, strict=True) if b != t]
         n = len(changed) + abs(len(ours) - len(theirs))
         lines.append(
             f'| {today.name} | {today.trials} | {today.seconds:.1f} | {base.seconds:.1f} | '
@@ -313,7 +313,9 @@ def main(argv: Optional[list[str]] = None) -> int:
             print(f'{code}:\n' + '\n'.join(table(runs[code], every[code])) + '\n')
         print('\n'.join(stage_table({run_label(r): r.stages for c in codes for r in every[c]})))
         if args.baseline:
-            print('\n' + '\n'.join(versus(list(zip(every['today'], every['baseline'])))))
+            print(
+                '\n' + '\n'.join(versus(list(zip(every['today'], every['baseline'], strict=True))))
+            )
     if args.evaluate:
         data = synthetic(args.out, args.subjects, args.evaluate, bin_dir=bin_dir)
         print('\n'.join(evaluate_runs(data, args.out, jobs=args.jobs, bin_dir=bin_dir)))

@@ -31,7 +31,7 @@ def step_times(decoder: TaskDecoder, rate: float, lag: float, seed: int = 0) -> 
         np.full(len(decoder.model.stages), 0.5), frames
     )
     smoother, times, clock = FixedLagSmoother(decoder, lag), [], time.perf_counter
-    for stamp, p in zip(stamps, probabilities):
+    for stamp, p in zip(stamps, probabilities, strict=True):
         started = clock()
         smoother.step(stamp, p)
         times.append(clock() - started)

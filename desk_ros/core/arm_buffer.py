@@ -47,7 +47,7 @@ class ArmBuffer:
     def grown(self, capacity: int) -> 'ArmBuffer':
         """Return a buffer of ``capacity`` holding this one's samples."""
         bigger = ArmBuffer(capacity, self.long_step_s)
-        for stamp, frame in zip(*self.view()):
+        for stamp, frame in zip(*self.view(), strict=True):
             bigger.push(float(stamp), frame)
         return bigger
 

@@ -15,6 +15,7 @@ probabilities by forward filtering: it uses the past only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Optional
 
 import numpy as np
@@ -107,7 +108,7 @@ def learn_task_model(
         ordered = trial.segments_in_order
         for seg in ordered:
             durations[seg.label].append(seg.end - seg.start)
-        for a, b in zip(ordered, ordered[1:]):
+        for a, b in pairwise(ordered):
             counts[a.label, b.label] += 1
     if not any(durations):
         raise CoreError('no annotated segments to learn a task model from')
@@ -292,7 +293,7 @@ def decoded_probabilities(
 ) -> np.ndarray:
     """Decode one trial's frames in order: the published probabilities (n, k) of each."""
     decoder = TaskDecoder(model)
-    return np.array([decoder.step(s, p) for s, p in zip(stamps, probabilities)])
+    return np.array([decoder.step(s, p) for s, p in zip(stamps, probabilities, strict=True)])
 
 
 def decode(model: TaskModel, stamps: np.ndarray, probabilities: np.ndarray) -> np.ndarray:

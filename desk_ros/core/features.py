@@ -195,7 +195,7 @@ class FeatureSpec:
         if self.variant == 'rfft_magnitude':
             order = [row for part in real for row in part] + [row for part in imag for row in part]
         else:
-            order = [row for r, m in zip(real, imag) for row in r + m]
+            order = [row for r, m in zip(real, imag, strict=True) for row in r + m]
         matrix = np.zeros((len(order), len(parts) * frames))
         for row, (i, values) in enumerate(order):
             matrix[row, i * frames : (i + 1) * frames] = values

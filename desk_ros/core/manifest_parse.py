@@ -294,7 +294,9 @@ def _envelope(
     std = e.numbers('std', n, low=0.0, high=1e6)
     if not all(
         a <= b <= c <= d
-        for a, b, c, d in zip(values['minimum'], values['low'], values['high'], values['maximum'])
+        for a, b, c, d in zip(
+            values['minimum'], values['low'], values['high'], values['maximum'], strict=True
+        )
     ):
         e.fail('', 'needs minimum <= low <= high <= maximum on every channel')
     gripper = {

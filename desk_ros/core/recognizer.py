@@ -318,7 +318,7 @@ class OnlineRecognizer:
         if len(buffer):
             # unwrap the orientation against the previous sample, as the readers do
             previous = buffer.newest_frame[3:6].tolist()
-            rpy = tuple(angle_near(a, b) for a, b in zip(rpy, previous))
+            rpy = tuple(angle_near(a, b) for a, b in zip(rpy, previous, strict=True))
         frame = np.array((x, y, z, *rpy, self.opening[arm]))
         buffer.push(stamp, frame)
         self.monitor.push_frame(arm, stamp, frame)

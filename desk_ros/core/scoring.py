@@ -131,7 +131,7 @@ def runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     edges = np.flatnonzero(labels[1:] != labels[:-1]) + 1
     starts = np.concatenate([[0], edges])
     ends = np.concatenate([edges, [len(labels)]])
-    return [(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends)]
+    return [(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends, strict=True)]
 
 
 def f1_at(truth: np.ndarray, predicted: np.ndarray, overlap: float) -> float:

@@ -272,7 +272,7 @@ class OutcomeModel:
             '- strongest features (standardised per surgeme): '
             + ', '.join(f'{OUTCOME_FEATURES[i]} {self.coefficients[i]:+.2f}' for i in heaviest),
             '- surgeme terms: '
-            + ', '.join(f'{c} {t:+.2f}' for c, t in zip(classes, self.surgeme_terms)),
+            + ', '.join(f'{c} {t:+.2f}' for c, t in zip(classes, self.surgeme_terms, strict=True)),
         ]
 
 

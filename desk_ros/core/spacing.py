@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from itertools import pairwise
 from typing import Literal, Optional
 
 import numpy as np
@@ -84,7 +85,7 @@ def recent_step(time: np.ndarray, end: float) -> float:
     """Return the median of the last :data:`RECENT_STEPS` steps of samples up to ``end``."""
     stop = _past(time, end)
     recent = time[max(stop - RECENT_STEPS - 1, 0) : stop].tolist()  # a few: in Python
-    steps = sorted(b - a for a, b in zip(recent, recent[1:]))
+    steps = sorted(b - a for a, b in pairwise(recent))
     if not steps:
         return np.inf
     middle = len(steps) // 2  # the median as statistics.median takes it, without its checks
@@ -117,7 +118,7 @@ def training_limits(
     window reaches before the trial's start are left out. None when no frame has the history.
     """
     recent, longest = [], [[] for _ in windows]
-    for times, ref in zip(arm_times, references):
+    for times, ref in zip(arm_times, references, strict=True):
         ends = ref[ref >= max(t[0] for t in times) + max(windows)]
         if len(ends) == 0:
             continue
@@ -163,7 +164,7 @@ def beyond_training(
     # the windows end together: none holds a longer step than the longest window does
     if longest_step(time, end, max(windows)) <= min(tolerated):
         return None
-    for seconds, limit in zip(windows, tolerated):
+    for seconds, limit in zip(windows, tolerated, strict=True):
         longest = longest_step(time, end, seconds)
         if longest > limit:
             return SpacingProblem(

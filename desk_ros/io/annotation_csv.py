@@ -15,6 +15,7 @@ the microsecond (a double holds a unix-time stamp to about 0.2 us).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 import math
 from pathlib import Path
 from typing import Optional
@@ -82,7 +83,7 @@ def read_annotations(
             labels.append(row.segment.surgeme)
         rows.append(row)
     rows.sort(key=lambda r: (r.segment.start, r.segment.end))
-    for before, after in zip(rows, rows[1:]):
+    for before, after in pairwise(rows):
         if after.segment.start < before.segment.end:
             raise DeskFormatError(
                 path,
@@ -108,7 +109,8 @@ def _row(
             path, number, f'expected "start,end,label[,outcome]", found {len(fields)} fields'
         )
     start, end = (
-        _seconds(v, path=path, number=number, what=what) for v, what in zip(fields[:2], HEADER)
+        _seconds(v, path=path, number=number, what=what)
+        for v, what in zip(fields[:2], HEADER[:2], strict=True)
     )
     label = fields[2]
     problem = label_problem(label)

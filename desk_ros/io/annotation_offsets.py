@@ -230,7 +230,11 @@ def shift_bag(
     if not math.isfinite(by):
         raise InputError(f'--by {by}: an offset is a finite number of seconds')
     moved, clipped = moved_segments([r.segment for r in rows], by, input_span(contents, bag))
-    kept = [AnnotatedSegment(s, r.outcome_given) for s, r in zip(moved, rows) if s is not None]
+    kept = [
+        AnnotatedSegment(s, r.outcome_given)
+        for s, r in zip(moved, rows, strict=True)
+        if s is not None
+    ]
     shift = Shift(by, found, markers, len(kept), clipped, len(rows) - len(kept))
     if out.suffix == '.csv':
         comment = f'# {bag}: {shift.note()}\n'

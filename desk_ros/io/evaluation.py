@@ -237,15 +237,15 @@ def compare(offline: ReplayResult, live: LiveResult, *, confirmed: bool = False)
     ``confirmed``: compare the confirmed labels instead of the causal ones.
     """
     if confirmed:
-        offline_labels = zip(offline.confirmed_stamps, offline.confirmed_labels)
+        offline_labels = zip(offline.confirmed_stamps, offline.confirmed_labels, strict=True)
         live_stamps, live_labels = live.confirmed_stamps, live.confirmed_labels
     else:
-        offline_labels = zip(offline.stamps, offline.labels)
+        offline_labels = zip(offline.stamps, offline.labels, strict=True)
         live_stamps, live_labels = live.stamps, live.labels
     offline = {stamp_key(s): int(label) for s, label in offline_labels}
     matched = [
         (offline[stamp_key(s)], int(label))
-        for s, label in zip(live_stamps, live_labels)
+        for s, label in zip(live_stamps, live_labels, strict=True)
         if stamp_key(s) in offline
     ]
     anomalies = {

@@ -92,7 +92,7 @@ def plot_timeline(
         squeeze=False,
     )
     axes = axes[:, 0]
-    for ax, (name, stamps, labels) in zip(axes, ribbons):
+    for ax, (name, stamps, labels) in zip(axes[: len(ribbons)], ribbons, strict=True):
         _draw_ribbon(
             ax, name, stamps=stamps, labels=labels, colours=colours, origin=origin, silent=silent
         )
@@ -134,7 +134,9 @@ def _draw_ribbon(
         for k, colour in enumerate(colours):
             mask = labels == k
             if mask.any():
-                ax.broken_barh(list(zip(t[mask], step[mask])), (0, 1), facecolors=[colour], lw=0)
+                ax.broken_barh(
+                    list(zip(t[mask], step[mask], strict=True)), (0, 1), facecolors=[colour], lw=0
+                )
     _shade(ax, silent, origin)
     ax.set_yticks([0.5], [name])
     ax.set_ylim(0, 1)

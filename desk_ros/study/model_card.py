@@ -101,7 +101,7 @@ def _segment_events(m: Manifest) -> list[str]:
     thresholds = (
         'none'
         if m.gate_thresholds is None
-        else ', '.join(f'{c} {t:.2f}' for c, t in zip(m.classes, m.gate_thresholds))
+        else ', '.join(f'{c} {t:.2f}' for c, t in zip(m.classes, m.gate_thresholds, strict=True))
     )
     lines = ['', '## Segment events', '']
     lines += [f'- confidence gate (optional, parameter `confidence_gate`): {thresholds}']
@@ -125,7 +125,7 @@ def _envelope(m: Manifest) -> list[str]:
     ]
     lines += [
         f'| {c} | {lo:.4g} | {hi:.4g} | {mu:.4g} | {sd:.3g} |'
-        for c, lo, hi, mu, sd in zip(e.channels, e.low, e.high, e.mean, e.std)
+        for c, lo, hi, mu, sd in zip(e.channels, e.low, e.high, e.mean, e.std, strict=True)
     ]
     lines += [
         '',
@@ -144,7 +144,7 @@ def _envelope(m: Manifest) -> list[str]:
         f'({TRAINING_QUANTILE:g} percentile over frames); longest step '
         + ', '.join(
             f'{step:.2f} s in the {seconds:g} s window'
-            for seconds, step in zip(windows, e.spacing.longest_step_s)
+            for seconds, step in zip(windows, e.spacing.longest_step_s, strict=True)
         )
         + '.',
     ]

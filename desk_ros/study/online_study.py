@@ -145,7 +145,7 @@ def _pool(
         out = {
             'frame_accuracy': 100
             * float(
-                np.sum([s.frame_accuracy * n for s, n in zip(items, frames)])
+                np.sum([s.frame_accuracy * n for s, n in zip(items, frames, strict=True)])
                 / max(frames.sum(), 1)
             )
         }

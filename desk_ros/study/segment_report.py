@@ -155,7 +155,7 @@ def _auc(records: list[OutcomeRecord], score: str) -> str:
 
 def _alarms(records: list[OutcomeRecord]) -> str:
     alarms = [r.alarm for r in records]
-    hits = sum(a and r.failed for a, r in zip(alarms, records))
+    hits = sum(a and r.failed for a, r in zip(alarms, records, strict=True))
     failed = sum(r.failed for r in records)
     precision = f'{100 * hits / sum(alarms):.0f}' if any(alarms) else 'n/a'
     recall = f'{100 * hits / failed:.0f}' if failed else 'n/a'

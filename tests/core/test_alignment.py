@@ -31,7 +31,7 @@ def gripper_trial(lag: float, *, subject: str = 'S1', name: str = 'T1') -> Trial
     """Return a 30 s trial at 100 Hz whose grasps and placings end ``lag`` s after the events."""
     time = np.arange(0.0, 30.0, 0.01)
     opening = np.ones_like(time)
-    for closes, opens in zip(GRASPS, RELEASES):
+    for closes, opens in zip(GRASPS, RELEASES, strict=True):
         opening[(time > closes) & (time < opens)] = 0.0
     frame = np.zeros((len(time), 7))
     frame[:, 6] = opening
@@ -39,7 +39,7 @@ def gripper_trial(lag: float, *, subject: str = 'S1', name: str = 'T1') -> Trial
     still[:, 6] = 1.0
     arms = {'left': ArmSeries(time, frame), 'right': ArmSeries(time, still)}
     segments, start = [], 0.0
-    for closes, opens in zip(GRASPS, RELEASES):
+    for closes, opens in zip(GRASPS, RELEASES, strict=True):
         ends = (('grasp', closes + lag), ('carry', opens - 2.0), ('place', opens + lag))
         for label, end in ends:
             segments.append(Segment(label, start, end, True, len(segments) + 1, 0))
@@ -53,7 +53,9 @@ def test_a_gripper_closing_and_opening_are_timed_midway_between_the_samples_arou
     events = gripper_events(gripper_trial(0.0))
     assert [e.kind for e in events] == ['grasp', 'release'] * 3
     assert all(e.arm == 'left' for e in events)
-    midway = np.ravel([(closes + 0.005, opens - 0.005) for closes, opens in zip(GRASPS, RELEASES)])
+    midway = np.ravel(
+        [(closes + 0.005, opens - 0.005) for closes, opens in zip(GRASPS, RELEASES, strict=True)]
+    )
     np.testing.assert_allclose([e.time for e in events], midway, atol=1e-9)
 
 

@@ -61,7 +61,7 @@ def surgemes(posterior: np.ndarray) -> np.ndarray:
 def test_each_frame_is_confirmed_once_in_order_by_the_first_frame_lag_seconds_after_it():
     stamps, probabilities = frames()
     smoother, confirmed = FixedLagSmoother(TaskDecoder(MODEL), 0.5), []
-    for stamp, p in zip(stamps, probabilities):
+    for stamp, p in zip(stamps, probabilities, strict=True):
         confirmed += smoother.step(stamp, p)[1]
     assert [c.stamp for c in confirmed] == list(stamps[stamps <= stamps[-1] - 0.5])
     for c in confirmed:
@@ -72,7 +72,7 @@ def test_each_frame_is_confirmed_once_in_order_by_the_first_frame_lag_seconds_af
 def test_a_confirmed_frame_is_the_forward_backward_posterior_given_the_frames_until_then():
     stamps, probabilities = frames()
     smoother = FixedLagSmoother(TaskDecoder(MODEL), 1.0)
-    for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
+    for n, (stamp, p) in enumerate(zip(stamps, probabilities, strict=True)):
         for c in smoother.step(stamp, p)[1]:
             k = int(np.flatnonzero(stamps == c.stamp)[0])
             expected = surgemes(forward_backward(stamps, probabilities, n)[k])
@@ -85,7 +85,7 @@ def test_many_frames_waiting_are_confirmed_as_forward_backward_does():
     stamps = np.cumsum(rng.uniform(0.02, 0.03, 400))
     probabilities = rng.dirichlet(np.ones(3) * 0.7, 400)
     smoother, checked = FixedLagSmoother(TaskDecoder(MODEL), 2.0), 0
-    for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
+    for n, (stamp, p) in enumerate(zip(stamps, probabilities, strict=True)):
         for c in smoother.step(stamp, p)[1]:
             k = int(np.flatnonzero(stamps == c.stamp)[0])
             if k % 10 == 0:
@@ -99,7 +99,7 @@ def test_waiting_changes_labels_and_the_causal_label_is_what_it_is_without_waiti
     stamps, probabilities = frames(200, seed=1)
     smoother, decoder = FixedLagSmoother(TaskDecoder(MODEL), 1.0), TaskDecoder(MODEL)
     causal, confirmed = [], []
-    for stamp, p in zip(stamps, probabilities):
+    for stamp, p in zip(stamps, probabilities, strict=True):
         expected = decoder.step(stamp, p)
         published, now = smoother.step(stamp, p)
         np.testing.assert_array_equal(published, expected)  # the causal label does not wait
@@ -113,7 +113,7 @@ def test_a_long_gap_confirms_what_waited_before_it_without_what_follows():
     stamps, probabilities = frames(20)
     stamps[10:] += 30.0  # beyond the decoder's restart gap
     smoother, confirmed = FixedLagSmoother(TaskDecoder(MODEL), 2.0), []
-    for stamp, p in zip(stamps, probabilities):
+    for stamp, p in zip(stamps, probabilities, strict=True):
         confirmed += smoother.step(stamp, p)[1]
     before = [c for c in confirmed if c.stamp < stamps[10]]
     assert [c.stamp for c in before] == list(stamps[:10])
@@ -131,7 +131,7 @@ def test_lagged_probabilities_start_each_confirmed_frame_from_their_own_forward_
         FixedLagSmoother(TaskDecoder(MODEL), 0.5),
     )
     a, b = [], []
-    for stamp, p, q in zip(stamps, probabilities, lagged):
+    for stamp, p, q in zip(stamps, probabilities, lagged, strict=True):
         a += plain.step(stamp, p)[1]
         b += informed.step(stamp, p, q)[1]
     assert [c.stamp for c in a] == [c.stamp for c in b]
@@ -143,8 +143,8 @@ def test_the_confirmed_share_blends_the_smoothed_with_the_source_classifiers_own
     lagged = np.roll(probabilities, -4, axis=0)
     alone = FixedLagSmoother(TaskDecoder(MODEL), 0.5, blend=0.0)
     half = FixedLagSmoother(TaskDecoder(MODEL), 0.5, blend=0.5)
-    for n, (stamp, p, q) in enumerate(zip(stamps, probabilities, lagged)):
-        for a, h in zip(alone.step(stamp, p, q)[1], half.step(stamp, p, q)[1]):
+    for n, (stamp, p, q) in enumerate(zip(stamps, probabilities, lagged, strict=True)):
+        for a, h in zip(alone.step(stamp, p, q)[1], half.step(stamp, p, q)[1], strict=True):
             # share 0: the lagged classifier's own probabilities at the confirming frame
             np.testing.assert_allclose(a.probabilities, q / q.sum())
             np.testing.assert_allclose(h.probabilities, 0.5 * h.smoothed + 0.5 * q / q.sum())
@@ -158,7 +158,7 @@ def test_offline_confirmation_is_the_smoother_frame_by_frame():
         TaskDecoder(MODEL), stamps, probabilities=probabilities, lag_s=1.0, lagged=lagged
     )
     smoother, online = FixedLagSmoother(TaskDecoder(MODEL), 1.0, 1.0), []
-    for stamp, p, q in zip(stamps, probabilities, lagged):
+    for stamp, p, q in zip(stamps, probabilities, lagged, strict=True):
         online += smoother.step(stamp, p, q)[1]
     confirmed = by >= 0
     assert int(confirmed.sum()) == len(online) and np.isnan(smoothed[~confirmed]).all()

@@ -159,7 +159,7 @@ def test_the_compiled_filter_gives_the_numpy_filter_to_rounding_on_real_task_mod
         probabilities = rng.dirichlet(np.full(len(DESK_SURGEMES), 0.3), 400)
         probabilities[::37] = 0.0  # a frame that says nothing
         probabilities[5, 2] = np.nan
-        for n, (stamp, p) in enumerate(zip(stamps, probabilities)):
+        for n, (stamp, p) in enumerate(zip(stamps, probabilities, strict=True)):
             restart = n in (0, 200)
             expected, raw = numpy_filter_step(
                 decoder, None if restart else belief, stamp - stamps[n - 1], p

@@ -45,7 +45,7 @@ def test_the_per_sample_conversions_give_the_vectorised_ones_to_the_last_bit():
     angles, references = rng.uniform(-12, 12, 5000), rng.uniform(-4, 4, 5000)
     assert np.array_equal(
         wrap_near(angles, references),
-        [angle_near(float(a), float(r)) for a, r in zip(angles, references)],
+        [angle_near(float(a), float(r)) for a, r in zip(angles, references, strict=True)],
     )
 
 

@@ -587,7 +587,7 @@ def test_segment_events_can_follow_the_confirmed_labels(real_trial, tmp_path, la
     starts = [e for e in result.events if e.kind == 'start']
     confirmed_runs = runs(result.confirmed_labels)
     assert len(starts) == len(confirmed_runs) > 10
-    for event, (label, first, _) in zip(starts, confirmed_runs):
+    for event, (label, first, _) in zip(starts, confirmed_runs, strict=True):
         assert event.surgeme == lagged_model.classes[label]
         assert event.start == result.confirmed_stamps[first]
     with pytest.raises(ValueError, match='need them: a lag above 0'):

@@ -36,7 +36,7 @@ def one_hot(k: int, p: float = 0.9) -> np.ndarray:
 
 def run(tracker, stamps, labels, frames=None):
     events = []
-    for i, (t, k) in enumerate(zip(stamps, labels)):
+    for i, (t, k) in enumerate(zip(stamps, labels, strict=True)):
         events += tracker.push(
             t, k, probabilities=one_hot(k), frames=STILL if frames is None else frames[i]
         )

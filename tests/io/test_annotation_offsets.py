@@ -61,9 +61,9 @@ def test_shift_writes_a_copy_moved_by_the_estimate_and_records_it(yumi_bags, tmp
     assert record['from'] == str(bag) and record['by_s'] < -1.0
     assert copy.metadata['subject'] == 'S6'  # the trial's own metadata is kept beside it
     first, last = input_span(original, bag)
-    for old, new in zip(original.annotations, copy.annotations):
+    for old, new in zip(original.annotations, copy.annotations, strict=True):
         expected = max(first, min(last, old.segment.end + record['by_s']))
-        assert new.segment.end == pytest.approx(expected)
+        assert new.segment.end == pytest.approx(expected, abs=1e-6)  # epoch seconds
     again = read_recording(tmp_path / 'aligned', mapping, subject='S6', trial='T2')
     (now,) = check_offsets([again]).trials
     assert abs(now.offset) < 0.05  # it now sits on its gripper
@@ -79,7 +79,8 @@ def test_shift_by_a_given_offset_writes_a_csv_saying_so(yumi_bags, tmp_path):
     contents = read_bag(bag, input_mapping())
     rows = read_annotations(out, recording=input_span(contents, bag))
     assert [r.segment.surgeme for r in rows] == [r.segment.surgeme for r in contents.annotations]
-    assert rows[3].segment.start == pytest.approx(contents.annotations[3].segment.start - 0.5)
+    start = contents.annotations[3].segment.start
+    assert rows[3].segment.start == pytest.approx(start - 0.5, abs=1e-6)  # epoch seconds
 
 
 def test_shift_refuses_an_existing_target_a_bag_without_annotations_and_no_number(

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Converting DESK trials to rosbag2 and reading them back."""
 
+from itertools import pairwise
 import json
 
 from conftest import SAMPLE_BAG
@@ -73,7 +74,7 @@ def test_bag_metadata_is_jazzy_version_9_with_qos_profiles(real_trial, tmp_path)
 def test_a_replay_meets_each_stamp_s_inputs_before_the_reference_pose(real_trial, tmp_path):
     write_bag(real_trial, tmp_path / 'bag')
     messages = read_bag(tmp_path / 'bag').messages
-    assert all(a.log_ns <= b.log_ns for a, b in zip(messages, messages[1:]))
+    assert all(a.log_ns <= b.log_ns for a, b in pairwise(messages))
     seen = set()
     for m in messages:
         if m.arm == 'left' and m.kind == 'pose':

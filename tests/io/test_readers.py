@@ -66,7 +66,7 @@ def test_first_yumi_trial_matches_its_file(yumi, desk_root):
     trial = yumi.trials[0]
     assert (trial.subject, trial.trial) == ('S2', 'T1')
     first = (desk_root / 'yumi/S2/S2_T1_yumi_left.txt').read_text().splitlines()[0].split(',')
-    assert trial.arms['left'].time[0] == pytest.approx(float(first[0]))
+    assert trial.arms['left'].time[0] == pytest.approx(float(first[0]), abs=1e-6)  # epoch s
     assert trial.arms['left'].frame[0, :3] == pytest.approx([0.41738003, 0.05166, 0.09922001])
     assert trial.arms['left'].frame[0, 6] == 1.0  # 'False' = not gripping = open
     seg = trial.segments[8]

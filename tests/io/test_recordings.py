@@ -207,7 +207,7 @@ def test_bags_read_side_by_side_are_the_trials_read_in_turn_and_a_bad_line_comes
     in_turn = load_recordings(folder, mapping=mapping)
     side_by_side = load_recordings(folder, mapping=mapping, jobs=2)
     assert [t.name for t in side_by_side.trials] == [t.name for t in in_turn.trials]
-    for a, b in zip(in_turn.trials, side_by_side.trials):
+    for a, b in zip(in_turn.trials, side_by_side.trials, strict=True):
         assert a.segments == b.segments and a.report.counts == b.report.counts
         for arm in ('left', 'right'):
             np.testing.assert_array_equal(a.arms[arm].frame, b.arms[arm].frame)

@@ -53,7 +53,7 @@ def test_the_estimate_carries_the_trigger_stamp_the_class_order_and_each_labels_
         lambda: len(graph.estimates) >= 19 and len(graph.labels) == len(graph.estimates)
     )
     for estimate, label, stamped, proba in zip(
-        graph.estimates, graph.labels, graph.stamped, graph.probabilities
+        graph.estimates, graph.labels, graph.stamped, graph.probabilities, strict=True
     ):
         assert estimate.name == list(DESK_SURGEMES) and estimate.header.frame_id == ''
         assert (

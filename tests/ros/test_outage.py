@@ -36,7 +36,7 @@ def trial_messages(trial) -> list[Message]:
     for a, arm in enumerate(sorted(ARMS, key=lambda arm: arm == REFERENCE_ARM)):
         series = trial.arms[arm]
         quaternions = quaternion_from_matrix(matrix_from_rpy(series.frame[:, 3:6]))
-        for stamp, frame, quaternion in zip(series.time, series.frame, quaternions):
+        for stamp, frame, quaternion in zip(series.time, series.frame, quaternions, strict=True):
             messages.append((stamp, a, arm, 'gripper', (frame[6],)))
             messages.append((stamp, 2 + a, arm, 'pose', (*frame[:3], *quaternion)))
     return sorted(messages, key=lambda m: m[:2])

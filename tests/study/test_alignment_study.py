@@ -90,9 +90,12 @@ def test_an_aligned_trial_moves_by_its_own_offset_and_keeps_its_kinematics(yumi)
     trials = [t for t in yumi.trials if t.subject == 'S6']
     (fold,) = [f for f in alignment_folds(yumi.trials) if f.subject == 'S6']
     moved = aligned_trials(trials, fold.offsets)
-    for before, after, found in zip(trials, moved, fold.offsets):
+    found = {e.name: e.offset for e in fold.offsets}  # every trial's, S6's among them
+    for before, after in zip(trials, moved, strict=True):
         assert after.arms is before.arms
-        assert after.segments[3].end == pytest.approx(before.segments[3].end + found.offset)
+        # stamps are epoch seconds (1.5e9): approx's relative 1e-6 would pass 1,500 s off
+        moved_by = after.segments[3].end - before.segments[3].end
+        assert moved_by == pytest.approx(found[before.name], abs=1e-5)
 
 
 def _bags_with_a_late_trial(yumi, folder: Path) -> Path:

@@ -28,7 +28,7 @@ def test_each_trial_gets_its_copies_after_the_originals_and_the_same_seed_gives_
     assert first[0] is trial and [t.trial for t in first[1:]] == [
         f'{trial.trial}~aug{k}' for k in range(3)
     ]
-    for a, b in zip(first[1:], again[1:]):
+    for a, b in zip(first[1:], again[1:], strict=True):
         np.testing.assert_array_equal(a.arms['left'].frame, b.arms['left'].frame)
 
 
@@ -37,7 +37,8 @@ def test_a_copy_stretches_time_and_annotations_together(trial):
     start = min(float(a.time[0]) for a in trial.arms.values())
     times = trial.arms['left'].time
     warped = start + (times - start) / 1.4
-    np.testing.assert_allclose(copy.arms['left'].time, warped)
+    # epoch seconds (1.5e9): assert_allclose's relative 1e-7 would pass 150 s off
+    np.testing.assert_allclose(copy.arms['left'].time, warped, rtol=0, atol=1e-6)
     np.testing.assert_array_equal(label_at(copy.segments, warped), label_at(trial.segments, times))
     assert copy.segments[-1].end - start == pytest.approx((trial.segments[-1].end - start) / 1.4)
 

@@ -49,7 +49,7 @@ def study(three_subjects, nested):
 
 def test_lag_zero_is_the_nested_runs_causal_outer_folds(nested, study):
     assert study.lags == (0.0, *LAGS)
-    for fold, row in zip(nested.folds, study.folds[0.0]):
+    for fold, row in zip(nested.folds, study.folds[0.0], strict=True):
         assert row.subject == fold.subject and row.base == fold.chosen
         assert (row.decoded.frames, row.decoded.correct) == (
             fold.decoded.frames,
@@ -62,7 +62,7 @@ def test_every_lag_scores_each_subject_once_on_frames_that_have_a_confirming_fra
     for lag in LAGS:
         folds = study.folds[lag]
         assert [f.subject for f in folds] == ['S1', 'S2', 'S3']
-        for fold, causal in zip(folds, study.folds[0.0]):
+        for fold, causal in zip(folds, study.folds[0.0], strict=True):
             # the last lag seconds of each trial are confirmed by no frame (and may be
             # unannotated too)
             assert 0 < fold.decoded.frames <= causal.decoded.frames

@@ -69,7 +69,7 @@ def test_the_held_out_subjects_labels_do_not_change_what_is_chosen_for_it(four_s
         result.folds[0].inner,
     )
     assert wrong.folds[0].accuracy < 0.3
-    assert all(w.inner != r.inner for w, r in zip(wrong.folds[1:], result.folds[1:]))
+    assert all(w.inner != r.inner for w, r in zip(wrong.folds[1:], result.folds[1:], strict=True))
 
 
 def test_candidates_it_cannot_fit_are_refused_when_the_grid_is_made():

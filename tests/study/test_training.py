@@ -301,7 +301,9 @@ def test_a_share_of_the_target_is_whole_segments_for_that_share_of_its_seconds(r
         ordered = [s for t in kept for s in t.segments]
         share = sum(s.end - s.start for s in ordered) / seconds
         assert 0.1 <= share < 0.1 + max(s.end - s.start for s in ordered) / seconds
-        assert all(len(k.arms['left']) == len(t.arms['left']) for k, t in zip(kept, pool))
+        assert all(
+            len(k.arms['left']) == len(t.arms['left']) for k, t in zip(kept, pool, strict=True)
+        )
         picks[seed] = {(k.name, s.start) for k in kept for s in k.segments}
     assert picks[0] != picks[1]
     assert sum(len(t.segments) for t in shared_segments(pool, 0.0, 0)) == 0

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +82,7 @@ def read_segments(path: Path, frame_times: np.ndarray, report: LoadReport) -> li
                 DESK.index(surgeme),
             )
         )
-    for before, after in zip(segments, segments[1:]):
+    for before, after in pairwise(segments):
         if after.start < before.end:
             report.count('overlapping_segments')
         elif after.start > before.end:
