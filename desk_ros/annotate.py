@@ -30,6 +30,7 @@ from desk_ros.io.annotation_offsets import check_files, offsets_text, shift_bag,
 from desk_ros.io.bag import read_bag, write_annotated_copy
 from desk_ros.io.recordings import input_span
 from desk_ros.io.sources import read_vocabulary
+from desk_ros.io.stopping import stops_cleanly
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 
 
@@ -118,6 +119,7 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+@stops_cleanly('annotate')
 def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``annotate`` executable."""
     args = _parser().parse_args(argv)

@@ -13,8 +13,10 @@ from desk_ros.errors import DONE, NOT_DONE, PARTLY_DONE, DeskError
 from desk_ros.io.conversion import convert_folder
 from desk_ros.io.readers import FORMATS
 from desk_ros.io.readers.message_table import MESSAGE_TABLE
+from desk_ros.io.stopping import stops_cleanly
 
 
+@stops_cleanly('convert')
 def main(argv: Optional[list[str]] = None) -> int:
     """Convert every trial under ``input`` into ``output/<robot>_<subject>_<trial>``."""
     parser = argparse.ArgumentParser(prog='convert', description=__doc__.splitlines()[0])

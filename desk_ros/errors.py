@@ -8,12 +8,14 @@ Library code raises :class:`DeskError` through its layer's subclass (``desk_ros.
 ``desk_ros.ros.errors``: ``NodeError``); each
 command's ``main()`` maps it to an exit code in one place and prints its message, never a
 traceback. Exit codes of every command: 0 done, 1 done in part (some input
-skipped or failed, each named), 2 nothing done (bad input or arguments).
+skipped or failed, each named), 2 nothing done (bad input or arguments); 130 and 143 stopped
+by Ctrl-C or SIGTERM (``desk_ros.io.stopping``).
 """
 
 from __future__ import annotations
 
 DONE, PARTLY_DONE, NOT_DONE = 0, 1, 2
+INTERRUPTED, TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM
 
 
 class DeskError(ValueError):

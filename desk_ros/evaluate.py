@@ -35,6 +35,7 @@ from desk_ros.io.errors import output_folder
 from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import write_evaluation
 from desk_ros.io.progress import LiveView
+from desk_ros.io.stopping import stops_cleanly
 from desk_ros.mapping_options import add_mapping_options, mapping_from
 from desk_ros.ros.bag_evaluation import MODES, evaluate_bag, model_mapping
 
@@ -102,6 +103,7 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
     return args
 
 
+@stops_cleanly('evaluate')
 def main(argv: Optional[list[str]] = None) -> int:
     """Evaluate every bag given and write the evaluation report."""
     args = parse_args(argv)

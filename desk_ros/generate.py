@@ -19,11 +19,13 @@ from desk_ros.core.inputs import ROBOTS
 from desk_ros.errors import DONE, NOT_DONE, DeskError
 from desk_ros.io.errors import output_folder
 from desk_ros.io.lab_bags import FOUR_GESTURE_NAMES, FOUR_GESTURES, write_lab_recordings
+from desk_ros.io.stopping import stops_cleanly
 from desk_ros.io.synthetic import PROFILES, generate
 
 GESTURE_SETS = {'desk': None, 'four': FOUR_GESTURES}
 
 
+@stops_cleanly('generate')
 def main(argv: Optional[list[str]] = None) -> int:
     """Write synthetic native files for the chosen robots under ``--out/<robot>``."""
     parser = argparse.ArgumentParser(prog='generate', description=__doc__.splitlines()[0])

@@ -26,6 +26,7 @@ from desk_ros.io.evaluation import BagEvaluation
 from desk_ros.io.evaluation_report import evaluation_lines, write_evaluation
 from desk_ros.io.progress import LiveView
 from desk_ros.io.readers import load_folder
+from desk_ros.io.stopping import stops_cleanly
 from desk_ros.ros.bag_evaluation import evaluate_bag
 from desk_ros.study.run import train
 from desk_ros.train_options import parse_args as train_config
@@ -154,6 +155,7 @@ def _figure_lines(folder: Path) -> list[str]:
     ]
 
 
+@stops_cleanly('pipeline')
 def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``pipeline`` executable."""
     try:

@@ -16,9 +16,11 @@ import sys
 from typing import Optional
 
 from desk_ros.errors import DONE, NOT_DONE, DeskError
+from desk_ros.io.stopping import stops_cleanly
 from desk_ros.train_options import parse_args
 
 
+@stops_cleanly('train')
 def main(argv: Optional[list[str]] = None) -> int:
     """Entry point of the ``train`` executable."""
     config = parse_args(argv)  # plain data: ``--help`` and a bad option import no study

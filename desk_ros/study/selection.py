@@ -35,14 +35,14 @@ import itertools
 import time
 from typing import Callable, Literal, Optional
 
-from joblib import Parallel, delayed
+from joblib import delayed
 import numpy as np
 
 from desk_ros.core.decoder import blend, decoded_probabilities, learn_task_model
 from desk_ros.core.features import FeatureSpec, causal_features, domain_calibration
 from desk_ros.core.graph_session import class_probabilities
 from desk_ros.core.trial import Trial, label_at
-from desk_ros.io.engine import parallel_work
+from desk_ros.io.engine import Runner, parallel_work
 from desk_ros.io.spilled import SpilledArrays
 from desk_ros.study.augment import Augmentation, augmented
 from desk_ros.study.choice import (
@@ -331,7 +331,7 @@ def nested_loso(
 
 
 def _fit_all(
-    parallel: Parallel,
+    parallel: Runner,
     grid: Grid,
     trials: list[Trial],
     *,
@@ -365,7 +365,7 @@ def _fit_all(
 
 
 def _score_all(
-    parallel: Parallel,
+    parallel: Runner,
     grid: Grid,
     trials: list[Trial],
     *,
