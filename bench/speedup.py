@@ -73,7 +73,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                 )
                 stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
             log = out / 'train.log'
-            seconds, peak = timed(
+            seconds, peak, _ = timed(
                 [*command, *SETTINGS[setting], *args.train_options], log, prefix=args.prefix
             )
         results = (out / 'results.csv').read_bytes()

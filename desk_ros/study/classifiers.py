@@ -36,8 +36,8 @@ __all__ = [
 
 # Fits whose cost grows with the square of the rows train on at most this many random rows
 # (said in the report): SVM's kernel, and MiniRocket's leave-one-out ridge over 10,000 features
-# (with fewer rows than features it solves on the rows' Gram matrix; at 5,300 rows one fit took
-# 55 s and 2 GB, at 1,800 rows 8 s: docs/benchmark.md).
+# (with fewer rows than features it solves on the rows' Gram matrix). What the cap bought and
+# cost, side by side: docs/results/history/benchmark_2026-12-25.md.
 MAX_TRAIN_ROWS = {'svm': 4000, 'minirocket': 4000}
 EXTRA_TREES = 60
 # A confirmed label's lagged classifier (extra trees) is a second graph in the node: 30 trees
