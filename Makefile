@@ -25,7 +25,7 @@ STUDY_OUT ?= reports/study
 # test processes per leg (pytest-xdist; each test file runs whole in one of them, each process on ROS
 # domains of its own, see tests/domains.py); TEST_WORKERS=1 runs a leg in one process
 TEST_WORKERS ?= 2
-XDIST := $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+XDIST := $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder)
 # the real ros2 command line (ros2 run/launch/param/topic), from ../shared when it is there
 ROS2_CLI ?= ../shared/ros2-cli
 

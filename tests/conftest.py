@@ -66,6 +66,33 @@ def pytest_ignore_collect(collection_path, config):
     return None
 
 
+# the modules that take longest, longest first (main leg, 2026-12-25): make test runs each module
+# whole in one of two processes (--dist loadfile, in collection order: --no-loadscope-reorder,
+# which would order them by their number of tests and leave these for last); one of them started
+# at the end keeps a process busy for minutes after the other ran out of work
+LONGEST_FIRST = (
+    'ros/test_live.py',
+    'test_tutorial.py',
+    'io/test_recordings.py',
+    'study/test_training.py',
+    'ros/test_arrival_order.py',
+    'study/test_alignment_study.py',
+    'ros/test_launch.py',
+    'ros/test_taurus.py',
+    'test_legs.py',
+    'test_workspace.py',
+    'ros/test_faults.py',
+    'ros/test_outage.py',
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run the modules of :data:`LONGEST_FIRST` first, in its order; the rest as collected."""
+    tests = Path(__file__).parent
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.relative_to(tests).as_posix(), len(rank)))
+
+
 @pytest.fixture(scope='session')
 def desk_root() -> Path:
     if not SHARED_DESK.is_dir():

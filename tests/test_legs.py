@@ -5,7 +5,7 @@
 ``make test`` runs this module on both legs. The main leg writes its
 offline labels to ``$DESK_ROS_LABELS_OUT``; the Ubuntu 24.04 leg compares
 its own with that file (``$DESK_ROS_LABELS_REFERENCE``, required when set).
-Both replay the same bags live through the installed node and compare
+Both replay the same real bag live through the installed node and compare
 live with offline.
 """
 
@@ -60,12 +60,15 @@ def bags(yumi, tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope='module')
-def live_bags(real_trial, tmp_path_factory) -> dict:
-    """Write the sample bag and the first 90 s of the first real YuMi trial, as bags."""
-    trial = real_trial
+def live_bag(real_trial, tmp_path_factory) -> Path:
+    """Write the first 90 s of the first real YuMi trial as a bag.
+
+    The sample bag's live replay through the shipped model is tests/ros/test_live.py's (main
+    leg); this one proves the node on both legs.
+    """
     path = tmp_path_factory.mktemp('live') / 'real_start'
-    write_bag(first_seconds(trial, LIVE_SECONDS), path)
-    return {'sample': SAMPLE_BAG, 'real': path}
+    write_bag(first_seconds(real_trial, LIVE_SECONDS), path)
+    return path
 
 
 def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
@@ -103,9 +106,8 @@ def test_offline_labels_of_the_shipped_model_agree_across_legs(bags):
     assert share >= AGREEMENT_ACROSS_LEGS
 
 
-@pytest.mark.parametrize('name', ['sample', 'real'])
-def test_the_installed_node_labels_a_bag_live_as_the_offline_replay_does(live_bags, name):
-    evaluation = evaluate_bag(live_bags[name], default_model_path(), 'both', speed=4.0)
+def test_the_installed_node_labels_a_real_bag_live_as_the_offline_replay_does(live_bag):
+    evaluation = evaluate_bag(live_bag, default_model_path(), 'both', speed=4.0)
     live, agreement = evaluation.live, evaluation.agreement
     assert live.result.returncode == 0
     # best-effort input over DDS: a busy machine may lose a message now and then (CI saw one per

@@ -119,8 +119,7 @@ def test_csv_to_bag_to_csv_is_exact_and_a_refused_csv_writes_nothing(real_trial,
 def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, capsys):
     """Four gestures with names, none of them S<k>: the model, its outputs and scores follow."""
     trials = [relabelled(t, FOUR_GESTURES) for t in yumi.trials if t.subject in ('S2', 'S3')]
-    for k, trial in enumerate(trials):
-        foreign_bag(trial, tmp_path / 'bags', seed=k)
+    bags = [foreign_bag(trial, tmp_path / 'bags', seed=k) for k, trial in enumerate(trials)]
     vocabulary = tmp_path / 'vocabulary.csv'
     vocabulary.write_text('reach,to the object\ngrasp\nlift\nhandover,to the other arm\n')
     loaded = load_recordings(
@@ -150,8 +149,9 @@ def test_a_vocabulary_of_its_own_trains_deploys_and_evaluates(yumi, tmp_path, ca
     assert manifest.class_names['reach'] == 'to the object' and 'grasp' not in manifest.class_names
     assert manifest.inputs.topics['left_pose'] == 'yumi/left/tool_pose'
     assert manifest.inputs.gripper_open == 20.0
-    held_out = sorted((tmp_path / 'bags' / 'S3').glob('S3_*'))[0]
-    held_out = held_out if held_out.is_dir() else held_out.with_suffix('')
+    # the held-out operator's shortest trial (129 s): its live replay is the longest step here
+    spans = [(t.end - t.start, b) for t, b in zip(trials, bags, strict=True) if t.subject == 'S3']
+    held_out = min(spans)[1]
     annotated = tmp_path / 'annotated'
     assert annotate(['write', str(held_out), str(held_out) + '.csv', str(annotated), *topics]) == 0
     result = evaluate_bag(annotated, model, 'both', speed=4.0, domain_id=next_domain_id())

@@ -30,7 +30,7 @@ from desk_ros.ros.bag_evaluation import evaluate_bag
 from desk_ros.ros.live import recognizer_command, stop_node, stoppable
 
 pytestmark = pytest.mark.runtime
-EXCERPT_S = 40.0  # of a real trial: 40 s live at 1x
+EXCERPT_S = 24.0  # of a real trial: 24 s live at 1x
 JITTER_S = 0.003  # the right arm's stamps off by up to this, either way (another computer's clock)
 
 
@@ -109,8 +109,9 @@ def test_a_bag_whose_arms_clocks_disagree_by_ms_is_labelled_live_as_offline(jitt
     assert agreement.compared > 0.9 * len(result.offline.frames.stamps)
     assert agreement.share >= 0.995
     # taken as logged, the right arm's earlier-stamped samples came after the left pose's label:
-    # 158 of 344 late at 1x, 115 at 4x without the allowance. A sender starved for longer than
-    # the allowance (a loaded machine: 6 under two CPU hogs) still delivers one late, counted
+    # on a 40 s excerpt, 158 of 344 late at 1x, 115 at 4x without the allowance. A sender
+    # starved for longer than the allowance (a loaded machine: 6 under two CPU hogs) still
+    # delivers one late, counted
     late = sum(n for k, n in agreement.input_anomalies.items() if k.startswith('late_'))
     assert late <= 0.05 * agreement.compared, agreement.input_anomalies
 

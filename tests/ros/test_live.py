@@ -132,15 +132,12 @@ def test_evaluate_lag_sets_how_far_back_both_runs_confirm(synthetic_model, tmp_p
 
     out = tmp_path / 'half'
     args = [str(SAMPLE_BAG), '--model', str(synthetic_model), '--speed', '4', '--lag', '0.5']
-    assert evaluate_main([*args, '--out', str(out)]) == 0
+    assert evaluate_main([*args, '--segments-from', 'confirmed', '--out', str(out)]) == 0
     entry = json.loads((out / 'evaluation.json').read_text())[0]
     assert entry['offline_confirmed']['lag_s'] == 0.5
     assert entry['confirmed_agreement']['share'] >= 0.99  # the node was given lag 0.5 too
     assert 'offline, confirmed 0.5 s back' in (out / 'evaluation.md').read_text()
-    events = tmp_path / 'events'
-    confirmed = [*args, '--segments-from', 'confirmed', '--out', str(events)]
-    assert evaluate_main(confirmed) == 0
-    entry = json.loads((events / 'evaluation.json').read_text())[0]
+    # the segment events come from the confirmed labels, 0.5 s back, live as offline
     agreement = entry['event_agreement']
     assert agreement['identical_live'] >= 0.95 * agreement['offline_events'] > 0
     off = tmp_path / 'off'
@@ -163,7 +160,8 @@ def real_replay(yumi, tmp_path_factory):
     from desk_ros.core.model import default_model_path
     from desk_ros.io.bag import write_bag
 
-    trial = next(t for t in yumi.trials if sum(not s.passed for s in t.segments) >= 3)
+    failing = [t for t in yumi.trials if sum(not s.passed for s in t.segments) >= 3]
+    trial = min(failing, key=lambda t: t.end - t.start)  # S3_T4, 179 s: 45 s live at 4x
     path = tmp_path_factory.mktemp('real') / 'bag'
     write_bag(trial, path)
     return evaluate_bag(path, default_model_path(), 'both', speed=4.0)
