@@ -30,25 +30,62 @@ def become_subreaper() -> bool:
     return _LIBC.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
 
 
-def _listed() -> dict[int, tuple[str, str]]:
-    """Return this process's children not kept on purpose: pid to (state, command line)."""
+def _processes() -> dict[int, tuple[str, int, str]]:
+    """Return every process: pid to (state, parent pid, command line)."""
     found = {}
-    me = str(os.getpid())
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
         try:
             # after the command name in parentheses: state, parent pid, ...
             state, parent = (entry / 'stat').read_text().rsplit(')', 1)[1].split()[:2]
-            if parent != me:
-                continue
             raw = (entry / 'cmdline').read_bytes()
         except OSError:
             continue  # gone
         command = raw.replace(b'\0', b' ').decode(errors='replace').strip()
-        if not any(kept in command for kept in KEPT):
-            found[int(entry.name)] = (state, command)
+        found[int(entry.name)] = (state, int(parent), command)
     return found
+
+
+def _collected(pid: int, state: str) -> bool:
+    """Whether ``pid`` has exited (a zombie), collecting it when it is this process's child."""
+    if not state.startswith('Z'):
+        return False
+    with contextlib.suppress(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+    return True
+
+
+def _listed() -> dict[int, tuple[str, str]]:
+    """Return this process's children not kept on purpose: pid to (state, command line)."""
+    me = os.getpid()
+    return {
+        pid: (state, command)
+        for pid, (state, parent, command) in _processes().items()
+        if parent == me and not any(kept in command for kept in KEPT)
+    }
+
+
+def descendants(root: int) -> dict[int, str]:
+    """Return every process below ``root``, kept ones too: pid to command line."""
+    table = _processes()
+    found, below = {}, [root]
+    while below:
+        parent = below.pop()
+        for pid, (_, up, command) in table.items():
+            if up == parent:
+                found[pid] = command
+                below.append(pid)
+    return found
+
+
+def running(pid: int) -> bool:
+    """Whether ``pid`` runs: gone or a zombie (collected here when it is our child) is not."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return not _collected(pid, state)
 
 
 def children() -> dict[int, str]:
@@ -64,13 +101,12 @@ def stop_leftovers(grace: float = 15.0) -> list[str]:
     """
     deadline = time.monotonic() + grace
     while True:
-        alive = {}
-        for pid, (state, command) in _listed().items():
-            if state == 'Z':  # exited: collected here, no Popen will wait for it any more
-                with contextlib.suppress(ChildProcessError):
-                    os.waitpid(pid, os.WNOHANG)
-            else:
-                alive[pid] = command
+        # one that exited is collected here: no Popen will wait for it any more
+        alive = {
+            pid: command
+            for pid, (state, command) in _listed().items()
+            if not _collected(pid, state)
+        }
         if not alive or time.monotonic() > deadline:
             break
         time.sleep(0.2)

@@ -14,6 +14,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from joblib import delayed
+from leftovers import descendants, running
 import pytest
 
 from desk_ros.errors import INTERRUPTED, TERMINATED
@@ -31,39 +32,6 @@ def _status(pid: int) -> dict[str, str]:
     except OSError:
         return {}
     return dict(line.split(':\t', 1) for line in text.splitlines() if ':\t' in line)
-
-
-def _running(pid: int) -> bool:
-    """Whether ``pid`` runs (a zombie has exited; it is collected here when it is our child)."""
-    state = _status(pid).get('State', 'Z')
-    if state.startswith('Z'):
-        with contextlib.suppress(ChildProcessError):
-            os.waitpid(pid, os.WNOHANG)
-        return False
-    return True
-
-
-def _descendants(root: int) -> dict[int, str]:
-    """Return every process below ``root``: pid to command line."""
-    parents, commands = {}, {}
-    for entry in Path('/proc').iterdir():
-        if entry.name.isdigit():
-            try:
-                parents[int(entry.name)] = int(
-                    (entry / 'stat').read_text().rsplit(')', 1)[1].split()[1]
-                )
-                commands[int(entry.name)] = (
-                    (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
-                )
-            except OSError:
-                continue  # gone
-    found, below = {}, [root]
-    while below:
-        parent = below.pop()
-        for pid in [p for p, up in parents.items() if up == parent]:
-            found[pid] = commands[pid]
-            below.append(pid)
-    return found
 
 
 def _loky_workers(pids: dict[int, str]) -> list[int]:
@@ -108,7 +76,7 @@ def test_train_stopped_in_its_nested_fits_exits_in_one_line_and_leaves_nothing(h
         assert _wait(lambda: 'nested fit' in err.read_text() or train.poll() is not None, 300)
         assert train.poll() is None, err.read_text()
         time.sleep(2.0)  # the grid's fits under way
-        started = _descendants(train.pid)
+        started = descendants(train.pid)
         workers = _loky_workers(started)
         assert len(workers) == 2, started
         assert all(int(_status(w)['SigIgn'], 16) & SIGINT_BIT for w in workers)
@@ -121,7 +89,7 @@ def test_train_stopped_in_its_nested_fits_exits_in_one_line_and_leaves_nothing(h
         assert code == (TERMINATED if how == 'SIGTERM to train' else INTERRUPTED), text
         last = 'train: stopped by SIGTERM' if how == 'SIGTERM to train' else 'train: interrupted'
         assert text.strip().splitlines()[-1] == last and 'Traceback' not in text, text
-        assert _wait(lambda: not any(_running(p) for p in started), 10), started
+        assert _wait(lambda: not any(running(p) for p in started), 10), started
         assert list(temporary.iterdir()) == []
     finally:
         with contextlib.suppress(ProcessLookupError):
@@ -134,10 +102,10 @@ def test_stopping_kills_the_workers_of_work_whose_results_nobody_was_waiting_for
     with parallel_work(jobs=2, backend='loky') as run:
         results = run(delayed(time.sleep)(s) for s in (0.0, 120.0, 120.0))
         next(results)  # the run takes a result, and is stopped before it asks for the next
-        workers = _loky_workers(_descendants(os.getpid()))
+        workers = _loky_workers(descendants(os.getpid()))
         assert len(workers) == 2
         stop_parallel_work()
-        assert _wait(lambda: not any(_running(w) for w in workers), 10)
+        assert _wait(lambda: not any(running(w) for w in workers), 10)
 
 
 @pytest.fixture
