@@ -14,6 +14,12 @@ runs' progress lines.
     python bench/speedup.py                       # the 29 real YuMi trials (about 45 min)
     python bench/speedup.py --data DIR --settings 1 2
     python bench/speedup.py --worker-profile on   # Dask's default: sample every worker's stack
+    python bench/speedup.py --settings 1 2 --baseline $(bash bench/baseline.sh REV)
+
+``--baseline PREFIX``: another commit's install (``bench/baseline.sh``) runs every setting too,
+in turn with this one (baseline, then this, setting by setting), so that both meet the same
+machine; each install's speed-up is over its own first setting, and its ``results.csv`` is
+compared with its own first.
 
 The cluster's workers run with Dask's statistical profiler off by default
 (``distributed.worker.profile.enabled``): it samples each worker's threads every 10 ms, which
@@ -52,42 +58,65 @@ def main(argv: Optional[list[str]] = None) -> int:
         help="the Dask workers' statistical profiler (default: off)",
     )
     parser.add_argument('train_options', nargs='*', help="more options of train's, after --")
+    parser.add_argument(
+        '--baseline', type=Path, help="another commit's install prefix, run in turn with this one"
+    )
     args = parser.parse_args(argv)
     if args.prefix is None:
         from ament_index_python.packages import get_package_prefix
 
         args.prefix = Path(get_package_prefix('desk_ros'))
-    train = args.prefix / 'lib' / 'desk_ros' / 'train'
+    installs = {'this': args.prefix}
+    if args.baseline is not None:
+        installs = {'baseline': args.baseline, 'this': args.prefix}
     print(f'train --data {args.data} {" ".join(args.train_options)}; {os.cpu_count()} cores')
     if 'dask' in args.settings:
         print(f'Dask workers: 2 processes of 1 thread, profiler {args.worker_profile}')
-    rows, stages, first = [], {}, None
+    print('| --jobs | install | wall, s | speed-up | peak RSS, MB | same results.csv |')
+    print('|---|---|---|---|---|---|')
+    rows, stages, first = [], {}, {}
     for setting in args.settings:
-        out = args.out / f'jobs_{setting}'
-        out.mkdir(parents=True, exist_ok=True)
-        command = [str(train), '--data', str(args.data), '--out', str(out)]
-        with ExitStack() as stack:
-            if setting == 'dask':
-                os.environ['DASK_SCHEDULER_ADDRESS'] = stack.enter_context(
-                    local_cluster(profile=args.worker_profile == 'on')
-                )
-                stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
-            log = out / 'train.log'
-            seconds, peak, _ = timed(
-                [*command, *SETTINGS[setting], *args.train_options], log, prefix=args.prefix
+        for install, prefix in installs.items():
+            name = setting if len(installs) == 1 else f'{setting} {install}'
+            out = args.out / ('' if len(installs) == 1 else install) / f'jobs_{setting}'
+            seconds, peak = run_setting(setting, prefix, out, args)
+            results = (out / 'results.csv').read_bytes()
+            base = first.setdefault(install, (setting, seconds, results))
+            same = 'yes' if results == base[2] else 'NO'
+            rows.append(
+                f'| {setting} | {install} | {seconds:.1f} | {base[1] / seconds:.2f} | '
+                f'{peak:.0f} | {same} |'
             )
-        results = (out / 'results.csv').read_bytes()
-        first = first or (setting, seconds, results)
-        same = 'yes' if results == first[2] else 'NO'
-        speedup = first[1] / seconds
-        rows.append(f'| {setting} | {seconds:.1f} | {speedup:.2f} | {peak:.0f} | {same} |')
-        stages[setting] = stage_seconds(log)
-        print(rows[-1], flush=True)  # each as it comes: a later setting may fail
-    print(f'\n| --jobs | wall, s | speed-up over {first[0]} | peak RSS, MB | same results.csv |')
-    print('|---|---|---|---|---|')
+            stages[name] = stage_seconds(out / 'train.log')
+            print(rows[-1], flush=True)  # each as it comes: a later setting may fail
+    print("\nspeed-up: over the same install's first setting")
+    print('| --jobs | install | wall, s | speed-up | peak RSS, MB | same results.csv |')
+    print('|---|---|---|---|---|---|')
     print('\n'.join(rows))
     print('\n' + '\n'.join(stage_table(stages)))
     return 0
+
+
+def run_setting(
+    setting: str, prefix: Path, out: Path, args: argparse.Namespace
+) -> tuple[float, float]:
+    """Run ``train`` of the install at ``prefix`` with ``setting`` into ``out``.
+
+    Returns its wall seconds and the peak RSS of its process tree, MB.
+    """
+    train = prefix / 'lib' / 'desk_ros' / 'train'
+    out.mkdir(parents=True, exist_ok=True)
+    command = [str(train), '--data', str(args.data), '--out', str(out)]
+    with ExitStack() as stack:
+        if setting == 'dask':
+            os.environ['DASK_SCHEDULER_ADDRESS'] = stack.enter_context(
+                local_cluster(profile=args.worker_profile == 'on')
+            )
+            stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
+        seconds, peak, _ = timed(
+            [*command, *SETTINGS[setting], *args.train_options], out / 'train.log', prefix=prefix
+        )
+    return seconds, peak
 
 
 @contextmanager
