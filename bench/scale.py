@@ -38,7 +38,7 @@ import re
 import subprocess
 import sys
 import time
-from typing import Optional
+from typing import NamedTuple, Optional
 
 from benchmark import install_env  # bench/, beside this script
 import numpy as np
@@ -74,27 +74,35 @@ def tree_rss(process: psutil.Process) -> int:
     return total
 
 
-def timed(command: list[str], log: Path, *, prefix: Path) -> tuple[float, float, float]:
-    """Run ``command`` of the install at ``prefix`` (its own modules, not the environment's).
+class Timed(NamedTuple):
+    """What one command cost."""
 
-    Returns its wall seconds, the peak RSS of its process tree and that of its own process, MB.
-    """
+    seconds: float  # wall
+    peak_mb: float  # peak RSS of its process tree
+    own_mb: float  # peak RSS of its own process
+    own_cpu_s: float  # CPU seconds of its own process (not its workers'), user and system
+
+
+def timed(command: list[str], log: Path, *, prefix: Path) -> Timed:
+    """Run ``command`` of the install at ``prefix`` (its own modules, not the environment's)."""
     started = time.monotonic()
     with log.open('w') as out:
         env = {**os.environ, **install_env(prefix)}
         child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env)
-        process, peak, own = psutil.Process(child.pid), 0, 0
+        process, peak, own, cpu = psutil.Process(child.pid), 0, 0, 0.0
         while child.poll() is None:
             try:
                 own = max(own, process.memory_info().rss)
                 peak = max(peak, tree_rss(process))
+                times = process.cpu_times()
+                cpu = times.user + times.system
             except psutil.NoSuchProcess:
                 break
             time.sleep(0.2)
     seconds = time.monotonic() - started
     if child.returncode != 0:
         sys.exit(f'{" ".join(command)} failed ({child.returncode}); see {log}')
-    return seconds, peak / 1e6, own / 1e6
+    return Timed(seconds, peak / 1e6, own / 1e6, cpu)
 
 
 def rows_built(out: Path) -> int:
@@ -165,7 +173,7 @@ def train_run(
     """Time ``train`` of ``bin_dir`` (``code``: today's or the baseline) on ``data``."""
     command = [str(bin_dir / 'train'), '--data', str(data), '--out', str(out), *options]
     out.mkdir(parents=True, exist_ok=True)
-    seconds, peak, own = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
+    seconds, peak, own, _ = timed(command, out / 'train.log', prefix=bin_dir.parents[1])
     trials = trials_read(out / 'report.md')
     stages = stage_seconds(out / 'train.log')
     return Run(name, trials, rows_built(out), seconds, peak, own, stages, out, code)
@@ -352,7 +360,7 @@ def evaluate_runs(data: Path, out: Path, *, jobs: int, bin_dir: Path) -> list[st
     for n in sorted({1, jobs}):
         report = out / f'evaluate_{len(every)}_jobs_{n}'
         command = [str(bin_dir / 'evaluate'), *map(str, every), '--mode', 'offline']
-        seconds, peak, _ = timed(
+        seconds, peak, _, _ = timed(
             [*command, '--jobs', str(n), '--out', str(report)],
             report.with_suffix('.log'),
             prefix=bin_dir.parents[1],

@@ -6,10 +6,11 @@ Runs the same ``train`` command (every default protocol, by default on the real 
 in turn with ``--jobs 1``, ``--jobs 2`` (loky) and ``--jobs 2 --backend dask`` on a
 ``distributed.LocalCluster`` of two single-threaded worker processes that this script starts
 (its start is not timed; ``train`` reaches it through ``DASK_SCHEDULER_ADDRESS``). Prints one
-row per setting: wall time, speed-up over ``--jobs 1``, peak RSS of the process tree (the
-Dask workers are not ``train``'s children and are not in it), and whether ``results.csv`` is
-byte for byte the one of ``--jobs 1``; then where the time went, stage by stage, from the
-runs' progress lines.
+row per setting: wall time, speed-up over ``--jobs 1``, the CPU seconds of ``train``'s own
+process (what it does beside its workers: on two cores, time they do not have), peak RSS of
+the process tree (the Dask workers are not ``train``'s children and are not in it), and
+whether ``results.csv`` is byte for byte the one of ``--jobs 1``; then where the time went,
+stage by stage, from the runs' progress lines.
 
     python bench/speedup.py                       # the 29 real YuMi trials (about 45 min)
     python bench/speedup.py --data DIR --settings 1 2
@@ -36,13 +37,18 @@ import os
 from pathlib import Path
 from typing import Iterator, Optional
 
-from scale import DEFAULT_DESK, ROOT, stage_seconds, stage_table, timed  # bench/
+from scale import DEFAULT_DESK, ROOT, Timed, stage_seconds, stage_table, timed  # bench/
 
 SETTINGS = {
     '1': ['--jobs', '1'],
     '2': ['--jobs', '2'],
     'dask': ['--jobs', '2', '--backend', 'dask'],
 }
+# own CPU: train's own process, which reads, builds rows and hands work on (not its workers')
+HEADER = (
+    '| --jobs | install | wall, s | speed-up | own CPU, s | peak RSS, MB | same results.csv |\n'
+    '|---|---|---|---|---|---|---|'
+)
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -72,38 +78,31 @@ def main(argv: Optional[list[str]] = None) -> int:
     print(f'train --data {args.data} {" ".join(args.train_options)}; {os.cpu_count()} cores')
     if 'dask' in args.settings:
         print(f'Dask workers: 2 processes of 1 thread, profiler {args.worker_profile}')
-    print('| --jobs | install | wall, s | speed-up | peak RSS, MB | same results.csv |')
-    print('|---|---|---|---|---|---|')
+    print(HEADER)
     rows, stages, first = [], {}, {}
     for setting in args.settings:
         for install, prefix in installs.items():
             name = setting if len(installs) == 1 else f'{setting} {install}'
             out = args.out / ('' if len(installs) == 1 else install) / f'jobs_{setting}'
-            seconds, peak = run_setting(setting, prefix, out, args)
+            cost = run_setting(setting, prefix, out, args)
             results = (out / 'results.csv').read_bytes()
-            base = first.setdefault(install, (setting, seconds, results))
-            same = 'yes' if results == base[2] else 'NO'
+            base = first.setdefault(install, (cost.seconds, results))
+            same = 'yes' if results == base[1] else 'NO'
             rows.append(
-                f'| {setting} | {install} | {seconds:.1f} | {base[1] / seconds:.2f} | '
-                f'{peak:.0f} | {same} |'
+                f'| {setting} | {install} | {cost.seconds:.1f} | {base[0] / cost.seconds:.2f} | '
+                f'{cost.own_cpu_s:.0f} | {cost.peak_mb:.0f} | {same} |'
             )
             stages[name] = stage_seconds(out / 'train.log')
             print(rows[-1], flush=True)  # each as it comes: a later setting may fail
     print("\nspeed-up: over the same install's first setting")
-    print('| --jobs | install | wall, s | speed-up | peak RSS, MB | same results.csv |')
-    print('|---|---|---|---|---|---|')
+    print(HEADER)
     print('\n'.join(rows))
     print('\n' + '\n'.join(stage_table(stages)))
     return 0
 
 
-def run_setting(
-    setting: str, prefix: Path, out: Path, args: argparse.Namespace
-) -> tuple[float, float]:
-    """Run ``train`` of the install at ``prefix`` with ``setting`` into ``out``.
-
-    Returns its wall seconds and the peak RSS of its process tree, MB.
-    """
+def run_setting(setting: str, prefix: Path, out: Path, args: argparse.Namespace) -> Timed:
+    """Run ``train`` of the install at ``prefix`` with ``setting`` into ``out``; its cost."""
     train = prefix / 'lib' / 'desk_ros' / 'train'
     out.mkdir(parents=True, exist_ok=True)
     command = [str(train), '--data', str(args.data), '--out', str(out)]
@@ -113,10 +112,9 @@ def run_setting(
                 local_cluster(profile=args.worker_profile == 'on')
             )
             stack.callback(os.environ.pop, 'DASK_SCHEDULER_ADDRESS')
-        seconds, peak, _ = timed(
+        return timed(
             [*command, *SETTINGS[setting], *args.train_options], out / 'train.log', prefix=prefix
         )
-    return seconds, peak
 
 
 @contextmanager
