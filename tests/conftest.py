@@ -89,6 +89,9 @@ LONGEST_FIRST = (
 def pytest_collection_modifyitems(config, items):
     """Run the modules of :data:`LONGEST_FIRST` first, in its order; the rest as collected."""
     tests = Path(__file__).parent
+    gone = [name for name in LONGEST_FIRST if not (tests / name).is_file()]
+    if gone:
+        raise pytest.UsageError(f'tests/conftest.py LONGEST_FIRST: no such file {", ".join(gone)}')
     rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.relative_to(tests).as_posix(), len(rank)))
 
