@@ -80,7 +80,7 @@ class Timed(NamedTuple):
     seconds: float  # wall
     peak_mb: float  # peak RSS of its process tree
     own_mb: float  # peak RSS of its own process
-    own_cpu_s: float  # CPU seconds of its own process (not its workers'), user and system
+    own_cpu_s: float  # user + system CPU s of its own process (not its workers'), last sampled
 
 
 def timed(command: list[str], log: Path, *, prefix: Path) -> Timed:

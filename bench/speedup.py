@@ -72,9 +72,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         from ament_index_python.packages import get_package_prefix
 
         args.prefix = Path(get_package_prefix('desk_ros'))
-    installs = {'this': args.prefix}
-    if args.baseline is not None:
-        installs = {'baseline': args.baseline, 'this': args.prefix}
+    beside = args.baseline is not None
+    installs = {'baseline': args.baseline} if beside else {}
+    installs['this'] = args.prefix
     print(f'train --data {args.data} {" ".join(args.train_options)}; {os.cpu_count()} cores')
     if 'dask' in args.settings:
         print(f'Dask workers: 2 processes of 1 thread, profiler {args.worker_profile}')
@@ -82,8 +82,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     rows, stages, first = [], {}, {}
     for setting in args.settings:
         for install, prefix in installs.items():
-            name = setting if len(installs) == 1 else f'{setting} {install}'
-            out = args.out / ('' if len(installs) == 1 else install) / f'jobs_{setting}'
+            name = f'{setting} {install}' if beside else setting
+            out = (args.out / install if beside else args.out) / f'jobs_{setting}'
             cost = run_setting(setting, prefix, out, args)
             results = (out / 'results.csv').read_bytes()
             base = first.setdefault(install, (cost.seconds, results))

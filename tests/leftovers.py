@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 import signal
 import time
+from typing import Optional
 
 PR_SET_CHILD_SUBREAPER = 36
 # children a test process keeps on purpose between tests: joblib's worker pool and
@@ -30,21 +31,32 @@ def become_subreaper() -> bool:
     return _LIBC.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
 
 
-def _processes() -> dict[int, tuple[str, int, str]]:
-    """Return every process: pid to (state, parent pid, command line)."""
-    found = {}
+def _stat(pid: int) -> Optional[tuple[str, int]]:
+    """Return a process's state and parent pid; None when it is gone."""
+    try:
+        # after the command name in parentheses: state, parent pid, ...
+        state, parent = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[:2]
+    except OSError:
+        return None
+    return state, int(parent)
+
+
+def _command(pid: int) -> Optional[str]:
+    """Return a process's command line; None when it is gone."""
+    try:
+        raw = Path(f'/proc/{pid}/cmdline').read_bytes()
+    except OSError:
+        return None
+    return raw.replace(b'\0', b' ').decode(errors='replace').strip()
+
+
+def _parents() -> dict[int, tuple[str, int]]:
+    """Return every process's state and parent pid (command lines are read only where needed)."""
+    table = {}
     for entry in Path('/proc').iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            # after the command name in parentheses: state, parent pid, ...
-            state, parent = (entry / 'stat').read_text().rsplit(')', 1)[1].split()[:2]
-            raw = (entry / 'cmdline').read_bytes()
-        except OSError:
-            continue  # gone
-        command = raw.replace(b'\0', b' ').decode(errors='replace').strip()
-        found[int(entry.name)] = (state, int(parent), command)
-    return found
+        if entry.name.isdigit() and (stat := _stat(int(entry.name))) is not None:
+            table[int(entry.name)] = stat
+    return table
 
 
 def _collected(pid: int, state: str) -> bool:
@@ -58,34 +70,33 @@ def _collected(pid: int, state: str) -> bool:
 
 def _listed() -> dict[int, tuple[str, str]]:
     """Return this process's children not kept on purpose: pid to (state, command line)."""
-    me = os.getpid()
-    return {
-        pid: (state, command)
-        for pid, (state, parent, command) in _processes().items()
-        if parent == me and not any(kept in command for kept in KEPT)
-    }
+    me, found = os.getpid(), {}
+    for pid, (state, parent) in _parents().items():
+        command = _command(pid) if parent == me else None
+        if command is not None and not any(kept in command for kept in KEPT):
+            found[pid] = (state, command)
+    return found
 
 
 def descendants(root: int) -> dict[int, str]:
     """Return every process below ``root``, kept ones too: pid to command line."""
-    table = _processes()
+    table = _parents()
     found, below = {}, [root]
     while below:
         parent = below.pop()
-        for pid, (_, up, command) in table.items():
+        for pid, (_, up) in table.items():
             if up == parent:
-                found[pid] = command
                 below.append(pid)
+                command = _command(pid)
+                if command is not None:
+                    found[pid] = command
     return found
 
 
 def running(pid: int) -> bool:
     """Whether ``pid`` runs: gone or a zombie (collected here when it is our child) is not."""
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
-    except OSError:
-        return False
-    return not _collected(pid, state)
+    stat = _stat(pid)
+    return stat is not None and not _collected(pid, stat[0])
 
 
 def children() -> dict[int, str]:
